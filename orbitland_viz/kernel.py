@@ -1,0 +1,191 @@
+"""The compiled closed loop: controller (14), (22)-(23) and plant (28) in one numba loop.
+
+It computes exactly what :class:`orbitland_viz.control.ReferenceController` and the casadi
+plant compute, for the class of constraint families used here (z = z*, one angle equal to
+atan(νλ), the other two constant: the paper's roll family (32) and the pitch family).
+For that class the AD terms reduce to (ERRATA 2-7, checked against AD in the tests):
+
+- K = E L⁻¹ B⁻¹ G: K[0,0] = −cφcθ/m, K[t,0] = c(λ)(cφsθcψ + sφsψ)/m on the tilt row t,
+  identity elsewhere; w = [g, …, 2ν³λλ̇²/(1+ν²λ²)² on row t, …];
+- ρ̄ = [2λ̇ s(q), 0, 0, 0] with s(q) = cψ tanθ + sψ tanφ / cθ;
+- c(λ) = ν/(1+ν²λ²).
+
+Integration: under zero-order hold the attitude (28d)-(28f) is a double integrator, which
+is integrated exactly; the translational part (28a)-(28c) then depends on time only through
+the attitude, so RK4 reduces to Simpson's rule on it (4th order). The attitude at the end
+of a step is the one at the start of the next, so each step evaluates the trigonometry at
+two new points.
+
+Status codes: 0 ok, 1 diverged (non-finite or runaway state), 2 flipped (|φ| or |θ| past
+the limit), 3 ground (altitude below zero before touchdown).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+OK, DIVERGED, FLIPPED, GROUND = 0, 1, 2, 3
+STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", FLIPPED: "flipped", GROUND: "ground"}
+RUNAWAY = 1e4  # m, m/s or rad: far outside anything the controller can bring back
+
+
+@nb.njit(cache=True)
+def _trig(phi: float, theta: float, psi: float):
+    return (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi),
+            math.sin(psi))
+
+
+@nb.njit(cache=True)
+def _e3(cf, sf, ct, st, cp, sp) -> tuple[float, float, float]:
+    """Third column of R_b (24): the thrust direction."""
+    return cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct
+
+
+@nb.njit(cache=True)
+def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> None:
+    """Linear interpolation of the tabulated R rows at the schedule time ts ∈ [0, T)."""
+    n = tab.shape[0]
+    u = ts / period * n
+    i = math.floor(u)
+    f = u - i
+    i0 = i % n
+    i1 = (i + 1) % n
+    for j in range(tab.shape[1]):
+        out[j] = (1.0 - f) * tab[i0, j] + f * tab[i1, j]
+
+
+@nb.njit(cache=True)
+def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, period,
+                phase, lam0, lamd0, plan, feedforward, phase_schedule, noise, flip_limit,
+                landing_altitude, t_out, state_out, zeta_out, input_out, zref_out):
+    """Simulate n_steps control periods; fill the outputs; return (status, last index)."""
+    omega = 2.0 * math.pi / period
+    alt0, alt1, r0, r1 = plan[0], plan[1], plan[2], plan[3]
+    slope = (alt1 - alt0) / (r1 - r0)
+    s = x0.copy()
+    meas = np.empty(12)
+    rows = np.empty(tab.shape[1])
+    zeta = np.empty(9)
+    v = np.empty(4)
+    use_noise = noise.shape[0] > 0
+    touched = False
+    # Trigonometry of the true attitude at the start of the step; without noise the
+    # controller measures exactly this attitude and re-uses it.
+    tr = _trig(s[3], s[4], s[5])
+    ex, ey, ez = _e3(*tr)
+    status = 0
+    k_last = n_steps
+    for k in range(n_steps + 1):
+        t = k * dt
+        # ---- plan z*(t) and measurement ---------------------------------------------
+        if t <= r0:
+            alt_ref, alt_rate = alt0, 0.0
+        elif t >= r1:
+            alt_ref, alt_rate = alt1, 0.0
+        else:
+            alt_ref, alt_rate = alt0 + slope * (t - r0), slope
+        z_star = -alt_ref
+        for j in range(12):
+            meas[j] = s[j] + (noise[k, j] if use_noise else 0.0)
+        x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
+        xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
+        # ---- ζ = [I, y, ẏ] (9)-(11a), (38) -------------------------------------------
+        c = nu / (1.0 + nu * nu * x * x)
+        tilt_ref = math.atan(nu * x)
+        zeta[0] = xd * xd - lamd0 * lamd0 + g * nu * (x * x - lam0 * lam0)
+        zeta[1] = z - z_star
+        zeta[5] = zd + (alt_rate if feedforward else 0.0)   # ż* = −(altitude rate)
+        zeta[2] = phi - ref_angles[0] - (tilt_ref if tilt == 1 else 0.0)
+        zeta[3] = theta - ref_angles[1] - (tilt_ref if tilt == 2 else 0.0)
+        zeta[4] = psi - ref_angles[2] - (tilt_ref if tilt == 3 else 0.0)
+        zeta[6] = phid - (c * xd if tilt == 1 else 0.0)
+        zeta[7] = thetad - (c * xd if tilt == 2 else 0.0)
+        zeta[8] = psid - (c * xd if tilt == 3 else 0.0)
+        # ---- modified LQR (22)-(23) ----------------------------------------------------
+        if phase_schedule:
+            ang = math.atan2(x, xd / omega)
+            ts = ((ang - phase) / omega) % period
+        else:
+            ts = t % period
+        _gain_rows(tab, ts, period, rows)
+        r0z = 0.0
+        for j in range(9):
+            r0z += rows[j] * zeta[j]
+        cf, sf, ct, st, cp, sp = _trig(phi, theta, psi) if use_noise else tr
+        s_q = cp * st / ct + sp * sf / (cf * ct)
+        rho1 = 2.0 * xd * s_q
+        for i in range(4):
+            acc = 0.0
+            for j in range(9):
+                acc += rows[9 + 9 * i + j] * zeta[j]
+            if i == 0:
+                acc += rho1 * r0z
+            v[i] = -gamma_inv[i] * acc
+        # ---- feedback transformation (14) ---------------------------------------------
+        u = mass * (g - v[0]) / (cf * ct)
+        w_t = 2.0 * nu**3 * x * xd * xd / (1.0 + nu * nu * x * x) ** 2
+        k_t = c * (cf * st * cp + sf * sp) / mass
+        tau_t = v[tilt] - w_t - k_t * u
+        t1 = tau_t if tilt == 1 else v[1]
+        t2 = tau_t if tilt == 2 else v[2]
+        t3 = tau_t if tilt == 3 else v[3]
+        # ---- record -------------------------------------------------------------------
+        t_out[k] = t
+        zref_out[k] = z_star
+        for j in range(12):
+            state_out[k, j] = s[j]
+        for j in range(9):
+            zeta_out[k, j] = zeta[j]
+        input_out[k, 0] = u
+        input_out[k, 1] = t1
+        input_out[k, 2] = t2
+        input_out[k, 3] = t3
+        # ---- exit checks on the true state ----------------------------------------------
+        bad = not math.isfinite(u)
+        for j in range(12):
+            if not math.isfinite(s[j]) or abs(s[j]) > RUNAWAY:
+                bad = True
+        if bad:
+            status = 1
+            k_last = k
+            break
+        if abs(s[3]) > flip_limit or abs(s[4]) > flip_limit:
+            status = 2
+            k_last = k
+            break
+        altitude = -s[2]
+        if abs(altitude - landing_altitude) <= 0.01:
+            touched = True
+        if altitude < 0.0 and not touched:
+            status = 3
+            k_last = k
+            break
+        if k == n_steps:
+            break
+        # ---- plant (28) over one hold interval ----------------------------------------
+        h = dt
+        hm = 0.5 * h
+        a0x, a0y, a0z = -u * ex / mass, -u * ey / mass, g - u * ez / mass
+        mx, my, mz = _e3(*_trig(s[3] + s[9] * hm + 0.5 * t1 * hm * hm,
+                                s[4] + s[10] * hm + 0.5 * t2 * hm * hm,
+                                s[5] + s[11] * hm + 0.5 * t3 * hm * hm))
+        s[3] += s[9] * h + 0.5 * t1 * h * h
+        s[4] += s[10] * h + 0.5 * t2 * h * h
+        s[5] += s[11] * h + 0.5 * t3 * h * h
+        s[9] += t1 * h
+        s[10] += t2 * h
+        s[11] += t3 * h
+        tr = _trig(s[3], s[4], s[5])
+        ex, ey, ez = _e3(*tr)
+        amx, amy, amz = -u * mx / mass, -u * my / mass, g - u * mz / mass
+        a1x, a1y, a1z = -u * ex / mass, -u * ey / mass, g - u * ez / mass
+        s[0] += h * s[6] + h * h / 6.0 * (a0x + 2.0 * amx)
+        s[1] += h * s[7] + h * h / 6.0 * (a0y + 2.0 * amy)
+        s[2] += h * s[8] + h * h / 6.0 * (a0z + 2.0 * amz)
+        s[6] += h / 6.0 * (a0x + 4.0 * amx + a1x)
+        s[7] += h / 6.0 * (a0y + 4.0 * amy + a1y)
+        s[8] += h / 6.0 * (a0z + 4.0 * amz + a1z)
+    return status, k_last

@@ -1,0 +1,132 @@
+"""Figures of merit of a closed-loop run and the touchdown verdict.
+
+Orbital stabilization fixes the orbit, not the phase along it (ERRATA 12): the vehicle
+can lock onto (λ*, λ̇*) while lagging the plate. The touchdown offset is therefore
+reported as measured, against the plate's position at the same instant.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .scenario import Scenario
+
+TOUCHDOWN_TOLERANCE = 0.01   # m: "reaches the landing altitude within 1 cm"
+SMOOTHING_WINDOW = 0.2       # s: box filter so measurement noise does not defeat thresholds
+CONVERGED_I = 0.02           # m²/s²: |I| below this counts as on the orbit's energy level
+CONVERGED_Y = 2e-3           # rad: |y_tilt| below this counts as on the constraint
+
+
+@dataclass(frozen=True)
+class Touchdown:
+    time: float
+    offset_x: float          # vehicle x − plate x, m
+    offset_y: float          # vehicle y − plate y (= 0), m
+    rel_velocity: tuple[float, float, float]   # (ẋ − λ̇*, ẏ, altitude rate), m/s
+    rel_speed: float
+    phase_error_deg: float   # vehicle's orbital phase − plate's, wrapped to (−180, 180]
+    landed: bool
+    missed_by: float         # m outside the plate's edge; 0 when landed
+    verdict: str
+
+
+@dataclass(frozen=True)
+class Metrics:
+    convergence_time: float | None      # I and y_tilt settled for good, s
+    ramp_altitude_error: float | None   # mean altitude − reference during the ramp, m
+    hold_altitude_error: float | None   # mean |altitude − reference| in the last second
+                                        #   before the ramp, m
+    final_altitude_error: float | None  # mean |altitude − reference| in the last second, m
+    roll_error_rms: float               # RMS of the tilt error y after convergence, rad
+    roll_error_max: float               # max |tilt error| over the run, rad
+    max_abs_I: float
+    touchdown: Touchdown | None
+    verdict: str
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def _smooth(x: np.ndarray, n: int) -> np.ndarray:
+    if n <= 1 or x.size < n:
+        return np.abs(x)
+    kernel = np.ones(n) / n
+    return np.convolve(np.abs(x), kernel, mode="same")
+
+
+def _settle_time(t: np.ndarray, ok: np.ndarray) -> float | None:
+    """First time after which ``ok`` holds to the end of the run."""
+    if ok.size == 0 or not ok[-1]:
+        return None
+    bad = np.flatnonzero(~ok)
+    return float(t[0] if bad.size == 0 else t[min(bad[-1] + 1, t.size - 1)])
+
+
+def _mean_in(t: np.ndarray, x: np.ndarray, lo: float, hi: float) -> float | None:
+    sel = (t >= lo) & (t <= hi)
+    return float(np.mean(x[sel])) if np.any(sel) else None
+
+
+def compute(scenario: Scenario, t: np.ndarray, state: np.ndarray, zeta: np.ndarray,
+            z_ref: np.ndarray, status: str, reason: str) -> Metrics:
+    """All figures for one run; ``status``/``reason`` come from the simulation."""
+    from .constraints import functions
+
+    task = scenario.task
+    tilt = functions(scenario.control.family).family.tilt_index
+    dt = 1.0 / scenario.sim.control_rate
+    win = max(1, round(SMOOTHING_WINDOW / dt))
+    y_tilt = zeta[:, 1 + tilt]
+    ok = (_smooth(zeta[:, 0], win) < CONVERGED_I) & (_smooth(y_tilt, win) < CONVERGED_Y)
+    t_conv = _settle_time(t, ok) if status == "ok" else None
+    alt_err = -(state[:, 2] - z_ref)          # altitude − reference (altitude = −z)
+    ramp = _mean_in(t, alt_err, task.ramp_start + 0.25 * (task.ramp_end - task.ramp_start),
+                    task.ramp_end)
+    hold = _mean_in(t, np.abs(alt_err), task.ramp_start - 1.0, task.ramp_start)
+    final = _mean_in(t, np.abs(alt_err), t[-1] - 1.0, t[-1]) if t[-1] > task.ramp_end else None
+    after = t >= (t_conv if t_conv is not None else t[-1] / 2)
+    rms = float(np.sqrt(np.mean(y_tilt[after] ** 2))) if np.any(after) else float("nan")
+    td = touchdown(scenario, t, state)
+    if status != "ok":
+        verdict = f"no landing: {reason}"
+    elif td is None:
+        verdict = "no touchdown: the vehicle did not reach the landing altitude"
+    else:
+        verdict = td.verdict
+    return Metrics(t_conv, ramp, hold, final, rms, float(np.max(np.abs(y_tilt))),
+                   float(np.max(np.abs(zeta[:, 0]))), td, verdict)
+
+
+def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown | None:
+    """The first time the altitude reaches the landing altitude within 1 cm."""
+    p = scenario.platform
+    task = scenario.task
+    altitude = -state[:, 2]
+    hit = np.flatnonzero(np.abs(altitude - task.landing_altitude) <= TOUCHDOWN_TOLERANCE)
+    if hit.size == 0:
+        return None
+    k = int(hit[0])
+    tk = float(t[k])
+    w = p.omega
+    lam = p.amplitude * math.sin(w * tk + p.phase)
+    lamd = p.amplitude * w * math.cos(w * tk + p.phase)
+    x, y = state[k, 0], state[k, 1]
+    dx, dy = float(x - lam), float(y)
+    rel = (float(state[k, 6] - lamd), float(state[k, 7]), float(-state[k, 8]))
+    vehicle_phase = math.atan2(x, state[k, 6] / w)
+    err = math.degrees((vehicle_phase - (w * tk + p.phase) + math.pi) % (2 * math.pi) - math.pi)
+    half = task.plate_size / 2
+    out_x = max(abs(dx) - half, 0.0)
+    out_y = max(abs(dy) - half, 0.0)
+    missed = math.hypot(out_x, out_y)
+    landed = missed == 0.0
+    offset = math.hypot(dx, dy)
+    if landed:
+        verdict = (f"landed on the plate at t = {tk:.2f} s, {100 * offset:.1f} cm from its "
+                   f"centre")
+    else:
+        verdict = f"missed the plate by {100 * missed:.1f} cm at t = {tk:.2f} s"
+    return Touchdown(tk, dx, dy, rel, float(np.linalg.norm(rel)), err, landed, missed, verdict)

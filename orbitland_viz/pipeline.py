@@ -1,0 +1,260 @@
+"""The two stages, with their caches: ``design(scenario)`` then ``run(scenario)``.
+
+Data flows one way: Scenario → Design (constraints → transverse linearization → periodic
+Riccati) → Run (controller + plant → trajectory → metrics) → views.
+
+The design depends only on the orbit, the gains, the vehicle and the constraint family;
+changing the initial state, the task, the noise, the schedule or the plate size re-uses
+it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import threading
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .constraints import ConstraintFunctions, functions, params
+from .metrics import Metrics, compute
+from .riccati import RiccatiError, solve_periodic_riccati
+from .scenario import G, Scenario, ScenarioError
+from .simulate import Trajectory, gain_table, simulate
+from .transverse import Orbit, TransverseSystem, controllability_gramian
+
+DESIGN_CACHE_SIZE = 32
+RICCATI_RTOL = 1e-7
+
+
+class DesignError(ValueError):
+    """The design stage cannot produce a controller; the message says why in plain words."""
+
+
+@dataclass(frozen=True)
+class Design:
+    """Everything the controller needs, computed once per (orbit, gains, vehicle, family)."""
+
+    key: tuple
+    orbit: Orbit
+    system: TransverseSystem
+    fns: ConstraintFunctions
+    riccati: Any               # the solver's PeriodicRiccatiSolution
+    gain_table: np.ndarray     # rows of R used by (22), one period, see simulate.gain_table
+    gramian: np.ndarray        # Z of (42)
+    gramian_min_eig: float
+    elapsed: float             # s spent designing (not counting cache hits)
+    diagnostics: dict = field(default_factory=dict)
+
+    def A(self, t) -> np.ndarray:
+        return self.system.A(t)
+
+    def V(self, t) -> np.ndarray:
+        return self.system.V(t)
+
+
+def design_key(scenario: Scenario) -> tuple:
+    return (scenario.platform, scenario.gains, scenario.vehicle, scenario.control.family)
+
+
+_cache: OrderedDict[tuple, Design] = OrderedDict()
+_cache_lock = threading.Lock()
+#: How many Riccati solves this process has run; tests use it to prove cache hits.
+solve_count = 0
+
+
+def clear_cache() -> None:
+    with _cache_lock:
+        _cache.clear()
+
+
+def design(scenario: Scenario, *, use_cache: bool = True) -> Design:
+    """The design stage of Section II for the scenario's orbit, gains and vehicle.
+
+    Raises :class:`DesignError` when the constraint family does not give the harmonic
+    limit system (33), when (17) is not controllable (Gramian (42) singular), or when the
+    periodic Riccati equation (21) has no stabilizing periodic solution.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError("scenario", type(scenario).__name__, "must be a Scenario")
+    key = design_key(scenario)
+    if use_cache:
+        with _cache_lock:
+            hit = _cache.get(key)
+            if hit is not None:
+                _cache.move_to_end(key)
+                return hit
+    result = _design(scenario, key)
+    if use_cache:
+        with _cache_lock:
+            _cache[key] = result
+            while len(_cache) > DESIGN_CACHE_SIZE:
+                _cache.popitem(last=False)
+    return result
+
+
+def _design(scenario: Scenario, key: tuple) -> Design:
+    global solve_count
+    t0 = time.perf_counter()
+    plat = scenario.platform
+    fns = functions(scenario.control.family)
+    p = params(scenario.vehicle.mass, plat.nu, -scenario.task.start_altitude)
+    _check_limit_system(fns, p, plat.amplitude, plat.nu)
+    orb = Orbit(plat.amplitude, plat.period, plat.phase)
+    system = TransverseSystem(fns, p, orb)
+    Z, zmin = controllability_gramian(system)
+    if not zmin > 1e-12 * max(1.0, float(np.max(np.abs(Z)))):
+        raise DesignError(f"the transverse linearization (17) is not controllable over one "
+                          f"period: the Gramian (42) has smallest eigenvalue {zmin:.3g}")
+    Theta = np.diag(scenario.gains.theta)
+    Gamma = np.diag(scenario.gains.gamma)
+    try:
+        solve_count += 1
+        sol = solve_periodic_riccati(system.A, system.B, Theta, Gamma, plat.period,
+                                     rtol=RICCATI_RTOL)
+    except RiccatiError as exc:
+        raise DesignError(f"the periodic Riccati equation (21) has no stabilizing periodic "
+                          f"solution for these gains and this orbit: {exc}") from exc
+    multipliers = np.asarray(sol.multipliers)
+    diag = {
+        "riccati_residual": float(sol.residual),
+        "riccati_periodicity": float(sol.periodicity),
+        "floquet_multipliers": multipliers,
+        "max_abs_multiplier": float(np.max(np.abs(multipliers))),
+        "gramian_min_eig": zmin,
+        "nu": plat.nu,
+    }
+    proto = Design(key, orb, system, fns, sol, np.empty((0, 0)), Z, zmin, 0.0, diag)
+    table = gain_table(proto)
+    elapsed = time.perf_counter() - t0
+    diag["elapsed"] = elapsed
+    return Design(key, orb, system, fns, sol, table, Z, zmin, elapsed, diag)
+
+
+def _check_limit_system(fns: ConstraintFunctions, p: np.ndarray, amplitude: float,
+                        nu: float) -> None:
+    """The orbit (34) assumes the limit system (3) is λ̈ + gνλ = 0 (33); check that it is."""
+    lam = np.linspace(-amplitude, amplitude, 9)
+    out = fns.limit.map(lam.size)(lam.reshape(1, -1), np.tile(p.reshape(-1, 1), lam.size))
+    alpha, beta, gamma = (np.asarray(o).ravel() for o in out)
+    if np.any(np.abs(alpha) < 1e-9):
+        raise DesignError("the constraints are not regular: α(λ) of (5a) vanishes on the orbit")
+    ok_beta = np.max(np.abs(beta / alpha)) < 1e-9
+    ok_gamma = np.max(np.abs(gamma / alpha - G * nu * lam)) < 1e-9 * max(1.0, amplitude)
+    if not (ok_beta and ok_gamma):
+        raise DesignError(f"the constraint family {fns.family.name!r} does not give the "
+                          f"harmonic limit system (33), so the orbit (34) does not apply")
+
+
+# --- the run stage -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Run:
+    """One closed-loop simulation with its design, status, metrics and stage timings."""
+
+    scenario: Scenario
+    design: Design
+    t: np.ndarray
+    state: np.ndarray
+    zeta: np.ndarray
+    inputs: np.ndarray
+    platform_x: np.ndarray
+    z_ref: np.ndarray
+    status: str
+    reason: str
+    metrics: Metrics
+    timings: dict
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def summary(self) -> dict:
+        """Metrics, status and timings as plain JSON-able data."""
+        d = self.design.diagnostics
+        return {
+            "status": self.status,
+            "reason": self.reason,
+            "metrics": _jsonable(self.metrics.to_dict()),
+            "timings": self.timings,
+            "design": {
+                "nu": d["nu"],
+                "riccati_residual": d["riccati_residual"],
+                "riccati_periodicity": d["riccati_periodicity"],
+                "max_abs_floquet_multiplier": d["max_abs_multiplier"],
+                "gramian_min_eig": d["gramian_min_eig"],
+            },
+            "scenario": self.scenario.to_dict(),
+        }
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The NPZ interface of DESIGN.md."""
+        sol = self.design.riccati
+        return {
+            "t": self.t, "state": self.state, "zeta": self.zeta, "inputs": self.inputs,
+            "platform_x": self.platform_x, "z_ref": self.z_ref,
+            "prde_t": np.asarray(sol.t_grid), "prde_R": np.asarray(sol.X_grid),
+        }
+
+    def save_npz(self, path: str | Path) -> None:
+        np.savez_compressed(path, **self.arrays())
+
+    def csv_text(self, comments: bool = True) -> str:
+        """One column per signal with a header; summary metrics as ``#`` lines on top."""
+        from .scenario import STATE_NAMES, THETA_NAMES
+
+        buf = io.StringIO()
+        if comments:
+            for line in json.dumps(self.summary()["metrics"], default=str).splitlines():
+                buf.write(f"# metrics: {line}\n")
+            buf.write(f"# status: {self.status} ({self.reason})\n")
+        cols = (["t", *list(STATE_NAMES), "I", *list(THETA_NAMES[1:]), "u", "tau_phi", "tau_theta", "tau_psi", "platform_x", "z_ref"])
+        data = np.column_stack([self.t, self.state, self.zeta, self.inputs, self.platform_x,
+                                self.z_ref])
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(cols)
+        for row in data:
+            w.writerow([f"{v:.9g}" for v in row])
+        return buf.getvalue()
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, complex):
+        return [x.real, x.imag]
+    if isinstance(x, np.floating | np.integer | np.bool_):
+        return x.item()
+    return x
+
+
+def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
+    """Design (cached) and simulate the closed loop of Section V; compute the metrics."""
+    t0 = time.perf_counter()
+    before = solve_count
+    dsg = design_result if design_result is not None else design(scenario)
+    t1 = time.perf_counter()
+    traj: Trajectory = simulate(scenario, dsg)
+    t2 = time.perf_counter()
+    met = compute(scenario, traj.t, traj.state, traj.zeta, traj.z_ref, traj.status,
+                  traj.reason)
+    t3 = time.perf_counter()
+    timings = {
+        "design_s": t1 - t0,
+        "design_cached": solve_count == before,
+        "simulate_s": t2 - t1,
+        "metrics_s": t3 - t2,
+        "total_s": t3 - t0,
+    }
+    return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs, traj.platform_x,
+               traj.z_ref, traj.status, traj.reason, met, timings)

@@ -1,0 +1,440 @@
+"""The configuration of one experiment: frozen dataclasses, validated in one place.
+
+A :class:`Scenario` groups everything the pipeline needs, in the order data flows
+(scenario → design → run → views):
+
+- ``platform``: the plate's oscillation λ*(t) = A_λ sin(2πt/T + ϑ_λ), (34);
+- ``gains``: Γ (4 diagonal entries) and Θ (9 diagonal entries) of (20)-(21);
+- ``vehicle``: mass m and body inertia J_b, (26);
+- ``initial_state``: the 12 plant states of (28);
+- ``task``: duration and the altitude plan z*(t) of Section V, the plate size;
+- ``noise``: the measurement noise of case 2;
+- ``sim``: the control rate;
+- ``control``: options beyond the paper (constraint family, gain schedule, feed-forward).
+
+Altitudes are positive up. The paper's frame is NED-like (ERRATA 10): z = −altitude.
+
+Every constructor validates its fields; :meth:`Scenario.from_dict` validates JSON the
+same way.  Any problem raises :class:`ScenarioError` naming the field path, the value
+given and what is allowed.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+G = 9.81  # gravity of the paper, m/s²
+
+#: The constraint tilt atan(ν A_λ) must stay below this. The transverse linearization
+#: is taken about the orbit, and thrust tilts past ~30° leave little margin to the
+#: 80° flip limit once the transients of the initial error are added.
+MAX_TILT_DEG = 30.0
+#: Roll or pitch beyond this ends a simulation as ``flipped``: it keeps the run clear of
+#: the Euler-angle singularity θ = ±π/2 of (25).
+FLIP_LIMIT_DEG = 80.0
+#: duration × control rate; each step stores ~30 doubles, so 600k steps ≈ 150 MB.
+MAX_STEPS = 600_000
+#: JSON documents larger than this are refused before parsing.
+MAX_JSON_BYTES = 64 * 1024
+
+GAMMA_NAMES = ("v1", "v2", "v3", "v4")
+THETA_NAMES = ("I", "y1", "y2", "y3", "y4", "y1dot", "y2dot", "y3dot", "y4dot")
+STATE_NAMES = (
+    "x", "y", "z", "phi", "theta", "psi",
+    "xdot", "ydot", "zdot", "phidot", "thetadot", "psidot",
+)
+
+
+class ScenarioError(ValueError):
+    """An invalid configuration. The message names the field path, the value and the range."""
+
+    def __init__(self, path: str, value: Any, allowed: str) -> None:
+        self.path = path
+        self.value = value
+        self.allowed = allowed
+        super().__init__(f"{path} = {_show(value)}: {allowed}")
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+# --- field checks: each returns the cleaned value or raises ScenarioError ---------------
+
+def _number(path: str, value: Any, lo: float | None = None, hi: float | None = None,
+            *, lo_open: bool = False, why: str = "") -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ScenarioError(path, value, f"must be a number{_range_text(lo, hi, lo_open)}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ScenarioError(path, value, f"must be finite{_range_text(lo, hi, lo_open)}")
+    if lo is not None and (x < lo or (lo_open and x == lo)):
+        raise ScenarioError(path, value, f"must be{_range_text(lo, hi, lo_open)}{why}")
+    if hi is not None and x > hi:
+        raise ScenarioError(path, value, f"must be{_range_text(lo, hi, lo_open)}{why}")
+    return x
+
+
+def _range_text(lo: float | None, hi: float | None, lo_open: bool) -> str:
+    if lo is None and hi is None:
+        return ""
+    left = "(" if lo_open else "["
+    lo_s = "-inf" if lo is None else f"{lo:g}"
+    hi_s = "inf" if hi is None else f"{hi:g}"
+    return f" in {left}{lo_s}, {hi_s}]"
+
+
+def _integer(path: str, value: Any, lo: int, hi: int) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | float) or (
+        isinstance(value, float) and not value.is_integer()
+    ):
+        raise ScenarioError(path, value, f"must be a whole number in [{lo}, {hi}]")
+    x = int(value)
+    if not lo <= x <= hi:
+        raise ScenarioError(path, value, f"must be a whole number in [{lo}, {hi}]")
+    return x
+
+
+def _boolean(path: str, value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise ScenarioError(path, value, "must be true or false")
+    return value
+
+
+def _choice(path: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if not isinstance(value, str) or value not in allowed:
+        raise ScenarioError(path, value, "must be one of " + ", ".join(repr(a) for a in allowed))
+    return value
+
+
+def _vector(path: str, value: Any, n: int, lo: float, hi: float, *, lo_open: bool,
+            names: tuple[str, ...]) -> tuple[float, ...]:
+    if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
+        raise ScenarioError(path, value, f"must be a list of {n} numbers")
+    items = list(value)
+    if len(items) != n:
+        raise ScenarioError(path, value, f"must have exactly {n} entries ({', '.join(names)}), "
+                                         f"got {len(items)}")
+    return tuple(_number(f"{path}[{i}]", v, lo, hi, lo_open=lo_open) for i, v in enumerate(items))
+
+
+def _set(obj: Any, name: str, value: Any) -> None:
+    object.__setattr__(obj, name, value)
+
+
+# --- the groups -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Platform:
+    """The plate's oscillation (34): λ*(t) = A_λ sin(2πt/T + ϑ_λ)."""
+
+    amplitude: float = 0.5
+    period: float = 5.0
+    phase: float = math.pi / 4
+
+    def __post_init__(self) -> None:
+        _set(self, "period", _number("platform.period", self.period, 0.5, 120.0))
+        _set(self, "phase", _number("platform.phase", self.phase, -2 * math.pi, 2 * math.pi))
+        nu = nu_from_period(self.period)
+        a_max = math.tan(math.radians(MAX_TILT_DEG)) / nu
+        _set(self, "amplitude", _number(
+            "platform.amplitude", self.amplitude, 0.0, min(a_max, 50.0), lo_open=True,
+            why=f" for T = {self.period:g} s: the constraint tilt atan(ν·A_λ) with "
+                f"ν = {nu:.4g} must stay below {MAX_TILT_DEG:g}° so that the linearization "
+                f"about the orbit holds and the vehicle keeps a margin to the "
+                f"{FLIP_LIMIT_DEG:g}° flip limit"))
+
+    @property
+    def nu(self) -> float:
+        """ν = (2π/T)²/g, from T = 2π/√(gν) in (34)."""
+        return nu_from_period(self.period)
+
+    @property
+    def omega(self) -> float:
+        return 2 * math.pi / self.period
+
+
+def nu_from_period(period: float) -> float:
+    """ν of the constraint (32c) that gives the limit system (33) the period T."""
+    return (2 * math.pi / period) ** 2 / G
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Diagonals of Γ (m×m) and Θ ((2m+1)×(2m+1)) in (20)-(21).
+
+    The paper prints 8 values for the 9 entries of Θ; the default appends 10 as the
+    weight on ẏ4 (yaw rate), the same as ẏ3 (ERRATA 1).
+    """
+
+    gamma: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1)
+    theta: tuple[float, ...] = (10.0, 600.0, 100.0, 100.0, 2000.0, 1.0, 1.0, 10.0, 10.0)
+
+    def __post_init__(self) -> None:
+        _set(self, "gamma", _vector("gains.gamma", self.gamma, 4, 0.0, 1e6, lo_open=True,
+                                    names=GAMMA_NAMES))
+        _set(self, "theta", _vector("gains.theta", self.theta, 9, 0.0, 1e6, lo_open=True,
+                                    names=THETA_NAMES))
+
+
+@dataclass(frozen=True)
+class Vehicle:
+    """Mass m and the diagonal of the body inertia J_b of (26c)."""
+
+    mass: float = 1.25
+    inertia: tuple[float, float, float] = (1.25, 1.25, 2.5)
+
+    def __post_init__(self) -> None:
+        _set(self, "mass", _number("vehicle.mass", self.mass, 0.0, 100.0, lo_open=True))
+        _set(self, "inertia", _vector("vehicle.inertia", self.inertia, 3, 0.0, 1e3,
+                                      lo_open=True, names=("Jxx", "Jyy", "Jzz")))
+
+
+@dataclass(frozen=True)
+class InitialState:
+    """The 12 states of (28) at t = 0, in the paper's NED-like frame (z = −altitude)."""
+
+    x: float = 0.46
+    y: float = 0.0
+    z: float = -2.0
+    phi: float = 0.0
+    theta: float = 0.0
+    psi: float = math.pi / 2
+    xdot: float = 0.31
+    ydot: float = 0.0
+    zdot: float = 0.0
+    phidot: float = 0.0
+    thetadot: float = 0.0
+    psidot: float = 0.0
+
+    def __post_init__(self) -> None:
+        limit = math.radians(FLIP_LIMIT_DEG)
+        for name in ("x", "y"):
+            _set(self, name, _number(f"initial_state.{name}", getattr(self, name), -100, 100))
+        _set(self, "z", _number("initial_state.z", self.z, -100.0, 0.0, lo_open=False,
+                                why=" (z = −altitude: the vehicle must start above the ground)"))
+        if self.z == 0.0:
+            raise ScenarioError("initial_state.z", self.z,
+                                "must be < 0 (z = −altitude: the vehicle must start above the "
+                                "ground)")
+        for name in ("phi", "theta"):
+            _set(self, name, _number(f"initial_state.{name}", getattr(self, name),
+                                     -limit, limit, why=f" rad (±{FLIP_LIMIT_DEG:g}°, the flip "
+                                                        f"limit)"))
+        _set(self, "psi", _number("initial_state.psi", self.psi, -2 * math.pi, 2 * math.pi))
+        for name in ("xdot", "ydot", "zdot"):
+            _set(self, name, _number(f"initial_state.{name}", getattr(self, name), -50, 50))
+        for name in ("phidot", "thetadot", "psidot"):
+            _set(self, name, _number(f"initial_state.{name}", getattr(self, name), -50, 50))
+
+    def as_tuple(self) -> tuple[float, ...]:
+        return tuple(getattr(self, n) for n in STATE_NAMES)
+
+
+@dataclass(frozen=True)
+class Task:
+    """The altitude plan of Section V and the landing target.
+
+    z*(t): hold ``start_altitude`` until ``ramp_start``, ramp linearly to
+    ``landing_altitude`` at ``ramp_end``, then hold. The plate's top is at the landing
+    altitude; ``plate_size`` is the side of the square plate.
+    """
+
+    duration: float = 60.0
+    start_altitude: float = 2.0
+    landing_altitude: float = 0.75
+    ramp_start: float = 5.0
+    ramp_end: float = 45.0
+    plate_size: float = 0.5
+
+    def __post_init__(self) -> None:
+        _set(self, "duration", _number("task.duration", self.duration, 0.0, 600.0,
+                                       lo_open=True))
+        _set(self, "start_altitude", _number("task.start_altitude", self.start_altitude,
+                                             0.0, 100.0, lo_open=True))
+        _set(self, "landing_altitude", _number(
+            "task.landing_altitude", self.landing_altitude, 0.0, 100.0, lo_open=True,
+            why=" m above the ground (the plate is on a rover, so it cannot be at or "
+                "below the ground)"))
+        _set(self, "ramp_start", _number("task.ramp_start", self.ramp_start, 0.0, 600.0))
+        _set(self, "ramp_end", _number("task.ramp_end", self.ramp_end, 0.0, 600.0))
+        if self.ramp_end <= self.ramp_start:
+            raise ScenarioError("task.ramp_end", self.ramp_end,
+                                f"must be after task.ramp_start = {self.ramp_start:g} s "
+                                f"(a ramp cannot end before it starts)")
+        _set(self, "plate_size", _number("task.plate_size", self.plate_size, 0.0, 10.0,
+                                         lo_open=True))
+
+
+@dataclass(frozen=True)
+class Noise:
+    """Gaussian white measurement noise of case 2, drawn fresh at every control step."""
+
+    enabled: bool = False
+    sigma_translational: float = 1e-2
+    sigma_rotational: float = 1e-3
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        _set(self, "enabled", _boolean("noise.enabled", self.enabled))
+        _set(self, "sigma_translational", _number(
+            "noise.sigma_translational", self.sigma_translational, 0.0, 1.0))
+        _set(self, "sigma_rotational", _number(
+            "noise.sigma_rotational", self.sigma_rotational, 0.0, 1.0))
+        _set(self, "seed", _integer("noise.seed", self.seed, 0, 2**32 - 1))
+
+
+@dataclass(frozen=True)
+class Sim:
+    """The controller's fixed rate (zero-order hold between samples)."""
+
+    control_rate: float = 1000.0
+
+    def __post_init__(self) -> None:
+        _set(self, "control_rate", _number("sim.control_rate", self.control_rate, 50.0,
+                                           10_000.0))
+
+
+CONSTRAINT_FAMILIES = ("roll", "pitch")
+SCHEDULES = ("time", "phase")
+LANDINGS = ("paper",)
+
+
+@dataclass(frozen=True)
+class Control:
+    """Options beyond the paper; every default is the paper's choice.
+
+    - ``family``: the constraint set, ``roll`` is (32); ``pitch`` tilts θ instead of φ.
+    - ``schedule``: R(t) on time as in (20)-(22) (ERRATA 9) or on orbital phase.
+    - ``altitude_feedforward``: use ẏ1 = ż − ż* instead of ż (ERRATA 8).
+    - ``landing``: the landing strategy; ``paper`` is the paper's method.
+    """
+
+    family: str = "roll"
+    schedule: str = "time"
+    altitude_feedforward: bool = False
+    landing: str = "paper"
+
+    def __post_init__(self) -> None:
+        _set(self, "family", _choice("control.family", self.family, CONSTRAINT_FAMILIES))
+        _set(self, "schedule", _choice("control.schedule", self.schedule, SCHEDULES))
+        _set(self, "altitude_feedforward", _boolean("control.altitude_feedforward",
+                                                    self.altitude_feedforward))
+        _set(self, "landing", _choice("control.landing", self.landing, LANDINGS))
+
+
+_GROUPS: dict[str, type] = {
+    "platform": Platform,
+    "gains": Gains,
+    "vehicle": Vehicle,
+    "initial_state": InitialState,
+    "task": Task,
+    "noise": Noise,
+    "sim": Sim,
+    "control": Control,
+}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One experiment. Groups default to the paper's case 1."""
+
+    platform: Platform = field(default_factory=Platform)
+    gains: Gains = field(default_factory=Gains)
+    vehicle: Vehicle = field(default_factory=Vehicle)
+    initial_state: InitialState = field(default_factory=InitialState)
+    task: Task = field(default_factory=Task)
+    noise: Noise = field(default_factory=Noise)
+    sim: Sim = field(default_factory=Sim)
+    control: Control = field(default_factory=Control)
+
+    def __post_init__(self) -> None:
+        for name, cls in _GROUPS.items():
+            if not isinstance(getattr(self, name), cls):
+                raise ScenarioError(name, getattr(self, name), f"must be a {cls.__name__}")
+        steps = self.task.duration * self.sim.control_rate
+        if steps > MAX_STEPS:
+            raise ScenarioError(
+                "task.duration", self.task.duration,
+                f"times sim.control_rate = {self.sim.control_rate:g} Hz gives {steps:.0f} "
+                f"steps; at most {MAX_STEPS} are allowed (memory cap, ~150 MB)")
+
+    @property
+    def n_steps(self) -> int:
+        return round(self.task.duration * self.sim.control_rate)
+
+    def replace(self, **groups: Any) -> Scenario:
+        """A copy with whole groups replaced, e.g. ``s.replace(platform=Platform(period=4))``."""
+        data = {name: getattr(self, name) for name in _GROUPS}
+        for name, value in groups.items():
+            if name not in _GROUPS:
+                raise ScenarioError(name, value, "unknown group; allowed: " + ", ".join(_GROUPS))
+            data[name] = value
+        return Scenario(**data)
+
+    def with_values(self, path: str, value: Any) -> Scenario:
+        """A copy with one field changed by its path, e.g. ``"platform.period"``."""
+        group, _, key = path.partition(".")
+        d = self.to_dict()
+        if group not in d or key not in d[group]:
+            raise ScenarioError(path, value, "unknown field")
+        d[group][key] = value
+        return Scenario.from_dict(d)
+
+    def to_dict(self) -> dict[str, dict[str, Any]]:
+        out: dict[str, dict[str, Any]] = {}
+        for name in _GROUPS:
+            group = getattr(self, name)
+            out[name] = {
+                f.name: list(getattr(group, f.name)) if isinstance(getattr(group, f.name), tuple)
+                else getattr(group, f.name)
+                for f in fields(group)
+            }
+        return out
+
+    def to_json(self, indent: int | None = 2) -> str:
+        return json.dumps(self.to_dict(), indent=indent)
+
+    @classmethod
+    def from_dict(cls, data: Any) -> Scenario:
+        """Build from the JSON that :meth:`to_dict` writes.
+
+        Missing groups and keys take their defaults; unknown keys are refused.
+        """
+        if not isinstance(data, dict):
+            raise ScenarioError("scenario", data, "must be a JSON object of groups: "
+                                + ", ".join(_GROUPS))
+        groups: dict[str, Any] = {}
+        for name, value in data.items():
+            if name not in _GROUPS:
+                raise ScenarioError(str(name)[:60], value, "unknown group; allowed: "
+                                    + ", ".join(_GROUPS))
+            groups[name] = _group_from_dict(name, _GROUPS[name], value)
+        return cls(**groups)
+
+    @classmethod
+    def from_json(cls, text: str | bytes) -> Scenario:
+        if len(text) > MAX_JSON_BYTES:
+            raise ScenarioError("scenario", f"<{len(text)} bytes>",
+                                f"JSON must be at most {MAX_JSON_BYTES} bytes")
+        try:
+            data = json.loads(text)
+        except (ValueError, RecursionError) as exc:
+            raise ScenarioError("scenario", "<document>", f"is not valid JSON ({exc})") from None
+        return cls.from_dict(data)
+
+
+def _group_from_dict(name: str, cls: type, value: Any) -> Any:
+    if not isinstance(value, dict):
+        raise ScenarioError(name, value, "must be a JSON object with keys "
+                            + ", ".join(f.name for f in fields(cls)))
+    known = {f.name for f in fields(cls)}
+    for key in value:
+        if key not in known:
+            raise ScenarioError(f"{name}.{str(key)[:60]}", value[key],
+                                "unknown key; allowed: " + ", ".join(sorted(known)))
+    return cls(**value)

@@ -1,0 +1,164 @@
+"""Closed-loop simulation of Section V: controller at a fixed rate with zero-order hold.
+
+Two paths compute the same trajectory:
+
+- :func:`simulate` runs the compiled loop of :mod:`orbitland_viz.kernel` (fast; used by
+  the pipeline, the CLI and the dashboard);
+- :func:`simulate_reference` is a plain per-step Python loop over the casadi controller
+  of :mod:`orbitland_viz.control` and classic RK4 on the casadi plant (28), or on the
+  rigid-body attitude dynamics (26c). Tests hold the two together.
+
+Either returns a :class:`Trajectory` that ends at the first failure with a named status:
+``ok``, ``diverged``, ``flipped`` or ``ground``, and a plain-language reason.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import kernel
+from .constraints import functions
+from .control import AltitudePlan, ReferenceController
+from .model import body_torque, plant_function, rigid_body_rhs
+from .scenario import FLIP_LIMIT_DEG, G, Scenario
+
+GAIN_TABLE_SIZE = 4096
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Samples at the control instants, up to the end of the task or the failure."""
+
+    t: np.ndarray            # (N,)
+    state: np.ndarray        # (N, 12) x y z φ θ ψ ẋ ẏ ż φ̇ θ̇ ψ̇
+    zeta: np.ndarray         # (N, 9)  I y1..y4 ẏ1..ẏ4, as the controller measured it
+    inputs: np.ndarray       # (N, 4)  u τ̄φ τ̄θ τ̄ψ
+    z_ref: np.ndarray        # (N,)
+    platform_x: np.ndarray   # (N,)  λ*(t)
+    status: str
+    reason: str
+
+
+def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
+    """Rows R[0,:] and R[m+1:, :] on a uniform grid over one period, for (22)."""
+    T = design.orbit.period
+    R = design.riccati(np.arange(n) * (T / n))
+    return np.concatenate([R[:, 0, :], R[:, 5:, :].reshape(n, -1)], axis=1)
+
+
+def noise_samples(scenario: Scenario, n: int) -> np.ndarray:
+    """Fresh Gaussian noise for each control step, reproducible from the seed."""
+    nz = scenario.noise
+    if not nz.enabled:
+        return np.zeros((0, 12))
+    sig = np.array([nz.sigma_translational] * 3 + [nz.sigma_rotational] * 3
+                   + [nz.sigma_translational] * 3 + [nz.sigma_rotational] * 3)
+    return np.random.default_rng(nz.seed).standard_normal((n, 12)) * sig
+
+
+def _reason(status: str, t: float, state: np.ndarray) -> str:
+    if status == "ok":
+        return "the task ran to the end"
+    if status == "diverged":
+        return f"the state diverged (non-finite or beyond {kernel.RUNAWAY:g}) at t = {t:.2f} s"
+    if status == "flipped":
+        axis = "rolled" if abs(state[3]) >= abs(state[4]) else "pitched"
+        return f"the vehicle {axis} past {FLIP_LIMIT_DEG:g}° at t = {t:.2f} s"
+    return f"the vehicle hit the ground before touchdown at t = {t:.2f} s"
+
+
+def simulate(scenario: Scenario, design) -> Trajectory:
+    """The closed loop of (14), (22) and (28), compiled. See :mod:`orbitland_viz.kernel`."""
+    n = scenario.n_steps
+    dt = 1.0 / scenario.sim.control_rate
+    fam = functions(scenario.control.family).family
+    ref = np.array(fam.rest_angles)
+    orb = design.orbit
+    lam0, lamd0, _ = orb(0.0)
+    task = scenario.task
+    plan = np.array([task.start_altitude, task.landing_altitude, task.ramp_start, task.ramp_end])
+    out_t = np.empty(n + 1)
+    out_s = np.empty((n + 1, 12))
+    out_z = np.empty((n + 1, 9))
+    out_u = np.empty((n + 1, 4))
+    out_r = np.empty(n + 1)
+    code, last = kernel.closed_loop(
+        np.array(scenario.initial_state.as_tuple()), n, dt, scenario.vehicle.mass,
+        scenario.platform.nu, G, 1.0 / np.array(scenario.gains.gamma), fam.tilt_index, ref,
+        design.gain_table, orb.period, orb.phase, float(lam0), float(lamd0), plan,
+        scenario.control.altitude_feedforward, scenario.control.schedule == "phase",
+        noise_samples(scenario, n + 1), math.radians(FLIP_LIMIT_DEG), task.landing_altitude,
+        out_t, out_s, out_z, out_u, out_r)
+    k = last + 1
+    status = kernel.STATUS_NAMES[code]
+    t = out_t[:k]
+    return Trajectory(t, out_s[:k], out_z[:k], out_u[:k], out_r[:k], orb(t)[0], status,
+                      _reason(status, float(t[-1]), out_s[k - 1]))
+
+
+def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
+                       torque_hold: bool = True) -> Trajectory:
+    """The same closed loop as a readable per-step Python loop (slow; for tests).
+
+    ``plant="model28"`` integrates (28) with classic RK4; ``plant="rigid_body"`` integrates
+    the rigid-body attitude dynamics (26c) with J_b, the body torques τ_b^b being computed
+    from τ̄ as in Section III. With ``torque_hold`` they are computed once per control step
+    from the measured state, as a flight controller would; without it they are recomputed
+    inside every RK4 stage, which makes the feedback linearization exact.
+    """
+    n = scenario.n_steps
+    dt = 1.0 / scenario.sim.control_rate
+    fns = functions(scenario.control.family)
+    plan = AltitudePlan.from_task(scenario.task)
+    ctrl = ReferenceController(
+        fns, scenario.vehicle.mass, scenario.platform.nu, np.array(scenario.gains.gamma),
+        design.riccati, design.orbit, plan, schedule=scenario.control.schedule,
+        altitude_feedforward=scenario.control.altitude_feedforward)
+    plant28 = plant_function()
+    m = scenario.vehicle.mass
+    inertia = np.array(scenario.vehicle.inertia)
+    noise = noise_samples(scenario, n + 1)
+    s = np.array(scenario.initial_state.as_tuple(), dtype=float)
+    ts, ss, zs, us = [], [], [], []
+    flip = math.radians(FLIP_LIMIT_DEG)
+    status, touched = "ok", False
+    for k in range(n + 1):
+        t = k * dt
+        meas = s + noise[k] if noise.shape[0] else s
+        tau, zeta = ctrl(t, meas)
+        ts.append(t)
+        ss.append(s.copy())
+        zs.append(zeta)
+        us.append(tau)
+        if not np.all(np.isfinite(s)) or np.max(np.abs(s)) > kernel.RUNAWAY:
+            status = "diverged"
+        elif abs(s[3]) > flip or abs(s[4]) > flip:
+            status = "flipped"
+        else:
+            touched |= abs(-s[2] - scenario.task.landing_altitude) <= 0.01
+            if -s[2] < 0 and not touched:
+                status = "ground"
+        if status != "ok" or k == n:
+            break
+        if plant == "rigid_body":
+            held = body_torque(meas[3:6], meas[9:12], tau[1:], inertia)
+
+            def f(x, tau=tau, held=held):
+                torque = held if torque_hold else body_torque(x[3:6], x[9:12], tau[1:],
+                                                               inertia)
+                return rigid_body_rhs(x, tau[0], torque, m, inertia)
+        else:
+            def f(x, tau=tau):
+                return np.asarray(plant28(x, tau, m)).ravel()
+        k1 = f(s)
+        k2 = f(s + 0.5 * dt * k1)
+        k3 = f(s + 0.5 * dt * k2)
+        k4 = f(s + dt * k3)
+        s = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    t = np.array(ts)
+    state = np.array(ss)
+    return Trajectory(t, state, np.array(zs), np.array(us), plan.z_ref(t),
+                      design.orbit(t)[0], status, _reason(status, ts[-1], ss[-1]))

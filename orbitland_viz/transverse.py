@@ -1,0 +1,114 @@
+"""Transverse linearization (16)-(19) along the orbit (34), and its Gramian (42)-(43).
+
+ζ = [I, y, ẏ] ∈ R^{2m+1}; ζ̇ = A(t) ζ + V(t)ᵀ v (17) with A and V of (18). The
+coefficients κ1, κ2, κ3, ρ come from the AD terms g_y*, g_ẏ*, g_v* of
+:mod:`orbitland_viz.constraints`, evaluated on the orbit, never from the printed (37)
+(whose κ2 is half the right value, ERRATA 6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .constraints import ConstraintFunctions, orbit
+
+M_INPUTS = 4
+N_STATES = 2 * M_INPUTS + 1
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """λ*(t) = A_λ sin(2πt/T + ϑ_λ) of (34)."""
+
+    amplitude: float
+    period: float
+    phase: float
+
+    def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return orbit(t, self.amplitude, self.period, self.phase)
+
+
+class TransverseSystem:
+    """A(t) (18a) and V(t) (18b) of the periodic linear system (17), vectorised over t."""
+
+    def __init__(self, fns: ConstraintFunctions, p: np.ndarray, orb: Orbit) -> None:
+        self.fns = fns
+        self.p = np.asarray(p, dtype=float)
+        self.orbit = orb
+        self.period = orb.period
+        self._maps: dict[int, object] = {}
+
+    def coefficients(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """κ1 (k,), κ2 (k,m), κ3 (k,m), ρ (k,m) of (19) at the times t."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        k = t.size
+        lam, lamd, _ = self.orbit(t)
+        fn = self._maps.get(k)
+        if fn is None:
+            fn = self.fns.transverse.map(k)
+            self._maps[k] = fn
+        out = fn(lam.reshape(1, -1), lamd.reshape(1, -1), np.tile(self.p.reshape(-1, 1), k))
+        k1, k2, k3, rho = (np.asarray(o) for o in out)
+        return k1.ravel(), k2.T, k3.T, rho.T
+
+    def A(self, t) -> np.ndarray:
+        """(18a): [[κ1, κ2ᵀ, κ3ᵀ], [0, O, I], [0, O, O]], shape (k, 2m+1, 2m+1)."""
+        k1, k2, k3, _ = self.coefficients(t)
+        k = k1.size
+        m = M_INPUTS
+        out = np.zeros((k, N_STATES, N_STATES))
+        out[:, 0, 0] = k1
+        out[:, 0, 1:1 + m] = k2
+        out[:, 0, 1 + m:] = k3
+        out[:, 1:1 + m, 1 + m:] = np.eye(m)
+        return out
+
+    def V(self, t) -> np.ndarray:
+        """(18b): [ρ, O, I], shape (k, m, 2m+1)."""
+        _, _, _, rho = self.coefficients(t)
+        k = rho.shape[0]
+        m = M_INPUTS
+        out = np.zeros((k, m, N_STATES))
+        out[:, :, 0] = rho
+        out[:, :, 1 + m:] = np.eye(m)
+        return out
+
+    def B(self, t) -> np.ndarray:
+        """V(t)ᵀ, the input matrix of (17), shape (k, 2m+1, m)."""
+        return np.transpose(self.V(t), (0, 2, 1))
+
+
+def controllability_gramian(system: TransverseSystem, n_steps: int = 400
+                            ) -> tuple[np.ndarray, float]:
+    """Z of (42) with X of (43), and its smallest eigenvalue.
+
+    Y = X⁻¹ solves Ẏ = −Y A, integrated with the 4th-order Gauss-Legendre Magnus step
+    (A(t) is strictly upper triangular here, but the step does not rely on that), and
+    Z = ∫ Y Vᵀ V Yᵀ dt by the composite Simpson rule on the same grid.
+    """
+    from scipy.linalg import expm
+
+    T = system.period
+    h = T / n_steps
+    t = np.linspace(0.0, T, n_steps + 1)
+    c = np.sqrt(3) / 6
+    A1 = system.A(t[:-1] + (0.5 - c) * h)
+    A2 = system.A(t[:-1] + (0.5 + c) * h)
+    omega = 0.5 * h * (A1 + A2) + (np.sqrt(3) / 12) * h**2 * (A2 @ A1 - A1 @ A2)
+    steps = expm(-omega)                           # Y_{k+1} = Y_k expm(−Ω_k)
+    Y = np.empty((n_steps + 1, N_STATES, N_STATES))
+    Y[0] = np.eye(N_STATES)
+    for k in range(n_steps):
+        Y[k + 1] = Y[k] @ steps[k]
+    V = system.V(t)
+    YVt = Y @ np.transpose(V, (0, 2, 1))
+    integrand = YVt @ np.transpose(YVt, (0, 2, 1))
+    wts = np.ones(n_steps + 1)
+    wts[1:-1:2] = 4
+    wts[2:-1:2] = 2
+    Z = (h / 3) * np.tensordot(wts, integrand, axes=1) if n_steps % 2 == 0 else np.trapezoid(
+        integrand, t, axis=0)
+    Z = 0.5 * (Z + Z.T)
+    return Z, float(np.linalg.eigvalsh(Z)[0])
