@@ -214,7 +214,8 @@ class Run:
             for line in json.dumps(self.summary()["metrics"], default=str).splitlines():
                 buf.write(f"# metrics: {line}\n")
             buf.write(f"# status: {self.status} ({self.reason})\n")
-        cols = (["t", *list(STATE_NAMES), "I", *list(THETA_NAMES[1:]), "u", "tau_phi", "tau_theta", "tau_psi", "platform_x", "z_ref"])
+        cols = ["t", *STATE_NAMES, "I", *THETA_NAMES[1:], "u", "tau_phi", "tau_theta",
+                "tau_psi", "platform_x", "z_ref"]
         data = np.column_stack([self.t, self.state, self.zeta, self.inputs, self.platform_x,
                                 self.z_ref])
         w = csv.writer(buf, lineterminator="\n")
