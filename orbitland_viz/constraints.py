@@ -107,10 +107,14 @@ def _cofactor_null(Gm: ca.SX) -> ca.SX:
     return ca.vertcat(*rows)
 
 
+def functions(which: str | ConstraintFamily = "roll") -> ConstraintFunctions:
+    """The casadi Functions of the general construction for a family (by name or as data)."""
+    return _functions(FAMILIES[which] if isinstance(which, str) else which)
+
+
 @cache
-def functions(name: str = "roll") -> ConstraintFunctions:
+def _functions(fam: ConstraintFamily) -> ConstraintFunctions:
     """Build (once per family) the casadi Functions of the general construction."""
-    fam = FAMILIES[name]
     m, nu, z_star = ca.SX.sym("m"), ca.SX.sym("nu"), ca.SX.sym("z_star")
     p = ca.vertcat(m, nu, z_star)
     y, yd, v = ca.SX.sym("y", 4), ca.SX.sym("yd", 4), ca.SX.sym("v", 4)

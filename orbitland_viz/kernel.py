@@ -81,7 +81,7 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     for k in range(n_steps + 1):
         t = k * dt
         # ---- plan z*(t) and measurement ---------------------------------------------
-        if t <= r0:
+        if t < r0:       # the ramp is [r0, r1), as in AltitudePlan.z_ref_dot
             alt_ref, alt_rate = alt0, 0.0
         elif t >= r1:
             alt_ref, alt_rate = alt1, 0.0
@@ -144,16 +144,25 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         input_out[k, 2] = t2
         input_out[k, 3] = t3
         # ---- exit checks on the true state ----------------------------------------------
-        bad = not math.isfinite(u)
+        # Non-finite first, then the flip limit, then a runaway: an attitude that leaps past
+        # 80° in one step is reported as the flip it is.
+        finite = math.isfinite(u)
+        runaway = False
         for j in range(12):
-            if not math.isfinite(s[j]) or abs(s[j]) > RUNAWAY:
-                bad = True
-        if bad:
+            if not math.isfinite(s[j]):
+                finite = False
+            elif abs(s[j]) > RUNAWAY:
+                runaway = True
+        if not finite:
             status = 1
             k_last = k
             break
         if abs(s[3]) > flip_limit or abs(s[4]) > flip_limit:
             status = 2
+            k_last = k
+            break
+        if runaway:
+            status = 1
             k_last = k
             break
         altitude = -s[2]

@@ -133,10 +133,12 @@ def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
         ss.append(s.copy())
         zs.append(zeta)
         us.append(tau)
-        if not np.all(np.isfinite(s)) or np.max(np.abs(s)) > kernel.RUNAWAY:
+        if not np.all(np.isfinite(s)):
             status = "diverged"
         elif abs(s[3]) > flip or abs(s[4]) > flip:
             status = "flipped"
+        elif np.max(np.abs(s)) > kernel.RUNAWAY:
+            status = "diverged"
         else:
             touched |= abs(-s[2] - scenario.task.landing_altitude) <= 0.01
             if -s[2] < 0 and not touched:

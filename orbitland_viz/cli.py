@@ -1,0 +1,110 @@
+"""The ``orbitland`` command: batch runs and exports without the dashboard.
+
+    orbitland presets
+    orbitland simulate --preset paper-case1 --out run.npz [--summary s.json]
+    orbitland simulate --config scenario.json --out run.csv
+    orbitland bench
+
+Bad input (an invalid configuration, a bad flag, a missing file) exits with code 2 and
+one line naming the problem; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from . import presets
+from .scenario import MAX_JSON_BYTES, Scenario, ScenarioError
+
+EXIT_USAGE = 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2, as argparse does, no usage dump
+        raise _UsageError(message)
+
+
+class _UsageError(Exception):
+    pass
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="orbitland", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("presets", help="list the named scenarios")
+    s = sub.add_parser("simulate", help="simulate one scenario and write its trajectory")
+    src = s.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
+    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    s.add_argument("--out", required=True, help="RUN.npz or RUN.csv")
+    s.add_argument("--summary", help="write metrics, status and timings as JSON here")
+    b = sub.add_parser("bench", help="print the design and simulation benchmarks")
+    b.add_argument("--repeats", type=int, default=20)
+    return p
+
+
+def load_scenario(preset: str | None, config: str | None) -> Scenario:
+    """The scenario of ``--preset`` or ``--config``; raises ScenarioError or OSError."""
+    if preset is not None:
+        return presets.get(preset)
+    path = Path(config)
+    if not path.is_file():
+        raise FileNotFoundError(f"config file not found: {config}")
+    if path.stat().st_size > MAX_JSON_BYTES:
+        raise ScenarioError("config", config, f"JSON must be at most {MAX_JSON_BYTES} bytes")
+    return Scenario.from_json(path.read_bytes())
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from .pipeline import DesignError, run
+
+    out = Path(args.out)
+    if out.suffix.lower() not in (".npz", ".csv"):
+        raise _UsageError(f"--out {args.out}: the file must end in .npz or .csv")
+    if not out.parent.exists():
+        raise _UsageError(f"--out {args.out}: the folder {out.parent} does not exist")
+    scenario = load_scenario(args.preset, args.config)
+    try:
+        result = run(scenario)
+    except DesignError as exc:
+        print(f"orbitland: design failed: {exc}", file=sys.stderr)
+        return 1
+    if out.suffix.lower() == ".npz":
+        result.save_npz(out)
+    else:
+        out.write_text(result.csv_text())
+    if args.summary:
+        Path(args.summary).write_text(json.dumps(result.summary(), indent=2, default=str))
+    print(f"{result.status}: {result.metrics.verdict} "
+          f"(design {1e3 * result.timings['design_s']:.1f} ms, "
+          f"simulate {1e3 * result.timings['simulate_s']:.1f} ms) -> {out}")
+    return 0 if result.ok else 3
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        args = _parser().parse_args(argv)
+        if args.command == "presets":
+            for name in presets.names():
+                print(f"{name}\t{presets.describe(name)}")
+            return 0
+        if args.command == "simulate":
+            return _simulate(args)
+        if args.command == "bench":
+            from .bench import main as bench_main
+
+            return bench_main(repeats=args.repeats)
+    except _UsageError as exc:
+        print(f"orbitland: {exc}", file=sys.stderr)
+    except ScenarioError as exc:
+        print(f"orbitland: invalid configuration: {exc}", file=sys.stderr)
+    except (OSError, UnicodeDecodeError) as exc:
+        print(f"orbitland: {exc}", file=sys.stderr)
+    return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

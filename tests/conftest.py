@@ -1,0 +1,32 @@
+"""Shared fixtures: the paper's scenarios and their designs (solved once per session)."""
+
+from __future__ import annotations
+
+import pytest
+
+import orbitland_viz as ov
+
+
+@pytest.fixture(scope="session")
+def case1() -> ov.Scenario:
+    return ov.presets.get("paper-case1")
+
+
+@pytest.fixture(scope="session")
+def case2() -> ov.Scenario:
+    return ov.presets.get("paper-case2")
+
+
+@pytest.fixture(scope="session")
+def design1(case1):
+    return ov.design(case1)
+
+
+@pytest.fixture(scope="session")
+def run1(case1):
+    return ov.run(case1)
+
+
+@pytest.fixture(scope="session")
+def run2(case2):
+    return ov.run(case2)

@@ -1,0 +1,97 @@
+"""The two stages and their caches; the Run interface (NPZ keys of DESIGN.md)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+import orbitland_viz as ov
+from orbitland_viz import pipeline
+
+
+def test_design_carries_orbit_system_riccati_gramian(design1):
+    d = design1
+    assert d.gramian_min_eig > 0
+    assert d.diagnostics["max_abs_multiplier"] < 1
+    assert d.diagnostics["riccati_residual"] < 1e-5
+    t = np.linspace(0, 5, 7)
+    assert d.A(t).shape == (7, 9, 9) and d.V(t).shape == (7, 4, 9)
+    R = d.riccati(t)
+    np.testing.assert_allclose(R, np.transpose(R, (0, 2, 1)), atol=1e-9 * np.abs(R).max())
+    assert np.all(np.linalg.eigvalsh(R) > 0)
+
+
+def test_changing_only_the_run_inputs_reuses_the_design(case1):
+    ov.design(case1)
+    before = pipeline.solve_count
+    changes = [
+        case1.replace(initial_state=ov.InitialState(x=0.1, xdot=0.2)),
+        case1.replace(task=dataclasses.replace(case1.task, duration=20.0, plate_size=1.0)),
+        case1.replace(noise=ov.Noise(enabled=True, seed=3)),
+        case1.replace(control=ov.Control(schedule="phase", altitude_feedforward=True)),
+    ]
+    for s in changes:
+        r = ov.run(s)
+        assert r.timings["design_cached"] is True
+    assert pipeline.solve_count == before
+    ov.run(case1.replace(platform=ov.Platform(period=4.0)))
+    assert pipeline.solve_count == before + 1
+
+
+def test_design_without_cache_solves_again(case1):
+    before = pipeline.solve_count
+    ov.design(case1, use_cache=False)
+    assert pipeline.solve_count == before + 1
+
+
+def test_run_arrays_and_npz_keys(run1, tmp_path):
+    arr = run1.arrays()
+    n = run1.t.size
+    assert n == 60001
+    shapes = {"t": (n,), "state": (n, 12), "zeta": (n, 9), "inputs": (n, 4),
+              "platform_x": (n,), "z_ref": (n,)}
+    for k, shp in shapes.items():
+        assert arr[k].shape == shp
+    K = arr["prde_t"].size
+    assert arr["prde_R"].shape == (K, 9, 9)
+    assert arr["prde_t"][0] == 0 and arr["prde_t"][-1] == pytest.approx(5.0)
+    path = tmp_path / "run.npz"
+    run1.save_npz(path)
+    with np.load(path, allow_pickle=False) as z:
+        assert set(z.files) == set(shapes) | {"prde_t", "prde_R"}
+        np.testing.assert_array_equal(z["state"], run1.state)
+    np.testing.assert_allclose(arr["platform_x"], run1.design.orbit(run1.t)[0])
+
+
+def test_summary_is_json(run1):
+    s = json.loads(json.dumps(run1.summary()))
+    assert s["status"] == "ok"
+    assert s["metrics"]["touchdown"]["landed"] is True
+    assert set(s["timings"]) >= {"design_s", "simulate_s", "total_s"}
+
+
+def test_csv_has_comments_header_and_columns(run1):
+    text = run1.csv_text()
+    lines = text.splitlines()
+    comments = [ln for ln in lines if ln.startswith("#")]
+    assert comments and all(lines[i].startswith("#") for i in range(len(comments)))
+    header = lines[len(comments)].split(",")
+    assert header[:4] == ["t", "x", "y", "z"] and len(header) == 1 + 12 + 9 + 4 + 2
+    row = [float(v) for v in lines[len(comments) + 1001].split(",")]
+    assert row[0] == pytest.approx(run1.t[1000])
+    assert row[1] == pytest.approx(run1.state[1000, 0], rel=1e-8)
+
+
+def test_unstabilizable_design_raises_design_error(case1):
+    # A vanishing amplitude makes (17) uncontrollable: the Gramian (42) is singular.
+    s = case1.replace(platform=ov.Platform(amplitude=1e-12))
+    with pytest.raises(ov.DesignError, match=r"not controllable|stabilizing"):
+        ov.design(s)
+
+
+def test_design_rejects_non_scenarios():
+    with pytest.raises(ov.ScenarioError):
+        ov.design({"platform": {}})
