@@ -23,8 +23,7 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_design.py
-	$(BIN)/python benchmarks/bench_simulate.py
+	$(BIN)/python -m orbitland_viz.bench
 
 clean:
 	rm -rf $(VENV)

@@ -46,15 +46,28 @@ def _e3(cf, sf, ct, st, cp, sp) -> tuple[float, float, float]:
 
 @nb.njit(cache=True)
 def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> None:
-    """Linear interpolation of the tabulated R rows at the schedule time ts ∈ [0, T)."""
+    """Cubic Hermite interpolation of the tabulated R rows at the schedule time ts.
+
+    ``tab`` holds, per uniform node over one period, the values of the rows and then their
+    time derivatives (from the Riccati equation itself), so the interpolant is 4th order.
+    """
     n = tab.shape[0]
-    u = ts / period * n
-    i = math.floor(u)
+    ncol = out.shape[0]
+    h = period / n
+    u = ts / h
+    i = int(u)             # ts ≥ 0, so truncation is the floor
     f = u - i
     i0 = i % n
     i1 = (i + 1) % n
-    for j in range(tab.shape[1]):
-        out[j] = (1.0 - f) * tab[i0, j] + f * tab[i1, j]
+    f2 = f * f
+    f3 = f2 * f
+    h00 = 2.0 * f3 - 3.0 * f2 + 1.0
+    h10 = (f3 - 2.0 * f2 + f) * h
+    h01 = -2.0 * f3 + 3.0 * f2
+    h11 = (f3 - f2) * h
+    for j in range(ncol):
+        out[j] = (h00 * tab[i0, j] + h10 * tab[i0, ncol + j] + h01 * tab[i1, j]
+                  + h11 * tab[i1, ncol + j])
 
 
 @nb.njit(cache=True)
@@ -67,7 +80,7 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     slope = (alt1 - alt0) / (r1 - r0)
     s = x0.copy()
     meas = np.empty(12)
-    rows = np.empty(tab.shape[1])
+    rows = np.empty(tab.shape[1] // 2)
     zeta = np.empty(9)
     v = np.empty(4)
     use_noise = noise.shape[0] > 0

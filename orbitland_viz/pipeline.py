@@ -11,6 +11,7 @@ it.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import threading
@@ -50,6 +51,8 @@ class Design:
     gramian: np.ndarray        # Z of (42)
     gramian_min_eig: float
     elapsed: float             # s spent designing (not counting cache hits)
+    theta: np.ndarray          # Θ of (21), (9, 9)
+    gamma_inv: np.ndarray      # diagonal of Γ⁻¹, (4,)
     diagnostics: dict = field(default_factory=dict)
 
     def A(self, t) -> np.ndarray:
@@ -130,11 +133,13 @@ def _design(scenario: Scenario, key: tuple) -> Design:
         "gramian_min_eig": zmin,
         "nu": plat.nu,
     }
-    proto = Design(key, orb, system, fns, sol, np.empty((0, 0)), Z, zmin, 0.0, diag)
+    gamma_inv = 1.0 / np.asarray(scenario.gains.gamma)
+    proto = Design(key, orb, system, fns, sol, np.empty((0, 0)), Z, zmin, 0.0, Theta,
+                   gamma_inv, diag)
     table = gain_table(proto)
     elapsed = time.perf_counter() - t0
     diag["elapsed"] = elapsed
-    return Design(key, orb, system, fns, sol, table, Z, zmin, elapsed, diag)
+    return dataclasses.replace(proto, gain_table=table, elapsed=elapsed)
 
 
 def _check_limit_system(fns: ConstraintFunctions, p: np.ndarray, amplitude: float,

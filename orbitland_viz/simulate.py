@@ -25,7 +25,7 @@ from .control import AltitudePlan, ReferenceController
 from .model import body_torque, plant_function, rigid_body_rhs
 from .scenario import FLIP_LIMIT_DEG, G, Scenario
 
-GAIN_TABLE_SIZE = 4096
+GAIN_TABLE_SIZE = 512
 
 
 @dataclass(frozen=True)
@@ -43,10 +43,27 @@ class Trajectory:
 
 
 def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
-    """Rows R[0,:] and R[m+1:, :] on a uniform grid over one period, for (22)."""
+    """Rows R[0,:] and R[m+1:, :] used by (22), and their time derivatives, at n uniform
+    nodes over one period: the compiled loop interpolates them as cubic Hermite.
+
+    The derivatives come from the periodic Riccati equation (21) itself,
+    Ṙ = −(AᵀR + RA + Θ − R Vᵀ Γ⁻¹ V R).
+    """
     T = design.orbit.period
-    R = design.riccati(np.arange(n) * (T / n))
-    return np.concatenate([R[:, 0, :], R[:, 5:, :].reshape(n, -1)], axis=1)
+    t = np.arange(n) * (T / n)
+    R = design.riccati(t)
+    A = design.system.A(t)
+    V = design.system.V(t)
+    Vt = np.transpose(V, (0, 2, 1))
+    RVt = R @ Vt
+    At = np.transpose(A, (0, 2, 1))
+    Rdot = -(At @ R + R @ A + design.theta - RVt @ (design.gamma_inv[:, None] * np.transpose(
+        RVt, (0, 2, 1))))
+
+    def rows(X: np.ndarray) -> np.ndarray:
+        return np.concatenate([X[:, 0, :], X[:, 5:, :].reshape(n, -1)], axis=1)
+
+    return np.concatenate([rows(R), rows(Rdot)], axis=1)
 
 
 def noise_samples(scenario: Scenario, n: int) -> np.ndarray:

@@ -80,7 +80,26 @@ class TransverseSystem:
         return np.transpose(self.V(t), (0, 2, 1))
 
 
-def controllability_gramian(system: TransverseSystem, n_steps: int = 400
+def _expm_small(M: np.ndarray, order: int = 12) -> np.ndarray:
+    """Batched matrix exponential by a Taylor series with scaling and squaring.
+
+    The Magnus steps here have norms around 1, where a 12th-order series after scaling
+    to norm ≤ 1/2 is accurate to ~1e-16 and far cheaper than scipy's expm over a batch.
+    """
+    norm = float(np.max(np.abs(M).sum(axis=-1)))
+    squarings = max(0, int(np.ceil(np.log2(max(norm, 1e-300) / 0.5))))
+    X = M / 2.0**squarings
+    E = np.broadcast_to(np.eye(M.shape[-1]), M.shape).copy()
+    term = E.copy()
+    for k in range(1, order + 1):
+        term = term @ X / k
+        E += term
+    for _ in range(squarings):
+        E = E @ E
+    return E
+
+
+def controllability_gramian(system: TransverseSystem, n_steps: int = 128
                             ) -> tuple[np.ndarray, float]:
     """Z of (42) with X of (43), and its smallest eigenvalue.
 
@@ -88,8 +107,8 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 400
     (A(t) is strictly upper triangular here, but the step does not rely on that), and
     Z = ∫ Y Vᵀ V Yᵀ dt by the composite Simpson rule on the same grid.
     """
-    from scipy.linalg import expm
-
+    if n_steps % 2:
+        raise ValueError("n_steps must be even for Simpson's rule")
     T = system.period
     h = T / n_steps
     t = np.linspace(0.0, T, n_steps + 1)
@@ -97,7 +116,7 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 400
     A1 = system.A(t[:-1] + (0.5 - c) * h)
     A2 = system.A(t[:-1] + (0.5 + c) * h)
     omega = 0.5 * h * (A1 + A2) + (np.sqrt(3) / 12) * h**2 * (A2 @ A1 - A1 @ A2)
-    steps = expm(-omega)                           # Y_{k+1} = Y_k expm(−Ω_k)
+    steps = _expm_small(-omega)                    # Y_{k+1} = Y_k expm(−Ω_k)
     Y = np.empty((n_steps + 1, N_STATES, N_STATES))
     Y[0] = np.eye(N_STATES)
     for k in range(n_steps):
@@ -108,7 +127,6 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 400
     wts = np.ones(n_steps + 1)
     wts[1:-1:2] = 4
     wts[2:-1:2] = 2
-    Z = (h / 3) * np.tensordot(wts, integrand, axes=1) if n_steps % 2 == 0 else np.trapezoid(
-        integrand, t, axis=0)
+    Z = (h / 3) * np.tensordot(wts, integrand, axes=1)
     Z = 0.5 * (Z + Z.T)
     return Z, float(np.linalg.eigvalsh(Z)[0])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from scipy.integrate import solve_ivp
 
 from orbitland_viz.constraints import functions, params
@@ -63,7 +64,7 @@ def test_gramian_matches_ode_and_is_positive_definite():
     Z_ref = _gramian_by_ode(sysm)
     np.testing.assert_allclose(Z, Z_ref, rtol=1e-7, atol=1e-9 * np.abs(Z_ref).max())
     assert zmin > 0
-    assert zmin == np.linalg.eigvalsh(Z_ref)[0] or abs(zmin - np.linalg.eigvalsh(Z_ref)[0]) < 1e-8
+    assert zmin == pytest.approx(np.linalg.eigvalsh(Z_ref)[0], rel=1e-6)
 
 
 def test_gramian_detects_loss_of_controllability():
