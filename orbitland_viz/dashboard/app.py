@@ -1,0 +1,307 @@
+"""Server construction and the command line of the live dashboard.
+
+    python app.py [--host 127.0.0.1] [--port 8080] [--preset paper-case1]
+
+:func:`create_app` builds everything in-process and returns a :class:`DashboardApp`;
+tests and browser tests use it directly. The first result is computed *before* the server
+starts serving — it also compiles the numba closed loop (a few seconds, once per process)
+— so the first page already shows the paper's case 1.
+
+What is shared: one server, one scenario, one result, one timeline. Every connected browser
+sees and drives the same state (see :mod:`orbitland_viz.dashboard.playback`).
+
+Data flows one way: control change → :class:`~.controls.Controls` (validate) →
+:class:`~.worker.Worker` (design, simulate; newest wins) → views (scene, plots, panels)
+→ viser → browsers. Only the playback thread writes poses afterwards.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ipaddress
+import logging
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import viser
+
+from .. import pipeline, presets
+from ..pipeline import DesignError, Run
+from ..scenario import Scenario, ScenarioError
+from .controls import PRESET_LABELS, Controls
+from .diagnostics import DesignPanel
+from .playback import Playback
+from .plots import PhasePortrait, TimeSeries
+from .scene import SceneView
+from .status import StatusPanel
+from .touchdown import TouchdownPanel
+from .worker import Outcome, Worker
+
+log = logging.getLogger(__name__)
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8080
+TITLE = "orbitland — VToL landing on an oscillating platform"
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _first_result(scenario: Scenario) -> tuple[Run | None, str | None]:
+    """Compute the opening result (and compile numba) before serving."""
+    try:
+        return pipeline.run(scenario), None
+    except DesignError as exc:
+        return None, str(exc)
+    except Exception as exc:  # the server must still come up and say why
+        log.exception("dashboard: the first computation failed")
+        return None, f"the computation failed with {type(exc).__name__}: {exc}"
+
+
+class DashboardApp:
+    """A running dashboard: the viser server, its views and the worker.
+
+    Attributes: ``server`` (viser.ViserServer), ``url``, ``host``, ``port``,
+    ``requested_port``, ``controls``, ``playback``, ``scene``, ``plots``, ``phase``,
+    ``design_panel``, ``touchdown``, ``status``, ``worker``.
+    """
+
+    def __init__(self, server: viser.ViserServer, scenario: Scenario, first: Run | None,
+                 first_error: str | None, *, requested_port: int, preset_label: str) -> None:
+        self.server = server
+        self.host = server.get_host()
+        self.port = server.get_port()
+        self.requested_port = requested_port
+        self._state_lock = threading.Lock()
+        self._current_run: Run | None = None
+        self._last_error: str | None = None
+        self._last_outcome: Outcome | None = None
+        self._shown_design: Any = None
+
+        gui = server.gui
+        gui.configure_theme(control_width="large", show_share_button=False,
+                            titlebar_content=None, dark_mode=False)
+        gui.set_panel_label("orbitland")
+
+        # Main panel (left): what is on screen, the timeline, then the setup.
+        gui.add_markdown(f"**{TITLE}**")
+        self.status = StatusPanel(gui)
+        self.scene = SceneView(server)
+        with gui.add_folder("Timeline (shared by all viewers)"):
+            self.playback = Playback(server, self.scene)
+        with gui.add_folder("Setup"):
+            self.controls = Controls(gui, scenario, self._changed, self._refused,
+                                     preset=preset_label)
+
+        # Results panel (right): plots and diagnostics, in tabs.
+        panel = gui.add_panel()
+        with panel.add_tab("Plots", viser.Icon.CHART_LINE):
+            self.plots = TimeSeries(gui, None)
+        with panel.add_tab("Phase", viser.Icon.CHART_DOTS):
+            self.phase = PhasePortrait(gui, None)
+        with panel.add_tab("Design", viser.Icon.MATH_FUNCTION):
+            self.design_panel = DesignPanel(gui, None)
+        with panel.add_tab("Touchdown", viser.Icon.PLANE_ARRIVAL):
+            self.touchdown = TouchdownPanel(gui, None)
+        gui.main_panel.dock_left()
+        panel.dock_right()
+        panel.set_width(520)
+
+        server.on_client_connect(self._client_connected)
+        self.worker = Worker(self._push, self._fail, self.status.busy)
+        if first is not None:
+            self._push(Outcome(job=_initial_job(scenario), run=first,
+                               timings=_timings_of(first)))
+        else:
+            self._fail(Outcome(job=_initial_job(scenario), error=first_error,
+                               error_kind="design"))
+
+    # --- public API ---------------------------------------------------------------------
+
+    @property
+    def url(self) -> str:
+        host = self.host
+        if host in ("0.0.0.0", "::", ""):
+            host = "127.0.0.1"
+        if ":" in host:
+            host = f"[{host}]"
+        return f"http://{host}:{self.port}"
+
+    @property
+    def scenario(self) -> Scenario:
+        """The last valid scenario, as the controls show it."""
+        return self.controls.scenario
+
+    @property
+    def current_run(self) -> Run | None:
+        """The run on screen (the last good one after a failure)."""
+        with self._state_lock:
+            return self._current_run
+
+    @property
+    def last_error(self) -> str | None:
+        """The refusal or failure message on screen; None once a newer result is shown."""
+        with self._state_lock:
+            return self._last_error
+
+    @property
+    def last_outcome(self) -> Outcome | None:
+        with self._state_lock:
+            return self._last_outcome
+
+    def set_value(self, key: str, value: Any) -> bool:
+        """Change one control (key as in ``controls.handles``, GUI units) like a user."""
+        return self.controls.set_value(key, value)
+
+    def set_scenario(self, scenario: Scenario) -> None:
+        """Show a whole scenario in the controls and compute it."""
+        self.controls.apply_scenario(scenario)
+
+    def load_preset(self, name: str) -> None:
+        """"paper-case1"/"paper-case2" or their labels "paper case 1"/"paper case 2"."""
+        self.controls.load_preset(name)
+
+    def reset(self) -> None:
+        self.controls.reset()
+
+    def wait_idle(self, timeout: float = 30.0) -> bool:
+        """True once every submitted change has been computed and shown (or failed)."""
+        return self.worker.wait_idle(timeout)
+
+    def stop(self) -> None:
+        self.playback.stop()
+        self.worker.stop()
+        self.server.stop()
+
+    # --- wiring -------------------------------------------------------------------------
+
+    def _changed(self, scenario: Scenario, _key: str) -> None:
+        self.worker.submit(scenario)
+
+    def _refused(self, message: str) -> None:
+        with self._state_lock:
+            self._last_error = message
+        self.status.show_message(message)
+
+    def _client_connected(self, client: Any) -> None:
+        self.scene.frame_camera(client)
+
+    def _push(self, outcome: Outcome) -> None:
+        """Hand a new run to every view (runs on the worker thread)."""
+        run = outcome.run
+        assert run is not None
+        t0 = time.perf_counter()
+        track = self.scene.show(run)
+        self.plots.show(run)
+        self.phase.show(run)
+        if run.design is not self._shown_design:  # the design tab changes only on re-solve
+            self.design_panel.show(run.design)
+            self._shown_design = run.design
+        self.touchdown.show(run)
+        self.playback.set_run(run, track)
+        framing = self.scene.framing
+        if framing is not None:
+            self.server.initial_camera.position = framing.position
+            self.server.initial_camera.look_at = framing.look_at
+        outcome.timings["push_ms"] = 1e3 * (time.perf_counter() - t0)
+        with self._state_lock:
+            self._current_run = run
+            self._last_error = None
+            self._last_outcome = outcome
+        self.status.show_result(run, outcome.timings)
+
+    def _fail(self, outcome: Outcome) -> None:
+        kept = ("The last good result stays on screen." if self.current_run is not None
+                else "There is no result to show yet.")
+        prefix = ("No controller for this setting: " if outcome.error_kind == "design"
+                  else "Error: ")
+        message = f"{prefix}{outcome.error} {kept}"
+        with self._state_lock:
+            self._last_error = message
+            self._last_outcome = outcome
+        self.status.show_message(message)
+
+
+def _initial_job(scenario: Scenario) -> Any:
+    from .worker import Job
+
+    return Job(0, scenario, time.perf_counter())
+
+
+def _timings_of(run: Run) -> dict[str, float | bool]:
+    return {
+        "design_ms": 1e3 * float(run.timings.get("design_s", 0.0)),
+        "design_cached": bool(run.timings.get("design_cached", False)),
+        "simulate_ms": 1e3 * float(run.timings.get("simulate_s", 0.0)),
+        "metrics_ms": 1e3 * float(run.timings.get("metrics_s", 0.0)),
+    }
+
+
+def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
+               scenario: Scenario | None = None, *,
+               preset: str = "paper-case1") -> DashboardApp:
+    """Compute the first result, start the viser server and build the dashboard.
+
+    ``port=0`` lets the OS pick a free port. viser silently moves to the next port when the
+    requested one is busy; ``app.port`` is the one actually used and a warning is logged.
+    """
+    if preset not in presets.names():
+        raise ScenarioError("preset", preset, "must be one of " + ", ".join(presets.names()))
+    if scenario is None:
+        scenario = presets.get(preset)
+    label = next(k for k, v in PRESET_LABELS.items() if v == preset)
+    first, error = _first_result(scenario)
+    if not is_loopback(host):
+        log.warning("the dashboard listens on %s, which is not loopback: anyone who can "
+                    "reach this machine can open it and change its settings", host)
+    server = viser.ViserServer(host=host, port=port, label="orbitland", verbose=False)
+    app = DashboardApp(server, scenario, first, error, requested_port=port,
+                       preset_label=label)
+    if port != 0 and app.port != port:
+        log.warning("port %d is busy; the dashboard is on port %d instead", port, app.port)
+    return app
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python app.py", description=TITLE)
+    p.add_argument("--host", default=DEFAULT_HOST,
+                   help="address to listen on (default 127.0.0.1, loopback only)")
+    p.add_argument("--port", type=int, default=DEFAULT_PORT,
+                   help="port (default 8080; the next free one if it is busy)")
+    p.add_argument("--preset", default="paper-case1", choices=presets.names(),
+                   help="scenario to open with")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    if not 0 <= args.port <= 65535:
+        print(f"--port {args.port}: must be in [0, 65535]", file=sys.stderr)
+        return 2
+    print("orbitland dashboard: computing the first result (compiles numba once)…",
+          flush=True)
+    app = create_app(args.host, args.port, preset=args.preset)
+    if args.port != 0 and app.port != args.port:
+        print(f"port {args.port} is busy; using port {app.port} instead", flush=True)
+    if not is_loopback(args.host):
+        print(f"warning: listening on {args.host}, not loopback: other machines can "
+              f"reach and control this dashboard", flush=True)
+    print(f"orbitland dashboard: {app.url}  (Ctrl-C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        print("stopping", flush=True)
+    finally:
+        app.stop()
+    return 0

@@ -1,0 +1,347 @@
+"""The setup controls: one GUI input per Scenario field, validated by the Scenario itself.
+
+Each input is described by a :class:`FieldSpec` (its Scenario path, label with units, and
+the conversion between what the GUI shows and what the Scenario stores, e.g. degrees in the
+GUI and radians in the Scenario). A change goes through one function,
+:meth:`Controls.set_value`, whether it comes from a browser or from code:
+
+1. the new value is applied to a copy of the last valid scenario with
+   :meth:`Scenario.with_values`, which validates it;
+2. if that raises :class:`ScenarioError`, the input is put back to the last valid value
+   and the error text (field, value, allowed range) is shown — so the controls never hold a
+   setting the core would reject;
+3. otherwise the new scenario becomes the current one and is handed to ``on_change``
+   (the worker) — inside the same lock, so the order of generations is the order of edits.
+
+Server-side assignments (revert, preset, reset) set a thread-local flag so the callbacks
+that viser runs synchronously for them are ignored instead of looping back.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import viser
+
+from .. import presets
+from ..scenario import (
+    CONSTRAINT_FAMILIES,
+    MAX_TILT_DEG,
+    SCHEDULES,
+    Scenario,
+    ScenarioError,
+)
+
+#: Shown next to Θ; the paper prints 8 weights for 9 entries (ERRATA 1).
+THETA_HINT = (
+    "The paper prints Θ = diag(10, 600, 100, 100, 2000, 1, 1, 10), 8 values for the 9 "
+    "entries of ζ. The default appends 10 as the weight on ẏ4 (yaw rate), the same as ẏ3 "
+    "(ERRATA 1)."
+)
+GAINS_NOTE = (
+    "Weights span decades, so they are typed, not dragged: try ×10 or ÷10 steps. "
+    "Γ weighs the inputs v of (20), Θ the transverse state ζ = (I, y, ẏ)."
+)
+PRESET_LABELS: dict[str, str] = {
+    "paper case 1": "paper-case1",
+    "paper case 2": "paper-case2",
+}
+
+
+def _show(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return repr(value) if isinstance(value, str) else str(value)
+
+
+def _ident(x: Any) -> Any:
+    return x
+
+
+def _deg(x: float) -> float:
+    return math.degrees(x)
+
+
+def _rad(x: float) -> float:
+    return math.radians(x)
+
+
+@dataclass(frozen=True)
+class FieldSpec:
+    """One GUI input bound to a Scenario field (``index`` picks an entry of a vector)."""
+
+    key: str                  # unique control key, e.g. "gains.theta[2]"
+    path: str                 # Scenario path for with_values, e.g. "gains.theta"
+    label: str
+    kind: str                 # "slider", "number", "checkbox", "dropdown"
+    index: int | None = None
+    to_gui: Callable[[Any], Any] = _ident
+    from_gui: Callable[[Any], Any] = _ident
+    lo: float | None = None   # slider range (the Scenario validates the real limits)
+    hi: float | None = None
+    step: float | None = None
+    options: tuple[str, ...] = ()
+    hint: str | None = None
+    integer: bool = False
+
+
+def _number(key: str, label: str, step: float, hint: str | None = None, *,
+            to_gui: Callable[[Any], Any] = _ident, from_gui: Callable[[Any], Any] = _ident,
+            index: int | None = None, path: str | None = None,
+            integer: bool = False) -> FieldSpec:
+    return FieldSpec(key, path or key, label, "number", index, to_gui, from_gui,
+                     step=step, hint=hint, integer=integer)
+
+
+def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
+    """The controls, grouped by folder, in display order."""
+    theta_labels = ("I", "y1", "y2", "y3", "y4", "ẏ1", "ẏ2", "ẏ3", "ẏ4")
+    state = (
+        ("x", "x (m)", 0.01, _ident, _ident),
+        ("y", "y (m)", 0.01, _ident, _ident),
+        ("z", "z (m, = −altitude)", 0.01, _ident, _ident),
+        ("phi", "φ roll (°)", 0.1, _deg, _rad),
+        ("theta", "θ pitch (°)", 0.1, _deg, _rad),
+        ("psi", "ψ yaw (°)", 0.1, _deg, _rad),
+        ("xdot", "ẋ (m/s)", 0.01, _ident, _ident),
+        ("ydot", "ẏ (m/s)", 0.01, _ident, _ident),
+        ("zdot", "ż (m/s)", 0.01, _ident, _ident),
+        ("phidot", "φ̇ (°/s)", 0.1, _deg, _rad),
+        ("thetadot", "θ̇ (°/s)", 0.1, _deg, _rad),
+        ("psidot", "ψ̇ (°/s)", 0.1, _deg, _rad),
+    )
+    return {
+        "Platform": (
+            FieldSpec("platform.amplitude", "platform.amplitude", "A_λ amplitude (m)", "slider",
+                      lo=0.05, hi=2.0, step=0.01,
+                      hint="λ*(t) = A_λ sin(2πt/T + ϑ), (34). The tilt atan(ν A_λ) must "
+                           f"stay below {MAX_TILT_DEG:g}°."),
+            FieldSpec("platform.period", "platform.period", "T period (s)", "slider",
+                      lo=1.0, hi=20.0, step=0.1, hint="T = 2π/√(gν), so ν = (2π/T)²/g."),
+            FieldSpec("platform.phase", "platform.phase", "ϑ phase (°)", "slider",
+                      to_gui=_deg, from_gui=_rad, lo=-180.0, hi=180.0, step=1.0,
+                      hint="ϑ_λ of (34); the paper uses π/4 = 45°."),
+        ),
+        "Gains": (
+            *(_number(f"gains.gamma[{i}]", f"Γ v{i + 1}", 1e-4, "Diagonal of Γ in (20).",
+                      index=i, path="gains.gamma") for i in range(4)),
+            *(_number(f"gains.theta[{i}]", f"Θ {name}", 1e-4, THETA_HINT, index=i,
+                      path="gains.theta") for i, name in enumerate(theta_labels)),
+        ),
+        "Initial state": tuple(
+            _number(f"initial_state.{name}", label, step, "State at t = 0 in the paper's "
+                    "NED-like frame (ERRATA 10): z points down, altitude = −z.",
+                    to_gui=tg, from_gui=fg)
+            for name, label, step, tg, fg in state
+        ),
+        "Task": (
+            _number("task.duration", "duration (s)", 0.1),
+            _number("task.start_altitude", "start altitude (m)", 0.01,
+                    "Altitude held until the ramp starts; also the orbit's linearization "
+                    "point."),
+            _number("task.landing_altitude", "landing altitude (m)", 0.01,
+                    "Altitude of the plate's top."),
+            _number("task.ramp_start", "ramp start (s)", 0.1),
+            _number("task.ramp_end", "ramp end (s)", 0.1),
+            _number("task.plate_size", "plate size (m)", 0.01, "Side of the square plate."),
+        ),
+        "Noise": (
+            FieldSpec("noise.enabled", "noise.enabled", "measurement noise on", "checkbox",
+                      hint="Gaussian white noise on the measurements, fresh at every control "
+                           "step (case 2)."),
+            _number("noise.sigma_translational", "σ translational (m, m/s)", 1e-4),
+            _number("noise.sigma_rotational", "σ rotational (rad, rad/s)", 1e-5),
+            _number("noise.seed", "seed", 1, "Seed of the noise generator.", integer=True),
+        ),
+        "Options": (
+            FieldSpec("control.family", "control.family", "constraint family", "dropdown",
+                      options=CONSTRAINT_FAMILIES,
+                      hint="roll: the paper's (32); pitch tilts θ instead of φ."),
+            FieldSpec("control.schedule", "control.schedule", "gain schedule", "dropdown",
+                      options=SCHEDULES,
+                      hint="time: R(t) as in (20)-(22); phase: R at the orbital phase of "
+                           "(λ, λ̇) (ERRATA 9)."),
+            FieldSpec("control.altitude_feedforward", "control.altitude_feedforward",
+                      "altitude feed-forward", "checkbox",
+                      hint="Feed ż* forward: removes the constant altitude error during the "
+                           "ramp (ERRATA 8). Off is the paper's behaviour."),
+        ),
+    }
+
+
+def scenario_value(scenario: Scenario, spec: FieldSpec) -> Any:
+    """The Scenario's value for ``spec``, converted to what the GUI shows."""
+    group, _, name = spec.path.partition(".")
+    value = getattr(getattr(scenario, group), name)
+    if spec.index is not None:
+        value = value[spec.index]
+    value = spec.to_gui(value)
+    return int(value) if spec.integer else value
+
+
+def apply_value(scenario: Scenario, spec: FieldSpec, gui_value: Any) -> Scenario:
+    """A validated copy of ``scenario`` with the GUI value applied; raises ScenarioError."""
+    value = spec.from_gui(gui_value)
+    if spec.index is not None:
+        group, _, name = spec.path.partition(".")
+        items = list(getattr(getattr(scenario, group), name))
+        items[spec.index] = value
+        value = items
+    return scenario.with_values(spec.path, value)
+
+
+class Controls:
+    """The setup GUI: presets, reset and one input per Scenario field."""
+
+    def __init__(self, gui: Any, scenario: Scenario,
+                 on_change: Callable[[Scenario, str], None],
+                 on_refuse: Callable[[str], None], *, preset: str = "paper case 1") -> None:
+        self._on_change = on_change
+        self._on_refuse = on_refuse
+        self._lock = threading.RLock()
+        self._local = threading.local()
+        self._scenario = scenario
+        self.specs: dict[str, FieldSpec] = {}
+        self.handles: dict[str, Any] = {}
+
+        self.preset = gui.add_dropdown("Preset", tuple(PRESET_LABELS), initial_value=preset,
+                                       hint="The paper's two case studies of Section V.")
+        self.reset_button = gui.add_button("Reset to defaults", icon=viser.Icon.REFRESH,
+                                           hint="Back to the selected preset's values.")
+        self.preset.on_update(self._preset_changed)
+        self.reset_button.on_click(lambda _e: self.reset())
+
+        for folder, specs in field_specs().items():
+            with gui.add_folder(folder, expand_by_default=folder == "Platform"):
+                if folder == "Platform":
+                    self.nu_text = gui.add_markdown(self._nu_text(scenario))
+                if folder == "Gains":
+                    gui.add_markdown(GAINS_NOTE + "  \n*Θ default:* " + THETA_HINT)
+                for spec in specs:
+                    self._add(gui, spec, scenario)
+
+    # --- building -----------------------------------------------------------------------
+
+    def _add(self, gui: Any, spec: FieldSpec, scenario: Scenario) -> None:
+        value = scenario_value(scenario, spec)
+        if spec.kind == "slider":
+            assert spec.lo is not None and spec.hi is not None and spec.step is not None
+            handle = gui.add_slider(spec.label, min=min(spec.lo, value),
+                                    max=max(spec.hi, value), step=spec.step,
+                                    initial_value=value, hint=spec.hint)
+        elif spec.kind == "number":
+            handle = gui.add_number(spec.label, value, step=spec.step, hint=spec.hint)
+        elif spec.kind == "checkbox":
+            handle = gui.add_checkbox(spec.label, value, hint=spec.hint)
+        elif spec.kind == "dropdown":
+            handle = gui.add_dropdown(spec.label, spec.options, initial_value=value,
+                                      hint=spec.hint)
+        else:  # pragma: no cover - the table above is fixed
+            raise ValueError(spec.kind)
+        self.specs[spec.key] = spec
+        self.handles[spec.key] = handle
+        key = spec.key
+        handle.on_update(lambda event, key=key: self._gui_changed(key, event.target.value))
+
+    @staticmethod
+    def _nu_text(scenario: Scenario) -> str:
+        p = scenario.platform
+        tilt = math.degrees(math.atan(p.nu * p.amplitude))
+        return (f"ν = (2π/T)²/g = **{p.nu:.4g} 1/m** · constraint tilt atan(ν A_λ) = "
+                f"{tilt:.1f}° (max {MAX_TILT_DEG:g}°)")
+
+    # --- state --------------------------------------------------------------------------
+
+    @property
+    def scenario(self) -> Scenario:
+        """The last valid scenario (what the controls show)."""
+        with self._lock:
+            return self._scenario
+
+    @property
+    def _internal(self) -> bool:
+        return getattr(self._local, "internal", False)
+
+    def _set_gui(self, key: str, value: Any) -> None:
+        """Assign a control from the server without treating it as a user change."""
+        handle = self.handles[key]
+        spec = self.specs[key]
+        if spec.kind == "slider":  # widen the slider if a preset/JSON goes beyond it
+            if value < handle.min:
+                handle.min = value
+            if value > handle.max:
+                handle.max = value
+        self._local.internal = True
+        try:
+            handle.value = value
+        finally:
+            self._local.internal = False
+
+    def _gui_changed(self, key: str, value: Any) -> None:
+        if self._internal:
+            return
+        self.set_value(key, value)
+
+    # --- changes ------------------------------------------------------------------------
+
+    def set_value(self, key: str, gui_value: Any) -> bool:
+        """Apply one control's value as a user would; False (and reverted) if refused."""
+        spec = self.specs[key]
+        with self._lock:
+            try:
+                new = apply_value(self._scenario, spec, gui_value)
+            except ScenarioError as exc:
+                old = scenario_value(self._scenario, spec)
+                self._set_gui(key, old)
+                self._on_refuse(f"Refused {spec.label} = {_show(gui_value)}: {exc}. The "
+                                f"control was put back to {_show(old)}.")
+                return False
+            if new == self._scenario:
+                # The GUI rounds; a no-op edit must not start a job (and the handle may
+                # hold a rounded copy of the same value).
+                return True
+            self._scenario = new
+            if spec.path.startswith("platform."):
+                self.nu_text.content = self._nu_text(new)
+            self._on_change(new, key)
+            return True
+
+    def apply_scenario(self, scenario: Scenario, reason: str = "scenario") -> None:
+        """Show a whole (valid) scenario in the controls and hand it on: presets, reset."""
+        if not isinstance(scenario, Scenario):
+            raise ScenarioError("scenario", type(scenario).__name__, "must be a Scenario")
+        with self._lock:
+            for key, spec in self.specs.items():
+                self._set_gui(key, scenario_value(scenario, spec))
+            self._scenario = scenario
+            self.nu_text.content = self._nu_text(scenario)
+            self._on_change(scenario, reason)
+
+    def load_preset(self, label: str) -> None:
+        """Select a preset by its label ("paper case 1") or name ("paper-case1")."""
+        name = PRESET_LABELS.get(label, label)
+        scenario = presets.get(name)  # raises ScenarioError for an unknown name
+        shown = next(k for k, v in PRESET_LABELS.items() if v == name)
+        with self._lock:
+            self._local.internal = True
+            try:
+                self.preset.value = shown
+            finally:
+                self._local.internal = False
+            self.apply_scenario(scenario, f"preset {shown}")
+
+    def reset(self) -> None:
+        """Back to the defaults of the selected preset."""
+        self.load_preset(self.preset.value)
+
+    def _preset_changed(self, event: Any) -> None:
+        if self._internal:
+            return
+        self.load_preset(event.target.value)
+
+    def keys(self) -> Sequence[str]:
+        return tuple(self.specs)

@@ -1,0 +1,243 @@
+"""The timeline: play, pause, scrub, speed and loop, shared by every connected client.
+
+There is one playback thread on the server and one playback state. Every browser that is
+connected sees the same time, and anyone's play, pause, scrub or speed change applies to
+all of them — the dashboard is a shared demo (a teacher drives, the class watches), not a
+set of private views. The setup controls and the results are shared the same way.
+
+Each tick (``RATE_HZ``, 30 Hz) sends only what moves: the quadrotor's and the platform's
+poses and a short readout (t, x, ẋ, altitude, I and the errors y1…y4), all in one
+``server.atomic()`` batch so they arrive together. The scrub slider follows at a lower
+rate (``SLIDER_HZ``). Whole plot traces are never re-sent during playback; that keeps the
+traffic at a few kB/s per client (see ``benchmarks/bench_dashboard.py``).
+
+Playback time is wall-clock time multiplied by the speed, so 1x is real time whatever the
+tick rate. It starts playing, in a loop, when the server starts.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Any
+
+import viser
+
+from ..pipeline import Run
+from .scene import PoseTrack, SceneView
+
+log = logging.getLogger(__name__)
+
+RATE_HZ = 30.0
+SLIDER_HZ = 4.0
+SPEED_MIN, SPEED_MAX = 0.25, 4.0
+
+
+def readout_text(run: Run, i: int) -> str:
+    """One line of numbers at sample ``i`` (altitude = −z, ERRATA 10)."""
+    s, z = run.state[i], run.zeta[i]
+    return (
+        f"`t = {run.t[i]:6.2f} s · x = {s[0]:+.3f} m (λ* {run.platform_x[i]:+.3f}) · "
+        f"ẋ = {s[6]:+.3f} m/s · altitude = {-s[2]:.3f} m · I = {z[0]:+.2e} · "
+        f"y1 = {z[1]:+.1e} · y2 = {z[2]:+.1e} · y3 = {z[3]:+.1e} · y4 = {z[4]:+.1e}`"
+    )
+
+
+class Playback:
+    """The shared timeline and its thread; :meth:`seek` renders synchronously."""
+
+    def __init__(self, server: Any, scene: SceneView, *, rate_hz: float = RATE_HZ,
+                 slider_hz: float = SLIDER_HZ) -> None:
+        self.server = server
+        self.scene = scene
+        self.rate_hz = rate_hz
+        self.slider_hz = slider_hz
+        self._lock = threading.RLock()
+        self._local = threading.local()
+        self._run: Run | None = None
+        self._track: PoseTrack | None = None
+        self._time = 0.0
+        self._playing = True
+        self._speed = 1.0
+        self._loop = True
+        self._last_index = -1
+        self._last_slider = 0.0
+        self._last_tick = time.monotonic()
+        self.ticks = 0
+        self._stop = threading.Event()
+
+        gui = server.gui
+        self.play_button = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE,
+                                          hint="Play or pause the shared timeline.")
+        self.scrub = gui.add_slider("time (s)", min=0.0, max=1.0, step=0.01,
+                                    initial_value=0.0, hint="Scrub the timeline.")
+        self.speed_slider = gui.add_slider(
+            "speed (×)", min=SPEED_MIN, max=SPEED_MAX, step=0.25, initial_value=1.0,
+            marks=((0.25, "¼"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")))
+        self.loop_box = gui.add_checkbox("loop", True, hint="Start again at the end.")
+        self.readout = gui.add_markdown("`t = —`")
+        self.play_button.on_click(lambda _e: self.toggle())
+        self.scrub.on_update(self._scrubbed)
+        self.speed_slider.on_update(lambda e: self.set_speed(e.target.value))
+        self.loop_box.on_update(lambda e: self.set_loop(e.target.value))
+        self._thread = threading.Thread(target=self._tick_loop, name="dashboard-playback",
+                                        daemon=True)
+        self._thread.start()
+
+    # --- state --------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        with self._lock:
+            return self._time
+
+    @property
+    def playing(self) -> bool:
+        with self._lock:
+            return self._playing
+
+    @property
+    def speed(self) -> float:
+        with self._lock:
+            return self._speed
+
+    @property
+    def loop(self) -> bool:
+        with self._lock:
+            return self._loop
+
+    @property
+    def index(self) -> int:
+        """The sample shown now (−1 before the first run)."""
+        with self._lock:
+            return self._last_index
+
+    def set_run(self, run: Run, track: PoseTrack) -> None:
+        """Swap in a new result, keeping the playback time (clamped to its duration)."""
+        with self._lock:
+            self._run, self._track = run, track
+            end = track.end
+            self._time = min(max(self._time, 0.0), end)
+            self._internal(lambda: self._set_scrub_range(end))
+            self._last_index = -1
+            self._render_locked(force_slider=True)
+
+    def _set_scrub_range(self, end: float) -> None:
+        if self.scrub.value > end:
+            self.scrub.value = end
+        self.scrub.max = max(end, 0.01)
+
+    def play(self) -> None:
+        with self._lock:
+            if self._track is not None and self._time >= self._track.end:
+                self._time = 0.0  # play at the end starts over
+            self._playing = True
+            self._last_tick = time.monotonic()
+            self.play_button.label, self.play_button.icon = "Pause", viser.Icon.PLAYER_PAUSE
+
+    def pause(self) -> None:
+        with self._lock:
+            self._playing = False
+            self.play_button.label, self.play_button.icon = "Play", viser.Icon.PLAYER_PLAY
+            self._render_locked(force_slider=True)
+
+    def toggle(self) -> None:
+        with self._lock:
+            if self._playing:
+                self.pause()
+            else:
+                self.play()
+
+    def seek(self, t: float) -> None:
+        """Jump to playback time ``t`` (s) and show it now, on every client."""
+        with self._lock:
+            end = self._track.end if self._track is not None else 0.0
+            self._time = min(max(float(t), 0.0), end)
+            self._last_tick = time.monotonic()
+            self._render_locked(force_slider=True)
+
+    def set_speed(self, speed: float) -> None:
+        with self._lock:
+            self._speed = min(max(float(speed), SPEED_MIN), SPEED_MAX)
+            if self.speed_slider.value != self._speed:
+                self._internal(lambda: setattr(self.speed_slider, "value", self._speed))
+
+    def set_loop(self, loop: bool) -> None:
+        with self._lock:
+            self._loop = bool(loop)
+            if self.loop_box.value != self._loop:
+                self._internal(lambda: setattr(self.loop_box, "value", self._loop))
+
+    def stop(self, timeout: float = 2.0) -> None:
+        self._stop.set()
+        if threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    # --- internals ----------------------------------------------------------------------
+
+    def _internal(self, fn: Any) -> None:
+        """Run a server-side GUI assignment whose synchronous callbacks must be ignored."""
+        self._local.internal = True
+        try:
+            fn()
+        finally:
+            self._local.internal = False
+
+    def _scrubbed(self, event: Any) -> None:
+        if getattr(self._local, "internal", False):
+            return
+        self.seek(event.target.value)
+
+    def _render_locked(self, *, force_slider: bool = False) -> None:
+        track, run = self._track, self._run
+        if track is None or run is None:
+            return
+        i = track.index_at(self._time)
+        now = time.monotonic()
+        with self.server.atomic():
+            if i != self._last_index:
+                self.scene.set_pose(track, i)
+                self.readout.content = readout_text(run, i)
+                self._last_index = i
+            if force_slider or now - self._last_slider >= 1.0 / self.slider_hz:
+                value = round(self._time, 2)
+                if self.scrub.value != value:
+                    self._internal(lambda: setattr(self.scrub, "value", value))
+                self._last_slider = now
+
+    def _advance_locked(self) -> None:
+        now = time.monotonic()
+        dt = now - self._last_tick
+        self._last_tick = now
+        if not self._playing or self._track is None:
+            return
+        end = self._track.end
+        self._time += dt * self._speed
+        if self._time > end:
+            if self._loop:
+                self._time = 0.0
+            else:
+                self._time = end
+                self._playing = False
+                self.play_button.label, self.play_button.icon = ("Play",
+                                                                 viser.Icon.PLAYER_PLAY)
+        self._render_locked(force_slider=not self._playing)
+        self.ticks += 1
+
+    def _tick_loop(self) -> None:
+        period = 1.0 / self.rate_hz
+        next_tick = time.monotonic()
+        while not self._stop.is_set():
+            next_tick += period
+            delay = next_tick - time.monotonic()
+            if delay < -period:  # fell behind (a long push): do not try to catch up
+                next_tick = time.monotonic()
+                delay = 0.0
+            if self._stop.wait(max(delay, 0.0)):
+                return
+            try:
+                with self._lock:
+                    self._advance_locked()
+            except Exception:  # the timeline must keep running after a bad frame
+                log.exception("dashboard playback: a frame failed")

@@ -1,0 +1,176 @@
+"""Time series (uPlot) and the phase portrait (Plotly) of one run.
+
+uPlot suits the time series: updating a few thousand samples costs well under a
+millisecond on the server. The browser gets at most ``MAX_POINTS`` samples per trace,
+picked by :func:`decimation_indices` (evenly spaced sample indices, first and last kept);
+the pushed numbers are exactly the run's arrays at those indices, nothing is averaged.
+
+uPlot only draws data whose x increases, so the phase portrait (x, ẋ) — the paper's
+Fig. 3 — is a Plotly figure; Plotly re-sends the whole figure on every update, so it is
+updated only when a new result arrives, with a decimated trajectory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import plotly.graph_objects as go
+
+from ..pipeline import Run
+
+#: Samples per trace sent to the browser (a 60 s run at 1 kHz has 60001).
+MAX_POINTS = 2000
+#: Samples of the trajectory in the phase portrait (Plotly sends JSON text).
+PHASE_POINTS = 1500
+
+BLUE, RED, GREEN, ORANGE, PURPLE, GREY = (
+    "#1f5fd6", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#555555")
+
+
+def decimation_indices(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
+    """At most ``max_points`` evenly spaced indices into ``n`` samples, first and last kept."""
+    if n <= 0:
+        return np.zeros(0, dtype=int)
+    if n <= max_points:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
+
+
+Getter = Callable[[Run], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Trace:
+    label: str
+    get: Getter
+    color: str
+
+
+@dataclass(frozen=True)
+class Chart:
+    key: str
+    title: str
+    y_label: str
+    traces: tuple[Trace, ...]
+
+
+def _col(name: str, j: int) -> Getter:
+    return lambda r: getattr(r, name)[:, j]
+
+
+CHARTS: tuple[Chart, ...] = (
+    Chart("y1", "Altitude error y1", "m", (Trace("y1 = z − z*", _col("zeta", 1), BLUE),)),
+    Chart("y2", "Tilt error y2", "rad", (Trace("y2", _col("zeta", 2), BLUE),)),
+    Chart("y34", "Errors y3, y4", "rad", (Trace("y3", _col("zeta", 3), BLUE),
+                                          Trace("y4", _col("zeta", 4), ORANGE))),
+    Chart("I", "Integral of motion I (38)", "m²/s²", (Trace("I", _col("zeta", 0), PURPLE),)),
+    Chart("x", "x and the platform λ*(t)", "m", (Trace("x", _col("state", 0), BLUE),
+                                                  Trace("λ*(t)", lambda r: r.platform_x, RED))),
+    Chart("y", "Lateral drift y (not controlled, ERRATA 11)", "m",
+          (Trace("y", _col("state", 1), BLUE),)),
+    Chart("u", "Thrust u", "N", (Trace("u", _col("inputs", 0), BLUE),)),
+    Chart("tau", "Torques τ̄", "N·m", (Trace("τ̄φ", _col("inputs", 1), BLUE),
+                                       Trace("τ̄θ", _col("inputs", 2), ORANGE),
+                                       Trace("τ̄ψ", _col("inputs", 3), GREEN))),
+)
+
+
+def chart_data(run: Run, chart: Chart, idx: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(t, y1, …) at the sample indices ``idx``: exactly the run's numbers."""
+    return (np.asarray(run.t[idx], dtype=np.float64),
+            *(np.asarray(tr.get(run)[idx], dtype=np.float64) for tr in chart.traces))
+
+
+def uplot_options(chart: Chart) -> dict[str, Any]:
+    """Series, scales and axes for one chart (x is time in s, not a UNIX date)."""
+    return {
+        "series": ({"label": "t (s)"},
+                   *({"label": tr.label, "stroke": tr.color, "width": 1.5}
+                     for tr in chart.traces)),
+        "scales": {"x": {"time": False}},
+        "axes": ({"label": "t (s)"}, {"label": chart.y_label}),
+        # Hovering one chart shows the cursor at the same time in all of them.
+        "cursor": {"sync": {"key": "orbitland-t"}},
+    }
+
+
+class TimeSeries:
+    """The uPlot charts of the Plots tab."""
+
+    def __init__(self, gui: Any, run: Run | None) -> None:
+        self.handles: dict[str, Any] = {}
+        self.indices = np.zeros(0, dtype=int)
+        for chart in CHARTS:
+            data = (self._data(run, chart) if run is not None
+                    else tuple(np.zeros(2) for _ in range(len(chart.traces) + 1)))
+            self.handles[chart.key] = gui.add_uplot(
+                data=data, title=f"{chart.title} ({chart.y_label})", aspect=2.0,
+                **uplot_options(chart))
+
+    def _data(self, run: Run, chart: Chart) -> tuple[np.ndarray, ...]:
+        self.indices = decimation_indices(len(run.t))
+        return chart_data(run, chart, self.indices)
+
+    def show(self, run: Run) -> None:
+        idx = decimation_indices(len(run.t))
+        tilt = "Roll" if run.scenario.control.family == "roll" else "Pitch"
+        for chart in CHARTS:
+            handle = self.handles[chart.key]
+            handle.data = chart_data(run, chart, idx)
+            if chart.key == "y2":
+                handle.title = f"{tilt} error y2 ({chart.y_label})"
+        self.indices = idx
+
+
+def _empty_phase_figure() -> go.Figure:
+    fig = go.Figure(layout={"template": "plotly_white"})
+    fig.add_trace(go.Scatter(x=[], y=[], mode="lines", name="trajectory (x, ẋ)",
+                             line={"color": BLUE, "width": 1}))
+    fig.add_trace(go.Scatter(x=[], y=[], mode="lines", name="orbit (λ*, λ̇*)",
+                             line={"color": RED, "width": 2}))
+    fig.add_trace(go.Scatter(x=[], y=[], mode="markers", name="start",
+                             marker={"symbol": "x", "size": 11, "color": "black"}))
+    fig.update_layout(
+        title={"text": "Phase portrait (x, ẋ), cf. Fig. 3", "font": {"size": 13}},
+        xaxis_title="x (m)", yaxis_title="ẋ (m/s)",
+        margin={"l": 50, "r": 10, "t": 40, "b": 45},
+        legend={"orientation": "h", "y": -0.2},
+    )
+    return fig
+
+
+def phase_data(run: Run, max_points: int = PHASE_POINTS) -> dict[str, np.ndarray]:
+    """The three traces of the phase portrait: trajectory, orbit and start point."""
+    T = run.scenario.platform.period
+    lam, lamd, _ = run.design.orbit(np.linspace(0.0, T, 241))
+    idx = decimation_indices(len(run.t), max_points)
+    # 5 decimals (10 µm) is far below what the figure resolves and halves the JSON.
+    return {
+        "x": np.round(run.state[idx, 0], 5), "xdot": np.round(run.state[idx, 6], 5),
+        "lam": np.round(np.asarray(lam), 5), "lamdot": np.round(np.asarray(lamd), 5),
+        "start": np.array([run.state[0, 0], run.state[0, 6]]),
+    }
+
+
+class PhasePortrait:
+    """The Plotly phase portrait; its traces are updated in place (building a fresh
+    figure with a template costs ~35 ms, updating the data ~3 ms)."""
+
+    def __init__(self, gui: Any, run: Run | None) -> None:
+        self.figure = _empty_phase_figure()
+        self.handle = gui.add_plotly(self.figure, aspect=1.0,
+                                     config={"displayModeBar": False})
+        if run is not None:
+            self.show(run)
+
+    def show(self, run: Run) -> None:
+        d = phase_data(run)
+        fig = self.figure
+        with fig.batch_update():
+            fig.data[0].x, fig.data[0].y = d["x"], d["xdot"]
+            fig.data[1].x, fig.data[1].y = d["lam"], d["lamdot"]
+            fig.data[2].x, fig.data[2].y = d["start"][:1], d["start"][1:]
+        self.handle.figure = fig

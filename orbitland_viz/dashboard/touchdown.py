@@ -1,0 +1,51 @@
+"""The touchdown panel: verdict and numbers of the landing, from :mod:`metrics`."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from ..pipeline import Run
+
+#: Orbital stabilization fixes the orbit, not the phase along it (ERRATA 12).
+PHASE_HINT = (
+    "The controller makes the vehicle lock onto the platform's orbit (λ*, λ̇*), not onto "
+    "the plate's phase at the same instant (ERRATA 12). With the time schedule the phase "
+    "error shrinks near the platform's; with the phase schedule it stays. The offset is "
+    "measured against where the plate actually is at touchdown."
+)
+
+
+def touchdown_text(run: Run) -> str:
+    m = run.metrics
+    td = m.touchdown
+    flag = "" if run.ok else f"**Status: {run.status}** — {run.reason}\n\n"
+    head = f"{flag}### {m.verdict}\n"
+    if td is None:
+        body = "No touchdown in this run: the vehicle never came within 1 cm of the landing "
+        body += "altitude."
+    else:
+        vx, vy, vz = td.rel_velocity
+        on_plate = "yes" if td.landed else f"no, missed by {100 * td.missed_by:.1f} cm"
+        body = (
+            f"| | |\n|---|---|\n"
+            f"| time | {td.time:.2f} s |\n"
+            f"| offset x (vehicle − plate) | {100 * td.offset_x:+.1f} cm |\n"
+            f"| offset y | {100 * td.offset_y:+.1f} cm |\n"
+            f"| relative velocity (ẋ − λ̇*, ẏ, climb) | ({vx:+.3f}, {vy:+.3f}, {vz:+.3f}) m/s |\n"
+            f"| relative speed | {td.rel_speed:.3f} m/s |\n"
+            f"| phase error (vehicle − plate) | {td.phase_error_deg:+.1f}° |\n"
+            f"| on the plate | {on_plate} |"
+        )
+    conv = "—" if m.convergence_time is None else f"{m.convergence_time:.2f} s"
+    ramp = "—" if m.ramp_altitude_error is None else f"{100 * m.ramp_altitude_error:+.2f} cm"
+    extra = (f"\n\nconvergence to the orbit: {conv} · mean altitude error on the ramp: {ramp}"
+             f" · max |I|: {m.max_abs_I:.3g} m²/s²")
+    return head + body + extra + f"\n\n*Phase:* {PHASE_HINT}"
+
+
+class TouchdownPanel:
+    def __init__(self, gui: Any, run: Run | None) -> None:
+        self.text = gui.add_markdown(touchdown_text(run) if run is not None else "*no run yet*")
+
+    def show(self, run: Run) -> None:
+        self.text.content = touchdown_text(run)
