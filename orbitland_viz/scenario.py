@@ -23,6 +23,9 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
+import reprlib
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -39,6 +42,8 @@ FLIP_LIMIT_DEG = 80.0
 MAX_STEPS = 600_000
 #: JSON documents larger than this are refused before parsing.
 MAX_JSON_BYTES = 64 * 1024
+#: Grid points per axis of a basin-of-attraction sweep (101 × 101 ≈ 10k runs at most).
+MAX_BASIN_GRID = 101
 
 GAMMA_NAMES = ("v1", "v2", "v3", "v4")
 THETA_NAMES = ("I", "y1", "y2", "y3", "y4", "y1dot", "y2dot", "y3dot", "y4dot")
@@ -58,18 +63,43 @@ class ScenarioError(ValueError):
         super().__init__(f"{path} = {_show(value)}: {allowed}")
 
 
+_REPR = reprlib.Repr()
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 3, 12, 12, 6
+_REPR.maxstring, _REPR.maxother, _REPR.maxlong = 60, 60, 40
+
+
 def _show(value: Any) -> str:
-    text = repr(value)
+    """A short repr of any value: bounded in depth and size, never raises."""
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a hostile __repr__, or one too deep for reprlib's own limits
+        text = f"<{type(value).__name__}>"
     return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _key(key: Any) -> str:
+    """A dictionary key as it can appear in a field path: printable and short."""
+    if isinstance(key, str) and key.isprintable() and len(key) <= 60:
+        return key
+    return _show(key)[:60]
+
+
+def _is_number(value: Any) -> bool:
+    """int, float and numpy's numbers; not bool (JSON true/false) and not strings."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 # --- field checks: each returns the cleaned value or raises ScenarioError ---------------
 
 def _number(path: str, value: Any, lo: float | None = None, hi: float | None = None,
             *, lo_open: bool = False, why: str = "") -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if not _is_number(value):
         raise ScenarioError(path, value, f"must be a number{_range_text(lo, hi, lo_open)}")
-    x = float(value)
+    try:
+        x = float(value)
+    except (OverflowError, TypeError, ValueError):  # e.g. a 400-digit JSON integer
+        raise ScenarioError(path, value, f"is too large: must be a number"
+                                         f"{_range_text(lo, hi, lo_open)}") from None
     if not math.isfinite(x):
         raise ScenarioError(path, value, f"must be finite{_range_text(lo, hi, lo_open)}")
     if lo is not None and (x < lo or (lo_open and x == lo)):
@@ -89,14 +119,21 @@ def _range_text(lo: float | None, hi: float | None, lo_open: bool) -> str:
 
 
 def _integer(path: str, value: Any, lo: int, hi: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | float) or (
-        isinstance(value, float) and not value.is_integer()
+    if not _is_number(value) or (
+        not isinstance(value, numbers.Integral) and not _float_is_integer(value)
     ):
         raise ScenarioError(path, value, f"must be a whole number in [{lo}, {hi}]")
     x = int(value)
     if not lo <= x <= hi:
         raise ScenarioError(path, value, f"must be a whole number in [{lo}, {hi}]")
     return x
+
+
+def _float_is_integer(value: Any) -> bool:
+    try:
+        return float(value).is_integer()
+    except (OverflowError, TypeError, ValueError):
+        return False
 
 
 def _boolean(path: str, value: Any) -> bool:
@@ -113,12 +150,16 @@ def _choice(path: str, value: Any, allowed: tuple[str, ...]) -> str:
 
 def _vector(path: str, value: Any, n: int, lo: float, hi: float, *, lo_open: bool,
             names: tuple[str, ...]) -> tuple[float, ...]:
-    if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
+    if isinstance(value, str | bytes | Mapping) or not hasattr(value, "__len__"):
         raise ScenarioError(path, value, f"must be a list of {n} numbers")
-    items = list(value)
+    try:
+        size = len(value)
+        items = list(value) if size == n else []   # never copy a huge list
+    except TypeError:  # e.g. a 0-d numpy array has __len__ but no length
+        raise ScenarioError(path, value, f"must be a list of {n} numbers") from None
     if len(items) != n:
         raise ScenarioError(path, value, f"must have exactly {n} entries ({', '.join(names)}), "
-                                         f"got {len(items)}")
+                                         f"got {size}")
     return tuple(_number(f"{path}[{i}]", v, lo, hi, lo_open=lo_open) for i, v in enumerate(items))
 
 
@@ -378,6 +419,9 @@ class Scenario:
 
     def with_values(self, path: str, value: Any) -> Scenario:
         """A copy with one field changed by its path, e.g. ``"platform.period"``."""
+        if not isinstance(path, str):
+            raise ScenarioError(_show(path), value, "the field path must be a string such as "
+                                "'platform.period'")
         group, _, key = path.partition(".")
         d = self.to_dict()
         if group not in d or key not in d[group]:
@@ -411,15 +455,22 @@ class Scenario:
         groups: dict[str, Any] = {}
         for name, value in data.items():
             if name not in _GROUPS:
-                raise ScenarioError(str(name)[:60], value, "unknown group; allowed: "
+                raise ScenarioError(_key(name), value, "unknown group; allowed: "
                                     + ", ".join(_GROUPS))
             groups[name] = _group_from_dict(name, _GROUPS[name], value)
         return cls(**groups)
 
     @classmethod
     def from_json(cls, text: str | bytes) -> Scenario:
-        if len(text) > MAX_JSON_BYTES:
-            raise ScenarioError("scenario", f"<{len(text)} bytes>",
+        """Parse with :func:`json.loads` only (never eval or pickle); at most MAX_JSON_BYTES."""
+        if not isinstance(text, str | bytes | bytearray):
+            raise ScenarioError("scenario", type(text).__name__, "JSON must be given as text "
+                                "(str or bytes)")
+        # A str counts its UTF-8 bytes; check the cheap bound first (chars ≤ bytes).
+        size = len(text) if len(text) > MAX_JSON_BYTES or not isinstance(text, str) else len(
+            text.encode("utf-8", "surrogatepass"))
+        if size > MAX_JSON_BYTES:
+            raise ScenarioError("scenario", f"<{size} bytes>",
                                 f"JSON must be at most {MAX_JSON_BYTES} bytes")
         try:
             data = json.loads(text)
@@ -435,6 +486,6 @@ def _group_from_dict(name: str, cls: type, value: Any) -> Any:
     known = {f.name for f in fields(cls)}
     for key in value:
         if key not in known:
-            raise ScenarioError(f"{name}.{str(key)[:60]}", value[key],
+            raise ScenarioError(f"{name}.{_key(key)}", value[key],
                                 "unknown key; allowed: " + ", ".join(sorted(known)))
     return cls(**value)
