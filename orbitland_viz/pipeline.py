@@ -34,8 +34,28 @@ DESIGN_CACHE_SIZE = 32
 RICCATI_RTOL = 1e-7
 
 
-class DesignError(ValueError):
-    """The design stage cannot produce a controller; the message says why in plain words."""
+class DesignError(ScenarioError):
+    """A configuration that passed validation but whose design stage cannot produce a
+    controller; ``reason`` says why in plain words.
+
+    It is a :class:`ScenarioError` (hence a ``ValueError``), so every configuration either
+    raises ``ScenarioError`` with a field path or runs to completion with a named status.
+    ``path`` names the group responsible: ``"platform"`` (the orbit makes (17)
+    uncontrollable), ``"gains"`` (the Riccati equation (21) has no stabilizing solution, or
+    its numerics fail), ``"vehicle.mass"`` or ``"control.family"`` (the constraints do not
+    give the harmonic limit system). ``value`` holds that group's settings and
+    ``str(exc)`` is ``"<path>: <reason>"``.
+    """
+
+    def __init__(self, reason: str, path: str = "gains", value: Any = None) -> None:
+        ValueError.__init__(self, f"{path}: {reason}")
+        self.path = path
+        self.value = value
+        self.allowed = reason
+        self.reason = reason
+
+    def __reduce__(self):
+        return type(self), (self.reason, self.path, self.value)
 
 
 @dataclass(frozen=True)
@@ -80,9 +100,10 @@ def clear_cache() -> None:
 def design(scenario: Scenario, *, use_cache: bool = True) -> Design:
     """The design stage of Section II for the scenario's orbit, gains and vehicle.
 
-    Raises :class:`DesignError` when the constraint family does not give the harmonic
-    limit system (33), when (17) is not controllable (Gramian (42) singular), or when the
-    periodic Riccati equation (21) has no stabilizing periodic solution.
+    Raises :class:`DesignError` (a :class:`ScenarioError` whose path names the group
+    responsible) when the constraint family does not give the harmonic limit system (33),
+    when (17) is not controllable (Gramian (42) singular), or when the periodic Riccati
+    equation (21) has no stabilizing periodic solution (or its numerics fail).
     """
     if not isinstance(scenario, Scenario):
         raise ScenarioError("scenario", type(scenario).__name__, "must be a Scenario")
@@ -108,22 +129,34 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     plat = scenario.platform
     fns = functions(scenario.control.family)
     p = params(scenario.vehicle.mass, plat.nu, -scenario.task.start_altitude)
-    _check_limit_system(fns, p, plat.amplitude, plat.nu)
+    _check_limit_system(fns, p, plat.amplitude, plat.nu, scenario)
     orb = Orbit(plat.amplitude, plat.period, plat.phase)
     system = TransverseSystem(fns, p, orb)
-    Z, zmin = controllability_gramian(system)
+    try:
+        Z, zmin = controllability_gramian(system)
+    except (ValueError, ArithmeticError) as exc:  # incl. LinAlgError, non-finite matrices
+        raise DesignError(f"the controllability Gramian (42) of (17) could not be computed "
+                          f"for this orbit ({type(exc).__name__}: {exc})", "platform",
+                          plat) from exc
     if not zmin > 1e-12 * max(1.0, float(np.max(np.abs(Z)))):
         raise DesignError(f"the transverse linearization (17) is not controllable over one "
-                          f"period: the Gramian (42) has smallest eigenvalue {zmin:.3g}")
+                          f"period: the Gramian (42) has smallest eigenvalue {zmin:.3g}",
+                          "platform", plat)
     Theta = np.diag(scenario.gains.theta)
     Gamma = np.diag(scenario.gains.gamma)
     try:
         solve_count += 1
-        sol = solve_periodic_riccati(system.A, system.B, Theta, Gamma, plat.period,
-                                     rtol=RICCATI_RTOL)
+        with np.errstate(all="ignore"):
+            sol = solve_periodic_riccati(system.A, system.B, Theta, Gamma, plat.period,
+                                         rtol=RICCATI_RTOL)
     except RiccatiError as exc:
         raise DesignError(f"the periodic Riccati equation (21) has no stabilizing periodic "
-                          f"solution for these gains and this orbit: {exc}") from exc
+                          f"solution for these gains and this orbit: {exc}", "gains",
+                          scenario.gains) from exc
+    except (ValueError, ArithmeticError) as exc:  # numerics broke down (e.g. Γ⁻¹ overflow)
+        raise DesignError(f"the periodic Riccati equation (21) could not be solved for these "
+                          f"gains and this orbit ({type(exc).__name__}: {exc})", "gains",
+                          scenario.gains) from exc
     multipliers = np.asarray(sol.multipliers)
     diag = {
         "riccati_residual": float(sol.residual),
@@ -136,25 +169,31 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     gamma_inv = 1.0 / np.asarray(scenario.gains.gamma)
     proto = Design(key, orb, system, fns, sol, np.empty((0, 0)), Z, zmin, 0.0, Theta,
                    gamma_inv, diag)
-    table = gain_table(proto)
+    with np.errstate(all="ignore"):
+        table = gain_table(proto)
+    if not np.all(np.isfinite(table)):
+        raise DesignError("the Riccati solution R(t) of (21) is not finite for these gains "
+                          "and this orbit", "gains", scenario.gains)
     elapsed = time.perf_counter() - t0
     diag["elapsed"] = elapsed
     return dataclasses.replace(proto, gain_table=table, elapsed=elapsed)
 
 
 def _check_limit_system(fns: ConstraintFunctions, p: np.ndarray, amplitude: float,
-                        nu: float) -> None:
+                        nu: float, scenario: Scenario) -> None:
     """The orbit (34) assumes the limit system (3) is λ̈ + gνλ = 0 (33); check that it is."""
     lam = np.linspace(-amplitude, amplitude, 9)
     out = fns.limit.map(lam.size)(lam.reshape(1, -1), np.tile(p.reshape(-1, 1), lam.size))
     alpha, beta, gamma = (np.asarray(o).ravel() for o in out)
     if np.any(np.abs(alpha) < 1e-9):
-        raise DesignError("the constraints are not regular: α(λ) of (5a) vanishes on the orbit")
+        raise DesignError("the constraints are not regular: α(λ) of (5a) vanishes on the "
+                          "orbit", "vehicle.mass", scenario.vehicle.mass)
     ok_beta = np.max(np.abs(beta / alpha)) < 1e-9
     ok_gamma = np.max(np.abs(gamma / alpha - G * nu * lam)) < 1e-9 * max(1.0, amplitude)
     if not (ok_beta and ok_gamma):
         raise DesignError(f"the constraint family {fns.family.name!r} does not give the "
-                          f"harmonic limit system (33), so the orbit (34) does not apply")
+                          f"harmonic limit system (33), so the orbit (34) does not apply",
+                          "control.family", scenario.control.family)
 
 
 # --- the run stage -------------------------------------------------------------------------
@@ -246,6 +285,13 @@ def _jsonable(x: Any) -> Any:
 
 def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     """Design (cached) and simulate the closed loop of Section V; compute the metrics."""
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError("scenario", type(scenario).__name__, "must be a Scenario")
+    if design_result is not None and (not isinstance(design_result, Design)
+                                      or design_result.key != design_key(scenario)):
+        raise ScenarioError("design_result", type(design_result).__name__,
+                            "must be the Design of this scenario's platform, gains, vehicle "
+                            "and constraint family (see design(scenario))")
     t0 = time.perf_counter()
     before = solve_count
     dsg = design_result if design_result is not None else design(scenario)

@@ -62,6 +62,9 @@ class ScenarioError(ValueError):
         self.allowed = allowed
         super().__init__(f"{path} = {_show(value)}: {allowed}")
 
+    def __reduce__(self):  # picklable across processes (the default would pass one arg)
+        return type(self), (self.path, self.value, self.allowed)
+
 
 _REPR = reprlib.Repr()
 _REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 3, 12, 12, 6
