@@ -56,15 +56,18 @@ def is_loopback(host: str) -> bool:
         return False
 
 
-def _first_result(scenario: Scenario) -> tuple[Run | None, str | None]:
-    """Compute the opening result (and compile numba) before serving."""
+def _first_result(scenario: Scenario) -> tuple[Run | None, str | None, str | None]:
+    """Compute the opening result (and compile numba) before serving.
+
+    Returns (run, error message, error kind "design"/"exception").
+    """
     try:
-        return pipeline.run(scenario), None
+        return pipeline.run(scenario), None, None
     except DesignError as exc:
-        return None, str(exc)
+        return None, str(exc), "design"
     except Exception as exc:  # the server must still come up and say why
         log.exception("dashboard: the first computation failed")
-        return None, f"the computation failed with {type(exc).__name__}: {exc}"
+        return None, f"the computation failed with {type(exc).__name__}: {exc}", "exception"
 
 
 class DashboardApp:
@@ -76,7 +79,8 @@ class DashboardApp:
     """
 
     def __init__(self, server: viser.ViserServer, scenario: Scenario, first: Run | None,
-                 first_error: str | None, *, requested_port: int, preset_label: str) -> None:
+                 first_error: str | None, *, requested_port: int, preset_label: str,
+                 first_error_kind: str | None = "design") -> None:
         self.server = server
         self.host = server.get_host()
         self.port = server.get_port()
@@ -123,7 +127,7 @@ class DashboardApp:
                                timings=_timings_of(first)))
         else:
             self._fail(Outcome(job=_initial_job(scenario), error=first_error,
-                               error_kind="design"))
+                               error_kind=first_error_kind))
 
     # --- public API ---------------------------------------------------------------------
 
@@ -259,13 +263,13 @@ def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     if scenario is None:
         scenario = presets.get(preset)
     label = next(k for k, v in PRESET_LABELS.items() if v == preset)
-    first, error = _first_result(scenario)
+    first, error, kind = _first_result(scenario)
     if not is_loopback(host):
         log.warning("the dashboard listens on %s, which is not loopback: anyone who can "
                     "reach this machine can open it and change its settings", host)
     server = viser.ViserServer(host=host, port=port, label="orbitland", verbose=False)
     app = DashboardApp(server, scenario, first, error, requested_port=port,
-                       preset_label=label)
+                       preset_label=label, first_error_kind=kind)
     if port != 0 and app.port != port:
         log.warning("port %d is busy; the dashboard is on port %d instead", port, app.port)
     return app

@@ -1,0 +1,156 @@
+"""The one place where tests read viser 1.1.1 internals.
+
+What a browser would receive is the server's persistent broadcast buffer
+(``server._websock_server._broadcast_buffer``): the newest message for every scene node
+and GUI property, replayed to each client that connects. These helpers rebuild the
+server-side state from it — scene node names, poses, GUI property values — so the tests
+assert on what is actually sent, not on our own bookkeeping. If viser changes its
+internals, only this file has to follow.
+
+:class:`ByteCounter` measures the traffic to one client with a real websocket client
+speaking viser's protocol (subprotocol ``viser-v<version>``), with no browser.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from typing import Any
+
+import numpy as np
+import viser
+import websockets.sync.client
+from viser import _messages
+
+
+def broadcast_messages(server: viser.ViserServer) -> list[Any]:
+    """The buffered messages, oldest first (a snapshot taken under the buffer's lock)."""
+    buffer = server._websock_server._broadcast_buffer
+    with buffer.buffer_lock:
+        return [buffer.message_from_id[k] for k in sorted(buffer.message_from_id)]
+
+
+def scene_node_names(server: viser.ViserServer) -> set[str]:
+    """Names of the scene nodes that a connecting client would create."""
+    names = set()
+    for m in broadcast_messages(server):
+        if getattr(m, "entity_type", None) == "scene" and m.lifecycle_phase == "create":
+            names.add(m.name)
+    return names
+
+
+def scene_node_message(server: viser.ViserServer, name: str) -> Any:
+    """The creation message of the scene node ``name`` (props hold its data)."""
+    found = None
+    for m in broadcast_messages(server):
+        if (getattr(m, "entity_type", None) == "scene" and m.lifecycle_phase == "create"
+                and m.name == name):
+            found = m
+    if found is None:
+        raise KeyError(f"no scene node {name!r} in the broadcast buffer")
+    return found
+
+
+def scene_pose(server: viser.ViserServer, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """The newest (position (3,), wxyz (4,)) sent for scene node ``name``.
+
+    viser skips a pose equal to a fresh node's default, so "never sent" means the
+    default: the origin, or the identity rotation.
+    """
+    scene_node_message(server, name)  # raises if the node does not exist
+    position = np.zeros(3)
+    wxyz = np.array([1.0, 0.0, 0.0, 0.0])
+    for m in broadcast_messages(server):
+        if isinstance(m, _messages.SetPositionMessage) and m.name == name:
+            position = np.asarray(m.position, dtype=float)
+        elif isinstance(m, _messages.SetOrientationMessage) and m.name == name:
+            wxyz = np.asarray(m.wxyz, dtype=float)
+    return position, wxyz
+
+
+def gui_prop(server: viser.ViserServer, handle: Any, prop: str) -> Any:
+    """The newest value of GUI property ``prop`` of ``handle`` as sent to clients."""
+    uuid = handle._impl.uuid
+    value: Any = None
+    found = False
+    for m in broadcast_messages(server):
+        if isinstance(m, _messages.GuiUpdateMessage) and m.uuid == uuid and prop in m.updates:
+            value, found = m.updates[prop], True
+        elif (getattr(m, "entity_type", None) == "gui" and m.lifecycle_phase == "create"
+              and getattr(m, "uuid", None) == uuid):
+            if prop == "value" and hasattr(m, "value"):
+                value, found = m.value, True
+            elif hasattr(m.props, prop):
+                value, found = getattr(m.props, prop), True
+    if not found:
+        raise KeyError(f"property {prop!r} of GUI element {uuid} was never sent")
+    return value
+
+
+def uplot_data(server: viser.ViserServer, handle: Any) -> tuple[np.ndarray, ...]:
+    return tuple(np.asarray(a, dtype=float) for a in gui_prop(server, handle, "data"))
+
+
+def markdown(server: viser.ViserServer, handle: Any) -> str:
+    return str(gui_prop(server, handle, "_markdown"))
+
+
+def plotly_json(server: viser.ViserServer, handle: Any) -> str:
+    return str(gui_prop(server, handle, "_plotly_json_str"))
+
+
+class ByteCounter:
+    """A protocol-level viser client that counts the bytes the server sends it."""
+
+    def __init__(self, port: int, host: str = "127.0.0.1") -> None:
+        self._ws = websockets.sync.client.connect(
+            f"ws://{host}:{port}", subprotocols=[f"viser-v{viser.__version__}"],
+            max_size=None, open_timeout=10)
+        self._lock = threading.Lock()
+        self.bytes = 0
+        self.frames = 0
+        self.last_frame = time.monotonic()
+        self._thread = threading.Thread(target=self._recv, daemon=True)
+        self._thread.start()
+
+    def _recv(self) -> None:
+        try:
+            for data in self._ws:
+                with self._lock:
+                    self.bytes += len(data)
+                    self.frames += 1
+                    self.last_frame = time.monotonic()
+        except Exception:
+            pass
+
+    def snapshot(self) -> tuple[int, int]:
+        with self._lock:
+            return self.bytes, self.frames
+
+    def wait_quiet(self, quiet: float = 0.3, timeout: float = 20.0,
+                   min_bytes: int = 1) -> bool:
+        """Wait until the replay backlog is in: ``quiet`` s without a large frame."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            b, _ = self.snapshot()
+            before = b
+            time.sleep(quiet)
+            b, _ = self.snapshot()
+            if b >= min_bytes and b - before < 20_000:
+                return True
+        return False
+
+    def rate(self, seconds: float) -> tuple[float, float]:
+        """(bytes/s, frames/s) received over the next ``seconds``."""
+        b0, f0 = self.snapshot()
+        t0 = time.monotonic()
+        time.sleep(seconds)
+        b1, f1 = self.snapshot()
+        dt = time.monotonic() - t0
+        return (b1 - b0) / dt, (f1 - f0) / dt
+
+    def close(self) -> None:
+        try:
+            self._ws.close()
+        finally:
+            self._thread.join(timeout=5)

@@ -1,0 +1,461 @@
+"""Headless tests of the dashboard: the server runs in-process, no browser.
+
+Controls are changed programmatically (assigning ``handle.value`` runs the callbacks
+synchronously in viser 1.1.1, exactly as a browser event would), the worker is awaited
+with a bounded ``wait_idle``, and the assertions read what the server would send to a
+browser, through :mod:`dashboard_helpers`.
+"""
+
+from __future__ import annotations
+
+import math
+import socket
+import subprocess
+import sys
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import dashboard_helpers as h
+import numpy as np
+import pytest
+import viser.transforms as vtf
+
+import orbitland_viz as ov
+from orbitland_viz import pipeline
+from orbitland_viz.dashboard import app as app_module
+from orbitland_viz.dashboard import create_app
+from orbitland_viz.dashboard.plots import CHARTS, MAX_POINTS, chart_data, decimation_indices
+
+WAIT = 60.0  # s; every wait below is bounded by this
+NODES = {"/quadrotor", "/platform", "/track", "/ground", "/trail", "/orbit"}
+F = np.diag([1.0, -1.0, -1.0])
+
+
+@pytest.fixture(scope="module")
+def app():
+    a = create_app(host="127.0.0.1", port=0)
+    try:
+        yield a
+    finally:
+        a.stop()
+
+
+@pytest.fixture
+def dash(app):
+    """The shared app, back on paper case 1 and playing, before each test."""
+    app.load_preset("paper-case1")
+    assert app.wait_idle(WAIT)
+    app.playback.set_speed(1.0)
+    app.playback.set_loop(True)
+    app.playback.play()
+    return app
+
+
+def _assert_plots_show(app, run):
+    idx = decimation_indices(len(run.t))
+    assert len(idx) <= MAX_POINTS
+    assert idx[0] == 0 and idx[-1] == len(run.t) - 1
+    for chart in CHARTS:
+        sent = h.uplot_data(app.server, app.plots.handles[chart.key])
+        expected = chart_data(run, chart, idx)
+        assert len(sent) == len(expected) == len(chart.traces) + 1
+        for got, want in zip(sent, expected, strict=True):
+            np.testing.assert_array_equal(got, want)
+    # The numbers are the run's own samples, not an average: spot-check against arrays.
+    y1 = h.uplot_data(app.server, app.plots.handles["y1"])
+    np.testing.assert_array_equal(y1[0], run.t[idx])
+    np.testing.assert_array_equal(y1[1], run.zeta[idx, 1])
+    x = h.uplot_data(app.server, app.plots.handles["x"])
+    np.testing.assert_array_equal(x[1], run.state[idx, 0])
+    np.testing.assert_array_equal(x[2], run.platform_x[idx])
+
+
+# --- start-up --------------------------------------------------------------------------
+
+def test_opens_on_paper_case1_with_all_nodes(dash):
+    run = dash.current_run
+    assert run is not None and run.status == "ok"
+    assert dash.scenario == ov.presets.get("paper-case1")
+    assert run.scenario == dash.scenario
+    assert h.scene_node_names(dash.server) >= NODES
+    assert dash.url == f"http://127.0.0.1:{dash.port}"
+    assert dash.port == dash.server.get_port() != 0
+    assert "landed" in h.markdown(dash.server, dash.status.result)
+    _assert_plots_show(dash, run)
+
+
+def test_quadrotor_and_platform_meshes_come_from_assets(dash):
+    from orbitland_viz.meshes import load_asset
+
+    quad = h.scene_node_message(dash.server, "/quadrotor")
+    assert bytes(quad.props.glb_data) == load_asset("quadrotor")
+    plat = h.scene_node_message(dash.server, "/platform")
+    assert bytes(plat.props.glb_data) == load_asset("platform")
+
+
+def test_playback_runs_at_start_and_loops(dash):
+    t0 = dash.playback.time
+    ticks = dash.playback.ticks
+    time.sleep(0.5)
+    assert dash.playback.playing and dash.playback.loop
+    assert dash.playback.ticks > ticks
+    assert dash.playback.time != t0
+
+
+# --- a change reaches the plots and the scene --------------------------------------------
+
+def test_change_updates_plots_and_trail(dash):
+    old = dash.current_run
+    dash.controls.handles["platform.period"].value = 4.0
+    assert dash.wait_idle(WAIT)
+    run = dash.current_run
+    assert run is not old
+    assert run.scenario.platform.period == 4.0
+    assert dash.last_error is None
+    _assert_plots_show(dash, run)
+    trail = h.scene_node_message(dash.server, "/trail").props.points
+    assert trail.shape[1:] == (2, 3)
+    # The trail starts where the vehicle starts, in the z-up frame (ERRATA 10).
+    np.testing.assert_allclose(trail[0, 0], run.state[0, :3] * np.diag(F), atol=1e-6)
+    timings = h.markdown(dash.server, dash.status.result)
+    for stage in ("design", "re-solved", "simulate", "push"):
+        assert stage in timings
+
+
+def test_phase_portrait_shows_orbit_trajectory_and_start(dash):
+    import json
+
+    dash.set_value("initial_state.x", 0.2)
+    assert dash.wait_idle(WAIT)
+    fig = json.loads(h.plotly_json(dash.server, dash.phase.handle))
+    names = [tr["name"] for tr in fig["data"]]
+    assert names == ["trajectory (x, ẋ)", "orbit (λ*, λ̇*)", "start"]
+    start = fig["data"][2]
+    xs = start["x"] if isinstance(start["x"], list) else None
+    if xs is not None:
+        assert xs[0] == pytest.approx(0.2)
+    assert fig["data"][1]["line"]["color"] == "#d62728"  # red orbit
+    assert fig["data"][2]["marker"]["symbol"] == "x"
+
+
+def test_pose_at_playback_time_equals_state_mapped_to_z_up(dash):
+    run = dash.current_run
+    dash.playback.pause()
+    for t in (0.0, 12.3456, 44.9, 60.0):
+        dash.playback.seek(t)
+        i = int(np.searchsorted(run.t, t, side="right")) - 1
+        assert dash.playback.index == i
+        pos, wxyz = h.scene_pose(dash.server, "/quadrotor")
+        x, y, z, phi, theta, psi = run.state[i, :6]
+        np.testing.assert_allclose(pos, [x, -y, -z], atol=1e-12)
+        # R_b = Rz(ψ) Ry(θ) Rx(φ) of (24), shown as F R F (ERRATA 10); q and −q agree.
+        R = (vtf.SO3.from_z_radians(psi) @ vtf.SO3.from_y_radians(theta)
+             @ vtf.SO3.from_x_radians(phi)).as_matrix()
+        expected = vtf.SO3.from_matrix(F @ R @ F).wxyz
+        assert min(np.abs(wxyz - expected).max(), np.abs(wxyz + expected).max()) < 1e-9
+        ppos, _ = h.scene_pose(dash.server, "/platform")
+        p = run.scenario.platform
+        lam = p.amplitude * math.sin(2 * math.pi * run.t[i] / p.period + p.phase)
+        np.testing.assert_allclose(ppos, [run.platform_x[i], 0.0,
+                                          run.scenario.task.landing_altitude], atol=1e-12)
+        assert ppos[0] == pytest.approx(lam, abs=1e-12)
+        readout = h.markdown(dash.server, dash.playback.readout)
+        assert f"t = {run.t[i]:6.2f} s" in readout
+        assert f"altitude = {-z:.3f} m" in readout
+    assert not dash.playback.playing
+
+
+def test_scrub_slider_assignment_seeks(dash):
+    dash.playback.pause()
+    dash.playback.scrub.value = 7.5
+    run = dash.current_run
+    i = int(np.searchsorted(run.t, 7.5, side="right")) - 1
+    pos, _ = h.scene_pose(dash.server, "/quadrotor")
+    np.testing.assert_allclose(pos, run.state[i, :3] * np.diag(F), atol=1e-12)
+
+
+# --- the worker --------------------------------------------------------------------------
+
+def test_fifty_rapid_changes_end_showing_the_last(dash):
+    done_before = dash.worker.jobs_done
+    values = np.linspace(0.30, 0.55, 50)
+    handle = dash.controls.handles["initial_state.x"]
+    for v in values:
+        handle.value = float(v)
+    assert dash.wait_idle(WAIT)
+    run = dash.current_run
+    assert run.scenario.initial_state.x == pytest.approx(values[-1])
+    assert run.state[0, 0] == pytest.approx(values[-1])
+    assert dash.worker.shown_generation == dash.worker.generation
+    assert dash.worker.jobs_done - done_before < 50  # coalesced, not 50 simulations
+    _assert_plots_show(dash, run)
+
+
+def test_concurrent_changes_from_the_thread_pool_end_consistent(dash):
+    """viser runs callbacks on a pool; many at once must leave one consistent state."""
+    keys = ["initial_state.x", "initial_state.xdot", "task.plate_size"]
+    with ThreadPoolExecutor(8) as pool:
+        list(pool.map(lambda k_v: dash.set_value(*k_v),
+                      [(keys[i % 3], 0.3 + 0.001 * i) for i in range(60)]))
+    dash.set_value("initial_state.x", 0.41)
+    assert dash.wait_idle(WAIT)
+    run = dash.current_run
+    assert run.scenario == dash.scenario
+    assert run.scenario.initial_state.x == 0.41
+    _assert_plots_show(dash, run)
+
+
+def test_stale_result_is_never_shown_over_a_newer_one(dash, monkeypatch):
+    gate = threading.Event()
+    real_run = pipeline.run
+
+    def slow_run(s):
+        if s.initial_state.x == 0.33:
+            gate.wait(10)
+        return real_run(s)
+
+    monkeypatch.setattr(pipeline, "run", slow_run)
+    dash.set_value("initial_state.x", 0.33)      # the worker blocks on this one
+    time.sleep(0.2)
+    dash.set_value("initial_state.x", 0.44)      # newer, queued behind it
+    gate.set()
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run.scenario.initial_state.x == 0.44
+    assert dash.worker.jobs_dropped >= 1
+
+
+def test_initial_state_change_does_not_resolve_riccati(dash):
+    before = pipeline.solve_count
+    dash.controls.handles["initial_state.xdot"].value = 0.2
+    dash.controls.handles["task.duration"].value = 50.0
+    dash.controls.handles["noise.enabled"].value = True
+    assert dash.wait_idle(WAIT)
+    assert pipeline.solve_count == before
+    assert dash.current_run.timings["design_cached"] is True
+    assert dash.current_run.scenario.noise.enabled
+    assert "(cached)" in h.markdown(dash.server, dash.status.result)
+
+
+# --- refusals and failures ----------------------------------------------------------------
+
+def test_invalid_value_is_refused_reverted_and_explained(dash):
+    good = dash.current_run
+    handle = dash.controls.handles["platform.period"]
+    handle.value = 0.6  # the amplitude 0.5 m is too large for T = 0.6 s
+    assert dash.wait_idle(WAIT)
+    assert handle.value == 5.0
+    assert h.gui_prop(dash.server, handle, "value") == 5.0
+    assert dash.scenario.platform.period == 5.0
+    assert dash.current_run is good
+    msg = dash.last_error
+    assert msg is not None and "platform.amplitude" in msg and "0.6" in msg
+    shown = h.markdown(dash.server, dash.status.message)
+    assert "platform.amplitude" in shown
+    assert h.gui_prop(dash.server, dash.status.message, "visible") is True
+    # The message stays until a later change is accepted and shown.
+    time.sleep(0.1)
+    assert dash.last_error == msg
+    dash.set_value("initial_state.x", 0.4)
+    assert dash.wait_idle(WAIT)
+    assert dash.last_error is None
+
+
+@pytest.mark.parametrize("key,value,frag", [
+    ("gains.gamma[0]", 0.0, "gains.gamma[0]"),
+    ("gains.theta[8]", -1.0, "gains.theta[8]"),
+    ("initial_state.z", 1.0, "initial_state.z"),
+    ("initial_state.phi", 85.0, "initial_state.phi"),
+    ("task.ramp_end", 2.0, "task.ramp_end"),
+    ("task.landing_altitude", 0.0, "task.landing_altitude"),
+    ("noise.sigma_translational", 5.0, "noise.sigma_translational"),
+    ("platform.amplitude", 1e6, "platform.amplitude"),
+])
+def test_controls_never_hold_a_rejected_value(dash, key, value, frag):
+    before = dash.scenario
+    assert dash.set_value(key, value) is False
+    assert dash.scenario == before
+    for k, handle in dash.controls.handles.items():
+        from orbitland_viz.dashboard.controls import scenario_value
+
+        assert handle.value == pytest.approx(scenario_value(before, dash.controls.specs[k])), k
+    assert frag in dash.last_error
+
+
+def test_design_error_keeps_last_good_result_and_says_why(dash):
+    good = dash.current_run
+    bad = dash.scenario.with_values("gains.theta", [1e6] * 9).with_values(
+        "gains.gamma", [1e-6] * 4)
+    dash.set_scenario(bad)
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run is good
+    assert "periodic Riccati equation (21) has no stabilizing periodic solution" in \
+        dash.last_error
+    assert "last good result stays on screen" in dash.last_error
+    assert "Riccati" in h.markdown(dash.server, dash.status.message)
+    _assert_plots_show(dash, good)
+    # The next change works.
+    dash.load_preset("paper-case1")
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run is not good and dash.current_run.status == "ok"
+    assert dash.last_error is None
+
+
+def test_monkeypatched_design_error(dash, monkeypatch):
+    good = dash.current_run
+
+    def fail(_s, **_kw):
+        raise pipeline.DesignError("the periodic Riccati equation (21) has no stabilizing "
+                                   "periodic solution for these gains and this orbit: test")
+
+    monkeypatch.setattr(pipeline, "design", fail)
+    dash.set_value("platform.period", 4.5)
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run is good
+    assert "no stabilizing periodic solution" in dash.last_error
+    monkeypatch.undo()
+    dash.set_value("platform.period", 4.4)
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run.scenario.platform.period == 4.4
+
+
+def test_exceptions_never_stop_the_worker(dash, monkeypatch, caplog):
+    good = dash.current_run
+
+    def boom(_s):
+        raise RuntimeError("simulated crash")
+
+    monkeypatch.setattr(pipeline, "run", boom)
+    dash.set_value("initial_state.x", 0.35)
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run is good
+    assert "RuntimeError" in dash.last_error and "simulated crash" in dash.last_error
+    assert any("design/run failed" in r.getMessage() for r in caplog.records)
+    monkeypatch.undo()
+
+    # A failing view (push) is caught too.
+    monkeypatch.setattr(dash.plots, "show", lambda _r: (_ for _ in ()).throw(ValueError("x")))
+    dash.set_value("initial_state.x", 0.36)
+    assert dash.wait_idle(WAIT)
+    assert "showing the result failed" in dash.last_error
+    monkeypatch.undo()
+
+    dash.set_value("initial_state.x", 0.37)
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run.scenario.initial_state.x == 0.37
+    assert dash.last_error is None
+    assert dash.worker._thread.is_alive()
+
+
+def test_flagged_run_is_shown_up_to_the_failure(dash):
+    dash.set_value("initial_state.xdot", 3.0)
+    assert dash.wait_idle(WAIT)
+    run = dash.current_run
+    assert run.status == "flipped" and run.scenario.initial_state.xdot == 3.0
+    assert run.t[-1] < 60.0
+    text = h.markdown(dash.server, dash.status.result)
+    assert "flipped" in text and "rolled past 80°" in text
+    assert "flipped" in h.markdown(dash.server, dash.touchdown.text)
+    _assert_plots_show(dash, run)
+    assert h.gui_prop(dash.server, dash.playback.scrub, "max") == pytest.approx(run.t[-1])
+
+
+# --- presets, panels ----------------------------------------------------------------------
+
+def test_preset_and_reset(dash):
+    dash.controls.preset.value = "paper case 2"
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario == ov.presets.get("paper-case2")
+    assert dash.controls.handles["noise.enabled"].value is True
+    assert dash.current_run.scenario.noise.enabled
+    dash.set_value("initial_state.x", 0.1)
+    dash.set_value("platform.phase", 10.0)
+    assert dash.wait_idle(WAIT)
+    dash.controls.reset_button.value = True  # a click
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario == ov.presets.get("paper-case2")
+    assert dash.controls.handles["initial_state.x"].value == 0.46
+    assert dash.controls.handles["platform.phase"].value == pytest.approx(45.0)
+
+
+def test_nu_and_theta_hint_are_shown(dash):
+    dash.set_value("platform.period", 4.0)
+    assert dash.wait_idle(WAIT)
+    nu = ov.Platform(period=4.0).nu
+    assert f"{nu:.4g}" in dash.controls.nu_text.content
+    hint = dash.controls.handles["gains.theta[8]"].hint
+    assert "ERRATA 1" in hint and "8 values" in hint
+    assert dash.controls.handles["gains.theta[8]"].value == 10.0
+
+
+def test_design_and_touchdown_panels(dash):
+    run = dash.current_run
+    text = h.markdown(dash.server, dash.design_panel.text)
+    assert "residual" in text and "Gramian" in text and "Floquet" in text
+    assert f"{run.design.gramian_min_eig:.4g}" in text
+    R = h.uplot_data(dash.server, dash.design_panel.riccati)
+    assert len(R) == 10
+    t = R[0]
+    np.testing.assert_allclose(t[[0, -1]], [0.0, run.scenario.platform.period])
+    np.testing.assert_allclose(R[1], np.asarray(run.design.riccati(t))[:, 0, 0])
+    dash.design_panel.row.value = "v1 (altitude)"
+    K = h.uplot_data(dash.server, dash.design_panel.gain)
+    np.testing.assert_allclose(K[3], np.asarray(run.design.riccati.gain(t))[:, 0, 2])
+    td = h.markdown(dash.server, dash.touchdown.text)
+    assert "landed" in td and "offset x" in td and "cm" in td and "phase error" in td
+    assert "ERRATA 12" in td
+
+
+# --- traffic ------------------------------------------------------------------------------
+
+def test_playback_traffic_per_client_stays_small(dash):
+    counter = h.ByteCounter(dash.port)
+    try:
+        assert counter.wait_quiet(timeout=WAIT)  # the replay backlog (plotly.js etc.)
+        rate, fps = counter.rate(2.0)
+        assert rate < 200_000, rate
+        assert fps > 10  # the poses do move
+        dash.playback.pause()
+        time.sleep(0.2)
+        paused, _ = counter.rate(1.0)
+        assert paused < 5_000
+    finally:
+        counter.close()
+
+
+# --- server construction ------------------------------------------------------------------
+
+def test_busy_port_moves_and_says_so(caplog):
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        busy = s.getsockname()[1]
+        with caplog.at_level("WARNING"):
+            a = create_app(port=busy)
+        try:
+            assert a.port != busy
+            assert a.url.endswith(f":{a.port}")
+            assert any(f"port {busy} is busy" in r.getMessage() for r in caplog.records)
+        finally:
+            a.stop()
+
+
+def test_loopback_detection():
+    assert app_module.is_loopback("127.0.0.1")
+    assert app_module.is_loopback("localhost")
+    assert app_module.is_loopback("::1")
+    assert not app_module.is_loopback("0.0.0.0")
+    assert not app_module.is_loopback("192.168.1.2")
+
+
+def test_cli_flags():
+    args = app_module._parser().parse_args([])
+    assert (args.host, args.port) == ("127.0.0.1", 8080)
+    args = app_module._parser().parse_args(["--host", "0.0.0.0", "--port", "9000"])
+    assert (args.host, args.port) == ("0.0.0.0", 9000)
+
+
+def test_core_never_imports_the_dashboard():
+    code = ("import sys, orbitland_viz, orbitland_viz.pipeline, orbitland_viz.cli; "
+            "assert not any(m.startswith('orbitland_viz.dashboard') for m in sys.modules)")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
