@@ -55,17 +55,29 @@ def load_scenario(preset: str | None, config: str | None) -> Scenario:
         raise FileNotFoundError(f"config file not found: {config}")
     if path.stat().st_size > MAX_JSON_BYTES:
         raise ScenarioError("config", config, f"JSON must be at most {MAX_JSON_BYTES} bytes")
-    return Scenario.from_json(path.read_bytes())
+    with path.open("rb") as f:  # read no more than the cap even if the file grows meanwhile
+        return Scenario.from_json(f.read(MAX_JSON_BYTES + 1))
+
+
+def _output_path(flag: str, given: str) -> Path:
+    """Check, before any work, that the file the user named can be written where named."""
+    path = Path(given)
+    if not path.parent.is_dir():
+        raise _UsageError(f"{flag} {given}: the folder {path.parent} does not exist")
+    if path.is_dir():
+        raise _UsageError(f"{flag} {given}: is a folder, not a file")
+    return path
 
 
 def _simulate(args: argparse.Namespace) -> int:
     from .pipeline import DesignError, run
 
-    out = Path(args.out)
+    out = _output_path("--out", args.out)
     if out.suffix.lower() not in (".npz", ".csv"):
         raise _UsageError(f"--out {args.out}: the file must end in .npz or .csv")
-    if not out.parent.exists():
-        raise _UsageError(f"--out {args.out}: the folder {out.parent} does not exist")
+    summary = _output_path("--summary", args.summary) if args.summary else None
+    if summary is not None and summary.resolve() == out.resolve():
+        raise _UsageError(f"--summary {args.summary}: must not be the same file as --out")
     scenario = load_scenario(args.preset, args.config)
     try:
         result = run(scenario)
@@ -76,8 +88,8 @@ def _simulate(args: argparse.Namespace) -> int:
         result.save_npz(out)
     else:
         out.write_text(result.csv_text())
-    if args.summary:
-        Path(args.summary).write_text(json.dumps(result.summary(), indent=2, default=str))
+    if summary is not None:
+        summary.write_text(json.dumps(result.summary(), indent=2, default=str))
     print(f"{result.status}: {result.metrics.verdict} "
           f"(design {1e3 * result.timings['design_s']:.1f} ms, "
           f"simulate {1e3 * result.timings['simulate_s']:.1f} ms) -> {out}")

@@ -247,7 +247,12 @@ class Run:
         }
 
     def save_npz(self, path: str | Path) -> None:
-        np.savez_compressed(path, **self.arrays())
+        """Write exactly ``path`` (numpy alone would append ``.npz`` to e.g. ``RUN.NPZ``).
+
+        Only numeric arrays are stored, so the file loads with ``allow_pickle=False``.
+        """
+        with open(path, "wb") as f:
+            np.savez_compressed(f, **self.arrays())
 
     def csv_text(self, comments: bool = True) -> str:
         """One column per signal with a header; summary metrics as ``#`` lines on top."""
