@@ -51,6 +51,8 @@ def load_scenario(preset: str | None, config: str | None) -> Scenario:
     if preset is not None:
         return presets.get(preset)
     path = Path(config)
+    if path.exists() and not path.is_file():
+        raise _UsageError(f"--config {config}: is not a regular file")
     if not path.is_file():
         raise FileNotFoundError(f"config file not found: {config}")
     if path.stat().st_size > MAX_JSON_BYTES:
@@ -82,7 +84,7 @@ def _simulate(args: argparse.Namespace) -> int:
     try:
         result = run(scenario)
     except DesignError as exc:
-        print(f"orbitland: design failed: {exc}", file=sys.stderr)
+        print(f"orbitland: design failed: {_one_line(exc)}", file=sys.stderr)
         return 1
     if out.suffix.lower() == ".npz":
         result.save_npz(out)
@@ -94,6 +96,11 @@ def _simulate(args: argparse.Namespace) -> int:
           f"(design {1e3 * result.timings['design_s']:.1f} ms, "
           f"simulate {1e3 * result.timings['simulate_s']:.1f} ms) -> {out}")
     return 0 if result.ok else 3
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message on one line, whatever newlines a value or a solver put into it."""
+    return " ".join(str(exc).split())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -110,11 +117,11 @@ def main(argv: list[str] | None = None) -> int:
 
             return bench_main(repeats=args.repeats)
     except _UsageError as exc:
-        print(f"orbitland: {exc}", file=sys.stderr)
+        print(f"orbitland: {_one_line(exc)}", file=sys.stderr)
     except ScenarioError as exc:
-        print(f"orbitland: invalid configuration: {exc}", file=sys.stderr)
+        print(f"orbitland: invalid configuration: {_one_line(exc)}", file=sys.stderr)
     except (OSError, UnicodeDecodeError) as exc:
-        print(f"orbitland: {exc}", file=sys.stderr)
+        print(f"orbitland: {_one_line(exc)}", file=sys.stderr)
     return EXIT_USAGE
 
 

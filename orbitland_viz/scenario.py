@@ -82,7 +82,7 @@ def _show(value: Any) -> str:
 
 def _key(key: Any) -> str:
     """A dictionary key as it can appear in a field path: printable and short."""
-    if isinstance(key, str) and key.isprintable() and len(key) <= 60:
+    if isinstance(key, str) and key and key.isprintable() and len(key) <= 60:
         return key
     return _show(key)[:60]
 
