@@ -161,7 +161,7 @@ def test_pose_at_playback_time_equals_state_mapped_to_z_up(dash):
                                           run.scenario.task.landing_altitude], atol=1e-12)
         assert ppos[0] == pytest.approx(lam, abs=1e-12)
         readout = h.markdown(dash.server, dash.playback.readout)
-        assert f"t = {run.t[i]:6.2f} s" in readout
+        assert f"t = {run.t[i]:.2f} s" in readout
         assert f"altitude = {-z:.3f} m" in readout
     assert not dash.playback.playing
 

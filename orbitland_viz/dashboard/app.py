@@ -44,6 +44,8 @@ log = logging.getLogger(__name__)
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
+RESULTS_PANEL_PX = 520
+DOCKED_PANELS_PX = 360 + RESULTS_PANEL_PX
 TITLE = "orbitland — VToL landing on an oscillating platform"
 
 
@@ -118,7 +120,7 @@ class DashboardApp:
             self.touchdown = TouchdownPanel(gui, None)
         gui.main_panel.dock_left()
         panel.dock_right()
-        panel.set_width(520)
+        panel.set_width(RESULTS_PANEL_PX)
 
         server.on_client_connect(self._client_connected)
         self.worker = Worker(self._push, self._fail, self.status.busy)
@@ -193,11 +195,26 @@ class DashboardApp:
 
     def _refused(self, message: str) -> None:
         with self._state_lock:
-            self._last_error = message
-        self.status.show_message(message)
+            self._last_error = f"Refused: {message}"
+        self.status.show_message(message, title="Refused:")
 
     def _client_connected(self, client: Any) -> None:
         self.scene.frame_camera(client)
+        framed = threading.Event()
+
+        def reframe(camera: Any) -> None:
+            # The first camera report carries the viewport's real aspect ratio; frame once
+            # more with it, then leave the camera to the user.
+            if framed.is_set():
+                return
+            framed.set()
+            try:
+                self.scene.frame_camera(client, visible_aspect(camera.image_width,
+                                                               camera.image_height))
+            except Exception:
+                log.exception("dashboard: framing the camera failed")
+
+        client.camera.on_update(reframe)
 
     def _push(self, outcome: Outcome) -> None:
         """Hand a new run to every view (runs on the worker thread)."""
@@ -233,6 +250,16 @@ class DashboardApp:
             self._last_error = message
             self._last_outcome = outcome
         self.status.show_message(message)
+
+
+def visible_aspect(width: int, height: int) -> float:
+    """Width/height of the 3D view left between the two docked panels.
+
+    The canvas spans the whole window and the panels float over it, so on a wide window
+    the visible part is the canvas minus both panels (~340 + 520 px).
+    """
+    visible = width - DOCKED_PANELS_PX if width >= DOCKED_PANELS_PX + 400 else width
+    return max(visible, 200) / max(height, 1)
 
 
 def _initial_job(scenario: Scenario) -> Any:

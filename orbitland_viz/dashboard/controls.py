@@ -297,8 +297,8 @@ class Controls:
             except ScenarioError as exc:
                 old = scenario_value(self._scenario, spec)
                 self._set_gui(key, old)
-                self._on_refuse(f"Refused {spec.label} = {_show(gui_value)}: {exc}. The "
-                                f"control was put back to {_show(old)}.")
+                self._on_refuse(f"{spec.label} = {_show(gui_value)}. {exc}. The control "
+                                f"was put back to {_show(old)}.")
                 return False
             if new == self._scenario:
                 # The GUI rounds; a no-op edit must not start a job (and the handle may

@@ -35,12 +35,14 @@ SPEED_MIN, SPEED_MAX = 0.25, 4.0
 
 
 def readout_text(run: Run, i: int) -> str:
-    """One line of numbers at sample ``i`` (altitude = −z, ERRATA 10)."""
+    """The numbers at sample ``i`` as a small table (altitude = −z, ERRATA 10)."""
     s, z = run.state[i], run.zeta[i]
     return (
-        f"`t = {run.t[i]:6.2f} s · x = {s[0]:+.3f} m (λ* {run.platform_x[i]:+.3f}) · "
-        f"ẋ = {s[6]:+.3f} m/s · altitude = {-s[2]:.3f} m · I = {z[0]:+.2e} · "
-        f"y1 = {z[1]:+.1e} · y2 = {z[2]:+.1e} · y3 = {z[3]:+.1e} · y4 = {z[4]:+.1e}`"
+        f"| t = {run.t[i]:.2f} s | altitude = {-s[2]:.3f} m |\n|---|---|\n"
+        f"| x = {s[0]:+.3f} m | λ* = {run.platform_x[i]:+.3f} m |\n"
+        f"| ẋ = {s[6]:+.3f} m/s | I = {z[0]:+.2e} m²/s² |\n"
+        f"| y1 = {z[1]:+.2e} m | y2 = {z[2]:+.2e} rad |\n"
+        f"| y3 = {z[3]:+.2e} rad | y4 = {z[4]:+.2e} rad |"
     )
 
 

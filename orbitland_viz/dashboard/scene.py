@@ -29,8 +29,11 @@ from ..meshes import load_asset
 from ..pipeline import Run
 from ..scene_model import CameraFraming, NodeSpec, SceneFrames
 
-#: viser's default vertical field of view (the horizontal one is wider on a landscape page).
+#: viser's default vertical field of view. The framing uses the narrower of the vertical
+#: and horizontal angles: with both panels docked the 3D view is often portrait.
 VIEWER_FOV = np.deg2rad(75.0)
+#: Assumed viewport width/height until a client reports its own.
+DEFAULT_ASPECT = 0.75
 TRAIL_MAX_POINTS = 1500
 #: Samples used for the static nodes (trail, grid, track extent) and the camera framing.
 OUTLINE_POINTS = 3000
@@ -106,6 +109,7 @@ class SceneView:
         self.handles: dict[str, Any] = {}
         self._signatures: dict[str, tuple] = {}
         self.framing: CameraFraming | None = None
+        self._outline: SceneFrames | None = None
         # Serializes node (re)creation against the playback thread's pose updates.
         self.lock = threading.RLock()
 
@@ -128,7 +132,8 @@ class SceneView:
                     continue
                 self.handles[spec.name] = self._add(spec)
                 self._signatures[spec.name] = sig
-            self.framing = scene_model.camera_framing(frames, fov=VIEWER_FOV)
+            self._outline = frames
+            self.framing = self.framing_for(DEFAULT_ASPECT)
             self.set_pose(track, 0)
         return track
 
@@ -173,9 +178,17 @@ class SceneView:
             quad.wxyz = f.quadrotor_wxyz[0]
             plat.position = f.platform_positions[0]
 
-    def frame_camera(self, client: Any) -> None:
+    def framing_for(self, aspect: float, fov: float = VIEWER_FOV) -> CameraFraming | None:
+        """A camera showing the whole landing in a viewport of width/height ``aspect``."""
+        frames = self._outline
+        if frames is None:
+            return None
+        horizontal = 2 * math.atan(math.tan(fov / 2) * aspect)
+        return scene_model.camera_framing(frames, fov=min(fov, horizontal))
+
+    def frame_camera(self, client: Any, aspect: float | None = None) -> None:
         """Point a client's camera at the whole landing."""
-        framing = self.framing
+        framing = self.framing_for(aspect or DEFAULT_ASPECT)
         if framing is None:
             return
         with client.atomic():

@@ -17,7 +17,8 @@ from typing import Any
 
 from ..pipeline import Run
 
-OK_ICON, FLAG_ICON, ERROR_ICON, BUSY_ICON = "✅", "⚠️", "⛔", "⏳"
+# Words, not emoji: a browser without an emoji font shows a box.
+OK_ICON, FLAG_ICON, ERROR_ICON, BUSY_ICON = "Result:", "Flagged:", "Not applied:", "Busy:"
 
 
 def timings_text(timings: dict[str, Any]) -> str:
@@ -42,7 +43,7 @@ def result_text(run: Run, timings: dict[str, Any]) -> str:
 class StatusPanel:
     def __init__(self, gui: Any) -> None:
         self._lock = threading.Lock()
-        self.result = gui.add_markdown("⏳ starting…")
+        self.result = gui.add_markdown("starting…")
         self.progress = gui.add_progress_bar(100.0, animated=True, visible=False)
         self.message = gui.add_markdown("", visible=False)
         self._result_text = ""
@@ -62,8 +63,7 @@ class StatusPanel:
             self.message.visible = False
             self.message.content = ""
 
-    def show_message(self, text: str, *, kind: str = "error") -> None:
-        icon = ERROR_ICON if kind == "error" else FLAG_ICON
+    def show_message(self, text: str, *, title: str = ERROR_ICON) -> None:
         with self._lock:
-            self.message.content = f"{icon} {text}"
+            self.message.content = f"**{title}** {text}"
             self.message.visible = True

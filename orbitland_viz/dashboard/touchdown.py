@@ -20,6 +20,9 @@ def touchdown_text(run: Run) -> str:
     td = m.touchdown
     flag = "" if run.ok else f"**Status: {run.status}** — {run.reason}\n\n"
     head = f"{flag}### {m.verdict}\n"
+    if td is not None and not run.ok:
+        head += ("The vehicle crossed the landing altitude before the run failed; this is "
+                 "not a landing, the numbers only say where it crossed.\n\n")
     if td is None:
         body = "No touchdown in this run: the vehicle never came within 1 cm of the landing "
         body += "altitude."
