@@ -459,3 +459,65 @@ def test_core_never_imports_the_dashboard():
     code = ("import sys, orbitland_viz, orbitland_viz.pipeline, orbitland_viz.cli; "
             "assert not any(m.startswith('orbitland_viz.dashboard') for m in sys.modules)")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+def test_busy_state_is_visible_while_computing(dash, monkeypatch):
+    gate = threading.Event()
+    started = threading.Event()
+    real_run = pipeline.run
+
+    def slow_run(s):
+        started.set()
+        gate.wait(10)
+        return real_run(s)
+
+    monkeypatch.setattr(pipeline, "run", slow_run)
+    dash.set_value("initial_state.x", 0.31)
+    assert started.wait(WAIT)
+    try:
+        assert h.gui_prop(dash.server, dash.status.progress, "visible") is True
+        assert "computing" in h.markdown(dash.server, dash.status.result)
+        assert not dash.wait_idle(0.2)  # bounded: returns False instead of hanging
+    finally:
+        gate.set()
+    assert dash.wait_idle(WAIT)
+    assert h.gui_prop(dash.server, dash.status.progress, "visible") is False
+    assert "computing" not in h.markdown(dash.server, dash.status.result)
+
+
+def test_python_app_py_prints_the_address_and_moves_off_a_busy_port(tmp_path):
+    import os
+    import pathlib
+    import signal
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        busy = s.getsockname()[1]
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        proc = subprocess.Popen([sys.executable, str(root / "app.py"), "--port", str(busy)],
+                                cwd=tmp_path, env=env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        lines: list[str] = []
+        try:
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                line = proc.stdout.readline()
+                if not line:
+                    break
+                lines.append(line)
+                if "orbitland dashboard: http://" in line:
+                    break
+            out = "".join(lines)
+            assert f"port {busy} is busy; using port" in out, out
+            url = next(x for x in lines if "orbitland dashboard: http://" in x)
+            used = int(url.split("http://127.0.0.1:")[1].split()[0])
+            assert used != busy
+        finally:
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=10)
