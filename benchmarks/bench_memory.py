@@ -11,12 +11,12 @@ peaks:
 - ``base``: import the package and run a 1 s scenario (numba kernel loaded, one design);
 - ``run``: ``base`` plus ``run()`` of the largest scenario;
 - ``npz``: ``run`` plus the NPZ export the CLI writes;
-- ``csv``: ``run`` plus the CSV export the CLI writes.
+- ``csv``: ``run`` plus the CSV export the CLI writes (streamed, ``Run.save_csv``).
 
-The budget is BUDGET_MB of peak RSS for the ``run`` and ``npz`` phases (the whole
-process: interpreter, numpy, scipy, casadi, numba and the trajectory). The CSV export
-formats every sample as text, so it gets CSV_BUDGET_MB. Exit code 1 when a phase is over
-its budget.
+The budget is BUDGET_MB of peak RSS for every phase but ``base`` (the whole process:
+interpreter, numpy, scipy, casadi, numba and the trajectory). The exports stream to the
+file (``Run.save_npz``, ``Run.save_csv``), so they stay within the run's budget. Exit code 1
+when a phase is over budget.
 """
 
 from __future__ import annotations
@@ -31,7 +31,6 @@ import time
 from pathlib import Path
 
 BUDGET_MB = 400.0
-CSV_BUDGET_MB = 800.0
 PHASES = ("base", "run", "npz", "csv")
 
 
@@ -71,7 +70,7 @@ def child(phase: str) -> dict:
                 out["file_mb"] = path.stat().st_size / 2**20
             elif phase == "csv":
                 path = Path(tmp) / "run.csv"
-                path.write_text(r.csv_text())
+                r.save_csv(path)
                 out["file_mb"] = path.stat().st_size / 2**20
     out["peak_mb"] = _peak_mb()
     out["elapsed_s"] = time.perf_counter() - t0
@@ -87,14 +86,10 @@ def measure(phase: str, timeout: float = 600.0) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-def budget_for(phase: str) -> float:
-    return CSV_BUDGET_MB if phase == "csv" else BUDGET_MB
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--phases", default="base,run,npz",
-                   help=f"comma-separated, from {', '.join(PHASES)} (default base,run,npz)")
+    p.add_argument("--phases", default=",".join(PHASES),
+                   help=f"comma-separated, from {', '.join(PHASES)} (default: all)")
     p.add_argument("--json", action="store_true", help="print the figures as JSON")
     p.add_argument("--child", choices=PHASES, help=argparse.SUPPRESS)
     args = p.parse_args(argv)
@@ -108,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
     results = [measure(ph) for ph in phases]
     over = False
     for r in results:
-        r["budget_mb"] = budget_for(r["phase"]) if r["phase"] != "base" else None
+        r["budget_mb"] = BUDGET_MB if r["phase"] != "base" else None
         r["within_budget"] = r["budget_mb"] is None or r["peak_mb"] <= r["budget_mb"]
         over |= not r["within_budget"]
     if args.json:

@@ -89,7 +89,7 @@ def _simulate(args: argparse.Namespace) -> int:
     if out.suffix.lower() == ".npz":
         result.save_npz(out)
     else:
-        out.write_text(result.csv_text())
+        result.save_csv(out)
     if summary is not None:
         summary.write_text(json.dumps(result.summary(), indent=2, default=str))
     print(f"{result.status}: {result.metrics.verdict} "

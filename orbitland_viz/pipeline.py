@@ -32,6 +32,9 @@ from .transverse import Orbit, TransverseSystem, controllability_gramian
 
 DESIGN_CACHE_SIZE = 32
 RICCATI_RTOL = 1e-7
+#: Rows formatted at a time by Run.write_csv: the export of MAX_STEPS samples never holds
+#: the whole text (≈ 200 MB) in memory.
+CSV_CHUNK_ROWS = 20_000
 
 
 class DesignError(ScenarioError):
@@ -256,22 +259,32 @@ class Run:
 
     def csv_text(self, comments: bool = True) -> str:
         """One column per signal with a header; summary metrics as ``#`` lines on top."""
+        buf = io.StringIO()
+        self.write_csv(buf, comments)
+        return buf.getvalue()
+
+    def save_csv(self, path: str | Path, comments: bool = True) -> None:
+        """Write :meth:`csv_text` to exactly ``path``, streamed (memory stays bounded)."""
+        with open(path, "w", encoding="utf-8", newline="\n") as f:
+            self.write_csv(f, comments)
+
+    def write_csv(self, file: Any, comments: bool = True) -> None:
+        """Write :meth:`csv_text` to an open text file, CSV_CHUNK_ROWS rows at a time."""
         from .scenario import STATE_NAMES, THETA_NAMES
 
-        buf = io.StringIO()
         if comments:
             for line in json.dumps(self.summary()["metrics"], default=str).splitlines():
-                buf.write(f"# metrics: {line}\n")
-            buf.write(f"# status: {self.status} ({self.reason})\n")
+                file.write(f"# metrics: {line}\n")
+            file.write(f"# status: {self.status} ({self.reason})\n")
         cols = ["t", *STATE_NAMES, "I", *THETA_NAMES[1:], "u", "tau_phi", "tau_theta",
                 "tau_psi", "platform_x", "z_ref"]
-        data = np.column_stack([self.t, self.state, self.zeta, self.inputs, self.platform_x,
-                                self.z_ref])
-        w = csv.writer(buf, lineterminator="\n")
-        w.writerow(cols)
-        for row in data:
-            w.writerow([f"{v:.9g}" for v in row])
-        return buf.getvalue()
+        csv.writer(file, lineterminator="\n").writerow(cols)
+        parts = [self.t[:, None], self.state, self.zeta, self.inputs, self.platform_x[:, None],
+                 self.z_ref[:, None]]
+        fmt = ",".join(["%.9g"] * len(cols))     # the same text as f"{v:.9g}" per value
+        for i in range(0, self.t.size, CSV_CHUNK_ROWS):
+            block = np.column_stack([a[i:i + CSV_CHUNK_ROWS] for a in parts]).tolist()
+            file.write("".join([fmt % tuple(row) + "\n" for row in block]))
 
 
 def _jsonable(x: Any) -> Any:
