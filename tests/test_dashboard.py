@@ -521,3 +521,17 @@ def test_python_app_py_prints_the_address_and_moves_off_a_busy_port(tmp_path):
             except subprocess.TimeoutExpired:
                 proc.kill()
                 proc.wait(timeout=10)
+
+
+def test_decimation_keeps_first_last_and_bounds_points():
+    for n in (1, 2, 1999, 2000, 2001, 60001):
+        idx = decimation_indices(n)
+        assert idx[0] == 0 and idx[-1] == n - 1
+        assert len(idx) == min(n, MAX_POINTS)
+        assert np.all(np.diff(idx) > 0)
+
+
+def test_visible_aspect_accounts_for_docked_panels():
+    assert app_module.visible_aspect(1600, 1000) == pytest.approx(
+        (1600 - app_module.DOCKED_PANELS_PX) / 1000)
+    assert app_module.visible_aspect(800, 1000) == pytest.approx(0.8)

@@ -38,7 +38,7 @@ from .plots import PhasePortrait, TimeSeries
 from .scene import SceneView
 from .status import StatusPanel
 from .touchdown import TouchdownPanel
-from .worker import Outcome, Worker
+from .worker import Job, Outcome, Worker, run_timings
 
 log = logging.getLogger(__name__)
 
@@ -124,12 +124,11 @@ class DashboardApp:
 
         server.on_client_connect(self._client_connected)
         self.worker = Worker(self._push, self._fail, self.status.busy)
+        opening = Job(0, scenario, time.perf_counter())
         if first is not None:
-            self._push(Outcome(job=_initial_job(scenario), run=first,
-                               timings=_timings_of(first)))
+            self._push(Outcome(opening, run=first, timings=run_timings(first)))
         else:
-            self._fail(Outcome(job=_initial_job(scenario), error=first_error,
-                               error_kind=first_error_kind))
+            self._fail(Outcome(opening, error=first_error, error_kind=first_error_kind))
 
     # --- public API ---------------------------------------------------------------------
 
@@ -260,21 +259,6 @@ def visible_aspect(width: int, height: int) -> float:
     """
     visible = width - DOCKED_PANELS_PX if width >= DOCKED_PANELS_PX + 400 else width
     return max(visible, 200) / max(height, 1)
-
-
-def _initial_job(scenario: Scenario) -> Any:
-    from .worker import Job
-
-    return Job(0, scenario, time.perf_counter())
-
-
-def _timings_of(run: Run) -> dict[str, float | bool]:
-    return {
-        "design_ms": 1e3 * float(run.timings.get("design_s", 0.0)),
-        "design_cached": bool(run.timings.get("design_cached", False)),
-        "simulate_ms": 1e3 * float(run.timings.get("simulate_s", 0.0)),
-        "metrics_ms": 1e3 * float(run.timings.get("metrics_s", 0.0)),
-    }
 
 
 def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,

@@ -46,6 +46,16 @@ class Outcome:
     timings: dict[str, float | bool] = field(default_factory=dict)
 
 
+def run_timings(run: Run) -> dict[str, float | bool]:
+    """The pipeline's stage timings of ``run`` in ms, as the status line shows them."""
+    return {
+        "design_ms": 1e3 * float(run.timings.get("design_s", 0.0)),
+        "design_cached": bool(run.timings.get("design_cached", False)),
+        "simulate_ms": 1e3 * float(run.timings.get("simulate_s", 0.0)),
+        "metrics_ms": 1e3 * float(run.timings.get("metrics_s", 0.0)),
+    }
+
+
 #: The views: ``push(outcome)`` shows a run and returns nothing; ``fail(outcome)`` shows a
 #: failure message while the last good result stays on screen; ``busy(flag)`` toggles the
 #: busy indicator.
@@ -171,12 +181,7 @@ class Worker:
             outcome.error_kind = "exception"
         else:
             outcome.run = run
-            outcome.timings = {
-                "design_ms": 1e3 * float(run.timings.get("design_s", 0.0)),
-                "design_cached": bool(run.timings.get("design_cached", False)),
-                "simulate_ms": 1e3 * float(run.timings.get("simulate_s", 0.0)),
-                "metrics_ms": 1e3 * float(run.timings.get("metrics_s", 0.0)),
-            }
+            outcome.timings = run_timings(run)
         outcome.timings["compute_ms"] = 1e3 * (time.perf_counter() - t0)
 
         # Generation check: a newer setting arrived while this one was computing, so this
