@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
 
 import orbitland_viz as ov
@@ -341,6 +341,7 @@ def _near(default):
     if isinstance(default, int):
         return st.integers(min_value=0, max_value=2**32 - 1)
     return st.one_of(
+        st.floats(min_value=0.5, max_value=2.0).map(lambda f, d=default: d * f),
         st.floats(min_value=-2.0, max_value=3.0).map(lambda f, d=default: d * f),
         st.floats(min_value=-5.0, max_value=5.0).map(lambda f, d=default: d + f),
     )
@@ -355,10 +356,10 @@ def scenario_docs(draw):
     doc = json.loads(json.dumps(draw(st.sampled_from([
         ov.presets.get(n).to_dict() for n in ov.presets.names()]))))
     # Keep most runs at the default duration and rate (the 2 s bound), vary a few fields.
-    for path, default in draw(st.lists(st.sampled_from(_FIELDS), min_size=1, max_size=4,
+    for path, default in draw(st.lists(st.sampled_from(_FIELDS), min_size=1, max_size=3,
                                        unique_by=lambda f: f[0])):
         group, key = path.split(".")
-        value = draw(st.one_of(_near(default), _near(default), _HOSTILE)
+        value = draw(st.one_of(_near(default), _near(default), _near(default), _HOSTILE)
                      if path not in ("task.duration", "sim.control_rate")
                      else st.one_of(_near(default), _HOSTILE))
         doc[group][key] = value
@@ -401,11 +402,12 @@ def check_case(doc) -> tuple[str, float]:
     return result.status, wall
 
 
-@settings(max_examples=45, deadline=None, derandomize=True, database=None,
+@settings(max_examples=60, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(scenario_docs())
 def test_generated_scenarios_are_refused_by_name_or_run_to_a_named_status(run1, doc):
-    check_case(doc)       # run1: the kernel is compiled before anything is timed
+    outcome, _ = check_case(doc)      # run1: the kernel is compiled before anything is timed
+    event(outcome)
 
 
 @settings(max_examples=40, deadline=None, derandomize=True, database=None,

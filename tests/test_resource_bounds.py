@@ -1,0 +1,132 @@
+"""Resource bounds (issue 8): the caps hold at their edges, refusals are clear, and the
+largest accepted configuration stays within the stated memory budget."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import orbitland_viz as ov
+from orbitland_viz import pipeline
+from orbitland_viz.cli import main
+from orbitland_viz.scenario import (
+    MAX_BASIN_GRID,
+    MAX_JSON_BYTES,
+    MAX_STEPS,
+    Scenario,
+    ScenarioError,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "benchmarks" / "bench_memory.py"
+
+
+def test_caps_have_their_documented_values():
+    assert MAX_STEPS == 600_000
+    assert MAX_JSON_BYTES == 64 * 1024
+    assert MAX_BASIN_GRID == 101
+    doc = (ROOT / "docs" / "limits_and_safety.md").read_text()
+    for name in ("MAX_STEPS", "MAX_JSON_BYTES", "MAX_BASIN_GRID", "allow_pickle=False",
+                 "127.0.0.1"):
+        assert name in doc, name
+
+
+@pytest.mark.parametrize(("duration", "rate"), [(600.0, 1000.0), (60.0, 10_000.0),
+                                                 (300.0, 2000.0)])
+def test_exactly_max_steps_is_accepted(duration, rate):
+    s = Scenario.from_dict({"task": {"duration": duration}, "sim": {"control_rate": rate}})
+    assert s.n_steps == MAX_STEPS
+
+
+@pytest.mark.parametrize(("duration", "rate"), [(600.0, 1000.01), (60.001, 10_000.0),
+                                                 (120.0, 10_000.0), (600.0, 10_000.0)])
+def test_one_step_more_is_refused_clearly(duration, rate):
+    with pytest.raises(ScenarioError) as err:
+        Scenario.from_dict({"task": {"duration": duration}, "sim": {"control_rate": rate}})
+    msg = str(err.value)
+    assert err.value.path == "task.duration"
+    assert "sim.control_rate" in msg and f"at most {MAX_STEPS}" in msg and "memory" in msg
+
+
+def _padded(n_bytes: int, body: str = '{"platform": {"period": 4.0}}') -> str:
+    return body + " " * (n_bytes - len(body.encode()))
+
+
+def test_json_cap_edge_is_exact():
+    assert Scenario.from_json(_padded(MAX_JSON_BYTES)).platform.period == 4.0
+    assert Scenario.from_json(_padded(MAX_JSON_BYTES).encode()).platform.period == 4.0
+    for text in (_padded(MAX_JSON_BYTES + 1), _padded(MAX_JSON_BYTES + 1).encode(),
+                 bytearray(_padded(MAX_JSON_BYTES + 1).encode())):
+        with pytest.raises(ScenarioError, match=f"at most {MAX_JSON_BYTES} bytes"):
+            Scenario.from_json(text)
+
+
+def test_json_cap_counts_utf8_bytes_not_characters():
+    chars = MAX_JSON_BYTES // 2       # 2 bytes each in UTF-8
+    text = '{"x": "' + "é" * chars + '"}'
+    assert len(text) < MAX_JSON_BYTES < len(text.encode())
+    with pytest.raises(ScenarioError, match="at most"):
+        Scenario.from_json(text)
+
+
+def test_every_written_scenario_can_be_read_back():
+    # Writing never produces a document the reader refuses for its size.
+    for name in ov.presets.names():
+        assert len(ov.presets.get(name).to_json().encode()) < MAX_JSON_BYTES // 10
+
+
+def test_cli_refuses_an_oversized_config_before_reading_it(tmp_path, capsys):
+    cfg = tmp_path / "big.json"
+    cfg.write_text(_padded(MAX_JSON_BYTES + 1))
+    assert main(["simulate", "--config", str(cfg), "--out", str(tmp_path / "r.npz")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"at most {MAX_JSON_BYTES} bytes" in err
+    assert not (tmp_path / "r.npz").exists()
+
+
+def test_design_cache_is_bounded(case1):
+    pipeline.clear_cache()
+    try:
+        for i in range(pipeline.DESIGN_CACHE_SIZE + 3):
+            ov.design(case1.with_values("platform.period", 4.0 + 0.01 * i))
+            assert len(pipeline._cache) <= pipeline.DESIGN_CACHE_SIZE
+    finally:
+        pipeline.clear_cache()
+
+
+def test_a_failing_run_stops_early_and_keeps_only_what_it_computed(run1):
+    s = Scenario.from_dict({"task": {"duration": 600.0}, "initial_state": {"xdot": 50.0}})
+    r = ov.run(s)
+    assert r.status in {"flipped", "diverged", "ground"}
+    assert r.t.size < s.n_steps // 100
+    assert all(a.shape[0] == r.t.size for a in (r.state, r.zeta, r.inputs, r.z_ref))
+
+
+def test_csv_export_is_streamed_and_identical_to_the_text(tmp_path, run1):
+    s = Scenario.from_dict({"task": {"duration": 3.0, "ramp_start": 1.0, "ramp_end": 2.0}})
+    r = ov.run(s)
+    path = tmp_path / "r.csv"
+    r.save_csv(path)
+    assert path.read_text() == r.csv_text()
+    body = [ln for ln in path.read_text().splitlines() if not ln.startswith("#")]
+    assert len(body) == 1 + r.t.size
+    np.testing.assert_allclose([float(v) for v in body[-1].split(",")[:4]],
+                               [r.t[-1], *r.state[-1, :3]], rtol=1e-8)
+
+
+def test_peak_memory_of_the_largest_accepted_configuration_is_within_budget():
+    """MAX_STEPS steps with noise on, measured as peak RSS of a fresh process."""
+    proc = subprocess.run([sys.executable, str(BENCH), "--phases", "run", "--json"],
+                          capture_output=True, text=True, timeout=300, cwd=ROOT)
+    assert proc.returncode in (0, 1), proc.stderr[-2000:]
+    (res,) = json.loads(proc.stdout)
+    print(f"peak RSS {res['peak_mb']:.0f} MB for {res['steps']} steps "
+          f"(budget {res['budget_mb']:.0f} MB, import + warm-up {res['base_mb']:.0f} MB)")
+    assert res["steps"] == MAX_STEPS and res["samples"] == MAX_STEPS + 1
+    assert res["status"] in {"ok", "diverged", "flipped", "ground"}
+    assert res["peak_mb"] <= res["budget_mb"], res
