@@ -12,6 +12,11 @@ Per control step, from the measured state:
 3. v = −Γ⁻¹ V̄ R(t) ζ (22), V̄ = [ρ̄, O, I] with ρ̄ of (23) at the measured state
    (ERRATA 7), R scheduled on time (ERRATA 9) or on orbital phase;
 4. τ = K⁻¹(v − w) (14).
+
+With ``landing="phase-locked"`` a :class:`orbitland_viz.landing.PhaseLock` supervisor runs
+first at each step: it gives the schedule time (the vehicle's orbital phase), the modulated
+slope ν' used in every term of steps 1-4 in place of ν, the bounded I, and the start of the
+descent, which shifts the ramp of z*(t) (docs/phase_locked.md).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .constraints import ConstraintFunctions, integral_of_motion_harmonic, params
+from .landing import LockStep, PhaseLock
 from .scenario import Task
 
 
@@ -49,6 +55,11 @@ class AltitudePlan:
         slope = -(self.landing_altitude - self.start_altitude) / (self.ramp_end - self.ramp_start)
         return np.where((t >= self.ramp_start) & (t < self.ramp_end), slope, 0.0)
 
+    def started_at(self, start: float) -> AltitudePlan:
+        """The same ramp (rate and length) started at ``start`` instead of ``ramp_start``."""
+        return AltitudePlan(self.start_altitude, self.landing_altitude, start,
+                            start + (self.ramp_end - self.ramp_start))
+
 
 def orbital_phase_time(x: float, xdot: float, omega: float, phase: float,
                        period: float) -> float:
@@ -62,7 +73,8 @@ class ReferenceController:
 
     def __init__(self, fns: ConstraintFunctions, mass: float, nu: float, gamma: np.ndarray,
                  riccati, orbit, plan: AltitudePlan, *, schedule: str = "time",
-                 altitude_feedforward: bool = False) -> None:
+                 altitude_feedforward: bool = False, lock: PhaseLock | None = None) -> None:
+        """``lock``: the phase-locked supervisor (stateful: call once per step, in order)."""
         self.fns = fns
         self.mass = mass
         self.nu = nu
@@ -72,21 +84,38 @@ class ReferenceController:
         self.plan = plan
         self.schedule = schedule
         self.altitude_feedforward = altitude_feedforward
+        self.lock = lock
+        self.last_lock: LockStep | None = None
+        self.last_z_ref = float("nan")
         lam0, lamd0, _ = orbit(0.0)
         self.lam0, self.lamd0 = float(lam0), float(lamd0)
 
-    def zeta(self, t: float, state: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
-                                                          np.ndarray]:
-        """ζ = [I, y, ẏ] and ς, ς̇, p at the (measured) state."""
-        z_star = float(self.plan.z_ref(t))
-        p = params(self.mass, self.nu, z_star)
+    def zeta(self, t: float, state: np.ndarray, step: LockStep | None = None
+             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """ζ = [I, y, ẏ] and ς, ς̇, p at the (measured) state.
+
+        ``step`` (phase-locked only) supplies ν', the bounded I and the descent's start.
+        """
+        plan = self.plan
+        if step is not None:
+            plan = plan.started_at(step.ramp_start) if np.isfinite(step.ramp_start) else (
+                AltitudePlan(plan.start_altitude, plan.landing_altitude, np.inf, np.inf))
+        z_star = (float(plan.z_ref(t)) if np.isfinite(plan.ramp_start)
+                  else -plan.start_altitude)
+        self.last_z_ref = z_star
+        nu = self.nu if step is None else step.nu_p
+        p = params(self.mass, nu, z_star)
         q = state[[0, 2, 3, 4, 5]]
         qd = state[[6, 8, 9, 10, 11]]
         sig, sigd = (np.asarray(o).ravel() for o in self.fns.inverse(q, qd, p))
         if self.altitude_feedforward:
             sigd = sigd.copy()
-            sigd[0] -= float(self.plan.z_ref_dot(t))
-        I = float(integral_of_motion_harmonic(sig[4], sigd[4], self.lam0, self.lamd0, self.nu))
+            sigd[0] -= float(plan.z_ref_dot(t)) if np.isfinite(plan.ramp_start) else 0.0
+        if step is None:
+            I = float(integral_of_motion_harmonic(sig[4], sigd[4], self.lam0, self.lamd0,
+                                                  self.nu))
+        else:
+            I = step.zeta0
         return np.concatenate([[I], sig[:4], sigd[:4]]), sig, sigd, p
 
     def schedule_time(self, t: float, state: np.ndarray) -> float:
@@ -98,8 +127,11 @@ class ReferenceController:
 
     def __call__(self, t: float, state: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Inputs τ = [u, τ̄φ, τ̄θ, τ̄ψ] and the ζ used, from the measured state at time t."""
-        zeta, sig, sigd, p = self.zeta(t, state)
-        R = self.riccati(np.array([self.schedule_time(t, state)]))[0]
+        step = self.lock.step(t, float(state[0]), float(state[6])) if self.lock else None
+        self.last_lock = step
+        zeta, sig, sigd, p = self.zeta(t, state, step)
+        ts = self.schedule_time(t, state) if step is None else step.schedule_time
+        R = self.riccati(np.array([ts]))[0]
         rho_bar = np.asarray(self.fns.rho_bar(sig, sigd, p)).ravel()
         m = rho_bar.size
         V_bar = np.zeros((m, 2 * m + 1))

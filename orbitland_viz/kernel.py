@@ -16,6 +16,16 @@ the attitude, so RK4 reduces to Simpson's rule on it (4th order). The attitude a
 of a step is the one at the start of the next, so each step evaluates the trigonometry at
 two new points.
 
+Landing strategies (``landing`` argument, built by :func:`orbitland_viz.landing.kernel_vector`):
+
+- ``paper`` (``landing[0] == 0``): exactly the paper's law; the code path and its floating
+  point operations are those of the loop before the other strategy existed.
+- ``phase-locked`` (``landing[0] == 1``): the supervisor of :class:`orbitland_viz.landing.PhaseLock`
+  (docs/phase_locked.md): R scheduled on the vehicle's orbital phase, the constraint slope
+  ν' = ν(1 + ε) modulated to pull the phase onto the plate's, the ramp of z*(t) started
+  once locked, and the energy error I bounded before it enters the LQR. Every ν above
+  (tilt reference, c(λ), w, I) is then ν'.
+
 Status codes: 0 ok, 1 diverged (non-finite or runaway state), 2 flipped (|φ| or |θ| past
 the limit), 3 ground (altitude below zero before touchdown).
 """
@@ -73,11 +83,33 @@ def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> No
 @nb.njit(cache=True)
 def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, period,
                 phase, lam0, lamd0, plan, feedforward, phase_schedule, noise, flip_limit,
-                landing_altitude, t_out, state_out, zeta_out, input_out, zref_out):
-    """Simulate n_steps control periods; fill the outputs; return (status, last index)."""
+                landing_altitude, t_out, state_out, zeta_out, input_out, zref_out,
+                landing, landing_out):
+    """Simulate n_steps control periods; fill the outputs; return (status, last index).
+
+    ``landing`` holds the strategy's parameters in the order of
+    :data:`orbitland_viz.landing.KERNEL_PARAMS`; with
+    ``landing[0] == 0`` (``paper``) the loop computes exactly the paper's law.
+    ``landing_out[k]`` receives [δ, ε, locked, ν'] at each step: the wrapped phase error of
+    the vehicle against the plate, the slope modulation, the lock flag and the slope used.
+    """
     omega = 2.0 * math.pi / period
     alt0, alt1, r0, r1 = plan[0], plan[1], plan[2], plan[3]
     slope = (alt1 - alt0) / (r1 - r0)
+    # ---- phase-locked landing (docs/phase_locked.md) -----------------------------------
+    locking = landing[0] == 1.0
+    k_lock, eps_max, eps_keep = landing[1], landing[2], landing[3]
+    delta_tol, n_dwell, i_tol = landing[4], landing[5], landing[6]
+    i_max, amp, lock_keep = landing[7], landing[8], landing[9]
+    ki_dt, band, sig_max = landing[10], landing[11], landing[12]
+    eps = 0.0                 # the slope modulation ε (low-pass filtered), ν' = ν(1 + ε)
+    sig = 0.0                 # the integral of δ (PI phase loop), in rad
+    d_f = 0.0                 # δ and I low-pass filtered for the lock test
+    i_f = 0.0
+    dwell = 0                 # consecutive steps inside the lock tolerance
+    locked = False
+    r0_eff = math.inf         # the descent starts when locked (and not before r0)
+    two_pi = 2.0 * math.pi
     s = x0.copy()
     meas = np.empty(12)
     rows = np.empty(tab.shape[1] // 2)
@@ -93,22 +125,62 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     k_last = n_steps
     for k in range(n_steps + 1):
         t = k * dt
-        # ---- plan z*(t) and measurement ---------------------------------------------
-        if t < r0:       # the ramp is [r0, r1), as in AltitudePlan.z_ref_dot
+        for j in range(12):
+            meas[j] = s[j] + (noise[k, j] if use_noise else 0.0)
+        x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
+        xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
+        # ---- orbital phase of the vehicle, its error against the plate's -------------
+        om_v = omega * math.sqrt(1.0 + eps) if locking else omega
+        ang_v = math.atan2(x, xd / om_v)
+        delta = (ang_v - (omega * t + phase) + math.pi) % two_pi - math.pi
+        if locking:
+            # (b) pull the phase in: ε = sat(−kδ) (smooth), low-pass filtered, ν' = ν(1+ε)
+            eps_cmd = eps_max * math.tanh(-k_lock * (delta + sig) / eps_max)
+            eps = eps_cmd + (eps - eps_cmd) * eps_keep
+            nu_p = nu * (1.0 + eps)
+            # I for the orbit of λ̈ + gν'λ = 0 through the plate's amplitude
+            i_raw = xd * xd + g * nu_p * (x * x - amp * amp)
+            # (c) locked: the filtered |δ| and |I| inside their tolerances for the dwell
+            if k == 0:
+                d_f, i_f = delta, i_raw
+            else:
+                d_f += (1.0 - lock_keep) * ((delta - d_f + math.pi) % two_pi - math.pi)
+                d_f = (d_f + math.pi) % two_pi - math.pi
+                i_f = i_raw + (i_f - i_raw) * lock_keep
+            if abs(d_f) < band:
+                sig = min(max(sig + ki_dt * delta, -sig_max), sig_max)
+            if abs(d_f) < delta_tol and abs(i_f) < i_tol:
+                dwell += 1
+            else:
+                dwell = 0
+            if not locked and dwell >= n_dwell and t >= r0:
+                locked = True
+                r0_eff = t
+        else:
+            nu_p = nu
+        # ---- plan z*(t) ------------------------------------------------------------------
+        if locking:      # the same ramp (and rate), started when the phase is locked
+            if t < r0_eff:
+                alt_ref, alt_rate = alt0, 0.0
+            elif t >= r0_eff + (r1 - r0):
+                alt_ref, alt_rate = alt1, 0.0
+            else:
+                alt_ref, alt_rate = alt0 + slope * (t - r0_eff), slope
+        elif t < r0:     # the ramp is [r0, r1), as in AltitudePlan.z_ref_dot
             alt_ref, alt_rate = alt0, 0.0
         elif t >= r1:
             alt_ref, alt_rate = alt1, 0.0
         else:
             alt_ref, alt_rate = alt0 + slope * (t - r0), slope
         z_star = -alt_ref
-        for j in range(12):
-            meas[j] = s[j] + (noise[k, j] if use_noise else 0.0)
-        x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
-        xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
         # ---- ζ = [I, y, ẏ] (9)-(11a), (38) -------------------------------------------
-        c = nu / (1.0 + nu * nu * x * x)
-        tilt_ref = math.atan(nu * x)
-        zeta[0] = xd * xd - lamd0 * lamd0 + g * nu * (x * x - lam0 * lam0)
+        c = nu_p / (1.0 + nu_p * nu_p * x * x)
+        tilt_ref = math.atan(nu_p * x)
+        if locking:
+            # (d) bound the energy correction: I enters the LQR through a smooth saturation
+            zeta[0] = i_max * math.tanh(i_raw / i_max) if i_max > 0.0 else i_raw
+        else:
+            zeta[0] = xd * xd - lamd0 * lamd0 + g * nu * (x * x - lam0 * lam0)
         zeta[1] = z - z_star
         zeta[5] = zd + (alt_rate if feedforward else 0.0)   # ż* = −(altitude rate)
         zeta[2] = phi - ref_angles[0] - (tilt_ref if tilt == 1 else 0.0)
@@ -118,7 +190,9 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         zeta[7] = thetad - (c * xd if tilt == 2 else 0.0)
         zeta[8] = psid - (c * xd if tilt == 3 else 0.0)
         # ---- modified LQR (22)-(23) ----------------------------------------------------
-        if phase_schedule:
+        if locking:      # (a) schedule on the vehicle's own orbital phase
+            ts = ((ang_v - phase) / omega) % period
+        elif phase_schedule:
             ang = math.atan2(x, xd / omega)
             ts = ((ang - phase) / omega) % period
         else:
@@ -139,7 +213,7 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             v[i] = -gamma_inv[i] * acc
         # ---- feedback transformation (14) ---------------------------------------------
         u = mass * (g - v[0]) / (cf * ct)
-        w_t = 2.0 * nu**3 * x * xd * xd / (1.0 + nu * nu * x * x) ** 2
+        w_t = 2.0 * nu_p**3 * x * xd * xd / (1.0 + nu_p * nu_p * x * x) ** 2
         k_t = c * (cf * st * cp + sf * sp) / mass
         tau_t = v[tilt] - w_t - k_t * u
         t1 = tau_t if tilt == 1 else v[1]
@@ -156,6 +230,10 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         input_out[k, 1] = t1
         input_out[k, 2] = t2
         input_out[k, 3] = t3
+        landing_out[k, 0] = delta
+        landing_out[k, 1] = eps
+        landing_out[k, 2] = 1.0 if locked else 0.0
+        landing_out[k, 3] = nu_p
         # ---- exit checks on the true state ----------------------------------------------
         # Non-finite first, then the flip limit, then a runaway: an attitude that leaps past
         # 80° in one step is reported as the flip it is.

@@ -345,7 +345,7 @@ class Sim:
 
 CONSTRAINT_FAMILIES = ("roll", "pitch")
 SCHEDULES = ("time", "phase")
-LANDINGS = ("paper",)
+LANDINGS = ("paper", "phase-locked")
 
 
 @dataclass(frozen=True)
@@ -356,12 +356,29 @@ class Control:
     - ``schedule``: R(t) on time as in (20)-(22) (ERRATA 9) or on orbital phase.
     - ``altitude_feedforward``: use ẏ1 = ż − ż* instead of ż (ERRATA 8).
     - ``landing``: the landing strategy; ``paper`` is the paper's method.
+      ``phase-locked`` (docs/phase_locked.md) schedules the gain on the vehicle's orbital
+      phase (whatever ``schedule`` says), pulls that phase onto the plate's by modulating
+      the constraint slope, ν' = ν(1 + ε), and starts the descent only once locked.
+      The ``lock_*`` fields tune it; ``paper`` ignores them:
+    - ``lock_gain``: k of ε = sat(−k(δ + ∫δ/T_i)), per rad of phase error δ;
+    - ``lock_max_modulation``: the bound ε_max of |ε|;
+    - ``lock_integral_time``: T_i of the phase loop's integral action, s (0: none);
+    - ``lock_tolerance_deg`` and ``lock_dwell``: locked when the filtered |δ| stays under
+      the tolerance (and I near zero) for the dwell time, s;
+    - ``lock_energy_bound``: the bound on the energy error I fed to the LQR, in units of
+      the orbit's energy g·ν·A_λ².
     """
 
     family: str = "roll"
     schedule: str = "time"
     altitude_feedforward: bool = False
     landing: str = "paper"
+    lock_gain: float = 0.5
+    lock_max_modulation: float = 0.2
+    lock_integral_time: float = 10.0
+    lock_tolerance_deg: float = 2.0
+    lock_dwell: float = 2.0
+    lock_energy_bound: float = 1.0
 
     def __post_init__(self) -> None:
         _set(self, "family", _choice("control.family", self.family, CONSTRAINT_FAMILIES))
@@ -369,6 +386,21 @@ class Control:
         _set(self, "altitude_feedforward", _boolean("control.altitude_feedforward",
                                                     self.altitude_feedforward))
         _set(self, "landing", _choice("control.landing", self.landing, LANDINGS))
+        _set(self, "lock_gain", _number("control.lock_gain", self.lock_gain, 0.0, 10.0,
+                                        lo_open=True, why=" per rad of phase error"))
+        _set(self, "lock_max_modulation", _number(
+            "control.lock_max_modulation", self.lock_max_modulation, 0.0, 0.5, lo_open=True,
+            why=" (ν' = ν(1 + ε) must stay positive and near the designed ν)"))
+        _set(self, "lock_integral_time", _number(
+            "control.lock_integral_time", self.lock_integral_time, 0.0, 600.0,
+            why=" s (0 turns the integral action off)"))
+        _set(self, "lock_tolerance_deg", _number(
+            "control.lock_tolerance_deg", self.lock_tolerance_deg, 0.0, 45.0, lo_open=True))
+        _set(self, "lock_dwell", _number("control.lock_dwell", self.lock_dwell, 0.0, 60.0,
+                                         why=" s"))
+        _set(self, "lock_energy_bound", _number(
+            "control.lock_energy_bound", self.lock_energy_bound, 0.0, 100.0, lo_open=True,
+            why=" (in units of the orbit's energy g·ν·A_λ²)"))
 
 
 _GROUPS: dict[str, type] = {
@@ -400,6 +432,16 @@ class Scenario:
         for name, cls in _GROUPS.items():
             if not isinstance(getattr(self, name), cls):
                 raise ScenarioError(name, getattr(self, name), f"must be a {cls.__name__}")
+        if self.control.landing == "phase-locked":
+            nu, amp = self.platform.nu, self.platform.amplitude
+            eps = self.control.lock_max_modulation
+            tilt = math.degrees(math.atan(nu * (1.0 + eps) * amp))
+            if tilt > MAX_TILT_DEG:
+                raise ScenarioError(
+                    "control.lock_max_modulation", eps,
+                    f"with control.landing = 'phase-locked' the modulated constraint tilt "
+                    f"atan(ν(1 + ε_max)·A_λ) = {tilt:.1f}° must stay below {MAX_TILT_DEG:g}°; "
+                    f"lower it or platform.amplitude")
         steps = self.task.duration * self.sim.control_rate
         if steps > MAX_STEPS:
             raise ScenarioError(

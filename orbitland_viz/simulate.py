@@ -10,6 +10,11 @@ Two paths compute the same trajectory:
 
 Either returns a :class:`Trajectory` that ends at the first failure with a named status:
 ``ok``, ``diverged``, ``flipped`` or ``ground``, and a plain-language reason.
+
+Both run either landing strategy of ``scenario.control.landing``: ``paper`` (unchanged)
+or ``phase-locked`` (:mod:`orbitland_viz.landing`). :class:`KernelRunner` re-uses the
+compiled loop's buffers across runs that share a design, for sweeps
+(:mod:`orbitland_viz.basin`).
 """
 
 from __future__ import annotations
@@ -19,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel
-from .constraints import functions
+from . import kernel, landing
+from .constraints import family, functions
 from .control import AltitudePlan, ReferenceController
 from .model import body_torque, plant_function, rigid_body_rhs
 from .scenario import FLIP_LIMIT_DEG, G, Scenario
@@ -40,6 +45,20 @@ class Trajectory:
     platform_x: np.ndarray   # (N,)  λ*(t)
     status: str
     reason: str
+    #: (N,) δ: the vehicle's orbital phase − the plate's, wrapped to [−π, π), rad
+    #: (ERRATA 12); phase-locked measures the vehicle's phase on its ν' orbit.
+    phase_error: np.ndarray | None = None
+    #: (N,) ε of ν' = ν(1 + ε); zero for ``paper``.
+    slope_modulation: np.ndarray | None = None
+    #: (N,) bool: the phase is locked and the descent has started (phase-locked only).
+    locked: np.ndarray | None = None
+
+    @property
+    def descent_start(self) -> float | None:
+        """When the phase-locked descent started, s; None if it never did (or ``paper``)."""
+        if self.locked is None or not np.any(self.locked):
+            return None
+        return float(self.t[int(np.argmax(self.locked))])
 
 
 def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
@@ -87,33 +106,59 @@ def _reason(status: str, t: float, state: np.ndarray) -> str:
     return f"the vehicle hit the ground before touchdown at t = {t:.2f} s"
 
 
+class KernelRunner:
+    """The compiled closed loop with its output buffers, for many runs of one length.
+
+    ``design`` needs only ``orbit`` and ``gain_table`` (a :class:`~orbitland_viz.pipeline.Design`
+    or anything with those two), so a sweep can ship the gain table to other processes
+    without the casadi design. :meth:`run` returns views into the buffers, valid until the
+    next call.
+    """
+
+    def __init__(self, n_steps: int) -> None:
+        n = n_steps
+        self.n_steps = n
+        self.t = np.empty(n + 1)
+        self.state = np.empty((n + 1, 12))
+        self.zeta = np.empty((n + 1, 9))
+        self.inputs = np.empty((n + 1, 4))
+        self.z_ref = np.empty(n + 1)
+        self.landing = np.empty((n + 1, 4))
+
+    def run(self, scenario: Scenario, design) -> tuple[str, int]:
+        """Simulate; return (status, number of samples k): the outputs are ``self.*[:k]``."""
+        n = scenario.n_steps
+        if n != self.n_steps:
+            raise ValueError(f"this runner holds {self.n_steps} steps, the scenario needs {n}")
+        dt = 1.0 / scenario.sim.control_rate
+        fam = family(scenario.control.family)
+        ref = np.array(fam.rest_angles)
+        orb = design.orbit
+        lam0, lamd0, _ = orb(0.0)
+        task = scenario.task
+        plan = np.array([task.start_altitude, task.landing_altitude, task.ramp_start,
+                         task.ramp_end])
+        code, last = kernel.closed_loop(
+            np.array(scenario.initial_state.as_tuple()), n, dt, scenario.vehicle.mass,
+            scenario.platform.nu, G, 1.0 / np.array(scenario.gains.gamma), fam.tilt_index, ref,
+            design.gain_table, orb.period, orb.phase, float(lam0), float(lamd0), plan,
+            scenario.control.altitude_feedforward, scenario.control.schedule == "phase",
+            noise_samples(scenario, n + 1), math.radians(FLIP_LIMIT_DEG),
+            task.landing_altitude, self.t, self.state, self.zeta, self.inputs, self.z_ref,
+            landing.kernel_vector(scenario), self.landing)
+        return kernel.STATUS_NAMES[code], last + 1
+
+
 def simulate(scenario: Scenario, design) -> Trajectory:
     """The closed loop of (14), (22) and (28), compiled. See :mod:`orbitland_viz.kernel`."""
-    n = scenario.n_steps
-    dt = 1.0 / scenario.sim.control_rate
-    fam = functions(scenario.control.family).family
-    ref = np.array(fam.rest_angles)
-    orb = design.orbit
-    lam0, lamd0, _ = orb(0.0)
-    task = scenario.task
-    plan = np.array([task.start_altitude, task.landing_altitude, task.ramp_start, task.ramp_end])
-    out_t = np.empty(n + 1)
-    out_s = np.empty((n + 1, 12))
-    out_z = np.empty((n + 1, 9))
-    out_u = np.empty((n + 1, 4))
-    out_r = np.empty(n + 1)
-    code, last = kernel.closed_loop(
-        np.array(scenario.initial_state.as_tuple()), n, dt, scenario.vehicle.mass,
-        scenario.platform.nu, G, 1.0 / np.array(scenario.gains.gamma), fam.tilt_index, ref,
-        design.gain_table, orb.period, orb.phase, float(lam0), float(lamd0), plan,
-        scenario.control.altitude_feedforward, scenario.control.schedule == "phase",
-        noise_samples(scenario, n + 1), math.radians(FLIP_LIMIT_DEG), task.landing_altitude,
-        out_t, out_s, out_z, out_u, out_r)
-    k = last + 1
-    status = kernel.STATUS_NAMES[code]
-    t = out_t[:k]
-    return Trajectory(t, out_s[:k], out_z[:k], out_u[:k], out_r[:k], orb(t)[0], status,
-                      _reason(status, float(t[-1]), out_s[k - 1]))
+    runner = KernelRunner(scenario.n_steps)
+    status, k = runner.run(scenario, design)
+    t = runner.t[:k]
+    lk = runner.landing[:k]
+    return Trajectory(t, runner.state[:k], runner.zeta[:k], runner.inputs[:k],
+                      runner.z_ref[:k], design.orbit(t)[0], status,
+                      _reason(status, float(t[-1]), runner.state[k - 1]),
+                      lk[:, 0].copy(), lk[:, 1].copy(), lk[:, 2] > 0.5)
 
 
 def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
@@ -130,16 +175,21 @@ def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
     dt = 1.0 / scenario.sim.control_rate
     fns = functions(scenario.control.family)
     plan = AltitudePlan.from_task(scenario.task)
+    lock = None
+    if scenario.control.landing == "phase-locked":
+        lock = landing.PhaseLock(landing.PhaseLockParams.from_scenario(scenario), dt,
+                                 scenario.task.ramp_start, design.orbit.period)
     ctrl = ReferenceController(
         fns, scenario.vehicle.mass, scenario.platform.nu, np.array(scenario.gains.gamma),
         design.riccati, design.orbit, plan, schedule=scenario.control.schedule,
-        altitude_feedforward=scenario.control.altitude_feedforward)
+        altitude_feedforward=scenario.control.altitude_feedforward, lock=lock)
     plant28 = plant_function()
     m = scenario.vehicle.mass
     inertia = np.array(scenario.vehicle.inertia)
     noise = noise_samples(scenario, n + 1)
     s = np.array(scenario.initial_state.as_tuple(), dtype=float)
-    ts, ss, zs, us = [], [], [], []
+    omega = 2 * math.pi / design.orbit.period
+    ts, ss, zs, us, zr, lks = [], [], [], [], [], []
     flip = math.radians(FLIP_LIMIT_DEG)
     status, touched = "ok", False
     for k in range(n + 1):
@@ -150,6 +200,11 @@ def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
         ss.append(s.copy())
         zs.append(zeta)
         us.append(tau)
+        zr.append(ctrl.last_z_ref)
+        st = ctrl.last_lock
+        lks.append((st.delta, st.eps, st.locked) if st is not None else (
+            float(landing.phase_error(t, meas[0], meas[6], omega, design.orbit.phase)), 0.0,
+            False))
         if not np.all(np.isfinite(s)):
             status = "diverged"
         elif abs(s[3]) > flip or abs(s[4]) > flip:
@@ -179,5 +234,8 @@ def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
         s = s + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     t = np.array(ts)
     state = np.array(ss)
-    return Trajectory(t, state, np.array(zs), np.array(us), plan.z_ref(t),
-                      design.orbit(t)[0], status, _reason(status, ts[-1], ss[-1]))
+    lk = np.array(lks, dtype=float).reshape(-1, 3)
+    z_ref = plan.z_ref(t) if lock is None else np.array(zr)
+    return Trajectory(t, state, np.array(zs), np.array(us), z_ref,
+                      design.orbit(t)[0], status, _reason(status, ts[-1], ss[-1]),
+                      lk[:, 0], lk[:, 1], lk[:, 2] > 0.5)

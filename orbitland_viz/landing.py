@@ -1,0 +1,252 @@
+"""The ``phase-locked`` landing strategy: parameters, derivation helpers, readable supervisor.
+
+The paper's controller stabilizes the orbit (34) in (x, ẋ), not the phase along it
+(ERRATA 12). Its gain R(t) is scheduled on time, which assumes the vehicle is near λ*(t):
+half a period out of phase the I-loop's sign flips and the run diverges. ``phase-locked``
+(``Scenario.control.landing``) changes four things; the derivation is in
+docs/phase_locked.md:
+
+(a) **Schedule on phase.** R is evaluated at the time of the nominal orbit whose phase is
+    the vehicle's own, θ_v = atan2(x, ẋ/ω'), projected onto the orbit (ERRATA 9).
+(b) **Pull the phase in.** The constraint slope is modulated, ν' = ν(1 + ε), with
+    ε = ε_max·tanh(−k(δ + σ)/ε_max) low-pass filtered (time constant ``EPS_FILTER_TIME``),
+    δ = wrap(θ_v − (ωt + ϑ_λ)) the phase error and σ = ∫δ dt/T_i its integral. The
+    vehicle's oscillation then runs at ω' = ω√(1 + ε) until it is in phase with the plate.
+    ν' enters the tilt reference atan(ν'λ), c(λ) = ν'/(1 + ν'²λ²), w and the integral of
+    motion, recomputed for ν' at the plate's amplitude A: I' = ẋ² + gν'(x² − A²). The
+    Riccati design stays at the nominal ν (ε is small, bounded and slow).
+(c) **Descend only once locked.** The ramp of z*(t) starts (not before ``task.ramp_start``)
+    once the filtered |δ| < tolerance and |I'| < ``ENERGY_TOLERANCE``·gνA² for the dwell
+    time; it keeps the paper's rate and length. The start is latched.
+(d) **Bound the energy correction.** The LQR sees I_max·tanh(I'/I_max) instead of I', so
+    high-energy starts get a bounded correction instead of a diverging one.
+
+``paper`` is untouched: none of this runs, and the compiled loop computes bit for bit what
+it computed before this strategy existed.
+
+:class:`PhaseLock` is the readable, per-step reference of the supervisor that
+:func:`orbitland_viz.kernel.closed_loop` compiles; tests hold the two together.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scenario import G, Scenario
+
+#: τ_ε, s: the low-pass on ε. It smooths ε where δ wraps at ±π and under measurement
+#: noise, and is ~6x faster than the phase loop (2/(ωk) ≈ 3.2 s for the paper).
+EPS_FILTER_TIME = 0.5
+#: s: the low-pass on δ and I used only by the lock test (noise would defeat it).
+LOCK_FILTER_TIME = 0.5
+#: |I'| (filtered) below this fraction of the orbit's energy gνA² counts as on the orbit:
+#: 5 % of the energy is ~2.5 % of the amplitude, 1.2 cm for the paper.
+ENERGY_TOLERANCE = 0.05
+#: The integral of δ runs only while the filtered |δ| is below this (anti-windup during
+#: the pull-in, where ε is saturated anyway), deg.
+INTEGRAL_BAND_DEG = 10.0
+#: |σ| ≤ this, rad: the integral can trim at most this much phase error.
+INTEGRAL_LIMIT = 0.2
+
+#: Order of the parameter vector the compiled loop takes (``landing`` argument).
+KERNEL_PARAMS = ("mode", "gain", "eps_max", "eps_keep", "tolerance", "dwell_steps",
+                 "energy_tolerance", "energy_bound", "amplitude", "lock_keep", "ki_dt",
+                 "integral_band", "integral_limit")
+PAPER, PHASE_LOCKED = 0, 1
+
+
+@dataclass(frozen=True)
+class PhaseLockParams:
+    """The strategy's parameters in SI units, from ``scenario.control`` and the platform."""
+
+    gain: float              # k, 1/rad
+    eps_max: float           # bound of |ε|
+    integral_time: float     # T_i, s (0: no integral action)
+    tolerance: float         # lock tolerance on |δ|, rad
+    dwell: float             # s
+    energy_bound: float      # I_max, m²/s²
+    energy_tolerance: float  # lock tolerance on |I'|, m²/s²
+    amplitude: float         # A_λ, m
+    nu: float
+    omega: float             # ω = 2π/T, rad/s
+    phase: float             # ϑ_λ, rad
+
+    @classmethod
+    def from_scenario(cls, scenario: Scenario) -> PhaseLockParams:
+        c, p = scenario.control, scenario.platform
+        e_orbit = orbit_energy(p.nu, p.amplitude)
+        return cls(c.lock_gain, c.lock_max_modulation, c.lock_integral_time,
+                   math.radians(c.lock_tolerance_deg), c.lock_dwell,
+                   c.lock_energy_bound * e_orbit, ENERGY_TOLERANCE * e_orbit, p.amplitude,
+                   p.nu, p.omega, p.phase)
+
+    def dwell_steps(self, dt: float) -> int:
+        return round(self.dwell / dt)
+
+    def eps_keep(self, dt: float) -> float:
+        """The exact discretisation of the ε low-pass: ε ← ε_cmd + (ε − ε_cmd)·e^(−dt/τ)."""
+        return math.exp(-dt / EPS_FILTER_TIME)
+
+    def lock_keep(self, dt: float) -> float:
+        return math.exp(-dt / LOCK_FILTER_TIME)
+
+    def ki_dt(self, dt: float) -> float:
+        return dt / self.integral_time if self.integral_time > 0 else 0.0
+
+    def kernel_vector(self, dt: float) -> np.ndarray:
+        """The ``landing`` argument of the compiled loop, in :data:`KERNEL_PARAMS` order."""
+        return np.array([
+            PHASE_LOCKED, self.gain, self.eps_max, self.eps_keep(dt), self.tolerance,
+            self.dwell_steps(dt), self.energy_tolerance, self.energy_bound, self.amplitude,
+            self.lock_keep(dt), self.ki_dt(dt), math.radians(INTEGRAL_BAND_DEG),
+            INTEGRAL_LIMIT], dtype=float)
+
+
+def kernel_vector(scenario: Scenario) -> np.ndarray:
+    """The compiled loop's ``landing`` argument for the scenario's strategy."""
+    dt = 1.0 / scenario.sim.control_rate
+    if scenario.control.landing == "phase-locked":
+        return PhaseLockParams.from_scenario(scenario).kernel_vector(dt)
+    out = np.zeros(len(KERNEL_PARAMS))
+    out[0] = PAPER
+    return out
+
+
+# --- the derivation, as functions (docs/phase_locked.md) ---------------------------------
+
+def orbit_energy(nu: float, amplitude: float) -> float:
+    """gνA²: λ̇² + gνλ² on the orbit of λ̈ + gνλ = 0 with amplitude A."""
+    return G * nu * amplitude**2
+
+
+def integral_of_motion(x, xdot, nu_p: float, amplitude: float):
+    """I' = ẋ² + gν'x² − gν'A²: zero exactly on the orbit of λ̈ + gν'λ = 0 of amplitude A.
+
+    For ν' = ν and A = A_λ it equals the paper's (38), because λ̇*(0)² + gνλ*(0)² = gνA².
+    """
+    x = np.asarray(x, dtype=float)
+    xdot = np.asarray(xdot, dtype=float)
+    return xdot * xdot + G * nu_p * (x * x - amplitude * amplitude)
+
+
+def wrap(angle):
+    """An angle wrapped to [−π, π)."""
+    return (np.asarray(angle, dtype=float) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def orbital_phase(x, xdot, omega_p: float):
+    """θ_v = atan2(x, ẋ/ω'): the phase of (x, ẋ) on an orbit x = A sin θ, ẋ = Aω' cos θ."""
+    return np.arctan2(x, np.asarray(xdot, dtype=float) / omega_p)
+
+
+def phase_error(t, x, xdot, omega: float, phase: float, omega_p: float | None = None):
+    """δ = wrap(θ_v − (ωt + ϑ_λ)): > 0 when the vehicle leads the plate."""
+    om = omega if omega_p is None else omega_p
+    return wrap(orbital_phase(x, xdot, om) - (omega * np.asarray(t, dtype=float) + phase))
+
+
+def modulation(delta: float, sigma: float, gain: float, eps_max: float) -> float:
+    """ε_cmd = ε_max·tanh(−k(δ + σ)/ε_max): a smooth saturation of −k(δ + σ)."""
+    return eps_max * math.tanh(-gain * (delta + sigma) / eps_max)
+
+
+def pull_in_time(params: PhaseLockParams, delta0: float = math.pi) -> float:
+    """Time to pull a phase error δ0 in at the saturated rate, s (the slow side).
+
+    δ̇ = ω(√(1 + ε) − 1); saturated at ε = +ε_max the vehicle catches up at
+    ω(√(1 + ε_max) − 1) rad/s, which is slower than it falls behind at ε = −ε_max.
+    """
+    rate = params.omega * (math.sqrt(1.0 + params.eps_max) - 1.0)
+    return abs(delta0) / rate
+
+
+def recommended_duration(scenario: Scenario) -> float:
+    """A task duration that lets ``phase-locked`` finish the descent from any phase, s.
+
+    ramp start + pull-in of half a period + settling (3 loop time constants 2/(ωk)) + dwell
+    + the ramp, rounded up to 10 s. For the paper's case: 5 + 26 + 10 + 2 + 40 → 90 s.
+    """
+    task = scenario.task
+    p = PhaseLockParams.from_scenario(scenario)
+    settle = 3.0 * 2.0 / (p.omega * p.gain)
+    need = (task.ramp_start + pull_in_time(p) + settle + p.dwell
+            + (task.ramp_end - task.ramp_start))
+    return 10.0 * math.ceil(need / 10.0)
+
+
+# --- the readable supervisor -----------------------------------------------------------
+
+@dataclass
+class LockStep:
+    """What the supervisor gives the controller at one step."""
+
+    schedule_time: float     # where R is read, s in [0, T)
+    nu_p: float              # ν' = ν(1 + ε)
+    zeta0: float             # the bounded I fed to the LQR
+    ramp_start: float        # the descent's start, inf until locked
+    delta: float             # the raw phase error, rad
+    eps: float
+    locked: bool
+
+
+class PhaseLock:
+    """(a)-(d) per control step, as plain Python; :func:`kernel.closed_loop` compiles it.
+
+    Call :meth:`step` once per control step, in order, with the measured x, ẋ.
+    """
+
+    def __init__(self, params: PhaseLockParams, dt: float, ramp_start: float,
+                 period: float) -> None:
+        self.p = params
+        self.dt = dt
+        self.r0 = ramp_start
+        self.period = period
+        self.eps_keep = params.eps_keep(dt)
+        self.lock_keep = params.lock_keep(dt)
+        self.ki_dt = params.ki_dt(dt)
+        self.n_dwell = params.dwell_steps(dt)
+        self.band = math.radians(INTEGRAL_BAND_DEG)
+        self.eps = 0.0
+        self.sigma = 0.0
+        self.d_f = 0.0
+        self.i_f = 0.0
+        self.dwell = 0
+        self.locked = False
+        self.ramp_start = math.inf
+        self.k = 0
+
+    def step(self, t: float, x: float, xdot: float) -> LockStep:
+        p = self.p
+        two_pi = 2.0 * math.pi
+        om_v = p.omega * math.sqrt(1.0 + self.eps)
+        ang_v = math.atan2(x, xdot / om_v)                                     # (a)
+        delta = (ang_v - (p.omega * t + p.phase) + math.pi) % two_pi - math.pi
+        eps_cmd = modulation(delta, self.sigma, p.gain, p.eps_max)             # (b)
+        self.eps = eps_cmd + (self.eps - eps_cmd) * self.eps_keep
+        nu_p = p.nu * (1.0 + self.eps)
+        i_raw = xdot * xdot + G * nu_p * (x * x - p.amplitude * p.amplitude)
+        if self.k == 0:                                                        # (c)
+            self.d_f, self.i_f = delta, i_raw
+        else:
+            self.d_f += (1.0 - self.lock_keep) * ((delta - self.d_f + math.pi) % two_pi
+                                                  - math.pi)
+            self.d_f = (self.d_f + math.pi) % two_pi - math.pi
+            self.i_f = i_raw + (self.i_f - i_raw) * self.lock_keep
+        if abs(self.d_f) < self.band:
+            self.sigma = min(max(self.sigma + self.ki_dt * delta, -INTEGRAL_LIMIT),
+                             INTEGRAL_LIMIT)
+        if abs(self.d_f) < p.tolerance and abs(self.i_f) < p.energy_tolerance:
+            self.dwell += 1
+        else:
+            self.dwell = 0
+        if not self.locked and self.dwell >= self.n_dwell and t >= self.r0:
+            self.locked = True
+            self.ramp_start = t
+        self.k += 1
+        zeta0 = (p.energy_bound * math.tanh(i_raw / p.energy_bound)              # (d)
+                 if p.energy_bound > 0.0 else i_raw)
+        ts = ((ang_v - p.phase) / p.omega) % self.period
+        return LockStep(ts, nu_p, zeta0, self.ramp_start, delta, self.eps, self.locked)
