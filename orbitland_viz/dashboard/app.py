@@ -282,7 +282,7 @@ def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     app = DashboardApp(server, scenario, first, error, requested_port=port,
                        preset_label=label, first_error_kind=kind)
     if port != 0 and app.port != port:
-        log.warning("port %d is busy; the dashboard is on port %d instead", port, app.port)
+        log.warning("port %d is busy; using port %d instead: %s", port, app.port, app.url)
     return app
 
 
@@ -305,12 +305,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     print("orbitland dashboard: computing the first result (compiles numba once)…",
           flush=True)
+    # create_app logs (to stderr) a busy port and a host that is not loopback.
     app = create_app(args.host, args.port, preset=args.preset)
-    if args.port != 0 and app.port != args.port:
-        print(f"port {args.port} is busy; using port {app.port} instead", flush=True)
-    if not is_loopback(args.host):
-        print(f"warning: listening on {args.host}, not loopback: other machines can "
-              f"reach and control this dashboard", flush=True)
     print(f"orbitland dashboard: {app.url}  (Ctrl-C to stop)", flush=True)
     try:
         while True:
