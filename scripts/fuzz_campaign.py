@@ -202,6 +202,7 @@ def main(argv: list[str] | None = None) -> int:
     by_path: Counter = Counter()
     violations: list[dict] = []
     slowest: dict = {"wall_s": 0.0}
+    slowest_default = 0.0          # among runs of at most the default step count
     t0 = time.perf_counter()
     done = 0
     for i in range(args.cases):
@@ -228,6 +229,8 @@ def main(argv: list[str] | None = None) -> int:
             violations.append(rec)
             print(f"VIOLATION #{i} ({', '.join(what)}): {rec['error']}\n  {rec['case']}",
                   flush=True)
+        if rec["outcome"] == "ran" and rec["steps"] <= DEFAULT_STEPS:
+            slowest_default = max(slowest_default, rec["wall_s"])
         if rec.get("wall_s", 0.0) > slowest["wall_s"] and rec["outcome"] != "violation":
             slowest = {**rec, "index": i, "what": what, "case": _describe(case)}
         if (i + 1) % 250 == 0:
@@ -242,6 +245,7 @@ def main(argv: list[str] | None = None) -> int:
         "ran_by_status": dict(sorted(by_status.items())),
         "violations": counts["violation"],
         "slowest_run_s": round(slowest["wall_s"], 3),
+        "slowest_run_at_most_default_steps_s": round(slowest_default, 3),
         "slowest_case": {k: slowest.get(k) for k in ("index", "what", "outcome", "status",
                                                      "steps", "design_s", "simulate_s")},
         "campaign_s": round(elapsed, 1),
