@@ -57,7 +57,7 @@ def test_simulate_config_to_csv(tmp_path):
         (["simulate", "--config", "missing.json", "--out", "x.npz"], "not found"),
         (["simulate", "--preset", "paper-case1", "--out", "x.txt"], ".npz or .csv"),
         (["simulate", "--preset", "paper-case1"], "--out"),
-        (["simulate", "--bogus"], "unrecognized"),
+        (["simulate", "--preset", "paper-case1", "--out", "x.npz", "--bogus"], "unrecognized"),
         (["frobnicate"], "invalid choice"),
     ],
 )

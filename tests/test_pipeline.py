@@ -37,7 +37,7 @@ def test_changing_only_the_run_inputs_reuses_the_design(case1):
         r = ov.run(s)
         assert r.timings["design_cached"] is True
     assert pipeline.solve_count == before
-    ov.run(case1.replace(platform=ov.Platform(period=4.0)))
+    ov.run(case1.replace(platform=ov.Platform(period=4.0123)))  # a period no other test uses
     assert pipeline.solve_count == before + 1
 
 
