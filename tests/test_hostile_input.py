@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import pickle
 import re
 import time
@@ -35,6 +36,9 @@ DEFAULTS = Scenario().to_dict()
 RUN_BOUND_S = 2.0
 WALL_BOUND_S = 6.0
 SRC = Path(ov.__file__).parent
+#: ORBITLAND_FUZZ_EXAMPLES=2000 turns the property tests into a (random) campaign; the
+#: default is a small, derandomized run that keeps CI fast and reproducible.
+EXAMPLES = int(os.environ.get("ORBITLAND_FUZZ_EXAMPLES", "0")) or None
 
 
 def _fields():
@@ -402,7 +406,8 @@ def check_case(doc) -> tuple[str, float]:
     return result.status, wall
 
 
-@settings(max_examples=60, deadline=None, derandomize=True, database=None,
+@settings(max_examples=EXAMPLES or 60, deadline=None, derandomize=EXAMPLES is None,
+          database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(scenario_docs())
 def test_generated_scenarios_are_refused_by_name_or_run_to_a_named_status(run1, doc):
@@ -410,7 +415,8 @@ def test_generated_scenarios_are_refused_by_name_or_run_to_a_named_status(run1, 
     event(outcome)
 
 
-@settings(max_examples=40, deadline=None, derandomize=True, database=None,
+@settings(max_examples=EXAMPLES or 40, deadline=None, derandomize=EXAMPLES is None,
+          database=None,
           suppress_health_check=[HealthCheck.too_slow])
 @given(st.recursive(
     st.one_of(st.none(), st.booleans(), st.floats(), st.integers(), st.text(max_size=10)),
