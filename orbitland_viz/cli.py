@@ -3,6 +3,8 @@
     orbitland presets
     orbitland simulate --preset paper-case1 --out run.npz [--summary s.json]
     orbitland simulate --config scenario.json --out run.csv
+    orbitland export-html --preset paper-case1 --out replay.html [--fps 25] [--speed 1]
+    orbitland figures --preset paper-case1 --out DIR [--case 1|2]
     orbitland bench
 
 Bad input (an invalid configuration, a bad flag, a missing file) exits with code 2 and
@@ -41,6 +43,23 @@ def _parser() -> argparse.ArgumentParser:
     src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
     s.add_argument("--out", required=True, help="RUN.npz or RUN.csv")
     s.add_argument("--summary", help="write metrics, status and timings as JSON here")
+    h = sub.add_parser("export-html", help="write a standalone HTML replay of the 3D landing")
+    src = h.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
+    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    h.add_argument("--out", required=True, help="REPLAY.html")
+    h.add_argument("--fps", type=float, default=25.0,
+                   help="frames per second of simulated time (default 25)")
+    h.add_argument("--speed", type=float, default=1.0,
+                   help="playback speed relative to real time (default 1)")
+    f = sub.add_parser("figures", help="reproduce the paper's figures as PNG and SVG")
+    src = f.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
+    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    f.add_argument("--out", required=True, help="folder for fig2..fig5 .png/.svg "
+                                                "(created if its parent exists)")
+    f.add_argument("--case", type=int, choices=(1, 2),
+                   help="1: Figs. 2-3, 2: Figs. 4-5 (default: 2 when noise is on)")
     b = sub.add_parser("bench", help="print the design and simulation benchmarks")
     b.add_argument("--repeats", type=int, default=20)
     return p
@@ -98,6 +117,64 @@ def _simulate(args: argparse.Namespace) -> int:
     return 0 if result.ok else 3
 
 
+def _run_or_report(scenario: Scenario):
+    """The run of ``scenario``, or None after printing why its design failed."""
+    from .pipeline import DesignError, run
+
+    try:
+        return run(scenario)
+    except DesignError as exc:
+        print(f"orbitland: design failed: {_one_line(exc)}", file=sys.stderr)
+        return None
+
+
+def _export_html(args: argparse.Namespace) -> int:
+    import math
+
+    out = _output_path("--out", args.out)
+    if out.suffix.lower() not in (".html", ".htm"):
+        raise _UsageError(f"--out {args.out}: the file must end in .html")
+    if not (math.isfinite(args.fps) and 1.0 <= args.fps <= 120.0):
+        raise _UsageError(f"--fps {args.fps:g}: must be in [1, 120]")
+    if not (math.isfinite(args.speed) and 0.05 <= args.speed <= 100.0):
+        raise _UsageError(f"--speed {args.speed:g}: must be in [0.05, 100]")
+    scenario = load_scenario(args.preset, args.config)
+    result = _run_or_report(scenario)
+    if result is None:
+        return 1
+    from .replay import MAX_FRAMES, export_html
+
+    frames = (float(result.t[-1] - result.t[0])) * args.fps + 2
+    if frames > MAX_FRAMES:
+        raise _UsageError(f"--fps {args.fps:g}: {frames:.0f} frames for this run; at most "
+                          f"{MAX_FRAMES} (lower --fps)")
+    html = export_html(result, out, fps=args.fps, speed=args.speed)
+    print(f"{result.status}: {result.metrics.verdict} -> {out} ({len(html) / 1e6:.1f} MB)")
+    return 0
+
+
+def _figures(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise _UsageError(f"--out {args.out}: is a file, not a folder")
+    if not out.exists() and not out.parent.is_dir():
+        raise _UsageError(f"--out {args.out}: the folder {out.parent} does not exist")
+    try:
+        from . import figures
+        figures.require_matplotlib()
+    except ImportError as exc:
+        raise _UsageError(str(exc)) from None
+    scenario = load_scenario(args.preset, args.config)
+    result = _run_or_report(scenario)
+    if result is None:
+        return 1
+    out.mkdir(exist_ok=True)
+    paths = figures.write_paper_figures(result, out, case=args.case)
+    print(f"{result.status}: {result.metrics.verdict} -> "
+          + ", ".join(str(p) for p in paths))
+    return 0
+
+
 def _one_line(exc: BaseException) -> str:
     """The message on one line, whatever newlines a value or a solver put into it."""
     return " ".join(str(exc).split())
@@ -112,6 +189,10 @@ def main(argv: list[str] | None = None) -> int:
             return 0
         if args.command == "simulate":
             return _simulate(args)
+        if args.command == "export-html":
+            return _export_html(args)
+        if args.command == "figures":
+            return _figures(args)
         if args.command == "bench":
             from .bench import main as bench_main
 
