@@ -1,0 +1,217 @@
+"""The standalone HTML replay (orbitland_viz.replay, ``orbitland export-html``)."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+from html.parser import HTMLParser
+
+import numpy as np
+import pytest
+
+import orbitland_viz as ov
+from orbitland_viz import replay, scene_model
+from orbitland_viz.cli import main
+
+FPS = 10.0
+SHORT = 8.0  # s of simulated flight: enough motion, a fast export
+
+
+@pytest.fixture(scope="module")
+def short_run(case1):
+    return ov.run(case1.with_values("task.duration", SHORT))
+
+
+@pytest.fixture(scope="module")
+def html_file(short_run, tmp_path_factory):
+    path = tmp_path_factory.mktemp("replay") / "replay.html"
+    html = replay.export_html(short_run, path, fps=FPS)
+    return path, html
+
+
+class _Attrs(HTMLParser):
+    """Every URL-valued attribute of every tag."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.urls: list[tuple[str, str, str]] = []
+        self.tags: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append(tag)
+        for name, value in attrs:
+            if name in ("src", "href", "action", "poster", "data", "srcset", "formaction"):
+                self.urls.append((tag, name, value or ""))
+
+
+def external_urls(html: str) -> list[str]:
+    """http(s) or protocol-relative URLs in src/href-like attributes and CSS url()/@import."""
+    p = _Attrs()
+    p.feed(html)
+    bad = [f"<{t} {n}={v[:80]}>" for t, n, v in p.urls
+           if re.match(r"\s*(https?:)?//", v, re.I)]
+    bad += re.findall(r"url\(\s*['\"]?\s*(?:https?:)?//[^)]{0,80}", html, re.I)
+    bad += re.findall(r"@import\s+['\"]?(?:https?:)?//[^;]{0,80}", html, re.I)
+    return bad
+
+
+def test_file_is_written_and_self_contained(html_file):
+    path, html = html_file
+    assert path.is_file() and path.read_text(encoding="utf-8") == html
+    assert html.lstrip().lower().startswith("<!doctype html")
+    assert external_urls(html) == []
+    # Not only in attributes: the only absolute http(s) URLs anywhere in the document
+    # (inlined client included) are XML namespace names, which are never fetched.
+    urls = set(re.findall(r"https?://[A-Za-z0-9.\-]+", html))
+    assert urls <= {"http://www.w3.org"}, urls
+    assert "window.__VISER_EMBED_DATA__" in html
+
+
+def test_external_url_check_catches_offenders():
+    assert external_urls('<script src="https://cdn.example/x.js"></script>')
+    assert external_urls("<link href='//cdn.example/x.css'>")
+    assert external_urls("<style>a{background:url(http://x/y.png)}</style>")
+    assert not external_urls('<a href="data:image/svg+xml,http://www.w3.org/2000/svg">')
+
+
+def test_recording_holds_every_frame_with_the_scene_model_poses(html_file, short_run):
+    _, html = html_file
+    payload = replay.recorded_messages(html)
+    times, idx = replay.playback_indices(short_run.t, FPS)
+    assert len(times) == int(SHORT * FPS) + 1
+    assert payload["durationSeconds"] == pytest.approx(times[-1] - times[0])
+    msgs = payload["messages"]
+    created = {m["name"] for _, m in msgs if m["type"].endswith("Message") and "props" in m}
+    assert {"/quadrotor", "/platform", "/track", "/ground", "/trail", "/orbit"} <= created
+
+    def track(kind, name, field):
+        return [(t, m[field]) for t, m in msgs if m["type"] == kind and m["name"] == name]
+
+    quad_pos = track("SetPositionMessage", "/quadrotor", "position")
+    quad_rot = track("SetOrientationMessage", "/quadrotor", "wxyz")
+    plat_pos = track("SetPositionMessage", "/platform", "position")
+    # One pose per frame: the first comes with the scene snapshot (time 0), the rest
+    # after each sleep of 1/fps.
+    assert len(quad_pos) == len(quad_rot) == len(plat_pos) == len(times)
+    np.testing.assert_allclose([t for t, _ in quad_pos], times - times[0], atol=1e-9)
+
+    frames = scene_model.scene_frames(short_run.t[idx], short_run.state[idx],
+                                      short_run.platform_x[idx],
+                                      short_run.scenario.task.landing_altitude)
+    np.testing.assert_allclose([p for _, p in quad_pos], frames.quadrotor_positions,
+                               atol=1e-6)
+    q = np.array([w for _, w in quad_rot])
+    dots = np.abs(np.einsum("ij,ij->i", q, frames.quadrotor_wxyz))
+    np.testing.assert_allclose(dots, 1.0, atol=1e-6)  # same rotation (q ~ -q)
+    np.testing.assert_allclose([p for _, p in plat_pos], frames.platform_positions, atol=1e-6)
+    # The camera frames the whole landing as the dashboard does.
+    cams = [m for _, m in msgs if m["type"] == "SetCameraLookAtMessage"]
+    assert cams, "no initial camera in the recording"
+
+
+def test_more_frames_make_a_bigger_recording(short_run):
+    few = replay.recorded_messages(replay.export_html(short_run, fps=2.0))
+    assert len(few["messages"]) < len(replay.recorded_messages(
+        replay.export_html(short_run, fps=4.0))["messages"])
+
+
+def test_playback_indices():
+    t = np.linspace(0.0, 1.0, 1001)
+    times, idx = replay.playback_indices(t, 25.0)
+    assert len(times) == 26 and times[-1] == pytest.approx(1.0)
+    np.testing.assert_array_equal(idx, np.round(times * 1000).astype(int))
+    times, idx = replay.playback_indices(np.linspace(0.0, 1.01, 102), 10.0)
+    assert times[-1] == pytest.approx(1.01) and idx[-1] == 101  # last sample kept
+    assert replay.playback_indices(np.array([0.0]), 25.0)[1].tolist() == [0]
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError):
+            replay.playback_indices(t, bad)
+    with pytest.raises(ValueError):
+        replay.playback_indices(np.linspace(0, 1e4, 10), 25.0)  # too many frames
+
+
+def test_export_refuses_bad_arguments(short_run, tmp_path):
+    with pytest.raises(TypeError):
+        replay.export_html("not a run")
+    with pytest.raises(ValueError):
+        replay.export_html(short_run, speed=0.0)
+    with pytest.raises(FileNotFoundError):
+        replay.export_html(short_run, tmp_path / "no" / "x.html")
+
+
+def test_cli_export_html(tmp_path, capsys, case1):
+    cfg = tmp_path / "c.json"
+    cfg.write_text(case1.with_values("task.duration", 4.0).to_json())
+    out = tmp_path / "replay.html"
+    assert main(["export-html", "--config", str(cfg), "--out", str(out), "--fps", "5"]) == 0
+    assert out.is_file() and "replay.html" in capsys.readouterr().out
+    payload = replay.recorded_messages(out.read_text(encoding="utf-8"))
+    assert payload["durationSeconds"] == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["export-html", "--preset", "paper-case1"], "--out"),
+        (["export-html", "--preset", "nope", "--out", "x.html"], "preset"),
+        (["export-html", "--preset", "paper-case1", "--out", "x.txt"], ".html"),
+        (["export-html", "--preset", "paper-case1", "--out", "no/such/x.html"],
+         "does not exist"),
+        (["export-html", "--preset", "paper-case1", "--out", "x.html", "--fps", "0"], "--fps"),
+        (["export-html", "--preset", "paper-case1", "--out", "x.html", "--speed", "nan"],
+         "--speed"),
+        (["export-html", "--config", "missing.json", "--out", "x.html"], "not found"),
+    ],
+)
+def test_cli_export_html_bad_input_exits_2(args, needle, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x.html").exists()
+
+
+CHROMIUM = "/usr/bin/chromium"
+
+
+def _browser_or_skip():
+    required = os.environ.get("ORBITLAND_REQUIRE_BROWSER") == "1"
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        if required:
+            raise
+        pytest.skip("the playwright package is not installed")
+    if not shutil.which(CHROMIUM):
+        if required:
+            pytest.fail(f"ORBITLAND_REQUIRE_BROWSER=1 but {CHROMIUM} is missing")
+        pytest.skip(f"{CHROMIUM} is missing (Debian package chromium)")
+    return sync_playwright
+
+
+@pytest.mark.browser
+def test_headless_chromium_plays_the_file_offline(html_file):
+    sync_playwright = _browser_or_skip()
+    path, _ = html_file
+    with sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=CHROMIUM,
+            args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+                  "--disable-background-networking"])
+        try:
+            page = browser.new_page(viewport={"width": 640, "height": 480})
+            errors: list[str] = []
+            remote: list[str] = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.on("request", lambda r: None if r.url.startswith(
+                ("file:", "data:", "blob:")) else remote.append(r.url))
+            page.goto(path.as_uri())
+            page.wait_for_function(
+                "() => { const m = window.__viserMutable?.nodeRefFromName;"
+                " return !!(m && m['/quadrotor'] && m['/platform']); }", timeout=45_000)
+            page.wait_for_timeout(500)
+        finally:
+            browser.close()
+    assert errors == []
+    assert remote == []
