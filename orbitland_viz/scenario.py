@@ -21,6 +21,7 @@ given and what is allowed.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import numbers
@@ -534,3 +535,35 @@ def _group_from_dict(name: str, cls: type, value: Any) -> Any:
             raise ScenarioError(f"{name}.{_key(key)}", value[key],
                                 "unknown key; allowed: " + ", ".join(sorted(known)))
     return cls(**value)
+
+
+def _guard_arguments(cls: type, prefix: str) -> None:
+    """Make ``cls(...)`` refuse unknown, surplus or doubled arguments with ScenarioError
+    (named by field path) instead of the TypeError a dataclass raises."""
+    init = cls.__init__
+    names = tuple(f.name for f in fields(cls) if f.init)
+
+    def path(key: Any) -> str:
+        return f"{prefix}.{_key(key)}" if prefix else _key(key)
+
+    @functools.wraps(init)
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        if len(args) > len(names):
+            raise ScenarioError(prefix or "scenario", args, f"takes at most {len(names)} "
+                                f"values ({', '.join(names)})")
+        for key in kwargs:
+            if key not in names:
+                raise ScenarioError(path(key), kwargs[key], ("unknown key; allowed: "
+                                    if prefix else "unknown group; allowed: ")
+                                    + ", ".join(sorted(names) if prefix else names))
+            if names.index(key) < len(args):
+                raise ScenarioError(path(key), kwargs[key], "is given twice (by position "
+                                    "and by name)")
+        init(self, *args, **kwargs)
+
+    cls.__init__ = __init__
+
+
+for _name, _cls in _GROUPS.items():
+    _guard_arguments(_cls, _name)
+_guard_arguments(Scenario, "")

@@ -557,3 +557,19 @@ def test_cli_refuses_an_out_folder(tmp_path, capsys):
     (tmp_path / "x.npz").mkdir()
     assert main(["simulate", "--preset", "paper-case1", "--out", str(tmp_path / "x.npz")]) == 2
     assert "is a folder" in _one_line(capsys)
+
+
+def test_constructor_signature_errors_are_scenario_errors():
+    cases = [
+        (lambda: ov.Platform(wobble=1), "platform.wobble", "unknown key"),
+        (lambda: ov.Gains(gama=(0.1,) * 4), "gains.gama", "unknown key"),
+        (lambda: ov.Platform(0.5, 5.0, 0.1, 7), "platform", "at most 3"),
+        (lambda: ov.Task(60.0, duration=60.0), "task.duration", "twice"),
+        (lambda: ov.Scenario(weather={}), "weather", "unknown group"),
+        (lambda: ov.Scenario(*[None] * 9), "scenario", "at most 8"),
+    ]
+    for make, path, hint in cases:
+        with pytest.raises(ScenarioError) as err:
+            make()
+        assert err.value.path == path and hint in str(err.value), err.value
+    assert ov.Platform(0.4, 4.0).period == 4.0           # positional arguments still work
