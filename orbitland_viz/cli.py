@@ -6,6 +6,8 @@
     orbitland export-html --preset paper-case1 --out replay.html [--fps 25] [--speed 1]
     orbitland figures --preset paper-case1 --out DIR [--case 1|2]
     orbitland bench
+    orbitland basin --preset paper-case1 --strategy phase-locked --grid 21 --duration 90 \
+        --out basin.npz [--png basin.png]
 
 Bad input (an invalid configuration, a bad flag, a missing file) exits with code 2 and
 one line naming the problem; no traceback.
@@ -19,7 +21,7 @@ import sys
 from pathlib import Path
 
 from . import presets
-from .scenario import MAX_JSON_BYTES, Scenario, ScenarioError
+from .scenario import LANDINGS, MAX_JSON_BYTES, Scenario, ScenarioError
 
 EXIT_USAGE = 2
 
@@ -62,6 +64,26 @@ def _parser() -> argparse.ArgumentParser:
                    help="1: Figs. 2-3, 2: Figs. 4-5 (default: 2 when noise is on)")
     b = sub.add_parser("bench", help="print the design and simulation benchmarks")
     b.add_argument("--repeats", type=int, default=20)
+    m = sub.add_parser("basin", help="sweep the initial x, xdot over a grid: the landing "
+                                     "basin (status and touchdown offset per start)")
+    src = m.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
+    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    m.add_argument("--strategy", choices=LANDINGS,
+                   help="the landing strategy (default: the scenario's control.landing)")
+    m.add_argument("--grid", type=int, default=21, help="points per axis (default 21)")
+    m.add_argument("--x-range", type=float, nargs=2, default=(-1.0, 1.0),
+                   metavar=("LO", "HI"), help="x(0) range, m (default -1 1)")
+    m.add_argument("--xdot-range", type=float, nargs=2, default=(-1.0, 1.0),
+                   metavar=("LO", "HI"), help="xdot(0) range, m/s (default -1 1)")
+    m.add_argument("--duration", type=float,
+                   help="task duration, s (default: the scenario's; phase-locked needs ~90 "
+                        "s from every phase)")
+    m.add_argument("--workers", type=int, help="local processes (default: the cores)")
+    m.add_argument("--stop-at-touchdown", action="store_true",
+                   help="end each run at touchdown (faster; see basin.sweep)")
+    m.add_argument("--out", required=True, help="BASIN.npz")
+    m.add_argument("--png", help="write the heat map here (BASIN.png)")
     return p
 
 
@@ -175,6 +197,51 @@ def _figures(args: argparse.Namespace) -> int:
     return 0
 
 
+def _basin(args: argparse.Namespace) -> int:
+    from . import basin
+    from .landing import recommended_duration
+    from .pipeline import DesignError
+
+    out = _output_path("--out", args.out)
+    if out.suffix.lower() != ".npz":
+        raise _UsageError(f"--out {args.out}: the file must end in .npz")
+    png = _output_path("--png", args.png) if args.png else None
+    if png is not None and png.suffix.lower() != ".png":
+        raise _UsageError(f"--png {args.png}: the file must end in .png")
+    if png is not None and png.resolve() == out.resolve():
+        raise _UsageError(f"--png {args.png}: must not be the same file as --out")
+    scenario = load_scenario(args.preset, args.config)
+    strategy = args.strategy or scenario.control.landing
+    show = sys.stderr.isatty()
+
+    def progress(done: int, total: int) -> None:
+        if show:
+            print(f"\r  {done}/{total} starts", end="" if done < total else "\n",
+                  file=sys.stderr, flush=True)
+
+    try:
+        result = basin.sweep(scenario, strategy=strategy, grid=args.grid,
+                             x_range=tuple(args.x_range), xdot_range=tuple(args.xdot_range),
+                             duration=args.duration, workers=args.workers,
+                             stop_at_touchdown=args.stop_at_touchdown, progress=progress)
+    except DesignError as exc:
+        print(f"orbitland: design failed: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    result.save_npz(out)
+    print(f"{result.summary_line()} -> {out}")
+    if strategy == "phase-locked":
+        need = recommended_duration(result.scenario)
+        if result.scenario.task.duration < need:
+            print(f"note: task.duration = {result.scenario.task.duration:g} s; phase-locked "
+                  f"needs about {need:g} s to finish the descent from every phase "
+                  f"(--duration {need:g})")
+    if png is not None:
+        backend = result.save_png(png)
+        print(f"heat map ({'matplotlib' if backend == 'matplotlib' else 'numpy PNG writer'})"
+              f" -> {png}")
+    return 0
+
+
 def _one_line(exc: BaseException) -> str:
     """The message on one line, whatever newlines a value or a solver put into it."""
     return " ".join(str(exc).split())
@@ -193,6 +260,8 @@ def main(argv: list[str] | None = None) -> int:
             return _export_html(args)
         if args.command == "figures":
             return _figures(args)
+        if args.command == "basin":
+            return _basin(args)
         if args.command == "bench":
             from .bench import main as bench_main
 

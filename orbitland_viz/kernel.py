@@ -84,8 +84,13 @@ def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> No
 def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, period,
                 phase, lam0, lamd0, plan, feedforward, phase_schedule, noise, flip_limit,
                 landing_altitude, t_out, state_out, zeta_out, input_out, zref_out,
-                landing, landing_out):
+                landing, landing_out, stop_at_touchdown=False):
     """Simulate n_steps control periods; fill the outputs; return (status, last index).
+
+    ``stop_at_touchdown`` ends the run (status ok) once it has touched down (been within
+    1 cm of the landing altitude) and the plan z* has reached the plate: a sweep has its
+    answer there. A run that crosses the plate's altitude while diverging, before the
+    descent is over, does not stop.
 
     ``landing`` holds the strategy's parameters in the order of
     :data:`orbitland_viz.landing.KERNEL_PARAMS`; with
@@ -259,6 +264,9 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         altitude = -s[2]
         if abs(altitude - landing_altitude) <= 0.01:
             touched = True
+        if stop_at_touchdown and touched and alt_ref == alt1:
+            k_last = k
+            break
         if altitude < 0.0 and not touched:
             status = 3
             k_last = k

@@ -125,8 +125,13 @@ class KernelRunner:
         self.z_ref = np.empty(n + 1)
         self.landing = np.empty((n + 1, 4))
 
-    def run(self, scenario: Scenario, design) -> tuple[str, int]:
-        """Simulate; return (status, number of samples k): the outputs are ``self.*[:k]``."""
+    def run(self, scenario: Scenario, design, *, stop_at_touchdown: bool = False
+            ) -> tuple[str, int]:
+        """Simulate; return (status, number of samples k): the outputs are ``self.*[:k]``.
+
+        ``stop_at_touchdown`` ends the run once it has touched down and z* has reached the
+        plate: the touchdown :func:`orbitland_viz.metrics.touchdown` reports is in it.
+        """
         n = scenario.n_steps
         if n != self.n_steps:
             raise ValueError(f"this runner holds {self.n_steps} steps, the scenario needs {n}")
@@ -145,7 +150,7 @@ class KernelRunner:
             scenario.control.altitude_feedforward, scenario.control.schedule == "phase",
             noise_samples(scenario, n + 1), math.radians(FLIP_LIMIT_DEG),
             task.landing_altitude, self.t, self.state, self.zeta, self.inputs, self.z_ref,
-            landing.kernel_vector(scenario), self.landing)
+            landing.kernel_vector(scenario), self.landing, stop_at_touchdown)
         return kernel.STATUS_NAMES[code], last + 1
 
 

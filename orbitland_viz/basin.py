@@ -1,0 +1,559 @@
+"""Landing-basin maps: sweep the initial (x, ẋ) over a grid and classify every landing.
+
+One design is shared by every start (only the initial state changes), so the sweep designs
+once, in the calling process, and ships the gain table R with each chunk of starts. The
+workers need neither casadi nor the Riccati solver: they run the compiled closed loop of
+:mod:`orbitland_viz.kernel` through one :class:`~orbitland_viz.simulate.KernelRunner`
+per thread, re-using its buffers, and classify each run with
+:func:`orbitland_viz.metrics.touchdown`, the verdict :func:`orbitland_viz.run` gives::
+
+    from orbitland_viz import basin, presets
+
+    s = presets.get("paper-case1")
+    res = basin.sweep(s, strategy="phase-locked", grid=21, duration=90.0)
+    res.counts()               # {'landed': 441, 'missed': 0, 'diverged': 0}
+    res.save_npz("basin.npz")
+    res.save_png("basin.png")
+
+Per start: ``status`` LANDED (touched down on the plate), MISSED (touched down off the
+plate, or never reached the landing altitude) or DIVERGED (the run ended early: diverged,
+flipped or hit the ground; ``sim_status`` keeps which), the touchdown offset from the
+plate's centre (NaN where there was no touchdown), and ``nonfinite``: whether the run
+produced any non-finite number (the loop stops at the first one, so they never spread).
+
+**Executors.** ``executor=None`` (the default) runs a local process pool over the cores
+(``workers`` processes; ``workers=1`` runs serially in this process). Any
+:class:`concurrent.futures.Executor` works instead, and is left running for the caller:
+
+- *Dask* (``pip install 'orbitland_viz[dask]'``), when one machine is not enough::
+
+      from dask.distributed import Client
+      client = Client("tcp://scheduler:8786")        # or Client(LocalCluster(...))
+      res = basin.sweep(s, grid=101, executor=client.get_executor())
+
+  The workers need ``orbitland_viz`` installed (same version), nothing else: each chunk
+  carries its scenario and gain table (~0.4 MB). ``chunk_size`` sets the starts per task.
+- *Ray* has no ``concurrent.futures`` executor of its own (ray-project/ray#29456), but
+  its object refs convert to futures, so a three-line adapter is enough::
+
+      import concurrent.futures, ray
+      class RayExecutor(concurrent.futures.Executor):
+          def submit(self, fn, /, *args, **kwargs):
+              return ray.remote(fn).remote(*args, **kwargs).future()
+      res = basin.sweep(s, grid=101, executor=RayExecutor())
+
+**Progress and cancellation** (e.g. for a dashboard panel, from a worker thread):
+``progress(done, total)`` is called in the calling thread with the number of starts
+finished, after each chunk; ``cancel`` is a :class:`threading.Event` (anything with
+``is_set()``) or a callable returning True to stop. A cancelled sweep stops waiting within
+~0.2 s, cancels the chunks not started, and returns what it has, with ``complete=False``
+and status NOT_RUN for the rest.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import math
+import multiprocessing
+import os
+import threading
+import time
+import zlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import scenario as scenario_mod
+from .metrics import touchdown
+from .scenario import LANDINGS, Scenario, ScenarioError
+from .simulate import KernelRunner
+from .transverse import Orbit
+
+LANDED, MISSED, DIVERGED, NOT_RUN = 0, 1, 2, -1
+STATUS_NAMES = {LANDED: "landed", MISSED: "missed", DIVERGED: "diverged", NOT_RUN: "not run"}
+SIM_STATUS = ("ok", "diverged", "flipped", "ground")     # the kernel's codes 0-3
+#: Grid points per axis (101 × 101 ≈ 10k runs at most).
+MAX_GRID = getattr(scenario_mod, "MAX_BASIN_GRID", 101)
+#: How often a waiting sweep looks at ``cancel``, s.
+CANCEL_POLL = 0.2
+
+Progress = Callable[[int, int], Any]
+
+
+@dataclass(frozen=True)
+class BasinResult:
+    """The map: ``status[i, j]`` etc. belong to the start (x0[i], xdot0[j])."""
+
+    scenario: Scenario           # the base scenario: strategy, duration, everything else
+    x0: np.ndarray               # (nx,) m
+    xdot0: np.ndarray            # (nv,) m/s
+    status: np.ndarray           # (nx, nv) int8: LANDED, MISSED, DIVERGED, NOT_RUN
+    offset: np.ndarray           # (nx, nv) |vehicle − plate centre| at touchdown, m (NaN: none)
+    offset_x: np.ndarray         # (nx, nv) vehicle x − plate x at touchdown, m (NaN: none)
+    touchdown_time: np.ndarray   # (nx, nv) s (NaN: none)
+    descent_start: np.ndarray    # (nx, nv) s, phase-locked only (NaN: never / paper)
+    sim_status: np.ndarray       # (nx, nv) int8: the kernel's 0 ok 1 diverged 2 flipped 3 ground
+    nonfinite: np.ndarray        # (nx, nv) bool: the run produced a non-finite number
+    elapsed: float               # s of wall time for the sweep (design included)
+    complete: bool
+
+    @property
+    def strategy(self) -> str:
+        return self.scenario.control.landing
+
+    @property
+    def n_starts(self) -> int:
+        return int(self.status.size)
+
+    def counts(self) -> dict[str, int]:
+        out = {STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in (LANDED, MISSED,
+                                                                        DIVERGED)}
+        if not self.complete:
+            out["not run"] = int(np.sum(self.status == NOT_RUN))
+        return out
+
+    @property
+    def landed_fraction(self) -> float:
+        return float(np.mean(self.status == LANDED))
+
+    @property
+    def median_offset(self) -> float:
+        """Median touchdown offset over the starts that landed, m (NaN if none did)."""
+        sel = self.status == LANDED
+        return float(np.median(self.offset[sel])) if np.any(sel) else math.nan
+
+    @property
+    def nan_runs(self) -> int:
+        """Runs that produced a non-finite state, ζ or input."""
+        return int(np.sum(self.nonfinite))
+
+    def summary(self) -> dict:
+        c = self.counts()
+        return {"strategy": self.strategy, "starts": self.n_starts, **c,
+                "landed_fraction": self.landed_fraction, "median_offset_m": self.median_offset,
+                "nan_runs": self.nan_runs, "elapsed_s": self.elapsed,
+                "duration_s": self.scenario.task.duration, "complete": self.complete}
+
+    def summary_line(self) -> str:
+        c = self.counts()
+        med = self.median_offset
+        med_s = "n/a" if math.isnan(med) else f"{1e3 * med:.1f} mm"
+        extra = "" if self.complete else f", NOT RUN {c['not run']} (cancelled)"
+        return (f"{self.strategy}: {self.n_starts} starts, landed {c['landed']} "
+                f"({100 * self.landed_fraction:.1f}%), missed {c['missed']}, diverged "
+                f"{c['diverged']}{extra}; median offset {med_s}; NaN runs {self.nan_runs}; "
+                f"{self.elapsed:.1f} s")
+
+    def ascii(self) -> str:
+        """The map as text: rows ẋ0 (top: largest), columns x0; L landed, m missed, D diverged."""
+        sym = {LANDED: "L", MISSED: "m", DIVERGED: "D", NOT_RUN: "."}
+        lines = []
+        for j in range(self.xdot0.size - 1, -1, -1):
+            lines.append(f"{self.xdot0[j]:+6.2f} " + " ".join(sym[int(c)] for c in
+                                                                self.status[:, j]))
+        return "\n".join(lines)
+
+    # --- files -----------------------------------------------------------------------------
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "x0": self.x0, "xdot0": self.xdot0, "status": self.status, "offset": self.offset,
+            "offset_x": self.offset_x, "touchdown_time": self.touchdown_time,
+            "descent_start": self.descent_start, "sim_status": self.sim_status,
+            "nonfinite": self.nonfinite, "elapsed": np.array(self.elapsed),
+            "complete": np.array(self.complete),
+            "status_names": np.array([STATUS_NAMES[c] for c in (LANDED, MISSED, DIVERGED)]),
+            "scenario_json": np.array(self.scenario.to_json(indent=None)),
+        }
+
+    def save_npz(self, path: str | Path) -> None:
+        """Every array above plus the scenario as JSON; exactly at ``path``."""
+        with open(path, "wb") as f:
+            np.savez_compressed(f, **self.arrays())
+
+    @classmethod
+    def load_npz(cls, path: str | Path) -> BasinResult:
+        with np.load(path, allow_pickle=False) as z:
+            s = Scenario.from_json(str(z["scenario_json"]))
+            return cls(s, z["x0"], z["xdot0"], z["status"], z["offset"], z["offset_x"],
+                       z["touchdown_time"], z["descent_start"], z["sim_status"],
+                       z["nonfinite"], float(z["elapsed"]), bool(z["complete"]))
+
+    def image(self, cell: int = 16) -> np.ndarray:
+        """The heat map as an RGB image (uint8), ẋ0 up, x0 right, the start of the base
+        scenario (for the presets: the paper's initial state) marked by a ring.
+
+        Landed cells go from bright green (on the centre) to dark green (25 cm off);
+        missed is orange, diverged dark red, not run grey.
+        """
+        return _render(self, cell)
+
+    def save_png(self, path: str | Path, *, backend: str = "auto", cell: int = 16) -> str:
+        """Write the heat map; returns the backend used: ``"matplotlib"`` (when installed,
+        the optional extra ``figures``: axes, labels, colour bar) or ``"numpy"`` (the plain
+        image of :meth:`image`, written by a small zlib PNG writer)."""
+        if backend not in ("auto", "matplotlib", "numpy"):
+            raise ValueError(f"backend must be 'auto', 'matplotlib' or 'numpy', got {backend!r}")
+        if backend in ("auto", "matplotlib"):
+            try:
+                _save_png_matplotlib(self, path)
+                return "matplotlib"
+            except ImportError:
+                if backend == "matplotlib":
+                    raise
+        write_png(path, self.image(cell))
+        return "numpy"
+
+
+# --- the sweep -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class _KernelDesign:
+    """What the compiled loop needs of a design: the orbit and the gain table."""
+
+    orbit: Orbit
+    gain_table: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Spec:
+    """One chunk's job: the base scenario (as JSON data) and the shared gain table."""
+
+    scenario: dict
+    orbit: tuple[float, float, float]
+    gain_table: np.ndarray
+    stop_at_touchdown: bool = False
+
+
+_local = threading.local()
+
+
+def _runner(n_steps: int) -> KernelRunner:
+    """One runner (buffers) per thread and run length: safe under threaded executors."""
+    r = getattr(_local, "runner", None)
+    if r is None or r.n_steps != n_steps:
+        r = KernelRunner(n_steps)
+        _local.runner = r
+    return r
+
+
+def _run_chunk(spec: _Spec, starts: list[tuple[int, int, float, float]]) -> list[tuple]:
+    """Run the starts [(i, j, x0, ẋ0), ...]; one result tuple per start (in any process)."""
+    base = Scenario.from_dict(spec.scenario)
+    dsg = _KernelDesign(Orbit(*spec.orbit), spec.gain_table)
+    runner = _runner(base.n_steps)
+    out = []
+    for i, j, x0, xd0 in starts:
+        s = base.replace(initial_state=dataclasses.replace(base.initial_state, x=x0, xdot=xd0))
+        status, k = runner.run(s, dsg, stop_at_touchdown=spec.stop_at_touchdown)
+        nonfinite = not (np.isfinite(runner.state[:k]).all() and np.isfinite(
+            runner.inputs[:k]).all() and np.isfinite(runner.zeta[:k]).all())
+        locked = runner.landing[:k, 2] > 0.5
+        t_desc = float(runner.t[int(np.argmax(locked))]) if locked.any() else math.nan
+        code, off, off_x, t_td = DIVERGED, math.nan, math.nan, math.nan
+        if status == "ok":
+            td = touchdown(s, runner.t[:k], runner.state[:k])
+            if td is None:
+                code = MISSED
+            else:
+                code = LANDED if td.landed else MISSED
+                off, off_x, t_td = math.hypot(td.offset_x, td.offset_y), td.offset_x, td.time
+        out.append((i, j, code, off, off_x, t_td, t_desc, SIM_STATUS.index(status), nonfinite))
+    return out
+
+
+def _warm(spec: _Spec) -> None:
+    """Load the compiled loop in this process (one step), before the pool forks."""
+    base = Scenario.from_dict(spec.scenario)
+    one = base.with_values("task.duration", 1.0 / base.sim.control_rate)
+    KernelRunner(one.n_steps).run(one, _KernelDesign(Orbit(*spec.orbit), spec.gain_table))
+
+
+def grid_axes(grid: int | tuple[int, int], x_range: tuple[float, float],
+              xdot_range: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """The x0 and ẋ0 axes of the map, validated (ScenarioError names the argument)."""
+    nx, nv = (grid, grid) if not isinstance(grid, tuple | list) else tuple(grid)
+    for name, n in (("grid", nx), ("grid", nv)):
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 2 <= n <= MAX_GRID:
+            raise ScenarioError(name, grid, f"must be a whole number of points per axis in "
+                                            f"[2, {MAX_GRID}]")
+    axes = []
+    for name, rng, n in (("x_range", x_range, nx), ("xdot_range", xdot_range, nv)):
+        try:
+            lo, hi = (float(v) for v in rng)
+        except (TypeError, ValueError):
+            raise ScenarioError(name, rng, "must be two numbers (lo, hi)") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ScenarioError(name, rng, "must be finite with lo < hi")
+        axes.append(np.linspace(lo, hi, int(n)))
+    return axes[0], axes[1]
+
+
+def _cancelled(cancel: Any) -> bool:
+    if cancel is None:
+        return False
+    if hasattr(cancel, "is_set"):
+        return bool(cancel.is_set())
+    return bool(cancel())
+
+
+def default_workers() -> int:
+    return max(1, os.cpu_count() or 1)
+
+
+def sweep(scenario: Scenario, *, strategy: str | None = None,
+          grid: int | tuple[int, int] = 21, x_range: tuple[float, float] = (-1.0, 1.0),
+          xdot_range: tuple[float, float] = (-1.0, 1.0), duration: float | None = None,
+          executor: cf.Executor | None = None, workers: int | None = None,
+          chunk_size: int | None = None, progress: Progress | None = None,
+          cancel: Any = None, stop_at_touchdown: bool = False, design_result=None
+          ) -> BasinResult:
+    """The landing basin of ``scenario`` over a grid of initial (x, ẋ).
+
+    ``strategy`` (``paper`` or ``phase-locked``) and ``duration`` (s) override the
+    scenario's ``control.landing`` and ``task.duration``; everything else is the
+    scenario's. Every start runs to the end of the task and is classified as
+    :func:`orbitland_viz.run` would: a run that touched down but failed later counts as
+    diverged. ``stop_at_touchdown=True`` instead stops each run once it has touched down
+    and z* has reached the plate, deciding its outcome there (there is no contact model
+    beyond it): about twice as fast, and the same map unless a run fails after landing
+    (the paper's strategy does, from 6 of the 441 starts of the 21×21 map).
+    ``design_result`` re-uses a design of this scenario. See the module docstring for
+    ``executor``, ``workers``, ``progress`` and ``cancel``. Raises :class:`ScenarioError`
+    for bad arguments and :class:`~orbitland_viz.pipeline.DesignError` when the design
+    fails.
+    """
+    from .pipeline import design
+
+    t0 = time.perf_counter()
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError("scenario", type(scenario).__name__, "must be a Scenario")
+    if strategy is not None:
+        if strategy not in LANDINGS:
+            raise ScenarioError("strategy", strategy, "must be one of "
+                                + ", ".join(repr(a) for a in LANDINGS))
+        scenario = scenario.replace(control=dataclasses.replace(scenario.control,
+                                                                landing=strategy))
+    if duration is not None:
+        scenario = scenario.with_values("task.duration", duration)
+    xs, vs = grid_axes(grid, x_range, xdot_range)
+    # Every start must be a valid initial state: check the corners now, not in a worker.
+    for x0 in (xs[0], xs[-1]):
+        for v0 in (vs[0], vs[-1]):
+            dataclasses.replace(scenario.initial_state, x=float(x0), xdot=float(v0))
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                or workers < 1):
+        raise ScenarioError("workers", workers, "must be a whole number ≥ 1")
+    dsg = design_result if design_result is not None else design(scenario)
+    orb = dsg.orbit
+    spec = _Spec(scenario.to_dict(), (orb.amplitude, orb.period, orb.phase),
+                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown))
+    starts = [(i, j, float(x0), float(v0)) for i, x0 in enumerate(xs)
+              for j, v0 in enumerate(vs)]
+    total = len(starts)
+    n_par = workers or getattr(executor, "_max_workers", None) or default_workers()
+    if chunk_size is None:
+        chunk_size = max(1, min(32, math.ceil(total / (8 * n_par))))
+    elif isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
+        raise ScenarioError("chunk_size", chunk_size, "must be a whole number ≥ 1")
+    chunks = [starts[a:a + chunk_size] for a in range(0, total, chunk_size)]
+
+    shape = (xs.size, vs.size)
+    res = {
+        "status": np.full(shape, NOT_RUN, dtype=np.int8),
+        "offset": np.full(shape, np.nan), "offset_x": np.full(shape, np.nan),
+        "touchdown_time": np.full(shape, np.nan), "descent_start": np.full(shape, np.nan),
+        "sim_status": np.full(shape, -1, dtype=np.int8),
+        "nonfinite": np.zeros(shape, dtype=bool),
+    }
+    done = 0
+
+    def take(rows: list[tuple]) -> None:
+        nonlocal done
+        for i, j, code, off, off_x, t_td, t_desc, sim, nonfinite in rows:
+            res["status"][i, j] = code
+            res["offset"][i, j] = off
+            res["offset_x"][i, j] = off_x
+            res["touchdown_time"][i, j] = t_td
+            res["descent_start"][i, j] = t_desc
+            res["sim_status"][i, j] = sim
+            res["nonfinite"][i, j] = nonfinite
+        done += len(rows)
+        if progress is not None:
+            progress(done, total)
+
+    if progress is not None:
+        progress(0, total)
+    complete = True
+    if executor is None and (workers or default_workers()) == 1:
+        for chunk in chunks:
+            if _cancelled(cancel):
+                complete = False
+                break
+            take(_run_chunk(spec, chunk))
+    else:
+        own = executor is None
+        if own:
+            _warm(spec)             # forked workers inherit the compiled loop
+        pool = executor if not own else cf.ProcessPoolExecutor(
+            max_workers=min(n_par, len(chunks)), mp_context=_mp_context())
+        pending: set = set()
+        finished_ok = False
+        try:
+            pending = {pool.submit(_run_chunk, spec, chunk) for chunk in chunks}
+            while pending:
+                if _cancelled(cancel):
+                    complete = False
+                    break
+                finished, pending = cf.wait(pending, timeout=CANCEL_POLL,
+                                            return_when=cf.FIRST_COMPLETED)
+                for fut in finished:
+                    take(fut.result())
+            finished_ok = complete
+        finally:
+            for fut in pending:         # cancelled, or a chunk raised: drop the rest
+                fut.cancel()
+            if own:
+                pool.shutdown(wait=finished_ok, cancel_futures=True)
+    if complete and done != total:      # pragma: no cover - a bug, not a user error
+        raise RuntimeError(f"the sweep finished {done} of {total} starts")
+    return BasinResult(scenario, xs, vs, elapsed=time.perf_counter() - t0, complete=complete,
+                       **res)
+
+
+def _mp_context():
+    """How the local pool starts its workers.
+
+    ``fork`` when this process runs no other Python thread (a script, the CLI): it starts
+    fastest and needs no ``if __name__ == "__main__"`` guard. Otherwise (a dashboard
+    calling from a worker thread) ``forkserver``, never forking a process that runs
+    threads; it, like ``spawn`` where there is no ``forkserver``, re-imports the main
+    module, which must then be guarded.
+    """
+    methods = multiprocessing.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        return multiprocessing.get_context("fork")
+    return multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+# --- pictures ------------------------------------------------------------------------------
+
+_COLOURS = {MISSED: (230, 140, 30), DIVERGED: (120, 20, 30), NOT_RUN: (150, 150, 150)}
+_LANDED_NEAR, _LANDED_FAR = np.array([120, 230, 110]), np.array([20, 90, 40])
+
+
+def _cell_colours(res: BasinResult) -> np.ndarray:
+    """(nv, nx, 3) uint8, row 0 = largest ẋ0 (top of the picture)."""
+    st = res.status.T[::-1]
+    off = np.nan_to_num(res.offset.T[::-1], nan=0.0)
+    half = res.scenario.task.plate_size / 2
+    frac = np.clip(off / half, 0.0, 1.0)[..., None]
+    rgb = (_LANDED_NEAR * (1 - frac) + _LANDED_FAR * frac).astype(np.uint8)
+    for code, col in _COLOURS.items():
+        rgb[st == code] = col
+    return rgb
+
+
+def _render(res: BasinResult, cell: int) -> np.ndarray:
+    if isinstance(cell, bool) or not isinstance(cell, int) or not 1 <= cell <= 64:
+        raise ValueError(f"cell must be a whole number of pixels in [1, 64], got {cell!r}")
+    rgb = _cell_colours(res)
+    img = np.repeat(np.repeat(rgb, cell, axis=0), cell, axis=1)
+    h, w = img.shape[:2]
+    # the marker: the base scenario's (x0, ẋ0), at its place on the continuous axes
+    x0, v0 = res.scenario.initial_state.x, res.scenario.initial_state.xdot
+    xs, vs = res.x0, res.xdot0
+    px = (x0 - xs[0]) / (xs[-1] - xs[0]) * (xs.size - 1) * cell + cell / 2
+    py = (vs[-1] - v0) / (vs[-1] - vs[0]) * (vs.size - 1) * cell + cell / 2
+    if -cell <= px <= w + cell and -cell <= py <= h + cell:
+        yy, xx = np.mgrid[0:h, 0:w]
+        r = np.hypot(xx + 0.5 - px, yy + 0.5 - py)
+        radius = max(3.0, 0.45 * cell)
+        img[np.abs(r - radius) < max(1.0, cell / 10)] = (255, 255, 255)
+        img[np.abs(r - radius - max(1.0, cell / 10)) < max(0.6, cell / 16)] = (0, 0, 0)
+        img[r < max(1.0, cell / 10)] = (0, 0, 0)
+    return img
+
+
+def write_png(path: str | Path, rgb: np.ndarray) -> None:
+    """A truecolour 8-bit PNG of an (h, w, 3) uint8 array: zlib and the PNG chunks, no
+    dependencies beyond numpy."""
+    rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.shape[0] < 1 or rgb.shape[1] < 1:
+        raise ValueError(f"need an (h, w, 3) image, got shape {rgb.shape}")
+    h, w = rgb.shape[:2]
+    raw = np.concatenate([np.zeros((h, 1), np.uint8), rgb.reshape(h, 3 * w)], axis=1)
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        body = kind + data
+        return (len(data).to_bytes(4, "big") + body
+                + (zlib.crc32(body) & 0xFFFFFFFF).to_bytes(4, "big"))
+
+    ihdr = w.to_bytes(4, "big") + h.to_bytes(4, "big") + bytes([8, 2, 0, 0, 0])
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
+           + chunk(b"IDAT", zlib.compress(raw.tobytes(), 9)) + chunk(b"IEND", b""))
+    with open(path, "wb") as f:
+        f.write(png)
+
+
+def read_png(path: str | Path) -> np.ndarray:
+    """Read back what :func:`write_png` writes (8-bit RGB, filter 0); for tests."""
+    data = Path(path).read_bytes()
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ValueError("not a PNG file")
+    pos, idat, w, h = 8, b"", 0, 0
+    while pos < len(data):
+        n = int.from_bytes(data[pos:pos + 4], "big")
+        kind, body = data[pos + 4:pos + 8], data[pos + 8:pos + 8 + n]
+        crc = int.from_bytes(data[pos + 8 + n:pos + 12 + n], "big")
+        if zlib.crc32(kind + body) & 0xFFFFFFFF != crc:
+            raise ValueError(f"bad CRC in chunk {kind!r}")
+        if kind == b"IHDR":
+            w, h = int.from_bytes(body[:4], "big"), int.from_bytes(body[4:8], "big")
+            if body[8:10] != bytes([8, 2]):
+                raise ValueError("only 8-bit RGB is supported")
+        elif kind == b"IDAT":
+            idat += body
+        pos += 12 + n
+    raw = np.frombuffer(zlib.decompress(idat), np.uint8).reshape(h, 1 + 3 * w)
+    if np.any(raw[:, 0] != 0):
+        raise ValueError("only filter type 0 is supported")
+    return raw[:, 1:].reshape(h, w, 3).copy()
+
+
+def _save_png_matplotlib(res: BasinResult, path: str | Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    fig = Figure(figsize=(8.4, 5.2), dpi=120)
+    fig.subplots_adjust(left=0.09, right=0.66)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot(1, 1, 1)
+    dx = (res.x0[-1] - res.x0[0]) / (2 * (res.x0.size - 1))
+    dv = (res.xdot0[-1] - res.xdot0[0]) / (2 * (res.xdot0.size - 1))
+    extent = (res.x0[0] - dx, res.x0[-1] + dx, res.xdot0[0] - dv, res.xdot0[-1] + dv)
+    ax.imshow(_cell_colours(res), extent=extent, aspect="auto", interpolation="nearest")
+    s0 = res.scenario.initial_state
+    ax.plot([s0.x], [s0.xdot], marker="o", markersize=10, markerfacecolor="none",
+            markeredgecolor="black", markeredgewidth=2, linestyle="none",
+            label=f"initial state ({s0.x:g}, {s0.xdot:g})")
+    ax.set_xlabel("x(0) [m]")
+    ax.set_ylabel("ẋ(0) [m/s]")
+    c = res.counts()
+    med = res.median_offset
+    med_s = "n/a" if math.isnan(med) else f"{1e3 * med:.1f} mm"
+    ax.set_title(f"{res.strategy}: landed {c['landed']}/{res.n_starts}, diverged "
+                 f"{c['diverged']}, median offset {med_s}", fontsize=10)
+    handles = [Patch(color=np.array(_LANDED_NEAR) / 255, label="landed (bright: centre)"),
+               Patch(color=np.array(_LANDED_FAR) / 255, label="landed, 25 cm off"),
+               Patch(color=np.array(_COLOURS[MISSED]) / 255, label="missed"),
+               Patch(color=np.array(_COLOURS[DIVERGED]) / 255, label="diverged")]
+    ax.legend(handles=[*handles, *ax.get_legend_handles_labels()[0]], fontsize=8,
+              loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
+    with open(path, "wb") as f:
+        fig.savefig(f, format="png")
