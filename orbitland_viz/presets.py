@@ -38,6 +38,6 @@ def get(name: str) -> Scenario:
 
 
 def _lookup(name: str) -> tuple[str, Callable[[], Scenario]]:
-    if name not in PRESETS:
+    if not isinstance(name, str) or name not in PRESETS:
         raise ScenarioError("preset", name, "must be one of " + ", ".join(PRESETS))
     return PRESETS[name]
