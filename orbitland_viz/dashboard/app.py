@@ -127,6 +127,7 @@ class DashboardApp:
         opening = Job(0, scenario, time.perf_counter())
         if first is not None:
             self._push(Outcome(opening, run=first, timings=run_timings(first)))
+            self.worker.last_good = self.last_outcome  # put back if a later push fails
         else:
             self._fail(Outcome(opening, error=first_error, error_kind=first_error_kind))
 

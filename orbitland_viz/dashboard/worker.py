@@ -10,7 +10,25 @@ so a slow, stale computation can never overwrite a newer one on screen.
 
 The worker never dies of an exception: design, simulation and the view update (``push``)
 are each guarded; a failure is handed to ``on_failure`` with a plain-language message and
-the loop goes on with the next setting.
+the loop goes on with the next setting. When a push fails part-way (some views already
+show the new run, others not), the last good result is pushed again, so the views agree
+with each other and with ``current_run``.
+
+Deadline. Each job computes on a thread of its own and the worker waits for it at most
+``deadline_s`` seconds (default :data:`DEFAULT_DEADLINE_S`; ``None`` waits for ever).
+Past it the job is *abandoned*: the worker says "the computation took longer than 5 s
+and was abandoned", the last good result stays, and the worker goes on with the next
+job. Python cannot interrupt a thread, and the compiled (numba) simulation loop does not
+even return to the interpreter until it ends, so the abandoned computation finishes in
+the background; its result, when it arrives, is discarded. (The closed-loop kernel holds
+the GIL while it runs, so a pathologically slow simulation also slows the server for
+that time; the deadline bounds how long the *dashboard* waits, not the CPU it uses.)
+
+Abandoned work cannot pile up: at most one abandoned computation runs in the
+background. While it does, the next computation starts as usual but cannot itself be
+abandoned: if it passes the deadline too, the worker says so and keeps waiting for it
+until the earlier one has finished (then abandons it, if it is still running). So there
+are never more than two computation threads, and at most one of them is abandoned.
 """
 
 from __future__ import annotations
@@ -27,6 +45,10 @@ from ..scenario import Scenario
 
 log = logging.getLogger(__name__)
 
+#: How long the worker waits for one computation before abandoning it, s. The paper's
+#: cases take ~0.1 s (design cached) to ~1 s (Riccati re-solved) on a laptop.
+DEFAULT_DEADLINE_S = 5.0
+
 
 @dataclass(frozen=True)
 class Job:
@@ -42,7 +64,7 @@ class Outcome:
     job: Job
     run: Run | None = None
     error: str | None = None          # plain-language message when there is no run
-    error_kind: str | None = None     # "design" (DesignError) or "exception"
+    error_kind: str | None = None     # "design" (DesignError), "exception" or "timeout"
     timings: dict[str, float | bool] = field(default_factory=dict)
 
 
@@ -56,6 +78,22 @@ def run_timings(run: Run) -> dict[str, float | bool]:
     }
 
 
+def _seconds(s: float) -> str:
+    return f"{s:g} s"
+
+
+def timeout_message(deadline_s: float) -> str:
+    return (f"the computation took longer than {_seconds(deadline_s)} and was abandoned "
+            "(the compiled simulation cannot be interrupted: it finishes in the "
+            "background and its result is discarded).")
+
+
+def still_waiting_message(deadline_s: float) -> str:
+    return (f"the computation is taking longer than {_seconds(deadline_s)}; an earlier "
+            "abandoned computation is still finishing in the background, so this one is "
+            "waited for (at most one computation is abandoned at a time).")
+
+
 #: The views: ``push(outcome)`` shows a run and returns nothing; ``fail(outcome)`` shows a
 #: failure message while the last good result stays on screen; ``busy(flag)`` toggles the
 #: busy indicator.
@@ -64,24 +102,46 @@ FailFn = Callable[[Outcome], None]
 BusyFn = Callable[[bool], None]
 
 
+class _Computation:
+    """One job's design + simulation on its own thread."""
+
+    def __init__(self, job: Job) -> None:
+        self.job = job
+        self.run: Run | None = None
+        self.exc: BaseException | None = None
+        self.done = False          # guarded by the worker's condition
+        self.abandoned = False     # guarded by the worker's condition
+        self.started = time.perf_counter()
+        self.thread: threading.Thread | None = None
+
+
 class Worker:
     """A single daemon thread: coalesces submissions, computes, and pushes the newest."""
 
     def __init__(self, push: PushFn, fail: FailFn, busy: BusyFn | None = None,
-                 compute: Callable[[Scenario], Run] | None = None) -> None:
+                 compute: Callable[[Scenario], Run] | None = None, *,
+                 deadline_s: float | None = DEFAULT_DEADLINE_S) -> None:
         self._push = push
         self._fail = fail
         self._busy = busy or (lambda _flag: None)
         # pipeline.run is looked up at call time, so tests can monkeypatch pipeline.design.
         self._compute = compute or (lambda s: pipeline.run(s))
+        #: Seconds to wait for one computation (read when each job starts); None: no limit.
+        self.deadline_s = deadline_s
+        #: The outcome the views show (set by the owner for the opening result); pushed
+        #: again when a later push fails part-way.
+        self.last_good: Outcome | None = None
         self._cond = threading.Condition()
         self._pending: Job | None = None
         self._running: Job | None = None
+        self._straggler: _Computation | None = None   # the abandoned one, still running
         self._generation = 0
         self._shown_generation = 0
         self._stopping = False
         self.jobs_done = 0
         self.jobs_dropped = 0
+        self.jobs_abandoned = 0
+        self.late_results_discarded = 0
         self.last_latency: float | None = None   # control change → handed to viser, s
         self._thread = threading.Thread(target=self._loop, name="dashboard-worker",
                                         daemon=True)
@@ -109,12 +169,25 @@ class Worker:
         with self._cond:
             return self._shown_generation
 
+    @property
+    def abandoned_running(self) -> bool:
+        """True while an abandoned computation is still finishing in the background."""
+        with self._cond:
+            return self._straggler is not None and not self._straggler.done
+
+    def is_alive(self) -> bool:
+        return self._thread.is_alive()
+
     def is_idle(self) -> bool:
         with self._cond:
             return self._pending is None and self._running is None
 
     def wait_idle(self, timeout: float = 30.0) -> bool:
-        """Block until nothing is pending or running; False if ``timeout`` s passed first."""
+        """Block until nothing is pending or running; False if ``timeout`` s passed first.
+
+        An abandoned computation still finishing in the background does not count: its
+        job is over (it failed with the deadline message).
+        """
         deadline = time.monotonic() + timeout
         with self._cond:
             while self._pending is not None or self._running is not None:
@@ -167,21 +240,48 @@ class Worker:
         except Exception:
             log.exception("dashboard worker: the busy indicator failed")
 
+    def _compute_main(self, comp: _Computation) -> None:
+        """Body of a computation thread: never raises, always marks ``comp`` done."""
+        try:
+            comp.run = self._compute(comp.job.scenario)
+        except BaseException as exc:  # handed to the worker (or logged, if abandoned)
+            comp.exc = exc
+        finally:
+            with self._cond:
+                comp.done = True
+                late = comp.abandoned
+                if late:
+                    self.late_results_discarded += 1
+                self._cond.notify_all()
+            if late:
+                log.warning("dashboard worker: the abandoned computation of generation %d "
+                            "ended after %.1f s (%s); its result is discarded",
+                            comp.job.generation, time.perf_counter() - comp.started,
+                            "failed" if comp.exc is not None else "finished")
+
     def _process(self, job: Job) -> None:
         t0 = time.perf_counter()
         outcome = Outcome(job)
-        try:
-            run = self._compute(job.scenario)
-        except DesignError as exc:
-            outcome.error, outcome.error_kind = str(exc), "design"
-        except Exception as exc:
-            log.exception("dashboard worker: design/run failed for generation %d",
-                          job.generation)
-            outcome.error = f"the computation failed with {type(exc).__name__}: {exc}"
-            outcome.error_kind = "exception"
+        comp = _Computation(job)
+        comp.thread = threading.Thread(target=self._compute_main, args=(comp,),
+                                       name=f"dashboard-compute-{job.generation}",
+                                       daemon=True)
+        comp.thread.start()
+        if not self._wait_for(comp, outcome):
+            return
+        if comp.exc is not None:
+            exc = comp.exc
+            if isinstance(exc, DesignError):
+                outcome.error, outcome.error_kind = str(exc), "design"
+            else:
+                log.error("dashboard worker: design/run failed for generation %d",
+                          job.generation, exc_info=exc)
+                outcome.error = f"the computation failed with {type(exc).__name__}: {exc}"
+                outcome.error_kind = "exception"
         else:
-            outcome.run = run
-            outcome.timings = run_timings(run)
+            assert comp.run is not None
+            outcome.run = comp.run
+            outcome.timings = run_timings(comp.run)
         outcome.timings["compute_ms"] = 1e3 * (time.perf_counter() - t0)
 
         # Generation check: a newer setting arrived while this one was computing, so this
@@ -197,14 +297,80 @@ class Worker:
             self._push(outcome)  # measures and records its own "push_ms"
         except Exception as exc:
             log.exception("dashboard worker: pushing the result to the views failed")
-            outcome.error = f"showing the result failed with {type(exc).__name__}: {exc}"
+            outcome.error = (f"showing the result failed with {type(exc).__name__}: {exc}"
+                             + self._restore())
             outcome.error_kind = "exception"
             outcome.run = None
             self._deliver(self._fail, outcome)
             return
+        self.last_good = outcome
         self.last_latency = time.perf_counter() - job.submitted
         with self._cond:
             self._shown_generation = max(self._shown_generation, job.generation)
+
+    def _wait_for(self, comp: _Computation, outcome: Outcome) -> bool:
+        """Wait for ``comp`` under the deadline rules; False when the job is over."""
+        job = comp.job
+        limit = self.deadline_s
+        end = None if limit is None else time.monotonic() + float(limit)
+        told = False
+        with self._cond:
+            while True:
+                while not comp.done and not self._stopping:
+                    now = time.monotonic()
+                    if end is not None and now >= end:
+                        break
+                    self._cond.wait(None if end is None else end - now)
+                if comp.done:
+                    return True
+                if self._stopping:
+                    return False
+                straggler = self._straggler
+                if straggler is None or straggler.done:
+                    comp.abandoned = True
+                    self._straggler = comp
+                    self.jobs_abandoned += 1
+                    stale = job.generation < self._generation
+                    if stale:
+                        self.jobs_dropped += 1
+                    break
+                if not told:  # another abandoned computation still runs: wait for this one
+                    told = True
+                    self._cond.release()
+                    try:
+                        log.warning("dashboard worker: generation %d passed the deadline "
+                                    "while an abandoned computation still runs; waiting",
+                                    job.generation)
+                        self._deliver(self._fail, Outcome(
+                            job, error=still_waiting_message(float(limit)),
+                            error_kind="timeout"))
+                    finally:
+                        self._cond.acquire()
+                    continue
+                while not comp.done and not straggler.done and not self._stopping:
+                    self._cond.wait()
+        # Abandoned.
+        assert limit is not None
+        log.warning("dashboard worker: generation %d took longer than %s; abandoned",
+                    job.generation, _seconds(limit))
+        if not stale:
+            outcome.error, outcome.error_kind = timeout_message(float(limit)), "timeout"
+            outcome.timings["compute_ms"] = 1e3 * (time.perf_counter() - comp.started)
+            self._deliver(self._fail, outcome)
+        return False
+
+    def _restore(self) -> str:
+        """Push the last good result again after a failed push; '' or a note to append."""
+        good = self.last_good
+        if good is None or good.run is None:
+            return ""
+        try:
+            self._push(good)
+        except Exception as exc:
+            log.exception("dashboard worker: putting the last good result back failed")
+            return (f"; putting the last good result back failed too ({type(exc).__name__}:"
+                    f" {exc}), so some views may show parts of the new one")
+        return ""
 
     def _deliver(self, fn: FailFn, outcome: Outcome) -> None:
         try:
