@@ -14,48 +14,54 @@ Algorithm
 1. *Hamiltonian flow.* ``z = [x; p]`` with ``p = X x`` obeys ``zdot = H(t) z``,
    ``H = [[A, -S], [-Q, -A^T]]``, ``S = B R^{-1} B^T``. The period is cut into ``K`` equal steps
    and the transition matrix of each step is the exponential of the 6th-order, 3-point
-   Gauss-Legendre Magnus expansion (Blanes, Casas, Oteo & Ros 2009). All ``K`` exponentials are
-   computed at once with batched matrix products (Taylor degree 12, Paterson-Stockmeyer,
-   scaling and squaring); ``scipy.linalg.expm`` does the same job ~20x slower on 18x18 stacks.
-   Before that the Hamiltonian is balanced by a constant *symplectic* diagonal similarity
-   ``diag(D, D^-1)``: with ``Q`` up to 2000 and ``R = 0.1 I`` the raw norm is ~100x the
-   spectral radius, which would cost many extra squarings and accuracy.
-2. *No monodromy matrix.* On stiff problems the Hamiltonian monodromy matrix has entries like
-   ``e^800`` and overflows, and even shooting with grouped intervals loses digits to the
-   growth. Instead every step's transition ``Phi`` is converted to its *scattering* (standard
-   symplectic) form ``x_b = F x_a - G p_b``, ``p_a = H x_a + F^T p_b`` (``F = Phi22^-T``,
+   Gauss-Legendre Magnus expansion (Blanes, Casas, Oteo & Ros 2009); the commutators of
+   Hamiltonian matrices take one product each instead of two. The exponential is a degree-12
+   Taylor polynomial (Paterson-Stockmeyer) with scaling and squaring chosen per step from
+   ``||Omega^4||`` and ``||Omega^5||`` (Al-Mohy & Higham); ``scipy.linalg.expm`` does the same
+   job ~20x slower on stacks of 18x18 matrices. The Hamiltonian is first balanced by a
+   constant *symplectic* diagonal similarity ``diag(D, D^-1)``: with ``Q`` up to 2000 and
+   ``R = 0.1 I`` its raw norm is ~100x its spectral radius, which would cost many squarings.
+2. *No monodromy matrix.* On stiff problems the Hamiltonian monodromy matrix overflows or has
+   a condition number far beyond 1e16 (e^60 per mode over one period on the paper's problem),
+   and shooting over grouped intervals still loses digits to the growth. Instead every step's
+   transition ``Phi`` is converted to its *scattering* (standard symplectic) form
+   ``x_b = F x_a - G p_b``, ``p_a = H x_a + F^T p_b`` (``F = Phi22^-T``,
    ``G = -Phi12 Phi22^-1``, ``H = -Phi22^-1 Phi21``; ``G, H`` symmetric positive semi-definite
-   for an LQ problem). Consecutive maps are combined by the Redheffer star product, which only
+   for an LQ problem) and consecutive maps are combined by the Redheffer star product. It only
    inverts ``I + G1 H2`` (never singular when ``G, H >= 0``) and keeps every quantity bounded
-   however large the growth: this is multiple shooting with the shooting intervals collapsed
-   exactly, without forming products.
+   however large the growth: multiple shooting whose shooting intervals are collapsed exactly,
+   with no products of transition matrices ever formed.
 3. *Periodic start value.* The one-period map ``(F, G, H)`` defines the symplectic pencil
    ``L - mu N``, ``L = [[F, 0], [-H, I]]``, ``N = [[I, G], [0, F^T]]``, whose eigenvalues are
    the Hamiltonian Floquet multipliers. ``X(0)`` is the graph ``U2 U1^-1`` of its stable
-   deflating subspace. By default it is obtained by the structure-preserving doubling
-   algorithm (SDA: the star product of the period map with itself, quadratically convergent,
-   a few 9x9 solves); ``method="qz"`` uses ``scipy.linalg.ordqz(..., sort="iuc")`` on the same
-   pencil. If SDA does not converge, the QZ route is taken to diagnose the failure: wrong
-   number of stable eigenvalues (a multiplier on the unit circle) or a singular ``U1``
-   (unstabilizable or undetectable) raise :class:`RiccatiError`.
+   deflating subspace. By default it comes from the structure-preserving doubling algorithm
+   (SDA: the star product of the period map with itself, quadratically convergent, a few 9x9
+   solves); ``method="qz"`` uses ``scipy.linalg.ordqz(..., sort="iuc")`` on the pencil. When
+   SDA does not converge, or converges to a non-stabilizing solution (an unstable mode that Q
+   does not see), the QZ route decides: multipliers on the unit circle (wrong dimension of the
+   stable subspace) or a singular ``U1`` (not stabilizable) raise :class:`RiccatiError`, and
+   otherwise it returns the stabilizing solution.
 4. *Nodes.* ``X`` is propagated *backward* from ``X(period) = X(0)`` through the steps with
    ``X_j = H_j + F_j^T X_{j+1} (I + G_j X_{j+1})^-1 F_j``. Backward is the stable direction:
-   an error in ``X_{j+1}`` is damped by the closed-loop transition on both sides. Forward
+   an error in ``X_{j+1}`` is damped by the closed-loop transition on both sides, while forward
    propagation of the stable subspace would amplify errors by the Hamiltonian growth. The
    mismatch between the propagated ``X(0)`` and the start value is reported as
    ``periodicity``; then periodicity is enforced by using the propagated value at both ends.
-5. *Dense output.* Between nodes ``X`` is interpolated by the degree-7 Hermite polynomial
-   through the values and exact derivatives (from the Riccati right-hand side) at the four
-   nearest nodes (periodic wrap). It is 8th-order accurate, so the grid needed for the
-   Magnus accuracy is also fine enough for interpolation.
-6. *Accuracy control.* The number of steps is doubled until the interpolant of the coarser
-   solution agrees with the finer one at all fine nodes (half of them being midpoints of the
-   coarse grid) to ``15 * rtol``; the achieved accuracy is estimated as that difference / 15,
-   i.e. assuming only 4th-order convergence (the scheme is 6th order, so this is
-   deliberately conservative). ``n_steps=`` fixes the grid instead.
+5. *Dense output.* Between nodes ``X`` is the degree-11 Hermite polynomial through the values
+   and exact derivatives (from the Riccati right-hand side) at the six nearest nodes (periodic
+   wrap), 12th-order accurate. A cubic Hermite would need ~10x more nodes: on the paper's
+   problem ``X(t)`` has harmonics decaying only like 1.7^-k.
+6. *Accuracy control.* The number of steps is doubled until the coarser solution, at its
+   nodes and interpolated to its midpoints, agrees with the finer one to ``15 * rtol``; the
+   achieved accuracy is estimated as that difference / 15, i.e. assuming only 4th-order
+   convergence while the scheme is 6th order: deliberately conservative. ``n_steps=`` fixes
+   the grid instead. With ``Q >= 0`` the solution must be positive semi-definite, which is
+   checked: a problem that is not stabilizable can otherwise look solvable on a coarse grid.
 
-Small linear algebra (18x18) runs with single-threaded BLAS, which is ~4x faster here than
-the threaded default. The sequential star products run through numba when it is installed.
+Small linear algebra (18x18) runs with single-threaded BLAS, ~4x faster here than the
+threaded default. The per-step work and the sequential star products are compiled by numba
+(written as plain loops, which compile in ~10 s once, then load from numba's on-disk cache);
+without numba an equivalent, ~4x slower numpy implementation is used.
 """
 
 from __future__ import annotations
@@ -124,9 +130,8 @@ def _single_thread_blas() -> Any:
 #
 # Each kernel exists twice: a plain numpy version (the reference, and the fallback without
 # numba) and a numba version written as explicit loops. The loops are deliberate: numba's
-# np.dot / np.linalg / transposed-layout specializations cost ~20 s of compile time, while
-# these compile in a few seconds and are as fast for 9x9 blocks (BLAS call overhead
-# dominates at that size).
+# np.linalg, slice assignment and per-layout np.dot specializations add tens of seconds of
+# compile time, and for 9x9 blocks loops are as fast as BLAS (call overhead dominates).
 
 
 def _star_np(F1: Matrices, G1: Matrices, H1: Matrices, F2: Matrices, G2: Matrices,
@@ -928,8 +933,8 @@ class PeriodicRiccatiSolution:
     X_grid : (K+1, n, n) X at the nodes, ``X_grid[-1] == X_grid[0]``.
     Xdot_grid : (K+1, n, n) dX/dt at the nodes from the Riccati right-hand side.
     period : the period.
-    residual : max over the 3 Gauss-Legendre points inside every interval (tau = 0.11, 0.5,
-        0.89) of ``||Xdot + A^T X + X A + Q - X S X||_F / (||Q||_F + 2 ||A^T X||_F +
+    residual : max over the midpoints of all grid intervals (where the interpolation error
+        peaks) of ``||Xdot + A^T X + X A + Q - X S X||_F / (||Q||_F + 2 ||A^T X||_F +
         ||X S X||_F)``, with X and Xdot from the interpolant, ``S = B R^-1 B^T``.
     periodicity : ``||X_swept(0) - X_start||_F / ||X_start||_F``, X_start being the periodic
         start value and X_swept(0) its propagation back through one period, before periodicity
@@ -1160,17 +1165,17 @@ def _solve_level(prob: _Problem, K: int, d: np.ndarray | None, opts: _Options
     return level, d, alpha
 
 
-def _check_semidefinite(prob: _Problem, level: _Level) -> None:
+def _check_semidefinite(prob: _Problem, level: _Level, all_nodes: bool) -> None:
     """With Q >= 0 the stabilizing solution is >= 0; an indefinite X exposes a spurious one.
 
     That happens for a problem that is not stabilizable when discretization error couples
     the unreachable unstable mode very weakly to the input: the discrete problem then has a
-    huge, indefinite "stabilizing" solution.
+    huge, indefinite "stabilizing" solution. Checks X(0), or X at all nodes.
     """
     if not prob.q_psd:
         return
-    X = level.X[:-1]
-    scale = float(np.linalg.norm(X, axis=(1, 2)).max())
+    X = level.X[:-1] if all_nodes else level.X[:1]
+    scale = float(np.sqrt((X ** 2).sum(axis=(1, 2))).max())
     try:
         np.linalg.cholesky(X + (1e-8 * scale + 1e-300) * np.eye(prob.n))
     except np.linalg.LinAlgError:
@@ -1200,16 +1205,19 @@ def _level_difference(coarse: _Level, fine: _Level) -> float:
 
 
 def _residual(level: _Level) -> float:
-    """Relative Riccati residual of the interpolant at the Gauss points between the nodes."""
+    """Relative Riccati residual of the interpolant at the midpoints of all intervals.
+
+    The midpoints are where the interpolation error peaks (a sample at tau = 1/4, 3/4 or at
+    the outer Gauss nodes gives smaller values), and A, S, Q are known there already: the
+    midpoint is the middle Gauss node of each step.
+    """
     _, a, s, q = level.gauss
-    K, n = level.K, level.n
-    # (Gauss point, interval) order, as the coefficients at the Gauss points are stored.
-    X, Xd = level.interp.at_fractions(_GAUSS3, derivative=True)
-    X = np.ascontiguousarray(X).reshape(3 * K, n, n)
-    Xd = Xd.reshape(3 * K, n, n)
-    rhs, nAtX, nXSX = _riccati_terms(a, s, q, X)
-    num = np.sqrt(((Xd + rhs) ** 2).sum(axis=(1, 2)))
-    den = np.sqrt((q ** 2).sum(axis=(1, 2))) + 2.0 * nAtX + nXSX
+    K = level.K
+    Xm, Xd = level.interp.at_fractions(np.array([0.5]), derivative=True)
+    rhs, nAtX, nXSX = _riccati_terms(a[K:2 * K], s[K:2 * K], q[K:2 * K],
+                                     np.ascontiguousarray(Xm[0]))
+    num = np.sqrt(((Xd[0] + rhs) ** 2).sum(axis=(1, 2)))
+    den = np.sqrt((q[K:2 * K] ** 2).sum(axis=(1, 2))) + 2.0 * nAtX + nXSX
     return float(np.max(num / np.maximum(den, 1e-300)))
 
 
@@ -1277,7 +1285,7 @@ def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeF
         if n_steps is not None:
             K = int(n_steps)
             fine, d, _ = _solve_level(prob, K, None, opts)
-            _check_semidefinite(prob, fine)
+            _check_semidefinite(prob, fine, all_nodes=True)
             est = math.nan
             if estimate_error:
                 coarse, _, _ = _solve_level(prob, max(K // 2, 2), d, opts)
@@ -1291,7 +1299,7 @@ def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeF
             while alpha > 6.0 and K < 4096:
                 K *= 2
                 coarse, d, alpha = _solve_level(prob, K, d, opts)
-            _check_semidefinite(prob, coarse)
+            _check_semidefinite(prob, coarse, all_nodes=False)
             history.append((K, math.nan))
             est = math.inf
             prev_diff = math.inf
@@ -1299,6 +1307,7 @@ def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeF
             for _ in range(int(max_refinements)):
                 K *= 2
                 fine, _, _ = _solve_level(prob, K, d, opts)
+                _check_semidefinite(prob, fine, all_nodes=False)
                 diff = _level_difference(coarse, fine)
                 # Conservative: the scheme is 6th order (interpolation 12th), assume 4th.
                 est = diff / 15.0
@@ -1309,8 +1318,8 @@ def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeF
                     break        # round-off floor: refining further does not help
                 prev_diff = diff
                 coarse = fine
-            _check_semidefinite(prob, fine)
-            if not est <= 1e-2:
+            _check_semidefinite(prob, fine, all_nodes=True)
+            if not est <= max(rtol, 1e-2):
                 raise RiccatiError(
                     f"the periodic solution does not converge under grid refinement (two grids "
                     f"of {K // 2} and {K} steps differ by {15 * est:.2g} relative): the problem "

@@ -262,6 +262,28 @@ def test_numpy_kernels_match_numba():
         assert np.abs(x - y).max() <= 1e-11 * np.abs(y).max()
 
 
+def test_numpy_periodic_kernels_match_numba():
+    # Star-product composition, doubling and backward sweep: numba loops vs numpy reference.
+    K, h = 16, PERIOD / 16
+    t = (np.arange(K)[None, :] * h + h * rc._GAUSS3[:, None]).ravel()
+    prob = rc._Problem(paper_A, paper_B, Q_PAPER, R_PAPER, PERIOD)
+    a, _, s, q = prob.evaluate(t)
+    d = rc._balancing(a, s, q)
+    F, G, H, _ = rc._step_maps(*[np.ascontiguousarray(x).reshape(3, K, 9, 9) for x in (a, s, q)],
+                               d, h, 0.4)
+    (Fp, Gp, Hp), finite, X0, converged, X = rc._periodic_pass(F, G, H, 0)
+    Fr, Gr, Hr, finite_r = rc._compose_period_np(F, G, H)
+    X0r, _, converged_r = rc._doubling_np(Fr, Gr, Hr, 1e-13, 64)
+    Xr = rc._sweep_backward_np(F, G, H, X0r)
+    assert finite and finite_r and converged and converged_r
+    for x, y in ((Fp, Fr), (Gp, Gr), (Hp, Hr), (X0, X0r), (X, Xr)):
+        assert np.abs(x - y).max() <= 1e-11 * np.abs(y).max()
+    rhs, n1, n2 = rc._riccati_terms(a, s, q, np.ascontiguousarray(X[:1].repeat(3 * K, axis=0)))
+    rhs_r, n1_r, n2_r = rc._riccati_terms_np(a, s, q, X[:1].repeat(3 * K, axis=0))
+    assert np.allclose(rhs, rhs_r, rtol=1e-12, atol=1e-9) and np.allclose(n1, n1_r)
+    assert np.allclose(n2, n2_r)
+
+
 def test_fixed_steps(paper_solution):
     sol = solve_periodic_riccati(paper_A, paper_B, Q_PAPER, R_PAPER, PERIOD, n_steps=48)
     assert sol.n_intervals == 48 and sol.grid_size == 49
