@@ -81,7 +81,9 @@ try:  # numba makes the sequential 9x9 star products ~10x faster; plain numpy al
     _HAVE_NUMBA = True
 
     def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
-        return _numba_njit(cache=True, nogil=True)(fn)
+        # error_model="numpy": a zero pivot gives inf/nan (caught by the finiteness checks)
+        # instead of a ZeroDivisionError from inside compiled code.
+        return _numba_njit(cache=True, nogil=True, error_model="numpy")(fn)
 
 except ImportError:  # pragma: no cover - numba is a declared dependency
     _HAVE_NUMBA = False
@@ -1135,9 +1137,13 @@ def _balancing(a: Matrices, s: Matrices, q: Matrices) -> np.ndarray:
     return np.sqrt(scale[:n] / scale[n:])
 
 
-def _solve_level(prob: _Problem, K: int, d: np.ndarray | None, opts: _Options
-                 ) -> tuple[_Level, np.ndarray, float]:
-    """Solve on K equal steps. Returns the level, the balancing vector and the step bound."""
+def _solve_level(prob: _Problem, K: int, d: np.ndarray | None, opts: _Options,
+                 max_alpha: float = math.inf) -> tuple[_Level | None, np.ndarray, float]:
+    """Solve on K equal steps. Returns the level, the balancing vector and the step bound.
+
+    The level is None when the bound alpha on the steps' spectral radius exceeds max_alpha
+    (the steps are too long for an accurate scattering form).
+    """
     n, T = prob.n, prob.period
     h = T / K
     t_nodes = np.arange(K + 1) * h
@@ -1150,6 +1156,8 @@ def _solve_level(prob: _Problem, K: int, d: np.ndarray | None, opts: _Options
     dd = d[:, None] * d[None, :]
     a3, s3, q3 = (np.ascontiguousarray(x).reshape(3, K, n, n) for x in (ag, sg, qg))
     Fs, Gs, Hs, alpha = _step_maps(a3, s3, q3, d, h, opts.theta)
+    if not alpha <= max_alpha:
+        return None, d, alpha
     if not (np.isfinite(Fs).all() and np.isfinite(Gs).all() and np.isfinite(Hs).all()):
         raise RiccatiError("the step transition matrices are not finite: the coefficients are "
                            "too large for the step size")
@@ -1219,6 +1227,9 @@ def _residual(level: _Level) -> float:
     num = np.sqrt(((Xd[0] + rhs) ** 2).sum(axis=(1, 2)))
     den = np.sqrt((q[K:2 * K] ** 2).sum(axis=(1, 2))) + 2.0 * nAtX + nXSX
     return float(np.max(num / np.maximum(den, 1e-300)))
+
+
+_MAX_STEPS = 4096      # first-level step count cap when steps must be shortened
 
 
 def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeFunction,
@@ -1292,13 +1303,17 @@ def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeF
                 est = _level_difference(coarse, fine) / 15.0
             history.append((K, est))
         else:
-            K = int(n_start)
-            coarse, d, alpha = _solve_level(prob, K, None, opts)
             # Steps whose Hamiltonian growth exceeds ~e^6 make the scattering form lose
-            # digits; start on a finer grid then.
-            while alpha > 6.0 and K < 4096:
-                K *= 2
-                coarse, d, alpha = _solve_level(prob, K, d, opts)
+            # digits (or overflow); start on a finer grid then (alpha ~ step length).
+            K = int(n_start)
+            d = None
+            coarse = None
+            while coarse is None:
+                limit = 6.0 if K < _MAX_STEPS else math.inf
+                coarse, d, alpha = _solve_level(prob, K, d, opts, max_alpha=limit)
+                if coarse is None:
+                    grow = math.ceil(math.log2(alpha / 6.0)) if math.isfinite(alpha) else 4
+                    K = min(_MAX_STEPS, K * 2 ** max(1, grow))
             _check_semidefinite(prob, coarse, all_nodes=False)
             history.append((K, math.nan))
             est = math.inf
