@@ -158,7 +158,7 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
                 dwell += 1
             else:
                 dwell = 0
-            if not locked and dwell >= n_dwell and t >= r0:
+            if not locked and dwell > 0 and dwell >= n_dwell and t >= r0:
                 locked = True
                 r0_eff = t
         else:

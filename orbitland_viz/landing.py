@@ -242,7 +242,8 @@ class PhaseLock:
             self.dwell += 1
         else:
             self.dwell = 0
-        if not self.locked and self.dwell >= self.n_dwell and t >= self.r0:
+        if not self.locked and self.dwell > 0 and self.dwell >= self.n_dwell \
+                and t >= self.r0:
             self.locked = True
             self.ramp_start = t
         self.k += 1

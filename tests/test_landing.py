@@ -185,6 +185,14 @@ def test_descent_starts_only_once_locked_and_keeps_the_ramp_rate(case1, design1)
     assert tr.z_ref[-1] == -s.task.landing_altitude
 
 
+def test_zero_dwell_still_needs_the_tolerance(case1, design1):
+    s = _start(case1, -0.35, -0.44, landing="phase-locked", lock_dwell=0.0)
+    tr = simulate(s, design1)
+    assert tr.descent_start > s.task.ramp_start + 5       # not at ramp_start, half a period out
+    k = int(np.argmax(tr.locked))
+    assert abs(np.degrees(tr.phase_error[k])) < s.control.lock_tolerance_deg + 0.5
+
+
 @pytest.mark.parametrize(("x0", "xd0"), [(1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (0.0, 0.0)])
 def test_high_energy_corners_and_rest_land(case1, design1, x0, xd0):
     s = _start(case1, x0, xd0, landing="phase-locked")
