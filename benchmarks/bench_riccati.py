@@ -2,8 +2,8 @@
 
 Run: ``.venv/bin/python benchmarks/bench_riccati.py [--repeats N]``.
 
-Prints the median (and 10th percentile) solve time at rtol=1e-6 and 1e-8, the relative
-accuracy of X against a refined solve (rtol=1e-11), and, measured in the same run, the
+Prints the median (and 10th percentile, and median CPU) solve time at rtol=1e-6 and 1e-8, the
+relative accuracy of X against a refined solve (rtol=1e-11), and, measured in the same run, the
 median time of a plain ``scipy.integrate.solve_ivp`` baseline: backward integration of the
 Riccati ODE (21), one period at a time from X = 0, until two successive X(0) agree to 1e-6.
 """
@@ -51,25 +51,38 @@ def B(t: np.ndarray) -> np.ndarray:
     return out
 
 
-def _times(fn, repeats: int) -> np.ndarray:
-    out = np.empty(repeats)
+def _times(fn, repeats: int) -> tuple[np.ndarray, np.ndarray]:
+    """Wall-clock and CPU milliseconds per call (CPU time is less sensitive to other load)."""
+    wall = np.empty(repeats)
+    cpu = np.empty(repeats)
     for i in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         fn()
-        out[i] = time.perf_counter() - t0
-    return out * 1e3
+        wall[i], cpu[i] = time.perf_counter() - t0, time.process_time() - c0
+    return wall * 1e3, cpu * 1e3
+
+
+def _rhs(t: float, x: np.ndarray) -> np.ndarray:
+    """dX/dt of (21) for solve_ivp, X flattened."""
+    X = x.reshape(9, 9)
+    a = A(np.array([t]))[0]
+    b = B(np.array([t]))[0]
+    return -(a.T @ X + X @ a + Q - X @ b @ np.linalg.solve(R, b.T) @ X).ravel()
+
+
+def tight_reference():
+    """DOP853 at rtol 1e-11 backward over 3 periods from X = 0; dense output of the last."""
+    x = np.zeros(81)
+    for _ in range(2):
+        x = solve_ivp(_rhs, (PERIOD, 0.0), x, method="DOP853", rtol=1e-11, atol=1e-9).y[:, -1]
+    last = solve_ivp(_rhs, (PERIOD, 0.0), x, method="DOP853", rtol=1e-11, atol=1e-9,
+                     dense_output=True)
+    return lambda t: last.sol(t).T.reshape(-1, 9, 9)
 
 
 def baseline(tol: float = 1e-6) -> tuple[np.ndarray, int]:
     """Plain solve_ivp: integrate (21) backward over one period at a time from X(T) = 0."""
-    Rinv = np.linalg.inv(R)
-
-    def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        X = x.reshape(9, 9)
-        a = A(np.array([t]))[0]
-        b = B(np.array([t]))[0]
-        return -(a.T @ X + X @ a + Q - X @ b @ Rinv @ b.T @ X).ravel()
-
+    rhs = _rhs
     x = np.zeros(81)
     periods = 0
     while periods < 50:
@@ -93,23 +106,26 @@ def main() -> None:
     t_check = np.random.default_rng(0).uniform(0, PERIOD, 2000)
     X_ref = ref(t_check)
     scale = np.linalg.norm(X_ref, axis=(1, 2)).max()
-    print(f"reference: rtol=1e-11 solve, {ref.n_intervals} steps, "
-          f"estimated accuracy {ref.converged_rtol:.1e}")
+    X_ivp = tight_reference()(t_check)
+    print(f"reference: rtol=1e-11 solve, {ref.n_intervals} steps, estimated accuracy "
+          f"{ref.converged_rtol:.1e}; it differs from a DOP853 rtol=1e-11 backward integration "
+          f"by {np.linalg.norm(X_ref - X_ivp, axis=(1, 2)).max() / scale:.1e}")
 
     medians = {}
     for rtol in (1e-6, 1e-8):
         sol = solve_periodic_riccati(A, B, Q, R, PERIOD, rtol=rtol)
         err = np.linalg.norm(sol(t_check) - X_ref, axis=(1, 2)).max() / scale
-        ms = _times(lambda rtol=rtol: solve_periodic_riccati(A, B, Q, R, PERIOD, rtol=rtol),
-                    args.repeats)
+        ms, cpu = _times(lambda rtol=rtol: solve_periodic_riccati(A, B, Q, R, PERIOD, rtol=rtol),
+                         args.repeats)
         medians[rtol] = float(np.median(ms))
         print(f"solver rtol={rtol:.0e}: median {np.median(ms):.2f} ms, p10 "
-              f"{np.percentile(ms, 10):.2f} ms ({args.repeats} runs); {sol.n_intervals} steps; "
+              f"{np.percentile(ms, 10):.2f} ms, median CPU {np.median(cpu):.2f} ms "
+              f"({args.repeats} runs); {sol.n_intervals} steps; "
               f"error vs reference {err:.1e} (estimated {sol.converged_rtol:.1e}); residual "
               f"{sol.residual:.1e}; periodicity {sol.periodicity:.1e}; "
               f"max|mu| {np.abs(sol.multipliers).max():.3e}")
 
-    ms = _times(baseline, args.baseline_repeats)
+    ms, _ = _times(baseline, args.baseline_repeats)
     X0, periods = baseline()
     err0 = np.linalg.norm(X0 - ref.X_grid[0]) / np.linalg.norm(ref.X_grid[0])
     base = float(np.median(ms))

@@ -174,7 +174,7 @@ def test_exact_lyapunov_solution(make):
     err = _rel(sol(t), p.X(t))
     assert err < 1e-7, err
     assert sol.converged_rtol <= 1e-8
-    assert err < 5 * sol.converged_rtol + 1e-10        # the estimate is not optimistic
+    assert err <= sol.converged_rtol                   # the estimate is not optimistic
     # Floquet multipliers are invariant under the Lyapunov transformation.
     mu = np.sort(np.abs(sol.multipliers))[::-1]
     mu_exact = np.sort(np.abs(p.mu))[::-1]
