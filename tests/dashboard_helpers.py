@@ -13,10 +13,15 @@ speaking viser's protocol (subprotocol ``viser-v<version>``), with no browser.
 
 from __future__ import annotations
 
+import base64
+import os
+import socket
+import struct
 import threading
 import time
 from typing import Any
 
+import msgspec
 import numpy as np
 import viser
 import websockets.sync.client
@@ -123,6 +128,11 @@ class ByteCounter:
         except Exception:
             pass
 
+    def announce_camera(self, width: int = 1280, height: int = 800) -> None:
+        """Send a camera report, as a browser does first: viser lists a client in
+        ``server.get_clients()`` (and runs on_client_connect) only after it."""
+        self._ws.send(camera_message(width, height))
+
     def snapshot(self) -> tuple[int, int]:
         with self._lock:
             return self.bytes, self.frames
@@ -154,3 +164,86 @@ class ByteCounter:
             self._ws.close()
         finally:
             self._thread.join(timeout=5)
+
+
+def camera_message(width: int = 1280, height: int = 800) -> bytes:
+    """A ViewerCameraMessage as a browser sends it (msgpack of its serializable dict)."""
+    msg = _messages.ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0), position=(3.0, 3.0, 3.0), fov=1.3, near=0.01,
+        far=1000.0, image_height=height, image_width=width, look_at=(0.0, 0.0, 0.0),
+        up_direction=(0.0, 0.0, 1.0))
+    return msgspec.msgpack.encode(msg.as_serializable_dict())
+
+
+def write_backlog(server: viser.ViserServer) -> dict[int, int]:
+    """Bytes queued in the server's transport for each live websocket, by client id.
+
+    A client that does not read its socket shows a growing number here once the kernel
+    buffers are full (the server then awaits that one connection's drain).
+    """
+    live = dict(server._websock_server._live_connections)
+    return {cid: conn.transport.get_write_buffer_size() for cid, conn in live.items()}
+
+
+class RawClient:
+    """A websocket client at the socket level: it completes viser's handshake
+    (subprotocol ``viser-v<version>``) and then reads only when told to, so it can be
+    slow (never reads: the server's send buffer to it fills) or vanish abruptly
+    (:meth:`abort` closes with a TCP reset, no close frame)."""
+
+    def __init__(self, port: int, host: str = "127.0.0.1", rcvbuf: int = 4096,
+                 timeout: float = 10.0) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
+        self.sock.settimeout(timeout)
+        self.sock.connect((host, port))
+        key = base64.b64encode(os.urandom(16)).decode()
+        self.sock.sendall((
+            f"GET / HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n"
+            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\n"
+            f"Sec-WebSocket-Version: 13\r\n"
+            f"Sec-WebSocket-Protocol: viser-v{viser.__version__}\r\n\r\n").encode())
+        head = b""
+        while b"\r\n\r\n" not in head:  # byte by byte: leave the frames unread
+            chunk = self.sock.recv(1)
+            if not chunk:
+                raise ConnectionError("the server closed during the handshake")
+            head += chunk
+        self.status_line = head.split(b"\r\n", 1)[0].decode()
+        if " 101 " not in self.status_line:
+            raise ConnectionError(self.status_line)
+
+    def send_frame(self, payload: bytes) -> None:
+        """One masked binary frame (clients must mask, RFC 6455)."""
+        mask = os.urandom(4)
+        n = len(payload)
+        if n < 126:
+            header = bytes([0x82, 0x80 | n])
+        elif n < 1 << 16:
+            header = bytes([0x82, 0x80 | 126]) + n.to_bytes(2, "big")
+        else:
+            header = bytes([0x82, 0x80 | 127]) + n.to_bytes(8, "big")
+        body = bytes(b ^ mask[i % 4] for i, b in enumerate(payload))
+        self.sock.sendall(header + mask + body)
+
+    def read(self, nbytes: int) -> int:
+        """Read up to ``nbytes`` (bounded by the socket timeout); returns bytes read."""
+        got = 0
+        while got < nbytes:
+            chunk = self.sock.recv(min(65536, nbytes - got))
+            if not chunk:
+                break
+            got += len(chunk)
+        return got
+
+    def abort(self) -> None:
+        """Vanish: close with SO_LINGER 0, i.e. a TCP reset, no websocket close frame."""
+        if self.sock.fileno() == -1:  # already closed
+            return
+        try:
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER,
+                                 struct.pack("ii", 1, 0))
+        finally:
+            self.sock.close()
+
+    close = abort
