@@ -27,8 +27,9 @@ that time; the deadline bounds how long the *dashboard* waits, not the CPU it us
 Abandoned work cannot pile up: at most one abandoned computation runs in the
 background. While it does, the next computation starts as usual but cannot itself be
 abandoned: if it passes the deadline too, the worker says so and keeps waiting for it
-until the earlier one has finished (then abandons it, if it is still running). So there
-are never more than two computation threads, and at most one of them is abandoned.
+until the earlier one has finished; then it gets ``deadline_s`` more (or is abandoned at
+once if a newer setting is already waiting). So there are never more than two
+computation threads, and at most one of them is abandoned.
 """
 
 from __future__ import annotations
@@ -91,7 +92,8 @@ def timeout_message(deadline_s: float) -> str:
 def still_waiting_message(deadline_s: float) -> str:
     return (f"the computation is taking longer than {_seconds(deadline_s)}; an earlier "
             "abandoned computation is still finishing in the background, so this one is "
-            "waited for (at most one computation is abandoned at a time).")
+            f"waited for until that one ends, then for up to {_seconds(deadline_s)} more "
+            "(at most one computation is abandoned at a time).")
 
 
 #: The views: ``push(outcome)`` shows a run and returns nothing; ``fail(outcome)`` shows a
@@ -309,7 +311,13 @@ class Worker:
             self._shown_generation = max(self._shown_generation, job.generation)
 
     def _wait_for(self, comp: _Computation, outcome: Outcome) -> bool:
-        """Wait for ``comp`` under the deadline rules; False when the job is over."""
+        """Wait for ``comp`` under the deadline rules; False when the job is over.
+
+        Past the deadline ``comp`` is abandoned, unless another abandoned computation
+        is still running: then the worker says so and waits until either ends. If the
+        other one ends first, ``comp`` is abandoned at once when a newer setting is
+        waiting (its result would be dropped anyway), else it gets ``deadline_s`` more.
+        """
         job = comp.job
         limit = self.deadline_s
         end = None if limit is None else time.monotonic() + float(limit)
@@ -325,16 +333,11 @@ class Worker:
                     return True
                 if self._stopping:
                     return False
+                assert limit is not None
                 straggler = self._straggler
                 if straggler is None or straggler.done:
-                    comp.abandoned = True
-                    self._straggler = comp
-                    self.jobs_abandoned += 1
-                    stale = job.generation < self._generation
-                    if stale:
-                        self.jobs_dropped += 1
-                    break
-                if not told:  # another abandoned computation still runs: wait for this one
+                    break  # past the deadline, and nothing else abandoned: abandon
+                if not told:
                     told = True
                     self._cond.release()
                     try:
@@ -346,14 +349,19 @@ class Worker:
                             error_kind="timeout"))
                     finally:
                         self._cond.acquire()
-                    continue
                 while not comp.done and not straggler.done and not self._stopping:
                     self._cond.wait()
-        # Abandoned.
-        assert limit is not None
+                if not comp.done and job.generation >= self._generation:
+                    end = time.monotonic() + float(limit)  # the newest: a fresh deadline
+            comp.abandoned = True
+            self._straggler = comp
+            self.jobs_abandoned += 1
+            stale = job.generation < self._generation
+            if stale:
+                self.jobs_dropped += 1
         log.warning("dashboard worker: generation %d took longer than %s; abandoned",
                     job.generation, _seconds(limit))
-        if not stale:
+        if not stale:  # a newer setting is next anyway; its outcome will be shown
             outcome.error, outcome.error_kind = timeout_message(float(limit)), "timeout"
             outcome.timings["compute_ms"] = 1e3 * (time.perf_counter() - comp.started)
             self._deliver(self._fail, outcome)
