@@ -36,6 +36,7 @@ __all__ = [
     "platform",
     "quadrotor",
     "srgb_to_linear",
+    "tinted",
     "track",
 ]
 
@@ -264,7 +265,7 @@ _MATTE = {
 }
 
 
-def _with_matte_material(glb: bytes) -> bytes:
+def _with_matte_material(glb: bytes, opacity: float = 1.0) -> bytes:
     magic, version, _ = struct.unpack_from("<III", glb, 0)
     json_len, json_type = struct.unpack_from("<II", glb, 12)
     if magic != 0x46546C67 or json_type != 0x4E4F534A:  # "glTF", "JSON"
@@ -273,7 +274,14 @@ def _with_matte_material(glb: bytes) -> bytes:
     rest = glb[20 + json_len :]  # the BIN chunk, untouched
     materials = tree.setdefault("materials", [])
     index = len(materials)
-    materials.append(_MATTE)
+    if opacity < 1.0:
+        # A see-through copy (the dashboard's ghost of a pinned run): alpha blending,
+        # double-sided so the far side of each part shows through faintly.
+        pbr = {**_MATTE["pbrMetallicRoughness"], "baseColorFactor": [1.0, 1.0, 1.0, opacity]}
+        materials.append({"name": "ghost", "pbrMetallicRoughness": pbr,
+                          "alphaMode": "BLEND", "doubleSided": True})
+    else:
+        materials.append(_MATTE)
     for mesh in tree.get("meshes", []):
         for prim in mesh["primitives"]:
             prim.setdefault("material", index)
@@ -283,8 +291,14 @@ def _with_matte_material(glb: bytes) -> bytes:
     return struct.pack("<III", magic, version, 12 + len(body)) + body
 
 
-def glb_bytes(mesh_or_scene: trimesh.Trimesh | trimesh.Scene) -> bytes:
-    """Binary glTF of a mesh or scene, with vertex colours and a matte material."""
+def glb_bytes(mesh_or_scene: trimesh.Trimesh | trimesh.Scene, *,
+              opacity: float = 1.0) -> bytes:
+    """Binary glTF of a mesh or scene, with vertex colours and a matte material.
+
+    ``opacity`` < 1 makes the material alpha-blended (a translucent "ghost" copy).
+    """
+    if not 0.0 < opacity <= 1.0:
+        raise ValueError(f"opacity must be in (0, 1], got {opacity}")
     scene = (
         mesh_or_scene.copy()
         if isinstance(mesh_or_scene, trimesh.Scene)
@@ -298,7 +312,24 @@ def glb_bytes(mesh_or_scene: trimesh.Trimesh | trimesh.Scene) -> bytes:
             geom.visual.face_colors = np.column_stack([srgb_to_linear(rgba[:, :3]), rgba[:, 3]])
     # No normals: three.js then shades flat, which suits these boxy parts and halves size.
     raw = scene.export(file_type="glb", include_normals=False)
-    return _with_matte_material(raw)
+    return _with_matte_material(raw, opacity)
+
+
+def tinted(scene: trimesh.Scene, color: RGB, amount: float) -> trimesh.Scene:
+    """A copy of ``scene`` with every part's colour mixed towards ``color`` (sRGB).
+
+    ``amount`` 0 keeps the colours, 1 paints everything ``color``.
+    """
+    if not 0.0 <= amount <= 1.0:
+        raise ValueError(f"amount must be in [0, 1], got {amount}")
+    out = scene.copy()
+    target = np.asarray(color, dtype=float)
+    for geom in out.geometry.values():
+        if isinstance(geom, trimesh.Trimesh) and geom.visual.kind is not None:
+            rgba = np.asarray(geom.visual.face_colors, dtype=float)
+            rgb = np.round((1 - amount) * rgba[:, :3] + amount * target)
+            geom.visual.face_colors = np.column_stack([rgb, rgba[:, 3]]).astype(np.uint8)
+    return out
 
 
 def srgb_to_linear(rgb: ArrayLike) -> NDArray[np.uint8]:

@@ -247,3 +247,8 @@ class RawClient:
             self.sock.close()
 
     close = abort
+
+
+def messages_named(server: viser.ViserServer, type_name: str) -> list[Any]:
+    """The buffered messages whose class is called ``type_name`` (e.g. "FogMessage")."""
+    return [m for m in broadcast_messages(server) if type(m).__name__ == type_name]

@@ -22,7 +22,7 @@ import pytest
 import viser.transforms as vtf
 
 import orbitland_viz as ov
-from orbitland_viz import pipeline
+from orbitland_viz import pipeline, scene_model
 from orbitland_viz.dashboard import app as app_module
 from orbitland_viz.dashboard import create_app
 from orbitland_viz.dashboard.plots import CHARTS, MAX_POINTS, chart_data, decimation_indices
@@ -535,3 +535,47 @@ def test_visible_aspect_accounts_for_docked_panels():
     assert app_module.visible_aspect(1600, 1000) == pytest.approx(
         (1600 - app_module.DOCKED_PANELS_PX) / 1000)
     assert app_module.visible_aspect(800, 1000) == pytest.approx(0.8)
+
+
+# --- the look of the 3D scene -------------------------------------------------------------
+
+def test_scene_is_lit_without_the_fading_environment_map(dash):
+    """viser keeps the canvas at 5 % opacity until its HDR map loads: turned off."""
+    env = h.messages_named(dash.server, "EnvironmentMapMessage")
+    assert env and env[-1].hdri_data is None
+    lights = h.messages_named(dash.server, "EnableLightsMessage")
+    assert lights and lights[-1].enabled
+    assert "/lights/sky" in h.scene_node_names(dash.server)
+    for name in ("/trail", "/orbit"):
+        props = h.scene_node_message(dash.server, name).props
+        assert props.thickness_units == "screen" and props.thickness >= 3.0
+
+
+def test_camera_framing_shows_every_point_of_the_landing(dash):
+    from orbitland_viz.dashboard import scene as scene_module
+
+    frames = scene_module.outline_frames(dash.current_run)
+    pts = scene_module.extent_points(frames)
+    for aspect in (0.6, 1.0, 1.6):
+        fr = dash.scene.framing_for(aspect)
+        pos, look = np.array(fr.position), np.array(fr.look_at)
+        f = (look - pos) / np.linalg.norm(look - pos)
+        r = np.cross(f, [0, 0, 1.0])
+        r /= np.linalg.norm(r)
+        c = np.cross(r, f)
+        rel = pts - pos
+        depth = rel @ f
+        tv = math.tan(scene_module.VIEWER_FOV / 2)
+        assert np.all(depth > 0)
+        assert np.all(np.abs(rel @ r) / depth <= tv * aspect)
+        assert np.all(np.abs(rel @ c) / depth <= tv)
+        # Tight: some point (padded by the vehicle's size) touches an edge of the view.
+        pad = scene_module.FRAME_PAD
+        fill = max(np.max((np.abs(rel @ r) + pad) / depth) / (tv * aspect),
+                   np.max((np.abs(rel @ c) + pad) / depth) / tv)
+        assert fill > 0.9
+        # Closer than the bounding-sphere framing of scene_model.
+        fov = min(scene_module.VIEWER_FOV, 2 * math.atan(tv * aspect))
+        sphere = scene_model.camera_framing(frames, fov=fov)
+        assert np.linalg.norm(pos - look) < np.linalg.norm(
+            np.subtract(sphere.position, sphere.look_at))

@@ -45,7 +45,9 @@ log = logging.getLogger(__name__)
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
 RESULTS_PANEL_PX = 520
-DOCKED_PANELS_PX = 360 + RESULTS_PANEL_PX
+#: Width of the docked main panel ("large" controls) and of the results panel as
+#: Chromium lays them out (388 px and 524 px at 1600 x 1000, measured).
+DOCKED_PANELS_PX = 388 + RESULTS_PANEL_PX + 4
 TITLE = "orbitland — VToL landing on an oscillating platform"
 
 
@@ -255,8 +257,9 @@ class DashboardApp:
 def visible_aspect(width: int, height: int) -> float:
     """Width/height of the 3D view left between the two docked panels.
 
-    The canvas spans the whole window and the panels float over it, so on a wide window
-    the visible part is the canvas minus both panels (~340 + 520 px).
+    viser 1.1.1 lays the canvas out between the docked panels but reports the window's
+    size as the camera's image size, so on a wide window the 3D view is the window minus
+    both panels (~388 + 524 px).
     """
     visible = width - DOCKED_PANELS_PX if width >= DOCKED_PANELS_PX + 400 else width
     return max(visible, 200) / max(height, 1)

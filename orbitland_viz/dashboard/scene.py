@@ -1,8 +1,18 @@
 """The 3D scene on viser, drawn from the backend-free description in :mod:`scene_model`.
 
 Nodes are named after what they are: ``/quadrotor``, ``/platform``, ``/track``,
-``/ground``, ``/trail`` and ``/orbit``. The display is z-up; the NED → z-up mapping
-p ↦ (x, −y, −z), R ↦ F R F (ERRATA 10) lives in :mod:`orbitland_viz.scene_model`.
+``/ground``, ``/trail`` and ``/orbit``; a pinned run adds ``/ghost/quadrotor`` (a
+translucent copy that follows the pinned run's poses at the shared playback time) and
+``/ghost/trail``. The display is z-up; the NED → z-up mapping p ↦ (x, −y, −z),
+R ↦ F R F (ERRATA 10) lives in :mod:`orbitland_viz.scene_model`.
+
+Look. viser's client keeps the 3D canvas at 5 % opacity until its default HDR
+environment map is decoded and faded in; with software WebGL (headless Chromium) that can
+take many seconds, and the scene looks washed out meanwhile. :func:`configure_lighting`
+turns the environment map off and lights the scene with viser's default directional
+lights plus a hemisphere light (sky white, ground grey), so the canvas is opaque at once
+and the matte part colours read as painted. Lines are drawn in screen pixels
+(:data:`LINE_STYLES`), so the trail and the orbit stay visible at any zoom.
 
 A new result re-sends a node only when what it draws changed (its signature): the meshes
 (tens of kB) are sent once, and a new run usually re-sends only the trail, the orbit line,
@@ -24,7 +34,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import scene_model
+from .. import meshes, scene_model
 from ..meshes import load_asset
 from ..pipeline import Run
 from ..scene_model import CameraFraming, NodeSpec, SceneFrames
@@ -39,12 +49,47 @@ TRAIL_MAX_POINTS = 1500
 OUTLINE_POINTS = 3000
 TRACK_STEP = 0.05
 
+#: Colour (0-255 RGB) and width in screen pixels of the lines, by node name.
+LINE_STYLES: dict[str, tuple[tuple[int, int, int], float]] = {
+    "/trail": ((20, 90, 230), 3.0),
+    "/orbit": ((0, 150, 60), 4.0),
+}
+#: The ghost of a pinned run: colour of its tint and trail, and its opacity.
+GHOST_RGB = (140, 60, 200)
+GHOST_TRAIL_RGB = (175, 120, 225)
+GHOST_TRAIL_PX = 2.5
+GHOST_OPACITY = 0.45
+GHOST_NODES = ("/ghost/quadrotor", "/ghost/trail")
+
+#: The camera looks at the landing from here (z-up): the −y side, a little from +x and
+#: above, as :func:`scene_model.camera_framing`.
+VIEW_DIRECTION = (0.35, -1.0, 0.5)
+#: Half the quadrotor's span plus a little: the margin around every framed point (m).
+FRAME_PAD = 0.35
+#: Fraction of the view left free around the framed points.
+FRAME_MARGIN = 0.06
+
 
 @functools.lru_cache(maxsize=16)
 def _glb(asset: str, params: tuple[tuple[str, float], ...]) -> bytes:
     # Meshes built in memory (other plate sizes, track lengths) take tens of ms with
     # trimesh; caching them keeps a back-and-forth slider cheap.
     return load_asset(asset, **dict(params))
+
+
+@functools.lru_cache(maxsize=1)
+def ghost_glb() -> bytes:
+    """The quadrotor, tinted towards :data:`GHOST_RGB` and see-through."""
+    return meshes.glb_bytes(meshes.tinted(meshes.quadrotor(), GHOST_RGB, 0.55),
+                            opacity=GHOST_OPACITY)
+
+
+def configure_lighting(scene: Any) -> None:
+    """Opaque canvas at once, lit by directional lights and a hemisphere light."""
+    scene.configure_environment_map(None)
+    scene.configure_default_lights(True, cast_shadow=True)
+    scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
+                               ground_color=(120, 120, 130), intensity=1.4)
 
 
 def _even_indices(n: int, k: int) -> np.ndarray:
@@ -88,6 +133,62 @@ def outline_frames(run: Run, points: int = OUTLINE_POINTS) -> SceneFrames:
                                     run.scenario.task.landing_altitude)
 
 
+def extent_points(frames: SceneFrames) -> np.ndarray:
+    """Points the view must contain: the vehicle's path, the plate's and the ground
+    under it."""
+    ground = frames.platform_positions * (1.0, 1.0, 0.0)
+    return np.concatenate([frames.quadrotor_positions, frames.platform_positions, ground])
+
+
+def fit_camera(points: np.ndarray, *, aspect: float, offset: float = 0.0,
+               fov: float = VIEWER_FOV, direction: Any = VIEW_DIRECTION,
+               pad: float = FRAME_PAD, margin: float = FRAME_MARGIN) -> CameraFraming:
+    """The closest camera along ``direction`` that shows every point (padded by ``pad``).
+
+    The view is a window of width/height ``aspect`` whose centre sits ``offset`` half
+    heights right of the canvas centre (the docked panels cover the canvas' sides);
+    ``fov`` is the canvas' vertical field of view. Unlike a bounding sphere this fits the
+    projected points themselves, so a tall, narrow landing fills a tall, narrow view.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    u = np.asarray(direction, dtype=float)
+    u = u / np.linalg.norm(u)
+    f = -u
+    r = np.cross(f, (0.0, 0.0, 1.0))
+    r /= np.linalg.norm(r)
+    c = np.cross(r, f)
+    centre = (pts.min(axis=0) + pts.max(axis=0)) / 2
+    tv = math.tan(fov / 2)
+    half_h = tv / (1 + margin)                 # vertical half-extent, as a tangent
+    half_w = tv * aspect / (1 + margin)        # horizontal half-extent of the window
+    o = offset * tv                            # window centre, as a tangent
+    rel = pts - centre
+    x, y, z = rel @ r, rel @ c, rel @ f
+
+    def fits(d: float) -> bool:
+        depth = d + z                          # camera at centre - o d r + d u
+        if np.any(depth <= pad + 0.05):
+            return False
+        xc = x + o * d
+        return bool(np.all(xc + pad <= (o + half_w) * depth)
+                    and np.all(xc - pad >= (o - half_w) * depth)
+                    and np.all(np.abs(y) + pad <= half_h * depth))
+
+    lo, hi = 0.0, 1.0
+    while not fits(hi):
+        lo, hi = hi, 2 * hi
+        if hi > 1e4:  # pragma: no cover - only for absurd inputs
+            break
+    for _ in range(40):
+        mid = (lo + hi) / 2
+        lo, hi = (lo, mid) if fits(mid) else (mid, hi)
+    d = hi
+    look_at = centre - o * d * r
+    position = look_at + d * u
+    return CameraFraming(tuple(float(v) for v in position),  # type: ignore[arg-type]
+                         tuple(float(v) for v in look_at))  # type: ignore[arg-type]
+
+
 def _segments(points: np.ndarray) -> np.ndarray:
     """A polyline (K, 3) as K-1 line segments (K-1, 2, 3), the shape viser draws."""
     pts = np.asarray(points, dtype=np.float32)
@@ -110,8 +211,10 @@ class SceneView:
         self._signatures: dict[str, tuple] = {}
         self.framing: CameraFraming | None = None
         self._outline: SceneFrames | None = None
+        self._ghost_track: PoseTrack | None = None
         # Serializes node (re)creation against the playback thread's pose updates.
         self.lock = threading.RLock()
+        configure_lighting(server.scene)
 
     def show(self, run: Run) -> PoseTrack:
         """Draw the static nodes of ``run``; returns its poses for the playback."""
@@ -160,35 +263,86 @@ class SceneView:
             )
         if spec.kind == "polyline":
             assert spec.points is not None and spec.color is not None
+            if spec.name in LINE_STYLES:
+                color, px = LINE_STYLES[spec.name]
+                return scene.add_line_segments(
+                    spec.name, _segments(spec.points), color, thickness=px,
+                    thickness_units="screen", position=spec.position)
             return scene.add_line_segments(
                 spec.name, _segments(spec.points), spec.color, thickness=spec.thickness,
                 position=spec.position,
             )
         raise ValueError(f"unknown node kind {spec.kind!r}")  # pragma: no cover
 
-    def set_pose(self, track: PoseTrack, i: int) -> None:
-        """Move the quadrotor and the platform to sample ``i`` (z-up), in one atomic batch."""
-        quad = self.handles.get("/quadrotor")
-        plat = self.handles.get("/platform")
-        if quad is None or plat is None:
-            return
-        f = track.frame(i)
-        with self.lock, self.server.atomic():
-            quad.position = f.quadrotor_positions[0]
-            quad.wxyz = f.quadrotor_wxyz[0]
-            plat.position = f.platform_positions[0]
+    # --- the ghost of a pinned run ------------------------------------------------------
 
-    def framing_for(self, aspect: float, fov: float = VIEWER_FOV) -> CameraFraming | None:
-        """A camera showing the whole landing in a viewport of width/height ``aspect``."""
+    @property
+    def ghost_track(self) -> PoseTrack | None:
+        with self.lock:
+            return self._ghost_track
+
+    def show_ghost(self, run: Run) -> PoseTrack:
+        """Draw ``run`` as the ghost: a translucent quadrotor and a faded trail."""
+        frames = outline_frames(run, TRAIL_MAX_POINTS)
+        track = PoseTrack(run)
+        scene = self.server.scene
+        with self.lock:
+            if "/ghost/quadrotor" not in self.handles:
+                self.handles["/ghost/quadrotor"] = scene.add_glb(
+                    "/ghost/quadrotor", ghost_glb(), cast_shadow=False, receive_shadow=False)
+            self.handles["/ghost/trail"] = scene.add_line_segments(
+                "/ghost/trail", _segments(frames.quadrotor_positions), GHOST_TRAIL_RGB,
+                thickness=GHOST_TRAIL_PX, thickness_units="screen")
+            self._ghost_track = track
+        return track
+
+    def clear_ghost(self) -> None:
+        """Remove the ghost's nodes."""
+        with self.lock:
+            for name in GHOST_NODES:
+                handle = self.handles.pop(name, None)
+                if handle is not None:
+                    handle.remove()
+            self._ghost_track = None
+
+    def _set_ghost_pose(self, time: float) -> None:
+        ghost, track = self.handles.get("/ghost/quadrotor"), self._ghost_track
+        if ghost is None or track is None:
+            return
+        f = track.frame(track.index_at(time))
+        ghost.position = f.quadrotor_positions[0]
+        ghost.wxyz = f.quadrotor_wxyz[0]
+
+    # --- playback -----------------------------------------------------------------------
+
+    def set_pose(self, track: PoseTrack, i: int) -> None:
+        """Move the quadrotor and the platform to sample ``i`` (z-up), and the ghost to
+        the same time, in one atomic batch."""
+        with self.lock:
+            quad = self.handles.get("/quadrotor")
+            plat = self.handles.get("/platform")
+            if quad is None or plat is None:
+                return
+            f = track.frame(i)
+            with self.server.atomic():
+                quad.position = f.quadrotor_positions[0]
+                quad.wxyz = f.quadrotor_wxyz[0]
+                plat.position = f.platform_positions[0]
+                self._set_ghost_pose(float(track.t[i]))
+
+    def framing_for(self, aspect: float, fov: float = VIEWER_FOV,
+                    offset: float = 0.0) -> CameraFraming | None:
+        """A camera showing the whole landing in a view of width/height ``aspect`` whose
+        centre is ``offset`` half heights right of the canvas centre."""
         frames = self._outline
         if frames is None:
             return None
-        horizontal = 2 * math.atan(math.tan(fov / 2) * aspect)
-        return scene_model.camera_framing(frames, fov=min(fov, horizontal))
+        return fit_camera(extent_points(frames), aspect=aspect, offset=offset, fov=fov)
 
-    def frame_camera(self, client: Any, aspect: float | None = None) -> None:
+    def frame_camera(self, client: Any, aspect: float | None = None,
+                     offset: float = 0.0) -> None:
         """Point a client's camera at the whole landing."""
-        framing = self.framing_for(aspect or DEFAULT_ASPECT)
+        framing = self.framing_for(aspect or DEFAULT_ASPECT, offset=offset)
         if framing is None:
             return
         with client.atomic():
