@@ -13,8 +13,11 @@ peaks:
 - ``npz``: ``run`` plus the NPZ export the CLI writes;
 - ``csv``: ``run`` plus the CSV export the CLI writes (streamed, ``Run.save_csv``).
 
-The budget is BUDGET_MB of peak RSS for every phase but ``base`` (the whole process:
-interpreter, numpy, scipy, casadi, numba and the trajectory). The exports stream to the
+Two budgets hold for every phase but ``base``: BUDGET_MB of peak RSS for the whole process
+(interpreter, numpy, scipy, casadi, numba and the trajectory), and INCREMENT_BUDGET_MB for
+the peak above ``base``, which is what the configuration itself costs. The increment is
+the stable figure: ``base`` alone varies by ~60 MB with whether numba's cache is warm
+(compiling the kernels in-process raises the peak). The exports stream to the
 file (``Run.save_npz``, ``Run.save_csv``), so they stay within the run's budget. Exit code 1
 when a phase is over budget.
 """
@@ -30,7 +33,8 @@ import tempfile
 import time
 from pathlib import Path
 
-BUDGET_MB = 400.0
+BUDGET_MB = 500.0
+INCREMENT_BUDGET_MB = 240.0   # trajectory ~134 MB + noise table ~58 MB + slack
 PHASES = ("base", "run", "npz", "csv")
 
 
@@ -104,16 +108,22 @@ def main(argv: list[str] | None = None) -> int:
     over = False
     for r in results:
         r["budget_mb"] = BUDGET_MB if r["phase"] != "base" else None
-        r["within_budget"] = r["budget_mb"] is None or r["peak_mb"] <= r["budget_mb"]
+        r["increment_mb"] = r["peak_mb"] - r["base_mb"]
+        r["increment_budget_mb"] = INCREMENT_BUDGET_MB if r["phase"] != "base" else None
+        r["within_budget"] = r["budget_mb"] is None or (
+            r["peak_mb"] <= r["budget_mb"] and r["increment_mb"] <= INCREMENT_BUDGET_MB)
         over |= not r["within_budget"]
     if args.json:
         print(json.dumps(results, indent=2))
     else:
-        print(f"{'phase':6s} {'peak RSS':>10s} {'budget':>8s} {'trajectory':>11s} "
-              f"{'file':>8s} {'time':>7s}")
+        print(f"{'phase':6s} {'peak RSS':>10s} {'budget':>8s} {'increment':>10s} "
+              f"{'budget':>8s} {'trajectory':>11s} {'file':>8s} {'time':>7s}")
         for r in results:
             budget = "" if r["budget_mb"] is None else f"{r['budget_mb']:.0f} MB"
+            inc_budget = ("" if r["increment_budget_mb"] is None
+                          else f"{r['increment_budget_mb']:.0f} MB")
             print(f"{r['phase']:6s} {r['peak_mb']:7.0f} MB {budget:>8s} "
+                  f"{r['increment_mb']:7.0f} MB {inc_budget:>8s} "
                   f"{r.get('trajectory_mb', 0):8.0f} MB {r.get('file_mb', 0):5.0f} MB "
                   f"{r['elapsed_s']:6.1f} s"
                   + ("" if r["within_budget"] else "  OVER BUDGET"))

@@ -92,7 +92,9 @@ def noise_samples(scenario: Scenario, n: int) -> np.ndarray:
         return np.zeros((0, 12))
     sig = np.array([nz.sigma_translational] * 3 + [nz.sigma_rotational] * 3
                    + [nz.sigma_translational] * 3 + [nz.sigma_rotational] * 3)
-    return np.random.default_rng(nz.seed).standard_normal((n, 12)) * sig
+    out = np.random.default_rng(nz.seed).standard_normal((n, 12))
+    out *= sig            # in place: at the step cap this table alone is ~58 MB
+    return out
 
 
 def _reason(status: str, t: float, state: np.ndarray) -> str:

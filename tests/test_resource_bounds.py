@@ -130,6 +130,7 @@ def test_peak_memory_of_the_largest_accepted_configuration_is_within_budget():
     assert res["steps"] == MAX_STEPS and res["samples"] == MAX_STEPS + 1
     assert res["status"] in {"ok", "diverged", "flipped", "ground"}
     assert res["peak_mb"] <= res["budget_mb"], res
+    assert res["increment_mb"] <= res["increment_budget_mb"], res
 
 
 def test_basin_sweeps_refuse_grids_over_the_cap():
