@@ -252,3 +252,37 @@ class RawClient:
 def messages_named(server: viser.ViserServer, type_name: str) -> list[Any]:
     """The buffered messages whose class is called ``type_name`` (e.g. "FogMessage")."""
     return [m for m in broadcast_messages(server) if type(m).__name__ == type_name]
+
+
+def _dispatch(server: viser.ViserServer, message: Any, client_id: int = 0) -> None:
+    """Run the server's (synchronous) handlers of an incoming message, as the event loop
+    would for a message from client ``client_id``."""
+    for cb in list(server._websock_server._incoming_handlers.get(type(message), [])):
+        cb(client_id, message)
+
+
+def upload_buffered(server: viser.ViserServer, transfer: str) -> bool:
+    """Whether viser still buffers the upload ``transfer``."""
+    return transfer in server.gui._current_file_upload_states
+
+
+def simulate_upload_start(server: viser.ViserServer, button: Any, *, transfer: str,
+                          size: int, parts: int = 1, name: str = "config.json") -> bool:
+    """A client announcing an upload to ``button``; True if viser buffers it."""
+    _dispatch(server, _messages.FileTransferStartUpload(
+        source_component_uuid=button._impl.uuid, transfer_uuid=transfer, filename=name,
+        mime_type="application/json", part_count=parts, size_bytes=size))
+    return upload_buffered(server, transfer)
+
+
+def simulate_upload_part(server: viser.ViserServer, button: Any, *, transfer: str,
+                         index: int, content: bytes) -> bool:
+    """A client sending one part of an upload; True if viser still buffers it."""
+    _dispatch(server, _messages.FileTransferPart(
+        source_component_uuid=button._impl.uuid, transfer_uuid=transfer,
+        part_index=index, content=content))
+    return upload_buffered(server, transfer)
+
+
+def drop_upload(server: viser.ViserServer, transfer: str) -> None:
+    server.gui._current_file_upload_states.pop(transfer, None)

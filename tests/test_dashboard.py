@@ -8,6 +8,7 @@ browser, through :mod:`dashboard_helpers`.
 
 from __future__ import annotations
 
+import json
 import math
 import socket
 import subprocess
@@ -22,6 +23,9 @@ import pytest
 import viser.transforms as vtf
 
 import orbitland_viz as ov
+import orbitland_viz.compare
+import orbitland_viz.scenario
+import orbitland_viz.share
 from orbitland_viz import pipeline, scene_model
 from orbitland_viz.dashboard import app as app_module
 from orbitland_viz.dashboard import create_app
@@ -43,7 +47,8 @@ def app():
 
 @pytest.fixture
 def dash(app):
-    """The shared app, back on paper case 1 and playing, before each test."""
+    """The shared app, back on paper case 1, unpinned and playing, before each test."""
+    app.unpin()
     app.load_preset("paper-case1")
     assert app.wait_idle(WAIT)
     app.playback.set_speed(1.0)
@@ -579,3 +584,315 @@ def test_camera_framing_shows_every_point_of_the_landing(dash):
         sphere = scene_model.camera_framing(frames, fov=fov)
         assert np.linalg.norm(pos - look) < np.linalg.norm(
             np.subtract(sphere.position, sphere.look_at))
+
+
+def test_set_value_from_code_also_moves_the_control(dash):
+    assert dash.set_value("platform.period", 4.0)
+    assert dash.controls.handles["platform.period"].value == 4.0
+    assert h.gui_prop(dash.server, dash.controls.handles["platform.period"], "value") == 4.0
+    assert dash.wait_idle(WAIT)
+
+
+# --- Share: pin and compare -----------------------------------------------------------------
+
+GHOST = {"/ghost/quadrotor", "/ghost/trail"}
+
+
+def _assert_ghost_series(app, main, pinned):
+    """Every chart: x and the main traces of ``main``, then ``pinned``'s, dashed."""
+    idx = decimation_indices(len(main.t))
+    for chart in CHARTS:
+        handle = app.plots.handles[chart.key]
+        sent = h.uplot_data(app.server, handle)
+        k = len(chart.traces)
+        assert len(sent) == 1 + 2 * k
+        for got, want in zip(sent[:1 + k], chart_data(main, chart, idx), strict=True):
+            np.testing.assert_array_equal(got, want)
+        pidx = decimation_indices(len(pinned.t))
+        for got, want in zip(sent[1 + k:], chart_data(pinned, chart, pidx)[1:], strict=True):
+            np.testing.assert_array_equal(got, want)
+        series = h.gui_prop(app.server, handle, "series")
+        assert len(series) == 1 + 2 * k
+        assert all("dash" in s_ and "(pinned)" in s_["label"] for s_ in series[1 + k:])
+        assert all("dash" not in s_ for s_ in series[:1 + k])
+
+
+def test_pin_keeps_a_ghost_in_scene_and_plots(dash):
+    pinned = dash.current_run
+    assert dash.pin() is pinned and dash.pinned_run is pinned
+    assert h.scene_node_names(dash.server) >= NODES | GHOST
+    ghost = h.scene_node_message(dash.server, "/ghost/quadrotor")
+    assert bytes(ghost.props.glb_data) != bytes(
+        h.scene_node_message(dash.server, "/quadrotor").props.glb_data)
+    _assert_ghost_series(dash, pinned, pinned)
+    # The ghost follows the pinned run at the shared playback time.
+    dash.playback.pause()
+    dash.playback.seek(12.5)
+    i = int(np.searchsorted(pinned.t, 12.5, side="right")) - 1
+    pos, _ = h.scene_pose(dash.server, "/ghost/quadrotor")
+    np.testing.assert_allclose(pos, pinned.state[i, :3] * np.diag(F), atol=1e-12)
+    trail = h.scene_node_message(dash.server, "/ghost/trail").props.points
+    np.testing.assert_allclose(trail[0, 0], pinned.state[0, :3] * np.diag(F), atol=1e-6)
+
+
+def test_after_a_change_the_ghost_stays_the_pinned_run(dash):
+    pinned = dash.pin()
+    dash.set_value("platform.period", 4.0)
+    assert dash.wait_idle(WAIT)
+    run = dash.current_run
+    assert run is not pinned and run.scenario.platform.period == 4.0
+    assert dash.pinned_run is pinned
+    _assert_ghost_series(dash, run, pinned)
+    dash.playback.pause()
+    dash.playback.seek(30.0)
+    i = int(np.searchsorted(run.t, 30.0, side="right")) - 1
+    pos, _ = h.scene_pose(dash.server, "/quadrotor")
+    np.testing.assert_allclose(pos, run.state[i, :3] * np.diag(F), atol=1e-12)
+    gpos, _ = h.scene_pose(dash.server, "/ghost/quadrotor")
+    np.testing.assert_allclose(gpos, pinned.state[i, :3] * np.diag(F), atol=1e-12)
+    assert not np.allclose(pos, gpos)
+    # The compare table: B − A of every key metric, as compare.metric_diff says.
+    table = h.markdown(dash.server, dash.share.compare)
+    rows = ov.compare.metric_diff(pinned, run)
+    assert any(r[3] not in ("same", "—") and not r[3].startswith(("+0.00", "0.00"))
+               for r in rows)
+    for name, a, b, diff in rows:
+        assert f"| {name} | {a} | {b} | {diff} |" in table
+    assert "A (pinned)" in table and "B (current)" in table
+
+
+def test_ghost_is_interpolated_when_the_time_bases_differ(dash):
+    pinned = dash.pin()
+    dash.set_value("task.duration", 70.0)
+    assert dash.wait_idle(WAIT)
+    run = dash.current_run
+    idx = decimation_indices(len(run.t))
+    t = run.t[idx]
+    x = h.uplot_data(dash.server, dash.plots.handles["x"])
+    assert len(x) == 5
+    np.testing.assert_array_equal(x[0], t)
+    inside = t <= pinned.t[-1]
+    np.testing.assert_allclose(x[3][inside], np.interp(t[inside], pinned.t, pinned.state[:, 0]))
+    np.testing.assert_allclose(x[4][inside], np.interp(t[inside], pinned.t, pinned.platform_x))
+    assert np.all(np.isnan(x[3][~inside])) and (~inside).any()
+
+
+def test_unpin_removes_the_ghost(dash):
+    dash.pin()
+    dash.set_value("initial_state.x", 0.4)
+    assert dash.wait_idle(WAIT)
+    dash.unpin()
+    assert dash.pinned_run is None
+    names = h.scene_node_names(dash.server)
+    assert names >= NODES and not names & GHOST
+    _assert_plots_show(dash, dash.current_run)
+    for chart in CHARTS:
+        series = h.gui_prop(dash.server, dash.plots.handles[chart.key], "series")
+        assert len(series) == 1 + len(chart.traces)
+    assert "Nothing pinned" in h.markdown(dash.server, dash.share.compare)
+    assert h.gui_prop(dash.server, dash.share.unpin_button, "disabled") is True
+    # A later result brings nothing back.
+    dash.set_value("initial_state.x", 0.41)
+    assert dash.wait_idle(WAIT)
+    assert not h.scene_node_names(dash.server) & GHOST
+
+
+def test_pin_and_unpin_buttons(dash):
+    dash.share.pin_button.value = True  # a click
+    assert dash.pinned_run is dash.current_run
+    assert h.gui_prop(dash.server, dash.share.unpin_button, "disabled") is False
+    dash.share.unpin_button.value = True
+    assert dash.pinned_run is None
+
+
+# --- Share: loading a configuration ----------------------------------------------------------
+
+class _Upload:
+    """What viser hands an upload callback (viser.UploadedFile: name, content)."""
+
+    def __init__(self, name, content):
+        self.name, self.content = name, content
+
+
+def test_uploading_a_valid_json_loads_it(dash):
+    case2 = ov.presets.get("paper-case2").with_values("initial_state.x", 0.3)
+    data = ov.share.scenario_json(case2).encode()
+    assert dash.share.load_upload(_Upload("my case.json", data)) is True
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario == case2
+    assert dash.current_run.scenario == case2
+    assert dash.last_error is None
+    assert dash.controls.handles["initial_state.x"].value == 0.3
+    assert dash.controls.handles["noise.enabled"].value is True
+    assert dash.share.code == ov.share.encode(case2)
+    assert h.gui_prop(dash.server, dash.share.code_text, "value") == ov.share.encode(case2)
+    # A run summary is accepted too (its "scenario" is used).
+    summary = json.dumps(dash.current_run.summary(), default=str).encode()
+    dash.load_preset("paper-case1")
+    assert dash.wait_idle(WAIT)
+    assert dash.share.load_upload(_Upload("summary.json", summary))
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario == case2
+
+
+@pytest.mark.parametrize("name,content,frag", [
+    ("bad.json", b"{not json", "is not valid JSON"),
+    ("big.json", b" " * (ov.scenario.MAX_JSON_BYTES + 1), "at most 65536 bytes"),
+    ("neg.json", b'{"platform": {"period": -1}}', "platform.period"),
+    ("extra.json", b'{"platform": {"colour": 1}}', "platform"),
+    ("../../etc/passwd.json", b"{}", "plain file name"),
+    ("dir/x.json", b"{}", "plain file name"),
+    ("x.pkl", b"\x80\x04K\x01.", "is not valid JSON"),
+])
+def test_a_bad_upload_is_refused_and_the_last_good_result_stays(dash, name, content, frag):
+    good, before = dash.current_run, dash.scenario
+    assert dash.share.load_upload(_Upload(name, content)) is False
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run is good and dash.scenario == before
+    assert frag in dash.last_error and "last good result stays" in dash.last_error
+    shown = h.markdown(dash.server, dash.status.message)
+    assert frag in shown and "Refused" in shown
+    assert frag in h.markdown(dash.server, dash.share.note)
+
+
+def test_an_oversized_upload_is_dropped_before_it_is_buffered(dash):
+    good = dash.current_run
+    big = ov.scenario.MAX_JSON_BYTES + 1
+    try:
+        assert not h.simulate_upload_start(dash.server, dash.share.upload_button,
+                                           transfer="too-big", size=big)
+        deadline = time.monotonic() + WAIT
+        while "65536 bytes" not in (dash.last_error or "") and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert "65536 bytes" in dash.last_error
+        # A client that announces a small file but sends more is dropped too.
+        assert h.simulate_upload_start(dash.server, dash.share.upload_button,
+                                       transfer="liar", size=100, parts=2)
+        assert not h.simulate_upload_part(dash.server, dash.share.upload_button,
+                                          transfer="liar", index=0, content=b" " * big)
+        # A file within the cap is buffered as usual.
+        assert h.simulate_upload_start(dash.server, dash.share.upload_button,
+                                       transfer="fine", size=1000, parts=2)
+        assert h.simulate_upload_part(dash.server, dash.share.upload_button,
+                                      transfer="fine", index=0, content=b" " * 500)
+    finally:
+        for t in ("too-big", "liar", "fine"):
+            h.drop_upload(dash.server, t)
+    assert dash.current_run is good
+
+
+# --- Share: configuration codes -------------------------------------------------------------
+
+def test_applying_a_share_code_reproduces_the_scenario(dash):
+    target = (ov.presets.get("paper-case2").with_values("platform.period", 6.5)
+              .with_values("gains.theta", [20.0, 600, 100, 100, 2000, 1, 1, 10, 10]))
+    code = ov.share.encode(target)
+    dash.share.paste_text.value = code
+    dash.share.apply_button.value = True  # a click
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario == target and dash.current_run.scenario == target
+    assert dash.share.code == code
+    # A whole link works too.
+    dash.load_preset("paper-case1")
+    assert dash.wait_idle(WAIT)
+    assert dash.share.apply_code(ov.share.link("http://127.0.0.1:8080/", target))
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario == target
+
+
+def test_a_bad_code_is_refused(dash):
+    good = dash.current_run
+    for bad, frag in (("ol1.!!!", "only letters"), ("hello", "starts with 'ol1.'"),
+                      ("ol1." + "A" * 5000, "at most 4096 characters")):
+        assert dash.share.apply_code(bad) is False
+        assert frag in dash.last_error and "last good result stays" in dash.last_error
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run is good
+
+
+def test_the_code_field_follows_the_controls_and_is_read_only(dash):
+    assert dash.share.code == ov.share.encode(ov.presets.get("paper-case1"))
+    dash.set_value("platform.phase", 30.0)
+    code = ov.share.encode(dash.scenario)
+    assert dash.share.code == code
+    assert dash.share.code_text.value == code
+    dash.share.code_text.value = "typed over"  # as an edit from a browser
+    assert dash.share.code_text.value == code
+    assert h.gui_prop(dash.server, dash.share.code_text, "value") == code
+    assert ov.share.decode(code) == dash.scenario
+    assert dash.wait_idle(WAIT)
+
+
+# --- Share: downloads -----------------------------------------------------------------------
+
+class _Client:
+    """Stands in for a viser ClientHandle: records send_file_download."""
+
+    def __init__(self):
+        self.files: list[tuple[str, bytes]] = []
+
+    def send_file_download(self, filename, content, chunk_size=1 << 20,
+                           save_immediately=False):
+        self.files.append((filename, bytes(content)))
+
+
+def test_json_downloads(dash):
+    from orbitland_viz.dashboard.share_panel import CONFIG_NAME, SUMMARY_NAME
+
+    client = _Client()
+    dash.share.download_config(client)
+    dash.share.download_summary(client)
+    run = dash.current_run
+    assert client.files == [
+        (CONFIG_NAME, ov.share.scenario_json(dash.scenario).encode()),
+        (SUMMARY_NAME, json.dumps(run.summary(), indent=2, default=str).encode()),
+    ]
+    assert ov.share.load_json(client.files[0][1]) == dash.scenario
+    assert "orbitland_summary.json" in h.markdown(dash.server, dash.share.note)
+
+
+def test_csv_download(dash):
+    from orbitland_viz.dashboard.share_panel import CSV_NAME
+
+    client = _Client()
+    future = dash.share.download_csv(client)
+    assert future.result(timeout=WAIT) is not None
+    run = dash.current_run
+    assert client.files == [(CSV_NAME, run.csv_text().encode())]
+    text = client.files[0][1].decode()
+    assert text.startswith("# metrics:") and "\nt,x,y,z," in text
+    assert h.gui_prop(dash.server, dash.share.progress, "visible") is False
+
+
+def test_html_replay_download(dash, monkeypatch):
+    from orbitland_viz import replay
+    from orbitland_viz.dashboard.share_panel import REPLAY_NAME
+
+    monkeypatch.setattr(dash.share, "replay_fps", 0.5)  # a fast export: ~31 frames
+    client = _Client()
+    future = dash.share.download_replay(client)
+    assert dash.share.download_replay(client) is None  # one at a time
+    assert future.result(timeout=WAIT) is not None
+    assert [name for name, _ in client.files] == [REPLAY_NAME]
+    html = client.files[0][1].decode()
+    assert "window.__VISER_EMBED_DATA__" in html
+    payload = replay.recorded_messages(html)
+    created = {m.get("name") for _, m in payload["messages"]}
+    assert {"/quadrotor", "/platform", "/trail"} <= created
+    assert not created & GHOST
+    assert "replay.html" in h.markdown(dash.server, dash.share.note)
+    assert h.gui_prop(dash.server, dash.share.progress, "visible") is False
+
+
+def test_download_names_are_fixed_and_upload_names_checked():
+    from orbitland_viz.dashboard import share_panel as sp
+
+    assert sp.DOWNLOAD_NAMES == ("replay.html", "orbitland_run.csv",
+                                 "orbitland_summary.json", "orbitland_config.json")
+    for name in sp.DOWNLOAD_NAMES:
+        assert "/" not in name and "\\" not in name and ".." not in name
+    assert sp.check_upload_name("case 2 (copy).json") == "case 2 (copy).json"
+    for bad in ("../x.json", "a/b.json", "a\\b.json", "..", "x\x00.json", "x" * 300):
+        with pytest.raises(ov.ScenarioError):
+            sp.check_upload_name(bad)
+    assert sp.shown_name("`evil`**.json") == "_evil___.json"

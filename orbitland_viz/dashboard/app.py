@@ -13,6 +13,11 @@ sees and drives the same state (see :mod:`orbitland_viz.dashboard.playback`).
 Data flows one way: control change → :class:`~.controls.Controls` (validate) →
 :class:`~.worker.Worker` (design, simulate; newest wins) → views (scene, plots, panels)
 → viser → browsers. Only the playback thread writes poses afterwards.
+
+The Share folder (:mod:`.share_panel`) downloads the run on screen, loads configurations
+(upload or code) through the same Controls path, and pins a run: :meth:`DashboardApp.pin`
+hands it to the scene (ghost nodes), the plots (dashed series) and the compare table;
+every later result is compared with it until :meth:`DashboardApp.unpin`.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ from .diagnostics import DesignPanel
 from .playback import Playback
 from .plots import PhasePortrait, TimeSeries
 from .scene import SceneView
+from .share_panel import SharePanel
 from .status import StatusPanel
 from .touchdown import TouchdownPanel
 from .worker import Job, Outcome, Worker, run_timings
@@ -79,7 +85,7 @@ class DashboardApp:
 
     Attributes: ``server`` (viser.ViserServer), ``url``, ``host``, ``port``,
     ``requested_port``, ``controls``, ``playback``, ``scene``, ``plots``, ``phase``,
-    ``design_panel``, ``touchdown``, ``status``, ``worker``.
+    ``design_panel``, ``touchdown``, ``status``, ``share``, ``worker``.
     """
 
     def __init__(self, server: viser.ViserServer, scenario: Scenario, first: Run | None,
@@ -94,6 +100,9 @@ class DashboardApp:
         self._last_error: str | None = None
         self._last_outcome: Outcome | None = None
         self._shown_design: Any = None
+        self._pinned: Run | None = None
+        # Serializes whole-view updates: a new result (worker) against pin/unpin (GUI).
+        self._view_lock = threading.RLock()
 
         gui = server.gui
         gui.configure_theme(control_width="large", show_share_button=False,
@@ -109,11 +118,16 @@ class DashboardApp:
         with gui.add_folder("Setup"):
             self.controls = Controls(gui, scenario, self._changed, self._refused,
                                      preset=preset_label)
+        with gui.add_folder("Share"):
+            self.share = SharePanel(gui, server, get_run=lambda: self.current_run,
+                                    get_scenario=lambda: self.scenario,
+                                    apply=self._load_scenario, refuse=self._refused,
+                                    pin=self.pin, unpin=self.unpin)
 
         # Results panel (right): plots and diagnostics, in tabs.
         panel = gui.add_panel()
         with panel.add_tab("Plots", viser.Icon.CHART_LINE):
-            self.plots = TimeSeries(gui, None)
+            self.plots = TimeSeries(gui, None, server)
         with panel.add_tab("Phase", viser.Icon.CHART_DOTS):
             self.phase = PhasePortrait(gui, None)
         with panel.add_tab("Design", viser.Icon.MATH_FUNCTION):
@@ -181,6 +195,36 @@ class DashboardApp:
     def reset(self) -> None:
         self.controls.reset()
 
+    @property
+    def pinned_run(self) -> Run | None:
+        """The run pinned as the ghost, or None."""
+        with self._state_lock:
+            return self._pinned
+
+    def pin(self) -> Run | None:
+        """Pin the run on screen: ghost in the scene and the plots, metrics compared."""
+        with self._view_lock:
+            run = self.current_run
+            if run is None:
+                self.share.show_compare(None, None)
+                return None
+            self.scene.show_ghost(run)
+            self.plots.set_ghost(run)
+            with self._state_lock:
+                self._pinned = run
+            self.share.show_compare(run, run)
+            self.playback.refresh()
+            return run
+
+    def unpin(self) -> None:
+        """Remove the ghost and the comparison."""
+        with self._view_lock:
+            with self._state_lock:
+                self._pinned = None
+            self.scene.clear_ghost()
+            self.plots.set_ghost(None)
+            self.share.show_compare(None, None)
+
     def wait_idle(self, timeout: float = 30.0) -> bool:
         """True once every submitted change has been computed and shown (or failed)."""
         return self.worker.wait_idle(timeout)
@@ -188,12 +232,17 @@ class DashboardApp:
     def stop(self) -> None:
         self.playback.stop()
         self.worker.stop()
+        self.share.stop()
         self.server.stop()
 
     # --- wiring -------------------------------------------------------------------------
 
     def _changed(self, scenario: Scenario, _key: str) -> None:
         self.worker.submit(scenario)
+        self.share.show_code(scenario)
+
+    def _load_scenario(self, scenario: Scenario, reason: str) -> None:
+        self.controls.apply_scenario(scenario, reason)
 
     def _refused(self, message: str) -> None:
         with self._state_lock:
@@ -223,23 +272,27 @@ class DashboardApp:
         run = outcome.run
         assert run is not None
         t0 = time.perf_counter()
-        track = self.scene.show(run)
-        self.plots.show(run)
-        self.phase.show(run)
-        if run.design is not self._shown_design:  # the design tab changes only on re-solve
-            self.design_panel.show(run.design)
-            self._shown_design = run.design
-        self.touchdown.show(run)
-        self.playback.set_run(run, track)
-        framing = self.scene.framing
-        if framing is not None:
-            self.server.initial_camera.position = framing.position
-            self.server.initial_camera.look_at = framing.look_at
+        with self._view_lock:
+            track = self.scene.show(run)
+            self.plots.show(run)
+            self.phase.show(run)
+            if run.design is not self._shown_design:  # the design tab changes on re-solve
+                self.design_panel.show(run.design)
+                self._shown_design = run.design
+            self.touchdown.show(run)
+            self.playback.set_run(run, track)
+            framing = self.scene.framing
+            if framing is not None:
+                self.server.initial_camera.position = framing.position
+                self.server.initial_camera.look_at = framing.look_at
+            with self._state_lock:
+                self._current_run = run
+                self._last_error = None
+                self._last_outcome = outcome
+                pinned = self._pinned
+            if pinned is not None:
+                self.share.show_compare(pinned, run)
         outcome.timings["push_ms"] = 1e3 * (time.perf_counter() - t0)
-        with self._state_lock:
-            self._current_run = run
-            self._last_error = None
-            self._last_outcome = outcome
         self.status.show_result(run, outcome.timings)
 
     def _fail(self, outcome: Outcome) -> None:

@@ -305,6 +305,9 @@ class Controls:
                 # hold a rounded copy of the same value).
                 return True
             self._scenario = new
+            if self.handles[key].value != gui_value:
+                # A change from code (DashboardApp.set_value): show it in the control too.
+                self._set_gui(key, gui_value)
             if spec.path.startswith("platform."):
                 self.nu_text.content = self._nu_text(new)
             self._on_change(new, key)

@@ -159,6 +159,12 @@ class Playback:
             self._last_tick = time.monotonic()
             self._render_locked(force_slider=True)
 
+    def refresh(self) -> None:
+        """Send the poses at the current time again (e.g. after a ghost was pinned)."""
+        with self._lock:
+            self._last_index = -1
+            self._render_locked()
+
     def set_speed(self, speed: float) -> None:
         with self._lock:
             self._speed = min(max(float(speed), SPEED_MIN), SPEED_MAX)

@@ -5,6 +5,13 @@ millisecond on the server. The browser gets at most ``MAX_POINTS`` samples per t
 picked by :func:`decimation_indices` (evenly spaced sample indices, first and last kept);
 the pushed numbers are exactly the run's arrays at those indices, nothing is averaged.
 
+A pinned run (the "ghost" of :mod:`.share_panel`) adds one dashed, faded series per trace
+to every chart: the pinned run's numbers at the same decimated time base as the current
+run. When both runs have the same sample times (the usual case: a parameter changed,
+not the duration) these are exactly the pinned run's arrays at the same indices;
+otherwise the pinned run is interpolated linearly onto the current run's times, and is
+NaN (a gap) outside its own time span.
+
 uPlot only draws data whose x increases, so the phase portrait (x, ẋ) — the paper's
 Fig. 3 — is a Plotly figure; Plotly re-sends the whole figure on every update, so it is
 updated only when a new result arrives, with a decimated trajectory.
@@ -12,6 +19,8 @@ updated only when a new result arrives, with a decimated trajectory.
 
 from __future__ import annotations
 
+import contextlib
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -84,12 +93,54 @@ def chart_data(run: Run, chart: Chart, idx: np.ndarray) -> tuple[np.ndarray, ...
             *(np.asarray(tr.get(run)[idx], dtype=np.float64) for tr in chart.traces))
 
 
+#: How a ghost series is drawn: the trace's colour, faded, dashed.
+GHOST_ALPHA = 0.5
+GHOST_DASH = (6.0, 4.0)
+GHOST_SUFFIX = " (pinned)"
+
+
+def _faded(color: str, alpha: float = GHOST_ALPHA) -> str:
+    r, g, b = (int(color[i:i + 2], 16) for i in (1, 3, 5))
+    return f"rgba({r}, {g}, {b}, {alpha})"
+
+
+def series_options(chart: Chart, ghost: bool = False) -> tuple[dict[str, Any], ...]:
+    """uPlot series of a chart: x, the traces, and with ``ghost`` the pinned run's."""
+    series: list[dict[str, Any]] = [{"label": "t (s)"}]
+    series += [{"label": tr.label, "stroke": tr.color, "width": 1.5} for tr in chart.traces]
+    if ghost:
+        series += [{"label": tr.label + GHOST_SUFFIX, "stroke": _faded(tr.color),
+                    "width": 1.5, "dash": GHOST_DASH} for tr in chart.traces]
+    return tuple(series)
+
+
+def ghost_data(ghost: Run, chart: Chart, t: np.ndarray,
+               idx: np.ndarray | None = None) -> tuple[np.ndarray, ...]:
+    """The pinned run's traces at the times ``t`` of the chart shown.
+
+    ``idx`` are the current run's decimation indices; when the pinned run has the same
+    sample times, its own samples at ``idx`` are used (no interpolation). Otherwise it is
+    interpolated onto ``t``, NaN outside its time span.
+    """
+    same = (idx is not None and len(ghost.t) > (int(idx[-1]) if len(idx) else -1)
+            and np.array_equal(np.asarray(ghost.t[idx], dtype=np.float64), t))
+    out = []
+    for tr in chart.traces:
+        y = np.asarray(tr.get(ghost), dtype=np.float64)
+        if same:
+            out.append(y[idx])
+            continue
+        gt = np.asarray(ghost.t, dtype=np.float64)
+        v = np.interp(t, gt, y)
+        v[(t < gt[0]) | (t > gt[-1])] = np.nan
+        out.append(v)
+    return tuple(out)
+
+
 def uplot_options(chart: Chart) -> dict[str, Any]:
     """Series, scales and axes for one chart (x is time in s, not a UNIX date)."""
     return {
-        "series": ({"label": "t (s)"},
-                   *({"label": tr.label, "stroke": tr.color, "width": 1.5}
-                     for tr in chart.traces)),
+        "series": series_options(chart),
         "scales": {"x": {"time": False}},
         "axes": ({"label": "t (s)"}, {"label": chart.y_label}),
         # Hovering one chart shows the cursor at the same time in all of them.
@@ -98,11 +149,15 @@ def uplot_options(chart: Chart) -> dict[str, Any]:
 
 
 class TimeSeries:
-    """The uPlot charts of the Plots tab."""
+    """The uPlot charts of the Plots tab (and the pinned run's ghost series)."""
 
-    def __init__(self, gui: Any, run: Run | None) -> None:
+    def __init__(self, gui: Any, run: Run | None, server: Any = None) -> None:
         self.handles: dict[str, Any] = {}
         self.indices = np.zeros(0, dtype=int)
+        self._server = server
+        self._run: Run | None = run
+        self._ghost: Run | None = None
+        self._lock = threading.RLock()
         for chart in CHARTS:
             data = (self._data(run, chart) if run is not None
                     else tuple(np.zeros(2) for _ in range(len(chart.traces) + 1)))
@@ -114,15 +169,44 @@ class TimeSeries:
         self.indices = decimation_indices(len(run.t))
         return chart_data(run, chart, self.indices)
 
+    @property
+    def ghost(self) -> Run | None:
+        with self._lock:
+            return self._ghost
+
     def show(self, run: Run) -> None:
+        with self._lock:
+            self._run = run
+            self._render(run, series_changed=False)
+
+    def set_ghost(self, ghost: Run | None) -> None:
+        """Pin ``ghost`` (its traces stay, dashed) or remove the ghost series (None)."""
+        with self._lock:
+            self._ghost = ghost
+            if self._run is not None:
+                self._render(self._run, series_changed=True)
+
+    def _render(self, run: Run, *, series_changed: bool) -> None:
         idx = decimation_indices(len(run.t))
         tilt = "Roll" if run.scenario.control.family == "roll" else "Pitch"
-        for chart in CHARTS:
-            handle = self.handles[chart.key]
-            handle.data = chart_data(run, chart, idx)
-            if chart.key == "y2":
-                handle.title = f"{tilt} error y2 ({chart.y_label})"
+        ghost = self._ghost
+        # Series and data of a chart must arrive together (uPlot needs one array per
+        # series), so they go out in one atomic batch.
+        with self._atomic():
+            for chart in CHARTS:
+                handle = self.handles[chart.key]
+                data = chart_data(run, chart, idx)
+                if ghost is not None:
+                    data = (*data, *ghost_data(ghost, chart, data[0], idx))
+                if series_changed:
+                    handle.series = series_options(chart, ghost is not None)
+                handle.data = data
+                if chart.key == "y2":
+                    handle.title = f"{tilt} error y2 ({chart.y_label})"
         self.indices = idx
+
+    def _atomic(self) -> Any:
+        return self._server.atomic() if self._server is not None else contextlib.nullcontext()
 
 
 def _empty_phase_figure() -> go.Figure:
