@@ -9,6 +9,12 @@ The GUI-free core, in the order data flows::
 The dashboard lives in :mod:`orbitland_viz.dashboard` and is never imported from here.
 """
 
+import os as _os
+
+import numpy as _np  # noqa: F401  (loads numpy's BLAS before the limit below)
+import scipy.linalg as _sla  # noqa: F401  (loads scipy's BLAS before the limit below)
+from threadpoolctl import threadpool_limits as _threadpool_limits
+
 from . import presets
 from .pipeline import Design, DesignError, Run, design, run
 from .scenario import (
@@ -23,6 +29,14 @@ from .scenario import (
     Task,
     Vehicle,
 )
+
+# The matrices here are at most 18×18, and numpy and scipy each bring their own OpenBLAS:
+# with two BLAS threads per library spinning on a 2-core machine, a 12×12 by 12×10k
+# product took 16 ms instead of 0.2 ms. One BLAS thread is the fast setting for this
+# workload (threadpoolctl only limits libraries already loaded, hence the imports above).
+# Set ORBITLAND_KEEP_BLAS_THREADS=1 to leave the process's setting alone.
+if not _os.environ.get("ORBITLAND_KEEP_BLAS_THREADS"):
+    _threadpool_limits(1, user_api="blas")
 
 __all__ = [
     "Control", "Design", "DesignError", "Gains", "InitialState", "Noise", "Platform", "Run",

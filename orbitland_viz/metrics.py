@@ -51,10 +51,14 @@ class Metrics:
 
 
 def _smooth(x: np.ndarray, n: int) -> np.ndarray:
-    if n <= 1 or x.size < n:
-        return np.abs(x)
-    kernel = np.ones(n) / n
-    return np.convolve(np.abs(x), kernel, mode="same")
+    """Centred moving average of |x| over n samples (cumulative sums: O(N), not O(N·n))."""
+    a = np.abs(x)
+    if n <= 1 or a.size < n:
+        return a
+    c = np.concatenate([[0.0], np.cumsum(a)])
+    lo = np.clip(np.arange(a.size) - n // 2, 0, a.size)
+    hi = np.clip(lo + n, 0, a.size)
+    return (c[hi] - c[lo]) / n
 
 
 def _settle_time(t: np.ndarray, ok: np.ndarray) -> float | None:

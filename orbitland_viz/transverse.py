@@ -8,11 +8,14 @@ coefficients κ1, κ2, κ3, ρ come from the AD terms g_y*, g_ẏ*, g_v* of
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 
 from .constraints import ConstraintFunctions, orbit
+from .vectorize import VectorizedFunction, vectorize
 
 M_INPUTS = 4
 N_STATES = 2 * M_INPUTS + 1
@@ -30,6 +33,12 @@ class Orbit:
         return orbit(t, self.amplitude, self.period, self.phase)
 
 
+@cache
+def vectorized_transverse(fns: ConstraintFunctions) -> VectorizedFunction:
+    """κ1, κ2, κ3, ρ of (19) as a numpy-vectorised replay of the AD Function."""
+    return vectorize(fns.transverse)
+
+
 class TransverseSystem:
     """A(t) (18a) and V(t) (18b) of the periodic linear system (17), vectorised over t."""
 
@@ -38,20 +47,24 @@ class TransverseSystem:
         self.p = np.asarray(p, dtype=float)
         self.orbit = orb
         self.period = orb.period
-        self._maps: dict[int, object] = {}
+        self._fn = vectorized_transverse(fns)
+        # The Riccati solver asks for A(t) and B(t) on the same times: keep the last few.
+        self._memo: OrderedDict[bytes, tuple] = OrderedDict()
 
     def coefficients(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """κ1 (k,), κ2 (k,m), κ3 (k,m), ρ (k,m) of (19) at the times t."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        k = t.size
+        key = t.tobytes()
+        hit = self._memo.get(key)
+        if hit is not None:
+            return hit
         lam, lamd, _ = self.orbit(t)
-        fn = self._maps.get(k)
-        if fn is None:
-            fn = self.fns.transverse.map(k)
-            self._maps[k] = fn
-        out = fn(lam.reshape(1, -1), lamd.reshape(1, -1), np.tile(self.p.reshape(-1, 1), k))
-        k1, k2, k3, rho = (np.asarray(o) for o in out)
-        return k1.ravel(), k2.T, k3.T, rho.T
+        k1, k2, k3, rho = self._fn(lam[None, :], lamd[None, :], self.p[:, None])
+        out = (k1[0, 0], k2[:, 0].T, k3[:, 0].T, rho[:, 0].T)
+        self._memo[key] = out
+        if len(self._memo) > 4:
+            self._memo.popitem(last=False)
+        return out
 
     def A(self, t) -> np.ndarray:
         """(18a): [[κ1, κ2ᵀ, κ3ᵀ], [0, O, I], [0, O, O]], shape (k, 2m+1, 2m+1)."""
