@@ -45,6 +45,8 @@ def _parser() -> argparse.ArgumentParser:
     src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
     s.add_argument("--out", required=True, help="RUN.npz or RUN.csv")
     s.add_argument("--summary", help="write metrics, status and timings as JSON here")
+    s.add_argument("--strategy", choices=LANDINGS,
+                   help="landing strategy (control.landing); default: the scenario's")
     h = sub.add_parser("export-html", help="write a standalone HTML replay of the 3D landing")
     src = h.add_mutually_exclusive_group(required=True)
     src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
@@ -122,6 +124,8 @@ def _simulate(args: argparse.Namespace) -> int:
     if summary is not None and summary.resolve() == out.resolve():
         raise _UsageError(f"--summary {args.summary}: must not be the same file as --out")
     scenario = load_scenario(args.preset, args.config)
+    if args.strategy:
+        scenario = scenario.with_values("control.landing", args.strategy)
     try:
         result = run(scenario)
     except DesignError as exc:

@@ -87,10 +87,16 @@ def compute(scenario: Scenario, t: np.ndarray, state: np.ndarray, zeta: np.ndarr
     ok = (_smooth(zeta[:, 0], win) < CONVERGED_I) & (_smooth(y_tilt, win) < CONVERGED_Y)
     t_conv = _settle_time(t, ok) if status == "ok" else None
     alt_err = -(state[:, 2] - z_ref)          # altitude − reference (altitude = −z)
-    ramp = _mean_in(t, alt_err, task.ramp_start + 0.25 * (task.ramp_end - task.ramp_start),
-                    task.ramp_end)
-    hold = _mean_in(t, np.abs(alt_err), task.ramp_start - 1.0, task.ramp_start)
-    final = _mean_in(t, np.abs(alt_err), t[-1] - 1.0, t[-1]) if t[-1] > task.ramp_end else None
+    # The ramp as it happened: the phase-locked strategy starts it when locked, not at
+    # task.ramp_start, so read it off z*(t) itself.
+    moving = np.flatnonzero(np.diff(z_ref) != 0.0)
+    if moving.size:
+        r0, r1 = float(t[moving[0]]), float(t[moving[-1] + 1])
+    else:
+        r0, r1 = task.ramp_start, task.ramp_end
+    ramp = _mean_in(t, alt_err, r0 + 0.25 * (r1 - r0), r1) if moving.size else None
+    hold = _mean_in(t, np.abs(alt_err), r0 - 1.0, r0)
+    final = _mean_in(t, np.abs(alt_err), t[-1] - 1.0, t[-1]) if t[-1] > r1 else None
     after = t >= (t_conv if t_conv is not None else t[-1] / 2)
     rms = float(np.sqrt(np.mean(y_tilt[after] ** 2))) if np.any(after) else float("nan")
     td = touchdown(scenario, t, state)

@@ -217,6 +217,14 @@ class Run:
     reason: str
     metrics: Metrics
     timings: dict
+    #: (N,) the vehicle's orbital phase − the plate's, rad (ERRATA 12); see Trajectory.
+    phase_error: np.ndarray | None = None
+    #: (N,) ε of the phase-locked slope ν' = ν(1 + ε); zero for ``paper``.
+    slope_modulation: np.ndarray | None = None
+    #: (N,) bool, phase-locked only: locked and descending.
+    locked: np.ndarray | None = None
+    #: when the phase-locked descent started, s (None for ``paper`` or never).
+    descent_start: float | None = None
 
     @property
     def ok(self) -> bool:
@@ -327,4 +335,5 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
         "total_s": t3 - t0,
     }
     return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs, traj.platform_x,
-               traj.z_ref, traj.status, traj.reason, met, timings)
+               traj.z_ref, traj.status, traj.reason, met, timings, traj.phase_error,
+               traj.slope_modulation, traj.locked, traj.descent_start)

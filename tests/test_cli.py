@@ -89,3 +89,12 @@ def test_bad_config_names_the_field(tmp_path, doc, field):
     assert field in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "r.npz").exists()
+
+
+def test_simulate_strategy_flag_switches_the_landing(tmp_path):
+    out, summ = tmp_path / "r.npz", tmp_path / "s.json"
+    assert main(["simulate", "--preset", "paper-case1", "--strategy", "phase-locked",
+                 "--out", str(out), "--summary", str(summ)]) == 0
+    s = json.loads(summ.read_text())
+    assert s["scenario"]["control"]["landing"] == "phase-locked"
+    assert abs(s["metrics"]["touchdown"]["offset_x"]) < 0.01

@@ -95,3 +95,18 @@ def test_unstabilizable_design_raises_design_error(case1):
 def test_design_rejects_non_scenarios():
     with pytest.raises(ov.ScenarioError):
         ov.design({"platform": {}})
+
+
+def test_phase_locked_run_carries_its_phase_arrays_and_measures_its_own_ramp(case1):
+    s = case1.replace(control=ov.Control(landing="phase-locked"))
+    r = ov.run(s)
+    assert r.phase_error is not None and r.phase_error.shape == r.t.shape
+    assert r.locked is not None and r.descent_start is not None
+    assert r.descent_start >= case1.task.ramp_start
+    # z*(t) starts moving when the descent starts, and the ramp error is measured there
+    moving = np.flatnonzero(np.diff(r.z_ref) != 0)
+    assert r.t[moving[0]] == pytest.approx(r.descent_start, abs=2e-3)
+    window = (r.t >= r.descent_start + 10) & (r.t <= r.descent_start + 35)
+    err = -(r.state[window, 2] - r.z_ref[window])
+    assert r.metrics.ramp_altitude_error == pytest.approx(err.mean(), abs=5e-4)
+    assert r.metrics.touchdown is not None and abs(r.metrics.touchdown.offset_x) < 0.01
