@@ -746,7 +746,10 @@ def test_uploading_a_valid_json_loads_it(dash):
 ])
 def test_a_bad_upload_is_refused_and_the_last_good_result_stays(dash, name, content, frag):
     good, before = dash.current_run, dash.scenario
-    assert dash.share.load_upload(_Upload(name, content)) is False
+    client = _Client()
+    assert dash.share.load_upload(_Upload(name, content), client) is False
+    assert len(client.notes) == 1 and client.notes[0][0] == "Not loaded"
+    assert frag in client.notes[0][1]
     assert dash.wait_idle(WAIT)
     assert dash.current_run is good and dash.scenario == before
     assert frag in dash.last_error and "last good result stays" in dash.last_error
@@ -830,6 +833,10 @@ class _Client:
 
     def __init__(self):
         self.files: list[tuple[str, bytes]] = []
+        self.notes: list[tuple[str, str]] = []
+
+    def add_notification(self, title, body, **_kw):
+        self.notes.append((title, body))
 
     def send_file_download(self, filename, content, chunk_size=1 << 20,
                            save_immediately=False):

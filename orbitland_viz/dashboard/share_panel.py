@@ -115,15 +115,18 @@ def compare_text(pinned: Run | None, current: Run | None) -> str:
 
 
 def cap_uploads(server: Any, button: Any, max_bytes: int,
-                on_refused: Callable[[int], None]) -> bool:
+                on_refused: Callable[[int, Any], None]) -> bool:
     """Drop uploads to ``button`` larger than ``max_bytes`` before viser buffers them.
 
     viser 1.1.1 has no upload size option and buffers every part it is sent. This adds
     two message handlers after viser's own: one forgets a transfer that announces more
     than ``max_bytes`` (its parts are then ignored), one forgets a transfer whose parts
-    outgrow the cap. ``on_refused(size)`` is called on a separate thread. Uses viser
-    internals (``_websock_server``, ``_current_file_upload_states``); returns False and
-    leaves viser alone when they are not there (the upload callback checks the size too).
+    outgrow the cap. The uploading browser is then told the transfer is over (else its
+    upload button stays disabled, waiting for acknowledgements that never come), and
+    ``on_refused(size, client)`` is called on a separate thread. Uses viser internals
+    (``_websock_server``, ``_current_file_upload_states``, ``_websock_connection``);
+    returns False and leaves viser alone when they are not there (the upload callback
+    checks the size too).
     """
     from viser import _messages
 
@@ -135,25 +138,36 @@ def cap_uploads(server: Any, button: Any, max_bytes: int,
         log.warning("dashboard: cannot cap upload sizes in this viser version")
         return False
 
-    def refuse(size: int) -> None:
-        threading.Thread(target=on_refused, args=(size,), daemon=True,
+    def release(client_id: Any, transfer: str, size: int) -> None:
+        client = server.get_clients().get(client_id)
+        if client is not None:
+            try:
+                client._websock_connection.queue_message(_messages.FileTransferPartAck(
+                    source_component_uuid=uuid, transfer_uuid=transfer,
+                    transferred_bytes=size, total_bytes=size))
+            except Exception:
+                log.exception("dashboard: releasing a refused upload failed")
+        on_refused(size, client)
+
+    def refuse(client_id: Any, transfer: str, size: int) -> None:
+        threading.Thread(target=release, args=(client_id, transfer, size), daemon=True,
                          name="dashboard-upload-refusal").start()
 
-    def on_start(_client_id: Any, message: Any) -> None:
+    def on_start(client_id: Any, message: Any) -> None:
         if message.source_component_uuid != uuid:
             return
         too_big = (message.size_bytes > max_bytes
                    or message.part_count > max_bytes // 1024 + 2)
         if too_big and states.pop(message.transfer_uuid, None) is not None:
-            refuse(int(message.size_bytes))
+            refuse(client_id, message.transfer_uuid, int(message.size_bytes))
 
-    def on_part(_client_id: Any, message: Any) -> None:
+    def on_part(client_id: Any, message: Any) -> None:
         if message.source_component_uuid != uuid:
             return
         state = states.get(message.transfer_uuid)
         if state is not None and state["transferred_bytes"] > max_bytes:
             states.pop(message.transfer_uuid, None)
-            refuse(int(state["transferred_bytes"]))
+            refuse(client_id, message.transfer_uuid, int(state["total_bytes"]))
 
     ws.register_handler(_messages.FileTransferStartUpload, on_start)
     ws.register_handler(_messages.FileTransferPart, on_part)
@@ -234,7 +248,7 @@ class SharePanel:
         self.csv_button.on_click(lambda e: self.download_csv(e.client))
         self.summary_button.on_click(lambda e: self.download_summary(e.client))
         self.config_button.on_click(lambda e: self.download_config(e.client))
-        self.upload_button.on_upload(lambda e: self.load_upload(e.target.value))
+        self.upload_button.on_upload(lambda e: self.load_upload(e.target.value, e.client))
         self.code_text.on_update(self._code_edited)
         self.apply_button.on_click(lambda _e: self.apply_code(self.paste_text.value))
         self.pin_button.on_click(lambda _e: pin())
@@ -336,18 +350,26 @@ class SharePanel:
 
     # --- loading ------------------------------------------------------------------------
 
-    def _upload_too_large(self, size: int) -> None:
+    def _upload_too_large(self, size: int, client: Any = None) -> None:
         self._refuse_load("configuration file", ScenarioError(
-            "scenario", f"<{size} bytes>", f"JSON must be at most {MAX_UPLOAD_BYTES} bytes"))
+            "scenario", f"<{size} bytes>", f"JSON must be at most {MAX_UPLOAD_BYTES} bytes"),
+            client)
 
-    def _refuse_load(self, what: str, exc: ScenarioError) -> None:
+    def _refuse_load(self, what: str, exc: ScenarioError, client: Any = None) -> None:
         text = (f"{what}: {exc}. Nothing was loaded; the last good result stays on "
                 f"screen.")
         self._say(f"**Not loaded:** {text}")
         self._refuse(text)
+        if client is not None:  # next to viser's own upload toast, in the same corner
+            try:
+                client.add_notification("Not loaded", f"{what}: {exc}", color="red",
+                                        auto_close_seconds=12.0)
+            except Exception:
+                log.exception("dashboard: showing a notification failed")
 
-    def load_upload(self, uploaded: Any) -> bool:
-        """Validate and apply an uploaded configuration (a viser ``UploadedFile``)."""
+    def load_upload(self, uploaded: Any, client: Any = None) -> bool:
+        """Validate and apply an uploaded configuration (a viser ``UploadedFile``);
+        ``client``, the browser that sent it, also gets a notification if it is refused."""
         name = getattr(uploaded, "name", "")
         content = getattr(uploaded, "content", b"")
         try:
@@ -359,7 +381,7 @@ class SharePanel:
                                     f"JSON must be at most {MAX_UPLOAD_BYTES} bytes")
             scenario = share.load_json(bytes(content))
         except ScenarioError as exc:
-            self._refuse_load(f"configuration file `{shown_name(str(name))}`", exc)
+            self._refuse_load(f"configuration file `{shown_name(str(name))}`", exc, client)
             return False
         self._apply(scenario, "upload")
         self._say(f"Loaded `{shown_name(name)}`.")
