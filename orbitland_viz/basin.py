@@ -442,8 +442,9 @@ def _mp_context():
 
 # --- pictures ------------------------------------------------------------------------------
 
-_COLOURS = {MISSED: (230, 140, 30), DIVERGED: (120, 20, 30), NOT_RUN: (150, 150, 150)}
-_LANDED_NEAR, _LANDED_FAR = np.array([120, 230, 110]), np.array([20, 90, 40])
+#: The map's colours (RGB): the PNG here and the dashboard's Basin tab share them.
+COLOURS = {MISSED: (230, 140, 30), DIVERGED: (120, 20, 30), NOT_RUN: (150, 150, 150)}
+LANDED_NEAR, LANDED_FAR = np.array([120, 230, 110]), np.array([20, 90, 40])
 
 
 def _cell_colours(res: BasinResult) -> np.ndarray:
@@ -452,8 +453,8 @@ def _cell_colours(res: BasinResult) -> np.ndarray:
     off = np.nan_to_num(res.offset.T[::-1], nan=0.0)
     half = res.scenario.task.plate_size / 2
     frac = np.clip(off / half, 0.0, 1.0)[..., None]
-    rgb = (_LANDED_NEAR * (1 - frac) + _LANDED_FAR * frac).astype(np.uint8)
-    for code, col in _COLOURS.items():
+    rgb = (LANDED_NEAR * (1 - frac) + LANDED_FAR * frac).astype(np.uint8)
+    for code, col in COLOURS.items():
         rgb[st == code] = col
     return rgb
 
@@ -549,10 +550,10 @@ def _save_png_matplotlib(res: BasinResult, path: str | Path) -> None:
     med_s = "n/a" if math.isnan(med) else f"{1e3 * med:.1f} mm"
     ax.set_title(f"{res.strategy}: landed {c['landed']}/{res.n_starts}, diverged "
                  f"{c['diverged']}, median offset {med_s}", fontsize=10)
-    handles = [Patch(color=np.array(_LANDED_NEAR) / 255, label="landed (bright: centre)"),
-               Patch(color=np.array(_LANDED_FAR) / 255, label="landed, 25 cm off"),
-               Patch(color=np.array(_COLOURS[MISSED]) / 255, label="missed"),
-               Patch(color=np.array(_COLOURS[DIVERGED]) / 255, label="diverged")]
+    handles = [Patch(color=np.array(LANDED_NEAR) / 255, label="landed (bright: centre)"),
+               Patch(color=np.array(LANDED_FAR) / 255, label="landed, 25 cm off"),
+               Patch(color=np.array(COLOURS[MISSED]) / 255, label="missed"),
+               Patch(color=np.array(COLOURS[DIVERGED]) / 255, label="diverged")]
     ax.legend(handles=[*handles, *ax.get_legend_handles_labels()[0]], fontsize=8,
               loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     with open(path, "wb") as f:

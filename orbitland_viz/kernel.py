@@ -28,6 +28,9 @@ Landing strategies (``landing`` argument, built by :func:`orbitland_viz.landing.
 
 Status codes: 0 ok, 1 diverged (non-finite or runaway state), 2 flipped (|φ| or |θ| past
 the limit), 3 ground (altitude below zero before touchdown).
+
+The loop releases the GIL (``nogil``): the dashboard's basin sweep runs it on a thread
+while the interactive worker and viser's event loop go on in the same process.
 """
 
 from __future__ import annotations
@@ -42,19 +45,19 @@ STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", FLIPPED: "flipped", GROUND: "gro
 RUNAWAY = 1e4  # m, m/s or rad: far outside anything the controller can bring back
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _trig(phi: float, theta: float, psi: float):
     return (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi),
             math.sin(psi))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _e3(cf, sf, ct, st, cp, sp) -> tuple[float, float, float]:
     """Third column of R_b (24): the thrust direction."""
     return cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> None:
     """Cubic Hermite interpolation of the tabulated R rows at the schedule time ts.
 
@@ -80,7 +83,7 @@ def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> No
                   + h11 * tab[i1, ncol + j])
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, period,
                 phase, lam0, lamd0, plan, feedforward, phase_schedule, noise, flip_limit,
                 landing_altitude, t_out, state_out, zeta_out, input_out, zref_out,

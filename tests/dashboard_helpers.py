@@ -104,6 +104,17 @@ def plotly_json(server: viser.ViserServer, handle: Any) -> str:
     return str(gui_prop(server, handle, "_plotly_json_str"))
 
 
+def plotly_array(value: Any) -> np.ndarray:
+    """A data array of a Plotly figure's JSON: a plain list, or Plotly's typed array
+    ``{"dtype": "f8", "bdata": <base64>, "shape": "2, 3"}`` (how numpy arrays travel)."""
+    if isinstance(value, dict) and "bdata" in value:
+        out = np.frombuffer(base64.b64decode(value["bdata"]), dtype=np.dtype(value["dtype"]))
+        if "shape" in value:
+            out = out.reshape(tuple(int(n) for n in str(value["shape"]).split(",")))
+        return out.astype(float)
+    return np.asarray(value, dtype=float)
+
+
 class ByteCounter:
     """A protocol-level viser client that counts the bytes the server sends it."""
 

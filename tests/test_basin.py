@@ -149,7 +149,7 @@ def test_png_heat_map_with_the_marker(small, tmp_path):
     i, j = 0, 0
     centre = img[(3 - j) * 10 + 5, i * 10 + 5]
     if small.status[i, j] == basin.MISSED:
-        assert tuple(centre) == basin._COLOURS[basin.MISSED]
+        assert tuple(centre) == basin.COLOURS[basin.MISSED]
     # the marker (black centre) sits at the base scenario's (0.46, 0.31)
     s0 = small.scenario.initial_state
     px = (s0.x + 1) / 2 * 3 * 10 + 5

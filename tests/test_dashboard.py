@@ -137,9 +137,11 @@ def test_phase_portrait_shows_orbit_trajectory_and_start(dash):
     names = [tr["name"] for tr in fig["data"]]
     assert names == ["trajectory (x, ẋ)", "orbit (λ*, λ̇*)", "start"]
     start = fig["data"][2]
-    xs = start["x"] if isinstance(start["x"], list) else None
-    if xs is not None:
-        assert xs[0] == pytest.approx(0.2)
+    assert h.plotly_array(start["x"])[0] == pytest.approx(0.2)
+    run = dash.current_run
+    assert h.plotly_array(start["y"])[0] == pytest.approx(run.state[0, 6])
+    traj = fig["data"][0]
+    assert h.plotly_array(traj["x"])[-1] == pytest.approx(run.state[-1, 0], abs=1e-5)
     assert fig["data"][1]["line"]["color"] == "#d62728"  # red orbit
     assert fig["data"][2]["marker"]["symbol"] == "x"
 

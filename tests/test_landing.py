@@ -42,11 +42,21 @@ def _start(s: ov.Scenario, x0: float, xd0: float, **control) -> ov.Scenario:
 
 # --- paper stays the paper ----------------------------------------------------------------
 
-def test_paper_trajectory_is_the_one_before_the_strategy_existed(case1, design1):
-    tr = simulate(case1, design1)
+@pytest.fixture(scope="module")
+def design1_recorded(case1):
+    """Case 1 designed as when GOLDEN_CASE1 was recorded: the Riccati equation solved to
+    rtol 1e-8. The default 1e-6 (true error ~6e-8) moves the trajectory by ~7e-8, which
+    would hide a change in the loop of that size."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(ov.pipeline, "RICCATI_RTOL", 1e-8)
+        return ov.design(case1, use_cache=False)
+
+
+def test_paper_trajectory_is_the_one_before_the_strategy_existed(case1, design1_recorded):
+    tr = simulate(case1, design1_recorded)
     assert case1.control.landing == "paper" and tr.status == "ok"
     for k, cols, I, u in GOLDEN_CASE1:
-        # The Riccati solver may move R by ~1e-12 between versions; a change in the loop
+        # At the recorded tolerance the solver reproduces R to ~1e-14; a change in the loop
         # itself would show up orders of magnitude above this.
         np.testing.assert_allclose(tr.state[k, [0, 2, 3, 6, 8, 9]], cols, rtol=0, atol=1e-9)
         assert tr.zeta[k, 0] == pytest.approx(I, abs=1e-9)

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import os
 import re
-import shutil
 from html.parser import HTMLParser
 
 import numpy as np
@@ -170,48 +168,3 @@ def test_cli_export_html_bad_input_exits_2(args, needle, capsys, tmp_path, monke
     err = capsys.readouterr().err
     assert needle in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x.html").exists()
-
-
-CHROMIUM = "/usr/bin/chromium"
-
-
-def _browser_or_skip():
-    required = os.environ.get("ORBITLAND_REQUIRE_BROWSER") == "1"
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        if required:
-            raise
-        pytest.skip("the playwright package is not installed")
-    if not shutil.which(CHROMIUM):
-        if required:
-            pytest.fail(f"ORBITLAND_REQUIRE_BROWSER=1 but {CHROMIUM} is missing")
-        pytest.skip(f"{CHROMIUM} is missing (Debian package chromium)")
-    return sync_playwright
-
-
-@pytest.mark.browser
-def test_headless_chromium_plays_the_file_offline(html_file):
-    sync_playwright = _browser_or_skip()
-    path, _ = html_file
-    with sync_playwright() as p:
-        browser = p.chromium.launch(
-            executable_path=CHROMIUM,
-            args=["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-                  "--disable-background-networking"])
-        try:
-            page = browser.new_page(viewport={"width": 640, "height": 480})
-            errors: list[str] = []
-            remote: list[str] = []
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.on("request", lambda r: None if r.url.startswith(
-                ("file:", "data:", "blob:")) else remote.append(r.url))
-            page.goto(path.as_uri())
-            page.wait_for_function(
-                "() => { const m = window.__viserMutable?.nodeRefFromName;"
-                " return !!(m && m['/quadrotor'] && m['/platform']); }", timeout=45_000)
-            page.wait_for_timeout(500)
-        finally:
-            browser.close()
-    assert errors == []
-    assert remote == []

@@ -23,6 +23,7 @@ every later result is compared with it until :meth:`DashboardApp.unpin`.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import ipaddress
 import logging
 import sys
@@ -36,6 +37,7 @@ import viser
 from .. import pipeline, presets
 from ..pipeline import DesignError, Run
 from ..scenario import Scenario, ScenarioError
+from .basin_panel import BasinPanel
 from .controls import PRESET_LABELS, Controls
 from .diagnostics import DesignPanel
 from .playback import Playback
@@ -85,7 +87,7 @@ class DashboardApp:
 
     Attributes: ``server`` (viser.ViserServer), ``url``, ``host``, ``port``,
     ``requested_port``, ``controls``, ``playback``, ``scene``, ``plots``, ``phase``,
-    ``design_panel``, ``touchdown``, ``status``, ``share``, ``worker``.
+    ``design_panel``, ``touchdown``, ``basin``, ``status``, ``share``, ``worker``.
     """
 
     def __init__(self, server: viser.ViserServer, scenario: Scenario, first: Run | None,
@@ -101,6 +103,8 @@ class DashboardApp:
         self._last_outcome: Outcome | None = None
         self._shown_design: Any = None
         self._pinned: Run | None = None
+        # The last run of each landing strategy: the touchdown panel compares them.
+        self._by_strategy: dict[str, Run] = {}
         # Serializes whole-view updates: a new result (worker) against pin/unpin (GUI).
         self._view_lock = threading.RLock()
 
@@ -134,6 +138,8 @@ class DashboardApp:
             self.design_panel = DesignPanel(gui, None)
         with panel.add_tab("Touchdown", viser.Icon.PLANE_ARRIVAL):
             self.touchdown = TouchdownPanel(gui, None)
+        with panel.add_tab("Basin", viser.Icon.GRID_DOTS):
+            self.basin = BasinPanel(gui, lambda: self.scenario)
         gui.main_panel.dock_left()
         panel.dock_right()
         panel.set_width(RESULTS_PANEL_PX)
@@ -231,6 +237,7 @@ class DashboardApp:
 
     def stop(self) -> None:
         self.playback.stop()
+        self.basin.stop()
         self.worker.stop()
         self.share.stop()
         self.server.stop()
@@ -240,6 +247,7 @@ class DashboardApp:
     def _changed(self, scenario: Scenario, _key: str) -> None:
         self.worker.submit(scenario)
         self.share.show_code(scenario)
+        self.basin.scenario_changed(scenario)
 
     def _load_scenario(self, scenario: Scenario, reason: str) -> None:
         self.controls.apply_scenario(scenario, reason)
@@ -279,7 +287,7 @@ class DashboardApp:
             if run.design is not self._shown_design:  # the design tab changes on re-solve
                 self.design_panel.show(run.design)
                 self._shown_design = run.design
-            self.touchdown.show(run)
+            self.touchdown.show(run, self._other_strategy(run))
             self.playback.set_run(run, track)
             framing = self.scene.framing
             if framing is not None:
@@ -294,6 +302,16 @@ class DashboardApp:
                 self.share.show_compare(pinned, run)
         outcome.timings["push_ms"] = 1e3 * (time.perf_counter() - t0)
         self.status.show_result(run, outcome.timings)
+
+    def _other_strategy(self, run: Run) -> Run | None:
+        """The last run of the other strategy, if it differs from ``run`` in nothing else."""
+        control = run.scenario.control
+        self._by_strategy[control.landing] = run
+        for landing, other in self._by_strategy.items():
+            if landing != control.landing and other.scenario == run.scenario.replace(
+                    control=dataclasses.replace(control, landing=landing)):
+                return other
+        return None
 
     def _fail(self, outcome: Outcome) -> None:
         kept = ("The last good result stays on screen." if self.current_run is not None

@@ -30,6 +30,7 @@ import viser
 from .. import presets
 from ..scenario import (
     CONSTRAINT_FAMILIES,
+    LANDINGS,
     MAX_TILT_DEG,
     SCHEDULES,
     Scenario,
@@ -46,6 +47,7 @@ GAINS_NOTE = (
     "Weights span decades, so they are typed, not dragged: try ×10 or ÷10 steps. "
     "Γ weighs the inputs v of (20), Θ the transverse state ζ = (I, y, ẏ)."
 )
+LOCK_HINT = "Used by the phase-locked landing strategy only (Options); paper ignores it."
 PRESET_LABELS: dict[str, str] = {
     "paper case 1": "paper-case1",
     "paper case 2": "paper-case2",
@@ -169,6 +171,25 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                       "altitude feed-forward", "checkbox",
                       hint="Feed ż* forward: removes the constant altitude error during the "
                            "ramp (ERRATA 8). Off is the paper's behaviour."),
+            FieldSpec("control.landing", "control.landing", "landing strategy", "dropdown",
+                      options=LANDINGS,
+                      hint="paper: the paper's method, descent on the time plan. "
+                           "phase-locked: gain on the orbital phase, the phase pulled onto "
+                           "the plate's, descent once locked (docs/phase_locked.md). The "
+                           "Touchdown tab compares the two, the Basin tab maps them."),
+        ),
+        "Phase lock": (
+            _number("control.lock_gain", "k phase gain (1/rad)", 0.05, LOCK_HINT
+                    + " ε = sat(−k(δ + ∫δ/T_i)) modulates the slope, ν' = ν(1 + ε)."),
+            _number("control.lock_max_modulation", "ε_max bound on |ε|", 0.01, LOCK_HINT),
+            _number("control.lock_integral_time", "T_i integral time (s, 0: off)", 0.5,
+                    LOCK_HINT),
+            _number("control.lock_tolerance_deg", "lock tolerance (°)", 0.1,
+                    LOCK_HINT + " Locked when the filtered |δ| stays below it."),
+            _number("control.lock_dwell", "lock dwell (s)", 0.1,
+                    LOCK_HINT + " How long |δ| must stay inside the tolerance."),
+            _number("control.lock_energy_bound", "energy bound (× gνA_λ²)", 0.1,
+                    LOCK_HINT + " Bound on the energy error I fed to the LQR."),
         ),
     }
 

@@ -1,4 +1,10 @@
-"""The touchdown panel: verdict and numbers of the landing, from :mod:`metrics`."""
+"""The touchdown panel: verdict and numbers of the landing, from :mod:`metrics`.
+
+It also says how the landing strategy went (when the phase-locked descent started) and,
+right after the strategy is switched in Options, puts the two strategies side by side:
+the dashboard keeps the last run of each strategy and hands the other one in when it
+differs from the current run in nothing but the strategy.
+"""
 
 from __future__ import annotations
 
@@ -15,7 +21,44 @@ PHASE_HINT = (
 )
 
 
-def touchdown_text(run: Run) -> str:
+def strategy_text(run: Run) -> str:
+    """One line: the strategy, and for phase-locked when the descent started."""
+    c = run.scenario.control
+    task = run.scenario.task
+    if c.landing == "paper":
+        return (f"**Strategy: paper**: the descent follows the time plan, from "
+                f"t = {task.ramp_start:g} s to {task.ramp_end:g} s.")
+    if run.descent_start is None:
+        return ("**Strategy: phase-locked**: the phase never locked within the run "
+                f"(tolerance {c.lock_tolerance_deg:g}° for {c.lock_dwell:g} s), so the "
+                "vehicle did not descend.")
+    return (f"**Strategy: phase-locked**: phase locked, descent started at "
+            f"t = {run.descent_start:.2f} s (the plan's ramp starts at {task.ramp_start:g} s; "
+            "the ramp's rate is kept).")
+
+
+def _cells(run: Run) -> tuple[str, ...]:
+    td = run.metrics.touchdown
+    if td is None:
+        return (run.metrics.verdict, run.status, "—", "—", "—", "—")
+    return (run.metrics.verdict, run.status, f"{td.time:.2f} s",
+            f"{100 * (td.offset_x ** 2 + td.offset_y ** 2) ** 0.5:.1f} cm",
+            f"{td.phase_error_deg:+.1f}°", f"{td.rel_speed:.3f} m/s")
+
+
+def comparison_text(run: Run, other: Run) -> str:
+    """The current run against the same setting with the other strategy."""
+    rows = ("verdict", "status", "touchdown time", "offset from the plate centre",
+            "phase error", "relative speed")
+    a, b = _cells(run), _cells(other)
+    head = (f"| | {run.scenario.control.landing} (now) | "
+            f"{other.scenario.control.landing} (its last run) |\n|---|---|---|\n")
+    return ("#### The two strategies, same setting\n" + head
+            + "\n".join(f"| {r} | {x} | {y} |" for r, x, y in zip(rows, a, b, strict=True)))
+
+
+def touchdown_text(run: Run, other: Run | None = None) -> str:
+    """The panel's markdown; ``other``: the same setting with the other strategy."""
     m = run.metrics
     td = m.touchdown
     flag = "" if run.ok else f"**Status: {run.status}** — {run.reason}\n\n"
@@ -43,12 +86,14 @@ def touchdown_text(run: Run) -> str:
     ramp = "—" if m.ramp_altitude_error is None else f"{100 * m.ramp_altitude_error:+.2f} cm"
     extra = (f"\n\nconvergence to the orbit: {conv} · mean altitude error on the ramp: {ramp}"
              f" · max |I|: {m.max_abs_I:.3g} m²/s²")
-    return head + body + extra + f"\n\n*Phase:* {PHASE_HINT}"
+    compare = "" if other is None else "\n\n" + comparison_text(run, other)
+    return (head + strategy_text(run) + "\n\n" + body + extra + compare
+            + f"\n\n*Phase:* {PHASE_HINT}")
 
 
 class TouchdownPanel:
     def __init__(self, gui: Any, run: Run | None) -> None:
         self.text = gui.add_markdown(touchdown_text(run) if run is not None else "*no run yet*")
 
-    def show(self, run: Run) -> None:
-        self.text.content = touchdown_text(run)
+    def show(self, run: Run, other: Run | None = None) -> None:
+        self.text.content = touchdown_text(run, other)

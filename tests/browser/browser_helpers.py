@@ -134,6 +134,12 @@ class DashboardServer:
         self._url: str | None = None
         self._lock = threading.Lock()
         env = dict(os.environ, PYTHONUNBUFFERED="1")
+        # Let glibc hand large freed blocks (each new client's multi-MB replay) straight
+        # back to the OS. With its default sliding threshold they stay in the heap, and RSS
+        # wanders by tens of MB with no live object behind it (measured: +63 MB after 400
+        # connections, back to +26 MB at 550); with this setting RSS tracks live memory,
+        # so the churn test sees leaks, not allocator slack.
+        env.setdefault("MALLOC_MMAP_THRESHOLD_", "131072")
         self.proc = subprocess.Popen(
             [sys.executable, "-u", "app.py", "--host", "127.0.0.1",
              "--port", str(self.requested_port), *extra_args],

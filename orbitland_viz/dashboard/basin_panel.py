@@ -1,0 +1,319 @@
+"""The "Basin" tab: the landing-basin map of the current design, computed in the background.
+
+Each cell is one start (x(0), ẋ(0)); everything else is the current setting, strategy
+included (Options → landing strategy), so switching the strategy and computing again shows
+how far the phase-locked landing widens the basin (issue 7, docs/phase_locked.md). The
+sweep is :func:`orbitland_viz.basin.sweep` with the panel's own thread pool as executor:
+the compiled closed loop releases the GIL, so the map fills on one core while the other
+keeps the sliders live. The current initial state is marked on the map and follows the
+controls; a change of anything else marks the map out of date (or recomputes it, when
+"recompute on every change" is on).
+
+One sweep at a time: a new request cancels the running one (its chunks not yet started
+are dropped, :func:`basin.sweep` returns within ~0.2 s), and a result that is no longer the
+newest request is never shown. A failed sweep (a design with no controller, a bad range)
+keeps the last map on screen and says why.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import plotly.graph_objects as go
+import viser
+
+from .. import basin
+from ..basin import BasinResult
+from ..scenario import Scenario, ScenarioError
+
+log = logging.getLogger(__name__)
+
+GRID_CHOICES: dict[str, int] = {"7 × 7": 7, "11 × 11": 11, "21 × 21": 21}
+DEFAULT_GRID = "11 × 11"
+INTRO = (
+    "Where can the vehicle start from and still land? Each cell is one start "
+    "(x(0), ẋ(0)); everything else is the current setting, the landing strategy of "
+    "Options included. **Green**: landed on the plate (bright: at its centre, dark: at its "
+    "edge); **orange**: touched down off the plate or never descended; **dark red**: "
+    "diverged, flipped or hit the ground. The cross is the current initial state."
+)
+
+# Heat-map scores: landed ∈ [0, 1] (offset / half the plate), then one band per outcome.
+_SCORE = {basin.MISSED: 1.5, basin.DIVERGED: 2.5, basin.NOT_RUN: 3.5}
+_ZMAX = 4.0
+
+
+def _rgb(c: Any) -> str:
+    r, g, b = (int(v) for v in c)
+    return f"rgb({r},{g},{b})"
+
+
+#: The colours of :mod:`orbitland_viz.basin`'s PNG, as a piecewise Plotly colour scale.
+COLORSCALE = [
+    [0.0, _rgb(basin.LANDED_NEAR)], [0.25, _rgb(basin.LANDED_FAR)],
+    [0.25, _rgb(basin.COLOURS[basin.MISSED])], [0.5, _rgb(basin.COLOURS[basin.MISSED])],
+    [0.5, _rgb(basin.COLOURS[basin.DIVERGED])], [0.75, _rgb(basin.COLOURS[basin.DIVERGED])],
+    [0.75, _rgb(basin.COLOURS[basin.NOT_RUN])], [1.0, _rgb(basin.COLOURS[basin.NOT_RUN])],
+]
+
+
+def map_key(scenario: Scenario) -> Scenario:
+    """What a map depends on: the scenario with the swept x(0), ẋ(0) taken out."""
+    return scenario.replace(initial_state=dataclasses.replace(scenario.initial_state,
+                                                              x=0.0, xdot=0.0))
+
+
+def heat_scores(res: BasinResult) -> np.ndarray:
+    """(nv, nx) heat-map values, row j = ẋ0[j]: landed cells offset/(plate/2) in [0, 1]."""
+    half = res.scenario.task.plate_size / 2
+    z = np.clip(np.nan_to_num(res.offset, nan=0.0) / half, 0.0, 1.0)
+    for code, score in _SCORE.items():
+        z[res.status == code] = score
+    return z.T
+
+
+def hover_text(res: BasinResult) -> list[list[str]]:
+    """One line per cell (rows ẋ0, columns x0): outcome, offset, touchdown time."""
+    rows = []
+    for j, v0 in enumerate(res.xdot0):
+        row = []
+        for i, x0 in enumerate(res.x0):
+            code = int(res.status[i, j])
+            text = f"x(0) = {x0:+.3f} m, ẋ(0) = {v0:+.3f} m/s: {basin.STATUS_NAMES[code]}"
+            if code == basin.DIVERGED:
+                text += f" ({basin.SIM_STATUS[int(res.sim_status[i, j])]})"
+            if math.isfinite(res.offset[i, j]):
+                text += (f", {100 * res.offset[i, j]:.1f} cm off the centre at "
+                         f"t = {res.touchdown_time[i, j]:.1f} s")
+            row.append(text)
+        rows.append(row)
+    return rows
+
+
+def basin_figure(res: BasinResult | None, marker: tuple[float, float]) -> go.Figure:
+    """The heat map (x0 right, ẋ0 up) with the current initial state as a cross."""
+    fig = go.Figure(layout={"template": "plotly_white"})
+    if res is not None:
+        fig.add_trace(go.Heatmap(
+            x=res.x0, y=res.xdot0, z=heat_scores(res), zmin=0.0, zmax=_ZMAX,
+            colorscale=COLORSCALE, showscale=False, text=hover_text(res),
+            hoverinfo="text", xgap=1, ygap=1, name="starts"))
+    fig.add_trace(go.Scatter(
+        x=[marker[0]], y=[marker[1]], mode="markers", name="current initial state",
+        marker={"symbol": "x-thin", "size": 16, "line": {"width": 3, "color": "black"}},
+        hovertemplate="current initial state<br>x(0) = %{x:.3f} m<br>ẋ(0) = %{y:.3f} m/s"
+                      "<extra></extra>"))
+    fig.update_layout(
+        margin={"l": 55, "r": 10, "t": 10, "b": 45}, showlegend=False,
+        xaxis={"title": {"text": "x(0) [m]"}, "zeroline": False},
+        yaxis={"title": {"text": "ẋ(0) [m/s]"}, "zeroline": False})
+    return fig
+
+
+def summary_text(res: BasinResult) -> str:
+    c = res.counts()
+    med = res.median_offset
+    med_s = "—" if math.isnan(med) else f"{1e3 * med:.1f} mm"
+    done = "" if res.complete else (f" · **cancelled**: {c['not run']} starts not run "
+                                    "(grey)")
+    return (f"**{res.strategy}**, {res.x0.size} × {res.xdot0.size} starts: landed "
+            f"**{c['landed']}** ({100 * res.landed_fraction:.0f}%), missed {c['missed']}, "
+            f"diverged {c['diverged']} · median offset {med_s} · {res.elapsed:.1f} s{done}")
+
+
+def changed_fields(old: Scenario, new: Scenario) -> list[str]:
+    """Dotted paths of the fields that differ (for the "out of date" line)."""
+    a, b = old.to_dict(), new.to_dict()
+    out = []
+    for group in a:
+        for name in a[group]:
+            if a[group][name] != b[group][name]:
+                out.append(f"{group}.{name}")
+    return out
+
+
+@dataclasses.dataclass
+class _Job:
+    generation: int
+    scenario: Scenario
+    cancel: threading.Event
+    done: threading.Event = dataclasses.field(default_factory=threading.Event)
+
+
+class BasinPanel:
+    """The Basin tab. ``get_scenario`` returns the dashboard's current (valid) scenario."""
+
+    def __init__(self, gui: Any, get_scenario: Callable[[], Scenario], *,
+                 workers: int = 1) -> None:
+        self._get_scenario = get_scenario
+        self._lock = threading.RLock()
+        self._generation = 0
+        self._job: _Job | None = None
+        self._executor = cf.ThreadPoolExecutor(max_workers=workers,
+                                               thread_name_prefix="orbitland-basin")
+        self._workers = workers
+        self.result: BasinResult | None = None
+        self.error: str | None = None
+        self._marker = self._start_of(get_scenario())
+
+        gui.add_markdown(INTRO)
+        self.grid = gui.add_dropdown("grid", tuple(GRID_CHOICES), initial_value=DEFAULT_GRID,
+                                     hint="Starts per axis; 21 × 21 is the map of issue 7.")
+        self.x_span = gui.add_number("x(0) range ± (m)", 1.0, step=0.05,
+                                     hint="The map spans x(0) ∈ [−r, r].")
+        self.xdot_span = gui.add_number("ẋ(0) range ± (m/s)", 1.0, step=0.05,
+                                        hint="The map spans ẋ(0) ∈ [−r, r].")
+        self.fast = gui.add_checkbox(
+            "stop each run at touchdown", True,
+            hint="Decide each start once it has touched down and the plan has reached the "
+                 "plate: about twice as fast; the same map unless a run fails after "
+                 "landing.")
+        self.auto = gui.add_checkbox(
+            "recompute on every change", False,
+            hint="Off: a change marks the map out of date and the button computes it. "
+                 "On: every change starts a new map (it shares the 2 cores with the "
+                 "sliders).")
+        self.compute_button = gui.add_button("Compute map", icon=viser.Icon.GRID_DOTS)
+        self.cancel_button = gui.add_button("Cancel", color="gray", disabled=True)
+        self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
+        self.state = gui.add_markdown("*No map yet: press Compute map.*")
+        self.plot = gui.add_plotly(basin_figure(None, self._marker), aspect=1.0,
+                                   config={"displayModeBar": False})
+        self.summary = gui.add_markdown("")
+        self.compute_button.on_click(lambda _e: self.compute())
+        self.cancel_button.on_click(lambda _e: self.cancel())
+
+    # --- public API ---------------------------------------------------------------------
+
+    @property
+    def busy(self) -> bool:
+        with self._lock:
+            return self._job is not None and not self._job.done.is_set()
+
+    def compute(self) -> int:
+        """Start a map of the current scenario (cancelling a running one); its generation."""
+        scenario = self._get_scenario()
+        with self._lock:
+            if self._job is not None:
+                self._job.cancel.set()
+            self._generation += 1
+            job = _Job(self._generation, scenario, threading.Event())
+            self._job = job
+        self.compute_button.disabled = True
+        self.cancel_button.disabled = False
+        self.progress.value = 0.0
+        self.progress.visible = True
+        self.state.content = "*Computing the map…*"
+        threading.Thread(target=self._run, args=(job,), name="orbitland-basin-job",
+                         daemon=True).start()
+        return job.generation
+
+    def cancel(self) -> None:
+        """Stop the running map; what is done stays, the rest is grey."""
+        with self._lock:
+            if self._job is not None:
+                self._job.cancel.set()
+
+    def wait(self, timeout: float = 60.0) -> bool:
+        """True once the newest requested map is finished (or failed, or cancelled)."""
+        with self._lock:
+            job = self._job
+        return True if job is None else job.done.wait(timeout)
+
+    def scenario_changed(self, scenario: Scenario) -> None:
+        """Follow a new valid setting: move the marker, mark the map out of date."""
+        marker = self._start_of(scenario)
+        with self._lock:
+            res = self.result
+            moved = marker != self._marker
+            self._marker = marker
+        stale = res is not None and map_key(res.scenario) != map_key(scenario)
+        if stale and self.auto.value:
+            self.compute()
+            return
+        if moved:
+            self.plot.figure = basin_figure(res, marker)
+        if res is not None and not self.busy:
+            self.state.content = self._state_text(res, scenario)
+
+    def stop(self) -> None:
+        self.cancel()
+        self._executor.shutdown(wait=False, cancel_futures=True)
+
+    # --- the job ------------------------------------------------------------------------
+
+    @staticmethod
+    def _start_of(scenario: Scenario) -> tuple[float, float]:
+        return float(scenario.initial_state.x), float(scenario.initial_state.xdot)
+
+    def _newest(self, job: _Job) -> bool:
+        with self._lock:
+            return self._job is job
+
+    def _run(self, job: _Job) -> None:
+        try:
+            n = GRID_CHOICES.get(self.grid.value, GRID_CHOICES[DEFAULT_GRID])
+            rx, rv = float(self.x_span.value), float(self.xdot_span.value)
+            last = [0.0]
+
+            def progress(done: int, total: int) -> None:
+                now = time.monotonic()
+                if self._newest(job) and (now - last[0] > 0.1 or done == total):
+                    last[0] = now
+                    self.progress.value = 100.0 * done / max(total, 1)
+
+            res = basin.sweep(job.scenario, grid=n, x_range=(-rx, rx), xdot_range=(-rv, rv),
+                              executor=self._executor, workers=self._workers,
+                              progress=progress, cancel=job.cancel,
+                              stop_at_touchdown=bool(self.fast.value))
+        except ScenarioError as exc:   # DesignError included: no controller, bad range
+            self._finish(job, None, f"The map was not computed: {exc}.")
+        except Exception as exc:       # the server must survive anything a sweep raises
+            log.exception("dashboard: the basin sweep failed")
+            self._finish(job, None, f"The map failed with {type(exc).__name__}: {exc}.")
+        else:
+            self._finish(job, res, None)
+
+    def _finish(self, job: _Job, res: BasinResult | None, error: str | None) -> None:
+        try:
+            with self._lock:
+                newest = self._job is job
+                if newest and res is not None:
+                    self.result = res
+                    self.error = None
+                elif newest:
+                    self.error = error
+                kept, marker = self.result, self._marker
+            if not newest:          # a newer request owns the panel now
+                return
+            self.progress.visible = False
+            self.compute_button.disabled = False
+            self.cancel_button.disabled = True
+            if res is not None:
+                self.plot.figure = basin_figure(res, marker)
+                self.summary.content = summary_text(res)
+                self.state.content = self._state_text(res, self._get_scenario())
+            else:
+                keep = (" The last map stays on screen." if kept is not None else "")
+                self.state.content = f"**{error}**{keep}"
+        except Exception:
+            log.exception("dashboard: showing the basin map failed")
+        finally:
+            job.done.set()
+
+    @staticmethod
+    def _state_text(res: BasinResult, current: Scenario) -> str:
+        changed = changed_fields(map_key(res.scenario), map_key(current))
+        if not changed:
+            return "Map of the current setting."
+        shown = ", ".join(changed[:4]) + (" …" if len(changed) > 4 else "")
+        return (f"**Out of date**: computed before {shown} changed. Press Compute map for "
+                "the current setting.")

@@ -1,0 +1,222 @@
+"""Issue 7 in the dashboard: the landing strategy in Options, the touchdown panel's
+comparison of the two strategies, and the Basin tab's map (headless, in-process server)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+
+import dashboard_helpers as h
+import numpy as np
+import pytest
+
+import orbitland_viz as ov
+from orbitland_viz import basin
+from orbitland_viz.dashboard import create_app
+from orbitland_viz.dashboard.basin_panel import heat_scores, map_key
+
+WAIT = 120.0
+
+
+@pytest.fixture(scope="module")
+def app():
+    a = create_app(host="127.0.0.1", port=0)
+    try:
+        yield a
+    finally:
+        a.stop()
+
+
+@pytest.fixture
+def dash(app):
+    app.basin.cancel()
+    assert app.basin.wait(WAIT)
+    app.basin.auto.value = False
+    app.basin.grid.value = "7 × 7"
+    app.basin.x_span.value = 1.0
+    app.basin.xdot_span.value = 1.0
+    app.load_preset("paper-case1")
+    assert app.wait_idle(WAIT)
+    return app
+
+
+def _figure(app) -> dict:
+    return json.loads(h.plotly_json(app.server, app.basin.plot))
+
+
+def _heatmap(fig: dict) -> dict:
+    return next(t for t in fig["data"] if t["type"] == "heatmap")
+
+
+def _marker(fig: dict) -> tuple[float, float]:
+    m = next(t for t in fig["data"] if t["type"] == "scatter")
+    return float(h.plotly_array(m["x"])[0]), float(h.plotly_array(m["y"])[0])
+
+
+# --- the strategy in Options and the touchdown panel ----------------------------------
+
+def test_strategy_dropdown_runs_phase_locked_and_the_touchdown_panel_compares(dash):
+    paper = dash.current_run
+    assert paper.scenario.control.landing == "paper"
+    assert dash.set_value("control.landing", "phase-locked")
+    assert dash.wait_idle(WAIT)
+    run = dash.current_run
+    assert run.scenario.control.landing == "phase-locked"
+    assert h.gui_prop(dash.server, dash.controls.handles["control.landing"],
+                      "value") == "phase-locked"
+    # The run on screen is the core's run of that scenario, number for number.
+    ref = ov.run(run.scenario)
+    np.testing.assert_array_equal(run.state, ref.state)
+    assert run.descent_start == ref.descent_start is not None
+    assert ref.descent_start > 0
+    text = h.markdown(dash.server, dash.touchdown.text)
+    assert "Strategy: phase-locked" in text
+    assert f"descent started at t = {ref.descent_start:.2f} s" in text
+    # Both columns, each with its own run's touchdown numbers.
+    assert "| phase-locked (now) | paper (its last run) |" in text
+    td_pl, td_p = ref.metrics.touchdown, paper.metrics.touchdown
+    row = next(line for line in text.splitlines() if line.startswith("| touchdown time |"))
+    assert row == f"| touchdown time | {td_pl.time:.2f} s | {td_p.time:.2f} s |"
+    row = next(line for line in text.splitlines() if line.startswith("| phase error |"))
+    assert row == (f"| phase error | {td_pl.phase_error_deg:+.1f}° | "
+                   f"{td_p.phase_error_deg:+.1f}° |")
+
+
+def test_comparison_is_dropped_once_anything_else_differs(dash):
+    assert dash.set_value("control.landing", "phase-locked")
+    assert dash.wait_idle(WAIT)
+    assert "(its last run)" in h.markdown(dash.server, dash.touchdown.text)
+    assert dash.set_value("initial_state.x", 0.2)
+    assert dash.wait_idle(WAIT)
+    text = h.markdown(dash.server, dash.touchdown.text)
+    assert "(its last run)" not in text and "Strategy: phase-locked" in text
+
+
+def test_paper_strategy_says_it_follows_the_time_plan(dash):
+    text = h.markdown(dash.server, dash.touchdown.text)
+    s = dash.scenario.task
+    assert f"from t = {s.ramp_start:g} s to {s.ramp_end:g} s" in text
+
+
+def test_the_phase_lock_parameters_have_controls_and_are_validated(dash):
+    assert dash.set_value("control.lock_gain", 1.5)
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run.scenario.control.lock_gain == 1.5
+    assert not dash.set_value("control.lock_max_modulation", 0.9)
+    assert "control.lock_max_modulation" in dash.last_error and "0.9" in dash.last_error
+    assert dash.scenario.control.lock_max_modulation == 0.2
+
+
+# --- the Basin tab -------------------------------------------------------------------
+
+def test_basin_map_is_the_sweep_of_the_current_setting_with_the_start_marked(dash):
+    dash.set_value("control.landing", "phase-locked")
+    assert dash.wait_idle(WAIT)
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    res = dash.basin.result
+    assert res is not None and res.complete and res.status.shape == (7, 7)
+    assert res.scenario == dash.scenario and res.strategy == "phase-locked"
+    # The same map as the serial sweep in this process (one thread, no pool).
+    serial = basin.sweep(dash.scenario, grid=7, workers=1, stop_at_touchdown=True)
+    np.testing.assert_array_equal(res.status, serial.status)
+    np.testing.assert_allclose(res.offset, serial.offset, rtol=0, atol=1e-12, equal_nan=True)
+    # ...and individual runs agree with two of its cells (the corner and the centre).
+    for i, j in ((0, 0), (3, 3)):
+        s = dash.scenario.replace(initial_state=dataclasses.replace(
+            dash.scenario.initial_state, x=float(res.x0[i]), xdot=float(res.xdot0[j])))
+        td = ov.run(s).metrics.touchdown
+        landed = td is not None and td.landed and ov.run(s).ok
+        assert (res.status[i, j] == basin.LANDED) == landed
+    # What the browser gets: the heat map of exactly these cells, the marker at the start.
+    fig = _figure(dash)
+    hm = _heatmap(fig)
+    np.testing.assert_allclose(h.plotly_array(hm["z"]), heat_scores(res))
+    np.testing.assert_allclose(h.plotly_array(hm["x"]), res.x0)
+    np.testing.assert_allclose(h.plotly_array(hm["y"]), res.xdot0)
+    s0 = dash.scenario.initial_state
+    assert _marker(fig) == pytest.approx((s0.x, s0.xdot))
+    assert h.gui_prop(dash.server, dash.basin.progress, "value") == pytest.approx(100.0)
+    assert h.gui_prop(dash.server, dash.basin.progress, "visible") is False
+    c = res.counts()
+    assert f"landed **{c['landed']}**" in h.markdown(dash.server, dash.basin.summary)
+    assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+
+
+def test_marker_follows_the_initial_state_and_other_changes_mark_the_map_stale(dash):
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    computed = dash.basin.result
+    assert dash.set_value("initial_state.x", 0.25)
+    assert dash.wait_idle(WAIT)
+    assert _marker(_figure(dash)) == pytest.approx((0.25, dash.scenario.initial_state.xdot))
+    assert dash.basin.result is computed          # moving the start needs no new map
+    assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+    assert dash.set_value("platform.period", 4.5)
+    assert dash.wait_idle(WAIT)
+    state = h.markdown(dash.server, dash.basin.state)
+    assert "Out of date" in state and "platform.period" in state
+    assert dash.basin.result is computed
+
+
+def test_auto_recompute_follows_a_change(dash):
+    dash.basin.auto.value = True
+    assert dash.set_value("platform.period", 4.5)
+    assert dash.wait_idle(WAIT) and dash.basin.wait(WAIT)
+    res = dash.basin.result
+    assert res is not None and res.scenario.platform.period == 4.5
+    assert map_key(res.scenario) == map_key(dash.scenario)
+
+
+def test_cancel_keeps_what_is_done_and_the_server_goes_on(dash):
+    dash.basin.grid.value = "21 × 21"
+    dash.basin.fast.value = False
+    try:
+        dash.basin.compute()
+        deadline = time.monotonic() + WAIT
+        while (h.gui_prop(dash.server, dash.basin.progress, "value") <= 0
+               and time.monotonic() < deadline):
+            time.sleep(0.05)
+        dash.basin.cancel()
+        t0 = time.monotonic()
+        assert dash.basin.wait(WAIT)
+        assert time.monotonic() - t0 < 10.0
+    finally:
+        dash.basin.fast.value = True
+    res = dash.basin.result
+    assert res is not None and not res.complete
+    assert 0 < np.sum(res.status != basin.NOT_RUN) < 441
+    assert "cancelled" in h.markdown(dash.server, dash.basin.summary)
+    assert dash.set_value("initial_state.x", 0.3) and dash.wait_idle(WAIT)
+    assert dash.current_run.scenario.initial_state.x == 0.3
+
+
+def test_a_bad_range_is_refused_and_the_last_map_stays(dash):
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    good = dash.basin.result
+    dash.basin.x_span.value = -1.0
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    state = h.markdown(dash.server, dash.basin.state)
+    assert "x_range" in state and "lo < hi" in state and "last map stays" in state
+    assert dash.basin.result is good
+    np.testing.assert_allclose(h.plotly_array(_heatmap(_figure(dash))["z"]),
+                               heat_scores(good))
+
+
+def test_a_design_without_controller_is_reported_in_the_basin_tab(dash, monkeypatch):
+    def no_controller(*_a, **_k):
+        raise ov.pipeline.DesignError("injected: no stabilizing periodic solution",
+                                      "gains.theta")
+
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    good = dash.basin.result
+    monkeypatch.setattr(basin, "sweep", no_controller)
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    state = h.markdown(dash.server, dash.basin.state)
+    assert "injected: no stabilizing periodic solution" in state and "gains.theta" in state
+    assert dash.basin.result is good
