@@ -181,6 +181,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--width", type=int, default=1280)
     p.add_argument("--height", type=int, default=800)
     p.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    p.add_argument("--paused", action="store_true",
+                   help="pause the timeline first: the page then redraws the 3D view only "
+                        "when something changes, which separates the dashboard's own "
+                        "latency from the software-GL frame time of playback")
     args = p.parse_args(argv)
     reason = bh.browser_unavailable()
     if reason:
@@ -205,6 +209,9 @@ def main(argv: list[str] | None = None) -> int:
                 context, dash = bh.new_dash(browser, url, viewport={"width": args.width,
                                                                      "height": args.height})
                 dash.open()
+                if args.paused:
+                    dash.play_button().click()
+                    dash.wait_text(r"\bPlay\b")
                 time.sleep(1.0)
                 fps = dash.fps(2000)
                 print(f"page: {args.width}x{args.height}, {fps:.1f} frames/s "
@@ -233,8 +240,9 @@ def main(argv: list[str] | None = None) -> int:
             server.stop()
             server.cleanup()
 
-    print(f"\nkeypress → new plot painted in the page, {args.changes} changes per series "
-          f"(frames/s at the end: {fps_after:.1f})")
+    state = "timeline paused" if args.paused else "timeline playing"
+    print(f"\nkeypress → new plot painted in the page, {args.changes} changes per series, "
+          f"{state} (frames/s at the end: {fps_after:.1f})")
     print(f"{'series':34s} {'median':>8s} {'p90':>8s} │ {'status':>8s} {'p90':>8s} │ "
           f"{'re-solved':>9s} {'design':>7s} {'sim':>6s} {'metr':>6s} {'push':>6s} "
           f"{'frames':>6s}")

@@ -276,7 +276,13 @@ def _warm(spec: _Spec) -> None:
 def grid_axes(grid: int | tuple[int, int], x_range: tuple[float, float],
               xdot_range: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """The x0 and ẋ0 axes of the map, validated (ScenarioError names the argument)."""
-    nx, nv = (grid, grid) if not isinstance(grid, tuple | list) else tuple(grid)
+    if isinstance(grid, tuple | list):
+        if len(grid) != 2:
+            raise ScenarioError("grid", grid, "must be one number of points per axis or two "
+                                "(nx, nv)")
+        nx, nv = grid
+    else:
+        nx, nv = grid, grid
     for name, n in (("grid", nx), ("grid", nv)):
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or not 2 <= n <= MAX_GRID:
             raise ScenarioError(name, grid, f"must be a whole number of points per axis in "

@@ -204,8 +204,13 @@ def load_json(data: str | bytes) -> Scenario:
     if not isinstance(data, str | bytes):
         raise ScenarioError("scenario", type(data).__name__, "JSON must be given as text "
                             "(str or bytes)")
-    if len(data) > MAX_JSON_BYTES:
-        raise ScenarioError("scenario", f"<{len(data)} bytes>",
+    # A str counts in UTF-8 bytes, as the file would; it has at least as many bytes as
+    # characters, so a long one is refused before anything is encoded.
+    size = len(data)
+    if size <= MAX_JSON_BYTES and isinstance(data, str) and not data.isascii():
+        size = len(data.encode("utf-8", "surrogatepass"))
+    if size > MAX_JSON_BYTES:
+        raise ScenarioError("scenario", f"<{size} bytes>",
                             f"JSON must be at most {MAX_JSON_BYTES} bytes")
     if isinstance(data, bytes) and data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]  # a UTF-8 byte-order mark, as some editors write

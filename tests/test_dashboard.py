@@ -462,6 +462,23 @@ def test_cli_flags():
     assert (args.host, args.port) == ("0.0.0.0", 9000)
 
 
+def test_deadline_flag_and_argument_are_validated_and_reach_the_worker(capsys):
+    assert app_module._parser().parse_args([]).deadline == app_module.DEFAULT_DEADLINE_S
+    for bad in ("0", "nan", "-1", "1e9"):
+        assert app_module.main(["--port", "0", "--deadline", bad]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith(f"--deadline {float(bad):g}: must be") and "3600" in err
+    for bad in (0.0, float("nan"), True, "5", 1e9):
+        with pytest.raises(ov.ScenarioError, match="deadline_s") as e:
+            create_app(port=0, deadline_s=bad)
+        assert e.value.path == "deadline_s"
+    a = create_app(port=0, deadline_s=12.5)
+    try:
+        assert a.worker.deadline_s == 12.5
+    finally:
+        a.stop()
+
+
 def test_core_never_imports_the_dashboard():
     code = ("import sys, orbitland_viz, orbitland_viz.pipeline, orbitland_viz.cli; "
             "assert not any(m.startswith('orbitland_viz.dashboard') for m in sys.modules)")

@@ -134,13 +134,15 @@ def test_peak_memory_of_the_largest_accepted_configuration_is_within_budget():
 
 
 def test_basin_sweeps_refuse_grids_over_the_cap():
-    basin = pytest.importorskip("orbitland_viz.basin")
-    grid_axes = getattr(basin, "grid_axes", None)
-    if grid_axes is None:
-        pytest.skip("orbitland_viz.basin has no grid_axes yet")
+    from orbitland_viz.basin import grid_axes
+
     xs, vs = grid_axes(MAX_BASIN_GRID, (-1.0, 1.0), (-1.0, 1.0))
     assert xs.size == vs.size == MAX_BASIN_GRID
     for grid in (MAX_BASIN_GRID + 1, 10**6, (MAX_BASIN_GRID, MAX_BASIN_GRID + 1)):
         with pytest.raises(ScenarioError, match=f"{MAX_BASIN_GRID}") as err:
+            grid_axes(grid, (-1.0, 1.0), (-1.0, 1.0))
+        assert err.value.path == "grid"
+    for grid in ((5, 5, 5), (5,), [], "21", 2.5, None):
+        with pytest.raises(ScenarioError) as err:
             grid_axes(grid, (-1.0, 1.0), (-1.0, 1.0))
         assert err.value.path == "grid"

@@ -187,6 +187,19 @@ def test_oversized_upload_is_refused_before_parsing():
         share.load_json(doc)
 
 
+def test_upload_size_counts_utf8_bytes_not_characters():
+    pad = "é" * (MAX_JSON_BYTES // 2)            # half as many characters as bytes
+    doc = json.dumps({"task": {"duration": 10.0}, "note": pad}, ensure_ascii=False)
+    assert len(doc) < MAX_JSON_BYTES < len(doc.encode())
+    with pytest.raises(ScenarioError, match=f"at most {MAX_JSON_BYTES} bytes"):
+        share.load_json(doc)
+    with pytest.raises(ScenarioError, match=f"at most {MAX_JSON_BYTES} bytes"):
+        share.load_json(doc.encode())
+    # Under the cap, non-ASCII text is parsed and validated as usual (the unknown key).
+    with pytest.raises(ScenarioError, match="note"):
+        share.load_json(json.dumps({"note": "é" * 10}, ensure_ascii=False))
+
+
 def test_encode_refuses_non_scenarios():
     with pytest.raises(ScenarioError):
         share.encode({"platform": {}})

@@ -46,7 +46,7 @@ from .scene import SceneView
 from .share_panel import SharePanel
 from .status import StatusPanel
 from .touchdown import TouchdownPanel
-from .worker import Job, Outcome, Worker, run_timings
+from .worker import DEFAULT_DEADLINE_S, Job, Outcome, Worker, run_timings
 
 log = logging.getLogger(__name__)
 
@@ -56,6 +56,7 @@ RESULTS_PANEL_PX = 520
 #: Width of the docked main panel ("large" controls) and of the results panel as
 #: Chromium lays them out (388 px and 524 px at 1600 x 1000, measured).
 DOCKED_PANELS_PX = 388 + RESULTS_PANEL_PX + 4
+MAX_DEADLINE_S = 3600.0
 TITLE = "orbitland — VToL landing on an oscillating platform"
 
 
@@ -92,7 +93,8 @@ class DashboardApp:
 
     def __init__(self, server: viser.ViserServer, scenario: Scenario, first: Run | None,
                  first_error: str | None, *, requested_port: int, preset_label: str,
-                 first_error_kind: str | None = "design") -> None:
+                 first_error_kind: str | None = "design",
+                 deadline_s: float | None = DEFAULT_DEADLINE_S) -> None:
         self.server = server
         self.host = server.get_host()
         self.port = server.get_port()
@@ -145,7 +147,7 @@ class DashboardApp:
         panel.set_width(RESULTS_PANEL_PX)
 
         server.on_client_connect(self._client_connected)
-        self.worker = Worker(self._push, self._fail, self.status.busy)
+        self.worker = Worker(self._push, self._fail, self.status.busy, deadline_s=deadline_s)
         opening = Job(0, scenario, time.perf_counter())
         if first is not None:
             self._push(Outcome(opening, run=first, timings=run_timings(first)))
@@ -338,12 +340,19 @@ def visible_aspect(width: int, height: int) -> float:
 
 def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
                scenario: Scenario | None = None, *,
-               preset: str = "paper-case1") -> DashboardApp:
+               preset: str = "paper-case1",
+               deadline_s: float | None = DEFAULT_DEADLINE_S) -> DashboardApp:
     """Compute the first result, start the viser server and build the dashboard.
 
-    ``port=0`` lets the OS pick a free port. viser silently moves to the next port when the
+    ``deadline_s``: how long the dashboard waits for one computation before it abandons it
+    and says so (None: for ever); see :mod:`.worker`. ``port=0`` lets the OS pick a free
+    port. viser silently moves to the next port when the
     requested one is busy; ``app.port`` is the one actually used and a warning is logged.
     """
+    if deadline_s is not None and (isinstance(deadline_s, bool) or not isinstance(
+            deadline_s, int | float) or not 0.1 <= deadline_s <= MAX_DEADLINE_S):
+        raise ScenarioError("deadline_s", deadline_s,
+                            f"must be a number of seconds in [0.1, {MAX_DEADLINE_S:g}] or None")
     if preset not in presets.names():
         raise ScenarioError("preset", preset, "must be one of " + ", ".join(presets.names()))
     if scenario is None:
@@ -355,7 +364,7 @@ def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
                     "reach this machine can open it and change its settings", host)
     server = viser.ViserServer(host=host, port=port, label="orbitland", verbose=False)
     app = DashboardApp(server, scenario, first, error, requested_port=port,
-                       preset_label=label, first_error_kind=kind)
+                       preset_label=label, first_error_kind=kind, deadline_s=deadline_s)
     if port != 0 and app.port != port:
         log.warning("port %d is busy; using port %d instead: %s", port, app.port, app.url)
     return app
@@ -369,6 +378,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="port (default 8080; the next free one if it is busy)")
     p.add_argument("--preset", default="paper-case1", choices=presets.names(),
                    help="scenario to open with")
+    p.add_argument("--deadline", type=float, default=DEFAULT_DEADLINE_S, metavar="SECONDS",
+                   help=f"abandon a computation after this long, with a message (default "
+                        f"{DEFAULT_DEADLINE_S:g}; at most {MAX_DEADLINE_S:g})")
     return p
 
 
@@ -378,10 +390,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 0 <= args.port <= 65535:
         print(f"--port {args.port}: must be in [0, 65535]", file=sys.stderr)
         return 2
+    if not 0.1 <= args.deadline <= MAX_DEADLINE_S:  # NaN fails this too
+        print(f"--deadline {args.deadline:g}: must be a number of seconds in "
+              f"[0.1, {MAX_DEADLINE_S:g}]", file=sys.stderr)
+        return 2
     print("orbitland dashboard: computing the first result (compiles numba once)…",
           flush=True)
     # create_app logs (to stderr) a busy port and a host that is not loopback.
-    app = create_app(args.host, args.port, preset=args.preset)
+    app = create_app(args.host, args.port, preset=args.preset, deadline_s=args.deadline)
     print(f"orbitland dashboard: {app.url}  (Ctrl-C to stop)", flush=True)
     try:
         while True:

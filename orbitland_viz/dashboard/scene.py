@@ -44,7 +44,11 @@ from ..scene_model import CameraFraming, NodeSpec, SceneFrames
 VIEWER_FOV = np.deg2rad(75.0)
 #: Assumed viewport width/height until a client reports its own.
 DEFAULT_ASPECT = 0.75
-TRAIL_MAX_POINTS = 1500
+#: Points of the trail. 600 evenly spaced samples of a 60 s run put ~50 on each turn of the
+#: 5 s orbit, a chord error of ~1 mm at its 0.5 m radius, below a pixel at any framing; with
+#: software WebGL (headless Chromium, CI) the 3 px screen-space lines cost about linearly in
+#: segments and 1500 of them halved the frame rate during playback.
+TRAIL_MAX_POINTS = 600
 #: Samples used for the static nodes (trail, grid, track extent) and the camera framing.
 OUTLINE_POINTS = 3000
 TRACK_STEP = 0.05
