@@ -30,3 +30,15 @@ def run1(case1):
 @pytest.fixture(scope="session")
 def run2(case2):
     return ov.run(case2)
+
+
+@pytest.fixture(scope="module")
+def app():
+    """A dashboard server in this process on a free loopback port, one per test module."""
+    from orbitland_viz.dashboard import create_app
+
+    a = create_app(host="127.0.0.1", port=0)
+    try:
+        yield a
+    finally:
+        a.stop()

@@ -36,15 +36,6 @@ NODES = {"/quadrotor", "/platform", "/track", "/ground", "/trail", "/orbit"}
 F = np.diag([1.0, -1.0, -1.0])
 
 
-@pytest.fixture(scope="module")
-def app():
-    a = create_app(host="127.0.0.1", port=0)
-    try:
-        yield a
-    finally:
-        a.stop()
-
-
 @pytest.fixture
 def dash(app):
     """The shared app, back on paper case 1, unpinned and playing, before each test."""

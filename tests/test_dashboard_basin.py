@@ -13,19 +13,9 @@ import pytest
 
 import orbitland_viz as ov
 from orbitland_viz import basin
-from orbitland_viz.dashboard import create_app
 from orbitland_viz.dashboard.basin_panel import heat_scores, map_key
 
 WAIT = 120.0
-
-
-@pytest.fixture(scope="module")
-def app():
-    a = create_app(host="127.0.0.1", port=0)
-    try:
-        yield a
-    finally:
-        a.stop()
 
 
 @pytest.fixture

@@ -31,7 +31,6 @@ import numpy as np
 import pytest
 
 from orbitland_viz import pipeline
-from orbitland_viz.dashboard import create_app
 from orbitland_viz.dashboard.plots import CHARTS, chart_data, decimation_indices
 from orbitland_viz.dashboard.worker import DEFAULT_DEADLINE_S
 
@@ -39,15 +38,6 @@ WAIT = 30.0  # s; every wait below is bounded by this
 NODES = ("/quadrotor", "/platform", "/track", "/ground", "/trail", "/orbit")
 KEPT = "The last good result stays on screen."
 WORKER_LOG = "orbitland_viz.dashboard.worker"
-
-
-@pytest.fixture(scope="module")
-def app():
-    a = create_app(host="127.0.0.1", port=0)
-    try:
-        yield a
-    finally:
-        a.stop()
 
 
 @pytest.fixture
