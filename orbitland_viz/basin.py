@@ -63,7 +63,7 @@ import zlib
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -170,8 +170,12 @@ class BasinResult:
             "scenario_json": np.array(self.scenario.to_json(indent=None)),
         }
 
-    def save_npz(self, path: str | Path) -> None:
-        """Every array above plus the scenario as JSON; exactly at ``path``."""
+    def save_npz(self, path: str | Path | BinaryIO) -> None:
+        """Every array above plus the scenario as JSON; exactly at ``path`` (or into an
+        open binary file)."""
+        if hasattr(path, "write"):
+            np.savez_compressed(path, **self.arrays())
+            return
         with open(path, "wb") as f:
             np.savez_compressed(f, **self.arrays())
 
@@ -487,6 +491,13 @@ def _render(res: BasinResult, cell: int) -> np.ndarray:
 
 
 def write_png(path: str | Path, rgb: np.ndarray) -> None:
+    """Write :func:`png_bytes` of ``rgb`` exactly at ``path``."""
+    data = png_bytes(rgb)
+    with open(path, "wb") as f:
+        f.write(data)
+
+
+def png_bytes(rgb: np.ndarray) -> bytes:
     """A truecolour 8-bit PNG of an (h, w, 3) uint8 array: zlib and the PNG chunks, no
     dependencies beyond numpy."""
     rgb = np.ascontiguousarray(rgb, dtype=np.uint8)
@@ -501,10 +512,8 @@ def write_png(path: str | Path, rgb: np.ndarray) -> None:
                 + (zlib.crc32(body) & 0xFFFFFFFF).to_bytes(4, "big"))
 
     ihdr = w.to_bytes(4, "big") + h.to_bytes(4, "big") + bytes([8, 2, 0, 0, 0])
-    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
-           + chunk(b"IDAT", zlib.compress(raw.tobytes(), 9)) + chunk(b"IEND", b""))
-    with open(path, "wb") as f:
-        f.write(png)
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr)
+            + chunk(b"IDAT", zlib.compress(raw.tobytes(), 9)) + chunk(b"IEND", b""))
 
 
 def read_png(path: str | Path) -> np.ndarray:

@@ -210,3 +210,40 @@ def test_a_design_without_controller_is_reported_in_the_basin_tab(dash, monkeypa
     state = h.markdown(dash.server, dash.basin.state)
     assert "injected: no stabilizing periodic solution" in state and "gains.theta" in state
     assert dash.basin.result is good
+
+
+class _Client:
+    """Stands in for a viser client: records what the page would be sent to save."""
+
+    def __init__(self) -> None:
+        self.files: dict[str, bytes] = {}
+
+    def send_file_download(self, name, content, save_immediately=False):
+        assert save_immediately
+        self.files[name] = bytes(content)
+
+
+def test_the_map_downloads_as_npz_and_png_with_the_current_start_ringed(dash, tmp_path):
+    from orbitland_viz.dashboard.basin_panel import NPZ_NAME, PNG_NAME
+
+    dash.basin.result = None
+    client = _Client()
+    assert dash.basin.download_npz(client) is None and client.files == {}
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    res = dash.basin.result
+    assert h.gui_prop(dash.server, dash.basin.npz_button, "disabled") is False
+    dash.basin.download_npz(client)
+    (tmp_path / NPZ_NAME).write_bytes(client.files[NPZ_NAME])
+    back = basin.BasinResult.load_npz(tmp_path / NPZ_NAME)
+    np.testing.assert_array_equal(back.status, res.status)
+    np.testing.assert_array_equal(back.offset, res.offset)
+    assert back.scenario == res.scenario
+    # The PNG rings the start the controls show now, not the one the map was made with.
+    assert dash.set_value("initial_state.x", -0.5) and dash.wait_idle(WAIT)
+    dash.basin.download_png(client)
+    (tmp_path / PNG_NAME).write_bytes(client.files[PNG_NAME])
+    img = basin.read_png(tmp_path / PNG_NAME)
+    moved = dataclasses.replace(res, scenario=res.scenario.with_values("initial_state.x", -0.5))
+    np.testing.assert_array_equal(img, moved.image())
+    assert not np.array_equal(img, res.image())

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
+import io
 import logging
 import math
 import threading
@@ -36,6 +37,9 @@ from ..scenario import Scenario, ScenarioError
 
 log = logging.getLogger(__name__)
 
+#: Fixed names of the map's downloads (never a name from the user).
+NPZ_NAME = "orbitland_basin.npz"
+PNG_NAME = "orbitland_basin.png"
 GRID_CHOICES: dict[str, int] = {"7 × 7": 7, "11 × 11": 11, "21 × 21": 21}
 DEFAULT_GRID = "11 × 11"
 INTRO = (
@@ -188,8 +192,18 @@ class BasinPanel:
         self.plot = gui.add_plotly(basin_figure(None, self._marker), aspect=1.0,
                                    config={"displayModeBar": False})
         self.summary = gui.add_markdown("")
+        self.npz_button = gui.add_button(
+            "Download map (NPZ)", icon=viser.Icon.DOWNLOAD, disabled=True,
+            hint=f"{NPZ_NAME}: status, offsets, touchdown times per start, the axes and the "
+                 "configuration as JSON (numpy.load(..., allow_pickle=False)).")
+        self.png_button = gui.add_button(
+            "Download map (PNG)", icon=viser.Icon.PHOTO, disabled=True,
+            hint=f"{PNG_NAME}: the heat map, ẋ(0) up, x(0) right, the current start "
+                 "ringed.")
         self.compute_button.on_click(lambda _e: self.compute())
         self.cancel_button.on_click(lambda _e: self.cancel())
+        self.npz_button.on_click(lambda e: self.download_npz(e.client))
+        self.png_button.on_click(lambda e: self.download_png(e.client))
 
     # --- public API ---------------------------------------------------------------------
 
@@ -243,6 +257,42 @@ class BasinPanel:
             self.plot.figure = basin_figure(res, marker)
         if res is not None and not self.busy:
             self.state.content = self._state_text(res, scenario)
+
+    def map_npz(self) -> bytes | None:
+        """The map on screen as NPZ bytes (:meth:`BasinResult.save_npz`), or None."""
+        with self._lock:
+            res = self.result
+        if res is None:
+            return None
+        buf = io.BytesIO()
+        res.save_npz(buf)
+        return buf.getvalue()
+
+    def map_png(self) -> bytes | None:
+        """The map on screen as a PNG, the current start ringed, or None."""
+        with self._lock:
+            res, (x0, v0) = self.result, self._marker
+        if res is None:
+            return None
+        start = dataclasses.replace(res.scenario.initial_state, x=x0, xdot=v0)
+        shown = dataclasses.replace(res, scenario=res.scenario.replace(initial_state=start))
+        return basin.png_bytes(shown.image())
+
+    def download_npz(self, client: Any) -> bytes | None:
+        return self._send(client, NPZ_NAME, self.map_npz())
+
+    def download_png(self, client: Any) -> bytes | None:
+        return self._send(client, PNG_NAME, self.map_png())
+
+    def _send(self, client: Any, name: str, data: bytes | None) -> bytes | None:
+        if data is None or client is None:
+            return None
+        try:
+            client.send_file_download(name, data, save_immediately=True)
+        except Exception:   # the browser may have gone away meanwhile
+            log.exception("dashboard: sending %s failed", name)
+            return None
+        return data
 
     def stop(self) -> None:
         self.cancel()
@@ -298,6 +348,7 @@ class BasinPanel:
             self.compute_button.disabled = False
             self.cancel_button.disabled = True
             if res is not None:
+                self.npz_button.disabled = self.png_button.disabled = False
                 self.plot.figure = basin_figure(res, marker)
                 self.summary.content = summary_text(res)
                 self.state.content = self._state_text(res, self._get_scenario())
