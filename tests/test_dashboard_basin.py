@@ -247,3 +247,36 @@ def test_the_map_downloads_as_npz_and_png_with_the_current_start_ringed(dash, tm
     moved = dataclasses.replace(res, scenario=res.scenario.with_values("initial_state.x", -0.5))
     np.testing.assert_array_equal(img, moved.image())
     assert not np.array_equal(img, res.image())
+
+
+def test_a_burst_of_changes_with_auto_recompute_ends_on_the_last_setting(dash):
+    import threading
+
+    before = threading.active_count()
+    dash.basin.auto.value = True
+    dash.basin.compute()                     # a map to be out of date
+    periods = [4.0 + 0.1 * k for k in range(10)]
+    for period in periods:
+        assert dash.set_value("platform.period", period)
+    assert dash.wait_idle(WAIT) and dash.basin.wait(WAIT)
+    res = dash.basin.result
+    assert res is not None and res.complete
+    assert res.scenario.platform.period == pytest.approx(periods[-1])
+    assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+    # The cancelled sweeps' threads are gone (bounded wait: each stops within ~0.2 s
+    # after its running chunk).
+    deadline = time.monotonic() + 30
+    while threading.active_count() > before + 1 and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert threading.active_count() <= before + 1
+
+
+def test_turning_auto_on_brings_an_out_of_date_map_up_to_date(dash):
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    assert dash.set_value("platform.amplitude", 0.4) and dash.wait_idle(WAIT)
+    assert "Out of date" in h.markdown(dash.server, dash.basin.state)
+    dash.basin.auto.value = True             # as a click on the checkbox does
+    assert dash.basin.wait(WAIT)
+    assert dash.basin.result.scenario.platform.amplitude == 0.4
+    assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."

@@ -202,6 +202,7 @@ class BasinPanel:
                  "ringed.")
         self.compute_button.on_click(lambda _e: self.compute())
         self.cancel_button.on_click(lambda _e: self.cancel())
+        self.auto.on_update(lambda _e: self._auto_toggled())
         self.npz_button.on_click(lambda e: self.download_npz(e.client))
         self.png_button.on_click(lambda e: self.download_png(e.client))
 
@@ -249,14 +250,26 @@ class BasinPanel:
             res = self.result
             moved = marker != self._marker
             self._marker = marker
-        stale = res is not None and map_key(res.scenario) != map_key(scenario)
-        if stale and self.auto.value:
+            job = self._job
+        running = job if job is not None and not job.done.is_set() else None
+        # The map this change makes out of date: the one being computed, else the one shown.
+        ref = running.scenario if running is not None else (res.scenario if res else None)
+        if self.auto.value and ref is not None and map_key(ref) != map_key(scenario):
             self.compute()
             return
         if moved:
             self.plot.figure = basin_figure(res, marker)
         if res is not None and not self.busy:
             self.state.content = self._state_text(res, scenario)
+
+    def _auto_toggled(self) -> None:
+        """Turning "recompute on every change" on brings an out-of-date map up to date."""
+        if not self.auto.value or self.busy:
+            return
+        with self._lock:
+            res = self.result
+        if res is None or map_key(res.scenario) != map_key(self._get_scenario()):
+            self.compute()
 
     def map_npz(self) -> bytes | None:
         """The map on screen as NPZ bytes (:meth:`BasinResult.save_npz`), or None."""
