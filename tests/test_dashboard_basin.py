@@ -182,18 +182,28 @@ def test_cancel_keeps_what_is_done_and_the_server_goes_on(dash):
     assert dash.current_run.scenario.initial_state.x == 0.3
 
 
-def test_a_bad_range_is_refused_and_the_last_map_stays(dash):
+@pytest.mark.parametrize(("box", "value", "allowed"), [
+    ("x_span", -1.0, "(0, 100] m"), ("x_span", 0.0, "(0, 100] m"),
+    ("x_span", 500.0, "(0, 100] m"), ("xdot_span", 60.0, "(0, 50] m/s"),
+])
+def test_a_bad_range_is_refused_at_the_box_and_the_last_map_stays(dash, box, value, allowed):
     dash.basin.compute()
     assert dash.basin.wait(WAIT)
     good = dash.basin.result
-    dash.basin.x_span.value = -1.0
-    dash.basin.compute()
-    assert dash.basin.wait(WAIT)
+    handle = getattr(dash.basin, box)
+    handle.value = 0.5                       # a valid edit is kept...
+    handle.value = value                     # ...an invalid one is put back to it
+    assert h.gui_prop(dash.server, handle, "value") == 0.5
     state = h.markdown(dash.server, dash.basin.state)
-    assert "x_range" in state and "lo < hi" in state and "last map stays" in state
+    name = "x_range" if box == "x_span" else "xdot_range"
+    assert f"basin.{name} = {value!r}" in state and allowed in state and "0.5" in state
     assert dash.basin.result is good
     np.testing.assert_allclose(h.plotly_array(_heatmap(_figure(dash))["z"]),
                                heat_scores(good))
+    dash.basin.compute()                     # and the next map uses the kept range
+    assert dash.basin.wait(WAIT)
+    axis = dash.basin.result.x0 if box == "x_span" else dash.basin.result.xdot0
+    assert axis[0] == pytest.approx(-0.5) and axis[-1] == pytest.approx(0.5)
 
 
 def test_a_design_without_controller_is_reported_in_the_basin_tab(dash, monkeypatch):

@@ -40,6 +40,8 @@ log = logging.getLogger(__name__)
 #: Fixed names of the map's downloads (never a name from the user).
 NPZ_NAME = "orbitland_basin.npz"
 PNG_NAME = "orbitland_basin.png"
+#: Largest half-ranges of the map: those the initial state's x and ẋ accept.
+SPAN_MAX_X, SPAN_MAX_XDOT = 100.0, 50.0
 GRID_CHOICES: dict[str, int] = {"7 × 7": 7, "11 × 11": 11, "21 × 21": 21}
 DEFAULT_GRID = "11 × 11"
 INTRO = (
@@ -203,6 +205,9 @@ class BasinPanel:
         self.compute_button.on_click(lambda _e: self.compute())
         self.cancel_button.on_click(lambda _e: self.cancel())
         self.auto.on_update(lambda _e: self._auto_toggled())
+        self._spans = {"x": 1.0, "xdot": 1.0}
+        self.x_span.on_update(lambda e: self._span_changed("x", e.target.value))
+        self.xdot_span.on_update(lambda e: self._span_changed("xdot", e.target.value))
         self.npz_button.on_click(lambda e: self.download_npz(e.client))
         self.png_button.on_click(lambda e: self.download_png(e.client))
 
@@ -261,6 +266,24 @@ class BasinPanel:
             self.plot.figure = basin_figure(res, marker)
         if res is not None and not self.busy:
             self.state.content = self._state_text(res, scenario)
+
+    def _span_changed(self, which: str, value: Any) -> None:
+        """Refuse a range the initial state could not take, and put the box back."""
+        handle, hi, unit = ((self.x_span, SPAN_MAX_X, "m") if which == "x"
+                            else (self.xdot_span, SPAN_MAX_XDOT, "m/s"))
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            v = math.nan
+        if math.isfinite(v) and 0.0 < v <= hi:
+            self._spans[which] = v
+            return
+        old = self._spans[which]
+        self.state.content = (f"**Refused:** basin.{which}_range = {value!r}: the map spans "
+                              f"[−r, r], with r in (0, {hi:g}] {unit} (the initial state's "
+                              f"range). The box was put back to {old:g}.")
+        if handle.value != old:
+            handle.value = old      # its callback sees a valid value and returns
 
     def _auto_toggled(self) -> None:
         """Turning "recompute on every change" on brings an out-of-date map up to date."""
