@@ -48,6 +48,7 @@ sys.path.insert(0, str(ROOT / "tests" / "browser"))
 import browser_helpers as bh  # noqa: E402
 
 TARGET_MS = 150.0
+SETTLE_S = 8.0
 X_CHART = r"^x and the platform"
 TIMING_RE = re.compile(r"design ([\d.]+) ms \((cached|re-solved)\) · simulate ([\d.]+) ms · "
                        r"metrics ([\d.]+) ms(?: · push ([\d.]+) ms)?")
@@ -209,6 +210,10 @@ def main(argv: list[str] | None = None) -> int:
                 context, dash = bh.new_dash(browser, url, viewport={"width": args.width,
                                                                      "height": args.height})
                 dash.open()
+                # Steady state first: viser's adaptive pixel ratio decides after 10 windows
+                # of 250 ms of consecutive frames and then resizes the canvas (hundreds of
+                # ms with software GL); those start-up resizes are not part of a change.
+                time.sleep(SETTLE_S)
                 if args.paused:
                     dash.play_button().click()
                     dash.wait_text(r"\bPlay\b")

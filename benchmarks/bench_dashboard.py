@@ -31,6 +31,7 @@ from dashboard_helpers import ByteCounter  # noqa: E402
 
 from orbitland_viz import pipeline  # noqa: E402
 from orbitland_viz.dashboard import create_app  # noqa: E402
+from orbitland_viz.dashboard.playback import READOUT_HZ  # noqa: E402
 
 
 def _median(xs: list[float]) -> float:
@@ -111,8 +112,8 @@ def main(argv: list[str] | None = None) -> int:
         counter.wait_quiet(quiet=0.3, timeout=10)
         rate, fps = counter.rate(3.0)
         print(f"\nplayback: {rate / 1e3:.1f} kB/s per client, {fps:.0f} websocket frames/s "
-              f"(poses + readout at {app.playback.rate_hz:g} Hz, slider at "
-              f"{app.playback.slider_hz:g} Hz)")
+              f"(poses at {app.playback.rate_hz:g} Hz, readout at {READOUT_HZ:g} Hz, slider "
+              f"at {app.playback.slider_hz:g} Hz)")
         app.playback.pause()
         time.sleep(0.3)
         idle, _ = counter.rate(2.0)

@@ -164,6 +164,31 @@ def test_pose_at_playback_time_equals_state_mapped_to_z_up(dash):
     assert not dash.playback.playing
 
 
+def test_readout_follows_at_10_hz_while_poses_follow_every_tick(dash, monkeypatch):
+    from orbitland_viz.dashboard import playback as playback_mod
+
+    calls = {"readout": 0, "pose": 0}
+    readout_text, set_pose = playback_mod.readout_text, dash.scene.set_pose
+
+    def counted_readout(run, i):
+        calls["readout"] += 1
+        return readout_text(run, i)
+
+    def counted_pose(track, i):
+        calls["pose"] += 1
+        return set_pose(track, i)
+
+    monkeypatch.setattr(playback_mod, "readout_text", counted_readout)
+    monkeypatch.setattr(dash.scene, "set_pose", counted_pose)
+    time.sleep(2.0)
+    assert calls["pose"] >= 40                       # ~30 Hz, tolerant of a busy machine
+    assert 10 <= calls["readout"] <= 22              # ~10 Hz
+    dash.playback.pause()                            # a pause shows the exact sample
+    i = dash.playback.index
+    assert f"t = {dash.current_run.t[i]:.2f} s" in h.markdown(dash.server,
+                                                             dash.playback.readout)
+
+
 def test_scrub_slider_assignment_seeks(dash):
     dash.playback.pause()
     dash.playback.scrub.value = 7.5

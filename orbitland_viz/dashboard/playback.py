@@ -6,10 +6,11 @@ all of them — the dashboard is a shared demo (a teacher drives, the class watc
 set of private views. The setup controls and the results are shared the same way.
 
 Each tick (``RATE_HZ``, 30 Hz) sends only what moves: the quadrotor's and the platform's
-poses and a short readout (t, x, ẋ, altitude, I and the errors y1…y4), all in one
-``server.atomic()`` batch so they arrive together. The scrub slider follows at a lower
-rate (``SLIDER_HZ``). Whole plot traces are never re-sent during playback; that keeps the
-traffic at a few kB/s per client (see ``benchmarks/bench_dashboard.py``).
+poses, and at ``READOUT_HZ`` (and at once on a seek or a pause) a short readout (t, x, ẋ,
+altitude, I and the errors y1…y4), all in one ``server.atomic()`` batch. The scrub
+slider follows at a lower rate (``SLIDER_HZ``). Whole plot traces are never re-sent
+during playback; that keeps the traffic at a few kB/s per client (see
+``benchmarks/bench_dashboard.py``).
 
 Playback time is wall-clock time multiplied by the speed, so 1x is real time whatever the
 tick rate. It starts playing, in a loop, when the server starts.
@@ -30,6 +31,7 @@ from .scene import PoseTrack, SceneView
 log = logging.getLogger(__name__)
 
 RATE_HZ = 30.0
+READOUT_HZ = 10.0
 SLIDER_HZ = 4.0
 SPEED_MIN, SPEED_MAX = 0.25, 4.0
 
@@ -64,6 +66,8 @@ class Playback:
         self._speed = 1.0
         self._loop = True
         self._last_index = -1
+        self._readout_index = -1
+        self._last_readout = 0.0
         self._last_slider = 0.0
         self._last_tick = time.monotonic()
         self.ticks = 0
@@ -122,7 +126,7 @@ class Playback:
             end = track.end
             self._time = min(max(self._time, 0.0), end)
             self._internal(lambda: self._set_scrub_range(end))
-            self._last_index = -1
+            self._last_index = self._readout_index = -1
             self._render_locked(force_slider=True)
 
     def _set_scrub_range(self, end: float) -> None:
@@ -162,8 +166,8 @@ class Playback:
     def refresh(self) -> None:
         """Send the poses at the current time again (e.g. after a ghost was pinned)."""
         with self._lock:
-            self._last_index = -1
-            self._render_locked()
+            self._last_index = self._readout_index = -1
+            self._render_locked(force_slider=True)
 
     def set_speed(self, speed: float) -> None:
         with self._lock:
@@ -206,8 +210,15 @@ class Playback:
         with self.server.atomic():
             if i != self._last_index:
                 self.scene.set_pose(track, i)
-                self.readout.content = readout_text(run, i)
                 self._last_index = i
+            # Numbers are read, not watched: 10 updates a second is as fast as they can be
+            # read, and each one re-renders a markdown table in every browser. A seek or
+            # a pause shows the exact sample at once.
+            if i != self._readout_index and (
+                    force_slider or now - self._last_readout >= 1.0 / READOUT_HZ):
+                self.readout.content = readout_text(run, i)
+                self._readout_index = i
+                self._last_readout = now
             if force_slider or now - self._last_slider >= 1.0 / self.slider_hz:
                 value = round(self._time, 2)
                 if self.scrub.value != value:
