@@ -69,7 +69,9 @@ class DesignPanel:
         self.riccati = gui.add_uplot(
             data=empty, series=_series("R "), title="diag R(t) over one period (log scale)",
             scales={"x": {"time": False}, "y": {"distr": 3}},
-            axes=({"label": "t (s)"}, {"label": "R_ii"}), aspect=1.6)
+            axes=({"label": "t (s)"}, {"label": "R_ii"}), aspect=1.6,
+            # Room above the plot area: the top decade's tick label sits on its edge.
+            padding=(16, 12, 0, 0))
         self.row = gui.add_dropdown("gain row", GAIN_ROWS, initial_value=GAIN_ROWS[1],
                                     hint="Which row of K(t) = Γ⁻¹ V(t)ᵀ R(t) to plot.")
         self.gain = gui.add_uplot(
