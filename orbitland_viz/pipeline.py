@@ -105,7 +105,9 @@ def design(scenario: Scenario, *, use_cache: bool = True) -> Design:
 
     Raises :class:`DesignError` (a :class:`ScenarioError` whose path names the group
     responsible) when the constraint family does not give the harmonic limit system (33),
-    when (17) is not controllable (Gramian (42) singular), or when the periodic Riccati
+    when (17) is not controllable (Gramian (42) singular), when the weights would close
+    the loop faster than ``sim.control_rate`` can realize (:func:`check_realizable`,
+    checked before the Riccati solve and on every cache hit), or when the periodic Riccati
     equation (21) has no stabilizing periodic solution (or its numerics fail).
     """
     if not isinstance(scenario, Scenario):
@@ -116,7 +118,10 @@ def design(scenario: Scenario, *, use_cache: bool = True) -> Design:
             hit = _cache.get(key)
             if hit is not None:
                 _cache.move_to_end(key)
-                return hit
+        if hit is not None:
+            # The cache key leaves out the control rate; the realizability check needs it.
+            check_realizable(hit.diagnostics["fastest_pole"], scenario)
+            return hit
     result = _design(scenario, key)
     if use_cache:
         with _cache_lock:
@@ -147,6 +152,8 @@ def _design(scenario: Scenario, key: tuple) -> Design:
                           "platform", plat)
     Theta = np.diag(scenario.gains.theta)
     Gamma = np.diag(scenario.gains.gamma)
+    pole = fastest_pole_estimate(system, Theta, Gamma, plat.period)
+    check_realizable(pole, scenario)
     try:
         solve_count += 1
         with np.errstate(all="ignore"):
@@ -167,6 +174,7 @@ def _design(scenario: Scenario, key: tuple) -> Design:
         "floquet_multipliers": multipliers,
         "max_abs_multiplier": float(np.max(np.abs(multipliers))),
         "gramian_min_eig": zmin,
+        "fastest_pole": pole,
         "nu": plat.nu,
     }
     gamma_inv = 1.0 / np.asarray(scenario.gains.gamma)
@@ -180,6 +188,47 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     elapsed = time.perf_counter() - t0
     diag["elapsed"] = elapsed
     return dataclasses.replace(proto, gain_table=table, elapsed=elapsed)
+
+
+#: A loop closed through a zero-order hold every dt is unstable once its fastest pole |λ|
+#: exceeds 2/dt: for a single integrator x_{k+1} = (1 − λ dt) x_k. The chains of integrators
+#: of (20) become unstable earlier, so this refuses only designs that cannot run.
+ZOH_LIMIT = 2.0
+
+
+def fastest_pole_estimate(system: TransverseSystem, theta: np.ndarray, gamma: np.ndarray,
+                          period: float, nodes: int = 64) -> float:
+    """|λ|max of A − B K for the LQR of the period-averaged transverse system (17), rad/s.
+
+    A(t) and B(t) of (17) vary little along the orbit, so the constant-coefficient CARE at
+    their average gives the closed loop's fastest pole of the periodic design (21)-(22)
+    closely (checked in the tests), in ~2 ms instead of a periodic solve. NaN when that
+    CARE has no solution (the periodic solver then says why).
+    """
+    from scipy.linalg import solve_continuous_are
+
+    ts = np.linspace(0.0, period, nodes, endpoint=False)
+    A, B = np.mean(system.A(ts), axis=0), np.mean(system.B(ts), axis=0)
+    try:
+        with np.errstate(all="ignore"):
+            X = solve_continuous_are(A, B, theta, gamma)
+            K = np.linalg.solve(gamma, B.T @ X)
+            pole = float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
+    except (ValueError, ArithmeticError):      # incl. LinAlgError
+        return float("nan")
+    return pole if np.isfinite(pole) else float("nan")
+
+
+def check_realizable(pole: float, scenario: Scenario) -> None:
+    """Refuse a design whose loop is too fast for ``sim.control_rate`` (:data:`ZOH_LIMIT`)."""
+    rate = scenario.sim.control_rate
+    if np.isfinite(pole) and pole / rate > ZOH_LIMIT:
+        raise DesignError(
+            f"these weights close the transverse loop at about {pole:.0f} rad/s (the fastest "
+            f"pole of the LQR (22) on (17)), {pole / rate:.1f} times sim.control_rate = "
+            f"{rate:g} Hz; past {ZOH_LIMIT:g} a zero-order-hold controller is unstable even "
+            f"on a single integrator, so the run would diverge at once. Lower Θ, raise Γ or "
+            f"raise sim.control_rate", "gains", scenario.gains)
 
 
 def _check_limit_system(fns: ConstraintFunctions, p: np.ndarray, amplitude: float,
@@ -320,6 +369,8 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
                             "and constraint family (see design(scenario))")
     t0 = time.perf_counter()
     before = solve_count
+    if design_result is not None:
+        check_realizable(design_result.diagnostics["fastest_pole"], scenario)
     dsg = design_result if design_result is not None else design(scenario)
     t1 = time.perf_counter()
     traj: Trajectory = simulate(scenario, dsg)

@@ -110,3 +110,71 @@ def test_phase_locked_run_carries_its_phase_arrays_and_measures_its_own_ramp(cas
     err = -(r.state[window, 2] - r.z_ref[window])
     assert r.metrics.ramp_altitude_error == pytest.approx(err.mean(), abs=5e-4)
     assert r.metrics.touchdown is not None and abs(r.metrics.touchdown.offset_x) < 0.01
+
+
+# --- realizability: a loop faster than the control rate can close ----------------------
+
+def _weights(s: ov.Scenario, theta: float) -> ov.Scenario:
+    return s.with_values("gains.theta", [theta] * 9)
+
+
+def _periodic_fastest_pole(d) -> float:
+    """|λ|max of A(t) − B(t) K(t) over one period, from the periodic solution itself."""
+    T = d.orbit.period
+    ts = np.linspace(0.0, T, 48, endpoint=False)
+    A, B, K = d.system.A(ts), d.system.B(ts), d.riccati.gain(ts)
+    return max(float(np.max(np.abs(np.linalg.eigvals(A[i] - B[i] @ K[i]))))
+               for i in range(ts.size))
+
+
+@pytest.mark.parametrize("theta", [None, 1e2, 1e4])
+def test_fastest_pole_estimate_matches_the_periodic_closed_loop(case1, theta):
+    s = case1 if theta is None else _weights(case1, theta)
+    d = ov.design(s)
+    est = d.diagnostics["fastest_pole"]
+    assert est == pytest.approx(_periodic_fastest_pole(d), rel=0.02)
+
+
+def test_a_loop_too_fast_for_the_control_rate_is_refused_before_the_riccati_solve(case1):
+    s = _weights(case1, 1e6)                  # ~3160 rad/s against 1000 Hz
+    before = pipeline.solve_count
+    with pytest.raises(ov.DesignError) as err:
+        ov.design(s, use_cache=False)
+    assert pipeline.solve_count == before     # refused from the ~1 ms estimate
+    assert err.value.path == "gains"
+    msg = str(err.value)
+    assert msg.startswith("gains: ") and "sim.control_rate = 1000 Hz" in msg
+    assert "3162 rad/s" in msg and "3.2 times" in msg
+    with pytest.raises(ov.DesignError):
+        ov.run(s)
+
+
+def test_the_refusal_is_justified_the_loop_really_cannot_run(case1):
+    """Below the limit the same weights fly; just past it the compiled loop diverges."""
+    from orbitland_viz.simulate import simulate
+
+    s = _weights(case1, 1e5).with_values("task.duration", 5.0)      # ~1000 rad/s
+    fast = s.with_values("sim.control_rate", 4000.0)                  # |λ| dt = 0.25
+    d = ov.design(fast)
+    pole = d.diagnostics["fastest_pole"]
+    assert ov.run(fast).status == "ok"
+    slow = s.with_values("sim.control_rate", 0.9 * pole / pipeline.ZOH_LIMIT)  # dt·|λ| ≈ 2.2
+    # simulate() is below run()'s check: the loop itself fails (how depends on the mode).
+    assert simulate(slow, d).status in {"diverged", "flipped", "ground"}
+    with pytest.raises(ov.DesignError, match=r"sim\.control_rate"):
+        ov.run(slow)
+
+
+def test_a_cached_design_is_checked_against_the_new_control_rate(case1):
+    s = _weights(case1, 1e5).with_values("task.duration", 5.0)
+    fast = s.with_values("sim.control_rate", 4000.0)
+    d = ov.design(fast)                        # cached; the key leaves out the rate
+    slow = fast.with_values("sim.control_rate", 400.0)
+    assert pipeline.design_key(slow) == d.key
+    with pytest.raises(ov.DesignError, match="400 Hz"):
+        ov.design(slow)
+    with pytest.raises(ov.DesignError, match="400 Hz"):
+        ov.run(slow, design_result=d)
+    from orbitland_viz import basin
+    with pytest.raises(ov.DesignError, match="400 Hz"):
+        basin.sweep(slow, grid=2, workers=1, design_result=d)
