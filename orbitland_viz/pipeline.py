@@ -200,20 +200,19 @@ def fastest_pole_estimate(system: TransverseSystem, theta: np.ndarray, gamma: np
                           period: float, nodes: int = 64) -> float:
     """|λ|max of A − B K for the LQR of the period-averaged transverse system (17), rad/s.
 
-    A(t) and B(t) of (17) vary little along the orbit, so the constant-coefficient CARE at
+    A(t) and B(t) of (17) vary little along the orbit, so the constant-coefficient LQR at
     their average gives the closed loop's fastest pole of the periodic design (21)-(22)
-    closely (checked in the tests), in ~2 ms instead of a periodic solve. NaN when that
-    CARE has no solution (the periodic solver then says why).
+    closely (checked in the tests). Its closed-loop poles are the stable eigenvalues of the
+    Hamiltonian [[A, −B Γ⁻¹ Bᵀ], [−Θ, −Aᵀ]], whose spectrum is symmetric about the
+    imaginary axis, so the largest |eigenvalue| is the answer: ~0.1 ms, no CARE to solve.
+    NaN when the eigenvalues are not finite (the periodic solver then says why).
     """
-    from scipy.linalg import solve_continuous_are
-
     ts = np.linspace(0.0, period, nodes, endpoint=False)
     A, B = np.mean(system.A(ts), axis=0), np.mean(system.B(ts), axis=0)
     try:
         with np.errstate(all="ignore"):
-            X = solve_continuous_are(A, B, theta, gamma)
-            K = np.linalg.solve(gamma, B.T @ X)
-            pole = float(np.max(np.abs(np.linalg.eigvals(A - B @ K))))
+            H = np.block([[A, -B @ np.linalg.solve(gamma, B.T)], [-theta, -A.T]])
+            pole = float(np.max(np.abs(np.linalg.eigvals(H))))
     except (ValueError, ArithmeticError):      # incl. LinAlgError
         return float("nan")
     return pole if np.isfinite(pole) else float("nan")
