@@ -305,17 +305,25 @@ def test_controls_never_hold_a_rejected_value(dash, key, value, frag):
     assert frag in dash.last_error
 
 
-def test_design_error_keeps_last_good_result_and_says_why(dash):
+@pytest.mark.parametrize(("theta", "gamma", "why", "shown"), [
+    # Θ ≈ 0: nothing to detect, so (21) has no stabilizing periodic solution.
+    ([1e-300] * 9, None, "gains: the periodic Riccati equation (21) has no stabilizing "
+                         "periodic solution", "Riccati"),
+    # Weights this stiff are refused before the solve: no 1 kHz loop can close them.
+    ([1e6] * 9, [1e-6] * 4, "gains: these weights close the transverse loop at about",
+     "sim.control_rate = 1000 Hz"),
+])
+def test_design_error_keeps_last_good_result_and_says_why(dash, theta, gamma, why, shown):
     good = dash.current_run
-    bad = dash.scenario.with_values("gains.theta", [1e6] * 9).with_values(
-        "gains.gamma", [1e-6] * 4)
+    bad = dash.scenario.with_values("gains.theta", theta)
+    if gamma is not None:
+        bad = bad.with_values("gains.gamma", gamma)
     dash.set_scenario(bad)
     assert dash.wait_idle(WAIT)
     assert dash.current_run is good
-    assert "periodic Riccati equation (21) has no stabilizing periodic solution" in \
-        dash.last_error
+    assert dash.last_error.startswith("No controller for this setting: " + why)
     assert "last good result stays on screen" in dash.last_error
-    assert "Riccati" in h.markdown(dash.server, dash.status.message)
+    assert shown in h.markdown(dash.server, dash.status.message)
     _assert_plots_show(dash, good)
     # The next change works.
     dash.load_preset("paper-case1")
