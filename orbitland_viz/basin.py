@@ -337,7 +337,7 @@ def sweep(scenario: Scenario, *, strategy: str | None = None,
     for bad arguments and :class:`~orbitland_viz.pipeline.DesignError` when the design
     fails.
     """
-    from .pipeline import check_realizable, design
+    from .pipeline import design_for
 
     t0 = time.perf_counter()
     if not isinstance(scenario, Scenario):
@@ -358,9 +358,7 @@ def sweep(scenario: Scenario, *, strategy: str | None = None,
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise ScenarioError("workers", workers, "must be a whole number ≥ 1")
-    if design_result is not None:
-        check_realizable(design_result.diagnostics["fastest_pole"], scenario)
-    dsg = design_result if design_result is not None else design(scenario)
+    dsg = design_for(scenario, design_result)
     orb = dsg.orbit
     spec = _Spec(scenario.to_dict(), (orb.amplitude, orb.period, orb.phase),
                  np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown))

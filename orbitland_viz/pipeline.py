@@ -357,6 +357,15 @@ def _jsonable(x: Any) -> Any:
     return x
 
 
+def design_for(scenario: Scenario, design_result: Design | None = None) -> Design:
+    """``design_result`` checked against this scenario's control rate, or the (cached)
+    :func:`design` of ``scenario``: what the run stage and the sweeps fly with."""
+    if design_result is None:
+        return design(scenario)
+    check_realizable(design_result.diagnostics["fastest_pole"], scenario)
+    return design_result
+
+
 def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     """Design (cached) and simulate the closed loop of Section V; compute the metrics."""
     if not isinstance(scenario, Scenario):
@@ -368,9 +377,7 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
                             "and constraint family (see design(scenario))")
     t0 = time.perf_counter()
     before = solve_count
-    if design_result is not None:
-        check_realizable(design_result.diagnostics["fastest_pole"], scenario)
-    dsg = design_result if design_result is not None else design(scenario)
+    dsg = design_for(scenario, design_result)
     t1 = time.perf_counter()
     traj: Trajectory = simulate(scenario, dsg)
     t2 = time.perf_counter()
