@@ -63,14 +63,25 @@ def test_strategy_dropdown_runs_phase_locked_and_the_touchdown_panel_compares(da
     text = h.markdown(dash.server, dash.touchdown.text)
     assert "Strategy: phase-locked" in text
     assert f"descent started at t = {ref.descent_start:.2f} s" in text
-    # Both columns, each with its own run's touchdown numbers.
-    assert "| phase-locked (now) | paper (its last run) |" in text
+    # Both columns, each with its own run's touchdown numbers, and the difference now − then.
+    assert "| metric | paper (its last run) | phase-locked (now) | B − A |" in text
+    assert f"*paper (its last run):* {paper.metrics.verdict}" in text
     td_pl, td_p = ref.metrics.touchdown, paper.metrics.touchdown
     row = next(line for line in text.splitlines() if line.startswith("| touchdown time |"))
-    assert row == f"| touchdown time | {td_pl.time:.2f} s | {td_p.time:.2f} s |"
+    assert row == (f"| touchdown time | {_shown(td_p.time, 2)} s | {_shown(td_pl.time, 2)} s | "
+                   f"{_shown(td_pl.time - td_p.time, 2, sign=True)} s |")
     row = next(line for line in text.splitlines() if line.startswith("| phase error |"))
-    assert row == (f"| phase error | {td_pl.phase_error_deg:+.1f}° | "
-                   f"{td_p.phase_error_deg:+.1f}° |")
+    assert row == (f"| phase error | {_shown(td_p.phase_error_deg, 1)}° | "
+                   f"{_shown(td_pl.phase_error_deg, 1)}° | "
+                   f"{_shown(td_pl.phase_error_deg - td_p.phase_error_deg, 1, sign=True)}° |")
+
+
+def _shown(v: float, decimals: int, sign: bool = False) -> str:
+    """A number as the comparison table prints it: fixed decimals, never "-0.0"."""
+    text = f"{v:.{decimals}f}"
+    if float(text) == 0:
+        text = text.lstrip("-")
+    return "+" + text if sign and not text.startswith("-") else text
 
 
 def test_comparison_is_dropped_once_anything_else_differs(dash):

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..compare import markdown_table, metric_diff
 from ..pipeline import Run
 
 #: Orbital stabilization fixes the orbit, not the phase along it (ERRATA 12).
@@ -37,24 +38,14 @@ def strategy_text(run: Run) -> str:
             "the ramp's rate is kept).")
 
 
-def _cells(run: Run) -> tuple[str, ...]:
-    td = run.metrics.touchdown
-    if td is None:
-        return (run.metrics.verdict, run.status, "—", "—", "—", "—")
-    return (run.metrics.verdict, run.status, f"{td.time:.2f} s",
-            f"{100 * (td.offset_x ** 2 + td.offset_y ** 2) ** 0.5:.1f} cm",
-            f"{td.phase_error_deg:+.1f}°", f"{td.rel_speed:.3f} m/s")
-
-
 def comparison_text(run: Run, other: Run) -> str:
-    """The current run against the same setting with the other strategy."""
-    rows = ("verdict", "status", "touchdown time", "offset from the plate centre",
-            "phase error", "relative speed")
-    a, b = _cells(run), _cells(other)
-    head = (f"| | {run.scenario.control.landing} (now) | "
-            f"{other.scenario.control.landing} (its last run) |\n|---|---|---|\n")
-    return ("#### The two strategies, same setting\n" + head
-            + "\n".join(f"| {r} | {x} | {y} |" for r, x, y in zip(rows, a, b, strict=True)))
+    """The current run against the same setting with the other strategy: the pin table
+    of :mod:`orbitland_viz.compare`, the other strategy's last run as A, this one as B."""
+    now, then = run.scenario.control.landing, other.scenario.control.landing
+    return (f"#### The two strategies, same setting\n*{then} (its last run):* "
+            f"{other.metrics.verdict}\n\n"
+            + markdown_table(metric_diff(other, run),
+                             labels=(f"{then} (its last run)", f"{now} (now)")))
 
 
 def touchdown_text(run: Run, other: Run | None = None) -> str:

@@ -43,8 +43,8 @@ def test_strategy_from_the_dropdown_and_the_basin_map_in_the_page(dash):
         dash.page.get_by_role("tab", name=re.compile("Touchdown")).click()
         text = dash.wait_text(r"Strategy: phase-locked", timeout=60)
         assert "descent started at t =" in text
-        assert "| phase-locked (now) | paper (its last run) |" not in text  # markdown → table
-        assert re.search(r"phase-locked \(now\)\s+paper \(its last run\)", text), text
+        assert "| paper (its last run) | phase-locked (now) |" not in text  # markdown → table
+        assert re.search(r"paper \(its last run\)\s+phase-locked \(now\)", text), text
         dash.page.get_by_role("tab", name=re.compile("Basin")).click()
         _choose(dash, r"^grid", "7 × 7")
         dash.page.get_by_role("button", name=re.compile("Compute map")).click()
