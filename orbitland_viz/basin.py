@@ -457,12 +457,17 @@ COLOURS = {MISSED: (230, 140, 30), DIVERGED: (120, 20, 30), NOT_RUN: (150, 150, 
 LANDED_NEAR, LANDED_FAR = np.array([120, 230, 110]), np.array([20, 90, 40])
 
 
+def plate_fraction(res: BasinResult) -> np.ndarray:
+    """(nx, nv) touchdown offset over half the plate, clipped to [0, 1] (0 where none):
+    where a landed cell sits between the map's bright and dark greens."""
+    half = res.scenario.task.plate_size / 2
+    return np.clip(np.nan_to_num(res.offset, nan=0.0) / half, 0.0, 1.0)
+
+
 def _cell_colours(res: BasinResult) -> np.ndarray:
     """(nv, nx, 3) uint8, row 0 = largest ẋ0 (top of the picture)."""
     st = res.status.T[::-1]
-    off = np.nan_to_num(res.offset.T[::-1], nan=0.0)
-    half = res.scenario.task.plate_size / 2
-    frac = np.clip(off / half, 0.0, 1.0)[..., None]
+    frac = plate_fraction(res).T[::-1][..., None]
     rgb = (LANDED_NEAR * (1 - frac) + LANDED_FAR * frac).astype(np.uint8)
     for code, col in COLOURS.items():
         rgb[st == code] = col

@@ -34,6 +34,7 @@ import viser
 from .. import basin
 from ..basin import BasinResult
 from ..scenario import Scenario, ScenarioError
+from .share_panel import send_download
 
 log = logging.getLogger(__name__)
 
@@ -79,8 +80,7 @@ def map_key(scenario: Scenario) -> Scenario:
 
 def heat_scores(res: BasinResult) -> np.ndarray:
     """(nv, nx) heat-map values, row j = ẋ0[j]: landed cells offset/(plate/2) in [0, 1]."""
-    half = res.scenario.task.plate_size / 2
-    z = np.clip(np.nan_to_num(res.offset, nan=0.0) / half, 0.0, 1.0)
+    z = basin.plate_fraction(res)
     for code, score in _SCORE.items():
         z[res.status == code] = score
     return z.T
@@ -148,7 +148,6 @@ def changed_fields(old: Scenario, new: Scenario) -> list[str]:
 
 @dataclasses.dataclass
 class _Job:
-    generation: int
     scenario: Scenario
     cancel: threading.Event
     done: threading.Event = dataclasses.field(default_factory=threading.Event)
@@ -161,13 +160,11 @@ class BasinPanel:
                  workers: int = 1) -> None:
         self._get_scenario = get_scenario
         self._lock = threading.RLock()
-        self._generation = 0
         self._job: _Job | None = None
         self._executor = cf.ThreadPoolExecutor(max_workers=workers,
                                                thread_name_prefix="orbitland-basin")
         self._workers = workers
         self.result: BasinResult | None = None
-        self.error: str | None = None
         self._marker = self._start_of(get_scenario())
 
         gui.add_markdown(INTRO)
@@ -218,14 +215,13 @@ class BasinPanel:
         with self._lock:
             return self._job is not None and not self._job.done.is_set()
 
-    def compute(self) -> int:
-        """Start a map of the current scenario (cancelling a running one); its generation."""
+    def compute(self) -> None:
+        """Start a map of the current scenario (cancelling a running one)."""
         scenario = self._get_scenario()
         with self._lock:
             if self._job is not None:
                 self._job.cancel.set()
-            self._generation += 1
-            job = _Job(self._generation, scenario, threading.Event())
+            job = _Job(scenario, threading.Event())
             self._job = job
         self.compute_button.disabled = True
         self.cancel_button.disabled = False
@@ -234,7 +230,6 @@ class BasinPanel:
         self.state.content = "*Computing the map…*"
         threading.Thread(target=self._run, args=(job,), name="orbitland-basin-job",
                          daemon=True).start()
-        return job.generation
 
     def cancel(self) -> None:
         """Stop the running map; what is done stays, the rest is grey."""
@@ -320,13 +315,9 @@ class BasinPanel:
     def download_png(self, client: Any) -> bytes | None:
         return self._send(client, PNG_NAME, self.map_png())
 
-    def _send(self, client: Any, name: str, data: bytes | None) -> bytes | None:
-        if data is None or client is None:
-            return None
-        try:
-            client.send_file_download(name, data, save_immediately=True)
-        except Exception:   # the browser may have gone away meanwhile
-            log.exception("dashboard: sending %s failed", name)
+    @staticmethod
+    def _send(client: Any, name: str, data: bytes | None) -> bytes | None:
+        if data is None or client is None or not send_download(client, name, data):
             return None
         return data
 
@@ -374,9 +365,6 @@ class BasinPanel:
                 newest = self._job is job
                 if newest and res is not None:
                     self.result = res
-                    self.error = None
-                elif newest:
-                    self.error = error
                 kept, marker = self.result, self._marker
             if not newest:          # a newer request owns the panel now
                 return

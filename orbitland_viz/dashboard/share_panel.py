@@ -174,6 +174,17 @@ def cap_uploads(server: Any, button: Any, max_bytes: int,
     return True
 
 
+def send_download(client: Any, name: str, content: bytes) -> bool:
+    """Have ``client``'s browser save ``content`` as ``name`` (a fixed name, never the
+    user's); False, logged, when it cannot be sent (the page may have gone away)."""
+    try:
+        client.send_file_download(name, content, save_immediately=True)
+    except Exception:
+        log.exception("dashboard: sending %s failed", name)
+        return False
+    return True
+
+
 class SharePanel:
     """The Share folder's widgets and handlers.
 
@@ -272,10 +283,7 @@ class SharePanel:
         if client is None:
             self._say(f"No browser to send `{name}` to.")
             return False
-        try:
-            client.send_file_download(name, content, save_immediately=True)
-        except Exception:  # the browser may have gone away meanwhile
-            log.exception("dashboard: sending %s failed", name)
+        if not send_download(client, name, content):
             self._say(f"Sending `{name}` failed; is the page still open?")
             return False
         self._say(f"Sent `{name}` ({_size(len(content))}).")
