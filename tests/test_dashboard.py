@@ -103,6 +103,7 @@ def test_playback_runs_at_start_and_loops(dash):
 
 def test_change_updates_plots_and_trail(dash):
     old = dash.current_run
+    pipeline.clear_cache()   # the timings must say "re-solved" whatever ran before here
     dash.controls.handles["platform.period"].value = 4.0
     assert dash.wait_idle(WAIT)
     run = dash.current_run
