@@ -63,11 +63,13 @@ _ALPHABET = re.compile(r"[A-Za-z0-9_-]*")
 _PATH = "config"
 
 
-def differences(scenario: Scenario) -> dict[str, dict[str, Any]]:
-    """The fields of ``scenario`` that differ from ``Scenario()``, as ``{group: {key: v}}``."""
+def differences(scenario: Scenario, base: Scenario | None = None
+                ) -> dict[str, dict[str, Any]]:
+    """The fields of ``scenario`` that differ from ``base`` (default ``Scenario()``), as
+    ``{group: {key: value in scenario}}``."""
     if not isinstance(scenario, Scenario):
         raise ScenarioError("scenario", type(scenario).__name__, "must be a Scenario")
-    base = Scenario().to_dict()
+    base = (Scenario() if base is None else base).to_dict()
     out: dict[str, dict[str, Any]] = {}
     for group, values in scenario.to_dict().items():
         changed = {k: v for k, v in values.items() if base[group][k] != v}

@@ -34,6 +34,7 @@ import viser
 from .. import basin
 from ..basin import BasinResult
 from ..scenario import Scenario, ScenarioError
+from ..share import differences
 from .share_panel import send_download
 
 log = logging.getLogger(__name__)
@@ -137,13 +138,8 @@ def summary_text(res: BasinResult) -> str:
 
 def changed_fields(old: Scenario, new: Scenario) -> list[str]:
     """Dotted paths of the fields that differ (for the "out of date" line)."""
-    a, b = old.to_dict(), new.to_dict()
-    out = []
-    for group in a:
-        for name in a[group]:
-            if a[group][name] != b[group][name]:
-                out.append(f"{group}.{name}")
-    return out
+    return [f"{group}.{name}" for group, values in differences(new, old).items()
+            for name in values]
 
 
 @dataclasses.dataclass
