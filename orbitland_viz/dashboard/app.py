@@ -57,6 +57,7 @@ RESULTS_PANEL_PX = 520
 #: Chromium lays them out (388 px and 524 px at 1600 x 1000, measured).
 DOCKED_PANELS_PX = 388 + RESULTS_PANEL_PX + 4
 MAX_DEADLINE_S = 3600.0
+DEADLINE_ALLOWED = f"must be a number of seconds in [0.1, {MAX_DEADLINE_S:g}]"
 TITLE = "orbitland — VToL landing on an oscillating platform"
 
 
@@ -338,6 +339,12 @@ def visible_aspect(width: int, height: int) -> float:
     return max(visible, 200) / max(height, 1)
 
 
+def _valid_deadline(value: Any) -> bool:
+    """A worker deadline in [0.1, MAX_DEADLINE_S] s (NaN, bools and strings are not)."""
+    return (not isinstance(value, bool) and isinstance(value, int | float)
+            and 0.1 <= value <= MAX_DEADLINE_S)
+
+
 def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
                scenario: Scenario | None = None, *,
                preset: str = "paper-case1",
@@ -349,10 +356,8 @@ def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     port. viser silently moves to the next port when the
     requested one is busy; ``app.port`` is the one actually used and a warning is logged.
     """
-    if deadline_s is not None and (isinstance(deadline_s, bool) or not isinstance(
-            deadline_s, int | float) or not 0.1 <= deadline_s <= MAX_DEADLINE_S):
-        raise ScenarioError("deadline_s", deadline_s,
-                            f"must be a number of seconds in [0.1, {MAX_DEADLINE_S:g}] or None")
+    if deadline_s is not None and not _valid_deadline(deadline_s):
+        raise ScenarioError("deadline_s", deadline_s, DEADLINE_ALLOWED + " or None")
     if preset not in presets.names():
         raise ScenarioError("preset", preset, "must be one of " + ", ".join(presets.names()))
     if scenario is None:
@@ -390,9 +395,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not 0 <= args.port <= 65535:
         print(f"--port {args.port}: must be in [0, 65535]", file=sys.stderr)
         return 2
-    if not 0.1 <= args.deadline <= MAX_DEADLINE_S:  # NaN fails this too
-        print(f"--deadline {args.deadline:g}: must be a number of seconds in "
-              f"[0.1, {MAX_DEADLINE_S:g}]", file=sys.stderr)
+    if not _valid_deadline(args.deadline):
+        print(f"--deadline {args.deadline:g}: {DEADLINE_ALLOWED}", file=sys.stderr)
         return 2
     print("orbitland dashboard: computing the first result (compiles numba once)…",
           flush=True)
