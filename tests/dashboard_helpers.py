@@ -118,7 +118,7 @@ def plotly_array(value: Any) -> np.ndarray:
 class ByteCounter:
     """A protocol-level viser client that counts the bytes the server sends it."""
 
-    def __init__(self, port: int, host: str = "127.0.0.1") -> None:
+    def __init__(self, port: int, host: str = "127.0.0.1", *, decode: bool = False) -> None:
         self._ws = websockets.sync.client.connect(
             f"ws://{host}:{port}", subprotocols=[f"viser-v{viser.__version__}"],
             max_size=None, open_timeout=10)
@@ -126,18 +126,27 @@ class ByteCounter:
         self.bytes = 0
         self.frames = 0
         self.last_frame = time.monotonic()
+        #: With ``decode``: every frame's messages as (type, uuid or node name), in order.
+        self.batches: list[list[tuple[str, str]]] | None = [] if decode else None
         self._thread = threading.Thread(target=self._recv, daemon=True)
         self._thread.start()
 
     def _recv(self) -> None:
         try:
             for data in self._ws:
+                batch = None if self.batches is None else decode_batch(data)
                 with self._lock:
                     self.bytes += len(data)
                     self.frames += 1
                     self.last_frame = time.monotonic()
+                    if batch is not None:
+                        self.batches.append(batch)
         except Exception:
             pass
+
+    def batches_since(self, start: int) -> list[list[tuple[str, str]]]:
+        with self._lock:
+            return list(self.batches[start:]) if self.batches is not None else []
 
     def announce_camera(self, width: int = 1280, height: int = 800) -> None:
         """Send a camera report, as a browser does first: viser lists a client in
@@ -175,6 +184,22 @@ class ByteCounter:
             self._ws.close()
         finally:
             self._thread.join(timeout=5)
+
+
+def decode_batch(frame: bytes) -> list[tuple[str, str]]:
+    """(type, uuid or scene node name) of each message in one server frame.
+
+    viser 1.1.1's wire format: two little-endian uint64 sizes (msgpack, zstd-compressed
+    msgpack), the compressed msgpack of ``{"messages": [...], ...}``, then raw array
+    buffers that the messages refer to by placeholder.
+    """
+    import zstandard
+
+    size, compressed = struct.unpack_from("<QQ", frame, 0)
+    inner = zstandard.ZstdDecompressor().decompress(frame[16:16 + compressed],
+                                                    max_output_size=size)
+    messages = msgspec.msgpack.decode(inner)["messages"]
+    return [(m.get("type", "?"), str(m.get("uuid", m.get("name", "")))) for m in messages]
 
 
 def camera_message(width: int = 1280, height: int = 800) -> bytes:

@@ -455,6 +455,35 @@ def test_playback_traffic_per_client_stays_small(dash):
         counter.close()
 
 
+def test_charts_reach_the_browser_in_a_batch_of_their_own(dash):
+    """The new charts come before the new scene, in a batch with no scene message.
+
+    The browser applies a GUI-only batch at once but holds one that touches the 3D scene
+    for its next rendered frame; playback keeps streaming poses meanwhile, so this is
+    checked while playing, on the wire, for every change.
+    """
+    counter = h.ByteCounter(dash.port, decode=True)
+    x_uuid = dash.plots.handles["x"]._impl.uuid
+    try:
+        counter.announce_camera()
+        assert counter.wait_quiet(timeout=WAIT)
+        assert dash.playback.playing
+        for i in range(8):
+            start = len(counter.batches_since(0))
+            assert dash.set_value("platform.period", 4.0 if i % 2 == 0 else 5.0)
+            assert dash.wait_idle(WAIT)
+            time.sleep(0.3)
+            batches = counter.batches_since(start)
+            chart = [k for k, b in enumerate(batches) if any(u == x_uuid for _, u in b)]
+            trail = [k for k, b in enumerate(batches) if any(n == "/trail" for _, n in b)]
+            assert chart and trail, (i, [sorted({t for t, _ in b}) for b in batches])
+            assert chart[0] < trail[0], (i, chart, trail)
+            kinds = {t for t, _ in batches[chart[0]]}
+            assert all(t.startswith("Gui") for t in kinds), (i, kinds)
+    finally:
+        counter.close()
+
+
 # --- server construction ------------------------------------------------------------------
 
 def test_busy_port_moves_and_says_so(caplog):

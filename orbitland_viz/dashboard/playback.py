@@ -18,9 +18,11 @@ tick rate. It starts playing, in a loop, when the server starts.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
+from collections.abc import Iterator
 from typing import Any
 
 import viser
@@ -180,6 +182,12 @@ class Playback:
             self._loop = bool(loop)
             if self.loop_box.value != self._loop:
                 self._internal(lambda: setattr(self.loop_box, "value", self._loop))
+
+    @contextlib.contextmanager
+    def held(self) -> Iterator[None]:
+        """No frame of the timeline goes out inside this block (it waits, then resumes)."""
+        with self._lock:
+            yield
 
     def stop(self, timeout: float = 2.0) -> None:
         self._stop.set()
