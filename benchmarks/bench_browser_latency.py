@@ -12,7 +12,10 @@ already running dashboard with ``--url``):
 - *plot*: the first animation frame in which the uPlot chart "x and the platform λ*(t)"
   holds new data, then one more frame so that it has been painted;
 - *status*: a ``MutationObserver`` sees the status line's timings change (the new result's
-  "design … · simulate … ms" line).
+  "design … · simulate … ms" line);
+- *arrive*: the batch of server messages holding the chart's new data reaches the page's
+  main thread (a hook on viser's websocket worker); *in page* is plot − arrive, what the
+  browser itself takes to apply and paint it.
 
 Three series, ``--changes`` changes each (20 by default), after two warm-up changes:
 
@@ -22,13 +25,19 @@ Three series, ``--changes`` changes each (20 by default), after two warm-up chan
    periodic Riccati equation;
 3. the initial x alternating 0.36 m / 0.46 m — re-simulates only.
 
-For each it prints the median and the 90th percentile of both latencies, the server's
-stage timings that the status line reports, and the page's frame rate (the viser client
-applies messages on animation frames, so one frame time is the floor of any latency).
+For each it prints the median and the 90th percentile of both latencies, the split at the
+chart batch's arrival, the server's stage timings that the status line reports, and the
+page's frame rate.
 
-Target: at most 150 ms median for the paper case (series 1). Software GL (SwiftShader) on
-a busy 2-core machine draws at a few frames per second; the figures are then dominated
-by frame time — compare them with the printed frame rate.
+Target: at most 150 ms median for the paper case (series 1). What bounds it here: the
+viser client applies a batch that touches the 3D scene on its next rendered frame, and a
+GUI-only batch at once only when nothing waits before it (client/src/messageQueue.ts).
+The dashboard therefore sends the charts in a batch of their own, before the scene. While
+the timeline plays, poses are always waiting, so the charts wait for a frame and are
+painted with the next one. Software GL (SwiftShader) takes ~100-140 ms per frame of this
+scene, and its GPU process then uses ~1.6 of the 2 cores, which also slows the server.
+Compare the figures with the printed frame rate; ``--paused`` measures without playback
+frames.
 """
 
 from __future__ import annotations
@@ -53,16 +62,39 @@ X_CHART = r"^x and the platform"
 TIMING_RE = re.compile(r"design ([\d.]+) ms \((cached|re-solved)\) · simulate ([\d.]+) ms · "
                        r"metrics ([\d.]+) ms(?: · push ([\d.]+) ms)?")
 
+#: Installed before the page loads: records when each batch of server messages reaches the
+#: page's main thread from viser's websocket worker, with the uuids of the GUI elements it
+#: updates, so a latency splits into "until the new chart data arrives" (server and
+#: network) and "until it is painted" (the browser).
+JS_ARRIVALS = r"""(() => {
+  const W = window.Worker;
+  window.__benchArrivals = [];
+  window.Worker = function (...args) {
+    const w = new W(...args);
+    w.addEventListener('message', (e) => {
+      const msgs = e.data && e.data.messages;
+      if (!msgs) return;
+      const uuids = [];
+      for (const m of msgs) if (m.type === 'GuiUpdateMessage') uuids.push(m.uuid);
+      window.__benchArrivals.push([performance.now(), uuids]);
+      if (window.__benchArrivals.length > 2000) window.__benchArrivals.splice(0, 1000);
+    });
+    return w;
+  };
+  window.Worker.prototype = W.prototype;
+})()"""
+
 #: Arms one measurement: records t0 at the (last) ``input`` event of a tagged box — the
 #: event in which viser sends the value — then polls every animation frame for new chart
 #: data and observes the status timings.
 JS_ARM = r"""(pattern) => {
   const rx = new RegExp(pattern);
+  let uuid = null;
   const chart = () => {
     const reg = (window.__viserTestpoints || {}).uplots || {};
-    for (const tp of Object.values(reg)) {
+    for (const [id, tp] of Object.entries(reg)) {
       const t = tp.chart.root.querySelector('.u-title');
-      if (t && rx.test(t.textContent)) return tp.chart;
+      if (t && rx.test(t.textContent)) { uuid = id; return tp.chart; }
     }
     return null;
   };
@@ -85,6 +117,7 @@ JS_ARM = r"""(pattern) => {
   };
   const rec = {t0: null, tData: null, tPaint: null, tStatus: null, frames: 0,
                fp0: fingerprint(), timing0: timing(), timing: null};
+  rec.uuid = uuid;
   window.__benchRec = rec;
   const onInput = (e) => {
     if (e.target.matches && e.target.matches('input[data-e2e-box]')) {
@@ -117,8 +150,10 @@ JS_DONE = """() => {
   const r = window.__benchRec;
   if (!r || r.tPaint === null || r.tStatus === null) return null;
   r.disarm();
+  const hit = (window.__benchArrivals || []).find(
+    ([t, uuids]) => t >= r.t0 && uuids.includes(r.uuid));
   return {plot: r.tPaint - r.t0, data: r.tData - r.t0, status: r.tStatus - r.t0,
-          frames: r.frames, timing: r.timing};
+          arrive: hit ? hit[0] - r.t0 : NaN, frames: r.frames, timing: r.timing};
 }"""
 
 
@@ -157,6 +192,7 @@ def series(dash: bh.DashPage, name: str, label: str, values: list[str],
         time.sleep(0.3)  # let playback frames settle between changes
     plot = np.array([r["plot"] for r in recs], dtype=float)
     status = np.array([r["status"] for r in recs], dtype=float)
+    arrive = np.array([r["arrive"] for r in recs], dtype=float)
 
     def stage(key: str) -> float:
         return float(np.nanmedian([r.get(key, np.nan) for r in recs]))
@@ -164,6 +200,8 @@ def series(dash: bh.DashPage, name: str, label: str, values: list[str],
     out = {
         "series": name, "changes": len(recs),
         "plot_median_ms": float(np.median(plot)), "plot_p90_ms": float(np.percentile(plot, 90)),
+        "arrive_median_ms": float(np.nanmedian(arrive)),
+        "in_page_median_ms": float(np.nanmedian(plot - arrive)),
         "status_median_ms": float(np.median(status)),
         "status_p90_ms": float(np.percentile(status, 90)),
         "re_solved": sum(1 for r in recs if r.get("cached") is False),
@@ -209,6 +247,7 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 context, dash = bh.new_dash(browser, url, viewport={"width": args.width,
                                                                      "height": args.height})
+                dash.page.add_init_script(JS_ARRIVALS)
                 dash.open()
                 # Steady state first: viser's adaptive pixel ratio decides after 10 windows
                 # of 250 ms of consecutive frames and then resizes the canvas (hundreds of
@@ -248,11 +287,13 @@ def main(argv: list[str] | None = None) -> int:
     state = "timeline paused" if args.paused else "timeline playing"
     print(f"\nkeypress → new plot painted in the page, {args.changes} changes per series, "
           f"{state} (frames/s at the end: {fps_after:.1f})")
-    print(f"{'series':34s} {'median':>8s} {'p90':>8s} │ {'status':>8s} {'p90':>8s} │ "
+    print(f"{'series':34s} {'median':>8s} {'p90':>8s} │ {'arrive':>8s} {'in page':>8s} │ "
+          f"{'status':>8s} {'p90':>8s} │ "
           f"{'re-solved':>9s} {'design':>7s} {'sim':>6s} {'metr':>6s} {'push':>6s} "
           f"{'frames':>6s}")
     for r in results:
         print(f"{r['series']:34s} {r['plot_median_ms']:6.0f}ms {r['plot_p90_ms']:6.0f}ms │ "
+              f"{r['arrive_median_ms']:6.0f}ms {r['in_page_median_ms']:6.0f}ms │ "
               f"{r['status_median_ms']:6.0f}ms {r['status_p90_ms']:6.0f}ms │ "
               f"{r['re_solved']:4d}/{r['changes']:<4d} {r['design_ms']:6.1f} "
               f"{r['simulate_ms']:6.1f} {r['metrics_ms']:6.1f} {r['push_ms']:6.1f} "

@@ -464,6 +464,7 @@ def test_charts_reach_the_browser_in_a_batch_of_their_own(dash):
     """
     counter = h.ByteCounter(dash.port, decode=True)
     x_uuid = dash.plots.handles["x"]._impl.uuid
+    phase_uuid = dash.phase.handle._impl.uuid
     try:
         counter.announce_camera()
         assert counter.wait_quiet(timeout=WAIT)
@@ -480,6 +481,9 @@ def test_charts_reach_the_browser_in_a_batch_of_their_own(dash):
             assert chart[0] < trail[0], (i, chart, trail)
             kinds = {t for t, _ in batches[chart[0]]}
             assert all(t.startswith("Gui") for t in kinds), (i, kinds)
+            # The phase portrait (Plotly, slow to redraw) follows instead of riding along.
+            phase = [k for k, b in enumerate(batches) if any(u == phase_uuid for _, u in b)]
+            assert phase and phase[0] > chart[0], (i, chart, phase)
     finally:
         counter.close()
 

@@ -288,7 +288,10 @@ class DashboardApp:
         t0 = time.perf_counter()
         with self._view_lock:
             with self.playback.held():
-                self._send_alone(lambda: (self.plots.show(run), self.phase.show(run)))
+                self._send_alone(lambda: self.plots.show(run))
+            # In a tab of its own, and Plotly takes ~35 ms to redraw in a software-GL page:
+            # it follows the charts instead of riding along in their batch.
+            self.phase.show(run)
             track = self.scene.show(run)
             if run.design is not self._shown_design:  # the design tab changes on re-solve
                 self.design_panel.show(run.design)
