@@ -358,10 +358,19 @@ def _jsonable(x: Any) -> Any:
 
 
 def design_for(scenario: Scenario, design_result: Design | None = None) -> Design:
-    """``design_result`` checked against this scenario's control rate, or the (cached)
-    :func:`design` of ``scenario``: what the run stage and the sweeps fly with."""
+    """``design_result`` checked against this scenario, or the (cached) :func:`design` of
+    ``scenario``: what the run stage and the sweeps fly with.
+
+    A given design must be this scenario's (same :func:`design_key`: platform, gains,
+    vehicle, constraint family) and realizable at its control rate; otherwise
+    :class:`ScenarioError` or :class:`DesignError`.
+    """
     if design_result is None:
         return design(scenario)
+    if not isinstance(design_result, Design) or design_result.key != design_key(scenario):
+        raise ScenarioError("design_result", type(design_result).__name__,
+                            "must be the Design of this scenario's platform, gains, vehicle "
+                            "and constraint family (see design(scenario))")
     check_realizable(design_result.diagnostics["fastest_pole"], scenario)
     return design_result
 
@@ -370,11 +379,6 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     """Design (cached) and simulate the closed loop of Section V; compute the metrics."""
     if not isinstance(scenario, Scenario):
         raise ScenarioError("scenario", type(scenario).__name__, "must be a Scenario")
-    if design_result is not None and (not isinstance(design_result, Design)
-                                      or design_result.key != design_key(scenario)):
-        raise ScenarioError("design_result", type(design_result).__name__,
-                            "must be the Design of this scenario's platform, gains, vehicle "
-                            "and constraint family (see design(scenario))")
     t0 = time.perf_counter()
     before = solve_count
     dsg = design_for(scenario, design_result)

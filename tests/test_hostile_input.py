@@ -320,6 +320,15 @@ def test_run_and_design_refuse_non_scenarios_and_foreign_designs(design1):
         assert err.value.path == "design_result"
     with pytest.raises(ScenarioError, match="design_result"):
         ov.run(other, design_result=design1)
+    # The basin sweep flies a handed-in design as run() does, so it refuses the same ones
+    # before starting a single simulation.
+    from orbitland_viz import basin
+    for bad in (3, other):
+        with pytest.raises(ScenarioError) as err:
+            basin.sweep(Scenario(), grid=2, workers=1, design_result=bad)
+        assert err.value.path == "design_result"
+    with pytest.raises(ScenarioError, match="design_result"):
+        basin.sweep(other, grid=2, workers=1, design_result=design1)
 
 
 # --- property-based: generated scenarios around the presets ----------------------------
