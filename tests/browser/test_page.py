@@ -137,6 +137,9 @@ def test_typing_a_period_updates_plots_and_scene(dash):
     plot1 = dash.wait_change(lambda: dash.uplot(X_CHART), plot0)
     assert plot1["n"] >= 2
     dash.wait_text(re.escape(_nu_text(4.0)), 10)
+    # The charts are sent ahead of the scene (a batch of their own), and the status line
+    # after it: once the status shows the result, the new trail has been applied too.
+    dash.wait_idle()
     assert dash.trail() != trail0, "the trail did not change with the period"
     assert dash.slider_value(PERIOD) == "4"
 
