@@ -29,6 +29,12 @@ For each it prints the median and the 90th percentile of both latencies, the spl
 chart batch's arrival, the server's stage timings that the status line reports, and the
 page's frame rate.
 
+Baseline, measured in the same run and browser (``--no-floor`` skips it): series 1 on
+``benchmarks/latency_floor_app.py``, a bare viser page of the same shape (eight 2000-sample
+charts sent in a batch of their own, a status line, a box and a plate under the same
+lights, poses at 30 Hz) that computes nothing. The dashboard's figure over the floor's is
+the ratio to quote; the floor alone says what this browser and viser cost.
+
 Target: at most 150 ms median for the paper case (series 1). What bounds it here: the
 viser client applies a batch that touches the 3D scene on its next rendered frame, and a
 GUI-only batch at once only when nothing waits before it (client/src/messageQueue.ts).
@@ -47,7 +53,9 @@ import json
 import re
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -57,6 +65,8 @@ sys.path.insert(0, str(ROOT / "tests" / "browser"))
 import browser_helpers as bh  # noqa: E402
 
 TARGET_MS = 150.0
+#: The baseline server (run from the repository root, like ``app.py``).
+FLOOR_SCRIPT = "benchmarks/latency_floor_app.py"
 SETTLE_S = 8.0
 X_CHART = r"^x and the platform"
 TIMING_RE = re.compile(r"design ([\d.]+) ms \((cached|re-solved)\) · simulate ([\d.]+) ms · "
@@ -213,80 +223,67 @@ def series(dash: bh.DashPage, name: str, label: str, values: list[str],
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--changes", type=int, default=20, help="changes per series (20)")
-    p.add_argument("--url", help="measure an already running dashboard instead")
-    p.add_argument("--width", type=int, default=1280)
-    p.add_argument("--height", type=int, default=800)
-    p.add_argument("--json", type=Path, help="also write the figures to this JSON file")
-    p.add_argument("--paused", action="store_true",
-                   help="pause the timeline first: the page then redraws the 3D view only "
-                        "when something changes, which separates the dashboard's own "
-                        "latency from the software-GL frame time of playback")
-    args = p.parse_args(argv)
-    reason = bh.browser_unavailable()
-    if reason:
-        print(f"cannot run: {reason}", file=sys.stderr)
-        return 2
+def open_page(browser: Any, url: str, args: argparse.Namespace) -> tuple[Any, bh.DashPage, float]:
+    """A tab on ``url`` in its steady state (paused with ``--paused``), and its frame rate."""
+    context, dash = bh.new_dash(browser, url, viewport={"width": args.width,
+                                                         "height": args.height})
+    dash.page.add_init_script(JS_ARRIVALS)
+    dash.open()
+    # Steady state first: viser's adaptive pixel ratio decides after 10 windows of 250 ms
+    # of consecutive frames and then resizes the canvas (hundreds of ms with software GL);
+    # those start-up resizes are not part of a change.
+    time.sleep(SETTLE_S)
+    if args.paused:
+        dash.play_button().click()
+        dash.wait_text(r"\bPlay\b")
+    time.sleep(1.0)
+    return context, dash, dash.fps(2000)
 
-    from playwright.sync_api import sync_playwright
 
+def dashboard_series(dash: bh.DashPage, n: int) -> list[dict[str, object]]:
+    alternating = ["4" if i % 2 == 0 else "5" for i in range(n)]
+    fresh = [f"{4.1 + 0.1 * i:.1f}" for i in range(n + 2)]
+    fresh = [v for v in fresh if v != "5.0"][:n]  # 4.0 and 5.0 are cached
+    results = [series(dash, "period 4.0/5.0 (cache hits)", r"\bperiod\b", alternating,
+                      warmup=["4", "5"]),
+               series(dash, "period, new values (re-solve)", r"\bperiod\b", fresh,
+                      warmup=[])]
+    dash.type_into(r"\bperiod\b", "5", key="")
+    dash.wait_idle()
+    dash.expand_folder("Initial state")
+    time.sleep(0.5)
+    xs = ["0.36" if i % 2 == 0 else "0.46" for i in range(n)]
+    results.append(series(dash, "initial x 0.36/0.46", r"^x \(m\)", xs,
+                          warmup=["0.36", "0.46"]))
+    return results
+
+
+def measure(browser: Any, script: str | None, url: str | None, args: argparse.Namespace,
+            run_series: Callable[[bh.DashPage], list[dict[str, object]]]
+            ) -> tuple[list[dict[str, object]], float, float]:
+    """Start ``script`` (unless ``url`` is given), open a tab, run the series on it."""
     server = None
-    t0 = time.perf_counter()
-    if args.url:
-        url = args.url
-    else:
-        server = bh.DashboardServer()
+    if url is None:
+        t0 = time.perf_counter()
+        server = bh.DashboardServer(script=script or "app.py")
         url = server.wait_ready()
-        print(f"server up in {time.perf_counter() - t0:.1f} s at {url}")
-    results = []
+        print(f"{script}: up in {time.perf_counter() - t0:.1f} s at {url}")
     try:
-        with sync_playwright() as pw:
-            browser = bh.launch_chromium(pw)
-            try:
-                context, dash = bh.new_dash(browser, url, viewport={"width": args.width,
-                                                                     "height": args.height})
-                dash.page.add_init_script(JS_ARRIVALS)
-                dash.open()
-                # Steady state first: viser's adaptive pixel ratio decides after 10 windows
-                # of 250 ms of consecutive frames and then resizes the canvas (hundreds of
-                # ms with software GL); those start-up resizes are not part of a change.
-                time.sleep(SETTLE_S)
-                if args.paused:
-                    dash.play_button().click()
-                    dash.wait_text(r"\bPlay\b")
-                time.sleep(1.0)
-                fps = dash.fps(2000)
-                print(f"page: {args.width}x{args.height}, {fps:.1f} frames/s "
-                      f"({1e3 / max(fps, 1e-3):.0f} ms per frame)")
-                n = args.changes
-                alternating = ["4" if i % 2 == 0 else "5" for i in range(n)]
-                fresh = [f"{4.1 + 0.1 * i:.1f}" for i in range(n + 2)]
-                fresh = [v for v in fresh if v != "5.0"][:n]  # 4.0 and 5.0 are cached
-                results.append(series(dash, "period 4.0/5.0 (cache hits)", r"\bperiod\b",
-                                      alternating, warmup=["4", "5"]))
-                results.append(series(dash, "period, new values (re-solve)", r"\bperiod\b",
-                                      fresh, warmup=[]))
-                dash.type_into(r"\bperiod\b", "5", key="")
-                dash.wait_idle()
-                dash.expand_folder("Initial state")
-                time.sleep(0.5)
-                xs = ["0.36" if i % 2 == 0 else "0.46" for i in range(n)]
-                results.append(series(dash, "initial x 0.36/0.46", r"^x \(m\)", xs,
-                                      warmup=["0.36", "0.46"]))
-                fps_after = dash.fps(2000)
-                context.close()
-            finally:
-                browser.close()
+        context, dash, fps = open_page(browser, url, args)
+        print(f"  page {args.width}x{args.height}: {fps:.1f} frames/s "
+              f"({1e3 / max(fps, 1e-3):.0f} ms per frame)")
+        results = run_series(dash)
+        fps_after = dash.fps(2000)
+        context.close()
+        return results, fps, fps_after
     finally:
         if server is not None:
             server.stop()
             server.cleanup()
 
-    state = "timeline paused" if args.paused else "timeline playing"
-    print(f"\nkeypress → new plot painted in the page, {args.changes} changes per series, "
-          f"{state} (frames/s at the end: {fps_after:.1f})")
+
+def print_table(title: str, results: list[dict[str, object]]) -> None:
+    print(f"\n{title}")
     print(f"{'series':34s} {'median':>8s} {'p90':>8s} │ {'arrive':>8s} {'in page':>8s} │ "
           f"{'status':>8s} {'p90':>8s} │ "
           f"{'re-solved':>9s} {'design':>7s} {'sim':>6s} {'metr':>6s} {'push':>6s} "
@@ -298,14 +295,63 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['re_solved']:4d}/{r['changes']:<4d} {r['design_ms']:6.1f} "
               f"{r['simulate_ms']:6.1f} {r['metrics_ms']:6.1f} {r['push_ms']:6.1f} "
               f"{r['frames_median']:6.0f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--changes", type=int, default=20, help="changes per series (20)")
+    p.add_argument("--url", help="measure an already running dashboard instead")
+    p.add_argument("--width", type=int, default=1280)
+    p.add_argument("--height", type=int, default=800)
+    p.add_argument("--json", type=Path, help="also write the figures to this JSON file")
+    p.add_argument("--paused", action="store_true",
+                   help="pause the timeline first: the page then redraws the 3D view only "
+                        "when something changes, which separates the dashboard's own "
+                        "latency from the software-GL frame time of playback")
+    p.add_argument("--no-floor", action="store_true",
+                   help="skip the baseline: the same period changes on "
+                        f"{FLOOR_SCRIPT} (viser alone, nothing computed)")
+    args = p.parse_args(argv)
+    reason = bh.browser_unavailable()
+    if reason:
+        print(f"cannot run: {reason}", file=sys.stderr)
+        return 2
+
+    from playwright.sync_api import sync_playwright
+
+    n = args.changes
+    floor: list[dict[str, object]] = []
+    with sync_playwright() as pw:
+        browser = bh.launch_chromium(pw)
+        try:
+            results, fps, fps_after = measure(browser, "app.py", args.url, args,
+                                              lambda d: dashboard_series(d, n))
+            if not args.no_floor:
+                alternating = ["4" if i % 2 == 0 else "5" for i in range(n)]
+                floor, _, _ = measure(
+                    browser, FLOOR_SCRIPT, None, args,
+                    lambda d: [series(d, "floor: period 4/5, viser alone", r"\bperiod\b",
+                                      alternating, warmup=["4", "5"])])
+        finally:
+            browser.close()
+
+    state = "timeline paused" if args.paused else "timeline playing"
+    print_table(f"keypress → new plot painted in the page, {n} changes per series, {state} "
+                f"(frames/s at the end: {fps_after:.1f})", results + floor)
     paper = results[0]
     met = paper["plot_median_ms"] <= TARGET_MS
     print(f"\ntarget ≤ {TARGET_MS:.0f} ms median (period 4.0/5.0): "
           f"{'met' if met else 'NOT met'} ({paper['plot_median_ms']:.0f} ms)")
+    if floor:
+        base = floor[0]
+        print(f"baseline (viser alone, same page shape, nothing computed): "
+              f"{base['plot_median_ms']:.0f} ms median; the dashboard takes "
+              f"{paper['plot_median_ms'] / base['plot_median_ms']:.2f}× that, "
+              f"{paper['plot_median_ms'] - base['plot_median_ms']:+.0f} ms")
     if args.json:
         args.json.write_text(json.dumps({"fps": fps, "fps_after": fps_after,
                                          "viewport": [args.width, args.height],
-                                         "series": results}, indent=2))
+                                         "series": results, "floor": floor}, indent=2))
     return 0
 
 

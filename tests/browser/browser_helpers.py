@@ -121,11 +121,16 @@ def rss_kb(pid: int) -> int:
 # --- the server subprocess --------------------------------------------------------------
 
 class DashboardServer:
-    """``python app.py --host 127.0.0.1 --port <free port>`` in a subprocess."""
+    """``python app.py --host 127.0.0.1 --port <free port>`` in a subprocess.
 
-    URL_RE = re.compile(r"orbitland dashboard: (http://\S+)")
+    ``script`` runs another server that takes the same flags and announces its URL the
+    same way (the latency benchmark's viser-only floor).
+    """
 
-    def __init__(self, extra_args: tuple[str, ...] = (), cwd: Path = ROOT) -> None:
+    URL_RE = re.compile(r"orbitland (?:dashboard|latency floor): (http://\S+)")
+
+    def __init__(self, extra_args: tuple[str, ...] = (), cwd: Path = ROOT,
+                 script: str = "app.py") -> None:
         self.requested_port = free_port()
         self._stderr = tempfile.NamedTemporaryFile(  # noqa: SIM115 - closed in stop()
             prefix="orbitland-server-", suffix=".stderr", delete=False)
@@ -141,7 +146,7 @@ class DashboardServer:
         # so the churn test sees leaks, not allocator slack.
         env.setdefault("MALLOC_MMAP_THRESHOLD_", "131072")
         self.proc = subprocess.Popen(
-            [sys.executable, "-u", "app.py", "--host", "127.0.0.1",
+            [sys.executable, "-u", script, "--host", "127.0.0.1",
              "--port", str(self.requested_port), *extra_args],
             cwd=cwd, env=env, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
             stderr=self._stderr, text=True, encoding="utf-8", errors="replace")

@@ -1,0 +1,64 @@
+"""The latency benchmark's probes work on the real page (``bench_browser_latency.py``).
+
+The benchmark itself runs for minutes and is not part of the suite; these checks keep its
+measuring parts honest: the hook on viser's websocket worker sees the chart's batch
+arrive, the chart's data is seen to change after it, and the baseline server (viser alone)
+serves a page the same probes can measure.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import browser_helpers as bh
+
+sys.path.insert(0, str(bh.ROOT / "benchmarks"))
+import bench_browser_latency as bench
+
+PERIOD = r"\bperiod\b"
+
+
+def _probe(browser, url: str) -> list[dict]:
+    context, dash = bh.new_dash(browser, url)
+    try:
+        dash.page.add_init_script(bench.JS_ARRIVALS)
+        dash.open()
+        recs = []
+        for value in ("4", "5"):
+            recs.append(bench.measure_change(dash, PERIOD, value, timeout=60.0))
+            time.sleep(0.3)
+        assert not dash.page_errors, dash.page_errors
+        return recs
+    finally:
+        context.close()
+
+
+def _check(recs: list[dict]) -> None:
+    for r in recs:
+        # In order: the chart's batch arrives, its data shows, a frame later it is painted.
+        assert math.isfinite(r["arrive"]), r
+        assert 0.0 < r["arrive"] <= r["data"] <= r["plot"] < 60_000.0, r
+        assert r["timing"], r
+
+
+def test_probes_on_the_dashboard(browser, server):
+    recs = _probe(browser, server.url)
+    _check(recs)
+    assert all(r["cached"] is not None and r["simulate_ms"] > 0 for r in recs), recs
+
+
+def test_probes_on_the_baseline_server(browser):
+    floor = bh.DashboardServer(script=bench.FLOOR_SCRIPT)
+    try:
+        url = floor.wait_ready()
+        try:
+            recs = _probe(browser, url)
+        except Exception as exc:
+            raise AssertionError(f"{exc}\n{floor.log_tail()}") from exc
+        _check(recs)
+        assert all(r["simulate_ms"] == 0.0 for r in recs), recs  # it computes nothing
+    finally:
+        floor.stop()
+        floor.cleanup()
