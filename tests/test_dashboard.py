@@ -488,6 +488,36 @@ def test_charts_reach_the_browser_in_a_batch_of_their_own(dash):
         counter.close()
 
 
+def test_a_mesh_that_only_moves_is_moved_not_sent_again(dash):
+    """The track's length and centre differ in the last digits from run to run. Its GLB,
+    which the browser parses and compiles anew, goes out again only when the drawn mesh
+    (length in TRACK_STEP steps) changes; a new centre is a move of the same node."""
+    counter = h.ByteCounter(dash.port, decode=True)
+    try:
+        counter.announce_camera()
+        assert counter.wait_quiet(timeout=WAIT)
+        glb = bytes(h.scene_node_message(dash.server, "/track").props.glb_data)
+        unchanged = 0
+        for i, period in enumerate((4.0, 5.0, 4.0, 5.0)):
+            start = len(counter.batches_since(0))
+            assert dash.set_value("platform.period", period)
+            assert dash.wait_idle(WAIT)
+            time.sleep(0.3)
+            sent = [n for b in counter.batches_since(start) for t, n in b if t == "GlbMessage"]
+            now = bytes(h.scene_node_message(dash.server, "/track").props.glb_data)
+            if now == glb:
+                unchanged += 1
+                assert sent == [], (i, period, sent)
+            glb = now
+            # Wherever the mesh came from, it sits on this run's platform travel.
+            px = dash.current_run.platform_x
+            pos, _ = h.scene_pose(dash.server, "/track")
+            assert abs(pos[0] - (px.min() + px.max()) / 2) < 0.01, (i, pos, px.min(), px.max())
+        assert unchanged >= 3, unchanged  # T = 4 s and 5 s draw the same track
+    finally:
+        counter.close()
+
+
 # --- server construction ------------------------------------------------------------------
 
 def test_busy_port_moves_and_says_so(caplog):

@@ -27,6 +27,7 @@ the same :func:`scene_model.scene_frames`.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import threading
@@ -199,11 +200,28 @@ def _segments(points: np.ndarray) -> np.ndarray:
     return np.stack([pts[:-1], pts[1:]], axis=1)
 
 
+def _as_drawn(spec: NodeSpec) -> NodeSpec:
+    """``spec`` with the track's length in whole ``TRACK_STEP`` steps.
+
+    The length follows the platform's travel, which differs in the last digits from run to
+    run; in 5 cm steps the same mesh serves most runs (and its GLB cache hits).
+    """
+    if spec.kind != "mesh" or spec.asset != "track":
+        return spec
+    length = TRACK_STEP * math.ceil(spec.params["length"] / TRACK_STEP)
+    return dataclasses.replace(spec, params={**spec.params, "length": length})
+
+
 def _signature(spec: NodeSpec) -> tuple:
-    """What a node draws, without its pose: a new node is sent only when this changes."""
+    """What a node draws: a new node is sent only when this changes.
+
+    A mesh's pose is left out: when only that changes, the node is moved (a few bytes)
+    instead of sending its GLB again, which the browser would parse and compile anew.
+    """
     pts = None if spec.points is None else spec.points.tobytes()
+    posed = spec.dynamic or spec.kind == "mesh"
     return (spec.kind, spec.asset, tuple(sorted(spec.params.items())), pts, spec.color,
-            spec.thickness, spec.position if not spec.dynamic else None)
+            spec.thickness, None if posed else spec.position)
 
 
 class SceneView:
@@ -233,12 +251,17 @@ class SceneView:
             trail_max_points=TRAIL_MAX_POINTS,
         )
         with self.lock:
-            for spec in nodes:
+            for spec in map(_as_drawn, nodes):
                 sig = _signature(spec)
-                if self._signatures.get(spec.name) == sig and spec.name in self.handles:
-                    continue
-                self.handles[spec.name] = self._add(spec)
-                self._signatures[spec.name] = sig
+                handle = self.handles.get(spec.name)
+                if handle is None or self._signatures.get(spec.name) != sig:
+                    self.handles[spec.name] = self._add(spec)
+                    self._signatures[spec.name] = sig
+                elif spec.kind == "mesh" and not spec.dynamic:
+                    if not np.array_equal(handle.position, spec.position):
+                        handle.position = spec.position
+                    if not np.array_equal(handle.wxyz, spec.wxyz):
+                        handle.wxyz = spec.wxyz
             self._outline = frames
             self.framing = self.framing_for(DEFAULT_ASPECT)
             self.set_pose(track, 0)
@@ -248,12 +271,7 @@ class SceneView:
         scene = self.server.scene
         if spec.kind == "mesh":
             assert spec.asset is not None
-            params = dict(spec.params)
-            if spec.asset == "track":
-                # Its length follows the platform's travel, which differs in the last
-                # digits from run to run; 5 cm steps let the mesh cache hit.
-                params["length"] = TRACK_STEP * math.ceil(params["length"] / TRACK_STEP)
-            data = _glb(spec.asset, tuple(sorted(params.items())))
+            data = _glb(spec.asset, tuple(sorted(spec.params.items())))
             return scene.add_glb(spec.name, data, position=spec.position, wxyz=spec.wxyz)
         if spec.kind == "grid":
             return scene.add_grid(
