@@ -8,7 +8,9 @@ already running dashboard with ``--url``):
 - ``t0``: the ``input`` event of the box (viser sends the value from that event). A
   one-character value ("4", "5") is typed with a real keystroke; a longer one ("4.1",
   "0.36") is filled in at once, as a paste would, because typing it key by key would send
-  every prefix ("4", "4.", "4.1") as a change of its own;
+  every prefix ("4", "4.", "4.1") as a change of its own. A filled value costs more in the
+  page than a typed one (a period filled as "4.0" measures like series 3 below), so
+  compare series 2 and 3 with themselves, not with series 1;
 - *plot*: the first animation frame in which the uPlot chart "x and the platform λ*(t)"
   holds new data, then one more frame so that it has been painted;
 - *status*: a ``MutationObserver`` sees the status line's timings change (the new result's
