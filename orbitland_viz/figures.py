@@ -38,6 +38,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .pipeline import Run
+from .scene_model import even_indices
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -77,12 +78,9 @@ def require_matplotlib() -> Any:
 
 
 def decimation_indices(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
-    """At most ``max_points`` evenly spaced indices into ``n`` samples, first and last kept."""
-    if max_points < 2:
-        raise ValueError("max_points must be at least 2")
-    if n <= max_points:
-        return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
+    """At most ``max_points`` evenly spaced indices into ``n`` samples, first and last kept
+    (:func:`orbitland_viz.scene_model.even_indices`, as every view thins a run)."""
+    return even_indices(n, max_points)
 
 
 def paper_case(run: Run) -> int:

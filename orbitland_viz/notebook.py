@@ -97,12 +97,6 @@ def pose_matrix(position: Any, wxyz: Any) -> np.ndarray:
     return T
 
 
-def _even(n: int, k: int) -> np.ndarray:
-    if n <= k:
-        return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, k).round().astype(int))
-
-
 def _frames_at(run: Run, idx: np.ndarray) -> SceneFrames:
     return scene_model.scene_frames(run.t[idx], run.state[idx], run.platform_x[idx],
                                     run.scenario.task.landing_altitude)
@@ -110,7 +104,7 @@ def _frames_at(run: Run, idx: np.ndarray) -> SceneFrames:
 
 def node_specs(run: Run) -> tuple[NodeSpec, ...]:
     """The run's scene nodes, with the same arguments as the dashboard's SceneView."""
-    outline = _frames_at(run, _even(len(run.t), OUTLINE_POINTS))
+    outline = _frames_at(run, scene_model.even_indices(len(run.t), OUTLINE_POINTS))
     return scene_model.scene_nodes(
         outline,
         amplitude=run.scenario.platform.amplitude,
@@ -203,7 +197,7 @@ def _frame_camera(vis: Any, run: Run) -> None:
     camera object sits in a frame rotated to three.js's y-up axes, where z-up (x, y, z)
     is (x, z, −y).
     """
-    outline = _frames_at(run, _even(len(run.t), OUTLINE_POINTS))
+    outline = _frames_at(run, scene_model.even_indices(len(run.t), OUTLINE_POINTS))
     framing = scene_model.camera_framing(outline, fov=np.deg2rad(MESHCAT_FOV))
     target = np.asarray(framing.look_at)
     d = np.asarray(framing.position) - target

@@ -38,6 +38,7 @@ __all__ = [
     "SceneFrames",
     "camera_framing",
     "euler_to_matrix",
+    "even_indices",
     "matrix_to_quat_wxyz",
     "ned_to_zup_position",
     "ned_to_zup_rotation",
@@ -68,6 +69,19 @@ _MESH_RADIUS = 0.35
 # F = diag(1, -1, -1) as a sign vector; F R F is R * outer(f, f) elementwise.
 _F = np.array([1.0, -1.0, -1.0])
 _FF = np.outer(_F, _F)
+
+
+def even_indices(n: int, k: int) -> NDArray[np.intp]:
+    """At most ``k`` (≥ 2) evenly spaced indices into ``n`` samples, first and last kept.
+
+    How every view thins a run (the trail, the outline frames, the charts): the picked
+    samples are the run's own numbers, nothing is averaged.
+    """
+    if k < 2:
+        raise ValueError(f"at least 2 indices are needed to keep the first and last, got {k}")
+    if n <= k:
+        return np.arange(max(n, 0))
+    return np.unique(np.linspace(0, n - 1, k).round().astype(np.intp))
 
 
 def ned_to_zup_position(p: ArrayLike) -> FloatArray:
@@ -327,7 +341,7 @@ def scene_nodes(
     if plate_size != _ASSET_PLATE_SIZE or frames.plate_altitude != _ASSET_PLATE_HEIGHT:
         platform_params = {"plate_size": plate_size, "height": frames.plate_altitude}
 
-    keep = np.unique(np.linspace(0, n - 1, min(n, trail_max_points)).round().astype(int))
+    keep = even_indices(n, trail_max_points)
     first_quad, first_platform = frames.quadrotor_pose(0), frames.platform_pose(0)
     return (
         NodeSpec(

@@ -335,3 +335,18 @@ def test_scene_model_imports_no_backend():
         [sys.executable, "-c", code], check=True, capture_output=True, text=True
     ).stdout
     assert out.strip() == "[]"
+
+
+def test_even_indices_keep_the_ends_and_space_evenly():
+    np.testing.assert_array_equal(sm.even_indices(5, 3), [0, 2, 4])
+    np.testing.assert_array_equal(sm.even_indices(3, 5), [0, 1, 2])
+    assert sm.even_indices(0, 5).size == 0
+    n, k = 60001, 2000
+    idx = sm.even_indices(n, k)
+    assert idx.size <= k and idx[0] == 0 and idx[-1] == n - 1
+    gaps = np.diff(idx)
+    assert gaps.min() >= 1
+    # linspace spacing (n-1)/(k-1) ≈ 30.02, rounded: every gap is 30 or 31.
+    assert set(np.unique(gaps)) <= {30, 31}
+    with pytest.raises(ValueError, match="at least 2"):
+        sm.even_indices(10, 1)

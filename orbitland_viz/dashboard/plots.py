@@ -29,6 +29,7 @@ import numpy as np
 import plotly.graph_objects as go
 
 from ..pipeline import Run
+from ..scene_model import even_indices
 
 #: Samples per trace sent to the browser (a 60 s run at 1 kHz has 60001).
 MAX_POINTS = 2000
@@ -41,11 +42,7 @@ BLUE, RED, GREEN, ORANGE, PURPLE, GREY = (
 
 def decimation_indices(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
     """At most ``max_points`` evenly spaced indices into ``n`` samples, first and last kept."""
-    if n <= 0:
-        return np.zeros(0, dtype=int)
-    if n <= max_points:
-        return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
+    return even_indices(n, max_points)
 
 
 Getter = Callable[[Run], np.ndarray]

@@ -97,12 +97,6 @@ def configure_lighting(scene: Any) -> None:
                                ground_color=(120, 120, 130), intensity=1.4)
 
 
-def _even_indices(n: int, k: int) -> np.ndarray:
-    if n <= k:
-        return np.arange(n)
-    return np.unique(np.linspace(0, n - 1, k).round().astype(int))
-
-
 class PoseTrack:
     """Z-up poses of a run's samples, mapped one at a time when playback asks."""
 
@@ -133,7 +127,7 @@ class PoseTrack:
 
 def outline_frames(run: Run, points: int = OUTLINE_POINTS) -> SceneFrames:
     """Z-up poses of evenly spaced samples of ``run``: enough for trail, extents, camera."""
-    idx = _even_indices(len(run.t), points)
+    idx = scene_model.even_indices(len(run.t), points)
     return scene_model.scene_frames(run.t[idx], run.state[idx], run.platform_x[idx],
                                     run.scenario.task.landing_altitude)
 
