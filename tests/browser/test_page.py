@@ -113,6 +113,15 @@ def test_scene_holds_quadrotor_and_platform(dash):
 
 
 def test_screenshot_is_saved_and_not_blank(dash):
+    # viser's "Software WebGL rendering detected" toast covers the top of the 3D view, and
+    # its text alone would pass the checks below: close it as a user would, first.
+    for button in dash.page.locator(".mantine-Notification-closeButton").all():
+        button.click()
+    deadline = time.monotonic() + 10
+    while (dash.page.locator(".mantine-Notification-root").count()
+           and time.monotonic() < deadline):
+        time.sleep(0.1)
+    assert dash.page.locator(".mantine-Notification-root").count() == 0
     time.sleep(1.0)
     bh.ARTIFACTS.mkdir(parents=True, exist_ok=True)
     path = bh.ARTIFACTS / "dashboard.png"
