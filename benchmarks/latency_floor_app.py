@@ -20,6 +20,7 @@ import time
 import numpy as np
 import viser
 
+from orbitland_viz.dashboard.app import send_alone
 from orbitland_viz.dashboard.playback import RATE_HZ
 from orbitland_viz.dashboard.plots import MAX_POINTS
 from orbitland_viz.dashboard.scene import configure_lighting
@@ -60,13 +61,12 @@ def main() -> None:
 
     def show(value: float) -> None:
         t0 = time.perf_counter()
-        with lock:
-            server.flush()
-            time.sleep(0.003)
+        def send() -> None:
             for k, chart in enumerate(charts):
                 chart.data = chart_data(value, k)
-            server.flush()
-            time.sleep(0.003)
+
+        with lock:  # as Playback.held(): no pose joins the charts' batch
+            send_alone(server, send)
         push = 1e3 * (time.perf_counter() - t0)
         status.content = (f"design 0.0 ms (cached) · simulate 0.0 ms · metrics 0.0 ms · "
                           f"push {push:.1f} ms · T = {value:g} s")

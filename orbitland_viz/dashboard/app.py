@@ -57,7 +57,7 @@ RESULTS_PANEL_PX = 520
 #: Chromium lays them out (388 px and 524 px at 1600 x 1000, measured).
 DOCKED_PANELS_PX = 388 + RESULTS_PANEL_PX + 4
 MAX_DEADLINE_S = 3600.0
-#: Sleep after each ``flush()`` of :meth:`DashboardApp._send_alone` (s): long enough for
+#: Sleep after each ``flush()`` of :func:`send_alone` (s): long enough for
 #: viser's event loop to take the pending messages into a batch.
 BATCH_CUT_S = 0.003
 DEADLINE_ALLOWED = f"must be a number of seconds in [0.1, {MAX_DEADLINE_S:g}]"
@@ -288,7 +288,7 @@ class DashboardApp:
         t0 = time.perf_counter()
         with self._view_lock:
             with self.playback.held():
-                self._send_alone(lambda: self.plots.show(run))
+                send_alone(self.server, lambda: self.plots.show(run))
             # In a tab of its own, and Plotly takes ~35 ms to redraw in a software-GL page:
             # it follows the charts instead of riding along in their batch.
             self.phase.show(run)
@@ -311,22 +311,6 @@ class DashboardApp:
                 self.share.show_compare(pinned, run)
         outcome.timings["push_ms"] = 1e3 * (time.perf_counter() - t0)
         self.status.show_result(run, outcome.timings)
-
-    def _send_alone(self, send: Callable[[], object]) -> None:
-        """Send the messages of ``send()`` to the browsers in a websocket batch of their own.
-
-        The browser applies a batch of GUI messages at once, but holds a batch that touches
-        the 3D scene until its next rendered frame (viser 1.1.1, client/src/messageQueue.ts);
-        with software GL a frame takes ~100 ms, most of the keypress-to-plot latency. So the
-        charts are not let into a batch with a pose of the timeline or the new trail. viser
-        cuts a batch when its event loop next runs after ``flush()``; the short sleeps let
-        it run (they release the GIL) before and after ``send()``.
-        """
-        self.server.flush()
-        time.sleep(BATCH_CUT_S)
-        send()
-        self.server.flush()
-        time.sleep(BATCH_CUT_S)
 
     def _other_strategy(self, run: Run) -> Run | None:
         """The last run of the other strategy, if it differs from ``run`` in nothing else."""
@@ -359,6 +343,24 @@ def visible_aspect(width: int, height: int) -> float:
     """
     visible = width - DOCKED_PANELS_PX if width >= DOCKED_PANELS_PX + 400 else width
     return max(visible, 200) / max(height, 1)
+
+
+def send_alone(server: viser.ViserServer, send: Callable[[], object]) -> None:
+    """Send the messages of ``send()`` to the browsers in a websocket batch of their own.
+
+    The browser applies a batch of GUI messages at once, but holds a batch that touches the
+    3D scene until its next rendered frame (viser 1.1.1, client/src/messageQueue.ts); with
+    software GL a frame takes ~100 ms, most of the keypress-to-plot latency. So the charts
+    are not let into a batch with a pose of the timeline or the new trail. viser cuts a
+    batch when its event loop next runs after ``flush()``; the short sleeps let it run
+    (they release the GIL) before and after ``send()``. The caller holds back whatever
+    else might send meanwhile (the dashboard: :meth:`Playback.held`).
+    """
+    server.flush()
+    time.sleep(BATCH_CUT_S)
+    send()
+    server.flush()
+    time.sleep(BATCH_CUT_S)
 
 
 def _valid_deadline(value: Any) -> bool:
