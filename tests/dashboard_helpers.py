@@ -144,6 +144,10 @@ class ByteCounter:
         except Exception:
             pass
 
+    def batch_count(self) -> int:
+        with self._lock:
+            return len(self.batches) if self.batches is not None else 0
+
     def batches_since(self, start: int) -> list[list[tuple[str, str]]]:
         with self._lock:
             return list(self.batches[start:]) if self.batches is not None else []

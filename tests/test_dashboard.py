@@ -455,6 +455,15 @@ def test_playback_traffic_per_client_stays_small(dash):
         counter.close()
 
 
+def _wire_batches(dash, counter, period: float) -> list[list[tuple[str, str]]]:
+    """The websocket batches one change of the period sends, as decoded by ``counter``."""
+    start = counter.batch_count()
+    assert dash.set_value("platform.period", period)
+    assert dash.wait_idle(WAIT)
+    time.sleep(0.3)  # the last batches of the push are on their way
+    return counter.batches_since(start)
+
+
 def test_charts_reach_the_browser_in_a_batch_of_their_own(dash):
     """The new charts come before the new scene, in a batch with no scene message.
 
@@ -470,11 +479,7 @@ def test_charts_reach_the_browser_in_a_batch_of_their_own(dash):
         assert counter.wait_quiet(timeout=WAIT)
         assert dash.playback.playing
         for i in range(8):
-            start = len(counter.batches_since(0))
-            assert dash.set_value("platform.period", 4.0 if i % 2 == 0 else 5.0)
-            assert dash.wait_idle(WAIT)
-            time.sleep(0.3)
-            batches = counter.batches_since(start)
+            batches = _wire_batches(dash, counter, 4.0 if i % 2 == 0 else 5.0)
             chart = [k for k, b in enumerate(batches) if any(u == x_uuid for _, u in b)]
             trail = [k for k, b in enumerate(batches) if any(n == "/trail" for _, n in b)]
             assert chart and trail, (i, [sorted({t for t, _ in b}) for b in batches])
@@ -499,11 +504,8 @@ def test_a_mesh_that_only_moves_is_moved_not_sent_again(dash):
         glb = bytes(h.scene_node_message(dash.server, "/track").props.glb_data)
         unchanged = 0
         for i, period in enumerate((4.0, 5.0, 4.0, 5.0)):
-            start = len(counter.batches_since(0))
-            assert dash.set_value("platform.period", period)
-            assert dash.wait_idle(WAIT)
-            time.sleep(0.3)
-            sent = [n for b in counter.batches_since(start) for t, n in b if t == "GlbMessage"]
+            batches = _wire_batches(dash, counter, period)
+            sent = [n for b in batches for t, n in b if t == "GlbMessage"]
             now = bytes(h.scene_node_message(dash.server, "/track").props.glb_data)
             if now == glb:
                 unchanged += 1
