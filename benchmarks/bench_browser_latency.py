@@ -260,14 +260,14 @@ def dashboard_series(dash: bh.DashPage, n: int) -> list[dict[str, object]]:
     return results
 
 
-def measure(browser: Any, script: str | None, url: str | None, args: argparse.Namespace,
+def measure(browser: Any, script: str, url: str | None, args: argparse.Namespace,
             run_series: Callable[[bh.DashPage], list[dict[str, object]]]
             ) -> tuple[list[dict[str, object]], float, float]:
     """Start ``script`` (unless ``url`` is given), open a tab, run the series on it."""
     server = None
     if url is None:
         t0 = time.perf_counter()
-        server = bh.DashboardServer(script=script or "app.py")
+        server = bh.DashboardServer(script=script)
         url = server.wait_ready()
         print(f"{script}: up in {time.perf_counter() - t0:.1f} s at {url}")
     try:
