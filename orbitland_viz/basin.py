@@ -70,7 +70,7 @@ import numpy as np
 from . import scenario as scenario_mod
 from .metrics import touchdown
 from .scenario import LANDINGS, Scenario, ScenarioError
-from .simulate import KernelRunner
+from .simulate import KernelRunner, zeta_size
 from .transverse import Orbit
 
 LANDED, MISSED, DIVERGED, NOT_RUN = 0, 1, 2, -1
@@ -236,11 +236,11 @@ class _Spec:
 _local = threading.local()
 
 
-def _runner(n_steps: int) -> KernelRunner:
+def _runner(n_steps: int, n_zeta: int) -> KernelRunner:
     """One runner (buffers) per thread and run length: safe under threaded executors."""
     r = getattr(_local, "runner", None)
-    if r is None or r.n_steps != n_steps:
-        r = KernelRunner(n_steps)
+    if r is None or r.n_steps != n_steps or r.n_zeta != n_zeta:
+        r = KernelRunner(n_steps, n_zeta)
         _local.runner = r
     return r
 
@@ -249,7 +249,7 @@ def _run_chunk(spec: _Spec, starts: list[tuple[int, int, float, float]]) -> list
     """Run the starts [(i, j, x0, ẋ0), ...]; one result tuple per start (in any process)."""
     base = Scenario.from_dict(spec.scenario)
     dsg = _KernelDesign(Orbit(*spec.orbit), spec.gain_table)
-    runner = _runner(base.n_steps)
+    runner = _runner(base.n_steps, zeta_size(base))
     out = []
     for i, j, x0, xd0 in starts:
         s = base.replace(initial_state=dataclasses.replace(base.initial_state, x=x0, xdot=xd0))
@@ -274,7 +274,8 @@ def _warm(spec: _Spec) -> None:
     """Load the compiled loop in this process (one step), before the pool forks."""
     base = Scenario.from_dict(spec.scenario)
     one = base.with_values("task.duration", 1.0 / base.sim.control_rate)
-    KernelRunner(one.n_steps).run(one, _KernelDesign(Orbit(*spec.orbit), spec.gain_table))
+    KernelRunner(one.n_steps, zeta_size(one)).run(one, _KernelDesign(Orbit(*spec.orbit),
+                                                                      spec.gain_table))
 
 
 def grid_axes(grid: int | tuple[int, int], x_range: tuple[float, float],

@@ -13,7 +13,11 @@ wrong, see ERRATA 2-6):
 - g_y, g_ẏ, g_v of (15a), the first-order terms of (39)-(41);
 - the transverse coefficients κ1, κ2, κ3, ρ of (19) and ρ̄ of (23);
 - the integral of motion (6)-(7) and, for the harmonic limit system (33), its closed
-  form (38) and the orbit (34).
+  form (38) and the orbit (34);
+- the lateral terms of ``control.lateral = "stabilized"`` (docs/lateral.md): the lateral
+  acceleration ÿ of (28b) under the feedback transformation (14), its first-order terms
+  a_y, b_y, c_y along the orbit (the two rows that extend (17)-(18)), and c̄_y at the
+  measured state (the lateral column of V̄ in (22), as ρ̄ (23) is for I).
 
 Coordinates: q = [x z φ θ ψ], ς = [y1 y2 y3 y4 λ] with y_i = q_{i+1} − f_i(λ) (9).
 """
@@ -27,7 +31,7 @@ from functools import cache
 import casadi as ca
 import numpy as np
 
-from .model import lagrangian_terms
+from .model import euler_rotation, lagrangian_terms
 from .scenario import CONSTRAINT_FAMILIES, G
 
 Shape = Callable[[ca.SX, ca.SX, ca.SX], tuple]
@@ -39,8 +43,10 @@ class ConstraintFamily:
 
     ``shape(λ, ν, z*)`` returns (f_z, f_φ, f_θ, f_ψ) as casadi expressions; it is the
     only definition the AD terms use. ``tilt_index`` (1, 2 or 3: the entry of y that
-    carries atan(νλ)) and ``rest_angles`` (φ, θ, ψ at λ = 0) describe the same family in the
-    form the compiled loop of :mod:`orbitland_viz.kernel` takes; a test checks the two agree.
+    carries atan(νλ)), ``rest_angles`` (φ, θ, ψ at λ = 0) and the lateral lever
+    (``lateral_index``: the entry y_j that steers y, with ë_y ≈ ``lateral_sign``·g·y_j at
+    λ = 0, docs/lateral.md) describe the same family in the form the compiled loop of
+    :mod:`orbitland_viz.kernel` takes; tests check them against the AD terms.
     """
 
     name: str
@@ -48,6 +54,8 @@ class ConstraintFamily:
     shape: Shape
     tilt_index: int
     rest_angles: tuple[float, float, float]
+    lateral_index: int = 0          # 0: not declared; control.lateral then refuses it
+    lateral_sign: float = 0.0
 
 
 def _roll_shape(lam, nu, z_star):
@@ -61,10 +69,12 @@ def _pitch_shape(lam, nu, z_star):
 FAMILIES: dict[str, ConstraintFamily] = {
     "roll": ConstraintFamily(
         "roll", "(32): z = z*, φ = atan(νλ), θ = 0, ψ = π/2 (the paper's choice)",
-        _roll_shape, tilt_index=1, rest_angles=(0.0, 0.0, np.pi / 2)),
+        _roll_shape, tilt_index=1, rest_angles=(0.0, 0.0, np.pi / 2),
+        lateral_index=2, lateral_sign=-1.0),
     "pitch": ConstraintFamily(
         "pitch", "z = z*, φ = 0, θ = atan(νλ), ψ = 0 (tilts in pitch; same limit system (33))",
-        _pitch_shape, tilt_index=2, rest_angles=(0.0, 0.0, 0.0)),
+        _pitch_shape, tilt_index=2, rest_angles=(0.0, 0.0, 0.0),
+        lateral_index=1, lateral_sign=1.0),
 }
 assert tuple(FAMILIES) == CONSTRAINT_FAMILIES
 
@@ -83,7 +93,12 @@ class ConstraintFunctions:
     - ``iota(q, p) → ι`` and ``s(q, p)`` = −ι_z (ERRATA notation s(q));
     - ``first_order(y, ẏ, v, λ, λ̇, λ̈, p) → (g_y, g_ẏ, g_v)`` of (15a);
     - ``transverse(λ, λ̇, p) → (κ1, κ2, κ3, ρ)`` of (19) on the limit system;
-    - ``rho_bar(ς, ς̇, p) → ρ̄`` of (23), on the measured state.
+    - ``rho_bar(ς, ς̇, p) → ρ̄`` of (23), on the measured state;
+    - ``lateral_accel(ς, ς̇, v, p) → ÿ``: (28b) with u = τ1 of (14), τ = K⁻¹(v − w);
+    - ``lateral(λ, λ̇, p) → (a_y, b_y, c_y, f, ∂f/∂λ, ∂f/∂λ̇)`` on the orbit (y = ẏ = v = 0):
+      ë_y ≈ a_yᵀy + b_yᵀẏ + c_yᵀv + f(λ, λ̇) − λ̈_y*(t), with f the lateral acceleration
+      on the constraint manifold (zero for both families, which the design checks);
+    - ``lateral_bar(ς, ς̇, p) → c̄_y = ∂ÿ/∂v`` at the measured state.
     """
 
     family: ConstraintFamily
@@ -95,6 +110,9 @@ class ConstraintFunctions:
     first_order: ca.Function
     transverse: ca.Function
     rho_bar: ca.Function
+    lateral_accel: ca.Function
+    lateral: ca.Function
+    lateral_bar: ca.Function
 
 
 def _cofactor_null(Gm: ca.SX) -> ca.SX:
@@ -171,6 +189,22 @@ def _functions(fam: ConstraintFamily) -> ConstraintFunctions:
     # (23): ρ̄ with g_v, λ̇ and α(λ) all at the measured state (ERRATA 7).
     rho_bar = 2 * lamd * g_v / alpha
 
+    # The lateral axis (docs/lateral.md): (28b), m ÿ = −u e3_y(q), with u the first entry
+    # of τ = K⁻¹(v − w) (14). Along the constraints this vanishes identically for both
+    # families (e3_y = 0 there), so ë_y is driven by y and v alone at first order.
+    tau = ca.solve(K, v - w)
+    e3 = euler_rotation(q[2], q[3], q[4])[:, 2]
+    y_acc = -tau[0] * e3[1] / m
+    a_y = ca.jacobian(y_acc, y).T
+    b_y = ca.jacobian(y_acc, yd).T
+    c_y = ca.jacobian(y_acc, v).T
+    on_lat = ca.vertcat(y, yd, v)
+    zero12 = ca.SX.zeros(12)
+    a_y0, b_y0, c_y0, f0 = (ca.substitute(e, on_lat, zero12) for e in (a_y, b_y, c_y, y_acc))
+    df0_dlam = ca.jacobian(f0, lam)
+    df0_dlamd = ca.jacobian(f0, lamd)
+    c_y_free = ca.substitute(c_y, v, zero4)       # ÿ is affine in v: c_y does not depend on it
+
     # Inverse of (9)-(11a) from measurements: λ = x, y = q − φ(λ), ς̇ = L⁻¹ q̇.
     qm, qdm = ca.SX.sym("q", 5), ca.SX.sym("qd", 5)
     phi_m = q_of(zero4, qm[0])
@@ -190,6 +224,10 @@ def _functions(fam: ConstraintFamily) -> ConstraintFunctions:
                                 [g_y, g_yd, g_v]),
         transverse=ca.Function("transverse", [lam, lamd, p], [kappa1, kappa2, kappa3, rho]),
         rho_bar=ca.Function("rho_bar", [sig, sigd, p], [rho_bar]),
+        lateral_accel=ca.Function("lateral_accel", [sig, sigd, v, p], [y_acc]),
+        lateral=ca.Function("lateral", [lam, lamd, p],
+                            [a_y0, b_y0, c_y0, f0, df0_dlam, df0_dlamd]),
+        lateral_bar=ca.Function("lateral_bar", [sig, sigd, p], [c_y_free]),
     )
 
 

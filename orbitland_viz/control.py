@@ -17,6 +17,11 @@ With ``landing="phase-locked"`` a :class:`orbitland_viz.landing.PhaseLock` super
 first at each step: it gives the schedule time (the vehicle's orbital phase), the modulated
 slope ν' used in every term of steps 1-4 in place of ν, the bounded I, and the start of the
 descent, which shifts the ramp of z*(t) (docs/phase_locked.md).
+
+With ``lateral`` (a :class:`orbitland_viz.lateral.LateralReference`, docs/lateral.md), step 2
+appends e_y, ė_y to ζ and refers the steering angle to the lateral feed-forward at the
+schedule time, step 3 adds the column c̄_y (∂ÿ/∂v at the measured state, AD) to V̄ and
+the feed-forward's acceleration to v on the steering row.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ import numpy as np
 
 from .constraints import ConstraintFunctions, integral_of_motion_harmonic, params
 from .landing import LockStep, PhaseLock
+from .lateral import LateralReference
 from .scenario import Task
 
 
@@ -73,8 +79,10 @@ class ReferenceController:
 
     def __init__(self, fns: ConstraintFunctions, mass: float, nu: float, gamma: np.ndarray,
                  riccati, orbit, plan: AltitudePlan, *, schedule: str = "time",
-                 altitude_feedforward: bool = False, lock: PhaseLock | None = None) -> None:
-        """``lock``: the phase-locked supervisor (stateful: call once per step, in order)."""
+                 altitude_feedforward: bool = False, lock: PhaseLock | None = None,
+                 lateral: LateralReference | None = None) -> None:
+        """``lock``: the phase-locked supervisor (stateful: call once per step, in order);
+        ``lateral``: stabilize y (the design must then be the 11-state one)."""
         self.fns = fns
         self.mass = mass
         self.nu = nu
@@ -85,6 +93,7 @@ class ReferenceController:
         self.schedule = schedule
         self.altitude_feedforward = altitude_feedforward
         self.lock = lock
+        self.lateral = lateral
         self.last_lock: LockStep | None = None
         self.last_z_ref = float("nan")
         lam0, lamd0, _ = orbit(0.0)
@@ -131,13 +140,20 @@ class ReferenceController:
         self.last_lock = step
         zeta, sig, sigd, p = self.zeta(t, state, step)
         ts = self.schedule_time(t, state) if step is None else step.schedule_time
+        ff_acc = 0.0
+        if self.lateral is not None:
+            zeta, ff_acc = self.lateral.extend(ts, zeta, float(state[1]), float(state[7]))
         R = self.riccati(np.array([ts]))[0]
         rho_bar = np.asarray(self.fns.rho_bar(sig, sigd, p)).ravel()
         m = rho_bar.size
-        V_bar = np.zeros((m, 2 * m + 1))
+        V_bar = np.zeros((m, zeta.size))
         V_bar[:, 0] = rho_bar
-        V_bar[:, 1 + m:] = np.eye(m)
+        V_bar[:, 1 + m:2 * m + 1] = np.eye(m)
+        if self.lateral is not None:
+            V_bar[:, 2 * m + 2] = np.asarray(self.fns.lateral_bar(sig, sigd, p)).ravel()
         v = -self.gamma_inv * (V_bar @ R @ zeta)                  # (22)
+        if self.lateral is not None:
+            v[self.lateral.index] += ff_acc
         _, _, K, w = (np.asarray(o) for o in self.fns.feedback(sig, sigd, p))
         tau = np.linalg.solve(K, v - w.ravel())                  # (14)
         return tau, zeta

@@ -26,6 +26,13 @@ Landing strategies (``landing`` argument, built by :func:`orbitland_viz.landing.
   once locked, and the energy error I bounded before it enters the LQR. Every ν above
   (tilt reference, c(λ), w, I) is then ν'.
 
+The lateral axis (``options.lateral``, docs/lateral.md): ζ gains e_y = y − λ_y*(t_s) and
+ė_y = ẏ − λ̇_y*(t_s) (t_s the schedule time), the angle that steers y (θ for the roll
+family, φ for pitch) is referred to the feed-forward atan(λ̈_y*(t_s)/a) with a = ∓g the
+lateral lever of ConstraintFamily, its acceleration is added to v on that row, and the
+column c̄_y = [s_y(q), 0, 0, 0], s_y = e3_y/(cφcθ), joins V̄ of (22). Off (``ignored``),
+none of this runs and the loop computes bit for bit what it computed before.
+
 Status codes: 0 ok, 1 diverged (non-finite or runaway state), 2 flipped (|φ| or |θ| past
 the limit), 3 ground (altitude below zero before touchdown).
 
@@ -36,6 +43,7 @@ while the interactive worker and viser's event loop go on in the same process.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -43,6 +51,21 @@ import numpy as np
 OK, DIVERGED, FLIPPED, GROUND = 0, 1, 2, 3
 STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", FLIPPED: "flipped", GROUND: "ground"}
 RUNAWAY = 1e4  # m, m/s or rad: far outside anything the controller can bring back
+
+
+class LoopOptions(NamedTuple):
+    """The compiled loop's options beyond the paper's, as one typed record (numba reads a
+    NamedTuple by field). Built in one place, :func:`orbitland_viz.simulate.loop_options`."""
+
+    #: ``control.lateral == "stabilized"``: the 11-state ζ and the lateral feed-forward.
+    lateral: bool
+    #: the entry of y (1 φ, 2 θ, 3 ψ) that steers y: ë_y ≈ lateral_lever · y_j.
+    lateral_index: int
+    #: a = ∂ÿ/∂y_j at λ = 0, m/s²/rad (−g for the roll family, +g for pitch).
+    lateral_lever: float
+    #: λ_y*(t) = amplitude_y sin(2πt/T + phase_y), m and rad.
+    amplitude_y: float
+    phase_y: float
 
 
 @nb.njit(cache=True, nogil=True)
@@ -87,7 +110,7 @@ def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> No
 def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, period,
                 phase, lam0, lamd0, plan, feedforward, phase_schedule, noise, flip_limit,
                 landing_altitude, t_out, state_out, zeta_out, input_out, zref_out,
-                landing, landing_out, stop_at_touchdown=False):
+                landing, landing_out, options, stop_at_touchdown=False):
     """Simulate n_steps control periods; fill the outputs; return (status, last index).
 
     ``stop_at_touchdown`` ends the run (status ok) once it has touched down (been within
@@ -100,6 +123,8 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     ``landing[0] == 0`` (``paper``) the loop computes exactly the paper's law.
     ``landing_out[k]`` receives [δ, ε, locked, ν'] at each step: the wrapped phase error of
     the vehicle against the plate, the slope modulation, the lock flag and the slope used.
+    ``options`` is a :class:`LoopOptions`; with ``options.lateral`` the table ``tab`` holds
+    the six rows R[0], R[5:9], R[10] of the 11-state design and ``zeta_out`` has 11 columns.
     """
     omega = 2.0 * math.pi / period
     alt0, alt1, r0, r1 = plan[0], plan[1], plan[2], plan[3]
@@ -121,7 +146,13 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     s = x0.copy()
     meas = np.empty(12)
     rows = np.empty(tab.shape[1] // 2)
-    zeta = np.empty(9)
+    # ---- the lateral axis (docs/lateral.md) --------------------------------------------
+    lat = options.lateral
+    nz = 11 if lat else 9
+    lat_j = options.lateral_index
+    lat_a = options.lateral_lever
+    amp_y, phase_y = options.amplitude_y, options.phase_y
+    zeta = np.empty(nz)
     v = np.empty(4)
     use_noise = noise.shape[0] > 0
     touched = False
@@ -205,20 +236,43 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             ts = ((ang - phase) / omega) % period
         else:
             ts = t % period
+        ff_acc = 0.0
+        if lat:
+            # the planar orbit: λ_y*(t_s) and the tilt that makes ÿ = λ̈_y* (a feed-forward
+            # on the schedule, not a constraint), r = λ̈_y*/a, angle atan(r)
+            arg = omega * ts + phase_y
+            ly = amp_y * math.sin(arg)
+            lyd = amp_y * omega * math.cos(arg)
+            r = -omega * omega * ly / lat_a
+            rd = -omega * omega * lyd / lat_a
+            rdd = -omega * omega * r
+            q1 = 1.0 + r * r
+            zeta[lat_j + 1] -= math.atan(r)
+            zeta[lat_j + 5] -= rd / q1
+            ff_acc = rdd / q1 - 2.0 * r * rd * rd / (q1 * q1)
+            zeta[9] = meas[1] - ly
+            zeta[10] = meas[7] - lyd
         _gain_rows(tab, ts, period, rows)
         r0z = 0.0
-        for j in range(9):
+        for j in range(nz):
             r0z += rows[j] * zeta[j]
         cf, sf, ct, st, cp, sp = _trig(phi, theta, psi) if use_noise else tr
         s_q = cp * st / ct + sp * sf / (cf * ct)
         rho1 = 2.0 * xd * s_q
         for i in range(4):
             acc = 0.0
-            for j in range(9):
-                acc += rows[9 + 9 * i + j] * zeta[j]
+            for j in range(nz):
+                acc += rows[nz + nz * i + j] * zeta[j]
             if i == 0:
                 acc += rho1 * r0z
+                if lat:         # the lateral column c̄_y of V̄, s_y(q) on the first input
+                    rlz = 0.0
+                    for j in range(nz):
+                        rlz += rows[5 * nz + j] * zeta[j]
+                    acc += (cf * st * sp - sf * cp) / (cf * ct) * rlz
             v[i] = -gamma_inv[i] * acc
+        if lat:
+            v[lat_j] += ff_acc
         # ---- feedback transformation (14) ---------------------------------------------
         u = mass * (g - v[0]) / (cf * ct)
         w_t = 2.0 * nu_p**3 * x * xd * xd / (1.0 + nu_p * nu_p * x * x) ** 2
@@ -232,7 +286,7 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         zref_out[k] = z_star
         for j in range(12):
             state_out[k, j] = s[j]
-        for j in range(9):
+        for j in range(nz):
             zeta_out[k, j] = zeta[j]
         input_out[k, 0] = u
         input_out[k, 1] = t1

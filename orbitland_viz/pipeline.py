@@ -3,9 +3,9 @@
 Data flows one way: Scenario → Design (constraints → transverse linearization → periodic
 Riccati) → Run (controller + plant → trajectory → metrics) → views.
 
-The design depends only on the orbit, the gains, the vehicle and the constraint family;
-changing the initial state, the task, the noise, the schedule or the plate size re-uses
-it.
+The design depends only on the orbit, the gains, the vehicle, the constraint family and
+``control.lateral``; changing the initial state, the task, the noise, the schedule, the
+plate size or the plate's lateral motion re-uses it.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ import numpy as np
 from .constraints import ConstraintFunctions, functions, params
 from .metrics import Metrics, compute
 from .riccati import RiccatiError, solve_periodic_riccati
-from .scenario import G, Scenario, ScenarioError
+from .scenario import G, Gains, Scenario, ScenarioError
 from .simulate import Trajectory, gain_table, simulate
 from .transverse import Orbit, TransverseSystem, controllability_gramian
 
@@ -74,7 +74,7 @@ class Design:
     gramian: np.ndarray        # Z of (42)
     gramian_min_eig: float
     elapsed: float             # s spent designing (not counting cache hits)
-    theta: np.ndarray          # Θ of (21), (9, 9)
+    theta: np.ndarray          # Θ of (21), (9, 9), or (11, 11) with the lateral states
     gamma_inv: np.ndarray      # diagonal of Γ⁻¹, (4,)
     diagnostics: dict = field(default_factory=dict)
 
@@ -86,7 +86,18 @@ class Design:
 
 
 def design_key(scenario: Scenario) -> tuple:
-    return (scenario.platform, scenario.gains, scenario.vehicle, scenario.control.family)
+    """What the design depends on, and nothing else.
+
+    ``control.lateral`` selects the 9- or 11-state problem; ``gains.theta_lateral`` counts
+    only with "stabilized". The plate's lateral motion does not enter the design (it is a
+    feed-forward on the schedule, docs/lateral.md), so it is left out of the key.
+    """
+    lateral = scenario.control.lateral == "stabilized"
+    platform = dataclasses.replace(scenario.platform, amplitude_y=0.0, phase_y=0.0)
+    gains = scenario.gains if lateral else dataclasses.replace(
+        scenario.gains, theta_lateral=Gains().theta_lateral)
+    return (platform, gains, scenario.vehicle, scenario.control.family,
+            scenario.control.lateral)
 
 
 _cache: OrderedDict[tuple, Design] = OrderedDict()
@@ -139,7 +150,10 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     p = params(scenario.vehicle.mass, plat.nu, -scenario.task.start_altitude)
     _check_limit_system(fns, p, plat.amplitude, plat.nu, scenario)
     orb = Orbit(plat.amplitude, plat.period, plat.phase)
-    system = TransverseSystem(fns, p, orb)
+    lateral = scenario.control.lateral == "stabilized"
+    if lateral:
+        _check_lateral_terms(fns, p, plat.amplitude, plat.nu, scenario)
+    system = TransverseSystem(fns, p, orb, lateral=lateral)
     try:
         Z, zmin = controllability_gramian(system)
     except (ValueError, ArithmeticError) as exc:  # incl. LinAlgError, non-finite matrices
@@ -150,7 +164,7 @@ def _design(scenario: Scenario, key: tuple) -> Design:
         raise DesignError(f"the transverse linearization (17) is not controllable over one "
                           f"period: the Gramian (42) has smallest eigenvalue {zmin:.3g}",
                           "platform", plat)
-    Theta = np.diag(scenario.gains.theta)
+    Theta = np.diag(scenario.gains.theta + (scenario.gains.theta_lateral if lateral else ()))
     Gamma = np.diag(scenario.gains.gamma)
     pole = fastest_pole_estimate(system, Theta, Gamma, plat.period)
     check_realizable(pole, scenario)
@@ -245,6 +259,31 @@ def _check_limit_system(fns: ConstraintFunctions, p: np.ndarray, amplitude: floa
         raise DesignError(f"the constraint family {fns.family.name!r} does not give the "
                           f"harmonic limit system (33), so the orbit (34) does not apply",
                           "control.family", scenario.control.family)
+
+
+def _check_lateral_terms(fns: ConstraintFunctions, p: np.ndarray, amplitude: float,
+                         nu: float, scenario: Scenario) -> None:
+    """The 11-state extension assumes the lateral acceleration (28b) under (14) vanishes on
+    the constraint manifold (so ë_y does not depend on I); check it along the orbit."""
+    lam = np.linspace(-amplitude, amplitude, 9)
+    lamd = np.sqrt(np.maximum(G * nu * (amplitude**2 - lam**2), 0.0))
+    out = fns.lateral.map(lam.size)(lam.reshape(1, -1), lamd.reshape(1, -1),
+                                    np.tile(p.reshape(-1, 1), lam.size))
+    f, df_dlam, df_dlamd = (np.asarray(o).ravel() for o in out[3:])
+    if max(np.abs(f).max(), np.abs(df_dlam).max(), np.abs(df_dlamd).max()) > 1e-9:
+        raise DesignError(f"the constraint family {fns.family.name!r} accelerates the vehicle "
+                          f"sideways on its constraint manifold, so the lateral extension of "
+                          f"(17) does not apply", "control.lateral", scenario.control.lateral)
+    # The compiled loop's feed-forward reads the lever a = ∂ÿ/∂y_j at λ = 0 from the
+    # family's data: it must be the AD term.
+    fam = fns.family
+    a_y = np.asarray(fns.lateral(0.0, 0.0, p)[0]).ravel()
+    j = fam.lateral_index
+    if not (1 <= j <= 3 and abs(a_y[j] - fam.lateral_sign * G) < 1e-9 * G):
+        raise DesignError(f"the constraint family {fam.name!r} does not declare its lateral "
+                          f"lever (lateral_index, lateral_sign) as the AD terms give it "
+                          f"(∂ÿ/∂y = {np.round(a_y, 6).tolist()} at λ = 0)", "control.lateral",
+                          scenario.control.lateral)
 
 
 # --- the run stage -------------------------------------------------------------------------

@@ -48,6 +48,9 @@ MAX_BASIN_GRID = 101
 
 GAMMA_NAMES = ("v1", "v2", "v3", "v4")
 THETA_NAMES = ("I", "y1", "y2", "y3", "y4", "y1dot", "y2dot", "y3dot", "y4dot")
+#: The two transverse states that ``control.lateral = "stabilized"`` appends to ζ
+#: (docs/lateral.md): e_y = y − λ_y*(t) and its rate.
+LATERAL_NAMES = ("e_y", "e_ydot")
 STATE_NAMES = (
     "x", "y", "z", "phi", "theta", "psi",
     "xdot", "ydot", "zdot", "phidot", "thetadot", "psidot",
@@ -175,11 +178,15 @@ def _set(obj: Any, name: str, value: Any) -> None:
 
 @dataclass(frozen=True)
 class Platform:
-    """The plate's oscillation (34): λ*(t) = A_λ sin(2πt/T + ϑ_λ)."""
+    """The plate's oscillation (34): λ*(t) = A_λ sin(2πt/T + ϑ_λ), and sideways
+    λ_y*(t) = A_y sin(2πt/T + ϑ_y) with the same period (``amplitude_y = 0``: the paper's
+    plate, which moves along x only)."""
 
     amplitude: float = 0.5
     period: float = 5.0
     phase: float = math.pi / 4
+    amplitude_y: float = 0.0
+    phase_y: float = 0.0
 
     def __post_init__(self) -> None:
         _set(self, "period", _number("platform.period", self.period, 0.5, 120.0))
@@ -192,6 +199,19 @@ class Platform:
                 f"ν = {nu:.4g} must stay below {MAX_TILT_DEG:g}° so that the linearization "
                 f"about the orbit holds and the vehicle keeps a margin to the "
                 f"{FLIP_LIMIT_DEG:g}° flip limit"))
+        _set(self, "phase_y", _number("platform.phase_y", self.phase_y, -2 * math.pi,
+                                      2 * math.pi))
+        _set(self, "amplitude_y", _number("platform.amplitude_y", self.amplitude_y, 0.0,
+                                          min(a_max, 50.0)))
+        tilt = combined_tilt_deg(nu, self.amplitude, self.phase, self.amplitude_y,
+                                 self.phase_y)
+        if tilt > MAX_TILT_DEG:
+            raise ScenarioError(
+                "platform.amplitude_y", self.amplitude_y,
+                f"with platform.amplitude = {self.amplitude:g} m the combined tilt of the "
+                f"thrust, atan(ν·λ*) along x with the lateral feed-forward atan(ν·λ_y*), "
+                f"reaches {tilt:.1f}°; it must stay below {MAX_TILT_DEG:g}° (lower "
+                f"platform.amplitude_y or platform.amplitude)")
 
     @property
     def nu(self) -> float:
@@ -201,6 +221,25 @@ class Platform:
     @property
     def omega(self) -> float:
         return 2 * math.pi / self.period
+
+
+def combined_tilt_deg(nu: float, amplitude: float, phase: float, amplitude_y: float,
+                      phase_y: float, *, nu_x: float | None = None) -> float:
+    """The largest angle of the thrust from the vertical over one period, deg.
+
+    Along x the constraint tilts by atan(ν'·λ*) (ν' = ``nu_x``, ν by default); sideways
+    the feed-forward for λ_y* tilts by atan(ν·λ_y*) (docs/lateral.md), the other angle.
+    The thrust's vertical component is then cos·cos of the two, so
+    tan²(tilt) = tan²a + tan²b + tan²a·tan²b.
+    """
+    nu_x = nu if nu_x is None else nu_x
+    s = [2 * math.pi * k / 720 for k in range(720)]
+    worst = 0.0
+    for a in s:
+        tx = nu_x * amplitude * math.sin(a + phase)
+        ty = nu * amplitude_y * math.sin(a + phase_y)
+        worst = max(worst, tx * tx + ty * ty + tx * tx * ty * ty)
+    return math.degrees(math.atan(math.sqrt(worst)))
 
 
 def nu_from_period(period: float) -> float:
@@ -214,16 +253,24 @@ class Gains:
 
     The paper prints 8 values for the 9 entries of Θ; the default appends 10 as the
     weight on ẏ4 (yaw rate), the same as ẏ3 (ERRATA 1).
+
+    ``theta_lateral`` = [w_y, w_ẏ] weighs the lateral error e_y and its rate, the two
+    states that ``control.lateral = "stabilized"`` appends to ζ (Θ is then 11×11); the
+    paper's design (``"ignored"``) does not read it. The defaults are measured in
+    docs/lateral.md.
     """
 
     gamma: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1)
     theta: tuple[float, ...] = (10.0, 600.0, 100.0, 100.0, 2000.0, 1.0, 1.0, 10.0, 10.0)
+    theta_lateral: tuple[float, ...] = (100.0, 10.0)
 
     def __post_init__(self) -> None:
         _set(self, "gamma", _vector("gains.gamma", self.gamma, 4, 0.0, 1e6, lo_open=True,
                                     names=GAMMA_NAMES))
         _set(self, "theta", _vector("gains.theta", self.theta, 9, 0.0, 1e6, lo_open=True,
                                     names=THETA_NAMES))
+        _set(self, "theta_lateral", _vector("gains.theta_lateral", self.theta_lateral, 2,
+                                            0.0, 1e6, lo_open=True, names=LATERAL_NAMES))
 
 
 @dataclass(frozen=True)
@@ -347,6 +394,7 @@ class Sim:
 CONSTRAINT_FAMILIES = ("roll", "pitch")
 SCHEDULES = ("time", "phase")
 LANDINGS = ("paper", "phase-locked")
+LATERALS = ("ignored", "stabilized")
 
 
 @dataclass(frozen=True)
@@ -368,6 +416,9 @@ class Control:
       the tolerance (and I near zero) for the dwell time, s;
     - ``lock_energy_bound``: the bound on the energy error I fed to the LQR, in units of
       the orbit's energy g·ν·A_λ².
+    - ``lateral``: ``ignored`` is the paper's choice, (28b) dropped for control (ERRATA 11);
+      ``stabilized`` appends e_y = y − λ_y*(t) and ė_y to the transverse state and solves
+      (21) for the 11-state system (docs/lateral.md).
     """
 
     family: str = "roll"
@@ -380,9 +431,11 @@ class Control:
     lock_tolerance_deg: float = 2.0
     lock_dwell: float = 2.0
     lock_energy_bound: float = 1.0
+    lateral: str = "ignored"
 
     def __post_init__(self) -> None:
         _set(self, "family", _choice("control.family", self.family, CONSTRAINT_FAMILIES))
+        _set(self, "lateral", _choice("control.lateral", self.lateral, LATERALS))
         _set(self, "schedule", _choice("control.schedule", self.schedule, SCHEDULES))
         _set(self, "altitude_feedforward", _boolean("control.altitude_feedforward",
                                                     self.altitude_feedforward))
@@ -434,9 +487,13 @@ class Scenario:
             if not isinstance(getattr(self, name), cls):
                 raise ScenarioError(name, getattr(self, name), f"must be a {cls.__name__}")
         if self.control.landing == "phase-locked":
-            nu, amp = self.platform.nu, self.platform.amplitude
+            plat = self.platform
+            nu, amp = plat.nu, plat.amplitude
             eps = self.control.lock_max_modulation
             tilt = math.degrees(math.atan(nu * (1.0 + eps) * amp))
+            if plat.amplitude_y > 0.0:
+                tilt = combined_tilt_deg(nu, amp, plat.phase, plat.amplitude_y,
+                                         plat.phase_y, nu_x=nu * (1.0 + eps))
             if tilt > MAX_TILT_DEG:
                 raise ScenarioError(
                     "control.lock_max_modulation", eps,

@@ -27,8 +27,10 @@ import numpy as np
 from . import kernel, landing
 from .constraints import family, functions
 from .control import AltitudePlan, ReferenceController
+from .lateral import LateralReference
 from .model import body_torque, plant_function, rigid_body_rhs
 from .scenario import FLIP_LIMIT_DEG, G, Scenario
+from .transverse import N_STATES, N_STATES_LATERAL
 
 GAIN_TABLE_SIZE = 512
 
@@ -39,7 +41,8 @@ class Trajectory:
 
     t: np.ndarray            # (N,)
     state: np.ndarray        # (N, 12) x y z φ θ ψ ẋ ẏ ż φ̇ θ̇ ψ̇
-    zeta: np.ndarray         # (N, 9)  I y1..y4 ẏ1..ẏ4, as the controller measured it
+    zeta: np.ndarray         # (N, 9)  I y1..y4 ẏ1..ẏ4, as the controller measured it;
+                             # (N, 11) with e_y, ė_y appended when the lateral axis is on
     inputs: np.ndarray       # (N, 4)  u τ̄φ τ̄θ τ̄ψ
     z_ref: np.ndarray        # (N,)
     platform_x: np.ndarray   # (N,)  λ*(t)
@@ -62,8 +65,10 @@ class Trajectory:
 
 
 def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
-    """Rows R[0,:] and R[m+1:, :] used by (22), and their time derivatives, at n uniform
-    nodes over one period: the compiled loop interpolates them as cubic Hermite.
+    """Rows R[0,:] and R[m+1:2m+1, :] used by (22), and their time derivatives, at n
+    uniform nodes over one period: the compiled loop interpolates them as cubic Hermite.
+    With the lateral states (11 of them) the row R[2m+2, :] of ė_y follows, since the
+    lateral column of V̄ multiplies it (docs/lateral.md).
 
     The derivatives come from the periodic Riccati equation (21) itself,
     Ṙ = −(AᵀR + RA + Θ − R Vᵀ Γ⁻¹ V R).
@@ -79,8 +84,10 @@ def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
     Rdot = -(At @ R + R @ A + design.theta - RVt @ (design.gamma_inv[:, None] * np.transpose(
         RVt, (0, 2, 1))))
 
+    used = [0, 5, 6, 7, 8] + ([10] if R.shape[1] == N_STATES_LATERAL else [])
+
     def rows(X: np.ndarray) -> np.ndarray:
-        return np.concatenate([X[:, 0, :], X[:, 5:, :].reshape(n, -1)], axis=1)
+        return X[:, used, :].reshape(n, -1)
 
     return np.concatenate([rows(R), rows(Rdot)], axis=1)
 
@@ -108,6 +115,28 @@ def _reason(status: str, t: float, state: np.ndarray) -> str:
     return f"the vehicle hit the ground before touchdown at t = {t:.2f} s"
 
 
+def loop_options(scenario: Scenario) -> kernel.LoopOptions:
+    """The compiled loop's :class:`~orbitland_viz.kernel.LoopOptions` for a scenario: the
+    one place they are built (from the family's data, no casadi, so sweep workers can)."""
+    fam = family(scenario.control.family)
+    plat = scenario.platform
+    return kernel.LoopOptions(
+        lateral=scenario.control.lateral == "stabilized",
+        lateral_index=fam.lateral_index, lateral_lever=fam.lateral_sign * G,
+        amplitude_y=float(plat.amplitude_y), phase_y=float(plat.phase_y))
+
+
+def zeta_size(scenario: Scenario) -> int:
+    """Entries of ζ: 9, or 11 with the lateral states of ``control.lateral``."""
+    return N_STATES_LATERAL if scenario.control.lateral == "stabilized" else N_STATES
+
+
+def platform_y(scenario: Scenario, t: np.ndarray) -> np.ndarray:
+    """λ_y*(t) = A_y sin(2πt/T + ϑ_y), the plate's true lateral position (zeros for A_y = 0)."""
+    p = scenario.platform
+    return p.amplitude_y * np.sin(p.omega * np.asarray(t, dtype=float) + p.phase_y)
+
+
 class KernelRunner:
     """The compiled closed loop with its output buffers, for many runs of one length.
 
@@ -117,12 +146,13 @@ class KernelRunner:
     next call.
     """
 
-    def __init__(self, n_steps: int) -> None:
+    def __init__(self, n_steps: int, n_zeta: int = N_STATES) -> None:
         n = n_steps
         self.n_steps = n
+        self.n_zeta = n_zeta
         self.t = np.empty(n + 1)
         self.state = np.empty((n + 1, 12))
-        self.zeta = np.empty((n + 1, 9))
+        self.zeta = np.empty((n + 1, n_zeta))
         self.inputs = np.empty((n + 1, 4))
         self.z_ref = np.empty(n + 1)
         self.landing = np.empty((n + 1, 4))
@@ -137,6 +167,14 @@ class KernelRunner:
         n = scenario.n_steps
         if n != self.n_steps:
             raise ValueError(f"this runner holds {self.n_steps} steps, the scenario needs {n}")
+        nz = zeta_size(scenario)
+        if nz != self.n_zeta:
+            raise ValueError(f"this runner holds {self.n_zeta} transverse states, the scenario "
+                             f"needs {nz} (control.lateral = {scenario.control.lateral!r})")
+        if design.gain_table.shape[1] != 2 * nz * (6 if nz == N_STATES_LATERAL else 5):
+            raise ValueError(f"the design's gain table has {design.gain_table.shape[1]} "
+                             f"columns, not those of a {nz}-state design: it belongs to "
+                             f"another control.lateral")
         dt = 1.0 / scenario.sim.control_rate
         fam = family(scenario.control.family)
         ref = np.array(fam.rest_angles)
@@ -152,13 +190,14 @@ class KernelRunner:
             scenario.control.altitude_feedforward, scenario.control.schedule == "phase",
             noise_samples(scenario, n + 1), math.radians(FLIP_LIMIT_DEG),
             task.landing_altitude, self.t, self.state, self.zeta, self.inputs, self.z_ref,
-            landing.kernel_vector(scenario), self.landing, stop_at_touchdown)
+            landing.kernel_vector(scenario), self.landing, loop_options(scenario),
+            stop_at_touchdown)
         return kernel.STATUS_NAMES[code], last + 1
 
 
 def simulate(scenario: Scenario, design) -> Trajectory:
     """The closed loop of (14), (22) and (28), compiled. See :mod:`orbitland_viz.kernel`."""
-    runner = KernelRunner(scenario.n_steps)
+    runner = KernelRunner(scenario.n_steps, zeta_size(scenario))
     status, k = runner.run(scenario, design)
     t = runner.t[:k]
     lk = runner.landing[:k]
@@ -186,10 +225,13 @@ def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
     if scenario.control.landing == "phase-locked":
         lock = landing.PhaseLock(landing.PhaseLockParams.from_scenario(scenario), dt,
                                  scenario.task.ramp_start, design.orbit.period)
+    lateral = (LateralReference.from_scenario(scenario, fns.family)
+               if scenario.control.lateral == "stabilized" else None)
     ctrl = ReferenceController(
         fns, scenario.vehicle.mass, scenario.platform.nu, np.array(scenario.gains.gamma),
         design.riccati, design.orbit, plan, schedule=scenario.control.schedule,
-        altitude_feedforward=scenario.control.altitude_feedforward, lock=lock)
+        altitude_feedforward=scenario.control.altitude_feedforward, lock=lock,
+        lateral=lateral)
     plant28 = plant_function()
     m = scenario.vehicle.mass
     inertia = np.array(scenario.vehicle.inertia)

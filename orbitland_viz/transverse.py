@@ -4,6 +4,16 @@
 coefficients κ1, κ2, κ3, ρ come from the AD terms g_y*, g_ẏ*, g_v* of
 :mod:`orbitland_viz.constraints`, evaluated on the orbit, never from the printed (37)
 (whose κ2 is half the right value, ERRATA 6).
+
+With ``lateral=True`` (``control.lateral = "stabilized"``, docs/lateral.md) ζ gains
+e_y = y − λ_y*(t) and ė_y, 2m+3 = 11 states. The extra rows of A and the extra column
+of V are the first-order terms a_y, b_y, c_y of the lateral acceleration (28b) under (14),
+also by AD:
+
+    d/dt e_y = ė_y,   d/dt ė_y = a_y(t)ᵀ y + b_y(t)ᵀ ẏ + c_y(t)ᵀ v.
+
+The lateral acceleration vanishes on the constraint manifold, so I does not enter it and
+the I-row does not see e_y: the extension is a cascade y → e_y.
 """
 
 from __future__ import annotations
@@ -19,6 +29,8 @@ from .vectorize import VectorizedFunction, vectorize
 
 M_INPUTS = 4
 N_STATES = 2 * M_INPUTS + 1
+#: ζ with the lateral states e_y, ė_y appended (``control.lateral = "stabilized"``).
+N_STATES_LATERAL = N_STATES + 2
 
 
 @dataclass(frozen=True)
@@ -39,15 +51,28 @@ def vectorized_transverse(fns: ConstraintFunctions) -> VectorizedFunction:
     return vectorize(fns.transverse)
 
 
-class TransverseSystem:
-    """A(t) (18a) and V(t) (18b) of the periodic linear system (17), vectorised over t."""
+@cache
+def vectorized_lateral(fns: ConstraintFunctions) -> VectorizedFunction:
+    """a_y, b_y, c_y and the on-manifold lateral acceleration of ConstraintFunctions.lateral."""
+    return vectorize(fns.lateral)
 
-    def __init__(self, fns: ConstraintFunctions, p: np.ndarray, orb: Orbit) -> None:
+
+class TransverseSystem:
+    """A(t) (18a) and V(t) (18b) of the periodic linear system (17), vectorised over t.
+
+    ``lateral``: the 11-state extension by e_y, ė_y (module docstring).
+    """
+
+    def __init__(self, fns: ConstraintFunctions, p: np.ndarray, orb: Orbit, *,
+                 lateral: bool = False) -> None:
         self.fns = fns
         self.p = np.asarray(p, dtype=float)
         self.orbit = orb
         self.period = orb.period
+        self.lateral = bool(lateral)
+        self.n_states = N_STATES_LATERAL if self.lateral else N_STATES
         self._fn = vectorized_transverse(fns)
+        self._lat = vectorized_lateral(fns) if self.lateral else None
         # The Riccati solver asks for A(t) and B(t) on the same times: keep the last few.
         self._memo: OrderedDict[bytes, tuple] = OrderedDict()
 
@@ -66,26 +91,48 @@ class TransverseSystem:
             self._memo.popitem(last=False)
         return out
 
+    def lateral_coefficients(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                np.ndarray]:
+        """a_y, b_y, c_y (k, m) and the on-manifold lateral acceleration f (k,) at t."""
+        if self._lat is None:
+            raise ValueError("this transverse system has no lateral states (lateral=False)")
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        lam, lamd, _ = self.orbit(t)
+        a, b, c, f, _, _ = self._lat(lam[None, :], lamd[None, :], self.p[:, None])
+        return a[:, 0].T, b[:, 0].T, c[:, 0].T, f[0, 0]
+
     def A(self, t) -> np.ndarray:
-        """(18a): [[κ1, κ2ᵀ, κ3ᵀ], [0, O, I], [0, O, O]], shape (k, 2m+1, 2m+1)."""
+        """(18a): [[κ1, κ2ᵀ, κ3ᵀ], [0, O, I], [0, O, O]], shape (k, n, n).
+
+        Lateral: two more rows and columns, d/dt e_y = ė_y, d/dt ė_y = a_yᵀy + b_yᵀẏ.
+        """
         k1, k2, k3, _ = self.coefficients(t)
         k = k1.size
         m = M_INPUTS
-        out = np.zeros((k, N_STATES, N_STATES))
+        n = self.n_states
+        out = np.zeros((k, n, n))
         out[:, 0, 0] = k1
         out[:, 0, 1:1 + m] = k2
-        out[:, 0, 1 + m:] = k3
-        out[:, 1:1 + m, 1 + m:] = np.eye(m)
+        out[:, 0, 1 + m:N_STATES] = k3
+        out[:, 1:1 + m, 1 + m:N_STATES] = np.eye(m)
+        if self.lateral:
+            a, b, _, _ = self.lateral_coefficients(t)
+            out[:, N_STATES, N_STATES + 1] = 1.0
+            out[:, N_STATES + 1, 1:1 + m] = a
+            out[:, N_STATES + 1, 1 + m:N_STATES] = b
         return out
 
     def V(self, t) -> np.ndarray:
-        """(18b): [ρ, O, I], shape (k, m, 2m+1)."""
+        """(18b): [ρ, O, I], shape (k, m, n); lateral: [ρ, O, I, 0, c_y]."""
         _, _, _, rho = self.coefficients(t)
         k = rho.shape[0]
         m = M_INPUTS
-        out = np.zeros((k, m, N_STATES))
+        out = np.zeros((k, m, self.n_states))
         out[:, :, 0] = rho
-        out[:, :, 1 + m:] = np.eye(m)
+        out[:, :, 1 + m:N_STATES] = np.eye(m)
+        if self.lateral:
+            _, _, c, _ = self.lateral_coefficients(t)
+            out[:, :, N_STATES + 1] = c
         return out
 
     def B(self, t) -> np.ndarray:
@@ -117,7 +164,8 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 128
     """Z of (42) with X of (43), and its smallest eigenvalue.
 
     Y = X⁻¹ solves Ẏ = −Y A, integrated with the 4th-order Gauss-Legendre Magnus step
-    (A(t) is strictly upper triangular here, but the step does not rely on that), and
+    (A(t) is nilpotent here, strictly upper triangular without the lateral rows, but the
+    step does not rely on that), and
     Z = ∫ Y Vᵀ V Yᵀ dt by the composite Simpson rule on the same grid.
     """
     if n_steps % 2:
@@ -130,8 +178,9 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 128
     A2 = system.A(t[:-1] + (0.5 + c) * h)
     omega = 0.5 * h * (A1 + A2) + (np.sqrt(3) / 12) * h**2 * (A2 @ A1 - A1 @ A2)
     steps = _expm_small(-omega)                    # Y_{k+1} = Y_k expm(−Ω_k)
-    Y = np.empty((n_steps + 1, N_STATES, N_STATES))
-    Y[0] = np.eye(N_STATES)
+    n = system.n_states
+    Y = np.empty((n_steps + 1, n, n))
+    Y[0] = np.eye(n)
     for k in range(n_steps):
         Y[k + 1] = Y[k] @ steps[k]
     V = system.V(t)
