@@ -24,8 +24,8 @@ CONVERGED_Y = 2e-3           # rad: |y_tilt| below this counts as on the constra
 class Touchdown:
     time: float
     offset_x: float          # vehicle x − plate x, m
-    offset_y: float          # vehicle y − plate y (= 0), m
-    rel_velocity: tuple[float, float, float]   # (ẋ − λ̇*, ẏ, altitude rate), m/s
+    offset_y: float          # vehicle y − plate y (λ_y*, 0 unless platform.amplitude_y), m
+    rel_velocity: tuple[float, float, float]   # (ẋ − λ̇*, ẏ − λ̇_y*, altitude rate), m/s
     rel_speed: float
     phase_error_deg: float   # vehicle's orbital phase − plate's, wrapped to (−180, 180]
     landed: bool
@@ -111,7 +111,8 @@ def compute(scenario: Scenario, t: np.ndarray, state: np.ndarray, zeta: np.ndarr
 
 
 def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown | None:
-    """The first time the altitude reaches the landing altitude within 1 cm."""
+    """The first time the altitude reaches the landing altitude within 1 cm; the offsets
+    are against the true plate in both axes, (λ*(t), λ_y*(t))."""
     p = scenario.platform
     task = scenario.task
     altitude = -state[:, 2]
@@ -123,9 +124,11 @@ def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown
     w = p.omega
     lam = p.amplitude * math.sin(w * tk + p.phase)
     lamd = p.amplitude * w * math.cos(w * tk + p.phase)
+    lam_y = p.amplitude_y * math.sin(w * tk + p.phase_y)
+    lamd_y = p.amplitude_y * w * math.cos(w * tk + p.phase_y)
     x, y = state[k, 0], state[k, 1]
-    dx, dy = float(x - lam), float(y)
-    rel = (float(state[k, 6] - lamd), float(state[k, 7]), float(-state[k, 8]))
+    dx, dy = float(x - lam), float(y - lam_y)
+    rel = (float(state[k, 6] - lamd), float(state[k, 7] - lamd_y), float(-state[k, 8]))
     vehicle_phase = math.atan2(x, state[k, 6] / w)
     err = math.degrees((vehicle_phase - (w * tk + p.phase) + math.pi) % (2 * math.pi) - math.pi)
     half = task.plate_size / 2
