@@ -99,7 +99,7 @@ def pose_matrix(position: Any, wxyz: Any) -> np.ndarray:
 
 def _frames_at(run: Run, idx: np.ndarray) -> SceneFrames:
     return scene_model.scene_frames(run.t[idx], run.state[idx], run.platform_x[idx],
-                                    run.scenario.task.landing_altitude)
+                                    run.scenario.task.landing_altitude, run.platform_y[idx])
 
 
 def node_specs(run: Run) -> tuple[NodeSpec, ...]:

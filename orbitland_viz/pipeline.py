@@ -27,7 +27,7 @@ from .constraints import ConstraintFunctions, functions, params
 from .metrics import Metrics, compute
 from .riccati import RiccatiError, solve_periodic_riccati
 from .scenario import G, Gains, Scenario, ScenarioError
-from .simulate import Trajectory, gain_table, simulate
+from .simulate import Trajectory, gain_table, platform_y, simulate
 from .transverse import Orbit, TransverseSystem, controllability_gramian
 
 DESIGN_CACHE_SIZE = 32
@@ -312,6 +312,12 @@ class Run:
     locked: np.ndarray | None = None
     #: when the phase-locked descent started, s (None for ``paper`` or never).
     descent_start: float | None = None
+    #: (N,) λ_y*(t), the plate's true lateral position (zeros when platform.amplitude_y = 0).
+    platform_y: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.platform_y is None:     # a Run built by hand, the paper's plate
+            object.__setattr__(self, "platform_y", np.zeros_like(self.platform_x))
 
     @property
     def ok(self) -> bool:
@@ -340,7 +346,7 @@ class Run:
         sol = self.design.riccati
         return {
             "t": self.t, "state": self.state, "zeta": self.zeta, "inputs": self.inputs,
-            "platform_x": self.platform_x, "z_ref": self.z_ref,
+            "platform_x": self.platform_x, "platform_y": self.platform_y, "z_ref": self.z_ref,
             "prde_t": np.asarray(sol.t_grid), "prde_R": np.asarray(sol.X_grid),
         }
 
@@ -365,17 +371,18 @@ class Run:
 
     def write_csv(self, file: Any, comments: bool = True) -> None:
         """Write :meth:`csv_text` to an open text file, CSV_CHUNK_ROWS rows at a time."""
-        from .scenario import STATE_NAMES, THETA_NAMES
+        from .scenario import LATERAL_NAMES, STATE_NAMES, THETA_NAMES
 
         if comments:
             for line in json.dumps(self.summary()["metrics"], default=str).splitlines():
                 file.write(f"# metrics: {line}\n")
             file.write(f"# status: {self.status} ({self.reason})\n")
-        cols = ["t", *STATE_NAMES, "I", *THETA_NAMES[1:], "u", "tau_phi", "tau_theta",
-                "tau_psi", "platform_x", "z_ref"]
+        lateral = LATERAL_NAMES if self.zeta.shape[1] > len(THETA_NAMES) else ()
+        cols = ["t", *STATE_NAMES, "I", *THETA_NAMES[1:], *lateral, "u", "tau_phi",
+                "tau_theta", "tau_psi", "platform_x", "platform_y", "z_ref"]
         csv.writer(file, lineterminator="\n").writerow(cols)
         parts = [self.t[:, None], self.state, self.zeta, self.inputs, self.platform_x[:, None],
-                 self.z_ref[:, None]]
+                 self.platform_y[:, None], self.z_ref[:, None]]
         fmt = ",".join(["%.9g"] * len(cols))     # the same text as f"{v:.9g}" per value
         for i in range(0, self.t.size, CSV_CHUNK_ROWS):
             block = np.column_stack([a[i:i + CSV_CHUNK_ROWS] for a in parts]).tolist()
@@ -436,4 +443,5 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     }
     return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs, traj.platform_x,
                traj.z_ref, traj.status, traj.reason, met, timings, traj.phase_error,
-               traj.slope_modulation, traj.locked, traj.descent_start)
+               traj.slope_modulation, traj.locked, traj.descent_start,
+               platform_y(scenario, traj.t))

@@ -262,7 +262,7 @@ class Gains:
 
     gamma: tuple[float, ...] = (0.1, 0.1, 0.1, 0.1)
     theta: tuple[float, ...] = (10.0, 600.0, 100.0, 100.0, 2000.0, 1.0, 1.0, 10.0, 10.0)
-    theta_lateral: tuple[float, ...] = (100.0, 10.0)
+    theta_lateral: tuple[float, ...] = (10.0, 1.0)
 
     def __post_init__(self) -> None:
         _set(self, "gamma", _vector("gains.gamma", self.gamma, 4, 0.0, 1e6, lo_open=True,
@@ -498,7 +498,10 @@ class Scenario:
                 raise ScenarioError(
                     "control.lock_max_modulation", eps,
                     f"with control.landing = 'phase-locked' the modulated constraint tilt "
-                    f"atan(ν(1 + ε_max)·A_λ) = {tilt:.1f}° must stay below {MAX_TILT_DEG:g}°; "
+                    f"atan(ν(1 + ε_max)·A_λ)"
+                    + (" combined with the lateral feed-forward for platform.amplitude_y"
+                       if plat.amplitude_y > 0.0 else "")
+                    + f" = {tilt:.1f}° must stay below {MAX_TILT_DEG:g}°; "
                     f"lower it or platform.amplitude")
         steps = self.task.duration * self.sim.control_rate
         if steps > MAX_STEPS:

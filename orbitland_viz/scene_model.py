@@ -222,14 +222,17 @@ class SceneFrames:
 
 
 def scene_frames(
-    t: ArrayLike, state: ArrayLike, platform_x: ArrayLike, plate_altitude: float
+    t: ArrayLike, state: ArrayLike, platform_x: ArrayLike, plate_altitude: float,
+    platform_y: ArrayLike | None = None,
 ) -> SceneFrames:
     """Z-up poses of the quadrotor and the platform from a simulated run.
 
     ``t`` (N,), ``state`` (N, 12) ordered x y z phi theta psi and their rates in the
     paper's NED-like frame, ``platform_x`` (N,) = lambda*(t), and ``plate_altitude`` the
-    plate's positive altitude (0.75 for the paper, i.e. z = -0.75; ERRATA item 10). The
-    plate is centred on y = 0 and its top is placed exactly at that altitude, which is
+    plate's positive altitude (0.75 for the paper, i.e. z = -0.75; ERRATA item 10).
+    ``platform_y`` (N,) = lambda_y*(t), the plate's sideways motion in the paper's frame
+    (None: the paper's plate, on y = 0); the z-up frame shows it at -lambda_y*. The
+    plate's top is placed exactly at that altitude, which is
     where the paper lands the vehicle's centre of mass; the skids reach
     ``meshes.SKID_DEPTH`` below it, so they dip that far into the plate at touchdown.
     """
@@ -256,7 +259,13 @@ def scene_frames(
         flips = np.einsum("ij,ij->i", q[1:], q[:-1]) < 0
         sign = np.cumprod(np.where(flips, -1.0, 1.0))
         q[1:] *= sign[:, None]
-    platform = np.column_stack([platform_x, np.zeros(n), np.full(n, plate_altitude)])
+    if platform_y is None:
+        lateral = np.zeros(n)
+    else:
+        lateral = -np.asarray(platform_y, dtype=float)   # NED y ↦ z-up −y (ERRATA 10)
+        if lateral.shape != (n,):
+            raise ValueError(f"expected platform_y (N,) = ({n},); got {lateral.shape}")
+    platform = np.column_stack([platform_x, lateral, np.full(n, plate_altitude)])
     return SceneFrames(t, positions, q, platform, plate_altitude)
 
 

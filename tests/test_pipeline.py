@@ -52,7 +52,7 @@ def test_run_arrays_and_npz_keys(run1, tmp_path):
     n = run1.t.size
     assert n == 60001
     shapes = {"t": (n,), "state": (n, 12), "zeta": (n, 9), "inputs": (n, 4),
-              "platform_x": (n,), "z_ref": (n,)}
+              "platform_x": (n,), "platform_y": (n,), "z_ref": (n,)}
     for k, shp in shapes.items():
         assert arr[k].shape == shp
     K = arr["prde_t"].size
@@ -64,6 +64,7 @@ def test_run_arrays_and_npz_keys(run1, tmp_path):
         assert set(z.files) == set(shapes) | {"prde_t", "prde_R"}
         np.testing.assert_array_equal(z["state"], run1.state)
     np.testing.assert_allclose(arr["platform_x"], run1.design.orbit(run1.t)[0])
+    assert not arr["platform_y"].any()            # the paper's plate moves along x only
 
 
 def test_summary_is_json(run1):
@@ -79,7 +80,8 @@ def test_csv_has_comments_header_and_columns(run1):
     comments = [ln for ln in lines if ln.startswith("#")]
     assert comments and all(lines[i].startswith("#") for i in range(len(comments)))
     header = lines[len(comments)].split(",")
-    assert header[:4] == ["t", "x", "y", "z"] and len(header) == 1 + 12 + 9 + 4 + 2
+    assert header[:4] == ["t", "x", "y", "z"] and len(header) == 1 + 12 + 9 + 4 + 3
+    assert header[-3:] == ["platform_x", "platform_y", "z_ref"]
     row = [float(v) for v in lines[len(comments) + 1001].split(",")]
     assert row[0] == pytest.approx(run1.t[1000])
     assert row[1] == pytest.approx(run1.state[1000, 0], rel=1e-8)

@@ -104,6 +104,7 @@ class PoseTrack:
         self.t = np.asarray(run.t, dtype=float)
         self._state = run.state
         self._platform_x = run.platform_x
+        self._platform_y = run.platform_y
         self.plate_altitude = float(run.scenario.task.landing_altitude)
 
     def __len__(self) -> int:
@@ -122,14 +123,14 @@ class PoseTrack:
         """Sample ``i`` alone, mapped NED → z-up by scene_model (ERRATA 10)."""
         sl = slice(i, i + 1)
         return scene_model.scene_frames(self.t[sl], self._state[sl], self._platform_x[sl],
-                                        self.plate_altitude)
+                                        self.plate_altitude, self._platform_y[sl])
 
 
 def outline_frames(run: Run, points: int = OUTLINE_POINTS) -> SceneFrames:
     """Z-up poses of evenly spaced samples of ``run``: enough for trail, extents, camera."""
     idx = scene_model.even_indices(len(run.t), points)
     return scene_model.scene_frames(run.t[idx], run.state[idx], run.platform_x[idx],
-                                    run.scenario.task.landing_altitude)
+                                    run.scenario.task.landing_altitude, run.platform_y[idx])
 
 
 def extent_points(frames: SceneFrames) -> np.ndarray:
