@@ -27,7 +27,7 @@ class Touchdown:
     offset_y: float          # vehicle y − plate y (= 0), m
     rel_velocity: tuple[float, float, float]   # (ẋ − λ̇*, ẏ, altitude rate), m/s
     rel_speed: float
-    phase_error_deg: float   # vehicle's orbital phase − plate's, wrapped to (−180, 180]
+    phase_error_deg: float   # vehicle's orbital phase − plate's, wrapped to [−180, 180)
     landed: bool
     missed_by: float         # m outside the plate's edge; 0 when landed
     verdict: str
