@@ -1,15 +1,20 @@
-# `make run` and `make test` create .venv themselves on a fresh machine.
+# `make run` and `make test` create .venv themselves on a fresh machine, with the versions
+# pinned in requirements.lock (Python 3.11, linux), then the project itself, editable.
 PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+LOCK := requirements.lock
+# `make lock` runs uv from a venv of its own, so the tool never enters the locked set.
+UV_VERSION := 0.13.15
+TOOLS := $(VENV)/tools
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint bench lock clean
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml $(LOCK)
 	$(PY) -m venv $(VENV)
-	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q -e ".[test]"
+	$(BIN)/pip install -q -r $(LOCK)
+	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -24,6 +29,15 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m orbitland_viz.bench
+
+# Re-resolve requirements.lock after a change of pyproject.toml, keeping the pins that
+# still fit; `make lock UPGRADE=1` moves every pin to the newest version allowed.
+lock:
+	test -x $(TOOLS)/bin/uv || ($(PY) -m venv $(TOOLS) && \
+	  $(TOOLS)/bin/pip install -q "uv==$(UV_VERSION)")
+	$(TOOLS)/bin/uv pip compile pyproject.toml --extra test --python-version 3.11 \
+	  --python-platform linux $(if $(UPGRADE),--upgrade) \
+	  --custom-compile-command "make lock" -o $(LOCK)
 
 clean:
 	rm -rf $(VENV)

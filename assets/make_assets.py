@@ -1,9 +1,13 @@
 """Regenerate the committed GLB assets from orbitland_viz.meshes.
 
 Run from anywhere: ``.venv/bin/python assets/make_assets.py``. It writes
-``quadrotor.glb`` and ``platform.glb`` next to this script, with the builders' default
-sizes (the paper's vehicle and a 0.5 m plate at 0.75 m). The track is not stored: its
-length depends on the run, so it is always built in memory.
+``quadrotor.glb`` and ``platform.glb`` into ``orbitland_viz/assets/`` (package data, so
+the wheel carries them and :func:`orbitland_viz.meshes.load_asset` finds them wherever the
+package is installed), with the builders' default sizes (the paper's vehicle and a 0.5 m
+plate at 0.75 m). The track is not stored: its length depends on the run, so it is
+always built in memory. The script stays in the top-level ``assets/`` of the design
+card's layout, next to the checkout, since it is a tool for developers, not part of the
+installed package.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
+OUT = HERE.parent / "orbitland_viz" / "assets"
 
 
 def _load_meshes():
@@ -39,7 +44,8 @@ def main() -> None:
         data = meshes.glb_bytes(meshes.BUILDERS[name]())
         if len(data) > MAX_BYTES:
             raise SystemExit(f"{name}.glb is {len(data)} bytes, over {MAX_BYTES}")
-        path = HERE / f"{name}.glb"
+        OUT.mkdir(exist_ok=True)
+        path = OUT / f"{name}.glb"
         path.write_bytes(data)
         print(f"wrote {path} ({len(data)} bytes)")
 

@@ -152,7 +152,8 @@ def test_glb_of_single_mesh():
 
 @pytest.mark.parametrize("name", ["quadrotor", "platform"])
 def test_committed_assets_are_current_and_small(name):
-    path = REPO / "assets" / f"{name}.glb"
+    path = REPO / "orbitland_viz" / "assets" / f"{name}.glb"
+    assert path.parent == meshes.ASSET_DIR  # package data, found wherever it is installed
     data = path.read_bytes()
     assert len(data) < 300_000
     assert meshes.load_asset(name) == data  # reads the file when it is there
@@ -186,7 +187,7 @@ def test_load_asset_params_and_unknown():
 
 
 def test_make_assets_script(tmp_path):
-    # A copy of the checkout's layout, so the script writes into tmp_path, not assets/.
+    # A copy of the checkout's layout, so the script writes into tmp_path, not the package.
     (tmp_path / "assets").mkdir()
     (tmp_path / "orbitland_viz").mkdir()
     script = tmp_path / "assets" / "make_assets.py"
@@ -194,6 +195,6 @@ def test_make_assets_script(tmp_path):
     shutil.copy(REPO / "orbitland_viz" / "meshes.py", tmp_path / "orbitland_viz" / "meshes.py")
     subprocess.run([sys.executable, str(script)], check=True, capture_output=True)
     for name in ("quadrotor", "platform"):
-        data = (tmp_path / "assets" / f"{name}.glb").read_bytes()
+        data = (tmp_path / "orbitland_viz" / "assets" / f"{name}.glb").read_bytes()
         assert 0 < len(data) < 300_000
         assert data == meshes.glb_bytes(meshes.BUILDERS[name]())
