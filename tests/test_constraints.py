@@ -203,3 +203,66 @@ def test_orbit_is_34_and_solves_33():
     assert lamd[0] == pytest.approx(0.44, abs=5e-3)                       # ẋ*(0) = 0.44 m/s
     np.testing.assert_allclose(integral_of_motion_harmonic(lam, lamd, lam[0], lamd[0], nu), 0,
                                atol=1e-12)
+
+
+def _s_and_gradient(q):
+    """s(q) = cosψ tanθ + sinψ tanφ / cosθ (ERRATA notation) and ∂s/∂(φ, θ, ψ)."""
+    _, _, ph, th, ps = q
+    s = np.cos(ps) * np.tan(th) + np.sin(ps) * np.tan(ph) / np.cos(th)
+    ds_dphi = np.sin(ps) / (np.cos(ph) ** 2 * np.cos(th))
+    ds_dtheta = (np.cos(ps) / np.cos(th) ** 2
+                 + np.sin(ps) * np.tan(ph) * np.sin(th) / np.cos(th) ** 2)
+    ds_dpsi = -np.sin(ps) * np.tan(th) + np.cos(ps) * np.tan(ph) / np.cos(th)
+    return s, np.array([ds_dphi, ds_dtheta, ds_dpsi])
+
+
+@pytest.mark.parametrize("fam", ["roll", "pitch"])
+def test_first_order_terms_match_their_closed_form(fam):
+    """g_y, g_ẏ, g_v of (15a) off the orbit, from the passive equation by hand.
+
+    With ι = [1, −s(q), 0, 0, 0] (ERRATA 6), B = diag(m, m, 1, 1, 1), C = 0 and
+    g = [0, −m g, 0, 0, 0] of (29), and q̈_x = λ̈, q̈_z = ÿ1 = v1 (z* constant), the
+    passive equation ιᵀ(B q̈ + C q̇ + g) = 0 is m λ̈ − m s(q)(v1 − g) = 0. So
+    g_v = −∂/∂v = [m s(q), 0, 0, 0], g_ẏ = 0, and g_y = −m (g − v1) ∂s/∂y with
+    ∂s/∂y = [0, ∂s/∂φ, ∂s/∂θ, ∂s/∂ψ] (y2..y4 enter q as φ, θ, ψ with unit slope).
+    On the orbit this is ERRATA 6's g_y* = [0, −m g (1 + ν²λ²), 0, 0] (roll family).
+    """
+    f = functions(fam)
+    rng = np.random.default_rng(7)
+    p = params(M, NU, -2.0)
+    for _ in range(20):
+        y, yd, v = rng.uniform(-0.4, 0.4, 4), rng.normal(size=4), rng.normal(size=4)
+        lam, lamd, lamdd = rng.uniform(-1.2, 1.2), rng.normal(), rng.normal()
+        g_y, g_yd, g_v = (_arr(o).ravel() for o in f.first_order(y, yd, v, lam, lamd,
+                                                                  lamdd, p))
+        q, _ = (_arr(o).ravel() for o in f.coords(np.r_[y, lam], np.r_[yd, lamd], p))
+        s, ds = _s_and_gradient(q)
+        np.testing.assert_allclose(g_v, [M * s, 0, 0, 0], atol=1e-12)
+        np.testing.assert_allclose(g_yd, 0, atol=1e-12)
+        np.testing.assert_allclose(g_y, -M * (G - v[0]) * np.r_[0.0, ds], rtol=1e-12,
+                                   atol=1e-12)
+    # On the orbit: y = ẏ = v = 0.
+    for lam in (-0.5, 0.0, 0.37):
+        g_y, _, _ = (_arr(o).ravel() for o in f.first_order(np.zeros(4), np.zeros(4),
+                                                             np.zeros(4), lam, 0.3, 0.0, p))
+        expect = np.zeros(4)
+        expect[FAMILIES[fam].tilt_index] = -M * G * (1 + NU**2 * lam**2)
+        np.testing.assert_allclose(g_y, expect, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("fam", ["roll", "pitch"])
+def test_rho_bar_is_twice_lambda_dot_s_of_the_measured_state(fam):
+    """ERRATA 7: ρ̄ of (23) is g_v/α · 2λ̇ with α = m, at the measured state:
+    ρ̄ = 2 λ̇ s(q) e1. On the orbit s(q) = νλ, so ρ̄ = ρ = [2νλ̇λ, 0, 0, 0] (37d)."""
+    f = functions(fam)
+    rng = np.random.default_rng(8)
+    p = params(M, NU, -2.0)
+    for sig, sigd in _random_states(rng):
+        rho_bar = _arr(f.rho_bar(sig, sigd, p)).ravel()
+        q, _ = (_arr(o).ravel() for o in f.coords(sig, sigd, p))
+        s, _ = _s_and_gradient(q)
+        np.testing.assert_allclose(rho_bar, [2 * sigd[4] * s, 0, 0, 0], rtol=1e-12,
+                                   atol=1e-12)
+    lam, lamd = 0.41, -0.27
+    on_orbit = _arr(f.rho_bar(np.r_[0, 0, 0, 0, lam], np.r_[0, 0, 0, 0, lamd], p)).ravel()
+    np.testing.assert_allclose(on_orbit, [2 * NU * lamd * lam, 0, 0, 0], rtol=1e-12)
