@@ -354,7 +354,8 @@ def send_alone(server: viser.ViserServer, send: Callable[[], object]) -> None:
     are not let into a batch with a pose of the timeline or the new trail. viser cuts a
     batch when its event loop next runs after ``flush()``; the short sleeps let it run
     (they release the GIL) before and after ``send()``. The caller holds back whatever
-    else might send meanwhile (the dashboard: :meth:`Playback.held`).
+    else might send meanwhile (the dashboard: :meth:`Playback.held`). The viser internals
+    this relies on are listed in :mod:`.viser_internals`.
     """
     server.flush()
     time.sleep(BATCH_CUT_S)

@@ -41,6 +41,7 @@ import viser
 from .. import compare, replay, share
 from ..pipeline import Run
 from ..scenario import MAX_JSON_BYTES, Scenario, ScenarioError
+from . import viser_internals
 
 log = logging.getLogger(__name__)
 
@@ -124,25 +125,22 @@ def cap_uploads(server: Any, button: Any, max_bytes: int,
     outgrow the cap. The uploading browser is then told the transfer is over (else its
     upload button stays disabled, waiting for acknowledgements that never come), and
     ``on_refused(size, client)`` is called on a separate thread. Uses viser internals
-    (``_websock_server``, ``_current_file_upload_states``, ``_websock_connection``);
-    returns False and leaves viser alone when they are not there (the upload callback
-    checks the size too).
+    (listed in :mod:`.viser_internals`); returns False and leaves viser alone when they
+    are not there (the upload callback checks the size too).
     """
     from viser import _messages
 
     try:
-        ws = server._websock_server
-        states = server.gui._current_file_upload_states
-        uuid = button._impl.uuid
-    except AttributeError:
-        log.warning("dashboard: cannot cap upload sizes in this viser version")
+        ws, states, uuid = viser_internals.upload_hooks(server, button)
+    except viser_internals.UnsupportedViserError as exc:
+        log.warning("dashboard: cannot cap upload sizes: %s", exc)
         return False
 
     def release(client_id: Any, transfer: str, size: int) -> None:
         client = server.get_clients().get(client_id)
         if client is not None:
             try:
-                client._websock_connection.queue_message(_messages.FileTransferPartAck(
+                viser_internals.queue_to_client(client, _messages.FileTransferPartAck(
                     source_component_uuid=uuid, transfer_uuid=transfer,
                     transferred_bytes=size, total_bytes=size))
             except Exception:
