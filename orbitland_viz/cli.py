@@ -111,7 +111,25 @@ def _output_path(flag: str, given: str) -> Path:
         raise _UsageError(f"{flag} {given}: the folder {path.parent} does not exist")
     if path.is_dir():
         raise _UsageError(f"{flag} {given}: is a folder, not a file")
+    _check_writable(flag, given, path)
     return path
+
+
+def _check_writable(flag: str, given: str, path: Path) -> None:
+    """Open ``path`` for writing without changing it (os.access says yes to root even on
+    read-only spots): an existing file is opened for update and left as it is; a new one
+    is created and removed again at once, in the folder the user named."""
+    try:
+        if path.exists():
+            with path.open("r+b"):
+                pass
+        else:
+            with path.open("xb"):
+                pass
+            path.unlink()
+    except OSError as exc:
+        raise _UsageError(f"{flag} {given}: cannot be written ({exc.strerror or exc})"
+                          ) from None
 
 
 def _simulate(args: argparse.Namespace) -> int:

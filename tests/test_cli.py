@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+import orbitland_viz as ov
 from orbitland_viz import presets
 from orbitland_viz.cli import main
 
@@ -98,3 +101,101 @@ def test_simulate_strategy_flag_switches_the_landing(tmp_path):
     s = json.loads(summ.read_text())
     assert s["scenario"]["control"]["landing"] == "phase-locked"
     assert abs(s["metrics"]["touchdown"]["offset_x"]) < 0.01
+
+
+# --- bad flags are refused before any computation -----------------------------------------
+
+@pytest.fixture
+def no_computation(monkeypatch):
+    """Counts every entry into the computing stages; each raises if it is reached."""
+    from orbitland_viz import basin, pipeline
+
+    calls: list[str] = []
+
+    def stage(name):
+        def fn(*args, **kwargs):
+            calls.append(name)
+            raise AssertionError(f"{name} ran before the flags were checked")
+        return fn
+
+    for module, name in ((pipeline, "run"), (pipeline, "design"), (pipeline, "simulate"),
+                         (basin, "sweep")):
+        monkeypatch.setattr(module, name, stage(f"{module.__name__}.{name}"))
+    return calls
+
+
+UNWRITABLE = "/proc/self/orbitland-summary.json"   # procfs takes no new files, even from root
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["simulate", "--out", "{tmp}/run.npz", "--summary", "{tmp}/missing/s.json"],
+         "does not exist"),
+        (["simulate", "--out", "{tmp}/run.npz", "--summary", "{tmp}"], "is a folder"),
+        (["simulate", "--out", "{tmp}/run.npz", "--summary", "{tmp}/run.npz"], "same file"),
+        (["simulate", "--out", "{tmp}/run.npz", "--summary", UNWRITABLE], "cannot be written"),
+        (["simulate", "--out", "{tmp}/run.txt"], ".npz or .csv"),
+        (["simulate", "--out", "{tmp}/no/run.npz"], "does not exist"),
+        (["simulate", "--out", "{tmp}/run.npz", "--strategy", "hover"], "invalid choice"),
+        (["export-html", "--out", "{tmp}/r.html", "--fps", "0"], "--fps"),
+        (["export-html", "--out", "{tmp}/r.html", "--speed", "nan"], "--speed"),
+        (["export-html", "--out", "{tmp}/r.txt"], ".html"),
+        (["basin", "--out", "{tmp}/b.npz", "--png", "{tmp}/no/b.png"], "does not exist"),
+        (["basin", "--out", "{tmp}/b.npz", "--grid", "x"], "invalid int"),
+        (["basin", "--out", "{tmp}/b.npz", "--png", "{tmp}/b.jpg"], ".png"),
+        (["basin", "--out", "{tmp}/b.csv"], ".npz"),
+        (["figures", "--out", "{tmp}/missing/figs"], "does not exist"),
+    ],
+)
+def test_bad_flags_are_refused_before_any_computation(tmp_path, capsys, no_computation, args,
+                                                      needle):
+    if args[-1] == UNWRITABLE and not Path("/proc/self").is_dir():
+        pytest.skip("needs Linux procfs for a path that nobody can create")
+    argv = [args[0], "--preset", "paper-case1",
+            *(a.replace("{tmp}", str(tmp_path)) for a in args[1:])]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert needle in err and len(err.strip().splitlines()) == 1, err
+    assert no_computation == []
+    assert list(tmp_path.iterdir()) == []            # nothing written, nothing left behind
+
+
+def test_the_writability_probe_leaves_an_existing_file_as_it_was(tmp_path, capsys,
+                                                                   no_computation):
+    """An existing --summary is opened for update, not truncated, when the flags are checked."""
+    summary = tmp_path / "s.json"
+    summary.write_text("keep me")
+    argv = ["simulate", "--preset", "paper-case1", "--out", str(tmp_path / "x.txt"),
+            "--summary", str(summary)]
+    assert main(argv) == 2                                     # refused: the .txt suffix
+    assert summary.read_text() == "keep me"
+    assert no_computation == []
+
+
+def test_the_counting_fixture_sees_a_computation(tmp_path, capsys, no_computation):
+    """The fixture above is not vacuous: a good command line does reach pipeline.run."""
+    with pytest.raises(AssertionError, match=r"pipeline\.run ran"):
+        main(["simulate", "--preset", "paper-case1", "--out", str(tmp_path / "r.npz")])
+    assert no_computation == ["orbitland_viz.pipeline.run"]
+
+
+# --- exit code 3: a run that ends with a failure status -----------------------------------
+
+def test_a_failed_run_writes_its_trajectory_and_exits_3(tmp_path, capsys):
+    """README: a simulation ending with a failure status still writes its trajectory and
+    exits with code 3. A start tilted 70° and spinning at 30 rad/s flips (past 80°)."""
+    cfg = tmp_path / "flip.json"
+    sc = presets.get("paper-case1").replace(
+        initial_state=ov.InitialState(phi=math.radians(70), phidot=30.0),
+        task=ov.Task(duration=2.0))
+    cfg.write_text(sc.to_json())
+    out, summ = tmp_path / "r.npz", tmp_path / "s.json"
+    assert main(["simulate", "--config", str(cfg), "--out", str(out),
+                 "--summary", str(summ)]) == 3
+    assert capsys.readouterr().out.startswith("flipped: no landing: ")
+    s = json.loads(summ.read_text())
+    assert s["status"] == "flipped" and "past 80°" in s["reason"]
+    with np.load(out, allow_pickle=False) as z:
+        assert z["t"][-1] < 2.0 and np.all(np.isfinite(z["state"]))
+        assert abs(z["state"][-1, 3]) > math.radians(80)

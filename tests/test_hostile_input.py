@@ -550,13 +550,16 @@ def test_cli_writes_only_where_asked(tmp_path, capsys, monkeypatch):
         (["--summary", "{tmp}/run.npz"], "same file"),
     ],
 )
-def test_cli_refuses_bad_summary_paths_before_running(tmp_path, capsys, extra, needle):
+def test_cli_refuses_bad_summary_paths_before_running(tmp_path, capsys, monkeypatch, extra,
+                                                     needle):
     out = tmp_path / "run.npz"
     args = ["simulate", "--preset", "paper-case1", "--out", str(out)]
     args += [a.replace("{tmp}", str(tmp_path)) for a in extra]
-    t0 = time.perf_counter()
+    calls = []                                 # refused before any design or simulation
+    monkeypatch.setattr(pipeline, "run", lambda *a, **k: calls.append("run"))
+    monkeypatch.setattr(pipeline, "design", lambda *a, **k: calls.append("design"))
     assert main(args) == 2
-    assert time.perf_counter() - t0 < 1.0      # refused before any design or simulation
+    assert calls == []
     line = _one_line(capsys)
     assert needle in line
     assert list(tmp_path.iterdir()) == []
