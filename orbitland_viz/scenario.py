@@ -497,8 +497,8 @@ class Scenario:
             if tilt > MAX_TILT_DEG:
                 raise ScenarioError(
                     "control.lock_max_modulation", eps,
-                    f"with control.landing = 'phase-locked' the modulated constraint tilt "
-                    f"atan(ν(1 + ε_max)·A_λ)"
+                    "with control.landing = 'phase-locked' the modulated constraint tilt "
+                    "atan(ν(1 + ε_max)·A_λ)"
                     + (" combined with the lateral feed-forward for platform.amplitude_y"
                        if plat.amplitude_y > 0.0 else "")
                     + f" = {tilt:.1f}° must stay below {MAX_TILT_DEG:g}°; "

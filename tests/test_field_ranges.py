@@ -45,8 +45,14 @@ NUMERIC: dict[str, list[Range]] = {
                            Range(0.0, 50.0, lo_open=True, context={"platform.period": 60.0})],
     "platform.period": [Range(0.5, 120.0, context={"platform.amplitude": 0.01})],
     "platform.phase": [Range(-TWO_PI, TWO_PI)],
+    # Alone, A_y has A_λ's cap (atan(ν A_y) ≤ 30°, 50 m); with A_λ the combined tilt of
+    # the thrust must stay under the cap too (tests/test_lateral.py): at T = 60 s the
+    # 50 m cap is reached first.
+    "platform.amplitude_y": [Range(0.0, 50.0, context={"platform.period": 60.0})],
+    "platform.phase_y": [Range(-TWO_PI, TWO_PI)],
     **{f"gains.gamma[{i}]": [Range(0.0, 1e6, lo_open=True)] for i in range(4)},
     **{f"gains.theta[{i}]": [Range(0.0, 1e6, lo_open=True)] for i in range(9)},
+    **{f"gains.theta_lateral[{i}]": [Range(0.0, 1e6, lo_open=True)] for i in range(2)},
     "vehicle.mass": [Range(0.0, 100.0, lo_open=True)],
     **{f"vehicle.inertia[{i}]": [Range(0.0, 1e3, lo_open=True)] for i in range(3)},
     "initial_state.x": [Range(-100.0, 100.0)],
@@ -82,6 +88,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "control.family": ("roll", "pitch"),
     "control.schedule": ("time", "phase"),
     "control.landing": ("paper", "phase-locked"),
+    "control.lateral": ("ignored", "stabilized"),
 }
 BOOLEANS = ("noise.enabled", "control.altitude_feedforward")
 

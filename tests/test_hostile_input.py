@@ -575,7 +575,7 @@ def test_constructor_signature_errors_are_scenario_errors():
     cases = [
         (lambda: ov.Platform(wobble=1), "platform.wobble", "unknown key"),
         (lambda: ov.Gains(gama=(0.1,) * 4), "gains.gama", "unknown key"),
-        (lambda: ov.Platform(0.5, 5.0, 0.1, 7), "platform", "at most 3"),
+        (lambda: ov.Platform(0.5, 5.0, 0.1, 0.0, 0.0, 7), "platform", "at most 5"),
         (lambda: ov.Task(60.0, duration=60.0), "task.duration", "twice"),
         (lambda: ov.Scenario(weather={}), "weather", "unknown group"),
         (lambda: ov.Scenario(*[None] * 9), "scenario", "at most 8"),
