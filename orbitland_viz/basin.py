@@ -1,4 +1,6 @@
-"""Landing-basin maps: sweep the initial (x, ẋ) over a grid and classify every landing.
+"""Landing-basin maps: sweep two initial-state fields over a grid (by default (x, ẋ); also
+(y, ẏ), (x, y), any two of :data:`AXES`), or run a list of starts in any of them
+(:func:`sample`, e.g. the 4-D box of docs/lateral.md), and classify every landing.
 
 One design is shared by every start (only the initial state changes), so the sweep designs
 once, in the calling process, and ships the gain table R with each chunk of starts. The
@@ -33,14 +35,9 @@ produced any non-finite number (the loop stops at the first one, so they never s
 
   The workers need ``orbitland_viz`` installed (same version), nothing else: each chunk
   carries its scenario and gain table (~0.4 MB). ``chunk_size`` sets the starts per task.
-- *Ray* has no ``concurrent.futures`` executor of its own (ray-project/ray#29456), but
-  its object refs convert to futures, so a three-line adapter is enough::
-
-      import concurrent.futures, ray
-      class RayExecutor(concurrent.futures.Executor):
-          def submit(self, fn, /, *args, **kwargs):
-              return ray.remote(fn).remote(*args, **kwargs).future()
-      res = basin.sweep(s, grid=101, executor=RayExecutor())
+- Any other :class:`concurrent.futures.Executor` whose ``submit`` returns a future of
+  ``fn(*args)`` run in a process with ``orbitland_viz`` installed. (No Ray adapter is
+  documented: none is tested here.)
 
 **Progress and cancellation** (e.g. for a dashboard panel, from a worker thread):
 ``progress(done, total)`` is called in the calling thread with the number of starts
@@ -82,15 +79,23 @@ MAX_GRID = getattr(scenario_mod, "MAX_BASIN_GRID", 101)
 CANCEL_POLL = 0.2
 
 Progress = Callable[[int, int], Any]
+#: The initial-state fields a sweep or a sample may vary.
+AXES = ("x", "y", "xdot", "ydot")
+#: How the axes read in labels.
+AXIS_LABELS = {"x": "x(0) [m]", "y": "y(0) [m]", "xdot": "ẋ(0) [m/s]", "ydot": "ẏ(0) [m/s]"}
 
 
 @dataclass(frozen=True)
 class BasinResult:
-    """The map: ``status[i, j]`` etc. belong to the start (x0[i], xdot0[j])."""
+    """The map: ``status[i, j]`` etc. belong to the start (x0[i], xdot0[j]).
+
+    ``x0`` and ``xdot0`` hold the values of the first and second of ``axes`` (by default
+    x(0) and ẋ(0), hence the names; with ``axes=("y", "ydot")`` they are y(0) and ẏ(0)).
+    """
 
     scenario: Scenario           # the base scenario: strategy, duration, everything else
-    x0: np.ndarray               # (nx,) m
-    xdot0: np.ndarray            # (nv,) m/s
+    x0: np.ndarray               # (nx,) the first axis (m or m/s)
+    xdot0: np.ndarray            # (nv,) the second axis
     status: np.ndarray           # (nx, nv) int8: LANDED, MISSED, DIVERGED, NOT_RUN
     offset: np.ndarray           # (nx, nv) |vehicle − plate centre| at touchdown, m (NaN: none)
     offset_x: np.ndarray         # (nx, nv) vehicle x − plate x at touchdown, m (NaN: none)
@@ -100,6 +105,8 @@ class BasinResult:
     nonfinite: np.ndarray        # (nx, nv) bool: the run produced a non-finite number
     elapsed: float               # s of wall time for the sweep (design included)
     complete: bool
+    axes: tuple[str, str] = ("x", "xdot")
+    offset_y: np.ndarray | None = None   # (nx, nv) vehicle y − plate y at touchdown, m
 
     @property
     def strategy(self) -> str:
@@ -165,6 +172,9 @@ class BasinResult:
             "offset_x": self.offset_x, "touchdown_time": self.touchdown_time,
             "descent_start": self.descent_start, "sim_status": self.sim_status,
             "nonfinite": self.nonfinite, "elapsed": np.array(self.elapsed),
+            "axes": np.array(self.axes),
+            "offset_y": (self.offset_y if self.offset_y is not None
+                         else np.full(self.status.shape, np.nan)),
             "complete": np.array(self.complete),
             "status_names": np.array([STATUS_NAMES[c] for c in (LANDED, MISSED, DIVERGED)]),
             "scenario_json": np.array(self.scenario.to_json(indent=None)),
@@ -183,9 +193,11 @@ class BasinResult:
     def load_npz(cls, path: str | Path) -> BasinResult:
         with np.load(path, allow_pickle=False) as z:
             s = Scenario.from_json(str(z["scenario_json"]))
+            axes = tuple(str(a) for a in z["axes"]) if "axes" in z.files else ("x", "xdot")
+            off_y = z["offset_y"] if "offset_y" in z.files else None
             return cls(s, z["x0"], z["xdot0"], z["status"], z["offset"], z["offset_x"],
                        z["touchdown_time"], z["descent_start"], z["sim_status"],
-                       z["nonfinite"], float(z["elapsed"]), bool(z["complete"]))
+                       z["nonfinite"], float(z["elapsed"]), bool(z["complete"]), axes, off_y)
 
     def image(self, cell: int = 16) -> np.ndarray:
         """The heat map as an RGB image (uint8), ẋ0 up, x0 right, the start of the base
@@ -225,12 +237,14 @@ class _KernelDesign:
 
 @dataclass(frozen=True)
 class _Spec:
-    """One chunk's job: the base scenario (as JSON data) and the shared gain table."""
+    """One chunk's job: the base scenario (as JSON data), the shared gain table and the
+    initial-state fields each start sets."""
 
     scenario: dict
     orbit: tuple[float, float, float]
     gain_table: np.ndarray
     stop_at_touchdown: bool = False
+    fields: tuple[str, ...] = ("x", "xdot")
 
 
 _local = threading.local()
@@ -245,28 +259,34 @@ def _runner(n_steps: int, n_zeta: int) -> KernelRunner:
     return r
 
 
-def _run_chunk(spec: _Spec, starts: list[tuple[int, int, float, float]]) -> list[tuple]:
-    """Run the starts [(i, j, x0, ẋ0), ...]; one result tuple per start (in any process)."""
+def _run_chunk(spec: _Spec, starts: list[tuple[tuple, tuple]]) -> list[tuple]:
+    """Run the starts [(index, values of spec.fields), ...]; one result tuple per start
+    (in any process): (index, code, offset, offset_x, offset_y, touchdown time, descent
+    start, sim status, nonfinite)."""
     base = Scenario.from_dict(spec.scenario)
     dsg = _KernelDesign(Orbit(*spec.orbit), spec.gain_table)
     runner = _runner(base.n_steps, zeta_size(base))
     out = []
-    for i, j, x0, xd0 in starts:
-        s = base.replace(initial_state=dataclasses.replace(base.initial_state, x=x0, xdot=xd0))
+    for index, values in starts:
+        s = base.replace(initial_state=dataclasses.replace(
+            base.initial_state, **dict(zip(spec.fields, values, strict=True))))
         status, k = runner.run(s, dsg, stop_at_touchdown=spec.stop_at_touchdown)
         nonfinite = not (np.isfinite(runner.state[:k]).all() and np.isfinite(
             runner.inputs[:k]).all() and np.isfinite(runner.zeta[:k]).all())
         locked = runner.landing[:k, 2] > 0.5
         t_desc = float(runner.t[int(np.argmax(locked))]) if locked.any() else math.nan
-        code, off, off_x, t_td = DIVERGED, math.nan, math.nan, math.nan
+        code, off, off_x, off_y, t_td = DIVERGED, math.nan, math.nan, math.nan, math.nan
         if status == "ok":
             td = touchdown(s, runner.t[:k], runner.state[:k])
             if td is None:
                 code = MISSED
             else:
                 code = LANDED if td.landed else MISSED
-                off, off_x, t_td = math.hypot(td.offset_x, td.offset_y), td.offset_x, td.time
-        out.append((i, j, code, off, off_x, t_td, t_desc, SIM_STATUS.index(status), nonfinite))
+                off, off_x, off_y = math.hypot(td.offset_x, td.offset_y), td.offset_x, \
+                    td.offset_y
+                t_td = td.time
+        out.append((index, code, off, off_x, off_y, t_td, t_desc, SIM_STATUS.index(status),
+                    nonfinite))
     return out
 
 
@@ -316,31 +336,25 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
-def sweep(scenario: Scenario, *, strategy: str | None = None,
-          grid: int | tuple[int, int] = 21, x_range: tuple[float, float] = (-1.0, 1.0),
-          xdot_range: tuple[float, float] = (-1.0, 1.0), duration: float | None = None,
-          executor: cf.Executor | None = None, workers: int | None = None,
-          chunk_size: int | None = None, progress: Progress | None = None,
-          cancel: Any = None, stop_at_touchdown: bool = False, design_result=None
-          ) -> BasinResult:
-    """The landing basin of ``scenario`` over a grid of initial (x, ẋ).
+def _axes(axes: Any, name: str = "axes", n: int | None = 2) -> tuple[str, ...]:
+    """Validated initial-state fields: distinct names from :data:`AXES`."""
+    if isinstance(axes, str):
+        axes = tuple(a.strip() for a in axes.split(","))
+    try:
+        out = tuple(axes)
+    except TypeError:
+        raise ScenarioError(name, axes, "must name initial-state fields, e.g. 'x,xdot'") \
+            from None
+    if (n is not None and len(out) != n) or not out or len(set(out)) != len(out) or any(
+            a not in AXES for a in out):
+        count = f"{n} distinct" if n is not None else "distinct"
+        raise ScenarioError(name, axes, f"must be {count} of " + ", ".join(AXES))
+    return out
 
-    ``strategy`` (``paper`` or ``phase-locked``) and ``duration`` (s) override the
-    scenario's ``control.landing`` and ``task.duration``; everything else is the
-    scenario's. Every start runs to the end of the task and is classified as
-    :func:`orbitland_viz.run` would: a run that touched down but failed later counts as
-    diverged. ``stop_at_touchdown=True`` instead stops each run once it has touched down
-    and z* has reached the plate, deciding its outcome there (there is no contact model
-    beyond it): about twice as fast, and the same map unless a run fails after landing
-    (the paper's strategy does, from 6 of the 441 starts of the 21×21 map).
-    ``design_result`` re-uses a design of this scenario. See the module docstring for
-    ``executor``, ``workers``, ``progress`` and ``cancel``. Raises :class:`ScenarioError`
-    for bad arguments and :class:`~orbitland_viz.pipeline.DesignError` when the design
-    fails.
-    """
-    from .pipeline import design_for
 
-    t0 = time.perf_counter()
+def _prepare(scenario: Scenario, strategy: str | None, duration: float | None,
+             workers: int | None) -> Scenario:
+    """The scenario a sweep or a sample runs: strategy and duration applied, validated."""
     if not isinstance(scenario, Scenario):
         raise ScenarioError("scenario", type(scenario).__name__, "must be a Scenario")
     if strategy is not None:
@@ -351,20 +365,17 @@ def sweep(scenario: Scenario, *, strategy: str | None = None,
                                                                 landing=strategy))
     if duration is not None:
         scenario = scenario.with_values("task.duration", duration)
-    xs, vs = grid_axes(grid, x_range, xdot_range)
-    # Every start must be a valid initial state: check the corners now, not in a worker.
-    for x0 in (xs[0], xs[-1]):
-        for v0 in (vs[0], vs[-1]):
-            dataclasses.replace(scenario.initial_state, x=float(x0), xdot=float(v0))
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
                                 or workers < 1):
         raise ScenarioError("workers", workers, "must be a whole number ≥ 1")
-    dsg = design_for(scenario, design_result)
-    orb = dsg.orbit
-    spec = _Spec(scenario.to_dict(), (orb.amplitude, orb.period, orb.phase),
-                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown))
-    starts = [(i, j, float(x0), float(v0)) for i, x0 in enumerate(xs)
-              for j, v0 in enumerate(vs)]
+    return scenario
+
+
+def _execute(spec: _Spec, starts: list[tuple[tuple, tuple]], take: Callable[[list], None],
+             *, executor: cf.Executor | None, workers: int | None, chunk_size: int | None,
+             progress: Progress | None, cancel: Any) -> bool:
+    """Run the starts in chunks on the executor; ``take`` each chunk's rows. Returns
+    whether every chunk ran (False: cancelled)."""
     total = len(starts)
     n_par = workers or getattr(executor, "_max_workers", None) or default_workers()
     if chunk_size is None:
@@ -372,27 +383,11 @@ def sweep(scenario: Scenario, *, strategy: str | None = None,
     elif isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ScenarioError("chunk_size", chunk_size, "must be a whole number ≥ 1")
     chunks = [starts[a:a + chunk_size] for a in range(0, total, chunk_size)]
-
-    shape = (xs.size, vs.size)
-    res = {
-        "status": np.full(shape, NOT_RUN, dtype=np.int8),
-        "offset": np.full(shape, np.nan), "offset_x": np.full(shape, np.nan),
-        "touchdown_time": np.full(shape, np.nan), "descent_start": np.full(shape, np.nan),
-        "sim_status": np.full(shape, -1, dtype=np.int8),
-        "nonfinite": np.zeros(shape, dtype=bool),
-    }
     done = 0
 
-    def take(rows: list[tuple]) -> None:
+    def count(rows: list[tuple]) -> None:
         nonlocal done
-        for i, j, code, off, off_x, t_td, t_desc, sim, nonfinite in rows:
-            res["status"][i, j] = code
-            res["offset"][i, j] = off
-            res["offset_x"][i, j] = off_x
-            res["touchdown_time"][i, j] = t_td
-            res["descent_start"][i, j] = t_desc
-            res["sim_status"][i, j] = sim
-            res["nonfinite"][i, j] = nonfinite
+        take(rows)
         done += len(rows)
         if progress is not None:
             progress(done, total)
@@ -405,7 +400,7 @@ def sweep(scenario: Scenario, *, strategy: str | None = None,
             if _cancelled(cancel):
                 complete = False
                 break
-            take(_run_chunk(spec, chunk))
+            count(_run_chunk(spec, chunk))
     else:
         own = executor is None
         if own:
@@ -423,7 +418,7 @@ def sweep(scenario: Scenario, *, strategy: str | None = None,
                 finished, pending = cf.wait(pending, timeout=CANCEL_POLL,
                                             return_when=cf.FIRST_COMPLETED)
                 for fut in finished:
-                    take(fut.result())
+                    count(fut.result())
             finished_ok = complete
         finally:
             for fut in pending:         # cancelled, or a chunk raised: drop the rest
@@ -432,8 +427,168 @@ def sweep(scenario: Scenario, *, strategy: str | None = None,
                 pool.shutdown(wait=finished_ok, cancel_futures=True)
     if complete and done != total:      # pragma: no cover - a bug, not a user error
         raise RuntimeError(f"the sweep finished {done} of {total} starts")
+    return complete
+
+
+def sweep(scenario: Scenario, *, strategy: str | None = None,
+          grid: int | tuple[int, int] = 21, x_range: tuple[float, float] = (-1.0, 1.0),
+          xdot_range: tuple[float, float] = (-1.0, 1.0), duration: float | None = None,
+          executor: cf.Executor | None = None, workers: int | None = None,
+          chunk_size: int | None = None, progress: Progress | None = None,
+          cancel: Any = None, stop_at_touchdown: bool = False, design_result=None,
+          axes: tuple[str, str] | str = ("x", "xdot")) -> BasinResult:
+    """The landing basin of ``scenario`` over a grid of two initial-state fields.
+
+    ``axes`` names them (two of :data:`AXES`; default (x, ẋ), the map of
+    docs/phase_locked.md; (y, ẏ) and (x, y) are the lateral maps of docs/lateral.md);
+    ``x_range`` and ``xdot_range`` are the ranges of the first and the second.
+    ``strategy`` (``paper`` or ``phase-locked``) and ``duration`` (s) override the
+    scenario's ``control.landing`` and ``task.duration``; everything else is the
+    scenario's. Every start runs to the end of the task and is classified as
+    :func:`orbitland_viz.run` would: a run that touched down but failed later counts as
+    diverged. ``stop_at_touchdown=True`` instead stops each run once it has touched down
+    and z* has reached the plate, deciding its outcome there (there is no contact model
+    beyond it): about twice as fast, and the same map unless a run fails after landing
+    (the paper's strategy does, from 6 of the 441 starts of the 21×21 map).
+    ``design_result`` re-uses a design of this scenario. See the module docstring for
+    ``executor``, ``workers``, ``progress`` and ``cancel``. Raises :class:`ScenarioError`
+    for bad arguments and :class:`~orbitland_viz.pipeline.DesignError` when the design
+    fails.
+    """
+    from .pipeline import design_for
+
+    t0 = time.perf_counter()
+    scenario = _prepare(scenario, strategy, duration, workers)
+    axes = _axes(axes)
+    xs, vs = grid_axes(grid, x_range, xdot_range)
+    # Every start must be a valid initial state: check the corners now, not in a worker.
+    for x0 in (xs[0], xs[-1]):
+        for v0 in (vs[0], vs[-1]):
+            dataclasses.replace(scenario.initial_state, **{axes[0]: float(x0),
+                                                           axes[1]: float(v0)})
+    dsg = design_for(scenario, design_result)
+    orb = dsg.orbit
+    spec = _Spec(scenario.to_dict(), (orb.amplitude, orb.period, orb.phase),
+                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown), axes)
+    starts = [((i, j), (float(x0), float(v0))) for i, x0 in enumerate(xs)
+              for j, v0 in enumerate(vs)]
+    shape = (xs.size, vs.size)
+    res = _empty(shape)
+    complete = _execute(spec, starts, lambda rows: _fill(res, rows), executor=executor,
+                        workers=workers, chunk_size=chunk_size, progress=progress,
+                        cancel=cancel)
     return BasinResult(scenario, xs, vs, elapsed=time.perf_counter() - t0, complete=complete,
-                       **res)
+                       axes=axes, **res)
+
+
+def _empty(shape: tuple[int, ...]) -> dict[str, np.ndarray]:
+    return {
+        "status": np.full(shape, NOT_RUN, dtype=np.int8),
+        "offset": np.full(shape, np.nan), "offset_x": np.full(shape, np.nan),
+        "offset_y": np.full(shape, np.nan),
+        "touchdown_time": np.full(shape, np.nan), "descent_start": np.full(shape, np.nan),
+        "sim_status": np.full(shape, -1, dtype=np.int8),
+        "nonfinite": np.zeros(shape, dtype=bool),
+    }
+
+
+def _fill(res: dict[str, np.ndarray], rows: list[tuple]) -> None:
+    for index, code, off, off_x, off_y, t_td, t_desc, sim, nonfinite in rows:
+        res["status"][index] = code
+        res["offset"][index] = off
+        res["offset_x"][index] = off_x
+        res["offset_y"][index] = off_y
+        res["touchdown_time"][index] = t_td
+        res["descent_start"][index] = t_desc
+        res["sim_status"][index] = sim
+        res["nonfinite"][index] = nonfinite
+
+
+@dataclass(frozen=True)
+class SampleResult:
+    """Outcomes of a list of starts: ``status[k]`` etc. belong to ``starts[k]`` (values of
+    ``fields``)."""
+
+    scenario: Scenario
+    fields: tuple[str, ...]
+    starts: np.ndarray           # (n, len(fields))
+    status: np.ndarray           # (n,) LANDED, MISSED, DIVERGED, NOT_RUN
+    offset: np.ndarray           # (n,) 2-D offset from the plate's centre at touchdown, m
+    offset_x: np.ndarray
+    offset_y: np.ndarray
+    touchdown_time: np.ndarray
+    descent_start: np.ndarray
+    sim_status: np.ndarray
+    nonfinite: np.ndarray
+    elapsed: float
+    complete: bool
+
+    @property
+    def landed_fraction(self) -> float:
+        return float(np.mean(self.status == LANDED))
+
+    @property
+    def median_offset(self) -> float:
+        sel = self.status == LANDED
+        return float(np.median(self.offset[sel])) if np.any(sel) else math.nan
+
+    def counts(self) -> dict[str, int]:
+        return {STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in (LANDED, MISSED,
+                                                                        DIVERGED, NOT_RUN)}
+
+    def summary_line(self) -> str:
+        c = self.counts()
+        med = self.median_offset
+        med_s = "n/a" if math.isnan(med) else f"{1e3 * med:.2f} mm"
+        return (f"{self.scenario.control.landing}, lateral {self.scenario.control.lateral}: "
+                f"{self.status.size} starts over ({', '.join(self.fields)}), landed "
+                f"{c['landed']} ({100 * self.landed_fraction:.1f}%), missed {c['missed']}, "
+                f"diverged {c['diverged']}; median 2-D offset {med_s}; NaN runs "
+                f"{int(np.sum(self.nonfinite))}; {self.elapsed:.1f} s")
+
+
+def box_starts(n: int, box: dict[str, tuple[float, float]], seed: int = 0) -> np.ndarray:
+    """``n`` starts drawn uniformly in the box {field: (lo, hi)}, reproducible from ``seed``
+    (numpy's default generator); columns in the box's order."""
+    rng = np.random.default_rng(seed)
+    lo = np.array([v[0] for v in box.values()], dtype=float)
+    hi = np.array([v[1] for v in box.values()], dtype=float)
+    return lo + (hi - lo) * rng.random((int(n), lo.size))
+
+
+def sample(scenario: Scenario, starts: np.ndarray, fields: tuple[str, ...] | str, *,
+           strategy: str | None = None, duration: float | None = None,
+           executor: cf.Executor | None = None, workers: int | None = None,
+           chunk_size: int | None = None, progress: Progress | None = None,
+           cancel: Any = None, stop_at_touchdown: bool = False, design_result=None
+           ) -> SampleResult:
+    """Run and classify each start (a row of ``starts``: values of ``fields``, any of
+    :data:`AXES`) on the same executors as :func:`sweep`, e.g. the 4-D box of
+    docs/lateral.md with :func:`box_starts`."""
+    from .pipeline import design_for
+
+    t0 = time.perf_counter()
+    scenario = _prepare(scenario, strategy, duration, workers)
+    fields = _axes(fields, "fields", None)
+    starts = np.asarray(starts, dtype=float)
+    if starts.ndim != 2 or starts.shape[1] != len(fields) or starts.shape[0] < 1 or \
+            starts.shape[0] > MAX_GRID * MAX_GRID:
+        raise ScenarioError("starts", f"<array {starts.shape}>",
+                            f"must be (n, {len(fields)}) with 1 ≤ n ≤ {MAX_GRID * MAX_GRID}")
+    for lo_hi in (starts.min(axis=0), starts.max(axis=0)):
+        dataclasses.replace(scenario.initial_state, **dict(zip(fields, map(float, lo_hi),
+                                                               strict=True)))
+    dsg = design_for(scenario, design_result)
+    orb = dsg.orbit
+    spec = _Spec(scenario.to_dict(), (orb.amplitude, orb.period, orb.phase),
+                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown), fields)
+    jobs = [((k,), tuple(float(v) for v in row)) for k, row in enumerate(starts)]
+    res = _empty((starts.shape[0],))
+    complete = _execute(spec, jobs, lambda rows: _fill(res, rows), executor=executor,
+                        workers=workers, chunk_size=chunk_size, progress=progress,
+                        cancel=cancel)
+    return SampleResult(scenario, fields, starts, elapsed=time.perf_counter() - t0,
+                        complete=complete, **res)
 
 
 def _mp_context():
@@ -482,7 +637,7 @@ def _render(res: BasinResult, cell: int) -> np.ndarray:
     img = np.repeat(np.repeat(rgb, cell, axis=0), cell, axis=1)
     h, w = img.shape[:2]
     # the marker: the base scenario's (x0, ẋ0), at its place on the continuous axes
-    x0, v0 = res.scenario.initial_state.x, res.scenario.initial_state.xdot
+    x0, v0 = (getattr(res.scenario.initial_state, a) for a in res.axes)
     xs, vs = res.x0, res.xdot0
     px = (x0 - xs[0]) / (xs[-1] - xs[0]) * (xs.size - 1) * cell + cell / 2
     py = (vs[-1] - v0) / (vs[-1] - vs[0]) * (vs.size - 1) * cell + cell / 2
@@ -561,11 +716,12 @@ def _save_png_matplotlib(res: BasinResult, path: str | Path) -> None:
     extent = (res.x0[0] - dx, res.x0[-1] + dx, res.xdot0[0] - dv, res.xdot0[-1] + dv)
     ax.imshow(_cell_colours(res), extent=extent, aspect="auto", interpolation="nearest")
     s0 = res.scenario.initial_state
-    ax.plot([s0.x], [s0.xdot], marker="o", markersize=10, markerfacecolor="none",
+    m0, m1 = (getattr(s0, a) for a in res.axes)
+    ax.plot([m0], [m1], marker="o", markersize=10, markerfacecolor="none",
             markeredgecolor="black", markeredgewidth=2, linestyle="none",
-            label=f"initial state ({s0.x:g}, {s0.xdot:g})")
-    ax.set_xlabel("x(0) [m]")
-    ax.set_ylabel("ẋ(0) [m/s]")
+            label=f"initial state ({m0:g}, {m1:g})")
+    ax.set_xlabel(AXIS_LABELS[res.axes[0]])
+    ax.set_ylabel(AXIS_LABELS[res.axes[1]])
     c = res.counts()
     med = res.median_offset
     med_s = "n/a" if math.isnan(med) else f"{1e3 * med:.1f} mm"

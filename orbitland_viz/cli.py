@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 
 from . import presets
-from .scenario import LANDINGS, MAX_JSON_BYTES, Scenario, ScenarioError
+from .scenario import LANDINGS, LATERALS, MAX_JSON_BYTES, Scenario, ScenarioError
 
 EXIT_USAGE = 2
 
@@ -74,10 +74,16 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--strategy", choices=LANDINGS,
                    help="the landing strategy (default: the scenario's control.landing)")
     m.add_argument("--grid", type=int, default=21, help="points per axis (default 21)")
+    m.add_argument("--axes", default="x,xdot",
+                   help="the two initial-state fields swept: x,xdot (default), y,ydot, x,y, "
+                        "... (any two of x, y, xdot, ydot)")
+    m.add_argument("--lateral", choices=LATERALS,
+                   help="control.lateral (default: the scenario's); the y axes need "
+                        "'stabilized' to land")
     m.add_argument("--x-range", type=float, nargs=2, default=(-1.0, 1.0),
-                   metavar=("LO", "HI"), help="x(0) range, m (default -1 1)")
+                   metavar=("LO", "HI"), help="range of the first axis (default -1 1)")
     m.add_argument("--xdot-range", type=float, nargs=2, default=(-1.0, 1.0),
-                   metavar=("LO", "HI"), help="xdot(0) range, m/s (default -1 1)")
+                   metavar=("LO", "HI"), help="range of the second axis (default -1 1)")
     m.add_argument("--duration", type=float,
                    help="task duration, s (default: the scenario's; phase-locked needs ~90 "
                         "s from every phase)")
@@ -233,6 +239,8 @@ def _basin(args: argparse.Namespace) -> int:
     if png is not None and png.resolve() == out.resolve():
         raise _UsageError(f"--png {args.png}: must not be the same file as --out")
     scenario = load_scenario(args.preset, args.config)
+    if args.lateral:
+        scenario = scenario.with_values("control.lateral", args.lateral)
     strategy = args.strategy or scenario.control.landing
     show = sys.stderr.isatty()
 
@@ -245,7 +253,8 @@ def _basin(args: argparse.Namespace) -> int:
         result = basin.sweep(scenario, strategy=strategy, grid=args.grid,
                              x_range=tuple(args.x_range), xdot_range=tuple(args.xdot_range),
                              duration=args.duration, workers=args.workers,
-                             stop_at_touchdown=args.stop_at_touchdown, progress=progress)
+                             stop_at_touchdown=args.stop_at_touchdown, progress=progress,
+                             axes=args.axes)
     except DesignError as exc:
         print(f"orbitland: design failed: {_one_line(exc)}", file=sys.stderr)
         return 1
