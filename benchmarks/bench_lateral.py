@@ -69,18 +69,20 @@ def four_d(args: argparse.Namespace) -> bool:
         out[lateral] = (res, wall, cpu)
         print(f"  {lateral:10s} {res.summary_line()}; wall {1e3 * wall / len(starts):.1f} ms/run,"
               f" CPU {1e3 * cpu / len(starts):.1f} ms/run", flush=True)
-    (ign, wi, ci), (stab, ws, cs) = out["ignored"], out["stabilized"]
+    (_, wi, ci), (stab, ws, cs) = out["ignored"], out["stabilized"]
     print(f"  ratio stabilized / ignored: wall {ws / wi:.2f}, CPU {cs / ci:.2f}")
     landed = stab.status == basin.LANDED
     if landed.any():
-        print(f"  stabilized, landed: |offset_x| median {1e3 * np.median(np.abs(stab.offset_x[landed])):.2f}"
-              f" mm, |offset_y| median {1e3 * np.median(np.abs(stab.offset_y[landed])):.2f} mm, "
+        ox, oy = np.abs(stab.offset_x[landed]), np.abs(stab.offset_y[landed])
+        print(f"  stabilized, landed: |offset_x| median {1e3 * np.median(ox):.2f}"
+              f" mm, |offset_y| median {1e3 * np.median(oy):.2f} mm, "
               f"2-D offset max {1e3 * np.max(stab.offset[landed]):.2f} mm, latest touchdown "
               f"{np.nanmax(stab.touchdown_time):.1f} s")
     bad = np.flatnonzero(~landed)
     for k in bad[:10]:
+        sim = basin.SIM_STATUS[stab.sim_status[k]]
         print(f"  not landed: start {np.round(stab.starts[k], 3).tolist()} -> "
-              f"{basin.STATUS_NAMES[int(stab.status[k])]} (sim {basin.SIM_STATUS[stab.sim_status[k]]})")
+              f"{basin.STATUS_NAMES[int(stab.status[k])]} (sim {sim})")
     ok = (stab.landed_fraction >= LANDED_GOAL and stab.median_offset <= OFFSET_GOAL
           and not stab.nonfinite.any())
     print(f"  goal (>= {100 * LANDED_GOAL:.0f} % landed, median <= {1e3 * OFFSET_GOAL:.0f} mm, "
@@ -93,8 +95,9 @@ def weights() -> None:
         .with_values("initial_state.ydot", 0.05)
     c2 = ov.presets.get("paper-case2")
     print("gains.theta_lateral: case 1 from y0 = 0.3 m, ydot0 = 0.05 m/s; case 2 seeds 0-19")
-    print("| [w_y, w_ydot] | y settles (1 cm) | max abs theta | rms tau_theta | case 1 offset x / y "
-          "| case 2 abs(offset_y) median / max | case 2 abs(offset_x) median / max |")
+    print("| [w_y, w_ydot] | y settles (1 cm) | max abs theta | rms tau_theta "
+          "| case 1 offset x / y | case 2 abs(offset_y) median / max "
+          "| case 2 abs(offset_x) median / max |")
     print("|---|---|---|---|---|---|---|")
     for w in (None, *WEIGHTS):
         lat = "ignored" if w is None else "stabilized"
