@@ -66,6 +66,62 @@ class LoopOptions(NamedTuple):
     #: λ_y*(t) = amplitude_y sin(2πt/T + phase_y), m and rad.
     amplitude_y: float
     phase_y: float
+    #: the plant: PLANT_MODEL28 (28) or PLANT_RIGID_BODY (26c) with J_b = diag(jx, jy, jz).
+    plant: int
+    jx: float
+    jy: float
+    jz: float
+
+
+PLANT_MODEL28, PLANT_RIGID_BODY = 0, 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _omega_terms(phi, theta, dphi, dtheta, dpsi):
+    """ω = Q η̇ (25) and Q̇ η̇, for roll-pitch-yaw angles (model.euler_rate_matrix[_dot])."""
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    w0 = dphi - st * dpsi
+    w1 = cf * dtheta + sf * ct * dpsi
+    w2 = -sf * dtheta + cf * ct * dpsi
+    q0 = -ct * dtheta * dpsi
+    q1 = -sf * dphi * dtheta + (cf * ct * dphi - sf * st * dtheta) * dpsi
+    q2 = -cf * dphi * dtheta + (-sf * ct * dphi - cf * st * dtheta) * dpsi
+    return w0, w1, w2, q0, q1, q2
+
+
+@nb.njit(cache=True, nogil=True)
+def _body_torque(s, t1, t2, t3, jx, jy, jz):
+    """τ_b of Section III, Q^{-T}(M τ̄ + D η̇) with M = QᵀJQ and D of (27b), which
+    simplifies to J(Q τ̄ + Q̇ η̇) + ω × Jω (model.body_torque)."""
+    cf, sf, ct, st = math.cos(s[3]), math.sin(s[3]), math.cos(s[4]), math.sin(s[4])
+    w0, w1, w2, q0, q1, q2 = _omega_terms(s[3], s[4], s[9], s[10], s[11])
+    a0 = t1 - st * t3 + q0
+    a1 = cf * t2 + sf * ct * t3 + q1
+    a2 = -sf * t2 + cf * ct * t3 + q2
+    return (jx * a0 + w1 * jz * w2 - w2 * jy * w1,
+            jy * a1 + w2 * jx * w0 - w0 * jz * w2,
+            jz * a2 + w0 * jy * w1 - w1 * jx * w0)
+
+
+@nb.njit(cache=True, nogil=True)
+def _rigid_rhs(s, u, tb, jx, jy, jz, mass, g, out):
+    """(27a) with (26c), J_b ω̇ = −ω × J_b ω + τ_b, η̈ = Q⁻¹(ω̇ − Q̇ η̇) (model.rigid_body_rhs)."""
+    phi, theta = s[3], s[4]
+    cf, sf, ct, st, cp, sp = _trig(phi, theta, s[5])
+    w0, w1, w2, q0, q1, q2 = _omega_terms(phi, theta, s[9], s[10], s[11])
+    r0 = (tb[0] - (w1 * jz * w2 - w2 * jy * w1)) / jx - q0
+    r1 = (tb[1] - (w2 * jx * w0 - w0 * jz * w2)) / jy - q1
+    r2 = (tb[2] - (w0 * jy * w1 - w1 * jx * w0)) / jz - q2
+    ex, ey, ez = _e3(cf, sf, ct, st, cp, sp)
+    for j in range(6):
+        out[j] = s[6 + j]
+    out[6] = -u * ex / mass
+    out[7] = -u * ey / mass
+    out[8] = g - u * ez / mass
+    tt = st / ct                              # Q⁻¹ in closed form
+    out[9] = r0 + sf * tt * r1 + cf * tt * r2
+    out[10] = cf * r1 - sf * r2
+    out[11] = (sf * r1 + cf * r2) / ct
 
 
 @nb.njit(cache=True, nogil=True)
@@ -154,6 +210,8 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     amp_y, phase_y = options.amplitude_y, options.phase_y
     zeta = np.empty(nz)
     v = np.empty(4)
+    rk = np.empty((4, 12))      # the rigid-body plant's RK4 stages
+    stage = np.empty(12)
     use_noise = noise.shape[0] > 0
     touched = False
     # Trigonometry of the true attitude at the start of the step; without noise the
@@ -330,6 +388,25 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             break
         if k == n_steps:
             break
+        if options.plant == PLANT_RIGID_BODY:
+            # (26c): τ_b from the measured state, held over the step; classic RK4 as in
+            # simulate.simulate_reference(plant="rigid_body")
+            tb = _body_torque(meas, t1, t2, t3, options.jx, options.jy, options.jz)
+            _rigid_rhs(s, u, tb, options.jx, options.jy, options.jz, mass, g, rk[0])
+            for j in range(12):
+                stage[j] = s[j] + 0.5 * dt * rk[0, j]
+            _rigid_rhs(stage, u, tb, options.jx, options.jy, options.jz, mass, g, rk[1])
+            for j in range(12):
+                stage[j] = s[j] + 0.5 * dt * rk[1, j]
+            _rigid_rhs(stage, u, tb, options.jx, options.jy, options.jz, mass, g, rk[2])
+            for j in range(12):
+                stage[j] = s[j] + dt * rk[2, j]
+            _rigid_rhs(stage, u, tb, options.jx, options.jy, options.jz, mass, g, rk[3])
+            for j in range(12):
+                s[j] += dt / 6.0 * (rk[0, j] + 2.0 * rk[1, j] + 2.0 * rk[2, j] + rk[3, j])
+            tr = _trig(s[3], s[4], s[5])
+            ex, ey, ez = _e3(*tr)
+            continue
         # ---- plant (28) over one hold interval ----------------------------------------
         h = dt
         hm = 0.5 * h

@@ -380,15 +380,25 @@ class Noise:
         _set(self, "seed", _integer("noise.seed", self.seed, 0, 2**32 - 1))
 
 
+PLANTS = ("model28", "rigid_body")
+
+
 @dataclass(frozen=True)
 class Sim:
-    """The controller's fixed rate (zero-order hold between samples)."""
+    """The controller's fixed rate (zero-order hold between samples) and the plant.
+
+    ``plant``: ``model28`` integrates (28), where the attitude obeys η̈ = τ̄ (the paper);
+    ``rigid_body`` integrates the rigid-body attitude dynamics (26c) with J_b, the body
+    torques computed from τ̄ as in Section III once per control step and held.
+    """
 
     control_rate: float = 1000.0
+    plant: str = "model28"
 
     def __post_init__(self) -> None:
         _set(self, "control_rate", _number("sim.control_rate", self.control_rate, 50.0,
                                            10_000.0))
+        _set(self, "plant", _choice("sim.plant", self.plant, PLANTS))
 
 
 CONSTRAINT_FAMILIES = ("roll", "pitch")

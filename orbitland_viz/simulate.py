@@ -123,7 +123,11 @@ def loop_options(scenario: Scenario) -> kernel.LoopOptions:
     return kernel.LoopOptions(
         lateral=scenario.control.lateral == "stabilized",
         lateral_index=fam.lateral_index, lateral_lever=fam.lateral_sign * G,
-        amplitude_y=float(plat.amplitude_y), phase_y=float(plat.phase_y))
+        amplitude_y=float(plat.amplitude_y), phase_y=float(plat.phase_y),
+        plant=(kernel.PLANT_RIGID_BODY if scenario.sim.plant == "rigid_body"
+               else kernel.PLANT_MODEL28),
+        jx=float(scenario.vehicle.inertia[0]), jy=float(scenario.vehicle.inertia[1]),
+        jz=float(scenario.vehicle.inertia[2]))
 
 
 def zeta_size(scenario: Scenario) -> int:
@@ -207,11 +211,12 @@ def simulate(scenario: Scenario, design) -> Trajectory:
                       lk[:, 0].copy(), lk[:, 1].copy(), lk[:, 2] > 0.5)
 
 
-def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
+def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
                        torque_hold: bool = True) -> Trajectory:
     """The same closed loop as a readable per-step Python loop (slow; for tests).
 
-    ``plant="model28"`` integrates (28) with classic RK4; ``plant="rigid_body"`` integrates
+    ``plant`` (default: ``scenario.sim.plant``): ``"model28"`` integrates (28) with classic
+    RK4; ``"rigid_body"`` integrates
     the rigid-body attitude dynamics (26c) with J_b, the body torques τ_b^b being computed
     from τ̄ as in Section III. With ``torque_hold`` they are computed once per control step
     from the measured state, as a flight controller would; without it they are recomputed
@@ -219,6 +224,7 @@ def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
     """
     n = scenario.n_steps
     dt = 1.0 / scenario.sim.control_rate
+    plant = scenario.sim.plant if plant is None else plant
     fns = functions(scenario.control.family)
     plan = AltitudePlan.from_task(scenario.task)
     lock = None

@@ -89,6 +89,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "control.schedule": ("time", "phase"),
     "control.landing": ("paper", "phase-locked"),
     "control.lateral": ("ignored", "stabilized"),
+    "sim.plant": ("model28", "rigid_body"),
 }
 BOOLEANS = ("noise.enabled", "control.altitude_feedforward")
 
