@@ -140,8 +140,9 @@ class DashboardApp:
             self.plots = TimeSeries(gui, None, server)
         with panel.add_tab("Phase", viser.Icon.CHART_DOTS):
             self.phase = PhasePortrait(gui, None)
+            self.phase_y = PhasePortrait(gui, None, axis="y")
         with panel.add_tab("Design", viser.Icon.MATH_FUNCTION):
-            self.design_panel = DesignPanel(gui, None)
+            self.design_panel = DesignPanel(gui, None, server)
         with panel.add_tab("Touchdown", viser.Icon.PLANE_ARRIVAL):
             self.touchdown = TouchdownPanel(gui, None)
         with panel.add_tab("Basin", viser.Icon.GRID_DOTS):
@@ -292,6 +293,7 @@ class DashboardApp:
             # In a tab of its own, and Plotly takes ~35 ms to redraw in a software-GL page:
             # it follows the charts instead of riding along in their batch.
             self.phase.show(run)
+            self.phase_y.show(run)
             track = self.scene.show(run)
             if run.design is not self._shown_design:  # the design tab changes on re-solve
                 self.design_panel.show(run.design)

@@ -31,6 +31,7 @@ from .. import presets
 from ..scenario import (
     CONSTRAINT_FAMILIES,
     LANDINGS,
+    LATERALS,
     MAX_TILT_DEG,
     SCHEDULES,
     Scenario,
@@ -127,12 +128,25 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
             FieldSpec("platform.phase", "platform.phase", "ϑ phase (°)", "slider",
                       to_gui=_deg, from_gui=_rad, lo=-180.0, hi=180.0, step=1.0,
                       hint="ϑ_λ of (34); the paper uses π/4 = 45°."),
+            FieldSpec("platform.amplitude_y", "platform.amplitude_y", "A_y sideways (m)",
+                      "slider", lo=0.0, hi=2.0, step=0.01,
+                      hint="λ_y*(t) = A_y sin(2πt/T + ϑ_y): the plate also moves sideways, "
+                           "same period. Only a stabilized lateral axis (Options) follows "
+                           "it; the combined tilt must stay below "
+                           f"{MAX_TILT_DEG:g}°."),
+            FieldSpec("platform.phase_y", "platform.phase_y", "ϑ_y sideways phase (°)",
+                      "slider", to_gui=_deg, from_gui=_rad, lo=-180.0, hi=180.0, step=1.0,
+                      hint="ϑ_y of λ_y*(t)."),
         ),
         "Gains": (
             *(_number(f"gains.gamma[{i}]", f"Γ v{i + 1}", 1e-4, "Diagonal of Γ in (20).",
                       index=i, path="gains.gamma") for i in range(4)),
             *(_number(f"gains.theta[{i}]", f"Θ {name}", 1e-4, THETA_HINT, index=i,
                       path="gains.theta") for i, name in enumerate(theta_labels)),
+            *(_number(f"gains.theta_lateral[{i}]", f"Θ {name}", 1e-4,
+                      "Weight of the lateral states in Θ, used only when Options → lateral "
+                      "is 'stabilized' (docs/lateral.md).", index=i,
+                      path="gains.theta_lateral") for i, name in enumerate(("e_y", "ė_y"))),
         ),
         "Initial state": tuple(
             _number(f"initial_state.{name}", label, step, "State at t = 0 in the paper's "
@@ -177,6 +191,11 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                            "phase-locked: gain on the orbital phase, the phase pulled onto "
                            "the plate's, descent once locked (docs/phase_locked.md). The "
                            "Touchdown tab compares the two, the Basin tab maps them."),
+            FieldSpec("control.lateral", "control.lateral", "lateral", "dropdown",
+                      options=LATERALS,
+                      hint="ignored: the paper drops (28b) for control, y drifts (ERRATA 11). "
+                           "stabilized: e_y = y − λ_y* and ė_y join the transverse state "
+                           "(11 states) and y follows the plate (docs/lateral.md)."),
         ),
         "Phase lock": (
             _number("control.lock_gain", "k phase gain (1/rad)", 0.05, LOCK_HINT

@@ -9,6 +9,7 @@ many decades inside the unit circle, where a scatter plot would show one dot at 
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from typing import Any
 
@@ -19,19 +20,21 @@ from .plots import BLUE, GREEN, GREY, ORANGE, PURPLE, RED
 
 #: Samples of R(t) and K(t) over one period.
 PERIOD_POINTS = 400
-ZETA_LABELS = ("I", "y1", "y2", "y3", "y4", "ẏ1", "ẏ2", "ẏ3", "ẏ4")
-COLORS = (PURPLE, BLUE, RED, GREEN, ORANGE, "#17becf", "#8c564b", "#e377c2", GREY)
+#: ζ's entries; the last two only with control.lateral = "stabilized" (11 states).
+ZETA_LABELS = ("I", "y1", "y2", "y3", "y4", "ẏ1", "ẏ2", "ẏ3", "ẏ4", "e_y", "ė_y")
+COLORS = (PURPLE, BLUE, RED, GREEN, ORANGE, "#17becf", "#8c564b", "#e377c2", GREY,
+          "#bcbd22", "#7f7f7f")
 GAIN_ROWS = ("v1 (altitude)", "v2 (tilt)", "v3", "v4 (yaw)")
 
 
-def _series(prefix: str) -> tuple[dict[str, Any], ...]:
+def _series(prefix: str, n: int = 9) -> tuple[dict[str, Any], ...]:
     return ({"label": "t (s)"},
             *({"label": f"{prefix}{name}", "stroke": c, "width": 1.25}
-              for name, c in zip(ZETA_LABELS, COLORS, strict=True)))
+              for name, c in zip(ZETA_LABELS[:n], COLORS[:n], strict=True)))
 
 
 def period_samples(design: Design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """t over [0, T], diag R(t) (k, 9) and K(t) (k, 4, 9)."""
+    """t over [0, T], diag R(t) (k, n) and K(t) (k, 4, n), n = 9 or 11 (lateral)."""
     T = design.orbit.period
     t = np.linspace(0.0, T, PERIOD_POINTS)
     X = np.asarray(design.riccati(t))
@@ -46,8 +49,11 @@ def design_text(design: Design) -> str:
     rows = "\n".join(f"| {k + 1} | {abs(m):.3e} | {m.real:+.3e} {m.imag:+.3e}i |"
                      for k, m in enumerate(mults[order]))
     stable = "inside" if d["max_abs_multiplier"] < 1 else "**outside**"
+    lateral = design.theta.shape[0] > 9
     return (
-        f"**Periodic Riccati (21)** · residual {d['riccati_residual']:.2e} · periodicity "
+        (f"**Lateral axis stabilized**: ζ has {design.theta.shape[0]} states, e_y and ė_y "
+         f"appended (docs/lateral.md)  \n" if lateral else "")
+        + f"**Periodic Riccati (21)** · residual {d['riccati_residual']:.2e} · periodicity "
         f"{d['riccati_periodicity']:.2e} · solved in {1e3 * design.elapsed:.0f} ms  \n"
         f"**Controllability Gramian (42)**: smallest eigenvalue "
         f"{design.gramian_min_eig:.4g}  \n"
@@ -61,8 +67,10 @@ def design_text(design: Design) -> str:
 class DesignPanel:
     """The Design tab: R(t) diagonal, one gain row, the numbers of the design stage."""
 
-    def __init__(self, gui: Any, design: Design | None) -> None:
+    def __init__(self, gui: Any, design: Design | None, server: Any = None) -> None:
         self._lock = threading.Lock()
+        self._server = server
+        self._n = 9
         self._samples: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         empty = tuple(np.array([0.0, 1.0]) for _ in range(10))
         self.text = gui.add_markdown("*no design yet*")
@@ -87,9 +95,16 @@ class DesignPanel:
         with self._lock:
             self._samples = samples
         t, diag, _ = samples
-        self.riccati.data = (t, *diag.T)
+        n = diag.shape[1]
+        # A change of size (the lateral states) must send series and data together.
+        with (self._server.atomic() if self._server is not None else contextlib.nullcontext()):
+            if n != self._n:
+                self._n = n
+                self.riccati.series = _series("R ", n)
+                self.gain.series = _series("K ", n)
+            self.riccati.data = (t, *diag.T)
+            self._show_gain()
         self.text.content = design_text(design)
-        self._show_gain()
 
     def _show_gain(self) -> None:
         with self._lock:

@@ -75,13 +75,21 @@ CHARTS: tuple[Chart, ...] = (
     Chart("I", "Integral of motion I (38)", "m²/s²", (Trace("I", _col("zeta", 0), PURPLE),)),
     Chart("x", "x and the platform λ*(t)", "m", (Trace("x", _col("state", 0), BLUE),
                                                   Trace("λ*(t)", lambda r: r.platform_x, RED))),
-    Chart("y", "Lateral drift y (not controlled, ERRATA 11)", "m",
-          (Trace("y", _col("state", 1), BLUE),)),
+    Chart("y", "Lateral drift y (not controlled, ERRATA 11) and the plate λ_y*(t)", "m",
+          (Trace("y", _col("state", 1), BLUE),
+           Trace("λ_y*(t)", lambda r: r.platform_y, RED))),
     Chart("u", "Thrust u", "N", (Trace("u", _col("inputs", 0), BLUE),)),
     Chart("tau", "Torques τ̄", "N·m", (Trace("τ̄φ", _col("inputs", 1), BLUE),
                                        Trace("τ̄θ", _col("inputs", 2), ORANGE),
                                        Trace("τ̄ψ", _col("inputs", 3), GREEN))),
 )
+
+
+def lateral_title(run: Run) -> str:
+    """The lateral chart's title: what ``control.lateral`` did with y."""
+    if run.scenario.control.lateral == "stabilized":
+        return "Lateral y, stabilized, and the plate λ_y*(t)"
+    return "Lateral drift y (not controlled, ERRATA 11) and the plate λ_y*(t)"
 
 
 def chart_data(run: Run, chart: Chart, idx: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -200,39 +208,62 @@ class TimeSeries:
                 handle.data = data
                 if chart.key == "y2":
                     handle.title = f"{tilt} error y2 ({chart.y_label})"
+                elif chart.key == "y":
+                    handle.title = f"{lateral_title(run)} ({chart.y_label})"
         self.indices = idx
 
     def _atomic(self) -> Any:
         return self._server.atomic() if self._server is not None else contextlib.nullcontext()
 
 
-def _empty_phase_figure() -> go.Figure:
+#: The two phase portraits: state columns, names, title.
+PORTRAITS = {
+    "x": (0, 6, "(x, ẋ)", "(λ*, λ̇*)", "Phase portrait (x, ẋ), cf. Fig. 3", "x (m)", "ẋ (m/s)"),
+    "y": (1, 7, "(y, ẏ)", "(λ_y*, λ̇_y*)",
+          "Lateral phase portrait (y, ẏ) and the plate's lateral orbit", "y (m)",
+          "ẏ (m/s)"),
+}
+
+
+def _empty_phase_figure(axis: str = "x") -> go.Figure:
+    _, _, traj, orb, title, xl, yl = PORTRAITS[axis]
     fig = go.Figure(layout={"template": "plotly_white"})
-    fig.add_trace(go.Scatter(x=[], y=[], mode="lines", name="trajectory (x, ẋ)",
+    fig.add_trace(go.Scatter(x=[], y=[], mode="lines", name=f"trajectory {traj}",
                              line={"color": BLUE, "width": 1}))
-    fig.add_trace(go.Scatter(x=[], y=[], mode="lines", name="orbit (λ*, λ̇*)",
+    fig.add_trace(go.Scatter(x=[], y=[], mode="lines", name=f"orbit {orb}",
                              line={"color": RED, "width": 2}))
     fig.add_trace(go.Scatter(x=[], y=[], mode="markers", name="start",
                              marker={"symbol": "x", "size": 11, "color": "black"}))
     fig.update_layout(
-        title={"text": "Phase portrait (x, ẋ), cf. Fig. 3", "font": {"size": 13}},
-        xaxis_title="x (m)", yaxis_title="ẋ (m/s)",
+        title={"text": title, "font": {"size": 13}},
+        xaxis_title=xl, yaxis_title=yl,
         margin={"l": 50, "r": 10, "t": 40, "b": 45},
         legend={"orientation": "h", "y": -0.2},
     )
     return fig
 
 
-def phase_data(run: Run, max_points: int = PHASE_POINTS) -> dict[str, np.ndarray]:
-    """The three traces of the phase portrait: trajectory, orbit and start point."""
-    T = run.scenario.platform.period
-    lam, lamd, _ = run.design.orbit(np.linspace(0.0, T, 241))
+def phase_data(run: Run, max_points: int = PHASE_POINTS, axis: str = "x"
+               ) -> dict[str, np.ndarray]:
+    """The three traces of a phase portrait: trajectory, orbit and start point.
+
+    ``axis="x"``: (x, ẋ) and the orbit (34); ``"y"``: (y, ẏ) and the plate's lateral
+    orbit λ_y*(t) = A_y sin(2πt/T + ϑ_y) (a point at 0 for the paper's plate).
+    """
+    p = run.scenario.platform
+    t = np.linspace(0.0, p.period, 241)
+    if axis == "x":
+        lam, lamd, _ = run.design.orbit(t)
+    else:
+        lam = p.amplitude_y * np.sin(p.omega * t + p.phase_y)
+        lamd = p.amplitude_y * p.omega * np.cos(p.omega * t + p.phase_y)
+    i, j = PORTRAITS[axis][:2]
     idx = decimation_indices(len(run.t), max_points)
     # 5 decimals (10 µm) is far below what the figure resolves and halves the JSON.
     return {
-        "x": np.round(run.state[idx, 0], 5), "xdot": np.round(run.state[idx, 6], 5),
+        "x": np.round(run.state[idx, i], 5), "xdot": np.round(run.state[idx, j], 5),
         "lam": np.round(np.asarray(lam), 5), "lamdot": np.round(np.asarray(lamd), 5),
-        "start": np.array([run.state[0, 0], run.state[0, 6]]),
+        "start": np.array([run.state[0, i], run.state[0, j]]),
     }
 
 
@@ -240,15 +271,16 @@ class PhasePortrait:
     """The Plotly phase portrait; its traces are updated in place (building a fresh
     figure with a template costs ~35 ms, updating the data ~3 ms)."""
 
-    def __init__(self, gui: Any, run: Run | None) -> None:
-        self.figure = _empty_phase_figure()
+    def __init__(self, gui: Any, run: Run | None, axis: str = "x") -> None:
+        self.axis = axis
+        self.figure = _empty_phase_figure(axis)
         self.handle = gui.add_plotly(self.figure, aspect=1.0,
                                      config={"displayModeBar": False})
         if run is not None:
             self.show(run)
 
     def show(self, run: Run) -> None:
-        d = phase_data(run)
+        d = phase_data(run, axis=self.axis)
         fig = self.figure
         with fig.batch_update():
             fig.data[0].x, fig.data[0].y = d["x"], d["xdot"]
