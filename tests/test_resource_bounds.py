@@ -119,6 +119,70 @@ def test_csv_export_is_streamed_and_identical_to_the_text(tmp_path, run1):
                                [r.t[-1], *r.state[-1, :3]], rtol=1e-8)
 
 
+class _CountingSink:
+    """A text file that keeps only the number of characters written to it."""
+
+    def __init__(self) -> None:
+        self.chars = 0
+
+    def write(self, text: str) -> int:
+        self.chars += len(text)
+        return len(text)
+
+
+def _long_run(case1, n: int):
+    """A Run of ``n`` samples (random numbers: every value prints with all its digits)."""
+    import dataclasses
+
+    rng = np.random.default_rng(0)
+    short = ov.run(case1.with_values("task.duration", 0.5))
+    return dataclasses.replace(
+        short, t=np.arange(n) / 1000.0, state=rng.normal(size=(n, 12)),
+        zeta=rng.normal(size=(n, 9)), inputs=rng.normal(size=(n, 4)),
+        platform_x=rng.normal(size=n), z_ref=rng.normal(size=n))
+
+
+@pytest.mark.parametrize("export", ["write_csv", "save_csv"])
+def test_csv_export_memory_is_bounded_by_one_chunk_not_the_file(tmp_path, case1, monkeypatch,
+                                                               export):
+    """The CSV export holds one chunk of rows at a time, never the whole text.
+
+    The budget is counted from what one chunk needs, per row of 31 columns: the numpy
+    block (31 × 8 B), its ``tolist`` (a list of 31 Python floats: 56 + 31 × (8 + 24) B),
+    the formatted line, built twice while ``+ "\\n"`` runs (2 × (49 + L) B, L the line's
+    length, measured from the output) and its share of the chunk's joined text (L B);
+    twice that, plus 256 kB for the ``#`` metric lines and the csv module. With chunks
+    of 100 rows that is ~0.8 MB, against the 6.7 MB of text of these 20 000 rows that any
+    export building the whole text must hold at once.
+    """
+    import tracemalloc
+
+    chunk, n = 100, 20_000
+    monkeypatch.setattr(pipeline, "CSV_CHUNK_ROWS", chunk)
+    run = _long_run(case1, n)
+    sink = _CountingSink()
+    run.write_csv(sink)                       # the size of the text, untraced
+    line = sink.chars / n
+    per_row = 31 * 8 + (56 + 31 * (8 + 24)) + 2 * (49 + line) + line
+    budget = 2 * chunk * per_row + 256 * 1024
+    assert budget < sink.chars / 4            # the test can tell streaming from not
+    target = _CountingSink() if export == "write_csv" else tmp_path / "r.csv"
+    tracemalloc.start()
+    try:
+        if export == "write_csv":
+            run.write_csv(target)
+        else:
+            run.save_csv(target)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    written = target.chars if export == "write_csv" else target.stat().st_size
+    assert written == sink.chars
+    print(f"{export}: peak {peak / 1e6:.2f} MB for {sink.chars / 1e6:.1f} MB of text "
+          f"(budget {budget / 1e6:.2f} MB)")
+    assert peak < budget, (peak, budget)
+
+
 def test_peak_memory_of_the_largest_accepted_configuration_is_within_budget():
     """MAX_STEPS steps with noise on, measured as peak RSS of a fresh process."""
     proc = subprocess.run([sys.executable, str(BENCH), "--phases", "run", "--json"],
