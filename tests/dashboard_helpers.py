@@ -326,3 +326,41 @@ def simulate_upload_part(server: viser.ViserServer, button: Any, *, transfer: st
 
 def drop_upload(server: viser.ViserServer, transfer: str) -> None:
     server.gui._current_file_upload_states.pop(transfer, None)
+
+
+# --- what each chart must show, written from the run's own arrays ----------------------------
+
+#: The chart keys and, for each, the run's arrays its traces plot, in order. Written here
+#: from the meaning of each chart (its title), not read from the table in plots.py that
+#: builds the charts, so a trace that reads the wrong column is caught.
+RUN_SERIES: dict[str, Any] = {
+    "y1": lambda r: [r.zeta[:, 1]],                          # altitude error y1 = z − z*
+    "y2": lambda r: [r.zeta[:, 2]],                          # tilt error
+    "y34": lambda r: [r.zeta[:, 3], r.zeta[:, 4]],
+    "I": lambda r: [r.zeta[:, 0]],                           # integral of motion (38)
+    "x": lambda r: [r.state[:, 0], r.platform_x],            # x against λ*(t)
+    "y": lambda r: [r.state[:, 1]],                          # lateral drift (ERRATA 11)
+    "u": lambda r: [r.inputs[:, 0]],                         # thrust
+    "tau": lambda r: [r.inputs[:, 1], r.inputs[:, 2], r.inputs[:, 3]],
+}
+
+
+def assert_charts_show(server: viser.ViserServer, handles: dict, run: Any,
+                       pinned: Any = None) -> None:
+    """Every chart holds ``run``'s own samples at the thinned indices (then ``pinned``'s at
+    its own, if given; the same time base is assumed). The thinning, plots'
+    decimation_indices, is tested with known answers in test_scene_model."""
+    from orbitland_viz.dashboard.plots import decimation_indices
+
+    assert set(handles) == set(RUN_SERIES), "a chart without its expected series here"
+    idx = decimation_indices(len(run.t))
+    for key, series in RUN_SERIES.items():
+        sent = uplot_data(server, handles[key])
+        want = [run.t[idx], *(a[idx] for a in series(run))]
+        if pinned is not None:
+            pidx = decimation_indices(len(pinned.t))
+            want += [a[pidx] for a in series(pinned)]
+        assert len(sent) == len(want), (key, len(sent), len(want))
+        for j, (got, expected) in enumerate(zip(sent, want, strict=True)):
+            np.testing.assert_array_equal(np.asarray(got, dtype=float), expected,
+                                          err_msg=f"chart {key!r}, series {j}")

@@ -29,7 +29,7 @@ import orbitland_viz.share
 from orbitland_viz import pipeline, scene_model
 from orbitland_viz.dashboard import app as app_module
 from orbitland_viz.dashboard import create_app
-from orbitland_viz.dashboard.plots import CHARTS, MAX_POINTS, chart_data, decimation_indices
+from orbitland_viz.dashboard.plots import CHARTS, MAX_POINTS, decimation_indices
 
 WAIT = 60.0  # s; every wait below is bounded by this
 NODES = {"/quadrotor", "/platform", "/track", "/ground", "/trail", "/orbit"}
@@ -52,19 +52,7 @@ def _assert_plots_show(app, run):
     idx = decimation_indices(len(run.t))
     assert len(idx) <= MAX_POINTS
     assert idx[0] == 0 and idx[-1] == len(run.t) - 1
-    for chart in CHARTS:
-        sent = h.uplot_data(app.server, app.plots.handles[chart.key])
-        expected = chart_data(run, chart, idx)
-        assert len(sent) == len(expected) == len(chart.traces) + 1
-        for got, want in zip(sent, expected, strict=True):
-            np.testing.assert_array_equal(got, want)
-    # The numbers are the run's own samples, not an average: spot-check against arrays.
-    y1 = h.uplot_data(app.server, app.plots.handles["y1"])
-    np.testing.assert_array_equal(y1[0], run.t[idx])
-    np.testing.assert_array_equal(y1[1], run.zeta[idx, 1])
-    x = h.uplot_data(app.server, app.plots.handles["x"])
-    np.testing.assert_array_equal(x[1], run.state[idx, 0])
-    np.testing.assert_array_equal(x[2], run.platform_x[idx])
+    h.assert_charts_show(app.server, app.plots.handles, run)
 
 
 # --- start-up --------------------------------------------------------------------------
@@ -230,23 +218,78 @@ def test_concurrent_changes_from_the_thread_pool_end_consistent(dash):
     _assert_plots_show(dash, run)
 
 
+def _record_pushes(dash, monkeypatch) -> list[tuple[int, int, float]]:
+    """What the worker hands to the views: (generation pushed, newest generation submitted
+    at that moment, x(0) of the pushed run), for every call of its ``push``."""
+    pushed: list[tuple[int, int, float]] = []
+    worker = dash.worker
+    real_push = worker._push
+
+    def recording_push(outcome):
+        pushed.append((outcome.job.generation, worker.generation,
+                       outcome.run.scenario.initial_state.x))
+        return real_push(outcome)
+
+    monkeypatch.setattr(worker, "_push", recording_push)
+    return pushed
+
+
 def test_stale_result_is_never_shown_over_a_newer_one(dash, monkeypatch):
     gate = threading.Event()
     real_run = pipeline.run
+    started = threading.Event()
 
     def slow_run(s):
         if s.initial_state.x == 0.33:
-            gate.wait(10)
+            started.set()
+            gate.wait(WAIT)
         return real_run(s)
 
     monkeypatch.setattr(pipeline, "run", slow_run)
+    pushed = _record_pushes(dash, monkeypatch)
     dash.set_value("initial_state.x", 0.33)      # the worker blocks on this one
-    time.sleep(0.2)
+    assert started.wait(WAIT)
+    old = dash.worker.generation
     dash.set_value("initial_state.x", 0.44)      # newer, queued behind it
+    new = dash.worker.generation
     gate.set()
     assert dash.wait_idle(WAIT)
     assert dash.current_run.scenario.initial_state.x == 0.44
     assert dash.worker.jobs_dropped >= 1
+    # The views received the newer result only: the older one never reached them.
+    assert pushed == [(new, new, 0.44)], pushed
+    assert old < new
+
+
+def test_no_older_generation_ever_reaches_the_views(dash, monkeypatch):
+    """A chain of changes, each made while the previous one is still computing: every
+    computation but the last finishes out of date, so the views get the last one only.
+    The computations are released by the test, one at a time, so this is deterministic."""
+    import queue
+
+    entered: queue.Queue[float] = queue.Queue()
+    tokens: queue.Queue[None] = queue.Queue()
+    real_run = pipeline.run
+
+    def gated_run(s):
+        entered.put(s.initial_state.x)
+        tokens.get(timeout=WAIT)
+        return real_run(s)
+
+    monkeypatch.setattr(pipeline, "run", gated_run)
+    pushed = _record_pushes(dash, monkeypatch)
+    values = [round(0.30 + 0.01 * i, 2) for i in range(8)]
+    dash.set_value("initial_state.x", values[0])
+    assert entered.get(timeout=WAIT) == values[0]
+    for v in values[1:]:
+        dash.set_value("initial_state.x", v)     # newer, while the previous one computes
+        tokens.put(None)                         # the previous one finishes, out of date
+        assert entered.get(timeout=WAIT) == v    # ... and the worker moves on to v
+    last = dash.worker.generation
+    tokens.put(None)
+    assert dash.wait_idle(WAIT)
+    assert pushed == [(last, last, values[-1])], pushed
+    assert dash.current_run.scenario.initial_state.x == values[-1]
 
 
 def test_initial_state_change_does_not_resolve_riccati(dash):
@@ -709,17 +752,10 @@ GHOST = {"/ghost/quadrotor", "/ghost/trail"}
 
 def _assert_ghost_series(app, main, pinned):
     """Every chart: x and the main traces of ``main``, then ``pinned``'s, dashed."""
-    idx = decimation_indices(len(main.t))
+    h.assert_charts_show(app.server, app.plots.handles, main, pinned=pinned)
     for chart in CHARTS:
         handle = app.plots.handles[chart.key]
-        sent = h.uplot_data(app.server, handle)
         k = len(chart.traces)
-        assert len(sent) == 1 + 2 * k
-        for got, want in zip(sent[:1 + k], chart_data(main, chart, idx), strict=True):
-            np.testing.assert_array_equal(got, want)
-        pidx = decimation_indices(len(pinned.t))
-        for got, want in zip(sent[1 + k:], chart_data(pinned, chart, pidx)[1:], strict=True):
-            np.testing.assert_array_equal(got, want)
         series = h.gui_prop(app.server, handle, "series")
         assert len(series) == 1 + 2 * k
         assert all("dash" in s_ and "(pinned)" in s_["label"] for s_ in series[1 + k:])

@@ -31,7 +31,6 @@ import numpy as np
 import pytest
 
 from orbitland_viz import pipeline
-from orbitland_viz.dashboard.plots import CHARTS, chart_data, decimation_indices
 from orbitland_viz.dashboard.worker import DEFAULT_DEADLINE_S
 
 WAIT = 30.0  # s; every wait below is bounded by this
@@ -116,11 +115,7 @@ def _assert_views_unchanged(app, before: dict[str, object]) -> None:
 
 def _assert_shows(app, run) -> None:
     """The plots and the trail hold ``run``'s own numbers."""
-    idx = decimation_indices(len(run.t))
-    for chart in CHARTS:
-        sent = h.uplot_data(app.server, app.plots.handles[chart.key])
-        for got, want in zip(sent, chart_data(run, chart, idx), strict=True):
-            np.testing.assert_array_equal(got, want)
+    h.assert_charts_show(app.server, app.plots.handles, run)
     trail = h.scene_node_message(app.server, "/trail").props.points
     # z-up display of the NED start point (x, y, z) -> (x, -y, -z), ERRATA 10.
     np.testing.assert_allclose(trail[0, 0], run.state[0, :3] * [1.0, -1.0, -1.0],
