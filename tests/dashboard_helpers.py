@@ -174,6 +174,16 @@ class ByteCounter:
                 return True
         return False
 
+    def wait_frames(self, n: int, timeout: float = 60.0) -> bool:
+        """True once ``n`` more frames have arrived (a count: no rate is assumed)."""
+        _, f0 = self.snapshot()
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if self.snapshot()[1] - f0 >= n:
+                return True
+            time.sleep(0.02)
+        return False
+
     def rate(self, seconds: float) -> tuple[float, float]:
         """(bytes/s, frames/s) received over the next ``seconds``."""
         b0, f0 = self.snapshot()

@@ -153,9 +153,32 @@ def test_pose_at_playback_time_equals_state_mapped_to_z_up(dash):
     assert not dash.playback.playing
 
 
-def test_readout_follows_at_10_hz_while_poses_follow_every_tick(dash, monkeypatch):
+class _ThreadClock:
+    """``time`` for the playback module with a simulated ``monotonic`` for one thread.
+
+    The test's thread reads the simulated clock; every other thread (the playback's own
+    tick loop) keeps the real one, so its pacing is not disturbed."""
+
+    def __init__(self, start: float) -> None:
+        self.now = start
+        self._owner = threading.get_ident()
+
+    def monotonic(self) -> float:
+        return self.now if threading.get_ident() == self._owner else time.monotonic()
+
+    def __getattr__(self, name):
+        return getattr(time, name)
+
+
+@pytest.mark.parametrize("speed", [1.0, 2.0])
+def test_readout_follows_at_10_hz_while_poses_follow_every_tick(dash, speed):
+    """Two simulated seconds of 30 Hz ticks, driven by the test on a simulated clock: the
+    playback time advances by the simulated time × speed, every tick whose sample changed
+    moves the poses, and the readout is refreshed at most every 1/READOUT_HZ s and at
+    least once per 1/READOUT_HZ + one tick period. No wall-clock rate is involved."""
     from orbitland_viz.dashboard import playback as playback_mod
 
+    pb = dash.playback
     calls = {"readout": 0, "pose": 0}
     readout_text, set_pose = playback_mod.readout_text, dash.scene.set_pose
 
@@ -167,12 +190,33 @@ def test_readout_follows_at_10_hz_while_poses_follow_every_tick(dash, monkeypatc
         calls["pose"] += 1
         return set_pose(track, i)
 
-    monkeypatch.setattr(playback_mod, "readout_text", counted_readout)
-    monkeypatch.setattr(dash.scene, "set_pose", counted_pose)
-    time.sleep(2.0)
-    assert calls["pose"] >= 40                       # ~30 Hz, tolerant of a busy machine
-    assert 10 <= calls["readout"] <= 22              # ~10 Hz
-    dash.playback.pause()                            # a pause shows the exact sample
+    tick = 1.0 / playback_mod.RATE_HZ
+    n_ticks = 60
+    with pb.held(), pytest.MonkeyPatch.context() as mp:   # the tick thread waits meanwhile
+        # In the past, so that no stamp it leaves (last readout, ...) lies in the future.
+        clock = _ThreadClock(time.monotonic() - 10.0)
+        mp.setattr(playback_mod, "time", clock)
+        pb.set_speed(speed)
+        pb.seek(1.0)                       # sets the tick reference on the simulated clock
+        pb.play()
+        t0 = pb.time
+        mp.setattr(playback_mod, "readout_text", counted_readout)
+        mp.setattr(dash.scene, "set_pose", counted_pose)
+        indices = []
+        for _ in range(n_ticks):
+            clock.now += tick
+            pb._advance_locked()
+            indices.append(pb.index)
+        advanced = pb.time - t0
+        mp.undo()
+        pb.pause()                         # on the real clock again: shows the exact sample
+    assert advanced == pytest.approx(n_ticks * tick * speed, rel=1e-9)
+    moved = sum(1 for a, b in zip([-1, *indices], indices, strict=False) if a != b)
+    assert moved == n_ticks                # 1 kHz samples: every 33 ms tick is a new one
+    assert calls["pose"] == moved
+    span = n_ticks * tick
+    per = 1.0 / playback_mod.READOUT_HZ
+    assert span / (per + tick) - 1 <= calls["readout"] <= span / per + 1, calls
     i = dash.playback.index
     assert f"t = {dash.current_run.t[i]:.2f} s" in h.markdown(dash.server,
                                                              dash.playback.readout)
@@ -487,9 +531,14 @@ def test_playback_traffic_per_client_stays_small(dash):
     counter = h.ByteCounter(dash.port)
     try:
         assert counter.wait_quiet(timeout=WAIT)  # the replay backlog (plotly.js etc.)
-        rate, fps = counter.rate(2.0)
-        assert rate < 200_000, rate
-        assert fps > 10  # the poses do move
+        b0, _ = counter.snapshot()
+        k0 = dash.playback.ticks
+        assert counter.wait_frames(30, timeout=WAIT)   # the poses do move
+        b1, _ = counter.snapshot()
+        per_tick = (b1 - b0) / max(dash.playback.ticks - k0, 1)
+        # 200 kB/s at the 30 Hz tick rate, as bytes per tick: a slow machine ticks less
+        # often but sends no more per tick.
+        assert per_tick < 200_000 / 30, per_tick
         dash.playback.pause()
         time.sleep(0.2)
         paused, _ = counter.rate(1.0)

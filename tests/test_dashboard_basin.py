@@ -170,7 +170,24 @@ def test_auto_recompute_follows_a_change(dash):
     assert map_key(res.scenario) == map_key(dash.scenario)
 
 
-def test_cancel_keeps_what_is_done_and_the_server_goes_on(dash):
+def test_cancel_keeps_what_is_done_and_the_server_goes_on(dash, monkeypatch):
+    """A cancel stops the chunks not yet started: at most one per worker thread (the one
+    it picked up before the sweep saw the cancel) starts after it. Counted, not timed."""
+    import inspect
+    import threading
+
+    from orbitland_viz.dashboard.basin_panel import BasinPanel
+
+    cancelled = threading.Event()
+    started_after: list[int] = []
+    real_chunk = basin._run_chunk
+
+    def counting_chunk(spec, starts):
+        if cancelled.is_set():
+            started_after.append(len(starts))
+        return real_chunk(spec, starts)
+
+    monkeypatch.setattr(basin, "_run_chunk", counting_chunk)
     dash.basin.grid.value = "21 × 21"
     dash.basin.fast.value = False
     try:
@@ -179,12 +196,16 @@ def test_cancel_keeps_what_is_done_and_the_server_goes_on(dash):
         while (h.gui_prop(dash.server, dash.basin.progress, "value") <= 0
                and time.monotonic() < deadline):
             time.sleep(0.05)
+        cancelled.set()                   # before the cancel: counts conservatively
         dash.basin.cancel()
-        t0 = time.monotonic()
         assert dash.basin.wait(WAIT)
-        assert time.monotonic() - t0 < 10.0
     finally:
         dash.basin.fast.value = True
+    # The panel's pool runs its queue in order: once this no-op has run, every chunk that
+    # was still queued has either run or been cancelled.
+    dash.basin._executor.submit(lambda: None).result(timeout=WAIT)
+    workers = inspect.signature(BasinPanel).parameters["workers"].default
+    assert len(started_after) <= workers, started_after
     res = dash.basin.result
     assert res is not None and not res.complete
     assert 0 < np.sum(res.status != basin.NOT_RUN) < 441

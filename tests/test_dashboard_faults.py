@@ -474,8 +474,7 @@ def test_client_vanishing_mid_update_leaves_the_others_unaffected(dash, monkeypa
         # keeps getting the playback's poses.
         _wait_for(lambda: healthy.snapshot()[0] - bytes0 > 30_000, "the new result",
                   timeout=10)
-        _, fps = healthy.rate(1.0)
-        assert fps > 10, fps
+        assert healthy.wait_frames(10, timeout=WAIT)     # the poses keep coming
         dash.set_value("initial_state.x", 0.40)
         assert dash.wait_idle(WAIT)
         assert dash.current_run.scenario.initial_state.x == 0.40
@@ -526,8 +525,7 @@ def test_slow_client_does_not_hold_back_the_others(dash):
             _assert_shows(dash, run)
             _wait_for(lambda b0=b0: healthy.snapshot()[0] - b0 > 30_000,
                       f"the healthy client to receive x = {x}", timeout=10)
-        _, fps = healthy.rate(1.0)
-        assert fps > 10, fps
+        assert healthy.wait_frames(10, timeout=WAIT)     # the poses keep coming
         assert slow_id in _live_connections(dash)          # still connected, still stuck
         backlog = h.write_backlog(dash.server)[slow_id]
         assert 0 < backlog < 8_000_000, backlog              # awaited, not queued for ever
