@@ -37,6 +37,8 @@ charts sent in a batch of their own, a status line, a box and a plate under the 
 lights, poses at 30 Hz) that computes nothing. The dashboard's figure over the floor's is
 the ratio to quote; the floor alone says what this browser and viser cost.
 
+Exit code 1 when the target is missed.
+
 Target: at most 150 ms median for the paper case (series 1). What bounds it here: the
 viser client applies a batch that touches the 3D scene on its next rendered frame, and a
 GUI-only batch at once only when nothing waits before it (client/src/messageQueue.ts).
@@ -354,7 +356,7 @@ def main(argv: list[str] | None = None) -> int:
         args.json.write_text(json.dumps({"fps": fps, "fps_after": fps_after,
                                          "viewport": [args.width, args.height],
                                          "series": results, "floor": floor}, indent=2))
-    return 0
+    return 0 if met else 1                                 # a missed target is an error
 
 
 if __name__ == "__main__":

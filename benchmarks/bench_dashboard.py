@@ -12,7 +12,8 @@ Measures, on the paper's case 1, with the server in-process on a free loopback p
 - the bytes a connected client receives per update, and per second during playback,
   counted by a protocol-level websocket client (no browser).
 
-Target: at most 100 ms median from change to hand-over; playback under ~200 kB/s.
+Target: at most 100 ms median from change to hand-over; playback under ~200 kB/s. Exit code
+1 when a target is missed.
 """
 
 from __future__ import annotations
@@ -125,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         counter.close()
         app.stop()
-    return 0
+    return 0 if (worst <= 100 and rate <= 200e3) else 1   # a missed target is an error
 
 
 if __name__ == "__main__":

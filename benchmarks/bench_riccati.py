@@ -1,11 +1,17 @@
 """Benchmark of the periodic Riccati solver on the paper's problem (n=9, m=4).
 
-Run: ``.venv/bin/python benchmarks/bench_riccati.py [--repeats N]``.
+Run: ``.venv/bin/python benchmarks/bench_riccati.py [--repeats N] [--check]``.
 
 Prints the median (and 10th percentile, and median CPU) solve time at rtol=1e-6 and 1e-8, the
-relative accuracy of X against a refined solve (rtol=1e-11), and, measured in the same run, the
-median time of a plain ``scipy.integrate.solve_ivp`` baseline: backward integration of the
-Riccati ODE (21), one period at a time from X = 0, until two successive X(0) agree to 1e-6.
+relative accuracy of X against a refined solve (rtol=1e-11), and, measured in the same run
+*at the same accuracy as each solve*, the median time of the best plain
+``scipy.integrate.solve_ivp`` baseline: backward integration of the Riccati ODE (21), one
+period at a time from X = 0, with a lean right-hand side
+(:func:`orbitland_viz.bench.paper_riccati_rhs`: nothing rebuilt, no linear solve per call),
+the loosest tolerance that reaches the solver's error and the fastest of DOP853, RK45 and
+LSODA (:func:`orbitland_viz.bench.matched_baseline`). Target: the solver at least
+``TARGET_RATIO`` times faster than that baseline at both tolerances; ``--check`` exits 1
+when it is missed.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from orbitland_viz.bench import matched_baseline, paper_riccati_rhs
 from orbitland_viz.riccati import solve_periodic_riccati
 
 G_ACC, PERIOD = 9.81, 5.0
@@ -24,6 +31,7 @@ NU = (2 * math.pi / PERIOD) ** 2 / G_ACC
 AMP, PHASE = 0.5, math.pi / 4
 Q = np.diag([10.0, 600.0, 100.0, 100.0, 2000.0, 1.0, 1.0, 10.0, 10.0])
 R = 0.1 * np.eye(4)
+TARGET_RATIO = 5.0
 
 
 def _lam(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -80,25 +88,12 @@ def tight_reference():
     return lambda t: last.sol(t).T.reshape(-1, 9, 9)
 
 
-def baseline(tol: float = 1e-6) -> tuple[np.ndarray, int]:
-    """Plain solve_ivp: integrate (21) backward over one period at a time from X(T) = 0."""
-    rhs = _rhs
-    x = np.zeros(81)
-    periods = 0
-    while periods < 50:
-        new = solve_ivp(rhs, (PERIOD, 0.0), x, method="DOP853", rtol=1e-8, atol=1e-8).y[:, -1]
-        periods += 1
-        done = np.linalg.norm(new - x) <= tol * np.linalg.norm(new)
-        x = new
-        if done:
-            break
-    return x.reshape(9, 9), periods
-
-
-def main() -> None:
+def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=300, help="solver repeats per rtol")
     parser.add_argument("--baseline-repeats", type=int, default=3)
+    parser.add_argument("--check", action="store_true",
+                        help=f"exit 1 unless the solver beats the baseline {TARGET_RATIO:g}x")
     args = parser.parse_args()
 
     solve_periodic_riccati(A, B, Q, R, PERIOD)          # load the compiled kernels
@@ -111,29 +106,33 @@ def main() -> None:
           f"{ref.converged_rtol:.1e}; it differs from a DOP853 rtol=1e-11 backward integration "
           f"by {np.linalg.norm(X_ref - X_ivp, axis=(1, 2)).max() / scale:.1e}")
 
-    medians = {}
+    lean = paper_riccati_rhs(Q, 1 / np.diag(R), AMP, PERIOD, PHASE, NU)
+    x = np.random.default_rng(1).normal(size=(9, 9))
+    x = (x + x.T).ravel()                              # X is symmetric
+    assert np.allclose(lean(1.3, x), _rhs(1.3, x), rtol=1e-12, atol=1e-12)
+    missed = False
     for rtol in (1e-6, 1e-8):
         sol = solve_periodic_riccati(A, B, Q, R, PERIOD, rtol=rtol)
         err = np.linalg.norm(sol(t_check) - X_ref, axis=(1, 2)).max() / scale
         ms, cpu = _times(lambda rtol=rtol: solve_periodic_riccati(A, B, Q, R, PERIOD, rtol=rtol),
                          args.repeats)
-        medians[rtol] = float(np.median(ms))
-        print(f"solver rtol={rtol:.0e}: median {np.median(ms):.2f} ms, p10 "
+        med = float(np.median(ms))
+        print(f"solver rtol={rtol:.0e}: median {med:.2f} ms, p10 "
               f"{np.percentile(ms, 10):.2f} ms, median CPU {np.median(cpu):.2f} ms "
               f"({args.repeats} runs); {sol.n_intervals} steps; "
               f"error vs reference {err:.1e} (estimated {sol.converged_rtol:.1e}); residual "
               f"{sol.residual:.1e}; periodicity {sol.periodicity:.1e}; "
               f"max|mu| {np.abs(sol.multipliers).max():.3e}")
-
-    ms, _ = _times(baseline, args.baseline_repeats)
-    X0, periods = baseline()
-    err0 = np.linalg.norm(X0 - ref.X_grid[0]) / np.linalg.norm(ref.X_grid[0])
-    base = float(np.median(ms))
-    print(f"baseline solve_ivp (DOP853, rtol 1e-8, {periods} periods backward from X=0): "
-          f"median {base:.1f} ms ({args.baseline_repeats} runs); X(0) error {err0:.1e}")
-    for rtol, med in medians.items():
-        print(f"speed-up baseline / solver(rtol={rtol:.0e}): {base / med:.0f}x")
+        base = matched_baseline(lean, PERIOD, 9, err, ref, repeats=args.baseline_repeats)
+        ratio = base["ms"] / med
+        missed |= ratio < TARGET_RATIO
+        print(f"  baseline at the same accuracy: solve_ivp {base['method']} rtol "
+              f"{base['rtol']:g}, {base['periods']} periods backward from X=0, error "
+              f"{base['error']:.1e}: median {base['ms']:.1f} ms ({args.baseline_repeats} runs)")
+        print(f"  speed-up baseline / solver: {ratio:.1f}x (target >= {TARGET_RATIO:g}x"
+              f"{'' if ratio >= TARGET_RATIO else ', MISSED'})")
+    return 1 if (args.check and missed) else 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -65,7 +65,10 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("--case", type=int, choices=(1, 2),
                    help="1: Figs. 2-3, 2: Figs. 4-5 (default: 2 when noise is on)")
     b = sub.add_parser("bench", help="print the design and simulation benchmarks")
-    b.add_argument("--repeats", type=int, default=20)
+    b.add_argument("--repeats", type=int, default=20, help="timed repeats (default 20)")
+    b.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
+    b.add_argument("--quick", action="store_true",
+                   help="a smoke run: one baseline method, no empty-cache fresh process")
     m = sub.add_parser("basin", help="sweep the initial x, xdot over a grid: the landing "
                                      "basin (status and touchdown offset per start)")
     src = m.add_mutually_exclusive_group(required=True)
@@ -287,7 +290,9 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "bench":
             from .bench import main as bench_main
 
-            return bench_main(repeats=args.repeats)
+            if args.repeats < 1:
+                raise _UsageError(f"--repeats {args.repeats}: must be at least 1")
+            return bench_main(repeats=args.repeats, check=args.check, quick=args.quick)
     except _UsageError as exc:
         print(f"orbitland: {_one_line(exc)}", file=sys.stderr)
     except ScenarioError as exc:
