@@ -70,6 +70,7 @@ def test_strategy_from_the_dropdown_and_the_basin_map_in_the_page(dash):
         assert hm["x"][0] == pytest.approx(-1.0) and hm["x"][-1] == pytest.approx(1.0)
         assert hm["marker"] == pytest.approx([0.46, 0.31])  # paper case 1's (x0, ẋ0)
         assert dash.page_errors == []
+        assert not dash.console_errors, f"console errors: {dash.console_errors}"
     finally:
         dash.page.get_by_role("tab", name=re.compile("Plots")).click()
         dash.reset_to_defaults()

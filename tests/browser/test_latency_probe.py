@@ -13,9 +13,12 @@ import sys
 import time
 
 import browser_helpers as bh
+import pytest
 
 sys.path.insert(0, str(bh.ROOT / "benchmarks"))
 import bench_browser_latency as bench
+
+pytestmark = pytest.mark.browser
 
 PERIOD = r"\bperiod\b"
 
@@ -30,6 +33,7 @@ def _probe(browser, url: str) -> list[dict]:
             recs.append(bench.measure_change(dash, PERIOD, value, timeout=60.0))
             time.sleep(0.3)
         assert not dash.page_errors, dash.page_errors
+        assert not dash.console_errors, dash.console_errors
         return recs
     finally:
         context.close()

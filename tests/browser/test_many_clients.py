@@ -98,6 +98,7 @@ def test_ten_clients_receive_playback(held):
     for tab in tabs:
         _assert_moves(tab)
         assert not tab.page_errors, tab.page_errors
+        assert not tab.console_errors, tab.console_errors
 
 
 def test_invalid_input_in_one_tab_leaves_the_others_working(held):
@@ -127,6 +128,7 @@ def _churn_cycle(browser, url: str, k: int) -> None:
                 tab.page.goto(url, wait_until="commit")
             ws_info.value.wait_for_event("framereceived", timeout=bh.PAGE_TIMEOUT * 1e3)
             assert not tab.page_errors, tab.page_errors
+            assert not tab.console_errors, tab.console_errors
         finally:
             context.close()
         return
@@ -165,6 +167,7 @@ def test_churn_keeps_serving_memory_and_a_clean_log(browser, server, held):
         final.open()
         assert final.node_info("/quadrotor")["meshes"] > 0
         assert not final.page_errors, final.page_errors
+        assert not final.console_errors, final.console_errors
     finally:
         context.close()
     _assert_all_receive(clients)

@@ -91,6 +91,7 @@ def test_page_loads_offline_without_errors(dash):
     assert dash.websockets and all(bh.is_local_url(u) for u in dash.websockets), \
         dash.websockets
     assert not dash.page_errors, f"page errors: {dash.page_errors}"
+    assert not dash.console_errors, f"console errors: {dash.console_errors}"
 
 
 def test_scene_holds_quadrotor_and_platform(dash):
