@@ -59,14 +59,21 @@ Algorithm
    checked: a problem that is not stabilizable can otherwise look solvable on a coarse grid.
 
 Small linear algebra (18x18) runs with single-threaded BLAS, ~4x faster here than the
-threaded default. The per-step work and the sequential star products are compiled by numba
-(written as plain loops, which compile in ~10 s once, then load from numba's on-disk cache);
-without numba an equivalent, ~4x slower numpy implementation is used.
+threaded default. The per-step work and the sequential star products exist twice: batched
+numpy (the default) and numba loops (``ORBITLAND_RICCATI_JIT=1`` in the environment before
+the import). Measured on the paper's problem (benchmarks/bench_first_start.py and
+bench_riccati.py): a solve at rtol 1e-8 takes ~17 ms with numpy and ~5 ms compiled, but
+compiling the kernels takes 8-35 s on a fresh install and loading them from numba's cache
+still ~0.35 s per process, so compiling pays only after hundreds of re-solves in one
+process. The dashboard re-solves once per change of the orbit or the gains; the sweeps
+re-use one design.
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
+import os
 import time
 import warnings
 from collections.abc import Callable
@@ -90,6 +97,9 @@ except ImportError:  # pragma: no cover - numba is a declared dependency
 
     def _jit(fn: Callable[..., Any]) -> Callable[..., Any]:
         return fn
+
+#: Whether the solver calls the numba kernels (compiled on first use) instead of numpy.
+_USE_JIT = _HAVE_NUMBA and os.environ.get("ORBITLAND_RICCATI_JIT", "") == "1"
 
 __all__ = ["PeriodicRiccatiSolution", "RiccatiError", "solve_periodic_riccati"]
 
@@ -122,8 +132,6 @@ def _single_thread_blas() -> Any:
             _CONTROLLER = ThreadpoolController()
         return _CONTROLLER.limit(limits=1, user_api="blas")
     except Exception:  # pragma: no cover - threadpoolctl missing or broken: run as is
-        import contextlib
-
         return contextlib.nullcontext()
 
 
@@ -405,8 +413,8 @@ if _HAVE_NUMBA:
         return per, finite, X0, converged, X
 
     @_jit
-    def _riccati_terms(a: Matrices, s: Matrices, q: Matrices, X: Matrices
-                       ) -> tuple[Matrices, np.ndarray, np.ndarray]:
+    def _riccati_terms_jit(a: Matrices, s: Matrices, q: Matrices, X: Matrices
+                           ) -> tuple[Matrices, np.ndarray, np.ndarray]:
         """(A^T X + X A + Q - X S X, ||A^T X||_F, ||X S X||_F) for stacks of matrices."""
         k, n, _ = X.shape
         rhs = np.empty((k, n, n))
@@ -431,7 +439,7 @@ if _HAVE_NUMBA:
         return rhs, nAtX, nXSX
 
     @_jit
-    def _bsbt(bl: Matrices) -> Matrices:
+    def _bsbt_jit(bl: Matrices) -> Matrices:
         """S_k = bl_k bl_k^T for a stack (numpy's batched matmul is slow for 9x4 factors)."""
         k, n, m = bl.shape
         S = np.empty((k, n, n))
@@ -444,9 +452,9 @@ if _HAVE_NUMBA:
                     S[p, i, j] = acc
                     S[p, j, i] = acc
         return S
-else:  # pragma: no cover - numba is a declared dependency
-    _riccati_terms = _riccati_terms_np
-    _bsbt = _bsbt_np
+
+_riccati_terms = _riccati_terms_jit if _USE_JIT else _riccati_terms_np
+_bsbt = _bsbt_jit if _USE_JIT else _bsbt_np
 
 
 def _periodic_pass(F: Matrices, G: Matrices, H: Matrices, mode: int,
@@ -454,20 +462,23 @@ def _periodic_pass(F: Matrices, G: Matrices, H: Matrices, mode: int,
                    ) -> tuple[tuple[Matrices, Matrices, Matrices], bool, Matrices, bool, Matrices]:
     """Period map, X(0) by doubling and the nodes, see :func:`_periodic_kernel` for mode."""
     n = F.shape[1]
-    if _HAVE_NUMBA:
+    if _USE_JIT:
         Xg = np.zeros((n, n)) if X_given is None else np.ascontiguousarray(X_given)
         per, finite, X0, converged, X = _periodic_kernel(F, G, H, Xg, mode, 1e-13, 64)
         return (per[0], per[1], per[2]), finite, X0, converged, X
-    Fp, Gp, Hp, finite = _compose_period_np(F, G, H)  # pragma: no cover
-    X0, X, converged = np.zeros((n, n)), np.empty((0, n, n)), False  # pragma: no cover
-    if finite and mode != 1:  # pragma: no cover
-        if mode == 0:
-            X0, _, converged = _doubling_np(Fp, Gp, Hp, 1e-13, 64)
-        else:
-            X0, converged = X_given, True
-        if converged:
-            X = _sweep_backward_np(F, G, H, X0)
-    return (Fp, Gp, Hp), finite, X0, converged, X  # pragma: no cover
+    # As in the compiled kernels (error_model="numpy"): an overflow on a problem without a
+    # stabilizing solution gives inf/nan, which the finiteness checks turn into the error.
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        Fp, Gp, Hp, finite = _compose_period_np(F, G, H)
+        X0, X, converged = np.zeros((n, n)), np.empty((0, n, n)), False
+        if finite and mode != 1:
+            if mode == 0:
+                X0, _, converged = _doubling_np(Fp, Gp, Hp, 1e-13, 64)
+            else:
+                X0, converged = X_given, True
+            if converged:
+                X = _sweep_backward_np(F, G, H, X0)
+    return (Fp, Gp, Hp), finite, X0, converged, X
 
 
 # --------------------------------------------------------------------------------------------
@@ -510,6 +521,20 @@ def _ham_commutator(X: Matrices, Y: Matrices) -> Matrices:
     return out
 
 
+def _inv_or_nan(M: Matrices) -> Matrices:
+    """Inverses of a stack; nan for a matrix that is singular or not finite (as the
+    compiled LU gives), so that one bad step does not raise before alpha is looked at."""
+    out = np.full_like(M, np.nan)
+    ok = np.flatnonzero(np.isfinite(M).all(axis=(1, 2)))
+    try:
+        out[ok] = np.linalg.inv(M[ok])
+    except np.linalg.LinAlgError:
+        for j in ok:
+            with contextlib.suppress(np.linalg.LinAlgError):
+                out[j] = np.linalg.inv(M[j])
+    return out
+
+
 def _step_maps_numpy(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h: float,
                      theta: float) -> tuple[Matrices, Matrices, Matrices, float]:
     """Batched-numpy twin of :func:`_step_maps_jit` (used without numba, and as a check)."""
@@ -544,12 +569,15 @@ def _step_maps_numpy(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h:
         P[..., diag, diag] += t[i]
         return P
 
-    P = cubic(8) + t[12] * X4
-    P = cubic(4) + X4 @ P
-    Phi = cubic(0) + X4 @ P
-    for _ in range(s):
-        Phi = Phi @ Phi
-    inv22 = np.linalg.inv(Phi[:, n:, n:])
+    # Steps too long for the scattering form overflow here; like the compiled kernel
+    # (error_model="numpy") they give inf/nan, and the caller refines the grid on alpha.
+    with np.errstate(over="ignore", invalid="ignore"):
+        P = cubic(8) + t[12] * X4
+        P = cubic(4) + X4 @ P
+        Phi = cubic(0) + X4 @ P
+        for _ in range(s):
+            Phi = Phi @ Phi
+    inv22 = _inv_or_nan(Phi[:, n:, n:])
     G = -Phi[:, :n, n:] @ inv22
     H = -inv22 @ Phi[:, n:, :n]
     F = np.ascontiguousarray(inv22.swapaxes(1, 2))
@@ -710,9 +738,9 @@ def _step_maps(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h: float
     a3, s3, q3 have shape (3, K, n, n): A, S and Q at the 3 Gauss nodes of each step; theta
     is the scaling threshold of the exponential (see :func:`_taylor_theta`).
     """
-    if _HAVE_NUMBA:
+    if _USE_JIT:
         return _step_maps_jit(a3, s3, q3, d, _magnus_weights(h), _TAYLOR, theta)
-    return _step_maps_numpy(a3, s3, q3, d, h, theta)  # pragma: no cover
+    return _step_maps_numpy(a3, s3, q3, d, h, theta)
 
 
 # --------------------------------------------------------------------------------------------

@@ -249,7 +249,7 @@ def test_qz_and_sda_agree(paper_solution):
 
 
 def test_numpy_kernels_match_numba():
-    # The batched-numpy step maps are the fallback without numba; they must agree.
+    # The batched-numpy step maps (the default) and the numba loops (opt-in) must agree.
     K, h = 16, PERIOD / 16
     t = (np.arange(K)[None, :] * h + h * rc._GAUSS3[:, None]).ravel()
     prob = rc._Problem(paper_A, paper_B, Q_PAPER, R_PAPER, PERIOD)
@@ -257,7 +257,7 @@ def test_numpy_kernels_match_numba():
     d = rc._balancing(a, s, q)
     args = [np.ascontiguousarray(x).reshape(3, K, 9, 9) for x in (a, s, q)] + [d, h, 0.4]
     ref = rc._step_maps_numpy(*args)
-    got = rc._step_maps(*args)
+    got = rc._step_maps_jit(*args[:4], rc._magnus_weights(h), rc._TAYLOR, 0.4)
     for x, y in zip(got[:3], ref[:3], strict=True):
         assert np.abs(x - y).max() <= 1e-11 * np.abs(y).max()
 
@@ -271,17 +271,34 @@ def test_numpy_periodic_kernels_match_numba():
     d = rc._balancing(a, s, q)
     F, G, H, _ = rc._step_maps(*[np.ascontiguousarray(x).reshape(3, K, 9, 9) for x in (a, s, q)],
                                d, h, 0.4)
-    (Fp, Gp, Hp), finite, X0, converged, X = rc._periodic_pass(F, G, H, 0)
+    (Fp, Gp, Hp), finite, X0, converged, X = rc._periodic_kernel(F, G, H, np.zeros((9, 9)), 0,
+                                                                 1e-13, 64)
     Fr, Gr, Hr, finite_r = rc._compose_period_np(F, G, H)
     X0r, _, converged_r = rc._doubling_np(Fr, Gr, Hr, 1e-13, 64)
     Xr = rc._sweep_backward_np(F, G, H, X0r)
     assert finite and finite_r and converged and converged_r
     for x, y in ((Fp, Fr), (Gp, Gr), (Hp, Hr), (X0, X0r), (X, Xr)):
         assert np.abs(x - y).max() <= 1e-11 * np.abs(y).max()
-    rhs, n1, n2 = rc._riccati_terms(a, s, q, np.ascontiguousarray(X[:1].repeat(3 * K, axis=0)))
+    rhs, n1, n2 = rc._riccati_terms_jit(a, s, q,
+                                        np.ascontiguousarray(X[:1].repeat(3 * K, axis=0)))
     rhs_r, n1_r, n2_r = rc._riccati_terms_np(a, s, q, X[:1].repeat(3 * K, axis=0))
     assert np.allclose(rhs, rhs_r, rtol=1e-12, atol=1e-9) and np.allclose(n1, n1_r)
     assert np.allclose(n2, n2_r)
+    bl = np.ascontiguousarray(rc._Problem(paper_A, paper_B, Q_PAPER, R_PAPER, PERIOD)
+                              .evaluate(t)[1][:, :, :4])
+    assert np.allclose(rc._bsbt_jit(bl), rc._bsbt_np(bl), rtol=1e-14, atol=0)
+
+
+def test_compiled_solver_matches_numpy(monkeypatch, paper_solution):
+    # ORBITLAND_RICCATI_JIT=1 swaps every kernel for its numba twin: the same answer.
+    assert not rc._USE_JIT, "the numpy kernels are the default (first start, see riccati)"
+    monkeypatch.setattr(rc, "_USE_JIT", True)
+    monkeypatch.setattr(rc, "_riccati_terms", rc._riccati_terms_jit)
+    monkeypatch.setattr(rc, "_bsbt", rc._bsbt_jit)
+    jit = solve_periodic_riccati(paper_A, paper_B, Q_PAPER, R_PAPER, PERIOD)
+    assert jit.grid_size == paper_solution.grid_size
+    assert _rel(jit.X_grid, paper_solution.X_grid) < 1e-12
+    assert abs(jit.residual - paper_solution.residual) <= 1e-6 * paper_solution.residual
 
 
 def test_fixed_steps(paper_solution):
@@ -407,3 +424,13 @@ def test_time_varying_q_callable():
     sol = solve_periodic_riccati(p.A, p.B, p.Q, p.R, p.period, rtol=1e-6)
     t = np.linspace(0, p.period, 50)
     assert _rel(sol(t), p.X(t)) < 1e-6
+
+
+def test_inverse_of_a_stack_marks_bad_steps_with_nan():
+    # The numpy step maps must not raise on one singular or overflowed step: the solver
+    # looks at alpha first and refines the grid (the compiled LU gives nan the same way).
+    good = np.array([[2.0, 1.0], [1.0, 3.0]])
+    stack = np.stack([good, np.zeros((2, 2)), np.full((2, 2), np.inf), 2 * good])
+    inv = rc._inv_or_nan(stack)
+    assert np.allclose(inv[0] @ good, np.eye(2)) and np.allclose(inv[3] @ (2 * good), np.eye(2))
+    assert np.isnan(inv[1]).all() and np.isnan(inv[2]).all()
