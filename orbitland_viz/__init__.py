@@ -15,9 +15,13 @@ import numpy as _np  # noqa: F401  (loads numpy's BLAS before the limit below)
 import scipy.linalg as _sla  # noqa: F401  (loads scipy's BLAS before the limit below)
 from threadpoolctl import threadpool_limits as _threadpool_limits
 
-from . import presets
-from .pipeline import Design, DesignError, Run, design, run
-from .scenario import (
+from .numba_cache import ensure_writable_cache as _ensure_writable_cache
+
+_ensure_writable_cache()  # before numba is imported (a read-only install, see numba_cache)
+
+from . import presets  # noqa: E402
+from .pipeline import Design, DesignError, Run, design, run  # noqa: E402
+from .scenario import (  # noqa: E402
     Control,
     Gains,
     InitialState,

@@ -3,9 +3,12 @@
     python app.py [--host 127.0.0.1] [--port 8080] [--preset paper-case1]
 
 :func:`create_app` builds everything in-process and returns a :class:`DashboardApp`;
-tests and browser tests use it directly. The first result is computed *before* the server
-starts serving — it also compiles the numba closed loop (a few seconds, once per process)
-— so the first page already shows the paper's case 1.
+tests and browser tests use it directly. The server serves the page at once and the first
+result is computed on a thread of its own (:meth:`DashboardApp.open_with`): on a fresh
+install that compiles the numba closed loop, which takes seconds, so the page says it is
+preparing meanwhile. A change made before the first result is shown wins over it.
+``create_app(wait=True)`` (the default, for tests and scripts) returns once it is shown;
+``python app.py`` does not wait (benchmarks/bench_first_start.py measures both starts).
 
 What is shared: one server, one scenario, one result, one timeline. Every connected browser
 sees and drives the same state (see :mod:`orbitland_viz.dashboard.playback`).
@@ -62,6 +65,10 @@ MAX_DEADLINE_S = 3600.0
 BATCH_CUT_S = 0.003
 DEADLINE_ALLOWED = f"must be a number of seconds in [0.1, {MAX_DEADLINE_S:g}]"
 TITLE = "orbitland — VToL landing on an oscillating platform"
+PREPARING = ("preparing the first result… (on a fresh install this compiles the "
+             "simulation once, about 10 s)")
+#: What ``python app.py`` prints once the first result is on screen.
+FIRST_RESULT_MARK = "first result on screen"
 
 
 def is_loopback(host: str) -> bool:
@@ -99,6 +106,8 @@ class DashboardApp:
                  first_error: str | None, *, requested_port: int, preset_label: str,
                  first_error_kind: str | None = "design",
                  deadline_s: float | None = DEFAULT_DEADLINE_S) -> None:
+        """``first``/``first_error``: the opening result or why there is none; both None:
+        it is still being computed, the status says so, and :meth:`open_with` shows it."""
         self.server = server
         self.host = server.get_host()
         self.port = server.get_port()
@@ -113,6 +122,7 @@ class DashboardApp:
         self._by_strategy: dict[str, Run] = {}
         # Serializes whole-view updates: a new result (worker) against pin/unpin (GUI).
         self._view_lock = threading.RLock()
+        self._opened = threading.Event()  # the opening result (or its failure) is shown
 
         gui = server.gui
         gui.configure_theme(control_width="large", show_share_button=False,
@@ -152,12 +162,11 @@ class DashboardApp:
 
         server.on_client_connect(self._client_connected)
         self.worker = Worker(self._push, self._fail, self.status.busy, deadline_s=deadline_s)
-        opening = Job(0, scenario, time.perf_counter())
-        if first is not None:
-            self._push(Outcome(opening, run=first, timings=run_timings(first)))
-            self.worker.last_good = self.last_outcome  # put back if a later push fails
+        self._opening_scenario = scenario
+        if first is None and first_error is None:
+            self.status.preparing(PREPARING)
         else:
-            self._fail(Outcome(opening, error=first_error, error_kind=first_error_kind))
+            self.open_with(first, first_error, first_error_kind)
 
     # --- public API ---------------------------------------------------------------------
 
@@ -236,6 +245,34 @@ class DashboardApp:
             self.scene.clear_ghost()
             self.plots.set_ghost(None)
             self.share.show_compare(None, None)
+
+    def open_with(self, first: Run | None, error: str | None,
+                  error_kind: str | None = "design") -> bool:
+        """Show the opening result (or why there is none); False when a change made
+        meanwhile has superseded it (its own result is shown instead)."""
+        opening = Job(0, self._opening_scenario, time.perf_counter())
+        try:
+            # Under the view lock, so a change submitted meanwhile is pushed after this.
+            with self._view_lock:
+                if self.worker.generation > 0:
+                    return False
+                if first is not None:
+                    self._push(Outcome(opening, run=first, timings=run_timings(first)))
+                    self.worker.last_good = self.last_outcome  # put back after a failed push
+                    # A page opened while preparing had nothing to frame its camera on.
+                    for client in self.server.get_clients().values():
+                        self.scene.frame_camera(client)
+                else:
+                    self._fail(Outcome(opening, error=error, error_kind=error_kind))
+                if self.worker.is_idle():  # the preparing bar; the worker owns it after
+                    self.status.busy(False)
+                return True
+        finally:
+            self._opened.set()
+
+    def wait_opened(self, timeout: float | None = None) -> bool:
+        """True once the opening result (or its failure) is on screen or superseded."""
+        return self._opened.wait(timeout)
 
     def wait_idle(self, timeout: float = 30.0) -> bool:
         """True once every submitted change has been computed and shown (or failed)."""
@@ -373,13 +410,16 @@ def _valid_deadline(value: Any) -> bool:
 def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
                scenario: Scenario | None = None, *,
                preset: str = "paper-case1",
-               deadline_s: float | None = DEFAULT_DEADLINE_S) -> DashboardApp:
-    """Compute the first result, start the viser server and build the dashboard.
+               deadline_s: float | None = DEFAULT_DEADLINE_S,
+               wait: bool = True) -> DashboardApp:
+    """Start the viser server, build the dashboard and compute the first result.
 
-    ``deadline_s``: how long the dashboard waits for one computation before it abandons it
-    and says so (None: for ever); see :mod:`.worker`. ``port=0`` lets the OS pick a free
-    port. viser silently moves to the next port when the
-    requested one is busy; ``app.port`` is the one actually used and a warning is logged.
+    The first result is computed on a thread of its own, with no deadline (on a fresh
+    install it compiles the closed loop); ``wait`` returns only once it is on screen.
+    ``deadline_s``: how long the dashboard waits for each later computation before it
+    abandons it and says so (None: for ever); see :mod:`.worker`. ``port=0`` lets the OS
+    pick a free port. viser silently moves to the next port when the requested one is
+    busy; ``app.port`` is the one actually used and a warning is logged.
     """
     if deadline_s is not None and not _valid_deadline(deadline_s):
         raise ScenarioError("deadline_s", deadline_s, DEADLINE_ALLOWED + " or None")
@@ -388,20 +428,24 @@ def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     if scenario is None:
         scenario = presets.get(preset)
     label = next(k for k, v in PRESET_LABELS.items() if v == preset)
-    first, error, kind = _first_result(scenario)
     if not is_loopback(host):
         log.warning("the dashboard listens on %s, which is not loopback: anyone who can "
                     "reach this machine can open it and change its settings", host)
     server = viser.ViserServer(host=host, port=port, label="orbitland", verbose=False)
-    app = DashboardApp(server, scenario, first, error, requested_port=port,
-                       preset_label=label, first_error_kind=kind, deadline_s=deadline_s)
+    app = DashboardApp(server, scenario, None, None, requested_port=port,
+                       preset_label=label, deadline_s=deadline_s)
     if port != 0 and app.port != port:
         log.warning("port %d is busy; using port %d instead: %s", port, app.port, app.url)
+    opening = threading.Thread(target=lambda: app.open_with(*_first_result(scenario)),
+                               name="dashboard-opening", daemon=True)
+    opening.start()
+    if wait:
+        app.wait_opened()
     return app
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python app.py", description=TITLE)
+def _parser(prog: str = "python app.py") -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=prog, description=TITLE)
     p.add_argument("--host", default=DEFAULT_HOST,
                    help="address to listen on (default 127.0.0.1, loopback only)")
     p.add_argument("--port", type=int, default=DEFAULT_PORT,
@@ -414,8 +458,9 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
+def main(argv: Sequence[str] | None = None, prog: str = "python app.py") -> int:
+    """``python app.py``, ``orbitland dashboard`` (``prog``): serve until Ctrl-C."""
+    args = _parser(prog).parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     if not 0 <= args.port <= 65535:
         print(f"--port {args.port}: must be in [0, 65535]", file=sys.stderr)
@@ -423,12 +468,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not _valid_deadline(args.deadline):
         print(f"--deadline {args.deadline:g}: {DEADLINE_ALLOWED}", file=sys.stderr)
         return 2
-    print("orbitland dashboard: computing the first result (compiles numba once)…",
-          flush=True)
+    t0 = time.perf_counter()
     # create_app logs (to stderr) a busy port and a host that is not loopback.
-    app = create_app(args.host, args.port, preset=args.preset, deadline_s=args.deadline)
+    app = create_app(args.host, args.port, preset=args.preset, deadline_s=args.deadline,
+                     wait=False)
     print(f"orbitland dashboard: {app.url}  (Ctrl-C to stop)", flush=True)
     try:
+        app.wait_opened()
+        print(f"orbitland dashboard: {FIRST_RESULT_MARK} "
+              f"({time.perf_counter() - t0:.1f} s after the start of main)", flush=True)
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:

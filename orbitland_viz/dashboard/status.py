@@ -48,6 +48,12 @@ class StatusPanel:
         self.message = gui.add_markdown("", visible=False)
         self._result_text = ""
 
+    def preparing(self, text: str) -> None:
+        """The page is up but has no result yet: say why, with the progress bar."""
+        with self._lock:
+            self.progress.visible = True
+            self.result.content = f"{BUSY_ICON} {text}"
+
     def busy(self, flag: bool) -> None:
         with self._lock:
             self.progress.visible = flag
