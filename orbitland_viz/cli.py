@@ -8,6 +8,11 @@
     orbitland bench
     orbitland basin --preset paper-case1 --strategy phase-locked --grid 21 --duration 90 \
         --out basin.npz [--png basin.png]
+    orbitland dashboard [--host 127.0.0.1] [--port 8080] [--preset paper-case1]
+
+``python -m orbitland_viz ...`` is the same command. The dashboard, the HTML replay and
+the figures need the extras of the same names (``pip install 'orbitland_viz[dashboard]'``);
+without them the command says which one to install.
 
 Bad input (an invalid configuration, a bad flag, a missing file) exits with code 2 and
 one line naming the problem; no traceback.
@@ -24,6 +29,10 @@ from . import presets
 from .scenario import LANDINGS, MAX_JSON_BYTES, Scenario, ScenarioError
 
 EXIT_USAGE = 2
+#: The extra that brings each optional module the commands import.
+EXTRA_OF = {"viser": "dashboard", "trimesh": "dashboard", "plotly": "dashboard",
+            "msgspec": "dashboard", "zstandard": "dashboard", "matplotlib": "figures",
+            "dask": "dask", "distributed": "dask"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -89,7 +98,18 @@ def _parser() -> argparse.ArgumentParser:
                    help="end each run at touchdown (faster; see basin.sweep)")
     m.add_argument("--out", required=True, help="BASIN.npz")
     m.add_argument("--png", help="write the heat map here (BASIN.png)")
+    # Listed for --help; main() hands everything after "dashboard" to the dashboard's own
+    # parser (the one of `python app.py`), so the two take the same flags.
+    sub.add_parser("dashboard", add_help=False,
+                   help="start the live dashboard (as python app.py; "
+                        "orbitland dashboard --help for its flags)")
     return p
+
+
+def _dashboard(argv: list[str]) -> int:
+    from .dashboard.app import main as dashboard_main
+
+    return dashboard_main(argv, prog="orbitland dashboard")
 
 
 def load_scenario(preset: str | None, config: str | None) -> Scenario:
@@ -273,7 +293,10 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
+        if argv[:1] == ["dashboard"]:
+            return _dashboard(argv[1:])
         args = _parser().parse_args(argv)
         if args.command == "presets":
             for name in presets.names():
@@ -297,6 +320,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"orbitland: {_one_line(exc)}", file=sys.stderr)
     except ScenarioError as exc:
         print(f"orbitland: invalid configuration: {_one_line(exc)}", file=sys.stderr)
+    except ModuleNotFoundError as exc:
+        extra = EXTRA_OF.get((exc.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(f"orbitland: {argv[0]} needs the '{extra}' extra ({exc.name} is not "
+              f"installed): pip install 'orbitland_viz[{extra}]'", file=sys.stderr)
     except (OSError, UnicodeDecodeError) as exc:
         print(f"orbitland: {_one_line(exc)}", file=sys.stderr)
     return EXIT_USAGE

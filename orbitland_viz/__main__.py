@@ -1,0 +1,8 @@
+"""``python -m orbitland_viz ...``: the ``orbitland`` command (e.g. ``... dashboard``)."""
+
+import sys
+
+from .cli import main
+
+if __name__ == "__main__":
+    sys.exit(main())
