@@ -103,6 +103,34 @@ def test_offset_is_measured_from_the_plate_at_the_same_instant():
     assert td.verdict == "landed on the plate at t = 2.00 s, 10.0 cm from its centre"
 
 
+def test_a_plate_away_from_its_centre_at_touchdown():
+    """The plate at phase θ = π/6 of (34) at touchdown: λ* = A sin θ, λ̇* = A ω cos θ.
+    A vehicle on the orbit at phase θ + δ is off by A(sin(θ+δ) − sin θ) in x, its
+    relative velocity is A ω (cos(θ+δ) − cos θ) and its phase error is δ."""
+    theta, delta = math.pi / 6, math.radians(10.0)
+    s = Scenario(platform=Platform(amplitude=AMPLITUDE, period=PERIOD,
+                                   phase=theta - OMEGA * T_TOUCH),
+                 task=Task(landing_altitude=LANDING, plate_size=PLATE))
+    x = AMPLITUDE * math.sin(theta + delta)
+    xdot = AMPLITUDE * OMEGA * math.cos(theta + delta)
+    t, state = _trajectory(x=x, xdot=xdot)
+    td = touchdown(s, t, state)
+    assert td.offset_x == pytest.approx(AMPLITUDE * (math.sin(theta + delta)
+                                                     - math.sin(theta)), abs=1e-12)
+    assert td.rel_velocity[0] == pytest.approx(
+        AMPLITUDE * OMEGA * (math.cos(theta + delta) - math.cos(theta)), abs=1e-12)
+    assert td.phase_error_deg == pytest.approx(10.0, abs=1e-9)
+    assert td.landed
+
+
+def test_the_verdict_gives_the_miss_in_centimetres_to_one_decimal():
+    t, state = _trajectory(x=PLATE / 2 + 0.2)
+    assert touchdown(_scenario(), t, state).verdict == "missed the plate by 20.0 cm at t = 2.00 s"
+    t, state = _trajectory(x=0.123)
+    assert touchdown(_scenario(), t, state).verdict == (
+        "landed on the plate at t = 2.00 s, 12.3 cm from its centre")
+
+
 def test_relative_velocity_signs():
     """(ẋ − λ̇*, ẏ, altitude rate): a vehicle faster than the plate in x has a positive
     first entry; z points down (ERRATA 10), so ż > 0 is a descent, a negative rate."""
@@ -181,42 +209,115 @@ def test_verdict_without_touchdown():
 
 
 def test_convergence_time_is_when_I_and_the_tilt_error_settle_for_good():
-    """|I| drops below CONVERGED_I at 3 s, the tilt error below CONVERGED_Y at 4 s; the
-    0.2 s box filter moves each crossing by at most half its window."""
+    """|I| drops below CONVERGED_I at 3 s, the tilt error below CONVERGED_Y at 4 s. The
+    centred box filter of SMOOTHING_WINDOW (20 samples at 100 Hz) still sees a 0.1 rad
+    sample from 4.0 − 0.01 s until 4.0 + 0.1 − 0.01 s, so the settling time is 4.10 s."""
     s, t, state, zeta, z_ref = _flat_run()
     zeta[:, 0] = np.where(t < 3.0, 1.0, 0.0)
     zeta[:, 2] = np.where(t < 4.0, 0.1, 0.0)   # roll family: the tilt is y2 (ζ index 2)
     state[:, 2] = -2.0
     m = compute(s, t, state, zeta, z_ref, "ok", "")
-    half = metrics.SMOOTHING_WINDOW / 2
-    assert 4.0 <= m.convergence_time <= 4.0 + half + 0.01
+    assert m.convergence_time == pytest.approx(4.0 + metrics.SMOOTHING_WINDOW / 2, abs=1e-9)
     assert m.max_abs_I == 1.0
     assert m.roll_error_max == 0.1
     assert m.roll_error_rms == 0.0         # after convergence
 
 
-def test_convergence_time_is_none_when_it_does_not_settle():
+def test_roll_rms_is_taken_from_the_convergence_time_on():
+    """RMS of the tilt error over t ≥ convergence time (4.10 s, as above)."""
     s, t, state, zeta, z_ref = _flat_run()
-    zeta[:, 0] = np.where(t > 19.0, 1.0, 0.0)   # leaves the orbit's level at the end
+    tilt = np.where(t < 4.0, 0.1, np.where(t < 10.0, 1e-3, 5e-4))
+    tilt[np.searchsorted(t, 4.1 - 1e-9)] = 1.5e-3       # the first sample counted
+    zeta[:, 2] = tilt
     state[:, 2] = -2.0
-    assert compute(s, t, state, zeta, z_ref, "ok", "").convergence_time is None
+    m = compute(s, t, state, zeta, z_ref, "ok", "")
+    after = t >= 4.1 - 1e-9
+    assert m.roll_error_rms == pytest.approx(math.sqrt(np.mean(tilt[after] ** 2)), rel=1e-12)
+
+
+def test_roll_rms_of_a_failed_run_is_over_its_second_half():
+    s, t, state, zeta, z_ref = _flat_run()
+    zeta[:, 2] = 1e-3 * t                          # grows: every sample counts differently
+    state[:, 2] = -2.0
+    m = compute(s, t, state, zeta, z_ref, "flipped", "roll past 80°")
+    half = t >= t[-1] / 2
+    assert m.roll_error_rms == pytest.approx(math.sqrt(np.mean(zeta[half, 2] ** 2)),
+                                             rel=1e-12)
+
+
+def _ramp_run(err_fn, duration: float = 20.0):
+    """A 100 Hz run with the ramp 5 → 15 s of z*(t) and altitude − reference = err_fn(t)."""
+    s, t, state, zeta, _ = _flat_run(n=round(100 * duration) + 1)
+    s = s.replace(task=Task(duration=duration, ramp_start=5.0, ramp_end=15.0))
+    frac = np.clip((t - 5.0) / 10.0, 0.0, 1.0)
+    z_ref = -(2.0 + frac * (0.75 - 2.0))
+    err = err_fn(t)
+    state[:, 2] = z_ref - err                  # altitude − reference = err
+    return s, t, state, zeta, z_ref, err
 
 
 def test_ramp_hold_and_final_altitude_errors():
-    """Altitude = reference + 4 mm during the ramp, 1 mm before it, 2 mm after."""
-    s, t, state, zeta, z_ref = _flat_run()
-    frac = np.clip((t - 5.0) / 10.0, 0.0, 1.0)
-    z_ref = -(2.0 + frac * (0.75 - 2.0))
-    err = np.where(t <= 5.0, 0.001, np.where(t <= 15.0, 0.004, -0.002))
-    state[:, 2] = z_ref - err                  # altitude − reference = err
+    """The ramp error is the mean over its last three quarters (7.5 s to 15 s), the hold
+    error the mean |error| in the second before it, the final one in the last second."""
+    def err_fn(t):
+        return np.select([t < 4.0, t <= 5.0, t <= 15.0, t < 19.0],
+                         [0.003, 0.001, 0.001 * (t - 5.0), -0.004],
+                         -0.002 - 1e-4 * (t - 19.0))
+    s, t, state, zeta, z_ref, err = _ramp_run(err_fn)
     m = compute(s, t, state, zeta, z_ref, "ok", "")
-    assert m.ramp_altitude_error == pytest.approx(0.004, abs=1e-12)
+    ramp = (t >= 7.5) & (t <= 15.0)
+    assert m.ramp_altitude_error == pytest.approx(np.mean(err[ramp]), abs=1e-12)
     assert m.hold_altitude_error == pytest.approx(0.001, abs=1e-12)
-    assert m.final_altitude_error == pytest.approx(0.002, abs=1e-12)
+    last = t >= 19.0
+    assert m.final_altitude_error == pytest.approx(np.mean(np.abs(err[last])), abs=1e-12)
+    assert m.touchdown is not None and m.touchdown == touchdown(s, t, state)
+    assert m.verdict == m.touchdown.verdict
+
+
+def test_no_ramp_and_no_time_after_it_give_none():
+    s, t, state, zeta, z_ref = _flat_run()
+    state[:, 2] = z_ref - 0.001                # z* never moves: no ramp to measure
+    m = compute(s, t, state, zeta, z_ref, "ok", "")
+    assert m.ramp_altitude_error is None
+    # The hold and final windows then come from the task's ramp times, 5 s and 15 s.
+    assert m.hold_altitude_error == pytest.approx(0.001, abs=1e-12)
+    assert m.final_altitude_error == pytest.approx(0.001, abs=1e-12)
+    # A run that ends as the ramp ends has no "after the ramp".
+    s, t, state, zeta, z_ref, _ = _ramp_run(lambda t: 0 * t, duration=15.0)
+    assert compute(s, t, state, zeta, z_ref, "ok", "").final_altitude_error is None
+
+
+def test_metrics_to_dict_is_plain_data():
+    s, t, state, zeta, z_ref, _ = _ramp_run(lambda t: 0 * t)
+    d = compute(s, t, state, zeta, z_ref, "ok", "").to_dict()
+    assert isinstance(d["touchdown"], dict) and isinstance(d["touchdown"]["landed"], bool)
+    assert set(d) == {"convergence_time", "ramp_altitude_error", "hold_altitude_error",
+                      "final_altitude_error", "roll_error_rms", "roll_error_max",
+                      "max_abs_I", "touchdown", "verdict"}
+
+
+def test_settle_time_and_mean_in_at_their_edges():
+    t = np.array([0.0, 1.0, 2.0, 3.0])
+    assert metrics._settle_time(t, np.array([True] * 4)) == 0.0
+    assert metrics._settle_time(t, np.array([False, True, False, True])) == 3.0
+    assert metrics._settle_time(t, np.array([False, False, True, True])) == 2.0
+    assert metrics._settle_time(t, np.array([True, True, True, False])) is None
+    assert metrics._settle_time(t[:0], np.array([], dtype=bool)) is None
+    x = np.array([1.0, 2.0, 3.0, 4.0])
+    assert metrics._mean_in(t, x, 1.0, 2.0) == 2.5         # both ends included
+    assert metrics._mean_in(t, x, 3.5, 9.0) is None
 
 
 def test_smooth_is_a_centred_box_filter_of_the_magnitude():
     x = np.array([0.0, 0.0, 0.0, -3.0, 0.0, 0.0, 0.0, 0.0])
     np.testing.assert_allclose(metrics._smooth(x, 3), [0, 0, 1, 1, 1, 0, 0, 0])
+    # Even windows: the sample and the one before (2); two before to one after (4).
+    np.testing.assert_allclose(metrics._smooth(x, 2), [0, 0, 0, 1.5, 1.5, 0, 0, 0])
+    # ... and at the start the window is moved inside the array, not shortened.
+    np.testing.assert_allclose(metrics._smooth(x, 4), [0.75] * 6 + [0, 0])
     np.testing.assert_array_equal(metrics._smooth(x, 1), np.abs(x))
-    np.testing.assert_array_equal(metrics._smooth(x[:2], 3), [0.0, 0.0])
+    # Shorter than the window: the magnitudes, unfiltered; as long as it: filtered (the
+    # last window runs past the end and still divides by n).
+    y = np.array([-1.0, 2.0, -3.0])
+    np.testing.assert_array_equal(metrics._smooth(y[:2], 3), [1.0, 2.0])
+    np.testing.assert_allclose(metrics._smooth(y, 3), [2.0, 2.0, 5.0 / 3.0])

@@ -1,0 +1,268 @@
+"""The dashboard's background worker on its own: stub computations and views, no server.
+
+Each computation here is a stub released by the test (an Event per setting), so the
+order of events is fixed by the test, not by timing. The deadline tests block a stub for
+good and use a short deadline: only "the deadline passed" is assumed, never a rate.
+"""
+
+from __future__ import annotations
+
+import threading
+from types import SimpleNamespace
+
+import pytest
+
+from orbitland_viz.dashboard import worker as worker_mod
+from orbitland_viz.dashboard.worker import Worker
+from orbitland_viz.pipeline import DesignError
+
+WAIT = 30.0
+
+
+class Views:
+    """Records what the worker hands to the views."""
+
+    def __init__(self) -> None:
+        self.pushed: list[int] = []
+        self.failed: list[tuple[int, str, str]] = []
+        self.busy: list[bool] = []
+        self.push_error: Exception | None = None
+
+    def push(self, outcome) -> None:
+        if self.push_error is not None:
+            raise self.push_error
+        self.pushed.append(outcome.job.generation)
+
+    def fail(self, outcome) -> None:
+        self.failed.append((outcome.job.generation, outcome.error_kind, outcome.error))
+
+
+class Gated:
+    """compute(scenario): waits for ``release(scenario)``; returns a stub run or raises."""
+
+    def __init__(self) -> None:
+        self.gates: dict[object, threading.Event] = {}
+        self.entered: list[object] = []
+        self.raises: dict[object, BaseException] = {}
+        self._lock = threading.Lock()
+
+    def gate(self, key) -> threading.Event:
+        with self._lock:
+            return self.gates.setdefault(key, threading.Event())
+
+    def __call__(self, scenario):
+        with self._lock:
+            self.entered.append(scenario)
+        self.gate(scenario).wait(WAIT)
+        if scenario in self.raises:
+            raise self.raises[scenario]
+        return SimpleNamespace(scenario=scenario, timings={
+            "design_s": 0.001, "design_cached": True, "simulate_s": 0.002,
+            "metrics_s": 0.0005})
+
+
+@pytest.fixture
+def setup():
+    views, compute = Views(), Gated()
+    w = Worker(views.push, views.fail, views.busy.append, compute=compute, deadline_s=None)
+    yield w, views, compute
+    for g in list(compute.gates.values()):
+        g.set()
+    w.stop()
+
+
+def _wait(cond) -> None:
+    done = threading.Event()
+    for _ in range(int(WAIT / 0.01)):
+        if cond():
+            return
+        done.wait(0.01)
+    raise AssertionError("timed out")
+
+
+def test_a_result_is_pushed_with_its_timings(setup):
+    w, views, compute = setup
+    gen = w.submit("a")
+    compute.gate("a").set()
+    assert w.wait_idle(WAIT)
+    assert views.pushed == [gen] and views.failed == []
+    assert w.shown_generation == gen == w.generation
+    assert w.last_good.run.scenario == "a"
+    assert w.last_good.timings["design_ms"] == pytest.approx(1.0)
+    assert w.last_good.timings["simulate_ms"] == pytest.approx(2.0)
+    assert w.last_good.timings["design_cached"] is True
+    assert w.last_good.timings["compute_ms"] >= 0.0
+    assert w.jobs_done == 1 and w.jobs_dropped == 0
+    assert views.busy == [True, False]
+    assert w.last_latency is not None and w.last_latency >= 0
+
+
+def test_a_stale_result_is_dropped_and_the_newest_pushed(setup):
+    w, views, compute = setup
+    w.submit("old")
+    _wait(lambda: compute.entered == ["old"])
+    assert not w.is_idle()
+    new = w.submit("new")
+    compute.gate("old").set()                  # finishes out of date
+    compute.gate("new").set()
+    assert w.wait_idle(WAIT)
+    assert views.pushed == [new]
+    assert w.jobs_dropped == 1 and w.jobs_done == 2
+    assert w.shown_generation == new
+
+
+def test_a_burst_is_coalesced_into_the_last_setting(setup):
+    w, views, compute = setup
+    w.submit("first")
+    _wait(lambda: compute.entered == ["first"])
+    for k in range(10):
+        w.submit(f"s{k}")                      # each replaces the pending one
+    compute.gate("first").set()
+    compute.gate("s9").set()
+    assert w.wait_idle(WAIT)
+    assert compute.entered == ["first", "s9"]
+    assert views.pushed == [w.generation] and w.generation == 11
+
+
+def test_design_errors_and_exceptions_are_failures_not_crashes(setup):
+    w, views, compute = setup
+    compute.raises["bad"] = DesignError("no stabilizing solution", "gains")
+    compute.raises["boom"] = ZeroDivisionError("division by zero")
+    for key in ("bad", "boom", "good"):
+        compute.gate(key).set()
+        w.submit(key)
+        assert w.wait_idle(WAIT)
+    assert [(kind, msg) for _, kind, msg in views.failed] == [
+        ("design", "gains: no stabilizing solution"),
+        ("exception", "the computation failed with ZeroDivisionError: division by zero")]
+    assert views.pushed == [3] and w.is_alive()
+    assert w.shown_generation == 3
+
+
+def test_a_failed_push_puts_the_last_good_result_back(setup):
+    w, views, compute = setup
+    compute.gate("good").set()
+    compute.gate("next").set()
+    w.submit("good")
+    assert w.wait_idle(WAIT)
+    views.push_error = RuntimeError("a view broke")
+    pushed_again = []
+    real_push = views.push
+
+    def push_then_heal(outcome):
+        if outcome.job.generation == 1:        # the restore of the last good result
+            views.push_error = None
+            pushed_again.append(1)
+        return real_push(outcome)
+
+    w._push = push_then_heal
+    w.submit("next")
+    assert w.wait_idle(WAIT)
+    assert pushed_again == [1] and views.pushed == [1, 1]
+    (gen, kind, msg), = views.failed
+    assert gen == 2 and kind == "exception"
+    assert msg == "showing the result failed with RuntimeError: a view broke"
+    assert w.last_good.job.generation == 1
+
+
+def test_a_failed_restore_says_so(setup):
+    w, views, compute = setup
+    compute.gate("good").set()
+    compute.gate("next").set()
+    w.submit("good")
+    assert w.wait_idle(WAIT)
+    views.push_error = RuntimeError("broken for good")
+    w.submit("next")
+    assert w.wait_idle(WAIT)
+    (_, _, msg), = views.failed
+    assert msg.startswith("showing the result failed with RuntimeError: broken for good; "
+                          "putting the last good result back failed too (RuntimeError: "
+                          "broken for good)")
+
+
+def test_a_broken_failure_view_or_busy_indicator_does_not_stop_the_worker():
+    compute = Gated()
+    compute.raises["bad"] = ValueError("x")
+    pushed = []
+
+    def bad_fail(_outcome):
+        raise RuntimeError("the message view broke")
+
+    def bad_busy(_flag):
+        raise RuntimeError("the busy indicator broke")
+
+    w = Worker(lambda o: pushed.append(o.job.generation), bad_fail, bad_busy,
+               compute=compute, deadline_s=None)
+    try:
+        for key in ("bad", "good"):
+            compute.gate(key).set()
+            w.submit(key)
+            assert w.wait_idle(WAIT)
+        assert pushed == [2] and w.is_alive()
+        assert w.shown_generation == 2
+    finally:
+        w.stop()
+
+
+def test_past_the_deadline_a_computation_is_abandoned_and_its_late_result_discarded():
+    views, compute = Views(), Gated()
+    w = Worker(views.push, views.fail, compute=compute, deadline_s=0.2)
+    try:
+        w.submit("slow")
+        assert w.wait_idle(WAIT)               # abandoned: the job is over
+        (gen, kind, msg), = views.failed
+        assert (gen, kind) == (1, "timeout")
+        assert msg == worker_mod.timeout_message(0.2)
+        assert w.jobs_abandoned == 1 and w.abandoned_running
+        compute.gate("slow").set()             # it finishes in the background ...
+        _wait(lambda: not w.abandoned_running)
+        assert w.late_results_discarded == 1
+        assert views.pushed == []              # ... and is never shown
+        compute.gate("fast").set()
+        w.submit("fast")
+        assert w.wait_idle(WAIT)
+        assert views.pushed == [2]
+    finally:
+        for g in compute.gates.values():
+            g.set()
+        w.stop()
+
+
+def test_at_most_one_computation_is_abandoned_at_a_time():
+    """While an abandoned one still runs, the next one past the deadline is waited for
+    (with a message), not abandoned too."""
+    views, compute = Views(), Gated()
+    w = Worker(views.push, views.fail, compute=compute, deadline_s=0.2)
+    try:
+        w.submit("stuck")
+        assert w.wait_idle(WAIT)
+        w.submit("second")
+        _wait(lambda: len(views.failed) == 2)
+        assert views.failed[1][1] == "timeout"
+        assert views.failed[1][2] == worker_mod.still_waiting_message(0.2)
+        assert w.jobs_abandoned == 1           # not abandoned: waited for
+        compute.gate("second").set()
+        assert w.wait_idle(WAIT)
+        assert views.pushed == [2]
+    finally:
+        for g in compute.gates.values():
+            g.set()
+        w.stop()
+
+
+def test_wait_idle_times_out_while_a_job_runs_and_stop_ends_the_thread(setup):
+    w, _, compute = setup
+    w.submit("held")
+    _wait(lambda: compute.entered == ["held"])
+    assert w.wait_idle(0.05) is False
+    compute.gate("held").set()
+    assert w.wait_idle(WAIT) is True
+    w.stop()
+    assert not w.is_alive()
+
+
+def test_messages_name_the_deadline():
+    assert worker_mod.timeout_message(5.0).startswith(
+        "the computation took longer than 5 s and was abandoned")
+    assert "longer than 2.5 s" in worker_mod.still_waiting_message(2.5)
+    assert "up to 2.5 s more" in worker_mod.still_waiting_message(2.5)
