@@ -349,7 +349,7 @@ RUN_SERIES: dict[str, Any] = {
     "y34": lambda r: [r.zeta[:, 3], r.zeta[:, 4]],
     "I": lambda r: [r.zeta[:, 0]],                           # integral of motion (38)
     "x": lambda r: [r.state[:, 0], r.platform_x],            # x against λ*(t)
-    "y": lambda r: [r.state[:, 1]],                          # lateral drift (ERRATA 11)
+    "y": lambda r: [r.state[:, 1], r.platform_y],            # y against λ_y*(t)
     "u": lambda r: [r.inputs[:, 0]],                         # thrust
     "tau": lambda r: [r.inputs[:, 1], r.inputs[:, 2], r.inputs[:, 3]],
 }
