@@ -53,6 +53,24 @@ STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", FLIPPED: "flipped", GROUND: "gro
 RUNAWAY = 1e4  # m, m/s or rad: far outside anything the controller can bring back
 
 
+class PlantErrors(NamedTuple):
+    """What the plant does that the controller does not know (``scenario.uncertainty``,
+    docs/robustness.md), as the loop reads it. Built by
+    :func:`orbitland_viz.simulate.plant_errors`; :data:`NO_ERRORS`-like values (scales 1,
+    no wind, no delay) make the loop compute bit for bit the paper's run."""
+
+    #: the plant's m, J_b and thrust over the controller's: 1 + the relative errors.
+    mass_scale: float
+    inertia_scale: float
+    thrust_scale: float
+    #: c_d of the drag F = −c_d (v − w), N·s/m; 0 without wind (then ``wind`` is empty).
+    drag: float
+    #: (n_steps + 1, 3) the air's velocity w (mean + gusts) at each control instant, m/s.
+    wind: np.ndarray
+    #: the controller measures the state of this many control steps ago.
+    delay_steps: int
+
+
 class LoopOptions(NamedTuple):
     """The compiled loop's options beyond the paper's, as one typed record (numba reads a
     NamedTuple by field). Built in one place, :func:`orbitland_viz.simulate.loop_options`."""
@@ -71,6 +89,8 @@ class LoopOptions(NamedTuple):
     jx: float
     jy: float
     jz: float
+    #: the plant's errors against the model, :class:`PlantErrors`.
+    errors: PlantErrors
 
 
 PLANT_MODEL28, PLANT_RIGID_BODY = 0, 1
@@ -125,6 +145,14 @@ def _rigid_rhs(s, u, tb, jx, jy, jz, mass, g, out):
 
 
 @nb.njit(cache=True, nogil=True)
+def _add_drag(s, kd, wx, wy, wz, out):
+    """The drag acceleration −(c_d/m)(v − w) added to the velocity rows of ``out``."""
+    out[6] -= kd * (s[6] - wx)
+    out[7] -= kd * (s[7] - wy)
+    out[8] -= kd * (s[8] - wz)
+
+
+@nb.njit(cache=True, nogil=True)
 def _trig(phi: float, theta: float, psi: float):
     return (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi),
             math.sin(psi))
@@ -160,6 +188,27 @@ def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> No
     for j in range(ncol):
         out[j] = (h00 * tab[i0, j] + h10 * tab[i0, ncol + j] + h01 * tab[i1, j]
                   + h11 * tab[i1, ncol + j])
+
+
+@nb.njit(cache=True, nogil=True)
+def _drag_step(s, h, kd, wx, wy, wz, a0x, a0y, a0z, amx, amy, amz, a1x, a1y, a1z):
+    """One RK4 step of ṗ = v, v̇ = a(t) − k_d (v − w) on the translational rows of s, with
+    a(t) known at the step's start, middle and end (the attitude is integrated exactly)."""
+    a0 = (a0x, a0y, a0z)
+    am = (amx, amy, amz)
+    a1 = (a1x, a1y, a1z)
+    w = (wx, wy, wz)
+    for i in range(3):
+        v = s[6 + i]
+        k1 = a0[i] - kd * (v - w[i])
+        v2 = v + 0.5 * h * k1
+        k2 = am[i] - kd * (v2 - w[i])
+        v3 = v + 0.5 * h * k2
+        k3 = am[i] - kd * (v3 - w[i])
+        v4 = v + h * k3
+        k4 = a1[i] - kd * (v4 - w[i])
+        s[i] += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        s[6 + i] += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -213,6 +262,20 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     rk = np.empty((4, 12))      # the rigid-body plant's RK4 stages
     stage = np.empty(12)
     use_noise = noise.shape[0] > 0
+    # ---- the plant's errors (docs/robustness.md): all 1 / 0 reproduce the paper's run ----
+    err = options.errors
+    m_plant = mass * err.mass_scale
+    j_scale = err.inertia_scale
+    windy = err.wind.shape[0] > 0
+    kd = err.drag / m_plant
+    n_delay = err.delay_steps
+    # the measured state's ring buffer: slot k % (n_delay+1) gets s_k, the slot after it
+    # holds s_{k−n_delay} (the initial state before that)
+    ring = np.empty((n_delay + 1, 12))
+    for i in range(n_delay + 1):
+        for j in range(12):
+            ring[i, j] = x0[j]
+    exact_attitude = not use_noise and n_delay == 0
     touched = False
     # Trigonometry of the true attitude at the start of the step; without noise the
     # controller measures exactly this attitude and re-uses it.
@@ -222,8 +285,16 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     k_last = n_steps
     for k in range(n_steps + 1):
         t = k * dt
-        for j in range(12):
-            meas[j] = s[j] + (noise[k, j] if use_noise else 0.0)
+        if n_delay > 0:
+            slot = k % (n_delay + 1)
+            for j in range(12):
+                ring[slot, j] = s[j]
+            old = (k + 1) % (n_delay + 1)
+            for j in range(12):
+                meas[j] = ring[old, j] + (noise[k, j] if use_noise else 0.0)
+        else:
+            for j in range(12):
+                meas[j] = s[j] + (noise[k, j] if use_noise else 0.0)
         x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
         xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
         # ---- orbital phase of the vehicle, its error against the plate's -------------
@@ -314,7 +385,7 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         r0z = 0.0
         for j in range(nz):
             r0z += rows[j] * zeta[j]
-        cf, sf, ct, st, cp, sp = _trig(phi, theta, psi) if use_noise else tr
+        cf, sf, ct, st, cp, sp = tr if exact_attitude else _trig(phi, theta, psi)
         s_q = cp * st / ct + sp * sf / (cf * ct)
         rho1 = 2.0 * xd * s_q
         for i in range(4):
@@ -388,20 +459,36 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             break
         if k == n_steps:
             break
+        # the plant's thrust, mass and inertia (×1.0 is exact: the paper's run unchanged),
+        # and the air's velocity held over the step
+        u_p = u * err.thrust_scale
+        if windy:
+            wx, wy, wz = err.wind[k, 0], err.wind[k, 1], err.wind[k, 2]
+        else:
+            wx, wy, wz = 0.0, 0.0, 0.0
         if options.plant == PLANT_RIGID_BODY:
-            # (26c): τ_b from the measured state, held over the step; classic RK4 as in
-            # simulate.simulate_reference(plant="rigid_body")
+            # (26c): τ_b from the measured state with the controller's J_b, held over the
+            # step; the plant's J_b(1 + e); classic RK4 as in simulate_reference
             tb = _body_torque(meas, t1, t2, t3, options.jx, options.jy, options.jz)
-            _rigid_rhs(s, u, tb, options.jx, options.jy, options.jz, mass, g, rk[0])
+            pjx, pjy, pjz = options.jx * j_scale, options.jy * j_scale, options.jz * j_scale
+            _rigid_rhs(s, u_p, tb, pjx, pjy, pjz, m_plant, g, rk[0])
+            if windy:
+                _add_drag(s, kd, wx, wy, wz, rk[0])
             for j in range(12):
                 stage[j] = s[j] + 0.5 * dt * rk[0, j]
-            _rigid_rhs(stage, u, tb, options.jx, options.jy, options.jz, mass, g, rk[1])
+            _rigid_rhs(stage, u_p, tb, pjx, pjy, pjz, m_plant, g, rk[1])
+            if windy:
+                _add_drag(stage, kd, wx, wy, wz, rk[1])
             for j in range(12):
                 stage[j] = s[j] + 0.5 * dt * rk[1, j]
-            _rigid_rhs(stage, u, tb, options.jx, options.jy, options.jz, mass, g, rk[2])
+            _rigid_rhs(stage, u_p, tb, pjx, pjy, pjz, m_plant, g, rk[2])
+            if windy:
+                _add_drag(stage, kd, wx, wy, wz, rk[2])
             for j in range(12):
                 stage[j] = s[j] + dt * rk[2, j]
-            _rigid_rhs(stage, u, tb, options.jx, options.jy, options.jz, mass, g, rk[3])
+            _rigid_rhs(stage, u_p, tb, pjx, pjy, pjz, m_plant, g, rk[3])
+            if windy:
+                _add_drag(stage, kd, wx, wy, wz, rk[3])
             for j in range(12):
                 s[j] += dt / 6.0 * (rk[0, j] + 2.0 * rk[1, j] + 2.0 * rk[2, j] + rk[3, j])
             tr = _trig(s[3], s[4], s[5])
@@ -410,7 +497,7 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         # ---- plant (28) over one hold interval ----------------------------------------
         h = dt
         hm = 0.5 * h
-        a0x, a0y, a0z = -u * ex / mass, -u * ey / mass, g - u * ez / mass
+        a0x, a0y, a0z = -u_p * ex / m_plant, -u_p * ey / m_plant, g - u_p * ez / m_plant
         mx, my, mz = _e3(*_trig(s[3] + s[9] * hm + 0.5 * t1 * hm * hm,
                                 s[4] + s[10] * hm + 0.5 * t2 * hm * hm,
                                 s[5] + s[11] * hm + 0.5 * t3 * hm * hm))
@@ -422,8 +509,13 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         s[11] += t3 * h
         tr = _trig(s[3], s[4], s[5])
         ex, ey, ez = _e3(*tr)
-        amx, amy, amz = -u * mx / mass, -u * my / mass, g - u * mz / mass
-        a1x, a1y, a1z = -u * ex / mass, -u * ey / mass, g - u * ez / mass
+        amx, amy, amz = -u_p * mx / m_plant, -u_p * my / m_plant, g - u_p * mz / m_plant
+        a1x, a1y, a1z = -u_p * ex / m_plant, -u_p * ey / m_plant, g - u_p * ez / m_plant
+        if windy:
+            # the drag makes the acceleration depend on the velocity: classic RK4 on
+            # (p, v) with the thrust's part at the step's start, middle and end
+            _drag_step(s, h, kd, wx, wy, wz, a0x, a0y, a0z, amx, amy, amz, a1x, a1y, a1z)
+            continue
         s[0] += h * s[6] + h * h / 6.0 * (a0x + 2.0 * amx)
         s[1] += h * s[7] + h * h / 6.0 * (a0y + 2.0 * amy)
         s[2] += h * s[8] + h * h / 6.0 * (a0z + 2.0 * amz)

@@ -10,7 +10,8 @@ A :class:`Scenario` groups everything the pipeline needs, in the order data flow
 - ``task``: duration and the altitude plan z*(t) of Section V, the plate size;
 - ``noise``: the measurement noise of case 2;
 - ``sim``: the control rate;
-- ``control``: options beyond the paper (constraint family, gain schedule, feed-forward).
+- ``control``: options beyond the paper (constraint family, gain schedule, feed-forward);
+- ``uncertainty``: what the plant does that the controller does not know (none: the paper).
 
 Altitudes are positive up. The paper's frame is NED-like (ERRATA 10): z = −altitude.
 
@@ -401,6 +402,79 @@ class Sim:
         _set(self, "plant", _choice("sim.plant", self.plant, PLANTS))
 
 
+#: The longest measurement delay accepted, s (a tenth of the fastest plate period).
+MAX_MEASUREMENT_DELAY = 0.1
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """What the plant does that the controller's model does not know (docs/robustness.md).
+
+    Every default is zero: the plant is the model the controller inverts, (14) and (28),
+    and the run is bit for bit the paper's.
+
+    - ``mass_error``, ``inertia_error``: the plant's m(1 + e) and J_b(1 + e) against the
+      m and J_b the controller uses; J_b enters only the rigid-body plant (``sim.plant =
+      "rigid_body"``), since (28) has none (η̈ = τ̄).
+    - ``thrust_gain_error``: the rotors give u(1 + e) for the commanded u.
+    - ``wind_mean`` (m/s, x y z of the paper's frame) and ``wind_gust_intensity`` (σ of
+      the horizontal Dryden gusts, m/s; :mod:`orbitland_viz.dryden`), seeded by
+      ``gust_seed``. The air acts on the vehicle as the linear drag F = −c_d (v − w),
+      c_d = ``drag_coefficient`` (N·s/m), only when there is wind: with no wind the plant
+      is the paper's drag-free (28).
+    - ``measurement_delay``: the controller sees the state of this long ago, s; a whole
+      number of control steps (1/``sim.control_rate``).
+    """
+
+    mass_error: float = 0.0
+    inertia_error: float = 0.0
+    thrust_gain_error: float = 0.0
+    wind_mean: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    wind_gust_intensity: float = 0.0
+    gust_seed: int = 0
+    drag_coefficient: float = 0.3
+    measurement_delay: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("mass_error", "inertia_error", "thrust_gain_error"):
+            _set(self, name, _number(f"uncertainty.{name}", getattr(self, name), -0.5, 0.5,
+                                     why=" (relative: the plant's value is the model's "
+                                         "times 1 + e)"))
+        _set(self, "wind_mean", _vector("uncertainty.wind_mean", self.wind_mean, 3, -20.0,
+                                        20.0, lo_open=False, names=("x", "y", "z")))
+        _set(self, "wind_gust_intensity", _number(
+            "uncertainty.wind_gust_intensity", self.wind_gust_intensity, 0.0, 10.0,
+            why=" m/s (RMS of the horizontal gust)"))
+        _set(self, "gust_seed", _integer("uncertainty.gust_seed", self.gust_seed, 0,
+                                         2**32 - 1))
+        _set(self, "drag_coefficient", _number(
+            "uncertainty.drag_coefficient", self.drag_coefficient, 0.0, 10.0,
+            why=" N·s/m"))
+        _set(self, "measurement_delay", _number(
+            "uncertainty.measurement_delay", self.measurement_delay, 0.0,
+            MAX_MEASUREMENT_DELAY, why=" s"))
+
+    @property
+    def windy(self) -> bool:
+        """Whether the wind model (and with it the drag) is on."""
+        return self.wind_gust_intensity > 0.0 or any(w != 0.0 for w in self.wind_mean)
+
+
+def delay_steps(delay: float, control_rate: float) -> int:
+    """The measurement delay in control steps; ScenarioError if it is not a whole number
+    of them (to 10⁻⁹ of a step)."""
+    steps = delay * control_rate
+    n = round(steps)
+    if abs(steps - n) > 1e-9 * max(1.0, steps):
+        dt = 1.0 / control_rate
+        raise ScenarioError(
+            "uncertainty.measurement_delay", delay,
+            f"must be a whole number of control steps: one of 0, {dt:g}, {2 * dt:g}, … "
+            f"(multiples of 1/sim.control_rate = {dt:g} s) up to "
+            f"{MAX_MEASUREMENT_DELAY:g} s")
+    return n
+
+
 CONSTRAINT_FAMILIES = ("roll", "pitch")
 SCHEDULES = ("time", "phase")
 LANDINGS = ("paper", "phase-locked")
@@ -476,6 +550,7 @@ _GROUPS: dict[str, type] = {
     "noise": Noise,
     "sim": Sim,
     "control": Control,
+    "uncertainty": Uncertainty,
 }
 
 
@@ -491,6 +566,7 @@ class Scenario:
     noise: Noise = field(default_factory=Noise)
     sim: Sim = field(default_factory=Sim)
     control: Control = field(default_factory=Control)
+    uncertainty: Uncertainty = field(default_factory=Uncertainty)
 
     def __post_init__(self) -> None:
         for name, cls in _GROUPS.items():
@@ -513,6 +589,7 @@ class Scenario:
                        if plat.amplitude_y > 0.0 else "")
                     + f" = {tilt:.1f}° must stay below {MAX_TILT_DEG:g}°; "
                     f"lower it or platform.amplitude")
+        delay_steps(self.uncertainty.measurement_delay, self.sim.control_rate)
         steps = self.task.duration * self.sim.control_rate
         if steps > MAX_STEPS:
             raise ScenarioError(

@@ -24,12 +24,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel, landing
+from . import dryden, kernel, landing
 from .constraints import family, functions
 from .control import AltitudePlan, ReferenceController
 from .lateral import LateralReference
 from .model import body_torque, plant_function, rigid_body_rhs
-from .scenario import FLIP_LIMIT_DEG, G, Scenario
+from .scenario import FLIP_LIMIT_DEG, G, Scenario, delay_steps
 from .transverse import N_STATES, N_STATES_LATERAL
 
 GAIN_TABLE_SIZE = 512
@@ -127,7 +127,26 @@ def loop_options(scenario: Scenario) -> kernel.LoopOptions:
         plant=(kernel.PLANT_RIGID_BODY if scenario.sim.plant == "rigid_body"
                else kernel.PLANT_MODEL28),
         jx=float(scenario.vehicle.inertia[0]), jy=float(scenario.vehicle.inertia[1]),
-        jz=float(scenario.vehicle.inertia[2]))
+        jz=float(scenario.vehicle.inertia[2]), errors=plant_errors(scenario))
+
+
+def plant_errors(scenario: Scenario) -> kernel.PlantErrors:
+    """The loop's :class:`~orbitland_viz.kernel.PlantErrors` for ``scenario.uncertainty``:
+    the scales, the air's velocity (mean + Dryden gusts, made here, before the loop) at
+    each control instant, and the delay in steps (docs/robustness.md)."""
+    un = scenario.uncertainty
+    n = scenario.n_steps + 1
+    if un.windy:
+        wind = dryden.gusts(n, 1.0 / scenario.sim.control_rate, un.wind_gust_intensity,
+                            un.wind_mean, scenario.task.start_altitude, un.gust_seed)
+        wind += np.asarray(un.wind_mean, dtype=float)
+        drag = float(un.drag_coefficient)
+    else:
+        wind, drag = np.zeros((0, 3)), 0.0
+    return kernel.PlantErrors(
+        mass_scale=1.0 + un.mass_error, inertia_scale=1.0 + un.inertia_error,
+        thrust_scale=1.0 + un.thrust_gain_error, drag=drag, wind=wind,
+        delay_steps=delay_steps(un.measurement_delay, scenario.sim.control_rate))
 
 
 def zeta_size(scenario: Scenario) -> int:
@@ -239,9 +258,12 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
         altitude_feedforward=scenario.control.altitude_feedforward, lock=lock,
         lateral=lateral)
     plant28 = plant_function()
-    m = scenario.vehicle.mass
-    inertia = np.array(scenario.vehicle.inertia)
+    err = plant_errors(scenario)
+    m = scenario.vehicle.mass * err.mass_scale        # the plant's (docs/robustness.md)
+    inertia = np.array(scenario.vehicle.inertia)      # the controller's J_b
+    inertia_plant = inertia * err.inertia_scale
     noise = noise_samples(scenario, n + 1)
+    history = []                                      # true states, for the delay
     s = np.array(scenario.initial_state.as_tuple(), dtype=float)
     omega = 2 * math.pi / design.orbit.period
     ts, ss, zs, us, zr, lks = [], [], [], [], [], []
@@ -249,7 +271,9 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
     status, touched = "ok", False
     for k in range(n + 1):
         t = k * dt
-        meas = s + noise[k] if noise.shape[0] else s
+        history.append(s)
+        seen = history[max(0, k - err.delay_steps)]
+        meas = seen + noise[k] if noise.shape[0] else seen
         tau, zeta = ctrl(t, meas)
         ts.append(t)
         ss.append(s.copy())
@@ -272,16 +296,25 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
                 status = "ground"
         if status != "ok" or k == n:
             break
+        u_plant = tau[0] * err.thrust_scale
+        air = err.wind[k] if err.wind.shape[0] else np.zeros(3)
+
+        def drag(x, air=air):
+            out = np.zeros(12)
+            if err.wind.shape[0]:
+                out[6:9] = -err.drag / m * (x[6:9] - air)
+            return out
+
         if plant == "rigid_body":
             held = body_torque(meas[3:6], meas[9:12], tau[1:], inertia)
 
-            def f(x, tau=tau, held=held):
+            def f(x, tau=tau, held=held, u_plant=u_plant):
                 torque = held if torque_hold else body_torque(x[3:6], x[9:12], tau[1:],
                                                                inertia)
-                return rigid_body_rhs(x, tau[0], torque, m, inertia)
+                return rigid_body_rhs(x, u_plant, torque, m, inertia_plant) + drag(x)
         else:
-            def f(x, tau=tau):
-                return np.asarray(plant28(x, tau, m)).ravel()
+            def f(x, tau=tau, u_plant=u_plant):
+                return np.asarray(plant28(x, np.r_[u_plant, tau[1:]], m)).ravel() + drag(x)
         k1 = f(s)
         k2 = f(s + 0.5 * dt * k1)
         k3 = f(s + 0.5 * dt * k2)

@@ -33,6 +33,8 @@ class Range:
     #: the path named by a refusal at an open edge, if another field's rule refuses it
     open_edge_path: str | None = None
     integer: bool = False
+    #: the edges are stepped by this unit instead (a field that takes only multiples of it)
+    unit: float | None = None
 
 
 ROT = math.radians(FLIP_LIMIT_DEG)
@@ -83,6 +85,16 @@ NUMERIC: dict[str, list[Range]] = {
     "control.lock_tolerance_deg": [Range(0.0, 45.0, lo_open=True)],
     "control.lock_dwell": [Range(0.0, 60.0)],
     "control.lock_energy_bound": [Range(0.0, 100.0, lo_open=True)],
+    **{f"uncertainty.{n}": [Range(-0.5, 0.5)]
+       for n in ("mass_error", "inertia_error", "thrust_gain_error")},
+    **{f"uncertainty.wind_mean[{i}]": [Range(-20.0, 20.0)] for i in range(3)},
+    "uncertainty.wind_gust_intensity": [Range(0.0, 10.0)],
+    "uncertainty.gust_seed": [Range(0, 2**32 - 1, integer=True)],
+    "uncertainty.drag_coefficient": [Range(0.0, 10.0)],
+    # whole control steps only (1 ms at the default 1 kHz; 10 ms at 100 Hz), up to 0.1 s
+    "uncertainty.measurement_delay": [Range(0.0, 0.1, unit=1e-3),
+                                      Range(0.0, 0.1, unit=1e-2,
+                                            context={"sim.control_rate": 100.0})],
 }
 CHOICES: dict[str, tuple[str, ...]] = {
     "control.family": ("roll", "pitch"),
@@ -140,6 +152,8 @@ def _read(s: Scenario, path: str) -> Any:
 
 def _step(edge: float, r: Range) -> float:
     """Just past an edge: one unit for integers, a part in 10⁶ (at least 10⁻⁶) otherwise."""
+    if r.unit is not None:
+        return r.unit
     return 1 if r.integer else 1e-6 * max(1.0, abs(edge))
 
 
