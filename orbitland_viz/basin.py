@@ -373,9 +373,13 @@ def _prepare(scenario: Scenario, strategy: str | None, duration: float | None,
 
 def _execute(spec: _Spec, starts: list[tuple[tuple, tuple]], take: Callable[[list], None],
              *, executor: cf.Executor | None, workers: int | None, chunk_size: int | None,
-             progress: Progress | None, cancel: Any) -> bool:
+             progress: Progress | None, cancel: Any,
+             run_chunk: Callable[[Any, list], list] | None = None) -> bool:
     """Run the starts in chunks on the executor; ``take`` each chunk's rows. Returns
-    whether every chunk ran (False: cancelled)."""
+    whether every chunk ran (False: cancelled). ``run_chunk(spec, chunk)`` (a module-level
+    function, so that it pickles; default :func:`_run_chunk`) runs one chunk: the
+    Monte-Carlo sweeps of :mod:`orbitland_viz.montecarlo` bring their own."""
+    run_chunk = _run_chunk if run_chunk is None else run_chunk
     total = len(starts)
     n_par = workers or getattr(executor, "_max_workers", None) or default_workers()
     if chunk_size is None:
@@ -400,7 +404,7 @@ def _execute(spec: _Spec, starts: list[tuple[tuple, tuple]], take: Callable[[lis
             if _cancelled(cancel):
                 complete = False
                 break
-            count(_run_chunk(spec, chunk))
+            count(run_chunk(spec, chunk))
     else:
         own = executor is None
         if own:
@@ -410,7 +414,7 @@ def _execute(spec: _Spec, starts: list[tuple[tuple, tuple]], take: Callable[[lis
         pending: set = set()
         finished_ok = False
         try:
-            pending = {pool.submit(_run_chunk, spec, chunk) for chunk in chunks}
+            pending = {pool.submit(run_chunk, spec, chunk) for chunk in chunks}
             while pending:
                 if _cancelled(cancel):
                     complete = False

@@ -8,6 +8,8 @@
     orbitland bench
     orbitland basin --preset paper-case1 --strategy phase-locked --grid 21 --duration 90 \
         --out basin.npz [--png basin.png]
+    orbitland montecarlo --preset paper-case1 --strategy phase-locked --n 1000 \
+        --spread mass_error=0.1,inertia_error=0.2 --out mc.npz [--png mc.png]
     orbitland dashboard [--host 127.0.0.1] [--port 8080] [--preset paper-case1]
 
 ``python -m orbitland_viz ...`` is the same command. The dashboard, the HTML replay and
@@ -104,6 +106,27 @@ def _parser() -> argparse.ArgumentParser:
                    help="end each run at touchdown (faster; see basin.sweep)")
     m.add_argument("--out", required=True, help="BASIN.npz")
     m.add_argument("--png", help="write the heat map here (BASIN.png)")
+    mc = sub.add_parser("montecarlo", help="sample the uncertainty group (mass, inertia, "
+                                           "thrust, wind, delay) and report the landing "
+                                           "probability")
+    src = mc.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
+    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    mc.add_argument("--strategy", choices=LANDINGS,
+                    help="the landing strategy (default: the scenario's control.landing)")
+    mc.add_argument("--n", type=int, default=1000, help="runs (default 1000)")
+    mc.add_argument("--spread", required=True,
+                    help="factor=half-width pairs, e.g. mass_error=0.1,inertia_error=0.2,"
+                         "wind_gust_intensity=1,measurement_delay=0.02 (see "
+                         "orbitland_viz.montecarlo)")
+    mc.add_argument("--seed", type=int, default=0, help="sampling seed (default 0)")
+    mc.add_argument("--duration", type=float, help="task.duration override, s")
+    mc.add_argument("--workers", type=int, help="local processes (default: the cores)")
+    mc.add_argument("--scheduler", help="a Dask scheduler address (tcp://host:8786): run "
+                                        "there instead of on local processes")
+    mc.add_argument("--out", required=True, help="MC.npz")
+    mc.add_argument("--png", help="write the histograms and the sensitivity here (MC.png)")
+    mc.add_argument("--worst", help="write the worst runs (with their scenarios) as JSON")
     # Listed for --help; main() hands everything after "dashboard" to the dashboard's own
     # parser (the one of `python app.py`), so the two take the same flags.
     sub.add_parser("dashboard", add_help=False,
@@ -296,6 +319,63 @@ def _basin(args: argparse.Namespace) -> int:
     return 0
 
 
+def _montecarlo(args: argparse.Namespace) -> int:
+    from . import montecarlo
+    from .pipeline import DesignError
+
+    out = _output_path("--out", args.out)
+    if out.suffix.lower() != ".npz":
+        raise _UsageError(f"--out {args.out}: the file must end in .npz")
+    others = []
+    for flag, given, suffix in (("--png", args.png, ".png"), ("--worst", args.worst, ".json")):
+        if given is None:
+            others.append(None)
+            continue
+        path = _output_path(flag, given)
+        if path.suffix.lower() != suffix:
+            raise _UsageError(f"{flag} {given}: the file must end in {suffix}")
+        if path.resolve() == out.resolve() or path in others:
+            raise _UsageError(f"{flag} {given}: must not be the same file as another output")
+        others.append(path)
+    png, worst = others
+    spread = montecarlo.parse_spread(args.spread)
+    scenario = load_scenario(args.preset, args.config)
+    base = montecarlo.validate(scenario, spread, args.n, args.seed, strategy=args.strategy,
+                               duration=args.duration, workers=args.workers)
+    show = sys.stderr.isatty()
+
+    def progress(done: int, total: int) -> None:
+        if show:
+            print(f"\r  {done}/{total} runs", end="" if done < total else "\n",
+                  file=sys.stderr, flush=True)
+
+    client = None
+    try:
+        executor = None
+        if args.scheduler:
+            from distributed import Client
+
+            client = Client(args.scheduler)
+            executor = client.get_executor()
+        result = montecarlo.run(base, spread, args.n, seed=args.seed, executor=executor,
+                                workers=args.workers, progress=progress)
+    except DesignError as exc:
+        print(f"orbitland: design failed: {_one_line(exc)}", file=sys.stderr)
+        return 1
+    finally:
+        if client is not None:
+            client.close()
+    result.save_npz(out)
+    print(f"{result.summary_line()} -> {out}")
+    if worst is not None:
+        worst.write_text(json.dumps(result.worst(10), indent=2))
+        print(f"worst runs (scenario JSON for --config replay) -> {worst}")
+    if png is not None:
+        result.save_png(png)
+        print(f"histograms -> {png}")
+    return 0
+
+
 def _one_line(exc: BaseException) -> str:
     """The message on one line, whatever newlines a value or a solver put into it."""
     return " ".join(str(exc).split())
@@ -319,6 +399,8 @@ def main(argv: list[str] | None = None) -> int:
             return _figures(args)
         if args.command == "basin":
             return _basin(args)
+        if args.command == "montecarlo":
+            return _montecarlo(args)
         if args.command == "bench":
             from .bench import main as bench_main
 

@@ -47,12 +47,12 @@ def test_compiled_loop_equals_reference_with_errors(case1, short_design, un):
 
 
 def test_rigid_body_inertia_error_equals_reference(case1, short_design):
-    s = _short(case1, inertia_error=0.2, wind_mean=(0.5, 0.0, 0.0))
+    s = _short(case1, inertia_error=0.2, wind_mean=(0.5, -0.4, 0.2))
     s = s.replace(sim=dataclasses.replace(s.sim, plant="rigid_body"),
                   initial_state=dataclasses.replace(s.initial_state, phi=0.2, phidot=0.5))
     fast, ref = simulate(s, short_design), simulate_reference(s, short_design)
     np.testing.assert_allclose(fast.state, ref.state, atol=1e-6)
-    s0 = s.replace(uncertainty=Uncertainty(wind_mean=(0.5, 0.0, 0.0)))
+    s0 = s.replace(uncertainty=Uncertainty(wind_mean=(0.5, -0.4, 0.2)))
     assert np.abs(fast.state[:, 3:6] - simulate(s0, short_design).state[:, 3:6]).max() > 1e-5
 
 
