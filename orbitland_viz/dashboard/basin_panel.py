@@ -149,17 +149,125 @@ class _Job:
     done: threading.Event = dataclasses.field(default_factory=threading.Event)
 
 
-class BasinPanel:
-    """The Basin tab. ``get_scenario`` returns the dashboard's current (valid) scenario."""
+class BackgroundSweep:
+    """One sweep at a time on a thread of its own, over the panel's own thread pool, with
+    progress, cancel and "newest request wins" (the module docstring): the machinery of
+    the Basin tab, shared by the Robustness tab (robustness_panel.py).
 
-    def __init__(self, gui: Any, get_scenario: Callable[[], Scenario], *,
-                 workers: int = 1) -> None:
+    A panel sets ``compute_button``, ``cancel_button``, ``progress``, ``state`` and
+    ``result``, calls :meth:`_init_sweep`, and implements :meth:`_sweep` (compute, in the
+    job's thread) and :meth:`_show` (put a new result on screen). ``NOUN`` names what it
+    computes in the status texts."""
+
+    NOUN = "map"
+
+    def _init_sweep(self, get_scenario: Callable[[], Scenario], workers: int,
+                    thread_name: str) -> None:
         self._get_scenario = get_scenario
         self._lock = threading.RLock()
         self._job: _Job | None = None
         self._executor = cf.ThreadPoolExecutor(max_workers=workers,
-                                               thread_name_prefix="orbitland-basin")
+                                               thread_name_prefix=thread_name)
         self._workers = workers
+        self._thread_name = thread_name
+
+    def _sweep(self, job: _Job, progress: Callable[[int, int], None]) -> Any:
+        raise NotImplementedError
+
+    def _show(self, res: Any) -> None:
+        raise NotImplementedError
+
+    @property
+    def busy(self) -> bool:
+        with self._lock:
+            return self._job is not None and not self._job.done.is_set()
+
+    def compute(self) -> None:
+        """Start a sweep of the current scenario (cancelling a running one)."""
+        scenario = self._get_scenario()
+        with self._lock:
+            if self._job is not None:
+                self._job.cancel.set()
+            job = _Job(scenario, threading.Event())
+            self._job = job
+        self.compute_button.disabled = True
+        self.cancel_button.disabled = False
+        self.progress.value = 0.0
+        self.progress.visible = True
+        self.state.content = f"*Computing the {self.NOUN}…*"
+        threading.Thread(target=self._run, args=(job,), name=f"{self._thread_name}-job",
+                         daemon=True).start()
+
+    def cancel(self) -> None:
+        """Stop the running sweep; what is done stays."""
+        with self._lock:
+            if self._job is not None:
+                self._job.cancel.set()
+
+    def wait(self, timeout: float = 60.0) -> bool:
+        """True once the newest requested sweep is finished (or failed, or cancelled)."""
+        with self._lock:
+            job = self._job
+        return True if job is None else job.done.wait(timeout)
+
+    def stop(self) -> None:
+        self.cancel()
+        self._executor.shutdown(wait=False, cancel_futures=True)
+
+    def _newest(self, job: _Job) -> bool:
+        with self._lock:
+            return self._job is job
+
+    def _run(self, job: _Job) -> None:
+        try:
+            last = [0.0]
+
+            def progress(done: int, total: int) -> None:
+                now = time.monotonic()
+                if self._newest(job) and (now - last[0] > 0.1 or done == total):
+                    last[0] = now
+                    self.progress.value = 100.0 * done / max(total, 1)
+
+            res = self._sweep(job, progress)
+        except ScenarioError as exc:   # DesignError included: no controller, bad range
+            self._finish(job, None, f"The {self.NOUN} was not computed: {exc}.")
+        except Exception as exc:       # the server must survive anything a sweep raises
+            log.exception("dashboard: the %s sweep failed", self.NOUN)
+            self._finish(job, None, f"The {self.NOUN} failed with {type(exc).__name__}: "
+                                    f"{exc}.")
+        else:
+            self._finish(job, res, None)
+
+    def _finish(self, job: _Job, res: Any, error: str | None) -> None:
+        try:
+            with self._lock:
+                newest = self._job is job
+                if newest and res is not None:
+                    self.result = res
+                kept = self.result
+            if not newest:          # a newer request owns the panel now
+                return
+            self.progress.visible = False
+            self.compute_button.disabled = False
+            self.cancel_button.disabled = True
+            if res is not None:
+                self._show(res)
+            else:
+                keep = (f" The last {self.NOUN} stays on screen." if kept is not None
+                        else "")
+                self.state.content = f"**{error}**{keep}"
+        except Exception:
+            log.exception("dashboard: showing the %s failed", self.NOUN)
+        finally:
+            job.done.set()
+
+
+class BasinPanel(BackgroundSweep):
+    """The Basin tab. ``get_scenario`` returns the dashboard's current (valid) scenario."""
+
+    def __init__(self, gui: Any, get_scenario: Callable[[], Scenario], *,
+                 workers: int = 1) -> None:
+        self._init_sweep(get_scenario, workers, "orbitland-basin")
         self.result: BasinResult | None = None
         self._marker = self._start_of(get_scenario())
 
@@ -205,39 +313,6 @@ class BasinPanel:
         self.png_button.on_click(lambda e: self.download_png(e.client))
 
     # --- public API ---------------------------------------------------------------------
-
-    @property
-    def busy(self) -> bool:
-        with self._lock:
-            return self._job is not None and not self._job.done.is_set()
-
-    def compute(self) -> None:
-        """Start a map of the current scenario (cancelling a running one)."""
-        scenario = self._get_scenario()
-        with self._lock:
-            if self._job is not None:
-                self._job.cancel.set()
-            job = _Job(scenario, threading.Event())
-            self._job = job
-        self.compute_button.disabled = True
-        self.cancel_button.disabled = False
-        self.progress.value = 0.0
-        self.progress.visible = True
-        self.state.content = "*Computing the map…*"
-        threading.Thread(target=self._run, args=(job,), name="orbitland-basin-job",
-                         daemon=True).start()
-
-    def cancel(self) -> None:
-        """Stop the running map; what is done stays, the rest is grey."""
-        with self._lock:
-            if self._job is not None:
-                self._job.cancel.set()
-
-    def wait(self, timeout: float = 60.0) -> bool:
-        """True once the newest requested map is finished (or failed, or cancelled)."""
-        with self._lock:
-            job = self._job
-        return True if job is None else job.done.wait(timeout)
 
     def scenario_changed(self, scenario: Scenario) -> None:
         """Follow a new valid setting: move the marker, mark the map out of date."""
@@ -317,68 +392,27 @@ class BasinPanel:
             return None
         return data
 
-    def stop(self) -> None:
-        self.cancel()
-        self._executor.shutdown(wait=False, cancel_futures=True)
-
     # --- the job ------------------------------------------------------------------------
 
     @staticmethod
     def _start_of(scenario: Scenario) -> tuple[float, float]:
         return float(scenario.initial_state.x), float(scenario.initial_state.xdot)
 
-    def _newest(self, job: _Job) -> bool:
+    def _sweep(self, job: _Job, progress: Callable[[int, int], None]) -> BasinResult:
+        n = GRID_CHOICES.get(self.grid.value, GRID_CHOICES[DEFAULT_GRID])
+        rx, rv = float(self.x_span.value), float(self.xdot_span.value)
+        return basin.sweep(job.scenario, grid=n, x_range=(-rx, rx), xdot_range=(-rv, rv),
+                           executor=self._executor, workers=self._workers,
+                           progress=progress, cancel=job.cancel,
+                           stop_at_touchdown=bool(self.fast.value))
+
+    def _show(self, res: BasinResult) -> None:
         with self._lock:
-            return self._job is job
-
-    def _run(self, job: _Job) -> None:
-        try:
-            n = GRID_CHOICES.get(self.grid.value, GRID_CHOICES[DEFAULT_GRID])
-            rx, rv = float(self.x_span.value), float(self.xdot_span.value)
-            last = [0.0]
-
-            def progress(done: int, total: int) -> None:
-                now = time.monotonic()
-                if self._newest(job) and (now - last[0] > 0.1 or done == total):
-                    last[0] = now
-                    self.progress.value = 100.0 * done / max(total, 1)
-
-            res = basin.sweep(job.scenario, grid=n, x_range=(-rx, rx), xdot_range=(-rv, rv),
-                              executor=self._executor, workers=self._workers,
-                              progress=progress, cancel=job.cancel,
-                              stop_at_touchdown=bool(self.fast.value))
-        except ScenarioError as exc:   # DesignError included: no controller, bad range
-            self._finish(job, None, f"The map was not computed: {exc}.")
-        except Exception as exc:       # the server must survive anything a sweep raises
-            log.exception("dashboard: the basin sweep failed")
-            self._finish(job, None, f"The map failed with {type(exc).__name__}: {exc}.")
-        else:
-            self._finish(job, res, None)
-
-    def _finish(self, job: _Job, res: BasinResult | None, error: str | None) -> None:
-        try:
-            with self._lock:
-                newest = self._job is job
-                if newest and res is not None:
-                    self.result = res
-                kept, marker = self.result, self._marker
-            if not newest:          # a newer request owns the panel now
-                return
-            self.progress.visible = False
-            self.compute_button.disabled = False
-            self.cancel_button.disabled = True
-            if res is not None:
-                self.npz_button.disabled = self.png_button.disabled = False
-                self.plot.figure = basin_figure(res, marker)
-                self.summary.content = summary_text(res)
-                self.state.content = self._state_text(res, self._get_scenario())
-            else:
-                keep = (" The last map stays on screen." if kept is not None else "")
-                self.state.content = f"**{error}**{keep}"
-        except Exception:
-            log.exception("dashboard: showing the basin map failed")
-        finally:
-            job.done.set()
+            marker = self._marker
+        self.npz_button.disabled = self.png_button.disabled = False
+        self.plot.figure = basin_figure(res, marker)
+        self.summary.content = summary_text(res)
+        self.state.content = self._state_text(res, self._get_scenario())
 
     @staticmethod
     def _state_text(res: BasinResult, current: Scenario) -> str:
