@@ -45,6 +45,7 @@ from .controls import PRESET_LABELS, Controls
 from .diagnostics import DesignPanel
 from .playback import Playback
 from .plots import PhasePortrait, TimeSeries
+from .robustness_panel import RobustnessPanel
 from .scene import SceneView
 from .share_panel import SharePanel
 from .status import StatusPanel
@@ -99,7 +100,8 @@ class DashboardApp:
 
     Attributes: ``server`` (viser.ViserServer), ``url``, ``host``, ``port``,
     ``requested_port``, ``controls``, ``playback``, ``scene``, ``plots``, ``phase``,
-    ``design_panel``, ``touchdown``, ``basin``, ``status``, ``share``, ``worker``.
+    ``design_panel``, ``touchdown``, ``basin``, ``robustness``, ``status``, ``share``,
+    ``worker``.
     """
 
     def __init__(self, server: viser.ViserServer, scenario: Scenario, first: Run | None,
@@ -157,6 +159,9 @@ class DashboardApp:
             self.touchdown = TouchdownPanel(gui, None)
         with panel.add_tab("Basin", viser.Icon.GRID_DOTS):
             self.basin = BasinPanel(gui, lambda: self.scenario)
+        with panel.add_tab("Robustness", viser.Icon.SHIELD_CHECK):
+            self.robustness = RobustnessPanel(gui, lambda: self.scenario,
+                                              self._load_scenario)
         gui.main_panel.dock_left()
         panel.dock_right()
         panel.set_width(RESULTS_PANEL_PX)
@@ -282,6 +287,7 @@ class DashboardApp:
     def stop(self) -> None:
         self.playback.stop()
         self.basin.stop()
+        self.robustness.stop()
         self.worker.stop()
         self.share.stop()
         self.server.stop()

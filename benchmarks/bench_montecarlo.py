@@ -1,0 +1,130 @@
+"""The robustness targets of issue 19 and the Monte-Carlo throughput (docs/robustness.md).
+
+    nice .venv/bin/python benchmarks/bench_montecarlo.py [--n 200] [--workers N]
+                                                       [--plant rigid_body] [--json]
+                                                       [--throughput-only]
+
+Targets, each with ``phase-locked`` and the default gains on paper case 1 (60 s task):
+
+- *target*: ±10 % mass, ±20 % inertia, ±5 % thrust gain (uniform), a 1 m/s mean wind
+  along x with moderate gusts (Dryden, σ = 0.5 m/s) and a 10 ms measurement delay:
+  the lower end of the 95 % Wilson interval of the landing probability ≥ 95 %;
+- the same rows without wind, and with the altitude weight Θ[y1] re-tuned (×10), to
+  show which factor decides and what a design change buys.
+
+Printed per row: runs, landed / missed / diverged, p̂ with the Wilson interval, the
+median and 95th-percentile offset and relative speed, the factor of largest Spearman rank
+correlation with failure, and the wall time. The inertia error enters only the
+rigid-body plant, so ``--plant rigid_body`` is the default here.
+
+Throughput: the 60 s task (to touchdown, as the sweep runs it) on one process, timed over
+a few runs, against the process pool over ``--n`` runs of the target row: runs per second
+each, the ratio, and the time 1000 runs take at the pool's rate (goal ≤ 60 s). The load
+average is printed with it: the machine is shared. Exit code 1 when the target is missed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+
+TARGET_LOWER = 0.95
+THROUGHPUT_GOAL = 60.0     # s for 1000 runs
+MODERATE_GUST = 0.5        # m/s, σ of the horizontal Dryden gust (docs/robustness.md)
+SPREAD = {"mass_error": 0.1, "inertia_error": 0.2, "thrust_gain_error": 0.05}
+
+
+def _rows(plant: str):
+    import orbitland_viz as ov
+    from orbitland_viz.scenario import Uncertainty
+
+    base = ov.presets.get("paper-case1").with_values("control.landing", "phase-locked")
+    base = base.with_values("sim.plant", plant)
+    windy = Uncertainty(wind_mean=(1.0, 0.0, 0.0), wind_gust_intensity=MODERATE_GUST,
+                        measurement_delay=0.01)
+    calm = Uncertainty(measurement_delay=0.01)
+    theta = list(base.gains.theta)
+    theta[1] *= 10
+    retuned = dataclasses.replace(base.gains, theta=tuple(theta))
+    return [
+        ("target: errors + 1 m/s wind + gusts + 10 ms", base.replace(uncertainty=windy)),
+        ("errors + 10 ms delay, no wind", base.replace(uncertainty=calm)),
+        ("errors + 10 ms, no wind, Θ[y1] ×10", base.replace(uncertainty=calm, gains=retuned)),
+        ("target with Θ[y1] ×10", base.replace(uncertainty=windy, gains=retuned)),
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--n", type=int, default=200, help="runs per row (default 200)")
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--plant", default="rigid_body", choices=("model28", "rigid_body"))
+    ap.add_argument("--single", type=int, default=6, help="runs timed on one process")
+    ap.add_argument("--throughput-only", action="store_true")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args(argv)
+
+    import orbitland_viz as ov
+    from orbitland_viz import basin, montecarlo
+
+    workers = args.workers or basin.default_workers()
+    rows = _rows(args.plant)
+    print(f"plant {args.plant}, {workers} workers, {os.cpu_count()} cores, load average "
+          f"{'/'.join(f'{x:.1f}' for x in os.getloadavg())}")
+    for _, s in rows:
+        ov.design(s)                                  # designs cached before the clocks
+    out = {"plant": args.plant, "workers": workers, "rows": []}
+    missed = False
+    if not args.throughput_only:
+        for name, s in rows:
+            res = montecarlo.run(s, SPREAD, args.n, seed=0, workers=workers)
+            p, lo, hi = res.landing_probability()
+            q = res.quantiles((0.5, 0.95))
+            c = res.counts()
+            row = {"row": name, "runs": res.n, **c, "p": p, "wilson95": [lo, hi],
+                   "offset_q50_mm": 1e3 * q["offset_m"]["q50"],
+                   "offset_q95_mm": 1e3 * q["offset_m"]["q95"],
+                   "rel_speed_q50": q["rel_speed_m_s"]["q50"],
+                   "rel_speed_q95": q["rel_speed_m_s"]["q95"],
+                   "most_sensitive": res.most_sensitive(), "elapsed_s": res.elapsed}
+            out["rows"].append(row)
+            print(f"{name:46s} {res.n:5d} runs  landed {c['landed']:5d} missed {c['missed']:5d} "
+                  f"diverged {c['diverged']:4d}  p {100 * p:5.1f}% [{100 * lo:5.1f}, "
+                  f"{100 * hi:5.1f}]  offset q50/q95 {row['offset_q50_mm']:.1f}/"
+                  f"{row['offset_q95_mm']:.1f} mm  speed q50/q95 {row['rel_speed_q50']:.3f}/"
+                  f"{row['rel_speed_q95']:.3f} m/s  most sensitive {row['most_sensitive']}  "
+                  f"{res.elapsed:.1f} s")
+            if name.startswith("target:"):
+                missed = lo < TARGET_LOWER
+        print(f"target (lower Wilson bound ≥ {100 * TARGET_LOWER:.0f} %): "
+              f"{'MISSED' if missed else 'met'}")
+
+    # --- throughput ------------------------------------------------------------------------
+    s = rows[0][1]
+    t0 = time.perf_counter()
+    montecarlo.run(s, SPREAD, args.single, seed=1, workers=1)
+    single = (time.perf_counter() - t0) / args.single
+    t0 = time.perf_counter()
+    montecarlo.run(s, SPREAD, args.n, seed=2, workers=workers)
+    pool = (time.perf_counter() - t0) / args.n
+    per_1000 = 1000 * pool
+    load = os.getloadavg()
+    out["throughput"] = {"single_s_per_run": single, "pool_s_per_run": pool,
+                         "speedup": single / pool, "s_per_1000_runs": per_1000,
+                         "load_average": load}
+    print(f"throughput: one process {single:.3f} s/run ({1 / single:.1f} runs/s); pool of "
+          f"{workers} {pool:.3f} s/run ({1 / pool:.1f} runs/s) over {args.n} runs, ×"
+          f"{single / pool:.2f}; 1000 runs ≈ {per_1000:.0f} s (goal ≤ {THROUGHPUT_GOAL:.0f} s: "
+          f"{'met' if per_1000 <= THROUGHPUT_GOAL else 'MISSED'}); load average "
+          f"{'/'.join(f'{x:.1f}' for x in load)}")
+    if args.json:
+        print(json.dumps(out, indent=2, default=float))
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

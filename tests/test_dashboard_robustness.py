@@ -1,0 +1,107 @@
+"""Issue 19 in the dashboard: the Robustness tab's Monte-Carlo sweep (headless, in-process
+server): the numbers on screen are the core's, a bad spread is refused before computing,
+cancel keeps what is done, a worst case loads as the setting."""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+
+import dashboard_helpers as h
+import numpy as np
+import pytest
+
+from orbitland_viz import montecarlo
+
+WAIT = 120.0
+SPREAD = "thrust_gain_error=0.3,inertia_error=0.3"
+
+
+@pytest.fixture
+def dash(app):
+    app.robustness.cancel()
+    assert app.robustness.wait(WAIT)
+    app.load_preset("paper-case1")
+    assert app.wait_idle(WAIT)
+    app.robustness.spread.value = SPREAD
+    app.robustness.runs.value = "20"
+    return app
+
+
+def test_the_sweep_on_screen_is_the_core_sweep(dash):
+    panel = dash.robustness
+    panel.compute()
+    assert panel.wait(WAIT)
+    res = panel.result
+    assert res is not None and res.complete and res.n == 20
+    ref = montecarlo.run(dash.scenario, SPREAD, 20, workers=1)
+    np.testing.assert_array_equal(res.status, ref.status)
+    np.testing.assert_array_equal(res.offset, ref.offset)
+    p, lo, hi = ref.landing_probability()
+    text = h.markdown(dash.server, panel.summary)
+    assert f"**{100 * p:.1f} %** (95 % Wilson [{100 * lo:.1f}, {100 * hi:.1f}] %)" in text
+    assert f"most sensitive: {ref.most_sensitive()}" in text
+    # the histogram holds the offsets of the runs that touched down, in mm
+    fig = json.loads(h.plotly_json(dash.server, panel.plot))
+    hist = next(t for t in fig["data"] if t["type"] == "histogram")
+    shown = np.sort(h.plotly_array(hist["x"]))
+    np.testing.assert_allclose(shown, np.sort(1e3 * ref.offset[np.isfinite(ref.offset)]))
+    assert not h.gui_prop(dash.server, panel.compute_button, "disabled")
+    assert h.gui_prop(dash.server, panel.cancel_button, "disabled")
+
+
+def test_a_bad_spread_is_refused_before_computing(dash):
+    panel = dash.robustness
+    before = panel.result
+    for text, needle in (("mass_error=0.9", "spread.mass_error"),
+                         ("wind=1", "unknown factor"), ("", "name=value")):
+        panel.spread.value = text
+        panel.compute()
+        assert not panel.busy and panel.result is before
+        state = h.markdown(dash.server, panel.state)
+        assert "Refused" in state and needle in state, state
+
+
+def test_cancel_keeps_what_is_done(dash, monkeypatch):
+    gate = threading.Event()
+    original = montecarlo._run_chunk
+
+    def gated(spec, runs):
+        gate.wait(WAIT)
+        return original(spec, runs)
+
+    monkeypatch.setattr(montecarlo, "_run_chunk", gated)
+    panel = dash.robustness
+    panel.compute()
+    assert panel.busy
+    panel.cancel()
+    gate.set()
+    assert panel.wait(WAIT)
+    res = panel.result
+    assert res is not None and not res.complete and res.counts()["not run"] > 0
+    assert "cancelled" in h.markdown(dash.server, panel.summary)
+
+
+def test_a_worst_case_loads_as_the_setting(dash):
+    panel = dash.robustness
+    panel.compute()
+    assert panel.wait(WAIT)
+    res = panel.result
+    worst = res.worst(montecarlo.MAX_RUNS)
+    labels = h.gui_prop(dash.server, panel.worst, "options")
+    assert len(labels) == 5 and labels[0].startswith("1. " + worst[0]["outcome"])
+    # the worst run that landed: its scenario, loaded, gives the same touchdown
+    k = next(i for i, w in enumerate(worst[:5]) if w["outcome"] == "landed") \
+        if any(w["outcome"] == "landed" for w in worst[:5]) else 0
+    chosen = panel.load_worst(labels[k])
+    assert chosen is not None and dash.wait_idle(WAIT)
+    assert dash.scenario == chosen
+    assert dash.scenario.uncertainty.thrust_gain_error == pytest.approx(
+        worst[k]["factors"]["thrust_gain_error"])
+    td = dash.current_run.metrics.touchdown
+    if worst[k]["outcome"] == "landed":
+        assert math.hypot(td.offset_x, td.offset_y) == pytest.approx(worst[k]["offset_m"],
+                                                                     abs=1e-12)
+    else:
+        assert td is None or not td.landed
