@@ -11,15 +11,18 @@ per thread, re-using its buffers, and classify each run with
 
     s = presets.get("paper-case1")
     res = basin.sweep(s, strategy="phase-locked", grid=21, duration=90.0)
-    res.counts()               # {'landed': 441, 'missed': 0, 'diverged': 0}
+    res.counts()               # {'landed': 441, 'missed': 0, 'no touchdown': 0, 'diverged': 0}
     res.save_npz("basin.npz")
     res.save_png("basin.png")
 
 Per start: ``status`` LANDED (touched down on the plate), MISSED (touched down off the
-plate, or never reached the landing altitude) or DIVERGED (the run ended early: diverged,
-flipped or hit the ground; ``sim_status`` keeps which), the touchdown offset from the
-plate's centre (NaN where there was no touchdown), and ``nonfinite``: whether the run
-produced any non-finite number (the loop stops at the first one, so they never spread).
+plate), NO_TOUCHDOWN (never descended to the landing altitude within the task: for
+phase-locked, never locked) or DIVERGED (the run ended early: diverged, flipped or hit the
+ground; ``sim_status`` keeps which); at touchdown the offset from the plate's centre, the
+phase error, the relative speed and whether the phase was locked (NaN / False where there
+was no touchdown); when the phase first locked; the largest tilt and |ε| of the run; and
+``nonfinite``: whether the run produced any non-finite number (the loop stops at the first
+one, so they never spread).
 
 **Executors.** ``executor=None`` (the default) runs a local process pool over the cores
 (``workers`` processes; ``workers=1`` runs serially in this process). Any
@@ -70,11 +73,21 @@ import numpy as np
 from . import scenario as scenario_mod
 from .metrics import touchdown
 from .scenario import LANDINGS, Scenario, ScenarioError
-from .simulate import KernelRunner
+from .simulate import KernelRunner, first_lock
 from .transverse import Orbit
 
-LANDED, MISSED, DIVERGED, NOT_RUN = 0, 1, 2, -1
-STATUS_NAMES = {LANDED: "landed", MISSED: "missed", DIVERGED: "diverged", NOT_RUN: "not run"}
+LANDED, MISSED, DIVERGED, NO_TOUCHDOWN, NOT_RUN = 0, 1, 2, 3, -1
+OUTCOMES = (LANDED, MISSED, NO_TOUCHDOWN, DIVERGED)     # in the order they are reported
+STATUS_NAMES = {LANDED: "landed", MISSED: "missed", DIVERGED: "diverged",
+                NO_TOUCHDOWN: "no touchdown", NOT_RUN: "not run"}
+#: What each outcome means, for the legends of the PNG and of the dashboard's map.
+LEGEND = {
+    LANDED: "landed on the plate",
+    MISSED: "touched down off the plate",
+    NO_TOUCHDOWN: "never descended within the task",
+    DIVERGED: "diverged, flipped or hit the ground",
+    NOT_RUN: "not run (cancelled)",
+}
 SIM_STATUS = ("ok", "diverged", "flipped", "ground")     # the kernel's codes 0-3
 #: Grid points per axis (101 × 101 ≈ 10k runs at most).
 MAX_GRID = getattr(scenario_mod, "MAX_BASIN_GRID", 101)
@@ -91,15 +104,25 @@ class BasinResult:
     scenario: Scenario           # the base scenario: strategy, duration, everything else
     x0: np.ndarray               # (nx,) m
     xdot0: np.ndarray            # (nv,) m/s
-    status: np.ndarray           # (nx, nv) int8: LANDED, MISSED, DIVERGED, NOT_RUN
+    status: np.ndarray           # (nx, nv) int8: LANDED, MISSED, NO_TOUCHDOWN, DIVERGED, NOT_RUN
     offset: np.ndarray           # (nx, nv) |vehicle − plate centre| at touchdown, m (NaN: none)
     offset_x: np.ndarray         # (nx, nv) vehicle x − plate x at touchdown, m (NaN: none)
     touchdown_time: np.ndarray   # (nx, nv) s (NaN: none)
-    descent_start: np.ndarray    # (nx, nv) s, phase-locked only (NaN: never / paper)
+    lock_time: np.ndarray        # (nx, nv) s: the phase first locked (NaN: never / paper)
     sim_status: np.ndarray       # (nx, nv) int8: the kernel's 0 ok 1 diverged 2 flipped 3 ground
     nonfinite: np.ndarray        # (nx, nv) bool: the run produced a non-finite number
     elapsed: float               # s of wall time for the sweep (design included)
     complete: bool
+    #: (nx, nv) at touchdown: the vehicle's orbital phase − the plate's, deg (NaN: none)
+    touchdown_phase_error: np.ndarray | None = None
+    #: (nx, nv) at touchdown: |relative velocity| to the plate, m/s (NaN: none)
+    touchdown_rel_speed: np.ndarray | None = None
+    #: (nx, nv) bool: phase-locked and locked at touchdown (False: no touchdown / paper)
+    touchdown_locked: np.ndarray | None = None
+    #: (nx, nv) the largest |φ| or |θ| of the run, deg
+    max_tilt: np.ndarray | None = None
+    #: (nx, nv) the largest |ε| of the run (0 for paper)
+    max_modulation: np.ndarray | None = None
 
     @property
     def strategy(self) -> str:
@@ -110,8 +133,7 @@ class BasinResult:
         return int(self.status.size)
 
     def counts(self) -> dict[str, int]:
-        out = {STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in (LANDED, MISSED,
-                                                                        DIVERGED)}
+        out = {STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in OUTCOMES}
         if not self.complete:
             out["not run"] = int(np.sum(self.status == NOT_RUN))
         return out
@@ -126,6 +148,17 @@ class BasinResult:
         sel = self.status == LANDED
         return float(np.median(self.offset[sel])) if np.any(sel) else math.nan
 
+    def landing_times(self) -> dict[str, float]:
+        """The time to land, s: median and 95th percentile over every start (a start that
+        did not land counts as never, +inf) and over the starts that landed (NaN if none)."""
+        t = np.where(self.status == LANDED, self.touchdown_time, np.inf).ravel()
+        landed = t[np.isfinite(t)]
+        out = {"median_s": float(np.quantile(t, 0.5, method="higher")),
+               "p95_s": float(np.quantile(t, 0.95, method="higher"))}
+        for q, key in ((0.5, "landed_median_s"), (0.95, "landed_p95_s")):
+            out[key] = float(np.quantile(landed, q)) if landed.size else math.nan
+        return out
+
     @property
     def nan_runs(self) -> int:
         """Runs that produced a non-finite state, ζ or input."""
@@ -135,6 +168,7 @@ class BasinResult:
         c = self.counts()
         return {"strategy": self.strategy, "starts": self.n_starts, **c,
                 "landed_fraction": self.landed_fraction, "median_offset_m": self.median_offset,
+                **{f"time_to_land_{k}": v for k, v in self.landing_times().items()},
                 "nan_runs": self.nan_runs, "elapsed_s": self.elapsed,
                 "duration_s": self.scenario.task.duration, "complete": self.complete}
 
@@ -144,13 +178,15 @@ class BasinResult:
         med_s = "n/a" if math.isnan(med) else f"{1e3 * med:.1f} mm"
         extra = "" if self.complete else f", NOT RUN {c['not run']} (cancelled)"
         return (f"{self.strategy}: {self.n_starts} starts, landed {c['landed']} "
-                f"({100 * self.landed_fraction:.1f}%), missed {c['missed']}, diverged "
-                f"{c['diverged']}{extra}; median offset {med_s}; NaN runs {self.nan_runs}; "
+                f"({100 * self.landed_fraction:.1f}%), missed {c['missed']}, no touchdown "
+                f"{c['no touchdown']}, diverged {c['diverged']}{extra}; median offset "
+                f"{med_s}; NaN runs {self.nan_runs}; "
                 f"{self.elapsed:.1f} s")
 
     def ascii(self) -> str:
-        """The map as text: rows ẋ0 (top: largest), columns x0; L landed, m missed, D diverged."""
-        sym = {LANDED: "L", MISSED: "m", DIVERGED: "D", NOT_RUN: "."}
+        """The map as text: rows ẋ0 (top: largest), columns x0; L landed, m missed (off the
+        plate), n no touchdown, D diverged."""
+        sym = {LANDED: "L", MISSED: "m", NO_TOUCHDOWN: "n", DIVERGED: "D", NOT_RUN: "."}
         lines = []
         for j in range(self.xdot0.size - 1, -1, -1):
             lines.append(f"{self.xdot0[j]:+6.2f} " + " ".join(sym[int(c)] for c in
@@ -160,15 +196,16 @@ class BasinResult:
     # --- files -----------------------------------------------------------------------------
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {
-            "x0": self.x0, "xdot0": self.xdot0, "status": self.status, "offset": self.offset,
-            "offset_x": self.offset_x, "touchdown_time": self.touchdown_time,
-            "descent_start": self.descent_start, "sim_status": self.sim_status,
-            "nonfinite": self.nonfinite, "elapsed": np.array(self.elapsed),
-            "complete": np.array(self.complete),
-            "status_names": np.array([STATUS_NAMES[c] for c in (LANDED, MISSED, DIVERGED)]),
+        """The NPZ's arrays: the per-start fields, ``status_names`` (index = code) and the
+        scenario as JSON."""
+        out = {"x0": self.x0, "xdot0": self.xdot0}
+        out.update({f: getattr(self, f) for f in _CELL_FIELDS if getattr(self, f) is not None})
+        out.update({
+            "elapsed": np.array(self.elapsed), "complete": np.array(self.complete),
+            "status_names": np.array([STATUS_NAMES[c] for c in sorted(OUTCOMES)]),
             "scenario_json": np.array(self.scenario.to_json(indent=None)),
-        }
+        })
+        return out
 
     def save_npz(self, path: str | Path | BinaryIO) -> None:
         """Every array above plus the scenario as JSON; exactly at ``path`` (or into an
@@ -181,18 +218,23 @@ class BasinResult:
 
     @classmethod
     def load_npz(cls, path: str | Path) -> BasinResult:
+        """Read :meth:`save_npz`'s file (also one written before issue 18, whose
+        ``descent_start`` is the lock time and which lacks the touchdown columns)."""
         with np.load(path, allow_pickle=False) as z:
             s = Scenario.from_json(str(z["scenario_json"]))
-            return cls(s, z["x0"], z["xdot0"], z["status"], z["offset"], z["offset_x"],
-                       z["touchdown_time"], z["descent_start"], z["sim_status"],
-                       z["nonfinite"], float(z["elapsed"]), bool(z["complete"]))
+            cells = {f: z[f] for f in _CELL_FIELDS if f in z.files}
+            if "lock_time" not in cells and "descent_start" in z.files:
+                cells["lock_time"] = z["descent_start"]
+            return cls(s, z["x0"], z["xdot0"], elapsed=float(z["elapsed"]),
+                       complete=bool(z["complete"]), **cells)
 
     def image(self, cell: int = 16) -> np.ndarray:
         """The heat map as an RGB image (uint8), ẋ0 up, x0 right, the start of the base
         scenario (for the presets: the paper's initial state) marked by a ring.
 
         Landed cells go from bright green (on the centre) to dark green (25 cm off);
-        missed is orange, diverged dark red, not run grey.
+        touched down off the plate is orange, never descended blue, diverged dark red, not
+        run grey.
         """
         return _render(self, cell)
 
@@ -211,6 +253,12 @@ class BasinResult:
                     raise
         write_png(path, self.image(cell))
         return "numpy"
+
+
+#: The per-start arrays of a map, in the order :func:`_run_chunk` returns them.
+_CELL_FIELDS = ("status", "offset", "offset_x", "touchdown_time", "lock_time", "sim_status",
+                "nonfinite", "touchdown_phase_error", "touchdown_rel_speed",
+                "touchdown_locked", "max_tilt", "max_modulation")
 
 
 # --- the sweep -----------------------------------------------------------------------------
@@ -257,16 +305,22 @@ def _run_chunk(spec: _Spec, starts: list[tuple[int, int, float, float]]) -> list
         nonfinite = not (np.isfinite(runner.state[:k]).all() and np.isfinite(
             runner.inputs[:k]).all() and np.isfinite(runner.zeta[:k]).all())
         locked = runner.landing[:k, 2] > 0.5
-        t_desc = float(runner.t[int(np.argmax(locked))]) if locked.any() else math.nan
-        code, off, off_x, t_td = DIVERGED, math.nan, math.nan, math.nan
+        t_lock = first_lock(runner.t[:k], locked)
+        code, off, off_x, t_td, err, speed, td_locked = (DIVERGED, math.nan, math.nan,
+                                                         math.nan, math.nan, math.nan, False)
         if status == "ok":
             td = touchdown(s, runner.t[:k], runner.state[:k])
             if td is None:
-                code = MISSED
+                code = NO_TOUCHDOWN
             else:
                 code = LANDED if td.landed else MISSED
                 off, off_x, t_td = math.hypot(td.offset_x, td.offset_y), td.offset_x, td.time
-        out.append((i, j, code, off, off_x, t_td, t_desc, SIM_STATUS.index(status), nonfinite))
+                err, speed = td.phase_error_deg, td.rel_speed
+                td_locked = bool(locked[int(np.searchsorted(runner.t[:k], td.time))])
+        tilt = math.degrees(float(np.max(np.abs(runner.state[:k, 3:5]))))   # NaN if non-finite
+        out.append((i, j, code, off, off_x, t_td, math.nan if t_lock is None else t_lock,
+                    SIM_STATUS.index(status), nonfinite, err, speed, td_locked, tilt,
+                    float(np.max(np.abs(runner.landing[:k, 1])))))
     return out
 
 
@@ -373,25 +427,18 @@ def sweep(scenario: Scenario, *, strategy: str | None = None,
     chunks = [starts[a:a + chunk_size] for a in range(0, total, chunk_size)]
 
     shape = (xs.size, vs.size)
-    res = {
-        "status": np.full(shape, NOT_RUN, dtype=np.int8),
-        "offset": np.full(shape, np.nan), "offset_x": np.full(shape, np.nan),
-        "touchdown_time": np.full(shape, np.nan), "descent_start": np.full(shape, np.nan),
-        "sim_status": np.full(shape, -1, dtype=np.int8),
-        "nonfinite": np.zeros(shape, dtype=bool),
-    }
+    res = {f: np.full(shape, np.nan) for f in _CELL_FIELDS}
+    res["status"] = np.full(shape, NOT_RUN, dtype=np.int8)
+    res["sim_status"] = np.full(shape, -1, dtype=np.int8)
+    res["nonfinite"] = np.zeros(shape, dtype=bool)
+    res["touchdown_locked"] = np.zeros(shape, dtype=bool)
     done = 0
 
     def take(rows: list[tuple]) -> None:
         nonlocal done
-        for i, j, code, off, off_x, t_td, t_desc, sim, nonfinite in rows:
-            res["status"][i, j] = code
-            res["offset"][i, j] = off
-            res["offset_x"][i, j] = off_x
-            res["touchdown_time"][i, j] = t_td
-            res["descent_start"][i, j] = t_desc
-            res["sim_status"][i, j] = sim
-            res["nonfinite"][i, j] = nonfinite
+        for i, j, *cells in rows:
+            for f, value in zip(_CELL_FIELDS, cells, strict=True):
+                res[f][i, j] = value
         done += len(rows)
         if progress is not None:
             progress(done, total)
@@ -453,7 +500,8 @@ def _mp_context():
 # --- pictures ------------------------------------------------------------------------------
 
 #: The map's colours (RGB): the PNG here and the dashboard's Basin tab share them.
-COLOURS = {MISSED: (230, 140, 30), DIVERGED: (120, 20, 30), NOT_RUN: (150, 150, 150)}
+COLOURS = {MISSED: (230, 140, 30), NO_TOUCHDOWN: (90, 150, 220), DIVERGED: (120, 20, 30),
+           NOT_RUN: (150, 150, 150)}
 LANDED_NEAR, LANDED_FAR = np.array([120, 230, 110]), np.array([20, 90, 40])
 
 
@@ -547,6 +595,13 @@ def read_png(path: str | Path) -> np.ndarray:
 
 
 def _save_png_matplotlib(res: BasinResult, path: str | Path) -> None:
+    fig = matplotlib_figure(res)
+    with open(path, "wb") as f:
+        fig.savefig(f, format="png")
+
+
+def matplotlib_figure(res: BasinResult):
+    """The heat map as a matplotlib Figure: axes, title and the outcomes' legend."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
@@ -568,13 +623,16 @@ def _save_png_matplotlib(res: BasinResult, path: str | Path) -> None:
     c = res.counts()
     med = res.median_offset
     med_s = "n/a" if math.isnan(med) else f"{1e3 * med:.1f} mm"
-    ax.set_title(f"{res.strategy}: landed {c['landed']}/{res.n_starts}, diverged "
-                 f"{c['diverged']}, median offset {med_s}", fontsize=10)
-    handles = [Patch(color=np.array(LANDED_NEAR) / 255, label="landed (bright: centre)"),
-               Patch(color=np.array(LANDED_FAR) / 255, label="landed, 25 cm off"),
-               Patch(color=np.array(COLOURS[MISSED]) / 255, label="missed"),
-               Patch(color=np.array(COLOURS[DIVERGED]) / 255, label="diverged")]
+    ax.set_title(f"{res.strategy}: landed {c['landed']}/{res.n_starts}, off the plate "
+                 f"{c['missed']}, never descended {c['no touchdown']}, diverged "
+                 f"{c['diverged']}, median offset {med_s}", fontsize=9)
+    handles = [Patch(color=np.array(LANDED_NEAR) / 255,
+                     label=f"{LEGEND[LANDED]} (bright: centre)"),
+               Patch(color=np.array(LANDED_FAR) / 255, label=f"{LEGEND[LANDED]}, 25 cm off")]
+    handles += [Patch(color=np.array(COLOURS[c]) / 255, label=LEGEND[c])
+                for c in (MISSED, NO_TOUCHDOWN, DIVERGED)]
+    if not res.complete:
+        handles.append(Patch(color=np.array(COLOURS[NOT_RUN]) / 255, label=LEGEND[NOT_RUN]))
     ax.legend(handles=[*handles, *ax.get_legend_handles_labels()[0]], fontsize=8,
               loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
-    with open(path, "wb") as f:
-        fig.savefig(f, format="png")
+    return fig

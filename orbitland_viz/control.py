@@ -15,8 +15,8 @@ Per control step, from the measured state:
 
 With ``landing="phase-locked"`` a :class:`orbitland_viz.landing.PhaseLock` supervisor runs
 first at each step: it gives the schedule time (the vehicle's orbital phase), the modulated
-slope ν' used in every term of steps 1-4 in place of ν, the bounded I, and the start of the
-descent, which shifts the ramp of z*(t) (docs/phase_locked.md).
+slope ν' used in every term of steps 1-4 in place of ν, the bounded I, and z*(t) itself:
+the ramp held at the hold altitude until the phase is locked (docs/phase_locked.md).
 """
 
 from __future__ import annotations
@@ -55,11 +55,6 @@ class AltitudePlan:
         slope = -(self.landing_altitude - self.start_altitude) / (self.ramp_end - self.ramp_start)
         return np.where((t >= self.ramp_start) & (t < self.ramp_end), slope, 0.0)
 
-    def started_at(self, start: float) -> AltitudePlan:
-        """The same ramp (rate and length) started at ``start`` instead of ``ramp_start``."""
-        return AltitudePlan(self.start_altitude, self.landing_altitude, start,
-                            start + (self.ramp_end - self.ramp_start))
-
 
 def orbital_phase_time(x: float, xdot: float, omega: float, phase: float,
                        period: float) -> float:
@@ -94,14 +89,12 @@ class ReferenceController:
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """ζ = [I, y, ẏ] and ς, ς̇, p at the (measured) state.
 
-        ``step`` (phase-locked only) supplies ν', the bounded I and the descent's start.
+        ``step`` (phase-locked only) supplies ν', the bounded I and the plan z*, ż*.
         """
-        plan = self.plan
-        if step is not None:
-            plan = plan.started_at(step.ramp_start) if np.isfinite(step.ramp_start) else (
-                AltitudePlan(plan.start_altitude, plan.landing_altitude, np.inf, np.inf))
-        z_star = (float(plan.z_ref(t)) if np.isfinite(plan.ramp_start)
-                  else -plan.start_altitude)
+        if step is None:
+            z_star, z_star_dot = float(self.plan.z_ref(t)), float(self.plan.z_ref_dot(t))
+        else:
+            z_star, z_star_dot = -step.altitude, -step.altitude_rate
         self.last_z_ref = z_star
         nu = self.nu if step is None else step.nu_p
         p = params(self.mass, nu, z_star)
@@ -110,7 +103,7 @@ class ReferenceController:
         sig, sigd = (np.asarray(o).ravel() for o in self.fns.inverse(q, qd, p))
         if self.altitude_feedforward:
             sigd = sigd.copy()
-            sigd[0] -= float(plan.z_ref_dot(t)) if np.isfinite(plan.ramp_start) else 0.0
+            sigd[0] -= z_star_dot
         if step is None:
             I = float(integral_of_motion_harmonic(sig[4], sigd[4], self.lam0, self.lamd0,
                                                   self.nu))

@@ -22,9 +22,10 @@ Landing strategies (``landing`` argument, built by :func:`orbitland_viz.landing.
   point operations are those of the loop before the other strategy existed.
 - ``phase-locked`` (``landing[0] == 1``): the supervisor of :class:`orbitland_viz.landing.PhaseLock`
   (docs/phase_locked.md): R scheduled on the vehicle's orbital phase, the constraint slope
-  ν' = ν(1 + ε) modulated to pull the phase onto the plate's, the ramp of z*(t) started
-  once locked, and the energy error I bounded before it enters the LQR. Every ν above
-  (tilt reference, c(λ), w, I) is then ν'.
+  ν' = ν(1 + ε) modulated to pull the phase onto the plate's, the ramp of z*(t) run while
+  the phase locks but held at a hold altitude above the plate until it is locked (the plan
+  of :class:`orbitland_viz.landing.DescentPlan`), and the energy error I bounded before it
+  enters the LQR. Every ν above (tilt reference, c(λ), w, I) is then ν'.
 
 Status codes: 0 ok, 1 diverged (non-finite or runaway state), 2 flipped (|φ| or |θ| past
 the limit), 3 ground (altitude below zero before touchdown).
@@ -84,6 +85,19 @@ def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> No
 
 
 @nb.njit(cache=True, nogil=True)
+def _toward(seg_alt: float, seg_t: float, target: float, rate: float, t: float):
+    """The phase-locked plan's segment: from seg_alt at seg_t toward target at ``rate``;
+    (altitude*, its rate) at t. :class:`orbitland_viz.landing.DescentPlan` in Python."""
+    d = target - seg_alt
+    travel = rate * (t - seg_t)
+    if travel >= abs(d):
+        return target, 0.0
+    if d > 0.0:
+        return seg_alt + travel, rate
+    return seg_alt - travel, -rate
+
+
+@nb.njit(cache=True, nogil=True)
 def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, period,
                 phase, lam0, lamd0, plan, feedforward, phase_schedule, noise, flip_limit,
                 landing_altitude, t_out, state_out, zeta_out, input_out, zref_out,
@@ -99,7 +113,8 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     :data:`orbitland_viz.landing.KERNEL_PARAMS`; with
     ``landing[0] == 0`` (``paper``) the loop computes exactly the paper's law.
     ``landing_out[k]`` receives [δ, ε, locked, ν'] at each step: the wrapped phase error of
-    the vehicle against the plate, the slope modulation, the lock flag and the slope used.
+    the vehicle against the plate, the slope modulation, the lock flag (the plan may go
+    below the hold altitude) and the slope used.
     """
     omega = 2.0 * math.pi / period
     alt0, alt1, r0, r1 = plan[0], plan[1], plan[2], plan[3]
@@ -110,13 +125,15 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     delta_tol, n_dwell, i_tol = landing[4], landing[5], landing[6]
     i_max, amp, lock_keep = landing[7], landing[8], landing[9]
     ki_dt, band, sig_max = landing[10], landing[11], landing[12]
+    alt_hold, unlock = landing[13], landing[14]
     eps = 0.0                 # the slope modulation ε (low-pass filtered), ν' = ν(1 + ε)
     sig = 0.0                 # the integral of δ (PI phase loop), in rad
     d_f = 0.0                 # δ and I low-pass filtered for the lock test
     i_f = 0.0
     dwell = 0                 # consecutive steps inside the lock tolerance
-    locked = False
-    r0_eff = math.inf         # the descent starts when locked (and not before r0)
+    locked = False            # below the hold altitude only while locked (hysteresis)
+    rate = abs(alt1 - alt0) / (r1 - r0)     # the plan's segments: the ramp's rate
+    seg_alt, seg_t, seg_target = alt0, 0.0, alt0
     two_pi = 2.0 * math.pi
     s = x0.copy()
     meas = np.empty(12)
@@ -161,19 +178,19 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
                 dwell += 1
             else:
                 dwell = 0
-            if not locked and dwell > 0 and dwell >= n_dwell and t >= r0:
+            if not locked and dwell > 0 and dwell >= n_dwell:
                 locked = True
-                r0_eff = t
+            elif locked and (abs(d_f) > unlock * delta_tol or abs(i_f) > unlock * i_tol):
+                locked = False
         else:
             nu_p = nu
         # ---- plan z*(t) ------------------------------------------------------------------
-        if locking:      # the same ramp (and rate), started when the phase is locked
-            if t < r0_eff:
-                alt_ref, alt_rate = alt0, 0.0
-            elif t >= r0_eff + (r1 - r0):
-                alt_ref, alt_rate = alt1, 0.0
-            else:
-                alt_ref, alt_rate = alt0 + slope * (t - r0_eff), slope
+        if locking:      # the ramp's rate toward the hold altitude, or the plate if locked
+            target = alt0 if t < r0 else (alt1 if locked else alt_hold)
+            if target != seg_target:
+                seg_alt = _toward(seg_alt, seg_t, seg_target, rate, t)[0]
+                seg_t, seg_target = t, target
+            alt_ref, alt_rate = _toward(seg_alt, seg_t, seg_target, rate, t)
         elif t < r0:     # the ramp is [r0, r1), as in AltitudePlan.z_ref_dot
             alt_ref, alt_rate = alt0, 0.0
         elif t >= r1:

@@ -15,9 +15,14 @@ docs/phase_locked.md:
     ν' enters the tilt reference atan(ν'λ), c(λ) = ν'/(1 + ν'²λ²), w and the integral of
     motion, recomputed for ν' at the plate's amplitude A: I' = ẋ² + gν'(x² − A²). The
     Riccati design stays at the nominal ν (ε is small, bounded and slow).
-(c) **Descend only once locked.** The ramp of z*(t) starts (not before ``task.ramp_start``)
-    once the filtered |δ| < tolerance and |I'| < ``ENERGY_TOLERANCE``·gνA² for the dwell
-    time; it keeps the paper's rate and length. The start is latched.
+(c) **Descend while locking, land only when locked.** The ramp of z*(t) starts at
+    ``task.ramp_start`` with the paper's rate, while the phase loop works, but it stops at
+    the hold altitude ``control.lock_hold_height`` above the plate until the phase is
+    locked: the filtered |δ| < tolerance and |I'| < ``ENERGY_TOLERANCE``·gνA² for the
+    dwell time. Locked, it goes on to the plate at the same rate. The lock is lost again
+    (hysteresis) when the filtered |δ| or |I'| exceeds ``UNLOCK_FACTOR`` times its
+    tolerance; the plan then climbs back to the hold altitude, so it never goes below it
+    unlocked. Locked before the ramp reaches the hold altitude, z*(t) is the paper's plan.
 (d) **Bound the energy correction.** The LQR sees I_max·tanh(I'/I_max) instead of I', so
     high-energy starts get a bounded correction instead of a diverging one.
 
@@ -35,7 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .scenario import G, Scenario
+from .scenario import G, Scenario, Task
 
 #: τ_ε, s: the low-pass on ε. It smooths ε where δ wraps at ±π and under measurement
 #: noise, and is ~6x faster than the phase loop (2/(ωk) ≈ 3.2 s for the paper).
@@ -50,11 +55,14 @@ ENERGY_TOLERANCE = 0.05
 INTEGRAL_BAND_DEG = 10.0
 #: |σ| ≤ this, rad: the integral can trim at most this much phase error.
 INTEGRAL_LIMIT = 0.2
+#: The lock is lost when the filtered |δ| or |I'| exceeds this many times its lock
+#: tolerance (hysteresis: noise near the tolerance does not make the plan chatter).
+UNLOCK_FACTOR = 2.0
 
 #: Order of the parameter vector the compiled loop takes (``landing`` argument).
 KERNEL_PARAMS = ("mode", "gain", "eps_max", "eps_keep", "tolerance", "dwell_steps",
                  "energy_tolerance", "energy_bound", "amplitude", "lock_keep", "ki_dt",
-                 "integral_band", "integral_limit")
+                 "integral_band", "integral_limit", "hold_altitude", "unlock_factor")
 PAPER, PHASE_LOCKED = 0, 1
 
 
@@ -73,6 +81,7 @@ class PhaseLockParams:
     nu: float
     omega: float             # ω = 2π/T, rad/s
     phase: float             # ϑ_λ, rad
+    hold_altitude: float     # m: the plan waits here for the lock (between start and plate)
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> PhaseLockParams:
@@ -81,7 +90,7 @@ class PhaseLockParams:
         return cls(c.lock_gain, c.lock_max_modulation, c.lock_integral_time,
                    math.radians(c.lock_tolerance_deg), c.lock_dwell,
                    c.lock_energy_bound * e_orbit, ENERGY_TOLERANCE * e_orbit, p.amplitude,
-                   p.nu, p.omega, p.phase)
+                   p.nu, p.omega, p.phase, hold_altitude(scenario))
 
     def dwell_steps(self, dt: float) -> int:
         return round(self.dwell / dt)
@@ -102,7 +111,7 @@ class PhaseLockParams:
             PHASE_LOCKED, self.gain, self.eps_max, self.eps_keep(dt), self.tolerance,
             self.dwell_steps(dt), self.energy_tolerance, self.energy_bound, self.amplitude,
             self.lock_keep(dt), self.ki_dt(dt), math.radians(INTEGRAL_BAND_DEG),
-            INTEGRAL_LIMIT], dtype=float)
+            INTEGRAL_LIMIT, self.hold_altitude, UNLOCK_FACTOR], dtype=float)
 
 
 def kernel_vector(scenario: Scenario) -> np.ndarray:
@@ -163,21 +172,81 @@ def pull_in_time(params: PhaseLockParams, delta0: float = math.pi) -> float:
     return abs(delta0) / rate
 
 
-def recommended_duration(scenario: Scenario) -> float:
-    """A task duration that lets ``phase-locked`` finish the descent from any phase, s.
+def hold_altitude(scenario: Scenario) -> float:
+    """Where the phase-locked plan waits for the lock: ``control.lock_hold_height`` short of
+    the landing altitude along the plan, never beyond the start altitude, m."""
+    task = scenario.task
+    a0, a1 = task.start_altitude, task.landing_altitude
+    h = scenario.control.lock_hold_height
+    return min(a1 + h, a0) if a0 >= a1 else max(a1 - h, a0)
 
-    ramp start + pull-in of half a period + settling (3 loop time constants 2/(ωk)) + dwell
-    + the ramp, rounded up to 10 s. For the paper's case: 5 + 26 + 10 + 2 + 40 → 90 s.
-    """
+
+def descent_rate(task: Task) -> float:
+    """|ż*| of the paper's ramp, m/s: the only rate the phase-locked plan moves at."""
+    return abs(task.landing_altitude - task.start_altitude) / (task.ramp_end - task.ramp_start)
+
+
+def lock_time_bound(params: PhaseLockParams) -> float:
+    """When the slowest start (half a period out of phase) is locked, s from the start:
+    the saturated pull-in, 3 time constants 2/(ωk) of the phase loop to settle, the dwell.
+    About 38 s for the paper's case."""
+    settle = 3.0 * 2.0 / (params.omega * params.gain)
+    return pull_in_time(params) + settle + params.dwell
+
+
+def landing_time_bound(scenario: Scenario) -> float:
+    """When phase-locked has landed from the slowest phase, s: the plan reaches the hold
+    altitude at ramp start + (start − hold)/rate, waits there for the lock
+    (:func:`lock_time_bound`) and then covers the last (hold − plate)/rate. Locked before
+    it reaches the hold altitude, it lands at ``task.ramp_end``, as the paper does."""
     task = scenario.task
     p = PhaseLockParams.from_scenario(scenario)
-    settle = 3.0 * 2.0 / (p.omega * p.gain)
-    need = (task.ramp_start + pull_in_time(p) + settle + p.dwell
-            + (task.ramp_end - task.ramp_start))
-    return 10.0 * math.ceil(need / 10.0)
+    rate = descent_rate(task)
+    at_hold = task.ramp_start + abs(task.start_altitude - p.hold_altitude) / rate
+    return (max(at_hold, lock_time_bound(p))
+            + abs(p.hold_altitude - task.landing_altitude) / rate)
+
+
+def recommended_duration(scenario: Scenario) -> float:
+    """A task duration that lets ``phase-locked`` land from any phase, s:
+    :func:`landing_time_bound` rounded up to 10 s. For the paper's case:
+    max(37, 37.7) + 8 → 50 s (the paper's task is 60 s)."""
+    return 10.0 * math.ceil(landing_time_bound(scenario) / 10.0)
 
 
 # --- the readable supervisor -----------------------------------------------------------
+
+class DescentPlan:
+    """z*(t) of phase-locked, as altitude: the paper's ramp rate toward a target altitude.
+
+    The target is the start altitude before ``ramp_start``, then the plate when locked and
+    the hold altitude when not. Each change of target starts a new straight segment from
+    where the plan is, so the plan is continuous and moves at the ramp's rate or not at
+    all; locked before it reaches the hold altitude, it is the paper's ramp.
+    """
+
+    def __init__(self, start_altitude: float, landing_altitude: float, ramp_start: float,
+                 ramp_end: float, hold: float) -> None:
+        self.a0, self.a1, self.r0, self.hold = start_altitude, landing_altitude, ramp_start, hold
+        self.rate = abs(landing_altitude - start_altitude) / (ramp_end - ramp_start)
+        self.seg_alt, self.seg_t, self.seg_target = start_altitude, 0.0, start_altitude
+
+    def _at(self, t: float) -> tuple[float, float]:
+        d = self.seg_target - self.seg_alt
+        travel = self.rate * (t - self.seg_t)
+        if travel >= abs(d):
+            return self.seg_target, 0.0
+        return ((self.seg_alt + travel, self.rate) if d > 0.0
+                else (self.seg_alt - travel, -self.rate))
+
+    def step(self, t: float, locked: bool) -> tuple[float, float]:
+        """(altitude*, its rate) at t; call in time order."""
+        target = self.a0 if t < self.r0 else (self.a1 if locked else self.hold)
+        if target != self.seg_target:
+            self.seg_alt = self._at(t)[0]
+            self.seg_t, self.seg_target = t, target
+        return self._at(t)
+
 
 @dataclass
 class LockStep:
@@ -186,7 +255,8 @@ class LockStep:
     schedule_time: float     # where R is read, s in [0, T)
     nu_p: float              # ν' = ν(1 + ε)
     zeta0: float             # the bounded I fed to the LQR
-    ramp_start: float        # the descent's start, inf until locked
+    altitude: float          # the plan's altitude* (z* = −altitude*)
+    altitude_rate: float     # its rate, m/s
     delta: float             # the raw phase error, rad
     eps: float
     locked: bool
@@ -195,15 +265,16 @@ class LockStep:
 class PhaseLock:
     """(a)-(d) per control step, as plain Python; :func:`kernel.closed_loop` compiles it.
 
-    Call :meth:`step` once per control step, in order, with the measured x, ẋ.
+    Call :meth:`step` once per control step, in order, with the measured x, ẋ. ``plan`` is
+    the task's (start altitude, landing altitude, ramp start, ramp end).
     """
 
-    def __init__(self, params: PhaseLockParams, dt: float, ramp_start: float,
-                 period: float) -> None:
+    def __init__(self, params: PhaseLockParams, dt: float,
+                 plan: tuple[float, float, float, float], period: float) -> None:
         self.p = params
         self.dt = dt
-        self.r0 = ramp_start
         self.period = period
+        self.plan = DescentPlan(*plan, params.hold_altitude)
         self.eps_keep = params.eps_keep(dt)
         self.lock_keep = params.lock_keep(dt)
         self.ki_dt = params.ki_dt(dt)
@@ -215,7 +286,6 @@ class PhaseLock:
         self.i_f = 0.0
         self.dwell = 0
         self.locked = False
-        self.ramp_start = math.inf
         self.k = 0
 
     def step(self, t: float, x: float, xdot: float) -> LockStep:
@@ -242,12 +312,14 @@ class PhaseLock:
             self.dwell += 1
         else:
             self.dwell = 0
-        if not self.locked and self.dwell > 0 and self.dwell >= self.n_dwell \
-                and t >= self.r0:
+        if not self.locked and self.dwell > 0 and self.dwell >= self.n_dwell:
             self.locked = True
-            self.ramp_start = t
+        elif self.locked and (abs(self.d_f) > UNLOCK_FACTOR * p.tolerance
+                              or abs(self.i_f) > UNLOCK_FACTOR * p.energy_tolerance):
+            self.locked = False
+        altitude, rate = self.plan.step(t, self.locked)
         self.k += 1
         zeta0 = (p.energy_bound * math.tanh(i_raw / p.energy_bound)              # (d)
                  if p.energy_bound > 0.0 else i_raw)
         ts = ((ang_v - p.phase) / p.omega) % self.period
-        return LockStep(ts, nu_p, zeta0, self.ramp_start, delta, self.eps, self.locked)
+        return LockStep(ts, nu_p, zeta0, altitude, rate, delta, self.eps, self.locked)

@@ -36,9 +36,10 @@ class Touchdown:
 @dataclass(frozen=True)
 class Metrics:
     convergence_time: float | None      # I and y_tilt settled for good, s
-    ramp_altitude_error: float | None   # mean altitude − reference during the ramp, m
+    ramp_altitude_error: float | None   # mean altitude − reference during the ramp (its
+                                        #   last uninterrupted segment), m
     hold_altitude_error: float | None   # mean |altitude − reference| in the last second
-                                        #   before the ramp, m
+                                        #   before that segment, m
     final_altitude_error: float | None  # mean |altitude − reference| in the last second, m
     roll_error_rms: float               # RMS of the tilt error y after convergence, rad
     roll_error_max: float               # max |tilt error| over the run, rad
@@ -87,11 +88,13 @@ def compute(scenario: Scenario, t: np.ndarray, state: np.ndarray, zeta: np.ndarr
     ok = (_smooth(zeta[:, 0], win) < CONVERGED_I) & (_smooth(y_tilt, win) < CONVERGED_Y)
     t_conv = _settle_time(t, ok) if status == "ok" else None
     alt_err = -(state[:, 2] - z_ref)          # altitude − reference (altitude = −z)
-    # The ramp as it happened: the phase-locked strategy starts it when locked, not at
-    # task.ramp_start, so read it off z*(t) itself.
+    # The ramp as it happened, read off z*(t) itself: its last uninterrupted segment (the
+    # phase-locked plan may wait at its hold altitude until the lock, then go on).
     moving = np.flatnonzero(np.diff(z_ref) != 0.0)
     if moving.size:
-        r0, r1 = float(t[moving[0]]), float(t[moving[-1] + 1])
+        breaks = np.flatnonzero(np.diff(moving) > 1)
+        first = moving[breaks[-1] + 1] if breaks.size else moving[0]
+        r0, r1 = float(t[first]), float(t[moving[-1] + 1])
     else:
         r0, r1 = task.ramp_start, task.ramp_end
     ramp = _mean_in(t, alt_err, r0 + 0.25 * (r1 - r0), r1) if moving.size else None

@@ -269,10 +269,10 @@ class Run:
     phase_error: np.ndarray | None = None
     #: (N,) ε of the phase-locked slope ν' = ν(1 + ε); zero for ``paper``.
     slope_modulation: np.ndarray | None = None
-    #: (N,) bool, phase-locked only: locked and descending.
+    #: (N,) bool, phase-locked only: locked (the plan may go below the hold altitude).
     locked: np.ndarray | None = None
-    #: when the phase-locked descent started, s (None for ``paper`` or never).
-    descent_start: float | None = None
+    #: when the phase first locked, s (None for ``paper`` or never).
+    lock_time: float | None = None
 
     @property
     def ok(self) -> bool:
@@ -397,4 +397,4 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     }
     return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs, traj.platform_x,
                traj.z_ref, traj.status, traj.reason, met, timings, traj.phase_error,
-               traj.slope_modulation, traj.locked, traj.descent_start)
+               traj.slope_modulation, traj.locked, traj.lock_time)

@@ -367,7 +367,9 @@ class Control:
     - ``lock_tolerance_deg`` and ``lock_dwell``: locked when the filtered |δ| stays under
       the tolerance (and I near zero) for the dwell time, s;
     - ``lock_energy_bound``: the bound on the energy error I fed to the LQR, in units of
-      the orbit's energy g·ν·A_λ².
+      the orbit's energy g·ν·A_λ²;
+    - ``lock_hold_height``: the descent runs on the paper's ramp while the phase locks,
+      but waits this high above the landing altitude (m) until it is locked.
     """
 
     family: str = "roll"
@@ -380,6 +382,7 @@ class Control:
     lock_tolerance_deg: float = 2.0
     lock_dwell: float = 2.0
     lock_energy_bound: float = 1.0
+    lock_hold_height: float = 0.25
 
     def __post_init__(self) -> None:
         _set(self, "family", _choice("control.family", self.family, CONSTRAINT_FAMILIES))
@@ -402,6 +405,10 @@ class Control:
         _set(self, "lock_energy_bound", _number(
             "control.lock_energy_bound", self.lock_energy_bound, 0.0, 100.0, lo_open=True,
             why=" (in units of the orbit's energy g·ν·A_λ²)"))
+        _set(self, "lock_hold_height", _number(
+            "control.lock_hold_height", self.lock_hold_height, 0.05, 100.0,
+            why=" m above the landing altitude (at least 5 times the 1 cm touchdown "
+                "tolerance; beyond the start altitude it holds there)"))
 
 
 _GROUPS: dict[str, type] = {

@@ -50,15 +50,21 @@ class Trajectory:
     phase_error: np.ndarray | None = None
     #: (N,) ε of ν' = ν(1 + ε); zero for ``paper``.
     slope_modulation: np.ndarray | None = None
-    #: (N,) bool: the phase is locked and the descent has started (phase-locked only).
+    #: (N,) bool: the phase is locked, so the plan may go below the hold altitude
+    #: (phase-locked only).
     locked: np.ndarray | None = None
 
     @property
-    def descent_start(self) -> float | None:
-        """When the phase-locked descent started, s; None if it never did (or ``paper``)."""
-        if self.locked is None or not np.any(self.locked):
-            return None
-        return float(self.t[int(np.argmax(self.locked))])
+    def lock_time(self) -> float | None:
+        """When the phase first locked (phase-locked), s; None if it never did (or ``paper``)."""
+        return first_lock(self.t, self.locked)
+
+
+def first_lock(t: np.ndarray, locked: np.ndarray | None) -> float | None:
+    """The first sample time with ``locked`` set, s; None if there is none."""
+    if locked is None or not np.any(locked):
+        return None
+    return float(t[int(np.argmax(locked))])
 
 
 def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
@@ -184,8 +190,10 @@ def simulate_reference(scenario: Scenario, design, *, plant: str = "model28",
     plan = AltitudePlan.from_task(scenario.task)
     lock = None
     if scenario.control.landing == "phase-locked":
+        task = scenario.task
         lock = landing.PhaseLock(landing.PhaseLockParams.from_scenario(scenario), dt,
-                                 scenario.task.ramp_start, design.orbit.period)
+                                 (task.start_altitude, task.landing_altitude,
+                                  task.ramp_start, task.ramp_end), design.orbit.period)
     ctrl = ReferenceController(
         fns, scenario.vehicle.mass, scenario.platform.nu, np.array(scenario.gains.gamma),
         design.riccati, design.orbit, plan, schedule=scenario.control.schedule,

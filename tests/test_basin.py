@@ -15,8 +15,9 @@ from orbitland_viz import basin
 from orbitland_viz.cli import main
 from orbitland_viz.scenario import ScenarioError
 
-FIELDS = ("status", "offset", "offset_x", "touchdown_time", "descent_start", "sim_status",
-          "nonfinite")
+FIELDS = ("status", "offset", "offset_x", "touchdown_time", "lock_time", "sim_status",
+          "nonfinite", "touchdown_phase_error", "touchdown_rel_speed", "touchdown_locked",
+          "max_tilt", "max_modulation")
 
 
 def _same_map(a: basin.BasinResult, b: basin.BasinResult) -> None:
@@ -43,15 +44,23 @@ def test_counts_match_individual_runs(case1, design1, strategy):
                 res.scenario.initial_state, x=float(x0), xdot=float(v0)))
             r = ov.run(s, design_result=design1)
             td = r.metrics.touchdown
-            want = (basin.DIVERGED if not r.ok else basin.MISSED if td is None
+            want = (basin.DIVERGED if not r.ok else basin.NO_TOUCHDOWN if td is None
                     else basin.LANDED if td.landed else basin.MISSED)
             assert res.status[i, j] == want, (x0, v0, r.status, td)
             if r.ok and td is not None:
                 assert res.offset[i, j] == math.hypot(td.offset_x, td.offset_y)
                 assert res.touchdown_time[i, j] == td.time
+                assert res.touchdown_phase_error[i, j] == td.phase_error_deg
+                assert res.touchdown_rel_speed[i, j] == td.rel_speed
+                k = int(np.searchsorted(r.t, td.time))
+                assert res.touchdown_locked[i, j] == (r.locked is not None and r.locked[k])
             else:
-                assert math.isnan(res.offset[i, j])
+                assert math.isnan(res.offset[i, j]) and not res.touchdown_locked[i, j]
             assert basin.SIM_STATUS[res.sim_status[i, j]] == r.status
+            lock = math.nan if r.lock_time is None else r.lock_time
+            np.testing.assert_equal(res.lock_time[i, j], lock)
+            assert res.max_tilt[i, j] == pytest.approx(np.degrees(np.abs(r.state[:, 3:5]).max()))
+            assert res.max_modulation[i, j] == np.abs(r.slope_modulation).max()
     c = res.counts()
     assert sum(c.values()) == 9
     assert c["landed"] == int(np.sum(res.status == basin.LANDED))
@@ -66,7 +75,7 @@ def test_paper_diverges_where_phase_locked_lands_on_a_7x7_grid(case1, design1):
     assert paper.landed_fraction < 0.4 and paper.counts()["diverged"] >= 15
     assert locked.landed_fraction >= 0.95 and locked.counts()["diverged"] == 0
     assert locked.median_offset < 0.01 and locked.nan_runs == 0
-    assert np.all(~np.isnan(locked.descent_start))          # every start locked
+    assert np.all(~np.isnan(locked.lock_time))              # every start locked
 
 
 def test_process_pool_gives_the_serial_map(case1, design1, small):
@@ -136,7 +145,23 @@ def test_npz_round_trip(small, tmp_path):
     _same_map(back, small)
     assert back.scenario == small.scenario and back.complete
     with np.load(path) as z:
-        assert list(z["status_names"]) == ["landed", "missed", "diverged"]
+        names = list(z["status_names"])
+        assert names == ["landed", "missed", "diverged", "no touchdown"]
+        assert [names.index(basin.STATUS_NAMES[c]) for c in basin.OUTCOMES] == \
+            list(basin.OUTCOMES)                            # index = status code
+
+
+def test_npz_written_before_issue_18_still_loads(small, tmp_path):
+    """An older map: ``descent_start`` for the lock time, no touchdown columns."""
+    old = {k: v for k, v in small.arrays().items() if k not in (
+        "lock_time", "touchdown_phase_error", "touchdown_rel_speed", "touchdown_locked",
+        "max_tilt", "max_modulation")}
+    old["descent_start"] = small.lock_time
+    np.savez(tmp_path / "old.npz", **old)
+    back = basin.BasinResult.load_npz(tmp_path / "old.npz")
+    np.testing.assert_array_equal(back.lock_time, small.lock_time)
+    np.testing.assert_array_equal(back.status, small.status)
+    assert back.max_tilt is None
 
 
 def test_png_heat_map_with_the_marker(small, tmp_path):
@@ -194,7 +219,7 @@ def test_cli_basin(tmp_path, capsys):
     text = capsys.readouterr().out
     assert rc == 0, text
     assert "phase-locked: 9 starts" in text and "heat map (" in text
-    assert "needs about 90 s" in text                     # 60 s is short for phase-locked
+    assert "note:" not in text                            # 60 s is enough for phase-locked
     res = basin.BasinResult.load_npz(out)
     assert res.n_starts == 9 and res.strategy == "phase-locked"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

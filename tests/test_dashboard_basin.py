@@ -4,6 +4,7 @@ comparison of the two strategies, and the Basin tab's map (headless, in-process 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import time
 
@@ -58,11 +59,15 @@ def test_strategy_dropdown_runs_phase_locked_and_the_touchdown_panel_compares(da
     # The run on screen is the core's run of that scenario, number for number.
     ref = ov.run(run.scenario)
     np.testing.assert_array_equal(run.state, ref.state)
-    assert run.descent_start == ref.descent_start is not None
-    assert ref.descent_start > 0
+    assert run.lock_time == ref.lock_time is not None
+    assert ref.lock_time > 0
     text = h.markdown(dash.server, dash.touchdown.text)
     assert "Strategy: phase-locked" in text
-    assert f"descent started at t = {ref.descent_start:.2f} s" in text
+    # when the lock was reached and how long the landing took (the paper's start locks
+    # before the ramp reaches the hold altitude, so it lands on the paper's plan)
+    assert f"locked at t = {ref.lock_time:.2f} s" in text
+    assert "the paper's plan" in text and "waited at the hold altitude" not in text
+    assert f"The landing took {ref.metrics.touchdown.time:.2f} s" in text
     # Both columns, each with its own run's touchdown numbers, and the difference now − then.
     assert "| metric | paper (its last run) | phase-locked (now) | B − A |" in text
     assert f"*paper (its last run):* {paper.metrics.verdict}" in text
@@ -143,6 +148,56 @@ def test_basin_map_is_the_sweep_of_the_current_setting_with_the_start_marked(das
     c = res.counts()
     assert f"landed **{c['landed']}**" in h.markdown(dash.server, dash.basin.summary)
     assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+
+
+def _scale_colour(scale: list, z: float, zmax: float) -> str:
+    """The colour a piecewise-constant Plotly scale gives z (the band's upper stop)."""
+    u = z / zmax
+    return next(c for (lo, _), (hi, c) in itertools.pairwise(scale) if lo <= u <= hi)
+
+
+def test_legend_tells_off_the_plate_from_never_descended():
+    """Every outcome has its own band, colour and legend entry (the figure as sent)."""
+    from orbitland_viz.dashboard.basin_panel import _ZMAX, COLORSCALE, basin_figure
+
+    s = ov.presets.get("paper-case1")
+    codes = np.array([[basin.LANDED, basin.MISSED], [basin.NO_TOUCHDOWN, basin.DIVERGED]],
+                     dtype=np.int8)
+    nan = np.full((2, 2), np.nan)
+    res = basin.BasinResult(s, np.array([-1.0, 1.0]), np.array([-1.0, 1.0]), codes,
+                            np.where(codes == basin.LANDED, 0.0, nan), nan, nan, nan,
+                            np.zeros((2, 2), np.int8), np.zeros((2, 2), bool), 0.0, True)
+    fig = json.loads(basin_figure(res, (0.0, 0.0)).to_json())
+    z = h.plotly_array(_heatmap(fig)["z"])
+    for code in (basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED):
+        i, j = np.argwhere(codes == code)[0]
+        r, g, b = basin.COLOURS[code]
+        assert _scale_colour(COLORSCALE, z[j, i], _ZMAX) == f"rgb({r},{g},{b})"
+    legend = {t["name"]: t["marker"]["color"] for t in fig["data"]
+              if t["type"] == "scatter" and t.get("showlegend", True)}
+    assert legend[basin.LEGEND[basin.MISSED]] == "rgb(230,140,30)"
+    assert legend[basin.LEGEND[basin.NO_TOUCHDOWN]] == "rgb(90,150,220)"
+    assert basin.LEGEND[basin.MISSED] == "touched down off the plate"
+    assert basin.LEGEND[basin.NO_TOUCHDOWN] == "never descended within the task"
+    assert basin.LEGEND[basin.NOT_RUN] not in legend           # complete map
+    assert fig["layout"]["showlegend"] is True
+
+
+def test_a_task_too_short_to_descend_is_marked_never_descended(dash):
+    dash.set_value("control.landing", "phase-locked")
+    dash.set_value("task.duration", 40.0)          # the ramp ends at 45 s: no touchdown
+    assert dash.wait_idle(WAIT)
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    res = dash.basin.result
+    assert np.all(res.status == basin.NO_TOUCHDOWN)
+    fig = _figure(dash)
+    np.testing.assert_array_equal(h.plotly_array(_heatmap(fig)["z"]),
+                                  heat_scores(res))
+    hover = _heatmap(fig)["text"]
+    assert all("never descended within the task" in cell for row in hover for cell in row)
+    assert "never descended 49" in h.markdown(dash.server, dash.basin.summary)
+    assert "time to land: median never" in h.markdown(dash.server, dash.basin.summary)
 
 
 def test_marker_follows_the_initial_state_and_other_changes_mark_the_map_stale(dash):

@@ -1,4 +1,5 @@
-"""The ``phase-locked`` landing strategy (issue 7): paper untouched, lands where paper fails."""
+"""The ``phase-locked`` landing strategy (issues 7, 18): paper untouched, lands where paper
+fails, descends while the phase locks and lands only when locked."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import pytest
 
 import orbitland_viz as ov
 from orbitland_viz import landing
+from orbitland_viz.control import AltitudePlan
 from orbitland_viz.metrics import touchdown
 from orbitland_viz.scenario import Control, G, ScenarioError
 from orbitland_viz.simulate import simulate, simulate_reference
@@ -31,7 +33,7 @@ GOLDEN_CASE1 = [
              0.4647865894897565, 4.166389249668822e-07, 0.07459790474096745],
      -6.1461354450322025e-06, 12.280496570863292),
 ]
-LONG = 90.0        # s: long enough to finish the descent from any phase (see below)
+LONG = 90.0        # s: the basin maps' task (phase-locked needs 50 s, see below)
 
 
 def _start(s: ov.Scenario, x0: float, xd0: float, **control) -> ov.Scenario:
@@ -71,7 +73,7 @@ def test_paper_ignores_the_lock_parameters_bit_for_bit(case1, design1):
     b = simulate(case1.replace(control=odd), design1)
     for f in ("t", "state", "zeta", "inputs", "z_ref", "phase_error"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
-    assert not b.locked.any() and b.descent_start is None
+    assert not b.locked.any() and b.lock_time is None
     assert np.all(b.slope_modulation == 0.0)
 
 
@@ -126,9 +128,52 @@ def test_phase_error_sign_and_modulation():
 
 def test_recommended_duration_covers_half_a_period_out_of_phase(case1):
     s = case1.replace(control=Control(landing="phase-locked"))
-    assert landing.recommended_duration(s) == LONG
     p = landing.PhaseLockParams.from_scenario(s)
     assert 20 < landing.pull_in_time(p) < 30
+    # the ramp reaches the hold altitude 0.25 m above the plate at 5 + 1.0/(1.25/40) = 37 s;
+    # the slowest lock (pull-in + 3 loop time constants + dwell) comes at ~37.7 s, so it
+    # lands at ~45.7 s: the paper's 60 s task is enough, 50 s is recommended.
+    assert p.hold_altitude == pytest.approx(1.0)
+    assert 37 < landing.lock_time_bound(p) < 39
+    assert landing.landing_time_bound(s) == pytest.approx(landing.lock_time_bound(p) + 8.0)
+    assert landing.recommended_duration(s) == 50.0
+    # Holding at the start altitude (the scheme before issue 18) needs the whole ramp after
+    # the lock: the bound it had.
+    old = s.with_values("control.lock_hold_height", 1.25)
+    assert landing.landing_time_bound(old) == pytest.approx(landing.lock_time_bound(p) + 40)
+    assert landing.recommended_duration(old) == 80.0
+
+
+def test_hold_altitude_stays_between_start_and_plate(case1):
+    s = case1.replace(control=Control(landing="phase-locked", lock_hold_height=0.4))
+    assert landing.hold_altitude(s) == pytest.approx(0.75 + 0.4)
+    assert landing.hold_altitude(s.with_values("control.lock_hold_height", 5.0)) == 2.0
+    up = s.replace(task=dataclasses.replace(s.task, start_altitude=0.5))   # a climb
+    assert landing.hold_altitude(up) == 0.5
+    assert landing.hold_altitude(up.with_values("control.lock_hold_height", 0.1)) == \
+        pytest.approx(0.65)
+
+
+def test_descent_plan_moves_at_the_ramp_rate_toward_its_target():
+    """DescentPlan against its closed form: a ramp 2 → 0.75 m over [5, 45) s (rate 1/32
+    m/s) with the hold at 1 m, locked at 20 s, unlocked at 40 s, locked again at 44 s."""
+    plan = landing.DescentPlan(2.0, 0.75, 5.0, 45.0, 1.0)
+    dt = 0.01
+    t = np.arange(0, 80, dt)
+    locked = ((t >= 20) & (t < 40)) | (t >= 44)
+    alt = np.array([plan.step(float(tk), bool(lk))[0] for tk, lk in zip(t, locked, strict=True)])
+    rate = 1.25 / 40
+    want = np.where(t < 5, 2.0, 2.0 - rate * (t - 5))         # the paper's ramp until 40 s
+    at40 = 2.0 - rate * 35                                     # 0.90625: below the hold
+    back = np.minimum(at40 + rate * (t - 40), 1.0)             # climbs back, stops at 1 m
+    at44 = at40 + rate * 4                                     # 1.03125 -> capped: 1.0
+    again = np.maximum(1.0 - rate * (t - 44), 0.75)
+    want = np.where(t >= 40, back, want)
+    want = np.where(t >= 44, again, want)
+    assert at44 > 1.0
+    np.testing.assert_allclose(alt, want, atol=1e-12)
+    # never below the hold while unlocked and not still climbing back
+    assert np.all(alt[(t >= 44 - dt) & (t < 44)] >= 1.0 - 1e-12)
 
 
 # --- the scenario fields ------------------------------------------------------------------
@@ -179,28 +224,101 @@ def test_half_a_period_out_of_phase_paper_diverges_phase_locked_lands(case1, des
     assert np.abs(tr.slope_modulation).max() <= 0.2
 
 
-def test_descent_starts_only_once_locked_and_keeps_the_ramp_rate(case1, design1):
-    s = _start(case1, -0.35, -0.44, landing="phase-locked")
+def test_descent_runs_while_locking_and_waits_at_the_hold_altitude(case1, design1):
+    """Half a period out, with the hold 1 m above the plate (1.75 m, reached at 13 s): the
+    ramp starts at 5 s as the paper's does, holds at 1.75 m until the lock at ~28 s and
+    then goes on at the same rate, touching down locked."""
+    s = _start(case1, -0.35, -0.44, landing="phase-locked", lock_hold_height=1.0)
     tr = simulate(s, design1)
-    t_lock = tr.descent_start
-    assert t_lock is not None and s.task.ramp_start < t_lock < LONG - 40
-    before = tr.t < t_lock
-    np.testing.assert_array_equal(tr.z_ref[before], -s.task.start_altitude)
+    t_lock = tr.lock_time
+    hold = landing.hold_altitude(s)
+    rate = landing.descent_rate(s.task)
+    assert t_lock is not None and 13.5 < t_lock < 40
+    alt = -tr.z_ref
+    np.testing.assert_array_equal(alt[tr.t < s.task.ramp_start], s.task.start_altitude)
+    ramp = (tr.t > s.task.ramp_start) & (tr.t < 12.9)
+    np.testing.assert_allclose(np.diff(alt[ramp]) / np.diff(tr.t[ramp]), -rate, rtol=1e-9)
+    waiting = (tr.t > 13.1) & (tr.t < t_lock)
+    np.testing.assert_allclose(alt[waiting], hold, atol=1e-12)
     k = int(np.argmax(tr.locked))
     assert abs(np.degrees(tr.phase_error[k])) < s.control.lock_tolerance_deg + 0.5
-    assert np.all(tr.locked[k:])                               # latched
-    ramp = (tr.t > t_lock + 1) & (tr.t < t_lock + 39)
-    rate = np.diff(-tr.z_ref[ramp]) / np.diff(tr.t[ramp])
-    np.testing.assert_allclose(rate, -(2.0 - 0.75) / 40.0, rtol=1e-9)
-    assert tr.z_ref[-1] == -s.task.landing_altitude
+    assert np.all(alt[~tr.locked] >= hold - 1e-12)          # below the hold only locked
+    down = (tr.t > t_lock + 0.01) & (tr.t < t_lock + (hold - 0.75) / rate - 0.01)
+    np.testing.assert_allclose(np.diff(alt[down]) / np.diff(tr.t[down]), -rate, rtol=1e-9)
+    assert alt[-1] == s.task.landing_altitude
+    td = touchdown(s, tr.t, tr.state)
+    assert td is not None and td.landed and tr.locked[np.searchsorted(tr.t, td.time)]
+    assert td.time == pytest.approx(t_lock + (hold - 0.75 - 0.01) / rate, abs=0.5)
+
+
+def test_locked_before_the_hold_is_the_papers_plan(case1, design1):
+    """The paper's start locks at ~8 s, long before the ramp reaches the hold altitude:
+    z*(t) is then the paper's plan, and the landing is at the paper's time."""
+    s = case1.replace(control=Control(landing="phase-locked"))
+    tr = simulate(s, design1)
+    assert tr.lock_time < 37 and tr.locked[np.searchsorted(tr.t, tr.lock_time):].all()
+    paper_plan = AltitudePlan.from_task(s.task)
+    np.testing.assert_allclose(tr.z_ref, paper_plan.z_ref(tr.t), atol=1e-12)
+    paper = ov.run(case1).metrics.touchdown
+    assert touchdown(s, tr.t, tr.state).time == pytest.approx(paper.time, abs=0.02)
 
 
 def test_zero_dwell_still_needs_the_tolerance(case1, design1):
     s = _start(case1, -0.35, -0.44, landing="phase-locked", lock_dwell=0.0)
     tr = simulate(s, design1)
-    assert tr.descent_start > s.task.ramp_start + 5       # not at ramp_start, half a period out
+    assert tr.lock_time > 10                              # half a period out: not at once
     k = int(np.argmax(tr.locked))
     assert abs(np.degrees(tr.phase_error[k])) < s.control.lock_tolerance_deg + 0.5
+
+
+def test_lock_is_lost_and_regained_with_hysteresis_and_the_plan_follows(case2, design1):
+    """A tolerance far inside the noise (0.05°, dwell 0): the lock chatters. The compiled
+    loop's plan is DescentPlan fed its own lock flags, its flags are PhaseLock's fed its own
+    measurements, and it unlocks only past UNLOCK_FACTOR × the tolerance."""
+    s = case2.replace(control=Control(landing="phase-locked", lock_tolerance_deg=0.05,
+                                      lock_dwell=0.0, lock_hold_height=0.3),
+                      initial_state=_on_orbit_start(case2),
+                      task=dataclasses.replace(case2.task, duration=8.0, ramp_start=0.5,
+                                               ramp_end=4.5))
+    tr = simulate(s, design1)
+    assert tr.status == "ok"
+    flips = np.diff(tr.locked.astype(int))
+    assert np.sum(flips < 0) >= 2 and np.sum(flips > 0) >= 2       # it did chatter
+    task = s.task
+    plan = landing.DescentPlan(task.start_altitude, task.landing_altitude, task.ramp_start,
+                               task.ramp_end, landing.hold_altitude(s))
+    alt = np.array([plan.step(float(t), bool(lk))[0]
+                    for t, lk in zip(tr.t, tr.locked, strict=True)])
+    np.testing.assert_allclose(-tr.z_ref, alt, atol=1e-12)
+    assert np.min(alt) < landing.hold_altitude(s) - 0.05            # it went below the hold
+    # The supervisor alone, fed the loop's measurements, gives the same δ, ε and flags.
+    p = landing.PhaseLockParams.from_scenario(s)
+    lock = landing.PhaseLock(p, 1.0 / s.sim.control_rate, (task.start_altitude,
+                             task.landing_altitude, task.ramp_start, task.ramp_end),
+                             design1.orbit.period)
+    meas = tr.state + ov.simulate.noise_samples(s, s.n_steps + 1)[:tr.t.size]
+    steps = [lock.step(float(t), float(m[0]), float(m[6])) for t, m in zip(tr.t, meas, strict=True)]
+    np.testing.assert_allclose([st.delta for st in steps], tr.phase_error, atol=1e-12)
+    np.testing.assert_allclose([st.eps for st in steps], tr.slope_modulation, atol=1e-12)
+    np.testing.assert_array_equal([st.locked for st in steps], tr.locked)
+    # hysteresis: where it unlocked, the filtered δ or I' had left UNLOCK_FACTOR × its
+    # tolerance; where it locked, both were inside the tolerance
+    lock2 = landing.PhaseLock(p, 1.0 / s.sim.control_rate, (task.start_altitude,
+                              task.landing_altitude, task.ramp_start, task.ramp_end),
+                              design1.orbit.period)
+    filt = []
+    for t, m in zip(tr.t, meas, strict=True):
+        lock2.step(float(t), float(m[0]), float(m[6]))
+        filt.append((abs(lock2.d_f), abs(lock2.i_f)))
+    d_f, i_f = np.array(filt).T
+    lost = np.flatnonzero(flips < 0) + 1
+    gained = np.flatnonzero(flips > 0) + 1
+    f = landing.UNLOCK_FACTOR
+    assert np.all((d_f[lost] > f * p.tolerance) | (i_f[lost] > f * p.energy_tolerance))
+    assert np.all((d_f[gained] < p.tolerance) & (i_f[gained] < p.energy_tolerance))
+    # between the two thresholds the flag keeps its value
+    mid = (d_f > p.tolerance) & (d_f < f * p.tolerance) & (i_f < p.energy_tolerance)
+    assert np.any(mid[1:]) and np.all(flips[mid[1:]] == 0)
 
 
 @pytest.mark.parametrize(("x0", "xd0"), [(1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (0.0, 0.0)])
@@ -253,16 +371,23 @@ def _on_orbit_start(s: ov.Scenario) -> ov.InitialState:
                                phidot=nu / (1 + nu**2 * x0**2) * xd0)
 
 
-@pytest.mark.parametrize("case", ["pull-in", "lock"])
+@pytest.mark.parametrize("case", ["pull-in", "lock", "hold"])
 def test_reference_and_compiled_paths_agree_for_phase_locked(case1, case):
     if case == "pull-in":    # half a period out: ε saturated, δ near the wrap at ±π
         s = _start(case1, -0.35, -0.44, landing="phase-locked")
         s = s.replace(task=dataclasses.replace(s.task, duration=1.5))
-    else:                    # on the orbit: locks after the dwell, the descent starts
+    elif case == "lock":     # on the orbit: locked at 0.5 s, the paper's ramp from 0.8 s
         s = case1.replace(control=Control(landing="phase-locked", lock_dwell=0.5),
                           initial_state=_on_orbit_start(case1),
                           task=dataclasses.replace(case1.task, duration=2.0,
                                                    ramp_start=0.8, ramp_end=10.0))
+    else:                    # the ramp reaches the hold (1.95 m) at 0.26 s, the lock at
+        #                      0.5 s releases it: ramp, hold, then on to the plate
+        s = case1.replace(control=Control(landing="phase-locked", lock_dwell=0.5,
+                                          lock_hold_height=1.2),
+                          initial_state=_on_orbit_start(case1),
+                          task=dataclasses.replace(case1.task, duration=1.5,
+                                                   ramp_start=0.1, ramp_end=4.1))
     d = ov.design(s)
     fast, ref = simulate(s, d), simulate_reference(s, d)
     assert fast.status == ref.status == "ok"
@@ -275,6 +400,13 @@ def test_reference_and_compiled_paths_agree_for_phase_locked(case1, case):
     np.testing.assert_array_equal(fast.locked, ref.locked)
     if case == "pull-in":
         assert np.abs(fast.slope_modulation).max() > 0.19
+    elif case == "lock":
+        assert fast.lock_time == pytest.approx(0.5, abs=1.5e-3)       # the 500th step
+        np.testing.assert_allclose(fast.z_ref, AltitudePlan.from_task(s.task).z_ref(fast.t),
+                                   atol=1e-12)
     else:
-        assert fast.descent_start == pytest.approx(0.8)
-        assert fast.z_ref[-1] > fast.z_ref[0]          # descending (z = −altitude)
+        assert fast.lock_time == pytest.approx(0.5, abs=1.5e-3)
+        alt = -fast.z_ref
+        held = (fast.t > 0.27) & (fast.t < 0.498)
+        np.testing.assert_allclose(alt[held], 1.95, atol=1e-12)
+        assert alt[-1] == pytest.approx(1.95 - 0.3125 * (1.5 - 0.499), abs=1e-9)

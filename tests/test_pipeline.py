@@ -98,17 +98,25 @@ def test_design_rejects_non_scenarios():
 
 
 def test_phase_locked_run_carries_its_phase_arrays_and_measures_its_own_ramp(case1):
-    s = case1.replace(control=ov.Control(landing="phase-locked"))
+    """Held 1 m above the plate (1.75 m) until the lock, the ramp pauses; its error is
+    measured on the plan as it happened."""
+    s = case1.replace(control=ov.Control(landing="phase-locked", lock_hold_height=1.0),
+                      initial_state=dataclasses.replace(case1.initial_state, x=-0.35,
+                                                        xdot=-0.44),
+                      task=dataclasses.replace(case1.task, duration=90.0))
     r = ov.run(s)
     assert r.phase_error is not None and r.phase_error.shape == r.t.shape
-    assert r.locked is not None and r.descent_start is not None
-    assert r.descent_start >= case1.task.ramp_start
-    # z*(t) starts moving when the descent starts, and the ramp error is measured there
+    assert r.locked is not None and r.lock_time is not None
+    assert r.lock_time > 13.5                      # after the plan reached the hold
+    # z*(t) starts moving at the plan's ramp start, and stops when the descent is over
     moving = np.flatnonzero(np.diff(r.z_ref) != 0)
-    assert r.t[moving[0]] == pytest.approx(r.descent_start, abs=2e-3)
-    window = (r.t >= r.descent_start + 10) & (r.t <= r.descent_start + 35)
+    assert r.t[moving[0]] == pytest.approx(case1.task.ramp_start, abs=2e-3)
+    assert r.t[moving[-1] + 1] == pytest.approx(r.lock_time + 1.0 / (1.25 / 40), abs=2e-3)
+    # the ramp error is that of the last segment, from the lock to the plate
+    window = (r.t >= r.lock_time + 8) & (r.t <= r.lock_time + 32)
     err = -(r.state[window, 2] - r.z_ref[window])
     assert r.metrics.ramp_altitude_error == pytest.approx(err.mean(), abs=5e-4)
+    assert 0 < r.metrics.ramp_altitude_error < 0.01       # it lags above (ERRATA 8)
     assert r.metrics.touchdown is not None and abs(r.metrics.touchdown.offset_x) < 0.01
 
 

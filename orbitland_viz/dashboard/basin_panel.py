@@ -50,13 +50,16 @@ INTRO = (
     "Where can the vehicle start from and still land? Each cell is one start "
     "(x(0), ẋ(0)); everything else is the current setting, the landing strategy of "
     "Options included. **Green**: landed on the plate (bright: at its centre, dark: at its "
-    "edge); **orange**: touched down off the plate or never descended; **dark red**: "
-    "diverged, flipped or hit the ground. The cross is the current initial state."
+    "edge); **orange**: touched down off the plate; **blue**: never descended within the "
+    "task (phase-locked: never locked); **dark red**: diverged, flipped or hit the ground. "
+    "The cross is the current initial state."
 )
 
+#: The outcomes other than landed, in the order of their bands on the colour scale.
+_BANDS = (basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED, basin.NOT_RUN)
 # Heat-map scores: landed ∈ [0, 1] (offset / half the plate), then one band per outcome.
-_SCORE = {basin.MISSED: 1.5, basin.DIVERGED: 2.5, basin.NOT_RUN: 3.5}
-_ZMAX = 4.0
+_SCORE = {code: 1.5 + n for n, code in enumerate(_BANDS)}
+_ZMAX = 1.0 + len(_BANDS)
 
 
 def _rgb(c: Any) -> str:
@@ -65,12 +68,20 @@ def _rgb(c: Any) -> str:
 
 
 #: The colours of :mod:`orbitland_viz.basin`'s PNG, as a piecewise Plotly colour scale.
-COLORSCALE = [
-    [0.0, _rgb(basin.LANDED_NEAR)], [0.25, _rgb(basin.LANDED_FAR)],
-    [0.25, _rgb(basin.COLOURS[basin.MISSED])], [0.5, _rgb(basin.COLOURS[basin.MISSED])],
-    [0.5, _rgb(basin.COLOURS[basin.DIVERGED])], [0.75, _rgb(basin.COLOURS[basin.DIVERGED])],
-    [0.75, _rgb(basin.COLOURS[basin.NOT_RUN])], [1.0, _rgb(basin.COLOURS[basin.NOT_RUN])],
-]
+COLORSCALE = [[0.0, _rgb(basin.LANDED_NEAR)], [1.0 / _ZMAX, _rgb(basin.LANDED_FAR)]]
+for _n, _code in enumerate(_BANDS):
+    COLORSCALE += [[(1.0 + _n) / _ZMAX, _rgb(basin.COLOURS[_code])],
+                   [(2.0 + _n) / _ZMAX, _rgb(basin.COLOURS[_code])]]
+
+
+def legend_entries(res: BasinResult | None) -> list[tuple[str, str]]:
+    """(label, colour) of the map's legend: every outcome, "not run" only when some
+    start was not run."""
+    out = [(f"{basin.LEGEND[basin.LANDED]} (bright: centre)", _rgb(basin.LANDED_NEAR))]
+    for code in _BANDS:
+        if code != basin.NOT_RUN or (res is not None and not res.complete):
+            out.append((basin.LEGEND[code], _rgb(basin.COLOURS[code])))
+    return out
 
 
 def map_key(scenario: Scenario) -> Scenario:
@@ -97,9 +108,13 @@ def hover_text(res: BasinResult) -> list[list[str]]:
             text = f"x(0) = {x0:+.3f} m, ẋ(0) = {v0:+.3f} m/s: {basin.STATUS_NAMES[code]}"
             if code == basin.DIVERGED:
                 text += f" ({basin.SIM_STATUS[int(res.sim_status[i, j])]})"
+            elif code == basin.NO_TOUCHDOWN:
+                text += " (never descended within the task)"
             if math.isfinite(res.offset[i, j]):
                 text += (f", {100 * res.offset[i, j]:.1f} cm off the centre at "
                          f"t = {res.touchdown_time[i, j]:.1f} s")
+            if math.isfinite(res.lock_time[i, j]):
+                text += f", locked at t = {res.lock_time[i, j]:.1f} s"
             row.append(text)
         rows.append(row)
     return rows
@@ -117,9 +132,16 @@ def basin_figure(res: BasinResult | None, marker: tuple[float, float]) -> go.Fig
         x=[marker[0]], y=[marker[1]], mode="markers", name="current initial state",
         marker={"symbol": "x-thin", "size": 16, "line": {"width": 3, "color": "black"}},
         hovertemplate="current initial state<br>x(0) = %{x:.3f} m<br>ẋ(0) = %{y:.3f} m/s"
-                      "<extra></extra>"))
+                      "<extra></extra>", showlegend=False))
+    if res is not None:         # the legend: one square per outcome, no data of its own
+        for label, colour in legend_entries(res):
+            fig.add_trace(go.Scatter(
+                x=[None], y=[None], mode="markers", name=label, hoverinfo="skip",
+                marker={"symbol": "square", "size": 12, "color": colour}))
     fig.update_layout(
-        margin={"l": 55, "r": 10, "t": 10, "b": 45}, showlegend=False,
+        margin={"l": 55, "r": 10, "t": 10, "b": 45}, showlegend=res is not None,
+        legend={"orientation": "h", "yanchor": "top", "y": -0.15, "x": 0.0,
+                "font": {"size": 10}},
         xaxis={"title": {"text": "x(0) [m]"}, "zeroline": False},
         yaxis={"title": {"text": "ẋ(0) [m/s]"}, "zeroline": False})
     return fig
@@ -132,8 +154,20 @@ def summary_text(res: BasinResult) -> str:
     done = "" if res.complete else (f" · **cancelled**: {c['not run']} starts not run "
                                     "(grey)")
     return (f"**{res.strategy}**, {res.x0.size} × {res.xdot0.size} starts: landed "
-            f"**{c['landed']}** ({100 * res.landed_fraction:.0f}%), missed {c['missed']}, "
-            f"diverged {c['diverged']} · median offset {med_s} · {res.elapsed:.1f} s{done}")
+            f"**{c['landed']}** ({100 * res.landed_fraction:.0f}%), off the plate "
+            f"{c['missed']}, never descended {c['no touchdown']}, diverged "
+            f"{c['diverged']} · median offset {med_s} · {_times(res)} · "
+            f"{res.elapsed:.1f} s{done}")
+
+
+def _times(res: BasinResult) -> str:
+    """The time to land over every start: median and 95th percentile ("never" if more
+    than that share did not land)."""
+    t = res.landing_times()
+
+    def show(v: float) -> str:
+        return "never" if math.isinf(v) else f"{v:.1f} s"
+    return f"time to land: median {show(t['median_s'])}, p95 {show(t['p95_s'])}"
 
 
 def changed_fields(old: Scenario, new: Scenario) -> list[str]:

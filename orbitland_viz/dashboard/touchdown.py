@@ -1,6 +1,7 @@
 """The touchdown panel: verdict and numbers of the landing, from :mod:`metrics`.
 
-It also says how the landing strategy went (when the phase-locked descent started) and,
+It also says how the landing strategy went (for phase-locked: when the phase locked, whether
+the plan waited at its hold altitude, how long the landing took) and,
 right after the strategy is switched in Options, puts the two strategies side by side:
 the dashboard keeps the last run of each strategy and hands the other one in when it
 differs from the current run in nothing but the strategy.
@@ -10,7 +11,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from ..compare import markdown_table, metric_diff
+from ..landing import hold_altitude
 from ..pipeline import Run
 
 #: Orbital stabilization fixes the orbit, not the phase along it (ERRATA 12).
@@ -23,19 +27,50 @@ PHASE_HINT = (
 
 
 def strategy_text(run: Run) -> str:
-    """One line: the strategy, and for phase-locked when the descent started."""
+    """The strategy, and for phase-locked when the lock was reached and how long the
+    landing took."""
     c = run.scenario.control
     task = run.scenario.task
     if c.landing == "paper":
         return (f"**Strategy: paper**: the descent follows the time plan, from "
                 f"t = {task.ramp_start:g} s to {task.ramp_end:g} s.")
-    if run.descent_start is None:
+    hold = hold_altitude(run.scenario)
+    above = abs(hold - task.landing_altitude)
+    if run.lock_time is None:
         return ("**Strategy: phase-locked**: the phase never locked within the run "
                 f"(tolerance {c.lock_tolerance_deg:g}° for {c.lock_dwell:g} s), so the "
-                "vehicle did not descend.")
-    return (f"**Strategy: phase-locked**: phase locked, descent started at "
-            f"t = {run.descent_start:.2f} s (the plan's ramp starts at {task.ramp_start:g} s; "
-            "the ramp's rate is kept).")
+                f"vehicle waited at the hold altitude, {above:.2f} m above the plate, and "
+                "did not touch down.")
+    text = (f"**Strategy: phase-locked**: the descent started on the plan's ramp at "
+            f"t = {task.ramp_start:g} s while the phase locked; **locked at "
+            f"t = {run.lock_time:.2f} s**")
+    waited = _hold_interval(run, hold)
+    if waited is not None:
+        text += (f"; it waited at the hold altitude ({above:.2f} m above the plate) from "
+                 f"t = {waited[0]:.2f} s to {waited[1]:.2f} s")
+    else:
+        text += " (before the ramp reached the hold altitude: the paper's plan)"
+    lost = int(np.sum(np.diff(run.locked.astype(np.int8)) < 0)) if run.locked is not None else 0
+    if lost:
+        text += f"; the lock was lost {lost}× and the plan climbed back to the hold altitude"
+    td = run.metrics.touchdown
+    if td is None:
+        return text + ". No touchdown within the run."
+    return (text + f". **The landing took {td.time:.2f} s** (touchdown "
+            f"{td.time - task.ramp_start:.2f} s after the descent began, "
+            f"{td.time - run.lock_time:.2f} s after the lock).")
+
+
+def _hold_interval(run: Run, hold: float) -> tuple[float, float] | None:
+    """When the plan sat at the hold altitude below the start (first and last instant)."""
+    task = run.scenario.task
+    if hold == task.start_altitude:
+        waiting = np.flatnonzero((run.t >= task.ramp_start) & (-run.z_ref == hold))
+    else:
+        waiting = np.flatnonzero(-run.z_ref == hold)
+    if waiting.size < 2:
+        return None
+    return float(run.t[waiting[0]]), float(run.t[waiting[-1]])
 
 
 def comparison_text(run: Run, other: Run) -> str:
