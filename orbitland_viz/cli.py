@@ -6,8 +6,8 @@
     orbitland export-html --preset paper-case1 --out replay.html [--fps 25] [--speed 1]
     orbitland figures --preset paper-case1 --out DIR [--case 1|2]
     orbitland bench
-    orbitland basin --preset paper-case1 --strategy phase-locked --grid 21 --duration 90 \
-        --out basin.npz [--png basin.png]
+    orbitland basin --preset paper-case1 --strategy phase-locked --grid 21 \
+        --out basin.npz [--png basin.png] [--duration 90]
 
 Bad input (an invalid configuration, a bad flag, a missing file) exits with code 2 and
 one line naming the problem; no traceback.
@@ -79,8 +79,9 @@ def _parser() -> argparse.ArgumentParser:
     m.add_argument("--xdot-range", type=float, nargs=2, default=(-1.0, 1.0),
                    metavar=("LO", "HI"), help="xdot(0) range, m/s (default -1 1)")
     m.add_argument("--duration", type=float,
-                   help="task duration, s (default: the scenario's; phase-locked needs ~90 "
-                        "s from every phase)")
+                   help="task duration, s (default: the scenario's; phase-locked lands from "
+                        "every phase within landing.recommended_duration, 50 s for the "
+                        "paper's case)")
     m.add_argument("--workers", type=int, help="local processes (default: the cores)")
     m.add_argument("--stop-at-touchdown", action="store_true",
                    help="end each run at touchdown (faster; see basin.sweep)")
@@ -140,7 +141,27 @@ def _simulate(args: argparse.Namespace) -> int:
     print(f"{result.status}: {result.metrics.verdict} "
           f"(design {1e3 * result.timings['design_s']:.1f} ms, "
           f"simulate {1e3 * result.timings['simulate_s']:.1f} ms) -> {out}")
+    note = _duration_note(result.scenario)
+    if note:
+        print(note)
     return 0 if result.ok else 3
+
+
+def _duration_note(scenario: Scenario) -> str | None:
+    """For phase-locked with a task shorter than ``landing.recommended_duration``: why
+    some starts will not land within it."""
+    from .landing import PhaseLockParams, lock_time_bound, recommended_duration
+
+    if scenario.control.landing != "phase-locked":
+        return None
+    need = recommended_duration(scenario)
+    if scenario.task.duration >= need:
+        return None
+    lock = lock_time_bound(PhaseLockParams.from_scenario(scenario))
+    return (f"note: task.duration = {scenario.task.duration:g} s; phase-locked needs about "
+            f"{need:g} s to land from every phase (it descends on the plan's ramp while "
+            f"the phase locks, by ~{lock:.0f} s from the slowest phase, and waits "
+            f"{scenario.control.lock_hold_height:g} m above the plate until then)")
 
 
 def _run_or_report(scenario: Scenario):
@@ -233,12 +254,9 @@ def _basin(args: argparse.Namespace) -> int:
         return 1
     result.save_npz(out)
     print(f"{result.summary_line()} -> {out}")
-    if strategy == "phase-locked":
-        need = recommended_duration(result.scenario)
-        if result.scenario.task.duration < need:
-            print(f"note: task.duration = {result.scenario.task.duration:g} s; phase-locked "
-                  f"needs about {need:g} s to finish the descent from every phase "
-                  f"(--duration {need:g})")
+    note = _duration_note(result.scenario)
+    if note:
+        print(f"{note} (--duration {recommended_duration(result.scenario):g})")
     if png is not None:
         backend = result.save_png(png)
         print(f"heat map ({'matplotlib' if backend == 'matplotlib' else 'numpy PNG writer'})"

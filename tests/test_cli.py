@@ -98,3 +98,24 @@ def test_simulate_strategy_flag_switches_the_landing(tmp_path):
     s = json.loads(summ.read_text())
     assert s["scenario"]["control"]["landing"] == "phase-locked"
     assert abs(s["metrics"]["touchdown"]["offset_x"]) < 0.01
+
+
+def test_phase_locked_note_follows_the_recommended_duration(tmp_path, capsys):
+    """The paper's 60 s task is enough for phase-locked (no note); 40 s is not, and the note
+    says the recommended 50 s (landing.recommended_duration)."""
+    cfg = tmp_path / "short.json"
+    cfg.write_text(json.dumps({"control": {"landing": "phase-locked"},
+                               "task": {"duration": 40.0}}))
+    out = tmp_path / "r.npz"
+    assert main(["simulate", "--config", str(cfg), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "note: task.duration = 40 s; phase-locked needs about 50 s" in text
+    assert "waits 0.25 m above the plate" in text
+    assert main(["simulate", "--preset", "paper-case1", "--strategy", "phase-locked",
+                 "--out", str(out)]) == 0
+    assert "note:" not in capsys.readouterr().out
+    assert main(["basin", "--config", str(cfg), "--grid", "2", "--workers", "1",
+                 "--stop-at-touchdown", "--out", str(tmp_path / "b.npz")]) == 0
+    text = capsys.readouterr().out
+    assert "needs about 50 s" in text and "(--duration 50)" in text
+    assert "no touchdown 4" in text                   # the ramp ends at 45 s

@@ -112,6 +112,13 @@ def test_the_phase_lock_parameters_have_controls_and_are_validated(dash):
     assert not dash.set_value("control.lock_max_modulation", 0.9)
     assert "control.lock_max_modulation" in dash.last_error and "0.9" in dash.last_error
     assert dash.scenario.control.lock_max_modulation == 0.2
+    assert "control.lock_hold_height" in dash.controls.handles
+    assert dash.set_value("control.lock_hold_height", 0.5)
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run.scenario.control.lock_hold_height == 0.5
+    assert not dash.set_value("control.lock_hold_height", 0.01)     # below 0.05 m
+    assert "control.lock_hold_height" in dash.last_error and "0.01" in dash.last_error
+    assert dash.scenario.control.lock_hold_height == 0.5
 
 
 # --- the Basin tab -------------------------------------------------------------------

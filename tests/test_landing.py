@@ -189,7 +189,7 @@ def test_control_fields_and_json(case1):
     ("landing", "phase_locked"), ("lock_gain", 0.0), ("lock_gain", 11.0),
     ("lock_max_modulation", 0.6), ("lock_max_modulation", -0.1),
     ("lock_integral_time", -1.0), ("lock_tolerance_deg", 0.0), ("lock_dwell", 61.0),
-    ("lock_energy_bound", 0.0),
+    ("lock_energy_bound", 0.0), ("lock_hold_height", 0.01), ("lock_hold_height", 101.0),
 ])
 def test_bad_lock_fields_are_refused_by_name(key, value):
     with pytest.raises(ScenarioError) as err:

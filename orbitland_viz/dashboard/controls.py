@@ -175,7 +175,8 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                       options=LANDINGS,
                       hint="paper: the paper's method, descent on the time plan. "
                            "phase-locked: gain on the orbital phase, the phase pulled onto "
-                           "the plate's, descent once locked (docs/phase_locked.md). The "
+                           "the plate's during the descent, the last part only once locked "
+                           "(docs/phase_locked.md). The "
                            "Touchdown tab compares the two, the Basin tab maps them."),
         ),
         "Phase lock": (
@@ -190,6 +191,9 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                     LOCK_HINT + " How long |δ| must stay inside the tolerance."),
             _number("control.lock_energy_bound", "energy bound (× gνA_λ²)", 0.1,
                     LOCK_HINT + " Bound on the energy error I fed to the LQR."),
+            _number("control.lock_hold_height", "hold height above the plate (m)", 0.05,
+                    LOCK_HINT + " The descent runs on the ramp while the phase locks and "
+                    "waits this high above the plate until it is locked."),
         ),
     }
 
