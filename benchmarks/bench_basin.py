@@ -4,9 +4,9 @@
                                                [--stop-at-touchdown] [--json]
 
 Paper case 1 with only x(0), ẋ(0) varied over [−1, 1] m × [−1, 1] m/s. The task runs
-``--duration`` s (default 90 s instead of the paper's 60 s: half a period out of phase the
-phase-locked strategy needs ~25 s to pull the phase in before its 40 s descent starts;
-see ``landing.recommended_duration``). Every start runs to the end of the task (the
+``--duration`` s (default 90 s, the task of issue 7's maps; since issue 18 phase-locked
+lands from the whole map within the paper's 60 s too, see ``bench_landing_time.py`` and
+``landing.recommended_duration``). Every start runs to the end of the task (the
 classification of ``orbitland_viz.run``) unless ``--stop-at-touchdown``.
 
 Printed per strategy: wall time of the sweep (the design is done and cached before the
@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {label:24s}" + "".join(f"{fmt(rows[n][key]):>16s}" for n in names))
 
     line("landed", lambda v: f"{v:d}", "landed")
-    line("missed", lambda v: f"{v:d}", "missed")
+    line("missed (off the plate)", lambda v: f"{v:d}", "missed")
+    line("no touchdown", lambda v: f"{v:d}", "no touchdown")
     line("diverged", lambda v: f"{v:d}", "diverged")
     line("landed fraction", lambda v: f"{100 * v:.1f} %", "landed_fraction")
     line("median offset (landed)", lambda v: "n/a" if v != v else f"{1e3 * v:.2f} mm",
