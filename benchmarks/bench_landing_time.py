@@ -24,7 +24,8 @@ touchdown was locked, the largest tilt and |ε|, and the wall and CPU time of th
 The ratio after/before of the median time to land closes each map.
 
 ``--platforms`` adds 7×7 maps over [−1, 1]² for three other platforms, each with its
-``landing.recommended_duration``, both strategies.
+``landing.recommended_duration``, both strategies. ``--energy-bounds`` adds map B for
+other values of ``control.lock_energy_bound`` (the bound on I fed to the LQR).
 
 Goals (issue 18), on *after*: A lands from ≥ 95 % of the starts with a median offset
 ≤ 1 cm; B lands from ≥ 95 % with none diverged; every touchdown locked. Exit code 1 when
@@ -151,11 +152,32 @@ def _platforms(workers: int) -> list[dict]:
     return out
 
 
+def _energy_bounds(s, d, workers: int) -> list[dict]:
+    from orbitland_viz import basin
+
+    m = MAPS["B"]
+    out = []
+    for bound in (0.25, 1.0, 2.5, 3.8, 7.6, 100.0):
+        res = basin.sweep(s.with_values("control.lock_energy_bound", bound), grid=m["grid"],
+                          x_range=(-m["span"], m["span"]), xdot_range=(-m["span"], m["span"]),
+                          duration=m["duration"], workers=workers, design_result=d)
+        row = {"bound": bound, **measure(res, math.nan, math.nan)}
+        out.append(row)
+        print(f"  {bound:6g}: landed {row['landed']}/{res.n_starts}, never descended "
+              f"{row['no touchdown']}, diverged {row['diverged']}, time to land median "
+              f"{_fmt_t(row['time_to_land_median_s'])}, p95 {_fmt_t(row['time_to_land_p95_s'])}"
+              f", latest lock {_fmt_t(row['lock_time_max_s'])}, largest tilt "
+              f"{row['max_tilt_deg']:.1f}°")
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--platforms", action="store_true",
                     help="also 7×7 maps of three other platforms")
+    ap.add_argument("--energy-bounds", action="store_true",
+                    help="also map B for other bounds on I (control.lock_energy_bound)")
     ap.add_argument("--json", action="store_true", help="print the figures as JSON too")
     args = ap.parse_args(argv)
 
@@ -200,6 +222,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.platforms:
         print("\nother platforms, 7×7 over [−1, 1]², recommended duration:")
         out["platforms"] = _platforms(workers)
+    if args.energy_bounds:
+        print("\nmap B for other bounds on I (× gνA²):")
+        out["energy_bounds"] = _energy_bounds(s, d, workers)
     if args.json:
         print(json.dumps(out, indent=2, default=float))
     return 0 if all(goals.values()) else 1
