@@ -359,7 +359,8 @@ class Control:
     - ``landing``: the landing strategy; ``paper`` is the paper's method.
       ``phase-locked`` (docs/phase_locked.md) schedules the gain on the vehicle's orbital
       phase (whatever ``schedule`` says), pulls that phase onto the plate's by modulating
-      the constraint slope, ν' = ν(1 + ε), and starts the descent only once locked.
+      the constraint slope, ν' = ν(1 + ε), and descends on the ramp while it locks, going
+      below a hold altitude above the plate only when locked.
       The ``lock_*`` fields tune it; ``paper`` ignores them:
     - ``lock_gain``: k of ε = sat(−k(δ + ∫δ/T_i)), per rad of phase error δ;
     - ``lock_max_modulation``: the bound ε_max of |ε|;
