@@ -132,7 +132,7 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     i_f = 0.0
     dwell = 0                 # consecutive steps inside the lock tolerance
     locked = False            # below the hold altitude only while locked (hysteresis)
-    rate = abs(alt1 - alt0) / (r1 - r0)     # the plan's segments: the ramp's rate
+    plan_rate = abs(alt1 - alt0) / (r1 - r0)    # the plan's segments: the ramp's rate
     seg_alt, seg_t, seg_target = alt0, 0.0, alt0
     two_pi = 2.0 * math.pi
     s = x0.copy()
@@ -186,11 +186,11 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             nu_p = nu
         # ---- plan z*(t) ------------------------------------------------------------------
         if locking:      # the ramp's rate toward the hold altitude, or the plate if locked
-            target = alt0 if t < r0 else (alt1 if locked else alt_hold)
-            if target != seg_target:
-                seg_alt = _toward(seg_alt, seg_t, seg_target, rate, t)[0]
-                seg_t, seg_target = t, target
-            alt_ref, alt_rate = _toward(seg_alt, seg_t, seg_target, rate, t)
+            plan_target = alt0 if t < r0 else (alt1 if locked else alt_hold)
+            if plan_target != seg_target:
+                seg_alt = _toward(seg_alt, seg_t, seg_target, plan_rate, t)[0]
+                seg_t, seg_target = t, plan_target
+            alt_ref, alt_rate = _toward(seg_alt, seg_t, seg_target, plan_rate, t)
         elif t < r0:     # the ramp is [r0, r1), as in AltitudePlan.z_ref_dot
             alt_ref, alt_rate = alt0, 0.0
         elif t >= r1:
