@@ -1,5 +1,6 @@
 # `make run` and `make test` create .venv themselves on a fresh machine, with the versions
-# pinned in requirements.lock (Python 3.11, linux), then the project itself, editable.
+# pinned in requirements.lock (Python 3.11, linux), then the project itself, editable,
+# and compile numba's closed loop into its cache (so the first start is a warm one).
 PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -15,6 +16,7 @@ $(STAMP): pyproject.toml $(LOCK)
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q -r $(LOCK)
 	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
+	$(BIN)/orbitland precompile  # compile numba's closed loop once, now
 	touch $(STAMP)
 
 run: $(STAMP)

@@ -9,6 +9,7 @@
     orbitland basin --preset paper-case1 --strategy phase-locked --grid 21 --duration 90 \
         --out basin.npz [--png basin.png]
     orbitland dashboard [--host 127.0.0.1] [--port 8080] [--preset paper-case1]
+    orbitland precompile
 
 ``python -m orbitland_viz ...`` is the same command. The dashboard, the HTML replay and
 the figures need the extras of the same names (``pip install 'orbitland_viz[dashboard]'``);
@@ -98,6 +99,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="end each run at touchdown (faster; see basin.sweep)")
     m.add_argument("--out", required=True, help="BASIN.npz")
     m.add_argument("--png", help="write the heat map here (BASIN.png)")
+    sub.add_parser("precompile", help="compile the closed loop into numba's cache now "
+                                      "(install time), so the first run loads it")
     # Listed for --help; main() hands everything after "dashboard" to the dashboard's own
     # parser (the one of `python app.py`), so the two take the same flags.
     sub.add_parser("dashboard", add_help=False,
@@ -310,6 +313,14 @@ def main(argv: list[str] | None = None) -> int:
             return _figures(args)
         if args.command == "basin":
             return _basin(args)
+        if args.command == "precompile":
+            import os
+
+            from .numba_cache import warm
+
+            print(f"orbitland: the closed loop is compiled and cached ({warm():.1f} s; "
+                  f"NUMBA_CACHE_DIR={os.environ.get('NUMBA_CACHE_DIR') or 'not set'})")
+            return 0
         if args.command == "bench":
             from .bench import main as bench_main
 

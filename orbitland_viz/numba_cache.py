@@ -10,6 +10,10 @@ folder under the temporary directory, with a warning that says how to choose one
 
 Set ``NUMBA_CACHE_DIR`` to a writable folder to keep the compiled code across runs (the
 first run of a fresh cache compiles for a few seconds, later runs load it).
+
+``orbitland precompile`` compiles the closed loop into the cache now (one
+specialization covers every strategy, schedule and noise setting); ``make run`` and
+``make test`` do it right after installing, so the first start is a warm one.
 """
 
 from __future__ import annotations
@@ -18,10 +22,11 @@ import os
 import stat
 import sys
 import tempfile
+import time
 import warnings
 from pathlib import Path
 
-__all__ = ["ensure_writable_cache"]
+__all__ = ["ensure_writable_cache", "warm"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -79,3 +84,14 @@ def ensure_writable_cache(package_dir: Path = PACKAGE_DIR) -> Path | None:
                   f"writable, so numba's compile cache goes to {folder}; set "
                   f"NUMBA_CACHE_DIR to choose the folder", RuntimeWarning, stacklevel=2)
     return folder
+
+
+def warm() -> float:
+    """Compile (or load) the closed loop by a 1 s simulation; the seconds it took."""
+    from . import presets
+    from .pipeline import run
+
+    t0 = time.perf_counter()
+    run(presets.get("paper-case1").with_values("task.duration", 1.0))
+    return time.perf_counter() - t0
+

@@ -107,6 +107,10 @@ def test_installed_wheel_is_what_runs(venv, outside):
 
 
 def test_simulate_with_summary_outside_the_checkout(venv, outside):
+    pre = subprocess.run([str(venv / "bin" / "orbitland"), "precompile"], cwd=outside,
+                         env=_env(outside), capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert pre.returncode == 0 and "compiled and cached" in pre.stdout, pre.stderr
+    assert any((outside / "numba-cache").rglob("*.nbi")), "precompile cached nothing"
     out = subprocess.run([str(venv / "bin" / "orbitland"), "simulate", "--preset",
                           "paper-case1", "--out", "run.npz", "--summary", "summary.json"],
                          cwd=outside, env=_env(outside), capture_output=True, text=True,

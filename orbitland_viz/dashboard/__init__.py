@@ -1,4 +1,4 @@
-"""The live browser dashboard on viser (``python app.py``).
+"""The live browser dashboard on viser (``python app.py``, ``orbitland dashboard``).
 
 Modules, one idea each:
 
@@ -13,7 +13,8 @@ Modules, one idea each:
 - :mod:`.touchdown`: the landing verdict and numbers;
 - :mod:`.status`: busy state, timings and messages;
 - :mod:`.share_panel`: the Share folder — downloads (HTML replay, CSV, summary and
-  configuration JSON), loading a configuration (upload, code) and pin/compare.
+  configuration JSON), loading a configuration (upload, code) and pin/compare;
+- :mod:`.viser_internals`: every viser internal relied on, and the check of them.
 
 One server, one scenario, one result and one timeline are shared by every connected
 browser. The GUI-free core (:mod:`orbitland_viz`) never imports this package.

@@ -431,14 +431,27 @@ def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     if not is_loopback(host):
         log.warning("the dashboard listens on %s, which is not loopback: anyone who can "
                     "reach this machine can open it and change its settings", host)
-    server = viser.ViserServer(host=host, port=port, label="orbitland", verbose=False)
-    app = DashboardApp(server, scenario, None, None, requested_port=port,
-                       preset_label=label, deadline_s=deadline_s)
+    # The opening computation starts first: compiling the closed loop on a fresh install
+    # then overlaps the server's start and the construction of the views.
+    built: list[DashboardApp] = []
+    ready = threading.Event()
+
+    def opening() -> None:
+        first = _first_result(scenario)
+        ready.wait()
+        if built:
+            built[0].open_with(*first)
+
+    threading.Thread(target=opening, name="dashboard-opening", daemon=True).start()
+    try:
+        server = viser.ViserServer(host=host, port=port, label="orbitland", verbose=False)
+        app = DashboardApp(server, scenario, None, None, requested_port=port,
+                           preset_label=label, deadline_s=deadline_s)
+        built.append(app)
+    finally:
+        ready.set()
     if port != 0 and app.port != port:
         log.warning("port %d is busy; using port %d instead: %s", port, app.port, app.url)
-    opening = threading.Thread(target=lambda: app.open_with(*_first_result(scenario)),
-                               name="dashboard-opening", daemon=True)
-    opening.start()
     if wait:
         app.wait_opened()
     return app
