@@ -171,7 +171,7 @@ def test_every_import_is_declared():
              "conftest"}
     pattern = re.compile(r"^\s*(?:import|from)\s+([A-Za-z_]\w*)", re.MULTILINE)
     found: dict[str, str] = {}
-    for folder in ("orbitland_viz", "tests", "benchmarks"):
+    for folder in ("orbitland_viz", "tests", "benchmarks", "scripts", "assets"):
         for path in (REPO / folder).rglob("*.py"):
             for name in pattern.findall(path.read_text(encoding="utf-8")):
                 found.setdefault(name, str(path.relative_to(REPO)))
