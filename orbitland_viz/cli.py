@@ -8,6 +8,12 @@
     orbitland bench
     orbitland basin --preset paper-case1 --strategy phase-locked --grid 21 \
         --out basin.npz [--png basin.png] [--duration 90]
+    orbitland dashboard [--host 127.0.0.1] [--port 8080] [--preset paper-case1]
+    orbitland precompile
+
+``python -m orbitland_viz ...`` is the same command. The dashboard, the HTML replay and
+the figures need the extras of the same names (``pip install 'orbitland_viz[dashboard]'``);
+without them the command says which one to install.
 
 Bad input (an invalid configuration, a bad flag, a missing file) exits with code 2 and
 one line naming the problem; no traceback.
@@ -24,6 +30,10 @@ from . import presets
 from .scenario import LANDINGS, MAX_JSON_BYTES, Scenario, ScenarioError
 
 EXIT_USAGE = 2
+#: The extra that brings each optional module the commands import.
+EXTRA_OF = {"viser": "dashboard", "trimesh": "dashboard", "plotly": "dashboard",
+            "msgspec": "dashboard", "zstandard": "dashboard", "matplotlib": "figures",
+            "dask": "dask", "distributed": "dask"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -65,7 +75,10 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("--case", type=int, choices=(1, 2),
                    help="1: Figs. 2-3, 2: Figs. 4-5 (default: 2 when noise is on)")
     b = sub.add_parser("bench", help="print the design and simulation benchmarks")
-    b.add_argument("--repeats", type=int, default=20)
+    b.add_argument("--repeats", type=int, default=20, help="timed repeats (default 20)")
+    b.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
+    b.add_argument("--quick", action="store_true",
+                   help="a smoke run: one baseline method, no empty-cache fresh process")
     m = sub.add_parser("basin", help="sweep the initial x, xdot over a grid: the landing "
                                      "basin (status and touchdown offset per start)")
     src = m.add_mutually_exclusive_group(required=True)
@@ -87,7 +100,20 @@ def _parser() -> argparse.ArgumentParser:
                    help="end each run at touchdown (faster; see basin.sweep)")
     m.add_argument("--out", required=True, help="BASIN.npz")
     m.add_argument("--png", help="write the heat map here (BASIN.png)")
+    sub.add_parser("precompile", help="compile the closed loop into numba's cache now "
+                                      "(install time), so the first run loads it")
+    # Listed for --help; main() hands everything after "dashboard" to the dashboard's own
+    # parser (the one of `python app.py`), so the two take the same flags.
+    sub.add_parser("dashboard", add_help=False,
+                   help="start the live dashboard (as python app.py; "
+                        "orbitland dashboard --help for its flags)")
     return p
+
+
+def _dashboard(argv: list[str]) -> int:
+    from .dashboard.app import main as dashboard_main
+
+    return dashboard_main(argv, prog="orbitland dashboard")
 
 
 def load_scenario(preset: str | None, config: str | None) -> Scenario:
@@ -288,7 +314,10 @@ def _one_line(exc: BaseException) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     try:
+        if argv[:1] == ["dashboard"]:
+            return _dashboard(argv[1:])
         args = _parser().parse_args(argv)
         if args.command == "presets":
             for name in presets.names():
@@ -302,14 +331,30 @@ def main(argv: list[str] | None = None) -> int:
             return _figures(args)
         if args.command == "basin":
             return _basin(args)
+        if args.command == "precompile":
+            import os
+
+            from .numba_cache import warm
+
+            print(f"orbitland: the closed loop is compiled and cached ({warm():.1f} s; "
+                  f"NUMBA_CACHE_DIR={os.environ.get('NUMBA_CACHE_DIR') or 'not set'})")
+            return 0
         if args.command == "bench":
             from .bench import main as bench_main
 
-            return bench_main(repeats=args.repeats)
+            if args.repeats < 1:
+                raise _UsageError(f"--repeats {args.repeats}: must be at least 1")
+            return bench_main(repeats=args.repeats, check=args.check, quick=args.quick)
     except _UsageError as exc:
         print(f"orbitland: {_one_line(exc)}", file=sys.stderr)
     except ScenarioError as exc:
         print(f"orbitland: invalid configuration: {_one_line(exc)}", file=sys.stderr)
+    except ModuleNotFoundError as exc:
+        extra = EXTRA_OF.get((exc.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(f"orbitland: {argv[0]} needs the '{extra}' extra ({exc.name} is not "
+              f"installed): pip install 'orbitland_viz[{extra}]'", file=sys.stderr)
     except (OSError, UnicodeDecodeError) as exc:
         print(f"orbitland: {_one_line(exc)}", file=sys.stderr)
     return EXIT_USAGE
