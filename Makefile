@@ -10,7 +10,7 @@ LOCK := requirements.lock
 UV_VERSION := 0.13.15
 TOOLS := $(VENV)/tools
 
-.PHONY: run test lint bench lock clean
+.PHONY: run test lint bench mutate lock clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	$(PY) -m venv $(VENV)
@@ -31,6 +31,17 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m orbitland_viz.bench
+
+# Mutation testing of the core modules with their fast tests ([tool.mutmut] in
+# pyproject.toml; score and survivors in docs/mutation_testing.md). Not part of `make test`
+# or CI: it takes ~30 min on 2 cores. MUTATE_TIMEOUT (s) bounds the run; the progress log
+# goes to mutants/run.log.
+MUTATE_TIMEOUT ?= 3600
+mutate: $(STAMP)
+	mkdir -p mutants
+	timeout $(MUTATE_TIMEOUT) $(BIN)/mutmut run --max-children 2 > mutants/run.log 2>&1 || true
+	$(BIN)/mutmut export-cicd-stats && cat mutants/mutmut-cicd-stats.json
+	$(BIN)/mutmut results
 
 # Re-resolve requirements.lock after a change of pyproject.toml, keeping the pins that
 # still fit; `make lock UPGRADE=1` moves every pin to the newest version allowed.
