@@ -25,6 +25,9 @@ def test_design_carries_orbit_system_riccati_gramian(design1):
 
 
 def test_changing_only_the_run_inputs_reuses_the_design(case1):
+    # Nothing cached from earlier in this process (a test runner may run a test twice in
+    # one process, as mutmut's clean run does): the new orbit below must be new.
+    pipeline.clear_cache()
     ov.design(case1)
     before = pipeline.solve_count
     changes = [
@@ -37,7 +40,7 @@ def test_changing_only_the_run_inputs_reuses_the_design(case1):
         r = ov.run(s)
         assert r.timings["design_cached"] is True
     assert pipeline.solve_count == before
-    ov.run(case1.replace(platform=ov.Platform(period=4.0123)))  # a period no other test uses
+    ov.run(case1.replace(platform=ov.Platform(period=4.0123)))  # a new orbit: one solve
     assert pipeline.solve_count == before + 1
 
 
