@@ -266,3 +266,67 @@ def test_messages_name_the_deadline():
         "the computation took longer than 5 s and was abandoned")
     assert "longer than 2.5 s" in worker_mod.still_waiting_message(2.5)
     assert "up to 2.5 s more" in worker_mod.still_waiting_message(2.5)
+
+
+def test_run_timings_are_in_ms_and_missing_stages_count_as_zero():
+    run = SimpleNamespace(timings={"design_s": 0.25, "design_cached": True,
+                                   "simulate_s": 0.5, "metrics_s": 0.125})
+    assert worker_mod.run_timings(run) == {"design_ms": 250.0, "design_cached": True,
+                                           "simulate_ms": 500.0, "metrics_ms": 125.0}
+    assert worker_mod.run_timings(SimpleNamespace(timings={})) == {
+        "design_ms": 0.0, "design_cached": False, "simulate_ms": 0.0, "metrics_ms": 0.0}
+
+
+def test_the_default_computation_is_the_pipeline_run(monkeypatch):
+    """Without ``compute`` the worker runs pipeline.run, looked up when each job starts."""
+    from orbitland_viz import pipeline
+
+    seen = []
+    monkeypatch.setattr(pipeline, "run", lambda s: seen.append(s) or SimpleNamespace(
+        scenario=s, timings={}))
+    views = Views()
+    w = Worker(views.push, views.fail)            # no busy indicator either
+    try:
+        assert w.deadline_s == worker_mod.DEFAULT_DEADLINE_S
+        w.submit("paper")
+        assert w.wait_idle(WAIT)
+        assert seen == ["paper"] and views.pushed == [1]
+    finally:
+        w.stop()
+
+
+def test_the_worker_thread_never_holds_the_interpreter_open():
+    w = Worker(lambda o: None, lambda o: None, compute=lambda s: None)
+    try:
+        assert w._thread.daemon and w._thread.name == "dashboard-worker"
+        assert w.is_idle() and w.generation == 0 and w.shown_generation == 0
+        assert (w.jobs_done, w.jobs_dropped, w.jobs_abandoned) == (0, 0, 0)
+        assert w.last_good is None and w.last_latency is None
+    finally:
+        w.stop()
+    assert not w.is_alive()
+
+
+def test_a_failed_first_push_has_nothing_to_put_back(setup):
+    """No last good result yet: the failure message has no note about putting it back."""
+    w, views, compute = setup
+    views.push_error = RuntimeError("first push broke")
+    compute.gate("a").set()
+    w.submit("a")
+    assert w.wait_idle(WAIT)
+    assert views.failed == [(1, "exception",
+                             "showing the result failed with RuntimeError: first push broke")]
+    assert w.last_good is None
+
+
+def test_is_idle_only_with_nothing_pending_or_running(setup):
+    w, _, compute = setup
+    assert w.is_idle()
+    w.submit("held")
+    _wait(lambda: compute.entered == ["held"])
+    assert not w.is_idle()                        # running
+    w.submit("next")
+    assert not w.is_idle()                        # running and pending
+    compute.gate("held").set()
+    compute.gate("next").set()
+    assert w.wait_idle(WAIT) and w.is_idle()
