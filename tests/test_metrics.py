@@ -108,17 +108,19 @@ def test_a_plate_away_from_its_centre_at_touchdown():
     A vehicle on the orbit at phase θ + δ is off by A(sin(θ+δ) − sin θ) in x, its
     relative velocity is A ω (cos(θ+δ) − cos θ) and its phase error is δ."""
     theta, delta = math.pi / 6, math.radians(10.0)
-    s = Scenario(platform=Platform(amplitude=AMPLITUDE, period=PERIOD,
-                                   phase=theta - OMEGA * T_TOUCH),
+    period = 8.0                               # ω·T_TOUCH = π/2: sin and cos both matter
+    w = 2 * math.pi / period
+    s = Scenario(platform=Platform(amplitude=AMPLITUDE, period=period,
+                                   phase=theta - w * T_TOUCH),
                  task=Task(landing_altitude=LANDING, plate_size=PLATE))
     x = AMPLITUDE * math.sin(theta + delta)
-    xdot = AMPLITUDE * OMEGA * math.cos(theta + delta)
+    xdot = AMPLITUDE * w * math.cos(theta + delta)
     t, state = _trajectory(x=x, xdot=xdot)
     td = touchdown(s, t, state)
     assert td.offset_x == pytest.approx(AMPLITUDE * (math.sin(theta + delta)
                                                      - math.sin(theta)), abs=1e-12)
     assert td.rel_velocity[0] == pytest.approx(
-        AMPLITUDE * OMEGA * (math.cos(theta + delta) - math.cos(theta)), abs=1e-12)
+        AMPLITUDE * w * (math.cos(theta + delta) - math.cos(theta)), abs=1e-12)
     assert td.phase_error_deg == pytest.approx(10.0, abs=1e-9)
     assert td.landed
 
@@ -218,6 +220,11 @@ def test_convergence_time_is_when_I_and_the_tilt_error_settle_for_good():
     state[:, 2] = -2.0
     m = compute(s, t, state, zeta, z_ref, "ok", "")
     assert m.convergence_time == pytest.approx(4.0 + metrics.SMOOTHING_WINDOW / 2, abs=1e-9)
+    # The other way round, I last: then I sets the time.
+    zeta[:, 0] = np.where(t < 5.0, 1.0, 0.0)
+    later = compute(s, t, state, zeta, z_ref, "ok", "")
+    assert later.convergence_time == pytest.approx(5.0 + metrics.SMOOTHING_WINDOW / 2,
+                                                   abs=1e-9)
     assert m.max_abs_I == 1.0
     assert m.roll_error_max == 0.1
     assert m.roll_error_rms == 0.0         # after convergence
@@ -236,7 +243,7 @@ def test_roll_rms_is_taken_from_the_convergence_time_on():
 
 
 def test_roll_rms_of_a_failed_run_is_over_its_second_half():
-    s, t, state, zeta, z_ref = _flat_run()
+    s, t, state, zeta, z_ref = _flat_run(n=2002)   # ends at 20.01 s: half is 10.005 s
     zeta[:, 2] = 1e-3 * t                          # grows: every sample counts differently
     state[:, 2] = -2.0
     m = compute(s, t, state, zeta, z_ref, "flipped", "roll past 80°")
@@ -285,6 +292,26 @@ def test_no_ramp_and_no_time_after_it_give_none():
     # A run that ends as the ramp ends has no "after the ramp".
     s, t, state, zeta, z_ref, _ = _ramp_run(lambda t: 0 * t, duration=15.0)
     assert compute(s, t, state, zeta, z_ref, "ok", "").final_altitude_error is None
+    # One sample after the ramp's end there is an "after", of that one sample.
+    s, t, state, zeta, z_ref, _ = _ramp_run(lambda t: 0.003 + 0 * t, duration=15.01)
+    assert compute(s, t, state, zeta, z_ref, "ok", "").final_altitude_error == (
+        pytest.approx(0.003, abs=1e-12))
+
+
+def test_a_one_sample_pause_of_the_ramp_also_starts_a_new_segment():
+    """The ramp measured is the last uninterrupted segment of z*(t), even after a pause of
+    a single step (a gap of two in the indices where z* moves)."""
+    def err_fn(t):
+        return np.where(t < 10.0, 0.002, 0.005)
+    s, t, state, zeta, z_ref, err = _ramp_run(err_fn)
+    k = int(np.searchsorted(t, 10.0))
+    z_ref[k + 1:] -= z_ref[k + 1] - z_ref[k]           # z* stands still for one step at 10 s
+    state[:, 2] = z_ref - err
+    m = compute(s, t, state, zeta, z_ref, "ok", "")
+    r0, r1 = t[k + 1], 15.0
+    window = (t >= r0 + 0.25 * (r1 - r0)) & (t <= r1)
+    assert m.ramp_altitude_error == pytest.approx(np.mean(err[window]), abs=1e-12)
+    assert m.ramp_altitude_error == pytest.approx(0.005, abs=1e-12)
 
 
 def test_metrics_to_dict_is_plain_data():
@@ -334,6 +361,8 @@ def test_smooth_is_a_centred_box_filter_of_the_magnitude():
     # ... and at the start the window is moved inside the array, not shortened.
     np.testing.assert_allclose(metrics._smooth(x, 4), [0.75] * 6 + [0, 0])
     np.testing.assert_array_equal(metrics._smooth(x, 1), np.abs(x))
+    z = np.array([0.1, -0.7, 0.3, 0.2])                # no round-off through cumulative sums
+    np.testing.assert_array_equal(metrics._smooth(z, 1), np.abs(z))
     # Shorter than the window: the magnitudes, unfiltered; as long as it: filtered (the
     # last window runs past the end and still divides by n).
     y = np.array([-1.0, 2.0, -3.0])
