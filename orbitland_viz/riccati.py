@@ -521,6 +521,11 @@ def _ham_commutator(X: Matrices, Y: Matrices) -> Matrices:
     return out
 
 
+#: Most squarings of one step's exponential in the numpy step maps (a norm bound of the
+#: step's exponent above 2^64 θ): past it the maps are reported as not finite.
+_MAX_SQUARINGS = 64
+
+
 def _inv_or_nan(M: Matrices) -> Matrices:
     """Inverses of a stack; nan for a matrix that is singular or not finite (as the
     compiled LU gives), so that one bad step does not raise before alpha is looked at."""
@@ -537,8 +542,13 @@ def _inv_or_nan(M: Matrices) -> Matrices:
 
 def _step_maps_numpy(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h: float,
                      theta: float) -> tuple[Matrices, Matrices, Matrices, float]:
-    """Batched-numpy twin of :func:`_step_maps_jit` (used without numba, and as a check)."""
+    """Batched-numpy twin of :func:`_step_maps_jit` (the default; see the module doc)."""
     _, K, n, _ = a3.shape
+    if not (np.isfinite(a3).all() and np.isfinite(s3).all() and np.isfinite(q3).all()):
+        # e.g. Γ⁻¹ overflowed. Not finite maps at once: BLAS on inf/nan is very slow, and
+        # the caller would refine the grid up to its cap, computing them at each level.
+        bad = np.full((K, n, n), np.nan)
+        return bad, bad.copy(), bad.copy(), math.inf
     w = _magnus_weights(h)
     dd = d[:, None] * d[None, :]
     al = np.empty((3, K, 2 * n, 2 * n))
@@ -560,6 +570,12 @@ def _step_maps_numpy(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h:
     n1 = np.abs(Om).sum(axis=-2).max(axis=-1)
     n4 = np.abs(X4).sum(axis=-2).max(axis=-1)
     alpha = float(np.max(np.maximum(n4 ** 0.25, (n4 * n1) ** 0.2)))
+    if not alpha <= theta * 2.0 ** _MAX_SQUARINGS:
+        # Steps this long overflow the scattering form anyway (e.g. Γ⁻¹ overflowed):
+        # give up before hundreds of squarings of every step; the caller refines the
+        # grid on alpha or reports the non-finite maps.
+        bad = np.full((K, n, n), np.nan)
+        return bad, bad.copy(), bad.copy(), alpha
     s = max(0, math.ceil(math.log2(alpha / theta))) if alpha > 0 else 0
     t = _TAYLOR * 2.0 ** (-s * np.arange(13))
     diag = np.arange(2 * n)

@@ -434,3 +434,23 @@ def test_inverse_of_a_stack_marks_bad_steps_with_nan():
     inv = rc._inv_or_nan(stack)
     assert np.allclose(inv[0] @ good, np.eye(2)) and np.allclose(inv[3] @ (2 * good), np.eye(2))
     assert np.isnan(inv[1]).all() and np.isnan(inv[2]).all()
+
+
+def test_numpy_step_maps_give_up_on_steps_that_cannot_be_finite():
+    # Γ⁻¹ overflowed (inf in S), or an exponent beyond 2^64 θ: nan maps at once, instead of
+    # BLAS on inf/nan or hundreds of squarings at every level of the grid refinement.
+    K, h = 8, PERIOD / 8
+    t = (np.arange(K)[None, :] * h + h * rc._GAUSS3[:, None]).ravel()
+    a, _, s, q = rc._Problem(paper_A, paper_B, Q_PAPER, R_PAPER, PERIOD).evaluate(t)
+    d = rc._balancing(a, s, q)
+    a3, s3, q3 = (np.ascontiguousarray(x).reshape(3, K, 9, 9) for x in (a, s, q))
+    ok = rc._step_maps_numpy(a3, s3, q3, d, h, 0.4)
+    assert all(np.isfinite(m).all() for m in ok[:3]) and 0 < ok[3] < 10
+    s_inf = s3.copy()
+    s_inf[1, 2, 0, 0] = np.inf
+    *maps, alpha = rc._step_maps_numpy(a3, s_inf, q3, d, h, 0.4)
+    assert alpha == np.inf and all(np.isnan(m).all() for m in maps)
+    *maps, alpha = rc._step_maps_numpy(a3, s3, 1e20 * q3, d, h, 0.4)
+    assert np.isfinite(alpha) and alpha > 0.4 * 2.0**64 and all(np.isnan(m).all() for m in maps)
+    with pytest.raises(RiccatiError, match="not finite"):
+        solve_periodic_riccati(paper_A, paper_B, Q_PAPER, 5e-324 * np.eye(4), PERIOD)

@@ -65,8 +65,8 @@ MAX_DEADLINE_S = 3600.0
 BATCH_CUT_S = 0.003
 DEADLINE_ALLOWED = f"must be a number of seconds in [0.1, {MAX_DEADLINE_S:g}]"
 TITLE = "orbitland — VToL landing on an oscillating platform"
-PREPARING = ("preparing the first result… (on a fresh install this compiles the "
-             "simulation once, about 10 s)")
+PREPARING = ("preparing the first result… (the first start after an install compiles "
+             "the simulation once, which takes a few seconds)")
 #: What ``python app.py`` prints once the first result is on screen.
 FIRST_RESULT_MARK = "first result on screen"
 
@@ -440,7 +440,10 @@ def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
         first = _first_result(scenario)
         ready.wait()
         if built:
-            built[0].open_with(*first)
+            try:
+                built[0].open_with(*first)
+            except Exception:  # e.g. the app was stopped meanwhile; the thread just ends
+                log.exception("dashboard: showing the first result failed")
 
     threading.Thread(target=opening, name="dashboard-opening", daemon=True).start()
     try:
