@@ -16,7 +16,7 @@ from orbitland_viz.dashboard import worker as worker_mod
 from orbitland_viz.dashboard.worker import Worker
 from orbitland_viz.pipeline import DesignError
 
-WAIT = 30.0
+WAIT = 10.0
 
 
 class Views:
@@ -330,3 +330,60 @@ def test_is_idle_only_with_nothing_pending_or_running(setup):
     compute.gate("held").set()
     compute.gate("next").set()
     assert w.wait_idle(WAIT) and w.is_idle()
+
+
+def test_timings_and_latency_are_durations_of_this_job(setup):
+    """compute_ms and last_latency lie between 0 and the time the test took around them."""
+    import time
+
+    w, _, compute = setup
+    t0 = time.perf_counter()
+    w.submit("a")
+    _wait(lambda: compute.entered == ["a"])
+    compute.gate("a").set()
+    assert w.wait_idle(WAIT)
+    elapsed = time.perf_counter() - t0
+    assert 0.0 <= w.last_good.timings["compute_ms"] <= 1e3 * elapsed
+    assert 0.0 <= w.last_latency <= elapsed
+
+
+def test_every_dropped_job_is_counted(setup):
+    w, views, compute = setup
+    for key in ("one", "two"):
+        w.submit(key)
+        _wait(lambda key=key: compute.entered[-1:] == [key])
+        w.submit(f"after-{key}")               # makes the running one out of date
+        compute.gate(key).set()
+        _wait(lambda key=key: compute.entered[-1:] == [f"after-{key}"])
+        compute.gate(f"after-{key}").set()
+        assert w.wait_idle(WAIT)
+    assert w.jobs_dropped == 2 and w.jobs_done == 4
+    assert views.pushed == [2, 4]
+
+
+def test_computation_threads_are_daemons_and_named_by_generation(setup):
+    w, _, compute = setup
+    w.submit("held")
+    _wait(lambda: compute.entered == ["held"])
+    (thread,) = [t for t in threading.enumerate() if t.name == "dashboard-compute-1"]
+    assert thread.daemon
+    compute.gate("held").set()
+    assert w.wait_idle(WAIT)
+
+
+def test_each_abandoned_computation_is_counted_and_each_late_result_discarded():
+    views, compute = Views(), Gated()
+    w = Worker(views.push, views.fail, compute=compute, deadline_s=0.2)
+    try:
+        for key in ("slow1", "slow2"):
+            w.submit(key)
+            assert w.wait_idle(WAIT)           # abandoned
+            compute.gate(key).set()
+            _wait(lambda: not w.abandoned_running)
+        assert w.jobs_abandoned == 2 and w.late_results_discarded == 2
+        assert [kind for _, kind, _ in views.failed] == ["timeout", "timeout"]
+        assert views.pushed == []
+    finally:
+        for g in compute.gates.values():
+            g.set()
+        w.stop()
