@@ -308,10 +308,10 @@ class Run:
     phase_error: np.ndarray | None = None
     #: (N,) ε of the phase-locked slope ν' = ν(1 + ε); zero for ``paper``.
     slope_modulation: np.ndarray | None = None
-    #: (N,) bool, phase-locked only: locked and descending.
+    #: (N,) bool, phase-locked only: locked (the plan may go below the hold altitude).
     locked: np.ndarray | None = None
-    #: when the phase-locked descent started, s (None for ``paper`` or never).
-    descent_start: float | None = None
+    #: when the phase first locked, s (None for ``paper`` or never).
+    lock_time: float | None = None
     #: (N,) λ_y*(t), the plate's true lateral position (zeros when platform.amplitude_y = 0).
     platform_y: np.ndarray | None = None
 
@@ -443,5 +443,5 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     }
     return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs, traj.platform_x,
                traj.z_ref, traj.status, traj.reason, met, timings, traj.phase_error,
-               traj.slope_modulation, traj.locked, traj.descent_start,
+               traj.slope_modulation, traj.locked, traj.lock_time,
                platform_y(scenario, traj.t))

@@ -417,7 +417,8 @@ class Control:
     - ``landing``: the landing strategy; ``paper`` is the paper's method.
       ``phase-locked`` (docs/phase_locked.md) schedules the gain on the vehicle's orbital
       phase (whatever ``schedule`` says), pulls that phase onto the plate's by modulating
-      the constraint slope, ν' = ν(1 + ε), and starts the descent only once locked.
+      the constraint slope, ν' = ν(1 + ε), and descends on the ramp while it locks, going
+      below a hold altitude above the plate only when locked.
       The ``lock_*`` fields tune it; ``paper`` ignores them:
     - ``lock_gain``: k of ε = sat(−k(δ + ∫δ/T_i)), per rad of phase error δ;
     - ``lock_max_modulation``: the bound ε_max of |ε|;
@@ -425,7 +426,9 @@ class Control:
     - ``lock_tolerance_deg`` and ``lock_dwell``: locked when the filtered |δ| stays under
       the tolerance (and I near zero) for the dwell time, s;
     - ``lock_energy_bound``: the bound on the energy error I fed to the LQR, in units of
-      the orbit's energy g·ν·A_λ².
+      the orbit's energy g·ν·A_λ²;
+    - ``lock_hold_height``: the descent runs on the paper's ramp while the phase locks,
+      but waits this high above the landing altitude (m) until it is locked.
     - ``lateral``: ``ignored`` is the paper's choice, (28b) dropped for control (ERRATA 11);
       ``stabilized`` appends e_y = y − λ_y*(t) and ė_y to the transverse state and solves
       (21) for the 11-state system (docs/lateral.md).
@@ -441,6 +444,7 @@ class Control:
     lock_tolerance_deg: float = 2.0
     lock_dwell: float = 2.0
     lock_energy_bound: float = 1.0
+    lock_hold_height: float = 0.25
     lateral: str = "ignored"
 
     def __post_init__(self) -> None:
@@ -465,6 +469,10 @@ class Control:
         _set(self, "lock_energy_bound", _number(
             "control.lock_energy_bound", self.lock_energy_bound, 0.0, 100.0, lo_open=True,
             why=" (in units of the orbit's energy g·ν·A_λ²)"))
+        _set(self, "lock_hold_height", _number(
+            "control.lock_hold_height", self.lock_hold_height, 0.05, 100.0,
+            why=" m above the landing altitude (at least 5 times the 1 cm touchdown "
+                "tolerance; beyond the start altitude it holds there)"))
 
 
 _GROUPS: dict[str, type] = {

@@ -107,6 +107,10 @@ def test_installed_wheel_is_what_runs(venv, outside):
 
 
 def test_simulate_with_summary_outside_the_checkout(venv, outside):
+    pre = subprocess.run([str(venv / "bin" / "orbitland"), "precompile"], cwd=outside,
+                         env=_env(outside), capture_output=True, text=True, timeout=TIMEOUT_S)
+    assert pre.returncode == 0 and "compiled and cached" in pre.stdout, pre.stderr
+    assert any((outside / "numba-cache").rglob("*.nbi")), "precompile cached nothing"
     out = subprocess.run([str(venv / "bin" / "orbitland"), "simulate", "--preset",
                           "paper-case1", "--out", "run.npz", "--summary", "summary.json"],
                          cwd=outside, env=_env(outside), capture_output=True, text=True,
@@ -167,7 +171,7 @@ def test_every_import_is_declared():
              "conftest"}
     pattern = re.compile(r"^\s*(?:import|from)\s+([A-Za-z_]\w*)", re.MULTILINE)
     found: dict[str, str] = {}
-    for folder in ("orbitland_viz", "tests", "benchmarks"):
+    for folder in ("orbitland_viz", "tests", "benchmarks", "scripts", "assets"):
         for path in (REPO / folder).rglob("*.py"):
             for name in pattern.findall(path.read_text(encoding="utf-8")):
                 found.setdefault(name, str(path.relative_to(REPO)))
