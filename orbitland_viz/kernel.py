@@ -27,6 +27,13 @@ Landing strategies (``landing`` argument, built by :func:`orbitland_viz.landing.
   of :class:`orbitland_viz.landing.DescentPlan`), and the energy error I bounded before it
   enters the LQR. Every ν above (tilt reference, c(λ), w, I) is then ν'.
 
+The lateral axis (``options.lateral``, docs/lateral.md): ζ gains e_y = y − λ_y*(t_s) and
+ė_y = ẏ − λ̇_y*(t_s) (t_s the schedule time), the angle that steers y (θ for the roll
+family, φ for pitch) is referred to the feed-forward atan(λ̈_y*(t_s)/a) with a = ∓g the
+lateral lever of ConstraintFamily, its acceleration is added to v on that row, and the
+column c̄_y = [s_y(q), 0, 0, 0], s_y = e3_y/(cφcθ), joins V̄ of (22). Off (``ignored``),
+none of this runs and the loop computes bit for bit what it computed before.
+
 Status codes: 0 ok, 1 diverged (non-finite or runaway state), 2 flipped (|φ| or |θ| past
 the limit), 3 ground (altitude below zero before touchdown).
 
@@ -37,6 +44,7 @@ while the interactive worker and viser's event loop go on in the same process.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba as nb
 import numpy as np
@@ -44,6 +52,77 @@ import numpy as np
 OK, DIVERGED, FLIPPED, GROUND = 0, 1, 2, 3
 STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", FLIPPED: "flipped", GROUND: "ground"}
 RUNAWAY = 1e4  # m, m/s or rad: far outside anything the controller can bring back
+
+
+class LoopOptions(NamedTuple):
+    """The compiled loop's options beyond the paper's, as one typed record (numba reads a
+    NamedTuple by field). Built in one place, :func:`orbitland_viz.simulate.loop_options`."""
+
+    #: ``control.lateral == "stabilized"``: the 11-state ζ and the lateral feed-forward.
+    lateral: bool
+    #: the entry of y (1 φ, 2 θ, 3 ψ) that steers y: ë_y ≈ lateral_lever · y_j.
+    lateral_index: int
+    #: a = ∂ÿ/∂y_j at λ = 0, m/s²/rad (−g for the roll family, +g for pitch).
+    lateral_lever: float
+    #: λ_y*(t) = amplitude_y sin(2πt/T + phase_y), m and rad.
+    amplitude_y: float
+    phase_y: float
+    #: the plant: PLANT_MODEL28 (28) or PLANT_RIGID_BODY (26c) with J_b = diag(jx, jy, jz).
+    plant: int
+    jx: float
+    jy: float
+    jz: float
+
+
+PLANT_MODEL28, PLANT_RIGID_BODY = 0, 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _omega_terms(phi, theta, dphi, dtheta, dpsi):
+    """ω = Q η̇ (25) and Q̇ η̇, for roll-pitch-yaw angles (model.euler_rate_matrix[_dot])."""
+    cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
+    w0 = dphi - st * dpsi
+    w1 = cf * dtheta + sf * ct * dpsi
+    w2 = -sf * dtheta + cf * ct * dpsi
+    q0 = -ct * dtheta * dpsi
+    q1 = -sf * dphi * dtheta + (cf * ct * dphi - sf * st * dtheta) * dpsi
+    q2 = -cf * dphi * dtheta + (-sf * ct * dphi - cf * st * dtheta) * dpsi
+    return w0, w1, w2, q0, q1, q2
+
+
+@nb.njit(cache=True, nogil=True)
+def _body_torque(s, t1, t2, t3, jx, jy, jz):
+    """τ_b of Section III, Q^{-T}(M τ̄ + D η̇) with M = QᵀJQ and D of (27b), which
+    simplifies to J(Q τ̄ + Q̇ η̇) + ω × Jω (model.body_torque)."""
+    cf, sf, ct, st = math.cos(s[3]), math.sin(s[3]), math.cos(s[4]), math.sin(s[4])
+    w0, w1, w2, q0, q1, q2 = _omega_terms(s[3], s[4], s[9], s[10], s[11])
+    a0 = t1 - st * t3 + q0
+    a1 = cf * t2 + sf * ct * t3 + q1
+    a2 = -sf * t2 + cf * ct * t3 + q2
+    return (jx * a0 + w1 * jz * w2 - w2 * jy * w1,
+            jy * a1 + w2 * jx * w0 - w0 * jz * w2,
+            jz * a2 + w0 * jy * w1 - w1 * jx * w0)
+
+
+@nb.njit(cache=True, nogil=True)
+def _rigid_rhs(s, u, tb, jx, jy, jz, mass, g, out):
+    """(27a) with (26c), J_b ω̇ = −ω × J_b ω + τ_b, η̈ = Q⁻¹(ω̇ − Q̇ η̇) (model.rigid_body_rhs)."""
+    phi, theta = s[3], s[4]
+    cf, sf, ct, st, cp, sp = _trig(phi, theta, s[5])
+    w0, w1, w2, q0, q1, q2 = _omega_terms(phi, theta, s[9], s[10], s[11])
+    r0 = (tb[0] - (w1 * jz * w2 - w2 * jy * w1)) / jx - q0
+    r1 = (tb[1] - (w2 * jx * w0 - w0 * jz * w2)) / jy - q1
+    r2 = (tb[2] - (w0 * jy * w1 - w1 * jx * w0)) / jz - q2
+    ex, ey, ez = _e3(cf, sf, ct, st, cp, sp)
+    for j in range(6):
+        out[j] = s[6 + j]
+    out[6] = -u * ex / mass
+    out[7] = -u * ey / mass
+    out[8] = g - u * ez / mass
+    tt = st / ct                              # Q⁻¹ in closed form
+    out[9] = r0 + sf * tt * r1 + cf * tt * r2
+    out[10] = cf * r1 - sf * r2
+    out[11] = (sf * r1 + cf * r2) / ct
 
 
 @nb.njit(cache=True, nogil=True)
@@ -101,7 +180,7 @@ def _toward(seg_alt: float, seg_t: float, target: float, rate: float, t: float):
 def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, period,
                 phase, lam0, lamd0, plan, feedforward, phase_schedule, noise, flip_limit,
                 landing_altitude, t_out, state_out, zeta_out, input_out, zref_out,
-                landing, landing_out, stop_at_touchdown=False):
+                landing, landing_out, options, stop_at_touchdown=False):
     """Simulate n_steps control periods; fill the outputs; return (status, last index).
 
     ``stop_at_touchdown`` ends the run (status ok) once it has touched down (been within
@@ -115,6 +194,8 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     ``landing_out[k]`` receives [δ, ε, locked, ν'] at each step: the wrapped phase error of
     the vehicle against the plate, the slope modulation, the lock flag (the plan may go
     below the hold altitude) and the slope used.
+    ``options`` is a :class:`LoopOptions`; with ``options.lateral`` the table ``tab`` holds
+    the six rows R[0], R[5:9], R[10] of the 11-state design and ``zeta_out`` has 11 columns.
     """
     omega = 2.0 * math.pi / period
     alt0, alt1, r0, r1 = plan[0], plan[1], plan[2], plan[3]
@@ -138,8 +219,16 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     s = x0.copy()
     meas = np.empty(12)
     rows = np.empty(tab.shape[1] // 2)
-    zeta = np.empty(9)
+    # ---- the lateral axis (docs/lateral.md) --------------------------------------------
+    lat = options.lateral
+    nz = 11 if lat else 9
+    lat_j = options.lateral_index
+    lat_a = options.lateral_lever
+    amp_y, phase_y = options.amplitude_y, options.phase_y
+    zeta = np.empty(nz)
     v = np.empty(4)
+    rk = np.empty((4, 12))      # the rigid-body plant's RK4 stages
+    stage = np.empty(12)
     use_noise = noise.shape[0] > 0
     touched = False
     # Trigonometry of the true attitude at the start of the step; without noise the
@@ -222,20 +311,43 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             ts = ((ang - phase) / omega) % period
         else:
             ts = t % period
+        ff_acc = 0.0
+        if lat:
+            # the planar orbit: λ_y*(t_s) and the tilt that makes ÿ = λ̈_y* (a feed-forward
+            # on the schedule, not a constraint), r = λ̈_y*/a, angle atan(r)
+            arg = omega * ts + phase_y
+            ly = amp_y * math.sin(arg)
+            lyd = amp_y * omega * math.cos(arg)
+            r = -omega * omega * ly / lat_a
+            rd = -omega * omega * lyd / lat_a
+            rdd = -omega * omega * r
+            q1 = 1.0 + r * r
+            zeta[lat_j + 1] -= math.atan(r)
+            zeta[lat_j + 5] -= rd / q1
+            ff_acc = rdd / q1 - 2.0 * r * rd * rd / (q1 * q1)
+            zeta[9] = meas[1] - ly
+            zeta[10] = meas[7] - lyd
         _gain_rows(tab, ts, period, rows)
         r0z = 0.0
-        for j in range(9):
+        for j in range(nz):
             r0z += rows[j] * zeta[j]
         cf, sf, ct, st, cp, sp = _trig(phi, theta, psi) if use_noise else tr
         s_q = cp * st / ct + sp * sf / (cf * ct)
         rho1 = 2.0 * xd * s_q
         for i in range(4):
             acc = 0.0
-            for j in range(9):
-                acc += rows[9 + 9 * i + j] * zeta[j]
+            for j in range(nz):
+                acc += rows[nz + nz * i + j] * zeta[j]
             if i == 0:
                 acc += rho1 * r0z
+                if lat:         # the lateral column c̄_y of V̄, s_y(q) on the first input
+                    rlz = 0.0
+                    for j in range(nz):
+                        rlz += rows[5 * nz + j] * zeta[j]
+                    acc += (cf * st * sp - sf * cp) / (cf * ct) * rlz
             v[i] = -gamma_inv[i] * acc
+        if lat:
+            v[lat_j] += ff_acc
         # ---- feedback transformation (14) ---------------------------------------------
         u = mass * (g - v[0]) / (cf * ct)
         w_t = 2.0 * nu_p**3 * x * xd * xd / (1.0 + nu_p * nu_p * x * x) ** 2
@@ -249,7 +361,7 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         zref_out[k] = z_star
         for j in range(12):
             state_out[k, j] = s[j]
-        for j in range(9):
+        for j in range(nz):
             zeta_out[k, j] = zeta[j]
         input_out[k, 0] = u
         input_out[k, 1] = t1
@@ -293,6 +405,25 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             break
         if k == n_steps:
             break
+        if options.plant == PLANT_RIGID_BODY:
+            # (26c): τ_b from the measured state, held over the step; classic RK4 as in
+            # simulate.simulate_reference(plant="rigid_body")
+            tb = _body_torque(meas, t1, t2, t3, options.jx, options.jy, options.jz)
+            _rigid_rhs(s, u, tb, options.jx, options.jy, options.jz, mass, g, rk[0])
+            for j in range(12):
+                stage[j] = s[j] + 0.5 * dt * rk[0, j]
+            _rigid_rhs(stage, u, tb, options.jx, options.jy, options.jz, mass, g, rk[1])
+            for j in range(12):
+                stage[j] = s[j] + 0.5 * dt * rk[1, j]
+            _rigid_rhs(stage, u, tb, options.jx, options.jy, options.jz, mass, g, rk[2])
+            for j in range(12):
+                stage[j] = s[j] + dt * rk[2, j]
+            _rigid_rhs(stage, u, tb, options.jx, options.jy, options.jz, mass, g, rk[3])
+            for j in range(12):
+                s[j] += dt / 6.0 * (rk[0, j] + 2.0 * rk[1, j] + 2.0 * rk[2, j] + rk[3, j])
+            tr = _trig(s[3], s[4], s[5])
+            ex, ey, ez = _e3(*tr)
+            continue
         # ---- plant (28) over one hold interval ----------------------------------------
         h = dt
         hm = 0.5 * h

@@ -3,9 +3,9 @@
 Data flows one way: Scenario → Design (constraints → transverse linearization → periodic
 Riccati) → Run (controller + plant → trajectory → metrics) → views.
 
-The design depends only on the orbit, the gains, the vehicle and the constraint family;
-changing the initial state, the task, the noise, the schedule or the plate size re-uses
-it.
+The design depends only on the orbit, the gains, the vehicle, the constraint family and
+``control.lateral``; changing the initial state, the task, the noise, the schedule, the
+plate size or the plate's lateral motion re-uses it.
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ import numpy as np
 from .constraints import ConstraintFunctions, functions, params
 from .metrics import Metrics, compute
 from .riccati import RiccatiError, solve_periodic_riccati
-from .scenario import G, Scenario, ScenarioError
-from .simulate import Trajectory, gain_table, simulate
+from .scenario import G, Gains, Scenario, ScenarioError
+from .simulate import Trajectory, gain_table, platform_y, simulate
 from .transverse import Orbit, TransverseSystem, controllability_gramian
 
 DESIGN_CACHE_SIZE = 32
@@ -74,7 +74,7 @@ class Design:
     gramian: np.ndarray        # Z of (42)
     gramian_min_eig: float
     elapsed: float             # s spent designing (not counting cache hits)
-    theta: np.ndarray          # Θ of (21), (9, 9)
+    theta: np.ndarray          # Θ of (21), (9, 9), or (11, 11) with the lateral states
     gamma_inv: np.ndarray      # diagonal of Γ⁻¹, (4,)
     diagnostics: dict = field(default_factory=dict)
 
@@ -86,7 +86,18 @@ class Design:
 
 
 def design_key(scenario: Scenario) -> tuple:
-    return (scenario.platform, scenario.gains, scenario.vehicle, scenario.control.family)
+    """What the design depends on, and nothing else.
+
+    ``control.lateral`` selects the 9- or 11-state problem; ``gains.theta_lateral`` counts
+    only with "stabilized". The plate's lateral motion does not enter the design (it is a
+    feed-forward on the schedule, docs/lateral.md), so it is left out of the key.
+    """
+    lateral = scenario.control.lateral == "stabilized"
+    platform = dataclasses.replace(scenario.platform, amplitude_y=0.0, phase_y=0.0)
+    gains = scenario.gains if lateral else dataclasses.replace(
+        scenario.gains, theta_lateral=Gains().theta_lateral)
+    return (platform, gains, scenario.vehicle, scenario.control.family,
+            scenario.control.lateral)
 
 
 _cache: OrderedDict[tuple, Design] = OrderedDict()
@@ -139,7 +150,10 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     p = params(scenario.vehicle.mass, plat.nu, -scenario.task.start_altitude)
     _check_limit_system(fns, p, plat.amplitude, plat.nu, scenario)
     orb = Orbit(plat.amplitude, plat.period, plat.phase)
-    system = TransverseSystem(fns, p, orb)
+    lateral = scenario.control.lateral == "stabilized"
+    if lateral:
+        _check_lateral_terms(fns, p, plat.amplitude, plat.nu, scenario)
+    system = TransverseSystem(fns, p, orb, lateral=lateral)
     try:
         Z, zmin = controllability_gramian(system)
     except (ValueError, ArithmeticError) as exc:  # incl. LinAlgError, non-finite matrices
@@ -150,7 +164,7 @@ def _design(scenario: Scenario, key: tuple) -> Design:
         raise DesignError(f"the transverse linearization (17) is not controllable over one "
                           f"period: the Gramian (42) has smallest eigenvalue {zmin:.3g}",
                           "platform", plat)
-    Theta = np.diag(scenario.gains.theta)
+    Theta = np.diag(scenario.gains.theta + (scenario.gains.theta_lateral if lateral else ()))
     Gamma = np.diag(scenario.gains.gamma)
     pole = fastest_pole_estimate(system, Theta, Gamma, plat.period)
     check_realizable(pole, scenario)
@@ -247,6 +261,31 @@ def _check_limit_system(fns: ConstraintFunctions, p: np.ndarray, amplitude: floa
                           "control.family", scenario.control.family)
 
 
+def _check_lateral_terms(fns: ConstraintFunctions, p: np.ndarray, amplitude: float,
+                         nu: float, scenario: Scenario) -> None:
+    """The 11-state extension assumes the lateral acceleration (28b) under (14) vanishes on
+    the constraint manifold (so ë_y does not depend on I); check it along the orbit."""
+    lam = np.linspace(-amplitude, amplitude, 9)
+    lamd = np.sqrt(np.maximum(G * nu * (amplitude**2 - lam**2), 0.0))
+    out = fns.lateral.map(lam.size)(lam.reshape(1, -1), lamd.reshape(1, -1),
+                                    np.tile(p.reshape(-1, 1), lam.size))
+    f, df_dlam, df_dlamd = (np.asarray(o).ravel() for o in out[3:])
+    if max(np.abs(f).max(), np.abs(df_dlam).max(), np.abs(df_dlamd).max()) > 1e-9:
+        raise DesignError(f"the constraint family {fns.family.name!r} accelerates the vehicle "
+                          f"sideways on its constraint manifold, so the lateral extension of "
+                          f"(17) does not apply", "control.lateral", scenario.control.lateral)
+    # The compiled loop's feed-forward reads the lever a = ∂ÿ/∂y_j at λ = 0 from the
+    # family's data: it must be the AD term.
+    fam = fns.family
+    a_y = np.asarray(fns.lateral(0.0, 0.0, p)[0]).ravel()
+    j = fam.lateral_index
+    if not (1 <= j <= 3 and abs(a_y[j] - fam.lateral_sign * G) < 1e-9 * G):
+        raise DesignError(f"the constraint family {fam.name!r} does not declare its lateral "
+                          f"lever (lateral_index, lateral_sign) as the AD terms give it "
+                          f"(∂ÿ/∂y = {np.round(a_y, 6).tolist()} at λ = 0)", "control.lateral",
+                          scenario.control.lateral)
+
+
 # --- the run stage -------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -273,6 +312,12 @@ class Run:
     locked: np.ndarray | None = None
     #: when the phase first locked, s (None for ``paper`` or never).
     lock_time: float | None = None
+    #: (N,) λ_y*(t), the plate's true lateral position (zeros when platform.amplitude_y = 0).
+    platform_y: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.platform_y is None:     # a Run built by hand, the paper's plate
+            object.__setattr__(self, "platform_y", np.zeros_like(self.platform_x))
 
     @property
     def ok(self) -> bool:
@@ -301,7 +346,7 @@ class Run:
         sol = self.design.riccati
         return {
             "t": self.t, "state": self.state, "zeta": self.zeta, "inputs": self.inputs,
-            "platform_x": self.platform_x, "z_ref": self.z_ref,
+            "platform_x": self.platform_x, "platform_y": self.platform_y, "z_ref": self.z_ref,
             "prde_t": np.asarray(sol.t_grid), "prde_R": np.asarray(sol.X_grid),
         }
 
@@ -326,17 +371,18 @@ class Run:
 
     def write_csv(self, file: Any, comments: bool = True) -> None:
         """Write :meth:`csv_text` to an open text file, CSV_CHUNK_ROWS rows at a time."""
-        from .scenario import STATE_NAMES, THETA_NAMES
+        from .scenario import LATERAL_NAMES, STATE_NAMES, THETA_NAMES
 
         if comments:
             for line in json.dumps(self.summary()["metrics"], default=str).splitlines():
                 file.write(f"# metrics: {line}\n")
             file.write(f"# status: {self.status} ({self.reason})\n")
-        cols = ["t", *STATE_NAMES, "I", *THETA_NAMES[1:], "u", "tau_phi", "tau_theta",
-                "tau_psi", "platform_x", "z_ref"]
+        lateral = LATERAL_NAMES if self.zeta.shape[1] > len(THETA_NAMES) else ()
+        cols = ["t", *STATE_NAMES, "I", *THETA_NAMES[1:], *lateral, "u", "tau_phi",
+                "tau_theta", "tau_psi", "platform_x", "platform_y", "z_ref"]
         csv.writer(file, lineterminator="\n").writerow(cols)
         parts = [self.t[:, None], self.state, self.zeta, self.inputs, self.platform_x[:, None],
-                 self.z_ref[:, None]]
+                 self.platform_y[:, None], self.z_ref[:, None]]
         fmt = ",".join(["%.9g"] * len(cols))     # the same text as f"{v:.9g}" per value
         for i in range(0, self.t.size, CSV_CHUNK_ROWS):
             block = np.column_stack([a[i:i + CSV_CHUNK_ROWS] for a in parts]).tolist()
@@ -397,4 +443,5 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     }
     return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs, traj.platform_x,
                traj.z_ref, traj.status, traj.reason, met, timings, traj.phase_error,
-               traj.slope_modulation, traj.locked, traj.lock_time)
+               traj.slope_modulation, traj.locked, traj.lock_time,
+               platform_y(scenario, traj.t))
