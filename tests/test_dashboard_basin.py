@@ -24,6 +24,7 @@ def dash(app):
     app.basin.cancel()
     assert app.basin.wait(WAIT)
     app.basin.auto.value = False
+    app.basin.axes.value = "x, ẋ"
     app.basin.grid.value = "7 × 7"
     app.basin.x_span.value = 1.0
     app.basin.xdot_span.value = 1.0
@@ -384,3 +385,54 @@ def test_turning_auto_on_brings_an_out_of_date_map_up_to_date(dash):
     assert dash.basin.wait(WAIT)
     assert dash.basin.result.scenario.platform.amplitude == 0.4
     assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+
+
+def test_the_axes_dropdown_maps_the_lateral_plane(dash):
+    """Issue 12 §4: the Basin tab maps (y, ẏ) too; the map is basin.sweep over those axes,
+    the boxes, the axis titles, the hover text and the cross follow the axes, and a map
+    over other axes is out of date."""
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    over_x = dash.basin.result
+    assert over_x.axes == ("x", "xdot")
+    assert dash.set_value("control.lateral", "stabilized")
+    assert dash.set_value("initial_state.y", 0.2)
+    assert dash.set_value("initial_state.ydot", -0.1)
+    assert dash.wait_idle(WAIT)
+    dash.basin.axes.value = "y, ẏ"
+    assert h.gui_prop(dash.server, dash.basin.x_span, "label") == "y(0) range ± (m)"
+    assert h.gui_prop(dash.server, dash.basin.xdot_span, "label") == "ẏ(0) range ± (m/s)"
+    state = h.markdown(dash.server, dash.basin.state)
+    assert "Out of date" in state and "(x(0), ẋ(0))" in state
+    assert _marker(_figure(dash)) == pytest.approx((0.2, -0.1))   # the cross on (y, ẏ)
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    res = dash.basin.result
+    assert res.axes == ("y", "ydot") and res.status.shape == (7, 7)
+    serial = basin.sweep(dash.scenario, grid=7, workers=1, stop_at_touchdown=True,
+                         axes=("y", "ydot"))
+    np.testing.assert_array_equal(res.status, serial.status)
+    np.testing.assert_allclose(res.offset, serial.offset, rtol=0, atol=1e-12, equal_nan=True)
+    # the swept starts really are lateral: y(0) and ẏ(0) of a corner cell
+    s = dash.scenario.replace(initial_state=dataclasses.replace(
+        dash.scenario.initial_state, y=float(res.x0[0]), ydot=float(res.xdot0[-1])))
+    td = ov.run(s).metrics.touchdown
+    assert (res.status[0, -1] == basin.LANDED) == (td is not None and td.landed)
+    fig = _figure(dash)
+    assert fig["layout"]["xaxis"]["title"]["text"] == "y(0) [m]"
+    assert fig["layout"]["yaxis"]["title"]["text"] == "ẏ(0) [m/s]"
+    assert _heatmap(fig)["text"][0][0].startswith("y(0) = -1.000 m, ẏ(0) = -1.000 m/s")
+    assert _marker(fig) == pytest.approx((0.2, -0.1))
+    assert "over (y(0), ẏ(0))" in h.markdown(dash.server, dash.basin.summary)
+    assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+    # moving y(0) moves the cross of a (y, ẏ) map; x(0), which it does not sweep, makes
+    # it out of date
+    assert dash.set_value("initial_state.y", -0.4) and dash.wait_idle(WAIT)
+    assert _marker(_figure(dash)) == pytest.approx((-0.4, -0.1))
+    assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+    assert dash.set_value("initial_state.x", 0.3) and dash.wait_idle(WAIT)
+    state = h.markdown(dash.server, dash.basin.state)
+    assert "Out of date" in state and "initial_state.x" in state
+    # a range box is checked against its axis: 60 m/s is no range for ẏ(0)
+    dash.basin.xdot_span.value = 60.0
+    assert "(0, 50] m/s" in h.markdown(dash.server, dash.basin.state)

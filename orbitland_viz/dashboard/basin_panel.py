@@ -1,13 +1,14 @@
 """The "Basin" tab: the landing-basin map of the current design, computed in the background.
 
-Each cell is one start (x(0), ẋ(0)); everything else is the current setting, strategy
-included (Options → landing strategy), so switching the strategy and computing again shows
-how far the phase-locked landing widens the basin (issue 7, docs/phase_locked.md). The
-sweep is :func:`orbitland_viz.basin.sweep` with the panel's own thread pool as executor:
-the compiled closed loop releases the GIL, so the map fills on one core while the other
-keeps the sliders live. The current initial state is marked on the map and follows the
-controls; a change of anything else marks the map out of date (or recomputes it, when
-"recompute on every change" is on).
+Each cell is one start over the two initial-state fields the "axes" dropdown picks ((x, ẋ)
+by default; (y, ẏ) and (x, y) map the lateral axis, docs/lateral.md); everything else is
+the current setting, strategy included (Options → landing strategy), so switching the
+strategy and computing again shows how far the phase-locked landing widens the basin
+(issue 7, docs/phase_locked.md). The sweep is :func:`orbitland_viz.basin.sweep` with the
+panel's own thread pool as executor: the compiled closed loop releases the GIL, so the map
+fills on one core while the other keeps the sliders live. The current initial state is
+marked on the map and follows the controls; a change of anything else (the axes included)
+marks the map out of date (or recomputes it, when "recompute on every change" is on).
 
 One sweep at a time: a new request cancels the running one (its chunks not yet started
 are dropped, :func:`basin.sweep` returns within ~0.2 s), and a result that is no longer the
@@ -44,11 +45,22 @@ NPZ_NAME = "orbitland_basin.npz"
 PNG_NAME = "orbitland_basin.png"
 #: Largest half-ranges of the map: those the initial state's x and ẋ accept.
 SPAN_MAX_X, SPAN_MAX_XDOT = 100.0, 50.0
+#: The maps the tab offers: the two initial-state fields of :data:`basin.AXES` they sweep.
+AXIS_CHOICES: dict[str, tuple[str, str]] = {
+    "x, ẋ": ("x", "xdot"), "y, ẏ": ("y", "ydot"), "x, y": ("x", "y")}
+DEFAULT_AXES = "x, ẋ"
+#: Half-range limit and unit of each axis (the initial state's own ranges).
+_SPAN_LIMITS = {"x": (SPAN_MAX_X, "m"), "y": (SPAN_MAX_X, "m"),
+                "xdot": (SPAN_MAX_XDOT, "m/s"), "ydot": (SPAN_MAX_XDOT, "m/s")}
+#: How each axis reads in the hover text.
+_AXIS_SYMBOL = {"x": ("x(0)", "m"), "y": ("y(0)", "m"), "xdot": ("ẋ(0)", "m/s"),
+                "ydot": ("ẏ(0)", "m/s")}
 GRID_CHOICES: dict[str, int] = {"7 × 7": 7, "11 × 11": 11, "21 × 21": 21}
 DEFAULT_GRID = "11 × 11"
 INTRO = (
-    "Where can the vehicle start from and still land? Each cell is one start "
-    "(x(0), ẋ(0)); everything else is the current setting, the landing strategy of "
+    "Where can the vehicle start from and still land? Each cell is one start over the "
+    "two initial-state fields of **axes** ((x(0), ẋ(0)), (y(0), ẏ(0)) or (x(0), y(0))); "
+    "everything else is the current setting, the landing strategy of "
     "Options included. **Green**: landed on the plate (bright: at its centre, dark: at its "
     "edge); **orange**: touched down off the plate; **blue**: never descended within the "
     "task (phase-locked: never locked); **dark red**: diverged, flipped or hit the ground. "
@@ -84,10 +96,17 @@ def legend_entries(res: BasinResult | None) -> list[tuple[str, str]]:
     return out
 
 
-def map_key(scenario: Scenario) -> Scenario:
-    """What a map depends on: the scenario with the swept x(0), ẋ(0) taken out."""
-    return scenario.replace(initial_state=dataclasses.replace(scenario.initial_state,
-                                                              x=0.0, xdot=0.0))
+def map_key(scenario: Scenario, axes: tuple[str, str] = ("x", "xdot")) -> Scenario:
+    """What a map over ``axes`` depends on: the scenario with the two swept fields taken
+    out."""
+    return scenario.replace(initial_state=dataclasses.replace(
+        scenario.initial_state, **{a: 0.0 for a in axes}))
+
+
+def start_of(scenario: Scenario, axes: tuple[str, str]) -> tuple[float, float]:
+    """The scenario's start on the map's two axes (where the cross goes)."""
+    return (float(getattr(scenario.initial_state, axes[0])),
+            float(getattr(scenario.initial_state, axes[1])))
 
 
 def heat_scores(res: BasinResult) -> np.ndarray:
@@ -99,13 +118,16 @@ def heat_scores(res: BasinResult) -> np.ndarray:
 
 
 def hover_text(res: BasinResult) -> list[list[str]]:
-    """One line per cell (rows ẋ0, columns x0): outcome, offset, touchdown time."""
+    """One line per cell (rows: the second axis, columns: the first): outcome, offset,
+    touchdown time."""
+    (n0, u0), (n1, u1) = (_AXIS_SYMBOL[a] for a in res.axes)
     rows = []
     for j, v0 in enumerate(res.xdot0):
         row = []
         for i, x0 in enumerate(res.x0):
             code = int(res.status[i, j])
-            text = f"x(0) = {x0:+.3f} m, ẋ(0) = {v0:+.3f} m/s: {basin.STATUS_NAMES[code]}"
+            text = (f"{n0} = {x0:+.3f} {u0}, {n1} = {v0:+.3f} {u1}: "
+                    f"{basin.STATUS_NAMES[code]}")
             if code == basin.DIVERGED:
                 text += f" ({basin.SIM_STATUS[int(res.sim_status[i, j])]})"
             elif code == basin.NO_TOUCHDOWN:
@@ -120,8 +142,12 @@ def hover_text(res: BasinResult) -> list[list[str]]:
     return rows
 
 
-def basin_figure(res: BasinResult | None, marker: tuple[float, float]) -> go.Figure:
-    """The heat map (x0 right, ẋ0 up) with the current initial state as a cross."""
+def basin_figure(res: BasinResult | None, marker: tuple[float, float],
+                 axes: tuple[str, str] | None = None) -> go.Figure:
+    """The heat map (first axis right, second up; by default x0 and ẋ0) with the current
+    initial state as a cross. ``axes`` defaults to the map's own."""
+    axes = axes or (res.axes if res is not None else ("x", "xdot"))
+    (n0, u0), (n1, u1) = (_AXIS_SYMBOL[a] for a in axes)
     fig = go.Figure(layout={"template": "plotly_white"})
     if res is not None:
         fig.add_trace(go.Heatmap(
@@ -131,8 +157,8 @@ def basin_figure(res: BasinResult | None, marker: tuple[float, float]) -> go.Fig
     fig.add_trace(go.Scatter(
         x=[marker[0]], y=[marker[1]], mode="markers", name="current initial state",
         marker={"symbol": "x-thin", "size": 16, "line": {"width": 3, "color": "black"}},
-        hovertemplate="current initial state<br>x(0) = %{x:.3f} m<br>ẋ(0) = %{y:.3f} m/s"
-                      "<extra></extra>", showlegend=False))
+        hovertemplate=f"current initial state<br>{n0} = %{{x:.3f}} {u0}<br>{n1} = "
+                      f"%{{y:.3f}} {u1}<extra></extra>", showlegend=False))
     if res is not None:         # the legend: one square per outcome, no data of its own
         for label, colour in legend_entries(res):
             fig.add_trace(go.Scatter(
@@ -142,8 +168,8 @@ def basin_figure(res: BasinResult | None, marker: tuple[float, float]) -> go.Fig
         margin={"l": 55, "r": 10, "t": 10, "b": 45}, showlegend=res is not None,
         legend={"orientation": "h", "yanchor": "top", "y": -0.15, "x": 0.0,
                 "font": {"size": 10}},
-        xaxis={"title": {"text": "x(0) [m]"}, "zeroline": False},
-        yaxis={"title": {"text": "ẋ(0) [m/s]"}, "zeroline": False})
+        xaxis={"title": {"text": basin.AXIS_LABELS[axes[0]]}, "zeroline": False},
+        yaxis={"title": {"text": basin.AXIS_LABELS[axes[1]]}, "zeroline": False})
     return fig
 
 
@@ -153,7 +179,9 @@ def summary_text(res: BasinResult) -> str:
     med_s = "—" if math.isnan(med) else f"{1e3 * med:.1f} mm"
     done = "" if res.complete else (f" · **cancelled**: {c['not run']} starts not run "
                                     "(grey)")
-    return (f"**{res.strategy}**, {res.x0.size} × {res.xdot0.size} starts: landed "
+    over = ", ".join(_AXIS_SYMBOL[a][0] for a in res.axes)
+    return (f"**{res.strategy}**, {res.x0.size} × {res.xdot0.size} starts over ({over}): "
+            f"landed "
             f"**{c['landed']}** ({100 * res.landed_fraction:.0f}%), off the plate "
             f"{c['missed']}, never descended {c['no touchdown']}, diverged "
             f"{c['diverged']} · median offset {med_s} · {_times(res)} · "
@@ -180,6 +208,7 @@ def changed_fields(old: Scenario, new: Scenario) -> list[str]:
 class _Job:
     scenario: Scenario
     cancel: threading.Event
+    axes: tuple[str, str] = ("x", "xdot")
     done: threading.Event = dataclasses.field(default_factory=threading.Event)
 
 
@@ -195,11 +224,17 @@ class BasinPanel:
                                                thread_name_prefix="orbitland-basin")
         self._workers = workers
         self.result: BasinResult | None = None
-        self._marker = self._start_of(get_scenario())
+        self._axes: tuple[str, str] = AXIS_CHOICES[DEFAULT_AXES]
+        self._marker = start_of(get_scenario(), self._axes)
 
         gui.add_markdown(INTRO)
+        self.axes = gui.add_dropdown(
+            "axes", tuple(AXIS_CHOICES), initial_value=DEFAULT_AXES,
+            hint="The two initial-state fields the map sweeps; (y, ẏ) and (x, y) show the "
+                 "lateral axis (Options → lateral: stabilized steers it, ignored does not).")
         self.grid = gui.add_dropdown("grid", tuple(GRID_CHOICES), initial_value=DEFAULT_GRID,
                                      hint="Starts per axis; 21 × 21 is the map of issue 7.")
+        # Each box is the range of one axis of the map: its label follows the axes.
         self.x_span = gui.add_number("x(0) range ± (m)", 1.0, step=0.05,
                                      hint="The map spans x(0) ∈ [−r, r].")
         self.xdot_span = gui.add_number("ẋ(0) range ± (m/s)", 1.0, step=0.05,
@@ -232,6 +267,7 @@ class BasinPanel:
         self.compute_button.on_click(lambda _e: self.compute())
         self.cancel_button.on_click(lambda _e: self.cancel())
         self.auto.on_update(lambda _e: self._auto_toggled())
+        self.axes.on_update(lambda e: self._axes_changed(e.target.value))
         self._spans = {"x": 1.0, "xdot": 1.0}
         self.x_span.on_update(lambda e: self._span_changed("x", e.target.value))
         self.xdot_span.on_update(lambda e: self._span_changed("xdot", e.target.value))
@@ -251,7 +287,7 @@ class BasinPanel:
         with self._lock:
             if self._job is not None:
                 self._job.cancel.set()
-            job = _Job(scenario, threading.Event())
+            job = _Job(scenario, threading.Event(), self._axes)
             self._job = job
         self.compute_button.disabled = True
         self.cancel_button.disabled = False
@@ -275,27 +311,50 @@ class BasinPanel:
 
     def scenario_changed(self, scenario: Scenario) -> None:
         """Follow a new valid setting: move the marker, mark the map out of date."""
-        marker = self._start_of(scenario)
         with self._lock:
+            axes = self._axes
+            marker = start_of(scenario, axes)
             res = self.result
             moved = marker != self._marker
             self._marker = marker
             job = self._job
         running = job if job is not None and not job.done.is_set() else None
         # The map this change makes out of date: the one being computed, else the one shown.
-        ref = running.scenario if running is not None else (res.scenario if res else None)
-        if self.auto.value and ref is not None and map_key(ref) != map_key(scenario):
+        ref = running if running is not None else res
+        if self.auto.value and ref is not None and (
+                ref.axes != axes or map_key(ref.scenario, axes) != map_key(scenario, axes)):
             self.compute()
             return
         if moved:
-            self.plot.figure = basin_figure(res, marker)
+            self.plot.figure = basin_figure(res, marker, axes)
         if res is not None and not self.busy:
-            self.state.content = self._state_text(res, scenario)
+            self.state.content = self._state_text(res, scenario, axes)
+
+    def _axes_changed(self, choice: Any) -> None:
+        """A new pair of axes: the range boxes and the cross follow it, and the map on
+        screen (over the old axes) is out of date, or recomputed with "auto"."""
+        axes = AXIS_CHOICES.get(choice)
+        if axes is None:            # not one of the dropdown's options: keep the axes
+            self.axes.value = next(k for k, v in AXIS_CHOICES.items() if v == self._axes)
+            return
+        with self._lock:
+            if axes == self._axes:
+                return
+            self._axes = axes
+        for handle, axis in ((self.x_span, axes[0]), (self.xdot_span, axes[1])):
+            name, unit = _AXIS_SYMBOL[axis]
+            handle.label = f"{name} range ± ({unit})"
+            handle.hint = f"The map spans {name} ∈ [−r, r]."
+            hi = _SPAN_LIMITS[axis][0]
+            if float(handle.value) > hi:     # e.g. 80 m of x is no range for ẏ
+                handle.value = hi
+        self.scenario_changed(self._get_scenario())
 
     def _span_changed(self, which: str, value: Any) -> None:
         """Refuse a range the initial state could not take, and put the box back."""
-        handle, hi, unit = ((self.x_span, SPAN_MAX_X, "m") if which == "x"
-                            else (self.xdot_span, SPAN_MAX_XDOT, "m/s"))
+        axis = self._axes[0] if which == "x" else self._axes[1]
+        hi, unit = _SPAN_LIMITS[axis]
+        handle = self.x_span if which == "x" else self.xdot_span
         try:
             v = float(value)
         except (TypeError, ValueError):
@@ -316,7 +375,8 @@ class BasinPanel:
             return
         with self._lock:
             res = self.result
-        if res is None or map_key(res.scenario) != map_key(self._get_scenario()):
+        if res is None or res.axes != self._axes or map_key(res.scenario, self._axes) != \
+                map_key(self._get_scenario(), self._axes):
             self.compute()
 
     def map_npz(self) -> bytes | None:
@@ -332,10 +392,12 @@ class BasinPanel:
     def map_png(self) -> bytes | None:
         """The map on screen as a PNG, the current start ringed, or None."""
         with self._lock:
-            res, (x0, v0) = self.result, self._marker
+            res = self.result
         if res is None:
             return None
-        start = dataclasses.replace(res.scenario.initial_state, x=x0, xdot=v0)
+        # the current start on the map's own axes (the dropdown may have moved on since)
+        start = dataclasses.replace(res.scenario.initial_state, **dict(zip(
+            res.axes, start_of(self._get_scenario(), res.axes), strict=True)))
         shown = dataclasses.replace(res, scenario=res.scenario.replace(initial_state=start))
         return basin.png_bytes(shown.image())
 
@@ -357,10 +419,6 @@ class BasinPanel:
 
     # --- the job ------------------------------------------------------------------------
 
-    @staticmethod
-    def _start_of(scenario: Scenario) -> tuple[float, float]:
-        return float(scenario.initial_state.x), float(scenario.initial_state.xdot)
-
     def _newest(self, job: _Job) -> bool:
         with self._lock:
             return self._job is job
@@ -380,7 +438,7 @@ class BasinPanel:
             res = basin.sweep(job.scenario, grid=n, x_range=(-rx, rx), xdot_range=(-rv, rv),
                               executor=self._executor, workers=self._workers,
                               progress=progress, cancel=job.cancel,
-                              stop_at_touchdown=bool(self.fast.value))
+                              stop_at_touchdown=bool(self.fast.value), axes=job.axes)
         except ScenarioError as exc:   # DesignError included: no controller, bad range
             self._finish(job, None, f"The map was not computed: {exc}.")
         except Exception as exc:       # the server must survive anything a sweep raises
@@ -395,7 +453,7 @@ class BasinPanel:
                 newest = self._job is job
                 if newest and res is not None:
                     self.result = res
-                kept, marker = self.result, self._marker
+                kept, marker, axes = self.result, self._marker, self._axes
             if not newest:          # a newer request owns the panel now
                 return
             self.progress.visible = False
@@ -403,9 +461,9 @@ class BasinPanel:
             self.cancel_button.disabled = True
             if res is not None:
                 self.npz_button.disabled = self.png_button.disabled = False
-                self.plot.figure = basin_figure(res, marker)
+                self.plot.figure = basin_figure(res, marker, axes)
                 self.summary.content = summary_text(res)
-                self.state.content = self._state_text(res, self._get_scenario())
+                self.state.content = self._state_text(res, self._get_scenario(), axes)
             else:
                 keep = (" The last map stays on screen." if kept is not None else "")
                 self.state.content = f"**{error}**{keep}"
@@ -415,8 +473,12 @@ class BasinPanel:
             job.done.set()
 
     @staticmethod
-    def _state_text(res: BasinResult, current: Scenario) -> str:
-        changed = changed_fields(map_key(res.scenario), map_key(current))
+    def _state_text(res: BasinResult, current: Scenario, axes: tuple[str, str]) -> str:
+        if res.axes != axes:
+            shown = ", ".join(_AXIS_SYMBOL[a][0] for a in res.axes)
+            return (f"**Out of date**: this map is over ({shown}). Press Compute map for "
+                    "the axes chosen.")
+        changed = changed_fields(map_key(res.scenario, axes), map_key(current, axes))
         if not changed:
             return "Map of the current setting."
         shown = ", ".join(changed[:4]) + (" …" if len(changed) > 4 else "")
