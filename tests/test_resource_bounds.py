@@ -136,10 +136,13 @@ def _long_run(case1, n: int):
 
     rng = np.random.default_rng(0)
     short = ov.run(case1.with_values("task.duration", 0.5))
-    return dataclasses.replace(
-        short, t=np.arange(n) / 1000.0, state=rng.normal(size=(n, 12)),
-        zeta=rng.normal(size=(n, 9)), inputs=rng.normal(size=(n, 4)),
-        platform_x=rng.normal(size=n), z_ref=rng.normal(size=n))
+    per_sample = {f.name: getattr(short, f.name) for f in dataclasses.fields(short)
+                  if isinstance(getattr(short, f.name), np.ndarray)
+                  and getattr(short, f.name).shape[:1] == short.t.shape}
+    long = {k: rng.normal(size=(n, *a.shape[1:])).astype(a.dtype) for k, a in
+            per_sample.items()}
+    long["t"] = np.arange(n) / 1000.0
+    return dataclasses.replace(short, **long)
 
 
 @pytest.mark.parametrize("export", ["write_csv", "save_csv"])
@@ -147,8 +150,8 @@ def test_csv_export_memory_is_bounded_by_one_chunk_not_the_file(tmp_path, case1,
                                                                export):
     """The CSV export holds one chunk of rows at a time, never the whole text.
 
-    The budget is counted from what one chunk needs, per row of 31 columns: the numpy
-    block (31 × 8 B), its ``tolist`` (a list of 31 Python floats: 56 + 31 × (8 + 24) B),
+    The budget is counted from what one chunk needs, per row of k columns (k = 32 now): the
+    numpy block (k × 8 B), its ``tolist`` (a list of k Python floats: 56 + k × (8 + 24) B),
     the formatted line, built twice while ``+ "\\n"`` runs (2 × (49 + L) B, L the line's
     length, measured from the output) and its share of the chunk's joined text (L B);
     twice that, plus 256 kB for the ``#`` metric lines and the csv module. With chunks
@@ -163,7 +166,8 @@ def test_csv_export_memory_is_bounded_by_one_chunk_not_the_file(tmp_path, case1,
     sink = _CountingSink()
     run.write_csv(sink)                       # the size of the text, untraced
     line = sink.chars / n
-    per_row = 31 * 8 + (56 + 31 * (8 + 24)) + 2 * (49 + line) + line
+    k = run.csv_text(comments=False).split("\n", 1)[0].count(",") + 1   # header columns
+    per_row = k * 8 + (56 + k * (8 + 24)) + 2 * (49 + line) + line
     budget = 2 * chunk * per_row + 256 * 1024
     assert budget < sink.chars / 4            # the test can tell streaming from not
     target = _CountingSink() if export == "write_csv" else tmp_path / "r.csv"
