@@ -10,6 +10,7 @@ command runs from a folder outside the checkout.
 
 from __future__ import annotations
 
+import ast
 import json
 import os
 import re
@@ -169,14 +170,20 @@ def test_every_import_is_declared():
                "yaml": "pyyaml"}
     local = {"orbitland_viz", "dashboard_helpers", "browser_helpers", "bench_browser_latency",
              "conftest"}
-    pattern = re.compile(r"^\s*(?:import|from)\s+([A-Za-z_]\w*)", re.MULTILINE)
     found: dict[str, str] = {}
     for folder in ("orbitland_viz", "tests", "benchmarks", "scripts", "assets"):
         for path in (REPO / folder).rglob("*.py"):
-            for name in pattern.findall(path.read_text(encoding="utf-8")):
-                found.setdefault(name, str(path.relative_to(REPO)))
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if isinstance(node, ast.Import):
+                    names = [a.name for a in node.names]
+                elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                    names = [node.module]
+                else:
+                    continue
+                for name in names:
+                    found.setdefault(name.split(".")[0], str(path.relative_to(REPO)))
     third_party = {n: p for n, p in found.items()
-                   if n not in sys.stdlib_module_names and n not in local and n != "the"}
+                   if n not in sys.stdlib_module_names and n not in local}
     missing = {n: p for n, p in third_party.items()
                if dist_of.get(n, n).lower().replace("_", "-") not in declared}
     assert not missing, f"imported but not declared in pyproject.toml: {missing}"

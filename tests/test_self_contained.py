@@ -11,7 +11,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 # Written so that this file matches neither itself nor a grep for the pointers.
-OUTSIDE = re.compile(r"\.\./shared\b|/work/shared\b|\bshared[/]paper\b")
+OUTSIDE = re.compile(r"\.\./shared\b|/work" r"/shared\b|\bshared[/]paper\b")
 
 
 def _tracked_text_files() -> list[Path]:
@@ -42,7 +42,7 @@ def test_no_tracked_file_points_outside_the_repository():
 
 
 def test_the_pattern_catches_the_pointers_it_is_for():
-    for line in ("see ../shared" "/paper/ERRATA.md", "(`/work/shared" "/paper`)",
+    for line in ("see .." "/shared" "/paper/ERRATA.md", "(`/work" "/shared" "/paper`)",
                  "shared" "/paper/ERRATA.md"):
         assert OUTSIDE.search(line), line
     assert not OUTSIDE.search("What is shared between clients")
