@@ -452,5 +452,5 @@ def test_numpy_step_maps_give_up_on_steps_that_cannot_be_finite():
     assert alpha == np.inf and all(np.isnan(m).all() for m in maps)
     *maps, alpha = rc._step_maps_numpy(a3, s3, 1e20 * q3, d, h, 0.4)
     assert np.isfinite(alpha) and alpha > 0.4 * 2.0**64 and all(np.isnan(m).all() for m in maps)
-    with pytest.raises(RiccatiError, match="not finite"):
+    with pytest.raises(RiccatiError, match="not finite"), np.errstate(over="ignore"):
         solve_periodic_riccati(paper_A, paper_B, Q_PAPER, 5e-324 * np.eye(4), PERIOD)
