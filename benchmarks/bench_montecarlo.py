@@ -12,10 +12,10 @@ Targets, each with ``phase-locked`` and the default gains on paper case 1 (60 s 
 - the same rows without wind, and with the altitude weight Θ[y1] re-tuned (×10), to
   show which factor decides and what a design change buys.
 
-Printed per row: runs, landed / missed / diverged, p̂ with the Wilson interval, the
-median and 95th-percentile offset and relative speed, the factor of largest Spearman rank
-correlation with failure, and the wall time. The inertia error enters only the
-rigid-body plant, so ``--plant rigid_body`` is the default here.
+Printed per row: runs, landed / missed (off the plate) / no touchdown / diverged, p̂ with
+the Wilson interval, the median and 95th-percentile offset and relative speed, the factor
+of largest Spearman rank correlation with failure, and the wall time. The inertia error
+enters only the rigid-body plant, so ``--plant rigid_body`` is the default here.
 
 Throughput: the 60 s task (to touchdown, as the sweep runs it) on one process, timed over
 a few runs, against the process pool over ``--n`` runs of the target row: runs per second
@@ -93,8 +93,9 @@ def main(argv: list[str] | None = None) -> int:
                    "most_sensitive": res.most_sensitive(), "elapsed_s": res.elapsed}
             out["rows"].append(row)
             print(f"{name:46s} {res.n:5d} runs  landed {c['landed']:5d} missed {c['missed']:5d} "
-                  f"diverged {c['diverged']:4d}  p {100 * p:5.1f}% [{100 * lo:5.1f}, "
-                  f"{100 * hi:5.1f}]  offset q50/q95 {row['offset_q50_mm']:.1f}/"
+                  f"no touchdown {c['no touchdown']:5d} diverged {c['diverged']:4d}  "
+                  f"p {100 * p:5.1f}% [{100 * lo:5.1f}, {100 * hi:5.1f}]  offset q50/q95 "
+                  f"{row['offset_q50_mm']:.1f}/"
                   f"{row['offset_q95_mm']:.1f} mm  speed q50/q95 {row['rel_speed_q50']:.3f}/"
                   f"{row['rel_speed_q95']:.3f} m/s  most sensitive {row['most_sensitive']}  "
                   f"{res.elapsed:.1f} s")

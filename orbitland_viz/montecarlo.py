@@ -68,7 +68,10 @@ FACTORS: dict[str, tuple[str, int | None, bool]] = {
 }
 MAX_RUNS = 100_000
 #: How a run failed, worst first, for :meth:`MonteCarloResult.worst`.
-_SEVERITY = {basin.DIVERGED: 0, basin.MISSED: 1, basin.LANDED: 2, basin.NOT_RUN: 3}
+_SEVERITY = {basin.DIVERGED: 0, basin.NO_TOUCHDOWN: 1, basin.MISSED: 2, basin.LANDED: 3,
+             basin.NOT_RUN: 4}
+#: The outcomes, in the order they are reported.
+_OUTCOMES = (basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED, basin.NOT_RUN)
 
 
 def parse_spread(text: str) -> dict[str, float]:
@@ -208,7 +211,7 @@ def _run_chunk(spec: _Spec, runs: list[tuple[tuple, tuple]]) -> list[tuple]:
         code, off, speed, t_td = basin.DIVERGED, math.nan, math.nan, math.nan
         if status == "ok":
             td = touchdown(s, runner.t[:k], runner.state[:k])
-            code = basin.MISSED
+            code = basin.NO_TOUCHDOWN
             if td is not None:
                 code = basin.LANDED if td.landed else basin.MISSED
                 off, speed, t_td = math.hypot(td.offset_x, td.offset_y), td.rel_speed, td.time
@@ -225,7 +228,7 @@ class MonteCarloResult:
     factors: tuple[str, ...]
     values: np.ndarray           # (n, k)
     seeds: np.ndarray            # (n, 2) gust seed, noise seed
-    status: np.ndarray           # (n,) basin.LANDED, MISSED, DIVERGED, NOT_RUN
+    status: np.ndarray           # (n,) basin.LANDED, MISSED, NO_TOUCHDOWN, DIVERGED, NOT_RUN
     offset: np.ndarray           # (n,) |offset| from the plate's centre at touchdown, m
     rel_speed: np.ndarray        # (n,) |relative velocity| at touchdown, m/s
     touchdown_time: np.ndarray   # (n,) s
@@ -240,8 +243,7 @@ class MonteCarloResult:
         return int(self.status.size)
 
     def counts(self) -> dict[str, int]:
-        return {basin.STATUS_NAMES[c]: int(np.sum(self.status == c))
-                for c in (basin.LANDED, basin.MISSED, basin.DIVERGED, basin.NOT_RUN)}
+        return {basin.STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in _OUTCOMES}
 
     def landing_probability(self, confidence: float = 0.95) -> tuple[float, float, float]:
         """(p̂, lower, upper): the landed fraction of the runs that ran and its two-sided
@@ -261,8 +263,9 @@ class MonteCarloResult:
         return out
 
     def worst(self, k: int = 5) -> list[dict]:
-        """The k worst runs: failures first (diverged, then missed), then the landed ones
-        by offset, largest first; each with its factors and its scenario as JSON data."""
+        """The k worst runs: failures first (diverged, no touchdown, off the plate), then
+        the landed ones by offset, largest first; each with its factors and its scenario
+        as JSON data."""
         sev = np.array([_SEVERITY[int(c)] for c in self.status])
         off = np.nan_to_num(self.offset, nan=np.inf)
         order = np.lexsort((-off, sev))
@@ -323,7 +326,8 @@ class MonteCarloResult:
         med_s = "n/a" if math.isnan(med) else f"{1e3 * med:.1f} mm"
         return (f"{self.scenario.control.landing}: {self.n} runs, landed {c['landed']} "
                 f"(p = {100 * p:.1f}%, 95% Wilson [{100 * lo:.1f}%, {100 * hi:.1f}%]), "
-                f"missed {c['missed']}, diverged {c['diverged']}"
+                f"missed {c['missed']}, no touchdown {c['no touchdown']}, diverged "
+                f"{c['diverged']}"
                 + ("" if self.complete else f", not run {c['not run']} (cancelled)")
                 + f"; median offset {med_s}; most sensitive: {self.most_sensitive()}; "
                 f"{self.elapsed:.1f} s")

@@ -95,6 +95,7 @@ NUMERIC: dict[str, list[Range]] = {
     "uncertainty.measurement_delay": [Range(0.0, 0.1, unit=1e-3),
                                       Range(0.0, 0.1, unit=1e-2,
                                             context={"sim.control_rate": 100.0})],
+    "control.lock_hold_height": [Range(0.05, 100.0)],
 }
 CHOICES: dict[str, tuple[str, ...]] = {
     "control.family": ("roll", "pitch"),

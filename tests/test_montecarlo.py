@@ -152,7 +152,7 @@ def test_sensitivity_finds_the_thrust_gain_in_a_real_sweep(paper):
     assert res.most_sensitive() == "thrust_gain_error"
     # the worst case replays: its scenario gives the same touchdown through ov.run
     worst = res.worst(40)
-    assert [w["outcome"] for w in worst[:failed.sum()]] == ["missed"] * failed.sum()
+    assert [w["outcome"] for w in worst[:failed.sum()]] == ["no touchdown"] * failed.sum()
     assert ov.run(ov.Scenario.from_dict(worst[0]["scenario"])).metrics.touchdown is None
     w = next(w for w in worst if w["outcome"] == "landed")    # the largest landed offset
     assert w["offset_m"] == np.nanmax(res.offset)

@@ -16,7 +16,7 @@ from orbitland_viz.dashboard import worker as worker_mod
 from orbitland_viz.dashboard.worker import Worker
 from orbitland_viz.pipeline import DesignError
 
-WAIT = 30.0
+WAIT = 10.0
 
 
 class Views:
@@ -266,3 +266,124 @@ def test_messages_name_the_deadline():
         "the computation took longer than 5 s and was abandoned")
     assert "longer than 2.5 s" in worker_mod.still_waiting_message(2.5)
     assert "up to 2.5 s more" in worker_mod.still_waiting_message(2.5)
+
+
+def test_run_timings_are_in_ms_and_missing_stages_count_as_zero():
+    run = SimpleNamespace(timings={"design_s": 0.25, "design_cached": True,
+                                   "simulate_s": 0.5, "metrics_s": 0.125})
+    assert worker_mod.run_timings(run) == {"design_ms": 250.0, "design_cached": True,
+                                           "simulate_ms": 500.0, "metrics_ms": 125.0}
+    assert worker_mod.run_timings(SimpleNamespace(timings={})) == {
+        "design_ms": 0.0, "design_cached": False, "simulate_ms": 0.0, "metrics_ms": 0.0}
+
+
+def test_the_default_computation_is_the_pipeline_run(monkeypatch):
+    """Without ``compute`` the worker runs pipeline.run, looked up when each job starts."""
+    from orbitland_viz import pipeline
+
+    seen = []
+    monkeypatch.setattr(pipeline, "run", lambda s: seen.append(s) or SimpleNamespace(
+        scenario=s, timings={}))
+    views = Views()
+    w = Worker(views.push, views.fail)            # no busy indicator either
+    try:
+        assert w.deadline_s == worker_mod.DEFAULT_DEADLINE_S
+        w.submit("paper")
+        assert w.wait_idle(WAIT)
+        assert seen == ["paper"] and views.pushed == [1]
+    finally:
+        w.stop()
+
+
+def test_the_worker_thread_never_holds_the_interpreter_open():
+    w = Worker(lambda o: None, lambda o: None, compute=lambda s: None)
+    try:
+        assert w._thread.daemon and w._thread.name == "dashboard-worker"
+        assert w.is_idle() and w.generation == 0 and w.shown_generation == 0
+        assert (w.jobs_done, w.jobs_dropped, w.jobs_abandoned) == (0, 0, 0)
+        assert w.last_good is None and w.last_latency is None
+    finally:
+        w.stop()
+    assert not w.is_alive()
+
+
+def test_a_failed_first_push_has_nothing_to_put_back(setup):
+    """No last good result yet: the failure message has no note about putting it back."""
+    w, views, compute = setup
+    views.push_error = RuntimeError("first push broke")
+    compute.gate("a").set()
+    w.submit("a")
+    assert w.wait_idle(WAIT)
+    assert views.failed == [(1, "exception",
+                             "showing the result failed with RuntimeError: first push broke")]
+    assert w.last_good is None
+
+
+def test_is_idle_only_with_nothing_pending_or_running(setup):
+    w, _, compute = setup
+    assert w.is_idle()
+    w.submit("held")
+    _wait(lambda: compute.entered == ["held"])
+    assert not w.is_idle()                        # running
+    w.submit("next")
+    assert not w.is_idle()                        # running and pending
+    compute.gate("held").set()
+    compute.gate("next").set()
+    assert w.wait_idle(WAIT) and w.is_idle()
+
+
+def test_timings_and_latency_are_durations_of_this_job(setup):
+    """compute_ms and last_latency lie between 0 and the time the test took around them."""
+    import time
+
+    w, _, compute = setup
+    t0 = time.perf_counter()
+    w.submit("a")
+    _wait(lambda: compute.entered == ["a"])
+    compute.gate("a").set()
+    assert w.wait_idle(WAIT)
+    elapsed = time.perf_counter() - t0
+    assert 0.0 <= w.last_good.timings["compute_ms"] <= 1e3 * elapsed
+    assert 0.0 <= w.last_latency <= elapsed
+
+
+def test_every_dropped_job_is_counted(setup):
+    w, views, compute = setup
+    for key in ("one", "two"):
+        w.submit(key)
+        _wait(lambda key=key: compute.entered[-1:] == [key])
+        w.submit(f"after-{key}")               # makes the running one out of date
+        compute.gate(key).set()
+        _wait(lambda key=key: compute.entered[-1:] == [f"after-{key}"])
+        compute.gate(f"after-{key}").set()
+        assert w.wait_idle(WAIT)
+    assert w.jobs_dropped == 2 and w.jobs_done == 4
+    assert views.pushed == [2, 4]
+
+
+def test_computation_threads_are_daemons_and_named_by_generation(setup):
+    w, _, compute = setup
+    w.submit("held")
+    _wait(lambda: compute.entered == ["held"])
+    (thread,) = [t for t in threading.enumerate() if t.name == "dashboard-compute-1"]
+    assert thread.daemon
+    compute.gate("held").set()
+    assert w.wait_idle(WAIT)
+
+
+def test_each_abandoned_computation_is_counted_and_each_late_result_discarded():
+    views, compute = Views(), Gated()
+    w = Worker(views.push, views.fail, compute=compute, deadline_s=0.2)
+    try:
+        for key in ("slow1", "slow2"):
+            w.submit(key)
+            assert w.wait_idle(WAIT)           # abandoned
+            compute.gate(key).set()
+            _wait(lambda: not w.abandoned_running)
+        assert w.jobs_abandoned == 2 and w.late_results_discarded == 2
+        assert [kind for _, kind, _ in views.failed] == ["timeout", "timeout"]
+        assert views.pushed == []
+    finally:
+        for g in compute.gates.values():
+            g.set()
+        w.stop()

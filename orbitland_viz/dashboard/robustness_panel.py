@@ -60,7 +60,8 @@ def summary_text(res: MonteCarloResult) -> str:
     done = "" if res.complete else f" · **cancelled**: {c['not run']} runs not run"
     return (f"**{res.scenario.control.landing}**, {res.n} runs: landing probability "
             f"**{100 * p:.1f} %** (95 % Wilson [{100 * lo:.1f}, {100 * hi:.1f}] %), landed "
-            f"{c['landed']}, missed {c['missed']}, diverged {c['diverged']} · median offset "
+            f"{c['landed']}, missed {c['missed']}, no touchdown {c['no touchdown']}, diverged "
+            f"{c['diverged']} · median offset "
             f"{med_s} · most sensitive: {res.most_sensitive() or '—'} · "
             f"{res.elapsed:.1f} s{done}")
 
