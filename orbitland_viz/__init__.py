@@ -31,6 +31,7 @@ from .scenario import (  # noqa: E402
     ScenarioError,
     Sim,
     Task,
+    Uncertainty,
     Vehicle,
 )
 
@@ -44,6 +45,7 @@ if not _os.environ.get("ORBITLAND_KEEP_BLAS_THREADS"):
 
 __all__ = [
     "Control", "Design", "DesignError", "Gains", "InitialState", "Noise", "Platform", "Run",
-    "Scenario", "ScenarioError", "Sim", "Task", "Vehicle", "design", "presets", "run",
+    "Scenario", "ScenarioError", "Sim", "Task", "Uncertainty", "Vehicle", "design", "presets",
+    "run",
 ]
 __version__ = "0.1.0"

@@ -74,10 +74,19 @@ def _assert_names_path(err: ScenarioError, path: str) -> None:
     assert err.allowed and err.allowed in msg
 
 
+#: Vectors whose entries may be negative or zero (a wind blows either way): [-1.0]*n and
+#: [0.0]*n are valid there.
+SIGNED_VECTORS = {"uncertainty.wind_mean"}
+
+
 @pytest.mark.parametrize(("path", "default"), list(_fields()))
 def test_every_field_refuses_hostile_values_by_name(path, default):
     group, key = path.split(".")
     for value in _hostile_for(default):
+        if path in SIGNED_VECTORS and isinstance(value, list) and len(value) == len(default) \
+                and all(not isinstance(v, bool) and v in (-1.0, 0.0) for v in value):
+            Scenario.from_dict({group: {key: value}})       # valid here
+            continue
         with pytest.raises(ScenarioError) as err:
             Scenario.from_dict({group: {key: value}})
         _assert_names_path(err.value, path if not isinstance(default, list)
@@ -578,7 +587,7 @@ def test_constructor_signature_errors_are_scenario_errors():
         (lambda: ov.Platform(0.5, 5.0, 0.1, 0.0, 0.0, 7), "platform", "at most 5"),
         (lambda: ov.Task(60.0, duration=60.0), "task.duration", "twice"),
         (lambda: ov.Scenario(weather={}), "weather", "unknown group"),
-        (lambda: ov.Scenario(*[None] * 9), "scenario", "at most 8"),
+        (lambda: ov.Scenario(*[None] * 10), "scenario", "at most 9"),
     ]
     for make, path, hint in cases:
         with pytest.raises(ScenarioError) as err:
