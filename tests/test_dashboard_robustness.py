@@ -105,3 +105,21 @@ def test_a_worst_case_loads_as_the_setting(dash):
                                                                      abs=1e-12)
     else:
         assert td is None or not td.landed
+
+
+def test_the_uncertainty_controls_set_the_plant_and_refuse_a_partial_step(dash):
+    import orbitland_viz as ov
+
+    assert dash.set_value("uncertainty.measurement_delay", 10.0)      # ms in the GUI
+    assert dash.set_value("uncertainty.mass_error", -0.1)
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario.uncertainty.measurement_delay == pytest.approx(0.01)
+    assert dash.scenario.uncertainty.mass_error == -0.1
+    np.testing.assert_array_equal(dash.current_run.state, ov.run(dash.scenario).state)
+    handle = dash.controls.handles["uncertainty.measurement_delay"]
+    handle.value = 10.5
+    assert dash.wait_idle(WAIT)
+    assert handle.value == pytest.approx(10.0)
+    msg = dash.last_error
+    assert msg is not None and "uncertainty.measurement_delay" in msg
+    assert "whole number of control steps" in msg

@@ -92,6 +92,10 @@ class FieldSpec:
     integer: bool = False
 
 
+UNCERTAINTY_HINT = ("What the plant does that the controller does not know "
+                    "(docs/robustness.md); 0 everywhere is the paper's plant.")
+
+
 def _number(key: str, label: str, step: float, hint: str | None = None, *,
             to_gui: Callable[[Any], Any] = _ident, from_gui: Callable[[Any], Any] = _ident,
             index: int | None = None, path: str | None = None,
@@ -213,6 +217,24 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
             _number("control.lock_hold_height", "hold height above the plate (m)", 0.05,
                     LOCK_HINT + " The descent runs on the ramp while the phase locks and "
                     "waits this high above the plate until it is locked."),
+        ),
+        "Uncertainty": (
+            *(_number(f"uncertainty.{name}", label, 0.01, UNCERTAINTY_HINT)
+              for name, label in (("mass_error", "mass error (relative)"),
+                                  ("inertia_error", "inertia error (rigid body)"),
+                                  ("thrust_gain_error", "thrust gain error (relative)"))),
+            *(_number(f"uncertainty.wind_mean[{i}]", f"mean wind {axis} (m/s)", 0.1,
+                      UNCERTAINTY_HINT + " The air acts as the drag −c_d(v − w).", index=i,
+                      path="uncertainty.wind_mean") for i, axis in enumerate("xyz")),
+            _number("uncertainty.wind_gust_intensity", "gust σ (m/s, Dryden)", 0.1,
+                    UNCERTAINTY_HINT),
+            _number("uncertainty.gust_seed", "gust seed", 1, "Seed of the gusts.",
+                    integer=True),
+            _number("uncertainty.drag_coefficient", "drag c_d (N·s/m)", 0.05,
+                    "F = −c_d (v − w), only when there is wind."),
+            _number("uncertainty.measurement_delay", "measurement delay (ms)", 1.0,
+                    UNCERTAINTY_HINT + " A whole number of control steps.",
+                    to_gui=lambda v: 1e3 * v, from_gui=lambda v: float(v) / 1e3),
         ),
     }
 
