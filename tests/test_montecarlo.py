@@ -233,3 +233,21 @@ def test_cli_writes_npz_png_and_worst(tmp_path, capsys):
     assert (tmp_path / "mc.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     worst = json.loads((tmp_path / "worst.json").read_text())
     assert len(worst) == 3 and ov.Scenario.from_dict(worst[0]["scenario"])
+
+
+def test_cli_runs_on_a_dask_scheduler(tmp_path, capsys, paper):
+    distributed = pytest.importorskip(
+        "distributed", reason="dask.distributed is not installed (optional extra 'dask')")
+    argv = ["--preset", "paper-case1", "--strategy", "paper", "--n", "4", "--seed", "3",
+            "--spread", "mass_error=0.05"]
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                                  dashboard_address=None) as cluster:
+        assert main(["montecarlo", *argv, "--scheduler", cluster.scheduler_address,
+                     "--out", str(tmp_path / "dask.npz")]) == 0
+    assert main(["montecarlo", *argv, "--workers", "1", "--out",
+                 str(tmp_path / "local.npz")]) == 0
+    a = montecarlo.MonteCarloResult.load_npz(tmp_path / "dask.npz")
+    b = montecarlo.MonteCarloResult.load_npz(tmp_path / "local.npz")
+    np.testing.assert_array_equal(a.status, b.status)
+    np.testing.assert_array_equal(a.offset, b.offset)
+    assert np.array_equal(a.values, b.values)
