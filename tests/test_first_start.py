@@ -8,6 +8,7 @@ process, as a user without write access to the package folder.
 
 from __future__ import annotations
 
+import functools
 import os
 import shutil
 import subprocess
@@ -120,15 +121,37 @@ print("STATUS", r.status, "CACHE", os.environ.get("NUMBA_CACHE_DIR", ""))
 """
 
 
-def _as_other_user() -> list[str]:
-    """How to run a command without write access to root-owned files: as ``nobody`` when
-    this is root (root writes through any mode bits), else as this user."""
+#: Mount the folder $1 read-only in a mount namespace of its own, then run the rest.
+_RO_MOUNT = 'mount --bind "$1" "$1" && mount -o remount,bind,ro "$1" && shift && exec "$@"'
+
+
+@functools.cache
+def _can_mount_readonly() -> bool:
+    folder = tempfile.mkdtemp(prefix="orbitland-ro-probe-")
+    try:
+        out = subprocess.run(["unshare", "-m", "--propagation", "private", "sh", "-c",
+                              _RO_MOUNT, "sh", folder, "sh", "-c", f"! touch {folder}/f"],
+                             capture_output=True, timeout=30)
+        return out.returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def _without_write_access(site: Path) -> tuple[list[str], str]:
+    """(command prefix, HOME) under which ``site`` and HOME cannot be written.
+
+    Root writes through any mode bits, so as root ``site`` is mounted read-only in a
+    mount namespace of its own, and HOME is a folder under /proc that cannot be made.
+    As another user the read-only modes of the fixture are enough."""
     if os.geteuid() != 0:
-        return []
-    setpriv = shutil.which("setpriv")
-    if setpriv is None:
-        pytest.skip("running as root without setpriv: cannot drop write access")
-    return [setpriv, "--reuid=65534", "--regid=65534", "--clear-groups"]
+        return [], "/nonexistent"
+    if not _can_mount_readonly():
+        pytest.skip("running as root without a mount namespace: cannot make the package "
+                    "folder read-only for root")
+    return (["unshare", "-m", "--propagation", "private", "sh", "-c", _RO_MOUNT, "sh",
+             str(site)], "/proc/orbitland-no-home")
 
 
 @pytest.fixture
@@ -154,12 +177,12 @@ def _run_readonly(root: Path, env_extra: dict[str, str]) -> subprocess.Completed
     tmp = root / "tmp"  # the fallback cache lands here, not in the machine's /tmp
     tmp.mkdir(exist_ok=True)
     tmp.chmod(0o777)
-    env.update(PYTHONPATH=str(root / "site"), HOME="/nonexistent", TMPDIR=str(tmp),
-               **env_extra)
+    prefix, home = _without_write_access(root / "site")
+    env.update(PYTHONPATH=str(root / "site"), HOME=home, TMPDIR=str(tmp), **env_extra)
     # -S keeps the checkout's editable install (a .pth hook) out: the copy is imported.
     site_dir = next(p for p in sys.path if p.endswith("site-packages"))
     code = f"import sys; sys.path.append({site_dir!r}); exec({SHORT_RUN!r})"
-    out = subprocess.run([*_as_other_user(), sys.executable, "-S", "-c", code], cwd=root,
+    out = subprocess.run([*prefix, sys.executable, "-S", "-c", code], cwd=root,
                          env=env, capture_output=True, text=True, timeout=300)
     if out.returncode == 0:  # the read-only copy ran, not the checkout
         assert f"FILE {root / 'site' / 'orbitland_viz' / '__init__.py'}" in out.stdout
