@@ -30,6 +30,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from . import plate_motion
+
 G = 9.81  # gravity of the paper, m/s²
 
 #: The constraint tilt atan(ν A_λ) must stay below this. The transverse linearization
@@ -43,6 +45,11 @@ FLIP_LIMIT_DEG = 80.0
 MAX_STEPS = 600_000
 #: JSON documents larger than this are refused before parsing.
 MAX_JSON_BYTES = 64 * 1024
+#: Rows of ``platform.harmonics`` (one per k in 2..8 at most).
+MAX_HARMONICS = 7
+HARMONIC_ORDERS = (2, 8)
+#: Row fields of ``platform.harmonics``, for field paths such as platform.harmonics[1].amplitude.
+HARMONIC_FIELDS = ("k", "amplitude", "phase")
 #: Grid points per axis of a basin-of-attraction sweep (101 × 101 ≈ 10k runs at most).
 MAX_BASIN_GRID = 101
 
@@ -180,13 +187,19 @@ def _set(obj: Any, name: str, value: Any) -> None:
 class Platform:
     """The plate's oscillation (34): λ*(t) = A_λ sin(2πt/T + ϑ_λ), and sideways
     λ_y*(t) = A_y sin(2πt/T + ϑ_y) with the same period (``amplitude_y = 0``: the paper's
-    plate, which moves along x only)."""
+    plate, which moves along x only).
+
+    ``harmonics``: rows (k, A_k, ϑ_k) added along x, λ*(t) = A_λ sin(ωt + ϑ_λ) +
+    Σ A_k sin(kωt + ϑ_k), k a whole number in 2..8, each at most once (docs/harmonics.md).
+    The empty default is the paper's sine; then nothing downstream changes.
+    """
 
     amplitude: float = 0.5
     period: float = 5.0
     phase: float = math.pi / 4
     amplitude_y: float = 0.0
     phase_y: float = 0.0
+    harmonics: tuple[tuple[int, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         _set(self, "period", _number("platform.period", self.period, 0.5, 120.0))
@@ -203,8 +216,20 @@ class Platform:
                                       2 * math.pi))
         _set(self, "amplitude_y", _number("platform.amplitude_y", self.amplitude_y, 0.0,
                                           min(a_max, 50.0)))
+        _set(self, "harmonics", _harmonics("platform.harmonics", self.harmonics))
+        if self.harmonics:
+            _check_motion(self)
         tilt = combined_tilt_deg(nu, self.amplitude, self.phase, self.amplitude_y,
-                                 self.phase_y)
+                                 self.phase_y, harmonics=self.harmonics, period=self.period)
+        if tilt > MAX_TILT_DEG and self.harmonics:
+            i = max(range(len(self.harmonics)),
+                    key=lambda j: self.harmonics[j][0] ** 2 * self.harmonics[j][1])
+            raise ScenarioError(
+                f"platform.harmonics[{i}].amplitude", self.harmonics[i][1],
+                f"the constraint tilt atan(|λ̈*|/g) along the whole motion (with the lateral "
+                f"feed-forward for platform.amplitude_y) reaches {tilt:.1f}°; it must stay "
+                f"below {MAX_TILT_DEG:g}° (the k-th harmonic adds k²·A_k·ω²/g to the slope: "
+                f"lower the harmonics' amplitudes or platform.amplitude)")
         if tilt > MAX_TILT_DEG:
             raise ScenarioError(
                 "platform.amplitude_y", self.amplitude_y,
@@ -223,16 +248,75 @@ class Platform:
         return 2 * math.pi / self.period
 
 
+def _harmonics(path: str, value: Any) -> tuple[tuple[int, float, float], ...]:
+    """Rows [k, A_k, ϑ_k]: k whole in 2..8 and unique, A_k ≥ 0 m, ϑ_k in [−2π, 2π]."""
+    if isinstance(value, str | bytes | Mapping) or not hasattr(value, "__len__"):
+        raise ScenarioError(path, value, "must be a list of rows [k, amplitude, phase]")
+    try:
+        size = len(value)
+        rows = list(value) if size <= MAX_HARMONICS else []   # never copy a huge list
+    except TypeError:
+        raise ScenarioError(path, value, "must be a list of rows [k, amplitude, phase]") from None
+    if size > MAX_HARMONICS:
+        raise ScenarioError(path, value, f"has {size} rows; at most {MAX_HARMONICS} are allowed "
+                            f"(one per k in {HARMONIC_ORDERS[0]}..{HARMONIC_ORDERS[1]})")
+    out: list[tuple[int, float, float]] = []
+    seen: dict[int, int] = {}
+    for i, row in enumerate(rows):
+        rp = f"{path}[{i}]"
+        if isinstance(row, str | bytes | Mapping) or not hasattr(row, "__len__"):
+            raise ScenarioError(rp, row, "must be a row [k, amplitude, phase]")
+        try:
+            items = list(row) if len(row) == 3 else None
+        except TypeError:
+            items = None
+        if items is None:
+            raise ScenarioError(rp, row, "must have exactly 3 entries (k, amplitude, phase)")
+        k = _integer(f"{rp}.k", items[0], *HARMONIC_ORDERS)
+        if k in seen:
+            raise ScenarioError(f"{rp}.k", items[0], f"appears twice (also in row {seen[k]}); "
+                                f"each harmonic k may appear at most once")
+        seen[k] = i
+        amp = _number(f"{rp}.amplitude", items[1], 0.0, 50.0, why=" m")
+        ph = _number(f"{rp}.phase", items[2], -2 * math.pi, 2 * math.pi, why=" rad")
+        out.append((k, amp, ph))
+    return tuple(out)
+
+
+def _check_motion(p: Platform) -> None:
+    """A geometric constraint can only follow a motion with one max and one min per period
+    (the limit system is conservative: λ̇² must be a function of λ, docs/harmonics.md)."""
+    n = plate_motion.velocity_sign_changes(p.amplitude, p.period, p.phase, p.harmonics)
+    if n != 2:
+        i = max(range(len(p.harmonics)), key=lambda j: p.harmonics[j][0] * p.harmonics[j][1])
+        raise ScenarioError(
+            f"platform.harmonics[{i}].amplitude", p.harmonics[i][1],
+            f"with these harmonics λ*(t) has {n // 2} maxima and {n // 2} minima per period; "
+            f"a virtual constraint φ = f(λ) makes the limit system λ̈ = −g tan f(λ) "
+            f"conservative, so λ̇² is a function of λ alone and the vehicle can only sweep "
+            f"once back and forth per period: exactly one maximum and one minimum are "
+            f"allowed (lower the amplitude of the higher harmonics)")
+
+
 def combined_tilt_deg(nu: float, amplitude: float, phase: float, amplitude_y: float,
-                      phase_y: float, *, nu_x: float | None = None) -> float:
+                      phase_y: float, *, nu_x: float | None = None,
+                      harmonics: tuple = (), period: float | None = None) -> float:
     """The largest angle of the thrust from the vertical over one period, deg.
 
     Along x the constraint tilts by atan(ν'·λ*) (ν' = ``nu_x``, ν by default); sideways
     the feed-forward for λ_y* tilts by atan(ν·λ_y*) (docs/lateral.md), the other angle.
     The thrust's vertical component is then cos·cos of the two, so
     tan²(tilt) = tan²a + tan²b + tan²a·tan²b.
+
+    With ``harmonics`` (and the ``period``) the tilt along x is bounded by
+    atan((ν'/ν)·max|λ̈*|/g) over the motion (plate_motion.max_tilt_slope), combined with the
+    largest lateral tilt.
     """
     nu_x = nu if nu_x is None else nu_x
+    if harmonics:
+        tx = nu_x / nu * plate_motion.max_tilt_slope(amplitude, period, phase, harmonics)
+        ty = nu * amplitude_y
+        return math.degrees(math.atan(math.sqrt(tx * tx + ty * ty + tx * tx * ty * ty)))
     s = [2 * math.pi * k / 720 for k in range(720)]
     worst = 0.0
     for a in s:
@@ -501,9 +585,10 @@ class Scenario:
             nu, amp = plat.nu, plat.amplitude
             eps = self.control.lock_max_modulation
             tilt = math.degrees(math.atan(nu * (1.0 + eps) * amp))
-            if plat.amplitude_y > 0.0:
+            if plat.amplitude_y > 0.0 or plat.harmonics:
                 tilt = combined_tilt_deg(nu, amp, plat.phase, plat.amplitude_y,
-                                         plat.phase_y, nu_x=nu * (1.0 + eps))
+                                         plat.phase_y, nu_x=nu * (1.0 + eps),
+                                         harmonics=plat.harmonics, period=plat.period)
             if tilt > MAX_TILT_DEG:
                 raise ScenarioError(
                     "control.lock_max_modulation", eps,
@@ -550,9 +635,7 @@ class Scenario:
         for name in _GROUPS:
             group = getattr(self, name)
             out[name] = {
-                f.name: list(getattr(group, f.name)) if isinstance(getattr(group, f.name), tuple)
-                else getattr(group, f.name)
-                for f in fields(group)
+                f.name: _plain(getattr(group, f.name)) for f in fields(group)
             }
         return out
 
@@ -593,6 +676,11 @@ class Scenario:
         except (ValueError, RecursionError) as exc:
             raise ScenarioError("scenario", "<document>", f"is not valid JSON ({exc})") from None
         return cls.from_dict(data)
+
+
+def _plain(value: Any) -> Any:
+    """Tuples (also nested, as platform.harmonics' rows) as lists, for JSON."""
+    return [_plain(v) for v in value] if isinstance(value, tuple) else value
 
 
 def _group_from_dict(name: str, cls: type, value: Any) -> Any:
