@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import inverse_constraint
 from .constraints import ConstraintFunctions, integral_of_motion_harmonic, params
 from .landing import LockStep, PhaseLock
 from .lateral import LateralReference
@@ -80,9 +81,15 @@ class ReferenceController:
     def __init__(self, fns: ConstraintFunctions, mass: float, nu: float, gamma: np.ndarray,
                  riccati, orbit, plan: AltitudePlan, *, schedule: str = "time",
                  altitude_feedforward: bool = False, lock: PhaseLock | None = None,
-                 lateral: LateralReference | None = None) -> None:
+                 lateral: LateralReference | None = None, realization=None) -> None:
         """``lock``: the phase-locked supervisor (stateful: call once per step, in order);
-        ``lateral``: stabilize y (the design must then be the 11-state one)."""
+        ``lateral``: stabilize y (the design must then be the 11-state one);
+        ``realization``: the :class:`~orbitland_viz.inverse_constraint.Realization` of
+        ``platform.harmonics`` (``fns`` then holds its constraint): I = λ̇² − h(λ), the
+        generalized (38), and the phase schedule on the realized orbit's time."""
+        if realization is not None and lock is not None:
+            raise ValueError("the readable phase-locked supervisor follows the sine orbit "
+                             "only; with platform.harmonics use the compiled loop")
         self.fns = fns
         self.mass = mass
         self.nu = nu
@@ -96,6 +103,7 @@ class ReferenceController:
         self.lateral = lateral
         self.last_lock: LockStep | None = None
         self.last_z_ref = float("nan")
+        self.realization = realization
         lam0, lamd0, _ = orbit(0.0)
         self.lam0, self.lamd0 = float(lam0), float(lamd0)
 
@@ -120,7 +128,9 @@ class ReferenceController:
         if self.altitude_feedforward:
             sigd = sigd.copy()
             sigd[0] -= float(plan.z_ref_dot(t)) if np.isfinite(plan.ramp_start) else 0.0
-        if step is None:
+        if step is None and self.realization is not None:
+            I = float(inverse_constraint.integral_of_motion(sig[4], sigd[4], self.realization))
+        elif step is None:
             I = float(integral_of_motion_harmonic(sig[4], sigd[4], self.lam0, self.lamd0,
                                                   self.nu))
         else:
@@ -129,6 +139,9 @@ class ReferenceController:
 
     def schedule_time(self, t: float, state: np.ndarray) -> float:
         orb = self.orbit
+        if self.schedule == "phase" and self.realization is not None:
+            return inverse_constraint.orbit_time(self.realization, float(state[0]),
+                                                 float(state[6]))
         if self.schedule == "phase":
             return orbital_phase_time(state[0], state[6], 2 * np.pi / orb.period, orb.phase,
                                       orb.period)

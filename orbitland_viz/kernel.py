@@ -76,6 +76,103 @@ class LoopOptions(NamedTuple):
 PLANT_MODEL28, PLANT_RIGID_BODY = 0, 1
 
 
+class ConstraintShape(NamedTuple):
+    """The tilt constraint f(λ) = atan(s(λ)) of a general plate motion (docs/harmonics.md),
+    as one typed record; ``general = False`` (the paper's sine) leaves every closed form
+    (atan(νλ), c(λ), w, (38)) and every floating-point operation as it was.
+
+    Built by :func:`orbitland_viz.inverse_constraint.kernel_shape`. s and h are Chebyshev
+    series in u = (λ − centre)/radius, continued linearly (s) and consistently (h) past
+    the turning points; ν'/ν scales s and h (the phase lock's modulation).
+    """
+
+    general: bool
+    centre: float
+    radius: float
+    #: Chebyshev coefficients of s = tan f, ds/dλ, d²s/dλ², h = λ̇² on the orbit, and
+    #: q = h/((λ − λ_min)(λ_max − λ)) (the orbit's phase rate squared, θ̇² = q)
+    s: np.ndarray
+    ds: np.ndarray
+    dds: np.ndarray
+    h: np.ndarray
+    q: np.ndarray
+    #: τ(θ) = tau_rate·θ + Σ tau[k−1] sin kθ: the time along the orbit from its minimum
+    tau_rate: float
+    tau: np.ndarray
+    #: θ(t) = ω(t − t_min) + Σ theta[k−1] sin(kω(t − t_min)): the plate's orbital phase
+    theta: np.ndarray
+    t_min: float
+    #: past the turning points s bends to the slope nu0 over the width blend (m)
+    nu0: float
+    blend: float
+
+
+@nb.njit(cache=True, nogil=True)
+def _cheb(c, u):
+    """Σ c_k T_k(u) by Clenshaw's recurrence."""
+    b1 = 0.0
+    b2 = 0.0
+    for k in range(c.shape[0] - 1, 0, -1):
+        b1, b2 = 2.0 * u * b1 - b2 + c[k], b1
+    return u * b1 - b2 + c[0]
+
+
+@nb.njit(cache=True, nogil=True)
+def _sines(b, x):
+    """Σ b[k−1] sin(kx), k = 1.., by the recurrence sin((k+1)x) = 2cos x sin kx − sin((k−1)x)."""
+    c2 = 2.0 * math.cos(x)
+    s_prev, s_cur = 0.0, math.sin(x)
+    acc = 0.0
+    for k in range(b.shape[0]):
+        acc += b[k] * s_cur
+        s_prev, s_cur = s_cur, c2 * s_cur - s_prev
+    return acc
+
+
+@nb.njit(cache=True, nogil=True)
+def _shape_terms(shape, x, scale, g):
+    """f(λ), f′(λ), f″(λ) of f = atan(scale·s(λ)) and h(λ)·scale, at λ = x."""
+    u = (x - shape.centre) / shape.radius
+    uc = min(max(u, -1.0), 1.0)
+    dl = (u - uc) * shape.radius
+    s_e = _cheb(shape.s, uc)
+    d_e = _cheb(shape.ds, uc)
+    if dl == 0.0:
+        sv = scale * s_e
+        dv = scale * d_e
+        ddv = scale * _cheb(shape.dds, uc)
+        h = scale * _cheb(shape.h, uc)
+    else:       # the restoring continuation of inverse_constraint.TiltSeries.slope
+        eps, nu0 = shape.blend, shape.nu0
+        a = abs(dl)
+        sg = 1.0 if dl > 0.0 else -1.0
+        ex = math.exp(-a / eps)
+        sv = scale * (s_e + nu0 * dl + (d_e - nu0) * eps * (1.0 - ex) * sg)
+        dv = scale * (nu0 + (d_e - nu0) * ex)
+        ddv = -scale * (d_e - nu0) / eps * ex * sg
+        h = scale * (_cheb(shape.h, uc) - 2.0 * g * (s_e * dl + 0.5 * nu0 * dl * dl + (
+            d_e - nu0) * eps * (a - eps * (1.0 - ex))))
+    q1 = 1.0 + sv * sv
+    return math.atan(sv), dv / q1, ddv / q1 - 2.0 * sv * dv * dv / (q1 * q1), h
+
+
+@nb.njit(cache=True, nogil=True)
+def _shape_phase(shape, x, xd, scale):
+    """The vehicle's orbital phase θ_v (λ = centre − radius·cos θ, λ̇ = radius·sin θ·θ̇)
+    and the time τ(θ_v) along the orbit from its minimum."""
+    u = min(max((x - shape.centre) / shape.radius, -1.0), 1.0)
+    rate = math.sqrt(max(scale * _cheb(shape.q, u), 1e-300))
+    ang = math.atan2(xd / (shape.radius * rate), (shape.centre - x) / shape.radius)
+    return ang, shape.tau_rate * ang + _sines(shape.tau, ang)
+
+
+@nb.njit(cache=True, nogil=True)
+def _plate_phase(shape, t, omega):
+    """θ(t) of the plate's realized orbit."""
+    arg = omega * (t - shape.t_min)
+    return arg + _sines(shape.theta, arg)
+
+
 @nb.njit(cache=True, nogil=True)
 def _omega_terms(phi, theta, dphi, dtheta, dpsi):
     """ω = Q η̇ (25) and Q̇ η̇, for roll-pitch-yaw angles (model.euler_rate_matrix[_dot])."""
@@ -166,7 +263,7 @@ def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> No
 def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, period,
                 phase, lam0, lamd0, plan, feedforward, phase_schedule, noise, flip_limit,
                 landing_altitude, t_out, state_out, zeta_out, input_out, zref_out,
-                landing, landing_out, options, stop_at_touchdown=False):
+                landing, landing_out, options, shape, stop_at_touchdown=False):
     """Simulate n_steps control periods; fill the outputs; return (status, last index).
 
     ``stop_at_touchdown`` ends the run (status ok) once it has touched down (been within
@@ -181,7 +278,11 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     the vehicle against the plate, the slope modulation, the lock flag and the slope used.
     ``options`` is a :class:`LoopOptions`; with ``options.lateral`` the table ``tab`` holds
     the six rows R[0], R[5:9], R[10] of the 11-state design and ``zeta_out`` has 11 columns.
+    ``shape`` is a :class:`ConstraintShape`: with ``shape.general`` the tilt f(λ), its
+    derivatives, I = λ̇² − h(λ) and the orbital phases come from its series.
     """
+    gen = shape.general
+    f2 = h_x = tau_v = 0.0     # f″(λ), h(λ), τ(θ_v): set each step when gen
     omega = 2.0 * math.pi / period
     alt0, alt1, r0, r1 = plan[0], plan[1], plan[2], plan[3]
     slope = (alt1 - alt0) / (r1 - r0)
@@ -228,15 +329,23 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
         # ---- orbital phase of the vehicle, its error against the plate's -------------
         om_v = omega * math.sqrt(1.0 + eps) if locking else omega
-        ang_v = math.atan2(x, xd / om_v)
-        delta = (ang_v - (omega * t + phase) + math.pi) % two_pi - math.pi
+        if gen:     # the phase on the realized orbit (its time parametrization)
+            ang_v, tau_v = _shape_phase(shape, x, xd, 1.0 + eps if locking else 1.0)
+            ang_p = _plate_phase(shape, t, omega)
+        else:
+            ang_v = math.atan2(x, xd / om_v)
+            ang_p = omega * t + phase
+        delta = (ang_v - ang_p + math.pi) % two_pi - math.pi
         if locking:
             # (b) pull the phase in: ε = sat(−kδ) (smooth), low-pass filtered, ν' = ν(1+ε)
             eps_cmd = eps_max * math.tanh(-k_lock * (delta + sig) / eps_max)
             eps = eps_cmd + (eps - eps_cmd) * eps_keep
             nu_p = nu * (1.0 + eps)
             # I for the orbit of λ̈ + gν'λ = 0 through the plate's amplitude
-            i_raw = xd * xd + g * nu_p * (x * x - amp * amp)
+            if gen:
+                i_raw = xd * xd - _shape_terms(shape, x, 1.0 + eps, g)[3]
+            else:
+                i_raw = xd * xd + g * nu_p * (x * x - amp * amp)
             # (c) locked: the filtered |δ| and |I| inside their tolerances for the dwell
             if k == 0:
                 d_f, i_f = delta, i_raw
@@ -253,6 +362,11 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             if not locked and dwell > 0 and dwell >= n_dwell and t >= r0:
                 locked = True
                 r0_eff = t
+                if gen:
+                    # time the touchdown (the end of the ramp) at the orbit's minimum, where
+                    # the realized orbit and the plate agree in position, velocity (both
+                    # zero) and acceleration (docs/harmonics.md): wait less than a period
+                    r0_eff += (shape.t_min - (t + (r1 - r0))) % period
         else:
             nu_p = nu
         # ---- plan z*(t) ------------------------------------------------------------------
@@ -271,11 +385,16 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             alt_ref, alt_rate = alt0 + slope * (t - r0), slope
         z_star = -alt_ref
         # ---- ζ = [I, y, ẏ] (9)-(11a), (38) -------------------------------------------
-        c = nu_p / (1.0 + nu_p * nu_p * x * x)
-        tilt_ref = math.atan(nu_p * x)
+        if gen:
+            tilt_ref, c, f2, h_x = _shape_terms(shape, x, nu_p / nu, g)
+        else:
+            c = nu_p / (1.0 + nu_p * nu_p * x * x)
+            tilt_ref = math.atan(nu_p * x)
         if locking:
             # (d) bound the energy correction: I enters the LQR through a smooth saturation
             zeta[0] = i_max * math.tanh(i_raw / i_max) if i_max > 0.0 else i_raw
+        elif gen:       # (38) generalized: the energy error λ̇² − h(λ)
+            zeta[0] = xd * xd - h_x
         else:
             zeta[0] = xd * xd - lamd0 * lamd0 + g * nu * (x * x - lam0 * lam0)
         zeta[1] = z - z_star
@@ -287,7 +406,9 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         zeta[7] = thetad - (c * xd if tilt == 2 else 0.0)
         zeta[8] = psid - (c * xd if tilt == 3 else 0.0)
         # ---- modified LQR (22)-(23) ----------------------------------------------------
-        if locking:      # (a) schedule on the vehicle's own orbital phase
+        if gen and (locking or phase_schedule):
+            ts = (shape.t_min + tau_v) % period
+        elif locking:      # (a) schedule on the vehicle's own orbital phase
             ts = ((ang_v - phase) / omega) % period
         elif phase_schedule:
             ang = math.atan2(x, xd / omega)
@@ -333,7 +454,10 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             v[lat_j] += ff_acc
         # ---- feedback transformation (14) ---------------------------------------------
         u = mass * (g - v[0]) / (cf * ct)
-        w_t = 2.0 * nu_p**3 * x * xd * xd / (1.0 + nu_p * nu_p * x * x) ** 2
+        if gen:         # w = −f″(λ)λ̇² on the tilt row
+            w_t = -f2 * xd * xd
+        else:
+            w_t = 2.0 * nu_p**3 * x * xd * xd / (1.0 + nu_p * nu_p * x * x) ** 2
         k_t = c * (cf * st * cp + sf * sp) / mass
         tau_t = v[tilt] - w_t - k_t * u
         t1 = tau_t if tilt == 1 else v[1]

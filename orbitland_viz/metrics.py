@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from . import plate_motion
 from .scenario import Scenario
 
 TOUCHDOWN_TOLERANCE = 0.01   # m: "reaches the landing altitude within 1 cm"
@@ -122,8 +123,12 @@ def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown
     k = int(hit[0])
     tk = float(t[k])
     w = p.omega
-    lam = p.amplitude * math.sin(w * tk + p.phase)
-    lamd = p.amplitude * w * math.cos(w * tk + p.phase)
+    if p.harmonics:     # the true plate, the sum of harmonics (docs/harmonics.md)
+        lam, lamd, _ = (float(v) for v in plate_motion.motion(tk, p.amplitude, p.period,
+                                                               p.phase, p.harmonics))
+    else:
+        lam = p.amplitude * math.sin(w * tk + p.phase)
+        lamd = p.amplitude * w * math.cos(w * tk + p.phase)
     lam_y = p.amplitude_y * math.sin(w * tk + p.phase_y)
     lamd_y = p.amplitude_y * w * math.cos(w * tk + p.phase_y)
     x, y = state[k, 0], state[k, 1]

@@ -23,7 +23,8 @@ from typing import Any
 
 import numpy as np
 
-from .constraints import ConstraintFunctions, functions, params
+from . import inverse_constraint
+from .constraints import ConstraintFunctions, family, functions, params
 from .metrics import Metrics, compute
 from .riccati import RiccatiError, solve_periodic_riccati
 from .scenario import G, Gains, Scenario, ScenarioError
@@ -146,10 +147,16 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     global solve_count
     t0 = time.perf_counter()
     plat = scenario.platform
-    fns = functions(scenario.control.family)
+    # platform.harmonics: the constraint from the motion itself (docs/harmonics.md)
+    real = inverse_constraint.for_platform(plat)
+    fam = family(scenario.control.family)
+    if real is not None:
+        fam = inverse_constraint.constraint_family(fam, real.tilt)
+    fns = functions(fam)
     p = params(scenario.vehicle.mass, plat.nu, -scenario.task.start_altitude)
-    _check_limit_system(fns, p, plat.amplitude, plat.nu, scenario)
-    orb = Orbit(plat.amplitude, plat.period, plat.phase)
+    _check_limit_system(fns, p, plat.amplitude, plat.nu, scenario, real)
+    orb = (Orbit(plat.amplitude, plat.period, plat.phase) if real is None else
+           inverse_constraint.RealizedOrbit(plat.amplitude, plat.period, plat.phase, real))
     lateral = scenario.control.lateral == "stabilized"
     if lateral:
         _check_lateral_terms(fns, p, plat.amplitude, plat.nu, scenario)
@@ -191,6 +198,11 @@ def _design(scenario: Scenario, key: tuple) -> Design:
         "fastest_pole": pole,
         "nu": plat.nu,
     }
+    if real is not None:
+        diag.update(realization=real, symmetric=real.symmetric,
+                    residual_v2=real.residual_v2, residual_v=real.residual_v,
+                    residual_x=real.residual_x, period_scale=real.period_scale,
+                    realized_period=inverse_constraint.period_of(real.tilt))
     gamma_inv = 1.0 / np.asarray(scenario.gains.gamma)
     proto = Design(key, orb, system, fns, sol, np.empty((0, 0)), Z, zmin, 0.0, Theta,
                    gamma_inv, diag)
@@ -245,16 +257,25 @@ def check_realizable(pole: float, scenario: Scenario) -> None:
 
 
 def _check_limit_system(fns: ConstraintFunctions, p: np.ndarray, amplitude: float,
-                        nu: float, scenario: Scenario) -> None:
-    """The orbit (34) assumes the limit system (3) is λ̈ + gνλ = 0 (33); check that it is."""
-    lam = np.linspace(-amplitude, amplitude, 9)
+                        nu: float, scenario: Scenario,
+                        real: inverse_constraint.Realization | None = None) -> None:
+    """The orbit (34) assumes the limit system (3) is λ̈ + gνλ = 0 (33); check that it is.
+
+    With harmonics (``real``) the orbit is the realized one, so the limit system must be
+    λ̈ = −g tan f(λ) = −g s(λ) with the series s (docs/harmonics.md).
+    """
+    if real is not None:
+        lam = np.linspace(real.tilt.lo, real.tilt.hi, 9)
+    else:
+        lam = np.linspace(-amplitude, amplitude, 9)
     out = fns.limit.map(lam.size)(lam.reshape(1, -1), np.tile(p.reshape(-1, 1), lam.size))
     alpha, beta, gamma = (np.asarray(o).ravel() for o in out)
     if np.any(np.abs(alpha) < 1e-9):
         raise DesignError("the constraints are not regular: α(λ) of (5a) vanishes on the "
                           "orbit", "vehicle.mass", scenario.vehicle.mass)
     ok_beta = np.max(np.abs(beta / alpha)) < 1e-9
-    ok_gamma = np.max(np.abs(gamma / alpha - G * nu * lam)) < 1e-9 * max(1.0, amplitude)
+    expected = G * nu * lam if real is None else G * real.tilt.slope(lam)[0]
+    ok_gamma = np.max(np.abs(gamma / alpha - expected)) < 1e-9 * max(1.0, amplitude)
     if not (ok_beta and ok_gamma):
         raise DesignError(f"the constraint family {fns.family.name!r} does not give the "
                           f"harmonic limit system (33), so the orbit (34) does not apply",

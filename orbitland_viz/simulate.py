@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel, landing
+from . import inverse_constraint, kernel, landing, plate_motion
 from .constraints import family, functions
 from .control import AltitudePlan, ReferenceController
 from .lateral import LateralReference
@@ -135,6 +135,15 @@ def zeta_size(scenario: Scenario) -> int:
     return N_STATES_LATERAL if scenario.control.lateral == "stabilized" else N_STATES
 
 
+def platform_x(scenario: Scenario, design, t: np.ndarray) -> np.ndarray:
+    """λ*(t), the plate's true position: the orbit (34) for the paper's sine, the sum of
+    harmonics otherwise (the realized orbit may differ from it, docs/harmonics.md)."""
+    p = scenario.platform
+    if not p.harmonics:
+        return design.orbit(t)[0]
+    return plate_motion.motion(t, p.amplitude, p.period, p.phase, p.harmonics)[0]
+
+
 def platform_y(scenario: Scenario, t: np.ndarray) -> np.ndarray:
     """λ_y*(t) = A_y sin(2πt/T + ϑ_y), the plate's true lateral position (zeros for A_y = 0)."""
     p = scenario.platform
@@ -195,6 +204,7 @@ class KernelRunner:
             noise_samples(scenario, n + 1), math.radians(FLIP_LIMIT_DEG),
             task.landing_altitude, self.t, self.state, self.zeta, self.inputs, self.z_ref,
             landing.kernel_vector(scenario), self.landing, loop_options(scenario),
+            inverse_constraint.kernel_shape(inverse_constraint.for_platform(scenario.platform)),
             stop_at_touchdown)
         return kernel.STATUS_NAMES[code], last + 1
 
@@ -206,7 +216,7 @@ def simulate(scenario: Scenario, design) -> Trajectory:
     t = runner.t[:k]
     lk = runner.landing[:k]
     return Trajectory(t, runner.state[:k], runner.zeta[:k], runner.inputs[:k],
-                      runner.z_ref[:k], design.orbit(t)[0], status,
+                      runner.z_ref[:k], platform_x(scenario, design, t), status,
                       _reason(status, float(t[-1]), runner.state[k - 1]),
                       lk[:, 0].copy(), lk[:, 1].copy(), lk[:, 2] > 0.5)
 
@@ -225,7 +235,8 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
     n = scenario.n_steps
     dt = 1.0 / scenario.sim.control_rate
     plant = scenario.sim.plant if plant is None else plant
-    fns = functions(scenario.control.family)
+    real = inverse_constraint.for_platform(scenario.platform)
+    fns = functions(scenario.control.family) if real is None else design.fns
     plan = AltitudePlan.from_task(scenario.task)
     lock = None
     if scenario.control.landing == "phase-locked":
@@ -237,7 +248,7 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
         fns, scenario.vehicle.mass, scenario.platform.nu, np.array(scenario.gains.gamma),
         design.riccati, design.orbit, plan, schedule=scenario.control.schedule,
         altitude_feedforward=scenario.control.altitude_feedforward, lock=lock,
-        lateral=lateral)
+        lateral=lateral, realization=real)
     plant28 = plant_function()
     m = scenario.vehicle.mass
     inertia = np.array(scenario.vehicle.inertia)
@@ -292,5 +303,5 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
     lk = np.array(lks, dtype=float).reshape(-1, 3)
     z_ref = plan.z_ref(t) if lock is None else np.array(zr)
     return Trajectory(t, state, np.array(zs), np.array(us), z_ref,
-                      design.orbit(t)[0], status, _reason(status, ts[-1], ss[-1]),
+                      platform_x(scenario, design, t), status, _reason(status, ts[-1], ss[-1]),
                       lk[:, 0], lk[:, 1], lk[:, 2] > 0.5)
