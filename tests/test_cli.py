@@ -199,3 +199,24 @@ def test_a_failed_run_writes_its_trajectory_and_exits_3(tmp_path, capsys):
     with np.load(out, allow_pickle=False) as z:
         assert z["t"][-1] < 2.0 and np.all(np.isfinite(z["state"]))
         assert abs(z["state"][-1, 3]) > math.radians(80)
+
+
+def test_phase_locked_note_follows_the_recommended_duration(tmp_path, capsys):
+    """The paper's 60 s task is enough for phase-locked (no note); 40 s is not, and the note
+    says the recommended 50 s (landing.recommended_duration)."""
+    cfg = tmp_path / "short.json"
+    cfg.write_text(json.dumps({"control": {"landing": "phase-locked"},
+                               "task": {"duration": 40.0}}))
+    out = tmp_path / "r.npz"
+    assert main(["simulate", "--config", str(cfg), "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "note: task.duration = 40 s; phase-locked needs about 50 s" in text
+    assert "waits 0.25 m above the plate" in text
+    assert main(["simulate", "--preset", "paper-case1", "--strategy", "phase-locked",
+                 "--out", str(out)]) == 0
+    assert "note:" not in capsys.readouterr().out
+    assert main(["basin", "--config", str(cfg), "--grid", "2", "--workers", "1",
+                 "--stop-at-touchdown", "--out", str(tmp_path / "b.npz")]) == 0
+    text = capsys.readouterr().out
+    assert "needs about 50 s" in text and "(--duration 50)" in text
+    assert "no touchdown 4" in text                   # the ramp ends at 45 s

@@ -83,6 +83,7 @@ NUMERIC: dict[str, list[Range]] = {
     "control.lock_tolerance_deg": [Range(0.0, 45.0, lo_open=True)],
     "control.lock_dwell": [Range(0.0, 60.0)],
     "control.lock_energy_bound": [Range(0.0, 100.0, lo_open=True)],
+    "control.lock_hold_height": [Range(0.05, 100.0)],
 }
 CHOICES: dict[str, tuple[str, ...]] = {
     "control.family": ("roll", "pitch"),

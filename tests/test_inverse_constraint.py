@@ -137,15 +137,22 @@ def test_compiled_phase_follows_the_orbit_time():
 
 def test_general_path_with_a_zero_harmonic_reproduces_the_paper():
     """A zero-amplitude row sends everything through the series (AD, design, compiled loop)
-    and must give the paper's run: same constraint, same orbit."""
+    and must give the paper's run: same constraint, same orbit. Phase-locked, the two agree
+    until the lock; then the general path times its touchdown at the orbit's minimum."""
     for control in (Control(), Control(landing="phase-locked")):
         a = pipeline.run(Scenario(control=control))
         b = pipeline.run(Scenario(platform=Platform(harmonics=((3, 0.0, 0.0),)),
                                   control=control))
         assert a.status == b.status == "ok" and a.t.size == b.t.size
-        assert np.max(np.abs(a.state - b.state)) < 1e-6
-        assert np.max(np.abs(a.zeta - b.zeta)) < 1e-6
+        n = a.t.size if a.lock_time is None else int(np.searchsorted(a.t, a.lock_time)) + 1
+        assert n > 5000 and a.lock_time == b.lock_time
+        assert np.max(np.abs(a.state[:n] - b.state[:n])) < 1e-6
+        assert np.max(np.abs(a.zeta[:n] - b.zeta[:n])) < 1e-6
         assert b.design.diagnostics["residual_v2"] < 1e-12
+        if a.lock_time is not None:     # landed, at the orbit's minimum: x = −A, ẋ = 0
+            td = b.metrics.touchdown
+            assert td.landed and abs(td.offset_x) < 0.01
+            assert abs(b.state[b.t.searchsorted(td.time), 0] + A) < 0.01
 
 
 @pytest.mark.parametrize("control", [Control(), Control(schedule="phase"),
