@@ -203,6 +203,17 @@ class Realization:
         return lam, lamd, lamdd
 
 
+#: Series coefficients below this fraction of the largest are dropped from the tail: the
+#: node values carry ~1e-12 of noise (from inverting λ*(t) on the branches), and
+#: the compiled loop evaluates every coefficient at every step.
+TRIM = 1e-10
+
+
+def _trim(c: np.ndarray) -> np.ndarray:
+    keep = np.flatnonzero(np.abs(c) > TRIM * max(float(np.max(np.abs(c))), 1e-300))
+    return c[:keep[-1] + 1] if keep.size else c[:1]
+
+
 def _branch_times(amplitude, period, phase, harmonics, n_samples=plate_motion.CHECK_SAMPLES):
     """Times of the plate's minimum and maximum (refined by Newton on λ̇* = 0)."""
     t = np.arange(n_samples) * (period / n_samples)
@@ -266,6 +277,9 @@ def realize(amplitude: float, period: float, phase: float,
     def branches(lam):
         t_up = _invert_branch(lam, t_min, t_max, args)
         t_dn = _invert_branch(lam, t_max, t_min + period, args)
+        # the turning points themselves: bisection on λ*(t) = λ_min is ill-conditioned there
+        t_up = np.where(lam <= lo, t_min, np.where(lam >= hi, t_max, t_up))
+        t_dn = np.where(lam <= lo, t_min + period, np.where(lam >= hi, t_max, t_dn))
         _, v_up, a_up = plate_motion.motion(t_up, *args)
         _, v_dn, a_dn = plate_motion.motion(t_dn, *args)
         return v_up**2, v_dn**2, a_up, a_dn
@@ -275,7 +289,7 @@ def realize(amplitude: float, period: float, phase: float,
     u_nodes = np.cos(np.pi * np.arange(n_nodes + 1) / n_nodes)      # Lobatto, 1 → −1
     vu, vd, au, ad = branches(c + r * u_nodes)
     h_nodes = 0.5 * (vu + vd)
-    s_c0 = C.chebfit(u_nodes, -0.5 * (au + ad) / G, n_nodes)
+    s_c0 = _trim(C.chebfit(u_nodes, -0.5 * (au + ad) / G, n_nodes))
     nu0 = (2 * math.pi / period) ** 2 / G
 
     def series(sc):
@@ -320,10 +334,9 @@ def realize(amplitude: float, period: float, phase: float,
     real = Realization(tilt, period, t_min, (a, b), False, residual_v2, 0.0, 0.0, p_raw,
                        scale, fit_error)
     u_g = np.cos(np.pi * (np.arange(n_nodes) + 0.5) / n_nodes)          # Gauss: interior
-    q_c = C.chebfit(u_g, tilt.energy(c + r * u_g) / (r * r * (1 - u_g**2)), n_nodes - 1)
-    tau_c = 2 * sk.real / kk
-    keep = np.flatnonzero(np.abs(tau_c) > 1e-16 * period)
-    tau_c = tau_c[:keep[-1] + 1] if keep.size else tau_c[:1]
+    q_c = _trim(C.chebfit(u_g, tilt.energy(c + r * u_g) / (r * r * (1 - u_g**2)),
+                          n_nodes - 1))
+    tau_c = _trim(2 * sk.real / kk)
     # residuals against the plate over one period
     tt = t_min + np.arange(2048) * (period / 2048)
     lam_p, lamd_p, _ = plate_motion.motion(tt, *args)
@@ -363,9 +376,7 @@ def kernel_shape(real: Realization | None) -> ConstraintShape:
     s_c = np.array(t.s_coeffs)
     ds = C.chebder(s_c) / t.radius
     dds = C.chebder(ds) / t.radius
-    theta_b = np.array(real.theta_coeffs[1])
-    keep = np.flatnonzero(np.abs(theta_b) > 1e-16)
-    theta_b = theta_b[:keep[-1] + 1] if keep.size else theta_b[:1]
+    theta_b = _trim(np.array(real.theta_coeffs[1]))
     return ConstraintShape(True, t.centre, t.radius, s_c, ds, dds, np.array(t.h_coeffs),
                            np.array(real.q_coeffs), real.tau_rate, np.array(real.tau_coeffs),
                            theta_b, real.t_min, t.nu0, t.blend)
