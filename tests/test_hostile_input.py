@@ -54,6 +54,13 @@ def _hostile_for(default):
         return [*common, 1, 0, 1.0, "true", "yes", [True]]
     if isinstance(default, str):
         return [*common, 1, True, 1.5, [default], default.upper() + "!", "\ud800"]
+    if isinstance(default, list) and not default:      # platform.harmonics: rows [k, A, ϑ]
+        return [*common[:4], 0.1, True, "2,0.1,0", [0.1], [[0.1]], [[2, 0.1]],
+                [[2, 0.01, 0.0, 1.0]], [[1, 0.01, 0.0]], [[9, 0.01, 0.0]], [[2.5, 0.01, 0.0]],
+                [[True, 0.01, 0.0]], [[2, math.nan, 0.0]], [[2, math.inf, 0.0]],
+                [[2, -0.01, 0.0]], [[2, 0.01, 1e300]], [[2, "0.01", 0.0]], [[10**400, 0.01, 0]],
+                [[2, 0.01, 0.0]] * 2, [[2, 0.01, 0.0]] * 100_000, [None], np.array(0.1),
+                {"0": [2, 0.01, 0.0]}, [{"k": 2}], [[2, 0.3, 0.0]]]
     if isinstance(default, list):
         n = len(default)
         return [*common[:4], 0.1, True, "0.1" * n, [], [0.1] * (n - 1), [0.1] * (n + 1),
@@ -575,7 +582,7 @@ def test_constructor_signature_errors_are_scenario_errors():
     cases = [
         (lambda: ov.Platform(wobble=1), "platform.wobble", "unknown key"),
         (lambda: ov.Gains(gama=(0.1,) * 4), "gains.gama", "unknown key"),
-        (lambda: ov.Platform(0.5, 5.0, 0.1, 0.0, 0.0, 7), "platform", "at most 5"),
+        (lambda: ov.Platform(0.5, 5.0, 0.1, 0.0, 0.0, (), 7), "platform", "at most 6"),
         (lambda: ov.Task(60.0, duration=60.0), "task.duration", "twice"),
         (lambda: ov.Scenario(weather={}), "weather", "unknown group"),
         (lambda: ov.Scenario(*[None] * 9), "scenario", "at most 8"),
