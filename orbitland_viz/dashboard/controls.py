@@ -30,8 +30,11 @@ import viser
 from .. import presets
 from ..scenario import (
     CONSTRAINT_FAMILIES,
+    HARMONIC_FIELDS,
+    HARMONIC_ORDERS,
     LANDINGS,
     LATERALS,
+    MAX_HARMONICS,
     MAX_TILT_DEG,
     SCHEDULES,
     Scenario,
@@ -90,6 +93,30 @@ class FieldSpec:
     options: tuple[str, ...] = ()
     hint: str | None = None
     integer: bool = False
+    #: with ``index``: the column of a list-of-rows field (platform.harmonics[index][column])
+    column: int | None = None
+
+
+#: What an unused row of the harmonics editor shows (a new row starts from it too).
+EMPTY_HARMONIC = (HARMONIC_ORDERS[0], 0.0, 0.0)
+HARMONICS_HINT = (
+    "λ*(t) = A_λ sin(ωt + ϑ_λ) + Σ A_k sin(kωt + ϑ_k), k in "
+    f"{HARMONIC_ORDERS[0]}..{HARMONIC_ORDERS[1]}, each at most once, at most "
+    f"{MAX_HARMONICS} rows. The constraint is derived from the motion; a motion that is not "
+    "symmetric in time about its turning points is realized only approximately (the "
+    "residual is shown in the Design tab, docs/harmonics.md).")
+
+
+def harmonic_specs() -> tuple[FieldSpec, ...]:
+    """The inputs of the harmonics editor: k, A_k, ϑ_k of every possible row."""
+    labels = (("k order", 1.0, _ident, _ident, True), ("A_k amplitude (m)", 0.001, _ident,
+              _ident, False), ("ϑ_k phase (°)", 1.0, _deg, _rad, False))
+    return tuple(
+        FieldSpec(f"platform.harmonics[{i}].{name}", "platform.harmonics", label, "number",
+                  i, tg, fg, step=step, hint=HARMONICS_HINT, integer=integer, column=j)
+        for i in range(MAX_HARMONICS)
+        for j, (name, (label, step, tg, fg, integer)) in enumerate(
+            zip(HARMONIC_FIELDS, labels, strict=True)))
 
 
 def _number(key: str, label: str, step: float, hint: str | None = None, *,
@@ -221,7 +248,11 @@ def scenario_value(scenario: Scenario, spec: FieldSpec) -> Any:
     """The Scenario's value for ``spec``, converted to what the GUI shows."""
     group, _, name = spec.path.partition(".")
     value = getattr(getattr(scenario, group), name)
-    if spec.index is not None:
+    if spec.column is not None:
+        assert spec.index is not None
+        row = value[spec.index] if spec.index < len(value) else EMPTY_HARMONIC
+        value = row[spec.column]
+    elif spec.index is not None:
         value = value[spec.index]
     value = spec.to_gui(value)
     return int(value) if spec.integer else value
@@ -230,7 +261,16 @@ def scenario_value(scenario: Scenario, spec: FieldSpec) -> Any:
 def apply_value(scenario: Scenario, spec: FieldSpec, gui_value: Any) -> Scenario:
     """A validated copy of ``scenario`` with the GUI value applied; raises ScenarioError."""
     value = spec.from_gui(gui_value)
-    if spec.index is not None:
+    if spec.column is not None:
+        assert spec.index is not None
+        group, _, name = spec.path.partition(".")
+        rows = [list(r) for r in getattr(getattr(scenario, group), name)]
+        if spec.index >= len(rows):
+            raise ScenarioError(spec.key, gui_value, f"row {spec.index} is not in use "
+                                f"(the list has {len(rows)} rows): add a harmonic first")
+        rows[spec.index][spec.column] = value
+        value = rows
+    elif spec.index is not None:
         group, _, name = spec.path.partition(".")
         items = list(getattr(getattr(scenario, group), name))
         items[spec.index] = value
@@ -267,6 +307,8 @@ class Controls:
                     gui.add_markdown(GAINS_NOTE + "  \n*Θ default:* " + THETA_HINT)
                 for spec in specs:
                     self._add(gui, spec, scenario)
+                if folder == "Platform":
+                    self._add_harmonics_editor(gui, scenario)
 
     # --- building -----------------------------------------------------------------------
 
@@ -290,6 +332,72 @@ class Controls:
         self.handles[spec.key] = handle
         key = spec.key
         handle.on_update(lambda event, key=key: self._gui_changed(key, event.target.value))
+
+    def _add_harmonics_editor(self, gui: Any, scenario: Scenario) -> None:
+        """One folder per possible row (viser has no table): shown while the row is in
+        use, with k, A_k, ϑ_k and a remove button; an add button appends a row."""
+        self.harmonic_rows: list[Any] = []
+        self.harmonic_remove: list[Any] = []
+        specs = harmonic_specs()
+        with gui.add_folder("Harmonics", expand_by_default=False):
+            for i in range(MAX_HARMONICS):
+                with gui.add_folder(f"harmonic {i + 1}") as row:
+                    for spec in specs[3 * i:3 * i + 3]:
+                        self._add(gui, spec, scenario)
+                    remove = gui.add_button("remove", icon=viser.Icon.TRASH,
+                                            hint="Remove this row from platform.harmonics.")
+                remove.on_click(lambda _e, i=i: self.remove_harmonic(i))
+                self.harmonic_rows.append(row)
+                self.harmonic_remove.append(remove)
+            self.add_harmonic_button = gui.add_button(
+                "add harmonic", icon=viser.Icon.PLUS, hint=HARMONICS_HINT)
+            self.add_harmonic_button.on_click(lambda _e: self.add_harmonic())
+        self._show_rows(scenario)
+
+    def _show_rows(self, scenario: Scenario) -> None:
+        n = len(scenario.platform.harmonics)
+        for i, row in enumerate(self.harmonic_rows):
+            if row.visible != (i < n):
+                row.visible = i < n
+        self.add_harmonic_button.disabled = n >= MAX_HARMONICS
+
+    def set_harmonics(self, rows: Sequence[Sequence[Any]], reason: str) -> bool:
+        """Replace platform.harmonics (rows in Scenario units); False if refused."""
+        with self._lock:
+            try:
+                new = self._scenario.with_values("platform.harmonics", [list(r) for r in rows])
+            except ScenarioError as exc:
+                self._on_refuse(f"{reason}: {exc}. The harmonics were left as they were.")
+                return False
+            self._scenario = new
+            for key, spec in self.specs.items():
+                if spec.column is not None:
+                    self._set_gui(key, scenario_value(new, spec))
+            self._show_rows(new)
+            self.nu_text.content = self._nu_text(new)
+            self._on_change(new, reason)
+            return True
+
+    def add_harmonic(self) -> bool:
+        """Append a row: the lowest unused k, A_k = 0 (the motion is unchanged)."""
+        rows = self.scenario.platform.harmonics
+        used = {r[0] for r in rows}
+        free = [k for k in range(HARMONIC_ORDERS[0], HARMONIC_ORDERS[1] + 1) if k not in used]
+        if not free:
+            self._on_refuse(f"add harmonic: platform.harmonics has {len(rows)} rows; at most "
+                            f"{MAX_HARMONICS} are allowed")
+            return False
+        return self.set_harmonics([*rows, (free[0], 0.0, 0.0)], "add harmonic")
+
+    def remove_harmonic(self, index: int) -> bool:
+        """Remove row ``index`` (the rows after it move up)."""
+        rows = list(self.scenario.platform.harmonics)
+        if not 0 <= index < len(rows):
+            self._on_refuse(f"remove harmonic: row {index} is not in use "
+                            f"(platform.harmonics has {len(rows)} rows)")
+            return False
+        del rows[index]
+        return self.set_harmonics(rows, f"remove platform.harmonics[{index}]")
 
     @staticmethod
     def _nu_text(scenario: Scenario) -> str:
@@ -365,6 +473,7 @@ class Controls:
             for key, spec in self.specs.items():
                 self._set_gui(key, scenario_value(scenario, spec))
             self._scenario = scenario
+            self._show_rows(scenario)
             self.nu_text.content = self._nu_text(scenario)
             self._on_change(scenario, reason)
 

@@ -42,6 +42,44 @@ def period_samples(design: Design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return t, np.diagonal(X, axis1=1, axis2=2).copy(), K
 
 
+#: Samples of the constraint f_φ(λ) across the orbit's range.
+CONSTRAINT_POINTS = 201
+CONSTRAINT_SERIES = ({"label": "λ (m)"},
+                     {"label": "f_φ(λ) (°)", "stroke": RED, "width": 1.5},
+                     {"label": "atan(νλ) (32c) (°)", "stroke": GREY, "width": 1.0,
+                      "dash": (6.0, 4.0)})
+
+
+def constraint_samples(design: Design) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """λ over the orbit's range, the design's tilt f_φ(λ) and the paper's atan(νλ) (32c),
+    both in degrees. With harmonics f_φ = atan(s(λ)) from the inverse design (the realized
+    series, docs/harmonics.md); without, it is (32c) itself."""
+    d = design.diagnostics
+    real = d.get("realization")
+    nu = float(d["nu"])
+    if real is None:
+        a = float(design.orbit.amplitude)
+        lam = np.linspace(-a, a, CONSTRAINT_POINTS)
+        f = np.arctan(nu * lam)
+    else:
+        lam = np.linspace(real.tilt.lo, real.tilt.hi, CONSTRAINT_POINTS)
+        f = np.arctan(real.tilt.slope(lam)[0])
+    return lam, np.degrees(f), np.degrees(np.arctan(nu * lam))
+
+
+def realization_text(design: Design) -> str:
+    """The inverse design's residuals (empty for the paper's sine)."""
+    d = design.diagnostics
+    if d.get("realization") is None:
+        return ""
+    kind = ("symmetric in time: realized exactly" if d["symmetric"]
+            else "not symmetric in time: the closest realizable orbit (least squares on λ̇²)")
+    return (f"**Plate harmonics** ({kind}) · realizability residual ½|Δλ̇²| max = "
+            f"{d['residual_v2']:.3e} m²/s² · |√h − |λ̇*|| max = {d['residual_v']:.3e} m/s · "
+            f"|λ_orbit − λ*| max = {d['residual_x']:.3e} m · period scale "
+            f"{d['period_scale']:.6f} (docs/harmonics.md)  \n")
+
+
 def design_text(design: Design) -> str:
     d = design.diagnostics
     mults = np.asarray(d["floquet_multipliers"])
@@ -51,7 +89,8 @@ def design_text(design: Design) -> str:
     stable = "inside" if d["max_abs_multiplier"] < 1 else "**outside**"
     lateral = design.theta.shape[0] > 9
     return (
-        (f"**Lateral axis stabilized**: ζ has {design.theta.shape[0]} states, e_y and ė_y "
+        realization_text(design)
+        + (f"**Lateral axis stabilized**: ζ has {design.theta.shape[0]} states, e_y and ė_y "
          f"appended (docs/lateral.md)  \n" if lateral else "")
         + f"**Periodic Riccati (21)** · residual {d['riccati_residual']:.2e} · periodicity "
         f"{d['riccati_periodicity']:.2e} · solved in {1e3 * design.elapsed:.0f} ms  \n"
@@ -87,6 +126,11 @@ class DesignPanel:
             scales={"x": {"time": False}}, axes=({"label": "t (s)"}, {"label": "K_ij"}),
             aspect=1.6)
         self.row.on_update(lambda _e: self._show_gain())
+        self.constraint = gui.add_uplot(
+            data=tuple(np.array([0.0, 1.0]) for _ in range(3)), series=CONSTRAINT_SERIES,
+            title="constraint f_φ(λ) across the orbit, and (32c)",
+            scales={"x": {"time": False}},
+            axes=({"label": "λ (m)"}, {"label": "f_φ (°)"}), aspect=1.6)
         if design is not None:
             self.show(design)
 
@@ -104,6 +148,7 @@ class DesignPanel:
                 self.gain.series = _series("K ", n)
             self.riccati.data = (t, *diag.T)
             self._show_gain()
+            self.constraint.data = constraint_samples(design)
         self.text.content = design_text(design)
 
     def _show_gain(self) -> None:

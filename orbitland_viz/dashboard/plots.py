@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import plotly.graph_objects as go
 
+from .. import plate_motion
 from ..pipeline import Run
 from ..scene_model import even_indices
 
@@ -225,6 +226,11 @@ PORTRAITS = {
 }
 
 
+#: The phase portrait's trace of the plate's own curve when it has harmonics.
+PLATE_TRACE = "plate (λ*, λ̇*), true"
+REALIZED_TRACE = "realized orbit (limit system)"
+
+
 def _empty_phase_figure(axis: str = "x") -> go.Figure:
     _, _, traj, orb, title, xl, yl = PORTRAITS[axis]
     fig = go.Figure(layout={"template": "plotly_white"})
@@ -257,6 +263,11 @@ def phase_data(run: Run, max_points: int = PHASE_POINTS, axis: str = "x"
     else:
         lam = p.amplitude_y * np.sin(p.omega * t + p.phase_y)
         lamd = p.amplitude_y * p.omega * np.cos(p.omega * t + p.phase_y)
+    plate = np.zeros((2, 0))
+    if axis == "x" and p.harmonics:
+        # the orbit above is the realized one; the plate's own curve is λ*(t) itself
+        lp, lpd, _ = plate_motion.motion(t, p.amplitude, p.period, p.phase, p.harmonics)
+        plate = np.array([lp, lpd])
     i, j = PORTRAITS[axis][:2]
     idx = decimation_indices(len(run.t), max_points)
     # 5 decimals (10 µm) is far below what the figure resolves and halves the JSON.
@@ -264,6 +275,7 @@ def phase_data(run: Run, max_points: int = PHASE_POINTS, axis: str = "x"
         "x": np.round(run.state[idx, i], 5), "xdot": np.round(run.state[idx, j], 5),
         "lam": np.round(np.asarray(lam), 5), "lamdot": np.round(np.asarray(lamd), 5),
         "start": np.array([run.state[0, i], run.state[0, j]]),
+        "plate": np.round(plate, 5),
     }
 
 
@@ -282,8 +294,20 @@ class PhasePortrait:
     def show(self, run: Run) -> None:
         d = phase_data(run, axis=self.axis)
         fig = self.figure
+        has_plate = d["plate"].shape[1] > 0
+        # The plate's true (λ*, λ̇*) is a fourth trace only when it differs from the
+        # orbit (harmonics): the paper's figure keeps its three traces.
+        if has_plate and len(fig.data) == 3:
+            fig.add_trace(go.Scatter(x=[], y=[], mode="lines", name=PLATE_TRACE,
+                                     line={"color": ORANGE, "width": 1.5, "dash": "dash"}))
+        elif not has_plate and len(fig.data) > 3:
+            fig.data = fig.data[:3]
         with fig.batch_update():
             fig.data[0].x, fig.data[0].y = d["x"], d["xdot"]
             fig.data[1].x, fig.data[1].y = d["lam"], d["lamdot"]
             fig.data[2].x, fig.data[2].y = d["start"][:1], d["start"][1:]
+            if has_plate:
+                fig.data[3].x, fig.data[3].y = d["plate"][0], d["plate"][1]
+            fig.data[1].name = (REALIZED_TRACE if has_plate
+                                else f"orbit {PORTRAITS[self.axis][3]}")
         self.handle.figure = fig
