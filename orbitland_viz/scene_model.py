@@ -320,15 +320,18 @@ def scene_nodes(
     orbit_altitude: float | None = None,
     plate_size: float = _ASSET_PLATE_SIZE,
     trail_max_points: int = 2000,
+    orbit_range: tuple[float, float] | None = None,
 ) -> tuple[NodeSpec, ...]:
     """The scene's nodes: /ground, /track, /platform, /orbit, /trail, /quadrotor.
 
     /orbit is the orbit the vehicle has to lock onto, drawn in space: x in [-A, A] on
     y = 0 at ``orbit_altitude``. ``amplitude`` A defaults to max |platform_x| (A_lambda
     when the run covers a period) and ``orbit_altitude`` to the vehicle's first altitude
-    (the hover altitude, 2 m in the paper). /trail is the vehicle's whole path, thinned
-    evenly to at most ``trail_max_points`` (first and last kept); a backend that draws
-    the trail up to the playback time can slice ``frames.quadrotor_positions`` instead.
+    (the hover altitude, 2 m in the paper). ``orbit_range`` (λ_min, λ_max) replaces
+    [-A, A] for a plate with harmonics, whose motion is not symmetric about 0. /trail is
+    the vehicle's whole path, thinned evenly to at most ``trail_max_points`` (first and
+    last kept); a backend that draws the trail up to the playback time can slice
+    ``frames.quadrotor_positions`` instead.
     """
     if trail_max_points < 2:
         raise ValueError("trail_max_points must be at least 2")
@@ -336,6 +339,7 @@ def scene_nodes(
     px = frames.platform_positions[:, 0]
     A = float(np.max(np.abs(px))) if amplitude is None else float(amplitude)
     h = float(frames.quadrotor_positions[0, 2]) if orbit_altitude is None else orbit_altitude
+    o_lo, o_hi = (-A, A) if orbit_range is None else map(float, orbit_range)
 
     lo, hi = float(px.min()), float(px.max())
     track_length = hi - lo + _ROVER_LENGTH + 0.4
@@ -379,7 +383,7 @@ def scene_nodes(
         NodeSpec(
             "/orbit",
             "polyline",
-            points=np.array([[-A, 0.0, h], [A, 0.0, h]]),
+            points=np.array([[o_lo, 0.0, h], [o_hi, 0.0, h]]),
             color=COLORS["orbit"],
             thickness=0.012,
         ),

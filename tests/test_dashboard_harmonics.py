@@ -135,3 +135,27 @@ def test_editor_edits_refusals_and_the_views(dash):
     assert dash.scenario.platform.harmonics == ()
     assert len(_portrait(dash)) == 3
     assert "harmonics" not in h.markdown(dash.server, dash.design_panel.text).lower()
+
+
+def _orbit_x(app):
+    pts = np.asarray(h.scene_node_message(app.server, "/orbit").props.points, dtype=float)
+    return pts[..., 0].min(), pts[..., 0].max()
+
+
+def test_3d_orbit_spans_the_plates_turning_points(dash):
+    p = dash.scenario.platform
+    assert _orbit_x(dash) == pytest.approx((-p.amplitude, p.amplitude), abs=1e-6)
+    # a second harmonic moves the plate's turning points off ±A_λ
+    assert dash.controls.set_harmonics([(2, 0.075, 0.3)], "test")
+    assert dash.wait_idle(WAIT)
+    t = np.linspace(0.0, p.period, 200001)
+    lam, _, _ = plate_motion.motion(t, p.amplitude, p.period, p.phase, ((2, 0.075, 0.3),))
+    lo, hi = _orbit_x(dash)
+    assert lo == pytest.approx(lam.min(), abs=1e-6) and hi == pytest.approx(lam.max(), abs=1e-6)
+    assert abs(lo + p.amplitude) > 1e-2 or abs(hi - p.amplitude) > 1e-2
+    # the realized orbit reaches the same turning points
+    lam_o, _, _ = dash.current_run.design.orbit(t[::100])
+    assert lam_o.min() == pytest.approx(lo, abs=1e-5) and lam_o.max() == pytest.approx(hi, abs=1e-5)
+    assert dash.controls.set_harmonics([], "test")
+    assert dash.wait_idle(WAIT)
+    assert _orbit_x(dash) == pytest.approx((-p.amplitude, p.amplitude), abs=1e-6)

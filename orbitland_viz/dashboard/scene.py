@@ -238,9 +238,13 @@ class SceneView:
         frames = outline_frames(run)
         track = PoseTrack(run)
         p = run.scenario.platform
+        # with harmonics the realized orbit spans the plate's own turning points, which the
+        # inverse design places exactly at λ*'s minimum and maximum (docs/harmonics.md)
+        real = run.design.diagnostics.get("realization")
         nodes = scene_model.scene_nodes(
             frames,
             amplitude=p.amplitude,
+            orbit_range=None if real is None else (real.tilt.lo, real.tilt.hi),
             orbit_altitude=run.scenario.task.start_altitude,
             plate_size=run.scenario.task.plate_size,
             trail_max_points=TRAIL_MAX_POINTS,
