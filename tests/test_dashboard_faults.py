@@ -560,3 +560,66 @@ def test_phase_and_status_survive_a_fault_in_the_phase_view(dash, monkeypatch):
     assert dash.wait_idle(WAIT)
     assert dash.current_run.scenario.initial_state.xdot == 0.12
     _assert_shows(dash, dash.current_run)
+
+
+# --- viser 1.1.1's Event.set() race on the playback thread ------------------------------
+
+def _real_push_race() -> RuntimeError:
+    """The RuntimeError CPython raises when asyncio.Event.set() iterates its waiters while
+    another thread changes them (what viser's AsyncMessageBuffer.push meets under churn)."""
+    import asyncio
+
+    event = asyncio.Event()
+
+    class Waiter:       # a waiter whose check removes it, as the event loop may meanwhile
+        def done(self):
+            event._waiters.clear()
+            return True
+
+    event._waiters.extend([Waiter(), Waiter()])
+    try:
+        event.set()
+    except RuntimeError as exc:
+        return exc
+    raise AssertionError("Event.set() did not raise")
+
+
+def test_viser_push_race_is_recognised_by_its_real_message():
+    from orbitland_viz.dashboard import viser_internals
+
+    assert viser_internals.is_push_race(_real_push_race())
+    assert not viser_internals.is_push_race(RuntimeError("injected: another failure"))
+    assert not viser_internals.is_push_race(ValueError("deque mutated during iteration"))
+
+
+@pytest.mark.parametrize("race", [True, False], ids=["viser-race", "other-RuntimeError"])
+def test_playback_survives_a_failed_frame_and_logs_a_race_without_traceback(
+        dash, monkeypatch, caplog, race):
+    """A frame cut short by viser's push race is one warning line (the churn test's clean
+    log); any other failed frame keeps its traceback. The timeline goes on either way."""
+    real = dash.scene.set_pose
+    calls = {"after": 0}
+    fired = threading.Event()
+    error = _real_push_race() if race else RuntimeError("injected: a broken frame")
+
+    def set_pose(track, i):
+        if threading.current_thread() is dash.playback._thread:
+            if not fired.is_set():
+                fired.set()
+                raise error
+            calls["after"] += 1
+        return real(track, i)
+
+    races0 = dash.playback.push_races
+    caplog.clear()
+    monkeypatch.setattr(dash.scene, "set_pose", set_pose)
+    _wait_for(lambda: calls["after"] >= 3, "three playback frames after the failed one")
+    records = [r for r in caplog.records if r.name == "orbitland_viz.dashboard.playback"]
+    if race:
+        assert dash.playback.push_races == races0 + 1
+        assert [r.levelname for r in records] == ["WARNING"]
+        assert records[0].exc_info is None and "race" in records[0].getMessage()
+    else:
+        assert dash.playback.push_races == races0
+        assert [r.levelname for r in records] == ["ERROR"]
+        assert records[0].exc_info is not None and "a frame failed" in records[0].getMessage()

@@ -28,6 +28,7 @@ from typing import Any
 import viser
 
 from ..pipeline import Run
+from . import viser_internals
 from .scene import PoseTrack, SceneView
 
 log = logging.getLogger(__name__)
@@ -74,6 +75,8 @@ class Playback:
         self._last_tick = time.monotonic()
         self.ticks = 0
         self._stop = threading.Event()
+        #: frames cut short by viser's Event.set() race (viser_internals.is_push_race)
+        self.push_races = 0
 
         gui = server.gui
         self.play_button = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE,
@@ -266,5 +269,13 @@ class Playback:
             try:
                 with self._lock:
                     self._advance_locked()
+            except RuntimeError as exc:
+                if not viser_internals.is_push_race(exc):
+                    log.exception("dashboard playback: a frame failed")
+                else:           # viser's thread race: the pose is queued, the next one wakes
+                    self.push_races += 1
+                    log.warning("dashboard playback: viser's Event.set() race while a "
+                                "client connected or left (%d so far); the frame's poses "
+                                "are queued, the next frame goes on", self.push_races)
             except Exception:  # the timeline must keep running after a bad frame
                 log.exception("dashboard playback: a frame failed")

@@ -20,6 +20,14 @@ What the dashboard uses:
   side cannot be checked from Python; ``test_charts_reach_the_browser_in_a_batch_of_their_own``
   in tests/test_dashboard.py checks the batches on the wire.
 
+A known race of viser 1.1.1 that the dashboard absorbs (:func:`is_push_race`): a message
+queued from a thread other than the event loop's calls ``asyncio.Event.set()`` on the
+buffer's event from that thread (``AsyncMessageBuffer.push``), while the event loop may be
+adding or removing a waiter (a client connecting or leaving). ``Event.set`` then raises
+``RuntimeError: deque mutated during iteration``. The message itself is already queued, and
+the next push wakes the waiters, so the playback thread drops nothing by skipping the rest
+of that frame; it logs one line instead of a traceback.
+
 The tests also read the broadcast buffer, the live connections, the handler table and the
 server's event loop (tests/dashboard_helpers.py); those are listed here too, so one check
 covers everything that a viser upgrade can break.
@@ -168,3 +176,9 @@ def upload_hooks(server: viser.ViserServer, button: Any) -> tuple[Any, dict[str,
 def queue_to_client(client: Any, message: Any) -> None:
     """Send ``message`` to one client only (viser has no public per-client send)."""
     client._websock_connection.queue_message(message)
+
+
+def is_push_race(exc: BaseException) -> bool:
+    """True for viser 1.1.1's ``Event.set()`` race when a message is queued from a thread
+    (see the module docstring): a ``RuntimeError`` about a deque mutated during iteration."""
+    return isinstance(exc, RuntimeError) and "deque mutated during iteration" in str(exc)
