@@ -251,10 +251,12 @@ def _empty_phase_figure(axis: str = "x") -> go.Figure:
 
 def phase_data(run: Run, max_points: int = PHASE_POINTS, axis: str = "x"
                ) -> dict[str, np.ndarray]:
-    """The three traces of a phase portrait: trajectory, orbit and start point.
+    """The traces of a phase portrait: trajectory, orbit, start point (and the plate).
 
-    ``axis="x"``: (x, ẋ) and the orbit (34); ``"y"``: (y, ẏ) and the plate's lateral
-    orbit λ_y*(t) = A_y sin(2πt/T + ϑ_y) (a point at 0 for the paper's plate).
+    ``axis="x"``: (x, ẋ) and the design's orbit, (34) or, with ``platform.harmonics``, the
+    realized orbit of the inverse design, whose plate curve (λ*, λ̇*) is then ``"plate"``
+    (2 × n; 2 × 0 otherwise); ``"y"``: (y, ẏ) and the plate's lateral orbit
+    λ_y*(t) = A_y sin(2πt/T + ϑ_y) (a point at 0 for the paper's plate).
     """
     p = run.scenario.platform
     t = np.linspace(0.0, p.period, 241)
