@@ -94,6 +94,11 @@ def test_editor_edits_refusals_and_the_views(dash):
     assert "platform.harmonics[1].k" in dash.last_error
     assert c.handles["platform.harmonics[1].k"].value == 3
     assert c.remove_harmonic(1)
+    # the tilt line of Platform is the bound along the whole motion, not atan(ν A_λ)
+    slope = plate_motion.max_tilt_slope(s.platform.amplitude, s.platform.period,
+                                        s.platform.phase, s.platform.harmonics)
+    nu_text = h.markdown(dash.server, c.nu_text)
+    assert f"= {math.degrees(math.atan(slope)):.1f}°" in nu_text and "λ̈*" in nu_text
     # a row that is not in use cannot be edited
     assert dash.set_value("platform.harmonics[3].amplitude", 0.01) is False
     assert dash.wait_idle(WAIT)

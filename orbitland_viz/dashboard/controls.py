@@ -27,7 +27,7 @@ from typing import Any
 
 import viser
 
-from .. import presets
+from .. import plate_motion, presets
 from ..scenario import (
     CONSTRAINT_FAMILIES,
     HARMONIC_FIELDS,
@@ -402,6 +402,12 @@ class Controls:
     @staticmethod
     def _nu_text(scenario: Scenario) -> str:
         p = scenario.platform
+        if p.harmonics:
+            # the bound the scenario checks along the whole motion (docs/harmonics.md §1)
+            slope = plate_motion.max_tilt_slope(p.amplitude, p.period, p.phase, p.harmonics)
+            return (f"ν = (2π/T)²/g = **{p.nu:.4g} 1/m** · constraint tilt ≤ "
+                    f"atan(max|λ̈*|/g) = {math.degrees(math.atan(slope)):.1f}° "
+                    f"(max {MAX_TILT_DEG:g}°)")
         tilt = math.degrees(math.atan(p.nu * p.amplitude))
         return (f"ν = (2π/T)²/g = **{p.nu:.4g} 1/m** · constraint tilt atan(ν A_λ) = "
                 f"{tilt:.1f}° (max {MAX_TILT_DEG:g}°)")
