@@ -164,3 +164,27 @@ def test_3d_orbit_spans_the_plates_turning_points(dash):
     assert dash.controls.set_harmonics([], "test")
     assert dash.wait_idle(WAIT)
     assert _orbit_x(dash) == pytest.approx((-p.amplitude, p.amplitude), abs=1e-6)
+
+
+def test_a_whole_scenario_with_harmonics_fills_the_rows(dash):
+    import orbitland_viz as ov
+
+    rows = [[3, 0.05, 3 * math.pi / 4 + math.pi], [5, 0.01, 5 * math.pi / 4]]
+    s = ov.Scenario.from_dict({"platform": {"harmonics": rows}})
+    dash.set_scenario(s)
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario == s
+    assert _visible_rows(dash) == [True, True] + [False] * (MAX_HARMONICS - 2)
+    for i, (k, a, ph) in enumerate(rows):
+        handles = dash.controls.handles
+        assert handles[f"platform.harmonics[{i}].k"].value == k
+        assert handles[f"platform.harmonics[{i}].amplitude"].value == pytest.approx(a)
+        assert handles[f"platform.harmonics[{i}].phase"].value == pytest.approx(
+            math.degrees(ph))
+    # symmetric in time: realized exactly, and the Design tab says so
+    assert dash.current_run.design.diagnostics["symmetric"]
+    assert "realized exactly" in h.markdown(dash.server, dash.design_panel.text)
+    dash.reset()
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario.platform.harmonics == ()
+    assert _visible_rows(dash) == [False] * MAX_HARMONICS
