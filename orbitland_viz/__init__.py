@@ -23,6 +23,7 @@ from . import presets  # noqa: E402
 from .pipeline import Design, DesignError, Run, design, run  # noqa: E402
 from .scenario import (  # noqa: E402
     Control,
+    Estimation,
     Gains,
     InitialState,
     Noise,
@@ -43,7 +44,8 @@ if not _os.environ.get("ORBITLAND_KEEP_BLAS_THREADS"):
     _threadpool_limits(1, user_api="blas")
 
 __all__ = [
-    "Control", "Design", "DesignError", "Gains", "InitialState", "Noise", "Platform", "Run",
-    "Scenario", "ScenarioError", "Sim", "Task", "Vehicle", "design", "presets", "run",
+    "Control", "Design", "DesignError", "Estimation", "Gains", "InitialState", "Noise",
+    "Platform", "Run", "Scenario", "ScenarioError", "Sim", "Task", "Vehicle", "design",
+    "presets", "run",
 ]
 __version__ = "0.1.0"

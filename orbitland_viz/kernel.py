@@ -48,6 +48,8 @@ from typing import NamedTuple
 import numba as nb
 import numpy as np
 
+from . import plate_estimator
+
 OK, DIVERGED, FLIPPED, GROUND = 0, 1, 2, 3
 STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", FLIPPED: "flipped", GROUND: "ground"}
 RUNAWAY = 1e4  # m, m/s or rad: far outside anything the controller can bring back
@@ -74,6 +76,40 @@ class LoopOptions(NamedTuple):
 
 
 PLANT_MODEL28, PLANT_RIGID_BODY = 0, 1
+
+
+class PlateModel(NamedTuple):
+    """What the controller knows of the plate (issue 13, docs/estimation.md), one typed
+    record. Built in one place, :func:`orbitland_viz.estimation.plate_model`.
+
+    ``enabled`` false: the paper's controller, designed once for (A_λ, T, ϑ_λ) and fed
+    the exact start values; none of the estimation code runs and the loop computes bit
+    for bit what it computed before. ``enabled`` true: the loop never reads the true
+    λ*(t). It takes the noisy samples ``samples[j]`` (taken at j·``sample_period``) once
+    their time has come, runs the filter of :mod:`orbitland_viz.plate_estimator` on them,
+    and flies the estimates: ν = ω̂²/g, I (38) on the orbit of amplitude Â, the phase
+    schedule and the phase lock on φ̂(t) = φ̂_k + ω̂(t − t_k), and the gains of the design
+    family ``tables`` interpolated at (T̂, Â).
+    """
+
+    enabled: bool
+    #: the measured plate positions, m, one per sample_period from t = 0
+    samples: np.ndarray
+    sample_period: float
+    #: the filter's tuning (EstimatorParams) and first guess (A, ω, ϑ)
+    r: float
+    q_ab: float
+    q_w: float
+    amplitude0: float
+    omega0: float
+    phase0: float
+    #: the design family: the grid of T and of A, and gain tables (nT, nA, n, cols) of
+    #: simulate.gain_table, all with the orbit phase of ``phase`` (the table's origin)
+    periods: np.ndarray
+    amplitudes: np.ndarray
+    tables: np.ndarray
+    #: (N, 3) output: Â, T̂, φ̂(t) wrapped, at each control step
+    estimate_out: np.ndarray
 
 
 @nb.njit(cache=True, nogil=True)
@@ -163,10 +199,51 @@ def _gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> No
 
 
 @nb.njit(cache=True, nogil=True)
+def _grid_weight(grid: np.ndarray, x: float) -> tuple[int, float]:
+    """(i, f): x between grid[i] and grid[i+1] at fraction f, clamped to the grid's ends."""
+    n = grid.shape[0]
+    if n == 1 or x <= grid[0]:
+        return 0, 0.0
+    if x >= grid[n - 1]:
+        return n - 2, 1.0
+    i = 0
+    while grid[i + 1] < x:
+        i += 1
+    return i, (x - grid[i]) / (grid[i + 1] - grid[i])
+
+
+@nb.njit(cache=True, nogil=True)
+def _family_rows(plate, frac: float, period: float, amplitude: float, out: np.ndarray,
+                 tmp: np.ndarray) -> None:
+    """The gain rows at orbit phase fraction ``frac`` ∈ [0, 1), bilinear over the design
+    family in (T, A) (docs/estimation.md measures the error of this interpolation)."""
+    i, fi = _grid_weight(plate.periods, period)
+    j, fj = _grid_weight(plate.amplitudes, amplitude)
+    nt = plate.periods.shape[0]
+    na = plate.amplitudes.shape[0]
+    for c in range(out.shape[0]):
+        out[c] = 0.0
+    for di in range(2):
+        wi = (1.0 - fi) if di == 0 else fi
+        ii = min(i + di, nt - 1)
+        if wi == 0.0:
+            continue
+        for dj in range(2):
+            wj = (1.0 - fj) if dj == 0 else fj
+            jj = min(j + dj, na - 1)
+            if wj == 0.0:
+                continue
+            p_i = plate.periods[ii]
+            _gain_rows(plate.tables[ii, jj], frac * p_i, p_i, tmp)
+            for c in range(out.shape[0]):
+                out[c] += wi * wj * tmp[c]
+
+
+@nb.njit(cache=True, nogil=True)
 def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, period,
                 phase, lam0, lamd0, plan, feedforward, phase_schedule, noise, flip_limit,
                 landing_altitude, t_out, state_out, zeta_out, input_out, zref_out,
-                landing, landing_out, options, stop_at_touchdown=False):
+                landing, landing_out, options, plate, stop_at_touchdown=False):
     """Simulate n_steps control periods; fill the outputs; return (status, last index).
 
     ``stop_at_touchdown`` ends the run (status ok) once it has touched down (been within
@@ -181,6 +258,8 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     the vehicle against the plate, the slope modulation, the lock flag and the slope used.
     ``options`` is a :class:`LoopOptions`; with ``options.lateral`` the table ``tab`` holds
     the six rows R[0], R[5:9], R[10] of the 11-state design and ``zeta_out`` has 11 columns.
+    ``plate`` is a :class:`PlateModel`: with ``plate.enabled`` the controller flies its
+    estimates of the plate instead of the exact start values.
     """
     omega = 2.0 * math.pi / period
     alt0, alt1, r0, r1 = plan[0], plan[1], plan[2], plan[3]
@@ -218,6 +297,17 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
     # controller measures exactly this attitude and re-uses it.
     tr = _trig(s[3], s[4], s[5])
     ex, ey, ez = _e3(*tr)
+    # ---- the plate as estimated (docs/estimation.md) -----------------------------------
+    est_on = plate.enabled
+    est = np.empty(plate_estimator.STATE_SIZE)
+    tmp_rows = np.empty(rows.shape[0])
+    n_samples = plate.samples.shape[0]
+    j_next = 0                # the next sample to take
+    t_sample = 0.0            # when the last one was taken
+    phase_d = phase           # the tables' origin: the designs' orbit phase ϑ
+    frac = 0.0                # the orbit phase fraction the family is read at
+    if est_on:
+        plate_estimator.init(est, plate.amplitude0, plate.omega0, plate.phase0)
     status = 0
     k_last = n_steps
     for k in range(n_steps + 1):
@@ -226,10 +316,33 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             meas[j] = s[j] + (noise[k, j] if use_noise else 0.0)
         x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
         xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
+        if est_on:
+            # every sample whose time has come (causal: none from the future)
+            while j_next < n_samples and j_next * plate.sample_period <= t + 1e-9 * dt:
+                plate_estimator.step(est, plate.samples[j_next],
+                                     plate.sample_period if j_next > 0 else 0.0, plate.r,
+                                     plate.q_ab, plate.q_w)
+                t_sample = j_next * plate.sample_period
+                j_next += 1
+            a_hat, w_hat, ph_hat = plate_estimator.outputs(est)
+            # the family covers the range the estimate may take; outside it, its edge
+            w_lo = two_pi / plate.periods[plate.periods.shape[0] - 1]
+            w_hi = two_pi / plate.periods[0]
+            omega = min(max(w_hat, w_lo), w_hi)
+            period = two_pi / omega
+            nu = omega * omega / g
+            amp = min(max(a_hat, plate.amplitudes[0]),
+                      plate.amplitudes[plate.amplitudes.shape[0] - 1])
+            plate_phase = ph_hat + omega * (t - t_sample)
+            plate.estimate_out[k, 0] = amp
+            plate.estimate_out[k, 1] = period
+            plate.estimate_out[k, 2] = (plate_phase + math.pi) % two_pi - math.pi
+        else:
+            plate_phase = omega * t + phase
         # ---- orbital phase of the vehicle, its error against the plate's -------------
         om_v = omega * math.sqrt(1.0 + eps) if locking else omega
         ang_v = math.atan2(x, xd / om_v)
-        delta = (ang_v - (omega * t + phase) + math.pi) % two_pi - math.pi
+        delta = (ang_v - plate_phase + math.pi) % two_pi - math.pi
         if locking:
             # (b) pull the phase in: ε = sat(−kδ) (smooth), low-pass filtered, ν' = ν(1+ε)
             eps_cmd = eps_max * math.tanh(-k_lock * (delta + sig) / eps_max)
@@ -276,6 +389,8 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         if locking:
             # (d) bound the energy correction: I enters the LQR through a smooth saturation
             zeta[0] = i_max * math.tanh(i_raw / i_max) if i_max > 0.0 else i_raw
+        elif est_on:    # (38) on the orbit of amplitude Â: λ̇0² + gνλ0² = gνÂ²
+            zeta[0] = xd * xd + g * nu * (x * x - amp * amp)
         else:
             zeta[0] = xd * xd - lamd0 * lamd0 + g * nu * (x * x - lam0 * lam0)
         zeta[1] = z - z_star
@@ -287,7 +402,15 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         zeta[7] = thetad - (c * xd if tilt == 2 else 0.0)
         zeta[8] = psid - (c * xd if tilt == 3 else 0.0)
         # ---- modified LQR (22)-(23) ----------------------------------------------------
-        if locking:      # (a) schedule on the vehicle's own orbital phase
+        if est_on:       # the same three schedules, on the estimated plate
+            if locking:
+                frac = ((ang_v - phase_d) / two_pi) % 1.0
+            elif phase_schedule:
+                frac = ((math.atan2(x, xd / omega) - phase_d) / two_pi) % 1.0
+            else:
+                frac = ((plate_phase - phase_d) / two_pi) % 1.0
+            ts = frac * period
+        elif locking:    # (a) schedule on the vehicle's own orbital phase
             ts = ((ang_v - phase) / omega) % period
         elif phase_schedule:
             ang = math.atan2(x, xd / omega)
@@ -310,7 +433,10 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             ff_acc = rdd / q1 - 2.0 * r * rd * rd / (q1 * q1)
             zeta[9] = meas[1] - ly
             zeta[10] = meas[7] - lyd
-        _gain_rows(tab, ts, period, rows)
+        if est_on:
+            _family_rows(plate, frac, period, amp, rows, tmp_rows)
+        else:
+            _gain_rows(tab, ts, period, rows)
         r0z = 0.0
         for j in range(nz):
             r0z += rows[j] * zeta[j]

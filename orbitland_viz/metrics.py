@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from . import plate_motion
 from .scenario import Scenario
 
 TOUCHDOWN_TOLERANCE = 0.01   # m: "reaches the landing altitude within 1 cm"
@@ -34,6 +35,31 @@ class Touchdown:
 
 
 @dataclass(frozen=True)
+class EstimationErrors:
+    """Estimate − truth of the plate's amplitude (m), period (s) and phase (rad), at the
+    touchdown (None without one) and as RMS over the run (docs/estimation.md)."""
+
+    amplitude_at_touchdown: float | None
+    period_at_touchdown: float | None
+    phase_at_touchdown: float | None
+    amplitude_rms: float
+    period_rms: float
+    phase_rms: float
+
+
+def estimation_errors(err: np.ndarray, t: np.ndarray,
+                      touchdown_time: float | None) -> EstimationErrors:
+    """From the (N, 3) errors of :func:`orbitland_viz.estimation.errors`."""
+    rms = np.sqrt(np.mean(err * err, axis=0))
+    if touchdown_time is None:
+        at = (None, None, None)
+    else:
+        k = int(np.searchsorted(t, touchdown_time))
+        at = tuple(float(v) for v in err[min(k, t.size - 1)])
+    return EstimationErrors(*at, float(rms[0]), float(rms[1]), float(rms[2]))
+
+
+@dataclass(frozen=True)
 class Metrics:
     convergence_time: float | None      # I and y_tilt settled for good, s
     ramp_altitude_error: float | None   # mean altitude − reference during the ramp, m
@@ -45,9 +71,15 @@ class Metrics:
     max_abs_I: float
     touchdown: Touchdown | None
     verdict: str
+    #: with ``estimation.enabled``: how far the controller's belief was from the true plate
+    estimation: EstimationErrors | None = None
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """Plain data; ``estimation`` only when there is one (the paper's keys otherwise)."""
+        d = asdict(self)
+        if d["estimation"] is None:
+            del d["estimation"]
+        return d
 
 
 def _smooth(x: np.ndarray, n: int) -> np.ndarray:
@@ -121,16 +153,21 @@ def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown
         return None
     k = int(hit[0])
     tk = float(t[k])
-    w = p.omega
-    lam = p.amplitude * math.sin(w * tk + p.phase)
-    lamd = p.amplitude * w * math.cos(w * tk + p.phase)
-    lam_y = p.amplitude_y * math.sin(w * tk + p.phase_y)
-    lamd_y = p.amplitude_y * w * math.cos(w * tk + p.phase_y)
+    if plate_motion.drifts(p):      # the true, drifting plate (issue 13)
+        lam, lamd, lam_y, lamd_y, w = plate_motion.at(p, tk)
+        plate_phase = float(plate_motion.phase_at(p, tk))
+    else:
+        w = p.omega
+        plate_phase = w * tk + p.phase
+        lam = p.amplitude * math.sin(w * tk + p.phase)
+        lamd = p.amplitude * w * math.cos(w * tk + p.phase)
+        lam_y = p.amplitude_y * math.sin(w * tk + p.phase_y)
+        lamd_y = p.amplitude_y * w * math.cos(w * tk + p.phase_y)
     x, y = state[k, 0], state[k, 1]
     dx, dy = float(x - lam), float(y - lam_y)
     rel = (float(state[k, 6] - lamd), float(state[k, 7] - lamd_y), float(-state[k, 8]))
     vehicle_phase = math.atan2(x, state[k, 6] / w)
-    err = math.degrees((vehicle_phase - (w * tk + p.phase) + math.pi) % (2 * math.pi) - math.pi)
+    err = math.degrees((vehicle_phase - plate_phase + math.pi) % (2 * math.pi) - math.pi)
     half = task.plate_size / 2
     out_x = max(abs(dx) - half, 0.0)
     out_y = max(abs(dy) - half, 0.0)

@@ -23,14 +23,17 @@ from typing import Any
 
 import numpy as np
 
+from . import estimation
 from .constraints import ConstraintFunctions, functions, params
-from .metrics import Metrics, compute
+from .metrics import Metrics, compute, estimation_errors
 from .riccati import RiccatiError, solve_periodic_riccati
 from .scenario import G, Gains, Scenario, ScenarioError
 from .simulate import Trajectory, gain_table, platform_y, simulate
 from .transverse import Orbit, TransverseSystem, controllability_gramian
 
-DESIGN_CACHE_SIZE = 32
+DESIGN_CACHE_SIZE = 64   # the estimation's design family takes ~20 entries
+#: The CSV columns of Run.platform_estimate.
+ESTIMATE_NAMES = ("amplitude_est", "period_est", "phase_est")
 RICCATI_RTOL = 1e-6   # the solver's estimate is ~5x cautious: the true error is ~6e-8
 #: Rows formatted at a time by Run.write_csv: the export of MAX_STEPS samples never holds
 #: the whole text (≈ 200 MB) in memory.
@@ -93,7 +96,9 @@ def design_key(scenario: Scenario) -> tuple:
     feed-forward on the schedule, docs/lateral.md), so it is left out of the key.
     """
     lateral = scenario.control.lateral == "stabilized"
-    platform = dataclasses.replace(scenario.platform, amplitude_y=0.0, phase_y=0.0)
+    # the drift rates are the plate's truth, not the design's (it is for the start values)
+    platform = dataclasses.replace(scenario.platform, amplitude_y=0.0, phase_y=0.0,
+                                   period_rate=0.0, amplitude_rate=0.0)
     gains = scenario.gains if lateral else dataclasses.replace(
         scenario.gains, theta_lateral=Gains().theta_lateral)
     return (platform, gains, scenario.vehicle, scenario.control.family,
@@ -314,6 +319,12 @@ class Run:
     descent_start: float | None = None
     #: (N,) λ_y*(t), the plate's true lateral position (zeros when platform.amplitude_y = 0).
     platform_y: np.ndarray | None = None
+    #: (N, 3) Â (m), T̂ (s), φ̂ (rad): the plate as the controller estimated it, with
+    #: ``estimation.enabled`` (docs/estimation.md); None without (it then flew the exact
+    #: start values).
+    platform_estimate: np.ndarray | None = None
+    #: the design family the loop read its gains from, with ``estimation.enabled``
+    family: Any = None
 
     def __post_init__(self) -> None:
         if self.platform_y is None:     # a Run built by hand, the paper's plate
@@ -348,6 +359,8 @@ class Run:
             "t": self.t, "state": self.state, "zeta": self.zeta, "inputs": self.inputs,
             "platform_x": self.platform_x, "platform_y": self.platform_y, "z_ref": self.z_ref,
             "prde_t": np.asarray(sol.t_grid), "prde_R": np.asarray(sol.X_grid),
+            **({"platform_estimate": self.platform_estimate}
+               if self.platform_estimate is not None else {}),
         }
 
     def save_npz(self, path: str | Path) -> None:
@@ -378,11 +391,14 @@ class Run:
                 file.write(f"# metrics: {line}\n")
             file.write(f"# status: {self.status} ({self.reason})\n")
         lateral = LATERAL_NAMES if self.zeta.shape[1] > len(THETA_NAMES) else ()
+        est = self.platform_estimate is not None
         cols = ["t", *STATE_NAMES, "I", *THETA_NAMES[1:], *lateral, "u", "tau_phi",
-                "tau_theta", "tau_psi", "platform_x", "platform_y", "z_ref"]
+                "tau_theta", "tau_psi", "platform_x", "platform_y", "z_ref",
+                *(ESTIMATE_NAMES if est else ())]
         csv.writer(file, lineterminator="\n").writerow(cols)
         parts = [self.t[:, None], self.state, self.zeta, self.inputs, self.platform_x[:, None],
-                 self.platform_y[:, None], self.z_ref[:, None]]
+                 self.platform_y[:, None], self.z_ref[:, None],
+                 *([self.platform_estimate] if est else [])]
         fmt = ",".join(["%.9g"] * len(cols))     # the same text as f"{v:.9g}" per value
         for i in range(0, self.t.size, CSV_CHUNK_ROWS):
             block = np.column_stack([a[i:i + CSV_CHUNK_ROWS] for a in parts]).tolist()
@@ -428,11 +444,19 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     t0 = time.perf_counter()
     before = solve_count
     dsg = design_for(scenario, design_result)
+    family = plate = None
+    if scenario.estimation.enabled:
+        family = estimation.design_family(scenario, design)
+        plate = estimation.plate_model(scenario, family, scenario.n_steps)
     t1 = time.perf_counter()
-    traj: Trajectory = simulate(scenario, dsg)
+    traj: Trajectory = simulate(scenario, dsg, plate)
     t2 = time.perf_counter()
     met = compute(scenario, traj.t, traj.state, traj.zeta, traj.z_ref, traj.status,
                   traj.reason)
+    if traj.platform_estimate is not None:
+        err = estimation.errors(scenario, traj.t, traj.platform_estimate)
+        td = met.touchdown.time if met.touchdown is not None else None
+        met = dataclasses.replace(met, estimation=estimation_errors(err, traj.t, td))
     t3 = time.perf_counter()
     timings = {
         "design_s": t1 - t0,
@@ -444,4 +468,4 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs, traj.platform_x,
                traj.z_ref, traj.status, traj.reason, met, timings, traj.phase_error,
                traj.slope_modulation, traj.locked, traj.descent_start,
-               platform_y(scenario, traj.t))
+               platform_y(scenario, traj.t), traj.platform_estimate, family)

@@ -10,7 +10,8 @@ A :class:`Scenario` groups everything the pipeline needs, in the order data flow
 - ``task``: duration and the altitude plan z*(t) of Section V, the plate size;
 - ``noise``: the measurement noise of case 2;
 - ``sim``: the control rate;
-- ``control``: options beyond the paper (constraint family, gain schedule, feed-forward).
+- ``control``: options beyond the paper (constraint family, gain schedule, feed-forward);
+- ``estimation``: what the vehicle knows of the plate (off: the exact start values).
 
 Altitudes are positive up. The paper's frame is NED-like (ERRATA 10): z = −altitude.
 
@@ -43,6 +44,12 @@ FLIP_LIMIT_DEG = 80.0
 MAX_STEPS = 600_000
 #: JSON documents larger than this are refused before parsing.
 MAX_JSON_BYTES = 64 * 1024
+#: |Ṫ| and |Ȧ| caps of the drifting plate (issue 13), s/s and m/s; the whole task is checked
+#: on top of these (Scenario.__post_init__).
+MAX_PERIOD_RATE = 1.0
+MAX_AMPLITUDE_RATE = 1.0
+MIN_PERIOD, MAX_PERIOD = 0.5, 120.0
+MAX_AMPLITUDE = 50.0
 #: Grid points per axis of a basin-of-attraction sweep (101 × 101 ≈ 10k runs at most).
 MAX_BASIN_GRID = 101
 
@@ -187,14 +194,23 @@ class Platform:
     phase: float = math.pi / 4
     amplitude_y: float = 0.0
     phase_y: float = 0.0
+    #: Ṫ, s per s, and Ȧ, m per s: the drift of the period and the amplitude, T(t) = T + Ṫ t,
+    #: A(t) = A_λ + Ȧ t (orbitland_viz.plate_motion); 0 is the paper's plate.
+    period_rate: float = 0.0
+    amplitude_rate: float = 0.0
 
     def __post_init__(self) -> None:
-        _set(self, "period", _number("platform.period", self.period, 0.5, 120.0))
+        _set(self, "period", _number("platform.period", self.period, MIN_PERIOD, MAX_PERIOD))
+        _set(self, "period_rate", _number("platform.period_rate", self.period_rate,
+                                          -MAX_PERIOD_RATE, MAX_PERIOD_RATE, why=" s per s"))
+        _set(self, "amplitude_rate", _number(
+            "platform.amplitude_rate", self.amplitude_rate, -MAX_AMPLITUDE_RATE,
+            MAX_AMPLITUDE_RATE, why=" m per s"))
         _set(self, "phase", _number("platform.phase", self.phase, -2 * math.pi, 2 * math.pi))
         nu = nu_from_period(self.period)
         a_max = math.tan(math.radians(MAX_TILT_DEG)) / nu
         _set(self, "amplitude", _number(
-            "platform.amplitude", self.amplitude, 0.0, min(a_max, 50.0), lo_open=True,
+            "platform.amplitude", self.amplitude, 0.0, min(a_max, MAX_AMPLITUDE), lo_open=True,
             why=f" for T = {self.period:g} s: the constraint tilt atan(ν·A_λ) with "
                 f"ν = {nu:.4g} must stay below {MAX_TILT_DEG:g}° so that the linearization "
                 f"about the orbit holds and the vehicle keeps a margin to the "
@@ -401,6 +417,43 @@ class Sim:
         _set(self, "plant", _choice("sim.plant", self.plant, PLANTS))
 
 
+@dataclass(frozen=True)
+class Estimation:
+    """What the vehicle knows of the plate (issue 13; docs/estimation.md).
+
+    ``enabled = false`` is the paper's controller: designed once for the start values of
+    ``platform`` and never told of any drift. With it on, the controller never reads the
+    true λ*(t): it sees samples of it every 1/``measurement_rate`` s with Gaussian noise
+    of σ = ``measurement_noise`` (seeded from ``noise.seed``), estimates A, T and ϑ online
+    (:mod:`orbitland_viz.plate_estimator`) and flies the design of its estimates. The
+    estimator starts from T(1 + ``initial_period_error``), A(1 + ``initial_amplitude_error``)
+    and ϑ + ``initial_phase_error``.
+    """
+
+    enabled: bool = False
+    measurement_noise: float = 0.01
+    measurement_rate: float = 50.0
+    initial_period_error: float = 0.0
+    initial_amplitude_error: float = 0.0
+    initial_phase_error: float = 0.0
+
+    def __post_init__(self) -> None:
+        _set(self, "enabled", _boolean("estimation.enabled", self.enabled))
+        _set(self, "measurement_noise", _number(
+            "estimation.measurement_noise", self.measurement_noise, 0.0, 1.0, why=" m"))
+        _set(self, "measurement_rate", _number(
+            "estimation.measurement_rate", self.measurement_rate, 1.0, 10_000.0, why=" Hz"))
+        _set(self, "initial_period_error", _number(
+            "estimation.initial_period_error", self.initial_period_error, -0.5, 0.5,
+            why=" (relative error of the first guess of T)"))
+        _set(self, "initial_amplitude_error", _number(
+            "estimation.initial_amplitude_error", self.initial_amplitude_error, -0.5, 0.5,
+            why=" (relative error of the first guess of A_λ)"))
+        _set(self, "initial_phase_error", _number(
+            "estimation.initial_phase_error", self.initial_phase_error, -math.pi, math.pi,
+            why=" rad"))
+
+
 CONSTRAINT_FAMILIES = ("roll", "pitch")
 SCHEDULES = ("time", "phase")
 LANDINGS = ("paper", "phase-locked")
@@ -476,6 +529,7 @@ _GROUPS: dict[str, type] = {
     "noise": Noise,
     "sim": Sim,
     "control": Control,
+    "estimation": Estimation,
 }
 
 
@@ -491,11 +545,15 @@ class Scenario:
     noise: Noise = field(default_factory=Noise)
     sim: Sim = field(default_factory=Sim)
     control: Control = field(default_factory=Control)
+    estimation: Estimation = field(default_factory=Estimation)
 
     def __post_init__(self) -> None:
         for name, cls in _GROUPS.items():
             if not isinstance(getattr(self, name), cls):
                 raise ScenarioError(name, getattr(self, name), f"must be a {cls.__name__}")
+        _check_drift(self.platform, self.task.duration,
+                     1.0 + (self.control.lock_max_modulation
+                            if self.control.landing == "phase-locked" else 0.0))
         if self.control.landing == "phase-locked":
             plat = self.platform
             nu, amp = plat.nu, plat.amplitude
@@ -513,6 +571,12 @@ class Scenario:
                        if plat.amplitude_y > 0.0 else "")
                     + f" = {tilt:.1f}° must stay below {MAX_TILT_DEG:g}°; "
                     f"lower it or platform.amplitude")
+        est = self.estimation
+        if est.enabled and est.measurement_rate > self.sim.control_rate:
+            raise ScenarioError(
+                "estimation.measurement_rate", est.measurement_rate,
+                f"must be at most sim.control_rate = {self.sim.control_rate:g} Hz (the "
+                f"estimator runs inside the control loop, one sample per step at most)")
         steps = self.task.duration * self.sim.control_rate
         if steps > MAX_STEPS:
             raise ScenarioError(
@@ -593,6 +657,61 @@ class Scenario:
         except (ValueError, RecursionError) as exc:
             raise ScenarioError("scenario", "<document>", f"is not valid JSON ({exc})") from None
         return cls.from_dict(data)
+
+
+def _check_drift(plat: Platform, duration: float, slope_factor: float) -> None:
+    """The drifting plate must stay valid over the whole task, 0 ≤ t ≤ ``duration``: T(t) in
+    [MIN_PERIOD, MAX_PERIOD], A(t) in (0, MAX_AMPLITUDE] and the constraint tilt
+    atan(ν(t)·A(t)), ν(t) = (2π/T(t))²/g (times ``slope_factor`` = 1 + ε_max for
+    phase-locked), below MAX_TILT_DEG. The refusal names the rate, its value and the end
+    value of T or A that breaks the range, and when."""
+    if plat.period_rate == 0.0 and plat.amplitude_rate == 0.0:
+        return                      # the start values are checked by Platform itself
+    t_end = duration
+    p_end = plat.period + plat.period_rate * t_end
+    if not MIN_PERIOD <= p_end <= MAX_PERIOD:
+        # T(t) is linear: when does it leave the range?
+        edge = MIN_PERIOD if p_end < MIN_PERIOD else MAX_PERIOD
+        t_out = (edge - plat.period) / plat.period_rate
+        raise ScenarioError(
+            "platform.period_rate", plat.period_rate,
+            f"T(t) = T + Ṫ·t goes from {plat.period:g} s to {p_end:.4g} s at the end of the "
+            f"task (task.duration = {duration:g} s) and leaves [{MIN_PERIOD:g}, "
+            f"{MAX_PERIOD:g}] s at t = {t_out:.4g} s; it must be in that range over the whole "
+            f"task")
+    a_end = plat.amplitude + plat.amplitude_rate * t_end
+    if not 0.0 < a_end <= MAX_AMPLITUDE:
+        edge = 0.0 if a_end <= 0.0 else MAX_AMPLITUDE
+        t_out = (edge - plat.amplitude) / plat.amplitude_rate
+        raise ScenarioError(
+            "platform.amplitude_rate", plat.amplitude_rate,
+            f"A(t) = A_λ + Ȧ·t goes from {plat.amplitude:g} m to {a_end:.4g} m at the end of "
+            f"the task (task.duration = {duration:g} s) and leaves (0, {MAX_AMPLITUDE:g}] m "
+            f"at t = {t_out:.4g} s; it must be in that range over the whole task")
+    # ν(t)A(t) = c·A(t)/T(t)²: its derivative has a linear numerator, so the maximum is at
+    # an end or at one interior point; a fine grid plus both ends finds it.
+    n = 32 if plat.amplitude_y > 0.0 else 256     # the combined tilt costs 720 points
+    ts = [t_end * k / n for k in range(n + 1)]
+    worst_t, worst = 0.0, -1.0
+    for t in ts:
+        nu_t = nu_from_period(plat.period + plat.period_rate * t) * slope_factor
+        a_t = plat.amplitude + plat.amplitude_rate * t
+        tilt = (combined_tilt_deg(nu_t / slope_factor, a_t, plat.phase, plat.amplitude_y,
+                                  plat.phase_y, nu_x=nu_t)
+                if plat.amplitude_y > 0.0 else math.degrees(math.atan(nu_t * a_t)))
+        if tilt > worst:
+            worst_t, worst = t, tilt
+    if worst > MAX_TILT_DEG:
+        field = "platform.amplitude_rate" if plat.amplitude_rate > 0.0 else "platform.period_rate"
+        value = plat.amplitude_rate if field == "platform.amplitude_rate" else plat.period_rate
+        a_w = plat.amplitude + plat.amplitude_rate * worst_t
+        p_w = plat.period + plat.period_rate * worst_t
+        raise ScenarioError(
+            field, value,
+            f"the drifting plate reaches A = {a_w:.4g} m with T = {p_w:.4g} s at t = "
+            f"{worst_t:.4g} s (task.duration = {duration:g} s): the constraint tilt "
+            f"atan(ν(t)·A(t)){' with ε_max' if slope_factor != 1.0 else ''} becomes "
+            f"{worst:.1f}°; it must be below {MAX_TILT_DEG:g}° over the whole task")
 
 
 def _group_from_dict(name: str, cls: type, value: Any) -> Any:

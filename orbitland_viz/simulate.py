@@ -24,15 +24,18 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernel, landing
+from . import kernel, landing, plate_motion
 from .constraints import family, functions
 from .control import AltitudePlan, ReferenceController
+from .estimation import disabled_plate_model
 from .lateral import LateralReference
 from .model import body_torque, plant_function, rigid_body_rhs
 from .scenario import FLIP_LIMIT_DEG, G, Scenario
 from .transverse import N_STATES, N_STATES_LATERAL
 
 GAIN_TABLE_SIZE = 512
+#: The paper's controller: the exact start values, no estimation (read-only, shared).
+_PAPER_PLATE = disabled_plate_model()
 
 
 @dataclass(frozen=True)
@@ -45,7 +48,7 @@ class Trajectory:
                              # (N, 11) with e_y, ė_y appended when the lateral axis is on
     inputs: np.ndarray       # (N, 4)  u τ̄φ τ̄θ τ̄ψ
     z_ref: np.ndarray        # (N,)
-    platform_x: np.ndarray   # (N,)  λ*(t)
+    platform_x: np.ndarray   # (N,)  λ*(t), the true plate (drifting: plate_motion)
     status: str
     reason: str
     #: (N,) δ: the vehicle's orbital phase − the plate's, wrapped to [−π, π), rad
@@ -55,6 +58,9 @@ class Trajectory:
     slope_modulation: np.ndarray | None = None
     #: (N,) bool: the phase is locked and the descent has started (phase-locked only).
     locked: np.ndarray | None = None
+    #: (N, 3) Â (m), T̂ (s), φ̂ (rad, wrapped): what the controller believed of the plate,
+    #: with ``estimation.enabled`` (docs/estimation.md); None without.
+    platform_estimate: np.ndarray | None = None
 
     @property
     def descent_start(self) -> float | None:
@@ -138,6 +144,8 @@ def zeta_size(scenario: Scenario) -> int:
 def platform_y(scenario: Scenario, t: np.ndarray) -> np.ndarray:
     """λ_y*(t) = A_y sin(2πt/T + ϑ_y), the plate's true lateral position (zeros for A_y = 0)."""
     p = scenario.platform
+    if plate_motion.drifts(p):
+        return plate_motion.lateral_position(p, t)[0]
     return p.amplitude_y * np.sin(p.omega * np.asarray(t, dtype=float) + p.phase_y)
 
 
@@ -161,8 +169,8 @@ class KernelRunner:
         self.z_ref = np.empty(n + 1)
         self.landing = np.empty((n + 1, 4))
 
-    def run(self, scenario: Scenario, design, *, stop_at_touchdown: bool = False
-            ) -> tuple[str, int]:
+    def run(self, scenario: Scenario, design, *, stop_at_touchdown: bool = False,
+            plate: kernel.PlateModel | None = None) -> tuple[str, int]:
         """Simulate; return (status, number of samples k): the outputs are ``self.*[:k]``.
 
         ``stop_at_touchdown`` ends the run once it has touched down and z* has reached the
@@ -187,6 +195,12 @@ class KernelRunner:
         task = scenario.task
         plan = np.array([task.start_altitude, task.landing_altitude, task.ramp_start,
                          task.ramp_end])
+        if plate is None:
+            plate = _PAPER_PLATE
+        elif plate.enabled and plate.estimate_out.shape[0] != n + 1:
+            raise ValueError(f"the plate model's estimate buffer holds "
+                             f"{plate.estimate_out.shape[0]} steps, the run needs {n + 1}")
+        self.plate = plate
         code, last = kernel.closed_loop(
             np.array(scenario.initial_state.as_tuple()), n, dt, scenario.vehicle.mass,
             scenario.platform.nu, G, 1.0 / np.array(scenario.gains.gamma), fam.tilt_index, ref,
@@ -194,21 +208,30 @@ class KernelRunner:
             scenario.control.altitude_feedforward, scenario.control.schedule == "phase",
             noise_samples(scenario, n + 1), math.radians(FLIP_LIMIT_DEG),
             task.landing_altitude, self.t, self.state, self.zeta, self.inputs, self.z_ref,
-            landing.kernel_vector(scenario), self.landing, loop_options(scenario),
+            landing.kernel_vector(scenario), self.landing, loop_options(scenario), plate,
             stop_at_touchdown)
         return kernel.STATUS_NAMES[code], last + 1
 
 
-def simulate(scenario: Scenario, design) -> Trajectory:
-    """The closed loop of (14), (22) and (28), compiled. See :mod:`orbitland_viz.kernel`."""
+def simulate(scenario: Scenario, design, plate: kernel.PlateModel | None = None
+             ) -> Trajectory:
+    """The closed loop of (14), (22) and (28), compiled. See :mod:`orbitland_viz.kernel`.
+
+    ``plate`` (from :func:`orbitland_viz.estimation.plate_model`) flies the estimated plate
+    instead of the exact start values: required with ``estimation.enabled``.
+    """
+    if scenario.estimation.enabled and (plate is None or not plate.enabled):
+        raise ValueError("estimation.enabled needs the plate model of "
+                         "orbitland_viz.estimation.plate_model (pipeline.run builds it)")
     runner = KernelRunner(scenario.n_steps, zeta_size(scenario))
-    status, k = runner.run(scenario, design)
+    status, k = runner.run(scenario, design, plate=plate)
     t = runner.t[:k]
     lk = runner.landing[:k]
     return Trajectory(t, runner.state[:k], runner.zeta[:k], runner.inputs[:k],
-                      runner.z_ref[:k], design.orbit(t)[0], status,
+                      runner.z_ref[:k], plate_motion.position(scenario.platform, t)[0], status,
                       _reason(status, float(t[-1]), runner.state[k - 1]),
-                      lk[:, 0].copy(), lk[:, 1].copy(), lk[:, 2] > 0.5)
+                      lk[:, 0].copy(), lk[:, 1].copy(), lk[:, 2] > 0.5,
+                      runner.plate.estimate_out[:k].copy() if runner.plate.enabled else None)
 
 
 def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
@@ -292,5 +315,6 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
     lk = np.array(lks, dtype=float).reshape(-1, 3)
     z_ref = plan.z_ref(t) if lock is None else np.array(zr)
     return Trajectory(t, state, np.array(zs), np.array(us), z_ref,
-                      design.orbit(t)[0], status, _reason(status, ts[-1], ss[-1]),
+                      plate_motion.position(scenario.platform, t)[0], status,
+                      _reason(status, ts[-1], ss[-1]),
                       lk[:, 0], lk[:, 1], lk[:, 2] > 0.5)

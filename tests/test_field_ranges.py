@@ -50,6 +50,10 @@ NUMERIC: dict[str, list[Range]] = {
     # 50 m cap is reached first.
     "platform.amplitude_y": [Range(0.0, 50.0, context={"platform.period": 60.0})],
     "platform.phase_y": [Range(-TWO_PI, TWO_PI)],
+    # The drift rates' own caps; over a short task neither T(t) nor A(t) leaves its range
+    # (the whole-task check has its own tests in tests/test_plate_motion.py).
+    "platform.period_rate": [Range(-1.0, 1.0, context={"task.duration": 0.1})],
+    "platform.amplitude_rate": [Range(-1.0, 1.0, context={"task.duration": 0.1})],
     **{f"gains.gamma[{i}]": [Range(0.0, 1e6, lo_open=True)] for i in range(4)},
     **{f"gains.theta[{i}]": [Range(0.0, 1e6, lo_open=True)] for i in range(9)},
     **{f"gains.theta_lateral[{i}]": [Range(0.0, 1e6, lo_open=True)] for i in range(2)},
@@ -83,6 +87,12 @@ NUMERIC: dict[str, list[Range]] = {
     "control.lock_tolerance_deg": [Range(0.0, 45.0, lo_open=True)],
     "control.lock_dwell": [Range(0.0, 60.0)],
     "control.lock_energy_bound": [Range(0.0, 100.0, lo_open=True)],
+    "estimation.measurement_noise": [Range(0.0, 1.0)],
+    # off, the rate is not tied to sim.control_rate (tests/test_plate_motion.py)
+    "estimation.measurement_rate": [Range(1.0, 10_000.0)],
+    "estimation.initial_period_error": [Range(-0.5, 0.5)],
+    "estimation.initial_amplitude_error": [Range(-0.5, 0.5)],
+    "estimation.initial_phase_error": [Range(-math.pi, math.pi)],
 }
 CHOICES: dict[str, tuple[str, ...]] = {
     "control.family": ("roll", "pitch"),
@@ -91,7 +101,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "control.lateral": ("ignored", "stabilized"),
     "sim.plant": ("model28", "rigid_body"),
 }
-BOOLEANS = ("noise.enabled", "control.altitude_feedforward")
+BOOLEANS = ("noise.enabled", "control.altitude_feedforward", "estimation.enabled")
 
 
 def _leaf_paths() -> set[str]:

@@ -1,0 +1,145 @@
+"""The ``estimation`` group wired into the run: samples, first guess, design family.
+
+With ``estimation.enabled`` the compiled loop receives a :class:`~orbitland_viz.kernel.PlateModel`:
+
+- the plate's positions as the sensor gives them, λ*(t_j) + n_j at t_j = j/f_m, with
+  n_j ~ N(0, σ²) from ``noise.seed`` (a stream of its own, so the state noise of
+  ``noise`` is unchanged). They are computed ahead, but the loop takes sample j only from
+  t_j on, so the controller is causal;
+- the filter's first guess (T(1 + e_T), A(1 + e_A), ϑ + e_ϑ) and tuning
+  (:class:`~orbitland_viz.plate_estimator.EstimatorParams`);
+- a family of designs over a grid of (T, A) covering the first guess and the plate's
+  whole drift: the loop reads its gains bilinearly at (T̂, Â). This is the re-design rule
+  (docs/estimation.md): a design per grid node, solved up front, instead of re-solving (21)
+  inside the loop, which would leave the compiled loop.
+
+Disabled, :func:`disabled_plate_model` gives the loop empty arrays and it runs the paper's
+controller exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import plate_motion
+from .kernel import PlateModel
+from .plate_estimator import EstimatorParams
+from .scenario import MAX_TILT_DEG, Scenario, nu_from_period
+
+#: The family's grid: nodes in T (relative spacing at most FAMILY_PERIOD_STEP) and in A.
+FAMILY_PERIOD_STEP = 0.05
+FAMILY_AMPLITUDES = 3
+#: The family covers [min, max] of the first guess and the true drift, widened by this.
+FAMILY_MARGIN = 0.05
+#: seeds the sensor's own noise stream next to noise.seed
+SENSOR_STREAM = 13
+
+
+def first_guess(scenario: Scenario) -> tuple[float, float, float]:
+    """(A, T, ϑ) the estimator starts from."""
+    p, e = scenario.platform, scenario.estimation
+    return (p.amplitude * (1.0 + e.initial_amplitude_error),
+            p.period * (1.0 + e.initial_period_error), p.phase + e.initial_phase_error)
+
+
+def measurements(scenario: Scenario) -> tuple[np.ndarray, float]:
+    """(samples, h): the sensor's λ*(t_j) + n_j, t_j = j·h, h = 1/f_m, over the task."""
+    e = scenario.estimation
+    h = 1.0 / e.measurement_rate
+    n = math.floor(scenario.task.duration / h + 1e-9) + 1
+    t = np.arange(n) * h
+    lam, _ = plate_motion.position(scenario.platform, t)
+    rng = np.random.default_rng([scenario.noise.seed, SENSOR_STREAM])
+    return lam + e.measurement_noise * rng.standard_normal(n), h
+
+
+@dataclass(frozen=True)
+class DesignFamily:
+    """Gain tables over a (T, A) grid, all for the orbit phase ``phase``."""
+
+    periods: np.ndarray          # (nT,) increasing
+    amplitudes: np.ndarray       # (nA,) increasing
+    tables: np.ndarray           # (nT, nA, n, cols)
+    phase: float
+    elapsed: float               # s spent designing (cache hits count nothing)
+
+
+def family_ranges(scenario: Scenario) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The (T, A) ranges the family covers: the first guess and the plate over the task."""
+    p = scenario.platform
+    a0, t0, _ = first_guess(scenario)
+    dur = scenario.task.duration
+    ts = [p.period, float(plate_motion.period_at(p, dur)), t0]
+    amps = [p.amplitude, float(plate_motion.amplitude_at(p, dur)), a0]
+    t_lo, t_hi = min(ts) * (1 - FAMILY_MARGIN), max(ts) * (1 + FAMILY_MARGIN)
+    a_lo, a_hi = min(amps) * (1 - 4 * FAMILY_MARGIN), max(amps) * (1 + 4 * FAMILY_MARGIN)
+    return (t_lo, t_hi), (a_lo, a_hi)
+
+
+def family_grid(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The nodes: geometric in T (at most FAMILY_PERIOD_STEP apart), uniform in A, with A
+    kept inside the tilt cap of the shortest period (and its ε_max for phase-locked)."""
+    (t_lo, t_hi), (a_lo, a_hi) = family_ranges(scenario)
+    n_t = max(2, math.ceil(math.log(t_hi / t_lo) / math.log1p(FAMILY_PERIOD_STEP)) + 1)
+    periods = np.geomspace(t_lo, t_hi, n_t)
+    eps = (scenario.control.lock_max_modulation
+           if scenario.control.landing == "phase-locked" else 0.0)
+    cap = 0.999 * math.tan(math.radians(MAX_TILT_DEG)) / (nu_from_period(t_lo) * (1 + eps))
+    a_hi = min(a_hi, cap)
+    a_lo = min(a_lo, 0.5 * a_hi)
+    return periods, np.linspace(a_lo, a_hi, FAMILY_AMPLITUDES)
+
+
+def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> DesignFamily:
+    """One design per (T, A) node, by ``design`` (pipeline.design, cached)."""
+    import time
+
+    periods, amps = family_grid(scenario)
+    t0 = time.perf_counter()
+    tables = []
+    for T in periods:
+        row = []
+        for A in amps:
+            plat = dataclasses.replace(scenario.platform, period=float(T), amplitude=float(A),
+                                       period_rate=0.0, amplitude_rate=0.0)
+            row.append(design(scenario.replace(platform=plat)).gain_table)
+        tables.append(row)
+    return DesignFamily(periods, amps, np.array(tables), scenario.platform.phase,
+                        time.perf_counter() - t0)
+
+
+def plate_model(scenario: Scenario, family: DesignFamily, n_steps: int) -> PlateModel:
+    """The compiled loop's :class:`PlateModel` with estimation on."""
+    samples, h = measurements(scenario)
+    a0, t0, ph0 = first_guess(scenario)
+    prm = EstimatorParams.from_noise(scenario.estimation.measurement_noise, t0)
+    return PlateModel(True, samples, h, prm.r, prm.q_ab, prm.q_w, a0, 2 * math.pi / t0, ph0,
+                      family.periods, family.amplitudes, family.tables,
+                      np.full((n_steps + 1, 3), np.nan))
+
+
+def disabled_plate_model() -> PlateModel:
+    """The paper's controller: no samples, no family (typed empty arrays for numba)."""
+    return PlateModel(False, np.zeros(0), 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, np.ones(1),
+                      np.ones(1), np.zeros((1, 1, 1, 1)), np.zeros((0, 3)))
+
+
+def truth(scenario: Scenario, t: np.ndarray) -> np.ndarray:
+    """(N, 3) the true A(t), T(t), φ(t) wrapped to [−π, π), to compare with the estimate."""
+    tr = plate_motion.truth(scenario.platform, t)
+    tr[:, 2] = (tr[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    return tr
+
+
+def errors(scenario: Scenario, t: np.ndarray, estimate: np.ndarray) -> np.ndarray:
+    """(N, 3) estimate − truth: A (m), T (s), phase (rad, wrapped)."""
+    tr = truth(scenario, t)
+    err = estimate - tr
+    err[:, 2] = (err[:, 2] + math.pi) % (2 * math.pi) - math.pi
+    return err
+
