@@ -1,0 +1,137 @@
+"""Estimation inside the compiled loop (issue 13): the paper's controller is never told of
+the drift, the estimating one never reads the truth and is causal, the design family's
+interpolation error is bounded, and the vehicle lands on a drifting plate."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import orbitland_viz as ov
+from orbitland_viz import estimation, kernel, plate_motion
+from orbitland_viz.scenario import Control, Estimation, Platform, Scenario, Task
+from orbitland_viz.simulate import simulate
+
+DRIFT = Platform(period_rate=0.01, amplitude_rate=0.004)
+EST = Estimation(enabled=True, initial_period_error=0.15)
+
+
+@pytest.fixture(scope="module")
+def est_scenario():
+    return Scenario(platform=DRIFT, estimation=EST)
+
+
+@pytest.fixture(scope="module")
+def family(est_scenario):
+    return estimation.design_family(est_scenario, ov.design)
+
+
+def test_without_estimation_the_controller_is_never_told_of_the_drift():
+    paper, drifting = ov.run(Scenario()), ov.run(Scenario(platform=DRIFT))
+    assert np.array_equal(paper.state, drifting.state)       # the same flight, bit for bit
+    assert not np.array_equal(paper.platform_x, drifting.platform_x)
+    assert drifting.platform_estimate is None
+    # judged against the true plate, that flight misses it (measured 67 cm)
+    td = drifting.metrics.touchdown
+    assert not td.landed and td.missed_by > 0.3
+    assert paper.metrics.touchdown.landed
+
+
+def test_the_estimating_controller_reads_only_the_samples(est_scenario, family):
+    dsg = ov.design(est_scenario)
+    plate = estimation.plate_model(est_scenario, family, est_scenario.n_steps)
+    a = simulate(est_scenario, dsg, plate)
+    # another truth, the same samples: the same flight
+    other = est_scenario.replace(platform=Platform())
+    b = simulate(other, dsg, plate._replace(estimate_out=np.full_like(plate.estimate_out,
+                                                                      np.nan)))
+    assert np.array_equal(a.state, b.state)
+    assert np.array_equal(a.platform_estimate, b.platform_estimate)
+
+
+def test_the_loop_is_causal(est_scenario, family):
+    """Changing the samples from t* on leaves everything before t* unchanged."""
+    dsg = ov.design(est_scenario)
+    plate = estimation.plate_model(est_scenario, family, est_scenario.n_steps)
+    a = simulate(est_scenario, dsg, plate)
+    t_star = 20.0
+    j = int(round(t_star / plate.sample_period))
+    samples = plate.samples.copy()
+    samples[j:] += 0.05
+    b = simulate(est_scenario, dsg, plate._replace(
+        samples=samples, estimate_out=np.full_like(plate.estimate_out, np.nan)))
+    k = int(round(t_star * est_scenario.sim.control_rate))
+    assert np.array_equal(a.state[:k + 1], b.state[:k + 1])
+    assert np.array_equal(a.platform_estimate[:k], b.platform_estimate[:k])
+    assert not np.array_equal(a.platform_estimate[k], b.platform_estimate[k])
+    assert not np.array_equal(a.state[k + 2:], b.state[k + 2:])
+
+
+def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_three_percent(
+        est_scenario, family):
+    plate = estimation.plate_model(est_scenario, family, 1)
+    n_col = family.tables.shape[3] // 2
+    rows, tmp, exact = np.empty(n_col), np.empty(n_col), np.empty(n_col)
+    # at a node: the node's own table
+    i, j = 2, 1
+    T, A = family.periods[i], family.amplitudes[j]
+    for frac in (0.0, 0.3, 0.77):
+        kernel._family_rows(plate, frac, T, A, rows, tmp)
+        kernel._gain_rows(family.tables[i, j], frac * T, T, exact)
+        assert np.array_equal(rows, exact)
+    # between nodes: against the design solved there (measured worst 2.6 %)
+    worst = 0.0
+    for T in 0.5 * (family.periods[1:3] + family.periods[:2]):
+        for A in 0.5 * (family.amplitudes[1:] + family.amplitudes[:-1]):
+            tab = ov.design(est_scenario.replace(platform=Platform(
+                period=float(T), amplitude=float(A)))).gain_table
+            for frac in np.linspace(0.0, 1.0, 17, endpoint=False):
+                kernel._family_rows(plate, frac, T, A, rows, tmp)
+                kernel._gain_rows(tab, frac * T, T, exact)
+                worst = max(worst, np.max(np.abs(rows - exact)) / np.max(np.abs(exact)))
+    assert 1e-4 < worst < 0.03
+
+
+def test_the_family_covers_the_first_guess_and_the_drift(est_scenario, family):
+    lo, hi = family.periods[0], family.periods[-1]
+    assert lo < 5.0 and hi > 5.0 * 1.15 and hi > float(plate_motion.period_at(DRIFT, 60.0))
+    ratios = family.periods[1:] / family.periods[:-1]
+    assert np.all(ratios <= 1 + estimation.FAMILY_PERIOD_STEP + 1e-12)
+    assert family.amplitudes[0] < 0.5 < family.amplitudes[-1]
+
+
+@pytest.mark.parametrize("landing", ["paper", "phase-locked"])
+def test_both_strategies_land_on_the_drifting_plate_with_estimation(landing):
+    s = Scenario(platform=DRIFT, estimation=EST, noise=ov.Noise(seed=4),
+                 control=Control(landing=landing),
+                 task=Task(duration=90.0 if landing == "phase-locked" else 60.0))
+    r = ov.run(s)
+    td = r.metrics.touchdown
+    assert r.status == "ok" and td.landed, r.metrics.verdict
+    assert np.hypot(td.offset_x, td.offset_y) < 0.03
+    # the estimate at touchdown is close to the true plate
+    e = r.metrics.estimation
+    assert abs(e.period_at_touchdown) < 0.08 and abs(e.phase_at_touchdown) < 0.05
+    assert abs(e.amplitude_at_touchdown) < 0.02
+    # and the same flight without estimation misses it
+    blind = ov.run(dataclasses.replace(s, estimation=Estimation()))
+    assert not blind.metrics.touchdown.landed
+
+
+def test_the_estimate_is_exported(est_scenario, tmp_path):
+    r = ov.run(est_scenario)
+    assert r.platform_estimate.shape == (r.t.size, 3)
+    assert np.all(np.isfinite(r.platform_estimate))
+    r.save_npz(tmp_path / "run.npz")
+    with np.load(tmp_path / "run.npz", allow_pickle=False) as z:
+        assert np.array_equal(z["platform_estimate"], r.platform_estimate)
+    lines = [ln for ln in r.csv_text().splitlines() if not ln.startswith("#")]
+    header = lines[0].split(",")
+    assert header[-3:] == ["amplitude_est", "period_est", "phase_est"]
+    row = [float(v) for v in lines[1 + 30_000].split(",")]
+    assert row[-2] == pytest.approx(r.platform_estimate[30_000, 1], rel=1e-8)
+    d = r.metrics.to_dict()["estimation"]
+    err = estimation.errors(est_scenario, r.t, r.platform_estimate)
+    assert d["period_rms"] == pytest.approx(float(np.sqrt(np.mean(err[:, 1] ** 2))))
