@@ -245,6 +245,31 @@ class _Spec:
     gain_table: np.ndarray
     stop_at_touchdown: bool = False
     fields: tuple[str, ...] = ("x", "xdot")
+    #: with ``estimation.enabled``: the design family (periods, amplitudes, tables) of
+    #: orbitland_viz.estimation, shared by every start
+    family: tuple | None = None
+
+
+def _plate(spec: _Spec, base: Scenario):
+    """The compiled loop's plate model for the spec's scenario (None: the paper's)."""
+    if not base.estimation.enabled:
+        return None
+    from . import estimation
+
+    periods, amps, tables = spec.family
+    fam = estimation.DesignFamily(periods, amps, tables, base.platform.phase, 0.0)
+    return estimation.plate_model(base, fam, base.n_steps)
+
+
+def _family(scenario: Scenario) -> tuple | None:
+    """The design family a sweep of ``scenario`` ships to its workers."""
+    if not scenario.estimation.enabled:
+        return None
+    from . import estimation
+    from .pipeline import design
+
+    fam = estimation.design_family(scenario, design)
+    return (fam.periods, fam.amplitudes, np.ascontiguousarray(fam.tables))
 
 
 _local = threading.local()
@@ -266,11 +291,13 @@ def _run_chunk(spec: _Spec, starts: list[tuple[tuple, tuple]]) -> list[tuple]:
     base = Scenario.from_dict(spec.scenario)
     dsg = _KernelDesign(Orbit(*spec.orbit), spec.gain_table)
     runner = _runner(base.n_steps, zeta_size(base))
+    plate = _plate(spec, base)
     out = []
     for index, values in starts:
         s = base.replace(initial_state=dataclasses.replace(
             base.initial_state, **dict(zip(spec.fields, values, strict=True))))
-        status, k = runner.run(s, dsg, stop_at_touchdown=spec.stop_at_touchdown)
+        status, k = runner.run(s, dsg, stop_at_touchdown=spec.stop_at_touchdown,
+                               plate=plate)
         nonfinite = not (np.isfinite(runner.state[:k]).all() and np.isfinite(
             runner.inputs[:k]).all() and np.isfinite(runner.zeta[:k]).all())
         locked = runner.landing[:k, 2] > 0.5
@@ -295,7 +322,8 @@ def _warm(spec: _Spec) -> None:
     base = Scenario.from_dict(spec.scenario)
     one = base.with_values("task.duration", 1.0 / base.sim.control_rate)
     KernelRunner(one.n_steps, zeta_size(one)).run(one, _KernelDesign(Orbit(*spec.orbit),
-                                                                      spec.gain_table))
+                                                                      spec.gain_table),
+                                                  plate=_plate(spec, one))
 
 
 def grid_axes(grid: int | tuple[int, int], x_range: tuple[float, float],
@@ -469,7 +497,8 @@ def sweep(scenario: Scenario, *, strategy: str | None = None,
     dsg = design_for(scenario, design_result)
     orb = dsg.orbit
     spec = _Spec(scenario.to_dict(), (orb.amplitude, orb.period, orb.phase),
-                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown), axes)
+                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown), axes,
+                 _family(scenario))
     starts = [((i, j), (float(x0), float(v0))) for i, x0 in enumerate(xs)
               for j, v0 in enumerate(vs)]
     shape = (xs.size, vs.size)
@@ -581,7 +610,8 @@ def sample(scenario: Scenario, starts: np.ndarray, fields: tuple[str, ...] | str
     dsg = design_for(scenario, design_result)
     orb = dsg.orbit
     spec = _Spec(scenario.to_dict(), (orb.amplitude, orb.period, orb.phase),
-                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown), fields)
+                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown), fields,
+                 _family(scenario))
     jobs = [((k,), tuple(float(v) for v in row)) for k, row in enumerate(starts)]
     res = _empty((starts.shape[0],))
     complete = _execute(spec, jobs, lambda rows: _fill(res, rows), executor=executor,

@@ -57,12 +57,12 @@ def test_the_loop_is_causal(est_scenario, family):
     plate = estimation.plate_model(est_scenario, family, est_scenario.n_steps)
     a = simulate(est_scenario, dsg, plate)
     t_star = 20.0
-    j = int(round(t_star / plate.sample_period))
+    j = round(t_star / plate.sample_period)
     samples = plate.samples.copy()
     samples[j:] += 0.05
     b = simulate(est_scenario, dsg, plate._replace(
         samples=samples, estimate_out=np.full_like(plate.estimate_out, np.nan)))
-    k = int(round(t_star * est_scenario.sim.control_rate))
+    k = round(t_star * est_scenario.sim.control_rate)
     assert np.array_equal(a.state[:k + 1], b.state[:k + 1])
     assert np.array_equal(a.platform_estimate[:k], b.platform_estimate[:k])
     assert not np.array_equal(a.platform_estimate[k], b.platform_estimate[k])

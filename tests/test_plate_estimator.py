@@ -4,6 +4,7 @@ of a drifting period and amplitude."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -36,7 +37,7 @@ def _settle(t, ok):
 
 
 def test_a_pure_sine_from_the_exact_guess_stays_exact():
-    t, err = _errors(Platform(), sigma=0.0)
+    _, err = _errors(Platform(), sigma=0.0)
     assert np.max(np.abs(err)) < 1e-9
 
 
@@ -61,7 +62,7 @@ def test_the_error_decays_to_round_off_without_noise():
     per = [np.max(np.abs(err[(t >= k * 5.0) & (t < (k + 1) * 5.0), 1])) for k in range(12)]
     assert per[0] > 0.5                       # the first guess is 1 s off
     assert per[1] < 0.01
-    assert all(b < 0.5 * a for a, b in zip(per[1:11], per[2:12], strict=True))
+    assert all(b < 0.5 * a for a, b in itertools.pairwise(per[1:]))
     assert per[11] < 1e-6
 
 
