@@ -31,9 +31,11 @@ from .kernel import PlateModel
 from .plate_estimator import EstimatorParams
 from .scenario import MAX_TILT_DEG, Scenario, nu_from_period
 
-#: The family's grid: nodes in T (relative spacing at most FAMILY_PERIOD_STEP) and in A.
-FAMILY_PERIOD_STEP = 0.05
-FAMILY_AMPLITUDES = 3
+#: The family's grid: geometric nodes in T and in A, neighbours at most this far apart
+#: (relative). The gains vary far less with T than with A: at these steps the bilinear
+#: read-out is within ~1 % of the design solved at the point (docs/estimation.md).
+FAMILY_PERIOD_STEP = 0.10
+FAMILY_AMPLITUDE_STEP = 0.25
 #: The family covers [min, max] of the first guess and the true drift, widened by this.
 FAMILY_MARGIN = 0.05
 #: seeds the sensor's own noise stream next to noise.seed
@@ -82,17 +84,22 @@ def family_ranges(scenario: Scenario) -> tuple[tuple[float, float], tuple[float,
 
 
 def family_grid(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
-    """The nodes: geometric in T (at most FAMILY_PERIOD_STEP apart), uniform in A, with A
+    """The nodes: geometric in T and A (FAMILY_PERIOD_STEP, FAMILY_AMPLITUDE_STEP), with A
     kept inside the tilt cap of the shortest period (and its ε_max for phase-locked)."""
     (t_lo, t_hi), (a_lo, a_hi) = family_ranges(scenario)
-    n_t = max(2, math.ceil(math.log(t_hi / t_lo) / math.log1p(FAMILY_PERIOD_STEP)) + 1)
-    periods = np.geomspace(t_lo, t_hi, n_t)
+    periods = _geometric(t_lo, t_hi, FAMILY_PERIOD_STEP)
     eps = (scenario.control.lock_max_modulation
            if scenario.control.landing == "phase-locked" else 0.0)
     cap = 0.999 * math.tan(math.radians(MAX_TILT_DEG)) / (nu_from_period(t_lo) * (1 + eps))
     a_hi = min(a_hi, cap)
     a_lo = min(a_lo, 0.5 * a_hi)
-    return periods, np.linspace(a_lo, a_hi, FAMILY_AMPLITUDES)
+    return periods, _geometric(a_lo, a_hi, FAMILY_AMPLITUDE_STEP)
+
+
+def _geometric(lo: float, hi: float, step: float) -> np.ndarray:
+    """Nodes from lo to hi, neighbours at most a factor 1 + step apart (at least 2)."""
+    n = max(2, math.ceil(math.log(hi / lo) / math.log1p(step) - 1e-9) + 1)
+    return np.geomspace(lo, hi, n)
 
 
 def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> DesignFamily:

@@ -69,7 +69,7 @@ def test_the_loop_is_causal(est_scenario, family):
     assert not np.array_equal(a.state[k + 2:], b.state[k + 2:])
 
 
-def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_three_percent(
+def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_one_percent(
         est_scenario, family):
     plate = estimation.plate_model(est_scenario, family, 1)
     n_col = family.tables.shape[3] // 2
@@ -81,7 +81,7 @@ def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_three_perce
         kernel._family_rows(plate, frac, T, A, rows, tmp)
         kernel._gain_rows(family.tables[i, j], frac * T, T, exact)
         assert np.array_equal(rows, exact)
-    # between nodes: against the design solved there (measured worst 2.6 %)
+    # between nodes: against the design solved there (measured worst 0.5 %)
     worst = 0.0
     for T in 0.5 * (family.periods[1:3] + family.periods[:2]):
         for A in 0.5 * (family.amplitudes[1:] + family.amplitudes[:-1]):
@@ -91,7 +91,7 @@ def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_three_perce
                 kernel._family_rows(plate, frac, T, A, rows, tmp)
                 kernel._gain_rows(tab, frac * T, T, exact)
                 worst = max(worst, np.max(np.abs(rows - exact)) / np.max(np.abs(exact)))
-    assert 1e-4 < worst < 0.03
+    assert 1e-4 < worst < 0.01
 
 
 def test_the_family_covers_the_first_guess_and_the_drift(est_scenario, family):
@@ -100,6 +100,8 @@ def test_the_family_covers_the_first_guess_and_the_drift(est_scenario, family):
     ratios = family.periods[1:] / family.periods[:-1]
     assert np.all(ratios <= 1 + estimation.FAMILY_PERIOD_STEP + 1e-12)
     assert family.amplitudes[0] < 0.5 < family.amplitudes[-1]
+    assert np.all(family.amplitudes[1:] / family.amplitudes[:-1]
+                  <= 1 + estimation.FAMILY_AMPLITUDE_STEP + 1e-12)
 
 
 @pytest.mark.parametrize("landing", ["paper", "phase-locked"])
