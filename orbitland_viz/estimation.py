@@ -143,6 +143,17 @@ def truth(scenario: Scenario, t: np.ndarray) -> np.ndarray:
     return tr
 
 
+def belief(scenario: Scenario, t: np.ndarray, estimate: np.ndarray | None) -> np.ndarray:
+    """(N, 3) what the controller flew as the plate: the estimate, or without estimation
+    the exact start values (A_λ, T, ωt + ϑ_λ wrapped) it was designed for."""
+    if estimate is not None:
+        return estimate
+    p = scenario.platform
+    t = np.asarray(t, dtype=float)
+    return np.column_stack([np.full(t.shape, p.amplitude), np.full(t.shape, p.period),
+                            (p.omega * t + p.phase + math.pi) % (2 * math.pi) - math.pi])
+
+
 def errors(scenario: Scenario, t: np.ndarray, estimate: np.ndarray) -> np.ndarray:
     """(N, 3) estimate − truth: A (m), T (s), phase (rad, wrapped)."""
     tr = truth(scenario, t)

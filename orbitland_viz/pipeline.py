@@ -334,6 +334,21 @@ class Run:
     def ok(self) -> bool:
         return self.status == "ok"
 
+    @property
+    def plate_truth(self) -> np.ndarray:
+        """(N, 3) the true plate's A(t), T(t), φ(t) (wrapped)."""
+        return estimation.truth(self.scenario, self.t)
+
+    @property
+    def plate_belief(self) -> np.ndarray:
+        """(N, 3) the plate the controller flew: its estimate, or the exact start values."""
+        return estimation.belief(self.scenario, self.t, self.platform_estimate)
+
+    @property
+    def plate_phase_error(self) -> np.ndarray:
+        """(N,) the controller's phase of the plate − the true one, wrapped, rad."""
+        return estimation.errors(self.scenario, self.t, self.plate_belief)[:, 2]
+
     def summary(self) -> dict:
         """Metrics, status and timings as plain JSON-able data."""
         d = self.design.diagnostics

@@ -340,6 +340,30 @@ def drop_upload(server: viser.ViserServer, transfer: str) -> None:
 
 # --- what each chart must show, written from the run's own arrays ----------------------------
 
+def _truth(r: Any) -> np.ndarray:
+    """A(t), T(t), φ(t) from the closed form of docs/estimation.md, written out here."""
+    p = r.scenario.platform
+    t = r.t
+    if p.period_rate == 0.0:
+        phi = 2 * np.pi / p.period * t + p.phase
+    else:
+        phi = p.phase + 2 * np.pi / p.period_rate * np.log(1 + p.period_rate * t / p.period)
+    return np.column_stack([p.amplitude + p.amplitude_rate * t,
+                            p.period + p.period_rate * t, _wrap(phi)])
+
+
+def _belief(r: Any) -> np.ndarray:
+    if r.platform_estimate is not None:
+        return r.platform_estimate
+    p = r.scenario.platform
+    return np.column_stack([np.full(r.t.shape, p.amplitude), np.full(r.t.shape, p.period),
+                            _wrap(2 * np.pi / p.period * r.t + p.phase)])
+
+
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
 #: The chart keys and, for each, the run's arrays its traces plot, in order. Written here
 #: from the meaning of each chart (its title), not read from the table in plots.py that
 #: builds the charts, so a trace that reads the wrong column is caught.
@@ -350,6 +374,10 @@ RUN_SERIES: dict[str, Any] = {
     "I": lambda r: [r.zeta[:, 0]],                           # integral of motion (38)
     "x": lambda r: [r.state[:, 0], r.platform_x],            # x against λ*(t)
     "y": lambda r: [r.state[:, 1], r.platform_y],            # y against λ_y*(t)
+    # the plate: truth against what the controller flew (docs/estimation.md)
+    "plate_T": lambda r: [_truth(r)[:, 1], _belief(r)[:, 1]],
+    "plate_A": lambda r: [_truth(r)[:, 0], _belief(r)[:, 0]],
+    "plate_phase": lambda r: [_wrap(_belief(r)[:, 2] - _truth(r)[:, 2])],
     "u": lambda r: [r.inputs[:, 0]],                         # thrust
     "tau": lambda r: [r.inputs[:, 1], r.inputs[:, 2], r.inputs[:, 3]],
 }

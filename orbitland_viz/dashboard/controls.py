@@ -138,6 +138,24 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                       "slider", to_gui=_deg, from_gui=_rad, lo=-180.0, hi=180.0, step=1.0,
                       hint="ϑ_y of λ_y*(t)."),
         ),
+        "Drift & estimation": (
+            _number("platform.period_rate", "Ṫ period drift (s/s)", 0.001,
+                    "T(t) = T + Ṫ·t, with a continuous phase (docs/estimation.md). The paper's "
+                    "controller is never told of it."),
+            _number("platform.amplitude_rate", "Ȧ amplitude drift (m/s)", 0.001,
+                    "A(t) = A_λ + Ȧ·t."),
+            FieldSpec("estimation.enabled", "estimation.enabled", "estimate the plate online",
+                      "checkbox",
+                      hint="Off: the paper's controller, designed once for the start values. "
+                           "On: it sees only noisy samples of λ*(t), estimates A, T, ϑ (EKF) "
+                           "and flies the design family at its estimate."),
+            _number("estimation.measurement_noise", "σ plate sensor (m)", 0.001),
+            _number("estimation.measurement_rate", "sensor rate (Hz)", 1.0),
+            _number("estimation.initial_period_error", "first guess error of T (×)", 0.01),
+            _number("estimation.initial_amplitude_error", "first guess error of A (×)", 0.01),
+            _number("estimation.initial_phase_error", "first guess error of ϑ (°)", 1.0,
+                    to_gui=_deg, from_gui=_rad),
+        ),
         "Gains": (
             *(_number(f"gains.gamma[{i}]", f"Γ v{i + 1}", 1e-4, "Diagonal of Γ in (20).",
                       index=i, path="gains.gamma") for i in range(4)),

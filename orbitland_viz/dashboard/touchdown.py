@@ -8,6 +8,7 @@ differs from the current run in nothing but the strategy.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from ..compare import markdown_table, metric_diff
@@ -77,6 +78,17 @@ def touchdown_text(run: Run, other: Run | None = None) -> str:
     ramp = "—" if m.ramp_altitude_error is None else f"{100 * m.ramp_altitude_error:+.2f} cm"
     extra = (f"\n\nconvergence to the orbit: {conv} · mean altitude error on the ramp: {ramp}"
              f" · max |I|: {m.max_abs_I:.3g} m²/s²")
+    est = m.estimation
+    if est is not None:
+        def fmt(v, scale, unit):
+            return "—" if v is None else f"{scale * v:+.2f} {unit}"
+        extra += (f"\n\n**Plate estimate − truth** at touchdown: A "
+                  f"{fmt(est.amplitude_at_touchdown, 100, 'cm')}, T "
+                  f"{fmt(est.period_at_touchdown, 1000, 'ms')}, phase "
+                  f"{fmt(est.phase_at_touchdown, math.degrees(1.0), '°')}; RMS over "
+                  f"the run: A {100 * est.amplitude_rms:.2f} cm, T "
+                  f"{1000 * est.period_rms:.1f} ms, phase "
+                  f"{math.degrees(est.phase_rms):.2f}°")
     compare = "" if other is None else "\n\n" + comparison_text(run, other)
     return (head + strategy_text(run) + "\n\n" + body + extra + compare
             + f"\n\n*Phase:* {PHASE_HINT}")
