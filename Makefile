@@ -1,5 +1,6 @@
 # `make run` and `make test` create .venv themselves on a fresh machine, with the versions
-# pinned in requirements.lock (Python 3.11, linux), then the project itself, editable.
+# pinned in requirements.lock (Python 3.11, linux), then the project itself, editable,
+# and compile numba's closed loop into its cache (so the first start is a warm one).
 PY ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
@@ -9,12 +10,13 @@ LOCK := requirements.lock
 UV_VERSION := 0.13.15
 TOOLS := $(VENV)/tools
 
-.PHONY: run test lint bench lock clean
+.PHONY: run test lint bench mutate lock clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q -r $(LOCK)
 	$(BIN)/pip install -q --no-deps --no-build-isolation -e .
+	$(BIN)/orbitland precompile  # compile numba's closed loop once, now
 	touch $(STAMP)
 
 run: $(STAMP)
@@ -29,6 +31,17 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m orbitland_viz.bench
+
+# Mutation testing of the core modules with their fast tests ([tool.mutmut] in
+# pyproject.toml; score and survivors in docs/mutation_testing.md). Not part of `make test`
+# or CI: it takes ~30 min on 2 cores. MUTATE_TIMEOUT (s) bounds the run; the progress log
+# goes to mutants/run.log.
+MUTATE_TIMEOUT ?= 3600
+mutate: $(STAMP)
+	mkdir -p mutants
+	timeout $(MUTATE_TIMEOUT) $(BIN)/mutmut run --max-children 2 > mutants/run.log 2>&1 || true
+	$(BIN)/mutmut export-cicd-stats && cat mutants/mutmut-cicd-stats.json
+	$(BIN)/mutmut results
 
 # Re-resolve requirements.lock after a change of pyproject.toml, keeping the pins that
 # still fit; `make lock UPGRADE=1` moves every pin to the newest version allowed.

@@ -4,6 +4,7 @@ comparison of the two strategies, and the Basin tab's map (headless, in-process 
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import time
 
@@ -23,6 +24,7 @@ def dash(app):
     app.basin.cancel()
     assert app.basin.wait(WAIT)
     app.basin.auto.value = False
+    app.basin.axes.value = "x, ẋ"
     app.basin.grid.value = "7 × 7"
     app.basin.x_span.value = 1.0
     app.basin.xdot_span.value = 1.0
@@ -58,11 +60,15 @@ def test_strategy_dropdown_runs_phase_locked_and_the_touchdown_panel_compares(da
     # The run on screen is the core's run of that scenario, number for number.
     ref = ov.run(run.scenario)
     np.testing.assert_array_equal(run.state, ref.state)
-    assert run.descent_start == ref.descent_start is not None
-    assert ref.descent_start > 0
+    assert run.lock_time == ref.lock_time is not None
+    assert ref.lock_time > 0
     text = h.markdown(dash.server, dash.touchdown.text)
     assert "Strategy: phase-locked" in text
-    assert f"descent started at t = {ref.descent_start:.2f} s" in text
+    # when the lock was reached and how long the landing took (the paper's start locks
+    # before the ramp reaches the hold altitude, so it lands on the paper's plan)
+    assert f"locked at t = {ref.lock_time:.2f} s" in text
+    assert "the paper's plan" in text and "waited at the hold altitude" not in text
+    assert f"The landing took {ref.metrics.touchdown.time:.2f} s" in text
     # Both columns, each with its own run's touchdown numbers, and the difference now − then.
     assert "| metric | paper (its last run) | phase-locked (now) | B − A |" in text
     assert f"*paper (its last run):* {paper.metrics.verdict}" in text
@@ -107,6 +113,13 @@ def test_the_phase_lock_parameters_have_controls_and_are_validated(dash):
     assert not dash.set_value("control.lock_max_modulation", 0.9)
     assert "control.lock_max_modulation" in dash.last_error and "0.9" in dash.last_error
     assert dash.scenario.control.lock_max_modulation == 0.2
+    assert "control.lock_hold_height" in dash.controls.handles
+    assert dash.set_value("control.lock_hold_height", 0.5)
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run.scenario.control.lock_hold_height == 0.5
+    assert not dash.set_value("control.lock_hold_height", 0.01)     # below 0.05 m
+    assert "control.lock_hold_height" in dash.last_error and "0.01" in dash.last_error
+    assert dash.scenario.control.lock_hold_height == 0.5
 
 
 # --- the Basin tab -------------------------------------------------------------------
@@ -143,6 +156,56 @@ def test_basin_map_is_the_sweep_of_the_current_setting_with_the_start_marked(das
     c = res.counts()
     assert f"landed **{c['landed']}**" in h.markdown(dash.server, dash.basin.summary)
     assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+
+
+def _scale_colour(scale: list, z: float, zmax: float) -> str:
+    """The colour a piecewise-constant Plotly scale gives z (the band's upper stop)."""
+    u = z / zmax
+    return next(c for (lo, _), (hi, c) in itertools.pairwise(scale) if lo <= u <= hi)
+
+
+def test_legend_tells_off_the_plate_from_never_descended():
+    """Every outcome has its own band, colour and legend entry (the figure as sent)."""
+    from orbitland_viz.dashboard.basin_panel import _ZMAX, COLORSCALE, basin_figure
+
+    s = ov.presets.get("paper-case1")
+    codes = np.array([[basin.LANDED, basin.MISSED], [basin.NO_TOUCHDOWN, basin.DIVERGED]],
+                     dtype=np.int8)
+    nan = np.full((2, 2), np.nan)
+    res = basin.BasinResult(s, np.array([-1.0, 1.0]), np.array([-1.0, 1.0]), codes,
+                            np.where(codes == basin.LANDED, 0.0, nan), nan, nan, nan,
+                            np.zeros((2, 2), np.int8), np.zeros((2, 2), bool), 0.0, True)
+    fig = json.loads(basin_figure(res, (0.0, 0.0)).to_json())
+    z = h.plotly_array(_heatmap(fig)["z"])
+    for code in (basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED):
+        i, j = np.argwhere(codes == code)[0]
+        r, g, b = basin.COLOURS[code]
+        assert _scale_colour(COLORSCALE, z[j, i], _ZMAX) == f"rgb({r},{g},{b})"
+    legend = {t["name"]: t["marker"]["color"] for t in fig["data"]
+              if t["type"] == "scatter" and t.get("showlegend", True)}
+    assert legend[basin.LEGEND[basin.MISSED]] == "rgb(230,140,30)"
+    assert legend[basin.LEGEND[basin.NO_TOUCHDOWN]] == "rgb(90,150,220)"
+    assert basin.LEGEND[basin.MISSED] == "touched down off the plate"
+    assert basin.LEGEND[basin.NO_TOUCHDOWN] == "never descended within the task"
+    assert basin.LEGEND[basin.NOT_RUN] not in legend           # complete map
+    assert fig["layout"]["showlegend"] is True
+
+
+def test_a_task_too_short_to_descend_is_marked_never_descended(dash):
+    dash.set_value("control.landing", "phase-locked")
+    dash.set_value("task.duration", 40.0)          # the ramp ends at 45 s: no touchdown
+    assert dash.wait_idle(WAIT)
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    res = dash.basin.result
+    assert np.all(res.status == basin.NO_TOUCHDOWN)
+    fig = _figure(dash)
+    np.testing.assert_array_equal(h.plotly_array(_heatmap(fig)["z"]),
+                                  heat_scores(res))
+    hover = _heatmap(fig)["text"]
+    assert all("never descended within the task" in cell for row in hover for cell in row)
+    assert "never descended 49" in h.markdown(dash.server, dash.basin.summary)
+    assert "time to land: median never" in h.markdown(dash.server, dash.basin.summary)
 
 
 def test_marker_follows_the_initial_state_and_other_changes_mark_the_map_stale(dash):
@@ -322,3 +385,54 @@ def test_turning_auto_on_brings_an_out_of_date_map_up_to_date(dash):
     assert dash.basin.wait(WAIT)
     assert dash.basin.result.scenario.platform.amplitude == 0.4
     assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+
+
+def test_the_axes_dropdown_maps_the_lateral_plane(dash):
+    """Issue 12 §4: the Basin tab maps (y, ẏ) too; the map is basin.sweep over those axes,
+    the boxes, the axis titles, the hover text and the cross follow the axes, and a map
+    over other axes is out of date."""
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    over_x = dash.basin.result
+    assert over_x.axes == ("x", "xdot")
+    assert dash.set_value("control.lateral", "stabilized")
+    assert dash.set_value("initial_state.y", 0.2)
+    assert dash.set_value("initial_state.ydot", -0.1)
+    assert dash.wait_idle(WAIT)
+    dash.basin.axes.value = "y, ẏ"
+    assert h.gui_prop(dash.server, dash.basin.x_span, "label") == "y(0) range ± (m)"
+    assert h.gui_prop(dash.server, dash.basin.xdot_span, "label") == "ẏ(0) range ± (m/s)"
+    state = h.markdown(dash.server, dash.basin.state)
+    assert "Out of date" in state and "(x(0), ẋ(0))" in state
+    assert _marker(_figure(dash)) == pytest.approx((0.2, -0.1))   # the cross on (y, ẏ)
+    dash.basin.compute()
+    assert dash.basin.wait(WAIT)
+    res = dash.basin.result
+    assert res.axes == ("y", "ydot") and res.status.shape == (7, 7)
+    serial = basin.sweep(dash.scenario, grid=7, workers=1, stop_at_touchdown=True,
+                         axes=("y", "ydot"))
+    np.testing.assert_array_equal(res.status, serial.status)
+    np.testing.assert_allclose(res.offset, serial.offset, rtol=0, atol=1e-12, equal_nan=True)
+    # the swept starts really are lateral: y(0) and ẏ(0) of a corner cell
+    s = dash.scenario.replace(initial_state=dataclasses.replace(
+        dash.scenario.initial_state, y=float(res.x0[0]), ydot=float(res.xdot0[-1])))
+    td = ov.run(s).metrics.touchdown
+    assert (res.status[0, -1] == basin.LANDED) == (td is not None and td.landed)
+    fig = _figure(dash)
+    assert fig["layout"]["xaxis"]["title"]["text"] == "y(0) [m]"
+    assert fig["layout"]["yaxis"]["title"]["text"] == "ẏ(0) [m/s]"
+    assert _heatmap(fig)["text"][0][0].startswith("y(0) = -1.000 m, ẏ(0) = -1.000 m/s")
+    assert _marker(fig) == pytest.approx((0.2, -0.1))
+    assert "over (y(0), ẏ(0))" in h.markdown(dash.server, dash.basin.summary)
+    assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+    # moving y(0) moves the cross of a (y, ẏ) map; x(0), which it does not sweep, makes
+    # it out of date
+    assert dash.set_value("initial_state.y", -0.4) and dash.wait_idle(WAIT)
+    assert _marker(_figure(dash)) == pytest.approx((-0.4, -0.1))
+    assert h.markdown(dash.server, dash.basin.state) == "Map of the current setting."
+    assert dash.set_value("initial_state.x", 0.3) and dash.wait_idle(WAIT)
+    state = h.markdown(dash.server, dash.basin.state)
+    assert "Out of date" in state and "initial_state.x" in state
+    # a range box is checked against its axis: 60 m/s is no range for ẏ(0)
+    dash.basin.xdot_span.value = 60.0
+    assert "(0, 50] m/s" in h.markdown(dash.server, dash.basin.state)

@@ -87,6 +87,7 @@ NUMERIC: dict[str, list[Range]] = {
     "control.lock_tolerance_deg": [Range(0.0, 45.0, lo_open=True)],
     "control.lock_dwell": [Range(0.0, 60.0)],
     "control.lock_energy_bound": [Range(0.0, 100.0, lo_open=True)],
+    "control.lock_hold_height": [Range(0.05, 100.0)],
     "estimation.measurement_noise": [Range(0.0, 1.0)],
     # off, the rate is not tied to sim.control_rate (tests/test_plate_motion.py)
     "estimation.measurement_rate": [Range(1.0, 10_000.0)],
