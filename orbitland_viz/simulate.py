@@ -251,6 +251,9 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
     from the measured state, as a flight controller would; without it they are recomputed
     inside every RK4 stage, which makes the feedback linearization exact.
     """
+    if scenario.estimation.enabled:
+        raise ValueError("simulate_reference has no plate estimator: estimation.enabled runs "
+                         "in the compiled loop only (simulate with estimation.plate_model)")
     n = scenario.n_steps
     dt = 1.0 / scenario.sim.control_rate
     plant = scenario.sim.plant if plant is None else plant

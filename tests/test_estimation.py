@@ -137,3 +137,11 @@ def test_the_estimate_is_exported(est_scenario, tmp_path):
     d = r.metrics.to_dict()["estimation"]
     err = estimation.errors(est_scenario, r.t, r.platform_estimate)
     assert d["period_rms"] == pytest.approx(float(np.sqrt(np.mean(err[:, 1] ** 2))))
+
+
+def test_the_readable_reference_refuses_estimation(est_scenario):
+    from orbitland_viz.simulate import simulate_reference
+    with pytest.raises(ValueError, match="compiled loop only"):
+        simulate_reference(est_scenario, ov.design(est_scenario))
+    with pytest.raises(ValueError, match="plate model"):
+        simulate(est_scenario, ov.design(est_scenario))
