@@ -575,10 +575,10 @@ def test_constructor_signature_errors_are_scenario_errors():
     cases = [
         (lambda: ov.Platform(wobble=1), "platform.wobble", "unknown key"),
         (lambda: ov.Gains(gama=(0.1,) * 4), "gains.gama", "unknown key"),
-        (lambda: ov.Platform(0.5, 5.0, 0.1, 0.0, 0.0, 7), "platform", "at most 5"),
+        (lambda: ov.Platform(0.5, 5.0, 0.1, 0.0, 0.0, 0.0, 0.0, 7), "platform", "at most 7"),
         (lambda: ov.Task(60.0, duration=60.0), "task.duration", "twice"),
         (lambda: ov.Scenario(weather={}), "weather", "unknown group"),
-        (lambda: ov.Scenario(*[None] * 9), "scenario", "at most 8"),
+        (lambda: ov.Scenario(*[None] * 10), "scenario", "at most 9"),
     ]
     for make, path, hint in cases:
         with pytest.raises(ScenarioError) as err:
