@@ -162,8 +162,12 @@ def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown
     else:
         w = p.omega
         plate_phase = w * tk + p.phase
-        lam = p.amplitude * math.sin(w * tk + p.phase)
-        lamd = p.amplitude * w * math.cos(w * tk + p.phase)
+        if p.harmonics:     # the true plate, the sum of harmonics (docs/harmonics.md)
+            lam, lamd, _ = (float(v) for v in plate_motion.motion(
+                tk, p.amplitude, p.period, p.phase, p.harmonics))
+        else:
+            lam = p.amplitude * math.sin(w * tk + p.phase)
+            lamd = p.amplitude * w * math.cos(w * tk + p.phase)
         lam_y = p.amplitude_y * math.sin(w * tk + p.phase_y)
         lamd_y = p.amplitude_y * w * math.cos(w * tk + p.phase_y)
     x, y = state[k, 0], state[k, 1]
