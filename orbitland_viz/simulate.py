@@ -27,12 +27,15 @@ import numpy as np
 from . import dryden, inverse_constraint, kernel, landing, plate_motion
 from .constraints import family, functions
 from .control import AltitudePlan, ReferenceController
+from .estimation import disabled_plate_model
 from .lateral import LateralReference
 from .model import body_torque, plant_function, rigid_body_rhs
 from .scenario import FLIP_LIMIT_DEG, G, Scenario, delay_steps
 from .transverse import N_STATES, N_STATES_LATERAL
 
 GAIN_TABLE_SIZE = 512
+#: The paper's controller: the exact start values, no estimation (read-only, shared).
+_PAPER_PLATE = disabled_plate_model()
 
 
 @dataclass(frozen=True)
@@ -45,7 +48,7 @@ class Trajectory:
                              # (N, 11) with e_y, ė_y appended when the lateral axis is on
     inputs: np.ndarray       # (N, 4)  u τ̄φ τ̄θ τ̄ψ
     z_ref: np.ndarray        # (N,)
-    platform_x: np.ndarray   # (N,)  λ*(t)
+    platform_x: np.ndarray   # (N,)  λ*(t), the true plate (drifting: plate_motion)
     status: str
     reason: str
     #: (N,) δ: the vehicle's orbital phase − the plate's, wrapped to [−π, π), rad
@@ -56,6 +59,9 @@ class Trajectory:
     #: (N,) bool: the phase is locked, so the plan may go below the hold altitude
     #: (phase-locked only).
     locked: np.ndarray | None = None
+    #: (N, 3) Â (m), T̂ (s), φ̂ (rad, wrapped): what the controller believed of the plate,
+    #: with ``estimation.enabled`` (docs/estimation.md); None without.
+    platform_estimate: np.ndarray | None = None
 
     @property
     def lock_time(self) -> float | None:
@@ -164,6 +170,8 @@ def platform_x(scenario: Scenario, design, t: np.ndarray) -> np.ndarray:
     """λ*(t), the plate's true position: the orbit (34) for the paper's sine, the sum of
     harmonics otherwise (the realized orbit may differ from it, docs/harmonics.md)."""
     p = scenario.platform
+    if plate_motion.drifts(p):      # the drifting plate (docs/estimation.md)
+        return plate_motion.position(p, t)[0]
     if not p.harmonics:
         return design.orbit(t)[0]
     return plate_motion.motion(t, p.amplitude, p.period, p.phase, p.harmonics)[0]
@@ -172,6 +180,8 @@ def platform_x(scenario: Scenario, design, t: np.ndarray) -> np.ndarray:
 def platform_y(scenario: Scenario, t: np.ndarray) -> np.ndarray:
     """λ_y*(t) = A_y sin(2πt/T + ϑ_y), the plate's true lateral position (zeros for A_y = 0)."""
     p = scenario.platform
+    if plate_motion.drifts(p):
+        return plate_motion.lateral_position(p, t)[0]
     return p.amplitude_y * np.sin(p.omega * np.asarray(t, dtype=float) + p.phase_y)
 
 
@@ -195,8 +205,8 @@ class KernelRunner:
         self.z_ref = np.empty(n + 1)
         self.landing = np.empty((n + 1, 4))
 
-    def run(self, scenario: Scenario, design, *, stop_at_touchdown: bool = False
-            ) -> tuple[str, int]:
+    def run(self, scenario: Scenario, design, *, stop_at_touchdown: bool = False,
+            plate: kernel.PlateModel | None = None) -> tuple[str, int]:
         """Simulate; return (status, number of samples k): the outputs are ``self.*[:k]``.
 
         ``stop_at_touchdown`` ends the run once it has touched down and z* has reached the
@@ -221,6 +231,12 @@ class KernelRunner:
         task = scenario.task
         plan = np.array([task.start_altitude, task.landing_altitude, task.ramp_start,
                          task.ramp_end])
+        if plate is None:
+            plate = _PAPER_PLATE
+        elif plate.enabled and plate.estimate_out.shape[0] != n + 1:
+            raise ValueError(f"the plate model's estimate buffer holds "
+                             f"{plate.estimate_out.shape[0]} steps, the run needs {n + 1}")
+        self.plate = plate
         code, last = kernel.closed_loop(
             np.array(scenario.initial_state.as_tuple()), n, dt, scenario.vehicle.mass,
             scenario.platform.nu, G, 1.0 / np.array(scenario.gains.gamma), fam.tilt_index, ref,
@@ -230,20 +246,30 @@ class KernelRunner:
             task.landing_altitude, self.t, self.state, self.zeta, self.inputs, self.z_ref,
             landing.kernel_vector(scenario), self.landing, loop_options(scenario),
             inverse_constraint.kernel_shape(inverse_constraint.for_platform(scenario.platform)),
+            plate,
             stop_at_touchdown)
         return kernel.STATUS_NAMES[code], last + 1
 
 
-def simulate(scenario: Scenario, design) -> Trajectory:
-    """The closed loop of (14), (22) and (28), compiled. See :mod:`orbitland_viz.kernel`."""
+def simulate(scenario: Scenario, design, plate: kernel.PlateModel | None = None
+             ) -> Trajectory:
+    """The closed loop of (14), (22) and (28), compiled. See :mod:`orbitland_viz.kernel`.
+
+    ``plate`` (from :func:`orbitland_viz.estimation.plate_model`) flies the estimated plate
+    instead of the exact start values: required with ``estimation.enabled``.
+    """
+    if scenario.estimation.enabled and (plate is None or not plate.enabled):
+        raise ValueError("estimation.enabled needs the plate model of "
+                         "orbitland_viz.estimation.plate_model (pipeline.run builds it)")
     runner = KernelRunner(scenario.n_steps, zeta_size(scenario))
-    status, k = runner.run(scenario, design)
+    status, k = runner.run(scenario, design, plate=plate)
     t = runner.t[:k]
     lk = runner.landing[:k]
     return Trajectory(t, runner.state[:k], runner.zeta[:k], runner.inputs[:k],
                       runner.z_ref[:k], platform_x(scenario, design, t), status,
                       _reason(status, float(t[-1]), runner.state[k - 1]),
-                      lk[:, 0].copy(), lk[:, 1].copy(), lk[:, 2] > 0.5)
+                      lk[:, 0].copy(), lk[:, 1].copy(), lk[:, 2] > 0.5,
+                      runner.plate.estimate_out[:k].copy() if runner.plate.enabled else None)
 
 
 def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
@@ -257,6 +283,9 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
     from the measured state, as a flight controller would; without it they are recomputed
     inside every RK4 stage, which makes the feedback linearization exact.
     """
+    if scenario.estimation.enabled:
+        raise ValueError("simulate_reference has no plate estimator: estimation.enabled runs "
+                         "in the compiled loop only (simulate with estimation.plate_model)")
     n = scenario.n_steps
     dt = 1.0 / scenario.sim.control_rate
     plant = scenario.sim.plant if plant is None else plant
