@@ -9,6 +9,7 @@ with a named status in bounded time, with finite arrays when the status is ok".
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
@@ -587,6 +588,10 @@ def test_cli_refuses_an_out_folder(tmp_path, capsys):
     assert "is a folder" in _one_line(capsys)
 
 
+#: The Scenario's groups, counted from the dataclass (one more is a bad positional call).
+N_GROUPS = len(dataclasses.fields(ov.Scenario))
+
+
 def test_constructor_signature_errors_are_scenario_errors():
     cases = [
         (lambda: ov.Platform(wobble=1), "platform.wobble", "unknown key"),
@@ -595,7 +600,7 @@ def test_constructor_signature_errors_are_scenario_errors():
          "at most 8"),
         (lambda: ov.Task(60.0, duration=60.0), "task.duration", "twice"),
         (lambda: ov.Scenario(weather={}), "weather", "unknown group"),
-        (lambda: ov.Scenario(*[None] * 10), "scenario", "at most 9"),
+        (lambda: ov.Scenario(*[None] * (N_GROUPS + 1)), "scenario", f"at most {N_GROUPS}"),
     ]
     for make, path, hint in cases:
         with pytest.raises(ScenarioError) as err:
