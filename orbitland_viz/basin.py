@@ -98,8 +98,25 @@ AXES = ("x", "y", "xdot", "ydot")
 AXIS_LABELS = {"x": "x(0) [m]", "y": "y(0) [m]", "xdot": "ẋ(0) [m/s]", "ydot": "ẏ(0) [m/s]"}
 
 
+class _Outcomes:
+    """What a map and a list of starts both report from their ``status`` and ``offset``."""
+
+    status: np.ndarray
+    offset: np.ndarray
+
+    @property
+    def landed_fraction(self) -> float:
+        return float(np.mean(self.status == LANDED))
+
+    @property
+    def median_offset(self) -> float:
+        """Median touchdown offset over the starts that landed, m (NaN if none did)."""
+        sel = self.status == LANDED
+        return float(np.median(self.offset[sel])) if np.any(sel) else math.nan
+
+
 @dataclass(frozen=True)
-class BasinResult:
+class BasinResult(_Outcomes):
     """The map: ``status[i, j]`` etc. belong to the start (x0[i], xdot0[j]).
 
     ``x0`` and ``xdot0`` hold the values of the first and second of ``axes`` (by default
@@ -146,16 +163,6 @@ class BasinResult:
         if not self.complete:
             out["not run"] = int(np.sum(self.status == NOT_RUN))
         return out
-
-    @property
-    def landed_fraction(self) -> float:
-        return float(np.mean(self.status == LANDED))
-
-    @property
-    def median_offset(self) -> float:
-        """Median touchdown offset over the starts that landed, m (NaN if none did)."""
-        sel = self.status == LANDED
-        return float(np.median(self.offset[sel])) if np.any(sel) else math.nan
 
     def landing_times(self) -> dict[str, float]:
         """The time to land, s: median and 95th percentile over every start (a start that
@@ -584,7 +591,7 @@ def _fill(res: dict[str, np.ndarray], rows: list[tuple]) -> None:
 
 
 @dataclass(frozen=True)
-class SampleResult:
+class SampleResult(_Outcomes):
     """Outcomes of a list of starts: ``status[k]`` etc. belong to ``starts[k]`` (values of
     ``fields``)."""
 
@@ -606,15 +613,6 @@ class SampleResult:
     max_modulation: np.ndarray
     elapsed: float
     complete: bool
-
-    @property
-    def landed_fraction(self) -> float:
-        return float(np.mean(self.status == LANDED))
-
-    @property
-    def median_offset(self) -> float:
-        sel = self.status == LANDED
-        return float(np.median(self.offset[sel])) if np.any(sel) else math.nan
 
     def counts(self) -> dict[str, int]:
         return {STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in (*OUTCOMES, NOT_RUN)}
