@@ -402,3 +402,12 @@ def assert_charts_show(server: viser.ViserServer, handles: dict, run: Any,
         for j, (got, expected) in enumerate(zip(sent, want, strict=True)):
             np.testing.assert_array_equal(np.asarray(got, dtype=float), expected,
                                           err_msg=f"chart {key!r}, series {j}")
+
+
+def back_to_case1(app, wait: float):
+    """The module's shared dashboard, unpinned and back on paper case 1 (a test's first
+    step), waited on for at most ``wait`` s."""
+    app.unpin()
+    app.load_preset("paper-case1")
+    assert app.wait_idle(wait)
+    return app

@@ -39,9 +39,7 @@ F = np.diag([1.0, -1.0, -1.0])
 @pytest.fixture
 def dash(app):
     """The shared app, back on paper case 1, unpinned and playing, before each test."""
-    app.unpin()
-    app.load_preset("paper-case1")
-    assert app.wait_idle(WAIT)
+    h.back_to_case1(app, WAIT)
     app.playback.set_speed(1.0)
     app.playback.set_loop(True)
     app.playback.play()

@@ -19,10 +19,7 @@ WAIT = 120.0
 
 @pytest.fixture
 def dash(app):
-    app.unpin()
-    app.load_preset("paper-case1")
-    assert app.wait_idle(WAIT)
-    return app
+    return h.back_to_case1(app, WAIT)
 
 
 def test_drift_and_estimation_controls_reach_the_run_and_its_charts(dash):

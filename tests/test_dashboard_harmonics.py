@@ -21,10 +21,7 @@ WAIT = 90.0
 
 @pytest.fixture
 def dash(app):
-    app.unpin()
-    app.load_preset("paper-case1")
-    assert app.wait_idle(WAIT)
-    return app
+    return h.back_to_case1(app, WAIT)
 
 
 def _visible_rows(app):
