@@ -47,31 +47,32 @@ class _UsageError(Exception):
     pass
 
 
+def _add_source(parser: argparse.ArgumentParser) -> None:
+    """--preset or --config, exactly one: where a command's scenario comes from."""
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
+    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="orbitland", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     sub.add_parser("presets", help="list the named scenarios")
     s = sub.add_parser("simulate", help="simulate one scenario and write its trajectory")
-    src = s.add_mutually_exclusive_group(required=True)
-    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
-    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    _add_source(s)
     s.add_argument("--out", required=True, help="RUN.npz or RUN.csv")
     s.add_argument("--summary", help="write metrics, status and timings as JSON here")
     s.add_argument("--strategy", choices=LANDINGS,
                    help="landing strategy (control.landing); default: the scenario's")
     h = sub.add_parser("export-html", help="write a standalone HTML replay of the 3D landing")
-    src = h.add_mutually_exclusive_group(required=True)
-    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
-    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    _add_source(h)
     h.add_argument("--out", required=True, help="REPLAY.html")
     h.add_argument("--fps", type=float, default=25.0,
                    help="frames per second of simulated time (default 25)")
     h.add_argument("--speed", type=float, default=1.0,
                    help="playback speed relative to real time (default 1)")
     f = sub.add_parser("figures", help="reproduce the paper's figures as PNG and SVG")
-    src = f.add_mutually_exclusive_group(required=True)
-    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
-    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    _add_source(f)
     f.add_argument("--out", required=True, help="folder for fig2..fig5 .png/.svg "
                                                 "(created if its parent exists)")
     f.add_argument("--case", type=int, choices=(1, 2),
@@ -83,9 +84,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="a smoke run: one baseline method, no empty-cache fresh process")
     m = sub.add_parser("basin", help="sweep the initial x, xdot over a grid: the landing "
                                      "basin (status and touchdown offset per start)")
-    src = m.add_mutually_exclusive_group(required=True)
-    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
-    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    _add_source(m)
     m.add_argument("--strategy", choices=LANDINGS,
                    help="the landing strategy (default: the scenario's control.landing)")
     m.add_argument("--grid", type=int, default=21, help="points per axis (default 21)")
@@ -111,9 +110,7 @@ def _parser() -> argparse.ArgumentParser:
     mc = sub.add_parser("montecarlo", help="sample the uncertainty group (mass, inertia, "
                                            "thrust, wind, delay) and report the landing "
                                            "probability")
-    src = mc.add_mutually_exclusive_group(required=True)
-    src.add_argument("--preset", help="a preset name (see `orbitland presets`)")
-    src.add_argument("--config", help="a JSON file as written by Scenario.to_dict()")
+    _add_source(mc)
     mc.add_argument("--strategy", choices=LANDINGS,
                     help="the landing strategy (default: the scenario's control.landing)")
     mc.add_argument("--n", type=int, default=1000, help="runs (default 1000)")
