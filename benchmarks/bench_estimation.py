@@ -128,6 +128,16 @@ def _scenario(t_rate: float, a_rate: float, e_t: float, on: bool) -> Scenario:
                     control=Control(landing="phase-locked"), task=Task(duration=90.0))
 
 
+def _cell(r: basin.BasinResult) -> str:
+    """Landed share and median offset, then what the other starts did (basin.OUTCOMES)."""
+    text = f"{r.landed_fraction:.0%}"
+    if r.landed_fraction > 0:
+        text += f", {r.median_offset * 100:.2f} cm"
+    rest = [f"{int(np.sum(r.status == o))} {basin.STATUS_NAMES[o]}"
+            for o in basin.OUTCOMES[1:] if np.any(r.status == o)]
+    return text + (f" ({', '.join(rest)})" if rest else "")
+
+
 def acceptance(grid: int, workers: int, cases) -> bool:
     ok = True
     print("  | Ṫ (s/s) | Ȧ (m/s) | e_T | with estimation: landed, median | without: landed, "
@@ -141,9 +151,8 @@ def acceptance(grid: int, workers: int, cases) -> bool:
             out.append(r)
         e, p = out
         ok &= e.landed_fraction >= LANDED_GOAL and e.median_offset <= OFFSET_GOAL
-        print(f"  | {t_rate:+.3f} | {a_rate:+.4f} | {e_t:+.0%} | {e.landed_fraction:.0%}, "
-              f"{e.median_offset * 100:.2f} cm | {p.landed_fraction:.0%}, "
-              f"{p.median_offset * 100:.1f} cm |", flush=True)
+        print(f"  | {t_rate:+.3f} | {a_rate:+.4f} | {e_t:+.0%} | {_cell(e)} | {_cell(p)} |",
+              flush=True)
     return ok
 
 
@@ -168,9 +177,8 @@ def breaking(grid: int, workers: int, rates) -> None:
             f"{abs(em.period_at_touchdown) * 1e3:.0f} ms, "
             f"{math.degrees(abs(em.phase_at_touchdown)):.1f}°")
         e, p = res
-        print(f"  | {rate:+.3f} | {5 + 90 * rate:.2f} s | {e.landed_fraction:.0%}, "
-              f"{e.median_offset * 100:.2f} cm | {p.landed_fraction:.0%}, "
-              f"{p.median_offset * 100:.1f} cm | {td} |", flush=True)
+        print(f"  | {rate:+.3f} | {5 + 90 * rate:.2f} s | {_cell(e)} | {_cell(p)} | {td} |",
+              flush=True)
 
 
 def main() -> int:
