@@ -81,6 +81,29 @@ class PlantErrors(NamedTuple):
     delay_steps: int
 
 
+class DisturbanceObserver(NamedTuple):
+    """The observer of the unmodelled translational acceleration (``control.
+    disturbance_observer``, docs/robustness.md), as the loop reads it. Built by
+    :func:`orbitland_viz.simulate.disturbance_observer`; ``l2 == 0`` (the default) runs
+    none of it and the loop computes bit for bit what it computed before.
+
+    Per axis j of (28a)-(28c) the model is v̇_j = a_j + d_j, ḋ_j = 0, with a the
+    acceleration of the commanded thrust on the model's mass, a = g e_z − u e3/m; the
+    observer v̂̇ = a + d̂ + l1 (v − v̂), d̂̇ = l2 (v − v̂) on the measured v gives
+    d̂ = l2/(s² + l1 s + l2)·d (l1 = 2ω_o, l2 = ω_o²: a double pole at −ω_o), and the law
+    cancels d̂: u = m (g − v1 + d̂_z)/(cφcθ) in (14), atan(νλ) + d̂_x/g as the tilt
+    reference, and, with the lateral axis, d̂_y/a on the steering angle.
+    """
+
+    l1: float
+    l2: float
+    #: |d̂_j| ≤ limit, m/s² (a bound against a wild start, far above any drag)
+    limit: float
+
+
+NO_OBSERVER = DisturbanceObserver(0.0, 0.0, 0.0)
+
+
 class LoopOptions(NamedTuple):
     """The compiled loop's options beyond the paper's, as one typed record (numba reads a
     NamedTuple by field). Built in one place, :func:`orbitland_viz.simulate.loop_options`."""
@@ -101,6 +124,8 @@ class LoopOptions(NamedTuple):
     jz: float
     #: the plant's errors against the model, :class:`PlantErrors`.
     errors: PlantErrors
+    #: integral action against them, :class:`DisturbanceObserver` (l2 = 0: none).
+    observer: DisturbanceObserver
 
 
 PLANT_MODEL28, PLANT_RIGID_BODY = 0, 1
@@ -481,6 +506,15 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         for j in range(12):
             ring[i, j] = x0[j]
     exact_attitude = not use_noise and n_delay == 0
+    # ---- the disturbance observer (docs/robustness.md): l2 = 0 runs none of it ----------
+    dob = options.observer
+    dob_on = dob.l2 > 0.0
+    v_hat = np.empty(3)       # the observer's velocity, from the measured one at t = 0
+    d_hat = np.zeros(3)       # the unmodelled acceleration, m/s²
+    for j in range(3):
+        v_hat[j] = x0[6 + j]
+    # the commanded thrust and its part without d̂_z, aligned with the measurement
+    u_ring = np.zeros((n_delay + 1, 2))
     touched = False
     # Trigonometry of the true attitude at the start of the step; without noise the
     # controller measures exactly this attitude and re-uses it.
@@ -512,6 +546,11 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             for j in range(12):
                 meas[j] = s[j] + (noise[k, j] if use_noise else 0.0)
         x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
+        if dob_on:      # the observer's correction from the measured velocity
+            for j in range(3):
+                e_v = meas[6 + j] - v_hat[j]
+                d_hat[j] = min(max(d_hat[j] + dt * dob.l2 * e_v, -dob.limit), dob.limit)
+                v_hat[j] += dt * dob.l1 * e_v
         xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
         if est_on:
             # every sample whose time has come (causal: none from the future)
@@ -605,6 +644,8 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         else:
             c = nu_p / (1.0 + nu_p * nu_p * x * x)
             tilt_ref = math.atan(nu_p * x)
+        if dob_on:      # ẍ ≈ −g tan(tilt): the tilt that cancels d̂_x
+            tilt_ref += d_hat[0] / g
         if locking:
             # (d) bound the energy correction: I enters the LQR through a smooth saturation
             zeta[0] = i_max * math.tanh(i_raw / i_max) if i_max > 0.0 else i_raw
@@ -655,6 +696,8 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
             zeta[lat_j + 5] -= rd / q1
             ff_acc = rdd / q1 - 2.0 * r * rd * rd / (q1 * q1)
             zeta[9] = meas[1] - ly
+            if dob_on:  # ÿ ≈ a·y_j: the steering angle that cancels d̂_y
+                zeta[lat_j + 1] += d_hat[1] / lat_a
             zeta[10] = meas[7] - lyd
         if est_on:
             _family_rows(plate, frac, period, amp, rows, tmp_rows)
@@ -681,7 +724,26 @@ def closed_loop(x0, n_steps, dt, mass, nu, g, gamma_inv, tilt, ref_angles, tab, 
         if lat:
             v[lat_j] += ff_acc
         # ---- feedback transformation (14) ---------------------------------------------
-        u = mass * (g - v[0]) / (cf * ct)
+        if dob_on:
+            u = mass * (g - v[0] + d_hat[2]) / (cf * ct)
+            # The prediction over the step, with the thrust commanded when the measured
+            # state was the true one (the delay's ring), on the measured attitude. The
+            # horizontal rows take the thrust without d̂_z: d̂_z makes the delivered thrust
+            # the intended one (a mass or thrust gain error scales the whole thrust
+            # vector), and predicting x with the commanded one would make the x observer
+            # cancel the correction's horizontal part (a 10 % mass error would then soften
+            # the orbit by ~10 %).
+            slot = k % (n_delay + 1)
+            u_ring[slot, 0] = u
+            u_ring[slot, 1] = mass * (g - v[0]) / (cf * ct)
+            old = (k + 1) % (n_delay + 1)
+            u_z, u_h = u_ring[old, 0] / mass, u_ring[old, 1] / mass
+            m_x, m_y, m_z = _e3(cf, sf, ct, st, cp, sp)
+            v_hat[0] += dt * (d_hat[0] - u_h * m_x)
+            v_hat[1] += dt * (d_hat[1] - u_h * m_y)
+            v_hat[2] += dt * (d_hat[2] + g - u_z * m_z)
+        else:
+            u = mass * (g - v[0]) / (cf * ct)
         if gen:         # w = −f″(λ)λ̇² on the tilt row
             w_t = -f2 * xd * xd
         else:

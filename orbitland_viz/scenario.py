@@ -151,6 +151,15 @@ def _integer(path: str, value: Any, lo: int, hi: int) -> int:
     return x
 
 
+def _off_or_number(path: str, value: Any, lo: float, hi: float, why: str) -> float:
+    """0 (off) or a number in [lo, hi]."""
+    x = _number(path, value)
+    if x != 0.0 and not lo <= x <= hi:
+        raise ScenarioError(path, value, f"must be 0 (off) or a number in [{lo:g}, {hi:g}]"
+                                         f"{why}")
+    return x
+
+
 def _float_is_integer(value: Any) -> bool:
     try:
         return float(value).is_integer()
@@ -610,6 +619,10 @@ class Estimation:
             why=" rad"))
 
 
+#: Bandwidth range of ``control.disturbance_observer``, rad/s (0: off): slower than the
+#: LQR's attitude loop would starve it, faster than ~50 rad/s amplifies measurement noise
+#: and the delay (docs/robustness.md).
+DISTURBANCE_OBSERVER_RANGE = (0.5, 50.0)
 CONSTRAINT_FAMILIES = ("roll", "pitch")
 SCHEDULES = ("time", "phase")
 LANDINGS = ("paper", "phase-locked")
@@ -641,6 +654,12 @@ class Control:
     - ``lateral``: ``ignored`` is the paper's choice, (28b) dropped for control (ERRATA 11);
       ``stabilized`` appends e_y = y − λ_y*(t) and ė_y to the transverse state and solves
       (21) for the 11-state system (docs/lateral.md).
+    - ``disturbance_observer``: 0 (off) is the paper's controller. A bandwidth ω_o in
+      rad/s turns on integral action against the plant's errors (docs/robustness.md): an
+      observer estimates the translational acceleration the model does not explain (the
+      drag of the wind, a wrong mass or thrust gain) and the law cancels it, through the
+      thrust (z), the constraint's tilt (x) and, with ``lateral = "stabilized"``, the
+      steering angle (y).
     """
 
     family: str = "roll"
@@ -655,6 +674,7 @@ class Control:
     lock_energy_bound: float = 1.0
     lock_hold_height: float = 0.25
     lateral: str = "ignored"
+    disturbance_observer: float = 0.0
 
     def __post_init__(self) -> None:
         _set(self, "family", _choice("control.family", self.family, CONSTRAINT_FAMILIES))
@@ -682,6 +702,10 @@ class Control:
             "control.lock_hold_height", self.lock_hold_height, 0.05, 100.0,
             why=" m above the landing altitude (at least 5 times the 1 cm touchdown "
                 "tolerance; beyond the start altitude it holds there)"))
+        _set(self, "disturbance_observer", _off_or_number(
+            "control.disturbance_observer", self.disturbance_observer,
+            *DISTURBANCE_OBSERVER_RANGE, " rad/s, the bandwidth ω_o of the observer of the "
+            "unmodelled force (drag, mass and thrust errors)"))
 
 
 _GROUPS: dict[str, type] = {

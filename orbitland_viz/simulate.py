@@ -139,7 +139,23 @@ def loop_options(scenario: Scenario) -> kernel.LoopOptions:
         plant=(kernel.PLANT_RIGID_BODY if scenario.sim.plant == "rigid_body"
                else kernel.PLANT_MODEL28),
         jx=float(scenario.vehicle.inertia[0]), jy=float(scenario.vehicle.inertia[1]),
-        jz=float(scenario.vehicle.inertia[2]), errors=plant_errors(scenario))
+        jz=float(scenario.vehicle.inertia[2]), errors=plant_errors(scenario),
+        observer=disturbance_observer(scenario))
+
+
+#: |d̂| ≤ this, m/s², in the disturbance observer: g/2, far above the drag of any wind the
+#: scenario allows on a vehicle whose constraint tilts at most 30°.
+OBSERVER_LIMIT = 0.5 * G
+
+
+def disturbance_observer(scenario: Scenario) -> kernel.DisturbanceObserver:
+    """The loop's :class:`~orbitland_viz.kernel.DisturbanceObserver` for
+    ``control.disturbance_observer`` = ω_o (0: off): l1 = 2ω_o, l2 = ω_o², a double pole
+    at −ω_o of the estimation error (docs/robustness.md)."""
+    w = scenario.control.disturbance_observer
+    if not w:
+        return kernel.NO_OBSERVER
+    return kernel.DisturbanceObserver(l1=2.0 * w, l2=w * w, limit=OBSERVER_LIMIT)
 
 
 def plant_errors(scenario: Scenario) -> kernel.PlantErrors:
