@@ -302,6 +302,9 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
     if scenario.estimation.enabled:
         raise ValueError("simulate_reference has no plate estimator: estimation.enabled runs "
                          "in the compiled loop only (simulate with estimation.plate_model)")
+    if scenario.control.disturbance_observer:
+        raise ValueError("simulate_reference has no disturbance observer: "
+                         "control.disturbance_observer runs in the compiled loop only")
     n = scenario.n_steps
     dt = 1.0 / scenario.sim.control_rate
     plant = scenario.sim.plant if plant is None else plant

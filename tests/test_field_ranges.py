@@ -100,6 +100,8 @@ NUMERIC: dict[str, list[Range]] = {
                                       Range(0.0, 0.1, unit=1e-2,
                                             context={"sim.control_rate": 100.0})],
     "control.lock_hold_height": [Range(0.05, 100.0)],
+    # 0 is off, then [0.5, 50] rad/s (0 and (0, 0.5): tests/test_disturbance_observer.py)
+    "control.disturbance_observer": [Range(0.5, 50.0)],
     "estimation.measurement_noise": [Range(0.0, 1.0)],
     # off, the rate is not tied to sim.control_rate (tests/test_plate_motion.py)
     "estimation.measurement_rate": [Range(1.0, 10_000.0)],
