@@ -10,17 +10,27 @@ Targets, each with ``phase-locked`` and the default gains on paper case 1 (60 s 
   along x with moderate gusts (Dryden, σ = 0.5 m/s) and a 10 ms measurement delay:
   the lower end of the 95 % Wilson interval of the landing probability ≥ 95 %;
 - the same rows without wind, and with the altitude weight Θ[y1] re-tuned (×10), to
-  show which factor decides and what a design change buys.
+  show which factor decides and what a design change buys;
+- the design change that meets it (docs/robustness.md): ``control.disturbance_observer``
+  = 30 rad/s with ``control.lateral = "stabilized"`` (the gusts' cross-wind part blows an
+  unstabilized y off the plate), default gains; and the same at 20 rad/s with
+  ``control.lock_gain`` 1.
 
 Printed per row: runs, landed / missed (off the plate) / no touchdown / diverged, p̂ with
 the Wilson interval, the median and 95th-percentile offset and relative speed, the factor
 of largest Spearman rank correlation with failure, and the wall time. The inertia error
 enters only the rigid-body plant, so ``--plant rigid_body`` is the default here.
 
+Nominal: paper case 1 without uncertainty, with and without the observer, both
+strategies: touchdown time, offset and relative speed.
+
 Throughput: the 60 s task (to touchdown, as the sweep runs it) on one process, timed over
-a few runs, against the process pool over ``--n`` runs of the target row: runs per second
-each, the ratio, and the time 1000 runs take at the pool's rate (goal ≤ 60 s). The load
-average is printed with it: the machine is shared. Exit code 1 when the target is missed.
+``--single`` runs, against ``--throughput-n`` (1000) runs on the process pool, for the
+design-change row (its runs end at touchdown) and for the target row without it (no run
+touches down, so each runs the full 60 s): s per run each, the ratio, the wall time of
+the 1000 runs (goal ≤ 60 s) and the bound (one-process s/run × 1000 / workers). The load
+average is printed before and after: the machine is shared. Exit code 1 when the target
+is missed.
 """
 
 from __future__ import annotations
@@ -36,6 +46,16 @@ TARGET_LOWER = 0.95
 THROUGHPUT_GOAL = 60.0     # s for 1000 runs
 MODERATE_GUST = 0.5        # m/s, σ of the horizontal Dryden gust (docs/robustness.md)
 SPREAD = {"mass_error": 0.1, "inertia_error": 0.2, "thrust_gain_error": 0.05}
+
+
+OBSERVER = 30.0            # rad/s, control.disturbance_observer of the design change
+
+
+def _observed(s, observer: float = OBSERVER, lock_gain: float | None = None):
+    ctl = dataclasses.replace(s.control, disturbance_observer=observer, lateral="stabilized")
+    if lock_gain is not None:
+        ctl = dataclasses.replace(ctl, lock_gain=lock_gain)
+    return s.replace(control=ctl)
 
 
 def _rows(plant: str):
@@ -55,7 +75,32 @@ def _rows(plant: str):
         ("errors + 10 ms delay, no wind", base.replace(uncertainty=calm)),
         ("errors + 10 ms, no wind, Θ[y1] ×10", base.replace(uncertainty=calm, gains=retuned)),
         ("target with Θ[y1] ×10", base.replace(uncertainty=windy, gains=retuned)),
+        ("target, observer 30 rad/s + lateral", _observed(base.replace(uncertainty=windy))),
+        ("target, observer 20 rad/s + lateral, k 1",
+         _observed(base.replace(uncertainty=windy), 20.0, 1.0)),
     ]
+
+
+def _nominal(plant: str) -> list[str]:
+    """Paper case 1 without uncertainty: the touchdown with and without the observer."""
+    import orbitland_viz as ov
+
+    lines = []
+    for strategy in ("paper", "phase-locked"):
+        s0 = ov.presets.get("paper-case1").with_values("control.landing", strategy)
+        s0 = s0.with_values("sim.plant", plant)
+        for label, s in (("without", s0), ("observer 30", _observed(s0).replace(
+                control=dataclasses.replace(_observed(s0).control, lateral="ignored")))):
+            td = ov.run(s).metrics.touchdown
+            lines.append(f"nominal {strategy:12s} {label:12s}: " + (
+                "no touchdown" if td is None else
+                f"t {td.time:.3f} s, offset {1e3 * (td.offset_x**2 + td.offset_y**2)**0.5:.2f} "
+                f"mm, rel. speed {td.rel_speed:.4f} m/s, landed {td.landed}"))
+    return lines
+
+
+def _uptime() -> str:
+    return "load average " + "/".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -63,7 +108,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n", type=int, default=200, help="runs per row (default 200)")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--plant", default="rigid_body", choices=("model28", "rigid_body"))
-    ap.add_argument("--single", type=int, default=6, help="runs timed on one process")
+    ap.add_argument("--single", type=int, default=20, help="runs timed on one process")
+    ap.add_argument("--throughput-n", type=int, default=1000, help="runs timed on the pool")
     ap.add_argument("--throughput-only", action="store_true")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args(argv)
@@ -99,29 +145,38 @@ def main(argv: list[str] | None = None) -> int:
                   f"{row['offset_q95_mm']:.1f} mm  speed q50/q95 {row['rel_speed_q50']:.3f}/"
                   f"{row['rel_speed_q95']:.3f} m/s  most sensitive {row['most_sensitive']}  "
                   f"{res.elapsed:.1f} s")
-            if name.startswith("target:"):
+            if name.startswith("target, observer 30"):
                 missed = lo < TARGET_LOWER
-        print(f"target (lower Wilson bound ≥ {100 * TARGET_LOWER:.0f} %): "
-              f"{'MISSED' if missed else 'met'}")
+        print(f"target with the design change (lower Wilson bound ≥ "
+              f"{100 * TARGET_LOWER:.0f} %): {'MISSED' if missed else 'met'}")
+        for line in _nominal(args.plant):
+            print(line)
 
     # --- throughput ------------------------------------------------------------------------
-    s = rows[0][1]
-    t0 = time.perf_counter()
-    montecarlo.run(s, SPREAD, args.single, seed=1, workers=1)
-    single = (time.perf_counter() - t0) / args.single
-    t0 = time.perf_counter()
-    montecarlo.run(s, SPREAD, args.n, seed=2, workers=workers)
-    pool = (time.perf_counter() - t0) / args.n
-    per_1000 = 1000 * pool
-    load = os.getloadavg()
-    out["throughput"] = {"single_s_per_run": single, "pool_s_per_run": pool,
-                         "speedup": single / pool, "s_per_1000_runs": per_1000,
-                         "load_average": load}
-    print(f"throughput: one process {single:.3f} s/run ({1 / single:.1f} runs/s); pool of "
-          f"{workers} {pool:.3f} s/run ({1 / pool:.1f} runs/s) over {args.n} runs, ×"
-          f"{single / pool:.2f}; 1000 runs ≈ {per_1000:.0f} s (goal ≤ {THROUGHPUT_GOAL:.0f} s: "
-          f"{'met' if per_1000 <= THROUGHPUT_GOAL else 'MISSED'}); load average "
-          f"{'/'.join(f'{x:.1f}' for x in load)}")
+    out["throughput"] = []
+    for name, s in (rows[4], rows[0]):
+        montecarlo.run(s, SPREAD, 2, seed=9, workers=1)        # this process's numba warm
+        t0 = time.perf_counter()
+        montecarlo.run(s, SPREAD, args.single, seed=1, workers=1)
+        single = (time.perf_counter() - t0) / args.single
+        before = _uptime()
+        t0 = time.perf_counter()
+        res = montecarlo.run(s, SPREAD, args.throughput_n, seed=2, workers=workers)
+        wall = time.perf_counter() - t0
+        pool = wall / args.throughput_n
+        per_1000 = 1000 * pool
+        bound = 1000 * single / workers
+        out["throughput"].append({"row": name, "single_s_per_run": single,
+                                  "pool_s_per_run": pool, "speedup": single / pool,
+                                  "wall_s": wall, "s_per_1000_runs": per_1000,
+                                  "bound_s_per_1000": bound, "landed": res.counts()["landed"],
+                                  "load_before": before, "load_after": _uptime()})
+        print(f"throughput [{name}]: one process {single:.4f} s/run; pool of {workers}: "
+              f"{args.throughput_n} runs in {wall:.1f} s = {pool:.4f} s/run, ×"
+              f"{single / pool:.2f}; 1000 runs ≈ {per_1000:.1f} s (goal ≤ "
+              f"{THROUGHPUT_GOAL:.0f} s: {'met' if per_1000 <= THROUGHPUT_GOAL else 'MISSED'}; "
+              f"bound 1000 × one-process / {workers} = {bound:.1f} s); landed "
+              f"{res.counts()['landed']}; {before} → {_uptime()}")
     if args.json:
         print(json.dumps(out, indent=2, default=float))
     return 1 if missed else 0

@@ -1,0 +1,111 @@
+"""Issue 19 in a real page: the Robustness tab's Monte-Carlo sweep started from the
+browser, its progress bar, Cancel, the histogram and landing probability Plotly and the
+markdown show (checked against :func:`orbitland_viz.montecarlo.run` of the same setting
+in this process), and a worst case loaded from the dropdown into the Setup's fields."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+import orbitland_viz as ov
+from orbitland_viz import montecarlo
+
+pytestmark = pytest.mark.browser
+
+SPREAD = "thrust_gain_error=0.3,inertia_error=0.3"
+#: The offsets of the Plotly histogram in the page (``_fullData``: decoded numbers).
+JS_HISTOGRAM = """() => {
+  for (const div of document.querySelectorAll('.js-plotly-plot')) {
+    const h = (div._fullData || []).find((t) => t.type === 'histogram');
+    if (h) return Array.from(h.x);
+  }
+  return null;
+}"""
+SUMMARY_RE = re.compile(r"(\d+) runs: landing probability (\d+\.\d) % \(95 % Wilson "
+                        r"\[(\d+\.\d), (\d+\.\d)\] %\), landed (\d+), missed (\d+), no "
+                        r"touchdown (\d+), diverged (\d+)")
+
+
+def _choose(dash, label: str, option: str) -> None:
+    box = dash.page.get_by_role("textbox", name=re.compile(label))
+    box.first.click()
+    dash.page.get_by_role("option", name=option, exact=True).click()
+
+
+#: Tag the text input in the row of the label "spread" (viser's labels are not <label for>).
+JS_TAG_SPREAD = """() => {
+  for (const label of document.querySelectorAll('label')) {
+    if (label.textContent.trim() !== 'spread') continue;
+    let row = label.parentElement;
+    for (let depth = 0; depth < 8 && row; depth++, row = row.parentElement) {
+      const inputs = row.querySelectorAll('input[type="text"], input:not([type])');
+      if (inputs.length === 1) { inputs[0].setAttribute('data-e2e-spread', '1'); return true; }
+      if (inputs.length > 1) break;
+    }
+  }
+  return false;
+}"""
+
+
+def _set_spread(dash, text: str) -> None:
+    assert dash.page.evaluate(JS_TAG_SPREAD), "no text box next to the label 'spread'"
+    box = dash.page.locator('input[data-e2e-spread="1"]')
+    box.fill(text)
+    box.press("Enter")
+
+
+def test_sweep_progress_cancel_histogram_and_worst_case(dash):
+    page = dash.page
+    page.get_by_role("tab", name=re.compile("Robustness")).click()
+    try:
+        _set_spread(dash, SPREAD)
+        # 100 runs: long enough to see the progress bar and cancel
+        _choose(dash, r"^runs", "100")
+        page.get_by_role("button", name=re.compile("Run sweep")).click()
+        page.get_by_role("progressbar").first.wait_for(state="visible", timeout=60e3)
+        page.get_by_role("button", name=re.compile(r"^\s*Cancel\s*$")).click()
+        text = dash.wait_text(r"cancelled\*?\*?:? \d+ runs not run|cancelled: \d+ runs not "
+                              r"run", timeout=120)
+        m = SUMMARY_RE.search(text)
+        assert m, text[-600:]
+        not_run = int(re.search(r"cancelled:? (\d+) runs not run", text).group(1))
+        done = sum(int(g) for g in m.groups()[4:])
+        assert m.group(1) == "100" and 0 < not_run and done + not_run == 100
+
+        # 20 runs to the end: the numbers of the core's sweep of the same setting
+        _choose(dash, r"^runs", "20")
+        page.get_by_role("button", name=re.compile("Run sweep")).click()
+        ref = montecarlo.run(ov.presets.get("paper-case1"), SPREAD, 20, workers=1)
+        p, lo, hi = ref.landing_probability()
+        c = ref.counts()
+        want = (f"20 runs: landing probability {100 * p:.1f} % (95 % Wilson "
+                f"[{100 * lo:.1f}, {100 * hi:.1f}] %), landed {c['landed']}, missed "
+                f"{c['missed']}, no touchdown {c['no touchdown']}, diverged {c['diverged']}")
+        text = dash.wait_text(re.escape(want), timeout=120)
+        assert f"most sensitive: {ref.most_sensitive()}" in text
+        shown = None
+        for _ in range(100):
+            shown = page.evaluate(JS_HISTOGRAM)
+            if shown is not None and len(shown) == int(np.isfinite(ref.offset).sum()):
+                break
+            page.wait_for_timeout(100)
+        np.testing.assert_allclose(np.sort(shown),
+                                   np.sort(1e3 * ref.offset[np.isfinite(ref.offset)]),
+                                   rtol=1e-9)
+
+        # the first worst run, loaded: its factors are the Setup's fields
+        worst = ref.worst(1)[0]
+        page.get_by_role("button", name=re.compile("Load worst case")).click()
+        dash.wait_idle()
+        dash.expand_folder("Uncertainty")
+        for label, factor in (("thrust gain error", "thrust_gain_error"),
+                              ("inertia error", "inertia_error")):
+            value = float(dash.box(label).input_value())
+            assert value == pytest.approx(worst["factors"][factor], abs=5e-3), label
+        assert dash.page_errors == []
+    finally:
+        page.get_by_role("tab", name=re.compile("Plots")).click()
+        dash.reset_to_defaults()
