@@ -73,7 +73,7 @@ def test_sweep_progress_cancel_histogram_and_worst_case(dash):
         assert m, text[-600:]
         not_run = int(re.search(r"cancelled:? (\d+) runs not run", text).group(1))
         done = sum(int(g) for g in m.groups()[4:])
-        assert m.group(1) == "100" and 0 < not_run and done + not_run == 100
+        assert m.group(1) == "100" and not_run > 0 and done + not_run == 100
 
         # 20 runs to the end: the numbers of the core's sweep of the same setting
         _choose(dash, r"^runs", "20")
