@@ -123,3 +123,20 @@ def test_the_uncertainty_controls_set_the_plant_and_refuse_a_partial_step(dash):
     msg = dash.last_error
     assert msg is not None and "uncertainty.measurement_delay" in msg
     assert "whole number of control steps" in msg
+
+
+def test_the_disturbance_observer_control_sets_the_law_and_refuses_out_of_range(dash):
+    """Options → disturbance observer: the run on screen is the core's run of that setting
+    (its mass-error altitude offset gone), and 0.2 rad/s is refused by name."""
+    import orbitland_viz as ov
+
+    assert dash.set_value("uncertainty.mass_error", -0.1)
+    assert dash.set_value("control.disturbance_observer", 30.0)
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario.control.disturbance_observer == 30.0
+    np.testing.assert_array_equal(dash.current_run.state, ov.run(dash.scenario).state)
+    assert not dash.set_value("control.disturbance_observer", 0.2)
+    msg = dash.last_error
+    assert msg is not None and "control.disturbance_observer" in msg and "0.2" in msg
+    assert "0 (off) or a number in [0.5, 50]" in msg
+    assert dash.scenario.control.disturbance_observer == 30.0

@@ -246,6 +246,10 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                       hint="ignored: the paper drops (28b) for control, y drifts (ERRATA 11). "
                            "stabilized: e_y = y − λ_y* and ė_y join the transverse state "
                            "(11 states) and y follows the plate (docs/lateral.md)."),
+            _number("control.disturbance_observer", "disturbance observer ω_o (rad/s)", 1.0,
+                    hint="0: off, the paper's law. Otherwise 0.5-50 rad/s: integral action "
+                         "against drag, mass and thrust errors (docs/robustness.md); with "
+                         "lateral stabilized, 30 lands the wind target."),
         ),
         "Phase lock": (
             _number("control.lock_gain", "k phase gain (1/rad)", 0.05, LOCK_HINT

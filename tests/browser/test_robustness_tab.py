@@ -29,20 +29,15 @@ SUMMARY_RE = re.compile(r"(\d+) runs: landing probability (\d+\.\d) % \(95 % Wil
                         r"touchdown (\d+), diverged (\d+)")
 
 
-def _choose(dash, label: str, option: str) -> None:
-    box = dash.page.get_by_role("textbox", name=re.compile(label))
-    box.first.click()
-    dash.page.get_by_role("option", name=option, exact=True).click()
-
-
-#: Tag the text input in the row of the label "spread" (viser's labels are not <label for>).
-JS_TAG_SPREAD = """() => {
+#: Tag the one input in the row of the label whose text is ``name`` (viser's labels are
+#: not <label for>, so Playwright's get_by_label does not find these).
+JS_TAG_INPUT = """([name, tag]) => {
   for (const label of document.querySelectorAll('label')) {
-    if (label.textContent.trim() !== 'spread') continue;
+    if (label.textContent.trim() !== name) continue;
     let row = label.parentElement;
     for (let depth = 0; depth < 8 && row; depth++, row = row.parentElement) {
-      const inputs = row.querySelectorAll('input[type="text"], input:not([type])');
-      if (inputs.length === 1) { inputs[0].setAttribute('data-e2e-spread', '1'); return true; }
+      const inputs = row.querySelectorAll('input:not([type="hidden"])');
+      if (inputs.length === 1) { inputs[0].setAttribute('data-e2e-input', tag); return true; }
       if (inputs.length > 1) break;
     }
   }
@@ -50,9 +45,20 @@ JS_TAG_SPREAD = """() => {
 }"""
 
 
+def _input(dash, name: str):
+    tag = name.replace(" ", "_")
+    assert dash.page.evaluate(JS_TAG_INPUT, [name, tag]), f"no input next to {name!r}"
+    return dash.page.locator(f'input[data-e2e-input="{tag}"]')
+
+
+def _choose(dash, name: str, option: str) -> None:
+    """Pick ``option`` in the dropdown labelled ``name`` as a user would: open, click."""
+    _input(dash, name).click()
+    dash.page.get_by_role("option", name=option, exact=True).click()
+
+
 def _set_spread(dash, text: str) -> None:
-    assert dash.page.evaluate(JS_TAG_SPREAD), "no text box next to the label 'spread'"
-    box = dash.page.locator('input[data-e2e-spread="1"]')
+    box = _input(dash, "spread")
     box.fill(text)
     box.press("Enter")
 
@@ -63,7 +69,7 @@ def test_sweep_progress_cancel_histogram_and_worst_case(dash):
     try:
         _set_spread(dash, SPREAD)
         # 100 runs: long enough to see the progress bar and cancel
-        _choose(dash, r"^runs", "100")
+        _choose(dash, "runs", "100")
         page.get_by_role("button", name=re.compile("Run sweep")).click()
         page.get_by_role("progressbar").first.wait_for(state="visible", timeout=60e3)
         page.get_by_role("button", name=re.compile(r"^\s*Cancel\s*$")).click()
@@ -76,7 +82,7 @@ def test_sweep_progress_cancel_histogram_and_worst_case(dash):
         assert m.group(1) == "100" and not_run > 0 and done + not_run == 100
 
         # 20 runs to the end: the numbers of the core's sweep of the same setting
-        _choose(dash, r"^runs", "20")
+        _choose(dash, "runs", "20")
         page.get_by_role("button", name=re.compile("Run sweep")).click()
         ref = montecarlo.run(ov.presets.get("paper-case1"), SPREAD, 20, workers=1)
         p, lo, hi = ref.landing_probability()
