@@ -39,6 +39,7 @@ import argparse
 import dataclasses
 import json
 import os
+import resource
 import sys
 import time
 
@@ -99,6 +100,12 @@ def _nominal(plant: str) -> list[str]:
     return lines
 
 
+def _children_cpu() -> float:
+    """User + system CPU time of the reaped child processes (the pool's workers), s."""
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
 def _uptime() -> str:
     return "load average " + "/".join(f"{x:.2f}" for x in os.getloadavg())
 
@@ -156,20 +163,27 @@ def main(argv: list[str] | None = None) -> int:
     out["throughput"] = []
     for name, s in (rows[4], rows[0]):
         montecarlo.run(s, SPREAD, 2, seed=9, workers=1)        # this process's numba warm
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         montecarlo.run(s, SPREAD, args.single, seed=1, workers=1)
         single = (time.perf_counter() - t0) / args.single
+        single_cpu = (time.process_time() - c0) / args.single
         before = _uptime()
-        t0 = time.perf_counter()
+        t0, c0, k0 = time.perf_counter(), time.process_time(), _children_cpu()
         res = montecarlo.run(s, SPREAD, args.throughput_n, seed=2, workers=workers)
         wall = time.perf_counter() - t0
+        # the workers' CPU time (reaped when the pool shut down) and this process's
+        pool_cpu = (_children_cpu() - k0 + time.process_time() - c0) / args.throughput_n
         pool = wall / args.throughput_n
         per_1000 = 1000 * pool
         bound = 1000 * single / workers
+        idle = 1000 * pool_cpu / workers
         out["throughput"].append({"row": name, "single_s_per_run": single,
                                   "pool_s_per_run": pool, "speedup": single / pool,
                                   "wall_s": wall, "s_per_1000_runs": per_1000,
                                   "bound_s_per_1000": bound, "landed": res.counts()["landed"],
+                                  "single_cpu_s_per_run": single_cpu,
+                                  "pool_cpu_s_per_run": pool_cpu,
+                                  "idle_estimate_s_per_1000": idle,
                                   "load_before": before, "load_after": _uptime()})
         print(f"throughput [{name}]: one process {single:.4f} s/run; pool of {workers}: "
               f"{args.throughput_n} runs in {wall:.1f} s = {pool:.4f} s/run, ×"
@@ -177,6 +191,10 @@ def main(argv: list[str] | None = None) -> int:
               f"{THROUGHPUT_GOAL:.0f} s: {'met' if per_1000 <= THROUGHPUT_GOAL else 'MISSED'}; "
               f"bound 1000 × one-process / {workers} = {bound:.1f} s); landed "
               f"{res.counts()['landed']}; {before} → {_uptime()}")
+        print(f"  CPU time per run: one process {single_cpu:.4f} s, pool {pool_cpu:.4f} s "
+              f"(workers + this process) → on {workers} idle cores 1000 runs ≈ {idle:.1f} s "
+              f"(goal ≤ {THROUGHPUT_GOAL:.0f} s: "
+              f"{'met' if idle <= THROUGHPUT_GOAL else 'MISSED'})")
     if args.json:
         print(json.dumps(out, indent=2, default=float))
     return 1 if missed else 0
