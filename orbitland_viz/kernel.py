@@ -41,6 +41,12 @@ translational part, the attitude still exact) with w read from a table made befo
 loop; the measurement is the state of ``delay_steps`` steps ago (a ring buffer). Scales 1,
 no wind and no delay compute bit for bit the paper's run.
 
+The disturbance observer (``options.observer``, :class:`DisturbanceObserver`,
+docs/robustness.md): integral action against those errors. Per translational axis an
+observer of the acceleration the model does not explain, d̂, is cancelled through the
+thrust (z), the tilt reference (x) and, with the lateral axis, the steering angle (y).
+Off (l2 = 0), none of it runs and the loop computes bit for bit what it computed before.
+
 Status codes: 0 ok, 1 diverged (non-finite or runaway state), 2 flipped (|φ| or |θ| past
 the limit), 3 ground (altitude below zero before touchdown).
 
