@@ -65,6 +65,14 @@ def _set_spread(dash, text: str) -> None:
 
 def test_sweep_progress_cancel_histogram_and_worst_case(dash):
     page = dash.page
+    # The server is shared by the session's browser modules: start from paper case 1 and
+    # check that it is on screen (its touchdown offset, as the core computes it).
+    _choose(dash, "Preset", "paper case 1")
+    dash.reset_to_defaults()
+    td = ov.run(ov.presets.get("paper-case1")).metrics.touchdown
+    dash.wait_text(re.escape(f"landed on the plate at t = {td.time:.2f} s, "
+                             f"{100 * np.hypot(td.offset_x, td.offset_y):.1f} cm"),
+                   where="status")
     page.get_by_role("tab", name=re.compile("Robustness")).click()
     try:
         _set_spread(dash, SPREAD)
@@ -104,9 +112,11 @@ def test_sweep_progress_cancel_histogram_and_worst_case(dash):
 
         # the first worst run, loaded: its factors are the Setup's fields
         worst = ref.worst(1)[0]
-        page.get_by_role("button", name=re.compile("Load worst case")).click()
-        dash.wait_idle()
         dash.expand_folder("Uncertainty")
+        before = dash.box("thrust gain error").input_value()
+        page.get_by_role("button", name=re.compile("Load worst case")).click()
+        dash.wait_change(lambda: dash.box("thrust gain error").input_value(), before)
+        dash.wait_idle()
         for label, factor in (("thrust gain error", "thrust_gain_error"),
                               ("inertia error", "inertia_error")):
             value = float(dash.box(label).input_value())
