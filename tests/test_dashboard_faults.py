@@ -31,6 +31,7 @@ import numpy as np
 import pytest
 
 from orbitland_viz import pipeline
+from orbitland_viz.dashboard.plots import phase_data
 from orbitland_viz.dashboard.worker import DEFAULT_DEADLINE_S
 
 WAIT = 30.0  # s; every wait below is bounded by this
@@ -542,24 +543,30 @@ def test_slow_client_does_not_hold_back_the_others(dash):
     assert dash.worker.is_alive()
 
 
-def test_phase_and_status_survive_a_fault_in_the_phase_view(dash, monkeypatch):
-    """A fault in the last views (phase portrait) after scene and plots took the new run:
-    all views go back to the last good result, the phase figure included."""
-    good = dash.current_run
-    before = _views(dash)
+def test_a_fault_in_a_deferred_view_is_said_and_the_view_recovers(dash, monkeypatch):
+    """A fault in a view of another tab (the phase portrait, deferred: .deferred): the new
+    result stays in the views a change waits for (plots, scene, timeline), the phase
+    figure keeps the last one it drew, the status line says which view failed and why,
+    and the next change shows in it again."""
+    before = h.plotly_json(dash.server, dash.phase.handle)
     monkeypatch.setattr(dash.phase, "show", _raiser(ValueError("injected in the phase view")))
     dash.set_value("initial_state.xdot", 0.1)
     assert dash.wait_idle(WAIT)
-    assert dash.current_run is good
-    _assert_views_unchanged(dash, before)
-    fig = json.loads(h.plotly_json(dash.server, dash.phase.handle))
-    assert fig["data"][0]["name"].startswith("trajectory")
-    _assert_message_shown(dash, "ValueError: injected in the phase view", KEPT)
+    run = dash.current_run
+    assert run.scenario.initial_state.xdot == 0.1
+    _assert_shows(dash, run)
+    assert h.plotly_json(dash.server, dash.phase.handle) == before
+    _assert_message_shown(dash, "Phase tab", "ValueError: injected in the phase view",
+                          "still shows the previous one")
     monkeypatch.undo()
     dash.set_value("initial_state.xdot", 0.12)
     assert dash.wait_idle(WAIT)
-    assert dash.current_run.scenario.initial_state.xdot == 0.12
-    _assert_shows(dash, dash.current_run)
+    run = dash.current_run
+    assert run.scenario.initial_state.xdot == 0.12 and dash.last_error is None
+    _assert_shows(dash, run)
+    fig = json.loads(h.plotly_json(dash.server, dash.phase.handle))
+    np.testing.assert_array_equal(h.plotly_array(fig["data"][0]["x"]),
+                                  phase_data(run)["x"])
 
 
 # --- viser 1.1.1's Event.set() race on the playback thread ------------------------------

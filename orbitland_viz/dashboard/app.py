@@ -42,6 +42,7 @@ from ..pipeline import DesignError, Run
 from ..scenario import Scenario, ScenarioError
 from .basin_panel import BasinPanel
 from .controls import PRESET_LABELS, Controls
+from .deferred import Deferred
 from .diagnostics import DesignPanel
 from .playback import Playback
 from .plots import PhasePortrait, TimeSeries
@@ -50,7 +51,7 @@ from .scene import SceneView
 from .share_panel import SharePanel
 from .status import StatusPanel
 from .touchdown import TouchdownPanel
-from .worker import DEFAULT_DEADLINE_S, Job, Outcome, Worker, run_timings
+from .worker import DEFAULT_DEADLINE_S, Job, Outcome, StageClock, Worker, run_timings
 
 log = logging.getLogger(__name__)
 
@@ -68,6 +69,9 @@ DEADLINE_ALLOWED = f"must be a number of seconds in [0.1, {MAX_DEADLINE_S:g}]"
 TITLE = "orbitland — VToL landing on an oscillating platform"
 PREPARING = ("preparing the first result… (the first start after an install compiles "
              "the simulation once, which takes a few seconds)")
+#: The deferred views (:mod:`.deferred`) by name, as a message names them.
+DEFERRED_VIEWS = {"phase": "Phase tab", "design": "Design tab", "touchdown": "Touchdown tab",
+                  "basin": "Basin tab's marker"}
 #: What ``python app.py`` prints once the first result is on screen.
 FIRST_RESULT_MARK = "first result on screen"
 
@@ -125,6 +129,8 @@ class DashboardApp:
         # Serializes whole-view updates: a new result (worker) against pin/unpin (GUI).
         self._view_lock = threading.RLock()
         self._opened = threading.Event()  # the opening result (or its failure) is shown
+        # The other tabs' views follow once the changes pause (see .deferred).
+        self.deferred = Deferred(self._view_lock, on_error=self._deferred_failed)
 
         gui = server.gui
         gui.configure_theme(control_width="large", show_share_button=False,
@@ -158,7 +164,7 @@ class DashboardApp:
         with panel.add_tab("Touchdown", viser.Icon.PLANE_ARRIVAL):
             self.touchdown = TouchdownPanel(gui, None)
         with panel.add_tab("Basin", viser.Icon.GRID_DOTS):
-            self.basin = BasinPanel(gui, lambda: self.scenario)
+            self.basin = BasinPanel(gui, lambda: self.scenario, defer=self.deferred.submit)
         with panel.add_tab("Robustness", viser.Icon.SHIELD_CHECK):
             self.robustness = RobustnessPanel(gui, lambda: self.scenario,
                                               self._load_scenario)
@@ -281,10 +287,15 @@ class DashboardApp:
         return self._opened.wait(timeout)
 
     def wait_idle(self, timeout: float = 30.0) -> bool:
-        """True once every submitted change has been computed and shown (or failed)."""
-        return self.worker.wait_idle(timeout)
+        """True once every submitted change has been computed and shown (or failed), the
+        deferred views (the other tabs) included: they are brought up to date at once."""
+        t0 = time.monotonic()
+        if not self.worker.wait_idle(timeout):
+            return False
+        return self.deferred.wait_idle(max(timeout - (time.monotonic() - t0), 0.1))
 
     def stop(self) -> None:
+        self.deferred.stop()
         self.playback.stop()
         self.basin.stop()
         self.robustness.stop()
@@ -326,23 +337,23 @@ class DashboardApp:
         client.camera.on_update(reframe)
 
     def _push(self, outcome: Outcome) -> None:
-        """Hand a new run to every view (runs on the worker thread)."""
+        """Hand a new run to every view (runs on the worker thread).
+
+        What a change is waited for goes out first: the charts in a batch of their own,
+        then the scene and the timeline. The other tabs' views are deferred
+        (:mod:`.deferred`): they follow once the changes pause.
+        """
         run = outcome.run
         assert run is not None
         t0 = time.perf_counter()
+        stage = StageClock()
         with self._view_lock:
-            with self.playback.held():
+            with stage("charts"), self.playback.held():
                 send_alone(self.server, lambda: self.plots.show(run))
-            # In a tab of its own, and Plotly takes ~35 ms to redraw in a software-GL page:
-            # it follows the charts instead of riding along in their batch.
-            self.phase.show(run)
-            self.phase_y.show(run)
-            track = self.scene.show(run)
-            if run.design is not self._shown_design:  # the design tab changes on re-solve
-                self.design_panel.show(run.design)
-                self._shown_design = run.design
-            self.touchdown.show(run, self._other_strategy(run))
-            self.playback.set_run(run, track)
+            with stage("scene"):
+                track = self.scene.show(run)
+            with stage("playback"):
+                self.playback.set_run(run, track)
             framing = self.scene.framing
             if framing is not None:
                 self.server.initial_camera.position = framing.position
@@ -353,9 +364,36 @@ class DashboardApp:
                 self._last_outcome = outcome
                 pinned = self._pinned
             if pinned is not None:
-                self.share.show_compare(pinned, run)
+                with stage("compare"):
+                    self.share.show_compare(pinned, run)
+            with stage("defer"):
+                self._defer_tabs(run, self._other_strategy(run))
         outcome.timings["push_ms"] = 1e3 * (time.perf_counter() - t0)
-        self.status.show_result(run, outcome.timings)
+        with stage("status"):
+            self.status.show_result(run, outcome.timings)
+        stage.record(outcome.timings)
+
+    def _defer_tabs(self, run: Run, other: Run | None) -> None:
+        """The Phase, Design and Touchdown tabs follow ``run`` once the changes pause."""
+        def phase() -> None:
+            self.phase.show(run)
+            self.phase_y.show(run)
+
+        def design() -> None:
+            if run.design is not self._shown_design:  # it changes on a re-solve only
+                self.design_panel.show(run.design)
+                self._shown_design = run.design
+
+        self.deferred.submit("phase", phase)
+        self.deferred.submit("design", design)
+        self.deferred.submit("touchdown", lambda: self.touchdown.show(run, other))
+
+    def _deferred_failed(self, name: str, exc: Exception) -> None:
+        message = (f"the {DEFERRED_VIEWS.get(name, name)} could not show the new result "
+                   f"({type(exc).__name__}: {exc}); it still shows the previous one.")
+        with self._state_lock:
+            self._last_error = f"Error: {message}"
+        self.status.show_message(message, title="Error:")
 
     def _other_strategy(self, run: Run) -> Run | None:
         """The last run of the other strategy, if it differs from ``run`` in nothing else."""

@@ -332,11 +332,19 @@ class BasinPanel(BackgroundSweep):
     """The Basin tab. ``get_scenario`` returns the dashboard's current (valid) scenario."""
 
     def __init__(self, gui: Any, get_scenario: Callable[[], Scenario], *,
-                 workers: int = 1) -> None:
+                 workers: int = 1,
+                 defer: Callable[[str, Callable[[], None]], None] | None = None) -> None:
+        """``defer(name, update)``: run ``update`` later (the dashboard's
+        :class:`~.deferred.Deferred`, since this tab is rarely the one on screen); None:
+        at once."""
         self._init_sweep(get_scenario, workers, "orbitland-basin")
+        self._defer = defer
         self.result: BasinResult | None = None
         self._axes: tuple[str, str] = AXIS_CHOICES[DEFAULT_AXES]
         self._marker = start_of(get_scenario(), self._axes)
+        # (map, marker, axes) the figure on screen was drawn with
+        self._drawn: tuple[Any, tuple[float, float], tuple[str, str]] = (
+            None, self._marker, self._axes)
 
         gui.add_markdown(INTRO)
         self.axes = gui.add_dropdown(
@@ -387,13 +395,13 @@ class BasinPanel(BackgroundSweep):
 
     # --- public API ---------------------------------------------------------------------
 
-    def scenario_changed(self, scenario: Scenario) -> None:
-        """Follow a new valid setting: move the marker, mark the map out of date."""
+    def scenario_changed(self, scenario: Scenario, *, now: bool = False) -> None:
+        """Follow a new valid setting: move the marker, mark the map out of date (later,
+        through ``defer``, unless ``now``: a change made in this tab)."""
         with self._lock:
             axes = self._axes
             marker = start_of(scenario, axes)
             res = self.result
-            moved = marker != self._marker
             self._marker = marker
             job = self._job
         running = job if job is not None and not job.done.is_set() else None
@@ -403,10 +411,26 @@ class BasinPanel(BackgroundSweep):
                 ref.axes != axes or map_key(ref.scenario, axes) != map_key(scenario, axes)):
             self.compute()
             return
-        if moved:
-            self.plot.figure = basin_figure(res, marker, axes)
+        if self._defer is None or now:
+            self.follow()
+        else:
+            self._defer("basin", self.follow)
+
+    def follow(self) -> None:
+        """Redraw the cross where the current initial state is (if it moved) and say
+        whether the map is still the current setting's."""
+        with self._lock:
+            res, marker, axes = self.result, self._marker, self._axes
+        drawn = self._drawn
+        if drawn[0] is not res or drawn[1:] != (marker, axes):
+            self._draw(res, marker, axes)
         if res is not None and not self.busy:
-            self.state.content = self._state_text(res, scenario, axes)
+            self.state.content = self._state_text(res, self._get_scenario(), axes)
+
+    def _draw(self, res: BasinResult | None, marker: tuple[float, float],
+              axes: tuple[str, str]) -> None:
+        self.plot.figure = basin_figure(res, marker, axes)
+        self._drawn = (res, marker, axes)
 
     def _axes_changed(self, choice: Any) -> None:
         """A new pair of axes: the range boxes and the cross follow it, and the map on
@@ -426,7 +450,7 @@ class BasinPanel(BackgroundSweep):
             hi = _SPAN_LIMITS[axis][0]
             if float(handle.value) > hi:     # e.g. 80 m of x is no range for ẏ
                 handle.value = hi
-        self.scenario_changed(self._get_scenario())
+        self.scenario_changed(self._get_scenario(), now=True)
 
     def _span_changed(self, which: str, value: Any) -> None:
         """Refuse a range the initial state could not take, and put the box back."""
@@ -508,7 +532,7 @@ class BasinPanel(BackgroundSweep):
         with self._lock:
             marker, axes = self._marker, self._axes
         self.npz_button.disabled = self.png_button.disabled = False
-        self.plot.figure = basin_figure(res, marker, axes)
+        self._draw(res, marker, axes)
         self.summary.content = summary_text(res)
         self.state.content = self._state_text(res, self._get_scenario(), axes)
 

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import plotly.graph_objects as go
 
-from .. import plate_motion
+from .. import estimation, plate_motion
 from ..pipeline import Run
 from ..scene_model import even_indices
 
@@ -46,7 +46,10 @@ def decimation_indices(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
     return even_indices(n, max_points)
 
 
-Getter = Callable[[Run], np.ndarray]
+#: A trace's samples of a run at the sample indices given: only those are computed (the
+#: plate's truth and belief are closed forms of t, so evaluating them at the shown times
+#: gives the same numbers as evaluating the whole run and picking the indices).
+Getter = Callable[[Run, np.ndarray], np.ndarray]
 
 
 @dataclass(frozen=True)
@@ -65,7 +68,25 @@ class Chart:
 
 
 def _col(name: str, j: int) -> Getter:
-    return lambda r: getattr(r, name)[:, j]
+    return lambda r, i: getattr(r, name)[i, j]
+
+
+def _truth(j: int) -> Getter:
+    return lambda r, i: estimation.truth(r.scenario, r.t[i])[:, j]
+
+
+def _belief(j: int) -> Getter:
+    def get(r: Run, i: np.ndarray) -> np.ndarray:
+        est = None if r.platform_estimate is None else r.platform_estimate[i]
+        return estimation.belief(r.scenario, r.t[i], est)[:, j]
+    return get
+
+
+def _phase_error(r: Run, i: np.ndarray) -> np.ndarray:
+    """Run.plate_phase_error at the indices ``i``."""
+    t = r.t[i]
+    est = None if r.platform_estimate is None else r.platform_estimate[i]
+    return estimation.errors(r.scenario, t, estimation.belief(r.scenario, t, est))[:, 2]
 
 
 CHARTS: tuple[Chart, ...] = (
@@ -74,19 +95,18 @@ CHARTS: tuple[Chart, ...] = (
     Chart("y34", "Errors y3, y4", "rad", (Trace("y3", _col("zeta", 3), BLUE),
                                           Trace("y4", _col("zeta", 4), ORANGE))),
     Chart("I", "Integral of motion I (38)", "m²/s²", (Trace("I", _col("zeta", 0), PURPLE),)),
-    Chart("x", "x and the platform λ*(t)", "m", (Trace("x", _col("state", 0), BLUE),
-                                                  Trace("λ*(t)", lambda r: r.platform_x, RED))),
+    Chart("x", "x and the platform λ*(t)", "m",
+          (Trace("x", _col("state", 0), BLUE),
+           Trace("λ*(t)", lambda r, i: r.platform_x[i], RED))),
     Chart("y", "Lateral drift y (not controlled, ERRATA 11) and the plate λ_y*(t)", "m",
           (Trace("y", _col("state", 1), BLUE),
-           Trace("λ_y*(t)", lambda r: r.platform_y, RED))),
+           Trace("λ_y*(t)", lambda r, i: r.platform_y[i], RED))),
     Chart("plate_T", "Plate period: true T(t) and as the controller flew it", "s",
-          (Trace("T(t)", lambda r: r.plate_truth[:, 1], RED),
-           Trace("T̂", lambda r: r.plate_belief[:, 1], BLUE))),
+          (Trace("T(t)", _truth(1), RED), Trace("T̂", _belief(1), BLUE))),
     Chart("plate_A", "Plate amplitude: true A(t) and as the controller flew it", "m",
-          (Trace("A(t)", lambda r: r.plate_truth[:, 0], RED),
-           Trace("Â", lambda r: r.plate_belief[:, 0], BLUE))),
+          (Trace("A(t)", _truth(0), RED), Trace("Â", _belief(0), BLUE))),
     Chart("plate_phase", "Phase error of the controller's plate (φ̂ − φ)", "rad",
-          (Trace("φ̂ − φ", lambda r: r.plate_phase_error, PURPLE),)),
+          (Trace("φ̂ − φ", _phase_error, PURPLE),)),
     Chart("u", "Thrust u", "N", (Trace("u", _col("inputs", 0), BLUE),)),
     Chart("tau", "Torques τ̄", "N·m", (Trace("τ̄φ", _col("inputs", 1), BLUE),
                                        Trace("τ̄θ", _col("inputs", 2), ORANGE),
@@ -104,7 +124,15 @@ def lateral_title(run: Run) -> str:
 def chart_data(run: Run, chart: Chart, idx: np.ndarray) -> tuple[np.ndarray, ...]:
     """(t, y1, …) at the sample indices ``idx``: exactly the run's numbers."""
     return (np.asarray(run.t[idx], dtype=np.float64),
-            *(np.asarray(tr.get(run)[idx], dtype=np.float64) for tr in chart.traces))
+            *(np.asarray(tr.get(run, idx), dtype=np.float64) for tr in chart.traces))
+
+
+def same_data(a: tuple[np.ndarray, ...] | None, b: tuple[np.ndarray, ...]) -> bool:
+    """Whether two charts' data are equal array by array (NaN equal to NaN): viser
+    re-sends a tuple of arrays on every assignment, so an unchanged chart is skipped."""
+    return a is not None and len(a) == len(b) and all(
+        x.shape == y.shape and np.array_equal(x, y, equal_nan=True)
+        for x, y in zip(a, b, strict=True))
 
 
 #: How a ghost series is drawn: the trace's colour, faded, dashed.
@@ -139,11 +167,12 @@ def ghost_data(ghost: Run, chart: Chart, t: np.ndarray,
     same = (idx is not None and len(ghost.t) > (int(idx[-1]) if len(idx) else -1)
             and np.array_equal(np.asarray(ghost.t[idx], dtype=np.float64), t))
     out = []
+    every = np.arange(len(ghost.t))
     for tr in chart.traces:
-        y = np.asarray(tr.get(ghost), dtype=np.float64)
         if same:
-            out.append(y[idx])
+            out.append(np.asarray(tr.get(ghost, idx), dtype=np.float64))
             continue
+        y = np.asarray(tr.get(ghost, every), dtype=np.float64)
         gt = np.asarray(ghost.t, dtype=np.float64)
         v = np.interp(t, gt, y)
         v[(t < gt[0]) | (t > gt[-1])] = np.nan
@@ -171,6 +200,7 @@ class TimeSeries:
         self._server = server
         self._run: Run | None = run
         self._ghost: Run | None = None
+        self._sent: dict[str, tuple[np.ndarray, ...]] = {}
         self._lock = threading.RLock()
         for chart in CHARTS:
             data = (self._data(run, chart) if run is not None
@@ -214,7 +244,9 @@ class TimeSeries:
                     data = (*data, *ghost_data(ghost, chart, data[0], idx))
                 if series_changed:
                     handle.series = series_options(chart, ghost is not None)
-                handle.data = data
+                if series_changed or not same_data(self._sent.get(chart.key), data):
+                    handle.data = data
+                    self._sent[chart.key] = data
                 if chart.key == "y2":
                     handle.title = f"{tilt} error y2 ({chart.y_label})"
                 elif chart.key == "y":

@@ -34,10 +34,11 @@ computation threads, and at most one of them is abandoned.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 
 from .. import pipeline
@@ -77,6 +78,28 @@ def run_timings(run: Run) -> dict[str, float | bool]:
         "simulate_ms": 1e3 * float(run.timings.get("simulate_s", 0.0)),
         "metrics_ms": 1e3 * float(run.timings.get("metrics_s", 0.0)),
     }
+
+
+class StageClock:
+    """Wall time of the named stages of one push, in ms (a repeated stage adds up).
+
+    The push records them in ``Outcome.timings`` as ``"push:<stage>"`` (see
+    benchmarks/profile_change.py); the status line shows only their total, ``push_ms``.
+    """
+
+    def __init__(self) -> None:
+        self.ms: dict[str, float] = {}
+
+    @contextlib.contextmanager
+    def __call__(self, name: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.ms[name] = self.ms.get(name, 0.0) + 1e3 * (time.perf_counter() - t0)
+
+    def record(self, timings: dict[str, float | bool]) -> None:
+        timings.update({f"push:{k}": v for k, v in self.ms.items()})
 
 
 def _seconds(s: float) -> str:
