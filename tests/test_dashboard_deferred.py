@@ -1,0 +1,126 @@
+"""The other tabs' views are deferred (issue 17 §2, :mod:`orbitland_viz.dashboard.deferred`):
+a change updates the charts, the scene and the timeline at once, and the Phase, Design
+and Touchdown tabs and the Basin marker once the changes pause, with the newest run.
+
+Checked on the server's scene state (what a browser would be sent): while changes keep
+coming the deferred views are not recomputed at all (their update functions are counted),
+the charts follow every change; once the changes pause (or :meth:`DashboardApp.wait_idle`
+brings them up at once) each deferred view holds exactly the current run's numbers.
+"""
+
+from __future__ import annotations
+
+import collections
+import json
+import time
+
+import dashboard_helpers as h
+import numpy as np
+import pytest
+
+from orbitland_viz.dashboard.diagnostics import period_samples
+from orbitland_viz.dashboard.plots import phase_data
+from orbitland_viz.dashboard.touchdown import touchdown_text
+
+WAIT = 60.0
+
+
+@pytest.fixture
+def dash(app):
+    app = h.back_to_case1(app, WAIT)
+    settle = app.deferred.settle_s
+    yield app
+    app.deferred.settle_s = settle
+    assert app.wait_idle(WAIT)
+
+
+@pytest.fixture
+def counted(dash, monkeypatch):
+    """Calls of the deferred views' update functions, by view."""
+    calls: collections.Counter[str] = collections.Counter()
+
+    def count(name, obj, attr):
+        original = getattr(obj, attr)
+
+        def wrapper(*args, **kwargs):
+            calls[name] += 1
+            return original(*args, **kwargs)
+        monkeypatch.setattr(obj, attr, wrapper)
+
+    count("phase", dash.phase, "show")
+    count("phase_y", dash.phase_y, "show")
+    count("design", dash.design_panel, "show")
+    count("touchdown", dash.touchdown, "show")
+    count("basin", dash.basin, "_draw")
+    count("charts", dash.plots, "show")
+    return calls
+
+
+def _phase_shows(app, portrait, run) -> None:
+    """The portrait's trajectory and orbit traces are ``run``'s, as phase_data gives them."""
+    fig = json.loads(h.plotly_json(app.server, portrait.handle))
+    want = phase_data(run, axis=portrait.axis)
+    for k, (xs, ys) in enumerate((("x", "xdot"), ("lam", "lamdot"))):
+        np.testing.assert_array_equal(h.plotly_array(fig["data"][k]["x"]), want[xs])
+        np.testing.assert_array_equal(h.plotly_array(fig["data"][k]["y"]), want[ys])
+
+
+def _design_shows(app, design) -> None:
+    t, diag, _ = period_samples(design)
+    sent = h.uplot_data(app.server, app.design_panel.riccati)
+    np.testing.assert_array_equal(sent[0], t)
+    for j in range(diag.shape[1]):
+        np.testing.assert_array_equal(sent[1 + j], diag[:, j])
+
+
+def _change(app, key, value) -> None:
+    """A change, waited for until its result is pushed (not for the deferred views)."""
+    assert app.set_value(key, value)
+    assert app.worker.wait_idle(WAIT)
+
+
+def test_hidden_views_wait_while_changes_come_and_then_show_the_newest_run(dash, counted):
+    dash.deferred.settle_s = 3600.0          # the changes never pause in this test
+    for period in (4.0, 4.5, 4.0, 4.5):
+        _change(dash, "platform.period", period)
+        run = dash.current_run
+        assert run.scenario.platform.period == period
+        h.assert_charts_show(dash.server, dash.plots.handles, run)   # every change
+    _change(dash, "initial_state.x", 0.3)
+    assert counted["charts"] == 5
+    for view in ("phase", "phase_y", "design", "touchdown", "basin"):
+        assert counted[view] == 0, (view, counted)
+    assert dash.deferred.pending() == {"phase", "design", "touchdown", "basin"}
+    run = dash.current_run
+    # What opening the tabs shows: brought up to date once, with the newest run.
+    assert dash.wait_idle(WAIT)
+    assert counted["phase"] == counted["phase_y"] == counted["touchdown"] == 1
+    assert counted["design"] == 1          # the design differs from the one shown first
+    assert counted["basin"] == 1           # the cross moved to x = 0.3
+    _phase_shows(dash, dash.phase, run)
+    _phase_shows(dash, dash.phase_y, run)
+    _design_shows(dash, run.design)
+    assert h.markdown(dash.server, dash.touchdown.text) == touchdown_text(run)
+    fig = json.loads(h.plotly_json(dash.server, dash.basin.plot))
+    marker = next(t for t in fig["data"] if t["type"] == "scatter")
+    assert float(h.plotly_array(marker["x"])[0]) == pytest.approx(0.3)
+    assert dash.deferred.pending() == set()
+
+
+def test_hidden_views_follow_by_themselves_once_the_changes_pause(dash, counted):
+    assert dash.deferred.settle_s < 1.0
+    before = dash.deferred.calls["phase"]
+    _change(dash, "platform.period", 4.5)
+    run = dash.current_run
+    deadline = time.monotonic() + dash.deferred.settle_s + WAIT
+    while dash.deferred.calls["phase"] == before and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert dash.deferred.calls["phase"] == before + 1
+    assert dash.deferred.calls["design"] >= 1
+    assert counted["phase"] == 1 and counted["design"] == 1
+    _phase_shows(dash, dash.phase, run)
+    _design_shows(dash, run.design)
+    # the same design again (cached): the Design tab is not sent again
+    _change(dash, "initial_state.x", 0.3)
+    assert dash.wait_idle(WAIT)
+    assert counted["design"] == 1 and counted["phase"] == 2
