@@ -301,6 +301,165 @@ def print_table(title: str, results: list[dict[str, object]]) -> None:
               f"{r['frames_median']:6.0f}")
 
 
+#: Slider drag: the period slider through these 20 values in DRAG_S seconds (0.3 s apart,
+#: a few pixels each on the slider), with their designs cached beforehand, so the drag
+#: compares with series 1 (a single change, cache hit).
+DRAG_VALUES = tuple(round(4.0 + 0.3 * k, 1) for k in range(20))
+DRAG_S = 2.0
+
+#: Arms the drag's recording: every value the slider thumb takes (aria-valuenow, as the
+#: page sends it), every animation frame, and every change of the x chart's data.
+JS_DRAG_ARM = r"""([label, pattern]) => {
+  const rxl = new RegExp(label, 'i');
+  const lab = Array.from(document.querySelectorAll('label')).find((l) => rxl.test(l.textContent));
+  const root = lab && document.getElementById(lab.htmlFor);
+  const thumb = root && root.querySelector('[role=slider]');
+  const track = root && (root.querySelector('[class*=Slider-track]') || root);
+  if (!thumb) return null;
+  const rx = new RegExp(pattern);
+  const chart = () => {
+    const reg = (window.__viserTestpoints || {}).uplots || {};
+    for (const tp of Object.values(reg)) {
+      const t = tp.chart.root.querySelector('.u-title');
+      if (t && rx.test(t.textContent)) return tp.chart;
+    }
+    return null;
+  };
+  const fingerprint = () => {
+    const u = chart();
+    if (!u) return 'none';
+    const parts = [u.data[0].length];
+    for (const s of u.data) {
+      let a = 0;
+      const step = Math.max(1, Math.floor(s.length / 97));
+      for (let i = 0; i < s.length; i += step) a += s[i] * (1 + (i % 7));
+      parts.push(a);
+    }
+    return parts.join(',');
+  };
+  const rec = {values: [], frames: [], changes: [], fp: fingerprint(), live: true};
+  window.__benchDrag = rec;
+  const mo = new MutationObserver(() => {
+    rec.values.push([performance.now(), thumb.getAttribute('aria-valuenow')]);
+  });
+  mo.observe(thumb, {attributes: true, attributeFilter: ['aria-valuenow']});
+  const poll = (t) => {
+    rec.frames.push(t);
+    const fp = fingerprint();
+    if (fp !== rec.fp) { rec.changes.push([performance.now(), fp]); rec.fp = fp; }
+    if (rec.live) requestAnimationFrame(poll);
+  };
+  requestAnimationFrame(poll);
+  rec.stop = () => { rec.live = false; mo.disconnect(); };
+  const b = track.getBoundingClientRect(), tb = thumb.getBoundingClientRect();
+  return {left: b.left, width: b.width, y: tb.top + tb.height / 2,
+          thumbX: tb.left + tb.width / 2, value: parseFloat(thumb.getAttribute('aria-valuenow')),
+          min: parseFloat(thumb.getAttribute('aria-valuemin')),
+          max: parseFloat(thumb.getAttribute('aria-valuemax'))};
+}"""
+
+JS_DRAG_DONE = """() => {
+  const r = window.__benchDrag;
+  r.stop();
+  return {values: r.values, frames: r.frames, changes: r.changes, fp: r.fp};
+}"""
+
+
+def drag_series(dash: bh.DashPage, values: tuple[float, ...] = DRAG_VALUES,
+                seconds: float = DRAG_S) -> dict[str, Any]:
+    """Drag the period slider through ``values`` in ``seconds`` with the mouse (designs
+    cached first); how many results the page showed, its frame rate meanwhile, and the
+    time from the last value to its result."""
+    for v in (*values, 3.7):                     # the designs, then the start of the drag
+        measure_change(dash, r"\bperiod\b", f"{v:g}")
+    dash.wait_idle()
+    time.sleep(1.0)
+    geo = dash.page.evaluate(JS_DRAG_ARM, [r"^T period", X_CHART])
+    assert geo is not None, "no period slider on the page"
+
+    def x_of(v: float) -> float:
+        return geo["left"] + (v - geo["min"]) / (geo["max"] - geo["min"]) * geo["width"]
+
+    mouse = dash.page.mouse
+    mouse.move(geo["thumbX"], geo["y"])
+    mouse.down()
+    t0 = time.perf_counter()
+    for k, v in enumerate(values):
+        mouse.move(x_of(v), geo["y"], steps=2)
+        time.sleep(max(0.0, t0 + (k + 1) * seconds / len(values) - time.perf_counter()))
+    mouse.up()
+    dash.wait_idle()
+    time.sleep(2.5)                              # every result of the drag is in
+    rec = dash.page.evaluate(JS_DRAG_DONE)
+    sent = [(t, float(v)) for t, v in rec["values"]]
+    distinct = [sent[k] for k in range(len(sent)) if k == 0 or sent[k][1] != sent[k - 1][1]]
+    if not distinct:
+        raise RuntimeError("the drag moved no slider value")
+    t_first, t_last = distinct[0][0], distinct[-1][0]
+    frames = [t for t in rec["frames"] if t_first <= t <= t_last]
+    fps = (len(frames) - 1) / ((t_last - t_first) / 1e3) if len(frames) > 1 else float("nan")
+    shown = [c for c in rec["changes"] if c[0] >= t_first]
+    final = next((c[0] for c in shown if c[1] == rec["fp"]), float("nan"))
+    last_value = distinct[-1][1]
+    box = dash.box(r"\bperiod\b").input_value()
+    return {"values_sent": len(distinct), "values_planned": len(values),
+            "last_value": last_value, "box_after": box,
+            "results_shown": len(shown), "drag_ms": t_last - t_first, "fps": fps,
+            "last_to_result_ms": final - t_last}
+
+
+def print_drag(d: dict[str, Any]) -> None:
+    print(f"\nslider drag: {d['values_sent']} of {d['values_planned']} values sent in "
+          f"{d['drag_ms']:.0f} ms (last {d['last_value']:g} s, box shows {d['box_after']}); "
+          f"{d['results_shown']} results shown; the page drew {d['fps']:.1f} frames/s "
+          f"meanwhile; last value → its result {d['last_to_result_ms']:.0f} ms")
+
+
+#: Issue 17's targets, each against a figure measured in the same run.
+PAUSED_RATIO = 1.5       # paused: dashboard median ≤ 1.5 × the floor's
+PLAYING_RATIO = 1.3      # playing: ≤ 1.3 × the floor's
+PUSH_MS = 25.0           # the server's push, median
+RESOLVE_RATIO = 1.5      # a re-solve ≤ 1.5 × a cache hit
+DRAG_RATIO = 1.5         # slider drag: last value → its result ≤ 1.5 × a single change
+GPU_CMD = "python benchmarks/bench_browser_latency.py --both --gpu --check"
+
+
+def targets(mode: str, results: list[dict[str, Any]], floor: list[dict[str, Any]],
+            drag: dict[str, Any] | None, gpu: bool) -> list[tuple[str, float, float, str]]:
+    """(target, measured, limit, unit) rows; met when measured ≤ limit."""
+    cache, resolve = results[0], results[1]
+    rows: list[tuple[str, float, float, str]] = []
+    if floor:
+        limit = PAUSED_RATIO if mode == "paused" else PLAYING_RATIO
+        rows.append((f"{mode}: dashboard / floor (medians {cache['plot_median_ms']:.0f} / "
+                     f"{floor[0]['plot_median_ms']:.0f} ms)",
+                     cache["plot_median_ms"] / floor[0]["plot_median_ms"], limit, "×"))
+    rows.append(("server push, median (cache hits)", cache["push_ms"], PUSH_MS, "ms"))
+    rows.append((f"re-solve / cache hit (medians {resolve['plot_median_ms']:.0f} / "
+                 f"{cache['plot_median_ms']:.0f} ms)",
+                 resolve["plot_median_ms"] / cache["plot_median_ms"], RESOLVE_RATIO, "×"))
+    if drag is not None:
+        rows.append((f"drag: last value → its result / a single change "
+                     f"({drag['last_to_result_ms']:.0f} / {cache['plot_median_ms']:.0f} ms)",
+                     drag["last_to_result_ms"] / cache["plot_median_ms"], DRAG_RATIO, "×"))
+    if gpu:
+        rows.append(("with a GPU: dashboard median (cache hits)", cache["plot_median_ms"],
+                     TARGET_MS, "ms"))
+    return rows
+
+
+def print_targets(mode: str, rows: list[tuple[str, float, float, str]]) -> bool:
+    print(f"\ntargets, timeline {mode} (issue 17):")
+    ok = True
+    for name, value, limit, unit in rows:
+        met = value <= limit
+        ok &= met
+        v = f"{value:.2f}{unit}" if unit == "×" else f"{value:.1f} {unit}"
+        lim = f"{limit:g}{unit}" if unit == "×" else f"{limit:g} {unit}"
+        print(f"  {name:72s} {v:>9s}  ≤ {lim:<7s} {'met' if met else 'MISSED'}")
+    return ok
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--changes", type=int, default=20, help="changes per series (20)")
@@ -312,9 +471,16 @@ def main(argv: list[str] | None = None) -> int:
                    help="pause the timeline first: the page then redraws the 3D view only "
                         "when something changes, which separates the dashboard's own "
                         "latency from the software-GL frame time of playback")
+    p.add_argument("--both", action="store_true",
+                   help="measure paused, then playing (each with its own floor)")
     p.add_argument("--no-floor", action="store_true",
                    help="skip the baseline: the same period changes on "
                         f"{FLOOR_SCRIPT} (viser alone, nothing computed)")
+    p.add_argument("--no-drag", action="store_true", help="skip the slider drag")
+    p.add_argument("--gpu", action="store_true",
+                   help=f"hardware GL instead of SwiftShader (a machine with a GPU); adds "
+                        f"the {TARGET_MS:.0f} ms target")
+    p.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
     args = p.parse_args(argv)
     reason = bh.browser_unavailable()
     if reason:
@@ -323,40 +489,63 @@ def main(argv: list[str] | None = None) -> int:
 
     from playwright.sync_api import sync_playwright
 
-    n = args.changes
-    floor: list[dict[str, object]] = []
+    modes = ["paused", "playing"] if args.both else ["paused" if args.paused else "playing"]
+    all_ok = True
+    dump: dict[str, Any] = {"viewport": [args.width, args.height], "gpu": args.gpu}
     with sync_playwright() as pw:
-        browser = bh.launch_chromium(pw)
+        browser = bh.launch_chromium(pw, gpu=args.gpu)
         try:
-            results, fps, fps_after = measure(browser, "app.py", args.url, args,
-                                              lambda d: dashboard_series(d, n))
-            if not args.no_floor:
-                alternating = ["4" if i % 2 == 0 else "5" for i in range(n)]
-                floor, _, _ = measure(
-                    browser, FLOOR_SCRIPT, None, args,
-                    lambda d: [series(d, "floor: period 4/5, viser alone", r"\bperiod\b",
-                                      alternating, warmup=["4", "5"])])
+            for mode in modes:
+                ok, dump[mode] = run_mode(browser, mode, args)
+                all_ok &= ok
         finally:
             browser.close()
-
-    state = "timeline paused" if args.paused else "timeline playing"
-    print_table(f"keypress → new plot painted in the page, {n} changes per series, {state} "
-                f"(frames/s at the end: {fps_after:.1f})", results + floor)
-    paper = results[0]
-    met = paper["plot_median_ms"] <= TARGET_MS
-    print(f"\ntarget ≤ {TARGET_MS:.0f} ms median (period 4.0/5.0): "
-          f"{'met' if met else 'NOT met'} ({paper['plot_median_ms']:.0f} ms)")
-    if floor:
-        base = floor[0]
-        print(f"baseline (viser alone, same page shape, nothing computed): "
-              f"{base['plot_median_ms']:.0f} ms median; the dashboard takes "
-              f"{paper['plot_median_ms'] / base['plot_median_ms']:.2f}× that, "
-              f"{paper['plot_median_ms'] - base['plot_median_ms']:+.0f} ms")
+    if not args.gpu:
+        print(f"\nthe {TARGET_MS:.0f} ms target needs hardware GL; on a machine with a GPU "
+              f"run:\n  {GPU_CMD}")
     if args.json:
-        args.json.write_text(json.dumps({"fps": fps, "fps_after": fps_after,
-                                         "viewport": [args.width, args.height],
-                                         "series": results, "floor": floor}, indent=2))
-    return 0 if met else 1                                 # a missed target is an error
+        args.json.write_text(json.dumps(dump, indent=2))
+    return 1 if (args.check and not all_ok) else 0
+
+
+def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, dict]:
+    """The series (and the drag) on the dashboard, then the floor, with the timeline in
+    ``mode``; prints the tables and the targets; (all met, the figures)."""
+    n = args.changes
+    args.paused = mode == "paused"
+    print(f"\n=== timeline {mode} · load average {_load()} ===")
+    drag: list[dict[str, Any]] = []
+
+    def on_dashboard(d: bh.DashPage) -> list[dict[str, object]]:
+        out = dashboard_series(d, n)
+        if not args.no_drag:
+            drag.append(drag_series(d))
+        return out
+
+    results, fps, fps_after = measure(browser, "app.py", args.url, args, on_dashboard)
+    floor: list[dict[str, object]] = []
+    if not args.no_floor:
+        alternating = ["4" if i % 2 == 0 else "5" for i in range(n)]
+        floor, _, _ = measure(
+            browser, FLOOR_SCRIPT, None, args,
+            lambda d: [series(d, "floor: period 4/5, viser alone", r"\bperiod\b",
+                              alternating, warmup=["4", "5"])])
+    print_table(f"keypress → new plot painted in the page, {n} changes per series, "
+                f"timeline {mode} (frames/s at the end: {fps_after:.1f}; load average "
+                f"{_load()})", results + floor)
+    if drag:
+        print_drag(drag[0])
+    ok = print_targets(mode, targets(mode, results, floor, drag[0] if drag else None,
+                                     args.gpu))
+    return ok, {"fps": fps, "fps_after": fps_after, "series": results, "floor": floor,
+                "drag": drag[0] if drag else None, "load": _load()}
+
+
+def _load() -> str:
+    try:
+        return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+    except OSError:
+        return "?"
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ import json
 import threading
 import time
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -472,8 +473,15 @@ def design_for(scenario: Scenario, design_result: Design | None = None) -> Desig
     return design_result
 
 
-def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
-    """Design (cached) and simulate the closed loop of Section V; compute the metrics."""
+def run(scenario: Scenario, *, design_result: Design | None = None,
+        on_trajectory: Callable[[Run], None] | None = None) -> Run:
+    """Design (cached) and simulate the closed loop of Section V; compute the metrics.
+
+    ``on_trajectory(preview)`` is called once the trajectory exists and before the
+    metrics are computed, so that views which draw only the trajectory (the dashboard's
+    charts) can show it meanwhile: ``preview`` holds the returned run's arrays (the same
+    objects), with ``metrics`` None and no ``metrics_s`` timing yet.
+    """
     if not isinstance(scenario, Scenario):
         raise ScenarioError("scenario", type(scenario).__name__, "must be a Scenario")
     t0 = time.perf_counter()
@@ -486,6 +494,20 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
     t1 = time.perf_counter()
     traj: Trajectory = simulate(scenario, dsg, plate)
     t2 = time.perf_counter()
+    lateral = platform_y(scenario, traj.t)
+
+    def made(met: Metrics | None, timings: dict) -> Run:
+        return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs,
+                   traj.platform_x, traj.z_ref, traj.status, traj.reason,
+                   met, timings, traj.phase_error,  # type: ignore[arg-type]
+                   traj.slope_modulation, traj.locked, traj.lock_time, lateral,
+                   traj.platform_estimate, family)
+
+    timings = {"design_s": t1 - t0, "design_cached": solve_count == before,
+               "simulate_s": t2 - t1}
+    if on_trajectory is not None:
+        on_trajectory(made(None, dict(timings)))
+    t2 = time.perf_counter()   # the metrics' own time, without the hand-off's
     met = compute(scenario, traj.t, traj.state, traj.zeta, traj.z_ref, traj.status,
                   traj.reason)
     if traj.platform_estimate is not None:
@@ -493,14 +515,5 @@ def run(scenario: Scenario, *, design_result: Design | None = None) -> Run:
         td = met.touchdown.time if met.touchdown is not None else None
         met = dataclasses.replace(met, estimation=estimation_errors(err, traj.t, td))
     t3 = time.perf_counter()
-    timings = {
-        "design_s": t1 - t0,
-        "design_cached": solve_count == before,
-        "simulate_s": t2 - t1,
-        "metrics_s": t3 - t2,
-        "total_s": t3 - t0,
-    }
-    return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs, traj.platform_x,
-               traj.z_ref, traj.status, traj.reason, met, timings, traj.phase_error,
-               traj.slope_modulation, traj.locked, traj.lock_time,
-               platform_y(scenario, traj.t), traj.platform_estimate, family)
+    timings.update(metrics_s=t3 - t2, total_s=t3 - t0)
+    return made(met, timings)

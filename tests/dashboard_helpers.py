@@ -45,15 +45,30 @@ def scene_node_names(server: viser.ViserServer) -> set[str]:
 
 
 def scene_node_message(server: viser.ViserServer, name: str) -> Any:
-    """The creation message of the scene node ``name`` (props hold its data)."""
+    """The creation message of the scene node ``name``, its props as a connecting browser
+    ends up with them: the creation's, with every later ``SceneNodeUpdateMessage`` of the
+    node applied in order (the dashboard replaces a trail's points that way)."""
+    import copy
+
     found = None
+    updates: list[dict[str, Any]] = []
     for m in broadcast_messages(server):
         if (getattr(m, "entity_type", None) == "scene" and m.lifecycle_phase == "create"
                 and m.name == name):
-            found = m
+            found, updates = m, []
+        elif (found is not None and isinstance(m, _messages.SceneNodeUpdateMessage)
+              and m.name == name):
+            updates.append(m.updates)
     if found is None:
         raise KeyError(f"no scene node {name!r} in the broadcast buffer")
-    return found
+    if not updates:
+        return found
+    out = copy.copy(found)
+    out.props = copy.copy(found.props)
+    for u in updates:
+        for key, value in u.items():
+            setattr(out.props, key, value)
+    return out
 
 
 def scene_pose(server: viser.ViserServer, name: str) -> tuple[np.ndarray, np.ndarray]:

@@ -281,11 +281,11 @@ def test_stale_result_is_never_shown_over_a_newer_one(dash, monkeypatch):
     real_run = pipeline.run
     started = threading.Event()
 
-    def slow_run(s):
+    def slow_run(s, **kw):    # pipeline.run's signature (on_trajectory)
         if s.initial_state.x == 0.33:
             started.set()
             gate.wait(WAIT)
-        return real_run(s)
+        return real_run(s, **kw)
 
     monkeypatch.setattr(pipeline, "run", slow_run)
     pushed = _record_pushes(dash, monkeypatch)
@@ -313,10 +313,10 @@ def test_no_older_generation_ever_reaches_the_views(dash, monkeypatch):
     tokens: queue.Queue[None] = queue.Queue()
     real_run = pipeline.run
 
-    def gated_run(s):
+    def gated_run(s, **kw):
         entered.put(s.initial_state.x)
         tokens.get(timeout=WAIT)
-        return real_run(s)
+        return real_run(s, **kw)
 
     monkeypatch.setattr(pipeline, "run", gated_run)
     pushed = _record_pushes(dash, monkeypatch)
@@ -439,7 +439,7 @@ def test_monkeypatched_design_error(dash, monkeypatch):
 def test_exceptions_never_stop_the_worker(dash, monkeypatch, caplog):
     good = dash.current_run
 
-    def boom(_s):
+    def boom(_s, **_kw):
         raise RuntimeError("simulated crash")
 
     monkeypatch.setattr(pipeline, "run", boom)
@@ -670,10 +670,10 @@ def test_busy_state_is_visible_while_computing(dash, monkeypatch):
     started = threading.Event()
     real_run = pipeline.run
 
-    def slow_run(s):
+    def slow_run(s, **kw):    # pipeline.run's signature (on_trajectory)
         started.set()
         gate.wait(10)
-        return real_run(s)
+        return real_run(s, **kw)
 
     monkeypatch.setattr(pipeline, "run", slow_run)
     dash.set_value("initial_state.x", 0.31)

@@ -52,7 +52,7 @@ def counted(dash, monkeypatch):
     count("design", dash.design_panel, "show")
     count("touchdown", dash.touchdown, "show")
     count("basin", dash.basin, "_draw")
-    count("charts", dash.plots, "show")
+    count("charts", dash.plots, "_render")     # computed and sent (once per run)
     return calls
 
 

@@ -288,12 +288,12 @@ def _slow_on(monkeypatch, gates: dict[float, threading.Event]) -> dict[float, th
     real_run = pipeline.run
     started = {x: threading.Event() for x in gates}
 
-    def slow_run(s):
+    def slow_run(s, **kw):    # pipeline.run's signature (on_trajectory)
         x = s.initial_state.x
         if x in gates:
             started[x].set()
             gates[x].wait(WAIT)  # like time.sleep, but the test decides when it ends
-        return real_run(s)
+        return real_run(s, **kw)
 
     monkeypatch.setattr(pipeline, "run", slow_run)
     return started

@@ -173,7 +173,8 @@ class DashboardApp:
         panel.set_width(RESULTS_PANEL_PX)
 
         server.on_client_connect(self._client_connected)
-        self.worker = Worker(self._push, self._fail, self.status.busy, deadline_s=deadline_s)
+        self.worker = Worker(self._push, self._fail, self.status.busy, deadline_s=deadline_s,
+                             preview=self._preview)
         self._opening_scenario = scenario
         if first is None and first_error is None:
             self.status.preparing(PREPARING)
@@ -339,8 +340,9 @@ class DashboardApp:
     def _push(self, outcome: Outcome) -> None:
         """Hand a new run to every view (runs on the worker thread).
 
-        What a change is waited for goes out first: the charts in a batch of their own,
-        then the scene and the timeline. The other tabs' views are deferred
+        What a change is waited for goes out first: the charts in a batch of their own
+        (already sent by :meth:`_preview` while the metrics were computed, as a rule), then
+        the scene and the timeline. The other tabs' views are deferred
         (:mod:`.deferred`): they follow once the changes pause.
         """
         run = outcome.run
@@ -368,10 +370,22 @@ class DashboardApp:
                     self.share.show_compare(pinned, run)
             with stage("defer"):
                 self._defer_tabs(run, self._other_strategy(run))
-        outcome.timings["push_ms"] = 1e3 * (time.perf_counter() - t0)
+        # the charts' hand-off before the metrics (Worker's preview) is part of the push
+        early = float(outcome.timings.get("preview_ms", 0.0))
+        if early:
+            stage.ms["charts before the metrics"] = early
+        outcome.timings["push_ms"] = 1e3 * (time.perf_counter() - t0) + early
         with stage("status"):
             self.status.show_result(run, outcome.timings)
         stage.record(outcome.timings)
+
+    def _preview(self, outcome: Outcome) -> None:
+        """The charts of a new run, before its metrics are computed (on the computation's
+        thread, while it is the newest job): what a change is waited for goes out first."""
+        run = outcome.run
+        assert run is not None
+        with self._view_lock, self.playback.held():
+            send_alone(self.server, lambda: self.plots.show(run))
 
     def _defer_tabs(self, run: Run, other: Run | None) -> None:
         """The Phase, Design and Touchdown tabs follow ``run`` once the changes pause."""

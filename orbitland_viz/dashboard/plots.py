@@ -220,7 +220,12 @@ class TimeSeries:
 
     def show(self, run: Run) -> None:
         with self._lock:
-            self._run = run
+            shown, self._run = self._run, run
+            # The same trajectory as shown (the run whose preview drew it before its
+            # metrics existed): nothing to compute or send.
+            if shown is not None and shown.t is run.t and shown.state is run.state \
+                    and shown.scenario == run.scenario:
+                return
             self._render(run, series_changed=False)
 
     def set_ghost(self, ghost: Run | None) -> None:

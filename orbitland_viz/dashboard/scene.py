@@ -51,7 +51,10 @@ DEFAULT_ASPECT = 0.75
 #: segments and 1500 of them halved the frame rate during playback.
 TRAIL_MAX_POINTS = 600
 #: Samples used for the static nodes (trail, grid, track extent) and the camera framing.
-OUTLINE_POINTS = 3000
+#: 1000 over a 60 s run are 60 ms apart: the plate's turning points are then missed by at
+#: most A(1 − cos(ω · 30 ms)) ≈ 0.4 mm, far inside the 5 cm track steps and the framing's
+#: 35 cm pad; each new run maps them (rotations included), so fewer is cheaper per change.
+OUTLINE_POINTS = 1000
 TRACK_STEP = 0.05
 
 #: Colour (0-255 RGB) and width in screen pixels of the lines, by node name.
@@ -164,25 +167,16 @@ def fit_camera(points: np.ndarray, *, aspect: float, offset: float = 0.0,
     o = offset * tv                            # window centre, as a tangent
     rel = pts - centre
     x, y, z = rel @ r, rel @ c, rel @ f
-
-    def fits(d: float) -> bool:
-        depth = d + z                          # camera at centre - o d r + d u
-        if np.any(depth <= pad + 0.05):
-            return False
-        xc = x + o * d
-        return bool(np.all(xc + pad <= (o + half_w) * depth)
-                    and np.all(xc - pad >= (o - half_w) * depth)
-                    and np.all(np.abs(y) + pad <= half_h * depth))
-
-    lo, hi = 0.0, 1.0
-    while not fits(hi):
-        lo, hi = hi, 2 * hi
-        if hi > 1e4:  # pragma: no cover - only for absurd inputs
-            break
-    for _ in range(40):
-        mid = (lo + hi) / 2
-        lo, hi = (lo, mid) if fits(mid) else (mid, hi)
-    d = hi
+    # The camera sits at distance d along u: a point's depth is d + z, and each edge of the
+    # window bounds it linearly in d, so the closest camera is the largest of the bounds
+    # (x + o d ± pad within (o ± half_w)(d + z), |y| + pad within half_h (d + z), and a
+    # depth of at least pad + 5 cm), in closed form over all the points at once.
+    d = float(max(
+        np.max((x + pad - (o + half_w) * z) / half_w),
+        np.max((pad - x + (o - half_w) * z) / half_w),
+        np.max((np.abs(y) + pad) / half_h - z),
+        np.max(pad + 0.05 - z) * (1 + 1e-9) + 1e-9,
+        0.0))
     look_at = centre - o * d * r
     position = look_at + d * u
     return CameraFraming(tuple(float(v) for v in position),  # type: ignore[arg-type]
@@ -212,11 +206,14 @@ def _signature(spec: NodeSpec) -> tuple:
 
     A mesh's pose is left out: when only that changes, the node is moved (a few bytes)
     instead of sending its GLB again, which the browser would parse and compile anew.
+    A polyline's points are left out too: when only they change (the trail of a new run),
+    the points of the drawn node are replaced (one message) instead of removing the node
+    and sending a new one with its pose and visibility.
     """
-    pts = None if spec.points is None else spec.points.tobytes()
     posed = spec.dynamic or spec.kind == "mesh"
-    return (spec.kind, spec.asset, tuple(sorted(spec.params.items())), pts, spec.color,
-            spec.thickness, None if posed else spec.position)
+    return (spec.kind, spec.asset, tuple(sorted(spec.params.items())), spec.color,
+            spec.thickness, None if posed else spec.position,
+            None if spec.points is None else spec.points.shape[1:])
 
 
 class SceneView:
@@ -261,6 +258,9 @@ class SceneView:
                         handle.position = spec.position
                     if not np.array_equal(handle.wxyz, spec.wxyz):
                         handle.wxyz = spec.wxyz
+                elif spec.kind == "polyline" and spec.points is not None:
+                    # viser skips points equal to those drawn (same shape, array_equal)
+                    handle.points = _segments(spec.points)
             self._outline = frames
             self.framing = self.framing_for(DEFAULT_ASPECT)
             self.set_pose(track, 0)

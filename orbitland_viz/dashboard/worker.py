@@ -138,6 +138,8 @@ class _Computation:
         self.abandoned = False     # guarded by the worker's condition
         self.started = time.perf_counter()
         self.thread: threading.Thread | None = None
+        self.preview_ms = 0.0      # the trajectory's hand-off to ``preview``
+        self.previewed = False     # guarded by the worker's condition
 
 
 class Worker:
@@ -145,10 +147,16 @@ class Worker:
 
     def __init__(self, push: PushFn, fail: FailFn, busy: BusyFn | None = None,
                  compute: Callable[[Scenario], Run] | None = None, *,
-                 deadline_s: float | None = DEFAULT_DEADLINE_S) -> None:
+                 deadline_s: float | None = DEFAULT_DEADLINE_S,
+                 preview: PushFn | None = None) -> None:
+        """``preview(outcome)``: the newest job's trajectory before its metrics (see
+        :func:`pipeline.run`'s ``on_trajectory``), called on the computation's thread
+        while the job is still the newest; ``push`` follows with the whole run. Only with
+        the default ``compute``."""
         self._push = push
         self._fail = fail
         self._busy = busy or (lambda _flag: None)
+        self._preview = preview if compute is None else None
         # pipeline.run is looked up at call time, so tests can monkeypatch pipeline.design.
         self._compute = compute or (lambda s: pipeline.run(s))
         #: Seconds to wait for one computation (read when each job starts); None: no limit.
@@ -268,7 +276,11 @@ class Worker:
     def _compute_main(self, comp: _Computation) -> None:
         """Body of a computation thread: never raises, always marks ``comp`` done."""
         try:
-            comp.run = self._compute(comp.job.scenario)
+            if self._preview is None:
+                comp.run = self._compute(comp.job.scenario)
+            else:
+                comp.run = pipeline.run(comp.job.scenario,
+                                        on_trajectory=lambda r: self._preview_of(comp, r))
         except BaseException as exc:  # handed to the worker (or logged, if abandoned)
             comp.exc = exc
         finally:
@@ -283,6 +295,20 @@ class Worker:
                             "ended after %.1f s (%s); its result is discarded",
                             comp.job.generation, time.perf_counter() - comp.started,
                             "failed" if comp.exc is not None else "finished")
+
+    def _preview_of(self, comp: _Computation, run: Run) -> None:
+        """Hand ``run``'s trajectory to the preview, if its job is still the newest."""
+        with self._cond:
+            if comp.abandoned or self._stopping or comp.job.generation < self._generation:
+                return
+            comp.previewed = True
+        assert self._preview is not None
+        t0 = time.perf_counter()
+        try:
+            self._preview(Outcome(comp.job, run=run))
+        except Exception:  # the whole push follows and shows (or reports) the run
+            log.exception("dashboard worker: the trajectory's preview failed")
+        comp.preview_ms = 1e3 * (time.perf_counter() - t0)
 
     def _process(self, job: Job) -> None:
         t0 = time.perf_counter()
@@ -307,6 +333,8 @@ class Worker:
             assert comp.run is not None
             outcome.run = comp.run
             outcome.timings = run_timings(comp.run)
+            if comp.preview_ms:
+                outcome.timings["preview_ms"] = comp.preview_ms
         outcome.timings["compute_ms"] = 1e3 * (time.perf_counter() - t0)
 
         # Generation check: a newer setting arrived while this one was computing, so this
@@ -382,8 +410,11 @@ class Worker:
             stale = job.generation < self._generation
             if stale:
                 self.jobs_dropped += 1
+            previewed = comp.previewed
         log.warning("dashboard worker: generation %d took longer than %s; abandoned",
                     job.generation, _seconds(limit))
+        if previewed:   # its charts went out before the metrics: put the last good back
+            self._restore()
         if not stale:  # a newer setting is next anyway; its outcome will be shown
             outcome.error, outcome.error_kind = timeout_message(float(limit)), "timeout"
             outcome.timings["compute_ms"] = 1e3 * (time.perf_counter() - comp.started)

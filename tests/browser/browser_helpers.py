@@ -88,11 +88,17 @@ def browser_unavailable() -> str | None:
     return None
 
 
-def launch_chromium(playwright: Any) -> Any:
+#: With ``gpu=True`` (a machine with a GPU): hardware GL instead of SwiftShader.
+GPU_ARGS = [a for a in CHROMIUM_ARGS if "swiftshader" not in a] + [
+    "--ignore-gpu-blocklist", "--enable-gpu-rasterization", "--use-gl=angle"]
+
+
+def launch_chromium(playwright: Any, *, gpu: bool = False) -> Any:
     path = chromium_path()
     assert path is not None, browser_unavailable()
     return playwright.chromium.launch(executable_path=path, headless=True,
-                                      args=CHROMIUM_ARGS, timeout=PAGE_TIMEOUT * 1e3)
+                                      args=GPU_ARGS if gpu else CHROMIUM_ARGS,
+                                      timeout=PAGE_TIMEOUT * 1e3)
 
 
 def free_port() -> int:
