@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from orbitland_viz.dashboard.diagnostics import period_samples
-from orbitland_viz.dashboard.plots import phase_data
+from orbitland_viz.dashboard.plots import decimation_indices, phase_data
 from orbitland_viz.dashboard.touchdown import touchdown_text
 
 WAIT = 60.0
@@ -124,3 +124,25 @@ def test_hidden_views_follow_by_themselves_once_the_changes_pause(dash, counted)
     _change(dash, "initial_state.x", 0.3)
     assert dash.wait_idle(WAIT)
     assert counted["design"] == 1 and counted["phase"] == 2
+
+
+def test_the_charts_go_out_before_the_metrics_are_computed(dash, monkeypatch):
+    """Issue 17 §2: run() hands the trajectory to the views before the metrics: when the
+    metrics of a change start, the x chart already holds that change's numbers."""
+    from orbitland_viz import pipeline
+
+    real = pipeline.compute
+    seen = []
+
+    def compute(scenario, t, state, *args, **kwargs):
+        sent = h.uplot_data(dash.server, dash.plots.handles["x"])
+        idx = decimation_indices(len(t))
+        seen.append(bool(np.array_equal(sent[1], state[idx, 0])))
+        return real(scenario, t, state, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "compute", compute)
+    _change(dash, "initial_state.x", 0.3)
+    run = dash.current_run
+    assert run.scenario.initial_state.x == 0.3
+    assert seen == [True]
+    h.assert_charts_show(dash.server, dash.plots.handles, run)

@@ -191,3 +191,30 @@ def test_a_cached_design_is_checked_against_the_new_control_rate(case1):
     from orbitland_viz import basin
     with pytest.raises(ov.DesignError, match="400 Hz"):
         basin.sweep(slow, grid=2, workers=1, design_result=d)
+
+
+def test_run_hands_the_trajectory_over_before_the_metrics(case1, monkeypatch):
+    """``on_trajectory`` sees the run's own arrays before ``metrics.compute`` runs, with
+    metrics still None; the returned run is the same trajectory with its metrics."""
+    order = []
+    real = pipeline.compute
+
+    def compute(*args, **kwargs):
+        order.append("metrics")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "compute", compute)
+    previews = []
+
+    def hand(preview):
+        order.append("trajectory")
+        previews.append(preview)
+
+    run = pipeline.run(case1, on_trajectory=hand)
+    assert order == ["trajectory", "metrics"]
+    (preview,) = previews
+    assert preview.metrics is None and "metrics_s" not in preview.timings
+    for name in ("t", "state", "zeta", "inputs", "platform_x", "platform_y", "z_ref"):
+        assert getattr(preview, name) is getattr(run, name), name
+    assert run.metrics is not None and run.metrics == pipeline.run(case1).metrics
+    assert preview.scenario == run.scenario and preview.design is run.design
