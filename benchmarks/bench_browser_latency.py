@@ -37,17 +37,29 @@ charts sent in a batch of their own, a status line, a box and a plate under the 
 lights, poses at 30 Hz) that computes nothing. The dashboard's figure over the floor's is
 the ratio to quote; the floor alone says what this browser and viser cost.
 
-Exit code 1 when the target is missed.
+Targets (issue 17), printed against figures of the same run (``--check`` exits 1 when one
+is missed, as the other benchmarks do):
 
-Target: at most 150 ms median for the paper case (series 1). What bounds it here: the
-viser client applies a batch that touches the 3D scene on its next rendered frame, and a
-GUI-only batch at once only when nothing waits before it (client/src/messageQueue.ts).
-The dashboard therefore sends the charts in a batch of their own, before the scene. While
-the timeline plays, poses are always waiting, so the charts wait for a frame and are
-painted with the next one. Software GL (SwiftShader) takes ~100-140 ms per frame of this
-scene, and its GPU process then uses ~1.6 of the 2 cores, which also slows the server.
-Compare the figures with the printed frame rate; ``--paused`` measures without playback
-frames.
+- paused (``--paused``): series 1 at most 1.5 × the floor's median; playing (the default):
+  at most 1.3 ×; ``--both`` measures both, each with its own floor;
+- the server's push (the status line's "push", the charts' hand-off before the metrics
+  included) at most 25 ms median in series 1;
+- a re-solve (series 2) at most 1.5 × a cache hit (series 1);
+- the slider drag (``--no-drag`` skips it): the period slider dragged with the mouse
+  through 20 values in 2 s (their designs cached first); it prints how many values the
+  page sent, how many results it showed, its frame rate meanwhile, and the time from the
+  last value to its result, which latest-wins must keep within 1.5 × a single change;
+- with a GPU (``--gpu``: hardware GL instead of SwiftShader): at most 150 ms median for
+  series 1. Without ``--gpu`` the benchmark prints the command for such a machine.
+
+What bounds the figures here: the viser client applies a batch that touches the 3D scene
+on its next rendered frame, and a GUI-only batch at once only when nothing waits before
+it (client/src/messageQueue.ts). The dashboard therefore sends the charts in a batch of
+their own, before the scene. While the timeline plays, poses are always waiting, so the
+charts wait for a frame and are painted with the next one. Software GL (SwiftShader)
+takes ~100-140 ms per frame of this scene, and its GPU process then uses ~1.6 of the 2
+cores, which also slows the server. Compare the figures with the printed frame rate and
+load average; docs/browser_tests.md has the breakdown (benchmarks/profile_change.py).
 """
 
 from __future__ import annotations
@@ -385,7 +397,7 @@ def drag_series(dash: bh.DashPage, values: tuple[float, ...] = DRAG_VALUES,
     mouse.down()
     t0 = time.perf_counter()
     for k, v in enumerate(values):
-        mouse.move(x_of(v), geo["y"], steps=2)
+        mouse.move(x_of(v), geo["y"])
         time.sleep(max(0.0, t0 + (k + 1) * seconds / len(values) - time.perf_counter()))
     mouse.up()
     dash.wait_idle()

@@ -66,3 +66,23 @@ def test_probes_on_the_baseline_server(browser):
     finally:
         floor.stop()
         floor.cleanup()
+
+
+def test_the_drag_probe_on_the_dashboard(browser, server):
+    """The slider-drag measurement (issue 17 §4): the mouse drags the period slider, the
+    page sends the values, the last one's result is shown and timed."""
+    context, dash = bh.new_dash(browser, server.url)
+    try:
+        dash.page.add_init_script(bench.JS_ARRIVALS)
+        dash.open()
+        values = (4.0, 4.3, 4.6, 4.9, 5.2)
+        d = bench.drag_series(dash, values, seconds=0.5)
+        assert d["last_value"] == 5.2 and float(d["box_after"]) == 5.2, d
+        assert d["values_sent"] >= 2 and 1 <= d["results_shown"] <= d["values_sent"], d
+        assert 0.0 < d["last_to_result_ms"] < 60_000.0 and d["fps"] > 0.0, d
+        assert not dash.page_errors, dash.page_errors
+    finally:
+        try:
+            bench.measure_change(dash, PERIOD, "5", timeout=60.0)   # back to paper case 1
+        finally:
+            context.close()
