@@ -350,8 +350,11 @@ class DashboardApp:
         t0 = time.perf_counter()
         stage = StageClock()
         with self._view_lock:
-            with stage("charts"), self.playback.held():
-                send_alone(self.server, lambda: self.plots.show(run))
+            if self.plots.shows(run):
+                self.plots.show(run)     # the preview sent them: only the run is swapped
+            else:
+                with stage("charts"), self.playback.held():
+                    send_alone(self.server, lambda: self.plots.show(run))
             with stage("scene"):
                 track = self.scene.show(run)
             with stage("playback"):

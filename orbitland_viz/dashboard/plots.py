@@ -218,14 +218,20 @@ class TimeSeries:
         with self._lock:
             return self._ghost
 
+    def shows(self, run: Run) -> bool:
+        """Whether the charts already show ``run``'s trajectory (drawn from the preview
+        that :func:`pipeline.run` handed over before the metrics existed)."""
+        with self._lock:
+            shown = self._run
+            return (shown is not None and shown.t is run.t and shown.state is run.state
+                    and shown.scenario == run.scenario)
+
     def show(self, run: Run) -> None:
         with self._lock:
-            shown, self._run = self._run, run
-            # The same trajectory as shown (the run whose preview drew it before its
-            # metrics existed): nothing to compute or send.
-            if shown is not None and shown.t is run.t and shown.state is run.state \
-                    and shown.scenario == run.scenario:
+            if self.shows(run):          # nothing to compute or send
+                self._run = run
                 return
+            self._run = run
             self._render(run, series_changed=False)
 
     def set_ghost(self, ghost: Run | None) -> None:
