@@ -5,6 +5,7 @@ Modules, one idea each:
 - :mod:`.app`: server construction (:func:`create_app`, :class:`DashboardApp`) and the CLI;
 - :mod:`.controls`: one validated GUI input per Scenario field, presets, reset;
 - :mod:`.worker`: the single background thread (coalescing, newest wins, generations);
+- :mod:`.deferred`: the other tabs' views, brought up to date once the changes pause;
 - :mod:`.scene`: the 3D nodes (/quadrotor, /platform, /track, /ground, /trail, /orbit,
   and /ghost/quadrotor, /ghost/trail for a pinned run), lighting and camera framing;
 - :mod:`.playback`: the shared timeline and its thread;
