@@ -396,9 +396,18 @@ def drag_series(dash: bh.DashPage, values: tuple[float, ...] = DRAG_VALUES,
     mouse.move(geo["thumbX"], geo["y"])
     mouse.down()
     t0 = time.perf_counter()
+    x = geo["thumbX"]
     for k, v in enumerate(values):
-        mouse.move(x_of(v), geo["y"])
+        x = x_of(v)
+        mouse.move(x, geo["y"])
         time.sleep(max(0.0, t0 + (k + 1) * seconds / len(values) - time.perf_counter()))
+    # A step of the slider is about a pixel: nudge until the thumb is on the last value.
+    for _ in range(6):
+        now = float(dash.slider_value(r"^T period") or "nan")
+        if abs(now - values[-1]) < 1e-9:
+            break
+        x += 1.0 if now < values[-1] else -1.0
+        mouse.move(x, geo["y"])
     mouse.up()
     dash.wait_idle()
     time.sleep(2.5)                              # every result of the drag is in
