@@ -146,3 +146,38 @@ def test_the_charts_go_out_before_the_metrics_are_computed(dash, monkeypatch):
     assert run.scenario.initial_state.x == 0.3
     assert seen == [True]
     h.assert_charts_show(dash.server, dash.plots.handles, run)
+
+
+def test_a_previewed_run_dropped_before_a_failure_leaves_the_charts_on_the_run_shown(
+        dash, monkeypatch):
+    """A change previews its charts, a newer one arrives meanwhile (so the first is
+    dropped) and fails: the charts go back to the run on screen, as every view shows it."""
+    import threading
+
+    from orbitland_viz import pipeline
+
+    shown = dash.current_run
+    real = pipeline.compute
+    gate, started = threading.Event(), threading.Event()
+
+    def compute(scenario, *args, **kwargs):
+        if scenario.initial_state.x == 0.33:
+            started.set()
+            assert gate.wait(WAIT)
+        return real(scenario, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "compute", compute)
+    assert dash.set_value("initial_state.x", 0.33)
+    assert started.wait(WAIT)              # previewed, now computing its metrics
+    sent = h.uplot_data(dash.server, dash.plots.handles["x"])
+    assert sent[1][0] == pytest.approx(0.33)
+    monkeypatch.setattr(pipeline, "design", _fails)
+    assert dash.set_value("initial_state.x", 0.44)
+    gate.set()
+    assert dash.wait_idle(WAIT)
+    assert dash.current_run is shown and "injected" in (dash.last_error or "")
+    h.assert_charts_show(dash.server, dash.plots.handles, shown)
+
+
+def _fails(*_args, **_kwargs):
+    raise RuntimeError("injected design failure")

@@ -432,6 +432,12 @@ class DashboardApp:
             self._last_error = message
             self._last_outcome = outcome
         self.status.show_message(message)
+        # A job dropped as out of date may have previewed its charts before this one
+        # failed: the charts go back to the run on screen, as every other view shows it.
+        good = self.current_run
+        if good is not None and not self.plots.shows(good):
+            with self._view_lock, self.playback.held():
+                send_alone(self.server, lambda: self.plots.show(good))
 
 
 def visible_aspect(width: int, height: int) -> float:
