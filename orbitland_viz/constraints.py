@@ -130,9 +130,9 @@ def functions(which: str | ConstraintFamily = "roll") -> ConstraintFunctions:
     return _functions(FAMILIES[which] if isinstance(which, str) else which)
 
 
-@cache
-def _functions(fam: ConstraintFamily) -> ConstraintFunctions:
-    """Build (once per family) the casadi Functions of the general construction."""
+def _build_functions(fam: ConstraintFamily) -> ConstraintFunctions:
+    """Build the casadi Functions of the general construction (:func:`_functions` caches
+    them per family; undecorated so that mutation testing can reach it)."""
     m, nu, z_star = ca.SX.sym("m"), ca.SX.sym("nu"), ca.SX.sym("z_star")
     p = ca.vertcat(m, nu, z_star)
     y, yd, v = ca.SX.sym("y", 4), ca.SX.sym("yd", 4), ca.SX.sym("v", 4)
@@ -229,6 +229,9 @@ def _functions(fam: ConstraintFamily) -> ConstraintFunctions:
                             [a_y0, b_y0, c_y0, f0, df0_dlam, df0_dlamd]),
         lateral_bar=ca.Function("lateral_bar", [sig, sigd, p], [c_y_free]),
     )
+
+
+_functions = cache(_build_functions)
 
 
 def params(mass: float, nu: float, z_star: float = -2.0) -> np.ndarray:

@@ -2,9 +2,25 @@
 
 from __future__ import annotations
 
+import os
+
 import pytest
 
 import orbitland_viz as ov
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _fresh_caches_under_mutmut():
+    """Under mutmut (docs/mutation_testing.md) each mutant's tests run in a process forked
+    from the one that ran the whole selection: the design cache and the cached casadi
+    Functions would hand them what the unmutated code built. Start each session cold."""
+    if os.environ.get("MUTANT_UNDER_TEST"):
+        from orbitland_viz import constraints, inverse_constraint, pipeline, transverse
+
+        pipeline.clear_cache()
+        for cached in (constraints._functions, transverse.vectorized_transverse,
+                       transverse.vectorized_lateral, inverse_constraint.realize_cached):
+            cached.cache_clear()
 
 
 @pytest.fixture(scope="session")

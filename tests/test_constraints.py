@@ -5,6 +5,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 import pytest
+from closed_forms import s_and_gradient, ydd_from_plant
 from scipy.integrate import solve_ivp
 
 from orbitland_viz.constraints import (
@@ -74,21 +75,8 @@ def test_iota_annihilates_G_and_matches_errata():
 
 def _ydd_from_plant(fam, sig, sigd, tau):
     """ÿ straight from (28) and the definition (9), without L, n, K or w."""
-    q_fun = functions(fam).coords
-    p = params(M, NU, -2.0)
-    q, qd = (_arr(o).ravel() for o in q_fun(sig, sigd, p))
-    x, _, ph, th, ps = q
-    u = tau[0]
-    xdd = -u * (np.cos(ph) * np.sin(th) * np.cos(ps) + np.sin(ph) * np.sin(ps)) / M
-    zdd = G - u * np.cos(ph) * np.cos(th) / M
-    angles_dd = np.array(tau[1:])
-    lam, lamd = x, qd[0]
-    c = NU / (1 + NU**2 * lam**2)
-    dc = -2 * NU**3 * lam / (1 + NU**2 * lam**2) ** 2
-    tilt_dd = c * xdd + dc * lamd**2         # d²/dt² atan(νx)
-    ydd = np.array([zdd, *angles_dd])
-    ydd[FAMILIES[fam].tilt_index] -= tilt_dd
-    return ydd
+    q, qd = (_arr(o).ravel() for o in functions(fam).coords(sig, sigd, params(M, NU, -2.0)))
+    return ydd_from_plant(FAMILIES[fam].tilt_index, q, qd, tau, M, NU)
 
 
 @pytest.mark.parametrize("fam", ["roll", "pitch"])
@@ -205,17 +193,6 @@ def test_orbit_is_34_and_solves_33():
                                atol=1e-12)
 
 
-def _s_and_gradient(q):
-    """s(q) = cosψ tanθ + sinψ tanφ / cosθ (ERRATA notation) and ∂s/∂(φ, θ, ψ)."""
-    _, _, ph, th, ps = q
-    s = np.cos(ps) * np.tan(th) + np.sin(ps) * np.tan(ph) / np.cos(th)
-    ds_dphi = np.sin(ps) / (np.cos(ph) ** 2 * np.cos(th))
-    ds_dtheta = (np.cos(ps) / np.cos(th) ** 2
-                 + np.sin(ps) * np.tan(ph) * np.sin(th) / np.cos(th) ** 2)
-    ds_dpsi = -np.sin(ps) * np.tan(th) + np.cos(ps) * np.tan(ph) / np.cos(th)
-    return s, np.array([ds_dphi, ds_dtheta, ds_dpsi])
-
-
 @pytest.mark.parametrize("fam", ["roll", "pitch"])
 def test_first_order_terms_match_their_closed_form(fam):
     """g_y, g_ẏ, g_v of (15a) off the orbit, from the passive equation by hand.
@@ -236,7 +213,7 @@ def test_first_order_terms_match_their_closed_form(fam):
         g_y, g_yd, g_v = (_arr(o).ravel() for o in f.first_order(y, yd, v, lam, lamd,
                                                                   lamdd, p))
         q, _ = (_arr(o).ravel() for o in f.coords(np.r_[y, lam], np.r_[yd, lamd], p))
-        s, ds = _s_and_gradient(q)
+        s, ds = s_and_gradient(q)
         np.testing.assert_allclose(g_v, [M * s, 0, 0, 0], atol=1e-12)
         np.testing.assert_allclose(g_yd, 0, atol=1e-12)
         np.testing.assert_allclose(g_y, -M * (G - v[0]) * np.r_[0.0, ds], rtol=1e-12,
@@ -260,7 +237,7 @@ def test_rho_bar_is_twice_lambda_dot_s_of_the_measured_state(fam):
     for sig, sigd in _random_states(rng):
         rho_bar = _arr(f.rho_bar(sig, sigd, p)).ravel()
         q, _ = (_arr(o).ravel() for o in f.coords(sig, sigd, p))
-        s, _ = _s_and_gradient(q)
+        s, _ = s_and_gradient(q)
         np.testing.assert_allclose(rho_bar, [2 * sigd[4] * s, 0, 0, 0], rtol=1e-12,
                                    atol=1e-12)
     lam, lamd = 0.41, -0.27
