@@ -9,11 +9,13 @@ import pytest
 import orbitland_viz as ov
 
 
-@pytest.fixture(scope="session", autouse=True)
+@pytest.fixture(autouse=True)
 def _fresh_caches_under_mutmut():
     """Under mutmut (docs/mutation_testing.md) each mutant's tests run in a process forked
     from the one that ran the whole selection: the design cache and the cached casadi
-    Functions would hand them what the unmutated code built. Start each session cold."""
+    Functions would hand them what the unmutated code built. And mutmut learns which tests
+    reach a function from the calls it sees: behind a warm cache only the first test would
+    count. So under mutmut every test starts with cold caches (~10 ms each)."""
     if os.environ.get("MUTANT_UNDER_TEST"):
         from orbitland_viz import constraints, inverse_constraint, pipeline, transverse
 

@@ -135,6 +135,7 @@ def test_the_input_makes_the_plant_follow_22(fam, feedforward):
     """τ of (14) applied to the plant (28) gives ÿ = v of (22) (ÿ1 = z̈ while ż* is
     constant), and R is read at t mod T."""
     ctrl, R = _controller(fam, altitude_feedforward=feedforward)
+    assert ctrl.last_lock is None and math.isnan(ctrl.last_z_ref)     # before any step
     rng = np.random.default_rng(12)
     for t in (0.25, 3.5, 9.1, 17.3):
         s = _state(rng)

@@ -134,6 +134,25 @@ def test_check_realizable_refuses_only_past_two_over_dt():
     assert "about 1000 rad/s" in str(err.value) and "2.0 times" in str(err.value)
 
 
+def test_a_cached_design_is_checked_against_each_scenarios_control_rate(monkeypatch):
+    """The key leaves out sim.control_rate: a hit is checked again (:func:`check_realizable`
+    with the pole stored in the design), in design() and in design_for()."""
+    monkeypatch.setattr(pipeline, "fastest_pole_estimate", lambda *a, **k: 150.0)
+    pipeline.clear_cache()
+    fast = SHORT.with_values("sim.control_rate", 100.0)           # 150/100 = 1.5: runs
+    d = pipeline.design(fast)
+    assert d.diagnostics["fastest_pole"] == 150.0
+    slow = fast.with_values("sim.control_rate", 50.0)             # 150/50 = 3: refused
+    assert pipeline.design_key(slow) == d.key
+    before = pipeline.solve_count
+    with pytest.raises(ov.DesignError, match="50 Hz"):
+        pipeline.design(slow)
+    with pytest.raises(ov.DesignError, match="50 Hz"):
+        pipeline.design_for(slow, d)
+    assert pipeline.solve_count == before
+    assert pipeline.design(fast) is d
+
+
 def test_design_errors_name_their_group_and_pickle():
     e = pipeline.DesignError("it cannot", "platform", Platform())
     assert isinstance(e, ov.ScenarioError) and isinstance(e, ValueError)
