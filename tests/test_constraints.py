@@ -243,3 +243,26 @@ def test_rho_bar_is_twice_lambda_dot_s_of_the_measured_state(fam):
     lam, lamd = 0.41, -0.27
     on_orbit = _arr(f.rho_bar(np.r_[0, 0, 0, 0, lam], np.r_[0, 0, 0, 0, lamd], p)).ravel()
     np.testing.assert_allclose(on_orbit, [2 * NU * lamd * lam, 0, 0, 0], rtol=1e-12)
+
+
+def test_transverse_terms_of_a_curved_family_are_19_by_hand():
+    """(19) for CURVED (β ≠ 0, ∂f_z/∂λ ≠ 0), written out by hand: with ι = [1, −s, 0, 0, 0],
+    B = diag(m, m, 1, 1, 1) and C = 0 the passive equation is m λ̈ − m s(q)(q̈_z − g) = 0,
+    q̈_z = v1 + 0.6 λ̇² + 0.6 λ λ̈ (f_z = z* + 0.3λ²). So on the orbit (y = ẏ = v = 0,
+    λ̈* = −(βλ̇² + γ)/α of (3) with (31)): g_y* = m (q̈_z − g) ∂s/∂y, g_ẏ* = 0,
+    g_v* = [m s, 0, 0, 0], and κ1 = −2λ̇β/α, κ2 = 2λ̇ g_y*/α, κ3 = 0, ρ = 2λ̇ g_v*/α."""
+    f = functions(CURVED)
+    p = params(M, NU, -2.0)
+    for lam, lamd in [(0.3, 0.2), (-0.45, 0.1), (0.1, -0.44), (0.6, 0.35)]:
+        fphi, ftheta, fpsi = np.arctan(NU * lam), 0.1 * lam, np.pi / 2 + 0.2 * lam
+        alpha, beta, gamma = _limit_31(0.6 * lam, 0.6, fphi, ftheta, fpsi)
+        lamdd = -(beta * lamd**2 + gamma) / alpha
+        s, ds = s_and_gradient([lam, -2.0 + 0.3 * lam**2, fphi, ftheta, fpsi])
+        zdd = 0.6 * lamd**2 + 0.6 * lam * lamdd
+        g_y = M * (zdd - G) * np.r_[0.0, ds]
+        k1, k2, k3, rho = (_arr(o).ravel() for o in f.transverse(lam, lamd, p))
+        assert abs(beta) > 1e-3
+        np.testing.assert_allclose(k1, -2 * lamd * beta / alpha, rtol=1e-12)
+        np.testing.assert_allclose(k2, 2 * lamd * g_y / alpha, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(k3, 0, atol=1e-12)
+        np.testing.assert_allclose(rho, [2 * lamd * M * s / alpha, 0, 0, 0], rtol=1e-12)

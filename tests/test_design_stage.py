@@ -139,18 +139,21 @@ def test_a_cached_design_is_checked_against_each_scenarios_control_rate(monkeypa
     with the pole stored in the design), in design() and in design_for()."""
     monkeypatch.setattr(pipeline, "fastest_pole_estimate", lambda *a, **k: 150.0)
     pipeline.clear_cache()
-    fast = SHORT.with_values("sim.control_rate", 100.0)           # 150/100 = 1.5: runs
-    d = pipeline.design(fast)
-    assert d.diagnostics["fastest_pole"] == 150.0
-    slow = fast.with_values("sim.control_rate", 50.0)             # 150/50 = 3: refused
-    assert pipeline.design_key(slow) == d.key
-    before = pipeline.solve_count
-    with pytest.raises(ov.DesignError, match="50 Hz"):
-        pipeline.design(slow)
-    with pytest.raises(ov.DesignError, match="50 Hz"):
-        pipeline.design_for(slow, d)
-    assert pipeline.solve_count == before
-    assert pipeline.design(fast) is d
+    try:
+        fast = SHORT.with_values("sim.control_rate", 100.0)       # 150/100 = 1.5: runs
+        d = pipeline.design(fast)
+        assert d.diagnostics["fastest_pole"] == 150.0
+        slow = fast.with_values("sim.control_rate", 50.0)         # 150/50 = 3: refused
+        assert pipeline.design_key(slow) == d.key
+        before = pipeline.solve_count
+        with pytest.raises(ov.DesignError, match="50 Hz"):
+            pipeline.design(slow)
+        with pytest.raises(ov.DesignError, match="50 Hz"):
+            pipeline.design_for(slow, d)
+        assert pipeline.solve_count == before
+        assert pipeline.design(fast) is d
+    finally:
+        pipeline.clear_cache()        # the stub's pole must not reach the other tests
 
 
 def test_design_errors_name_their_group_and_pickle():
