@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import pickle
 
@@ -50,7 +51,7 @@ def _riccati_residual(d, theta, gamma, t, h=1e-4):
 @pytest.mark.parametrize("lateral", [False, True], ids=["9-state", "11-state"])
 def test_the_design_solves_21_for_the_scenarios_weights_and_period(lateral):
     s = _with(SHORT, "platform.period", 4.0, "platform.amplitude", 0.4,
-              "gains.gamma", (0.1, 0.2, 0.3, 0.4),
+              "gains.gamma", (0.1, 0.2, 0.3, 0.4), "task.start_altitude", 3.0,
               "control.lateral", "stabilized" if lateral else "ignored")
     d = pipeline.design(s, use_cache=False)
     weights = s.gains.theta + (s.gains.theta_lateral if lateral else ())
@@ -68,7 +69,7 @@ def test_the_design_solves_21_for_the_scenarios_weights_and_period(lateral):
                                rtol=1e-12, atol=1e-15)
     assert d.diagnostics["nu"] == pytest.approx((2 * math.pi / 4.0) ** 2 / G, rel=1e-12)
     assert d.system.p[1] == pytest.approx((2 * math.pi / 4.0) ** 2 / G, rel=1e-12)
-    assert d.system.p[0] == s.vehicle.mass and d.system.p[2] == -s.task.start_altitude
+    assert d.system.p[0] == s.vehicle.mass and d.system.p[2] == -3.0
     # the Gramian (42) and the closed loop's multipliers, as stored
     assert d.gramian_min_eig == d.diagnostics["gramian_min_eig"] > 0
     assert d.gramian_min_eig == pytest.approx(np.linalg.eigvalsh(d.gramian).min(), rel=1e-9)
@@ -104,7 +105,8 @@ def test_fastest_pole_estimate_averages_over_the_period():
     """A(t) = a(t) with mean ā over [0, T): the estimate is the LQR pole of ā."""
     class Varying:
         def A(self, t):
-            return (1.0 + np.sin(2 * np.pi * np.asarray(t) / 3.0)).reshape(-1, 1, 1)
+            # cos: a grid that counts t = 0 and t = T twice would bias the mean
+            return (1.0 + np.cos(2 * np.pi * np.asarray(t) / 3.0)).reshape(-1, 1, 1)
 
         def B(self, t):
             return np.ones((np.size(t), 1, 1))
@@ -291,15 +293,28 @@ def test_the_limit_system_check_refuses_what_is_not_33():
 def test_the_lateral_check_refuses_a_sideways_family_and_a_wrong_lever():
     for name in ("roll", "pitch"):
         pipeline._check_lateral_terms(functions(name), P, 0.5, 0.161, SHORT)
-    with pytest.raises(pipeline.DesignError) as err:
-        pipeline._check_lateral_terms(functions(SIDEWAYS), P, 0.5, 0.161, SHORT)
-    assert err.value.path == "control.lateral" and "sideways" in err.value.reason
+    for amplitude in (0.5, 2.0):        # |ÿ| ≈ 0.6 and 3 m/s² at the ends
+        with pytest.raises(pipeline.DesignError) as err:
+            pipeline._check_lateral_terms(functions(SIDEWAYS), P, amplitude, 0.161, SHORT)
+        assert err.value.path == "control.lateral" and "sideways" in err.value.reason
+        assert err.value.value == SHORT.control.lateral
     roll = FAMILIES["roll"]
     for index, sign in [(2, 1.0), (1, -1.0), (0, -1.0), (4, -1.0)]:
         wrong = dataclasses.replace(roll, name=f"roll{index}{sign}", lateral_index=index,
                                     lateral_sign=sign)
-        with pytest.raises(pipeline.DesignError, match="lateral lever"):
+        with pytest.raises(pipeline.DesignError, match="lateral lever") as err:
             pipeline._check_lateral_terms(functions(wrong), P, 0.5, 0.161, SHORT)
+        assert (err.value.path, err.value.value) == ("control.lateral", SHORT.control.lateral)
+        # roll's lever: ÿ = −u(cφ sθ sψ − sφ cψ)/m with u = mg at rest, ψ = π/2: −g θ
+        assert "(∂ÿ/∂y = [0.0, 0.0, -9.81, " in err.value.reason
+    # a lever on ψ (index 3) is allowed: pitch about a rest pitch θ0 has ∂ÿ/∂ψ = −g tan θ0
+    th0 = 0.2
+    yaw_lever = ConstraintFamily(
+        "yaw-lever", "θ = θ0 + atan(νλ), ψ = 0",
+        lambda lam, nu, zs: (zs, 0 * lam, th0 + ca.atan(nu * lam), 0 * lam),
+        tilt_index=2, rest_angles=(0.0, th0, 0.0), lateral_index=3,
+        lateral_sign=-math.tan(th0))
+    pipeline._check_lateral_terms(functions(yaw_lever), P, 0.5, 0.161, SHORT)
 
 
 def test_the_run_stage_on_a_one_second_run():
@@ -380,3 +395,113 @@ def test_jsonable_turns_numpy_and_complex_into_plain_data():
     assert out == {"a": 1.5, "b": [2, True], "c": [[1.0, 2.0]], "d": [1.0, 2.0],
                    "e": [[3.0, -4.0]], "f": "text"}
     assert type(out["a"]) is float and type(out["b"][0]) is int and type(out["b"][1]) is bool
+
+
+def test_a_design_for_harmonics_flies_the_realized_orbit_of_the_plate():
+    """docs/harmonics.md: with a time-symmetric third harmonic the realized orbit is the
+    plate's own motion λ*(t) = A sin(ωt + ϑ) + a3 sin(3ωt + ϑ3), the limit system check uses
+    the realized constraint, and the design solves (21) on that orbit."""
+    A, T, PH = 0.5, 5.0, math.pi / 4
+    harm = ((3, 0.05, 3 * PH + math.pi),)
+    s = SHORT.with_values("platform.harmonics", harm)
+    d = pipeline.design(s, use_cache=False)
+    assert (d.orbit.amplitude, d.orbit.period, d.orbit.phase) == (A, T, PH)
+    t = np.linspace(0.0, T, 11)
+    w = 2 * math.pi / T
+    plate = A * np.sin(w * t + PH) + 0.05 * np.sin(3 * w * t + 3 * PH + math.pi)
+    np.testing.assert_allclose(d.orbit(t)[0], plate, atol=1e-9)
+    dg = d.diagnostics
+    assert dg["symmetric"] is True and dg["period_scale"] == pytest.approx(1.0, abs=1e-9)
+    assert dg["realized_period"] == pytest.approx(T, rel=1e-9)
+    assert dg["realization"].tilt is not None and dg["residual_x"] < 1e-6
+    assert d.fns.family.name == "roll" and d.fns.family is not FAMILIES["roll"]
+    theta, gamma = np.diag(s.gains.theta), np.diag(s.gains.gamma)
+    assert _riccati_residual(d, theta, gamma, np.array([0.4, 1.9, 3.3])) < 1e-4
+
+
+def test_an_estimating_run_carries_its_estimate_and_its_errors():
+    """docs/estimation.md: the loop flies a design family; the run keeps the estimate
+    (N, 3) and the metrics its errors against the true plate (A, T, ωt + ϑ wrapped) at
+    touchdown and as RMS, computed here by hand."""
+    from orbitland_viz import estimation
+
+    s = ov.Scenario().with_values("estimation.enabled", True)
+    r = pipeline.run(s)
+    assert r.ok and r.family is not None
+    periods, amps = estimation.family_grid(s)
+    assert r.family.tables.shape[:2] == (periods.size, amps.size)
+    est = r.platform_estimate
+    assert est.shape == (r.t.size, 3) and np.all(np.isfinite(est))
+    p = s.platform
+    truth = np.column_stack([np.full(r.t.size, p.amplitude), np.full(r.t.size, p.period),
+                             2 * np.pi / p.period * r.t + p.phase])
+    err = est - truth
+    err[:, 2] = (err[:, 2] + np.pi) % (2 * np.pi) - np.pi
+    e = r.metrics.estimation
+    rms = np.sqrt(np.mean(err**2, axis=0))
+    np.testing.assert_allclose([e.amplitude_rms, e.period_rms, e.phase_rms], rms, rtol=1e-9)
+    td = r.metrics.touchdown
+    assert td is not None and td.landed
+    k = int(np.searchsorted(r.t, td.time))
+    np.testing.assert_allclose([e.amplitude_at_touchdown, e.period_at_touchdown,
+                                e.phase_at_touchdown], err[k], rtol=1e-9, atol=1e-12)
+    assert e.amplitude_rms > 0 and e.period_rms > 0          # it did estimate
+    np.testing.assert_array_equal(r.arrays()["platform_estimate"], est)
+    lines = r.csv_text(comments=False).splitlines()
+    assert lines[0].split(",")[-3:] == list(pipeline.ESTIMATE_NAMES)
+    np.testing.assert_allclose([float(v) for v in lines[1001].split(",")[-3:]], est[1000],
+                               rtol=1e-8)
+
+
+def test_the_run_keeps_the_trajectory_the_loop_produced():
+    """Every array and status of a phase-locked 1 s run with a swaying plate is the
+    simulation's, and the plate's y is λ_y* = A_y sin(ωt + ϑ_y) by hand."""
+    from orbitland_viz.simulate import simulate
+
+    s = _with(SHORT, "control.landing", "phase-locked", "platform.amplitude_y", 0.1,
+              "platform.phase_y", 0.4)
+    r = pipeline.run(s)
+    traj = simulate(s, r.design)
+    for name in ("t", "state", "zeta", "inputs", "platform_x", "z_ref", "phase_error",
+                 "slope_modulation", "locked"):
+        np.testing.assert_array_equal(getattr(r, name), getattr(traj, name), err_msg=name)
+    assert (r.status, r.reason, r.lock_time) == (traj.status, traj.reason, traj.lock_time)
+    assert r.reason == "the task ran to the end"
+    assert np.ptp(r.slope_modulation) > 0 and np.ptp(r.phase_error) > 0
+    w = 2 * np.pi / s.platform.period
+    np.testing.assert_allclose(r.platform_y, 0.1 * np.sin(w * r.t + 0.4), rtol=1e-12,
+                               atol=1e-15)
+    # a Run built without platform_y is the paper's plate: zeros of the run's length
+    by_hand = dataclasses.replace(r, platform_y=None)
+    np.testing.assert_array_equal(by_hand.platform_y, np.zeros(r.t.size))
+    assert dataclasses.replace(r).platform_y is not None and np.ptp(
+        dataclasses.replace(r).platform_y) > 0
+
+
+def test_refusals_of_the_run_stage_name_the_argument():
+    with pytest.raises(ov.ScenarioError) as err:
+        pipeline.run({"platform": {}})
+    assert (err.value.path, err.value.value, err.value.allowed) == (
+        "scenario", "dict", "must be a Scenario")
+    with pytest.raises(ov.ScenarioError) as err:
+        pipeline.design_for(SHORT, "a design")
+    assert (err.value.path, err.value.value) == ("design_result", "str")
+    assert err.value.allowed.startswith("must be the Design of this scenario's platform")
+    d = pipeline.design(SHORT)
+    with pytest.raises(ov.ScenarioError) as err:
+        pipeline.design_for(SHORT.with_values("platform.period", 4.4), d)
+    assert err.value.value == "Design"
+
+
+def test_the_csv_comments_carry_the_metrics_and_a_lateral_run_its_columns(tmp_path):
+    s = _with(SHORT, "task.duration", 0.05, "control.lateral", "stabilized")
+    r = pipeline.run(s)
+    lines = r.csv_text().splitlines()
+    metrics = [ln.removeprefix("# metrics: ") for ln in lines if ln.startswith("# metrics: ")]
+    assert json.loads("\n".join(metrics)) == r.summary()["metrics"]
+    header = next(ln for ln in lines if not ln.startswith("#")).split(",")
+    assert header[22:24] == ["e_y", "e_ydot"] and len(header) == 1 + 12 + 11 + 4 + 3
+    path = tmp_path / "plain.csv"
+    r.save_csv(path, comments=False)
+    assert path.read_text(encoding="utf-8") == r.csv_text(comments=False)
+    assert not path.read_text(encoding="utf-8").startswith("#")
