@@ -156,9 +156,12 @@ def test_a_failed_push_puts_the_last_good_result_back(setup):
         return real_push(outcome)
 
     w._push = push_then_heal
+    failed_outcomes = []
+    w._fail = lambda outcome: failed_outcomes.append(outcome) or views.fail(outcome)
     w.submit("next")
     assert w.wait_idle(WAIT)
     assert pushed_again == [1] and views.pushed == [1, 1]
+    assert failed_outcomes[0].run is None          # the failure carries no run
     (gen, kind, msg), = views.failed
     assert gen == 2 and kind == "exception"
     assert msg == "showing the result failed with RuntimeError: a view broke"
@@ -387,3 +390,119 @@ def test_each_abandoned_computation_is_counted_and_each_late_result_discarded():
         for g in compute.gates.values():
             g.set()
         w.stop()
+
+
+def test_a_normal_job_is_neither_abandoned_nor_late_nor_dropped(setup):
+    w, _, compute = setup
+    compute.gate("a").set()
+    w.submit("a")
+    assert w.wait_idle(WAIT)
+    assert (w.jobs_abandoned, w.late_results_discarded, w.jobs_dropped) == (0, 0, 0)
+
+
+def test_a_computation_within_its_deadline_is_shown():
+    """deadline_s = 5: a stub released at once is pushed, never abandoned."""
+    views, compute = Views(), Gated()
+    w = Worker(views.push, views.fail, compute=compute, deadline_s=5.0)
+    try:
+        compute.gate("quick").set()
+        w.submit("quick")
+        assert w.wait_idle(WAIT)
+        assert views.pushed == [1] and views.failed == [] and w.jobs_abandoned == 0
+    finally:
+        w.stop()
+
+
+def _stuck_then_second(deadline):
+    """An abandoned 'stuck' straggler, and 'second' past its deadline waiting for it."""
+    views, compute = Views(), Gated()
+    w = Worker(views.push, views.fail, compute=compute, deadline_s=deadline)
+    w.submit("stuck")
+    assert w.wait_idle(WAIT)                   # abandoned
+    w.submit("second")
+    _wait(lambda: len(views.failed) == 2)      # "still waiting" for the straggler
+    assert views.failed[1] == (2, "timeout", worker_mod.still_waiting_message(deadline))
+    return w, views, compute
+
+
+def test_when_the_straggler_ends_the_newest_job_gets_a_fresh_deadline_then_is_abandoned():
+    w, views, compute = _stuck_then_second(0.2)
+    try:
+        compute.gate("stuck").set()            # the straggler ends; 'second' never does
+        assert w.wait_idle(WAIT)               # abandoned after its fresh deadline
+        assert views.failed[2] == (2, "timeout", worker_mod.timeout_message(0.2))
+        assert len(views.failed) == 3 and w.jobs_abandoned == 2
+        assert views.pushed == [] and w.jobs_dropped == 0
+    finally:
+        for g in compute.gates.values():
+            g.set()
+        w.stop()
+
+
+def test_when_the_straggler_ends_the_newest_job_may_still_finish_and_is_shown():
+    w, views, compute = _stuck_then_second(0.5)
+    try:
+        compute.gate("stuck").set()
+        _wait(lambda: not w.abandoned_running)  # the straggler has ended ...
+        compute.gate("second").set()            # ... and 'second' ends in its new deadline
+        assert w.wait_idle(WAIT)
+        assert views.pushed == [2] and w.jobs_abandoned == 1 and len(views.failed) == 2
+    finally:
+        for g in compute.gates.values():
+            g.set()
+        w.stop()
+
+
+def test_with_a_newer_setting_waiting_the_job_is_dropped_when_the_straggler_ends():
+    """No fresh deadline for a job already out of date: abandoned and counted as dropped
+    (after one ordinary drop), with no timeout message; the newer setting is shown."""
+    views, compute = Views(), Gated()
+    w = Worker(views.push, views.fail, compute=compute, deadline_s=0.2)
+    try:
+        w.submit("old")
+        _wait(lambda: compute.entered == ["old"])
+        w.submit("stuck")                      # 'old' is out of date: dropped
+        compute.gate("old").set()
+        assert w.wait_idle(WAIT)               # 'stuck' abandoned
+        assert w.jobs_dropped == 1
+        w.submit("second")
+        _wait(lambda: len(views.failed) == 2)
+        w.submit("third")                      # pending while 'second' waits
+        compute.gate("third").set()
+        compute.gate("stuck").set()
+        assert w.wait_idle(WAIT)
+        assert views.pushed == [4]
+        assert [(g, kind) for g, kind, _ in views.failed] == [(2, "timeout"), (3, "timeout")]
+        assert w.jobs_dropped == 2 and w.jobs_abandoned == 2
+    finally:
+        for g in compute.gates.values():
+            g.set()
+        w.stop()
+
+
+def test_stopping_while_a_computation_runs_shows_nothing_and_logs_no_error(setup, caplog):
+    w, views, compute = setup
+    w.submit("held")
+    _wait(lambda: compute.entered == ["held"])
+    with caplog.at_level("ERROR", logger=worker_mod.__name__):
+        w.stop()
+        assert not w.is_alive()
+    # (earlier tests' abandoned computations may still log their late warnings here)
+    assert [r for r in caplog.records if r.levelname == "ERROR"] == []
+    assert views.pushed == [] and views.failed == []
+
+
+def test_compute_ms_is_the_jobs_perf_counter_span_in_ms(monkeypatch, setup):
+    """With a clock that ticks 1 s per reading, the worker thread reads it at the start of
+    the job, when the computation starts and at its end: compute_ms = 2 s in ms exactly."""
+    import itertools
+    import time
+
+    w, _, compute = setup
+    ticks = itertools.count(100.0)
+    monkeypatch.setattr(worker_mod, "time", SimpleNamespace(
+        perf_counter=lambda: next(ticks), monotonic=time.monotonic))
+    compute.gate("a").set()
+    w.submit("a")
+    assert w.wait_idle(WAIT)
+    assert w.last_good.timings["compute_ms"] == 2000.0
