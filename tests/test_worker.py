@@ -486,23 +486,48 @@ def test_stopping_while_a_computation_runs_shows_nothing_and_logs_no_error(setup
     _wait(lambda: compute.entered == ["held"])
     with caplog.at_level("ERROR", logger=worker_mod.__name__):
         w.stop()
-        assert not w.is_alive()
+        assert not w.is_alive() and w.is_idle()     # nothing left pending either
     # (earlier tests' abandoned computations may still log their late warnings here)
     assert [r for r in caplog.records if r.levelname == "ERROR"] == []
     assert views.pushed == [] and views.failed == []
 
 
 def test_compute_ms_is_the_jobs_perf_counter_span_in_ms(monkeypatch, setup):
-    """With a clock that ticks 1 s per reading, the worker thread reads it at the start of
-    the job, when the computation starts and at its end: compute_ms = 2 s in ms exactly."""
+    """With a clock that ticks 2 s per reading, the worker thread reads it at the start of
+    the job, when the computation starts and at its end: compute_ms = 4 s in ms exactly."""
     import itertools
     import time
 
     w, _, compute = setup
-    ticks = itertools.count(100.0)
+    ticks = itertools.count(100.0, 2.0)
     monkeypatch.setattr(worker_mod, "time", SimpleNamespace(
         perf_counter=lambda: next(ticks), monotonic=time.monotonic))
     compute.gate("a").set()
     w.submit("a")
     assert w.wait_idle(WAIT)
-    assert w.last_good.timings["compute_ms"] == 2000.0
+    assert w.last_good.timings["compute_ms"] == 4000.0
+
+
+def test_an_abandoned_jobs_compute_ms_is_its_computations_span(monkeypatch, caplog):
+    """The same clock (2 s per reading): the computation starts, then the worker gives up
+    on it: compute_ms = 2 s in ms; and nothing of the abandoned job goes on (no error)."""
+    import itertools
+    import time
+
+    ticks = itertools.count(100.0, 2.0)
+    monkeypatch.setattr(worker_mod, "time", SimpleNamespace(
+        perf_counter=lambda: next(ticks), monotonic=time.monotonic))
+    seen = []
+    compute = Gated()
+    w = Worker(lambda o: None, seen.append, compute=compute, deadline_s=0.2)
+    try:
+        with caplog.at_level("ERROR", logger=worker_mod.__name__):
+            w.submit("slow")
+            assert w.wait_idle(WAIT)
+        (outcome,) = seen
+        assert outcome.error_kind == "timeout" and outcome.timings["compute_ms"] == 2000.0
+        assert [r for r in caplog.records if r.levelname == "ERROR"] == []
+    finally:
+        for g in compute.gates.values():
+            g.set()
+        w.stop()
