@@ -125,6 +125,16 @@ def test_fastest_pole_estimate_is_nan_when_the_matrices_are_not_finite():
 
     assert math.isnan(pipeline.fastest_pole_estimate(Broken(), np.eye(1), np.eye(1), 1.0))
 
+    class Huge:                         # H is finite, its eigenvalues ±√(a² + b²θ/γ) not
+        def A(self, t):
+            return np.full((np.size(t), 1, 1), 1.5e308)
+
+        def B(self, t):
+            return np.full((np.size(t), 1, 1), 1e154)
+
+    assert math.isnan(pipeline.fastest_pole_estimate(Huge(), np.eye(1) * 1e308, np.eye(1),
+                                                     1.0, nodes=1))
+
 
 def test_check_realizable_refuses_only_past_two_over_dt():
     s = SHORT.with_values("sim.control_rate", 500.0)
@@ -238,6 +248,7 @@ def test_each_failure_of_the_design_is_a_design_error_of_its_group(monkeypatch, 
     with pytest.raises(pipeline.DesignError) as err:
         pipeline.design(SHORT, use_cache=False)
     assert err.value.path == path and words in err.value.reason
+    assert f"({type(exc).__name__}: {exc})" in err.value.reason or isinstance(exc, RiccatiError)
     assert err.value.__cause__ is exc
     assert err.value.value == (SHORT.platform if path == "platform" else SHORT.gains)
 
@@ -248,10 +259,16 @@ def test_a_singular_gramian_is_refused_relative_to_its_size(monkeypatch):
     with pytest.raises(pipeline.DesignError, match="not controllable") as err:
         pipeline.design(SHORT, use_cache=False)
     assert err.value.path == "platform" and "1e-07" in err.value.reason
-    # the same smallest eigenvalue is enough for a Gramian of unit size
+    assert err.value.value == SHORT.platform
+    # the bound is 1e-12 times the Gramian's size, at least 1e-12: just above it passes,
+    # exactly on it is refused
     monkeypatch.setattr(pipeline, "controllability_gramian",
-                        lambda _s: (np.diag([1.0, 1.0]), 1e-11))
-    assert pipeline.design(SHORT, use_cache=False).gramian_min_eig == 1e-11
+                        lambda _s: (np.diag([1.0, 1.0]), 1.5e-12))
+    assert pipeline.design(SHORT, use_cache=False).gramian_min_eig == 1.5e-12
+    monkeypatch.setattr(pipeline, "controllability_gramian",
+                        lambda _s: (np.diag([1.0, 1.0]), 1e-12))
+    with pytest.raises(pipeline.DesignError, match="not controllable"):
+        pipeline.design(SHORT, use_cache=False)
     monkeypatch.setattr(pipeline, "controllability_gramian",
                         lambda _s: (np.diag([1e-3, 1e-3]), 0.9e-12))
     with pytest.raises(pipeline.DesignError, match="not controllable"):
@@ -262,7 +279,7 @@ def test_a_non_finite_gain_table_is_refused(monkeypatch):
     monkeypatch.setattr(pipeline, "gain_table", lambda d: np.full((4, 3), np.nan))
     with pytest.raises(pipeline.DesignError, match="not finite") as err:
         pipeline.design(SHORT, use_cache=False)
-    assert err.value.path == "gains"
+    assert err.value.path == "gains" and err.value.value == SHORT.gains
 
 
 P = params(1.25, 0.161, -2.0)
@@ -293,9 +310,13 @@ def test_the_limit_system_check_refuses_what_is_not_33():
 def test_the_lateral_check_refuses_a_sideways_family_and_a_wrong_lever():
     for name in ("roll", "pitch"):
         pipeline._check_lateral_terms(functions(name), P, 0.5, 0.161, SHORT)
-    for amplitude in (0.5, 2.0):        # |ÿ| ≈ 0.6 and 3 m/s² at the ends
+    slightly = dataclasses.replace(
+        SIDEWAYS, name="slightly", shape=lambda lam, nu, zs: (
+            zs, ca.atan(nu * lam), 0 * lam, 0 * lam + np.pi / 2 - 0.01))
+    # |ÿ| on the manifold up to ≈ 0.6 m/s², 2.2 m/s² and 8 mm/s²: all refused
+    for fam, amplitude in ((SIDEWAYS, 0.5), (SIDEWAYS, 2.0), (slightly, 0.5)):
         with pytest.raises(pipeline.DesignError) as err:
-            pipeline._check_lateral_terms(functions(SIDEWAYS), P, amplitude, 0.161, SHORT)
+            pipeline._check_lateral_terms(functions(fam), P, amplitude, 0.161, SHORT)
         assert err.value.path == "control.lateral" and "sideways" in err.value.reason
         assert err.value.value == SHORT.control.lateral
     roll = FAMILIES["roll"]
@@ -414,6 +435,8 @@ def test_a_design_for_harmonics_flies_the_realized_orbit_of_the_plate():
     assert dg["symmetric"] is True and dg["period_scale"] == pytest.approx(1.0, abs=1e-9)
     assert dg["realized_period"] == pytest.approx(T, rel=1e-9)
     assert dg["realization"].tilt is not None and dg["residual_x"] < 1e-6
+    for key in ("residual_v2", "residual_v", "residual_x", "period_scale"):
+        assert dg[key] == getattr(dg["realization"], key), key
     assert d.fns.family.name == "roll" and d.fns.family is not FAMILIES["roll"]
     theta, gamma = np.diag(s.gains.theta), np.diag(s.gains.gamma)
     assert _riccati_residual(d, theta, gamma, np.array([0.4, 1.9, 3.3])) < 1e-4
@@ -473,16 +496,17 @@ def test_the_run_keeps_the_trajectory_the_loop_produced():
                                atol=1e-15)
     # a Run built without platform_y is the paper's plate: zeros of the run's length
     by_hand = dataclasses.replace(r, platform_y=None)
-    np.testing.assert_array_equal(by_hand.platform_y, np.zeros(r.t.size))
+    assert by_hand.platform_y.shape == r.platform_x.shape and not by_hand.platform_y.any()
     assert dataclasses.replace(r).platform_y is not None and np.ptp(
         dataclasses.replace(r).platform_y) > 0
 
 
 def test_refusals_of_the_run_stage_name_the_argument():
-    with pytest.raises(ov.ScenarioError) as err:
-        pipeline.run({"platform": {}})
-    assert (err.value.path, err.value.value, err.value.allowed) == (
-        "scenario", "dict", "must be a Scenario")
+    for stage in (pipeline.run, pipeline.design):
+        with pytest.raises(ov.ScenarioError) as err:
+            stage({"platform": {}})
+        assert (err.value.path, err.value.value, err.value.allowed) == (
+            "scenario", "dict", "must be a Scenario")
     with pytest.raises(ov.ScenarioError) as err:
         pipeline.design_for(SHORT, "a design")
     assert (err.value.path, err.value.value) == ("design_result", "str")
@@ -491,6 +515,22 @@ def test_refusals_of_the_run_stage_name_the_argument():
     with pytest.raises(ov.ScenarioError) as err:
         pipeline.design_for(SHORT.with_values("platform.period", 4.4), d)
     assert err.value.value == "Design"
+
+
+def test_a_failed_run_says_why_in_its_verdict():
+    s = _with(SHORT, "initial_state.phi", math.radians(70), "initial_state.phidot", 30.0)
+    r = pipeline.run(s)
+    assert r.status == "flipped" and "past 80°" in r.reason
+    assert r.metrics.verdict == f"no landing: {r.reason}"
+
+
+def test_an_estimating_run_without_touchdown_has_errors_but_none_at_touchdown():
+    r = pipeline.run(_with(SHORT, "estimation.enabled", True))
+    e = r.metrics.estimation
+    assert r.metrics.touchdown is None
+    assert (e.amplitude_at_touchdown, e.period_at_touchdown, e.phase_at_touchdown) == (
+        None, None, None)
+    assert e.amplitude_rms > 0 and np.isfinite(e.phase_rms)
 
 
 def test_the_csv_comments_carry_the_metrics_and_a_lateral_run_its_columns(tmp_path):
