@@ -14,6 +14,7 @@
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 import math
 import pickle
@@ -539,6 +540,9 @@ def test_the_csv_comments_carry_the_metrics_and_a_lateral_run_its_columns(tmp_pa
     lines = r.csv_text().splitlines()
     metrics = [ln.removeprefix("# metrics: ") for ln in lines if ln.startswith("# metrics: ")]
     assert json.loads("\n".join(metrics)) == r.summary()["metrics"]
+    buf = io.StringIO()
+    r.write_csv(buf)                        # comments by default, as csv_text
+    assert buf.getvalue() == r.csv_text()
     header = next(ln for ln in lines if not ln.startswith("#")).split(",")
     assert header[22:24] == ["e_y", "e_ydot"] and len(header) == 1 + 12 + 11 + 4 + 3
     path = tmp_path / "plain.csv"
