@@ -299,6 +299,7 @@ def test_the_limit_system_check_refuses_what_is_not_33():
     with pytest.raises(pipeline.DesignError) as err:
         pipeline._check_limit_system(functions(CURVED), P, 0.5, 0.161, SHORT)
     assert err.value.path == "control.family" and "'curved'" in err.value.reason
+    assert err.value.value == SHORT.control.family
     # the same family with the wrong ν: γ/α = gνλ fails
     with pytest.raises(pipeline.DesignError, match="harmonic limit system"):
         pipeline._check_limit_system(functions("roll"), P, 0.5, 0.161 * (1 + 1e-6), SHORT)
@@ -306,6 +307,15 @@ def test_the_limit_system_check_refuses_what_is_not_33():
         pipeline._check_limit_system(functions("roll"), params(0.0, 0.161, -2.0), 0.5, 0.161,
                                      SHORT)
     assert err.value.path == "vehicle.mass" and "α(λ)" in err.value.reason
+    assert err.value.value == SHORT.vehicle.mass
+    # α = m of a light vehicle is regular (the bound is 1e-9)
+    pipeline._check_limit_system(functions("roll"), params(0.9, 0.161, -2.0), 0.5, 0.161,
+                                 SHORT)
+    # γ/α = gνλ to 1e-9·max(1, A): a ν off by 1.9e-9 (error 1.5e-9 at λ = 0.5) is refused,
+    # a ν off by 3.2e-10 at A = 2 (error 1.0e-9 < 2e-9) is not
+    with pytest.raises(pipeline.DesignError, match="harmonic limit system"):
+        pipeline._check_limit_system(functions("roll"), P, 0.5, 0.161 * (1 + 1.9e-9), SHORT)
+    pipeline._check_limit_system(functions("roll"), P, 2.0, 0.161 * (1 + 3.2e-10), SHORT)
 
 
 def test_the_lateral_check_refuses_a_sideways_family_and_a_wrong_lever():
