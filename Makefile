@@ -34,12 +34,13 @@ bench: $(STAMP)
 
 # Mutation testing of the core modules with their fast tests ([tool.mutmut] in
 # pyproject.toml; score and survivors in docs/mutation_testing.md). Not part of `make test`
-# or CI: it takes ~30 min on 2 cores. MUTATE_TIMEOUT (s) bounds the run; the progress log
-# goes to mutants/run.log.
+# or CI: it takes one to several hours on 2 cores shared with other jobs. MUTATE_TIMEOUT (s)
+# bounds the run (mutmut keeps each result as it comes); the progress log goes to
+# mutants/run.log.
 MUTATE_TIMEOUT ?= 3600
 mutate: $(STAMP)
 	mkdir -p mutants
-	timeout $(MUTATE_TIMEOUT) $(BIN)/mutmut run --max-children 2 > mutants/run.log 2>&1 || true
+	timeout $(MUTATE_TIMEOUT) nice -n 19 $(BIN)/mutmut run --max-children 2 > mutants/run.log 2>&1 || true
 	$(BIN)/mutmut export-cicd-stats && cat mutants/mutmut-cicd-stats.json
 	$(BIN)/mutmut results
 
