@@ -108,24 +108,17 @@ JS_ARRIVALS = r"""(() => {
     return w;
   };
   window.Worker.prototype = W.prototype;
-})()"""
-
-#: Arms one measurement: records t0 at the (last) ``input`` event of a tagged box — the
-#: event in which viser sends the value — then polls every animation frame for new chart
-#: data and observes the status timings.
-JS_ARM = r"""(pattern) => {
-  const rx = new RegExp(pattern);
-  let uuid = null;
-  const chart = () => {
+  // The uPlot chart whose title matches rx, as [its uuid, the chart] ([null, null]: none).
+  window.__benchChart = (rx) => {
     const reg = (window.__viserTestpoints || {}).uplots || {};
     for (const [id, tp] of Object.entries(reg)) {
       const t = tp.chart.root.querySelector('.u-title');
-      if (t && rx.test(t.textContent)) { uuid = id; return tp.chart; }
+      if (t && rx.test(t.textContent)) return [id, tp.chart];
     }
-    return null;
+    return [null, null];
   };
-  const fingerprint = () => {
-    const u = chart();
+  // A cheap fingerprint of a chart's data (about 97 samples a series), 'none' without one.
+  window.__benchFingerprint = (u) => {
     if (!u) return 'none';
     const parts = [u.data[0].length];
     for (const s of u.data) {
@@ -136,6 +129,20 @@ JS_ARM = r"""(pattern) => {
     }
     return parts.join(',');
   };
+})()"""
+
+#: Arms one measurement: records t0 at the (last) ``input`` event of a tagged box — the
+#: event in which viser sends the value — then polls every animation frame for new chart
+#: data and observes the status timings.
+JS_ARM = r"""(pattern) => {
+  const rx = new RegExp(pattern);
+  let uuid = null;
+  const chart = () => {
+    const [id, u] = window.__benchChart(rx);
+    if (u) uuid = id;
+    return u;
+  };
+  const fingerprint = () => window.__benchFingerprint(chart());
   const timingRe = /design [\d.]+ ms \((?:cached|re-solved)\)[^\n]*/;
   const timing = () => {
     const m = document.body.innerText.match(timingRe);
@@ -239,17 +246,18 @@ def series(dash: bh.DashPage, name: str, label: str, values: list[str],
     return out
 
 
-def open_page(browser: Any, url: str, args: argparse.Namespace) -> tuple[Any, bh.DashPage, float]:
-    """A tab on ``url`` in its steady state (paused with ``--paused``), and its frame rate."""
-    context, dash = bh.new_dash(browser, url, viewport={"width": args.width,
-                                                         "height": args.height})
+def open_page(browser: Any, url: str, viewport: dict[str, int],
+              paused: bool) -> tuple[Any, bh.DashPage, float]:
+    """A tab on ``url`` in its steady state (the timeline paused if ``paused``), and its
+    frame rate."""
+    context, dash = bh.new_dash(browser, url, viewport=viewport)
     dash.page.add_init_script(JS_ARRIVALS)
     dash.open()
     # Steady state first: viser's adaptive pixel ratio decides after 10 windows of 250 ms
     # of consecutive frames and then resizes the canvas (hundreds of ms with software GL);
     # those start-up resizes are not part of a change.
     time.sleep(SETTLE_S)
-    if args.paused:
+    if paused:
         dash.play_button().click()
         dash.wait_text(r"\bPlay\b")
     time.sleep(1.0)
@@ -285,7 +293,8 @@ def measure(browser: Any, script: str, url: str | None, args: argparse.Namespace
         url = server.wait_ready()
         print(f"{script}: up in {time.perf_counter() - t0:.1f} s at {url}")
     try:
-        context, dash, fps = open_page(browser, url, args)
+        context, dash, fps = open_page(browser, url, {"width": args.width, "height": args.height},
+                                       args.paused)
         print(f"  page {args.width}x{args.height}: {fps:.1f} frames/s "
               f"({1e3 / max(fps, 1e-3):.0f} ms per frame)")
         results = run_series(dash)
@@ -329,26 +338,7 @@ JS_DRAG_ARM = r"""([label, pattern]) => {
   const track = root && (root.querySelector('[class*=Slider-track]') || root);
   if (!thumb) return null;
   const rx = new RegExp(pattern);
-  const chart = () => {
-    const reg = (window.__viserTestpoints || {}).uplots || {};
-    for (const tp of Object.values(reg)) {
-      const t = tp.chart.root.querySelector('.u-title');
-      if (t && rx.test(t.textContent)) return tp.chart;
-    }
-    return null;
-  };
-  const fingerprint = () => {
-    const u = chart();
-    if (!u) return 'none';
-    const parts = [u.data[0].length];
-    for (const s of u.data) {
-      let a = 0;
-      const step = Math.max(1, Math.floor(s.length / 97));
-      for (let i = 0; i < s.length; i += step) a += s[i] * (1 + (i % 7));
-      parts.push(a);
-    }
-    return parts.join(',');
-  };
+  const fingerprint = () => window.__benchFingerprint(window.__benchChart(rx)[1]);
   const rec = {values: [], frames: [], changes: [], fp: fingerprint(), live: true};
   window.__benchDrag = rec;
   const mo = new MutationObserver(() => {

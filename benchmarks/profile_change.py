@@ -42,7 +42,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "tests"))
 
 import browser_helpers as bh  # noqa: E402
-from bench_browser_latency import JS_ARRIVALS, SETTLE_S, measure_change  # noqa: E402
+from bench_browser_latency import measure_change, open_page  # noqa: E402
 
 #: Trace events by kind; the rest of the main thread's busy time is "other".
 KINDS = {
@@ -326,14 +326,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with sync_playwright() as pw:
             browser = bh.launch_chromium(pw)
-            context, dash = bh.new_dash(browser, app.url, viewport=bh.VIEWPORT)
-            dash.page.add_init_script(JS_ARRIVALS)
-            dash.open()
-            time.sleep(SETTLE_S)
-            if args.paused:
-                dash.play_button().click()
-                dash.wait_text(r"\bPlay\b")
-            time.sleep(1.0)
+            context, dash, _ = open_page(browser, app.url, bh.VIEWPORT, args.paused)
             tracer = Tracer(dash.page)
             for v in ("4", "5"):                    # warm-up: both designs cached
                 measure_change(dash, r"\bperiod\b", v)
