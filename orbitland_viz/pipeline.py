@@ -507,7 +507,11 @@ def run(scenario: Scenario, *, design_result: Design | None = None,
                "simulate_s": t2 - t1}
     if on_trajectory is not None:
         on_trajectory(made(None, dict(timings)))
-    t2 = time.perf_counter()   # the metrics' own time, without the hand-off's
+    # The stages add up to total_s: the lateral plate and the hand-off are a stage of
+    # their own, so that metrics_s is the metrics' own time.
+    t_h = time.perf_counter()
+    timings["handoff_s"] = t_h - t2
+    t2 = t_h
     met = compute(scenario, traj.t, traj.state, traj.zeta, traj.z_ref, traj.status,
                   traj.reason)
     if traj.platform_estimate is not None:

@@ -364,8 +364,8 @@ def test_the_run_stage_on_a_one_second_run():
     np.testing.assert_allclose(r.z_ref, -SHORT.task.start_altitude)   # the ramp starts at 5 s
     np.testing.assert_allclose(r.state[0], SHORT.initial_state.as_tuple())
     tm = r.timings
-    assert tm["total_s"] == pytest.approx(tm["design_s"] + tm["simulate_s"] + tm["metrics_s"],
-                                          abs=1e-9)
+    assert tm["total_s"] == pytest.approx(
+        tm["design_s"] + tm["simulate_s"] + tm["handoff_s"] + tm["metrics_s"], abs=1e-9)
     assert min(tm["design_s"], tm["simulate_s"], tm["metrics_s"]) > 0
     assert r.metrics == compute(SHORT, r.t, r.state, r.zeta, r.z_ref, r.status, r.reason)
     assert r.platform_estimate is None and r.family is None and r.lock_time is None

@@ -168,8 +168,8 @@ def test_every_import_is_declared():
                 for r in requirements}
     dist_of = {"IPython": "ipython", "PIL": "pillow", "umsgpack": "u-msgpack-python",
                "yaml": "pyyaml"}
-    local = {"orbitland_viz", "dashboard_helpers", "browser_helpers", "bench_browser_latency",
-             "conftest"}
+    local = {"orbitland_viz", "closed_forms", "dashboard_helpers", "browser_helpers",
+             "bench_browser_latency", "conftest"}
     found: dict[str, str] = {}
     for folder in ("orbitland_viz", "tests", "benchmarks", "scripts", "assets"):
         for path in (REPO / folder).rglob("*.py"):
