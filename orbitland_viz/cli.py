@@ -300,11 +300,10 @@ def _basin(args: argparse.Namespace) -> int:
     out = _output_path("--out", args.out)
     if out.suffix.lower() != ".npz":
         raise _UsageError(f"--out {args.out}: the file must end in .npz")
+    # Each output has its own suffix, so the two can never be the same file.
     png = _output_path("--png", args.png) if args.png else None
     if png is not None and png.suffix.lower() != ".png":
         raise _UsageError(f"--png {args.png}: the file must end in .png")
-    if png is not None and png.resolve() == out.resolve():
-        raise _UsageError(f"--png {args.png}: must not be the same file as --out")
     scenario = load_scenario(args.preset, args.config)
     if args.lateral:
         scenario = scenario.with_values("control.lateral", args.lateral)
@@ -344,7 +343,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
     out = _output_path("--out", args.out)
     if out.suffix.lower() != ".npz":
         raise _UsageError(f"--out {args.out}: the file must end in .npz")
-    others = []
+    others = []   # each output has its own suffix, so no two can be the same file
     for flag, given, suffix in (("--png", args.png, ".png"), ("--worst", args.worst, ".json")):
         if given is None:
             others.append(None)
@@ -352,8 +351,6 @@ def _montecarlo(args: argparse.Namespace) -> int:
         path = _output_path(flag, given)
         if path.suffix.lower() != suffix:
             raise _UsageError(f"{flag} {given}: the file must end in {suffix}")
-        if path.resolve() == out.resolve() or path in others:
-            raise _UsageError(f"{flag} {given}: must not be the same file as another output")
         others.append(path)
     png, worst = others
     spread = montecarlo.parse_spread(args.spread)
