@@ -522,6 +522,22 @@ class DashPage:
         if key:
             box.press(key)
 
+    def choose(self, box: Any, option: str, tries: int = 3) -> None:
+        """Pick ``option`` in the dropdown whose input is ``box`` as a user would: open it,
+        click the option. Checked on the box's value, and tried again if the click did not
+        take: under load the first click can land while the dropdown is still opening."""
+        for _ in range(tries):
+            box.click()
+            self.page.get_by_role("option", name=option, exact=True).click()
+            deadline = time.monotonic() + 3.0
+            while time.monotonic() < deadline:
+                if box.input_value() == option:
+                    return
+                time.sleep(0.1)
+            self.page.keyboard.press("Escape")
+        raise AssertionError(f"the dropdown did not take {option!r}: it shows "
+                             f"{box.input_value()!r}")
+
     def expand_folder(self, name: str) -> None:
         """Open a collapsed GUI folder by clicking its title (a no-op when open)."""
         self.page.evaluate(

@@ -32,8 +32,7 @@ def _choose(dash, label: str, option: str) -> None:
     box = dash.page.get_by_role("textbox", name=re.compile(label))
     if box.count() == 0:
         box = dash.page.get_by_label(re.compile(label))
-    box.first.click()
-    dash.page.get_by_role("option", name=option, exact=True).click()
+    dash.choose(box.first, option)
 
 
 def test_strategy_from_the_dropdown_and_the_basin_map_in_the_page(dash):

@@ -53,8 +53,7 @@ def _input(dash, name: str):
 
 def _choose(dash, name: str, option: str) -> None:
     """Pick ``option`` in the dropdown labelled ``name`` as a user would: open, click."""
-    _input(dash, name).click()
-    dash.page.get_by_role("option", name=option, exact=True).click()
+    dash.choose(_input(dash, name), option)
 
 
 def _set_spread(dash, text: str) -> None:
