@@ -898,7 +898,9 @@ def _check_drift(plat: Platform, duration: float, slope_factor: float) -> None:
                 if plat.amplitude_y > 0.0 else math.degrees(math.atan(nu_t * a_t)))
         if tilt > worst:
             worst_t, worst = t, tilt
-    if worst > MAX_TILT_DEG:
+    # At t = 0 the start values are to blame, not a rate: Platform (without ε) and the
+    # phase-locked check of Scenario (with ε) refuse them, naming their own field.
+    if worst > MAX_TILT_DEG and worst_t > 0.0:
         field = "platform.amplitude_rate" if plat.amplitude_rate > 0.0 else "platform.period_rate"
         value = plat.amplitude_rate if field == "platform.amplitude_rate" else plat.period_rate
         a_w = plat.amplitude + plat.amplitude_rate * worst_t

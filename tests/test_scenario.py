@@ -126,3 +126,242 @@ def test_with_values_changes_one_field():
     assert s.platform.period == 4.0
     with pytest.raises(ScenarioError, match="unknown field"):
         s.with_values("platform.nope", 1)
+
+
+# --- the drifting plate over the whole task (_check_drift) ---------------------------------
+# The documented limits (docs/limits_and_safety.md, Platform's docstring), by hand: T(t) in
+# [0.5, 120] s, A(t) in (0, 50] m, atan(ν(t)·A(t)) below 30°, ν = (2π/T)²/g (32c), times
+# 1 + ε_max with phase-locked; T(t) = T + Ṫ·t, A(t) = A_λ + Ȧ·t over 0 ≤ t ≤ task.duration.
+
+TAN_CAP = math.tan(math.radians(30.0))
+
+
+def _nu(period):
+    return (2 * math.pi / period) ** 2 / 9.81
+
+
+def _drifting(duration, control=None, **platform):
+    from orbitland_viz.scenario import Control
+    return Scenario(platform=Platform(**platform),
+                    task=Task(duration=duration, ramp_start=0.0, ramp_end=duration),
+                    control=control or Control())
+
+
+def _refusal(duration, control=None, **platform):
+    with pytest.raises(ScenarioError) as err:
+        _drifting(duration, control, **platform)
+    return err.value
+
+
+@pytest.mark.parametrize("period, rate, t_edge, edge", [(1.0, -0.1, 5.0, 0.5),
+                                                        (100.0, 1.0, 20.0, 120.0)])
+def test_the_period_may_reach_each_end_of_its_range_and_not_pass_it(period, rate, t_edge,
+                                                                    edge):
+    # the amplitude drifts too (a little): the period is checked whichever rate is set
+    _drifting(t_edge, period=period, period_rate=rate, amplitude=0.001)
+    _drifting(t_edge, period=period, period_rate=rate, amplitude=0.001, amplitude_rate=1e-6)
+    err = _refusal(t_edge + 0.5, period=period, period_rate=rate, amplitude=0.001)
+    assert (err.path, err.value) == ("platform.period_rate", rate)
+    end = period + rate * (t_edge + 0.5)
+    msg = str(err)
+    assert f"to {end:.4g} s" in msg and f"at t = {t_edge:g} s" in msg     # where it leaves
+    assert f"task.duration = {t_edge + 0.5:g} s" in msg and "[0.5, 120] s" in msg
+
+
+def test_the_amplitude_must_stay_positive_and_may_reach_50_m():
+    # 0.5 − 0.1·5 = 0 exactly: the open lower end is refused, just before it is not
+    _drifting(4.99, amplitude=0.5, amplitude_rate=-0.1)
+    err = _refusal(5.0, amplitude=0.5, amplitude_rate=-0.1)
+    assert (err.path, err.value) == ("platform.amplitude_rate", -0.1)
+    assert "to 0 m" in str(err) and "at t = 5 s" in str(err) and "(0, 50] m" in str(err)
+    # 40 + 1·10 = 50 m at T = 120 s (the tilt is far below its cap there)
+    _drifting(10.0, period=120.0, amplitude=40.0, amplitude_rate=1.0)
+    err = _refusal(10.5, period=120.0, amplitude=40.0, amplitude_rate=1.0)
+    assert (err.path, err.value) == ("platform.amplitude_rate", 1.0)
+    msg = str(err)
+    assert "to 50.5 m" in msg and "at t = 10 s" in msg and "task.duration = 10.5 s" in msg
+
+
+@pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
+def test_a_growing_amplitude_meets_the_tilt_cap_at_the_end_of_the_task(margin):
+    # T = 5 s, A grows from 3 m to A_max·margin at t = 10 s (phase 1 rad: no sample of a
+    # sine over one period reaches its peak exactly, which the one-axis check does not need)
+    a_end = TAN_CAP / _nu(5.0) * margin
+    kw = dict(amplitude=3.0, amplitude_rate=(a_end - 3.0) / 10.0, phase=1.0)
+    if margin < 1:
+        _drifting(10.0, **kw)
+        return
+    err = _refusal(10.0, **kw)
+    assert (err.path, err.value) == ("platform.amplitude_rate", kw["amplitude_rate"])
+    msg = str(err)
+    assert f"A = {a_end:.4g} m with T = 5 s at t = 10 s" in msg and "30.0°" in msg
+    assert "ε_max" not in msg
+
+
+@pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
+def test_a_shrinking_period_meets_the_tilt_cap_at_the_end_of_the_task(margin):
+    # A = 3 m fixed; ν(T_end)·3 = tan 30°·margin
+    t_end_period = 2 * math.pi / math.sqrt(TAN_CAP * margin / 3.0 * 9.81)
+    rate = (t_end_period - 5.0) / 10.0
+    if margin < 1:
+        _drifting(10.0, amplitude=3.0, period_rate=rate)
+        return
+    err = _refusal(10.0, amplitude=3.0, period_rate=rate)
+    assert (err.path, err.value) == ("platform.period_rate", rate)
+    assert f"A = 3 m with T = {t_end_period:.4g} s at t = 10 s" in str(err)
+
+
+def test_both_rates_the_refusal_names_the_growing_amplitude_and_the_state_it_reaches():
+    # A: 2 → 2 + 0.1·10 = 3 m, T: 5 → 5 − 0.05·10 = 4.5 s; ν(4.5)·3 ≈ 0.596 > tan 30°
+    err = _refusal(10.0, amplitude=2.0, amplitude_rate=0.1, period_rate=-0.05)
+    assert (err.path, err.value) == ("platform.amplitude_rate", 0.1)
+    tilt = math.degrees(math.atan(_nu(4.5) * 3.0))
+    assert f"A = 3 m with T = 4.5 s at t = 10 s" in str(err) and f"{tilt:.1f}°" in str(err)
+
+
+@pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
+def test_phase_locked_the_drift_cap_includes_eps_max(margin):
+    from orbitland_viz.scenario import Control
+    # ε_max = 0.2: atan(1.2·ν·A_end) at the cap, A_end well below the cap without ε
+    a_end = TAN_CAP / (1.2 * _nu(5.0)) * margin
+    kw = dict(amplitude=2.0, amplitude_rate=(a_end - 2.0) / 10.0)
+    locked = Control(landing="phase-locked", lock_max_modulation=0.2)
+    _drifting(10.0, **kw)                           # the paper's landing: no ε
+    if margin < 1:
+        _drifting(10.0, locked, **kw)
+        return
+    err = _refusal(10.0, locked, **kw)
+    assert (err.path, err.value) == ("platform.amplitude_rate", kw["amplitude_rate"])
+    assert "with ε_max" in str(err)
+
+
+def test_phase_locked_a_start_over_the_cap_names_eps_max_not_a_rate():
+    from orbitland_viz.scenario import Control
+    # the start itself breaks atan(1.2·ν·A) ≤ 30° (A shrinks after): ε_max is to blame,
+    # not the drift; without drift the same plate names control.lock_max_modulation too
+    a0 = TAN_CAP / _nu(5.0) / 1.1
+    locked = Control(landing="phase-locked", lock_max_modulation=0.2)
+    for rate in (0.0, -0.01):
+        err = _refusal(10.0, locked, amplitude=a0, amplitude_rate=rate)
+        assert (err.path, err.value) == ("control.lock_max_modulation", 0.2)
+
+
+def _combined_tan2(tx, ty):
+    """tan² of the thrust's tilt with the two in phase: both peak at once (docs/lateral.md)."""
+    return tx * tx + ty * ty + tx * tx * ty * ty
+
+
+@pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
+@pytest.mark.parametrize("eps", [0.0, 0.2])
+def test_with_a_lateral_plate_the_drift_cap_is_the_combined_tilt(margin, eps):
+    from orbitland_viz.scenario import Control
+    # A_y = 0.5 m in phase with λ*: tan² = tx² + ty² + tx²ty², tx = (1 + ε)ν·A, ty = ν·A_y;
+    # A_end where that is tan² 30°·margin², with T = 5 s
+    nu, ty = _nu(5.0), _nu(5.0) * 0.5
+    tx = math.sqrt((TAN_CAP ** 2 * margin ** 2 - ty * ty) / (1 + ty * ty))
+    assert _combined_tan2(tx, ty) == pytest.approx((TAN_CAP * margin) ** 2, rel=1e-12)
+    a_end = tx / ((1 + eps) * nu)
+    assert math.atan(tx) < math.radians(30.0) * (1 - 1e-3)   # the x tilt alone is well in
+    kw = dict(amplitude=0.8 * a_end, amplitude_rate=0.2 * a_end / 10.0, amplitude_y=0.5,
+              phase=0.0, phase_y=0.0)
+    control = Control(landing="phase-locked", lock_max_modulation=eps) if eps else None
+    if margin < 1:
+        _drifting(10.0, control, **kw)
+        return
+    err = _refusal(10.0, control, **kw)
+    assert (err.path, err.value) == ("platform.amplitude_rate", kw["amplitude_rate"])
+
+
+# --- the cross-field checks of Scenario itself --------------------------------------------
+
+@pytest.mark.parametrize("group", ["platform", "control", "estimation"])
+def test_a_group_of_the_wrong_type_is_named_with_its_value(group):
+    with pytest.raises(ScenarioError) as err:
+        Scenario(**{group: 5})
+    assert (err.value.path, err.value.value) == (group, 5)
+    assert f"must be a {group.capitalize()}" in str(err.value)
+
+
+def _locked(eps=0.2):
+    from orbitland_viz.scenario import Control
+    return Control(landing="phase-locked", lock_max_modulation=eps)
+
+
+@pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
+def test_phase_locked_start_cap_is_atan_of_1_plus_eps_nu_a(margin):
+    # phase 1 rad: a sampled sine would miss its peak by ~6e-6, more than the margin
+    a = TAN_CAP / (1.2 * _nu(5.0)) * margin
+    plat = Platform(amplitude=a, phase=1.0)
+    Scenario(platform=plat)                           # without ε the plate is far from it
+    if margin < 1:
+        Scenario(platform=plat, control=_locked())
+        return
+    with pytest.raises(ScenarioError) as err:
+        Scenario(platform=plat, control=_locked())
+    assert (err.value.path, err.value.value) == ("control.lock_max_modulation", 0.2)
+    assert "30.0°" in str(err.value) and "amplitude_y" not in str(err.value)
+
+
+@pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
+def test_phase_locked_start_cap_with_a_lateral_plate_is_the_combined_tilt(margin):
+    # A_y = 0.5 m in phase: tan² = tx² + ty² + tx²ty², tx = 1.2·ν·A, ty = ν·A_y
+    nu, ty = _nu(5.0), _nu(5.0) * 0.5
+    tx = math.sqrt((TAN_CAP ** 2 * margin ** 2 - ty * ty) / (1 + ty * ty))
+    plat = Platform(amplitude=tx / (1.2 * nu), phase=0.0, amplitude_y=0.5, phase_y=0.0)
+    if margin < 1:
+        Scenario(platform=plat, control=_locked())
+        return
+    with pytest.raises(ScenarioError) as err:
+        Scenario(platform=plat, control=_locked())
+    assert (err.value.path, err.value.value) == ("control.lock_max_modulation", 0.2)
+    assert "combined with the lateral feed-forward for platform.amplitude_y" in str(err.value)
+
+
+@pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
+def test_phase_locked_start_cap_with_harmonics_uses_the_largest_acceleration(margin):
+    # λ* = A sin(ωt + π/2) + A2 sin(2ωt + π/2): both accelerations peak at t = 0, so
+    # max|λ̈*|/g = ν(A + 4·A2) (ν = ω²/g); the cap is (1 + ε)·ν(A + 4·A2) = tan 30°
+    a2 = (TAN_CAP * margin / (1.2 * _nu(5.0)) - 2.5) / 4      # ≈ 0.12 m: one max, one min
+    plat = Platform(amplitude=2.5, phase=math.pi / 2, harmonics=((2, a2, math.pi / 2),))
+    if margin < 1:
+        Scenario(platform=plat, control=_locked())
+        return
+    with pytest.raises(ScenarioError) as err:
+        Scenario(platform=plat, control=_locked())
+    assert (err.value.path, err.value.value) == ("control.lock_max_modulation", 0.2)
+
+
+@pytest.mark.parametrize("other", [dict(platform_kw=dict(period_rate=0.01)),
+                                   dict(platform_kw=dict(amplitude_rate=0.001)),
+                                   dict(estimation=True)])
+def test_harmonics_refuse_each_of_drift_and_estimation(other):
+    from orbitland_viz.scenario import Estimation
+    rows = ((2, 0.01, 0.0),)
+    kw = dict(platform=Platform(harmonics=rows, **other.get("platform_kw", {})))
+    if other.get("estimation"):
+        kw["estimation"] = Estimation(enabled=True)
+    with pytest.raises(ScenarioError) as err:
+        Scenario(**kw)
+    assert (err.value.path, err.value.value) == ("platform.harmonics", rows)
+    assert "drifting plate" in str(err.value) and "estimation.enabled" in str(err.value)
+
+
+def test_the_estimator_may_sample_once_per_control_step_and_not_faster():
+    from orbitland_viz.scenario import Estimation, Sim
+    Scenario(estimation=Estimation(enabled=True, measurement_rate=500.0),
+             sim=Sim(control_rate=500.0))
+    with pytest.raises(ScenarioError) as err:
+        Scenario(estimation=Estimation(enabled=True, measurement_rate=500.5),
+                 sim=Sim(control_rate=500.0))
+    assert (err.value.path, err.value.value) == ("estimation.measurement_rate", 500.5)
+    assert "sim.control_rate = 500 Hz" in str(err.value)
+
+
+def test_the_step_cap_names_the_duration_and_its_value():
+    from orbitland_viz.scenario import Sim
+    # 600 000 steps at most: 300 s at 2 kHz is the cap, 300.5 s is over it
+    Scenario(task=Task(duration=300.0), sim=Sim(control_rate=2000.0))
+    with pytest.raises(ScenarioError) as err:
+        Scenario(task=Task(duration=300.5), sim=Sim(control_rate=2000.0))
+    assert (err.value.path, err.value.value) == ("task.duration", 300.5)
+    assert "601000 steps" in str(err.value) and "600000" in str(err.value)
