@@ -216,7 +216,7 @@ def test_both_rates_the_refusal_names_the_growing_amplitude_and_the_state_it_rea
     err = _refusal(10.0, amplitude=2.0, amplitude_rate=0.1, period_rate=-0.05)
     assert (err.path, err.value) == ("platform.amplitude_rate", 0.1)
     tilt = math.degrees(math.atan(_nu(4.5) * 3.0))
-    assert f"A = 3 m with T = 4.5 s at t = 10 s" in str(err) and f"{tilt:.1f}°" in str(err)
+    assert "A = 3 m with T = 4.5 s at t = 10 s" in str(err) and f"{tilt:.1f}°" in str(err)
 
 
 @pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
@@ -365,3 +365,130 @@ def test_the_step_cap_names_the_duration_and_its_value():
         Scenario(task=Task(duration=300.5), sim=Sim(control_rate=2000.0))
     assert (err.value.path, err.value.value) == ("task.duration", 300.5)
     assert "601000 steps" in str(err.value) and "600000" in str(err.value)
+
+
+# --- platform.harmonics rows, and the one-max-one-min rule (_harmonics, _check_motion) ------
+
+class _BadLen:
+    """Claims a length and then fails to give it."""
+
+    def __len__(self):
+        raise TypeError("no length")
+
+
+def _harmonics_refusal(value):
+    with pytest.raises(ScenarioError) as err:
+        Platform(harmonics=value)
+    return err.value
+
+
+def test_harmonics_that_are_not_a_list_of_rows_are_named_with_their_value():
+    bad = _BadLen()
+    for value in (5, bad):
+        err = _harmonics_refusal(value)
+        assert (err.path, err.value) == ("platform.harmonics", value)
+    for row in (5, bad):
+        err = _harmonics_refusal([row])
+        assert (err.path, err.value) == ("platform.harmonics[0]", row)
+    assert "must be a row [k, amplitude, phase]" in str(_harmonics_refusal([5]))
+    err = _harmonics_refusal([[2, 0.1]])
+    assert (err.path, err.value) == ("platform.harmonics[0]", [2, 0.1])
+    assert "exactly 3 entries" in str(err)
+
+
+def test_at_most_seven_rows_one_per_k_from_2_to_8():
+    rows = tuple((k, 1e-5, 0.0) for k in range(2, 9))
+    assert Platform(harmonics=rows).harmonics == rows              # 7 rows: the most
+    eight = [*rows, (2, 1e-5, 0.0)]
+    err = _harmonics_refusal(eight)
+    assert (err.path, err.value) == ("platform.harmonics", eight)
+    assert "has 8 rows" in str(err) and "at most 7" in str(err) and "k in 2..8" in str(err)
+
+
+def test_a_repeated_k_names_the_second_row_and_the_first():
+    err = _harmonics_refusal([[3, 0.01, 0.0], [2, 0.02, 0.0], [3.0, 0.03, 0.0]])
+    assert (err.path, err.value) == ("platform.harmonics[2].k", 3.0)
+    assert "also in row 0" in str(err)
+
+
+def test_a_harmonic_amplitude_is_in_0_to_50_m_and_its_phase_within_two_pi():
+    err = _harmonics_refusal([[2, 50.5, 0.0]])
+    assert (err.path, err.value) == ("platform.harmonics[0].amplitude", 50.5)
+    assert "[0, 50] m" in str(err)
+    err = _harmonics_refusal([[2, 0.01, -7.0]])
+    assert (err.path, err.value) == ("platform.harmonics[0].phase", -7.0)
+    assert f"[{-2 * math.pi:g}, {2 * math.pi:g}] rad" in str(err)
+
+
+def test_more_than_one_max_per_period_names_the_harmonic_with_the_largest_k_times_a():
+    import numpy as np
+    # k·A_k = 0.8, 0.6, 0.007: row 0 is the one that bends λ* most (not the largest A_k,
+    # nor the largest k/A_k, nor the last row)
+    rows = ((8, 0.1, 0.0), (2, 0.3, 0.0), (7, 0.001, 1.0))
+    err = _harmonics_refusal(rows)
+    assert (err.path, err.value) == ("platform.harmonics[0].amplitude", 0.1)
+    # the sign changes of λ̇* over one period, counted on a fine grid of its closed form
+    t = np.linspace(0.0, 5.0, 200_001)[:-1]
+    w = 2 * math.pi / 5.0
+    lamd = 0.5 * w * np.cos(w * t + math.pi / 4) + sum(
+        a * k * w * np.cos(k * w * t + ph) for k, a, ph in rows)
+    s = np.sign(lamd)
+    n = int(np.count_nonzero(s != np.roll(s, 1)))
+    assert n > 2 and n % 2 == 0
+    assert f"has {n // 2} maxima and {n // 2} minima per period" in str(err)
+
+
+# --- the measurement delay in whole control steps (delay_steps) -----------------------------
+
+def _delay(delay, rate=1000.0):
+    from orbitland_viz.scenario import Sim, Uncertainty
+    return Scenario(uncertainty=Uncertainty(measurement_delay=delay), sim=Sim(control_rate=rate))
+
+
+def test_the_delay_is_a_whole_number_of_steps_to_1e_9_of_a_step():
+    # 1 step off by 1.5e-9 of a step is refused; 50 steps off by 5e-11 of a step are not
+    with pytest.raises(ScenarioError):
+        _delay(0.001 * (1 + 1.5e-9))
+    _delay(0.001 * (1 + 0.5e-9))
+    _delay(0.05 * (1 + 1e-12))
+
+
+@pytest.mark.parametrize("rate, delay, dt_text", [(1000.0, 0.0015, "0, 0.001, 0.002, …"),
+                                                  (100.0, 0.015, "0, 0.01, 0.02, …")])
+def test_half_a_step_is_refused_with_the_steps_spelled_out(rate, delay, dt_text):
+    with pytest.raises(ScenarioError) as err:
+        _delay(delay, rate)
+    assert (err.value.path, err.value.value) == ("uncertainty.measurement_delay", delay)
+    msg = str(err.value)
+    assert dt_text in msg and f"1/sim.control_rate = {1 / rate:g} s" in msg
+    assert "up to 0.1 s" in msg
+
+
+# --- the units and meanings in the range refusals of Control, Estimation, Uncertainty --------
+
+@pytest.mark.parametrize("group, name, bad, text", [
+    ("control", "lock_gain", 0.0, "(0, 10] per rad of phase error"),
+    ("control", "lock_max_modulation", 0.6, "(0, 0.5] (ν' = ν(1 + ε)"),
+    ("control", "lock_integral_time", -1.0, "[0, 600] s (0 turns the integral action off)"),
+    ("control", "lock_dwell", 61.0, "[0, 60] s"),
+    ("control", "lock_energy_bound", 0.0, "(0, 100] (in units of the orbit's energy"),
+    ("control", "lock_hold_height", 0.01, "[0.05, 100] m above the landing altitude"),
+    ("estimation", "measurement_noise", 2.0, "[0, 1] m"),
+    ("estimation", "measurement_rate", 0.5, "[1, 10000] Hz"),
+    ("estimation", "initial_period_error", 0.6, "(relative error of the first guess of T)"),
+    ("estimation", "initial_amplitude_error", 0.6,
+     "(relative error of the first guess of A_λ)"),
+    ("estimation", "initial_phase_error", 4.0, "] rad"),
+    ("uncertainty", "mass_error", 0.6, "[-0.5, 0.5] (relative: the plant's value"),
+    ("uncertainty", "wind_gust_intensity", 11.0, "[0, 10] m/s"),
+    ("uncertainty", "drag_coefficient", 11.0, "[0, 10] N·s/m"),
+    ("uncertainty", "measurement_delay", 0.2, "[0, 0.1] s"),
+])
+def test_range_refusals_give_the_unit_or_meaning(group, name, bad, text):
+    from orbitland_viz import scenario
+    cls = {"control": scenario.Control, "estimation": scenario.Estimation,
+           "uncertainty": scenario.Uncertainty}[group]
+    with pytest.raises(ScenarioError) as err:
+        cls(**{name: bad})
+    assert (err.value.path, err.value.value) == (f"{group}.{name}", bad)
+    assert text in str(err.value)
