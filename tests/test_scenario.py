@@ -492,3 +492,10 @@ def test_range_refusals_give_the_unit_or_meaning(group, name, bad, text):
         cls(**{name: bad})
     assert (err.value.path, err.value.value) == (f"{group}.{name}", bad)
     assert text in str(err.value)
+
+
+def test_a_cap_reached_within_the_first_second_is_named_too():
+    # the drift check refuses at any t > 0 (t = 0 is the start values' check): here 0.5 s
+    a_end = TAN_CAP / _nu(5.0) * (1 + 1e-6)
+    err = _refusal(0.5, amplitude=3.3, amplitude_rate=(a_end - 3.3) / 0.5)
+    assert err.path == "platform.amplitude_rate" and "at t = 0.5 s" in str(err)
