@@ -499,3 +499,56 @@ def test_a_cap_reached_within_the_first_second_is_named_too():
     a_end = TAN_CAP / _nu(5.0) * (1 + 1e-6)
     err = _refusal(0.5, amplitude=3.3, amplitude_rate=(a_end - 3.3) / 0.5)
     assert err.path == "platform.amplitude_rate" and "at t = 0.5 s" in str(err)
+
+
+# --- every refusal of the helpers and constructors carries the value it refuses -------------
+
+def _value_cases():
+    from orbitland_viz.scenario import Control, InitialState, Noise, Vehicle
+    bad = _BadLen()
+    return [
+        (lambda: Vehicle(inertia=5), "vehicle.inertia", 5, "a list of 3 numbers"),
+        (lambda: Vehicle(inertia=bad), "vehicle.inertia", bad, "a list of 3 numbers"),
+        (lambda: Vehicle(inertia=(1.0, 1.0)), "vehicle.inertia", (1.0, 1.0), "exactly 3"),
+        (lambda: Noise(seed=1.5), "noise.seed", 1.5, "whole number in [0, 4294967295]"),
+        (lambda: Noise(seed=2**32), "noise.seed", 2**32, "whole number in [0, 4294967295]"),
+        (lambda: Noise(enabled=1), "noise.enabled", 1, "true or false"),
+        (lambda: Control(family="yaw"), "control.family", "yaw", "'roll', 'pitch'"),
+        (lambda: InitialState(z=0.0), "initial_state.z", 0.0, "must be < 0"),
+        (lambda: Task(ramp_start=20.0, ramp_end=10.0), "task.ramp_end", 10.0,
+         "after task.ramp_start = 20 s"),
+        (lambda: Task(ramp_end=-1.0), "task.ramp_end", -1.0, "[0, 600]"),
+        (lambda: Scenario().with_values(5, 1.0), "5", 1.0, "must be a string"),
+        (lambda: Scenario().with_values("platform.nope", 1.0), "platform.nope", 1.0,
+         "unknown field"),
+        (lambda: Scenario().replace(nope=1), "nope", 1, "unknown group; allowed: platform"),
+        (lambda: Scenario.from_dict([1]), "scenario", [1], "JSON object of groups"),
+        (lambda: Scenario.from_dict({"nope": {}}), "nope", {}, "unknown group"),
+        (lambda: Scenario.from_dict({"platform": 3}), "platform", 3, "JSON object with keys"),
+        (lambda: Scenario.from_dict({"platform": {"nope": 2}}), "platform.nope", 2,
+         "unknown key"),
+        (lambda: Scenario.from_json(5), "scenario", "int", "JSON must be given as text"),
+        (lambda: Scenario.from_json("{"), "scenario", "<document>", "is not valid JSON"),
+        (lambda: Noise(seed="x"), "noise.seed", "x", "whole number"),
+        (lambda: InitialState(z=5.0), "initial_state.z", 5.0,
+         "[-100, 0] (z = −altitude: the vehicle must start above the ground)"),
+        # MAX_JSON_BYTES characters, one of them two bytes in UTF-8: one byte over the cap
+        (lambda: Scenario.from_json("é" + " " * (MAX_JSON_BYTES - 1)), "scenario",
+         f"<{MAX_JSON_BYTES + 1} bytes>", f"at most {MAX_JSON_BYTES} bytes"),
+    ]
+
+
+def test_each_refusal_names_its_path_and_value():
+    for make, path, value, text in _value_cases():
+        with pytest.raises(ScenarioError) as err:
+            make()
+        assert (err.value.path, err.value.value) == (path, value), path
+        assert text in str(err.value), (path, str(err.value))
+
+
+def test_whole_floats_are_whole_numbers_and_to_json_is_indented_plain_data():
+    from orbitland_viz.scenario import Noise
+    assert Noise(seed=3.0).seed == 3
+    s = Scenario(platform=Platform(harmonics=((2, 0.01, 0.0),)))
+    assert s.to_dict()["platform"]["harmonics"] == [[2, 0.01, 0.0]]
+    assert s.to_json().startswith('{\n  "platform": {\n    "')          # indent 2 by default
