@@ -552,3 +552,55 @@ def test_whole_floats_are_whole_numbers_and_to_json_is_indented_plain_data():
     s = Scenario(platform=Platform(harmonics=((2, 0.01, 0.0),)))
     assert s.to_dict()["platform"]["harmonics"] == [[2, 0.01, 0.0]]
     assert s.to_json().startswith('{\n  "platform": {\n    "')          # indent 2 by default
+
+
+# --- how a refused value and key are shown (_show, _key, _range_text) -----------------------
+
+def _hostile_repr(self):
+    raise RuntimeError("no repr")
+
+
+# reprlib guards a plain class's repr itself, but hands a type named like a builtin to
+# builtins.repr unguarded: _show's own fallback is then the type's name
+_Hostile = type("int", (), {"__repr__": _hostile_repr})
+
+
+def _enabled_message(value):
+    from orbitland_viz.scenario import Noise
+    with pytest.raises(ScenarioError) as err:
+        Noise(enabled=value)
+    return str(err.value)
+
+
+def test_a_value_is_shown_whole_up_to_80_characters_then_cut_to_80():
+    assert "noise.enabled = <int>: " in _enabled_message(_Hostile())
+    v80 = ["a" * 36, "b" * 36]                       # repr: 2 + 36 + 4 + 36 + 2 = 80
+    assert len(repr(v80)) == 80
+    assert f"noise.enabled = {v80!r}: " in _enabled_message(v80)
+    v81 = ["a" * 37, "b" * 36]
+    assert f"noise.enabled = {repr(v81)[:77]}...: " in _enabled_message(v81)
+
+
+def _key_path(key):
+    with pytest.raises(ScenarioError) as err:
+        Scenario.from_dict({"platform": {key: 1}})
+    return err.value.path
+
+
+def test_a_key_is_kept_up_to_60_printable_characters_else_shown_and_cut_to_60():
+    assert _key_path("k" * 60) == "platform." + "k" * 60
+    long = _key_path("k" * 61)
+    assert long.startswith("platform.'") and len(long) <= len("platform.") + 60
+    key = (10.25,) * 12                              # repr: 84 characters
+    assert _key_path(key) == "platform." + repr(key)[:60]
+
+
+def test_half_open_ranges_print_their_infinite_end():
+    from orbitland_viz.scenario import _number
+    for args, text in [((0.0, None), "must be in [0, inf]"), ((None, 1.0), "must be in [-inf, 1]")]:
+        with pytest.raises(ScenarioError) as err:
+            _number("p", -1.0 if args[0] == 0.0 else 5.0, *args)
+        assert str(err.value).endswith(text)
+    with pytest.raises(ScenarioError) as err:
+        _number("p", "x")
+    assert str(err.value).endswith("must be a number")
