@@ -391,9 +391,21 @@ def drag_series(dash: bh.DashPage, values: tuple[float, ...] = DRAG_VALUES,
         x = x_of(v)
         mouse.move(x, geo["y"])
         time.sleep(max(0.0, t0 + (k + 1) * seconds / len(values) - time.perf_counter()))
+    def settled(quiet: float = 0.3, limit: float = 3.0) -> float:
+        # The page may draw at a few frames/s: read the thumb once it has kept its value.
+        now, since, end = None, time.perf_counter(), time.perf_counter() + limit
+        while time.perf_counter() < end:
+            v = float(dash.slider_value(r"^T period") or "nan")
+            if v != now:
+                now, since = v, time.perf_counter()
+            elif time.perf_counter() - since >= quiet:
+                break
+            time.sleep(0.05)
+        return now
+
     # A step of the slider is about a pixel: nudge until the thumb is on the last value.
-    for _ in range(6):
-        now = float(dash.slider_value(r"^T period") or "nan")
+    for _ in range(12):
+        now = settled()
         if abs(now - values[-1]) < 1e-9:
             break
         x += 1.0 if now < values[-1] else -1.0
