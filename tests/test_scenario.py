@@ -287,19 +287,28 @@ def _locked(eps=0.2):
     return Control(landing="phase-locked", lock_max_modulation=eps)
 
 
+def _locked_past_the_cap(plat, margin):
+    """Phase-locked on ``plat``: accepted just inside the cap (None), refused just outside
+    it by ε's field (the refusal, for its message)."""
+    if margin < 1:
+        Scenario(platform=plat, control=_locked())
+        return None
+    with pytest.raises(ScenarioError) as err:
+        Scenario(platform=plat, control=_locked())
+    assert (err.value.path, err.value.value) == ("control.lock_max_modulation", 0.2)
+    return err.value
+
+
 @pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
 def test_phase_locked_start_cap_is_atan_of_1_plus_eps_nu_a(margin):
     # phase 1 rad: a sampled sine would miss its peak by ~6e-6, more than the margin
     a = TAN_CAP / (1.2 * _nu(5.0)) * margin
     plat = Platform(amplitude=a, phase=1.0)
     Scenario(platform=plat)                           # without ε the plate is far from it
-    if margin < 1:
-        Scenario(platform=plat, control=_locked())
+    err = _locked_past_the_cap(plat, margin)
+    if err is None:
         return
-    with pytest.raises(ScenarioError) as err:
-        Scenario(platform=plat, control=_locked())
-    assert (err.value.path, err.value.value) == ("control.lock_max_modulation", 0.2)
-    assert "30.0°" in str(err.value) and "amplitude_y" not in str(err.value)
+    assert "30.0°" in str(err) and "amplitude_y" not in str(err)
 
 
 @pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
@@ -308,13 +317,10 @@ def test_phase_locked_start_cap_with_a_lateral_plate_is_the_combined_tilt(margin
     nu, ty = _nu(5.0), _nu(5.0) * 0.5
     tx = math.sqrt((TAN_CAP ** 2 * margin ** 2 - ty * ty) / (1 + ty * ty))
     plat = Platform(amplitude=tx / (1.2 * nu), phase=0.0, amplitude_y=0.5, phase_y=0.0)
-    if margin < 1:
-        Scenario(platform=plat, control=_locked())
+    err = _locked_past_the_cap(plat, margin)
+    if err is None:
         return
-    with pytest.raises(ScenarioError) as err:
-        Scenario(platform=plat, control=_locked())
-    assert (err.value.path, err.value.value) == ("control.lock_max_modulation", 0.2)
-    assert "combined with the lateral feed-forward for platform.amplitude_y" in str(err.value)
+    assert "combined with the lateral feed-forward for platform.amplitude_y" in str(err)
 
 
 @pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
@@ -323,12 +329,7 @@ def test_phase_locked_start_cap_with_harmonics_uses_the_largest_acceleration(mar
     # max|λ̈*|/g = ν(A + 4·A2) (ν = ω²/g); the cap is (1 + ε)·ν(A + 4·A2) = tan 30°
     a2 = (TAN_CAP * margin / (1.2 * _nu(5.0)) - 2.5) / 4      # ≈ 0.12 m: one max, one min
     plat = Platform(amplitude=2.5, phase=math.pi / 2, harmonics=((2, a2, math.pi / 2),))
-    if margin < 1:
-        Scenario(platform=plat, control=_locked())
-        return
-    with pytest.raises(ScenarioError) as err:
-        Scenario(platform=plat, control=_locked())
-    assert (err.value.path, err.value.value) == ("control.lock_max_modulation", 0.2)
+    _locked_past_the_cap(plat, margin)
 
 
 @pytest.mark.parametrize("other", [dict(platform_kw=dict(period_rate=0.01)),
