@@ -100,6 +100,25 @@ def test_lateral_phase_portrait_and_design_tab(dash):
     assert len(h.uplot_data(dash.server, dash.design_panel.riccati)) == 10
 
 
+def _portrait_notes(app) -> list[str]:
+    fig = json.loads(h.plotly_json(app.server, app.phase_y.handle))
+    return [a["text"] for a in fig["layout"].get("annotations", [])]
+
+
+def test_a_still_lateral_portrait_says_so(dash):
+    """Paper case 1 has y ≡ 0 (no lateral plate motion, y0 = ẏ0 = 0): the (y, ẏ) portrait
+    is one point, and says that instead of showing a lone marker; any motion clears it."""
+    assert np.ptp(dash.current_run.state[:, [1, 7]], axis=0).max() < 1e-12   # rounding only
+    (note,) = _portrait_notes(dash)
+    assert "(y, ẏ) stays at its start (0, 0)" in note
+    dash.set_value("initial_state.y", 0.05)
+    assert dash.wait_idle(WAIT)
+    assert _portrait_notes(dash) == []
+    # the (x, ẋ) portrait never shows it
+    fig = json.loads(h.plotly_json(dash.server, dash.phase.handle))
+    assert fig["layout"].get("annotations", []) == []
+
+
 def test_the_plate_moves_sideways_in_the_scene(dash):
     dash.set_value("platform.amplitude_y", 0.4)
     dash.set_value("platform.phase_y", 30.0)

@@ -140,3 +140,16 @@ def test_the_disturbance_observer_control_sets_the_law_and_refuses_out_of_range(
     assert msg is not None and "control.disturbance_observer" in msg and "0.2" in msg
     assert "0 (off) or a number in [0.5, 50]" in msg
     assert dash.scenario.control.disturbance_observer == 30.0
+
+
+def test_before_a_sweep_the_histogram_says_what_fills_it():
+    """No empty axes on Plotly's default −1..4 range that would read as data: no trace,
+    hidden axes, and a line naming the button that fills the figure."""
+    from orbitland_viz.dashboard import robustness_panel as rp
+
+    fig = rp.histogram_figure(None).to_plotly_json()
+    assert fig["data"] == []
+    assert fig["layout"]["xaxis"]["visible"] is False
+    assert fig["layout"]["yaxis"]["visible"] is False
+    (note,) = fig["layout"]["annotations"]
+    assert "Run sweep" in note["text"]

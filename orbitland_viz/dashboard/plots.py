@@ -363,4 +363,25 @@ class PhasePortrait:
                 fig.data[3].x, fig.data[3].y = d["plate"][0], d["plate"][1]
             fig.data[1].name = (REALIZED_TRACE if has_plate
                                 else f"orbit {PORTRAITS[self.axis][3]}")
+            note = still_note(d, self.axis)
+            fig.layout.annotations = () if note is None else (go.layout.Annotation(
+                text=note, showarrow=False, xref="paper", yref="paper", x=0.5, y=0.62,
+                font={"size": 12}),)
         self.handle.figure = fig
+
+
+#: How far a portrait's traces must spread to be more than the start point, m and m/s.
+STILL_SPAN = 1e-9
+
+
+def still_note(d: dict[str, np.ndarray], axis: str) -> str | None:
+    """The line a portrait shows when nothing in it moves (the paper's plate has no
+    lateral motion, so with y0 = ẏ0 = 0 and no wind the (y, ẏ) portrait is one point):
+    a lone start marker on a zoomed-in grid would otherwise read as a broken plot."""
+    horizontal = np.concatenate([d["x"], d["lam"], d["plate"][0], d["start"][:1]])
+    vertical = np.concatenate([d["xdot"], d["lamdot"], d["plate"][1], d["start"][1:]])
+    if max(np.ptp(horizontal), np.ptp(vertical)) > STILL_SPAN:
+        return None
+    name = PORTRAITS[axis][2]
+    return (f"{name} stays at its start ({d['start'][0]:.3g}, {d['start'][1]:.3g}): "
+            "nothing moves on this axis in this setting")

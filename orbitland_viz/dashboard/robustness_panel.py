@@ -28,6 +28,7 @@ RUN_CHOICES: dict[str, int] = {"20": 20, "50": 50, "100": 100}
 DEFAULT_RUNS = "100"
 N_WORST = 5
 NO_WORST = "(no sweep yet)"
+EMPTY_HISTOGRAM = "No sweep yet: press Run sweep to see the touchdown offsets here."
 INTRO = (
     "How often does the current setting land when the plant is not the model? Each run "
     "draws the factors of the spread (uniform: errors ± the value, gusts, drag and delay "
@@ -40,11 +41,18 @@ INTRO = (
 def histogram_figure(res: MonteCarloResult | None) -> go.Figure:
     """Touchdown offsets of the runs that touched down, mm; the plate's edge dashed."""
     fig = go.Figure(layout={"template": "plotly_white"})
-    if res is not None:
-        off = 1e3 * res.offset[np.isfinite(res.offset)]
-        fig.add_trace(go.Histogram(x=off, nbinsx=30, name="offset",
-                                   marker={"color": "rgb(50,160,90)"}))
-        fig.add_vline(x=1e3 * res.scenario.task.plate_size / 2, line_dash="dash")
+    if res is None:
+        # Empty axes with Plotly's default range (−1..4) would read as data; say what fills
+        # them instead.
+        fig.add_annotation(text=EMPTY_HISTOGRAM, showarrow=False, xref="paper",
+                           yref="paper", x=0.5, y=0.5, font={"size": 14})
+        fig.update_layout(margin={"l": 10, "r": 10, "t": 10, "b": 10},
+                          xaxis={"visible": False}, yaxis={"visible": False})
+        return fig
+    off = 1e3 * res.offset[np.isfinite(res.offset)]
+    fig.add_trace(go.Histogram(x=off, nbinsx=30, name="offset",
+                               marker={"color": "rgb(50,160,90)"}))
+    fig.add_vline(x=1e3 * res.scenario.task.plate_size / 2, line_dash="dash")
     fig.update_layout(margin={"l": 55, "r": 10, "t": 10, "b": 45}, showlegend=False,
                       xaxis={"title": {"text": "touchdown offset [mm]"}},
                       yaxis={"title": {"text": "runs"}})
