@@ -61,14 +61,36 @@ class Gated:
             "metrics_s": 0.0005})
 
 
+def _release_and_stop(w: Worker, compute: Gated) -> None:
+    for g in list(compute.gates.values()):
+        g.set()
+    w.stop()
+
+
 @pytest.fixture
 def setup():
     views, compute = Views(), Gated()
     w = Worker(views.push, views.fail, views.busy.append, compute=compute, deadline_s=None)
     yield w, views, compute
-    for g in list(compute.gates.values()):
-        g.set()
-    w.stop()
+    _release_and_stop(w, compute)
+
+
+@pytest.fixture
+def deadlined():
+    """``make(deadline_s, **worker_kwargs) -> (worker, views, compute)``: workers with a
+    deadline and no busy indicator, each released (every gate opened) and stopped after
+    the test, whatever it asserted."""
+    made: list[tuple[Worker, Gated]] = []
+
+    def make(deadline_s, push=None, fail=None):
+        views, compute = Views(), Gated()
+        w = Worker(push or views.push, fail or views.fail, compute=compute,
+                   deadline_s=deadline_s)
+        made.append((w, compute))
+        return w, views, compute
+    yield make
+    for w, compute in made:
+        _release_and_stop(w, compute)
 
 
 def _wait(cond) -> None:
@@ -207,50 +229,38 @@ def test_a_broken_failure_view_or_busy_indicator_does_not_stop_the_worker():
         w.stop()
 
 
-def test_past_the_deadline_a_computation_is_abandoned_and_its_late_result_discarded():
-    views, compute = Views(), Gated()
-    w = Worker(views.push, views.fail, compute=compute, deadline_s=0.2)
-    try:
-        w.submit("slow")
-        assert w.wait_idle(WAIT)               # abandoned: the job is over
-        (gen, kind, msg), = views.failed
-        assert (gen, kind) == (1, "timeout")
-        assert msg == worker_mod.timeout_message(0.2)
-        assert w.jobs_abandoned == 1 and w.abandoned_running
-        compute.gate("slow").set()             # it finishes in the background ...
-        _wait(lambda: not w.abandoned_running)
-        assert w.late_results_discarded == 1
-        assert views.pushed == []              # ... and is never shown
-        compute.gate("fast").set()
-        w.submit("fast")
-        assert w.wait_idle(WAIT)
-        assert views.pushed == [2]
-    finally:
-        for g in compute.gates.values():
-            g.set()
-        w.stop()
+def test_past_the_deadline_a_computation_is_abandoned_and_its_late_result_discarded(deadlined):
+    w, views, compute = deadlined(0.2)
+    w.submit("slow")
+    assert w.wait_idle(WAIT)               # abandoned: the job is over
+    (gen, kind, msg), = views.failed
+    assert (gen, kind) == (1, "timeout")
+    assert msg == worker_mod.timeout_message(0.2)
+    assert w.jobs_abandoned == 1 and w.abandoned_running
+    compute.gate("slow").set()             # it finishes in the background ...
+    _wait(lambda: not w.abandoned_running)
+    assert w.late_results_discarded == 1
+    assert views.pushed == []              # ... and is never shown
+    compute.gate("fast").set()
+    w.submit("fast")
+    assert w.wait_idle(WAIT)
+    assert views.pushed == [2]
 
 
-def test_at_most_one_computation_is_abandoned_at_a_time():
+def test_at_most_one_computation_is_abandoned_at_a_time(deadlined):
     """While an abandoned one still runs, the next one past the deadline is waited for
     (with a message), not abandoned too."""
-    views, compute = Views(), Gated()
-    w = Worker(views.push, views.fail, compute=compute, deadline_s=0.2)
-    try:
-        w.submit("stuck")
-        assert w.wait_idle(WAIT)
-        w.submit("second")
-        _wait(lambda: len(views.failed) == 2)
-        assert views.failed[1][1] == "timeout"
-        assert views.failed[1][2] == worker_mod.still_waiting_message(0.2)
-        assert w.jobs_abandoned == 1           # not abandoned: waited for
-        compute.gate("second").set()
-        assert w.wait_idle(WAIT)
-        assert views.pushed == [2]
-    finally:
-        for g in compute.gates.values():
-            g.set()
-        w.stop()
+    w, views, compute = deadlined(0.2)
+    w.submit("stuck")
+    assert w.wait_idle(WAIT)
+    w.submit("second")
+    _wait(lambda: len(views.failed) == 2)
+    assert views.failed[1][1] == "timeout"
+    assert views.failed[1][2] == worker_mod.still_waiting_message(0.2)
+    assert w.jobs_abandoned == 1           # not abandoned: waited for
+    compute.gate("second").set()
+    assert w.wait_idle(WAIT)
+    assert views.pushed == [2]
 
 
 def test_wait_idle_times_out_while_a_job_runs_and_stop_ends_the_thread(setup):
@@ -374,22 +384,16 @@ def test_computation_threads_are_daemons_and_named_by_generation(setup):
     assert w.wait_idle(WAIT)
 
 
-def test_each_abandoned_computation_is_counted_and_each_late_result_discarded():
-    views, compute = Views(), Gated()
-    w = Worker(views.push, views.fail, compute=compute, deadline_s=0.2)
-    try:
-        for key in ("slow1", "slow2"):
-            w.submit(key)
-            assert w.wait_idle(WAIT)           # abandoned
-            compute.gate(key).set()
-            _wait(lambda: not w.abandoned_running)
-        assert w.jobs_abandoned == 2 and w.late_results_discarded == 2
-        assert [kind for _, kind, _ in views.failed] == ["timeout", "timeout"]
-        assert views.pushed == []
-    finally:
-        for g in compute.gates.values():
-            g.set()
-        w.stop()
+def test_each_abandoned_computation_is_counted_and_each_late_result_discarded(deadlined):
+    w, views, compute = deadlined(0.2)
+    for key in ("slow1", "slow2"):
+        w.submit(key)
+        assert w.wait_idle(WAIT)           # abandoned
+        compute.gate(key).set()
+        _wait(lambda: not w.abandoned_running)
+    assert w.jobs_abandoned == 2 and w.late_results_discarded == 2
+    assert [kind for _, kind, _ in views.failed] == ["timeout", "timeout"]
+    assert views.pushed == []
 
 
 def test_a_normal_job_is_neither_abandoned_nor_late_nor_dropped(setup):
@@ -400,23 +404,18 @@ def test_a_normal_job_is_neither_abandoned_nor_late_nor_dropped(setup):
     assert (w.jobs_abandoned, w.late_results_discarded, w.jobs_dropped) == (0, 0, 0)
 
 
-def test_a_computation_within_its_deadline_is_shown():
+def test_a_computation_within_its_deadline_is_shown(deadlined):
     """deadline_s = 5: a stub released at once is pushed, never abandoned."""
-    views, compute = Views(), Gated()
-    w = Worker(views.push, views.fail, compute=compute, deadline_s=5.0)
-    try:
-        compute.gate("quick").set()
-        w.submit("quick")
-        assert w.wait_idle(WAIT)
-        assert views.pushed == [1] and views.failed == [] and w.jobs_abandoned == 0
-    finally:
-        w.stop()
+    w, views, compute = deadlined(5.0)
+    compute.gate("quick").set()
+    w.submit("quick")
+    assert w.wait_idle(WAIT)
+    assert views.pushed == [1] and views.failed == [] and w.jobs_abandoned == 0
 
 
-def _stuck_then_second(deadline):
+def _stuck_then_second(deadlined, deadline):
     """An abandoned 'stuck' straggler, and 'second' past its deadline waiting for it."""
-    views, compute = Views(), Gated()
-    w = Worker(views.push, views.fail, compute=compute, deadline_s=deadline)
+    w, views, compute = deadlined(deadline)
     w.submit("stuck")
     assert w.wait_idle(WAIT)                   # abandoned
     w.submit("second")
@@ -425,59 +424,43 @@ def _stuck_then_second(deadline):
     return w, views, compute
 
 
-def test_when_the_straggler_ends_the_newest_job_gets_a_fresh_deadline_then_is_abandoned():
-    w, views, compute = _stuck_then_second(0.2)
-    try:
-        compute.gate("stuck").set()            # the straggler ends; 'second' never does
-        assert w.wait_idle(WAIT)               # abandoned after its fresh deadline
-        assert views.failed[2] == (2, "timeout", worker_mod.timeout_message(0.2))
-        assert len(views.failed) == 3 and w.jobs_abandoned == 2
-        assert views.pushed == [] and w.jobs_dropped == 0
-    finally:
-        for g in compute.gates.values():
-            g.set()
-        w.stop()
+def test_when_the_straggler_ends_the_newest_job_gets_a_fresh_deadline_then_is_abandoned(deadlined):
+    w, views, compute = _stuck_then_second(deadlined, 0.2)
+    compute.gate("stuck").set()            # the straggler ends; 'second' never does
+    assert w.wait_idle(WAIT)               # abandoned after its fresh deadline
+    assert views.failed[2] == (2, "timeout", worker_mod.timeout_message(0.2))
+    assert len(views.failed) == 3 and w.jobs_abandoned == 2
+    assert views.pushed == [] and w.jobs_dropped == 0
 
 
-def test_when_the_straggler_ends_the_newest_job_may_still_finish_and_is_shown():
-    w, views, compute = _stuck_then_second(0.5)
-    try:
-        compute.gate("stuck").set()
-        _wait(lambda: not w.abandoned_running)  # the straggler has ended ...
-        compute.gate("second").set()            # ... and 'second' ends in its new deadline
-        assert w.wait_idle(WAIT)
-        assert views.pushed == [2] and w.jobs_abandoned == 1 and len(views.failed) == 2
-    finally:
-        for g in compute.gates.values():
-            g.set()
-        w.stop()
+def test_when_the_straggler_ends_the_newest_job_may_still_finish_and_is_shown(deadlined):
+    w, views, compute = _stuck_then_second(deadlined, 0.5)
+    compute.gate("stuck").set()
+    _wait(lambda: not w.abandoned_running)  # the straggler has ended ...
+    compute.gate("second").set()            # ... and 'second' ends in its new deadline
+    assert w.wait_idle(WAIT)
+    assert views.pushed == [2] and w.jobs_abandoned == 1 and len(views.failed) == 2
 
 
-def test_with_a_newer_setting_waiting_the_job_is_dropped_when_the_straggler_ends():
+def test_with_a_newer_setting_waiting_the_job_is_dropped_when_the_straggler_ends(deadlined):
     """No fresh deadline for a job already out of date: abandoned and counted as dropped
     (after one ordinary drop), with no timeout message; the newer setting is shown."""
-    views, compute = Views(), Gated()
-    w = Worker(views.push, views.fail, compute=compute, deadline_s=0.2)
-    try:
-        w.submit("old")
-        _wait(lambda: compute.entered == ["old"])
-        w.submit("stuck")                      # 'old' is out of date: dropped
-        compute.gate("old").set()
-        assert w.wait_idle(WAIT)               # 'stuck' abandoned
-        assert w.jobs_dropped == 1
-        w.submit("second")
-        _wait(lambda: len(views.failed) == 2)
-        w.submit("third")                      # pending while 'second' waits
-        compute.gate("third").set()
-        compute.gate("stuck").set()
-        assert w.wait_idle(WAIT)
-        assert views.pushed == [4]
-        assert [(g, kind) for g, kind, _ in views.failed] == [(2, "timeout"), (3, "timeout")]
-        assert w.jobs_dropped == 2 and w.jobs_abandoned == 2
-    finally:
-        for g in compute.gates.values():
-            g.set()
-        w.stop()
+    w, views, compute = deadlined(0.2)
+    w.submit("old")
+    _wait(lambda: compute.entered == ["old"])
+    w.submit("stuck")                      # 'old' is out of date: dropped
+    compute.gate("old").set()
+    assert w.wait_idle(WAIT)               # 'stuck' abandoned
+    assert w.jobs_dropped == 1
+    w.submit("second")
+    _wait(lambda: len(views.failed) == 2)
+    w.submit("third")                      # pending while 'second' waits
+    compute.gate("third").set()
+    compute.gate("stuck").set()
+    assert w.wait_idle(WAIT)
+    assert views.pushed == [4]
+    assert [(g, kind) for g, kind, _ in views.failed] == [(2, "timeout"), (3, "timeout")]
+    assert w.jobs_dropped == 2 and w.jobs_abandoned == 2
 
 
 def test_stopping_while_a_computation_runs_shows_nothing_and_logs_no_error(setup, caplog):
@@ -508,7 +491,8 @@ def test_compute_ms_is_the_jobs_perf_counter_span_in_ms(monkeypatch, setup):
     assert w.last_good.timings["compute_ms"] == 4000.0
 
 
-def test_an_abandoned_jobs_compute_ms_is_its_computations_span(monkeypatch, caplog):
+def test_an_abandoned_jobs_compute_ms_is_its_computations_span(monkeypatch, caplog,
+                                                             deadlined):
     """The same clock (2 s per reading): the computation starts, then the worker gives up
     on it: compute_ms = 2 s in ms; and nothing of the abandoned job goes on (no error)."""
     import itertools
@@ -518,16 +502,10 @@ def test_an_abandoned_jobs_compute_ms_is_its_computations_span(monkeypatch, capl
     monkeypatch.setattr(worker_mod, "time", SimpleNamespace(
         perf_counter=lambda: next(ticks), monotonic=time.monotonic))
     seen = []
-    compute = Gated()
-    w = Worker(lambda o: None, seen.append, compute=compute, deadline_s=0.2)
-    try:
-        with caplog.at_level("ERROR", logger=worker_mod.__name__):
-            w.submit("slow")
-            assert w.wait_idle(WAIT)
-        (outcome,) = seen
-        assert outcome.error_kind == "timeout" and outcome.timings["compute_ms"] == 2000.0
-        assert [r for r in caplog.records if r.levelname == "ERROR"] == []
-    finally:
-        for g in compute.gates.values():
-            g.set()
-        w.stop()
+    w, _, _ = deadlined(0.2, push=lambda o: None, fail=seen.append)
+    with caplog.at_level("ERROR", logger=worker_mod.__name__):
+        w.submit("slow")
+        assert w.wait_idle(WAIT)
+    (outcome,) = seen
+    assert outcome.error_kind == "timeout" and outcome.timings["compute_ms"] == 2000.0
+    assert [r for r in caplog.records if r.levelname == "ERROR"] == []
