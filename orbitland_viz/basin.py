@@ -67,6 +67,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
+from . import npz
 from . import scenario as scenario_mod
 from .metrics import touchdown
 from .scenario import LANDINGS, Scenario, ScenarioError
@@ -227,11 +228,7 @@ class BasinResult(_Outcomes):
     def save_npz(self, path: str | Path | BinaryIO) -> None:
         """Every array above plus the scenario as JSON; exactly at ``path`` (or into an
         open binary file)."""
-        if hasattr(path, "write"):
-            np.savez_compressed(path, **self.arrays())
-            return
-        with open(path, "wb") as f:
-            np.savez_compressed(f, **self.arrays())
+        npz.save(path, self.arrays())
 
     @classmethod
     def load_npz(cls, path: str | Path) -> BasinResult:

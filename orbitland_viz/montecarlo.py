@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from . import basin
+from . import basin, npz
 from .metrics import touchdown
 from .scenario import Scenario, ScenarioError, Uncertainty, delay_steps
 from .simulate import zeta_size
@@ -346,8 +346,7 @@ class MonteCarloResult:
                   "seed": np.array(self.seed),
                   "scenario_json": np.array(self.scenario.to_json(indent=None)),
                   "worst_json": np.array(json.dumps(self.worst(5)))}
-        with open(path, "wb") as f:
-            np.savez_compressed(f, **arrays)
+        npz.save(path, arrays)
 
     @classmethod
     def load_npz(cls, path: str | Path) -> MonteCarloResult:

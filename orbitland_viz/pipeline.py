@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from . import estimation, inverse_constraint
+from . import estimation, inverse_constraint, npz
 from .constraints import ConstraintFunctions, family, functions, params
 from .metrics import Metrics, compute, estimation_errors
 from .riccati import RiccatiError, solve_periodic_riccati
@@ -400,12 +400,12 @@ class Run:
         }
 
     def save_npz(self, path: str | Path) -> None:
-        """Write exactly ``path`` (numpy alone would append ``.npz`` to e.g. ``RUN.NPZ``).
+        """Write exactly ``path`` (numpy alone would append ``.npz`` to e.g. ``RUN.NPZ``),
+        streamed one slab of ~1 MiB at a time (:mod:`.npz`).
 
         Only numeric arrays are stored, so the file loads with ``allow_pickle=False``.
         """
-        with open(path, "wb") as f:
-            np.savez_compressed(f, **self.arrays())
+        npz.save(path, self.arrays())
 
     def csv_text(self, comments: bool = True) -> str:
         """One column per signal with a header; summary metrics as ``#`` lines on top."""

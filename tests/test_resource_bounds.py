@@ -187,6 +187,43 @@ def test_csv_export_memory_is_bounded_by_one_chunk_not_the_file(tmp_path, case1,
     assert peak < budget, (peak, budget)
 
 
+def test_npz_export_memory_is_bounded_by_one_slab_not_the_file(tmp_path, case1, monkeypatch):
+    """``Run.save_npz`` holds one slab of rows at a time, never a whole array.
+
+    The budget is counted from what one slab needs: the slab itself when an array must be
+    copied to C order (at most ``CHUNK_BYTES`` plus one row), its compressed output (deflate
+    never grows data by more than 0.1 % + 12 B, so ≤ one slab again), and 1 MiB for zlib's
+    state (its window and hash tables, 256-320 kB at the default level) and the zip
+    directory. With 64 kB slabs that is ~1.2 MB, against the 4.8 MB of the largest array
+    (``state``) of these 50 000 samples that an export copying whole arrays must hold.
+    """
+    import tracemalloc
+
+    from orbitland_viz import npz
+
+    chunk, n = 64 * 1024, 50_000
+    monkeypatch.setattr(npz, "CHUNK_BYTES", chunk)
+    run = _long_run(case1, n)
+    arrays = run.arrays()
+    row = max(a[0].nbytes for a in arrays.values() if a.ndim)
+    budget = 2 * (chunk + row) + (1 << 20)
+    assert budget < max(a.nbytes for a in arrays.values()) / 3   # tells the two apart
+    path = tmp_path / "r.npz"
+    tracemalloc.start()
+    try:
+        run.save_npz(path)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    with np.load(path, allow_pickle=False) as z:
+        for k, a in arrays.items():
+            np.testing.assert_array_equal(z[k], a)
+    total = sum(a.nbytes for a in arrays.values())
+    print(f"save_npz: peak {peak / 1e6:.2f} MB for {total / 1e6:.1f} MB of arrays "
+          f"(budget {budget / 1e6:.2f} MB)")
+    assert peak < budget, (peak, budget)
+
+
 def test_peak_memory_of_the_largest_accepted_configuration_is_within_budget():
     """MAX_STEPS steps with noise on, measured as peak RSS of a fresh process."""
     proc = subprocess.run([sys.executable, str(BENCH), "--phases", "run", "--json"],
