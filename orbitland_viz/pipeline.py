@@ -30,11 +30,18 @@ from .metrics import Metrics, compute, estimation_errors
 from .riccati import RiccatiError, solve_periodic_riccati
 from .scenario import G, Gains, Scenario, ScenarioError
 from .simulate import Trajectory, gain_table, platform_y, simulate
-from .transverse import Orbit, TransverseSystem, controllability_gramian
+from .transverse import (
+    Orbit,
+    TransverseSystem,
+    closed_loop_multipliers,
+    controllability_gramian,
+)
 
 DESIGN_CACHE_SIZE = 64   # the estimation's design family takes ~20 entries
 #: The CSV columns of Run.platform_estimate.
 ESTIMATE_NAMES = ("amplitude_est", "period_est", "phase_est")
+#: κ2 in A(t) with ``control.kappa2 = "printed"``: the stray 1/2 of (36a)/(37b), ERRATA 6.
+PRINTED_KAPPA2_SCALE = 0.5
 RICCATI_RTOL = 1e-6   # the solver's estimate is ~5x cautious: the true error is ~6e-8
 #: Rows formatted at a time by Run.write_csv: the export of MAX_STEPS samples never holds
 #: the whole text (≈ 200 MB) in memory.
@@ -103,7 +110,7 @@ def design_key(scenario: Scenario) -> tuple:
     gains = scenario.gains if lateral else dataclasses.replace(
         scenario.gains, theta_lateral=Gains().theta_lateral)
     return (platform, gains, scenario.vehicle, scenario.control.family,
-            scenario.control.lateral)
+            scenario.control.lateral, scenario.control.kappa2)
 
 
 _cache: OrderedDict[tuple, Design] = OrderedDict()
@@ -165,7 +172,9 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     lateral = scenario.control.lateral == "stabilized"
     if lateral:
         _check_lateral_terms(fns, p, plat.amplitude, plat.nu, scenario)
-    system = TransverseSystem(fns, p, orb, lateral=lateral)
+    printed = scenario.control.kappa2 == "printed"       # ERRATA 6, for teaching only
+    system = TransverseSystem(fns, p, orb, lateral=lateral,
+                              kappa2_scale=PRINTED_KAPPA2_SCALE if printed else 1.0)
     try:
         Z, zmin = controllability_gramian(system)
     except (ValueError, ArithmeticError) as exc:  # incl. LinAlgError, non-finite matrices
@@ -202,7 +211,20 @@ def _design(scenario: Scenario, key: tuple) -> Design:
         "gramian_min_eig": zmin,
         "fastest_pole": pole,
         "nu": plat.nu,
+        "kappa2": scenario.control.kappa2,
     }
+    if printed:
+        # The design solved (21) for a wrong A(t); the plant's linearization is the
+        # derived one. Its loop under these gains is what the vehicle flies.
+        plant = TransverseSystem(fns, p, orb, lateral=lateral)
+        try:
+            mu = closed_loop_multipliers(plant, sol, 1.0 / np.asarray(scenario.gains.gamma))
+        except (ValueError, ArithmeticError) as exc:
+            raise DesignError(f"the true loop's Floquet multipliers under the design with "
+                              f"the printed κ2 could not be computed ({exc})", "control",
+                              scenario.control) from exc
+        diag.update(plant_floquet_multipliers=mu,
+                    plant_max_abs_multiplier=float(np.max(np.abs(mu))))
     if real is not None:
         diag.update(realization=real, symmetric=real.symmetric,
                     residual_v2=real.residual_v2, residual_v=real.residual_v,
@@ -384,6 +406,9 @@ class Run:
                 "riccati_periodicity": d["riccati_periodicity"],
                 "max_abs_floquet_multiplier": d["max_abs_multiplier"],
                 "gramian_min_eig": d["gramian_min_eig"],
+                "kappa2": d["kappa2"],
+                **({"plant_max_abs_floquet_multiplier": d["plant_max_abs_multiplier"]}
+                   if "plant_max_abs_multiplier" in d else {}),
             },
             "scenario": self.scenario.to_dict(),
         }

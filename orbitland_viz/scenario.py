@@ -627,6 +627,8 @@ CONSTRAINT_FAMILIES = ("roll", "pitch")
 SCHEDULES = ("time", "phase")
 LANDINGS = ("paper", "phase-locked")
 LATERALS = ("ignored", "stabilized")
+#: κ2 of (36a)/(37b): as derived (ERRATA 6), or as printed, half of it (teaching only).
+KAPPA2_FORMS = ("corrected", "printed")
 
 
 @dataclass(frozen=True)
@@ -660,6 +662,12 @@ class Control:
       drag of the wind, a wrong mass or thrust gain) and the law cancels it, through the
       thrust (z), the constraint's tilt (x) and, with ``lateral = "stabilized"``, the
       steering angle (y).
+    - ``kappa2``: ``corrected`` (the default) designs with κ2 of (19b) as Section II
+      derives it, [0, −2gλ̇*(1 + ν²λ*²), 0, 0] for the paper's constraint (ERRATA 6);
+      ``printed`` designs with the value printed in (36a)/(37b), half of that: the
+      paper's typo, offered for teaching only. The plant is the same either way, so the
+      design's model is then wrong; the design also reports the Floquet multipliers of
+      the true linearized loop under the gains it made (docs/errata.md).
     """
 
     family: str = "roll"
@@ -675,9 +683,11 @@ class Control:
     lock_hold_height: float = 0.25
     lateral: str = "ignored"
     disturbance_observer: float = 0.0
+    kappa2: str = "corrected"
 
     def __post_init__(self) -> None:
         _set(self, "family", _choice("control.family", self.family, CONSTRAINT_FAMILIES))
+        _set(self, "kappa2", _choice("control.kappa2", self.kappa2, KAPPA2_FORMS))
         _set(self, "lateral", _choice("control.lateral", self.lateral, LATERALS))
         _set(self, "schedule", _choice("control.schedule", self.schedule, SCHEDULES))
         _set(self, "altitude_feedforward", _boolean("control.altitude_feedforward",

@@ -3,7 +3,10 @@
 ζ = [I, y, ẏ] ∈ R^{2m+1}; ζ̇ = A(t) ζ + V(t)ᵀ v (17) with A and V of (18). The
 coefficients κ1, κ2, κ3, ρ come from the AD terms g_y*, g_ẏ*, g_v* of
 :mod:`orbitland_viz.constraints`, evaluated on the orbit, never from the printed (37)
-(whose κ2 is half the right value, ERRATA 6).
+(whose κ2 is half the right value, ERRATA 6). Only for teaching, ``kappa2_scale = 0.5``
+(``control.kappa2 = "printed"``) builds A(t) with the printed κ2; :meth:`coefficients`
+stays the derived one, and :func:`closed_loop_multipliers` tells what gains designed on
+that A(t) do to the true one.
 
 With ``lateral=True`` (``control.lateral = "stabilized"``, docs/lateral.md) ζ gains
 e_y = y − λ_y*(t) and ė_y, 2m+3 = 11 states. The extra rows of A and the extra column
@@ -19,6 +22,7 @@ the I-row does not see e_y: the extension is a cascade y → e_y.
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
 
@@ -60,12 +64,14 @@ def vectorized_lateral(fns: ConstraintFunctions) -> VectorizedFunction:
 class TransverseSystem:
     """A(t) (18a) and V(t) (18b) of the periodic linear system (17), vectorised over t.
 
-    ``lateral``: the 11-state extension by e_y, ė_y (module docstring).
+    ``lateral``: the 11-state extension by e_y, ė_y (module docstring). ``kappa2_scale``
+    multiplies κ2 in A(t): 1 is (19b); 0.5 is the typo printed in (36a)/(37b), ERRATA 6.
     """
 
     def __init__(self, fns: ConstraintFunctions, p: np.ndarray, orb: Orbit, *,
-                 lateral: bool = False) -> None:
+                 lateral: bool = False, kappa2_scale: float = 1.0) -> None:
         self.fns = fns
+        self.kappa2_scale = float(kappa2_scale)
         self.p = np.asarray(p, dtype=float)
         self.orbit = orb
         self.period = orb.period
@@ -112,7 +118,7 @@ class TransverseSystem:
         n = self.n_states
         out = np.zeros((k, n, n))
         out[:, 0, 0] = k1
-        out[:, 0, 1:1 + m] = k2
+        out[:, 0, 1:1 + m] = k2 if self.kappa2_scale == 1.0 else self.kappa2_scale * k2
         out[:, 0, 1 + m:N_STATES] = k3
         out[:, 1:1 + m, 1 + m:N_STATES] = np.eye(m)
         if self.lateral:
@@ -192,3 +198,30 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 128
     Z = (h / 3) * np.tensordot(wts, integrand, axes=1)
     Z = 0.5 * (Z + Z.T)
     return Z, float(np.linalg.eigvalsh(Z)[0])
+
+
+def closed_loop_multipliers(system: TransverseSystem, riccati: Callable[[float], np.ndarray],
+                            gamma_inv: np.ndarray, rtol: float = 1e-10) -> np.ndarray:
+    """Floquet multipliers of ζ̇ = (A(t) − B(t) K(t)) ζ over one period, with the gain
+    K(t) = Γ⁻¹ B(t)ᵀ R(t) of (22) from the Riccati solution ``riccati`` (any design's):
+    the eigenvalues of the monodromy matrix, integrated by scipy's DOP853.
+
+    With the design's own ``system`` they are the solver's multipliers (an independent
+    check of them); with the true system under gains designed on a wrong A(t) (the printed
+    κ2), they say whether the real loop is still stable.
+    """
+    from scipy.integrate import solve_ivp
+
+    n = system.n_states
+    g_inv = np.asarray(gamma_inv, dtype=float)
+
+    def rhs(t: float, y: np.ndarray) -> np.ndarray:
+        A, B = system.A(t)[0], system.B(t)[0]
+        K = g_inv[:, None] * (B.T @ np.asarray(riccati(t), dtype=float).reshape(n, n))
+        return ((A - B @ K) @ y.reshape(n, n)).ravel()
+
+    sol = solve_ivp(rhs, (0.0, system.period), np.eye(n).ravel(), method="DOP853",
+                    rtol=rtol, atol=rtol * 1e-2)
+    if not sol.success:
+        raise ArithmeticError(f"the monodromy integration failed: {sol.message}")
+    return np.linalg.eigvals(sol.y[:, -1].reshape(n, n))

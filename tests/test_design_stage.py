@@ -397,7 +397,7 @@ def test_summary_and_csv_of_a_short_run_in_chunks(monkeypatch, tmp_path):
         "nu": d["nu"], "riccati_residual": d["riccati_residual"],
         "riccati_periodicity": d["riccati_periodicity"],
         "max_abs_floquet_multiplier": d["max_abs_multiplier"],
-        "gramian_min_eig": d["gramian_min_eig"]}
+        "gramian_min_eig": d["gramian_min_eig"], "kappa2": "corrected"}
     assert summary["timings"] is r.timings
     assert ov.Scenario.from_dict(summary["scenario"]) == r.scenario
     monkeypatch.setattr(pipeline, "CSV_CHUNK_ROWS", 7)       # 51 rows: 8 chunks

@@ -114,6 +114,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "control.schedule": ("time", "phase"),
     "control.landing": ("paper", "phase-locked"),
     "control.lateral": ("ignored", "stabilized"),
+    "control.kappa2": ("corrected", "printed"),
     "sim.plant": ("model28", "rigid_body"),
 }
 BOOLEANS = ("noise.enabled", "control.altitude_feedforward", "estimation.enabled")

@@ -32,6 +32,7 @@ from ..scenario import (
     CONSTRAINT_FAMILIES,
     HARMONIC_FIELDS,
     HARMONIC_ORDERS,
+    KAPPA2_FORMS,
     LANDINGS,
     LATERALS,
     MAX_HARMONICS,
@@ -246,6 +247,12 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                       hint="ignored: the paper drops (28b) for control, y drifts (ERRATA 11). "
                            "stabilized: e_y = y − λ_y* and ė_y join the transverse state "
                            "(11 states) and y follows the plate (docs/lateral.md)."),
+            FieldSpec("control.kappa2", "control.kappa2", "κ2 of (37b)", "dropdown",
+                      options=KAPPA2_FORMS,
+                      hint="corrected: κ2 as Section II derives it (ERRATA 6). printed: "
+                           "the paper's typo, half of it, for teaching: the design's model is "
+                           "then wrong; the Design tab shows what that does to the true "
+                           "loop."),
             _number("control.disturbance_observer", "disturbance observer ω_o (rad/s)", 1.0,
                     hint="0: off, the paper's law. Otherwise 0.5-50 rad/s: integral action "
                          "against drag, mass and thrust errors (docs/robustness.md); with "

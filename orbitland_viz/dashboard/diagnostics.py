@@ -80,6 +80,19 @@ def realization_text(design: Design) -> str:
             f"{d['period_scale']:.6f} (docs/harmonics.md)  \n")
 
 
+def printed_kappa2_text(design: Design) -> str:
+    """The warning a design with the paper's printed κ2 carries (empty otherwise)."""
+    d = design.diagnostics
+    if d.get("kappa2") != "printed":
+        return ""
+    plant = d["plant_max_abs_multiplier"]
+    verdict = "still stable" if plant < 1 else "**unstable**"
+    return (f"**κ2 as printed in (36a)/(37b): the paper's typo, half the derived value "
+            f"(ERRATA 6), for teaching only.** The multipliers below are of the design's "
+            f"wrong model; the true loop under these gains has max |μ| = {plant:.2e} over "
+            f"one period ({verdict}).  \n")
+
+
 def design_text(design: Design) -> str:
     d = design.diagnostics
     mults = np.asarray(d["floquet_multipliers"])
@@ -89,7 +102,8 @@ def design_text(design: Design) -> str:
     stable = "inside" if d["max_abs_multiplier"] < 1 else "**outside**"
     lateral = design.theta.shape[0] > 9
     return (
-        realization_text(design)
+        printed_kappa2_text(design)
+        + realization_text(design)
         + (f"**Lateral axis stabilized**: ζ has {design.theta.shape[0]} states, e_y and ė_y "
          f"appended (docs/lateral.md)  \n" if lateral else "")
         + f"**Periodic Riccati (21)** · residual {d['riccati_residual']:.2e} · periodicity "
