@@ -235,18 +235,20 @@ def test_auto_recompute_follows_a_change(dash):
 
 def test_cancel_keeps_what_is_done_and_the_server_goes_on(dash, monkeypatch):
     """A cancel stops the chunks not yet started: at most one per worker thread (the one
-    it picked up before the sweep saw the cancel) starts after it. Counted, not timed."""
+    it picked up before the sweep saw the cancel) starts after it. Counted, not timed:
+    a chunk counts when it starts after the sweep's own cancel flag is set (a flag of the
+    test's own, set before ``cancel()``, also counted the chunks started while the test's
+    thread waited to call it)."""
     import inspect
-    import threading
 
     from orbitland_viz.dashboard.basin_panel import BasinPanel
 
-    cancelled = threading.Event()
     started_after: list[int] = []
     real_chunk = basin._run_chunk
 
     def counting_chunk(spec, starts):
-        if cancelled.is_set():
+        job = dash.basin._job
+        if job is not None and job.cancel.is_set():
             started_after.append(len(starts))
         return real_chunk(spec, starts)
 
@@ -259,7 +261,6 @@ def test_cancel_keeps_what_is_done_and_the_server_goes_on(dash, monkeypatch):
         while (h.gui_prop(dash.server, dash.basin.progress, "value") <= 0
                and time.monotonic() < deadline):
             time.sleep(0.05)
-        cancelled.set()                   # before the cancel: counts conservatively
         dash.basin.cancel()
         assert dash.basin.wait(WAIT)
     finally:
