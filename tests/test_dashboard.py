@@ -566,6 +566,13 @@ def test_charts_reach_the_browser_in_a_batch_of_their_own(dash):
     phase_uuid = dash.phase.handle._impl.uuid
     try:
         counter.announce_camera()
+        # The replay of the page's state holds charts and the trail in one batch; under
+        # load it can still be arriving after a quiet spell, so wait for its end marker.
+        deadline = time.monotonic() + WAIT
+        while not any(t == "ReplayDoneMessage" for b in counter.batches_since(0)
+                      for t, _ in b):
+            assert time.monotonic() < deadline, "no ReplayDoneMessage"
+            time.sleep(0.05)
         assert counter.wait_quiet(timeout=WAIT)
         assert dash.playback.playing
         for i in range(8):

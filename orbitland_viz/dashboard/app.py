@@ -51,6 +51,7 @@ from .scene import SceneView
 from .share_panel import SharePanel
 from .status import StatusPanel
 from .touchdown import TouchdownPanel
+from .viser_internals import wait_batched
 from .worker import DEFAULT_DEADLINE_S, Job, Outcome, StageClock, Worker, run_timings
 
 log = logging.getLogger(__name__)
@@ -62,9 +63,10 @@ RESULTS_PANEL_PX = 520
 #: Chromium lays them out (388 px and 524 px at 1600 x 1000, measured).
 DOCKED_PANELS_PX = 388 + RESULTS_PANEL_PX + 4
 MAX_DEADLINE_S = 3600.0
-#: Sleep after each ``flush()`` of :func:`send_alone` (s): long enough for
-#: viser's event loop to take the pending messages into a batch.
-BATCH_CUT_S = 0.003
+#: The longest :func:`send_alone` waits, after each ``flush()``, for every connection to
+#: take the pending messages into a batch (s); a browser whose socket is backed up is not
+#: waited for beyond it.
+BATCH_CUT_S = 0.2
 DEADLINE_ALLOWED = f"must be a number of seconds in [0.1, {MAX_DEADLINE_S:g}]"
 TITLE = "orbitland — VToL landing on an oscillating platform"
 PREPARING = ("preparing the first result… (the first start after an install compiles "
@@ -458,16 +460,18 @@ def send_alone(server: viser.ViserServer, send: Callable[[], object]) -> None:
     3D scene until its next rendered frame (viser 1.1.1, client/src/messageQueue.ts); with
     software GL a frame takes ~100 ms, most of the keypress-to-plot latency. So the charts
     are not let into a batch with a pose of the timeline or the new trail. viser cuts a
-    batch when its event loop next runs after ``flush()``; the short sleeps let it run
-    (they release the GIL) before and after ``send()``. The caller holds back whatever
-    else might send meanwhile (the dashboard: :meth:`Playback.held`). The viser internals
-    this relies on are listed in :mod:`.viser_internals`.
+    batch when its event loop next runs after ``flush()``: before and after ``send()``
+    this waits until every connection has taken all that was queued into a batch
+    (:func:`.viser_internals.wait_batched`; a fixed sleep was not enough on a loaded
+    machine, where a pose queued just before slipped into the charts' batch). The caller
+    holds back whatever else might send meanwhile (the dashboard: :meth:`Playback.held`).
+    The viser internals this relies on are listed in :mod:`.viser_internals`.
     """
     server.flush()
-    time.sleep(BATCH_CUT_S)
+    wait_batched(server, BATCH_CUT_S)
     send()
     server.flush()
-    time.sleep(BATCH_CUT_S)
+    wait_batched(server, BATCH_CUT_S)
 
 
 def _valid_deadline(value: Any) -> bool:

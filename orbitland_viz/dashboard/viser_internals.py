@@ -36,6 +36,7 @@ covers everything that a viser upgrade can break.
 from __future__ import annotations
 
 import re
+import time
 from dataclasses import dataclass
 from typing import Any
 
@@ -74,8 +75,10 @@ INTERNALS: tuple[Internal, ...] = (
              "acknowledgement that releases the browser's upload button"),
     Internal("server", "_websock_server._broadcast_buffer.flush", "app.send_alone",
              "server.flush() ends up here: the pending messages leave as one batch"),
-    Internal("server", "_websock_server._broadcast_buffer.window_duration_sec",
-             "app.send_alone", "batches are 1/60 s windows; BATCH_CUT_S is set against it"),
+    Internal("server", "_websock_server._broadcast_buffer.message_counter",
+             "app.send_alone", "the id of the next message queued: what a batch must reach"),
+    Internal("server", "_websock_server._broadcast_buffer.generator_cursors",
+             "app.send_alone", "per connection, the last message id taken into a batch"),
     Internal("server", "_websock_server._broadcast_buffer.message_from_id",
              "tests (dashboard_helpers)", "what a connecting browser would be sent"),
     Internal("server", "_websock_server._broadcast_buffer.buffer_lock",
@@ -182,3 +185,21 @@ def is_push_race(exc: BaseException) -> bool:
     """True for viser 1.1.1's ``Event.set()`` race when a message is queued from a thread
     (see the module docstring): a ``RuntimeError`` about a deque mutated during iteration."""
     return isinstance(exc, RuntimeError) and "deque mutated during iteration" in str(exc)
+
+
+def wait_batched(server: viser.ViserServer, timeout: float) -> bool:
+    """Wait until every connection has taken every message queued so far into a batch
+    (its window generator's cursor has reached the last id), at most ``timeout`` s.
+    Messages queued after this returns True go out in a later batch. False: a connection
+    still lags (a backed-up socket), and the caller goes on without it."""
+    buf = server._websock_server._broadcast_buffer
+    last = buf.message_counter - 1
+    deadline = time.monotonic() + timeout
+    while True:
+        # dict(...) copies at once: connections come and go on the event loop's thread
+        if all(c >= last for c in dict(buf.generator_cursors).values()):
+            return True
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.0005)
+
