@@ -10,7 +10,7 @@ LOCK := requirements.lock
 UV_VERSION := 0.13.15
 TOOLS := $(VENV)/tools
 
-.PHONY: run test lint bench mutate lock clean
+.PHONY: run test lint bench mutate mutate-scenario lock clean
 
 $(STAMP): pyproject.toml $(LOCK)
 	$(PY) -m venv $(VENV)
@@ -36,13 +36,27 @@ bench: $(STAMP)
 # pyproject.toml; score and survivors in docs/mutation_testing.md). Not part of `make test`
 # or CI: it takes one to several hours on 2 cores shared with other jobs. MUTATE_TIMEOUT (s)
 # bounds the run (mutmut keeps each result as it comes); the progress log goes to
-# mutants/run.log.
+# mutants/run.log. MUTANTS picks mutants by name (globs, e.g. 'orbitland_viz.metrics*');
+# MUTATE_TESTS narrows the test selection to the node ids starting with one of its
+# prefixes (tests/conftest.py); MUTATE_CHILDREN is mutmut's --max-children.
+# `make mutate-scenario` runs scenario.py's mutants with scenario's own tests only.
 MUTATE_TIMEOUT ?= 3600
+MUTATE_CHILDREN ?= 2
+MUTANTS ?=
+MUTATE_TESTS ?=
+SCENARIO_TESTS := tests/test_scenario.py tests/test_field_ranges.py \
+  tests/test_harmonics_scenario.py tests/test_plate_motion.py \
+  tests/test_hostile_input.py tests/test_resource_bounds.py
+
 mutate: $(STAMP)
 	mkdir -p mutants
-	timeout $(MUTATE_TIMEOUT) nice -n 19 $(BIN)/mutmut run --max-children 2 > mutants/run.log 2>&1 || true
+	ORBITLAND_MUTATE_TESTS="$(MUTATE_TESTS)" timeout $(MUTATE_TIMEOUT) nice -n 19 \
+	  $(BIN)/mutmut run --max-children $(MUTATE_CHILDREN) $(MUTANTS) > mutants/run.log 2>&1 || true
 	$(BIN)/mutmut export-cicd-stats && cat mutants/mutmut-cicd-stats.json
 	$(BIN)/mutmut results
+
+mutate-scenario:
+	$(MAKE) mutate MUTANTS="'orbitland_viz.scenario*'" MUTATE_TESTS="$(SCENARIO_TESTS)"
 
 # Re-resolve requirements.lock after a change of pyproject.toml, keeping the pins that
 # still fit; `make lock UPGRADE=1` moves every pin to the newest version allowed.

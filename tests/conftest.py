@@ -9,6 +9,20 @@ import pytest
 import orbitland_viz as ov
 
 
+def pytest_collection_modifyitems(config, items):
+    """``make mutate MUTATE_TESTS="..."`` (docs/mutation_testing.md) narrows mutmut's test
+    selection for one module: only the tests whose node id starts with one of the
+    space-separated prefixes of ``ORBITLAND_MUTATE_TESTS`` run, the others are deselected
+    (mutmut reads its selection from pyproject.toml only)."""
+    prefixes = tuple(os.environ.get("ORBITLAND_MUTATE_TESTS", "").split())
+    if not prefixes:
+        return
+    drop = [item for item in items if not item.nodeid.startswith(prefixes)]
+    if drop:
+        config.hook.pytest_deselected(items=drop)
+        items[:] = [item for item in items if item.nodeid.startswith(prefixes)]
+
+
 @pytest.fixture(autouse=True)
 def _fresh_caches_under_mutmut():
     """Under mutmut (docs/mutation_testing.md) each mutant's tests run in a process forked

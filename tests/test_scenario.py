@@ -523,6 +523,17 @@ def _value_cases():
         (lambda: Scenario().with_values("platform.nope", 1.0), "platform.nope", 1.0,
          "unknown field"),
         (lambda: Scenario().replace(nope=1), "nope", 1, "unknown group; allowed: platform"),
+        (lambda: Control(disturbance_observer=0.25), "control.disturbance_observer", 0.25,
+         "must be 0 (off) or a number in [0.5, 50] rad/s"),
+        (lambda: Platform(period_rate=2.0), "platform.period_rate", 2.0, "in [-1, 1] s per s"),
+        (lambda: Platform(amplitude_rate=-2.0), "platform.amplitude_rate", -2.0,
+         "in [-1, 1] m per s"),
+        # a number's three other refusals keep the value and print the whole range
+        (lambda: Control(lock_gain="x"), "control.lock_gain", "x", "must be a number in (0, 10]"),
+        (lambda: Control(lock_gain=10**400), "control.lock_gain", 10**400,
+         "is too large: must be a number in (0, 10]"),
+        (lambda: Control(lock_gain=math.inf), "control.lock_gain", math.inf,
+         "must be finite in (0, 10]"),
         (lambda: Scenario.from_dict([1]), "scenario", [1], "JSON object of groups"),
         (lambda: Scenario.from_dict({"nope": {}}), "nope", {}, "unknown group"),
         (lambda: Scenario.from_dict({"platform": 3}), "platform", 3, "JSON object with keys"),
@@ -605,3 +616,102 @@ def test_half_open_ranges_print_their_infinite_end():
     with pytest.raises(ScenarioError) as err:
         _number("p", "x")
     assert str(err.value).endswith("must be a number")
+
+
+# --- replace and as_tuple --------------------------------------------------------------------
+
+def test_replace_swaps_the_groups_given_and_keeps_the_others():
+    from orbitland_viz.scenario import Noise
+    base = Scenario(noise=Noise(enabled=True, seed=7))
+    s = base.replace(platform=Platform(period=4.0), task=Task(landing_altitude=1.0))
+    assert (s.platform.period, s.task.landing_altitude) == (4.0, 1.0)
+    assert s.noise == base.noise and s.gains == base.gains and s.vehicle == base.vehicle
+    assert (base.platform.period, base.task.landing_altitude) == (5.0, 0.75)   # a copy
+    assert s.platform.nu == pytest.approx((2 * math.pi / 4.0) ** 2 / 9.81)      # checked again
+
+
+def test_replace_checks_the_new_groups_together():
+    from orbitland_viz.scenario import Estimation
+    rows = ((2, 0.01, 0.0),)
+    harmonic = Scenario(platform=Platform(harmonics=rows))      # valid alone
+    with pytest.raises(ScenarioError) as err:
+        harmonic.replace(estimation=Estimation(enabled=True))   # valid alone, not together
+    assert (err.value.path, err.value.value) == ("platform.harmonics", rows)
+
+
+def test_initial_state_as_tuple_is_the_state_of_28_in_order():
+    from orbitland_viz.scenario import InitialState
+    names = ("x", "y", "z", "phi", "theta", "psi",
+             "xdot", "ydot", "zdot", "phidot", "thetadot", "psidot")
+    values = dict(zip(names, (0.5, -0.25, -3.0, 0.1, -0.2, 1.0, 0.3, -0.4, 0.6, 0.7, -0.8, 0.9),
+                      strict=True))
+    state = InitialState(**values).as_tuple()
+    assert state == tuple(values[n] for n in names)
+    assert all(type(v) is float for v in state)
+
+
+# --- the start's tilt cap with a lateral plate and with harmonics (Platform) -----------------
+
+@pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
+def test_a_lateral_plate_in_phase_is_refused_by_its_combined_tilt_at_the_start(margin):
+    # in phase: both tilts peak at once, tan² = tx² + ty² + tx²ty², tx = ν·A, ty = ν·A_y
+    nu, ty = _nu(5.0), _nu(5.0) * 0.5
+    tx = math.sqrt((TAN_CAP ** 2 * margin ** 2 - ty * ty) / (1 + ty * ty))
+    kw = dict(amplitude=tx / nu, amplitude_y=0.5, phase=0.0, phase_y=0.0)
+    assert math.atan(tx) < math.radians(30.0) * (1 - 1e-3)   # the x tilt alone is well in
+    if margin < 1:
+        Platform(**kw)
+        return
+    with pytest.raises(ScenarioError) as err:
+        Platform(**kw)
+    assert (err.value.path, err.value.value) == ("platform.amplitude_y", 0.5)
+    assert f"with platform.amplitude = {kw['amplitude']:g} m the combined tilt" in str(err.value)
+    assert "reaches 30.0°; it must stay below 30°" in str(err.value)
+
+
+# k, A_k with the largest k²·A_k in the middle row; the largest k·A_k, A_k, k²/A_k, k³·A_k
+# and k²·ϑ_k are in other rows
+_ROWS = ((4, 0.015), (3, 0.03), (2, 0.05))
+
+
+@pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
+def test_harmonics_over_the_tilt_cap_name_the_row_with_the_largest_k2_a(margin):
+    # all phases π/2: every acceleration peaks at t = 0, max|λ̈*|/g = ν(A + Σ k²·A_k)
+    rows = tuple((k, a, math.pi / 2) for k, a in _ROWS)
+    amplitude = TAN_CAP * margin / _nu(5.0) - sum(k * k * a for k, a in _ROWS)
+    kw = dict(amplitude=amplitude, phase=math.pi / 2, harmonics=rows)
+    if margin < 1:
+        Platform(**kw)
+        return
+    with pytest.raises(ScenarioError) as err:
+        Platform(**kw)
+    assert (err.value.path, err.value.value) == ("platform.harmonics[1].amplitude", 0.03)
+    assert "reaches 30.0°" in str(err.value) and "k²·A_k·ω²/g" in str(err.value)
+
+
+def _tan2_in_quadrature(tx, ty):
+    """max over s of tx² sin² + ty² cos² + tx²ty² sin² cos² (u = sin² s, a parabola)."""
+    u = (tx * tx - ty * ty + tx * tx * ty * ty) / (2 * tx * tx * ty * ty)
+    u = min(1.0, max(0.0, u))
+    return tx * tx * u + ty * ty * (1 - u) + tx * tx * ty * ty * u * (1 - u)
+
+
+@pytest.mark.parametrize("shift", [0.0, math.pi / 2])
+def test_the_combined_tilt_follows_the_two_phases(shift):
+    from orbitland_viz.scenario import combined_tilt_deg
+    nu = _nu(5.0)
+    tx, ty = nu * 2.0, nu * 1.5
+    tilt = combined_tilt_deg(nu, 2.0, 0.7, 1.5, 0.7 + shift)
+    tan2 = _combined_tan2(tx, ty) if shift == 0.0 else _tan2_in_quadrature(tx, ty)
+    assert tilt == pytest.approx(math.degrees(math.atan(math.sqrt(tan2))), rel=1e-4)
+
+
+def test_the_combined_tilt_with_harmonics_adds_the_largest_lateral_tilt():
+    from orbitland_viz.scenario import combined_tilt_deg
+    nu = _nu(5.0)
+    rows = ((2, 0.1, math.pi / 2),)                 # peaks with the sine at t = 0
+    tx, ty = 1.2 * nu * (1.0 + 4 * 0.1), nu * 1.5   # ν' = 1.2 ν along x
+    tilt = combined_tilt_deg(nu, 1.0, math.pi / 2, 1.5, 0.3, nu_x=1.2 * nu, harmonics=rows,
+                             period=5.0)
+    assert tilt == pytest.approx(math.degrees(math.atan(math.sqrt(_combined_tan2(tx, ty)))),
+                                 rel=1e-12)
