@@ -368,3 +368,64 @@ def test_smooth_is_a_centred_box_filter_of_the_magnitude():
     y = np.array([-1.0, 2.0, -3.0])
     np.testing.assert_array_equal(metrics._smooth(y[:2], 3), [1.0, 2.0])
     np.testing.assert_allclose(metrics._smooth(y, 3), [2.0, 2.0, 5.0 / 3.0])
+
+
+# --- the true plate at touchdown: a drifting plate and one with harmonics --------------------
+
+def test_a_drifting_plate_is_met_at_its_integrated_phase():
+    # T(t) = T + Ṫt: φ(t) = ϑ + (2π/Ṫ)·ln(1 + Ṫt/T), φ̇ = 2π/T(t); λ* = A sin φ, λ̇* = A φ̇ cos φ
+    rate, delta = 0.05, math.radians(25.0)
+    s = Scenario(platform=Platform(amplitude=AMPLITUDE, period=PERIOD, phase=-math.pi,
+                                   period_rate=rate),
+                 task=Task(landing_altitude=LANDING, plate_size=PLATE))
+    phi = -math.pi + 2 * math.pi / rate * math.log(1 + rate * T_TOUCH / PERIOD)
+    w = 2 * math.pi / (PERIOD + rate * T_TOUCH)
+    # the vehicle on an orbit of 0.1 m, δ ahead of the plate's phase
+    x, xdot = 0.1 * math.sin(phi + delta), 0.1 * w * math.cos(phi + delta)
+    td = touchdown(s, *_trajectory(x=x, xdot=xdot))
+    assert td.phase_error_deg == pytest.approx(25.0, abs=1e-9)
+    assert td.offset_x == pytest.approx(x - AMPLITUDE * math.sin(phi), abs=1e-12)
+    assert td.rel_velocity[0] == pytest.approx(xdot - AMPLITUDE * w * math.cos(phi), abs=1e-12)
+
+
+def test_a_plate_with_harmonics_is_met_at_the_sum_of_its_harmonics():
+    # λ* = A sin(ωt + ϑ) + A2 sin(2ωt + ϑ2); at t = 2 s ωt = π and ϑ = −π: the fundamental
+    # is at 0 with λ̇ = Aω, the harmonic at sin ϑ2 with λ̇ = 2ω·A2 cos ϑ2
+    a2, ph2 = 0.05, 0.3
+    s = Scenario(platform=Platform(amplitude=AMPLITUDE, period=PERIOD, phase=-math.pi,
+                                   harmonics=((2, a2, ph2),)),
+                 task=Task(landing_altitude=LANDING, plate_size=PLATE))
+    td = touchdown(s, *_trajectory(x=0.1, xdot=0.3))
+    assert td.offset_x == pytest.approx(0.1 - a2 * math.sin(ph2), abs=1e-12)
+    lamd = AMPLITUDE * OMEGA + 2 * OMEGA * a2 * math.cos(ph2)
+    assert td.rel_velocity[0] == pytest.approx(0.3 - lamd, abs=1e-12)
+
+
+# --- the estimator's errors at the touchdown -------------------------------------------------
+
+def test_estimation_errors_at_touchdown_take_the_first_sample_at_or_after_it():
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0])
+    err = np.arange(15.0).reshape(5, 3) - 7.0
+    for when, row in ((2.5, 3), (3.0, 3), (4.0, 4), (4.5, 4)):   # after the end: the last
+        e = metrics.estimation_errors(err, t, when)
+        at = (e.amplitude_at_touchdown, e.period_at_touchdown, e.phase_at_touchdown)
+        assert at == tuple(err[row]), when
+    e = metrics.estimation_errors(err, t, None)
+    assert (e.amplitude_at_touchdown, e.period_at_touchdown, e.phase_at_touchdown) == (None,) * 3
+    rms = [math.sqrt(sum(v * v for v in err[:, j]) / 5) for j in range(3)]
+    assert (e.amplitude_rms, e.period_rms, e.phase_rms) == pytest.approx(rms, rel=1e-15)
+
+
+def test_a_lateral_plate_is_met_where_its_own_phase_puts_it():
+    # λ_y* = A_y sin(ωt + ϑ_y), λ̇_y* = A_y ω cos(ωt + ϑ_y); ωt = 2π/3 at t = 2 s with T = 6 s,
+    # so that neither sin nor cos is symmetric about it
+    period, a_y, ph_y = 6.0, 0.4, 0.3
+    w = 2 * math.pi / period
+    s = Scenario(platform=Platform(amplitude=AMPLITUDE, period=period, phase=-w * T_TOUCH,
+                                   amplitude_y=a_y, phase_y=ph_y),
+                 task=Task(landing_altitude=LANDING, plate_size=PLATE))
+    td = touchdown(s, *_trajectory(y=0.05, ydot=0.2))
+    arg = w * T_TOUCH + ph_y
+    assert td.offset_y == pytest.approx(0.05 - a_y * math.sin(arg), abs=1e-12)
+    assert td.rel_velocity[1] == pytest.approx(0.2 - a_y * w * math.cos(arg), abs=1e-12)
+    assert td.offset_x == pytest.approx(0.0, abs=1e-12)         # the x plate at its centre
