@@ -116,6 +116,9 @@ def test_hidden_views_follow_by_themselves_once_the_changes_pause(dash, counted)
     while dash.deferred.calls["phase"] == before and time.monotonic() < deadline:
         time.sleep(0.02)
     assert dash.deferred.calls["phase"] == before + 1
+    # the batch's views run one after another on the deferred thread (phase first): the
+    # others are checked once the whole batch is done
+    assert dash.deferred.wait_idle(WAIT)
     assert dash.deferred.calls["design"] >= 1
     assert counted["phase"] == 1 and counted["design"] == 1
     _phase_shows(dash, dash.phase, run)
