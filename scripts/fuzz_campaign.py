@@ -40,6 +40,8 @@ from orbitland_viz.scenario import MAX_STEPS, Scenario, ScenarioError
 
 STATUSES = ("ok", "diverged", "flipped", "ground")
 RUN_BOUND_S = 2.0
+#: ... plus this per interval of the Riccati grid the design needed (tests/test_hostile_input)
+DESIGN_S_PER_INTERVAL = 1e-3
 DEFAULT_STEPS = Scenario().n_steps
 
 HOSTILE = [
@@ -166,7 +168,8 @@ def check(case) -> dict:
         bad = [k for k, a in result.arrays().items() if not np.all(np.isfinite(a))]
         if bad:
             problems.append(f"status ok with non-finite arrays {bad}")
-    bound = RUN_BOUND_S * max(1.0, scenario.n_steps / DEFAULT_STEPS)
+    bound = (RUN_BOUND_S * max(1.0, scenario.n_steps / DEFAULT_STEPS)
+             + DESIGN_S_PER_INTERVAL * result.design.riccati.n_intervals)
     if cpu > bound:
         problems.append(f"run took {cpu:.2f} s CPU > {bound:.2f} s")
     if problems:

@@ -36,6 +36,11 @@ DEFAULTS = Scenario().to_dict()
 #: make it flaky; the wall time has a looser bound.
 RUN_BOUND_S = 2.0
 WALL_BOUND_S = 6.0
+#: On top, per interval of the Riccati grid the design needed: gains with a fast closed-loop
+#: pole (Θ/Γ near the ends of their ranges, ~316 rad/s) need 4096 Magnus steps per period
+#: instead of the paper's 64, at 0.15-0.7 ms each on the 2-core machine (18 × 18
+#: Hamiltonian products; the first solve of that size in a process is the slowest).
+DESIGN_S_PER_INTERVAL = 1e-3
 SRC = Path(ov.__file__).parent
 #: ORBITLAND_FUZZ_EXAMPLES=2000 turns the property tests into a (random) campaign; the
 #: default is a small, derandomized run that keeps CI fast and reproducible.
@@ -427,8 +432,9 @@ def check_case(doc) -> tuple[str, float]:
         for name, arr in result.arrays().items():
             assert np.all(np.isfinite(arr)), name
     scale = max(1.0, scenario.n_steps / Scenario().n_steps)
-    assert cpu < RUN_BOUND_S * scale, (cpu, scenario.to_dict())
-    assert wall < WALL_BOUND_S * scale, (wall, scenario.to_dict())
+    design = DESIGN_S_PER_INTERVAL * result.design.riccati.n_intervals
+    assert cpu < RUN_BOUND_S * scale + design, (cpu, scenario.to_dict())
+    assert wall < WALL_BOUND_S * scale + 2 * design, (wall, scenario.to_dict())
     return result.status, wall
 
 
