@@ -127,6 +127,11 @@ FailFn = Callable[[Outcome], None]
 BusyFn = Callable[[bool], None]
 
 
+class Superseded(Exception):
+    """Raised in a computation whose job a newer setting replaced before its preview:
+    its result would be dropped, so the rest of it (the metrics) is not computed."""
+
+
 class _Computation:
     """One job's design + simulation on its own thread."""
 
@@ -148,15 +153,19 @@ class Worker:
     def __init__(self, push: PushFn, fail: FailFn, busy: BusyFn | None = None,
                  compute: Callable[[Scenario], Run] | None = None, *,
                  deadline_s: float | None = DEFAULT_DEADLINE_S,
-                 preview: PushFn | None = None) -> None:
+                 preview: PushFn | None = None,
+                 pace: Callable[[], object] | None = None) -> None:
         """``preview(outcome)``: the newest job's trajectory before its metrics (see
         :func:`pipeline.run`'s ``on_trajectory``), called on the computation's thread
         while the job is still the newest; ``push`` follows with the whole run. Only with
-        the default ``compute``."""
+        the default ``compute``. ``pace()``: called before each preview, it blocks until
+        the pages can take a new result (:mod:`.pacing`); a job superseded meanwhile
+        stops there and is dropped."""
         self._push = push
         self._fail = fail
         self._busy = busy or (lambda _flag: None)
         self._preview = preview if compute is None else None
+        self._pace = pace
         # pipeline.run is looked up at call time, so tests can monkeypatch pipeline.design.
         self._compute = compute or (lambda s: pipeline.run(s))
         #: Seconds to wait for one computation (read when each job starts); None: no limit.
@@ -297,10 +306,18 @@ class Worker:
                             "failed" if comp.exc is not None else "finished")
 
     def _preview_of(self, comp: _Computation, run: Run) -> None:
-        """Hand ``run``'s trajectory to the preview, if its job is still the newest."""
+        """Hand ``run``'s trajectory to the preview, if its job is still the newest
+        once the pages can take it; a superseded job stops here (:class:`Superseded`)."""
+        if self._pace is not None:
+            try:
+                self._pace()
+            except Exception:  # pacing is an optimization: never a reason not to show
+                log.exception("dashboard worker: pacing the pages failed")
         with self._cond:
-            if comp.abandoned or self._stopping or comp.job.generation < self._generation:
+            if comp.abandoned or self._stopping:
                 return
+            if comp.job.generation < self._generation:
+                raise Superseded(comp.job.generation)
             comp.previewed = True
         assert self._preview is not None
         t0 = time.perf_counter()
@@ -319,6 +336,10 @@ class Worker:
                                        daemon=True)
         comp.thread.start()
         if not self._wait_for(comp, outcome):
+            return
+        if isinstance(comp.exc, Superseded):   # a newer setting is next
+            with self._cond:
+                self.jobs_dropped += 1
             return
         if comp.exc is not None:
             exc = comp.exc
