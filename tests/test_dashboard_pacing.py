@@ -67,9 +67,9 @@ def test_a_busy_page_is_sent_only_the_newest_result(dash):
         run = dash.current_run
         assert run.scenario.initial_state.x == X0[-1]
         h.assert_charts_show(dash.server, dash.plots.handles, run)
-        # The first setting waited for the page and was superseded; the others never
-        # started (the worker keeps only the newest pending setting).
-        assert dash.worker.jobs_dropped - dropped == 1
+        # Each setting but the last was computed, waited for the page and stopped when
+        # the next one came; the last one went out once the page had answered.
+        assert dash.worker.jobs_dropped - dropped == len(X0) - 1
     finally:
         page.answering.set()
         page.close()
@@ -90,4 +90,28 @@ def test_a_client_that_never_answers_is_sent_every_result(dash):
         assert page.reads >= 1 and dash.pacer.waits == waits
         assert not dash.pacer.busy_clients()
     finally:
+        page.close()
+
+
+def test_a_page_busy_past_the_cap_is_sent_the_result_anyway(dash):
+    dash.pacer.max_wait_s = 0.5
+    page = h.ByteCounter(dash.port, decode=True, answer_reads=True)
+    try:
+        page.announce_camera()
+        assert page.wait_quiet(timeout=WAIT)
+        assert dash.set_value("initial_state.x", 0.28) and dash.wait_idle(WAIT)
+        assert _until(lambda: page.answered >= 1), "the page was never asked"
+        page.answering.clear()                       # busy, and it stays busy
+        assert dash.set_value("initial_state.x", 0.29) and dash.wait_idle(WAIT)
+        assert _until(lambda: dash.pacer.busy_clients()), "no answer is awaited"
+        start, waits = page.batch_count(), dash.pacer.waits
+        t0 = time.monotonic()
+        assert dash.set_value("initial_state.x", X0[0]) and dash.wait_idle(WAIT)
+        time.sleep(0.3)
+        assert _chart_batches(dash, page, start) == 1
+        assert dash.pacer.waits == waits + 1
+        assert time.monotonic() - t0 >= dash.pacer.max_wait_s   # it did wait, that long
+        assert dash.current_run.scenario.initial_state.x == X0[0]
+    finally:
+        page.answering.set()
         page.close()

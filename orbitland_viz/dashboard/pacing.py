@@ -8,9 +8,10 @@ a question that it answers only once it has applied what came before: a read of 
 ``localStorage`` (``client.local_storage.get_item``, public viser API). viser's client
 answers that request while it drains its message queue, in the order the messages came,
 at its next rendered frame, so the answer means "the previous result is applied". The
-next result's charts wait for the answers (at most :data:`MAX_WAIT_S`), and a setting
-that has been superseded meanwhile is not computed further: the page receives the newest
-result it can take, as in the worker's latest-wins.
+next result's charts wait for the answers (at most :data:`MAX_WAIT_S`). A setting that
+is superseded while it waits stops waiting at once and is dropped, so the newest setting
+is computed while the page is still busy and goes out as soon as it answers: the page
+receives the newest result it can take, as in the worker's latest-wins.
 
 Only a client that has answered before is waited for: a protocol-level client (the tests'
 byte counters) never answers, and a page that stops answering (closed, frozen past
@@ -22,6 +23,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
+from collections.abc import Callable
 from typing import Any
 
 log = logging.getLogger(__name__)
@@ -33,6 +35,8 @@ MAX_WAIT_S = 1.0
 PING_TIMEOUT_S = 10.0
 #: The localStorage key read (nothing is written; the value is ignored).
 PING_KEY = "orbitland-paced"
+#: How often a waiting result checks whether it has been superseded, s.
+POLL_S = 0.01
 
 
 class PagePacer:
@@ -82,16 +86,20 @@ class PagePacer:
         with self._cond:
             return self._unanswered & self._answering
 
-    def wait(self) -> float:
+    def wait(self, superseded: Callable[[], bool] = lambda: False) -> float:
         """Block until every answering client has applied the last result, at most
-        ``max_wait_s``; the seconds waited."""
+        ``max_wait_s``, or until ``superseded()``; the seconds waited."""
         t0 = time.perf_counter()
+        end = t0 + self.max_wait_s
         with self._cond:
             if not self._unanswered & self._answering:
                 return 0.0
-            self._cond.wait_for(lambda: not self._unanswered & self._answering,
-                                self.max_wait_s)
-            waited = time.perf_counter() - t0
             self.waits += 1
+            while self._unanswered & self._answering and not superseded():
+                left = end - time.perf_counter()
+                if left <= 0:
+                    break
+                self._cond.wait(min(left, POLL_S))
+            waited = time.perf_counter() - t0
             self.waited_s += waited
             return waited

@@ -154,13 +154,13 @@ class Worker:
                  compute: Callable[[Scenario], Run] | None = None, *,
                  deadline_s: float | None = DEFAULT_DEADLINE_S,
                  preview: PushFn | None = None,
-                 pace: Callable[[], object] | None = None) -> None:
+                 pace: Callable[[Callable[[], bool]], object] | None = None) -> None:
         """``preview(outcome)``: the newest job's trajectory before its metrics (see
         :func:`pipeline.run`'s ``on_trajectory``), called on the computation's thread
         while the job is still the newest; ``push`` follows with the whole run. Only with
-        the default ``compute``. ``pace()``: called before each preview, it blocks until
-        the pages can take a new result (:mod:`.pacing`); a job superseded meanwhile
-        stops there and is dropped."""
+        the default ``compute``. ``pace(superseded)``: called before each preview, it blocks
+        until the pages can take a new result (:mod:`.pacing`) or ``superseded()`` (a
+        newer setting came); a superseded job stops there and is dropped."""
         self._push = push
         self._fail = fail
         self._busy = busy or (lambda _flag: None)
@@ -310,7 +310,7 @@ class Worker:
         once the pages can take it; a superseded job stops here (:class:`Superseded`)."""
         if self._pace is not None:
             try:
-                self._pace()
+                self._pace(lambda: self._is_stale(comp.job))
             except Exception:  # pacing is an optimization: never a reason not to show
                 log.exception("dashboard worker: pacing the pages failed")
         with self._cond:
