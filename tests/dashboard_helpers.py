@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import base64
 import os
-import queue
 import socket
 import struct
 import threading
@@ -132,17 +131,9 @@ def plotly_array(value: Any) -> np.ndarray:
 
 
 class ByteCounter:
-    """A protocol-level viser client that counts the bytes the server sends it.
+    """A protocol-level viser client that counts the bytes the server sends it."""
 
-    With ``answer_reads`` it also answers the server's localStorage reads, in order, as a
-    browser does once it has applied the messages before them (the dashboard's pacing,
-    :mod:`orbitland_viz.dashboard.pacing`), but only while :attr:`answering` is set: a
-    page busy applying what it was sent. Without it, it never answers (a page the pacing
-    does not wait for).
-    """
-
-    def __init__(self, port: int, host: str = "127.0.0.1", *, decode: bool = False,
-                 answer_reads: bool = False) -> None:
+    def __init__(self, port: int, host: str = "127.0.0.1", *, decode: bool = False) -> None:
         self._ws = websockets.sync.client.connect(
             f"ws://{host}:{port}", subprotocols=[f"viser-v{viser.__version__}"],
             max_size=None, open_timeout=10)
@@ -152,47 +143,19 @@ class ByteCounter:
         self.last_frame = time.monotonic()
         #: With ``decode``: every frame's messages as (type, uuid or node name), in order.
         self.batches: list[list[tuple[str, str]]] | None = [] if decode else None
-        self.answering = threading.Event()
-        self.answering.set()
-        self.reads = 0       # localStorage reads received (counted with ``decode``)
-        self.answered = 0    # and answered
-        self._reads: queue.Queue[str] | None = queue.Queue() if answer_reads else None
         self._thread = threading.Thread(target=self._recv, daemon=True)
         self._thread.start()
-        if self._reads is not None:
-            threading.Thread(target=self._answer, daemon=True).start()
 
     def _recv(self) -> None:
         try:
             for data in self._ws:
-                messages = (frame_messages(data)
-                            if self.batches is not None or self._reads is not None else [])
+                batch = None if self.batches is None else decode_batch(data)
                 with self._lock:
                     self.bytes += len(data)
                     self.frames += 1
                     self.last_frame = time.monotonic()
-                    if self.batches is not None:
-                        self.batches.append(_types_and_targets(messages))
-                for m in messages:
-                    if m.get("type") == "LocalStorageGetItemRequestMessage":
-                        with self._lock:
-                            self.reads += 1
-                        if self._reads is not None:
-                            self._reads.put(str(m["request_uuid"]))
-        except Exception:
-            pass
-
-    def _answer(self) -> None:
-        assert self._reads is not None
-        try:
-            while True:
-                request = self._reads.get()
-                self.answering.wait()
-                self._ws.send(msgspec.msgpack.encode(
-                    _messages.LocalStorageGetItemResponseMessage(
-                        value=None, error=None, request_uuid=request).as_serializable_dict()))
-                with self._lock:
-                    self.answered += 1
+                    if batch is not None:
+                        self.batches.append(batch)
         except Exception:
             pass
 
@@ -252,8 +215,8 @@ class ByteCounter:
             self._thread.join(timeout=5)
 
 
-def frame_messages(frame: bytes) -> list[dict[str, Any]]:
-    """The messages of one server frame, decoded (array buffers left as placeholders).
+def decode_batch(frame: bytes) -> list[tuple[str, str]]:
+    """(type, uuid or scene node name) of each message in one server frame.
 
     viser 1.1.1's wire format: two little-endian uint64 sizes (msgpack, zstd-compressed
     msgpack), the compressed msgpack of ``{"messages": [...], ...}``, then raw array
@@ -264,16 +227,8 @@ def frame_messages(frame: bytes) -> list[dict[str, Any]]:
     size, compressed = struct.unpack_from("<QQ", frame, 0)
     inner = zstandard.ZstdDecompressor().decompress(frame[16:16 + compressed],
                                                     max_output_size=size)
-    return list(msgspec.msgpack.decode(inner)["messages"])
-
-
-def _types_and_targets(messages: list[dict[str, Any]]) -> list[tuple[str, str]]:
+    messages = msgspec.msgpack.decode(inner)["messages"]
     return [(m.get("type", "?"), str(m.get("uuid", m.get("name", "")))) for m in messages]
-
-
-def decode_batch(frame: bytes) -> list[tuple[str, str]]:
-    """(type, uuid or scene node name) of each message in one server frame."""
-    return _types_and_targets(frame_messages(frame))
 
 
 def camera_message(width: int = 1280, height: int = 800) -> bytes:

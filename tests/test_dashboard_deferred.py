@@ -179,5 +179,41 @@ def test_a_previewed_run_dropped_before_a_failure_leaves_the_charts_on_the_run_s
     h.assert_charts_show(dash.server, dash.plots.handles, shown)
 
 
+def test_a_change_superseded_while_it_simulates_computes_no_metrics(dash, monkeypatch):
+    """A newer setting arrives while a change is simulated: that change stops before its
+    metrics (they would be dropped with it) and only the newer one is shown."""
+    import threading
+
+    from orbitland_viz import pipeline
+
+    real_sim, real_compute = pipeline.simulate, pipeline.compute
+    gate, started = threading.Event(), threading.Event()
+    metrics_of: list[float] = []
+
+    def simulate(scenario, *args, **kwargs):
+        if scenario.initial_state.x == 0.33:
+            started.set()
+            assert gate.wait(WAIT)
+        return real_sim(scenario, *args, **kwargs)
+
+    def compute(scenario, *args, **kwargs):
+        metrics_of.append(scenario.initial_state.x)
+        return real_compute(scenario, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline, "simulate", simulate)
+    monkeypatch.setattr(pipeline, "compute", compute)
+    dropped = dash.worker.jobs_dropped
+    assert dash.set_value("initial_state.x", 0.33)
+    assert started.wait(WAIT)
+    assert dash.set_value("initial_state.x", 0.44)
+    gate.set()
+    assert dash.wait_idle(WAIT)
+    assert metrics_of == [0.44]
+    assert dash.worker.jobs_dropped == dropped + 1
+    run = dash.current_run
+    assert run.scenario.initial_state.x == 0.44 and run.metrics is not None
+    h.assert_charts_show(dash.server, dash.plots.handles, run)
+
+
 def _fails(*_args, **_kwargs):
     raise RuntimeError("injected design failure")

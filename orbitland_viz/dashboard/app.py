@@ -44,7 +44,6 @@ from .basin_panel import BasinPanel
 from .controls import PRESET_LABELS, Controls
 from .deferred import Deferred
 from .diagnostics import DesignPanel
-from .pacing import PagePacer
 from .playback import Playback
 from .plots import PhasePortrait, TimeSeries
 from .robustness_panel import RobustnessPanel
@@ -106,7 +105,7 @@ class DashboardApp:
     Attributes: ``server`` (viser.ViserServer), ``url``, ``host``, ``port``,
     ``requested_port``, ``controls``, ``playback``, ``scene``, ``plots``, ``phase``,
     ``design_panel``, ``touchdown``, ``basin``, ``robustness``, ``status``, ``share``,
-    ``worker``, ``pacer``.
+    ``worker``.
     """
 
     def __init__(self, server: viser.ViserServer, scenario: Scenario, first: Run | None,
@@ -174,10 +173,8 @@ class DashboardApp:
         panel.set_width(RESULTS_PANEL_PX)
 
         server.on_client_connect(self._client_connected)
-        # The next result's charts wait until the pages have applied the last one.
-        self.pacer = PagePacer(server)
         self.worker = Worker(self._push, self._fail, self.status.busy, deadline_s=deadline_s,
-                             preview=self._preview, pace=self.pacer.wait)
+                             preview=self._preview)
         self._opening_scenario = scenario
         if first is None and first_error is None:
             self.status.preparing(PREPARING)
@@ -376,8 +373,6 @@ class DashboardApp:
                     self.share.show_compare(pinned, run)
             with stage("defer"):
                 self._defer_tabs(run, self._other_strategy(run))
-            with stage("pace"):
-                self.pacer.sent()   # each page says when it has applied all this
         # the charts' hand-off before the metrics (Worker's preview) is part of the push
         early = float(outcome.timings.get("preview_ms", 0.0))
         if early:

@@ -153,19 +153,15 @@ class Worker:
     def __init__(self, push: PushFn, fail: FailFn, busy: BusyFn | None = None,
                  compute: Callable[[Scenario], Run] | None = None, *,
                  deadline_s: float | None = DEFAULT_DEADLINE_S,
-                 preview: PushFn | None = None,
-                 pace: Callable[[Callable[[], bool]], object] | None = None) -> None:
+                 preview: PushFn | None = None) -> None:
         """``preview(outcome)``: the newest job's trajectory before its metrics (see
         :func:`pipeline.run`'s ``on_trajectory``), called on the computation's thread
         while the job is still the newest; ``push`` follows with the whole run. Only with
-        the default ``compute``. ``pace(superseded)``: called before each preview, it blocks
-        until the pages can take a new result (:mod:`.pacing`) or ``superseded()`` (a
-        newer setting came); a superseded job stops there and is dropped."""
+        the default ``compute``."""
         self._push = push
         self._fail = fail
         self._busy = busy or (lambda _flag: None)
         self._preview = preview if compute is None else None
-        self._pace = pace
         # pipeline.run is looked up at call time, so tests can monkeypatch pipeline.design.
         self._compute = compute or (lambda s: pipeline.run(s))
         #: Seconds to wait for one computation (read when each job starts); None: no limit.
@@ -306,13 +302,8 @@ class Worker:
                             "failed" if comp.exc is not None else "finished")
 
     def _preview_of(self, comp: _Computation, run: Run) -> None:
-        """Hand ``run``'s trajectory to the preview, if its job is still the newest
-        once the pages can take it; a superseded job stops here (:class:`Superseded`)."""
-        if self._pace is not None:
-            try:
-                self._pace(lambda: self._is_stale(comp.job))
-            except Exception:  # pacing is an optimization: never a reason not to show
-                log.exception("dashboard worker: pacing the pages failed")
+        """Hand ``run``'s trajectory to the preview, if its job is still the newest; a
+        superseded job stops here (:class:`Superseded`): its metrics would be wasted."""
         with self._cond:
             if comp.abandoned or self._stopping:
                 return
