@@ -127,6 +127,11 @@ FailFn = Callable[[Outcome], None]
 BusyFn = Callable[[bool], None]
 
 
+class Superseded(Exception):
+    """Raised in a computation whose job a newer setting replaced before its preview:
+    its result would be dropped, so the rest of it (the metrics) is not computed."""
+
+
 class _Computation:
     """One job's design + simulation on its own thread."""
 
@@ -297,10 +302,13 @@ class Worker:
                             "failed" if comp.exc is not None else "finished")
 
     def _preview_of(self, comp: _Computation, run: Run) -> None:
-        """Hand ``run``'s trajectory to the preview, if its job is still the newest."""
+        """Hand ``run``'s trajectory to the preview, if its job is still the newest; a
+        superseded job stops here (:class:`Superseded`): its metrics would be wasted."""
         with self._cond:
-            if comp.abandoned or self._stopping or comp.job.generation < self._generation:
+            if comp.abandoned or self._stopping:
                 return
+            if comp.job.generation < self._generation:
+                raise Superseded(comp.job.generation)
             comp.previewed = True
         assert self._preview is not None
         t0 = time.perf_counter()
@@ -319,6 +327,10 @@ class Worker:
                                        daemon=True)
         comp.thread.start()
         if not self._wait_for(comp, outcome):
+            return
+        if isinstance(comp.exc, Superseded):   # a newer setting is next
+            with self._cond:
+                self.jobs_dropped += 1
             return
         if comp.exc is not None:
             exc = comp.exc
