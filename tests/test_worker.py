@@ -509,3 +509,177 @@ def test_an_abandoned_jobs_compute_ms_is_its_computations_span(monkeypatch, capl
     (outcome,) = seen
     assert outcome.error_kind == "timeout" and outcome.timings["compute_ms"] == 2000.0
     assert [r for r in caplog.records if r.levelname == "ERROR"] == []
+
+
+# --- the trajectory's preview (the default computation, pipeline.run's on_trajectory) ----
+
+class PreviewRun:
+    """Stands in for pipeline.run(scenario, on_trajectory=...): waits for ``before(s)``,
+    hands the trajectory to ``on_trajectory``, then waits for ``after(s)`` (the metrics)
+    and returns the run. ``finished`` lists the scenarios whose metrics were computed."""
+
+    def __init__(self) -> None:
+        self.entered: list[object] = []
+        self.finished: list[object] = []
+        self._gates: dict[object, threading.Event] = {}
+        self._lock = threading.Lock()
+
+    def gate(self, key) -> threading.Event:
+        with self._lock:
+            return self._gates.setdefault(key, threading.Event())
+
+    def before(self, s) -> threading.Event:
+        return self.gate((s, "trajectory"))
+
+    def after(self, s) -> threading.Event:
+        return self.gate((s, "metrics"))
+
+    def release(self, s) -> None:
+        self.before(s).set()
+        self.after(s).set()
+
+    def __call__(self, s, on_trajectory=None):
+        with self._lock:
+            self.entered.append(s)
+        run = SimpleNamespace(scenario=s, timings={})
+        self.before(s).wait(WAIT)
+        on_trajectory(run)
+        self.after(s).wait(WAIT)
+        with self._lock:
+            self.finished.append(s)
+        return run
+
+    def release_all(self) -> None:
+        with self._lock:
+            gates = list(self._gates.values())
+        for g in gates:
+            g.set()
+
+
+@pytest.fixture
+def previewing(monkeypatch):
+    """``make(deadline_s=None, preview=...) -> (worker, events, fake_run)``: a worker with
+    the default computation (pipeline.run, here ``fake_run``) and a preview; ``events``
+    lists ("preview" | "push" | "fail", generation, run's scenario or error kind) in order."""
+    from orbitland_viz import pipeline
+
+    fake = PreviewRun()
+    monkeypatch.setattr(pipeline, "run", fake)
+    made: list[Worker] = []
+
+    def make(deadline_s=None, preview=None):
+        events: list[tuple] = []
+
+        def default_preview(o):
+            events.append(("preview", o.job.generation, o.run.scenario))
+
+        w = Worker(lambda o: events.append(("push", o.job.generation, o.run.scenario)),
+                   lambda o: events.append(("fail", o.job.generation, o.error_kind)),
+                   deadline_s=deadline_s, preview=preview or default_preview)
+        made.append(w)
+        return w, events, fake
+    yield make
+    fake.release_all()
+    for w in made:
+        w.stop()
+
+
+def test_the_preview_gets_the_trajectory_before_the_push_and_its_time_is_reported(
+        previewing, monkeypatch):
+    """The same run object goes to the preview, then to the push; with a clock that
+    ticks 2 s per reading, the preview's hand-off (two readings) takes 2000 ms exactly."""
+    import itertools
+    import time
+
+    w, events, fake = previewing()
+    ticks = itertools.count(100.0, 2.0)
+    monkeypatch.setattr(worker_mod, "time", SimpleNamespace(
+        perf_counter=lambda: next(ticks), monotonic=time.monotonic))
+    fake.release("a")
+    gen = w.submit("a")
+    assert w.wait_idle(WAIT)
+    assert events == [("preview", gen, "a"), ("push", gen, "a")]
+    assert w.last_good.timings["preview_ms"] == 2000.0
+    assert w.jobs_dropped == 0 and w.jobs_abandoned == 0
+
+
+def test_without_a_preview_there_is_no_preview_time(setup):
+    """A worker with its own ``compute`` ignores ``preview``; its timings have none."""
+    _, views, compute = setup
+    seen = []
+    w2 = Worker(views.push, views.fail, compute=compute, deadline_s=None,
+                preview=seen.append)
+    try:
+        compute.gate("a").set()
+        w2.submit("a")
+        assert w2.wait_idle(WAIT)
+        assert seen == [] and views.pushed == [1]
+        assert "preview_ms" not in w2.last_good.timings
+    finally:
+        w2.stop()
+
+
+def test_a_job_superseded_before_its_preview_stops_there(previewing, caplog):
+    """A newer setting arrives while 'a' simulates: at its trajectory 'a' stops (no
+    preview, no metrics, no message, no error logged), is counted as dropped, and the
+    newer one is previewed and shown."""
+    w, events, fake = previewing()
+    w.submit("a")
+    _wait(lambda: fake.entered == ["a"])
+    w.submit("b")
+    fake.release("b")
+    with caplog.at_level("ERROR", logger=worker_mod.__name__):
+        fake.release("a")
+        assert w.wait_idle(WAIT)
+    assert events == [("preview", 2, "b"), ("push", 2, "b")]
+    assert fake.finished == ["b"]
+    assert w.jobs_dropped == 1 and w.jobs_abandoned == 0
+    assert [r for r in caplog.records if r.levelname == "ERROR"] == []
+
+
+def test_a_failing_preview_is_logged_and_the_run_still_shown(previewing, caplog):
+    def broken(_outcome):
+        raise RuntimeError("preview broke")
+
+    w, events, fake = previewing(preview=broken)
+    fake.release("a")
+    with caplog.at_level("ERROR", logger=worker_mod.__name__):
+        w.submit("a")
+        assert w.wait_idle(WAIT)
+    assert events == [("push", 1, "a")]
+    assert [r.exc_info[1].args for r in caplog.records if r.exc_info] == [("preview broke",)]
+
+
+def test_an_abandoned_job_is_not_previewed_later(previewing):
+    """Past its deadline 'a' is abandoned (a timeout message); its trajectory, arriving
+    later, is not previewed and nothing is put back (nothing of it went out)."""
+    w, events, fake = previewing(deadline_s=0.2)
+    w.submit("a")
+    assert w.wait_idle(WAIT)
+    assert events == [("fail", 1, "timeout")]
+    fake.release("a")
+    _wait(lambda: fake.finished == ["a"])
+    assert events == [("fail", 1, "timeout")]
+    assert w.late_results_discarded == 1
+
+
+def test_a_job_abandoned_after_its_preview_puts_the_last_good_result_back(previewing):
+    """'a' is previewed, then its metrics pass the deadline: the last good result (the
+    owner's opening one) is pushed again over the preview, then the timeout shown."""
+    w, events, fake = previewing(deadline_s=0.3)
+    w.last_good = worker_mod.Outcome(worker_mod.Job(0, "good", 0.0),
+                                     run=SimpleNamespace(scenario="good", timings={}))
+    fake.before("a").set()               # the trajectory is handed on; the metrics hang
+    w.submit("a")
+    assert w.wait_idle(WAIT)
+    assert events == [("preview", 1, "a"), ("push", 0, "good"), ("fail", 1, "timeout")]
+
+
+def test_a_stopping_worker_previews_nothing(previewing):
+    w, events, fake = previewing()
+    w.submit("a")
+    _wait(lambda: fake.entered == ["a"])
+    w.stop()
+    fake.release("a")
+    _wait(lambda: fake.finished == ["a"])
+    assert events == []
