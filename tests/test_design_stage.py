@@ -349,6 +349,26 @@ def test_the_lateral_check_refuses_a_sideways_family_and_a_wrong_lever():
     pipeline._check_lateral_terms(functions(yaw_lever), P, 0.5, 0.161, SHORT)
 
 
+def test_the_run_stages_are_the_spans_between_the_clock_readings(monkeypatch):
+    """With a clock whose k-th reading steps by k s (100, 101, 103, 106, 110 s), and the
+    design given: design 1 s, simulation 2 s, hand-off of the trajectory 3 s, metrics
+    4 s, total 10 s. The trajectory's preview carries only the first two stages."""
+    import itertools
+    from types import SimpleNamespace
+
+    dsg = pipeline.design(SHORT)
+    readings = itertools.accumulate(itertools.count(1), initial=100.0)
+    monkeypatch.setattr(pipeline, "time", SimpleNamespace(
+        perf_counter=lambda: next(readings)))
+    previews = []
+    r = pipeline.run(SHORT, design_result=dsg, on_trajectory=previews.append)
+    assert r.timings == {"design_s": 1.0, "design_cached": True, "simulate_s": 2.0,
+                         "handoff_s": 3.0, "metrics_s": 4.0, "total_s": 10.0}
+    (preview,) = previews
+    assert preview.timings == {"design_s": 1.0, "design_cached": True, "simulate_s": 2.0}
+    assert preview.metrics is None and r.metrics is not None
+
+
 def test_the_run_stage_on_a_one_second_run():
     pipeline.clear_cache()
     r = pipeline.run(SHORT)
