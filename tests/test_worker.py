@@ -654,6 +654,8 @@ def test_an_abandoned_job_is_not_previewed_later(previewing):
     """Past its deadline 'a' is abandoned (a timeout message); its trajectory, arriving
     later, is not previewed and nothing is put back (nothing of it went out)."""
     w, events, fake = previewing(deadline_s=0.2)
+    w.last_good = worker_mod.Outcome(worker_mod.Job(0, "good", 0.0),
+                                     run=SimpleNamespace(scenario="good", timings={}))
     w.submit("a")
     assert w.wait_idle(WAIT)
     assert events == [("fail", 1, "timeout")]
@@ -683,3 +685,22 @@ def test_a_stopping_worker_previews_nothing(previewing):
     fake.release("a")
     _wait(lambda: fake.finished == ["a"])
     assert events == []
+
+
+def test_the_stage_clock_adds_up_repeated_stages_in_ms(monkeypatch):
+    """A clock that ticks 1 s per reading: each stage spans one tick; 'draw' twice adds up
+    to 2000 ms; ``record`` adds them to the timings as "push:<stage>", keeping the rest."""
+    import itertools
+    import time
+
+    ticks = itertools.count(100.0, 1.0)
+    monkeypatch.setattr(worker_mod, "time", SimpleNamespace(
+        perf_counter=lambda: next(ticks), monotonic=time.monotonic))
+    clock = worker_mod.StageClock()
+    assert clock.ms == {}
+    for name in ("draw", "charts", "draw"):
+        with clock(name):
+            pass
+    timings = {"compute_ms": 5.0}
+    clock.record(timings)
+    assert timings == {"compute_ms": 5.0, "push:draw": 2000.0, "push:charts": 1000.0}
