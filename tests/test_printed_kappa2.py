@@ -103,6 +103,8 @@ def test_the_printed_design_solves_its_own_model_and_reports_the_true_loop(case1
     plant = TransverseSystem(typo.fns, typo.system.p, typo.orbit)
     ref = np.max(np.abs(_monodromy_by_expm(plant, typo.riccati, typo.gamma_inv)))
     assert d["plant_max_abs_multiplier"] == pytest.approx(ref, rel=1e-2)
+    mu = d["plant_floquet_multipliers"]                   # one per state of (17)
+    assert mu.shape == (9,) and np.max(np.abs(mu)) == d["plant_max_abs_multiplier"]
     # the wrong model is not the plant: its multipliers are not the true loop's
     assert abs(d["max_abs_multiplier"] - d["plant_max_abs_multiplier"]) \
         > 0.5 * d["plant_max_abs_multiplier"]
@@ -121,3 +123,39 @@ def test_a_run_with_the_printed_kappa2_says_so(printed, case1):
     # it round-trips through JSON like every field
     again = ov.Scenario.from_json(printed.to_json())
     assert again.control.kappa2 == "printed" and again == printed
+
+
+def test_the_default_design_flies_the_derived_kappa2(case1):
+    """The design's own A(t): the I-row's y-block entry of the roll family is the derived
+    κ2 = −2 g λ̇*(1 + ν²λ*²), twice the printed one (ERRATA 6)."""
+    d = pipeline.design(case1)
+    plat = case1.platform
+    t = np.linspace(0.0, plat.period, 29)
+    w = 2 * np.pi / plat.period
+    lam = plat.amplitude * np.sin(w * t + plat.phase)
+    lamd = plat.amplitude * w * np.cos(w * t + plat.phase)
+    np.testing.assert_allclose(d.system.A(t)[:, 0, 2],
+                               -2 * G * lamd * (1 + plat.nu**2 * lam**2), atol=1e-12)
+
+
+def test_the_printed_design_with_the_lateral_axis_reports_all_eleven_multipliers(case1):
+    """With control.lateral = "stabilized" the true loop is the 11-state one."""
+    both = case1.with_values("control.kappa2", "printed").with_values(
+        "control.lateral", "stabilized")
+    d = pipeline.design(both).diagnostics
+    mu = d["plant_floquet_multipliers"]
+    assert mu.shape == (11,) and np.all(np.isfinite(mu))
+    assert len(d["floquet_multipliers"]) == 11
+
+
+def test_when_the_true_loop_cannot_be_computed_the_design_says_so(printed, monkeypatch):
+    def broken(*_args):
+        raise ArithmeticError("overflow in the monodromy")
+
+    monkeypatch.setattr(pipeline, "closed_loop_multipliers", broken)
+    pipeline.clear_cache()
+    with pytest.raises(pipeline.DesignError) as err:
+        pipeline.design(printed, use_cache=False)
+    e = err.value
+    assert e.path == "control" and e.value == printed.control
+    assert "printed κ2" in e.reason and "overflow in the monodromy" in e.reason
