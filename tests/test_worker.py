@@ -665,14 +665,38 @@ def test_an_abandoned_job_is_not_previewed_later(previewing):
     assert w.late_results_discarded == 1
 
 
-def test_a_job_abandoned_after_its_preview_puts_the_last_good_result_back(previewing):
+def test_a_job_abandoned_after_its_preview_puts_the_last_good_result_back(previewing,
+                                                                         monkeypatch):
     """'a' is previewed, then its metrics pass the deadline: the last good result (the
-    owner's opening one) is pushed again over the preview, then the timeout shown."""
-    w, events, fake = previewing(deadline_s=0.3)
+    owner's opening one) is pushed again over the preview, then the timeout shown. The
+    worker's clock jumps past the deadline only once the preview is out, so the order
+    does not depend on how fast the threads run."""
+    import time
+
+    previewed, deadline_set = threading.Event(), threading.Event()
+
+    def monotonic():
+        if threading.current_thread().name == "dashboard-worker":
+            deadline_set.set()           # its first reading: the job's deadline
+        return time.monotonic() + (1e3 if previewed.is_set() else 0.0)
+
+    monkeypatch.setattr(worker_mod, "time", SimpleNamespace(
+        perf_counter=time.perf_counter, monotonic=monotonic))
+    w, events, fake = previewing(deadline_s=WAIT / 2)
+
+    def preview(o):
+        events.append(("preview", o.job.generation, o.run.scenario))
+        previewed.set()
+        with w._cond:                    # wake the worker to read its clock again
+            w._cond.notify_all()
+
+    w._preview = preview
     w.last_good = worker_mod.Outcome(worker_mod.Job(0, "good", 0.0),
                                      run=SimpleNamespace(scenario="good", timings={}))
-    fake.before("a").set()               # the trajectory is handed on; the metrics hang
     w.submit("a")
+    _wait(deadline_set.is_set)
+    fake.before("a").set()               # the trajectory is handed on; the metrics hang
+    _wait(lambda: len(events) == 3)      # (wait_idle reads the jumping clock too)
     assert w.wait_idle(WAIT)
     assert events == [("preview", 1, "a"), ("push", 0, "good"), ("fail", 1, "timeout")]
 
