@@ -287,16 +287,22 @@ def _locked(eps=0.2):
     return Control(landing="phase-locked", lock_max_modulation=eps)
 
 
-def _locked_past_the_cap(plat, margin):
-    """Phase-locked on ``plat``: accepted just inside the cap (None), refused just outside
-    it by ε's field (the refusal, for its message)."""
+def _past_the_cap(build, margin, path, value):
+    """``build()`` is accepted just inside the cap (None) and refused just outside it by
+    ``path`` holding ``value`` (the refusal, for its message)."""
     if margin < 1:
-        Scenario(platform=plat, control=_locked())
+        build()
         return None
     with pytest.raises(ScenarioError) as err:
-        Scenario(platform=plat, control=_locked())
-    assert (err.value.path, err.value.value) == ("control.lock_max_modulation", 0.2)
+        build()
+    assert (err.value.path, err.value.value) == (path, value)
     return err.value
+
+
+def _locked_past_the_cap(plat, margin):
+    """Phase-locked on ``plat``: refused just outside the cap by ε's field."""
+    return _past_the_cap(lambda: Scenario(platform=plat, control=_locked()), margin,
+                         "control.lock_max_modulation", 0.2)
 
 
 @pytest.mark.parametrize("margin", [1 - 1e-6, 1 + 1e-6])
@@ -659,14 +665,11 @@ def test_a_lateral_plate_in_phase_is_refused_by_its_combined_tilt_at_the_start(m
     tx = math.sqrt((TAN_CAP ** 2 * margin ** 2 - ty * ty) / (1 + ty * ty))
     kw = dict(amplitude=tx / nu, amplitude_y=0.5, phase=0.0, phase_y=0.0)
     assert math.atan(tx) < math.radians(30.0) * (1 - 1e-3)   # the x tilt alone is well in
-    if margin < 1:
-        Platform(**kw)
+    err = _past_the_cap(lambda: Platform(**kw), margin, "platform.amplitude_y", 0.5)
+    if err is None:
         return
-    with pytest.raises(ScenarioError) as err:
-        Platform(**kw)
-    assert (err.value.path, err.value.value) == ("platform.amplitude_y", 0.5)
-    assert f"with platform.amplitude = {kw['amplitude']:g} m the combined tilt" in str(err.value)
-    assert "reaches 30.0°; it must stay below 30°" in str(err.value)
+    assert f"with platform.amplitude = {kw['amplitude']:g} m the combined tilt" in str(err)
+    assert "reaches 30.0°; it must stay below 30°" in str(err)
 
 
 # k, A_k with the largest k²·A_k in the middle row; the largest k·A_k, A_k, k²/A_k, k³·A_k
@@ -680,13 +683,11 @@ def test_harmonics_over_the_tilt_cap_name_the_row_with_the_largest_k2_a(margin):
     rows = tuple((k, a, math.pi / 2) for k, a in _ROWS)
     amplitude = TAN_CAP * margin / _nu(5.0) - sum(k * k * a for k, a in _ROWS)
     kw = dict(amplitude=amplitude, phase=math.pi / 2, harmonics=rows)
-    if margin < 1:
-        Platform(**kw)
+    err = _past_the_cap(lambda: Platform(**kw), margin, "platform.harmonics[1].amplitude",
+                        0.03)
+    if err is None:
         return
-    with pytest.raises(ScenarioError) as err:
-        Platform(**kw)
-    assert (err.value.path, err.value.value) == ("platform.harmonics[1].amplitude", 0.03)
-    assert "reaches 30.0°" in str(err.value) and "k²·A_k·ω²/g" in str(err.value)
+    assert "reaches 30.0°" in str(err) and "k²·A_k·ω²/g" in str(err)
 
 
 def _tan2_in_quadrature(tx, ty):
