@@ -118,7 +118,7 @@ class TransverseSystem:
         n = self.n_states
         out = np.zeros((k, n, n))
         out[:, 0, 0] = k1
-        out[:, 0, 1:1 + m] = k2 if self.kappa2_scale == 1.0 else self.kappa2_scale * k2
+        out[:, 0, 1:1 + m] = self.kappa2_scale * k2     # × 1.0 is exact
         out[:, 0, 1 + m:N_STATES] = k3
         out[:, 1:1 + m, 1 + m:N_STATES] = np.eye(m)
         if self.lateral:
