@@ -77,9 +77,17 @@ def test_sweep_progress_cancel_histogram_and_worst_case(dash):
         _set_spread(dash, SPREAD)
         # 100 runs: long enough to see the progress bar and cancel
         _choose(dash, "runs", "100")
+        # On a quiet machine 100 runs end in ~2 s: waiting for the progress bar to be
+        # painted before clicking Cancel could let the sweep finish first. So the page
+        # notes the bar when it shows, and Cancel is clicked as soon as it is enabled.
+        page.evaluate("""() => { window.__sawProgress = false;
+          const t = setInterval(() => {
+            const bar = document.querySelector('[role=progressbar]');
+            if (bar && bar.offsetParent !== null) { window.__sawProgress = true;
+                                                    clearInterval(t); } }, 5); }""")
         page.get_by_role("button", name=re.compile("Run sweep")).click()
-        page.get_by_role("progressbar").first.wait_for(state="visible", timeout=60e3)
         page.get_by_role("button", name=re.compile(r"^\s*Cancel\s*$")).click()
+        page.wait_for_function("() => window.__sawProgress === true", timeout=60e3)
         text = dash.wait_text(r"cancelled\*?\*?:? \d+ runs not run|cancelled: \d+ runs not "
                               r"run", timeout=120)
         m = SUMMARY_RE.search(text)
