@@ -360,6 +360,13 @@ JS_DRAG_ARM = r"""([label, pattern]) => {
           max: parseFloat(thumb.getAttribute('aria-valuemax'))};
 }"""
 
+JS_FOCUS_THUMB = r"""(label) => {
+  const rxl = new RegExp(label, 'i');
+  const lab = Array.from(document.querySelectorAll('label')).find((l) => rxl.test(l.textContent));
+  const thumb = lab && document.getElementById(lab.htmlFor)?.querySelector('[role=slider]');
+  if (thumb) thumb.focus();
+}"""
+
 JS_DRAG_DONE = """() => {
   const r = window.__benchDrag;
   r.stop();
@@ -404,13 +411,21 @@ def drag_series(dash: bh.DashPage, values: tuple[float, ...] = DRAG_VALUES,
         return now
 
     # A step of the slider is about a pixel: nudge until the thumb is on the last value.
-    for _ in range(12):
+    for _ in range(6):
         now = settled()
         if abs(now - values[-1]) < 1e-9:
             break
         x += 1.0 if now < values[-1] else -1.0
         mouse.move(x, geo["y"])
     mouse.up()
+    # The release may still land a step off (the pixel-to-value rounding is the page's):
+    # the arrow keys then move the focused thumb exactly one step each, as a user would.
+    for _ in range(6):
+        now = settled()
+        if abs(now - values[-1]) < 1e-9:
+            break
+        dash.page.evaluate(JS_FOCUS_THUMB, r"^T period")
+        dash.page.keyboard.press("ArrowRight" if now < values[-1] else "ArrowLeft")
     dash.wait_idle()
     time.sleep(2.5)                              # every result of the drag is in
     rec = dash.page.evaluate(JS_DRAG_DONE)
