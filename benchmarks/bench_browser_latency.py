@@ -9,8 +9,8 @@ already running dashboard with ``--url``):
   one-character value ("4", "5") is typed with a real keystroke; a longer one ("4.1",
   "0.36") is filled in at once, as a paste would, because typing it key by key would send
   every prefix ("4", "4.", "4.1") as a change of its own. A filled value costs more in the
-  page than a typed one (a period filled as "4.0" measures like series 3 below), so
-  compare series 2 and 3 with themselves, not with series 1;
+  page than a typed one, so series 2 compares with series 3 (filled as well), not with
+  series 1;
 - *plot*: the first animation frame in which the uPlot chart "x and the platform λ*(t)"
   holds new data, then one more frame so that it has been painted;
 - *status*: a ``MutationObserver`` sees the status line's timings change (the new result's
@@ -19,23 +19,31 @@ already running dashboard with ``--url``):
   main thread (a hook on viser's websocket worker); *in page* is plot − arrive, what the
   browser itself takes to apply and paint it.
 
-Three series, ``--changes`` changes each (20 by default), after two warm-up changes:
+Four series, ``--changes`` changes each (20 by default), the first after two warm-up
+changes:
 
-1. the period T alternating 4.0 s / 5.0 s — the brief's case; after the first two changes
-   both designs are in the design cache, so this re-simulates but does not re-solve;
-2. the period T at values never used before (4.1, 4.2, …) — every change re-solves the
-   periodic Riccati equation;
-3. the initial x alternating 0.36 m / 0.46 m — re-simulates only.
+1. the period T alternating 4 s / 5 s, typed — the brief's case; after the first two
+   changes both designs are in the design cache, so this re-simulates but does not
+   re-solve;
+2. the period T at values never used before (4.1, 4.2, …), filled — every change
+   re-solves the periodic Riccati equation;
+3. the period T alternating 4.0 s / 5.0 s, filled — cache hits entered as series 2's are;
+4. the initial x alternating 0.36 m / 0.46 m, filled — re-simulates only.
 
 For each it prints the median and the 90th percentile of both latencies, the split at the
 chart batch's arrival, the server's stage timings that the status line reports, and the
 page's frame rate.
 
 Baseline, measured in the same run and browser (``--no-floor`` skips it): series 1 on
-``benchmarks/latency_floor_app.py``, a bare viser page of the same shape (eight 2000-sample
-charts sent in a batch of their own, a status line, a box and a plate under the same
-lights, poses at 30 Hz) that computes nothing. The dashboard's figure over the floor's is
-the ratio to quote; the floor alone says what this browser and viser cost.
+``benchmarks/latency_floor_app.py``, viser showing the dashboard's content with nothing
+computed per change: the dashboard's own chart, scene and timeline views (eleven charts,
+the quadrotor, the plate, the outline and the trail, poses at 30 Hz while playing), two
+precomputed runs swapped by a "period" box, the charts in a batch of their own and then
+the scene, as the dashboard pushes them. The dashboard's figure over the floor's is its
+own cost per change (designing, simulating, its push and its other tabs), the ratio to
+quote; the floor alone says what this browser and viser cost to draw a change.
+``--floor bare`` measures the earlier floor instead (eight synthetic charts of two series,
+a box and a plate, no scene change): what a page of that smaller shape costs.
 
 Targets (issue 17), printed against figures of the same run (``--check`` exits 1 when one
 is missed, as the other benchmarks do):
@@ -44,7 +52,7 @@ is missed, as the other benchmarks do):
   at most 1.3 ×; ``--both`` measures both, each with its own floor;
 - the server's push (the status line's "push", the charts' hand-off before the metrics
   included) at most 25 ms median in series 1;
-- a re-solve (series 2) at most 1.5 × a cache hit (series 1);
+- a re-solve (series 2) at most 1.5 × a cache hit entered the same way (series 3);
 - the slider drag (``--no-drag`` skips it): the period slider dragged with the mouse
   through 20 values in 2 s (their designs cached first); it prints how many values the
   page sent, how many results it showed, its frame rate meanwhile, and the time from the
@@ -83,6 +91,7 @@ import browser_helpers as bh  # noqa: E402
 TARGET_MS = 150.0
 #: The baseline server (run from the repository root, like ``app.py``).
 FLOOR_SCRIPT = "benchmarks/latency_floor_app.py"
+FLOORS = ("content", "bare")
 SETTLE_S = 8.0
 X_CHART = r"^x and the platform"
 TIMING_RE = re.compile(r"design ([\d.]+) ms \((cached|re-solved)\) · simulate ([\d.]+) ms · "
@@ -268,9 +277,12 @@ def dashboard_series(dash: bh.DashPage, n: int) -> list[dict[str, object]]:
     alternating = ["4" if i % 2 == 0 else "5" for i in range(n)]
     fresh = [f"{4.1 + 0.1 * i:.1f}" for i in range(n + 2)]
     fresh = [v for v in fresh if v != "5.0"][:n]  # 4.0 and 5.0 are cached
+    filled = ["4.0" if i % 2 == 0 else "5.0" for i in range(n)]
     results = [series(dash, "period 4.0/5.0 (cache hits)", r"\bperiod\b", alternating,
                       warmup=["4", "5"]),
                series(dash, "period, new values (re-solve)", r"\bperiod\b", fresh,
+                      warmup=[]),
+               series(dash, "period 4.0/5.0 filled (cache hits)", r"\bperiod\b", filled,
                       warmup=[])]
     dash.type_into(r"\bperiod\b", "5", key="")
     dash.wait_idle()
@@ -283,13 +295,14 @@ def dashboard_series(dash: bh.DashPage, n: int) -> list[dict[str, object]]:
 
 
 def measure(browser: Any, script: str, url: str | None, args: argparse.Namespace,
-            run_series: Callable[[bh.DashPage], list[dict[str, object]]]
+            run_series: Callable[[bh.DashPage], list[dict[str, object]]],
+            extra_args: tuple[str, ...] = ()
             ) -> tuple[list[dict[str, object]], float, float]:
     """Start ``script`` (unless ``url`` is given), open a tab, run the series on it."""
     server = None
     if url is None:
         t0 = time.perf_counter()
-        server = bh.DashboardServer(script=script)
+        server = bh.DashboardServer(extra_args, script=script)
         url = server.wait_ready()
         print(f"{script}: up in {time.perf_counter() - t0:.1f} s at {url}")
     try:
@@ -465,7 +478,9 @@ GPU_CMD = "python benchmarks/bench_browser_latency.py --both --gpu --check"
 def targets(mode: str, results: list[dict[str, Any]], floor: list[dict[str, Any]],
             drag: dict[str, Any] | None, gpu: bool) -> list[tuple[str, float, float, str]]:
     """(target, measured, limit, unit) rows; met when measured ≤ limit."""
-    cache, resolve = results[0], results[1]
+    # A re-solve's values are filled in (new values need several characters), which costs
+    # the page more than one typed key: it compares with cache hits filled in the same way.
+    cache, resolve, filled = results[0], results[1], results[2]
     rows: list[tuple[str, float, float, str]] = []
     if floor:
         limit = PAUSED_RATIO if mode == "paused" else PLAYING_RATIO
@@ -473,9 +488,9 @@ def targets(mode: str, results: list[dict[str, Any]], floor: list[dict[str, Any]
                      f"{floor[0]['plot_median_ms']:.0f} ms)",
                      cache["plot_median_ms"] / floor[0]["plot_median_ms"], limit, "×"))
     rows.append(("server push, median (cache hits)", cache["push_ms"], PUSH_MS, "ms"))
-    rows.append((f"re-solve / cache hit (medians {resolve['plot_median_ms']:.0f} / "
-                 f"{cache['plot_median_ms']:.0f} ms)",
-                 resolve["plot_median_ms"] / cache["plot_median_ms"], RESOLVE_RATIO, "×"))
+    rows.append((f"re-solve / cache hit, both filled in (medians "
+                 f"{resolve['plot_median_ms']:.0f} / {filled['plot_median_ms']:.0f} ms)",
+                 resolve["plot_median_ms"] / filled["plot_median_ms"], RESOLVE_RATIO, "×"))
     if drag is not None:
         rows.append((f"drag: last value → its result / a single change "
                      f"({drag['last_to_result_ms']:.0f} / {cache['plot_median_ms']:.0f} ms)",
@@ -514,6 +529,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--no-floor", action="store_true",
                    help="skip the baseline: the same period changes on "
                         f"{FLOOR_SCRIPT} (viser alone, nothing computed)")
+    p.add_argument("--floor", choices=FLOORS, default="content",
+                   help="content (default): the floor shows the dashboard's charts, scene "
+                        "and timeline, two precomputed runs swapped; bare: eight synthetic "
+                        "charts and no scene change (the floor before 16 Dec 2026, 22:00)")
     p.add_argument("--no-drag", action="store_true", help="skip the slider drag")
     p.add_argument("--gpu", action="store_true",
                    help=f"hardware GL instead of SwiftShader (a machine with a GPU); adds "
@@ -566,8 +585,9 @@ def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, d
         alternating = ["4" if i % 2 == 0 else "5" for i in range(n)]
         floor, _, _ = measure(
             browser, FLOOR_SCRIPT, None, args,
-            lambda d: [series(d, "floor: period 4/5, viser alone", r"\bperiod\b",
-                              alternating, warmup=["4", "5"])])
+            lambda d: [series(d, f"floor ({args.floor}): period 4/5", r"\bperiod\b",
+                              alternating, warmup=["4", "5"])],
+            extra_args=("--bare",) if args.floor == "bare" else ())
     print_table(f"keypress → new plot painted in the page, {n} changes per series, "
                 f"timeline {mode} (frames/s at the end: {fps_after:.1f}; load average "
                 f"{_load()})", results + floor)

@@ -322,22 +322,7 @@ class DashboardApp:
         self.status.show_message(message, title="Refused:")
 
     def _client_connected(self, client: Any) -> None:
-        self.scene.frame_camera(client)
-        framed = threading.Event()
-
-        def reframe(camera: Any) -> None:
-            # The first camera report carries the viewport's real aspect ratio; frame once
-            # more with it, then leave the camera to the user.
-            if framed.is_set():
-                return
-            framed.set()
-            try:
-                self.scene.frame_camera(client, visible_aspect(camera.image_width,
-                                                               camera.image_height))
-            except Exception:
-                log.exception("dashboard: framing the camera failed")
-
-        client.camera.on_update(reframe)
+        frame_on_connect(self.scene, client)
 
     def _push(self, outcome: Outcome) -> None:
         """Hand a new run to every view (runs on the worker thread).
@@ -440,6 +425,25 @@ class DashboardApp:
         if good is not None and not self.plots.shows(good):
             with self._view_lock, self.playback.held():
                 send_alone(self.server, lambda: self.plots.show(good))
+
+
+def frame_on_connect(scene: SceneView, client: Any) -> None:
+    """Frame a new client's camera on the scene, and once more on its first camera report,
+    which carries the viewport's real aspect ratio; then leave the camera to the user."""
+    scene.frame_camera(client)
+    framed = threading.Event()
+
+    def reframe(camera: Any) -> None:
+        if framed.is_set():
+            return
+        framed.set()
+        try:
+            scene.frame_camera(client, visible_aspect(camera.image_width,
+                                                      camera.image_height))
+        except Exception:
+            log.exception("dashboard: framing the camera failed")
+
+    client.camera.on_update(reframe)
 
 
 def visible_aspect(width: int, height: int) -> float:

@@ -53,8 +53,13 @@ def test_probes_on_the_dashboard(browser, server):
     assert all(r["cached"] is not None and r["simulate_ms"] > 0 for r in recs), recs
 
 
-def test_probes_on_the_baseline_server(browser):
-    floor = bh.DashboardServer(script=bench.FLOOR_SCRIPT)
+JS_CHARTS = """() => Object.values(window.__viserTestpoints.uplots).map(
+  (tp) => [tp.chart.root.querySelector('.u-title').textContent, tp.chart.data.length])"""
+
+
+@pytest.mark.parametrize("bare", [False, True], ids=["content", "bare"])
+def test_probes_on_the_baseline_server(browser, bare):
+    floor = bh.DashboardServer(("--bare",) if bare else (), script=bench.FLOOR_SCRIPT)
     try:
         url = floor.wait_ready()
         try:
@@ -63,6 +68,34 @@ def test_probes_on_the_baseline_server(browser):
             raise AssertionError(f"{exc}\n{floor.log_tail()}") from exc
         _check(recs)
         assert all(r["simulate_ms"] == 0.0 for r in recs), recs  # it computes nothing
+    finally:
+        floor.stop()
+        floor.cleanup()
+
+
+def test_the_floor_shows_the_dashboards_content(browser, server):
+    """The content floor draws what a change of the dashboard shows: the same charts with
+    the same series, and a new trail in the 3D scene on every change."""
+    floor = bh.DashboardServer(script=bench.FLOOR_SCRIPT)
+    try:
+        url = floor.wait_ready()
+        pages = []
+        for where in (server.url, url):
+            context, dash = bh.new_dash(browser, where)
+            dash.page.add_init_script(bench.JS_ARRIVALS)
+            dash.open()
+            pages.append((context, dash))
+        try:
+            charts = [sorted(map(tuple, d.page.evaluate(JS_CHARTS))) for _, d in pages]
+            assert len(charts[0]) == 11 and charts[1] == charts[0], charts
+            dash = pages[1][1]
+            before = dash.trail()
+            assert before, "no trail in the floor's scene"
+            bench.measure_change(dash, PERIOD, "4", timeout=60.0)
+            dash.wait_change(dash.trail, before, timeout=30.0)   # raises if it stays
+        finally:
+            for context, _ in pages:
+                context.close()
     finally:
         floor.stop()
         floor.cleanup()
