@@ -152,9 +152,12 @@ JS_ARM = r"""(pattern) => {
     return u;
   };
   const fingerprint = () => window.__benchFingerprint(chart());
-  const timingRe = /design [\d.]+ ms \((?:cached|re-solved)\)[^\n]*/;
+  // textContent, not innerText: innerText lays the whole page out on every mutation
+  // observed, work that the probe would add to the page it measures (more on a bigger one)
+  const timingRe = new RegExp('design [\\d.]+ ms \\((?:cached|re-solved)\\) · simulate ' +
+    '[\\d.]+ ms · metrics [\\d.]+ ms(?: · push [\\d.]+ ms)?(?: · T = [\\d.]+ s)?');
   const timing = () => {
-    const m = document.body.innerText.match(timingRe);
+    const m = document.body.textContent.match(timingRe);
     return m ? m[0] : '';
   };
   const rec = {t0: null, tData: null, tPaint: null, tStatus: null, frames: 0,

@@ -169,7 +169,7 @@ def test_every_import_is_declared():
     dist_of = {"IPython": "ipython", "PIL": "pillow", "umsgpack": "u-msgpack-python",
                "yaml": "pyyaml"}
     local = {"orbitland_viz", "closed_forms", "dashboard_helpers", "browser_helpers",
-             "bench_browser_latency", "conftest"}
+             "bench_browser_latency", "latency_floor_app", "conftest"}
     found: dict[str, str] = {}
     for folder in ("orbitland_viz", "tests", "benchmarks", "scripts", "assets"):
         for path in (REPO / folder).rglob("*.py"):
