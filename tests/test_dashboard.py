@@ -1102,3 +1102,23 @@ def test_download_names_are_fixed_and_upload_names_checked():
         with pytest.raises(ov.ScenarioError):
             sp.check_upload_name(bad)
     assert sp.shown_name("`evil`**.json") == "_evil___.json"
+
+
+def test_reset_view_follows_a_new_framing_and_is_not_resent_unchanged(dash, monkeypatch):
+    """The Reset View target (viser's ``initial_camera``) is the scene's framing after each
+    result; viser broadcasts every assignment, so an unchanged framing sends nothing."""
+    sent: list[str] = []
+    initial = dash.server.initial_camera
+    real = initial._broadcast
+    monkeypatch.setattr(initial, "_broadcast",
+                        lambda msg: (sent.append(type(msg).__name__), real(msg)))
+    outcome = dash.last_outcome
+    dash._push(outcome)                            # the same run again: the same framing
+    assert sent == []
+    dash.set_value("platform.period", 4.0)         # a new orbit: a new framing
+    assert dash.wait_idle(WAIT)
+    fr = dash.scene.framing
+    assert sent.count("SetCameraPositionMessage") == 1, sent
+    assert sent.count("SetCameraLookAtMessage") == 1, sent
+    np.testing.assert_allclose(initial.position, fr.position)
+    np.testing.assert_allclose(initial.look_at, fr.look_at)

@@ -35,6 +35,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+import numpy as np
 import viser
 
 from .. import pipeline, presets
@@ -347,9 +348,13 @@ class DashboardApp:
             with stage("playback"):
                 self.playback.set_run(run, track)
             framing = self.scene.framing
-            if framing is not None:
-                self.server.initial_camera.position = framing.position
-                self.server.initial_camera.look_at = framing.look_at
+            initial = self.server.initial_camera
+            # viser broadcasts every assignment, equal or not: only a new framing is sent
+            if framing is not None and not (np.array_equal(initial.position, framing.position)
+                                            and np.array_equal(initial.look_at,
+                                                               framing.look_at)):
+                initial.position = framing.position
+                initial.look_at = framing.look_at
             with self._state_lock:
                 self._current_run = run
                 self._last_error = None
