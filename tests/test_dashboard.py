@@ -1014,9 +1014,13 @@ def test_a_bad_code_is_refused(dash):
 
 def test_the_code_field_follows_the_controls_and_is_read_only(dash):
     assert dash.share.code == ov.share.encode(ov.presets.get("paper-case1"))
-    dash.set_value("platform.phase", 30.0)
+    before = dash.deferred.calls["share"]
+    for phase in (10.0, 20.0, 30.0):         # a burst: the field follows once it pauses
+        dash.set_value("platform.phase", phase)
     code = ov.share.encode(dash.scenario)
-    assert dash.share.code == code
+    assert dash.share.code == code           # the link and the download use it at once
+    assert dash.wait_idle(WAIT)
+    assert dash.deferred.calls["share"] - before == 1
     assert dash.share.code_text.value == code
     dash.share.code_text.value = "typed over"  # as an edit from a browser
     assert dash.share.code_text.value == code

@@ -18,6 +18,7 @@ import dashboard_helpers as h
 import numpy as np
 import pytest
 
+from orbitland_viz import share
 from orbitland_viz.dashboard.diagnostics import period_samples
 from orbitland_viz.dashboard.plots import decimation_indices, phase_data
 from orbitland_viz.dashboard.touchdown import touchdown_text
@@ -90,7 +91,7 @@ def test_hidden_views_wait_while_changes_come_and_then_show_the_newest_run(dash,
     assert counted["charts"] == 5
     for view in ("phase", "phase_y", "design", "touchdown", "basin"):
         assert counted[view] == 0, (view, counted)
-    assert dash.deferred.pending() == {"phase", "design", "touchdown", "basin"}
+    assert dash.deferred.pending() == {"phase", "design", "touchdown", "basin", "share"}
     run = dash.current_run
     # What opening the tabs shows: brought up to date once, with the newest run.
     assert dash.wait_idle(WAIT)
@@ -104,6 +105,7 @@ def test_hidden_views_wait_while_changes_come_and_then_show_the_newest_run(dash,
     fig = json.loads(h.plotly_json(dash.server, dash.basin.plot))
     marker = next(t for t in fig["data"] if t["type"] == "scatter")
     assert float(h.plotly_array(marker["x"])[0]) == pytest.approx(0.3)
+    assert h.gui_prop(dash.server, dash.share.code_text, "value") == share.encode(run.scenario)
     assert dash.deferred.pending() == set()
 
 

@@ -74,7 +74,7 @@ PREPARING = ("preparing the first result… (the first start after an install co
              "the simulation once, which takes a few seconds)")
 #: The deferred views (:mod:`.deferred`) by name, as a message names them.
 DEFERRED_VIEWS = {"phase": "Phase tab", "design": "Design tab", "touchdown": "Touchdown tab",
-                  "basin": "Basin tab's marker"}
+                  "basin": "Basin tab's marker", "share": "Share panel's code field"}
 #: What ``python app.py`` prints once the first result is on screen.
 FIRST_RESULT_MARK = "first result on screen"
 
@@ -311,7 +311,7 @@ class DashboardApp:
 
     def _changed(self, scenario: Scenario, _key: str) -> None:
         self.worker.submit(scenario)
-        self.share.show_code(scenario)
+        self.deferred.submit("share", self.share.show_code(scenario))
         self.basin.scenario_changed(scenario)
 
     def _load_scenario(self, scenario: Scenario, reason: str) -> None:

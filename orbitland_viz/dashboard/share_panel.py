@@ -411,12 +411,15 @@ class SharePanel:
         with self._lock:
             return self._code
 
-    def show_code(self, scenario: Scenario) -> None:
-        """Show the code of ``scenario`` (called on every accepted change)."""
+    def show_code(self, scenario: Scenario) -> Callable[[], None]:
+        """Make ``scenario``'s code the current one (called on every accepted change);
+        returns the update of the code field, for the caller to run when it suits it (the
+        dashboard defers it: the field sits in a folder that is usually closed, and its
+        message is not what a change is waited for)."""
         code = share.encode(scenario)
         with self._lock:
             self._code = code
-        self._set_code_field(code)
+        return lambda: self._set_code_field(code)
 
     def _set_code_field(self, code: str) -> None:
         self._local.internal = True
