@@ -5,11 +5,11 @@ the page (client/src/dock/TabGroupFrame.tsx keeps every visited pane mounted and
 flips ``display``; no message goes back). So the server cannot update a tab "when it is
 opened". What it can do is keep such views off the path from a change to its result:
 the views of the other tabs (the phase portraits, the Design and Touchdown tabs, the
-Basin map's marker) and the Share folder's code field are *deferred*. Each change hands them its newest update; they run
-once no new update has come for ``settle_s`` seconds (a slider drag updates them once,
-at the end), one after another, each under the caller's lock so that they never
-interleave with a push. Newest wins per view: a view whose update was superseded before
-it ran is updated once, with the newest data.
+Basin map's marker) and the Share folder's code field are *deferred*. Each change hands
+them its newest update; they run once no new update has come for ``settle_s`` seconds (a
+slider drag updates them once, at the end), one after another, each under the caller's
+lock so that they never interleave with a push. Newest wins per view: a view whose update
+was superseded before it ran is updated once, with the newest data.
 
 :meth:`Deferred.flush` runs what is pending at once (``DashboardApp.wait_idle`` does, so a
 script or a test that waited sees every view up to date); ``calls`` counts the updates
