@@ -213,13 +213,12 @@ def _design(scenario: Scenario, key: tuple) -> Design:
         "nu": plat.nu,
         "kappa2": scenario.control.kappa2,
     }
-    gamma_inv = 1.0 / np.asarray(scenario.gains.gamma)
     if printed:
         # The design solved (21) for a wrong A(t); the plant's linearization is the
         # derived one. Its loop under these gains is what the vehicle flies.
         plant = TransverseSystem(fns, p, orb, lateral=lateral)
         try:
-            mu = closed_loop_multipliers(plant, sol, gamma_inv)
+            mu = closed_loop_multipliers(plant, sol.gain)
         except (ValueError, ArithmeticError) as exc:
             raise DesignError(f"the true loop's Floquet multipliers under the design with "
                               f"the printed κ2 could not be computed ({exc})", "control",
@@ -231,6 +230,7 @@ def _design(scenario: Scenario, key: tuple) -> Design:
                     residual_v2=real.residual_v2, residual_v=real.residual_v,
                     residual_x=real.residual_x, period_scale=real.period_scale,
                     realized_period=inverse_constraint.period_of(real.tilt))
+    gamma_inv = 1.0 / np.asarray(scenario.gains.gamma)
     proto = Design(key, orb, system, fns, sol, np.empty((0, 0)), Z, zmin, 0.0, Theta,
                    gamma_inv, diag)
     with np.errstate(all="ignore"):

@@ -200,24 +200,23 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 128
     return Z, float(np.linalg.eigvalsh(Z)[0])
 
 
-def closed_loop_multipliers(system: TransverseSystem, riccati: Callable[[float], np.ndarray],
-                            gamma_inv: np.ndarray, rtol: float = 1e-10) -> np.ndarray:
+def closed_loop_multipliers(system: TransverseSystem, gain: Callable[[float], np.ndarray],
+                            rtol: float = 1e-10) -> np.ndarray:
     """Floquet multipliers of ζ̇ = (A(t) − B(t) K(t)) ζ over one period, with the gain
-    K(t) = Γ⁻¹ B(t)ᵀ R(t) of (22) from the Riccati solution ``riccati`` (any design's):
-    the eigenvalues of the monodromy matrix, integrated by scipy's DOP853.
+    ``gain(t)`` = K(t) of (22) (a design's ``riccati.gain``, Γ⁻¹ B(t)ᵀ R(t)): the
+    eigenvalues of the monodromy matrix, integrated by scipy's DOP853.
 
     With the design's own ``system`` they are the solver's multipliers (an independent
     check of them); with the true system under gains designed on a wrong A(t) (the printed
-    κ2), they say whether the real loop is still stable.
+    κ2, which leaves B(t) as it is), they say whether the real loop is still stable.
     """
     from scipy.integrate import solve_ivp
 
     n = system.n_states
-    g_inv = np.asarray(gamma_inv, dtype=float)
 
     def rhs(t: float, y: np.ndarray) -> np.ndarray:
         A, B = system.A(t)[0], system.B(t)[0]
-        K = g_inv[:, None] * (B.T @ np.asarray(riccati(t), dtype=float).reshape(n, n))
+        K = np.asarray(gain(t), dtype=float).reshape(B.shape[1], n)
         return ((A - B @ K) @ y.reshape(n, n)).ravel()
 
     sol = solve_ivp(rhs, (0.0, system.period), np.eye(n).ravel(), method="DOP853",

@@ -56,15 +56,15 @@ def test_the_printed_A_halves_only_kappa2():
 
 
 def test_closed_loop_multipliers_of_a_scalar_lqr_are_known_exactly():
-    """ζ̇ = aζ + bv with the LQR gain of θ, γ: R = γ(a + s)/b², s = √(a² + b²θ/γ), the
-    closed loop ζ̇ = −sζ, so the one multiplier over T is exp(−sT)."""
+    """ζ̇ = aζ + bv with the LQR gain of θ, γ: R = γ(a + s)/b², s = √(a² + b²θ/γ), K = (a + s)/b,
+    the closed loop ζ̇ = −sζ, so the one multiplier over T is exp(−sT)."""
     a, b, theta, gamma, period = 0.7, 1.3, 2.0, 0.5, 3.0
     s = np.sqrt(a * a + b * b * theta / gamma)
     system = SimpleNamespace(
         n_states=1, period=period,
         A=lambda t: np.full((1, 1, 1), a), B=lambda t: np.full((1, 1, 1), b))
-    (mu,) = closed_loop_multipliers(system, lambda t: np.array([[gamma * (a + s) / b**2]]),
-                                    np.array([1.0 / gamma]))
+    # K = γ⁻¹ b R = (a + s)/b
+    (mu,) = closed_loop_multipliers(system, lambda t: np.array([[(a + s) / b]]))
     assert mu.real == pytest.approx(np.exp(-s * period), rel=1e-8) and mu.imag == 0.0
 
 
@@ -72,7 +72,7 @@ def test_on_the_designs_own_model_they_are_the_solvers_multipliers(case1):
     """An independent check of the Riccati solver's Floquet multipliers (its own come from
     the Hamiltonian's periodic QZ): the monodromy of A − BK integrated directly."""
     d = pipeline.design(case1)
-    mu = closed_loop_multipliers(d.system, d.riccati, d.gamma_inv)
+    mu = closed_loop_multipliers(d.system, d.riccati.gain)
     want = np.sort(np.abs(d.riccati.multipliers))[::-1]
     got = np.sort(np.abs(mu))[::-1]
     assert got[0] == pytest.approx(want[0], rel=1e-4)
