@@ -7,10 +7,10 @@ charts of the Plots tab in a right-hand panel (:class:`TimeSeries`), the 3D scen
 quadrotor, the plate, the outline and the trail (:class:`SceneView`), the shared timeline
 (:class:`Playback`, poses at 30 Hz while playing) and the "T period (s)" slider. Two runs
 of the paper's case 1 (T = 4 s and 5 s) are computed once at start-up; the slider then
-swaps them, the charts in a batch of their own and then the scene and the timeline, as
-the dashboard's push does, and writes the dashboard's timing line. Nothing is designed,
-simulated or measured per change, and no other tab is updated, so what
-``bench_browser_latency.py`` measures here is viser's client and this browser drawing the
+swaps them, the charts in a batch of their own and then the scene, the timeline and the
+Reset View pose, as the dashboard's push does, and writes the dashboard's timing line.
+Nothing is designed, simulated or measured per change, and no other tab is updated, so
+what ``bench_browser_latency.py`` measures here is viser's client and this browser drawing the
 dashboard's content; the dashboard's figure over this one is its own cost per change.
 
 ``--bare`` serves the earlier, smaller floor instead: eight synthetic 2000-sample charts
@@ -29,19 +29,21 @@ import numpy as np
 import viser
 
 from orbitland_viz import pipeline, presets
-from orbitland_viz.dashboard.app import frame_on_connect, send_alone
+from orbitland_viz.dashboard.app import frame_on_connect, reset_view_to, send_alone
 from orbitland_viz.dashboard.playback import RATE_HZ, Playback
 from orbitland_viz.dashboard.plots import MAX_POINTS, TimeSeries
 from orbitland_viz.dashboard.scene import SceneView, configure_lighting
+from orbitland_viz.dashboard.status import timings_text
 
 CHARTS = 8
 PERIODS = (4.0, 5.0)
 
 
 def status_line(push_ms: float, value: float) -> str:
-    """The dashboard's timing format (``status.timings_text``) with nothing computed."""
-    return (f"design 0.0 ms (cached) · simulate 0.0 ms · metrics 0.0 ms · "
-            f"push {push_ms:.1f} ms · T = {value:g} s")
+    """The dashboard's timing line with nothing computed, and the period shown."""
+    nothing = {"design_ms": 0.0, "design_cached": True, "simulate_ms": 0.0,
+               "metrics_ms": 0.0, "push_ms": push_ms}
+    return f"{timings_text(nothing)} · T = {value:g} s"
 
 
 def content_floor(server: viser.ViserServer) -> None:
@@ -74,15 +76,12 @@ def content_floor(server: viser.ViserServer) -> None:
             with playback.held():
                 send_alone(server, lambda: plots.show(run))
             playback.set_run(run, scene.show(run))
+            reset_view_to(server, scene.framing)
             push = 1e3 * (time.perf_counter() - t0)
         status.content = status_line(push, value)
 
     period.on_update(lambda e: show(float(e.target.value)))
     show(PERIODS[1])
-    framing = scene.framing
-    if framing is not None:
-        server.initial_camera.position = framing.position
-        server.initial_camera.look_at = framing.look_at
     server.on_client_connect(lambda client: frame_on_connect(scene, client))
 
 

@@ -347,14 +347,7 @@ class DashboardApp:
                 track = self.scene.show(run)
             with stage("playback"):
                 self.playback.set_run(run, track)
-            framing = self.scene.framing
-            initial = self.server.initial_camera
-            # viser broadcasts every assignment, equal or not: only a new framing is sent
-            if framing is not None and not (np.array_equal(initial.position, framing.position)
-                                            and np.array_equal(initial.look_at,
-                                                               framing.look_at)):
-                initial.position = framing.position
-                initial.look_at = framing.look_at
+            reset_view_to(self.server, self.scene.framing)
             with self._state_lock:
                 self._current_run = run
                 self._last_error = None
@@ -430,6 +423,17 @@ class DashboardApp:
         if good is not None and not self.plots.shows(good):
             with self._view_lock, self.playback.held():
                 send_alone(self.server, lambda: self.plots.show(good))
+
+
+def reset_view_to(server: viser.ViserServer, framing: Any) -> None:
+    """Make ``framing`` (a :class:`CameraFraming`, or None: nothing) the pose that new
+    clients start from and that "Reset View" returns to (viser's ``initial_camera``)."""
+    initial = server.initial_camera
+    # viser broadcasts every assignment, equal or not: only a new framing is sent
+    if framing is not None and not (np.array_equal(initial.position, framing.position)
+                                    and np.array_equal(initial.look_at, framing.look_at)):
+        initial.position = framing.position
+        initial.look_at = framing.look_at
 
 
 def frame_on_connect(scene: SceneView, client: Any) -> None:
