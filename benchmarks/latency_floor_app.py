@@ -29,7 +29,12 @@ import numpy as np
 import viser
 
 from orbitland_viz import pipeline, presets
-from orbitland_viz.dashboard.app import frame_on_connect, reset_view_to, send_alone
+from orbitland_viz.dashboard.app import (
+    dock_panels,
+    frame_on_connect,
+    reset_view_to,
+    send_alone,
+)
 from orbitland_viz.dashboard.playback import RATE_HZ, Playback
 from orbitland_viz.dashboard.plots import MAX_POINTS, TimeSeries
 from orbitland_viz.dashboard.scene import SceneView, configure_lighting
@@ -64,8 +69,7 @@ def content_floor(server: viser.ViserServer) -> None:
     panel = gui.add_panel()
     with panel.add_tab("Plots", viser.Icon.CHART_LINE):
         plots = TimeSeries(gui, None, server)
-    gui.main_panel.dock_left()
-    panel.dock_right()
+    dock_panels(gui, panel)   # the dashboard's layout: its charts at their width
     lock = threading.Lock()
 
     def show(value: float) -> None:

@@ -171,9 +171,7 @@ class DashboardApp:
         with panel.add_tab("Robustness", viser.Icon.SHIELD_CHECK):
             self.robustness = RobustnessPanel(gui, lambda: self.scenario,
                                               self._load_scenario)
-        gui.main_panel.dock_left()
-        panel.dock_right()
-        panel.set_width(RESULTS_PANEL_PX)
+        dock_panels(gui, panel)
 
         server.on_client_connect(self._client_connected)
         self.worker = Worker(self._push, self._fail, self.status.busy, deadline_s=deadline_s,
@@ -434,6 +432,14 @@ def reset_view_to(server: viser.ViserServer, framing: Any) -> None:
                                     and np.array_equal(initial.look_at, framing.look_at)):
         initial.position = framing.position
         initial.look_at = framing.look_at
+
+
+def dock_panels(gui: Any, results: Any) -> None:
+    """The page's layout: the main panel docked left, the ``results`` panel docked right
+    at :data:`RESULTS_PANEL_PX` (the charts' width, hence what drawing them costs)."""
+    gui.main_panel.dock_left()
+    results.dock_right()
+    results.set_width(RESULTS_PANEL_PX)
 
 
 def frame_on_connect(scene: SceneView, client: Any) -> None:

@@ -53,8 +53,13 @@ def test_probes_on_the_dashboard(browser, server):
     assert all(r["cached"] is not None and r["simulate_ms"] > 0 for r in recs), recs
 
 
+#: Each chart's title, number of series and size in CSS px (what drawing it costs).
 JS_CHARTS = """() => Object.values(window.__viserTestpoints.uplots).map(
-  (tp) => [tp.chart.root.querySelector('.u-title').textContent, tp.chart.data.length])"""
+  (tp) => [tp.chart.root.querySelector('.u-title').textContent, tp.chart.data.length,
+           tp.chart.width, tp.chart.height])"""
+#: The 3D view's canvas size in CSS px.
+JS_VIEW = """() => [...document.querySelectorAll('canvas')].filter((c) => !c.closest('.uplot'))
+  .map((c) => [c.clientWidth, c.clientHeight]).filter(([w, h]) => w > 0 && h > 0)"""
 
 
 @pytest.mark.parametrize("bare", [False, True], ids=["content", "bare"])
@@ -75,7 +80,8 @@ def test_probes_on_the_baseline_server(browser, bare):
 
 def test_the_floor_shows_the_dashboards_content(browser, server):
     """The content floor draws what a change of the dashboard shows: the same charts with
-    the same series, and a new trail in the 3D scene on every change."""
+    the same series at the same sizes, the 3D view at the same size, and a new trail in
+    the 3D scene on every change."""
     floor = bh.DashboardServer(script=bench.FLOOR_SCRIPT)
     try:
         url = floor.wait_ready()
@@ -88,6 +94,9 @@ def test_the_floor_shows_the_dashboards_content(browser, server):
         try:
             charts = [sorted(map(tuple, d.page.evaluate(JS_CHARTS))) for _, d in pages]
             assert len(charts[0]) == 11 and charts[1] == charts[0], charts
+            assert all(w > 100 and h > 50 for *_, w, h in charts[0]), charts
+            views = [d.page.evaluate(JS_VIEW) for _, d in pages]
+            assert views[0] and views[1] == views[0], views
             dash = pages[1][1]
             before = dash.trail()
             assert before, "no trail in the floor's scene"
