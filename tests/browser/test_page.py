@@ -209,6 +209,30 @@ def test_pause_stops_and_play_restarts_the_motion(dash):
             button.click()
 
 
+#: The timeline readout's table, its box and the box's computed containment and height.
+JS_READOUT = """() => {
+  const cell = [...document.querySelectorAll('td, th')].find(
+    (c) => /^t = [\\d.]+ s$/.test(c.textContent.trim()));
+  if (!cell) return null;
+  const table = cell.closest('table');
+  const box = table.parentElement.closest('div[style]');
+  const cs = getComputedStyle(box);
+  return {table: table.getBoundingClientRect().height, box: box.getBoundingClientRect().height,
+          contain: cs.contain, rows: table.rows.length, text: table.textContent};
+}"""
+
+
+def test_the_readout_is_laid_out_in_a_box_of_its_own(dash):
+    """The timeline's readout table (redrawn at 10 Hz while playing) sits in a box with
+    strict CSS containment, so a redraw does not lay the panel out again; the box's fixed
+    height holds the whole table (five rows, nothing cut off)."""
+    r = dash.page.evaluate(JS_READOUT)
+    assert r is not None, "no readout table on the page"
+    assert r["contain"] in ("strict", "size layout paint style"), r
+    assert r["rows"] == 5 and "altitude" in r["text"] and "y4" in r["text"], r
+    assert r["table"] <= r["box"] <= r["table"] + 16.0, r   # fits, without a big gap
+
+
 def test_invalid_period_shows_the_error_and_keeps_the_last_good_result(dash):
     plot0, trail0 = dash.uplot(X_CHART), dash.trail()
     verdict = _result_line(dash.status_text())
