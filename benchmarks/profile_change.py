@@ -7,12 +7,12 @@ warm-up changes. For each change it records:
 
 - the server: the pipeline's stages (design, simulate, metrics) and each stage of the
   push, as the dashboard itself times them (``Outcome.timings["push_stages"]``);
-- the wire: a protocol-level websocket client beside the tab records every frame the
-  server sends from the keypress until the page is quiet again (0.6 s after the result,
-  or ``--tail``), decoded into its messages: type, target (a GUI element's title or a
-  scene node's name), count and bytes (msgpack plus the raw array buffers the message
-  refers to), and the time viser's event loop takes to serialize them (msgpack + zstd,
-  re-done on the decoded frames);
+- the wire: a protocol-level websocket client beside the tab
+  (``browser_helpers.WsClient``) records every frame the server sends from the keypress
+  until the page is quiet again (0.6 s after the result, or ``--tail``), decoded into its
+  messages: type, target (a GUI element's title or a scene node's name), count and bytes
+  (msgpack plus the raw array buffers the message refers to), and the time viser's event
+  loop takes to serialize them (msgpack + zstd, re-done on the decoded frames);
 - the page: a CDP trace (``devtools.timeline``) over the same span, the main thread's
   self time by kind (scripting, style and layout, paint and compositing, GC, other), the
   websocket worker's (decoding), and the GPU process's.
@@ -43,6 +43,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import browser_helpers as bh  # noqa: E402
 from bench_browser_latency import measure_change, open_page  # noqa: E402
+from dashboard_helpers import camera_message  # noqa: E402
 
 #: Trace events by kind; the rest of the main thread's busy time is "other".
 KINDS = {
@@ -71,44 +72,6 @@ CATEGORIES = ("devtools.timeline,disabled-by-default-devtools.timeline,"
 
 
 # --- the wire -----------------------------------------------------------------------------
-
-class FrameRecorder:
-    """A protocol-level viser client that keeps every frame with its arrival time."""
-
-    def __init__(self, port: int) -> None:
-        import viser
-        import websockets.sync.client
-        from dashboard_helpers import camera_message
-
-        self._ws = websockets.sync.client.connect(
-            f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"],
-            max_size=None, open_timeout=10)
-        self._ws.send(camera_message())
-        self._lock = threading.Lock()
-        self.frames: list[tuple[float, bytes]] = []
-        self._thread = threading.Thread(target=self._recv, daemon=True)
-        self._thread.start()
-
-    def _recv(self) -> None:
-        try:
-            for data in self._ws:
-                with self._lock:
-                    self.frames.append((time.perf_counter(), data))
-        except Exception:
-            pass
-
-    def count(self) -> int:
-        with self._lock:
-            return len(self.frames)
-
-    def since(self, start: int) -> list[tuple[float, bytes]]:
-        with self._lock:
-            return list(self.frames[start:])
-
-    def close(self) -> None:
-        self._ws.close()
-        self._thread.join(timeout=5)
-
 
 def _placeholders(obj: Any, out: list[int]) -> None:
     if isinstance(obj, dict):
@@ -321,7 +284,7 @@ def main(argv: list[str] | None = None) -> int:
 
     print(f"orbitland_viz from {Path(orbitland_viz.__file__).parent}")
     app = create_app(port=0)
-    rec = FrameRecorder(app.port)
+    rec = bh.WsClient(app.url, hello=camera_message(), keep_frames=True)
     changes: list[dict[str, Any]] = []
     try:
         with sync_playwright() as pw:
@@ -336,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
                 v = "4" if i % 2 == 0 else "5"
                 tracer.start()
                 time.sleep(0.2)
-                start = rec.count()
+                start, _ = rec.snapshot()
                 t0 = time.perf_counter()
                 page_rec = measure_change(dash, r"\bperiod\b", v)
                 time.sleep(args.tail)

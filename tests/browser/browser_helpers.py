@@ -252,20 +252,27 @@ class WsClient:
     """A viser client without a browser: the websocket with viser's subprotocol.
 
     It receives what a tab would (the replay of the scene and GUI, then playback updates)
-    and counts the frames on a reader thread; it sends nothing.
+    and counts the frames on a reader thread. It sends ``hello`` once, if given (a camera
+    report, for a server that frames each client's camera on its first one), and nothing
+    else. With ``keep_frames`` it also keeps every frame with its arrival time
+    (``time.perf_counter()``), for :meth:`since` (``benchmarks/profile_change.py``).
     """
 
-    def __init__(self, url: str, timeout: float = 30.0) -> None:
+    def __init__(self, url: str, timeout: float = 30.0, *, hello: bytes | None = None,
+                 keep_frames: bool = False) -> None:
         import viser
         import websockets.sync.client
 
         self._ws = websockets.sync.client.connect(
             url.replace("http://", "ws://", 1), subprotocols=[f"viser-v{viser.__version__}"],
             max_size=None, open_timeout=timeout, close_timeout=5)
+        if hello is not None:
+            self._ws.send(hello)
         self._lock = threading.Lock()
         self.frames = 0
         self.bytes = 0
         self.last_frame = time.monotonic()
+        self._kept: list[tuple[float, bytes]] | None = [] if keep_frames else None
         self._first = threading.Event()
         self._thread = threading.Thread(target=self._read, daemon=True)
         self._thread.start()
@@ -277,9 +284,18 @@ class WsClient:
                     self.frames += 1
                     self.bytes += len(data)
                     self.last_frame = time.monotonic()
+                    if self._kept is not None:
+                        self._kept.append((time.perf_counter(), data))
                 self._first.set()
         except Exception:  # closed by us or by the server
             pass
+
+    def since(self, start: int) -> list[tuple[float, bytes]]:
+        """The kept frames from the ``start``-th on (a count from :meth:`snapshot`)."""
+        if self._kept is None:
+            raise RuntimeError("WsClient(keep_frames=True) keeps the frames")
+        with self._lock:
+            return list(self._kept[start:])
 
     def wait_first_frame(self, timeout: float = 30.0) -> bool:
         return self._first.wait(timeout)

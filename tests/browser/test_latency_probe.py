@@ -128,3 +128,31 @@ def test_the_drag_probe_on_the_dashboard(browser, server):
             bench.measure_change(dash, PERIOD, "5", timeout=60.0)   # back to paper case 1
         finally:
             context.close()
+
+
+def test_the_wire_recorder_keeps_every_frame_it_counts(server):
+    """``profile_change.py``'s wire: a protocol-level client that says hello with a camera
+    report keeps each frame with its arrival time; the frames it keeps are the frames and
+    bytes it counts, in order, and they decode into viser's messages."""
+    import profile_change
+    from dashboard_helpers import camera_message
+
+    client = bh.WsClient(server.url, hello=camera_message(), keep_frames=True)
+    try:
+        assert client.wait_first_frame(30) and client.wait_quiet(timeout=30)
+        frames, size = client.snapshot()
+        kept = client.since(0)[:frames]
+        assert len(kept) == frames > 0 and sum(len(d) for _, d in kept) == size
+        times = [t for t, _ in kept]
+        assert times == sorted(times)
+        types = {m["type"] for _, d in kept for m in profile_change.decode_frame(d)[0]}
+        assert {"GuiMarkdownMessage", "GuiUplotMessage"} <= types, types
+        assert client.since(frames - 1)[0] == kept[-1]
+    finally:
+        client.close()
+    counting = bh.WsClient(server.url)   # counts only: there is nothing to hand out
+    try:
+        with pytest.raises(RuntimeError, match="keep_frames"):
+            counting.since(0)
+    finally:
+        counting.close()
