@@ -227,14 +227,16 @@ def measure_change(dash: bh.DashPage, label: str, value: str,
 
 
 def series(dash: bh.DashPage, name: str, label: str, values: list[str],
-           warmup: list[str]) -> dict[str, object]:
+           warmup: list[str], gap: float = 0.3) -> dict[str, object]:
+    """Type ``values`` into the box ``label`` one after the other, ``gap`` s apart after
+    each result (the warm-up values are not counted)."""
     for v in warmup:
         measure_change(dash, label, v)
-        time.sleep(0.3)
+        time.sleep(gap)
     recs = []
     for v in values:
         recs.append(measure_change(dash, label, v))
-        time.sleep(0.3)  # let playback frames settle between changes
+        time.sleep(gap)  # let playback frames settle between changes
     plot = np.array([r["plot"] for r in recs], dtype=float)
     status = np.array([r["status"] for r in recs], dtype=float)
     arrive = np.array([r["arrive"] for r in recs], dtype=float)

@@ -169,7 +169,8 @@ def test_every_import_is_declared():
     dist_of = {"IPython": "ipython", "PIL": "pillow", "umsgpack": "u-msgpack-python",
                "yaml": "pyyaml"}
     local = {"orbitland_viz", "closed_forms", "dashboard_helpers", "browser_helpers",
-             "bench_browser_latency", "latency_floor_app", "conftest"}
+             "bench_browser_latency", "latency_floor_app", "profile_change", "ab_variants",
+             "conftest"}
     found: dict[str, str] = {}
     for folder in ("orbitland_viz", "tests", "benchmarks", "scripts", "assets"):
         for path in (REPO / folder).rglob("*.py"):

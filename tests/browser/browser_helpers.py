@@ -130,13 +130,13 @@ class DashboardServer:
     """``python app.py --host 127.0.0.1 --port <free port>`` in a subprocess.
 
     ``script`` runs another server that takes the same flags and announces its URL the
-    same way (the latency benchmark's viser-only floor).
+    same way (the latency benchmark's viser-only floor); ``env`` adds to its environment.
     """
 
     URL_RE = re.compile(r"orbitland (?:dashboard|latency floor): (http://\S+)")
 
     def __init__(self, extra_args: tuple[str, ...] = (), cwd: Path = ROOT,
-                 script: str = "app.py") -> None:
+                 script: str = "app.py", env: dict[str, str] | None = None) -> None:
         self.requested_port = free_port()
         self._stderr = tempfile.NamedTemporaryFile(  # noqa: SIM115 - closed in stop()
             prefix="orbitland-server-", suffix=".stderr", delete=False)
@@ -144,7 +144,7 @@ class DashboardServer:
         self._stdout_lines: list[str] = []
         self._url: str | None = None
         self._lock = threading.Lock()
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env = dict(os.environ, **(env or {}), PYTHONUNBUFFERED="1")
         # Let glibc hand large freed blocks (each new client's multi-MB replay) straight
         # back to the OS. With its default sliding threshold they stay in the heap, and RSS
         # wanders by tens of MB with no live object behind it (measured: +63 MB after 400

@@ -8,6 +8,7 @@ serves a page the same probes can measure.
 
 from __future__ import annotations
 
+import json
 import math
 import sys
 import time
@@ -156,3 +157,44 @@ def test_the_wire_recorder_keeps_every_frame_it_counts(server):
             counting.since(0)
     finally:
         counting.close()
+
+
+def test_the_ab_driver_measures_each_variant_in_each_round(browser, tmp_path, capsys):
+    """``ab_variants.py`` on two variants of the floor, one round of two changes each:
+    every variant gets its series, with its environment, and the medians are printed."""
+    import ab_variants
+
+    out = tmp_path / "ab.json"
+    assert ab_variants.main([f"floor={bench.FLOOR_SCRIPT}",
+                             f"again={bench.FLOOR_SCRIPT},ORBITLAND_AB_PROBE=1",
+                             "--rounds", "1", "--changes", "2", "--json", str(out)],
+                            browser=browser) == 0
+    text = capsys.readouterr().out
+    data = json.loads(out.read_text())
+    assert set(data["rounds"]) == {"floor", "again"}
+    for name, rounds in data["rounds"].items():
+        assert len(rounds) == 1 and len(rounds[0]["plot_ms"]) == 2, rounds
+        r = rounds[0]
+        assert 0.0 < r["arrive_median_ms"] < r["plot_median_ms"] < 60_000.0, r
+        assert data["medians"][name]["plot_median_ms"] == r["plot_median_ms"]
+        assert f"MEDIAN {name}" in text
+    assert "1.00x" in text   # the first variant against itself
+
+
+def test_a_server_variant_gets_its_environment(tmp_path):
+    """``DashboardServer(env=...)``, which ``ab_variants.py`` starts each variant with."""
+    script = tmp_path / "announce.py"
+    script.write_text(
+        "import http.server, os, sys\n"
+        "port = int(sys.argv[sys.argv.index('--port') + 1])\n"
+        "print(os.environ.get('ORBITLAND_AB_PROBE', 'unset'), flush=True)\n"
+        "print(f'orbitland latency floor: http://127.0.0.1:{port}', flush=True)\n"
+        "http.server.HTTPServer(('127.0.0.1', port),\n"
+        "                       http.server.SimpleHTTPRequestHandler).serve_forever()\n")
+    srv = bh.DashboardServer(script=str(script), env={"ORBITLAND_AB_PROBE": "seen"})
+    try:
+        srv.wait_ready(timeout=30)
+        assert "seen" in srv.stdout_text(), srv.stdout_text()
+    finally:
+        srv.stop()
+        srv.cleanup()
