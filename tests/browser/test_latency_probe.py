@@ -159,10 +159,14 @@ def test_the_wire_recorder_keeps_every_frame_it_counts(server):
         counting.close()
 
 
-def test_the_ab_driver_measures_each_variant_in_each_round(browser, tmp_path, capsys):
+def test_the_ab_driver_measures_each_variant_in_each_round(browser, tmp_path, capsys,
+                                                           monkeypatch):
     """``ab_variants.py`` on two variants of the floor, one round of two changes each:
     every variant gets its series, with its environment, and the medians are printed."""
     import ab_variants
+
+    # the pixel-ratio settling wait (8 s a tab) is for figures; these are only checked
+    monkeypatch.setattr(bench, "SETTLE_S", 1.0)
 
     out = tmp_path / "ab.json"
     assert ab_variants.main([f"floor={bench.FLOOR_SCRIPT}",
