@@ -46,17 +46,21 @@ SPEED_MIN, SPEED_MAX = 0.25, 4.0
 READOUT_BOX = '<div style="contain: strict; height: 7.8em; overflow: auto">'
 
 
+def in_readout_box(markdown: str) -> str:
+    """``markdown`` inside :data:`READOUT_BOX` (the blank lines let it parse as markdown)."""
+    return f"{READOUT_BOX}\n\n{markdown}\n\n</div>"
+
+
 def readout_text(run: Run, i: int) -> str:
     """The numbers at sample ``i`` as a small table (altitude = −z, ERRATA 10), in
     :data:`READOUT_BOX`."""
     s, z = run.state[i], run.zeta[i]
-    return (
-        f"{READOUT_BOX}\n\n"
+    return in_readout_box(
         f"| t = {run.t[i]:.2f} s | altitude = {-s[2]:.3f} m |\n|---|---|\n"
         f"| x = {s[0]:+.3f} m | λ* = {run.platform_x[i]:+.3f} m |\n"
         f"| ẋ = {s[6]:+.3f} m/s | I = {z[0]:+.2e} m²/s² |\n"
         f"| y1 = {z[1]:+.2e} m | y2 = {z[2]:+.2e} rad |\n"
-        f"| y3 = {z[3]:+.2e} rad | y4 = {z[4]:+.2e} rad |\n\n</div>"
+        f"| y3 = {z[3]:+.2e} rad | y4 = {z[4]:+.2e} rad |"
     )
 
 
@@ -96,7 +100,7 @@ class Playback:
             "speed (×)", min=SPEED_MIN, max=SPEED_MAX, step=0.25, initial_value=1.0,
             marks=((0.25, "¼"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")))
         self.loop_box = gui.add_checkbox("loop", True, hint="Start again at the end.")
-        self.readout = gui.add_markdown(f"{READOUT_BOX}\n\n`t = —`\n\n</div>")
+        self.readout = gui.add_markdown(in_readout_box("`t = —`"))
         self.play_button.on_click(lambda _e: self.toggle())
         self.scrub.on_update(self._scrubbed)
         self.speed_slider.on_update(lambda e: self.set_speed(e.target.value))
