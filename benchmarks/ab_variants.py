@@ -26,6 +26,7 @@ import statistics
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -33,7 +34,7 @@ sys.path.insert(0, str(ROOT / "tests" / "browser"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import browser_helpers as bh  # noqa: E402
-from bench_browser_latency import open_page, series  # noqa: E402
+from bench_browser_latency import alternating_periods, measure, series  # noqa: E402
 
 FIGURES = ("plot_median_ms", "arrive_median_ms", "in_page_median_ms")
 GAP_RANGE = (0.0, 10.0)
@@ -69,23 +70,13 @@ def parse_variant(spec: str) -> Variant:
 def measure_round(browser: Any, variant: Variant, *, changes: int, paused: bool,
                   gap: float) -> dict[str, Any]:
     """One series of ``changes`` period changes on a fresh server and tab of ``variant``."""
-    server = bh.DashboardServer(script=variant.script, env=dict(variant.env))
-    try:
-        try:
-            url = server.wait_ready()
-        except Exception as exc:
-            raise RuntimeError(f"variant {variant.name!r} did not start: {exc}\n"
-                               f"{server.log_tail()}") from exc
-        context, dash, fps = open_page(browser, url, {"width": 1280, "height": 800}, paused)
-        try:
-            values = ["4" if i % 2 == 0 else "5" for i in range(changes)]
-            out = series(dash, variant.name, r"\bperiod\b", values, warmup=["4", "5"],
-                         gap=gap)
-        finally:
-            context.close()
-    finally:
-        server.stop()
-        server.cleanup()
+    def one_series(dash: bh.DashPage) -> list[dict[str, object]]:
+        return [series(dash, variant.name, r"\bperiod\b", alternating_periods(changes),
+                       warmup=["4", "5"], gap=gap)]
+
+    tab = SimpleNamespace(width=1280, height=800, paused=paused)
+    (out,), fps, _ = measure(browser, variant.script, None, tab, one_series,
+                             env=dict(variant.env))
     return {**{k: out[k] for k in FIGURES}, "fps": fps, "plot_ms": out["plot_ms"]}
 
 

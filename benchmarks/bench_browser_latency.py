@@ -278,8 +278,13 @@ def open_page(browser: Any, url: str, viewport: dict[str, int],
     return context, dash, dash.fps(2000)
 
 
+def alternating_periods(n: int) -> list[str]:
+    """``n`` periods to type, 4 and 5 s in turn: both cached after the first two."""
+    return ["4" if i % 2 == 0 else "5" for i in range(n)]
+
+
 def dashboard_series(dash: bh.DashPage, n: int) -> list[dict[str, object]]:
-    alternating = ["4" if i % 2 == 0 else "5" for i in range(n)]
+    alternating = alternating_periods(n)
     fresh = [f"{4.1 + 0.1 * i:.1f}" for i in range(n + 2)]
     fresh = [v for v in fresh if v != "5.0"][:n]  # 4.0 and 5.0 are cached
     filled = ["4.0" if i % 2 == 0 else "5.0" for i in range(n)]
@@ -301,13 +306,14 @@ def dashboard_series(dash: bh.DashPage, n: int) -> list[dict[str, object]]:
 
 def measure(browser: Any, script: str, url: str | None, args: argparse.Namespace,
             run_series: Callable[[bh.DashPage], list[dict[str, object]]],
-            extra_args: tuple[str, ...] = ()
+            extra_args: tuple[str, ...] = (), env: dict[str, str] | None = None
             ) -> tuple[list[dict[str, object]], float, float]:
-    """Start ``script`` (unless ``url`` is given), open a tab, run the series on it."""
+    """Start ``script`` (unless ``url`` is given; ``env`` added to its environment), open
+    a tab (``args.width``, ``args.height``, ``args.paused``), run the series on it."""
     server = None
     if url is None:
         t0 = time.perf_counter()
-        server = bh.DashboardServer(extra_args, script=script)
+        server = bh.DashboardServer(extra_args, script=script, env=env)
         url = server.wait_ready()
         print(f"{script}: up in {time.perf_counter() - t0:.1f} s at {url}")
     try:
@@ -587,7 +593,7 @@ def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, d
     results, fps, fps_after = measure(browser, "app.py", args.url, args, on_dashboard)
     floor: list[dict[str, object]] = []
     if not args.no_floor:
-        alternating = ["4" if i % 2 == 0 else "5" for i in range(n)]
+        alternating = alternating_periods(n)
         floor, _, _ = measure(
             browser, FLOOR_SCRIPT, None, args,
             lambda d: [series(d, f"floor ({args.floor}): period 4/5", r"\bperiod\b",

@@ -42,7 +42,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "tests"))
 
 import browser_helpers as bh  # noqa: E402
-from bench_browser_latency import measure_change, open_page  # noqa: E402
+from bench_browser_latency import alternating_periods, measure_change, open_page  # noqa: E402
 from dashboard_helpers import camera_message  # noqa: E402
 
 #: Trace events by kind; the rest of the main thread's busy time is "other".
@@ -295,8 +295,7 @@ def main(argv: list[str] | None = None) -> int:
                 measure_change(dash, r"\bperiod\b", v)
                 time.sleep(0.5)
             events: list[dict[str, Any]] = []
-            for i in range(args.changes):
-                v = "4" if i % 2 == 0 else "5"
+            for v in alternating_periods(args.changes):
                 tracer.start()
                 time.sleep(0.2)
                 start, _ = rec.snapshot()
