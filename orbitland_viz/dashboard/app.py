@@ -60,9 +60,13 @@ log = logging.getLogger(__name__)
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
 RESULTS_PANEL_PX = 520
-#: Width of the docked main panel ("large" controls) and of the results panel as
-#: Chromium lays them out (388 px and 524 px at 1600 x 1000, measured).
-DOCKED_PANELS_PX = 388 + RESULTS_PANEL_PX + 4
+#: The main panel's width: viser's "large" controls (24 em of 16 px). Set explicitly,
+#: because viser 1.1.1 docks the panel at the theme width it has when the page mounts,
+#: which now and then is still the default 20 em (seen in CI: a 3D view 64 px wider).
+MAIN_PANEL_PX = 24 * 16
+#: Width of both docked panels as Chromium lays them out, each with its 4 px divider
+#: (388 px and 524 px at 1600 x 1000, measured).
+DOCKED_PANELS_PX = MAIN_PANEL_PX + 4 + RESULTS_PANEL_PX + 4
 MAX_DEADLINE_S = 3600.0
 #: The longest :func:`send_alone` waits, after each ``flush()``, for every connection to
 #: take the pending messages into a batch (s); a browser whose socket is backed up is not
@@ -435,9 +439,11 @@ def reset_view_to(server: viser.ViserServer, framing: Any) -> None:
 
 
 def dock_panels(gui: Any, results: Any) -> None:
-    """The page's layout: the main panel docked left, the ``results`` panel docked right
-    at :data:`RESULTS_PANEL_PX` (the charts' width, hence what drawing them costs)."""
+    """The page's layout: the main panel docked left at :data:`MAIN_PANEL_PX`, the
+    ``results`` panel docked right at :data:`RESULTS_PANEL_PX` (the charts' width, hence
+    what drawing them costs)."""
     gui.main_panel.dock_left()
+    gui.main_panel.set_width(MAIN_PANEL_PX)
     results.dock_right()
     results.set_width(RESULTS_PANEL_PX)
 

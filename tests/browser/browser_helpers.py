@@ -41,6 +41,9 @@ ARTIFACTS = ROOT / "artifacts" / "browser"
 START_TIMEOUT = float(os.environ.get("ORBITLAND_BROWSER_START_TIMEOUT", "300"))
 RESULT_TIMEOUT = 60.0
 VIEWPORT = {"width": 1280, "height": 800}
+#: The 3D view's canvas size in CSS px, as [[width, height], ...] (uPlot's canvases left out).
+JS_VIEW = """() => [...document.querySelectorAll('canvas')].filter((c) => !c.closest('.uplot'))
+  .map((c) => [c.clientWidth, c.clientHeight]).filter(([w, h]) => w > 0 && h > 0)"""
 PAGE_TIMEOUT = 60.0
 
 CHROMIUM_ARGS = [

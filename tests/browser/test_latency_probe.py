@@ -58,9 +58,6 @@ def test_probes_on_the_dashboard(browser, server):
 JS_CHARTS = """() => Object.values(window.__viserTestpoints.uplots).map(
   (tp) => [tp.chart.root.querySelector('.u-title').textContent, tp.chart.data.length,
            tp.chart.width, tp.chart.height])"""
-#: The 3D view's canvas size in CSS px.
-JS_VIEW = """() => [...document.querySelectorAll('canvas')].filter((c) => !c.closest('.uplot'))
-  .map((c) => [c.clientWidth, c.clientHeight]).filter(([w, h]) => w > 0 && h > 0)"""
 
 
 @pytest.mark.parametrize("bare", [False, True], ids=["content", "bare"])
@@ -96,7 +93,7 @@ def test_the_floor_shows_the_dashboards_content(browser, server):
             charts = [sorted(map(tuple, d.page.evaluate(JS_CHARTS))) for _, d in pages]
             assert len(charts[0]) == 11 and charts[1] == charts[0], charts
             assert all(w > 100 and h > 50 for *_, w, h in charts[0]), charts
-            views = [d.page.evaluate(JS_VIEW) for _, d in pages]
+            views = [d.page.evaluate(bh.JS_VIEW) for _, d in pages]
             assert views[0] and views[1] == views[0], views
             dash = pages[1][1]
             before = dash.trail()

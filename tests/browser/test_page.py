@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 from orbitland_viz import presets
+from orbitland_viz.dashboard.app import DOCKED_PANELS_PX
 from orbitland_viz.scenario import ScenarioError
 
 pytestmark = pytest.mark.browser
@@ -231,6 +232,69 @@ def test_the_readout_is_laid_out_in_a_box_of_its_own(dash):
     assert r["contain"] in ("strict", "size layout paint style"), r
     assert r["rows"] == 5 and "altitude" in r["text"] and "y4" in r["text"], r
     assert r["table"] <= r["box"] <= r["table"] + 16.0, r   # fits, without a big gap
+
+
+def _settled_view(dash: bh.DashPage, timeout: float = 30.0) -> list[list[int]]:
+    """The 3D view's size once the panels are docked and it has kept it for 1 s."""
+    deadline, last, since = time.monotonic() + timeout, None, time.monotonic()
+    while time.monotonic() < deadline:
+        view = dash.page.evaluate(bh.JS_VIEW)
+        if view != last:
+            last, since = view, time.monotonic()
+        elif view and view[0][0] < bh.VIEWPORT["width"] and time.monotonic() - since > 1.0:
+            return view
+        time.sleep(0.1)
+    raise AssertionError(f"the 3D view did not settle between docked panels: {last}")
+
+
+def _between_panels() -> list[int]:
+    return [bh.VIEWPORT["width"] - DOCKED_PANELS_PX, bh.VIEWPORT["height"]]
+
+
+def test_the_3d_view_is_the_window_between_the_docked_panels(dash):
+    """The canvas is the window less both docked panels (``DOCKED_PANELS_PX``), the width
+    the camera is framed for (``visible_aspect``) and the latency floor copies."""
+    view = _settled_view(dash)
+    assert view and all(v == _between_panels() for v in view), view
+
+
+LAYOUT_ONLY = """\
+import argparse, time, viser
+from orbitland_viz.dashboard.app import dock_panels
+args = argparse.ArgumentParser()
+args.add_argument("--host"); args.add_argument("--port", type=int)
+a = args.parse_args()
+server = viser.ViserServer(host=a.host, port=a.port)
+panel = server.gui.add_panel()
+with panel.add_tab("Plots"):
+    server.gui.add_markdown("a chart would be here")
+dock_panels(server.gui, panel)   # and the theme's control width left at its default
+print(f"orbitland latency floor: http://{a.host}:{a.port}", flush=True)
+while True:
+    time.sleep(1.0)
+"""
+
+
+def test_the_layout_does_not_hang_on_the_theme_width(browser, tmp_path):
+    """viser 1.1.1 docks the main panel at whatever theme width the page has when it
+    mounts, which in CI was once still the default (a 3D view 64 px wider than the
+    floor's). ``dock_panels`` sets the width itself: with the theme left at its default
+    the layout is the dashboard's."""
+    script = tmp_path / "layout_only.py"
+    script.write_text(LAYOUT_ONLY, encoding="utf-8")
+    server = bh.DashboardServer(script=str(script))
+    try:
+        url = server.wait_ready()
+        context, dash = bh.new_dash(browser, url)
+        try:
+            dash.page.goto(url, wait_until="load")
+            view = _settled_view(dash)
+            assert view and all(v == _between_panels() for v in view), view
+        finally:
+            context.close()
+    finally:
+        server.stop()
+        server.cleanup()
 
 
 def test_invalid_period_shows_the_error_and_keeps_the_last_good_result(dash):
