@@ -56,7 +56,9 @@ is missed, as the other benchmarks do):
 - the slider drag (``--no-drag`` skips it): the period slider dragged with the mouse
   through 20 values in 2 s (their designs cached first); it prints how many values the
   page sent, how many results it showed, its frame rate meanwhile, and the time from the
-  last value to its result, which latest-wins must keep within 1.5 × a single change;
+  last value to its result, which latest-wins must keep within 1.5 × a single change.
+  One drag's figure varies by 2-5× from run to run, so it drags ``--drags`` times (3) and
+  the target takes the median;
 - with a GPU (``--gpu``: hardware GL instead of SwiftShader): at most 150 ms median for
   series 1. Without ``--gpu`` the benchmark prints the command for such a machine.
 
@@ -351,6 +353,24 @@ def print_table(title: str, results: list[dict[str, object]]) -> None:
 #: compares with series 1 (a single change, cache hit).
 DRAG_VALUES = tuple(round(4.0 + 0.3 * k, 1) for k in range(20))
 DRAG_S = 2.0
+DRAG_START = 3.7
+DRAGS = 3
+
+
+def drag_runs(dash: bh.DashPage, n: int = DRAGS, **kwargs: Any) -> list[dict[str, Any]]:
+    """``n`` drags (:func:`drag_series`) on one page, the designs cached by the first."""
+    return [drag_series(dash, cache=k == 0, **kwargs) for k in range(n)]
+
+
+def drag_median(drags: list[dict[str, Any]]) -> dict[str, Any]:
+    """The drags' figures as one: the median of each (what the target divides), with
+    every drag's time from the last value to its result kept in ``all_last_to_result_ms``."""
+    keys = ("values_sent", "results_shown", "drag_ms", "fps", "last_to_result_ms")
+    out: dict[str, Any] = {k: float(np.median([d[k] for d in drags])) for k in keys}
+    out.update(values_planned=drags[0]["values_planned"], drags=len(drags),
+               last_value=drags[-1]["last_value"], box_after=drags[-1]["box_after"],
+               all_last_to_result_ms=[d["last_to_result_ms"] for d in drags])
+    return out
 
 #: Arms the drag's recording: every value the slider thumb takes (aria-valuenow, as the
 #: page sends it), every animation frame, and every change of the x chart's data.
@@ -399,11 +419,12 @@ JS_DRAG_DONE = """() => {
 
 
 def drag_series(dash: bh.DashPage, values: tuple[float, ...] = DRAG_VALUES,
-                seconds: float = DRAG_S) -> dict[str, Any]:
-    """Drag the period slider through ``values`` in ``seconds`` with the mouse (designs
-    cached first); how many results the page showed, its frame rate meanwhile, and the
-    time from the last value to its result."""
-    for v in (*values, 3.7):                     # the designs, then the start of the drag
+                seconds: float = DRAG_S, *, cache: bool = True) -> dict[str, Any]:
+    """Drag the period slider through ``values`` in ``seconds`` with the mouse (their
+    designs cached first, unless ``cache`` is False: a drag already did); how many results
+    the page showed, its frame rate meanwhile, and the time from the last value to its
+    result."""
+    for v in (*values, DRAG_START) if cache else (DRAG_START,):   # the start of the drag
         measure_change(dash, r"\bperiod\b", f"{v:g}")
     dash.wait_idle()
     time.sleep(1.0)
@@ -470,11 +491,18 @@ def drag_series(dash: bh.DashPage, values: tuple[float, ...] = DRAG_VALUES,
             "last_to_result_ms": final - t_last}
 
 
-def print_drag(d: dict[str, Any]) -> None:
-    print(f"\nslider drag: {d['values_sent']} of {d['values_planned']} values sent in "
-          f"{d['drag_ms']:.0f} ms (last {d['last_value']:g} s, box shows {d['box_after']}); "
-          f"{d['results_shown']} results shown; the page drew {d['fps']:.1f} frames/s "
-          f"meanwhile; last value → its result {d['last_to_result_ms']:.0f} ms")
+def print_drag(drags: list[dict[str, Any]]) -> None:
+    print()
+    for k, d in enumerate(drags, 1):
+        print(f"slider drag {k}: {d['values_sent']} of {d['values_planned']} values sent in "
+              f"{d['drag_ms']:.0f} ms (last {d['last_value']:g} s, box shows "
+              f"{d['box_after']}); {d['results_shown']} results shown; the page drew "
+              f"{d['fps']:.1f} frames/s meanwhile; last value → its result "
+              f"{d['last_to_result_ms']:.0f} ms")
+    m = drag_median(drags)
+    print(f"median of {len(drags)} drags: last value → its result "
+          f"{m['last_to_result_ms']:.0f} ms, {m['results_shown']:.0f} results shown, "
+          f"{m['fps']:.1f} frames/s")
 
 
 #: Issue 17's targets, each against a figure measured in the same run.
@@ -503,8 +531,8 @@ def targets(mode: str, results: list[dict[str, Any]], floor: list[dict[str, Any]
                  f"{resolve['plot_median_ms']:.0f} / {filled['plot_median_ms']:.0f} ms)",
                  resolve["plot_median_ms"] / filled["plot_median_ms"], RESOLVE_RATIO, "×"))
     if drag is not None:
-        rows.append((f"drag: last value → its result / a single change "
-                     f"({drag['last_to_result_ms']:.0f} / {cache['plot_median_ms']:.0f} ms)",
+        rows.append((f"drag: last value → its result / a single change (medians "
+                     f"{drag['last_to_result_ms']:.0f} / {cache['plot_median_ms']:.0f} ms)",
                      drag["last_to_result_ms"] / cache["plot_median_ms"], DRAG_RATIO, "×"))
     if gpu:
         rows.append(("with a GPU: dashboard median (cache hits)", cache["plot_median_ms"],
@@ -545,6 +573,8 @@ def main(argv: list[str] | None = None) -> int:
                         "and timeline, two precomputed runs swapped; bare: eight synthetic "
                         "charts and no scene change (the floor before 16 Dec 2026, 22:00)")
     p.add_argument("--no-drag", action="store_true", help="skip the slider drag")
+    p.add_argument("--drags", type=int, default=DRAGS,
+                   help=f"slider drags per mode, the target on their median ({DRAGS})")
     p.add_argument("--gpu", action="store_true",
                    help=f"hardware GL instead of SwiftShader (a machine with a GPU); adds "
                         f"the {TARGET_MS:.0f} ms target")
@@ -582,12 +612,12 @@ def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, d
     n = args.changes
     args.paused = mode == "paused"
     print(f"\n=== timeline {mode} · load average {_load()} ===")
-    drag: list[dict[str, Any]] = []
+    drags: list[dict[str, Any]] = []
 
     def on_dashboard(d: bh.DashPage) -> list[dict[str, object]]:
         out = dashboard_series(d, n)
-        if not args.no_drag:
-            drag.append(drag_series(d))
+        if not args.no_drag and args.drags > 0:
+            drags.extend(drag_runs(d, args.drags))
         return out
 
     results, fps, fps_after = measure(browser, "app.py", args.url, args, on_dashboard)
@@ -602,12 +632,12 @@ def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, d
     print_table(f"keypress → new plot painted in the page, {n} changes per series, "
                 f"timeline {mode} (frames/s at the end: {fps_after:.1f}; load average "
                 f"{_load()})", results + floor)
-    if drag:
-        print_drag(drag[0])
-    ok = print_targets(mode, targets(mode, results, floor, drag[0] if drag else None,
-                                     args.gpu))
+    drag = drag_median(drags) if drags else None
+    if drags:
+        print_drag(drags)
+    ok = print_targets(mode, targets(mode, results, floor, drag, args.gpu))
     return ok, {"fps": fps, "fps_after": fps_after, "series": results, "floor": floor,
-                "drag": drag[0] if drag else None, "load": _load()}
+                "drag": drag, "drags": drags, "load": _load()}
 
 
 def _load() -> str:

@@ -36,6 +36,22 @@ def test_each_target_divides_the_figures_it_names():
     assert _rows(gpu=True)["with a GPU"] == pytest.approx((100.0, bench.TARGET_MS))
 
 
+def test_the_drag_target_takes_the_median_of_the_drags():
+    drags = [{"values_sent": n, "values_planned": 20, "results_shown": r, "drag_ms": 2000.0,
+              "fps": f, "last_to_result_ms": t, "last_value": 9.7, "box_after": "9.7"}
+             for n, r, f, t in ((20, 9, 3.0, 900.0), (18, 12, 4.0, 250.0),
+                                (21, 10, 2.0, 400.0))]
+    m = bench.drag_median(drags)
+    assert m["last_to_result_ms"] == 400.0 and m["results_shown"] == 10.0
+    assert m["values_sent"] == 20.0 and m["fps"] == 3.0 and m["drags"] == 3
+    assert m["all_last_to_result_ms"] == [900.0, 250.0, 400.0]
+    rows = bench.targets("paused", [{"plot_median_ms": 200.0, "push_ms": 10.0},
+                                    {"plot_median_ms": 1.0}, {"plot_median_ms": 1.0}],
+                         [], m, False)
+    drag = next(r for r in rows if r[0].startswith("drag"))
+    assert drag[1] == pytest.approx(400.0 / 200.0)
+
+
 def test_the_floors_status_line_reads_as_the_dashboards():
     m = bench.TIMING_RE.search(floor.status_line(12.3, 4.0))
     assert m is not None

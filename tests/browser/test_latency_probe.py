@@ -110,16 +110,18 @@ def test_the_floor_shows_the_dashboards_content(browser, server):
 
 def test_the_drag_probe_on_the_dashboard(browser, server):
     """The slider-drag measurement (issue 17 §4): the mouse drags the period slider, the
-    page sends the values, the last one's result is shown and timed."""
+    page sends the values, the last one's result is shown and timed; a second drag starts
+    again from the drag's start without caching the designs again."""
     context, dash = bh.new_dash(browser, server.url)
     try:
         dash.page.add_init_script(bench.JS_ARRIVALS)
         dash.open()
         values = (4.0, 4.3, 4.6, 4.9, 5.2)
-        d = bench.drag_series(dash, values, seconds=0.5)
-        assert d["last_value"] == 5.2 and float(d["box_after"]) == 5.2, d
-        assert d["values_sent"] >= 2 and 1 <= d["results_shown"] <= d["values_sent"], d
-        assert 0.0 < d["last_to_result_ms"] < 60_000.0 and d["fps"] > 0.0, d
+        drags = bench.drag_runs(dash, 2, values=values, seconds=0.5)
+        for d in drags:
+            assert d["last_value"] == 5.2 and float(d["box_after"]) == 5.2, d
+            assert d["values_sent"] >= 2 and 1 <= d["results_shown"] <= d["values_sent"], d
+            assert 0.0 < d["last_to_result_ms"] < 60_000.0 and d["fps"] > 0.0, d
         assert not dash.page_errors, dash.page_errors
     finally:
         try:
