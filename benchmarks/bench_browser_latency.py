@@ -58,7 +58,11 @@ is missed, as the other benchmarks do):
   page sent, how many results it showed, its frame rate meanwhile, and the time from the
   last value to its result, which latest-wins must keep within 1.5 × a single change.
   One drag's figure varies by 2-5× from run to run, so it drags ``--drags`` times (3) and
-  the target takes the median;
+  the target takes the median. The single change it is held to is made the drag's way:
+  one step of the same slider (an arrow key on its thumb, at the drag's last values,
+  cached), timed from the thumb's new value as the drag's last value is. That step costs
+  the page more than a typed key (1.4× in one run: the slider and its number box both
+  redraw), so the ratio to series 1 is printed beside it;
 - with a GPU (``--gpu``: hardware GL instead of SwiftShader): at most 150 ms median for
   series 1. Without ``--gpu`` the benchmark prints the command for such a machine.
 
@@ -362,6 +366,41 @@ def drag_runs(dash: bh.DashPage, n: int = DRAGS, **kwargs: Any) -> list[dict[str
     return [drag_series(dash, cache=k == 0, **kwargs) for k in range(n)]
 
 
+def slider_step(dash: bh.DashPage, key: str, timeout: float = 60.0) -> float:
+    """One step of the period slider with an arrow key on its focused thumb: ms from the
+    thumb's new value to the x chart's new data, timed as the drag times its last value."""
+    geo = dash.page.evaluate(JS_DRAG_ARM, [r"^T period", X_CHART])
+    if geo is None:
+        raise RuntimeError("no period slider on the page")
+    dash.page.evaluate(JS_FOCUS_THUMB, r"^T period")
+    dash.page.keyboard.press(key)
+    deadline = time.monotonic() + timeout
+    while not dash.page.evaluate("() => window.__benchDrag.changes.length > 0"):
+        if time.monotonic() > deadline:
+            dash.page.evaluate(JS_DRAG_DONE)
+            raise TimeoutError(f"no new chart data {timeout:.0f} s after a slider step")
+        time.sleep(0.05)
+    rec = dash.page.evaluate(JS_DRAG_DONE)
+    moved = [t for t, v in rec["values"] if float(v) != geo["value"]]
+    if not moved:
+        raise RuntimeError(f"{key} did not move the period slider off {geo['value']:g}")
+    return rec["changes"][0][0] - moved[0]
+
+
+def slider_step_series(dash: bh.DashPage, n: int = 8, gap: float = 0.3) -> dict[str, Any]:
+    """A single change made the way a drag makes them, the drag's baseline: ``n`` steps of
+    the period slider by keyboard, down and up in turn from where the drag left it (both
+    designs cached by two warm-up steps), ``gap`` s apart after each result."""
+    times = []
+    for k in range(n + 2):
+        ms = slider_step(dash, "ArrowLeft" if k % 2 == 0 else "ArrowRight")
+        dash.wait_idle()
+        time.sleep(gap)
+        if k >= 2:
+            times.append(ms)
+    return {"step_median_ms": float(np.median(times)), "step_ms": times}
+
+
 def drag_median(drags: list[dict[str, Any]]) -> dict[str, Any]:
     """The drags' figures as one: the median of each (what the target divides), with
     every drag's time from the last value to its result kept in ``all_last_to_result_ms``."""
@@ -515,8 +554,11 @@ GPU_CMD = "python benchmarks/bench_browser_latency.py --both --gpu --check"
 
 
 def targets(mode: str, results: list[dict[str, Any]], floor: list[dict[str, Any]],
-            drag: dict[str, Any] | None, gpu: bool) -> list[tuple[str, float, float, str]]:
-    """(target, measured, limit, unit) rows; met when measured ≤ limit."""
+            drag: dict[str, Any] | None, gpu: bool, step: dict[str, Any] | None = None
+            ) -> list[tuple[str, float, float, str]]:
+    """(target, measured, limit, unit) rows; met when measured ≤ limit. The drag is held
+    to one slider step (``step``, :func:`slider_step_series`) when it was measured, else
+    to series 1."""
     # A re-solve's values are filled in (new values need several characters), which costs
     # the page more than one typed key: it compares with cache hits filled in the same way.
     cache, resolve, filled = results[0], results[1], results[2]
@@ -531,9 +573,15 @@ def targets(mode: str, results: list[dict[str, Any]], floor: list[dict[str, Any]
                  f"{resolve['plot_median_ms']:.0f} / {filled['plot_median_ms']:.0f} ms)",
                  resolve["plot_median_ms"] / filled["plot_median_ms"], RESOLVE_RATIO, "×"))
     if drag is not None:
-        rows.append((f"drag: last value → its result / a single change (medians "
-                     f"{drag['last_to_result_ms']:.0f} / {cache['plot_median_ms']:.0f} ms)",
-                     drag["last_to_result_ms"] / cache["plot_median_ms"], DRAG_RATIO, "×"))
+        last, typed = drag["last_to_result_ms"], cache["plot_median_ms"]
+        if step is not None:
+            one = step["step_median_ms"]
+            rows.append((f"drag: last value → its result / one slider step (medians "
+                         f"{last:.0f} / {one:.0f} ms; / a typed change {last / typed:.2f}×)",
+                         last / one, DRAG_RATIO, "×"))
+        else:
+            rows.append((f"drag: last value → its result / a single change (medians "
+                         f"{last:.0f} / {typed:.0f} ms)", last / typed, DRAG_RATIO, "×"))
     if gpu:
         rows.append(("with a GPU: dashboard median (cache hits)", cache["plot_median_ms"],
                      TARGET_MS, "ms"))
@@ -613,11 +661,13 @@ def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, d
     args.paused = mode == "paused"
     print(f"\n=== timeline {mode} · load average {_load()} ===")
     drags: list[dict[str, Any]] = []
+    steps: list[dict[str, Any]] = []
 
     def on_dashboard(d: bh.DashPage) -> list[dict[str, object]]:
         out = dashboard_series(d, n)
         if not args.no_drag and args.drags > 0:
             drags.extend(drag_runs(d, args.drags))
+            steps.append(slider_step_series(d))
         return out
 
     results, fps, fps_after = measure(browser, "app.py", args.url, args, on_dashboard)
@@ -633,11 +683,15 @@ def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, d
                 f"timeline {mode} (frames/s at the end: {fps_after:.1f}; load average "
                 f"{_load()})", results + floor)
     drag = drag_median(drags) if drags else None
+    step = steps[0] if steps else None
     if drags:
         print_drag(drags)
-    ok = print_targets(mode, targets(mode, results, floor, drag, args.gpu))
+    if step is not None:
+        print(f"one slider step (arrow key, cached), median of {len(step['step_ms'])}: "
+              f"{step['step_median_ms']:.0f} ms ({', '.join(f'{x:.0f}' for x in step['step_ms'])})")
+    ok = print_targets(mode, targets(mode, results, floor, drag, args.gpu, step))
     return ok, {"fps": fps, "fps_after": fps_after, "series": results, "floor": floor,
-                "drag": drag, "drags": drags, "load": _load()}
+                "drag": drag, "drags": drags, "step": step, "load": _load()}
 
 
 def _load() -> str:

@@ -52,6 +52,16 @@ def test_the_drag_target_takes_the_median_of_the_drags():
     assert drag[1] == pytest.approx(400.0 / 200.0)
 
 
+def test_the_drag_is_held_to_one_slider_step_when_measured():
+    results = [{"plot_median_ms": 200.0, "push_ms": 10.0}, {"plot_median_ms": 1.0},
+               {"plot_median_ms": 1.0}]
+    rows = bench.targets("paused", results, [], {"last_to_result_ms": 400.0}, False,
+                         {"step_median_ms": 320.0, "step_ms": [300.0, 320.0, 340.0]})
+    name, value, limit, _ = next(r for r in rows if r[0].startswith("drag"))
+    assert value == pytest.approx(400.0 / 320.0) and limit == bench.DRAG_RATIO
+    assert "2.00×" in name          # the ratio to a typed change is printed beside it
+
+
 def test_the_floors_status_line_reads_as_the_dashboards():
     m = bench.TIMING_RE.search(floor.status_line(12.3, 4.0))
     assert m is not None

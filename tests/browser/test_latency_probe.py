@@ -111,7 +111,8 @@ def test_the_floor_shows_the_dashboards_content(browser, server):
 def test_the_drag_probe_on_the_dashboard(browser, server):
     """The slider-drag measurement (issue 17 §4): the mouse drags the period slider, the
     page sends the values, the last one's result is shown and timed; a second drag starts
-    again from the drag's start without caching the designs again."""
+    again from the drag's start without caching the designs again; one slider step by
+    keyboard (the drag's baseline) is timed the same way."""
     context, dash = bh.new_dash(browser, server.url)
     try:
         dash.page.add_init_script(bench.JS_ARRIVALS)
@@ -122,6 +123,10 @@ def test_the_drag_probe_on_the_dashboard(browser, server):
             assert d["last_value"] == 5.2 and float(d["box_after"]) == 5.2, d
             assert d["values_sent"] >= 2 and 1 <= d["results_shown"] <= d["values_sent"], d
             assert 0.0 < d["last_to_result_ms"] < 60_000.0 and d["fps"] > 0.0, d
+        # the drag's baseline: slider steps down and up, back where the drag left it
+        step = bench.slider_step_series(dash, 2, gap=0.1)
+        assert len(step["step_ms"]) == 2 and all(0.0 < t < 60_000.0 for t in step["step_ms"])
+        assert float(dash.slider_value(r"^T period")) == 5.2
         assert not dash.page_errors, dash.page_errors
     finally:
         try:
