@@ -30,6 +30,11 @@ changes:
 3. the period T alternating 4.0 s / 5.0 s, filled — cache hits entered as series 2's are;
 4. the initial x alternating 0.36 m / 0.46 m, filled — re-simulates only.
 
+Series 1 and the floor's series (below) are measured in ``--rounds`` rounds (2), in turn
+and on fresh tabs, the dashboard first, then the floor, then the floor again and the
+dashboard (ABBA), each round with its share of the changes; the two servers stay up
+throughout. Series 2-4 and the drags follow on one more tab of the dashboard.
+
 For each it prints the median and the 90th percentile of both latencies, the split at the
 chart batch's arrival, the server's stage timings that the status line reports, and the
 page's frame rate.
@@ -79,11 +84,12 @@ load average; docs/browser_tests.md has the breakdown (benchmarks/profile_change
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import re
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -243,6 +249,11 @@ def series(dash: bh.DashPage, name: str, label: str, values: list[str],
     for v in values:
         recs.append(measure_change(dash, label, v))
         time.sleep(gap)  # let playback frames settle between changes
+    return summarize(name, recs)
+
+
+def summarize(name: str, recs: list[dict[str, Any]]) -> dict[str, object]:
+    """A series' figures from its changes (``measure_change`` records, kept in "recs")."""
     plot = np.array([r["plot"] for r in recs], dtype=float)
     status = np.array([r["status"] for r in recs], dtype=float)
     arrive = np.array([r["arrive"] for r in recs], dtype=float)
@@ -262,6 +273,7 @@ def series(dash: bh.DashPage, name: str, label: str, values: list[str],
         "metrics_ms": stage("metrics_ms"), "push_ms": stage("push_ms"),
         "frames_median": float(np.median([r["frames"] for r in recs])),
         "plot_ms": plot.round(1).tolist(),
+        "recs": recs,
     }
     return out
 
@@ -289,17 +301,45 @@ def alternating_periods(n: int) -> list[str]:
     return ["4" if i % 2 == 0 else "5" for i in range(n)]
 
 
-def dashboard_series(dash: bh.DashPage, n: int) -> list[dict[str, object]]:
-    alternating = alternating_periods(n)
+def merge_series(parts: list[dict[str, Any]]) -> dict[str, object]:
+    """One series from rounds of the same series: the figures of all their changes."""
+    return summarize(str(parts[0]["series"]), [r for p in parts for r in p["recs"]])
+
+
+def round_sizes(n: int, rounds: int) -> list[int]:
+    """``n`` changes split into ``rounds`` parts as even as can be, none empty."""
+    rounds = max(1, min(rounds, n))
+    return [n // rounds + (1 if k < n % rounds else 0) for k in range(rounds)]
+
+
+CACHE_HITS = "period 4.0/5.0 (cache hits)"
+#: Series 1 and the floor's are measured in this many rounds, in turn (ABBA): one after
+#: the other, minutes apart, the floor alone moved by 1.4× between two runs.
+ROUNDS = 2
+
+
+def cache_hit_series(dash: bh.DashPage, n: int, name: str = CACHE_HITS) -> dict[str, object]:
+    """Series 1 (and the floor's): the period typed as 4 and 5 in turn, ``n`` changes,
+    starting from the one not on screen (a round may leave either: typing the value
+    shown would change nothing)."""
+    shown = dash.box(r"\bperiod\b").input_value()
+    first, second = ("5", "4") if shown.strip() in ("4", "4.0") else ("4", "5")
+    values = [first if i % 2 == 0 else second for i in range(n)]
+    return series(dash, name, r"\bperiod\b", values, warmup=[first, second])
+
+
+def dashboard_series(dash: bh.DashPage, n: int, *, cache_hits: bool = True
+                     ) -> list[dict[str, object]]:
+    """Series 1-4 on the dashboard, ``n`` changes each (series 2-4 only, without
+    ``cache_hits``: series 1 was measured in rounds beside the floor's)."""
     fresh = [f"{4.1 + 0.1 * i:.1f}" for i in range(n + 2)]
     fresh = [v for v in fresh if v != "5.0"][:n]  # 4.0 and 5.0 are cached
     filled = ["4.0" if i % 2 == 0 else "5.0" for i in range(n)]
-    results = [series(dash, "period 4.0/5.0 (cache hits)", r"\bperiod\b", alternating,
-                      warmup=["4", "5"]),
-               series(dash, "period, new values (re-solve)", r"\bperiod\b", fresh,
-                      warmup=[]),
-               series(dash, "period 4.0/5.0 filled (cache hits)", r"\bperiod\b", filled,
-                      warmup=[])]
+    results = [cache_hit_series(dash, n)] if cache_hits else []
+    results += [series(dash, "period, new values (re-solve)", r"\bperiod\b", fresh,
+                       warmup=["4", "5"] if not cache_hits else []),
+                series(dash, "period 4.0/5.0 filled (cache hits)", r"\bperiod\b", filled,
+                       warmup=[])]
     dash.type_into(r"\bperiod\b", "5", key="")
     dash.wait_idle()
     dash.expand_folder("Initial state")
@@ -316,25 +356,30 @@ def measure(browser: Any, script: str, url: str | None, args: argparse.Namespace
             ) -> tuple[list[dict[str, object]], float, float]:
     """Start ``script`` (unless ``url`` is given; ``env`` added to its environment), open
     a tab (``args.width``, ``args.height``, ``args.paused``), run the series on it."""
-    server = None
-    if url is None:
-        t0 = time.perf_counter()
-        server = bh.DashboardServer(extra_args, script=script, env=env)
-        url = server.wait_ready()
-        print(f"{script}: up in {time.perf_counter() - t0:.1f} s at {url}")
-    try:
+    with contextlib.nullcontext(url) if url else running(script, extra_args, env) as url:
         context, dash, fps = open_page(browser, url, {"width": args.width, "height": args.height},
                                        args.paused)
-        print(f"  page {args.width}x{args.height}: {fps:.1f} frames/s "
+        print(f"  page on {script} {args.width}x{args.height}: {fps:.1f} frames/s "
               f"({1e3 / max(fps, 1e-3):.0f} ms per frame)")
         results = run_series(dash)
         fps_after = dash.fps(2000)
         context.close()
         return results, fps, fps_after
+
+
+@contextlib.contextmanager
+def running(script: str, extra_args: tuple[str, ...] = (),
+            env: dict[str, str] | None = None) -> Iterator[str]:
+    """``script``'s server on loopback for the ``with`` block; its URL."""
+    t0 = time.perf_counter()
+    server = bh.DashboardServer(extra_args, script=script, env=env)
+    try:
+        url = server.wait_ready()
+        print(f"{script}: up in {time.perf_counter() - t0:.1f} s at {url}")
+        yield url
     finally:
-        if server is not None:
-            server.stop()
-            server.cleanup()
+        server.stop()
+        server.cleanup()
 
 
 def print_table(title: str, results: list[dict[str, object]]) -> None:
@@ -600,7 +645,9 @@ def print_targets(mode: str, rows: list[tuple[str, float, float, str]]) -> bool:
     return ok
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, browser: Any = None) -> int:
+    """The command line; ``browser``: a Playwright browser to use instead of launching
+    Debian's Chromium (then ``--gpu`` is the caller's to set)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--changes", type=int, default=20, help="changes per series (20)")
     p.add_argument("--url", help="measure an already running dashboard instead")
@@ -621,6 +668,9 @@ def main(argv: list[str] | None = None) -> int:
                         "and timeline, two precomputed runs swapped; bare: eight synthetic "
                         "charts and no scene change (the floor before 16 Dec 2026, 22:00)")
     p.add_argument("--no-drag", action="store_true", help="skip the slider drag")
+    p.add_argument("--rounds", type=int, default=ROUNDS,
+                   help=f"rounds of series 1 and the floor's, in turn ({ROUNDS}): the "
+                        "changes are split between them")
     p.add_argument("--drags", type=int, default=DRAGS,
                    help=f"slider drags per mode, the target on their median ({DRAGS})")
     p.add_argument("--gpu", action="store_true",
@@ -628,6 +678,14 @@ def main(argv: list[str] | None = None) -> int:
                         f"the {TARGET_MS:.0f} ms target")
     p.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
     args = p.parse_args(argv)
+    for name, value, low, high in (("--changes", args.changes, 2, 500),
+                                   ("--rounds", args.rounds, 1, 20),
+                                   ("--drags", args.drags, 0, 20)):
+        if not low <= value <= high:
+            p.error(f"{name} {value}: allowed {low} to {high}")
+    if args.rounds > args.changes:
+        p.error(f"--rounds {args.rounds}: at most --changes ({args.changes}), each round "
+                f"needs a change")
     reason = bh.browser_unavailable()
     if reason:
         print(f"cannot run: {reason}", file=sys.stderr)
@@ -638,59 +696,77 @@ def main(argv: list[str] | None = None) -> int:
     modes = ["paused", "playing"] if args.both else ["paused" if args.paused else "playing"]
     all_ok = True
     dump: dict[str, Any] = {"viewport": [args.width, args.height], "gpu": args.gpu}
-    with sync_playwright() as pw:
-        browser = bh.launch_chromium(pw, gpu=args.gpu)
-        try:
-            for mode in modes:
-                ok, dump[mode] = run_mode(browser, mode, args)
-                all_ok &= ok
-        finally:
-            browser.close()
+    with contextlib.ExitStack() as stack:
+        if browser is None:
+            pw = stack.enter_context(sync_playwright())
+            browser = bh.launch_chromium(pw, gpu=args.gpu)
+            stack.callback(browser.close)
+        for mode in modes:
+            ok, dump[mode] = run_mode(browser, mode, args)
+            all_ok &= ok
     if not args.gpu:
         print(f"\nthe {TARGET_MS:.0f} ms target needs hardware GL; on a machine with a GPU "
               f"run:\n  {GPU_CMD}")
     if args.json:
-        args.json.write_text(json.dumps(dump, indent=2))
+        args.json.write_text(json.dumps(dump, indent=2, default=str))
     return 1 if (args.check and not all_ok) else 0
 
 
 def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, dict]:
-    """The series (and the drag) on the dashboard, then the floor, with the timeline in
-    ``mode``; prints the tables and the targets; (all met, the figures)."""
+    """Series 1 on the dashboard and on the floor in alternating rounds (``--rounds``),
+    then series 2-4 (and the drags) on the dashboard, with the timeline in ``mode``;
+    prints the tables and the targets; (all met, the figures)."""
     n = args.changes
     args.paused = mode == "paused"
     print(f"\n=== timeline {mode} · load average {_load()} ===")
     drags: list[dict[str, Any]] = []
     steps: list[dict[str, Any]] = []
+    ours: list[dict[str, Any]] = []     # series 1, a part per round
+    theirs: list[dict[str, Any]] = []   # the floor's
+    fps: list[float] = []
+    floor_name = f"floor ({args.floor}): period 4/5"
+    with contextlib.ExitStack() as stack:
+        dash_url = args.url or stack.enter_context(running("app.py"))
+        floor_url = None if args.no_floor else stack.enter_context(running(
+            FLOOR_SCRIPT, ("--bare",) if args.floor == "bare" else ()))
+        for k, size in enumerate(round_sizes(n, 1 if floor_url is None else args.rounds)):
+            # ABBA: the drift of a noisy machine falls on both sides alike
+            for who in ("dash", "floor") if k % 2 == 0 else ("floor", "dash"):
+                if who == "dash":
+                    (part,), f, _ = measure(browser, "app.py", dash_url, args,
+                                            lambda d, m=size: [cache_hit_series(d, m)])
+                    ours.append(part)
+                    fps.append(f)
+                elif floor_url is not None:
+                    (part,), _, _ = measure(browser, FLOOR_SCRIPT, floor_url, args,
+                                            lambda d, m=size: [cache_hit_series(d, m,
+                                                                                floor_name)])
+                    theirs.append(part)
 
-    def on_dashboard(d: bh.DashPage) -> list[dict[str, object]]:
-        out = dashboard_series(d, n)
-        if not args.no_drag and args.drags > 0:
-            drags.extend(drag_runs(d, args.drags))
-            steps.append(slider_step_series(d))
-        return out
+        def on_dashboard(d: bh.DashPage) -> list[dict[str, object]]:
+            out = dashboard_series(d, n, cache_hits=False)
+            if not args.no_drag and args.drags > 0:
+                drags.extend(drag_runs(d, args.drags))
+                steps.append(slider_step_series(d))
+            return out
 
-    results, fps, fps_after = measure(browser, "app.py", args.url, args, on_dashboard)
-    floor: list[dict[str, object]] = []
-    if not args.no_floor:
-        alternating = alternating_periods(n)
-        floor, _, _ = measure(
-            browser, FLOOR_SCRIPT, None, args,
-            lambda d: [series(d, f"floor ({args.floor}): period 4/5", r"\bperiod\b",
-                              alternating, warmup=["4", "5"])],
-            extra_args=("--bare",) if args.floor == "bare" else ())
-    print_table(f"keypress → new plot painted in the page, {n} changes per series, "
-                f"timeline {mode} (frames/s at the end: {fps_after:.1f}; load average "
-                f"{_load()})", results + floor)
+        rest, _, fps_after = measure(browser, "app.py", dash_url, args, on_dashboard)
+    results = [merge_series(ours), *rest]
+    floor = [merge_series(theirs)] if theirs else []
+    print_table(f"keypress → new plot painted in the page, {n} changes per series "
+                f"(series 1 and the floor in {len(ours)} alternating rounds), timeline "
+                f"{mode} (frames/s at the end: {fps_after:.1f}; load average {_load()})",
+                results + floor)
     drag = drag_median(drags) if drags else None
     step = steps[0] if steps else None
     if drags:
         print_drag(drags)
     if step is not None:
         print(f"one slider step (arrow key, cached), median of {len(step['step_ms'])}: "
-              f"{step['step_median_ms']:.0f} ms ({', '.join(f'{x:.0f}' for x in step['step_ms'])})")
+              f"{step['step_median_ms']:.0f} ms "
+              f"({', '.join(f'{x:.0f}' for x in step['step_ms'])})")
     ok = print_targets(mode, targets(mode, results, floor, drag, args.gpu, step))
-    return ok, {"fps": fps, "fps_after": fps_after, "series": results, "floor": floor,
+    return ok, {"fps": fps[0], "fps_after": fps_after, "series": results, "floor": floor,
                 "drag": drag, "drags": drags, "step": step, "load": _load()}
 
 

@@ -66,3 +66,27 @@ def test_the_floors_status_line_reads_as_the_dashboards():
     m = bench.TIMING_RE.search(floor.status_line(12.3, 4.0))
     assert m is not None
     assert m.group(2) == "cached" and float(m.group(3)) == 0.0 and float(m.group(5)) == 12.3
+
+
+def test_rounds_split_the_changes_evenly_and_leave_none_empty():
+    assert bench.round_sizes(20, 2) == [10, 10]
+    assert bench.round_sizes(5, 2) == [3, 2]
+    assert bench.round_sizes(7, 3) == [3, 2, 2]
+    assert bench.round_sizes(2, 5) == [1, 1]       # no empty round
+    assert bench.round_sizes(4, 0) == [4]
+
+
+def _recs(plots: list[float]) -> list[dict]:
+    return [{"plot": p, "status": p + 5.0, "arrive": p / 2.0, "frames": 3, "cached": True,
+             "design_ms": 0.0, "simulate_ms": 20.0, "metrics_ms": 5.0, "push_ms": 10.0}
+            for p in plots]
+
+
+def test_rounds_of_a_series_merge_into_the_figures_of_all_their_changes():
+    a = bench.summarize("period 4.0/5.0 (cache hits)", _recs([100.0, 300.0, 200.0]))
+    b = bench.summarize("period 4.0/5.0 (cache hits)", _recs([400.0, 500.0]))
+    m = bench.merge_series([a, b])
+    assert m["changes"] == 5 and m["series"] == "period 4.0/5.0 (cache hits)"
+    assert m["plot_median_ms"] == 300.0            # of all five, not of the two medians
+    assert m["arrive_median_ms"] == 150.0 and m["in_page_median_ms"] == 150.0
+    assert m["plot_ms"] == [100.0, 300.0, 200.0, 400.0, 500.0]

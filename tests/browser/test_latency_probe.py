@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import sys
 import time
 
@@ -187,6 +188,44 @@ def test_the_ab_driver_measures_each_variant_in_each_round(browser, tmp_path, ca
         assert data["medians"][name]["plot_median_ms"] == r["plot_median_ms"]
         assert f"MEDIAN {name}" in text
     assert "1.00x" in text   # the first variant against itself
+
+
+def test_the_benchmark_alternates_the_dashboard_and_the_floor(browser, tmp_path, capsys,
+                                                           monkeypatch):
+    """``bench_browser_latency.py --rounds 2``: series 1 on the dashboard and on the floor
+    in turn, dashboard-floor-floor-dashboard, each round a fresh tab with its share of the
+    changes, merged into one series each; then series 2-4 on one more tab."""
+    # figures only checked, not quoted: shorter settling and frame-rate windows
+    monkeypatch.setattr(bench, "SETTLE_S", 1.0)
+    fps = bh.DashPage.fps
+    monkeypatch.setattr(bh.DashPage, "fps", lambda page, ms=2000: fps(page, 300))
+    out = tmp_path / "bench.json"
+    bench.main(["--paused", "--changes", "2", "--rounds", "2", "--no-drag",
+                "--json", str(out)], browser=browser)
+    text = capsys.readouterr().out
+    tabs = re.findall(r"page on (\S+) ", text)
+    assert tabs == ["app.py", bench.FLOOR_SCRIPT, bench.FLOOR_SCRIPT, "app.py", "app.py"], text
+    paused = json.loads(out.read_text())["paused"]
+    first, floor = paused["series"][0], paused["floor"][0]
+    assert first["series"] == bench.CACHE_HITS and floor["series"].startswith("floor")
+    for s in (first, floor):
+        assert s["changes"] == 2 and len(s["plot_ms"]) == 2, s   # one change per round
+        assert 0.0 < s["plot_median_ms"] < 60_000.0, s
+    assert [s["series"] for s in paused["series"][1:]] == [
+        "period, new values (re-solve)", "period 4.0/5.0 filled (cache hits)",
+        "initial x 0.36/0.46"]
+    assert all(s["changes"] == 2 for s in paused["series"]), paused["series"]
+    assert "dashboard / floor" in text
+
+
+def test_the_benchmark_refuses_out_of_range_flags(capsys):
+    for argv, field in ((["--rounds", "0"], "--rounds 0"), (["--changes", "1"], "--changes 1"),
+                        (["--changes", "4", "--rounds", "5"], "--rounds 5"),
+                        (["--drags", "-1"], "--drags -1")):
+        with pytest.raises(SystemExit) as exc:
+            bench.main(argv)
+        assert exc.value.code == 2
+        assert field in capsys.readouterr().err
 
 
 def test_a_server_variant_gets_its_environment(tmp_path):
