@@ -289,9 +289,13 @@ def open_page(browser: Any, url: str, viewport: dict[str, int],
     # of consecutive frames and then resizes the canvas (hundreds of ms with software GL);
     # those start-up resizes are not part of a change.
     time.sleep(SETTLE_S)
-    if paused:
-        dash.play_button().click()
-        dash.wait_text(r"\bPlay\b")
+    # The timeline is shared by every tab: a tab opened after another paused it finds it
+    # paused already, and one click would start it again.
+    button = dash.play_button()
+    if paused != (button.inner_text().strip() == "Play"):
+        button.click()
+        dash.page.get_by_role("button", name="Play" if paused else "Pause",
+                              exact=True).wait_for(timeout=30_000)
     time.sleep(1.0)
     return context, dash, dash.fps(2000)
 
@@ -359,8 +363,9 @@ def measure(browser: Any, script: str, url: str | None, args: argparse.Namespace
     with contextlib.nullcontext(url) if url else running(script, extra_args, env) as url:
         context, dash, fps = open_page(browser, url, {"width": args.width, "height": args.height},
                                        args.paused)
+        shown = "paused" if dash.play_button().inner_text().strip() == "Play" else "playing"
         print(f"  page on {script} {args.width}x{args.height}: {fps:.1f} frames/s "
-              f"({1e3 / max(fps, 1e-3):.0f} ms per frame)")
+              f"({1e3 / max(fps, 1e-3):.0f} ms per frame), timeline {shown}")
         results = run_series(dash)
         fps_after = dash.fps(2000)
         context.close()

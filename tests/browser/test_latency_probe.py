@@ -194,7 +194,8 @@ def test_the_benchmark_alternates_the_dashboard_and_the_floor(browser, tmp_path,
                                                            monkeypatch):
     """``bench_browser_latency.py --rounds 2``: series 1 on the dashboard and on the floor
     in turn, dashboard-floor-floor-dashboard, each round a fresh tab with its share of the
-    changes, merged into one series each; then series 2-4 on one more tab."""
+    changes and the timeline paused, merged into one series each; then series 2-4 on one
+    more tab."""
     # figures only checked, not quoted: shorter settling and frame-rate windows
     monkeypatch.setattr(bench, "SETTLE_S", 1.0)
     fps = bh.DashPage.fps
@@ -203,8 +204,10 @@ def test_the_benchmark_alternates_the_dashboard_and_the_floor(browser, tmp_path,
     bench.main(["--paused", "--changes", "2", "--rounds", "2", "--no-drag",
                 "--json", str(out)], browser=browser)
     text = capsys.readouterr().out
-    tabs = re.findall(r"page on (\S+) ", text)
-    assert tabs == ["app.py", bench.FLOOR_SCRIPT, bench.FLOOR_SCRIPT, "app.py", "app.py"], text
+    tabs = re.findall(r"page on (\S+) .*timeline (\w+)", text)
+    scripts = ["app.py", bench.FLOOR_SCRIPT, bench.FLOOR_SCRIPT, "app.py", "app.py"]
+    # the timeline is shared: a later tab finds it paused and must not start it again
+    assert tabs == [(s, "paused") for s in scripts], text
     paused = json.loads(out.read_text())["paused"]
     first, floor = paused["series"][0], paused["floor"][0]
     assert first["series"] == bench.CACHE_HITS and floor["series"].startswith("floor")
