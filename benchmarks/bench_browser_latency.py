@@ -66,7 +66,7 @@ is missed, as the other benchmarks do):
   the target takes the median. The single change it is held to is made the drag's way:
   one step of the same slider (an arrow key on its thumb, at the drag's last values,
   cached), timed from the thumb's new value as the drag's last value is. That step took
-  0.9-1.4× a typed key in the runs of 17 Dec 2026, so the ratio to series 1 is printed
+  0.7-1.4× a typed key in the runs of 17 Dec 2026, so the ratio to series 1 is printed
   beside it;
 - with a GPU (``--gpu``: hardware GL instead of SwiftShader): at most 150 ms median for
   series 1. Without ``--gpu`` the benchmark prints the command for such a machine.
