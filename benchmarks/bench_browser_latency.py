@@ -33,7 +33,8 @@ changes:
 Series 1 and the floor's series (below) are measured in ``--rounds`` rounds (2), in turn
 and on fresh tabs, the dashboard first, then the floor, then the floor again and the
 dashboard (ABBA), each round with its share of the changes; the two servers stay up
-throughout. Series 2-4 and the drags follow on one more tab of the dashboard.
+throughout. Series 2-4 and the drags follow on one more tab of the dashboard (not with
+``--quick``, which measures the ratio to the floor and the push only).
 
 For each it prints the median and the 90th percentile of both latencies, the split at the
 chart batch's arrival, the server's stage timings that the status line reports, and the
@@ -611,7 +612,7 @@ def targets(mode: str, results: list[dict[str, Any]], floor: list[dict[str, Any]
     to series 1."""
     # A re-solve's values are filled in (new values need several characters), which costs
     # the page more than one typed key: it compares with cache hits filled in the same way.
-    cache, resolve, filled = results[0], results[1], results[2]
+    cache = results[0]
     rows: list[tuple[str, float, float, str]] = []
     if floor:
         limit = PAUSED_RATIO if mode == "paused" else PLAYING_RATIO
@@ -619,9 +620,12 @@ def targets(mode: str, results: list[dict[str, Any]], floor: list[dict[str, Any]
                      f"{floor[0]['plot_median_ms']:.0f} ms)",
                      cache["plot_median_ms"] / floor[0]["plot_median_ms"], limit, "×"))
     rows.append(("server push, median (cache hits)", cache["push_ms"], PUSH_MS, "ms"))
-    rows.append((f"re-solve / cache hit, both filled in (medians "
-                 f"{resolve['plot_median_ms']:.0f} / {filled['plot_median_ms']:.0f} ms)",
-                 resolve["plot_median_ms"] / filled["plot_median_ms"], RESOLVE_RATIO, "×"))
+    if len(results) >= 3:            # not with --quick
+        resolve, filled = results[1], results[2]
+        rows.append((f"re-solve / cache hit, both filled in (medians "
+                     f"{resolve['plot_median_ms']:.0f} / {filled['plot_median_ms']:.0f} ms)",
+                     resolve["plot_median_ms"] / filled["plot_median_ms"], RESOLVE_RATIO,
+                     "×"))
     if drag is not None:
         last, typed = drag["last_to_result_ms"], cache["plot_median_ms"]
         if step is not None:
@@ -676,6 +680,9 @@ def main(argv: list[str] | None = None, browser: Any = None) -> int:
     p.add_argument("--rounds", type=int, default=ROUNDS,
                    help=f"rounds of series 1 and the floor's, in turn ({ROUNDS}): the "
                         "changes are split between them")
+    p.add_argument("--quick", action="store_true",
+                   help="series 1 and the floor's only (the paused or playing ratio and "
+                        "the push): no series 2-4, no drags")
     p.add_argument("--drags", type=int, default=DRAGS,
                    help=f"slider drags per mode, the target on their median ({DRAGS})")
     p.add_argument("--gpu", action="store_true",
@@ -755,7 +762,9 @@ def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, d
                 steps.append(slider_step_series(d))
             return out
 
-        rest, _, fps_after = measure(browser, "app.py", dash_url, args, on_dashboard)
+        rest, fps_after = [], fps[-1]
+        if not args.quick:
+            rest, _, fps_after = measure(browser, "app.py", dash_url, args, on_dashboard)
     results = [merge_series(ours), *rest]
     floor = [merge_series(theirs)] if theirs else []
     print_table(f"keypress → new plot painted in the page, {n} changes per series "

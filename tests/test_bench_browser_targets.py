@@ -68,6 +68,13 @@ def test_the_floors_status_line_reads_as_the_dashboards():
     assert m.group(2) == "cached" and float(m.group(3)) == 0.0 and float(m.group(5)) == 12.3
 
 
+def test_a_quick_run_has_no_re_solve_row():
+    rows = bench.targets("paused", [{"plot_median_ms": 100.0, "push_ms": 10.0}],
+                         [{"plot_median_ms": 80.0}], None, False)
+    assert [r[0].split(" (")[0] for r in rows] == ["paused: dashboard / floor",
+                                                  "server push, median"]
+
+
 def test_rounds_split_the_changes_evenly_and_leave_none_empty():
     assert bench.round_sizes(20, 2) == [10, 10]
     assert bench.round_sizes(5, 2) == [3, 2]

@@ -194,18 +194,18 @@ def test_the_benchmark_alternates_the_dashboard_and_the_floor(browser, tmp_path,
                                                            monkeypatch):
     """``bench_browser_latency.py --rounds 2``: series 1 on the dashboard and on the floor
     in turn, dashboard-floor-floor-dashboard, each round a fresh tab with its share of the
-    changes and the timeline paused, merged into one series each; then series 2-4 on one
-    more tab."""
+    changes and the timeline paused, merged into one series each (``--quick``: no series
+    2-4 and no drags after them)."""
     # figures only checked, not quoted: shorter settling and frame-rate windows
     monkeypatch.setattr(bench, "SETTLE_S", 1.0)
     fps = bh.DashPage.fps
     monkeypatch.setattr(bh.DashPage, "fps", lambda page, ms=2000: fps(page, 300))
     out = tmp_path / "bench.json"
-    bench.main(["--paused", "--changes", "2", "--rounds", "2", "--no-drag",
+    bench.main(["--paused", "--changes", "2", "--rounds", "2", "--quick",
                 "--json", str(out)], browser=browser)
     text = capsys.readouterr().out
     tabs = re.findall(r"page on (\S+) .*timeline (\w+)", text)
-    scripts = ["app.py", bench.FLOOR_SCRIPT, bench.FLOOR_SCRIPT, "app.py", "app.py"]
+    scripts = ["app.py", bench.FLOOR_SCRIPT, bench.FLOOR_SCRIPT, "app.py"]
     # the timeline is shared: a later tab finds it paused and must not start it again
     assert tabs == [(s, "paused") for s in scripts], text
     paused = json.loads(out.read_text())["paused"]
@@ -214,11 +214,8 @@ def test_the_benchmark_alternates_the_dashboard_and_the_floor(browser, tmp_path,
     for s in (first, floor):
         assert s["changes"] == 2 and len(s["plot_ms"]) == 2, s   # one change per round
         assert 0.0 < s["plot_median_ms"] < 60_000.0, s
-    assert [s["series"] for s in paused["series"][1:]] == [
-        "period, new values (re-solve)", "period 4.0/5.0 filled (cache hits)",
-        "initial x 0.36/0.46"]
-    assert all(s["changes"] == 2 for s in paused["series"]), paused["series"]
-    assert "dashboard / floor" in text
+    assert len(paused["series"]) == 1 and paused["drag"] is None   # --quick: series 1 only
+    assert "dashboard / floor" in text and "server push" in text and "re-solve /" not in text
 
 
 def test_the_benchmark_refuses_out_of_range_flags(capsys):
