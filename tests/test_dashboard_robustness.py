@@ -153,3 +153,16 @@ def test_before_a_sweep_the_histogram_says_what_fills_it():
     assert fig["layout"]["yaxis"]["visible"] is False
     (note,) = fig["layout"]["annotations"]
     assert "Run sweep" in note["text"]
+
+
+def test_a_sweep_cancelled_before_its_first_run_shows_no_probability():
+    """Cancel before any run ends: the summary says so instead of "nan %"."""
+    from orbitland_viz import presets
+    from orbitland_viz.dashboard import robustness_panel as rp
+
+    res = montecarlo.run(presets.paper_case1(), "mass_error=0.1", n=4, workers=1,
+                         cancel=lambda: True)
+    assert not res.complete and res.counts()["not run"] == 4
+    text = rp.summary_text(res)
+    assert "nan" not in text and "— (no run finished)" in text
+    assert "cancelled**: 4 runs not run" in text

@@ -66,8 +66,11 @@ def summary_text(res: MonteCarloResult) -> str:
     med = q["offset_m"]["q50"]
     med_s = "—" if math.isnan(med) else f"{1e3 * med:.1f} mm"
     done = "" if res.complete else f" · **cancelled**: {c['not run']} runs not run"
+    # a sweep cancelled before its first run ends has no probability to show, not "nan %"
+    prob = ("— (no run finished)" if math.isnan(p) else
+            f"**{100 * p:.1f} %** (95 % Wilson [{100 * lo:.1f}, {100 * hi:.1f}] %)")
     return (f"**{res.scenario.control.landing}**, {res.n} runs: landing probability "
-            f"**{100 * p:.1f} %** (95 % Wilson [{100 * lo:.1f}, {100 * hi:.1f}] %), landed "
+            f"{prob}, landed "
             f"{c['landed']}, missed {c['missed']}, no touchdown {c['no touchdown']}, diverged "
             f"{c['diverged']} · median offset "
             f"{med_s} · most sensitive: {res.most_sensitive() or '—'} · "

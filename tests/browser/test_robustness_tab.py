@@ -24,9 +24,9 @@ JS_HISTOGRAM = """() => {
   }
   return null;
 }"""
-SUMMARY_RE = re.compile(r"(\d+) runs: landing probability (\d+\.\d) % \(95 % Wilson "
-                        r"\[(\d+\.\d), (\d+\.\d)\] %\), landed (\d+), missed (\d+), no "
-                        r"touchdown (\d+), diverged (\d+)")
+SUMMARY_RE = re.compile(r"(\d+) runs: landing probability (?:(\d+\.\d) % \(95 % Wilson "
+                        r"\[(\d+\.\d), (\d+\.\d)\] %\)|— \(no run finished\)), landed "
+                        r"(\d+), missed (\d+), no touchdown (\d+), diverged (\d+)")
 
 
 #: Tag the one input in the row of the label whose text is ``name`` (viser's labels are
