@@ -292,18 +292,19 @@ def open_page(browser: Any, url: str, viewport: dict[str, int],
     time.sleep(SETTLE_S)
     # The timeline is shared by every tab: a tab opened after another paused it finds it
     # paused already, and one click would start it again.
-    button = dash.play_button()
-    if paused != (button.inner_text().strip() == "Play"):
-        button.click()
+    if paused != dash.timeline_paused():
+        dash.play_button().click()
         dash.page.get_by_role("button", name="Play" if paused else "Pause",
                               exact=True).wait_for(timeout=30_000)
     time.sleep(1.0)
     return context, dash, dash.fps(2000)
 
 
-def alternating_periods(n: int) -> list[str]:
-    """``n`` periods to type, 4 and 5 s in turn: both cached after the first two."""
-    return ["4" if i % 2 == 0 else "5" for i in range(n)]
+def alternating_periods(n: int, start: str = "4") -> list[str]:
+    """``n`` periods to type, 4 and 5 s in turn from ``start``: both cached after the
+    first two."""
+    other = "5" if start == "4" else "4"
+    return [start if i % 2 == 0 else other for i in range(n)]
 
 
 def merge_series(parts: list[dict[str, Any]]) -> dict[str, object]:
@@ -323,28 +324,30 @@ CACHE_HITS = "period 4.0/5.0 (cache hits)"
 ROUNDS = 2
 
 
+def period_not_shown(dash: bh.DashPage) -> str:
+    """4 or 5, whichever the period box does not show: typing the value shown would
+    change nothing, and a round (or series) may leave either."""
+    return "5" if dash.box(r"\bperiod\b").input_value().strip() in ("4", "4.0") else "4"
+
+
 def cache_hit_series(dash: bh.DashPage, n: int, name: str = CACHE_HITS) -> dict[str, object]:
     """Series 1 (and the floor's): the period typed as 4 and 5 in turn, ``n`` changes,
-    starting from the one not on screen (a round may leave either: typing the value
-    shown would change nothing)."""
-    shown = dash.box(r"\bperiod\b").input_value()
-    first, second = ("5", "4") if shown.strip() in ("4", "4.0") else ("4", "5")
-    values = [first if i % 2 == 0 else second for i in range(n)]
-    return series(dash, name, r"\bperiod\b", values, warmup=[first, second])
+    starting from the one not on screen."""
+    start = period_not_shown(dash)
+    return series(dash, name, r"\bperiod\b", alternating_periods(n, start),
+                  warmup=alternating_periods(2, start))
 
 
-def dashboard_series(dash: bh.DashPage, n: int, *, cache_hits: bool = True
-                     ) -> list[dict[str, object]]:
-    """Series 1-4 on the dashboard, ``n`` changes each (series 2-4 only, without
-    ``cache_hits``: series 1 was measured in rounds beside the floor's)."""
+def dashboard_series(dash: bh.DashPage, n: int) -> list[dict[str, object]]:
+    """Series 2-4 on the dashboard, ``n`` changes each (series 1 is measured in rounds
+    beside the floor's, :func:`cache_hit_series`)."""
     fresh = [f"{4.1 + 0.1 * i:.1f}" for i in range(n + 2)]
     fresh = [v for v in fresh if v != "5.0"][:n]  # 4.0 and 5.0 are cached
     filled = ["4.0" if i % 2 == 0 else "5.0" for i in range(n)]
-    results = [cache_hit_series(dash, n)] if cache_hits else []
-    results += [series(dash, "period, new values (re-solve)", r"\bperiod\b", fresh,
-                       warmup=["4", "5"] if not cache_hits else []),
-                series(dash, "period 4.0/5.0 filled (cache hits)", r"\bperiod\b", filled,
-                       warmup=[])]
+    results = [series(dash, "period, new values (re-solve)", r"\bperiod\b", fresh,
+                      warmup=alternating_periods(2, period_not_shown(dash))),
+               series(dash, "period 4.0/5.0 filled (cache hits)", r"\bperiod\b", filled,
+                      warmup=[])]
     dash.type_into(r"\bperiod\b", "5", key="")
     dash.wait_idle()
     dash.expand_folder("Initial state")
@@ -364,7 +367,7 @@ def measure(browser: Any, script: str, url: str | None, args: argparse.Namespace
     with contextlib.nullcontext(url) if url else running(script, extra_args, env) as url:
         context, dash, fps = open_page(browser, url, {"width": args.width, "height": args.height},
                                        args.paused)
-        shown = "paused" if dash.play_button().inner_text().strip() == "Play" else "playing"
+        shown = "paused" if dash.timeline_paused() else "playing"
         print(f"  page on {script} {args.width}x{args.height}: {fps:.1f} frames/s "
               f"({1e3 / max(fps, 1e-3):.0f} ms per frame), timeline {shown}")
         results = run_series(dash)
@@ -756,7 +759,7 @@ def run_mode(browser: Any, mode: str, args: argparse.Namespace) -> tuple[bool, d
                     theirs.append(part)
 
         def on_dashboard(d: bh.DashPage) -> list[dict[str, object]]:
-            out = dashboard_series(d, n, cache_hits=False)
+            out = dashboard_series(d, n)
             if not args.no_drag and args.drags > 0:
                 drags.extend(drag_runs(d, args.drags))
                 steps.append(slider_step_series(d))

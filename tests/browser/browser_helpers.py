@@ -576,6 +576,10 @@ class DashPage:
     def play_button(self) -> Any:
         return self.page.get_by_role("button", name=re.compile(r"^\s*(Play|Pause)\s*$"))
 
+    def timeline_paused(self) -> bool:
+        """The shared timeline is paused: its button offers Play."""
+        return self.play_button().inner_text().strip() == "Play"
+
     def wait_text(self, pattern: str | re.Pattern[str], timeout: float = RESULT_TIMEOUT,
                   where: str = "page") -> str:
         """Wait until the page (or the status panel) text matches; returns that text."""

@@ -85,9 +85,8 @@ def _assert_moves(tab: bh.DashPage, timeout: float = 10.0) -> None:
 
 
 def _ensure_playing(tab: bh.DashPage) -> None:
-    button = tab.play_button()
-    if button.inner_text().strip() == "Play":
-        button.click()
+    if tab.timeline_paused():
+        tab.play_button().click()
 
 
 def test_ten_clients_receive_playback(held):
