@@ -112,6 +112,8 @@ def main(argv: list[str] | None = None, browser: Any = None) -> int:
     p.add_argument("--gap", type=float, default=0.3,
                    help="seconds after each result before the next change (0.3)")
     p.add_argument("--json", type=Path, help="also write every round's figures here")
+    p.add_argument("--software-2d", action="store_true",
+                   help="SwiftShader for WebGL only (bench_browser_latency.py --software-2d)")
     args = p.parse_args(argv)
     try:
         variants = [parse_variant(v) for v in args.variants]
@@ -128,7 +130,8 @@ def main(argv: list[str] | None = None, browser: Any = None) -> int:
 
     timeline = "playing" if args.playing else "paused"
     print(f"{len(variants)} variants, {args.rounds} rounds of {args.changes} changes, "
-          f"timeline {timeline}, {args.gap:g} s between changes")
+          f"timeline {timeline}, {args.gap:g} s between changes"
+          f"{', 2D in software' if args.software_2d else ''}")
     how = {"rounds": args.rounds, "changes": args.changes, "paused": not args.playing,
            "gap": args.gap}
     if browser is not None:
@@ -137,7 +140,7 @@ def main(argv: list[str] | None = None, browser: Any = None) -> int:
         from playwright.sync_api import sync_playwright
 
         with sync_playwright() as pw:
-            own = bh.launch_chromium(pw)
+            own = bh.launch_chromium(pw, software_2d=args.software_2d)
             try:
                 rounds = run_rounds(own, variants, **how)
             finally:

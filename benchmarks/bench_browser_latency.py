@@ -659,7 +659,7 @@ def print_targets(mode: str, rows: list[tuple[str, float, float, str]]) -> bool:
 
 def main(argv: list[str] | None = None, browser: Any = None) -> int:
     """The command line; ``browser``: a Playwright browser to use instead of launching
-    Debian's Chromium (then ``--gpu`` is the caller's to set)."""
+    Debian's Chromium (then ``--gpu`` and ``--software-2d`` are the caller's to set)."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--changes", type=int, default=20, help="changes per series (20)")
     p.add_argument("--url", help="measure an already running dashboard instead")
@@ -691,8 +691,14 @@ def main(argv: list[str] | None = None, browser: Any = None) -> int:
     p.add_argument("--gpu", action="store_true",
                    help=f"hardware GL instead of SwiftShader (a machine with a GPU); adds "
                         f"the {TARGET_MS:.0f} ms target")
+    p.add_argument("--software-2d", action="store_true",
+                   help="SwiftShader for WebGL only: the page composited and its canvases "
+                        "drawn by Skia on the CPU (what Chromium does without a usable GPU "
+                        "for all but WebGL); here the closest to a fast page")
     p.add_argument("--check", action="store_true", help="exit 1 when a target is missed")
     args = p.parse_args(argv)
+    if args.gpu and args.software_2d:
+        p.error("--gpu and --software-2d exclude each other")
     for name, value, low, high in (("--changes", args.changes, 2, 500),
                                    ("--rounds", args.rounds, 1, 20),
                                    ("--drags", args.drags, 0, 20)):
@@ -710,12 +716,17 @@ def main(argv: list[str] | None = None, browser: Any = None) -> int:
 
     modes = ["paused", "playing"] if args.both else ["paused" if args.paused else "playing"]
     all_ok = True
-    dump: dict[str, Any] = {"viewport": [args.width, args.height], "gpu": args.gpu}
+    dump: dict[str, Any] = {"viewport": [args.width, args.height], "gpu": args.gpu,
+                            "software_2d": args.software_2d}
     with contextlib.ExitStack() as stack:
         if browser is None:
             pw = stack.enter_context(sync_playwright())
-            browser = bh.launch_chromium(pw, gpu=args.gpu)
+            browser = bh.launch_chromium(pw, gpu=args.gpu, software_2d=args.software_2d)
             stack.callback(browser.close)
+        features = bh.gpu_features(browser)
+        dump["chromium"] = features
+        print("chromium: " + ", ".join(f"{k.lower()} {features.get(k, '?')}" for k in
+                                       ("Compositing", "Canvas", "WebGL")))
         for mode in modes:
             ok, dump[mode] = run_mode(browser, mode, args)
             all_ok &= ok

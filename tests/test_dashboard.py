@@ -685,8 +685,13 @@ def test_busy_state_is_visible_while_computing(dash, monkeypatch):
     monkeypatch.setattr(pipeline, "run", slow_run)
     dash.set_value("initial_state.x", 0.31)
     assert started.wait(WAIT)
+    t0 = time.monotonic()
     try:
-        assert h.gui_prop(dash.server, dash.status.progress, "visible") is True
+        # shown once the computation has run the status panel's delay (a shorter one
+        # shows nothing: test_dashboard_status.py)
+        while not h.gui_prop(dash.server, dash.status.progress, "visible"):
+            assert time.monotonic() - t0 < WAIT, "the busy state never showed"
+            time.sleep(0.01)
         assert "computing" in h.markdown(dash.server, dash.status.result)
         assert not dash.wait_idle(0.2)  # bounded: returns False instead of hanging
     finally:

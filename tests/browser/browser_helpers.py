@@ -96,12 +96,54 @@ GPU_ARGS = [a for a in CHROMIUM_ARGS if "swiftshader" not in a] + [
     "--ignore-gpu-blocklist", "--enable-gpu-rasterization", "--use-gl=angle"]
 
 
-def launch_chromium(playwright: Any, *, gpu: bool = False) -> Any:
+#: With ``software_2d=True``: SwiftShader draws WebGL only; the page is composited and its
+#: 2D canvases rasterized by Skia on the CPU, which is what Chromium does for everything but
+#: WebGL on a machine without a usable GPU. With SwiftShader doing it all (the default
+#: here) its GPU process is the bottleneck of a busy page (docs/browser_tests.md).
+SOFTWARE_2D_ARGS = ["--disable-gpu-compositing", "--disable-accelerated-2d-canvas",
+                    "--disable-gpu-rasterization"]
+
+
+def chromium_args(*, gpu: bool = False, software_2d: bool = False) -> list[str]:
+    """Chromium's flags: SwiftShader for everything (default), hardware GL (``gpu``), or
+    SwiftShader for WebGL only (``software_2d``)."""
+    if gpu and software_2d:
+        raise ValueError("gpu and software_2d exclude each other")
+    if gpu:
+        return list(GPU_ARGS)
+    return CHROMIUM_ARGS + SOFTWARE_2D_ARGS if software_2d else list(CHROMIUM_ARGS)
+
+
+def launch_chromium(playwright: Any, *, gpu: bool = False, software_2d: bool = False) -> Any:
     path = chromium_path()
     assert path is not None, browser_unavailable()
     return playwright.chromium.launch(executable_path=path, headless=True,
-                                      args=GPU_ARGS if gpu else CHROMIUM_ARGS,
+                                      args=chromium_args(gpu=gpu, software_2d=software_2d),
                                       timeout=PAGE_TIMEOUT * 1e3)
+
+
+#: The "Graphics Feature Status" lines of chrome://gpu, as {feature: status}.
+JS_GPU_FEATURES = r"""() => {
+  const root = document.querySelector('info-view')?.shadowRoot;
+  const out = {};
+  for (const li of (root ? root.querySelectorAll('li') : [])) {
+    const m = li.textContent.match(/^[\s*]*([^:]+):\s*(.+?)\s*$/);
+    if (m) out[m[1]] = m[2];
+  }
+  return out;
+}"""
+
+
+def gpu_features(browser: Any) -> dict[str, str]:
+    """chrome://gpu's feature status of ``browser`` ("Compositing": "Software only…")."""
+    page = browser.new_page()
+    try:
+        page.goto("chrome://gpu")
+        page.wait_for_function(f"() => Object.keys(({JS_GPU_FEATURES})()).length > 0",
+                               timeout=PAGE_TIMEOUT * 1e3)
+        return page.evaluate(JS_GPU_FEATURES)
+    finally:
+        page.close()
 
 
 def free_port() -> int:

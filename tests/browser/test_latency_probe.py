@@ -208,7 +208,10 @@ def test_the_benchmark_alternates_the_dashboard_and_the_floor(browser, tmp_path,
     scripts = ["app.py", bench.FLOOR_SCRIPT, bench.FLOOR_SCRIPT, "app.py"]
     # the timeline is shared: a later tab finds it paused and must not start it again
     assert tabs == [(s, "paused") for s in scripts], text
-    paused = json.loads(out.read_text())["paused"]
+    dump = json.loads(out.read_text())
+    # what the page was drawn with is printed and kept (chrome://gpu of this browser)
+    assert dump["chromium"]["Compositing"] in text and not dump["software_2d"], dump
+    paused = dump["paused"]
     first, floor = paused["series"][0], paused["floor"][0]
     assert first["series"] == bench.CACHE_HITS and floor["series"].startswith("floor")
     for s in (first, floor):
@@ -221,7 +224,8 @@ def test_the_benchmark_alternates_the_dashboard_and_the_floor(browser, tmp_path,
 def test_the_benchmark_refuses_out_of_range_flags(capsys):
     for argv, field in ((["--rounds", "0"], "--rounds 0"), (["--changes", "1"], "--changes 1"),
                         (["--changes", "4", "--rounds", "5"], "--rounds 5"),
-                        (["--drags", "-1"], "--drags -1")):
+                        (["--drags", "-1"], "--drags -1"),
+                        (["--gpu", "--software-2d"], "exclude each other")):
         with pytest.raises(SystemExit) as exc:
             bench.main(argv)
         assert exc.value.code == 2
@@ -245,3 +249,23 @@ def test_a_server_variant_gets_its_environment(tmp_path):
     finally:
         srv.stop()
         srv.cleanup()
+
+
+def test_software_2d_leaves_webgl_to_swiftshader_and_the_rest_to_the_cpu(playwright_driver):
+    """``--software-2d`` (``bh.chromium_args(software_2d=True)``): chrome://gpu reports
+    software compositing and canvases while WebGL still runs (SwiftShader); the default
+    composites through SwiftShader too."""
+    seen = {}
+    for software in (False, True):
+        b = bh.launch_chromium(playwright_driver, software_2d=software)
+        try:
+            seen[software] = bh.gpu_features(b)
+        finally:
+            b.close()
+    for key in ("Compositing", "Canvas"):
+        assert seen[True][key].startswith("Software only"), seen[True]
+        assert seen[False][key].startswith("Hardware accelerated"), seen[False]
+    for features in seen.values():
+        assert features["WebGL"].startswith("Hardware accelerated"), features
+    with pytest.raises(ValueError, match="exclude"):
+        bh.chromium_args(gpu=True, software_2d=True)
