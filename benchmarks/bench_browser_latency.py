@@ -80,6 +80,12 @@ charts wait for a frame and are painted with the next one. Software GL (SwiftSha
 takes ~100-140 ms per frame of this scene, and its GPU process then uses ~1.6 of the 2
 cores, which also slows the server. Compare the figures with the printed frame rate and
 load average; docs/browser_tests.md has the breakdown (benchmarks/profile_change.py).
+
+By default SwiftShader draws the whole page (chrome://gpu: canvas and compositing
+"hardware accelerated"; the benchmark prints them). ``--software-2d`` leaves it WebGL
+only and lets Skia composite the page and draw its canvases on the CPU: a paused page then
+draws ~57 frames/s instead of a few while it changes, the closest this machine comes to
+a page on a GPU (docs/browser_tests.md, sixth pass).
 """
 
 from __future__ import annotations
