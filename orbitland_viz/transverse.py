@@ -150,7 +150,9 @@ def _expm_small(M: np.ndarray, order: int = 12) -> np.ndarray:
     """Batched matrix exponential by a Taylor series with scaling and squaring.
 
     The Magnus steps here have norms around 1, where a 12th-order series after scaling
-    to norm ≤ 1/2 is accurate to ~1e-16 and far cheaper than scipy's expm over a batch.
+    to norm ≤ 1/2 is accurate to the first term it leaves out, 0.5¹³/13! ≈ 2e-14 relative
+    at worst (~1e-16 when the powers of the matrix shrink, as they usually do), and far
+    cheaper than scipy's expm over a batch.
     """
     norm = float(np.max(np.abs(M).sum(axis=-1)))
     squarings = max(0, int(np.ceil(np.log2(max(norm, 1e-300) / 0.5))))

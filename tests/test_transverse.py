@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.linalg
 from scipy.integrate import solve_ivp
 
 from orbitland_viz.constraints import functions, params
-from orbitland_viz.transverse import Orbit, TransverseSystem, controllability_gramian
+from orbitland_viz.transverse import (
+    Orbit,
+    TransverseSystem,
+    _expm_small,
+    controllability_gramian,
+)
 
 G = 9.81
 
@@ -72,3 +78,101 @@ def test_gramian_detects_loss_of_controllability():
     sysm, _ = _system(amplitude=1e-9)
     _, zmin = controllability_gramian(sysm)
     assert zmin < 1e-12
+
+
+@pytest.mark.parametrize("norm", [1e-3, 0.49, 0.98, 1.7, 3.9, 40.0])
+def test_the_small_exponential_is_scipys_at_every_scale(norm):
+    """_expm_small's Taylor series and squarings against scipy.linalg.expm, at norms just
+    under a power of two (where the series runs at the largest scaled norm it allows)."""
+    rng = np.random.default_rng(7)
+    M = rng.standard_normal((5, 9, 9))
+    M *= norm / np.max(np.abs(M).sum(axis=-1))    # the max-row-sum norm it scales by
+    E = _expm_small(M)
+    for Mk, Ek in zip(M, E, strict=True):
+        ref = scipy.linalg.expm(Mk)
+        np.testing.assert_allclose(Ek, ref, rtol=0, atol=3e-14 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("norm", [0.49, 0.98, 1.45])
+def test_the_small_exponential_of_a_matrix_whose_powers_do_not_shrink(norm):
+    """norm · P, P a cyclic permutation: every power keeps the norm, so the series' last
+    terms matter (a random matrix's powers shrink and would hide a term too few). The
+    first term left out, 0.5¹³/13! ≈ 2e-14 at the largest scaled norm, is the bound."""
+    M = norm * np.roll(np.eye(9), 1, axis=1)[None]
+    ref = scipy.linalg.expm(M[0])
+    np.testing.assert_allclose(_expm_small(M)[0], ref, rtol=0, atol=5e-14 * np.abs(ref).max())
+
+
+class _Known:
+    """A duck-typed system whose Gramian (42)-(43) is known in closed form:
+    ζ̇ = [[0, 1], [0, 0]] ζ + [0, 1]ᵀ v (a double integrator) plus, with ``drive``, a
+    second input [1, sin ωt] with A's first row left as it is."""
+
+    def __init__(self, period: float, drive: bool) -> None:
+        self.period, self.n_states, self.drive = period, 2, drive
+
+    def A(self, t):
+        out = np.zeros((np.size(t), 2, 2))
+        out[:, 0, 1] = 1.0
+        return out
+
+    def V(self, t):
+        t = np.atleast_1d(t)
+        rows = [np.stack([np.zeros_like(t), np.ones_like(t)], axis=-1)]
+        if self.drive:
+            rows.append(np.stack([np.ones_like(t), np.sin(2 * np.pi * t / self.period)],
+                                 axis=-1))
+        return np.stack(rows, axis=1)
+
+
+@pytest.mark.parametrize("drive", [False, True])
+def test_the_gramian_of_a_double_integrator_is_its_closed_form(drive):
+    """Y = X⁻¹ = [[1, −t], [0, 1]], so the input [0, 1] gives Z = ∫ [[t², −t], [−t, 1]] dt
+    = [[T³/3, −T²/2], [−T²/2, T]] (Simpson is exact on it); the input [1, s], s = sin ωt,
+    adds ∫ Y [1, s]ᵀ [1, s] Yᵀ dt, integrated by hand below."""
+    T = 2.5
+    Z, zmin = controllability_gramian(_Known(T, drive))
+    ref = np.array([[T**3 / 3, -T**2 / 2], [-T**2 / 2, T]])
+    if drive:
+        w = 2 * np.pi / T
+        # Y [1, s]ᵀ = [1 − t s, s]: ∫(1 − t s)² = T − 2∫ts + ∫t²s², ∫(1 − t s)s = −∫ts², ∫s²
+        i_ts = -T / w                                  # ∫ t sin ωt over one period
+        i_s2 = T / 2
+        i_ts2 = T**2 / 4                               # ∫ t sin² ωt
+        i_t2s2 = T**3 / 6 - T / (4 * w**2)             # ∫ t² sin² ωt
+        ref = ref + np.array([[T - 2 * i_ts + i_t2s2, -i_ts2],
+                              [-i_ts2, i_s2]])
+    tol = 1e-7 if drive else 1e-12   # Simpson: exact on cubics, ~h⁴ on t² sin² ωt
+    np.testing.assert_allclose(Z, ref, rtol=tol)
+    assert zmin == pytest.approx(np.linalg.eigvalsh(ref)[0], rel=tol)
+
+
+def test_an_odd_number_of_steps_is_refused():
+    with pytest.raises(ValueError, match="even for Simpson"):
+        controllability_gramian(_Known(1.0, False), n_steps=127)
+
+
+def test_a_paper_system_has_no_lateral_coefficients():
+    sysm, _ = _system()
+    with pytest.raises(ValueError, match="no lateral states"):
+        sysm.lateral_coefficients(np.array([0.0]))
+
+
+def test_the_coefficients_are_computed_once_per_time_grid_and_four_grids_are_kept():
+    """The Riccati solver asks for A(t) and B(t) on the same times: one evaluation of the
+    AD terms serves both, and the memo keeps the four newest grids."""
+    sysm, _ = _system()
+    calls = []
+    fn = sysm._fn
+    sysm._fn = lambda *a: calls.append(1) or fn(*a)
+    t = np.linspace(0.0, 5.0, 11)
+    sysm.A(t), sysm.V(t), sysm.B(t)
+    assert len(calls) == 1
+    grids = [np.linspace(0.0, 5.0, 11 + k) for k in range(1, 7)]
+    for g in grids:
+        sysm.A(g)
+    assert len(sysm._memo) == 4
+    assert list(sysm._memo) == [g.tobytes() for g in grids[-4:]]
+    calls.clear()
+    sysm.V(grids[-1])
+    assert calls == []
