@@ -15,6 +15,7 @@ import sys
 import time
 
 import browser_helpers as bh
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(bh.ROOT / "benchmarks"))
@@ -269,3 +270,35 @@ def test_software_2d_leaves_webgl_to_swiftshader_and_the_rest_to_the_cpu(playwri
         assert features["WebGL"].startswith("Hardware accelerated"), features
     with pytest.raises(ValueError, match="exclude"):
         bh.chromium_args(gpu=True, software_2d=True)
+
+
+def test_the_benchmarks_tail_measures_every_series_a_drag_and_the_steps(browser, tmp_path,
+                                                                          capsys, monkeypatch):
+    """``run_mode`` past series 1 and the floor's: series 2-4 on one more tab, one slider
+    drag (``--drags 1``) and the slider steps it is held to, and the targets they feed."""
+    monkeypatch.setattr(bench, "SETTLE_S", 1.0)
+    fps = bh.DashPage.fps
+    monkeypatch.setattr(bh.DashPage, "fps", lambda page, ms=2000: fps(page, 300))
+    out = tmp_path / "bench.json"
+    bench.main(["--paused", "--changes", "2", "--rounds", "1", "--drags", "1",
+                "--json", str(out)], browser=browser)
+    text = capsys.readouterr().out
+    paused = json.loads(out.read_text())["paused"]
+    names = [s["series"] for s in paused["series"]]
+    assert names == [bench.CACHE_HITS, "period, new values (re-solve)",
+                     "period 4.0/5.0 filled (cache hits)", "initial x 0.36/0.46"], names
+    for s in paused["series"]:
+        assert s["changes"] == 2 and all(0.0 < ms < 60_000.0 for ms in s["plot_ms"]), s
+    resolve, filled = paused["series"][1], paused["series"][2]
+    assert resolve["re_solved"] == 2 and filled["re_solved"] == 0, (resolve, filled)
+    (drag,) = paused["drags"]
+    assert drag["values_sent"] >= 2 and drag["results_shown"] >= 1, drag
+    assert drag["last_value"] == bench.DRAG_VALUES[-1], drag
+    assert float(drag["box_after"]) == drag["last_value"], drag
+    assert 0.0 < drag["last_to_result_ms"] < 60_000.0, drag
+    assert paused["drag"]["last_to_result_ms"] == drag["last_to_result_ms"]
+    steps = paused["step"]["step_ms"]
+    assert len(steps) == 8 and all(0.0 < ms < 60_000.0 for ms in steps), steps
+    assert paused["step"]["step_median_ms"] == pytest.approx(float(np.median(steps)))
+    for row in ("re-solve / cache hit", "drag: last value → its result / one slider step"):
+        assert row in text, text
