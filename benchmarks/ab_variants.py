@@ -3,7 +3,8 @@
 On this machine one series' median moves by up to 1.5x between two runs minutes apart,
 so two variants measured one after the other compare the minutes as much as the code.
 This runs them in rounds, one series each per round (``--rounds``, 3), in the order
-given, so that each round sees every variant under the same load; it prints each
+given and reversed in turn (ABBA), so that each round sees every variant under the same
+load and none is always first; it prints each
 series' plot / arrive / in-page medians and, at the end, the median over the rounds of
 each variant's. That is how the fourth pass of docs/browser_tests.md found the timeline
 readout's cost.
@@ -86,12 +87,21 @@ def summary(rounds: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, floa
             for name, rs in rounds.items()}
 
 
+def round_order(variants: list[Variant], k: int) -> list[Variant]:
+    """The variants of round ``k`` (from 0): as given in even rounds, reversed in odd ones.
+    The first series of a round ran slower than its place deserved (17 Dec 2026: the same
+    two variants 144 / 112 ms in one order, 115 / 113 ms in the other), so no variant may
+    always be first."""
+    return list(variants) if k % 2 == 0 else list(reversed(variants))
+
+
 def run_rounds(browser: Any, variants: list[Variant], *, rounds: int, changes: int,
                paused: bool, gap: float) -> dict[str, list[dict[str, Any]]]:
-    """Every variant once per round, in the order given; prints each series' medians."""
+    """Every variant once per round, in the order given and reversed in turn (ABBA, as
+    :func:`round_order` says); prints each series' medians."""
     out: dict[str, list[dict[str, Any]]] = {v.name: [] for v in variants}
     for k in range(rounds):
-        for v in variants:
+        for v in round_order(variants, k):
             r = measure_round(browser, v, changes=changes, paused=paused, gap=gap)
             out[v.name].append(r)
             print(f"round {k + 1} {v.name:20s} plot {r['plot_median_ms']:6.0f} ms  "

@@ -54,3 +54,20 @@ def test_the_summary_is_the_median_over_the_rounds_of_each_figure():
     assert ab.summary(rounds) == {
         "a": {"plot_median_ms": 200, "arrive_median_ms": 60, "in_page_median_ms": 90},
         "b": {"plot_median_ms": 20, "arrive_median_ms": 7, "in_page_median_ms": 6}}
+
+
+def test_the_rounds_alternate_the_order_of_the_variants(monkeypatch, capsys):
+    """ABBA: the first series of a round is not always the same variant's."""
+    seen = []
+
+    def fake(browser, v, **kw):
+        seen.append(v.name)
+        return {"plot_median_ms": 1.0, "arrive_median_ms": 0.5, "in_page_median_ms": 0.5,
+                "fps": 60.0}
+
+    monkeypatch.setattr(ab, "measure_round", fake)
+    variants = [ab.Variant("a", "app.py"), ab.Variant("b", "app.py"), ab.Variant("c", "x")]
+    out = ab.run_rounds(None, variants, rounds=3, changes=2, paused=True, gap=0.0)
+    assert seen == ["a", "b", "c", "c", "b", "a", "a", "b", "c"]
+    assert {k: len(v) for k, v in out.items()} == {"a": 3, "b": 3, "c": 3}
+    assert "round 2 c" in capsys.readouterr().out
