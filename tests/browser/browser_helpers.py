@@ -649,7 +649,10 @@ class DashPage:
         return now
 
     def wait_idle(self, timeout: float = RESULT_TIMEOUT) -> None:
-        """Until the busy line ("computing…") is gone and a result is shown."""
+        """Until the busy line ("computing…") is gone and a result is shown. The line
+        shows only once a computation has run the status panel's delay (0.2 s), so right
+        after a change this may return before its result: wait for what the change
+        changes (``wait_change``) first."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             text = self.status_text()

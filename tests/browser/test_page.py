@@ -148,10 +148,11 @@ def test_typing_a_period_updates_plots_and_scene(dash):
     plot1 = dash.wait_change(lambda: dash.uplot(X_CHART), plot0)
     assert plot1["n"] >= 2
     dash.wait_text(re.escape(_nu_text(4.0)), 10)
-    # The charts are sent ahead of the scene (a batch of their own), and the status line
-    # after it: once the status shows the result, the new trail has been applied too.
+    # The charts are sent ahead of the scene (a batch of their own): the new trail
+    # follows them. (wait_idle is no sync point here: a change shorter than the status
+    # panel's busy delay never shows "computing…".)
+    assert dash.wait_change(dash.trail, trail0) != trail0, "the trail did not change"
     dash.wait_idle()
-    assert dash.trail() != trail0, "the trail did not change with the period"
     assert dash.slider_value(PERIOD) == "4"
 
     # Back to 5 s: the page shows exactly the first result again.
@@ -160,6 +161,8 @@ def test_typing_a_period_updates_plots_and_scene(dash):
     while dash.uplot(X_CHART) != plot0 and time.monotonic() < deadline:
         time.sleep(0.1)
     assert dash.uplot(X_CHART) == plot0
+    while dash.trail() != trail0 and time.monotonic() < deadline:
+        time.sleep(0.1)
     dash.wait_idle()
     assert dash.trail() == trail0
 
