@@ -30,9 +30,10 @@ class Handle:
 class Gui:
     def __init__(self) -> None:
         self.log: list = []
+        self._markdowns = iter(("result", "message"))   # StatusPanel's order
 
     def add_markdown(self, content: str, visible: bool = True) -> Handle:
-        name = "result" if not any(n == "result" for n, *_ in self.log) else "message"
+        name = next(self._markdowns)
         self.log.append((name, "content", content))
         return Handle(self.log, name, content=content, visible=visible)
 

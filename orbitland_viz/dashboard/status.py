@@ -8,7 +8,7 @@ Three pieces, each with one job:
 - a striped progress bar is visible while the worker computes, once a computation has
   taken ``BUSY_DELAY_S``: most changes are done sooner, and for them the bar and the
   "computing…" line would only flash, while drawing them (the line moves the panel below
-  it) cost the page 20-40 ms of every change (docs/browser_tests.md, sixth pass);
+  it) cost ~15 ms of every change on a fast page (docs/browser_tests.md, sixth pass);
 - the *message* line keeps the last refusal or failure visible, in the Scenario's or the
   design stage's own words, until a later result replaces it.
 """

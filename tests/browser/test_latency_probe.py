@@ -42,6 +42,15 @@ def _probe(browser, url: str) -> list[dict]:
         context.close()
 
 
+@pytest.fixture
+def quick_figures(monkeypatch):
+    """The benchmark's figures are only checked here, not quoted: shorter settling and
+    frame-rate windows."""
+    monkeypatch.setattr(bench, "SETTLE_S", 1.0)
+    fps = bh.DashPage.fps
+    monkeypatch.setattr(bh.DashPage, "fps", lambda page, ms=2000: fps(page, 300))
+
+
 def _check(recs: list[dict]) -> None:
     for r in recs:
         # In order: the chart's batch arrives, its data shows, a frame later it is painted.
@@ -192,15 +201,11 @@ def test_the_ab_driver_measures_each_variant_in_each_round(browser, tmp_path, ca
 
 
 def test_the_benchmark_alternates_the_dashboard_and_the_floor(browser, tmp_path, capsys,
-                                                           monkeypatch):
+                                                           quick_figures):
     """``bench_browser_latency.py --rounds 2``: series 1 on the dashboard and on the floor
     in turn, dashboard-floor-floor-dashboard, each round a fresh tab with its share of the
     changes and the timeline paused, merged into one series each (``--quick``: no series
     2-4 and no drags after them)."""
-    # figures only checked, not quoted: shorter settling and frame-rate windows
-    monkeypatch.setattr(bench, "SETTLE_S", 1.0)
-    fps = bh.DashPage.fps
-    monkeypatch.setattr(bh.DashPage, "fps", lambda page, ms=2000: fps(page, 300))
     out = tmp_path / "bench.json"
     bench.main(["--paused", "--changes", "2", "--rounds", "2", "--quick",
                 "--json", str(out)], browser=browser)
@@ -273,12 +278,9 @@ def test_software_2d_leaves_webgl_to_swiftshader_and_the_rest_to_the_cpu(playwri
 
 
 def test_the_benchmarks_tail_measures_every_series_a_drag_and_the_steps(browser, tmp_path,
-                                                                          capsys, monkeypatch):
+                                                                          capsys, quick_figures):
     """``run_mode`` past series 1 and the floor's: series 2-4 on one more tab, one slider
     drag (``--drags 1``) and the slider steps it is held to, and the targets they feed."""
-    monkeypatch.setattr(bench, "SETTLE_S", 1.0)
-    fps = bh.DashPage.fps
-    monkeypatch.setattr(bh.DashPage, "fps", lambda page, ms=2000: fps(page, 300))
     out = tmp_path / "bench.json"
     bench.main(["--paused", "--changes", "2", "--rounds", "1", "--drags", "1",
                 "--json", str(out)], browser=browser)
