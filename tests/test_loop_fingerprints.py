@@ -1,0 +1,34 @@
+"""Every capability of the compiled loop computes bit for bit what the loop computed before
+its redesign into stages (tests/loop_fingerprints.py says where the digests come from)."""
+
+from __future__ import annotations
+
+import loop_fingerprints as lf
+import pytest
+
+WANT = lf.load()["cases"]
+
+
+@pytest.mark.parametrize("name", [*lf.CASES, *lf.BASINS])
+def test_the_run_is_the_baseline_bit_for_bit(name):
+    got = lf.compute(name)
+    differ = sorted(k for k in WANT[name] if got.get(k) != WANT[name][k])
+    assert not differ, f"{name}: {differ} differ from the baseline {lf.load()['baseline_commit']}"
+
+
+def test_every_case_exercises_its_capability():
+    """The cases are what their names say (a fingerprint of the wrong run guards nothing)."""
+    s = {n: make() for n, make in lf.CASES.items()}
+    assert s["phase-locked"].control.landing == "phase-locked"
+    assert s["lateral"].control.lateral == "stabilized"
+    assert s["sideways-plate"].platform.amplitude_y > 0
+    assert s["rigid-body"].sim.plant == "rigid_body"
+    assert s["uncertainty-observer"].uncertainty.windy
+    assert s["uncertainty-observer"].uncertainty.measurement_delay > 0
+    assert s["uncertainty-observer"].control.disturbance_observer > 0
+    assert s["observer-lateral-rigid"].sim.plant == "rigid_body"
+    assert s["harmonics"].platform.harmonics and s["harmonics-phase-locked"].platform.harmonics
+    assert s["drift"].platform.period_rate != 0 and not s["drift"].estimation.enabled
+    assert s["estimation"].estimation.enabled
+    assert s["printed-kappa2"].control.kappa2 == "printed"
+    assert s["paper-case2"].noise.enabled
