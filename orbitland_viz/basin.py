@@ -69,6 +69,7 @@ import numpy as np
 
 from . import npz
 from . import scenario as scenario_mod
+from .loop import build
 from .metrics import touchdown
 from .scenario import LANDINGS, Scenario, ScenarioError
 from .simulate import KernelRunner, first_lock, zeta_size
@@ -309,7 +310,7 @@ def _plate(spec: _Spec, base: Scenario):
 
     periods, amps, tables = spec.family
     fam = estimation.DesignFamily(periods, amps, tables, base.platform.phase, 0.0)
-    return estimation.plate_model(base, fam, base.n_steps)
+    return build.plate_model(base, fam, base.n_steps)
 
 
 def _family(scenario: Scenario) -> tuple | None:

@@ -1,6 +1,8 @@
 """The ``estimation`` group wired into the run: samples, first guess, design family.
 
-With ``estimation.enabled`` the compiled loop receives a :class:`~orbitland_viz.kernel.PlateModel`:
+With ``estimation.enabled`` the compiled loop receives a
+:class:`~orbitland_viz.loop.plate_belief.PlateModel` (built by
+:func:`orbitland_viz.loop.build.plate_model`):
 
 - the plate's positions as the sensor gives them, λ*(t_j) + n_j at t_j = j/f_m, with
   n_j ~ N(0, σ²) from ``noise.seed`` (a stream of its own, so the state noise of
@@ -13,7 +15,8 @@ With ``estimation.enabled`` the compiled loop receives a :class:`~orbitland_viz.
   (docs/estimation.md): a design per grid node, solved up front, instead of re-solving (21)
   inside the loop, which would leave the compiled loop.
 
-Disabled, :func:`disabled_plate_model` gives the loop empty arrays and it runs the paper's
+Disabled, :func:`orbitland_viz.loop.build.disabled_plate_model` gives the loop empty
+arrays and it runs the paper's
 controller exactly.
 """
 
@@ -27,8 +30,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import plate_motion
-from .kernel import PlateModel
-from .plate_estimator import EstimatorParams
 from .scenario import MAX_TILT_DEG, Scenario, nu_from_period
 
 #: The family's grid: geometric nodes in T and in A, neighbours at most this far apart
@@ -118,22 +119,6 @@ def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> D
         tables.append(row)
     return DesignFamily(periods, amps, np.array(tables), scenario.platform.phase,
                         time.perf_counter() - t0)
-
-
-def plate_model(scenario: Scenario, family: DesignFamily, n_steps: int) -> PlateModel:
-    """The compiled loop's :class:`PlateModel` with estimation on."""
-    samples, h = measurements(scenario)
-    a0, t0, ph0 = first_guess(scenario)
-    prm = EstimatorParams.from_noise(scenario.estimation.measurement_noise, t0)
-    return PlateModel(True, samples, h, prm.r, prm.q_ab, prm.q_w, a0, 2 * math.pi / t0, ph0,
-                      family.periods, family.amplitudes, family.tables,
-                      np.full((n_steps + 1, 3), np.nan))
-
-
-def disabled_plate_model() -> PlateModel:
-    """The paper's controller: no samples, no family (typed empty arrays for numba)."""
-    return PlateModel(False, np.zeros(0), 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, np.ones(1),
-                      np.ones(1), np.zeros((1, 1, 1, 1)), np.zeros((0, 3)))
 
 
 def truth(scenario: Scenario, t: np.ndarray) -> np.ndarray:

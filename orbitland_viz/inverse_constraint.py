@@ -44,7 +44,6 @@ from numpy.polynomial import chebyshev as C
 
 from . import plate_motion
 from .constraints import ConstraintFamily
-from .kernel import ConstraintShape
 from .scenario import G
 
 #: Chebyshev-Lobatto nodes for h(λ): h is analytic on [λ_min, λ_max] (the odd powers of
@@ -209,7 +208,7 @@ class Realization:
 TRIM = 1e-10
 
 
-def _trim(c: np.ndarray) -> np.ndarray:
+def trim_coefficients(c: np.ndarray) -> np.ndarray:
     keep = np.flatnonzero(np.abs(c) > TRIM * max(float(np.max(np.abs(c))), 1e-300))
     return c[:keep[-1] + 1] if keep.size else c[:1]
 
@@ -289,7 +288,7 @@ def realize(amplitude: float, period: float, phase: float,
     u_nodes = np.cos(np.pi * np.arange(n_nodes + 1) / n_nodes)      # Lobatto, 1 → −1
     vu, vd, au, ad = branches(c + r * u_nodes)
     h_nodes = 0.5 * (vu + vd)
-    s_c0 = _trim(C.chebfit(u_nodes, -0.5 * (au + ad) / G, n_nodes))
+    s_c0 = trim_coefficients(C.chebfit(u_nodes, -0.5 * (au + ad) / G, n_nodes))
     nu0 = (2 * math.pi / period) ** 2 / G
 
     def series(sc):
@@ -334,9 +333,9 @@ def realize(amplitude: float, period: float, phase: float,
     real = Realization(tilt, period, t_min, (a, b), False, residual_v2, 0.0, 0.0, p_raw,
                        scale, fit_error)
     u_g = np.cos(np.pi * (np.arange(n_nodes) + 0.5) / n_nodes)          # Gauss: interior
-    q_c = _trim(C.chebfit(u_g, tilt.energy(c + r * u_g) / (r * r * (1 - u_g**2)),
+    q_c = trim_coefficients(C.chebfit(u_g, tilt.energy(c + r * u_g) / (r * r * (1 - u_g**2)),
                           n_nodes - 1))
-    tau_c = _trim(2 * sk.real / kk)
+    tau_c = trim_coefficients(2 * sk.real / kk)
     # residuals against the plate over one period
     tt = t_min + np.arange(2048) * (period / 2048)
     lam_p, lamd_p, _ = plate_motion.motion(tt, *args)
@@ -365,26 +364,6 @@ def for_platform(platform) -> Realization | None:
         return None
     return realize_cached(platform.amplitude, platform.period, platform.phase,
                           platform.harmonics)
-
-
-def kernel_shape(real: Realization | None) -> ConstraintShape:
-    """The compiled loop's :class:`~orbitland_viz.kernel.ConstraintShape` (``general =
-    False`` for None: the paper's closed forms)."""
-    if real is None:
-        return _PAPER_SHAPE
-    t = real.tilt
-    s_c = np.array(t.s_coeffs)
-    ds = C.chebder(s_c) / t.radius
-    dds = C.chebder(ds) / t.radius
-    theta_b = _trim(np.array(real.theta_coeffs[1]))
-    return ConstraintShape(True, t.centre, t.radius, s_c, ds, dds, np.array(t.h_coeffs),
-                           np.array(real.q_coeffs), real.tau_rate, np.array(real.tau_coeffs),
-                           theta_b, real.t_min, t.nu0, t.blend)
-
-
-_ONE = np.zeros(1)
-_PAPER_SHAPE = ConstraintShape(False, 0.0, 1.0, _ONE, _ONE, _ONE, _ONE, _ONE, 0.0, _ONE,
-                               _ONE, 0.0, 0.0, 1.0)
 
 
 def period_of(tilt: TiltSeries) -> float:

@@ -30,7 +30,7 @@ docs/phase_locked.md:
 it computed before this strategy existed.
 
 :class:`PhaseLock` is the readable, per-step reference of the supervisor that
-:func:`orbitland_viz.kernel.closed_loop` compiles; tests hold the two together.
+:mod:`orbitland_viz.loop.supervisor` compiles; tests hold the two together.
 """
 
 from __future__ import annotations
@@ -59,11 +59,6 @@ INTEGRAL_LIMIT = 0.2
 #: tolerance (hysteresis: noise near the tolerance does not make the plan chatter).
 UNLOCK_FACTOR = 2.0
 
-#: Order of the parameter vector the compiled loop takes (``landing`` argument).
-KERNEL_PARAMS = ("mode", "gain", "eps_max", "eps_keep", "tolerance", "dwell_steps",
-                 "energy_tolerance", "energy_bound", "amplitude", "lock_keep", "ki_dt",
-                 "integral_band", "integral_limit", "hold_altitude", "unlock_factor")
-PAPER, PHASE_LOCKED = 0, 1
 
 
 @dataclass(frozen=True)
@@ -104,24 +99,6 @@ class PhaseLockParams:
 
     def ki_dt(self, dt: float) -> float:
         return dt / self.integral_time if self.integral_time > 0 else 0.0
-
-    def kernel_vector(self, dt: float) -> np.ndarray:
-        """The ``landing`` argument of the compiled loop, in :data:`KERNEL_PARAMS` order."""
-        return np.array([
-            PHASE_LOCKED, self.gain, self.eps_max, self.eps_keep(dt), self.tolerance,
-            self.dwell_steps(dt), self.energy_tolerance, self.energy_bound, self.amplitude,
-            self.lock_keep(dt), self.ki_dt(dt), math.radians(INTEGRAL_BAND_DEG),
-            INTEGRAL_LIMIT, self.hold_altitude, UNLOCK_FACTOR], dtype=float)
-
-
-def kernel_vector(scenario: Scenario) -> np.ndarray:
-    """The compiled loop's ``landing`` argument for the scenario's strategy."""
-    dt = 1.0 / scenario.sim.control_rate
-    if scenario.control.landing == "phase-locked":
-        return PhaseLockParams.from_scenario(scenario).kernel_vector(dt)
-    out = np.zeros(len(KERNEL_PARAMS))
-    out[0] = PAPER
-    return out
 
 
 # --- the derivation, as functions (docs/phase_locked.md) ---------------------------------
@@ -263,7 +240,7 @@ class LockStep:
 
 
 class PhaseLock:
-    """(a)-(d) per control step, as plain Python; :func:`kernel.closed_loop` compiles it.
+    """(a)-(d) per control step, as plain Python; :mod:`orbitland_viz.loop.supervisor` compiles it.
 
     Call :meth:`step` once per control step, in order, with the measured x, ẋ. ``plan`` is
     the task's (start altitude, landing altitude, ramp start, ramp end).

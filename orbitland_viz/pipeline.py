@@ -26,6 +26,7 @@ import numpy as np
 
 from . import estimation, inverse_constraint, npz
 from .constraints import ConstraintFunctions, family, functions, params
+from .loop import build
 from .metrics import Metrics, compute, estimation_errors
 from .riccati import RiccatiError, solve_periodic_riccati
 from .scenario import G, Gains, Scenario, ScenarioError
@@ -515,7 +516,7 @@ def run(scenario: Scenario, *, design_result: Design | None = None,
     family = plate = None
     if scenario.estimation.enabled:
         family = estimation.design_family(scenario, design)
-        plate = estimation.plate_model(scenario, family, scenario.n_steps)
+        plate = build.plate_model(scenario, family, scenario.n_steps)
     t1 = time.perf_counter()
     traj: Trajectory = simulate(scenario, dsg, plate)
     t2 = time.perf_counter()

@@ -29,6 +29,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .physics import G
+
 Harmonic = tuple[int, float, float]        # (k, A_k in m, ϑ_k in rad)
 #: Samples per period for the checks on the whole motion (turning points, tilt): the
 #: highest harmonic k = 8 gets 512 samples per cycle.
@@ -70,7 +72,6 @@ def max_tilt_slope(amplitude: float, period: float, phase: float,
     h′(λ)/2 = the mean of the two branches' λ̈ at λ (docs/harmonics.md), so |tan f_φ| never
     exceeds the plate's largest acceleration over g. For a sine this is ν·A_λ exactly.
     """
-    from .scenario import G  # scenario imports this module at load: import G at call time
     t = np.arange(CHECK_SAMPLES) * (period / CHECK_SAMPLES)
     _, _, lamdd = motion(t, amplitude, period, phase, harmonics)
     return float(np.max(np.abs(lamdd))) / G

@@ -33,8 +33,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from . import plate_motion
-
-G = 9.81  # gravity of the paper, m/s²
+from .physics import G
 
 #: The constraint tilt atan(ν A_λ) must stay below this. The transverse linearization
 #: is taken about the orbit, and thrust tilts past ~30° leave little margin to the

@@ -2,8 +2,8 @@
 
 Two paths compute the same trajectory:
 
-- :func:`simulate` runs the compiled loop of :mod:`orbitland_viz.kernel` (fast; used by
-  the pipeline, the CLI and the dashboard);
+- :func:`simulate` runs the compiled loop of :mod:`orbitland_viz.loop` (fast; used by
+  the pipeline, the CLI and the dashboard; docs/architecture.md);
 - :func:`simulate_reference` is a plain per-step Python loop over the casadi controller
   of :mod:`orbitland_viz.control` and classic RK4 on the casadi plant (28), or on the
   rigid-body attitude dynamics (26c). Tests hold the two together.
@@ -24,18 +24,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import dryden, inverse_constraint, kernel, landing, plate_motion
-from .constraints import family, functions
+from . import inverse_constraint, landing, plate_motion
+from .constraints import functions
 from .control import AltitudePlan, ReferenceController
-from .estimation import disabled_plate_model
 from .lateral import LateralReference
+from .loop import build
+from .loop.driver import closed_loop
+from .loop.exits import RUNAWAY, STATUS_NAMES, Outputs
+from .loop.plate_belief import PlateModel
 from .model import body_torque, plant_function, rigid_body_rhs
-from .scenario import FLIP_LIMIT_DEG, G, Scenario, delay_steps
+from .scenario import FLIP_LIMIT_DEG, Scenario
 from .transverse import N_STATES, N_STATES_LATERAL
 
 GAIN_TABLE_SIZE = 512
-#: The paper's controller: the exact start values, no estimation (read-only, shared).
-_PAPER_PLATE = disabled_plate_model()
+#: The scenario-side helpers the reference loop shares with the compiled one.
+noise_samples = build.noise_samples
+plant_errors = build.plant_errors
 
 
 @dataclass(frozen=True)
@@ -104,77 +108,15 @@ def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
     return np.concatenate([rows(R), rows(Rdot)], axis=1)
 
 
-def noise_samples(scenario: Scenario, n: int) -> np.ndarray:
-    """Fresh Gaussian noise for each control step, reproducible from the seed."""
-    nz = scenario.noise
-    if not nz.enabled:
-        return np.zeros((0, 12))
-    sig = np.array([nz.sigma_translational] * 3 + [nz.sigma_rotational] * 3
-                   + [nz.sigma_translational] * 3 + [nz.sigma_rotational] * 3)
-    out = np.random.default_rng(nz.seed).standard_normal((n, 12))
-    out *= sig            # in place: at the step cap this table alone is ~58 MB
-    return out
-
-
 def _reason(status: str, t: float, state: np.ndarray) -> str:
     if status == "ok":
         return "the task ran to the end"
     if status == "diverged":
-        return f"the state diverged (non-finite or beyond {kernel.RUNAWAY:g}) at t = {t:.2f} s"
+        return f"the state diverged (non-finite or beyond {RUNAWAY:g}) at t = {t:.2f} s"
     if status == "flipped":
         axis = "rolled" if abs(state[3]) >= abs(state[4]) else "pitched"
         return f"the vehicle {axis} past {FLIP_LIMIT_DEG:g}° at t = {t:.2f} s"
     return f"the vehicle hit the ground before touchdown at t = {t:.2f} s"
-
-
-def loop_options(scenario: Scenario) -> kernel.LoopOptions:
-    """The compiled loop's :class:`~orbitland_viz.kernel.LoopOptions` for a scenario: the
-    one place they are built (from the family's data, no casadi, so sweep workers can)."""
-    fam = family(scenario.control.family)
-    plat = scenario.platform
-    return kernel.LoopOptions(
-        lateral=scenario.control.lateral == "stabilized",
-        lateral_index=fam.lateral_index, lateral_lever=fam.lateral_sign * G,
-        amplitude_y=float(plat.amplitude_y), phase_y=float(plat.phase_y),
-        plant=(kernel.PLANT_RIGID_BODY if scenario.sim.plant == "rigid_body"
-               else kernel.PLANT_MODEL28),
-        jx=float(scenario.vehicle.inertia[0]), jy=float(scenario.vehicle.inertia[1]),
-        jz=float(scenario.vehicle.inertia[2]), errors=plant_errors(scenario),
-        observer=disturbance_observer(scenario))
-
-
-#: |d̂| ≤ this, m/s², in the disturbance observer: g/2, far above the drag of any wind the
-#: scenario allows on a vehicle whose constraint tilts at most 30°.
-OBSERVER_LIMIT = 0.5 * G
-
-
-def disturbance_observer(scenario: Scenario) -> kernel.DisturbanceObserver:
-    """The loop's :class:`~orbitland_viz.kernel.DisturbanceObserver` for
-    ``control.disturbance_observer`` = ω_o (0: off): l1 = 2ω_o, l2 = ω_o², a double pole
-    at −ω_o of the estimation error (docs/robustness.md)."""
-    w = scenario.control.disturbance_observer
-    if not w:
-        return kernel.NO_OBSERVER
-    return kernel.DisturbanceObserver(l1=2.0 * w, l2=w * w, limit=OBSERVER_LIMIT)
-
-
-def plant_errors(scenario: Scenario) -> kernel.PlantErrors:
-    """The loop's :class:`~orbitland_viz.kernel.PlantErrors` for ``scenario.uncertainty``:
-    the scales, the air's velocity (mean + Dryden gusts, made here, before the loop) at
-    each control instant, and the delay in steps (docs/robustness.md)."""
-    un = scenario.uncertainty
-    n = scenario.n_steps + 1
-    if un.windy:
-        wind = dryden.gusts(n, 1.0 / scenario.sim.control_rate, un.wind_gust_intensity,
-                            un.wind_mean, scenario.task.start_altitude, un.gust_seed)
-        wind += np.asarray(un.wind_mean, dtype=float)
-        drag = float(un.drag_coefficient)
-    else:
-        wind, drag = np.zeros((0, 3)), 0.0
-    return kernel.PlantErrors(
-        mass_scale=1.0 + un.mass_error, inertia_scale=1.0 + un.inertia_error,
-        thrust_scale=1.0 + un.thrust_gain_error, drag=drag, wind=wind,
-        delay_steps=delay_steps(un.measurement_delay, scenario.sim.control_rate))
 
 
 def zeta_size(scenario: Scenario) -> int:
@@ -220,9 +162,10 @@ class KernelRunner:
         self.inputs = np.empty((n + 1, 4))
         self.z_ref = np.empty(n + 1)
         self.landing = np.empty((n + 1, 4))
+        self.out = Outputs(self.t, self.state, self.zeta, self.inputs, self.z_ref, self.landing)
 
     def run(self, scenario: Scenario, design, *, stop_at_touchdown: bool = False,
-            plate: kernel.PlateModel | None = None) -> tuple[str, int]:
+            plate: PlateModel | None = None) -> tuple[str, int]:
         """Simulate; return (status, number of samples k): the outputs are ``self.*[:k]``.
 
         ``stop_at_touchdown`` ends the run once it has touched down and z* has reached the
@@ -239,44 +182,25 @@ class KernelRunner:
             raise ValueError(f"the design's gain table has {design.gain_table.shape[1]} "
                              f"columns, not those of a {nz}-state design: it belongs to "
                              f"another control.lateral")
-        dt = 1.0 / scenario.sim.control_rate
-        fam = family(scenario.control.family)
-        ref = np.array(fam.rest_angles)
-        orb = design.orbit
-        lam0, lamd0, _ = orb(0.0)
-        task = scenario.task
-        plan = np.array([task.start_altitude, task.landing_altitude, task.ramp_start,
-                         task.ramp_end])
-        if plate is None:
-            plate = _PAPER_PLATE
-        elif plate.enabled and plate.estimate_out.shape[0] != n + 1:
+        if plate is not None and plate.enabled and plate.estimate_out.shape[0] != n + 1:
             raise ValueError(f"the plate model's estimate buffer holds "
                              f"{plate.estimate_out.shape[0]} steps, the run needs {n + 1}")
-        self.plate = plate
-        code, last = kernel.closed_loop(
-            np.array(scenario.initial_state.as_tuple()), n, dt, scenario.vehicle.mass,
-            scenario.platform.nu, G, 1.0 / np.array(scenario.gains.gamma), fam.tilt_index, ref,
-            design.gain_table, orb.period, orb.phase, float(lam0), float(lamd0), plan,
-            scenario.control.altitude_feedforward, scenario.control.schedule == "phase",
-            noise_samples(scenario, n + 1), math.radians(FLIP_LIMIT_DEG),
-            task.landing_altitude, self.t, self.state, self.zeta, self.inputs, self.z_ref,
-            landing.kernel_vector(scenario), self.landing, loop_options(scenario),
-            inverse_constraint.kernel_shape(inverse_constraint.for_platform(scenario.platform)),
-            plate,
-            stop_at_touchdown)
-        return kernel.STATUS_NAMES[code], last + 1
+        rec = build.records(scenario, design, plate, stop_at_touchdown=stop_at_touchdown)
+        self.plate = rec.plate
+        code, last = closed_loop(np.array(scenario.initial_state.as_tuple()), rec, self.out)
+        return STATUS_NAMES[code], last + 1
 
 
-def simulate(scenario: Scenario, design, plate: kernel.PlateModel | None = None
+def simulate(scenario: Scenario, design, plate: PlateModel | None = None
              ) -> Trajectory:
-    """The closed loop of (14), (22) and (28), compiled. See :mod:`orbitland_viz.kernel`.
+    """The closed loop of (14), (22) and (28), compiled. See :mod:`orbitland_viz.loop.driver`.
 
-    ``plate`` (from :func:`orbitland_viz.estimation.plate_model`) flies the estimated plate
+    ``plate`` (from :func:`orbitland_viz.loop.build.plate_model`) flies the estimated plate
     instead of the exact start values: required with ``estimation.enabled``.
     """
     if scenario.estimation.enabled and (plate is None or not plate.enabled):
         raise ValueError("estimation.enabled needs the plate model of "
-                         "orbitland_viz.estimation.plate_model (pipeline.run builds it)")
+                         "orbitland_viz.loop.build.plate_model (pipeline.run builds it)")
     runner = KernelRunner(scenario.n_steps, zeta_size(scenario))
     status, k = runner.run(scenario, design, plate=plate)
     t = runner.t[:k]
@@ -301,7 +225,7 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
     """
     if scenario.estimation.enabled:
         raise ValueError("simulate_reference has no plate estimator: estimation.enabled runs "
-                         "in the compiled loop only (simulate with estimation.plate_model)")
+                         "in the compiled loop only (simulate with loop.build.plate_model)")
     if scenario.control.disturbance_observer:
         raise ValueError("simulate_reference has no disturbance observer: "
                          "control.disturbance_observer runs in the compiled loop only")
@@ -355,7 +279,7 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
             status = "diverged"
         elif abs(s[3]) > flip or abs(s[4]) > flip:
             status = "flipped"
-        elif np.max(np.abs(s)) > kernel.RUNAWAY:
+        elif np.max(np.abs(s)) > RUNAWAY:
             status = "diverged"
         else:
             touched |= abs(-s[2] - scenario.task.landing_altitude) <= 0.01

@@ -1,0 +1,209 @@
+"""The one place that turns a Scenario and a Design into the loop's records
+(:class:`~orbitland_viz.loop.records.LoopRecords`): nothing else in the package knows both
+sides of the loop.
+
+Every function here is plain Python, run once per simulation (sweep workers call them
+with a design that carries only ``orbit`` and ``gain_table``). Values are converted to
+the types the compiled loop was specialized for (floats stay floats, flags bools), so one
+compiled specialization serves every strategy, schedule, plant and noise setting.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numpy.polynomial import chebyshev as C
+
+from .. import dryden, inverse_constraint, landing
+from ..constraints import family
+from ..estimation import DesignFamily, first_guess, measurements
+from ..plate_estimator import EstimatorParams
+from ..scenario import FLIP_LIMIT_DEG, G, Scenario, Task, delay_steps
+from .constraint_shape import ConstraintShape
+from .exits import LoopTask
+from .lateral_axis import LateralAxis
+from .measurement import Measurement
+from .observer import NO_OBSERVER, DisturbanceObserver
+from .plant import Plant
+from .plate_belief import DesignPlate, PlateModel
+from .records import Controller, LoopRecords
+from .supervisor import PhaseLock, Plan
+
+#: |d̂| ≤ this, m/s², in the disturbance observer: g/2, far above the drag of any wind the
+#: scenario allows on a vehicle whose constraint tilts at most 30°.
+OBSERVER_LIMIT = 0.5 * G
+
+
+def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
+            stop_at_touchdown: bool = False) -> LoopRecords:
+    """All the records of one run of ``scenario`` on ``design`` (which needs ``orbit`` and
+    ``gain_table`` only). ``plate`` (from :func:`plate_model`) flies the estimated plate;
+    None flies the design's."""
+    return LoopRecords(task(scenario, stop_at_touchdown), measurement(scenario),
+                       design_plate(scenario, design),
+                       _PAPER_PLATE if plate is None else plate,
+                       shape(inverse_constraint.for_platform(scenario.platform)),
+                       phase_lock(scenario), plan(scenario.task),
+                       controller(scenario, design), plant(scenario))
+
+
+def task(scenario: Scenario, stop_at_touchdown: bool = False) -> LoopTask:
+    return LoopTask(int(scenario.n_steps), 1.0 / scenario.sim.control_rate, float(G),
+                    math.radians(FLIP_LIMIT_DEG), float(scenario.task.landing_altitude),
+                    bool(stop_at_touchdown))
+
+
+def noise_samples(scenario: Scenario, n: int) -> np.ndarray:
+    """Fresh Gaussian noise for each control step, reproducible from the seed."""
+    nz = scenario.noise
+    if not nz.enabled:
+        return np.zeros((0, 12))
+    sig = np.array([nz.sigma_translational] * 3 + [nz.sigma_rotational] * 3
+                   + [nz.sigma_translational] * 3 + [nz.sigma_rotational] * 3)
+    out = np.random.default_rng(nz.seed).standard_normal((n, 12))
+    out *= sig            # in place: at the step cap this table alone is ~58 MB
+    return out
+
+
+def measurement(scenario: Scenario) -> Measurement:
+    noise = noise_samples(scenario, scenario.n_steps + 1)
+    n_delay = delay_steps(scenario.uncertainty.measurement_delay, scenario.sim.control_rate)
+    return Measurement(noise, int(n_delay), noise.shape[0] == 0 and n_delay == 0)
+
+
+def design_plate(scenario: Scenario, design) -> DesignPlate:
+    orb = design.orbit
+    lam0, lamd0, _ = orb(0.0)
+    return DesignPlate(float(orb.period), float(orb.phase), float(scenario.platform.nu),
+                       float(scenario.platform.amplitude), float(lam0), float(lamd0))
+
+
+def plate_model(scenario: Scenario, fam: DesignFamily, n_steps: int) -> PlateModel:
+    """The plate the controller estimates (``estimation.enabled``, docs/estimation.md): the
+    sensor's samples, the filter's first guess and tuning, and the design family."""
+    samples, h = measurements(scenario)
+    a0, t0, ph0 = first_guess(scenario)
+    prm = EstimatorParams.from_noise(scenario.estimation.measurement_noise, t0)
+    return PlateModel(True, samples, h, prm.r, prm.q_ab, prm.q_w, a0, 2 * math.pi / t0, ph0,
+                      fam.periods, fam.amplitudes, fam.tables,
+                      np.full((n_steps + 1, 3), np.nan))
+
+
+def disabled_plate_model() -> PlateModel:
+    """The paper's controller: no samples, no family (typed empty arrays for numba)."""
+    return PlateModel(False, np.zeros(0), 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 0.0, np.ones(1),
+                      np.ones(1), np.zeros((1, 1, 1, 1)), np.zeros((0, 3)))
+
+
+_PAPER_PLATE = disabled_plate_model()   # read-only, shared
+
+
+def shape(real: inverse_constraint.Realization | None) -> ConstraintShape:
+    """The constraint of a general plate motion (``general = False`` for None: the
+    paper's closed forms)."""
+    if real is None:
+        return _PAPER_SHAPE
+    t = real.tilt
+    s_c = np.array(t.s_coeffs)
+    ds = C.chebder(s_c) / t.radius
+    dds = C.chebder(ds) / t.radius
+    theta_b = inverse_constraint.trim_coefficients(np.array(real.theta_coeffs[1]))
+    return ConstraintShape(True, t.centre, t.radius, s_c, ds, dds, np.array(t.h_coeffs),
+                           np.array(real.q_coeffs), real.tau_rate, np.array(real.tau_coeffs),
+                           theta_b, real.t_min, t.nu0, t.blend)
+
+
+_ONE = np.zeros(1)
+_PAPER_SHAPE = ConstraintShape(False, 0.0, 1.0, _ONE, _ONE, _ONE, _ONE, _ONE, 0.0, _ONE,
+                               _ONE, 0.0, 0.0, 1.0)
+
+
+def phase_lock(scenario: Scenario) -> PhaseLock:
+    """The phase lock of ``control.landing = "phase-locked"`` (docs/phase_locked.md);
+    disabled for the paper's strategy."""
+    if scenario.control.landing != "phase-locked":
+        return PhaseLock(False, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    dt = 1.0 / scenario.sim.control_rate
+    p = landing.PhaseLockParams.from_scenario(scenario)
+    return PhaseLock(True, float(p.gain), float(p.eps_max), p.eps_keep(dt),
+                     float(p.tolerance), int(p.dwell_steps(dt)), float(p.energy_tolerance),
+                     float(p.energy_bound), p.lock_keep(dt), float(p.ki_dt(dt)),
+                     math.radians(landing.INTEGRAL_BAND_DEG), float(landing.INTEGRAL_LIMIT),
+                     float(p.hold_altitude), float(landing.UNLOCK_FACTOR))
+
+
+def plan(t: Task) -> Plan:
+    a0, a1, r0, r1 = (float(t.start_altitude), float(t.landing_altitude),
+                      float(t.ramp_start), float(t.ramp_end))
+    return Plan(a0, a1, r0, r1, (a1 - a0) / (r1 - r0), abs(a1 - a0) / (r1 - r0))
+
+
+def lateral_axis(scenario: Scenario) -> LateralAxis:
+    fam = family(scenario.control.family)
+    p = scenario.platform
+    return LateralAxis(scenario.control.lateral == "stabilized", int(fam.lateral_index),
+                       float(fam.lateral_sign * G), float(p.amplitude_y), float(p.phase_y))
+
+
+def disturbance_observer(scenario: Scenario) -> DisturbanceObserver:
+    """``control.disturbance_observer`` = ω_o (0: off): l1 = 2ω_o, l2 = ω_o², a double
+    pole at −ω_o of the estimation error (docs/robustness.md)."""
+    w = scenario.control.disturbance_observer
+    if not w:
+        return NO_OBSERVER
+    return DisturbanceObserver(l1=2.0 * w, l2=w * w, limit=OBSERVER_LIMIT)
+
+
+def controller(scenario: Scenario, design) -> Controller:
+    fam = family(scenario.control.family)
+    return Controller(float(scenario.vehicle.mass), 1.0 / np.array(scenario.gains.gamma),
+                      int(fam.tilt_index), np.array(fam.rest_angles, dtype=float),
+                      design.gain_table, bool(scenario.control.altitude_feedforward),
+                      scenario.control.schedule == "phase", lateral_axis(scenario),
+                      disturbance_observer(scenario))
+
+
+class PlantErrors(NamedTuple):
+    """What the plant does that the controller does not know (``scenario.uncertainty``,
+    docs/robustness.md); scales 1, no wind and no delay are the paper's plant."""
+
+    #: the plant's m, J_b and thrust over the controller's: 1 + the relative errors
+    mass_scale: float
+    inertia_scale: float
+    thrust_scale: float
+    #: c_d of the drag F = −c_d (v − w), N·s/m; 0 without wind (then ``wind`` is empty)
+    drag: float
+    #: (n_steps + 1, 3) the air's velocity w (mean + gusts) at each control instant, m/s
+    wind: np.ndarray
+    #: the controller measures the state of this many control steps ago
+    delay_steps: int
+
+
+def plant_errors(scenario: Scenario) -> PlantErrors:
+    """The scales, the air's velocity (mean + Dryden gusts, made here, before the loop) at
+    each control instant, and the delay in steps (docs/robustness.md)."""
+    un = scenario.uncertainty
+    n = scenario.n_steps + 1
+    if un.windy:
+        wind = dryden.gusts(n, 1.0 / scenario.sim.control_rate, un.wind_gust_intensity,
+                            un.wind_mean, scenario.task.start_altitude, un.gust_seed)
+        wind += np.asarray(un.wind_mean, dtype=float)
+        drag = float(un.drag_coefficient)
+    else:
+        wind, drag = np.zeros((0, 3)), 0.0
+    return PlantErrors(
+        mass_scale=1.0 + un.mass_error, inertia_scale=1.0 + un.inertia_error,
+        thrust_scale=1.0 + un.thrust_gain_error, drag=drag, wind=wind,
+        delay_steps=delay_steps(un.measurement_delay, scenario.sim.control_rate))
+
+
+def plant(scenario: Scenario) -> Plant:
+    err = plant_errors(scenario)
+    m_plant = scenario.vehicle.mass * err.mass_scale
+    jx, jy, jz = (float(j) for j in scenario.vehicle.inertia)
+    js = err.inertia_scale
+    return Plant(scenario.sim.plant == "rigid_body", float(m_plant),
+                 float(err.thrust_scale), jx, jy, jz, jx * js, jy * js, jz * js,
+                 float(err.drag / m_plant), err.wind)

@@ -1,0 +1,109 @@
+"""The tilt constraint f(λ) = atan(s(λ)) of a general plate motion (docs/harmonics.md): its
+terms and the orbital phases on the realized orbit, for the loop.
+
+``general = False`` (the paper's sine) leaves every closed form (atan(νλ), c(λ), w, (38))
+to :mod:`~orbitland_viz.loop.transverse_state` and :mod:`~orbitland_viz.loop.feedback`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+
+class ConstraintShape(NamedTuple):
+    """The tilt constraint as one typed record. Built by :func:`orbitland_viz.loop.build.shape`.
+
+    s and h are Chebyshev series in u = (λ − centre)/radius, continued linearly (s) and
+    consistently (h) past the turning points; ν'/ν scales s and h (the phase lock's
+    modulation).
+    """
+
+    general: bool
+    centre: float
+    radius: float
+    #: Chebyshev coefficients of s = tan f, ds/dλ, d²s/dλ², h = λ̇² on the orbit, and
+    #: q = h/((λ − λ_min)(λ_max − λ)) (the orbit's phase rate squared, θ̇² = q)
+    s: np.ndarray
+    ds: np.ndarray
+    dds: np.ndarray
+    h: np.ndarray
+    q: np.ndarray
+    #: τ(θ) = tau_rate·θ + Σ tau[k−1] sin kθ: the time along the orbit from its minimum
+    tau_rate: float
+    tau: np.ndarray
+    #: θ(t) = ω(t − t_min) + Σ theta[k−1] sin(kω(t − t_min)): the plate's orbital phase
+    theta: np.ndarray
+    t_min: float
+    #: past the turning points s bends to the slope nu0 over the width blend (m)
+    nu0: float
+    blend: float
+
+
+@nb.njit(cache=True, nogil=True)
+def cheb(c, u):
+    """Σ c_k T_k(u) by Clenshaw's recurrence."""
+    b1 = 0.0
+    b2 = 0.0
+    for k in range(c.shape[0] - 1, 0, -1):
+        b1, b2 = 2.0 * u * b1 - b2 + c[k], b1
+    return u * b1 - b2 + c[0]
+
+
+@nb.njit(cache=True, nogil=True)
+def sines(b, x):
+    """Σ b[k−1] sin(kx), k = 1.., by the recurrence sin((k+1)x) = 2cos x sin kx − sin((k−1)x)."""
+    c2 = 2.0 * math.cos(x)
+    s_prev, s_cur = 0.0, math.sin(x)
+    acc = 0.0
+    for k in range(b.shape[0]):
+        acc += b[k] * s_cur
+        s_prev, s_cur = s_cur, c2 * s_cur - s_prev
+    return acc
+
+
+@nb.njit(cache=True, nogil=True)
+def tilt_terms(shape, x, scale, g):
+    """f(λ), f′(λ), f″(λ) of f = atan(scale·s(λ)) and h(λ)·scale, at λ = x."""
+    u = (x - shape.centre) / shape.radius
+    uc = min(max(u, -1.0), 1.0)
+    dl = (u - uc) * shape.radius
+    s_e = cheb(shape.s, uc)
+    d_e = cheb(shape.ds, uc)
+    if dl == 0.0:
+        sv = scale * s_e
+        dv = scale * d_e
+        ddv = scale * cheb(shape.dds, uc)
+        h = scale * cheb(shape.h, uc)
+    else:       # the restoring continuation of inverse_constraint.TiltSeries.slope
+        eps, nu0 = shape.blend, shape.nu0
+        a = abs(dl)
+        sg = 1.0 if dl > 0.0 else -1.0
+        ex = math.exp(-a / eps)
+        sv = scale * (s_e + nu0 * dl + (d_e - nu0) * eps * (1.0 - ex) * sg)
+        dv = scale * (nu0 + (d_e - nu0) * ex)
+        ddv = -scale * (d_e - nu0) / eps * ex * sg
+        h = scale * (cheb(shape.h, uc) - 2.0 * g * (s_e * dl + 0.5 * nu0 * dl * dl + (
+            d_e - nu0) * eps * (a - eps * (1.0 - ex))))
+    q1 = 1.0 + sv * sv
+    return math.atan(sv), dv / q1, ddv / q1 - 2.0 * sv * dv * dv / (q1 * q1), h
+
+
+@nb.njit(cache=True, nogil=True)
+def vehicle_phase(shape, x, xd, scale):
+    """The vehicle's orbital phase θ_v (λ = centre − radius·cos θ, λ̇ = radius·sin θ·θ̇)
+    and the time τ(θ_v) along the orbit from its minimum."""
+    u = min(max((x - shape.centre) / shape.radius, -1.0), 1.0)
+    rate = math.sqrt(max(scale * cheb(shape.q, u), 1e-300))
+    ang = math.atan2(xd / (shape.radius * rate), (shape.centre - x) / shape.radius)
+    return ang, shape.tau_rate * ang + sines(shape.tau, ang)
+
+
+@nb.njit(cache=True, nogil=True)
+def plate_phase(shape, t, omega):
+    """θ(t) of the plate's realized orbit."""
+    arg = omega * (t - shape.t_min)
+    return arg + sines(shape.theta, arg)

@@ -1,0 +1,107 @@
+"""The compiled closed loop: a driver that runs the stages of docs/architecture.md once per
+control step, under zero-order hold.
+
+Per step: measure (:mod:`.measurement`), correct the disturbance observer
+(:mod:`.observer`), believe the plate (:mod:`.plate_belief`), supervise the phase and the
+plan (:mod:`.supervisor`), form ζ (9)-(11a) with (38) (:mod:`.transverse_state`) and the
+lateral axis (:mod:`.lateral_axis`), read R at the schedule time and apply the modified
+LQR (22)-(23) (:mod:`.modified_lqr`), the feedback transformation (14) (:mod:`.feedback`),
+record and judge the step (:mod:`.exits`), and advance the plant (:mod:`.plant`).
+
+It computes exactly what :class:`orbitland_viz.control.ReferenceController` and the casadi
+plant compute (tests hold them together), and every capability left off computes bit for
+bit what the paper's loop computes. The loop releases the GIL (``nogil``): the dashboard's
+basin sweep runs it on a thread while the interactive worker and viser's event loop go on
+in the same process.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+from .. import plate_estimator
+from . import (
+    exits,
+    feedback,
+    lateral_axis,
+    measurement,
+    modified_lqr,
+    observer,
+    plant,
+    plate_belief,
+    supervisor,
+)
+from .attitude import trig
+from .transverse_state import transverse_state
+
+
+@nb.njit(cache=True, nogil=True)
+def closed_loop(x0, rec, out):
+    """Simulate ``rec.task.n_steps`` control periods from the true state x0, filling the
+    :class:`~orbitland_viz.loop.exits.Outputs` ``out``; return (status, last index).
+
+    ``rec`` is a :class:`~orbitland_viz.loop.records.LoopRecords`. ``out.zeta`` has 9
+    columns, or 11 with the lateral axis. With ``rec.task.stop_at_touchdown`` the run ends
+    (ok) once it has touched down and the plan has reached the plate.
+    """
+    task, sensor, design, plate, shape = rec.task, rec.sensor, rec.design, rec.plate, rec.shape
+    lock, plan, ctrl, body = rec.lock, rec.plan, rec.controller, rec.plant
+    dt, g, estimated = task.dt, task.g, plate.enabled
+    observed = ctrl.observer.l2 > 0.0
+    s = x0.copy()
+    meas = np.empty(12)
+    zeta = np.empty(out.zeta.shape[1])
+    rows = np.empty(ctrl.table.shape[1] // 2)
+    tmp_rows = np.empty(rows.shape[0])
+    v = np.empty(4)
+    ring = measurement.new_ring(sensor, x0)
+    obs = observer.start(x0, sensor.delay_steps)
+    work = plant.workspace()
+    est = np.empty(plate_estimator.STATE_SIZE)
+    sampling = plate_belief.start(plate, est)
+    st, seg = supervisor.start(plan)
+    omega0 = 2.0 * math.pi / design.period
+    # The true attitude's trigonometry at the start of the step; a controller that
+    # measures exactly this attitude re-uses it.
+    tr = trig(s[3], s[4], s[5])
+    touched = False
+    status, k_last = exits.OK, task.n_steps
+    for k in range(task.n_steps + 1):
+        t = k * dt
+        measurement.measure(sensor, ring, s, k, meas)
+        observer.correct(ctrl.observer, obs, meas, dt)
+        x, xd = meas[0], meas[6]
+        belief, sampling = plate_belief.believe(design, plate, est, sampling, omega0, t, dt,
+                                                k, g)
+        st, seg, guide = supervisor.supervise(lock, plan, shape, st, seg, belief, x, xd, t,
+                                              k, g)
+        c, f2 = transverse_state(ctrl, design, lock, shape, estimated, belief, guide, meas,
+                                 obs.d_hat, g, zeta)
+        ts, frac = modified_lqr.schedule_time(design, lock, shape, estimated,
+                                              ctrl.phase_schedule, belief, guide, x, xd, t)
+        ff = lateral_axis.feed_forward(ctrl.lateral, belief.omega, ts, meas, observed,
+                                       obs.d_hat[1], zeta)
+        if estimated:
+            modified_lqr.family_rows(plate, frac, belief.period, belief.amplitude, rows,
+                                     tmp_rows)
+        else:
+            modified_lqr.gain_rows(ctrl.table, ts, belief.period, rows)
+        trg = tr if sensor.exact else trig(meas[3], meas[4], meas[5])
+        modified_lqr.lqr_input(ctrl, rows, zeta, trg, xd, v)
+        if ctrl.lateral.enabled:
+            v[ctrl.lateral.index] += ff
+        u, t1, t2, t3 = feedback.thrust_and_torques(ctrl, shape, guide.nu_p, c, f2, x, xd, v,
+                                                    obs.d_hat[2], trg, g)
+        observer.predict(ctrl.observer, obs, u, v[0], ctrl.mass, trg, k, dt, g)
+        exits.record(out, k, t, s, zeta, u, t1, t2, t3, guide, st.locked, st.eps)
+        code, stop, touched = exits.check(task, s, u, touched, guide.altitude)
+        if stop:
+            status, k_last = code, k
+            break
+        if k == task.n_steps:
+            break
+        tr = plant.step(body, s, u, t1, t2, t3, meas, tr, k, dt, g, work)
+    return status, k_last

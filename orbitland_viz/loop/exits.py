@@ -1,0 +1,91 @@
+"""How a run ends, judged on the true state after each step, and what each step records.
+
+Status codes: 0 ok, 1 diverged (non-finite or runaway state), 2 flipped (|φ| or |θ| past
+the limit), 3 ground (altitude below zero before touchdown). Non-finite first, then the
+flip limit, then a runaway: an attitude that leaps past 80° in one step is reported as the
+flip it is.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+import numpy as np
+
+OK, DIVERGED, FLIPPED, GROUND = 0, 1, 2, 3
+STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", FLIPPED: "flipped", GROUND: "ground"}
+RUNAWAY = 1e4  # m, m/s or rad: far outside anything the controller can bring back
+
+
+class LoopTask(NamedTuple):
+    """The run's length and its end conditions. Built by :func:`orbitland_viz.loop.build.task`."""
+
+    n_steps: int
+    dt: float
+    g: float
+    #: |φ| or |θ| past this, rad: flipped
+    flip_limit: float
+    #: the plate's altitude: touched down within 1 cm of it
+    landing_altitude: float
+    #: end (ok) once touched down and the plan has reached the plate: a sweep has its answer
+    stop_at_touchdown: bool
+
+
+class Outputs(NamedTuple):
+    """The arrays each step fills (n_steps + 1 rows)."""
+
+    t: np.ndarray
+    state: np.ndarray
+    zeta: np.ndarray
+    inputs: np.ndarray
+    z_ref: np.ndarray
+    #: [δ, ε, locked, ν'] per step
+    landing: np.ndarray
+
+
+@nb.njit(cache=True, nogil=True)
+def record(out, k, t, s, zeta, u, t1, t2, t3, guide, locked, eps):
+    """Row k of every output."""
+    out.t[k] = t
+    out.z_ref[k] = -guide.altitude
+    for j in range(12):
+        out.state[k, j] = s[j]
+    for j in range(zeta.shape[0]):
+        out.zeta[k, j] = zeta[j]
+    out.inputs[k, 0] = u
+    out.inputs[k, 1] = t1
+    out.inputs[k, 2] = t2
+    out.inputs[k, 3] = t3
+    out.landing[k, 0] = guide.delta
+    out.landing[k, 1] = eps
+    out.landing[k, 2] = 1.0 if locked else 0.0
+    out.landing[k, 3] = guide.nu_p
+
+
+@nb.njit(cache=True, nogil=True)
+def check(task, s, u, touched, altitude_ref):
+    """(status, stop, touched) after a step's record: stop with a failure's status, or (ok)
+    at touchdown when ``task.stop_at_touchdown``."""
+    finite = math.isfinite(u)
+    runaway = False
+    for j in range(12):
+        if not math.isfinite(s[j]):
+            finite = False
+        elif abs(s[j]) > RUNAWAY:
+            runaway = True
+    if not finite:
+        return DIVERGED, True, touched
+    if abs(s[3]) > task.flip_limit or abs(s[4]) > task.flip_limit:
+        return FLIPPED, True, touched
+    if runaway:
+        return DIVERGED, True, touched
+    altitude = -s[2]
+    if abs(altitude - task.landing_altitude) <= 0.01:
+        touched = True
+    if task.stop_at_touchdown and touched and altitude_ref == task.landing_altitude:
+        return OK, True, touched
+    if altitude < 0.0 and not touched:
+        return GROUND, True, touched
+    return OK, False, touched

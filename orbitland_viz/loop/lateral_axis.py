@@ -1,0 +1,54 @@
+"""The lateral axis (``control.lateral = "stabilized"``, docs/lateral.md) in ζ: e_y, ė_y and
+the feed-forward of the plate's sideways motion.
+
+ζ gains e_y = y − λ_y*(t_s) and ė_y = ẏ − λ̇_y*(t_s) (t_s the schedule time); the angle
+that steers y (θ for the roll family, φ for pitch) is referred to atan(λ̈_y*(t_s)/a), a = ∓g
+the lateral lever of ConstraintFamily, and its acceleration is the feed-forward added to v
+on that row. :class:`orbitland_viz.lateral.LateralReference` is the readable reference.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+
+
+class LateralAxis(NamedTuple):
+    """Built by :func:`orbitland_viz.loop.build.lateral_axis`."""
+
+    #: ``control.lateral == "stabilized"``: the 11-state ζ and the lateral feed-forward
+    enabled: bool
+    #: the entry of y (1 φ, 2 θ, 3 ψ) that steers y: ë_y ≈ lever · y_j
+    index: int
+    #: a = ∂ÿ/∂y_j at λ = 0, m/s²/rad (−g for the roll family, +g for pitch)
+    lever: float
+    #: λ_y*(t) = amplitude sin(2πt/T + phase), m and rad
+    amplitude: float
+    phase: float
+
+
+@nb.njit(cache=True, nogil=True)
+def feed_forward(lat, omega, ts, meas, observed, d_y, zeta):
+    """ζ's lateral entries at schedule time ts; the steering row's feed-forward
+    acceleration (0 when off). ``d_y`` is the observer's d̂_y, used when ``observed``."""
+    if not lat.enabled:
+        return 0.0
+    j = lat.index
+    # the planar orbit: λ_y*(t_s) and the tilt that makes ÿ = λ̈_y* (a feed-forward on
+    # the schedule, not a constraint), r = λ̈_y*/a, angle atan(r)
+    arg = omega * ts + lat.phase
+    ly = lat.amplitude * math.sin(arg)
+    lyd = lat.amplitude * omega * math.cos(arg)
+    r = -omega * omega * ly / lat.lever
+    rd = -omega * omega * lyd / lat.lever
+    rdd = -omega * omega * r
+    q1 = 1.0 + r * r
+    zeta[j + 1] -= math.atan(r)
+    zeta[j + 5] -= rd / q1
+    zeta[9] = meas[1] - ly
+    if observed:        # ÿ ≈ a·y_j: the steering angle that cancels d̂_y
+        zeta[j + 1] += d_y / lat.lever
+    zeta[10] = meas[7] - lyd
+    return rdd / q1 - 2.0 * r * rd * rd / (q1 * q1)

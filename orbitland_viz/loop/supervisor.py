@@ -1,0 +1,216 @@
+"""The supervisor: the vehicle's orbital phase against the plate's, the phase lock of the
+``phase-locked`` strategy (docs/phase_locked.md, (a)-(c)) and the descent plan z*(t).
+
+The readable reference is :class:`orbitland_viz.landing.PhaseLock` (and
+:class:`~orbitland_viz.landing.DescentPlan`); tests hold the two together. With
+``PhaseLock.enabled`` false (the paper's strategy) the phase is measured but nothing
+else of the lock runs, and the plan is the paper's ramp: z* = −(altitude*), the ramp
+over [ramp_start, ramp_end).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numba as nb
+
+from . import constraint_shape as cs
+
+
+class PhaseLock(NamedTuple):
+    """The phase lock's parameters in SI units and per control step. Built by
+    :func:`orbitland_viz.loop.build.phase_lock` from
+    :class:`orbitland_viz.landing.PhaseLockParams`."""
+
+    #: ``control.landing == "phase-locked"``
+    enabled: bool
+    #: k of ε = ε_max tanh(−k(δ + σ)/ε_max), 1/rad, and ε_max
+    gain: float
+    eps_max: float
+    #: e^(−dt/τ_ε): the exact discretisation of the low-pass on ε
+    eps_keep: float
+    #: lock tolerance on the filtered |δ|, rad, held for dwell_steps steps
+    tolerance: float
+    dwell_steps: int
+    #: lock tolerance on the filtered |I'|, and the bound I_max of (d), m²/s²
+    energy_tolerance: float
+    energy_bound: float
+    #: e^(−dt/τ) of the lock test's low-pass on δ and I'
+    lock_keep: float
+    #: dt/T_i of the integral of δ, which runs while |δ| < integral_band, |σ| ≤ integral_limit
+    ki_dt: float
+    integral_band: float
+    integral_limit: float
+    #: the altitude the plan holds until the phase is locked, m
+    hold_altitude: float
+    #: the lock is lost past this many times a tolerance
+    unlock_factor: float
+
+
+class Plan(NamedTuple):
+    """The task's altitude plan (Task): from ``start`` to ``landing`` over the ramp."""
+
+    start: float
+    landing: float
+    ramp_start: float
+    ramp_end: float
+    #: (landing − start)/(ramp_end − ramp_start), m/s, and its magnitude
+    slope: float
+    rate: float
+
+
+class LockState(NamedTuple):
+    """What the lock carries from step to step."""
+
+    #: the slope modulation ε (low-pass filtered), ν' = ν(1 + ε)
+    eps: float
+    #: the integral of δ (PI phase loop), rad
+    sig: float
+    #: δ and I' low-pass filtered for the lock test
+    d_f: float
+    i_f: float
+    #: consecutive steps inside the lock tolerance
+    dwell: int
+    #: below the hold altitude only while locked (hysteresis)
+    locked: bool
+    #: harmonics: the timed touchdown's pause ends at t_go, held at alt_freeze
+    t_go: float
+    alt_freeze: float
+
+
+class PlanState(NamedTuple):
+    """The phase-locked plan's current segment: from ``altitude`` at ``time`` toward ``target``."""
+
+    altitude: float
+    time: float
+    target: float
+
+
+@nb.njit(cache=True, nogil=True)
+def start(plan):
+    """The lock's and the plan's states at t = 0."""
+    return (LockState(0.0, 0.0, 0.0, 0.0, 0, False, -math.inf, 0.0),
+            PlanState(plan.start, 0.0, plan.start))
+
+
+@nb.njit(cache=True, nogil=True)
+def toward(seg: PlanState, rate: float, t: float):
+    """The segment's (altitude*, its rate) at t: from seg.altitude at seg.time toward
+    seg.target at ``rate``. :class:`orbitland_viz.landing.DescentPlan` in Python."""
+    d = seg.target - seg.altitude
+    travel = rate * (t - seg.time)
+    if travel >= abs(d):
+        return seg.target, 0.0
+    if d > 0.0:
+        return seg.altitude + travel, rate
+    return seg.altitude - travel, -rate
+
+
+@nb.njit(cache=True, nogil=True)
+def orbital_phases(lock, shape, belief, eps, x, xd, t):
+    """(θ_v, τ(θ_v), δ): the vehicle's orbital phase, the time along the realized orbit
+    (harmonics only, else 0), and δ = θ_v − θ_plate wrapped to [−π, π) (ERRATA 12). The
+    phase-locked vehicle's phase is measured on its ν' orbit, ω' = ω√(1 + ε)."""
+    omega = belief.omega
+    om_v = omega * math.sqrt(1.0 + eps) if lock.enabled else omega
+    tau_v = 0.0
+    if shape.general:     # the phase on the realized orbit (its time parametrization)
+        ang_v, tau_v = cs.vehicle_phase(shape, x, xd, 1.0 + eps if lock.enabled else 1.0)
+        ang_p = cs.plate_phase(shape, t, omega)
+    else:                 # the plate's phase: ωt + ϑ, or the estimate φ̂(t)
+        ang_v = math.atan2(x, xd / om_v)
+        ang_p = belief.phase
+    two_pi = 2.0 * math.pi
+    return ang_v, tau_v, (ang_v - ang_p + math.pi) % two_pi - math.pi
+
+
+@nb.njit(cache=True, nogil=True)
+def lock_step(lock, plan, shape, st, seg, belief, delta, x, xd, t, k, g):
+    """(b)-(c) of one step: (LockState, ν', I'). Only for ``lock.enabled``."""
+    two_pi = 2.0 * math.pi
+    # (b) pull the phase in: ε = sat(−kδ) (smooth), low-pass filtered, ν' = ν(1+ε)
+    eps_cmd = lock.eps_max * math.tanh(-lock.gain * (delta + st.sig) / lock.eps_max)
+    eps = eps_cmd + (st.eps - eps_cmd) * lock.eps_keep
+    nu_p = belief.nu * (1.0 + eps)
+    # I for the orbit of λ̈ + gν'λ = 0 through the plate's amplitude
+    if shape.general:
+        i_raw = xd * xd - cs.tilt_terms(shape, x, 1.0 + eps, g)[3]
+    else:
+        amp = belief.amplitude
+        i_raw = xd * xd + g * nu_p * (x * x - amp * amp)
+    # (c) locked: the filtered |δ| and |I| inside their tolerances for the dwell
+    d_f, i_f = st.d_f, st.i_f
+    if k == 0:
+        d_f, i_f = delta, i_raw
+    else:
+        d_f += (1.0 - lock.lock_keep) * ((delta - d_f + math.pi) % two_pi - math.pi)
+        d_f = (d_f + math.pi) % two_pi - math.pi
+        i_f = i_raw + (i_f - i_raw) * lock.lock_keep
+    sig = st.sig
+    if abs(d_f) < lock.integral_band:
+        sig = min(max(sig + lock.ki_dt * delta, -lock.integral_limit), lock.integral_limit)
+    dwell = st.dwell + 1 if abs(d_f) < lock.tolerance and abs(i_f) < lock.energy_tolerance else 0
+    locked, t_go, alt_freeze = st.locked, st.t_go, st.alt_freeze
+    if not locked and dwell > 0 and dwell >= lock.dwell_steps:
+        locked = True
+        if shape.general:
+            # time the touchdown at the orbit's minimum, where the realized orbit and the
+            # plate agree in position, velocity (both zero) and acceleration
+            # (docs/harmonics.md): the plan pauses (less than a period) at its current
+            # altitude, then goes down at its rate
+            alt_freeze = toward(seg, plan.rate, t)[0]
+            t_start = max(t, plan.ramp_start)
+            t_arrive = t_start + (alt_freeze - plan.landing) / plan.rate
+            t_go = t_start + (shape.t_min - t_arrive) % belief.period
+    elif locked and (abs(d_f) > lock.unlock_factor * lock.tolerance
+                     or abs(i_f) > lock.unlock_factor * lock.energy_tolerance):
+        locked = False
+    return LockState(eps, sig, d_f, i_f, dwell, locked, t_go, alt_freeze), nu_p, i_raw
+
+
+@nb.njit(cache=True, nogil=True)
+def plan_step(lock, plan, shape, st, seg, t):
+    """(PlanState, altitude*, its rate) at t: the paper's ramp, or (phase-locked) the ramp's
+    rate toward the hold altitude, or toward the plate once locked."""
+    if lock.enabled:
+        target = plan.start if t < plan.ramp_start else (
+            plan.landing if st.locked else lock.hold_altitude)
+        if shape.general and st.locked and plan.ramp_start <= t < st.t_go:
+            target = st.alt_freeze
+        if target != seg.target:
+            seg = PlanState(toward(seg, plan.rate, t)[0], t, target)
+        alt, rate = toward(seg, plan.rate, t)
+        return seg, alt, rate
+    if t < plan.ramp_start:     # the ramp is [r0, r1), as in AltitudePlan.z_ref_dot
+        return seg, plan.start, 0.0
+    if t >= plan.ramp_end:
+        return seg, plan.landing, 0.0
+    return seg, plan.start + plan.slope * (t - plan.ramp_start), plan.slope
+
+
+class Guidance(NamedTuple):
+    """What the supervisor tells the controller at one step."""
+
+    #: δ, the vehicle's orbital phase θ_v and τ(θ_v) (see :func:`orbital_phases`)
+    delta: float
+    phase: float
+    orbit_time: float
+    #: ν' of the tilt reference and c(λ), w and I (ν when not phase locking)
+    nu_p: float
+    #: I' before the bound (d) (phase-locked only, else 0)
+    i_raw: float
+    #: the plan: altitude* = −z* (m) and its rate (m/s)
+    altitude: float
+    altitude_rate: float
+
+
+@nb.njit(cache=True, nogil=True)
+def supervise(lock, plan, shape, st, seg, belief, x, xd, t, k, g):
+    """One step of the supervisor: (LockState, PlanState, Guidance)."""
+    ang_v, tau_v, delta = orbital_phases(lock, shape, belief, st.eps, x, xd, t)
+    nu_p, i_raw = belief.nu, 0.0
+    if lock.enabled:
+        st, nu_p, i_raw = lock_step(lock, plan, shape, st, seg, belief, delta, x, xd, t, k, g)
+    seg, alt, rate = plan_step(lock, plan, shape, st, seg, t)
+    return st, seg, Guidance(delta, ang_v, tau_v, nu_p, i_raw, alt, rate)

@@ -1,0 +1,67 @@
+"""The transverse coordinates ζ = [I, y, ẏ] of (9)-(11a) from the measured state, with the
+integral of motion I (38), for the constraint family's class used here (ERRATA 2-7):
+z = z*, one angle (the tilt row) equal to atan(νλ), the other two constant.
+
+The tilt entry's reference is atan(ν'λ) (the paper's sine, ν' = ν(1 + ε) while phase
+locking) or f(λ) of a general plate motion (:mod:`~orbitland_viz.loop.constraint_shape`);
+its rate reference is c(λ)λ̇ with c(λ) = ν'/(1 + ν'²λ²) (or f′(λ)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+
+from . import constraint_shape as cs
+
+
+@nb.njit(cache=True, nogil=True)
+def energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g):
+    """I of (38) as the LQR sees it.
+
+    Phase-locked: I' on the ν' orbit through the plate's amplitude, bounded by
+    I_max·tanh(I'/I_max) (docs/phase_locked.md (d)). A general motion: λ̇² − h(λ). On the
+    estimated plate: the orbit of amplitude Â, λ̇0² + gνλ0² = gνÂ². Else the paper's (38),
+    against the orbit's start (λ*(0), λ̇*(0)).
+    """
+    if lock.enabled:
+        i_max = lock.energy_bound
+        return i_max * math.tanh(guide.i_raw / i_max) if i_max > 0.0 else guide.i_raw
+    if shape.general:
+        return xd * xd - h_x
+    if estimated:
+        amp = belief.amplitude
+        return xd * xd + g * belief.nu * (x * x - amp * amp)
+    lam0, lamd0 = design.lam0, design.lamd0
+    return xd * xd - lamd0 * lamd0 + g * belief.nu * (x * x - lam0 * lam0)
+
+
+@nb.njit(cache=True, nogil=True)
+def transverse_state(ctrl, design, lock, shape, estimated, belief, guide, meas, d_hat, g,
+                     zeta):
+    """Fill ζ[0:9] (9)-(11a); return (c(λ), f″(λ)) for the feedback (14) (f″ = 0 for the
+    paper's sine). ``d_hat`` is the disturbance observer's d̂ (used when it is on)."""
+    x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
+    xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
+    nu_p = guide.nu_p
+    f2 = h_x = 0.0
+    if shape.general:
+        tilt_ref, c, f2, h_x = cs.tilt_terms(shape, x, nu_p / belief.nu, g)
+    else:
+        c = nu_p / (1.0 + nu_p * nu_p * x * x)
+        tilt_ref = math.atan(nu_p * x)
+    if ctrl.observer.l2 > 0.0:      # ẍ ≈ −g tan(tilt): the tilt that cancels d̂_x
+        tilt_ref += d_hat[0] / g
+    zeta[0] = energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g)
+    tilt, ref = ctrl.tilt, ctrl.ref_angles
+    z_star = -guide.altitude
+    zeta[1] = z - z_star
+    zeta[5] = zd + (guide.altitude_rate if ctrl.feedforward else 0.0)   # ż* = −(its rate)
+    zeta[2] = phi - ref[0] - (tilt_ref if tilt == 1 else 0.0)
+    zeta[3] = theta - ref[1] - (tilt_ref if tilt == 2 else 0.0)
+    zeta[4] = psi - ref[2] - (tilt_ref if tilt == 3 else 0.0)
+    zeta[6] = phid - (c * xd if tilt == 1 else 0.0)
+    zeta[7] = thetad - (c * xd if tilt == 2 else 0.0)
+    zeta[8] = psid - (c * xd if tilt == 3 else 0.0)
+    return c, f2
