@@ -33,7 +33,8 @@ import time
 import numpy as np
 
 import orbitland_viz as ov
-from orbitland_viz import basin, estimation, kernel, plate_motion
+from orbitland_viz import basin, estimation, plate_motion
+from orbitland_viz.loop import build, modified_lqr
 from orbitland_viz.plate_estimator import EstimatorParams, filter_series
 from orbitland_viz.scenario import Control, Estimation, Platform, Scenario, Task
 
@@ -98,7 +99,7 @@ def family_figures(s: Scenario) -> None:
           f"{fam.periods[-1]:.3f}] s, A in [{fam.amplitudes[0]:.3f}, {fam.amplitudes[-1]:.3f}] "
           f"m, built in {fam.elapsed:.2f} s ({fam.elapsed / fam.tables[..., 0, 0].size * 1e3:.0f}"
           f" ms per design)")
-    plate = estimation.plate_model(s, fam, 1)
+    plate = build.plate_model(s, fam, 1)
     n = fam.tables.shape[3] // 2
     rows, tmp, ex = np.empty(n), np.empty(n), np.empty(n)
     worst_t = worst_a = 0.0
@@ -111,8 +112,8 @@ def family_figures(s: Scenario) -> None:
                 tab = ov.design(s.replace(platform=Platform(period=float(T),
                                                             amplitude=float(A)))).gain_table
                 for frac in np.linspace(0.0, 1.0, 32, endpoint=False):
-                    kernel._family_rows(plate, frac, T, A, rows, tmp)
-                    kernel._gain_rows(tab, frac * T, T, ex)
+                    modified_lqr.family_rows(plate, frac, T, A, rows, tmp)
+                    modified_lqr.gain_rows(tab, frac * T, T, ex)
                     e = np.max(np.abs(rows - ex)) / np.max(np.abs(ex))
                     if k == 0:
                         worst_t = max(worst_t, e)

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 import orbitland_viz as ov
-from orbitland_viz import estimation, kernel, plate_motion
+from orbitland_viz import estimation, plate_motion
+from orbitland_viz.loop import build, modified_lqr
 from orbitland_viz.scenario import Control, Estimation, Platform, Scenario, Task
 from orbitland_viz.simulate import simulate
 
@@ -41,7 +42,7 @@ def test_without_estimation_the_controller_is_never_told_of_the_drift():
 
 def test_the_estimating_controller_reads_only_the_samples(est_scenario, family):
     dsg = ov.design(est_scenario)
-    plate = estimation.plate_model(est_scenario, family, est_scenario.n_steps)
+    plate = build.plate_model(est_scenario, family, est_scenario.n_steps)
     a = simulate(est_scenario, dsg, plate)
     # another truth, the same samples: the same flight
     other = est_scenario.replace(platform=Platform())
@@ -54,7 +55,7 @@ def test_the_estimating_controller_reads_only_the_samples(est_scenario, family):
 def test_the_loop_is_causal(est_scenario, family):
     """Changing the samples from t* on leaves everything before t* unchanged."""
     dsg = ov.design(est_scenario)
-    plate = estimation.plate_model(est_scenario, family, est_scenario.n_steps)
+    plate = build.plate_model(est_scenario, family, est_scenario.n_steps)
     a = simulate(est_scenario, dsg, plate)
     t_star = 20.0
     j = round(t_star / plate.sample_period)
@@ -71,15 +72,15 @@ def test_the_loop_is_causal(est_scenario, family):
 
 def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_one_percent(
         est_scenario, family):
-    plate = estimation.plate_model(est_scenario, family, 1)
+    plate = build.plate_model(est_scenario, family, 1)
     n_col = family.tables.shape[3] // 2
     rows, tmp, exact = np.empty(n_col), np.empty(n_col), np.empty(n_col)
     # at a node: the node's own table
     i, j = 2, 1
     T, A = family.periods[i], family.amplitudes[j]
     for frac in (0.0, 0.3, 0.77):
-        kernel._family_rows(plate, frac, T, A, rows, tmp)
-        kernel._gain_rows(family.tables[i, j], frac * T, T, exact)
+        modified_lqr.family_rows(plate, frac, T, A, rows, tmp)
+        modified_lqr.gain_rows(family.tables[i, j], frac * T, T, exact)
         assert np.array_equal(rows, exact)
     # between nodes: against the design solved there (measured worst 0.5 %)
     worst = 0.0
@@ -88,8 +89,8 @@ def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_one_percent
             tab = ov.design(est_scenario.replace(platform=Platform(
                 period=float(T), amplitude=float(A)))).gain_table
             for frac in np.linspace(0.0, 1.0, 17, endpoint=False):
-                kernel._family_rows(plate, frac, T, A, rows, tmp)
-                kernel._gain_rows(tab, frac * T, T, exact)
+                modified_lqr.family_rows(plate, frac, T, A, rows, tmp)
+                modified_lqr.gain_rows(tab, frac * T, T, exact)
                 worst = max(worst, np.max(np.abs(rows - exact)) / np.max(np.abs(exact)))
     assert 1e-4 < worst < 0.01
 

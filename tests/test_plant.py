@@ -8,24 +8,24 @@ import numpy as np
 import pytest
 
 import orbitland_viz as ov
-from orbitland_viz import kernel
+from orbitland_viz.loop import attitude
 from orbitland_viz.model import body_torque, rigid_body_rhs
 from orbitland_viz.scenario import ScenarioError
 from orbitland_viz.simulate import simulate, simulate_reference
 
 
 def test_the_compiled_rigid_body_terms_are_the_models():
-    """kernel._body_torque and kernel._rigid_rhs against model.body_torque/rigid_body_rhs."""
+    """attitude.body_torque and attitude.rigid_body_rhs against model.body_torque/rigid_body_rhs."""
     rng = np.random.default_rng(5)
     J = np.array([1.25, 1.4, 2.5])
     for _ in range(20):
         s = rng.normal(size=12)
         s[3:5] = rng.uniform(-1.2, 1.2, 2)
         tau = rng.normal(size=3)
-        tb = np.array(kernel._body_torque(s, *tau, *J))
+        tb = np.array(attitude.body_torque(s, *tau, *J))
         np.testing.assert_allclose(tb, body_torque(s[3:6], s[9:12], tau, J), atol=1e-12)
         out = np.empty(12)
-        kernel._rigid_rhs(s, 13.0, tb, *J, 1.25, 9.81, out)
+        attitude.rigid_body_rhs(s, 13.0, tb, *J, 1.25, 9.81, out)
         np.testing.assert_allclose(out, rigid_body_rhs(s, 13.0, tb, 1.25, J), atol=1e-12)
 
 

@@ -12,7 +12,8 @@ import pytest
 from scipy.signal import welch
 
 import orbitland_viz as ov
-from orbitland_viz import dryden, kernel
+from orbitland_viz import dryden
+from orbitland_viz.loop import plant
 from orbitland_viz.scenario import Scenario, ScenarioError, Uncertainty
 from orbitland_viz.simulate import simulate, simulate_reference
 
@@ -91,7 +92,7 @@ def test_drag_step_is_fourth_order_on_the_closed_form():
     for h in (0.1, 0.05):
         s = np.zeros(12)
         s[6], s[0] = v0, p0
-        kernel._drag_step(s, h, k, w, 0.0, 0.0, a, 0.0, 0.0, a, 0.0, 0.0, a, 0.0, 0.0)
+        plant._drag_step(s, h, k, (w, 0.0, 0.0), (a, 0.0, 0.0), (a, 0.0, 0.0), (a, 0.0, 0.0))
         c = w + a / k
         v_exact = c + (v0 - c) * math.exp(-k * h)
         p_exact = p0 + c * h + (v0 - c) * (1 - math.exp(-k * h)) / k
