@@ -9,23 +9,24 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
+from .jit import stage
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def trig(phi: float, theta: float, psi: float):
     """(cφ, sφ, cθ, sθ, cψ, sψ)."""
     return (math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.cos(psi),
             math.sin(psi))
 
 
-@nb.njit(cache=True, nogil=True)
-def e3(cf, sf, ct, st, cp, sp) -> tuple[float, float, float]:
-    """Third column of R_b (24): the thrust direction."""
+@stage
+def e3(tr) -> tuple[float, float, float]:
+    """Third column of R_b (24): the thrust direction, from ``tr`` = :func:`trig`."""
+    cf, sf, ct, st, cp, sp = tr
     return cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def euler_rates(phi, theta, dphi, dtheta, dpsi):
     """ω = Q η̇ (25) and Q̇ η̇, for roll-pitch-yaw angles (model.euler_rate_matrix[_dot])."""
     cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
@@ -38,7 +39,7 @@ def euler_rates(phi, theta, dphi, dtheta, dpsi):
     return w0, w1, w2, q0, q1, q2
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def body_torque(s, t1, t2, t3, jx, jy, jz):
     """τ_b of Section III, Q^{-T}(M τ̄ + D η̇) with M = QᵀJQ and D of (27b), which
     simplifies to J(Q τ̄ + Q̇ η̇) + ω × Jω (model.body_torque)."""
@@ -52,7 +53,7 @@ def body_torque(s, t1, t2, t3, jx, jy, jz):
             jz * a2 + w0 * jy * w1 - w1 * jx * w0)
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def rigid_body_rhs(s, u, tb, jx, jy, jz, mass, g, out):
     """(27a) with (26c), J_b ω̇ = −ω × J_b ω + τ_b, η̈ = Q⁻¹(ω̇ − Q̇ η̇) (model.rigid_body_rhs)."""
     phi, theta = s[3], s[4]
@@ -61,7 +62,7 @@ def rigid_body_rhs(s, u, tb, jx, jy, jz, mass, g, out):
     r0 = (tb[0] - (w1 * jz * w2 - w2 * jy * w1)) / jx - q0
     r1 = (tb[1] - (w2 * jx * w0 - w0 * jz * w2)) / jy - q1
     r2 = (tb[2] - (w0 * jy * w1 - w1 * jx * w0)) / jz - q2
-    ex, ey, ez = e3(cf, sf, ct, st, cp, sp)
+    ex, ey, ez = e3((cf, sf, ct, st, cp, sp))
     for j in range(6):
         out[j] = s[6 + j]
     out[6] = -u * ex / mass

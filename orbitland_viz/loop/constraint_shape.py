@@ -10,8 +10,9 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
+
+from .jit import stage
 
 
 class ConstraintShape(NamedTuple):
@@ -43,7 +44,7 @@ class ConstraintShape(NamedTuple):
     blend: float
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def cheb(c, u):
     """Σ c_k T_k(u) by Clenshaw's recurrence."""
     b1 = 0.0
@@ -53,7 +54,7 @@ def cheb(c, u):
     return u * b1 - b2 + c[0]
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def sines(b, x):
     """Σ b[k−1] sin(kx), k = 1.., by the recurrence sin((k+1)x) = 2cos x sin kx − sin((k−1)x)."""
     c2 = 2.0 * math.cos(x)
@@ -65,7 +66,7 @@ def sines(b, x):
     return acc
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def tilt_terms(shape, x, scale, g):
     """f(λ), f′(λ), f″(λ) of f = atan(scale·s(λ)) and h(λ)·scale, at λ = x."""
     u = (x - shape.centre) / shape.radius
@@ -92,7 +93,7 @@ def tilt_terms(shape, x, scale, g):
     return math.atan(sv), dv / q1, ddv / q1 - 2.0 * sv * dv * dv / (q1 * q1), h
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def vehicle_phase(shape, x, xd, scale):
     """The vehicle's orbital phase θ_v (λ = centre − radius·cos θ, λ̇ = radius·sin θ·θ̇)
     and the time τ(θ_v) along the orbit from its minimum."""
@@ -102,7 +103,7 @@ def vehicle_phase(shape, x, xd, scale):
     return ang, shape.tau_rate * ang + sines(shape.tau, ang)
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def plate_phase(shape, t, omega):
     """θ(t) of the plate's realized orbit."""
     arg = omega * (t - shape.t_min)

@@ -11,8 +11,9 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
+
+from .jit import stage
 
 OK, DIVERGED, FLIPPED, GROUND = 0, 1, 2, 3
 STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", FLIPPED: "flipped", GROUND: "ground"}
@@ -45,7 +46,7 @@ class Outputs(NamedTuple):
     landing: np.ndarray
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def record(out, k, t, s, zeta, u, t1, t2, t3, guide, locked, eps):
     """Row k of every output."""
     out.t[k] = t
@@ -64,7 +65,7 @@ def record(out, k, t, s, zeta, u, t1, t2, t3, guide, locked, eps):
     out.landing[k, 3] = guide.nu_p
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def check(task, s, u, touched, altitude_ref):
     """(status, stop, touched) after a step's record: stop with a failure's status, or (ok)
     at touchdown when ``task.stop_at_touchdown``."""

@@ -8,10 +8,10 @@ disturbance observer the thrust also cancels d̂_z: u = m(g − v1 + d̂_z)/(cφ
 
 from __future__ import annotations
 
-import numba as nb
+from .jit import stage
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def thrust_and_torques(ctrl, shape, nu_p, c, f2, x, xd, v, d_z, trig, g):
     """(u, τ̄φ, τ̄θ, τ̄ψ) of (14) on the measured attitude ``trig``."""
     cf, sf, ct, st, cp, sp = trig

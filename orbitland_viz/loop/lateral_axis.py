@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba as nb
+from .jit import stage
 
 
 class LateralAxis(NamedTuple):
@@ -29,7 +29,7 @@ class LateralAxis(NamedTuple):
     phase: float
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def feed_forward(lat, omega, ts, meas, observed, d_y, zeta):
     """ζ's lateral entries at schedule time ts; the steering row's feed-forward
     acceleration (0 when off). ``d_y`` is the observer's d̂_y, used when ``observed``."""

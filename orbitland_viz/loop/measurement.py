@@ -11,8 +11,9 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
+
+from .jit import stage
 
 
 class Measurement(NamedTuple):
@@ -26,7 +27,7 @@ class Measurement(NamedTuple):
     exact: bool
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def new_ring(sensor, x0):
     """The ring of true states: slot k % (delay+1) gets s_k, and the slot after it holds
     s_{k−delay} (the initial state before that)."""
@@ -37,7 +38,7 @@ def new_ring(sensor, x0):
     return ring
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def measure(sensor, ring, s, k, out):
     """out = the state measured at step k, from the true state s (kept in ``ring``)."""
     n_delay = sensor.delay_steps

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
 import numpy as np
 
+from .jit import stage
 
-@nb.njit(cache=True, nogil=True)
+
+@stage
 def schedule_time(design, lock, shape, estimated, phase_schedule, belief, guide, x, xd, t):
     """(t_s, frac): the time of R's schedule, and its orbit phase fraction (used by the
     design family on the estimated plate)."""
@@ -42,7 +43,7 @@ def schedule_time(design, lock, shape, estimated, phase_schedule, belief, guide,
     return t % period, 0.0
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> None:
     """Cubic Hermite interpolation of the tabulated R rows at the schedule time ts.
 
@@ -68,7 +69,7 @@ def gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> Non
                   + h11 * tab[i1, ncol + j])
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def grid_weight(grid: np.ndarray, x: float) -> tuple[int, float]:
     """(i, f): x between grid[i] and grid[i+1] at fraction f, clamped to the grid's ends."""
     n = grid.shape[0]
@@ -82,7 +83,7 @@ def grid_weight(grid: np.ndarray, x: float) -> tuple[int, float]:
     return i, (x - grid[i]) / (grid[i + 1] - grid[i])
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def family_rows(plate, frac: float, period: float, amplitude: float, out: np.ndarray,
                 tmp: np.ndarray) -> None:
     """The gain rows at orbit phase fraction ``frac`` ∈ [0, 1), bilinear over the design
@@ -109,7 +110,7 @@ def family_rows(plate, frac: float, period: float, amplitude: float, out: np.nda
                 out[c] += wi * wj * tmp[c]
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def lqr_input(ctrl, rows, zeta, trig, xd, v):
     """v of (22)-(23) from the rows R[0], R[5:9] (and R[10] with the lateral axis) at t_s,
     on the measured attitude ``trig``."""

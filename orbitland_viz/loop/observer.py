@@ -14,10 +14,10 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
 from .attitude import e3
+from .jit import stage
 
 
 class DisturbanceObserver(NamedTuple):
@@ -41,7 +41,7 @@ class ObserverState(NamedTuple):
     thrusts: np.ndarray
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def start(x0, delay_steps):
     """v̂ from the measured velocity at t = 0, d̂ = 0."""
     v_hat = np.empty(3)
@@ -50,7 +50,7 @@ def start(x0, delay_steps):
     return ObserverState(v_hat, np.zeros(3), np.zeros((delay_steps + 1, 2)))
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def correct(dob, obs, meas, dt):
     """The correction from the measured velocity ``meas[6:9]``."""
     if dob.l2 > 0.0:
@@ -61,7 +61,7 @@ def correct(dob, obs, meas, dt):
             v_hat[j] += dt * dob.l1 * e_v
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def predict(dob, obs, u, v0, mass, trig, k, dt, g):
     """The prediction over the step, with the thrust commanded when the measured state was
     the true one (the delay's ring), on the measured attitude ``trig``.
@@ -73,7 +73,7 @@ def predict(dob, obs, u, v0, mass, trig, k, dt, g):
     by ~10 %).
     """
     if dob.l2 > 0.0:
-        cf, sf, ct, st, cp, sp = trig
+        cf, ct = trig[0], trig[2]
         ring = obs.thrusts
         n = ring.shape[0]
         slot = k % n
@@ -81,7 +81,7 @@ def predict(dob, obs, u, v0, mass, trig, k, dt, g):
         ring[slot, 1] = mass * (g - v0) / (cf * ct)
         old = (k + 1) % n
         u_z, u_h = ring[old, 0] / mass, ring[old, 1] / mass
-        m_x, m_y, m_z = e3(cf, sf, ct, st, cp, sp)
+        m_x, m_y, m_z = e3(trig)
         v_hat, d_hat = obs.v_hat, obs.d_hat
         v_hat[0] += dt * (d_hat[0] - u_h * m_x)
         v_hat[1] += dt * (d_hat[1] - u_h * m_y)

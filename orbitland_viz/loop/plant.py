@@ -13,10 +13,10 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
 from .attitude import body_torque, e3, rigid_body_rhs, trig
+from .jit import stage
 
 
 class Plant(NamedTuple):
@@ -40,13 +40,13 @@ class Plant(NamedTuple):
     wind: np.ndarray
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def workspace():
     """The rigid body's RK4 stages and its intermediate state."""
     return np.empty((4, 12)), np.empty(12)
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def _add_drag(s, kd, wx, wy, wz, out):
     """The drag acceleration −(c_d/m)(v − w) added to the velocity rows of ``out``."""
     out[6] -= kd * (s[6] - wx)
@@ -54,7 +54,7 @@ def _add_drag(s, kd, wx, wy, wz, out):
     out[8] -= kd * (s[8] - wz)
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def _drag_step(s, h, kd, w, a0, am, a1):
     """One RK4 step of ṗ = v, v̇ = a(t) − k_d (v − w) on the translational rows of s, with
     a(t) known at the step's start, middle and end (the attitude is integrated exactly)."""
@@ -71,7 +71,7 @@ def _drag_step(s, h, kd, w, a0, am, a1):
         s[6 + i] += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def _rigid_step(plant, s, u_p, tb, w, h, g, work):
     """Classic RK4 of (27a) with (26c) over h, τ_b held."""
     rk, stage = work
@@ -100,14 +100,14 @@ def _rigid_step(plant, s, u_p, tb, w, h, g, work):
         s[j] += h / 6.0 * (rk[0, j] + 2.0 * rk[1, j] + 2.0 * rk[2, j] + rk[3, j])
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def _model28_step(plant, s, u_p, t1, t2, t3, w, tr, h, g):
     """(28) over h: the attitude exactly, the translation by Simpson's rule (RK4 with drag)."""
     m = plant.mass
-    ex, ey, ez = e3(*tr)
+    ex, ey, ez = e3(tr)
     hm = 0.5 * h
     a0 = (-u_p * ex / m, -u_p * ey / m, g - u_p * ez / m)
-    mx, my, mz = e3(*trig(s[3] + s[9] * hm + 0.5 * t1 * hm * hm,
+    mx, my, mz = e3(trig(s[3] + s[9] * hm + 0.5 * t1 * hm * hm,
                           s[4] + s[10] * hm + 0.5 * t2 * hm * hm,
                           s[5] + s[11] * hm + 0.5 * t3 * hm * hm))
     s[3] += s[9] * h + 0.5 * t1 * h * h
@@ -117,7 +117,7 @@ def _model28_step(plant, s, u_p, t1, t2, t3, w, tr, h, g):
     s[10] += t2 * h
     s[11] += t3 * h
     tr = trig(s[3], s[4], s[5])
-    ex, ey, ez = e3(*tr)
+    ex, ey, ez = e3(tr)
     am = (-u_p * mx / m, -u_p * my / m, g - u_p * mz / m)
     a1 = (-u_p * ex / m, -u_p * ey / m, g - u_p * ez / m)
     if plant.wind.shape[0] > 0:
@@ -132,7 +132,7 @@ def _model28_step(plant, s, u_p, t1, t2, t3, w, tr, h, g):
     return tr
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def step(plant, s, u, t1, t2, t3, meas, tr, k, h, g, work):
     """Advance the true state s over the hold interval h of step k under (u, τ̄); return
     the trigonometry of the new attitude. ``tr`` is that of s's attitude now, ``meas`` the

@@ -15,10 +15,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba as nb
 import numpy as np
 
 from .. import plate_estimator
+from .jit import stage
 
 
 class DesignPlate(NamedTuple):
@@ -83,7 +83,7 @@ class Sampling(NamedTuple):
     last_time: float
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def start(plate, est):
     """The filter's first guess in ``est``; the sampling before the first sample."""
     if plate.enabled:
@@ -91,7 +91,7 @@ def start(plate, est):
     return Sampling(0, 0.0)
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def believe(design, plate, est, sampling, omega0, t, dt, k, g):
     """(Belief, Sampling) at step k (t = k·dt); ``omega0`` = 2π/``design.period``."""
     if not plate.enabled:

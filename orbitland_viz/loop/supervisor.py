@@ -13,9 +13,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numba as nb
-
 from . import constraint_shape as cs
+from .jit import stage
 
 
 class PhaseLock(NamedTuple):
@@ -87,14 +86,14 @@ class PlanState(NamedTuple):
     target: float
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def start(plan):
     """The lock's and the plan's states at t = 0."""
     return (LockState(0.0, 0.0, 0.0, 0.0, 0, False, -math.inf, 0.0),
             PlanState(plan.start, 0.0, plan.start))
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def toward(seg: PlanState, rate: float, t: float):
     """The segment's (altitude*, its rate) at t: from seg.altitude at seg.time toward
     seg.target at ``rate``. :class:`orbitland_viz.landing.DescentPlan` in Python."""
@@ -107,7 +106,7 @@ def toward(seg: PlanState, rate: float, t: float):
     return seg.altitude - travel, -rate
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def orbital_phases(lock, shape, belief, eps, x, xd, t):
     """(θ_v, τ(θ_v), δ): the vehicle's orbital phase, the time along the realized orbit
     (harmonics only, else 0), and δ = θ_v − θ_plate wrapped to [−π, π) (ERRATA 12). The
@@ -125,7 +124,7 @@ def orbital_phases(lock, shape, belief, eps, x, xd, t):
     return ang_v, tau_v, (ang_v - ang_p + math.pi) % two_pi - math.pi
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def lock_step(lock, plan, shape, st, seg, belief, delta, x, xd, t, k, g):
     """(b)-(c) of one step: (LockState, ν', I'). Only for ``lock.enabled``."""
     two_pi = 2.0 * math.pi
@@ -169,7 +168,7 @@ def lock_step(lock, plan, shape, st, seg, belief, delta, x, xd, t, k, g):
     return LockState(eps, sig, d_f, i_f, dwell, locked, t_go, alt_freeze), nu_p, i_raw
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def plan_step(lock, plan, shape, st, seg, t):
     """(PlanState, altitude*, its rate) at t: the paper's ramp, or (phase-locked) the ramp's
     rate toward the hold altitude, or toward the plate once locked."""
@@ -205,7 +204,7 @@ class Guidance(NamedTuple):
     altitude_rate: float
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def supervise(lock, plan, shape, st, seg, belief, x, xd, t, k, g):
     """One step of the supervisor: (LockState, PlanState, Guidance)."""
     ang_v, tau_v, delta = orbital_phases(lock, shape, belief, st.eps, x, xd, t)

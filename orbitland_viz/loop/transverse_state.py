@@ -11,12 +11,11 @@ from __future__ import annotations
 
 import math
 
-import numba as nb
-
 from . import constraint_shape as cs
+from .jit import stage
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g):
     """I of (38) as the LQR sees it.
 
@@ -37,7 +36,7 @@ def energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g):
     return xd * xd - lamd0 * lamd0 + g * belief.nu * (x * x - lam0 * lam0)
 
 
-@nb.njit(cache=True, nogil=True)
+@stage
 def transverse_state(ctrl, design, lock, shape, estimated, belief, guide, meas, d_hat, g,
                      zeta):
     """Fill ζ[0:9] (9)-(11a); return (c(λ), f″(λ)) for the feedback (14) (f″ = 0 for the
