@@ -112,7 +112,8 @@ def family_figures(s: Scenario) -> None:
                 tab = ov.design(s.replace(platform=Platform(period=float(T),
                                                             amplitude=float(A)))).gain_table
                 for frac in np.linspace(0.0, 1.0, 32, endpoint=False):
-                    modified_lqr.family_rows(plate, frac, T, A, rows, tmp)
+                    modified_lqr.family_rows(plate.periods, plate.amplitudes,
+                                             plate.tables, frac, T, A, rows, tmp)
                     modified_lqr.gain_rows(tab, frac * T, T, ex)
                     e = np.max(np.abs(rows - ex)) / np.max(np.abs(ex))
                     if k == 0:

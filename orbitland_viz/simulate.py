@@ -186,8 +186,9 @@ class KernelRunner:
             raise ValueError(f"the plate model's estimate buffer holds "
                              f"{plate.estimate_out.shape[0]} steps, the run needs {n + 1}")
         rec = build.records(scenario, design, plate, stop_at_touchdown=stop_at_touchdown)
-        self.plate = rec.plate
-        code, last = closed_loop(np.array(scenario.initial_state.as_tuple()), rec, self.out)
+        self.plate = build.PAPER_PLATE if plate is None else plate
+        code, last = closed_loop(np.array(scenario.initial_state.as_tuple()), rec,
+                                 build.workspace(scenario, nz), self.out)
         return STATUS_NAMES[code], last + 1
 
 

@@ -79,7 +79,8 @@ def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_one_percent
     i, j = 2, 1
     T, A = family.periods[i], family.amplitudes[j]
     for frac in (0.0, 0.3, 0.77):
-        modified_lqr.family_rows(plate, frac, T, A, rows, tmp)
+        modified_lqr.family_rows(plate.periods, plate.amplitudes, plate.tables, frac, T, A,
+                                 rows, tmp)
         modified_lqr.gain_rows(family.tables[i, j], frac * T, T, exact)
         assert np.array_equal(rows, exact)
     # between nodes: against the design solved there (measured worst 0.5 %)
@@ -89,7 +90,8 @@ def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_one_percent
             tab = ov.design(est_scenario.replace(platform=Platform(
                 period=float(T), amplitude=float(A)))).gain_table
             for frac in np.linspace(0.0, 1.0, 17, endpoint=False):
-                modified_lqr.family_rows(plate, frac, T, A, rows, tmp)
+                modified_lqr.family_rows(plate.periods, plate.amplitudes, plate.tables, frac, T, A,
+                                 rows, tmp)
                 modified_lqr.gain_rows(tab, frac * T, T, exact)
                 worst = max(worst, np.max(np.abs(rows - exact)) / np.max(np.abs(exact)))
     assert 1e-4 < worst < 0.01

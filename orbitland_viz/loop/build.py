@@ -16,7 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from .. import dryden, inverse_constraint, landing
+from .. import dryden, inverse_constraint, landing, plate_estimator
 from ..constraints import family
 from ..estimation import DesignFamily, first_guess, measurements
 from ..plate_estimator import EstimatorParams
@@ -27,8 +27,8 @@ from .lateral_axis import LateralAxis
 from .measurement import Measurement
 from .observer import NO_OBSERVER, DisturbanceObserver
 from .plant import Plant
-from .plate_belief import DesignPlate, PlateModel
-from .records import Controller, LoopRecords
+from .plate_belief import DesignPlate, PlateEstimator, PlateModel
+from .records import Controller, LoopRecords, Workspace
 from .supervisor import PhaseLock, Plan
 
 #: |d̂| ≤ this, m/s², in the disturbance observer: g/2, far above the drag of any wind the
@@ -41,12 +41,26 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
     """All the records of one run of ``scenario`` on ``design`` (which needs ``orbit`` and
     ``gain_table`` only). ``plate`` (from :func:`plate_model`) flies the estimated plate;
     None flies the design's."""
-    return LoopRecords(task(scenario, stop_at_touchdown), measurement(scenario),
-                       design_plate(scenario, design),
-                       _PAPER_PLATE if plate is None else plate,
-                       shape(inverse_constraint.for_platform(scenario.platform)),
-                       phase_lock(scenario), plan(scenario.task),
-                       controller(scenario, design), plant(scenario))
+    plate = PAPER_PLATE if plate is None else plate
+    noise = noise_samples(scenario, scenario.n_steps + 1)
+    form, series = shape(inverse_constraint.for_platform(scenario.platform))
+    body, wind = plant(scenario)
+    return LoopRecords(task(scenario, stop_at_touchdown), measurement(scenario, noise),
+                       design_plate(scenario, design), estimator(plate), form,
+                       phase_lock(scenario), plan(scenario.task), controller(scenario),
+                       body, noise, design.gain_table, series, plate.samples, plate.periods,
+                       plate.amplitudes, plate.tables, plate.estimate_out, wind)
+
+
+def workspace(scenario: Scenario, n_zeta: int) -> Workspace:
+    """The loop's working arrays for one run of ``scenario`` with ``n_zeta`` transverse
+    states (R's rows: 5 of them, 6 with the lateral axis)."""
+    n_ring = delay_steps(scenario.uncertainty.measurement_delay, scenario.sim.control_rate) + 1
+    n_rows = n_zeta * (6 if scenario.control.lateral == "stabilized" else 5)
+    return Workspace(np.empty(12), np.empty(12), np.empty(n_zeta), np.empty(4),
+                     np.empty(n_rows), np.empty(n_rows), np.empty((n_ring, 12)), np.empty(3),
+                     np.empty(3), np.empty((n_ring, 2)), np.empty((4, 12)), np.empty(12),
+                     np.empty(plate_estimator.STATE_SIZE))
 
 
 def task(scenario: Scenario, stop_at_touchdown: bool = False) -> LoopTask:
@@ -67,10 +81,9 @@ def noise_samples(scenario: Scenario, n: int) -> np.ndarray:
     return out
 
 
-def measurement(scenario: Scenario) -> Measurement:
-    noise = noise_samples(scenario, scenario.n_steps + 1)
+def measurement(scenario: Scenario, noise: np.ndarray) -> Measurement:
     n_delay = delay_steps(scenario.uncertainty.measurement_delay, scenario.sim.control_rate)
-    return Measurement(noise, int(n_delay), noise.shape[0] == 0 and n_delay == 0)
+    return Measurement(int(n_delay), noise.shape[0] == 0 and n_delay == 0)
 
 
 def design_plate(scenario: Scenario, design) -> DesignPlate:
@@ -97,27 +110,41 @@ def disabled_plate_model() -> PlateModel:
                       np.ones(1), np.zeros((1, 1, 1, 1)), np.zeros((0, 3)))
 
 
-_PAPER_PLATE = disabled_plate_model()   # read-only, shared
+PAPER_PLATE = disabled_plate_model()   # read-only, shared
 
 
-def shape(real: inverse_constraint.Realization | None) -> ConstraintShape:
-    """The constraint of a general plate motion (``general = False`` for None: the
-    paper's closed forms)."""
+def estimator(plate: PlateModel) -> PlateEstimator:
+    """The numbers of ``plate`` as the loop reads them."""
+    return PlateEstimator(bool(plate.enabled), float(plate.sample_period), float(plate.r),
+                          float(plate.q_ab), float(plate.q_w), float(plate.amplitude0),
+                          float(plate.omega0), float(plate.phase0), float(plate.periods[0]),
+                          float(plate.periods[-1]), float(plate.amplitudes[0]),
+                          float(plate.amplitudes[-1]))
+
+
+def shape(real: inverse_constraint.Realization | None
+          ) -> tuple[ConstraintShape, np.ndarray]:
+    """The constraint of a general plate motion and its series (rows
+    :data:`~orbitland_viz.loop.constraint_shape.S` …); ``general = False`` for None: the
+    paper's closed forms."""
     if real is None:
-        return _PAPER_SHAPE
+        return _PAPER_SHAPE, np.zeros((7, 1))
     t = real.tilt
     s_c = np.array(t.s_coeffs)
     ds = C.chebder(s_c) / t.radius
     dds = C.chebder(ds) / t.radius
     theta_b = inverse_constraint.trim_coefficients(np.array(real.theta_coeffs[1]))
-    return ConstraintShape(True, t.centre, t.radius, s_c, ds, dds, np.array(t.h_coeffs),
-                           np.array(real.q_coeffs), real.tau_rate, np.array(real.tau_coeffs),
-                           theta_b, real.t_min, t.nu0, t.blend)
+    rows = (s_c, ds, dds, np.array(t.h_coeffs), np.array(real.q_coeffs),
+            np.array(real.tau_coeffs), theta_b)
+    series = np.zeros((7, max(r.size for r in rows)))
+    for i, r in enumerate(rows):
+        series[i, :r.size] = r
+    return (ConstraintShape(True, float(t.centre), float(t.radius),
+                            tuple(int(r.size) for r in rows), float(real.tau_rate),
+                            float(real.t_min), float(t.nu0), float(t.blend)), series)
 
 
-_ONE = np.zeros(1)
-_PAPER_SHAPE = ConstraintShape(False, 0.0, 1.0, _ONE, _ONE, _ONE, _ONE, _ONE, 0.0, _ONE,
-                               _ONE, 0.0, 0.0, 1.0)
+_PAPER_SHAPE = ConstraintShape(False, 0.0, 1.0, (1, 1, 1, 1, 1, 1, 1), 0.0, 0.0, 0.0, 1.0)
 
 
 def phase_lock(scenario: Scenario) -> PhaseLock:
@@ -156,11 +183,12 @@ def disturbance_observer(scenario: Scenario) -> DisturbanceObserver:
     return DisturbanceObserver(l1=2.0 * w, l2=w * w, limit=OBSERVER_LIMIT)
 
 
-def controller(scenario: Scenario, design) -> Controller:
+def controller(scenario: Scenario) -> Controller:
     fam = family(scenario.control.family)
-    return Controller(float(scenario.vehicle.mass), 1.0 / np.array(scenario.gains.gamma),
-                      int(fam.tilt_index), np.array(fam.rest_angles, dtype=float),
-                      design.gain_table, bool(scenario.control.altitude_feedforward),
+    gamma_inv = 1.0 / np.array(scenario.gains.gamma)
+    return Controller(float(scenario.vehicle.mass), tuple(float(g) for g in gamma_inv),
+                      int(fam.tilt_index), tuple(float(a) for a in fam.rest_angles),
+                      bool(scenario.control.altitude_feedforward),
                       scenario.control.schedule == "phase", lateral_axis(scenario),
                       disturbance_observer(scenario))
 
@@ -199,11 +227,12 @@ def plant_errors(scenario: Scenario) -> PlantErrors:
         delay_steps=delay_steps(un.measurement_delay, scenario.sim.control_rate))
 
 
-def plant(scenario: Scenario) -> Plant:
+def plant(scenario: Scenario) -> tuple[Plant, np.ndarray]:
+    """The plant's record and the air's velocity at each control instant ((0, 3): none)."""
     err = plant_errors(scenario)
     m_plant = scenario.vehicle.mass * err.mass_scale
     jx, jy, jz = (float(j) for j in scenario.vehicle.inertia)
     js = err.inertia_scale
     return Plant(scenario.sim.plant == "rigid_body", float(m_plant),
                  float(err.thrust_scale), jx, jy, jz, jx * js, jy * js, jz * js,
-                 float(err.drag / m_plant), err.wind)
+                 float(err.drag / m_plant), err.wind.shape[0] > 0), err.wind

@@ -10,34 +10,32 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numpy as np
-
 from .jit import stage
+
+#: The rows of the series array that travels beside a :class:`ConstraintShape`: Chebyshev
+#: coefficients (in u = (λ − centre)/radius) of s = tan f, ds/dλ, d²s/dλ², h = λ̇² on the
+#: orbit and q = h/((λ − λ_min)(λ_max − λ)) (the orbit's phase rate squared, θ̇² = q); the
+#: sine coefficients of τ(θ) = tau_rate·θ + Σ τ_k sin kθ (the time along the orbit from its
+#: minimum) and of θ(t) = ω(t − t_min) + Σ θ_k sin(kω(t − t_min)) (the plate's orbital
+#: phase). Row r holds ``lengths[r]`` coefficients, zeros after them.
+S, DS, DDS, H, Q, TAU, THETA = range(7)
 
 
 class ConstraintShape(NamedTuple):
-    """The tilt constraint as one typed record. Built by :func:`orbitland_viz.loop.build.shape`.
+    """The tilt constraint as one typed record; its coefficients travel beside it as one
+    (7, n) array (rows :data:`S` … :data:`THETA`). Built by
+    :func:`orbitland_viz.loop.build.shape`.
 
-    s and h are Chebyshev series in u = (λ − centre)/radius, continued linearly (s) and
-    consistently (h) past the turning points; ν'/ν scales s and h (the phase lock's
-    modulation).
+    s and h are continued linearly (s) and consistently (h) past the turning points; ν'/ν
+    scales s and h (the phase lock's modulation).
     """
 
     general: bool
     centre: float
     radius: float
-    #: Chebyshev coefficients of s = tan f, ds/dλ, d²s/dλ², h = λ̇² on the orbit, and
-    #: q = h/((λ − λ_min)(λ_max − λ)) (the orbit's phase rate squared, θ̇² = q)
-    s: np.ndarray
-    ds: np.ndarray
-    dds: np.ndarray
-    h: np.ndarray
-    q: np.ndarray
-    #: τ(θ) = tau_rate·θ + Σ tau[k−1] sin kθ: the time along the orbit from its minimum
+    #: the number of coefficients in each row of the series array
+    lengths: tuple[int, int, int, int, int, int, int]
     tau_rate: float
-    tau: np.ndarray
-    #: θ(t) = ω(t − t_min) + Σ theta[k−1] sin(kω(t − t_min)): the plate's orbital phase
-    theta: np.ndarray
     t_min: float
     #: past the turning points s bends to the slope nu0 over the width blend (m)
     nu0: float
@@ -45,40 +43,41 @@ class ConstraintShape(NamedTuple):
 
 
 @stage
-def cheb(c, u):
-    """Σ c_k T_k(u) by Clenshaw's recurrence."""
+def cheb(shape, series, row, u):
+    """Σ c_k T_k(u) of the series in ``row``, by Clenshaw's recurrence."""
     b1 = 0.0
     b2 = 0.0
-    for k in range(c.shape[0] - 1, 0, -1):
-        b1, b2 = 2.0 * u * b1 - b2 + c[k], b1
-    return u * b1 - b2 + c[0]
+    for k in range(shape.lengths[row] - 1, 0, -1):
+        b1, b2 = 2.0 * u * b1 - b2 + series[row, k], b1
+    return u * b1 - b2 + series[row, 0]
 
 
 @stage
-def sines(b, x):
-    """Σ b[k−1] sin(kx), k = 1.., by the recurrence sin((k+1)x) = 2cos x sin kx − sin((k−1)x)."""
+def sines(shape, series, row, x):
+    """Σ b[k−1] sin(kx), k = 1.., of the row's b, by the recurrence
+    sin((k+1)x) = 2cos x sin kx − sin((k−1)x)."""
     c2 = 2.0 * math.cos(x)
     s_prev, s_cur = 0.0, math.sin(x)
     acc = 0.0
-    for k in range(b.shape[0]):
-        acc += b[k] * s_cur
+    for k in range(shape.lengths[row]):
+        acc += series[row, k] * s_cur
         s_prev, s_cur = s_cur, c2 * s_cur - s_prev
     return acc
 
 
 @stage
-def tilt_terms(shape, x, scale, g):
+def tilt_terms(shape, series, x, scale, g):
     """f(λ), f′(λ), f″(λ) of f = atan(scale·s(λ)) and h(λ)·scale, at λ = x."""
     u = (x - shape.centre) / shape.radius
     uc = min(max(u, -1.0), 1.0)
     dl = (u - uc) * shape.radius
-    s_e = cheb(shape.s, uc)
-    d_e = cheb(shape.ds, uc)
+    s_e = cheb(shape, series, S, uc)
+    d_e = cheb(shape, series, DS, uc)
     if dl == 0.0:
         sv = scale * s_e
         dv = scale * d_e
-        ddv = scale * cheb(shape.dds, uc)
-        h = scale * cheb(shape.h, uc)
+        ddv = scale * cheb(shape, series, DDS, uc)
+        h = scale * cheb(shape, series, H, uc)
     else:       # the restoring continuation of inverse_constraint.TiltSeries.slope
         eps, nu0 = shape.blend, shape.nu0
         a = abs(dl)
@@ -87,24 +86,24 @@ def tilt_terms(shape, x, scale, g):
         sv = scale * (s_e + nu0 * dl + (d_e - nu0) * eps * (1.0 - ex) * sg)
         dv = scale * (nu0 + (d_e - nu0) * ex)
         ddv = -scale * (d_e - nu0) / eps * ex * sg
-        h = scale * (cheb(shape.h, uc) - 2.0 * g * (s_e * dl + 0.5 * nu0 * dl * dl + (
+        h = scale * (cheb(shape, series, H, uc) - 2.0 * g * (s_e * dl + 0.5 * nu0 * dl * dl + (
             d_e - nu0) * eps * (a - eps * (1.0 - ex))))
     q1 = 1.0 + sv * sv
     return math.atan(sv), dv / q1, ddv / q1 - 2.0 * sv * dv * dv / (q1 * q1), h
 
 
 @stage
-def vehicle_phase(shape, x, xd, scale):
+def vehicle_phase(shape, series, x, xd, scale):
     """The vehicle's orbital phase θ_v (λ = centre − radius·cos θ, λ̇ = radius·sin θ·θ̇)
     and the time τ(θ_v) along the orbit from its minimum."""
     u = min(max((x - shape.centre) / shape.radius, -1.0), 1.0)
-    rate = math.sqrt(max(scale * cheb(shape.q, u), 1e-300))
+    rate = math.sqrt(max(scale * cheb(shape, series, Q, u), 1e-300))
     ang = math.atan2(xd / (shape.radius * rate), (shape.centre - x) / shape.radius)
-    return ang, shape.tau_rate * ang + sines(shape.tau, ang)
+    return ang, shape.tau_rate * ang + sines(shape, series, TAU, ang)
 
 
 @stage
-def plate_phase(shape, t, omega):
+def plate_phase(shape, series, t, omega):
     """θ(t) of the plate's realized orbit."""
     arg = omega * (t - shape.t_min)
-    return arg + sines(shape.theta, arg)
+    return arg + sines(shape, series, THETA, arg)

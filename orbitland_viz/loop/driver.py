@@ -20,9 +20,7 @@ from __future__ import annotations
 import math
 
 import numba as nb
-import numpy as np
 
-from .. import plate_estimator
 from . import (
     exits,
     feedback,
@@ -38,29 +36,41 @@ from .attitude import trig
 from .transverse_state import transverse_state
 
 
-@nb.njit(cache=True, nogil=True)
-def closed_loop(x0, rec, out):
+# Without numba's reference counting (``_nrt=False``): every array comes in from Python
+# (LoopRecords, Workspace, Outputs), so the step increments and decrements no count. With
+# it, the arrays handed to the inlined stages cost an atomic increment and decrement each,
+# which made the loop 2x slower than the single function it replaced
+# (benchmarks/bench_loop_stages.py, docs/architecture.md).
+@nb.njit(cache=True, nogil=True, _nrt=False)
+def closed_loop(x0, rec, work, out):
     """Simulate ``rec.task.n_steps`` control periods from the true state x0, filling the
     :class:`~orbitland_viz.loop.exits.Outputs` ``out``; return (status, last index).
 
-    ``rec`` is a :class:`~orbitland_viz.loop.records.LoopRecords`. ``out.zeta`` has 9
-    columns, or 11 with the lateral axis. With ``rec.task.stop_at_touchdown`` the run ends
-    (ok) once it has touched down and the plan has reached the plate.
+    ``rec`` is a :class:`~orbitland_viz.loop.records.LoopRecords`, ``work`` its
+    :class:`~orbitland_viz.loop.records.Workspace` (from
+    :func:`orbitland_viz.loop.build.workspace`). ``out.zeta`` has 9 columns, or 11 with
+    the lateral axis. With ``rec.task.stop_at_touchdown`` the run ends (ok) once it has
+    touched down and the plan has reached the plate.
     """
-    task, sensor, design, plate, shape = rec.task, rec.sensor, rec.design, rec.plate, rec.shape
+    task, sensor, design, shape = rec.task, rec.sensor, rec.design, rec.shape
+    plate = rec.estimator
     lock, plan, ctrl, body = rec.lock, rec.plan, rec.controller, rec.plant
+    # the arrays, out of their records once (see LoopRecords)
+    noise, table, series, wind = rec.noise, rec.table, rec.series, rec.wind
+    samples, periods, amplitudes = rec.samples, rec.periods, rec.amplitudes
+    tables, estimate_out = rec.tables, rec.estimate_out
+    t_out, state_out, zeta_out, input_out, zref_out, landing_out = out
     dt, g, estimated = task.dt, task.g, plate.enabled
     observed = ctrl.observer.l2 > 0.0
-    s = x0.copy()
-    meas = np.empty(12)
-    zeta = np.empty(out.zeta.shape[1])
-    rows = np.empty(ctrl.table.shape[1] // 2)
-    tmp_rows = np.empty(rows.shape[0])
-    v = np.empty(4)
-    ring = measurement.new_ring(sensor, x0)
-    obs = observer.start(x0, sensor.delay_steps)
-    work = plant.workspace()
-    est = np.empty(plate_estimator.STATE_SIZE)
+    s, meas, zeta, v, rows, tmp_rows = (work.state, work.meas, work.zeta, work.v, work.rows,
+                                        work.tmp_rows)
+    ring, v_hat, d_hat, u_ring = work.ring, work.v_hat, work.d_hat, work.thrusts
+    est = work.filter
+    rk = (work.rk, work.rk_state)
+    for j in range(12):
+        s[j] = x0[j]
+    measurement.start(ring, x0)
+    observer.start(x0, v_hat, d_hat, u_ring)
     sampling = plate_belief.start(plate, est)
     st, seg = supervisor.start(plan)
     omega0 = 2.0 * math.pi / design.period
@@ -71,37 +81,39 @@ def closed_loop(x0, rec, out):
     status, k_last = exits.OK, task.n_steps
     for k in range(task.n_steps + 1):
         t = k * dt
-        measurement.measure(sensor, ring, s, k, meas)
-        observer.correct(ctrl.observer, obs, meas, dt)
+        measurement.measure(sensor, noise, ring, s, k, meas)
+        observer.correct(ctrl.observer, v_hat, d_hat, meas, dt)
         x, xd = meas[0], meas[6]
-        belief, sampling = plate_belief.believe(design, plate, est, sampling, omega0, t, dt,
-                                                k, g)
-        st, seg, guide = supervisor.supervise(lock, plan, shape, st, seg, belief, x, xd, t,
-                                              k, g)
-        c, f2 = transverse_state(ctrl, design, lock, shape, estimated, belief, guide, meas,
-                                 obs.d_hat, g, zeta)
+        belief, sampling = plate_belief.believe(design, plate, est, sampling, samples,
+                                                estimate_out, omega0, t, dt, k, g)
+        st, seg, guide = supervisor.supervise(lock, plan, shape, series, st, seg, belief, x,
+                                              xd, t, k, g)
+        c, f2 = transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide,
+                                 meas, d_hat, g, zeta)
         ts, frac = modified_lqr.schedule_time(design, lock, shape, estimated,
                                               ctrl.phase_schedule, belief, guide, x, xd, t)
         ff = lateral_axis.feed_forward(ctrl.lateral, belief.omega, ts, meas, observed,
-                                       obs.d_hat[1], zeta)
+                                       d_hat[1], zeta)
         if estimated:
-            modified_lqr.family_rows(plate, frac, belief.period, belief.amplitude, rows,
-                                     tmp_rows)
+            modified_lqr.family_rows(periods, amplitudes, tables, frac, belief.period,
+                                     belief.amplitude, rows, tmp_rows)
         else:
-            modified_lqr.gain_rows(ctrl.table, ts, belief.period, rows)
+            modified_lqr.gain_rows(table, ts, belief.period, rows)
         trg = tr if sensor.exact else trig(meas[3], meas[4], meas[5])
         modified_lqr.lqr_input(ctrl, rows, zeta, trg, xd, v)
         if ctrl.lateral.enabled:
             v[ctrl.lateral.index] += ff
         u, t1, t2, t3 = feedback.thrust_and_torques(ctrl, shape, guide.nu_p, c, f2, x, xd, v,
-                                                    obs.d_hat[2], trg, g)
-        observer.predict(ctrl.observer, obs, u, v[0], ctrl.mass, trg, k, dt, g)
-        exits.record(out, k, t, s, zeta, u, t1, t2, t3, guide, st.locked, st.eps)
+                                                    d_hat[2], trg, g)
+        observer.predict(ctrl.observer, v_hat, d_hat, u_ring, u, v[0], ctrl.mass, trg, k, dt,
+                         g)
+        exits.record(t_out, state_out, zeta_out, input_out, zref_out, landing_out, k, t, s,
+                     zeta, (u, t1, t2, t3), guide, st)
         code, stop, touched = exits.check(task, s, u, touched, guide.altitude)
         if stop:
             status, k_last = code, k
             break
         if k == task.n_steps:
             break
-        tr = plant.step(body, s, u, t1, t2, t3, meas, tr, k, dt, g, work)
+        tr = plant.step(body, wind, s, u, t1, t2, t3, meas, tr, k, dt, g, rk)
     return status, k_last

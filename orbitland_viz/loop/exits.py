@@ -47,22 +47,21 @@ class Outputs(NamedTuple):
 
 
 @stage
-def record(out, k, t, s, zeta, u, t1, t2, t3, guide, locked, eps):
-    """Row k of every output."""
-    out.t[k] = t
-    out.z_ref[k] = -guide.altitude
+def record(t_out, state_out, zeta_out, input_out, zref_out, landing_out, k, t, s, zeta,
+           inputs, guide, lock_state):
+    """Row k of every output (the arrays of :class:`Outputs`); ``inputs`` = (u, τ̄)."""
+    t_out[k] = t
+    zref_out[k] = -guide.altitude
     for j in range(12):
-        out.state[k, j] = s[j]
+        state_out[k, j] = s[j]
     for j in range(zeta.shape[0]):
-        out.zeta[k, j] = zeta[j]
-    out.inputs[k, 0] = u
-    out.inputs[k, 1] = t1
-    out.inputs[k, 2] = t2
-    out.inputs[k, 3] = t3
-    out.landing[k, 0] = guide.delta
-    out.landing[k, 1] = eps
-    out.landing[k, 2] = 1.0 if locked else 0.0
-    out.landing[k, 3] = guide.nu_p
+        zeta_out[k, j] = zeta[j]
+    for j in range(4):
+        input_out[k, j] = inputs[j]
+    landing_out[k, 0] = guide.delta
+    landing_out[k, 1] = lock_state.eps
+    landing_out[k, 2] = 1.0 if lock_state.locked else 0.0
+    landing_out[k, 3] = guide.nu_p
 
 
 @stage

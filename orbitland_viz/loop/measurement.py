@@ -11,16 +11,14 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numpy as np
-
 from .jit import stage
 
 
 class Measurement(NamedTuple):
-    """The sensor, one typed record. Built by :func:`orbitland_viz.loop.build.measurement`."""
+    """The sensor, one typed record. Built by :func:`orbitland_viz.loop.build.measurement`;
+    its noise, (n_steps + 1, 12) or (0, 12) without noise, travels beside it
+    (``LoopRecords.noise``)."""
 
-    #: (n_steps + 1, 12) the noise added at each control step; (0, 12) without noise
-    noise: np.ndarray
     #: the controller measures the state of this many control steps ago
     delay_steps: int
     #: no noise and no delay: the measured state is the true one
@@ -28,28 +26,26 @@ class Measurement(NamedTuple):
 
 
 @stage
-def new_ring(sensor, x0):
-    """The ring of true states: slot k % (delay+1) gets s_k, and the slot after it holds
-    s_{k−delay} (the initial state before that)."""
-    ring = np.empty((sensor.delay_steps + 1, 12))
-    for i in range(sensor.delay_steps + 1):
+def start(ring, x0):
+    """Fill the ring of true states, (delay + 1, 12): slot k % (delay+1) gets s_k, and the
+    slot after it holds s_{k−delay} (the initial state before that)."""
+    for i in range(ring.shape[0]):
         for j in range(12):
             ring[i, j] = x0[j]
-    return ring
 
 
 @stage
-def measure(sensor, ring, s, k, out):
+def measure(sensor, noise, ring, s, k, out):
     """out = the state measured at step k, from the true state s (kept in ``ring``)."""
     n_delay = sensor.delay_steps
-    use_noise = sensor.noise.shape[0] > 0
+    use_noise = noise.shape[0] > 0
     if n_delay > 0:
         slot = k % (n_delay + 1)
         for j in range(12):
             ring[slot, j] = s[j]
         old = (k + 1) % (n_delay + 1)
         for j in range(12):
-            out[j] = ring[old, j] + (sensor.noise[k, j] if use_noise else 0.0)
+            out[j] = ring[old, j] + (noise[k, j] if use_noise else 0.0)
     else:
         for j in range(12):
-            out[j] = s[j] + (sensor.noise[k, j] if use_noise else 0.0)
+            out[j] = s[j] + (noise[k, j] if use_noise else 0.0)

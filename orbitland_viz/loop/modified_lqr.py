@@ -84,14 +84,15 @@ def grid_weight(grid: np.ndarray, x: float) -> tuple[int, float]:
 
 
 @stage
-def family_rows(plate, frac: float, period: float, amplitude: float, out: np.ndarray,
+def family_rows(periods: np.ndarray, amplitudes: np.ndarray, tables: np.ndarray,
+                frac: float, period: float, amplitude: float, out: np.ndarray,
                 tmp: np.ndarray) -> None:
     """The gain rows at orbit phase fraction ``frac`` ∈ [0, 1), bilinear over the design
     family in (T, A) (docs/estimation.md measures the error of this interpolation)."""
-    i, fi = grid_weight(plate.periods, period)
-    j, fj = grid_weight(plate.amplitudes, amplitude)
-    nt = plate.periods.shape[0]
-    na = plate.amplitudes.shape[0]
+    i, fi = grid_weight(periods, period)
+    j, fj = grid_weight(amplitudes, amplitude)
+    nt = periods.shape[0]
+    na = amplitudes.shape[0]
     for c in range(out.shape[0]):
         out[c] = 0.0
     for di in range(2):
@@ -104,8 +105,8 @@ def family_rows(plate, frac: float, period: float, amplitude: float, out: np.nda
             jj = min(j + dj, na - 1)
             if wj == 0.0:
                 continue
-            p_i = plate.periods[ii]
-            gain_rows(plate.tables[ii, jj], frac * p_i, p_i, tmp)
+            p_i = periods[ii]
+            gain_rows(tables[ii, jj], frac * p_i, p_i, tmp)
             for c in range(out.shape[0]):
                 out[c] += wi * wj * tmp[c]
 

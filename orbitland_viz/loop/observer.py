@@ -14,8 +14,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numpy as np
-
 from .attitude import e3
 from .jit import stage
 
@@ -32,29 +30,23 @@ class DisturbanceObserver(NamedTuple):
 NO_OBSERVER = DisturbanceObserver(0.0, 0.0, 0.0)
 
 
-class ObserverState(NamedTuple):
-    """v̂ and d̂ (m/s, m/s²), and the ring of commanded thrusts aligned with the delayed
-    measurement: [u, u without d̂_z] per slot."""
-
-    v_hat: np.ndarray
-    d_hat: np.ndarray
-    thrusts: np.ndarray
-
-
 @stage
-def start(x0, delay_steps):
-    """v̂ from the measured velocity at t = 0, d̂ = 0."""
-    v_hat = np.empty(3)
+def start(x0, v_hat, d_hat, ring):
+    """The observer's state: v̂ (m/s) from the measured velocity at t = 0, d̂ = 0 (m/s²),
+    and the ring of commanded thrusts aligned with the delayed measurement, (delay + 1, 2):
+    [u, u without d̂_z] per slot."""
     for j in range(3):
         v_hat[j] = x0[6 + j]
-    return ObserverState(v_hat, np.zeros(3), np.zeros((delay_steps + 1, 2)))
+        d_hat[j] = 0.0
+    for i in range(ring.shape[0]):
+        ring[i, 0] = 0.0
+        ring[i, 1] = 0.0
 
 
 @stage
-def correct(dob, obs, meas, dt):
+def correct(dob, v_hat, d_hat, meas, dt):
     """The correction from the measured velocity ``meas[6:9]``."""
     if dob.l2 > 0.0:
-        v_hat, d_hat = obs.v_hat, obs.d_hat
         for j in range(3):
             e_v = meas[6 + j] - v_hat[j]
             d_hat[j] = min(max(d_hat[j] + dt * dob.l2 * e_v, -dob.limit), dob.limit)
@@ -62,7 +54,7 @@ def correct(dob, obs, meas, dt):
 
 
 @stage
-def predict(dob, obs, u, v0, mass, trig, k, dt, g):
+def predict(dob, v_hat, d_hat, ring, u, v0, mass, trig, k, dt, g):
     """The prediction over the step, with the thrust commanded when the measured state was
     the true one (the delay's ring), on the measured attitude ``trig``.
 
@@ -74,7 +66,6 @@ def predict(dob, obs, u, v0, mass, trig, k, dt, g):
     """
     if dob.l2 > 0.0:
         cf, ct = trig[0], trig[2]
-        ring = obs.thrusts
         n = ring.shape[0]
         slot = k % n
         ring[slot, 0] = u
@@ -82,7 +73,6 @@ def predict(dob, obs, u, v0, mass, trig, k, dt, g):
         old = (k + 1) % n
         u_z, u_h = ring[old, 0] / mass, ring[old, 1] / mass
         m_x, m_y, m_z = e3(trig)
-        v_hat, d_hat = obs.v_hat, obs.d_hat
         v_hat[0] += dt * (d_hat[0] - u_h * m_x)
         v_hat[1] += dt * (d_hat[1] - u_h * m_y)
         v_hat[2] += dt * (d_hat[2] + g - u_z * m_z)

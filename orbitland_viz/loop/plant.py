@@ -13,8 +13,6 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
-import numpy as np
-
 from .attitude import body_torque, e3, rigid_body_rhs, trig
 from .jit import stage
 
@@ -35,15 +33,10 @@ class Plant(NamedTuple):
     jx_plant: float
     jy_plant: float
     jz_plant: float
-    #: c_d/m of the drag, 1/s; (n_steps + 1, 3) the air's velocity (empty: no wind)
+    #: c_d/m of the drag, 1/s, and whether there is wind (its velocity, (n_steps + 1, 3),
+    #: travels beside the record: ``LoopRecords.wind``)
     drag_rate: float
-    wind: np.ndarray
-
-
-@stage
-def workspace():
-    """The rigid body's RK4 stages and its intermediate state."""
-    return np.empty((4, 12)), np.empty(12)
+    windy: bool
 
 
 @stage
@@ -75,7 +68,7 @@ def _drag_step(s, h, kd, w, a0, am, a1):
 def _rigid_step(plant, s, u_p, tb, w, h, g, work):
     """Classic RK4 of (27a) with (26c) over h, τ_b held."""
     rk, stage = work
-    windy = plant.wind.shape[0] > 0
+    windy = plant.windy
     kd, m = plant.drag_rate, plant.mass
     jx, jy, jz = plant.jx_plant, plant.jy_plant, plant.jz_plant
     rigid_body_rhs(s, u_p, tb, jx, jy, jz, m, g, rk[0])
@@ -120,7 +113,7 @@ def _model28_step(plant, s, u_p, t1, t2, t3, w, tr, h, g):
     ex, ey, ez = e3(tr)
     am = (-u_p * mx / m, -u_p * my / m, g - u_p * mz / m)
     a1 = (-u_p * ex / m, -u_p * ey / m, g - u_p * ez / m)
-    if plant.wind.shape[0] > 0:
+    if plant.windy:
         _drag_step(s, h, plant.drag_rate, w, a0, am, a1)
         return tr
     s[0] += h * s[6] + h * h / 6.0 * (a0[0] + 2.0 * am[0])
@@ -133,15 +126,12 @@ def _model28_step(plant, s, u_p, t1, t2, t3, w, tr, h, g):
 
 
 @stage
-def step(plant, s, u, t1, t2, t3, meas, tr, k, h, g, work):
+def step(plant, wind, s, u, t1, t2, t3, meas, tr, k, h, g, work):
     """Advance the true state s over the hold interval h of step k under (u, τ̄); return
     the trigonometry of the new attitude. ``tr`` is that of s's attitude now, ``meas`` the
     measured state (the rigid body's τ_b is computed from it)."""
     u_p = u * plant.thrust_scale      # ×1.0 is exact: the paper's run unchanged
-    if plant.wind.shape[0] > 0:
-        w = (plant.wind[k, 0], plant.wind[k, 1], plant.wind[k, 2])
-    else:
-        w = (0.0, 0.0, 0.0)
+    w = (wind[k, 0], wind[k, 1], wind[k, 2]) if plant.windy else (0.0, 0.0, 0.0)
     if plant.rigid_body:
         tb = body_torque(meas, t1, t2, t3, plant.jx, plant.jy, plant.jz)
         _rigid_step(plant, s, u_p, tb, w, h, g, work)

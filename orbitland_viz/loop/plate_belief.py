@@ -63,6 +63,26 @@ class PlateModel(NamedTuple):
     estimate_out: np.ndarray
 
 
+class PlateEstimator(NamedTuple):
+    """The numbers of a :class:`PlateModel` as the loop reads them; its arrays travel
+    beside it in :class:`~orbitland_viz.loop.records.LoopRecords` (a record holds no array:
+    docs/architecture.md says why). Built by :func:`orbitland_viz.loop.build.estimator`."""
+
+    enabled: bool
+    sample_period: float
+    r: float
+    q_ab: float
+    q_w: float
+    amplitude0: float
+    omega0: float
+    phase0: float
+    #: the design family's range: the estimates are clamped to it
+    period_min: float
+    period_max: float
+    amplitude_min: float
+    amplitude_max: float
+
+
 class Belief(NamedTuple):
     """The plate the controller flies at one step."""
 
@@ -92,30 +112,31 @@ def start(plate, est):
 
 
 @stage
-def believe(design, plate, est, sampling, omega0, t, dt, k, g):
-    """(Belief, Sampling) at step k (t = k·dt); ``omega0`` = 2π/``design.period``."""
+def believe(design, plate, est, sampling, samples, estimate_out, omega0, t, dt, k, g):
+    """(Belief, Sampling) at step k (t = k·dt); ``omega0`` = 2π/``design.period``.
+    ``plate`` is a :class:`PlateEstimator`, ``samples`` and ``estimate_out`` its
+    :class:`PlateModel`'s."""
     if not plate.enabled:
         return Belief(omega0, design.period, design.nu, design.amplitude,
                       omega0 * t + design.phase), sampling
     two_pi = 2.0 * math.pi
     j_next, t_sample = sampling.next, sampling.last_time
     # every sample whose time has come (causal: none from the future)
-    while j_next < plate.samples.shape[0] and j_next * plate.sample_period <= t + 1e-9 * dt:
-        plate_estimator.step(est, plate.samples[j_next],
+    while j_next < samples.shape[0] and j_next * plate.sample_period <= t + 1e-9 * dt:
+        plate_estimator.step(est, samples[j_next],
                              plate.sample_period if j_next > 0 else 0.0, plate.r,
                              plate.q_ab, plate.q_w)
         t_sample = j_next * plate.sample_period
         j_next += 1
     a_hat, w_hat, ph_hat = plate_estimator.outputs(est)
     # the family covers the range the estimate may take; outside it, its edge
-    w_lo = two_pi / plate.periods[plate.periods.shape[0] - 1]
-    w_hi = two_pi / plate.periods[0]
+    w_lo = two_pi / plate.period_max
+    w_hi = two_pi / plate.period_min
     omega = min(max(w_hat, w_lo), w_hi)
     period = two_pi / omega
-    amp = min(max(a_hat, plate.amplitudes[0]),
-              plate.amplitudes[plate.amplitudes.shape[0] - 1])
+    amp = min(max(a_hat, plate.amplitude_min), plate.amplitude_max)
     phase = ph_hat + omega * (t - t_sample)
-    plate.estimate_out[k, 0] = amp
-    plate.estimate_out[k, 1] = period
-    plate.estimate_out[k, 2] = (phase + math.pi) % two_pi - math.pi
+    estimate_out[k, 0] = amp
+    estimate_out[k, 1] = period
+    estimate_out[k, 2] = (phase + math.pi) % two_pi - math.pi
     return Belief(omega, period, omega * omega / g, amp, phase), Sampling(j_next, t_sample)

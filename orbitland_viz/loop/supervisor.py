@@ -107,7 +107,7 @@ def toward(seg: PlanState, rate: float, t: float):
 
 
 @stage
-def orbital_phases(lock, shape, belief, eps, x, xd, t):
+def orbital_phases(lock, shape, series, belief, eps, x, xd, t):
     """(θ_v, τ(θ_v), δ): the vehicle's orbital phase, the time along the realized orbit
     (harmonics only, else 0), and δ = θ_v − θ_plate wrapped to [−π, π) (ERRATA 12). The
     phase-locked vehicle's phase is measured on its ν' orbit, ω' = ω√(1 + ε)."""
@@ -115,8 +115,8 @@ def orbital_phases(lock, shape, belief, eps, x, xd, t):
     om_v = omega * math.sqrt(1.0 + eps) if lock.enabled else omega
     tau_v = 0.0
     if shape.general:     # the phase on the realized orbit (its time parametrization)
-        ang_v, tau_v = cs.vehicle_phase(shape, x, xd, 1.0 + eps if lock.enabled else 1.0)
-        ang_p = cs.plate_phase(shape, t, omega)
+        ang_v, tau_v = cs.vehicle_phase(shape, series, x, xd, 1.0 + eps if lock.enabled else 1.0)
+        ang_p = cs.plate_phase(shape, series, t, omega)
     else:                 # the plate's phase: ωt + ϑ, or the estimate φ̂(t)
         ang_v = math.atan2(x, xd / om_v)
         ang_p = belief.phase
@@ -125,7 +125,7 @@ def orbital_phases(lock, shape, belief, eps, x, xd, t):
 
 
 @stage
-def lock_step(lock, plan, shape, st, seg, belief, delta, x, xd, t, k, g):
+def lock_step(lock, plan, shape, series, st, seg, belief, delta, x, xd, t, k, g):
     """(b)-(c) of one step: (LockState, ν', I'). Only for ``lock.enabled``."""
     two_pi = 2.0 * math.pi
     # (b) pull the phase in: ε = sat(−kδ) (smooth), low-pass filtered, ν' = ν(1+ε)
@@ -134,7 +134,7 @@ def lock_step(lock, plan, shape, st, seg, belief, delta, x, xd, t, k, g):
     nu_p = belief.nu * (1.0 + eps)
     # I for the orbit of λ̈ + gν'λ = 0 through the plate's amplitude
     if shape.general:
-        i_raw = xd * xd - cs.tilt_terms(shape, x, 1.0 + eps, g)[3]
+        i_raw = xd * xd - cs.tilt_terms(shape, series, x, 1.0 + eps, g)[3]
     else:
         amp = belief.amplitude
         i_raw = xd * xd + g * nu_p * (x * x - amp * amp)
@@ -205,11 +205,12 @@ class Guidance(NamedTuple):
 
 
 @stage
-def supervise(lock, plan, shape, st, seg, belief, x, xd, t, k, g):
+def supervise(lock, plan, shape, series, st, seg, belief, x, xd, t, k, g):
     """One step of the supervisor: (LockState, PlanState, Guidance)."""
-    ang_v, tau_v, delta = orbital_phases(lock, shape, belief, st.eps, x, xd, t)
+    ang_v, tau_v, delta = orbital_phases(lock, shape, series, belief, st.eps, x, xd, t)
     nu_p, i_raw = belief.nu, 0.0
     if lock.enabled:
-        st, nu_p, i_raw = lock_step(lock, plan, shape, st, seg, belief, delta, x, xd, t, k, g)
+        st, nu_p, i_raw = lock_step(lock, plan, shape, series, st, seg, belief, delta, x, xd,
+                                     t, k, g)
     seg, alt, rate = plan_step(lock, plan, shape, st, seg, t)
     return st, seg, Guidance(delta, ang_v, tau_v, nu_p, i_raw, alt, rate)

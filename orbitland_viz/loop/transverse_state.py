@@ -37,8 +37,8 @@ def energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g):
 
 
 @stage
-def transverse_state(ctrl, design, lock, shape, estimated, belief, guide, meas, d_hat, g,
-                     zeta):
+def transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide, meas,
+                     d_hat, g, zeta):
     """Fill ζ[0:9] (9)-(11a); return (c(λ), f″(λ)) for the feedback (14) (f″ = 0 for the
     paper's sine). ``d_hat`` is the disturbance observer's d̂ (used when it is on)."""
     x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
@@ -46,7 +46,7 @@ def transverse_state(ctrl, design, lock, shape, estimated, belief, guide, meas, 
     nu_p = guide.nu_p
     f2 = h_x = 0.0
     if shape.general:
-        tilt_ref, c, f2, h_x = cs.tilt_terms(shape, x, nu_p / belief.nu, g)
+        tilt_ref, c, f2, h_x = cs.tilt_terms(shape, series, x, nu_p / belief.nu, g)
     else:
         c = nu_p / (1.0 + nu_p * nu_p * x * x)
         tilt_ref = math.atan(nu_p * x)
