@@ -96,7 +96,7 @@ def test_off_by_default_and_nothing_runs(case1, design1):
     with the field at 0 is bit for bit the default run (the golden paper-case tests hold
     the numbers)."""
     assert Scenario().control.disturbance_observer == 0.0
-    assert build.controller(case1, design1).observer.l2 == 0.0
+    assert build.controller(case1).observer.l2 == 0.0
     a = simulate(_with(case1, duration=5.0), design1)
     b = simulate(case1.replace(task=dataclasses.replace(case1.task, duration=5.0)), design1)
     assert np.array_equal(a.state, b.state) and np.array_equal(a.inputs, b.inputs)
