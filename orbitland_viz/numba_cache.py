@@ -18,6 +18,7 @@ specialization covers every strategy, schedule and noise setting); ``make run`` 
 
 from __future__ import annotations
 
+import hashlib
 import os
 import stat
 import sys
@@ -26,9 +27,10 @@ import time
 import warnings
 from pathlib import Path
 
-__all__ = ["ensure_writable_cache", "warm"]
+__all__ = ["ensure_writable_cache", "stamp_loop_together", "warm"]
 
 PACKAGE_DIR = Path(__file__).resolve().parent
+LOOP_DIR = PACKAGE_DIR / "loop"
 
 
 def _writable(folder: Path) -> bool:
@@ -84,6 +86,48 @@ def ensure_writable_cache(package_dir: Path = PACKAGE_DIR) -> Path | None:
                   f"writable, so numba's compile cache goes to {folder}; set "
                   f"NUMBA_CACHE_DIR to choose the folder", RuntimeWarning, stacklevel=2)
     return folder
+
+
+def loop_sources(package_dir: Path = PACKAGE_DIR) -> list[Path]:
+    """The files whose code the compiled loop inlines: its stages and the plate filter."""
+    return [*sorted((package_dir / "loop").glob("*.py")), package_dir / "plate_estimator.py"]
+
+
+def loop_stamp(sources: list[Path] | None = None) -> tuple[str, str]:
+    """One stamp for all of ``sources`` (SHA-256 of their names and contents)."""
+    h = hashlib.sha256()
+    for path in loop_sources() if sources is None else sources:
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    return ("orbitland_viz.loop", h.hexdigest())
+
+
+def stamp_loop_together() -> None:
+    """Make numba's cache of every function in ``orbitland_viz/loop`` depend on all the
+    loop's sources, not on its own file alone.
+
+    The stages are inlined into the driver at numba's IR level, so the driver's compiled
+    code holds theirs; numba keys a cache entry on the source of the function's own file,
+    and would otherwise load a stale driver after a change of a stage in another file.
+    Runs before the loop's modules are imported (their decorators pick the locator).
+    """
+    from numba.core import caching
+
+    def stamped(base: type) -> type:
+        class LoopStamped(base):
+            def get_source_stamp(self):
+                if Path(self._py_file).resolve().parent == LOOP_DIR:
+                    return loop_stamp()
+                return super().get_source_stamp()
+        LoopStamped.__name__ = LoopStamped.__qualname__ = f"LoopStamped{base.__name__}"
+        return LoopStamped
+
+    bases = (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
+             caching.UserWideCacheLocator)
+    classes = caching.CacheImpl._locator_classes
+    if not any(c.__name__.startswith("LoopStamped") for c in classes):
+        caching.CacheImpl._locator_classes = [stamped(c) if c in bases else c
+                                              for c in classes]
 
 
 def warm() -> float:

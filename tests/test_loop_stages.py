@@ -281,3 +281,29 @@ def test_no_compiled_function_is_longer_than_120_lines():
             for p, fn in _functions() if compiled(fn) and fn.end_lineno - fn.lineno + 1 > 120]
     n_compiled = sum(1 for _, fn in _functions() if compiled(fn))
     assert n_compiled > 30 and not long, long
+
+
+# --- the compile cache of inlined stages --------------------------------------------------------
+
+def test_the_drivers_cache_depends_on_every_stages_source(tmp_path):
+    """The stages are inlined into the driver, so its cache entry must go stale when any
+    stage changes, not only when driver.py does (numba_cache.stamp_loop_together)."""
+    from orbitland_viz import numba_cache
+    from orbitland_viz.loop.driver import closed_loop
+
+    locator = closed_loop._cache._impl.locator
+    assert type(locator).__name__.startswith("LoopStamped")
+    assert locator.get_source_stamp() == numba_cache.loop_stamp()
+    sources = numba_cache.loop_sources()
+    assert {p.name for p in sources} >= {"driver.py", "plant.py", "supervisor.py",
+                                         "plate_estimator.py"}
+    copies = []
+    for p in sources:
+        c = tmp_path / p.name
+        c.write_bytes(p.read_bytes())
+        copies.append(c)
+    before = numba_cache.loop_stamp(copies)
+    assert before == numba_cache.loop_stamp()
+    plant_copy = next(c for c in copies if c.name == "plant.py")
+    plant_copy.write_text(plant_copy.read_text().replace("0.5 * h", "0.25 * h", 1))
+    assert numba_cache.loop_stamp(copies) != before

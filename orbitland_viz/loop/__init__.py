@@ -9,3 +9,7 @@ estimated), :mod:`.supervisor` (phase, phase lock, descent plan), :mod:`.transve
 (:mod:`.driver`) calls them once per step; :mod:`.build` makes their records from a
 Scenario and a Design.
 """
+
+from ..numba_cache import stamp_loop_together
+
+stamp_loop_together()   # before any stage is decorated (numba_cache says why)
