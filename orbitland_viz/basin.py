@@ -5,7 +5,7 @@
 One design is shared by every start (only the initial state changes), so the sweep designs
 once, in the calling process, and ships the gain table R with each chunk of starts. The
 workers need neither casadi nor the Riccati solver: they run the compiled closed loop of
-:mod:`orbitland_viz.kernel` through one :class:`~orbitland_viz.simulate.KernelRunner`
+:mod:`orbitland_viz.loop` through one :class:`~orbitland_viz.simulate.KernelRunner`
 per thread, re-using its buffers, and classify each run with
 :func:`orbitland_viz.metrics.touchdown`, the verdict :func:`orbitland_viz.run` gives::
 

@@ -46,7 +46,7 @@ class ConstraintFamily:
     carries atan(νλ)), ``rest_angles`` (φ, θ, ψ at λ = 0) and the lateral lever
     (``lateral_index``: the entry y_j that steers y, with ë_y ≈ ``lateral_sign``·g·y_j at
     λ = 0, docs/lateral.md) describe the same family in the form the compiled loop of
-    :mod:`orbitland_viz.kernel` takes; tests check them against the AD terms.
+    :mod:`orbitland_viz.loop` takes; tests check them against the AD terms.
     """
 
     name: str

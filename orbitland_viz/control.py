@@ -1,7 +1,7 @@
 """The controller of Section II applied to (28): feedback transformation (14) and modified LQR (22).
 
 This is the readable reference, built directly on the AD terms of
-:mod:`orbitland_viz.constraints`. The compiled closed loop in :mod:`orbitland_viz.kernel`
+:mod:`orbitland_viz.constraints`. The compiled closed loop in :mod:`orbitland_viz.loop`
 computes the same law; tests hold the two to 1e-12.
 
 Per control step, from the measured state:

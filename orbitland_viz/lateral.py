@@ -20,7 +20,7 @@ feed-forward, not a new holonomic constraint. The acceleration is added to v_j s
 angle follows its reference under ÿ_j = v_j. For the roll family it reads atan(ν λ_y*).
 
 :class:`LateralReference` is the readable form; the compiled loop of
-:mod:`orbitland_viz.kernel` computes the same (tests hold the two together).
+:mod:`orbitland_viz.loop.lateral_axis` computes the same (tests hold the two together).
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ propagates φ̂ + ω̂(t − t_k).
 
 The functions below are numba-compiled and take the filter as one float array
 (:data:`STATE_SIZE` entries: x, then P row by row), so the compiled closed loop
-(:mod:`orbitland_viz.kernel`) runs the very same code, one step per sample, causally: a
+(:mod:`orbitland_viz.loop.plate_belief`) runs the very same code, one step per sample, causally: a
 sample taken at t_k is used from t_k on. :class:`PlateEstimator` wraps them for plain
 Python (tests, benchmarks).
 """
