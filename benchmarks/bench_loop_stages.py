@@ -48,7 +48,15 @@ assert ov.__file__.startswith(sys.argv[4]), ov.__file__
 s = ov.presets.get("paper-case1")
 if what == "precompile":
     from orbitland_viz.numba_cache import warm
-    t0 = time.perf_counter(); warm(); print(json.dumps(time.perf_counter() - t0)); sys.exit()
+    t0 = time.perf_counter(); warm(); elapsed = time.perf_counter() - t0
+    if len(sys.argv) > 5:   # the stages' calls left in the driver's code (inlined: none)
+        import re
+        from orbitland_viz.loop.driver import closed_loop
+        ll = closed_loop.inspect_llvm(closed_loop.signatures[0])
+        names = sorted({n for n in re.findall(r"call [^@]*@_ZN\d+orbitland_viz(\w+?)B", ll)
+                        if "closed_loop" not in n})
+        print("calls:", json.dumps(names))
+    print(json.dumps(elapsed)); sys.exit()
 d = ov.design(s)
 ov.run(s)                                   # load the loop, fill the caches
 def median_ms(fn):
@@ -84,16 +92,20 @@ def extract(commit: str, into: Path) -> Path:
     return into
 
 
-def measure(pkg_root: Path, cache: Path, what: str, repeats: int, grid: int) -> float:
+def measure(pkg_root: Path, cache: Path, what: str, repeats: int, grid: int,
+            calls: list | None = None) -> float:
     env = dict(os.environ, PYTHONPATH=str(pkg_root), NUMBA_CACHE_DIR=str(cache))
     if what == "precompile":
         cache = Path(tempfile.mkdtemp(prefix="nbcold-", dir=cache.parent))
         env["NUMBA_CACHE_DIR"] = str(cache)
     out = subprocess.run([sys.executable, "-c", PROBE, what, str(repeats), str(grid),
-                          str(pkg_root)], env=env, capture_output=True, text=True,
-                         cwd=str(cache.parent))
+                          str(pkg_root), *(["calls"] if calls is not None else [])],
+                         env=env, capture_output=True, text=True, cwd=str(cache.parent))
     if out.returncode:
         raise RuntimeError(f"{what} in {pkg_root}: {out.stderr[-2000:]}")
+    for line in out.stdout.splitlines():
+        if calls is not None and line.startswith("calls: "):
+            calls.extend(json.loads(line[len("calls: "):]))
     return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -140,6 +152,13 @@ def main(argv: list[str] | None = None) -> int:
         summary[what] = {"baseline": b, "stages": c, "ratio": ratio,
                          "samples": got[what]}
     print(f"({time.perf_counter() - t_start:.0f} s, load {os.getloadavg()[0]:.2f})")
+    if "precompile" in args.only:
+        # numba inlines the stages: check it, on the code of a fresh compile
+        left: list[str] = []
+        measure(ROOT, caches["stages"], "precompile", 1, args.grid, calls=left)
+        print(f"orbitland_viz functions the driver still calls (not inlined): "
+              f"{left or 'none'}")
+        summary["not_inlined"] = left
     if args.json:
         print(json.dumps({"baseline_commit": commit, "figures": summary}))
     return 0 if worst <= TARGET else 1

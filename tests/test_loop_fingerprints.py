@@ -32,3 +32,19 @@ def test_every_case_exercises_its_capability():
     assert s["estimation"].estimation.enabled
     assert s["printed-kappa2"].control.kappa2 == "printed"
     assert s["paper-case2"].noise.enabled
+
+
+def test_the_baseline_loop_stays_reachable(tmp_path):
+    """benchmarks/bench_loop_stages.py times the old loop at the fingerprints' commit: the
+    commit's package comes out of git with its single-function loop."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_loop_stages.py"
+    spec = importlib.util.spec_from_file_location("bench_loop_stages", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert bench.baseline_commit() == lf.load()["baseline_commit"]
+    root = bench.extract(bench.baseline_commit(), tmp_path / "base")
+    old = (root / "orbitland_viz" / "kernel.py").read_text()
+    assert "def closed_loop(" in old and not (root / "orbitland_viz" / "loop").exists()
