@@ -275,7 +275,7 @@ def test_no_function_takes_more_than_16_parameters():
 
 def test_no_compiled_function_is_longer_than_120_lines():
     def compiled(fn):
-        return any("njit" in ast.unparse(d) or ast.unparse(d) == "stage"
+        return any("njit" in ast.unparse(d) or ast.unparse(d) in ("stage", "helper")
                    for d in fn.decorator_list)
     long = [f"{p}:{fn.lineno} {fn.name} ({fn.end_lineno - fn.lineno + 1})"
             for p, fn in _functions() if compiled(fn) and fn.end_lineno - fn.lineno + 1 > 120]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .jit import stage
+from .jit import helper, stage
 
 
 @stage
@@ -26,7 +26,7 @@ def e3(tr) -> tuple[float, float, float]:
     return cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct
 
 
-@stage
+@helper
 def euler_rates(phi, theta, dphi, dtheta, dpsi):
     """ω = Q η̇ (25) and Q̇ η̇, for roll-pitch-yaw angles (model.euler_rate_matrix[_dot])."""
     cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)
@@ -39,7 +39,7 @@ def euler_rates(phi, theta, dphi, dtheta, dpsi):
     return w0, w1, w2, q0, q1, q2
 
 
-@stage
+@helper
 def body_torque(s, t1, t2, t3, jx, jy, jz):
     """τ_b of Section III, Q^{-T}(M τ̄ + D η̇) with M = QᵀJQ and D of (27b), which
     simplifies to J(Q τ̄ + Q̇ η̇) + ω × Jω (model.body_torque)."""
@@ -53,7 +53,7 @@ def body_torque(s, t1, t2, t3, jx, jy, jz):
             jz * a2 + w0 * jy * w1 - w1 * jx * w0)
 
 
-@stage
+@helper
 def rigid_body_rhs(s, u, tb, jx, jy, jz, mass, g, out):
     """(27a) with (26c), J_b ω̇ = −ω × J_b ω + τ_b, η̈ = Q⁻¹(ω̇ − Q̇ η̇) (model.rigid_body_rhs)."""
     phi, theta = s[3], s[4]

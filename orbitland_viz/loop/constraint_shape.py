@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .jit import stage
+from .jit import helper
 
 #: The rows of the series array that travels beside a :class:`ConstraintShape`: Chebyshev
 #: coefficients (in u = (λ − centre)/radius) of s = tan f, ds/dλ, d²s/dλ², h = λ̇² on the
@@ -42,7 +42,7 @@ class ConstraintShape(NamedTuple):
     blend: float
 
 
-@stage
+@helper
 def cheb(shape, series, row, u):
     """Σ c_k T_k(u) of the series in ``row``, by Clenshaw's recurrence."""
     b1 = 0.0
@@ -52,7 +52,7 @@ def cheb(shape, series, row, u):
     return u * b1 - b2 + series[row, 0]
 
 
-@stage
+@helper
 def sines(shape, series, row, x):
     """Σ b[k−1] sin(kx), k = 1.., of the row's b, by the recurrence
     sin((k+1)x) = 2cos x sin kx − sin((k−1)x)."""
@@ -65,7 +65,7 @@ def sines(shape, series, row, x):
     return acc
 
 
-@stage
+@helper
 def tilt_terms(shape, series, x, scale, g):
     """f(λ), f′(λ), f″(λ) of f = atan(scale·s(λ)) and h(λ)·scale, at λ = x."""
     u = (x - shape.centre) / shape.radius
@@ -92,7 +92,7 @@ def tilt_terms(shape, series, x, scale, g):
     return math.atan(sv), dv / q1, ddv / q1 - 2.0 * sv * dv * dv / (q1 * q1), h
 
 
-@stage
+@helper
 def vehicle_phase(shape, series, x, xd, scale):
     """The vehicle's orbital phase θ_v (λ = centre − radius·cos θ, λ̇ = radius·sin θ·θ̇)
     and the time τ(θ_v) along the orbit from its minimum."""
@@ -102,7 +102,7 @@ def vehicle_phase(shape, series, x, xd, scale):
     return ang, shape.tau_rate * ang + sines(shape, series, TAU, ang)
 
 
-@stage
+@helper
 def plate_phase(shape, series, t, omega):
     """θ(t) of the plate's realized orbit."""
     arg = omega * (t - shape.t_min)

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from .jit import stage
+from .jit import helper, stage
 
 
 @stage
@@ -43,7 +43,7 @@ def schedule_time(design, lock, shape, estimated, phase_schedule, belief, guide,
     return t % period, 0.0
 
 
-@stage
+@helper
 def gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> None:
     """Cubic Hermite interpolation of the tabulated R rows at the schedule time ts.
 
@@ -69,7 +69,7 @@ def gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> Non
                   + h11 * tab[i1, ncol + j])
 
 
-@stage
+@helper
 def grid_weight(grid: np.ndarray, x: float) -> tuple[int, float]:
     """(i, f): x between grid[i] and grid[i+1] at fraction f, clamped to the grid's ends."""
     n = grid.shape[0]
@@ -83,7 +83,7 @@ def grid_weight(grid: np.ndarray, x: float) -> tuple[int, float]:
     return i, (x - grid[i]) / (grid[i + 1] - grid[i])
 
 
-@stage
+@helper
 def family_rows(periods: np.ndarray, amplitudes: np.ndarray, tables: np.ndarray,
                 frac: float, period: float, amplitude: float, out: np.ndarray,
                 tmp: np.ndarray) -> None:

@@ -14,7 +14,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from .attitude import body_torque, e3, rigid_body_rhs, trig
-from .jit import stage
+from .jit import helper, stage
 
 
 class Plant(NamedTuple):
@@ -39,7 +39,7 @@ class Plant(NamedTuple):
     windy: bool
 
 
-@stage
+@helper
 def _add_drag(s, kd, wx, wy, wz, out):
     """The drag acceleration −(c_d/m)(v − w) added to the velocity rows of ``out``."""
     out[6] -= kd * (s[6] - wx)
@@ -47,7 +47,7 @@ def _add_drag(s, kd, wx, wy, wz, out):
     out[8] -= kd * (s[8] - wz)
 
 
-@stage
+@helper
 def _drag_step(s, h, kd, w, a0, am, a1):
     """One RK4 step of ṗ = v, v̇ = a(t) − k_d (v − w) on the translational rows of s, with
     a(t) known at the step's start, middle and end (the attitude is integrated exactly)."""
@@ -64,7 +64,7 @@ def _drag_step(s, h, kd, w, a0, am, a1):
         s[6 + i] += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
 
 
-@stage
+@helper
 def _rigid_step(plant, s, u_p, tb, w, h, g, work):
     """Classic RK4 of (27a) with (26c) over h, τ_b held."""
     rk, stage = work
