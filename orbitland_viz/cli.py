@@ -391,6 +391,18 @@ def _montecarlo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _presets() -> int:
+    """Each preset: its name and title on one line, then its lesson, wrapped and indented."""
+    import textwrap
+
+    for name in presets.names():
+        print(f"{name}: {presets.title(name)}")
+        print(textwrap.fill(presets.describe(name), width=88, initial_indent="    ",
+                            subsequent_indent="    ", break_on_hyphens=False))
+        print()
+    return 0
+
+
 def _one_line(exc: BaseException) -> str:
     """The message on one line, whatever newlines a value or a solver put into it."""
     return " ".join(str(exc).split())
@@ -403,9 +415,7 @@ def main(argv: list[str] | None = None) -> int:
             return _dashboard(argv[1:])
         args = _parser().parse_args(argv)
         if args.command == "presets":
-            for name in presets.names():
-                print(f"{name}\t{presets.describe(name)}")
-            return 0
+            return _presets()
         if args.command == "simulate":
             return _simulate(args)
         if args.command == "export-html":

@@ -495,6 +495,32 @@ def test_preset_and_reset(dash):
     assert dash.controls.handles["platform.phase"].value == pytest.approx(45.0)
 
 
+def test_every_preset_loads_and_its_lesson_is_shown_under_the_dropdown(dash):
+    """The dropdown offers every preset; choosing one sets its scenario and shows its
+    lesson (as the page receives it) under the dropdown; reset keeps both."""
+    from orbitland_viz.dashboard.controls import PRESET_LABELS
+
+    assert sorted(PRESET_LABELS.values()) == sorted(ov.presets.names())
+    shown = h.gui_prop(dash.server, dash.controls.preset, "options")
+    assert tuple(shown) == tuple(PRESET_LABELS)
+    try:
+        for name in ("rigid-body", "sideways-plate"):
+            dash.controls.preset.value = name
+            assert dash.wait_idle(WAIT)
+            assert dash.scenario == ov.presets.get(name)
+            assert ov.presets.describe(name) in h.markdown(dash.server, dash.controls.lesson)
+        # the plant of rigid-body is a Setup field (Options → plant)
+        dash.controls.preset.value = "rigid-body"
+        assert dash.wait_idle(WAIT)
+        assert dash.controls.handles["sim.plant"].value == "rigid_body"
+        assert dash.current_run.scenario.sim.plant == "rigid_body"
+    finally:
+        dash.controls.preset.value = "paper case 1"
+        assert dash.wait_idle(WAIT)
+    assert ov.presets.describe("paper-case1") in h.markdown(dash.server, dash.controls.lesson)
+    assert dash.controls.handles["sim.plant"].value == "model28"
+
+
 def test_nu_and_theta_hint_are_shown(dash):
     dash.set_value("platform.period", 4.0)
     assert dash.wait_idle(WAIT)

@@ -201,3 +201,14 @@ def test_rigid_body(runs):
     s = r.scenario.initial_state
     quotes("rigid-body", f"{s.y:g} m to the side", f"{np.degrees(s.psi):.1f}°",
            cm(offset(r)), f"lands {cm(offset(heavier))}")
+
+
+def test_orbitland_presets_prints_every_name_title_and_lesson(capsys):
+    from orbitland_viz.cli import main
+
+    assert main(["presets"]) == 0
+    out = capsys.readouterr().out
+    flat = " ".join(out.split())
+    for name in presets.names():
+        assert f"{name}: {presets.title(name)}" in out
+        assert " ".join(presets.describe(name).split()) in flat, name

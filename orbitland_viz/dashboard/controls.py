@@ -37,6 +37,7 @@ from ..scenario import (
     LATERALS,
     MAX_HARMONICS,
     MAX_TILT_DEG,
+    PLANTS,
     SCHEDULES,
     Scenario,
     ScenarioError,
@@ -53,10 +54,18 @@ GAINS_NOTE = (
     "Γ weighs the inputs v of (20), Θ the transverse state ζ = (I, y, ẏ)."
 )
 LOCK_HINT = "Used by the phase-locked landing strategy only (Options); paper ignores it."
+#: Dropdown label -> preset name: the paper's two cases by their old labels, the teaching
+#: presets by their names (scripts and lessons refer to them by name).
 PRESET_LABELS: dict[str, str] = {
     "paper case 1": "paper-case1",
     "paper case 2": "paper-case2",
+    **{name: name for name in presets.names() if name not in ("paper-case1", "paper-case2")},
 }
+
+
+def lesson_markdown(name: str) -> str:
+    """The lesson of preset ``name`` as shown under the dropdown."""
+    return f"**{presets.title(name)}.** {presets.describe(name)}"
 
 
 def _show(value: Any) -> str:
@@ -253,6 +262,10 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                            "the paper's typo, half of it, for teaching: the design's model is "
                            "then wrong; the Design tab shows what that does to the true "
                            "loop."),
+            FieldSpec("sim.plant", "sim.plant", "plant", "dropdown", options=PLANTS,
+                      hint="model28: the paper's model (28), η̈ = τ̄. rigid_body: the "
+                           "attitude dynamics (26c) with J_b; the inertia error acts only "
+                           "there (docs/lateral.md)."),
             _number("control.disturbance_observer", "disturbance observer ω_o (rad/s)", 1.0,
                     hint="0: off, the paper's law. Otherwise 0.5-50 rad/s: integral action "
                          "against drag, mass and thrust errors (docs/robustness.md); with "
@@ -344,7 +357,9 @@ class Controls:
         self.handles: dict[str, Any] = {}
 
         self.preset = gui.add_dropdown("Preset", tuple(PRESET_LABELS), initial_value=preset,
-                                       hint="The paper's two case studies of Section V.")
+                                       hint="The paper's two case studies of Section V and "
+                                            "the teaching demos; the lesson is below.")
+        self.lesson = gui.add_markdown(lesson_markdown(PRESET_LABELS[preset]))
         self.reset_button = gui.add_button("Reset to defaults", icon=viser.Icon.REFRESH,
                                            hint="Back to the selected preset's values.")
         self.preset.on_update(self._preset_changed)
@@ -545,6 +560,7 @@ class Controls:
                 self.preset.value = shown
             finally:
                 self._local.internal = False
+            self.lesson.content = lesson_markdown(name)
             self.apply_scenario(scenario, f"preset {shown}")
 
     def reset(self) -> None:
