@@ -174,8 +174,8 @@ PRESETS: dict[str, Preset] = {
         "controller estimates A, T and ϑ online from noisy samples, starting with a "
         "period 15 % wrong (Drift & estimation), and lands phase-locked. In Plots, the "
         "plate-period chart shows T̂ (blue) 0.75 s off at t = 0 and within 0.05 s of the "
-        "true T(t) (red) by t = 2 s; Touchdown: landed 0.7 cm from the centre, with T̂ off by 0.04 s "
-        "then. Untick 'estimate the plate online' and it misses by 69.2 cm.",
+        "true T(t) (red) by t = 2 s; Touchdown: landed 0.7 cm from the centre, with T̂ "
+        "off by 0.04 s then. Untick 'estimate the plate online' and it misses by 69.2 cm.",
         drifting_plate_estimated),
     "wave-shaped-plate": Preset(
         "A wave-shaped plate: a sum of harmonics",

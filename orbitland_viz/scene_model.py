@@ -23,9 +23,10 @@ All quaternions are w-first (w, x, y, z), as in ``viser.transforms.SO3``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Literal, NamedTuple
+from typing import Any, Literal, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -39,15 +40,35 @@ __all__ = [
     "camera_framing",
     "euler_to_matrix",
     "even_indices",
+    "extent_points",
+    "fit_camera",
     "matrix_to_quat_wxyz",
     "ned_to_zup_position",
     "ned_to_zup_rotation",
+    "outline_frames",
+    "run_nodes",
     "scene_frames",
     "scene_nodes",
 ]
 
 RGB = tuple[int, int, int]
 FloatArray = NDArray[np.float64]
+
+#: viser's default vertical field of view. The framing uses the narrower of the vertical
+#: and horizontal angles: with both panels docked the 3D view is often portrait.
+VIEWER_FOV = np.deg2rad(75.0)
+#: The camera looks at the landing from here (z-up): the −y side, a little from +x and
+#: above, as :func:`scene_model.camera_framing`.
+VIEW_DIRECTION = (0.35, -1.0, 0.5)
+#: Half the quadrotor's span plus a little: the margin around every framed point (m).
+FRAME_PAD = 0.35
+#: Fraction of the view left free around the framed points.
+FRAME_MARGIN = 0.06
+#: Samples used for the static nodes (trail, grid, track extent) and the camera framing.
+#: 1000 over a 60 s run are 60 ms apart: the plate's turning points are then missed by at
+#: most A(1 − cos(ω · 30 ms)) ≈ 0.4 mm, far inside the 5 cm track steps and the framing's
+#: 35 cm pad; each new run maps them (rotations included), so fewer is cheaper per change.
+OUTLINE_POINTS = 1000
 
 #: Colours (0-255 RGB) of the nodes that are not meshes.
 COLORS: dict[str, RGB] = {
@@ -307,7 +328,7 @@ def _tuple4(a: ArrayLike) -> tuple[float, float, float, float]:
     return (w, x, y, z)
 
 
-def _extent_points(frames: SceneFrames) -> FloatArray:
+def extent_points(frames: SceneFrames) -> FloatArray:
     """Points the view must contain: the vehicle's path and the platform down to the ground."""
     ground = frames.platform_positions * (1.0, 1.0, 0.0)
     return np.concatenate([frames.quadrotor_positions, frames.platform_positions, ground])
@@ -344,7 +365,7 @@ def scene_nodes(
     lo, hi = float(px.min()), float(px.max())
     track_length = hi - lo + _ROVER_LENGTH + 0.4
     # Ground grid: covers everything with a 1 m margin, whole metres, centre on the cells.
-    pts = _extent_points(frames)
+    pts = extent_points(frames)
     cell = 0.25
     centre = np.round((pts.min(axis=0) + pts.max(axis=0)) / 2 / cell) * cell
     half = np.max(np.abs(pts - centre), axis=0) + 1.0
@@ -434,8 +455,73 @@ def camera_framing(
     if u.shape != (3,) or not np.linalg.norm(u) > 0:
         raise ValueError(f"direction must be a non-zero 3-vector, got {direction!r}")
     u = u / np.linalg.norm(u)
-    pts = _extent_points(frames)
+    pts = extent_points(frames)
     centre = (pts.min(axis=0) + pts.max(axis=0)) / 2
     radius = float(np.max(np.linalg.norm(pts - centre, axis=1))) + _MESH_RADIUS
     distance = radius / np.sin(fov / 2)
     return CameraFraming(_tuple3(centre + distance * u), _tuple3(centre))
+
+
+def outline_frames(run: Any, points: int = OUTLINE_POINTS) -> SceneFrames:
+    """Z-up poses of evenly spaced samples of ``run`` (a :class:`pipeline.Run`): enough for
+    the trail, the extents and the camera."""
+    idx = even_indices(len(run.t), points)
+    return scene_frames(run.t[idx], run.state[idx], run.platform_x[idx],
+                                    run.scenario.task.landing_altitude, run.platform_y[idx])
+
+
+
+def fit_camera(points: np.ndarray, *, aspect: float, offset: float = 0.0,
+               fov: float = VIEWER_FOV, direction: Any = VIEW_DIRECTION,
+               pad: float = FRAME_PAD, margin: float = FRAME_MARGIN) -> CameraFraming:
+    """The closest camera along ``direction`` that shows every point (padded by ``pad``).
+
+    The view is a window of width/height ``aspect`` whose centre sits ``offset`` half
+    heights right of the canvas centre (the docked panels cover the canvas' sides);
+    ``fov`` is the canvas' vertical field of view. Unlike a bounding sphere this fits the
+    projected points themselves, so a tall, narrow landing fills a tall, narrow view.
+    """
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    u = np.asarray(direction, dtype=float)
+    u = u / np.linalg.norm(u)
+    f = -u
+    r = np.cross(f, (0.0, 0.0, 1.0))
+    r /= np.linalg.norm(r)
+    c = np.cross(r, f)
+    centre = (pts.min(axis=0) + pts.max(axis=0)) / 2
+    tv = math.tan(fov / 2)
+    half_h = tv / (1 + margin)                 # vertical half-extent, as a tangent
+    half_w = tv * aspect / (1 + margin)        # horizontal half-extent of the window
+    o = offset * tv                            # window centre, as a tangent
+    rel = pts - centre
+    x, y, z = rel @ r, rel @ c, rel @ f
+    # The camera sits at distance d along u: a point's depth is d + z, and each edge of the
+    # window bounds it linearly in d, so the closest camera is the largest of the bounds
+    # (x + o d ± pad within (o ± half_w)(d + z), |y| + pad within half_h (d + z), and a
+    # depth of at least pad + 5 cm), in closed form over all the points at once.
+    d = float(max(
+        np.max((x + pad - (o + half_w) * z) / half_w),
+        np.max((pad - x + (o - half_w) * z) / half_w),
+        np.max((np.abs(y) + pad) / half_h - z),
+        np.max(pad + 0.05 - z) * (1 + 1e-9) + 1e-9,
+        0.0))
+    look_at = centre - o * d * r
+    position = look_at + d * u
+    return CameraFraming(tuple(float(v) for v in position),  # type: ignore[arg-type]
+                         tuple(float(v) for v in look_at))  # type: ignore[arg-type]
+
+def run_nodes(run: Any, frames: SceneFrames, trail_max_points: int) -> tuple[NodeSpec, ...]:
+    """:func:`scene_nodes` of ``run`` (a :class:`pipeline.Run`) from its ``frames``: the
+    plate's amplitude and size, the hover altitude and, with harmonics, the realized
+    orbit's range, which the inverse design places exactly at λ*'s minimum and maximum
+    (docs/harmonics.md)."""
+    p = run.scenario.platform
+    real = run.design.diagnostics.get("realization")
+    return scene_nodes(
+        frames,
+        amplitude=p.amplitude,
+        orbit_range=None if real is None else (real.tilt.lo, real.tilt.hi),
+        orbit_altitude=run.scenario.task.start_altitude,
+        plate_size=run.scenario.task.plate_size,
+        trail_max_points=trail_max_points,
+    )

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from ..charts import BLUE, GREEN, GREY, ORANGE, PURPLE, RED
 from ..pipeline import Design
-from .plots import BLUE, GREEN, GREY, ORANGE, PURPLE, RED
 
 #: Samples of R(t) and K(t) over one period.
 PERIOD_POINTS = 400

@@ -38,11 +38,20 @@ import numpy as np
 from .. import meshes, scene_model
 from ..meshes import load_asset
 from ..pipeline import Run
-from ..scene_model import CameraFraming, NodeSpec, SceneFrames
+from ..scene_model import (  # noqa: F401 (re-exported: the dashboard's camera is the video's)
+    FRAME_MARGIN,
+    FRAME_PAD,
+    OUTLINE_POINTS,
+    VIEW_DIRECTION,
+    VIEWER_FOV,
+    CameraFraming,
+    NodeSpec,
+    SceneFrames,
+    extent_points,
+    fit_camera,
+    outline_frames,
+)
 
-#: viser's default vertical field of view. The framing uses the narrower of the vertical
-#: and horizontal angles: with both panels docked the 3D view is often portrait.
-VIEWER_FOV = np.deg2rad(75.0)
 #: Assumed viewport width/height until a client reports its own.
 DEFAULT_ASPECT = 0.75
 #: Points of the trail. 600 evenly spaced samples of a 60 s run put ~50 on each turn of the
@@ -50,11 +59,6 @@ DEFAULT_ASPECT = 0.75
 #: software WebGL (headless Chromium, CI) the 3 px screen-space lines cost about linearly in
 #: segments and 1500 of them halved the frame rate during playback.
 TRAIL_MAX_POINTS = 600
-#: Samples used for the static nodes (trail, grid, track extent) and the camera framing.
-#: 1000 over a 60 s run are 60 ms apart: the plate's turning points are then missed by at
-#: most A(1 − cos(ω · 30 ms)) ≈ 0.4 mm, far inside the 5 cm track steps and the framing's
-#: 35 cm pad; each new run maps them (rotations included), so fewer is cheaper per change.
-OUTLINE_POINTS = 1000
 TRACK_STEP = 0.05
 
 #: Colour (0-255 RGB) and width in screen pixels of the lines, by node name.
@@ -68,15 +72,6 @@ GHOST_TRAIL_RGB = (175, 120, 225)
 GHOST_TRAIL_PX = 2.5
 GHOST_OPACITY = 0.45
 GHOST_NODES = ("/ghost/quadrotor", "/ghost/trail")
-
-#: The camera looks at the landing from here (z-up): the −y side, a little from +x and
-#: above, as :func:`scene_model.camera_framing`.
-VIEW_DIRECTION = (0.35, -1.0, 0.5)
-#: Half the quadrotor's span plus a little: the margin around every framed point (m).
-FRAME_PAD = 0.35
-#: Fraction of the view left free around the framed points.
-FRAME_MARGIN = 0.06
-
 
 @functools.lru_cache(maxsize=16)
 def _glb(asset: str, params: tuple[tuple[str, float], ...]) -> bytes:
@@ -127,60 +122,6 @@ class PoseTrack:
         sl = slice(i, i + 1)
         return scene_model.scene_frames(self.t[sl], self._state[sl], self._platform_x[sl],
                                         self.plate_altitude, self._platform_y[sl])
-
-
-def outline_frames(run: Run, points: int = OUTLINE_POINTS) -> SceneFrames:
-    """Z-up poses of evenly spaced samples of ``run``: enough for trail, extents, camera."""
-    idx = scene_model.even_indices(len(run.t), points)
-    return scene_model.scene_frames(run.t[idx], run.state[idx], run.platform_x[idx],
-                                    run.scenario.task.landing_altitude, run.platform_y[idx])
-
-
-def extent_points(frames: SceneFrames) -> np.ndarray:
-    """Points the view must contain: the vehicle's path, the plate's and the ground
-    under it."""
-    ground = frames.platform_positions * (1.0, 1.0, 0.0)
-    return np.concatenate([frames.quadrotor_positions, frames.platform_positions, ground])
-
-
-def fit_camera(points: np.ndarray, *, aspect: float, offset: float = 0.0,
-               fov: float = VIEWER_FOV, direction: Any = VIEW_DIRECTION,
-               pad: float = FRAME_PAD, margin: float = FRAME_MARGIN) -> CameraFraming:
-    """The closest camera along ``direction`` that shows every point (padded by ``pad``).
-
-    The view is a window of width/height ``aspect`` whose centre sits ``offset`` half
-    heights right of the canvas centre (the docked panels cover the canvas' sides);
-    ``fov`` is the canvas' vertical field of view. Unlike a bounding sphere this fits the
-    projected points themselves, so a tall, narrow landing fills a tall, narrow view.
-    """
-    pts = np.asarray(points, dtype=float).reshape(-1, 3)
-    u = np.asarray(direction, dtype=float)
-    u = u / np.linalg.norm(u)
-    f = -u
-    r = np.cross(f, (0.0, 0.0, 1.0))
-    r /= np.linalg.norm(r)
-    c = np.cross(r, f)
-    centre = (pts.min(axis=0) + pts.max(axis=0)) / 2
-    tv = math.tan(fov / 2)
-    half_h = tv / (1 + margin)                 # vertical half-extent, as a tangent
-    half_w = tv * aspect / (1 + margin)        # horizontal half-extent of the window
-    o = offset * tv                            # window centre, as a tangent
-    rel = pts - centre
-    x, y, z = rel @ r, rel @ c, rel @ f
-    # The camera sits at distance d along u: a point's depth is d + z, and each edge of the
-    # window bounds it linearly in d, so the closest camera is the largest of the bounds
-    # (x + o d ± pad within (o ± half_w)(d + z), |y| + pad within half_h (d + z), and a
-    # depth of at least pad + 5 cm), in closed form over all the points at once.
-    d = float(max(
-        np.max((x + pad - (o + half_w) * z) / half_w),
-        np.max((pad - x + (o - half_w) * z) / half_w),
-        np.max((np.abs(y) + pad) / half_h - z),
-        np.max(pad + 0.05 - z) * (1 + 1e-9) + 1e-9,
-        0.0))
-    look_at = centre - o * d * r
-    position = look_at + d * u
-    return CameraFraming(tuple(float(v) for v in position),  # type: ignore[arg-type]
-                         tuple(float(v) for v in look_at))  # type: ignore[arg-type]
 
 
 def _segments(points: np.ndarray) -> np.ndarray:
@@ -234,18 +175,7 @@ class SceneView:
         """Draw the static nodes of ``run``; returns its poses for the playback."""
         frames = outline_frames(run)
         track = PoseTrack(run)
-        p = run.scenario.platform
-        # with harmonics the realized orbit spans the plate's own turning points, which the
-        # inverse design places exactly at λ*'s minimum and maximum (docs/harmonics.md)
-        real = run.design.diagnostics.get("realization")
-        nodes = scene_model.scene_nodes(
-            frames,
-            amplitude=p.amplitude,
-            orbit_range=None if real is None else (real.tilt.lo, real.tilt.hi),
-            orbit_altitude=run.scenario.task.start_altitude,
-            plate_size=run.scenario.task.plate_size,
-            trail_max_points=TRAIL_MAX_POINTS,
-        )
+        nodes = scene_model.run_nodes(run, frames, TRAIL_MAX_POINTS)
         with self.lock:
             for spec in map(_as_drawn, nodes):
                 sig = _signature(spec)
