@@ -5,6 +5,8 @@
     orbitland simulate --config scenario.json --out run.csv
     orbitland export-html --preset paper-case1 --out replay.html [--fps 25] [--speed 1]
     orbitland figures --preset paper-case1 --out DIR [--case 1|2]
+    orbitland video --preset paper-case1 --out landing.mp4 [--fps 30] [--speed 4] \
+        [--width 1280] [--height 720] [--from 0 --to 60] [--chart y1] [--no-overlay]
     orbitland bench
     orbitland basin --preset paper-case1 --strategy phase-locked --grid 21 \
         --out basin.npz [--png basin.png] [--duration 90]
@@ -27,6 +29,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from . import presets
 from .scenario import LANDINGS, LATERALS, MAX_JSON_BYTES, Scenario, ScenarioError
@@ -35,7 +38,7 @@ EXIT_USAGE = 2
 #: The extra that brings each optional module the commands import.
 EXTRA_OF = {"viser": "dashboard", "trimesh": "dashboard", "plotly": "dashboard",
             "msgspec": "dashboard", "zstandard": "dashboard", "matplotlib": "figures",
-            "dask": "dask", "distributed": "dask"}
+            "dask": "dask", "distributed": "dask", "imageio_ffmpeg": "video", "PIL": "video"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -71,6 +74,7 @@ def _parser() -> argparse.ArgumentParser:
                    help="frames per second of simulated time (default 25)")
     h.add_argument("--speed", type=float, default=1.0,
                    help="playback speed relative to real time (default 1)")
+    _add_video_parser(sub)
     f = sub.add_parser("figures", help="reproduce the paper's figures as PNG and SVG")
     _add_source(f)
     f.add_argument("--out", required=True, help="folder for fig2..fig5 .png/.svg "
@@ -270,6 +274,99 @@ def _export_html(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_video_parser(sub: Any) -> None:
+    v = sub.add_parser("video", help="render the 3D scene of a run to MP4, WebM or GIF")
+    _add_source(v)
+    v.add_argument("--out", required=True, help="VIDEO.mp4, VIDEO.webm or VIDEO.gif")
+    v.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    v.add_argument("--speed", type=float, default=4.0,
+                   help="seconds of the run per second of video (default 4)")
+    v.add_argument("--width", type=int, default=1280, help="pixels (even; default 1280)")
+    v.add_argument("--height", type=int, default=720, help="pixels (even; default 720)")
+    v.add_argument("--from", dest="start", type=float, default=0.0,
+                   help="start time in the run, s (default 0)")
+    v.add_argument("--to", dest="end", type=float, default=None,
+                   help="end time in the run, s (default: the run's end)")
+    v.add_argument("--chart", default=None,
+                   help="put one chart beside the scene: y1, y2, y34, I, x, y, u, tau, ...")
+    v.add_argument("--no-overlay", action="store_true", help="leave out the time and verdict")
+    v.add_argument("--strategy", choices=LANDINGS,
+                   help="landing strategy (control.landing); default: the scenario's")
+
+
+def _video(args: argparse.Namespace) -> int:
+    """``orbitland video``: every flag is checked before the simulation and the render."""
+    from .video import VideoSettings, video_format
+
+    out = _output_path("--out", args.out)
+    try:
+        video_format(out)
+        settings = VideoSettings(fps=args.fps, speed=args.speed, width=args.width,
+                                 height=args.height, start=args.start, end=args.end,
+                                 overlay=not args.no_overlay, chart=args.chart)
+    except ScenarioError as exc:
+        raise _UsageError(f"--{exc.path} {exc.value}: {exc.allowed}") from None
+    scenario = load_scenario(args.preset, args.config)
+    if args.strategy:
+        scenario = scenario.with_values("control.landing", args.strategy)
+    duration = scenario.task.duration
+    for flag, value in (("--from", settings.start), ("--to", settings.end)):
+        if value is not None and value > duration:
+            raise _UsageError(f"{flag} {value:g}: must be within the task's duration, "
+                              f"{duration:g} s")
+    import importlib
+
+    for module in ("imageio_ffmpeg", "PIL", "trimesh"):   # before the minutes of work
+        importlib.import_module(module)
+    result = _run_or_report(scenario)
+    if result is None:
+        return 1
+    from .video import frame_times, render
+
+    try:
+        total = len(frame_times(float(result.t[-1]), settings))
+    except ScenarioError as exc:
+        raise _UsageError(f"--{exc.path} {exc.value:g}: {exc.allowed}") from None
+    if settings.end is not None and settings.end > result.t[-1]:
+        print(f"note: the run ends at {result.t[-1]:.2f} s ({result.status}); the video "
+              f"stops there", file=sys.stderr)
+    bar = _ProgressBar(total)
+    video = render(result, out, settings, progress=bar)
+    bar.done()
+    print(f"{result.status}: {result.metrics.verdict} -> {out} ({video.frames} frames, "
+          f"{video.frames / settings.fps:.1f} s of video at {settings.fps:g} fps, rendered "
+          f"in {video.seconds:.1f} s)")
+    return 0
+
+
+class _ProgressBar:
+    """``[#####-----] 123/450 frames, 12.3 s`` on stderr, redrawn in place on a terminal
+    and at every tenth otherwise (a log file gets ten lines, not 450)."""
+
+    def __init__(self, total: int) -> None:
+        import time
+
+        self.total, self.t0, self._time = total, time.monotonic(), time.monotonic
+        self.tty = sys.stderr.isatty()
+        self._last = -1
+
+    def __call__(self, done: int, total: int) -> None:
+        tenth = 10 * done // max(total, 1)
+        if not self.tty and tenth == self._last:
+            return
+        self._last = tenth
+        width = 30
+        fill = width * done // max(total, 1)
+        line = (f"[{'#' * fill}{'-' * (width - fill)}] {done}/{total} frames, "
+                f"{self._time() - self.t0:.1f} s")
+        print(("\r" + line) if self.tty else line, end="" if self.tty else "\n",
+              file=sys.stderr, flush=True)
+
+    def done(self) -> None:
+        if self.tty:
+            print(file=sys.stderr)
+
+
 def _figures(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -422,6 +519,8 @@ def main(argv: list[str] | None = None) -> int:
             return _export_html(args)
         if args.command == "figures":
             return _figures(args)
+        if args.command == "video":
+            return _video(args)
         if args.command == "basin":
             return _basin(args)
         if args.command == "montecarlo":

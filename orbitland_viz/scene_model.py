@@ -70,6 +70,12 @@ FRAME_MARGIN = 0.06
 #: 35 cm pad; each new run maps them (rotations included), so fewer is cheaper per change.
 OUTLINE_POINTS = 1000
 
+#: Colour (0-255 RGB) and width in screen pixels of the lines, by node name.
+LINE_STYLES: dict[str, tuple[tuple[int, int, int], float]] = {
+    "/trail": ((20, 90, 230), 3.0),
+    "/orbit": ((0, 150, 60), 4.0),
+}
+
 #: Colours (0-255 RGB) of the nodes that are not meshes.
 COLORS: dict[str, RGB] = {
     "ground": (200, 200, 200),

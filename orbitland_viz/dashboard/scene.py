@@ -41,6 +41,7 @@ from ..pipeline import Run
 from ..scene_model import (  # noqa: F401 (re-exported: the dashboard's camera is the video's)
     FRAME_MARGIN,
     FRAME_PAD,
+    LINE_STYLES,
     OUTLINE_POINTS,
     VIEW_DIRECTION,
     VIEWER_FOV,
@@ -61,11 +62,6 @@ DEFAULT_ASPECT = 0.75
 TRAIL_MAX_POINTS = 600
 TRACK_STEP = 0.05
 
-#: Colour (0-255 RGB) and width in screen pixels of the lines, by node name.
-LINE_STYLES: dict[str, tuple[tuple[int, int, int], float]] = {
-    "/trail": ((20, 90, 230), 3.0),
-    "/orbit": ((0, 150, 60), 4.0),
-}
 #: The ghost of a pinned run: colour of its tint and trail, and its opacity.
 GHOST_RGB = (140, 60, 200)
 GHOST_TRAIL_RGB = (175, 120, 225)
