@@ -305,7 +305,7 @@ def _video(args: argparse.Namespace) -> int:
                                  height=args.height, start=args.start, end=args.end,
                                  overlay=not args.no_overlay, chart=args.chart)
     except ScenarioError as exc:
-        raise _UsageError(f"--{exc.path} {exc.value}: {exc.allowed}") from None
+        raise _UsageError(f"--{exc.path} {_shown(exc.value)}: {exc.allowed}") from None
     scenario = load_scenario(args.preset, args.config)
     if args.strategy:
         scenario = scenario.with_values("control.landing", args.strategy)
@@ -326,7 +326,7 @@ def _video(args: argparse.Namespace) -> int:
     try:
         total = len(frame_times(float(result.t[-1]), settings))
     except ScenarioError as exc:
-        raise _UsageError(f"--{exc.path} {exc.value:g}: {exc.allowed}") from None
+        raise _UsageError(f"--{exc.path} {_shown(exc.value)}: {exc.allowed}") from None
     if settings.end is not None and settings.end > result.t[-1]:
         print(f"note: the run ends at {result.t[-1]:.2f} s ({result.status}); the video "
               f"stops there", file=sys.stderr)
@@ -337,6 +337,11 @@ def _video(args: argparse.Namespace) -> int:
           f"{video.frames / settings.fps:.1f} s of video at {settings.fps:g} fps, rendered "
           f"in {video.seconds:.1f} s)")
     return 0
+
+
+def _shown(value: Any) -> str:
+    """A flag's value as typed: 0 for 0.0, 1280 for 1280."""
+    return f"{value:g}" if isinstance(value, float) else str(value)
 
 
 class _ProgressBar:

@@ -334,10 +334,20 @@ def _tuple4(a: ArrayLike) -> tuple[float, float, float, float]:
     return (w, x, y, z)
 
 
+#: The vehicle's path is framed only within this distance (m) of the plate's mean
+#: position: a run that diverges reaches 1e7 m in its last samples (paper-far-start), and
+#: framing that would shrink the landing to a point and the ground grid to 1e8 cells.
+FRAME_LIMIT = 8.0
+
+
 def extent_points(frames: SceneFrames) -> FloatArray:
-    """Points the view must contain: the vehicle's path and the platform down to the ground."""
+    """Points the view must contain: the vehicle's path (within :data:`FRAME_LIMIT` of the
+    plate) and the platform down to the ground."""
     ground = frames.platform_positions * (1.0, 1.0, 0.0)
-    return np.concatenate([frames.quadrotor_positions, frames.platform_positions, ground])
+    centre = frames.platform_positions.mean(axis=0)
+    near = np.linalg.norm(frames.quadrotor_positions - centre, axis=1) <= FRAME_LIMIT
+    return np.concatenate([frames.quadrotor_positions[near], frames.platform_positions,
+                           ground])
 
 
 def scene_nodes(

@@ -44,7 +44,7 @@ FORMATS: dict[str, tuple[str, str, tuple[str, ...]]] = {
 #: subsample the chroma by 2 in both directions.
 FPS_RANGE = (1.0, 60.0)
 SPEED_RANGE = (0.05, 32.0)
-SIZE_RANGE = (160, 3840)
+SIZE_RANGE = (64, 3840)
 #: A video has at most this many frames (10 minutes at 30 fps): beyond it a slip of the
 #: speed (0.01 instead of 1) would render for hours.
 MAX_FRAMES = 18_000
@@ -246,12 +246,19 @@ class ChartPanel:
         ax = fig.add_axes((0.17, 0.12, 0.78, 0.78))
         idx = scene_model.even_indices(len(run.t), 3000)
         t = np.asarray(run.t)[idx]
-        for trace in chart.traces:
-            ax.plot(t, trace.get(run, idx), color=trace.color, lw=1.4, label=trace.label)
+        shown = (t >= span[0]) & (t <= span[1])
+        values = [np.asarray(trace.get(run, idx), dtype=float) for trace in chart.traces]
+        for trace, v in zip(chart.traces, values, strict=True):
+            ax.plot(t, v, color=trace.color, lw=1.4, label=trace.label)
+        title = chart.title
+        lim = _robust_limits(np.concatenate([v[shown] for v in values]))
+        if lim is not None:
+            ax.set_ylim(*lim)
+            title += " (clipped: the run diverges)"
         ax.set_xlim(*span)
         ax.set_xlabel("t (s)")
         ax.set_ylabel(chart.y_label)
-        ax.set_title(chart.title, fontsize=10, wrap=True)
+        ax.set_title(title, fontsize=10, wrap=True)
         ax.grid(True, alpha=0.3)
         if len(chart.traces) > 1:
             ax.legend(loc="upper right", fontsize=8)
@@ -273,6 +280,21 @@ class ChartPanel:
         top, bottom = self._rows
         img[top:bottom, max(x - 1, 0):x + 1] = (90, 90, 90)
         return img
+
+
+def _robust_limits(v: NDArray[np.float64]) -> tuple[float, float] | None:
+    """Y limits that leave out a divergence's last samples (a failed run's y2 reaches 1e6
+    in its last 10 ms and would flatten the rest of the curve to a line), or None when
+    the whole range is no more than 3 times the central 99 %."""
+    v = v[np.isfinite(v)]
+    if v.size < 10:
+        return None
+    lo, hi = np.percentile(v, [0.5, 99.5])
+    full = float(v.max() - v.min())
+    if full <= 3 * max(hi - lo, 1e-12):
+        return None
+    pad = 0.15 * max(hi - lo, 1e-12)
+    return float(lo - pad), float(hi + pad)
 
 
 class Overlay:
@@ -329,6 +351,9 @@ class Composer:
             self.chart = None
         self.scene = SceneRenderer(run, w - chart_w, h, settings.supersample)
         self.overlay = Overlay(run, h) if settings.overlay else None
+        if self.overlay is not None:
+            # a run that ends in a failure decides at its last sample, after the last frame
+            self.overlay.decided = min(self.overlay.decided, float(self.times[-1]))
 
     def frame(self, time: float) -> NDArray[np.uint8]:
         img = self.scene.frame(time)

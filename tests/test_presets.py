@@ -102,8 +102,11 @@ def test_paper_far_start_flips(runs):
     assert r.status == "flipped" and r.metrics.convergence_time is None
     when = re.search(r"at t = ([\d.]+) s", r.reason).group(1)
     quotes("paper-far-start", "rolled past 80°", f"t = {when} s")
-    y2 = np.abs(r.zeta[:, 2])
-    assert y2.max() > 10 * y2[0]                          # "y2 grows from the start"
+    y2 = r.zeta[:, 2]
+    early = r.t <= 0.5
+    k = int(np.argmax(y2[early]))
+    quotes("paper-far-start", f"y2 reaches {y2[k]:.2f} rad by t = {r.t[k]:.1f} s")
+    assert np.abs(y2[-1]) > 1e3 * abs(y2[k])             # "grows without bound"
     s = r.scenario.initial_state
     quotes("paper-far-start", f"x(0) = {s.x:g} m", f"ẋ(0) = {s.xdot:g} m/s")
 
