@@ -1125,11 +1125,74 @@ def test_html_replay_download(dash, monkeypatch):
     assert h.gui_prop(dash.server, dash.share.progress, "visible") is False
 
 
+def test_video_download_renders_in_the_background_with_progress_and_cancel(dash, monkeypatch,
+                                                                           tmp_path):
+    """Share → Download video: the current run's MP4 arrives in the browser that asked,
+    with the frames promised; the progress bar shows while it renders; Cancel stops it
+    and sends nothing; a second click while one renders is refused."""
+    import imageio_ffmpeg
+
+    from orbitland_viz import video
+    from orbitland_viz.dashboard.video_panel import VIDEO_NAME
+
+    panel = dash.share.video
+    # a short video: 6 s of the run at 2x, 10 fps, small: 30 frames
+    monkeypatch.setattr(panel, "settings", video.VideoSettings(
+        width=320, height=180, fps=10, speed=2, end=6.0))
+    gate, seen = threading.Event(), []
+    real = video.Composer.frame
+
+    def slow_frame(self, t):
+        seen.append(t)
+        if len(seen) == 3:
+            gate.wait(WAIT)       # hold the render at frame 3 while the GUI is checked
+        return real(self, t)
+    monkeypatch.setattr(video.Composer, "frame", slow_frame)
+    client = _Client()
+    thread = panel.start(client)
+    deadline = time.monotonic() + WAIT
+    while len(seen) < 3:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    assert "2/30 frames" in h.markdown(dash.server, panel.note)
+    assert h.gui_prop(dash.server, panel.progress, "value") == pytest.approx(100 * 2 // 30)
+    assert thread is not None and panel.start(client) is None   # one at a time
+    assert h.gui_prop(dash.server, panel.progress, "visible") is True
+    assert h.gui_prop(dash.server, panel.cancel_button, "visible") is True
+    assert "already being rendered" in h.markdown(dash.server, panel.note)
+    gate.set()
+    thread.join(WAIT)
+    assert [name for name, _ in client.files] == [VIDEO_NAME]
+    path = tmp_path / VIDEO_NAME
+    path.write_bytes(client.files[0][1])
+    frames = imageio_ffmpeg.read_frames(str(path))
+    meta = next(frames)
+    assert tuple(meta["size"]) == (320, 180) and sum(1 for _ in frames) == 30
+    assert "30 frames" in h.markdown(dash.server, panel.note)
+    assert h.gui_prop(dash.server, panel.progress, "visible") is False
+    assert h.gui_prop(dash.server, panel.progress, "value") == 100.0
+
+    # cancel: nothing is sent, the panel says so and is ready again
+    seen.clear()
+    gate.clear()
+    client = _Client()
+    thread = panel.start(client)
+    while len(seen) < 3:
+        time.sleep(0.01)
+    panel.cancel()
+    gate.set()
+    thread.join(WAIT)
+    assert client.files == [] and not panel.busy
+    assert "cancelled after 3 of 30" in h.markdown(dash.server, panel.note)
+    assert h.gui_prop(dash.server, panel.cancel_button, "visible") is False
+
+
 def test_download_names_are_fixed_and_upload_names_checked():
     from orbitland_viz.dashboard import share_panel as sp
 
     assert sp.DOWNLOAD_NAMES == ("replay.html", "orbitland_run.csv",
-                                 "orbitland_summary.json", "orbitland_config.json")
+                                 "orbitland_summary.json", "orbitland_config.json",
+                                 "orbitland_landing.mp4")
     for name in sp.DOWNLOAD_NAMES:
         assert "/" not in name and "\\" not in name and ".." not in name
     assert sp.check_upload_name("case 2 (copy).json") == "case 2 (copy).json"

@@ -42,6 +42,7 @@ from .. import compare, replay, share
 from ..pipeline import Run
 from ..scenario import MAX_JSON_BYTES, Scenario, ScenarioError
 from . import viser_internals
+from .video_panel import VIDEO_NAME, VideoPanel
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +51,7 @@ REPLAY_NAME = "replay.html"
 CSV_NAME = "orbitland_run.csv"
 SUMMARY_NAME = "orbitland_summary.json"
 CONFIG_NAME = "orbitland_config.json"
-DOWNLOAD_NAMES = (REPLAY_NAME, CSV_NAME, SUMMARY_NAME, CONFIG_NAME)
+DOWNLOAD_NAMES = (REPLAY_NAME, CSV_NAME, SUMMARY_NAME, CONFIG_NAME, VIDEO_NAME)
 
 #: Largest configuration file accepted (the same cap as share.load_json).
 MAX_UPLOAD_BYTES = MAX_JSON_BYTES
@@ -218,6 +219,7 @@ class SharePanel:
             "Download HTML replay", icon=viser.Icon.MOVIE,
             hint="One self-contained file that plays this run's 3D landing offline "
                  "(takes a few seconds to build).")
+        self.video = VideoPanel(gui, get_run=get_run, send=send_download)
         self.csv_button = gui.add_button(
             "Download trajectories (CSV)", icon=viser.Icon.TABLE_EXPORT,
             hint="Every sample of t, the state, ζ, the inputs, λ*(t) and z*; the metrics "
@@ -444,6 +446,7 @@ class SharePanel:
         self.unpin_button.disabled = pinned is None
 
     def stop(self) -> None:
+        self.video.stop()
         self._executor.shutdown(wait=False, cancel_futures=True)
 
 
