@@ -182,7 +182,7 @@ class Canvas:
         h, w = camera.height * scale, camera.width * scale
         self.color = np.empty((h, w, 3), np.uint8)
         self.color[:] = background
-        self.depth = np.full((h, w), np.inf)
+        self.depth = np.full((h, w), np.inf, dtype=np.float32)
 
     def copy(self) -> Canvas:
         out = object.__new__(Canvas)
@@ -261,15 +261,22 @@ def _raster(xy, inv_z, colors, image, zbuf):  # pragma: no cover - compiled
 
 @numba.njit(cache=True, nogil=True)
 def _downsample(image, s):  # pragma: no cover - compiled
+    # the box filter over s × s samples, rounded; integer arithmetic on flat rows
     h, w = image.shape[0] // s, image.shape[1] // s
     out = np.empty((h, w, 3), np.uint8)
     n = s * s
+    half = n // 2
     for y in range(h):
-        for x in range(w):
-            for c in range(3):
-                acc = 0
-                for dy in range(s):
-                    for dx in range(s):
-                        acc += image[y * s + dy, x * s + dx, c]
-                out[y, x, c] = (acc + n // 2) // n
+        acc = np.zeros(w * 3, np.int32)
+        for dy in range(s):
+            row = image[y * s + dy].reshape(-1)
+            for x in range(w):
+                for dx in range(s):
+                    base = (x * s + dx) * 3
+                    acc[3 * x] += row[base]
+                    acc[3 * x + 1] += row[base + 1]
+                    acc[3 * x + 2] += row[base + 2]
+        flat = out[y].reshape(-1)
+        for i in range(w * 3):
+            flat[i] = (acc[i] + half) // n
     return out
