@@ -31,6 +31,11 @@ NEAR = 0.05
 LIGHT_DIRECTION = np.array([0.35, -0.6, 1.0]) / np.linalg.norm([0.35, -0.6, 1.0])
 AMBIENT = 0.58
 DIFFUSE = 0.42
+#: The light that casts the shadows on the ground: from above, behind and to the right of
+#: the default view, so they fall towards the camera and to the left, as the dashboard's
+#: shadow-casting directional light does.
+SHADOW_LIGHT = np.array([0.45, 0.55, 1.0]) / np.linalg.norm([0.45, 0.55, 1.0])
+SHADOW_RGB = (212, 212, 216)
 
 
 @dataclass(frozen=True)
@@ -208,6 +213,19 @@ class Canvas:
         xy, z = project_triangles(tri, self.camera, self.scale)
         keep = np.all(self.camera.view(tri)[..., 2] > NEAR, axis=1)
         self.fill(xy, z, lit[keep])
+
+    def shadow(self, triangles: NDArray[np.float64], bias: float = 0.004) -> None:
+        """The shadow of world triangles on the ground z = 0, cast along
+        :data:`SHADOW_LIGHT`, in :data:`SHADOW_RGB` (drawn over the grid, under
+        everything standing on the ground)."""
+        tri = np.asarray(triangles, dtype=float)
+        # a closed mesh's shadow is that of its faces turned towards the light
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        tri = tri[n @ SHADOW_LIGHT > 0]
+        flat = tri - (tri[..., 2:3] / SHADOW_LIGHT[2]) * SHADOW_LIGHT
+        flat[..., 2] = 0.0
+        xy, z = project_triangles(flat, self.camera, self.scale)
+        self.fill(xy, z, SHADOW_RGB, bias)
 
     def line(self, points: ArrayLike, color: tuple[int, int, int], width_px: float,
              bias: float = 0.0) -> None:

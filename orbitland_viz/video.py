@@ -215,17 +215,22 @@ class SceneRenderer:
 
     def frame(self, time: float, *, vehicle: bool = True) -> NDArray[np.uint8]:
         """The scene at ``time`` as an (H, W, 3) RGB image (``vehicle=False`` leaves the
-        quadrotor out: the tests find it as the difference)."""
+        quadrotor's mesh out, its shadow stays: the tests find the mesh as the
+        difference)."""
         c = self._static.copy()
         q_pos, q_rot, p_pos = self.pose(time)
-        c.mesh(self._platform.triangles(None, p_pos), self._platform.colors)
+        platform = self._platform.triangles(None, p_pos)
+        quad = self._quad.triangles(q_rot, q_pos)
+        c.shadow(platform)
+        c.shadow(quad)
+        c.mesh(platform, self._platform.colors)
         tr = self.trail
         k = int(np.searchsorted(tr.time, time, side="right"))
         path = np.concatenate([tr.quadrotor_positions[:k], q_pos[None]])
         color, px = LINE_STYLES["/trail"]
         c.line(path, color, px)
         if vehicle:
-            c.mesh(self._quad.triangles(q_rot, q_pos), self._quad.colors)
+            c.mesh(quad, self._quad.colors)
         return c.image()
 
 

@@ -136,7 +136,9 @@ def test_lateral_noise(runs):
     r, open_y = landed(runs("lateral-noise")), landed(runs("paper-case2"))
     assert r.scenario == open_y.scenario.with_values("control.lateral", "stabilized")
     y, y_open = r.metrics.touchdown.offset_y, open_y.metrics.touchdown.offset_y
-    quotes("lateral-noise", f"{1000 * abs(y):.1f} mm", f"{1000 * abs(y_open):.1f} mm")
+    # as the Touchdown tab shows them (cm, signed) and in mm
+    quotes("lateral-noise", f"offset y is {100 * y:+.1f} cm ({1000 * abs(y):.1f} mm)",
+           f"against {100 * y_open:+.1f} cm ({1000 * abs(y_open):.1f} mm)")
 
 
 def test_sideways_plate(runs):
@@ -168,7 +170,8 @@ def test_drifting_plate_estimated(runs):
            f"{1000 * p.amplitude_rate:g} mm/s",
            f"{100 * r.scenario.estimation.initial_period_error:g} %",
            f"{abs(err[0]):.2f} s off at t = 0", f"within {abs(err[at2]):.2f} s",
-           cm(offset(r)), f"off by {abs(r.metrics.estimation.period_at_touchdown):.2f} s",
+           cm(offset(r)),
+           f"T off by {1000 * r.metrics.estimation.period_at_touchdown:+.2f} ms",
            f"misses by {100 * td.missed_by:.1f} cm")
 
 
