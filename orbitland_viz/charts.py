@@ -87,6 +87,25 @@ CHARTS: tuple[Chart, ...] = (
 )
 
 
+def lateral_title(run: Run) -> str:
+    """The lateral chart's title: what ``control.lateral`` did with y."""
+    if run.scenario.control.lateral == "stabilized":
+        return "Lateral y, stabilized, and the plate λ_y*(t)"
+    return "Lateral drift y (not controlled, ERRATA 11) and the plate λ_y*(t)"
+
+
+def title(chart: Chart, run: Run) -> str:
+    """The chart's title for ``run``: y2 names the tilt of the constraint family, the
+    lateral chart says what was done with y."""
+    if chart.key == "y2":
+        return f"{tilt_name(run)} error y2"
+    return lateral_title(run) if chart.key == "y" else chart.title
+
+
+def tilt_name(run: Run) -> str:
+    return "Roll" if run.scenario.control.family == "roll" else "Pitch"
+
+
 def chart(key: str) -> Chart:
     """The chart called ``key`` (KeyError naming the known keys otherwise)."""
     for c in CHARTS:

@@ -157,8 +157,9 @@ PRESETS: dict[str, Preset] = {
         "Case 2 with the lateral axis stabilized",
         "Paper case 2 (measurement noise) with Options → lateral = stabilized: e_y and "
         "ė_y join the transverse state (docs/lateral.md). The Plots tab's lateral y chart "
-        "stays on the plate's line, and the Touchdown tab's offset y is +0.0 cm (0.4 mm), "
-        "against +3.2 cm (32.3 mm) in paper-case2, where y is left open and drifts. Pin this run (Share), "
+        "stays on the plate's line, and the Touchdown tab's offset y is +0.0 cm "
+        "(0.4 mm), against +3.2 cm (32.3 mm) in paper-case2, where y is left open and "
+        "drifts. Pin this run (Share), "
         "set lateral back to ignored and compare the two trails.",
         lateral_noise),
     "sideways-plate": Preset(
@@ -175,8 +176,9 @@ PRESETS: dict[str, Preset] = {
         "controller estimates A, T and ϑ online from noisy samples, starting with a "
         "period 15 % wrong (Drift & estimation), and lands phase-locked. In Plots, the "
         "plate-period chart shows T̂ (blue) 0.75 s off at t = 0 and within 0.05 s of the "
-        "true T(t) (red) by t = 2 s; Touchdown: landed 0.7 cm from the centre, the "
-        "estimate's T off by -42.58 ms then. Untick 'estimate the plate online' and it misses by 69.2 cm.",
+        "true T(t) (red) by t = 2 s; Touchdown: landed 0.7 cm from the centre, "
+        "the estimate's T off by -42.58 ms then. Untick 'estimate the plate online' and it "
+        "misses by 69.2 cm.",
         drifting_plate_estimated),
     "wave-shaped-plate": Preset(
         "A wave-shaped plate: a sum of harmonics",

@@ -255,7 +255,7 @@ class ChartPanel:
         values = [np.asarray(trace.get(run, idx), dtype=float) for trace in chart.traces]
         for trace, v in zip(chart.traces, values, strict=True):
             ax.plot(t, v, color=trace.color, lw=1.4, label=trace.label)
-        title = chart.title
+        title = charts.title(chart, run)
         lim = _robust_limits(np.concatenate([v[shown] for v in values]))
         if lim is not None:
             ax.set_ylim(*lim)

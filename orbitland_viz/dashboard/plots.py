@@ -27,7 +27,7 @@ import numpy as np
 import plotly.graph_objects as go
 
 from .. import plate_motion
-from ..charts import BLUE, CHARTS, ORANGE, RED, Chart
+from ..charts import BLUE, CHARTS, ORANGE, RED, Chart, lateral_title, tilt_name
 from ..pipeline import Run
 from ..scene_model import even_indices
 
@@ -43,13 +43,6 @@ def decimation_indices(n: int, max_points: int = MAX_POINTS) -> np.ndarray:
     return even_indices(n, max_points)
 
 
-
-
-def lateral_title(run: Run) -> str:
-    """The lateral chart's title: what ``control.lateral`` did with y."""
-    if run.scenario.control.lateral == "stabilized":
-        return "Lateral y, stabilized, and the plate λ_y*(t)"
-    return "Lateral drift y (not controlled, ERRATA 11) and the plate λ_y*(t)"
 
 
 def chart_data(run: Run, chart: Chart, idx: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -174,7 +167,7 @@ class TimeSeries:
 
     def _render(self, run: Run, *, series_changed: bool) -> None:
         idx = decimation_indices(len(run.t))
-        tilt = "Roll" if run.scenario.control.family == "roll" else "Pitch"
+        tilt = tilt_name(run)
         ghost = self._ghost
         # Series and data of a chart must arrive together (uPlot needs one array per
         # series), so they go out in one atomic batch.
