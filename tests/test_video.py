@@ -210,3 +210,12 @@ def test_bad_settings_exit_2_with_a_clear_message(tmp_path, capsys, args, messag
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1, err
     assert not (tmp_path / "v.mp4").exists()
+
+
+def test_without_the_video_extra_the_command_names_it(tmp_path, monkeypatch, capsys):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "imageio_ffmpeg", None)   # as if not installed
+    assert main(["video", "--preset", "paper-case1", "--out", str(tmp_path / "v.mp4")]) == 2
+    err = capsys.readouterr().err
+    assert "video needs the 'video' extra" in err and "orbitland_viz[video]" in err
