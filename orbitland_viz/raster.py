@@ -163,11 +163,11 @@ def line_triangles(points: ArrayLike, width_px: float, camera: Camera,
     return tris, depths
 
 
-def project_triangles(triangles: NDArray[np.float64], camera: Camera,
-                      scale: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """World triangles (n, 3, 3) -> pixel triangles (n, 3, 2) at ``scale`` times the
-    camera's resolution and their depths (n, 3); triangles reaching the near plane are
-    dropped (the framing keeps the scene far from it)."""
+def project_triangles(triangles: NDArray[np.float64], camera: Camera, scale: int
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """World triangles (n, 3, 3) -> pixel triangles (m, 3, 2) at ``scale`` times the
+    camera's resolution, their depths (m, 3) and which of the n were kept: triangles
+    reaching the near plane are dropped (the framing keeps the scene far from it)."""
     v = camera.view(triangles)
     z = v[..., 2]
     keep = np.all(z > NEAR, axis=1)
@@ -175,43 +175,23 @@ def project_triangles(triangles: NDArray[np.float64], camera: Camera,
     F = camera.focal * scale
     xy = np.stack([camera.width * scale / 2 + F * v[..., 0] / z,
                    camera.height * scale / 2 - F * v[..., 1] / z], axis=-1)
-    return xy, z
+    return xy, z, keep
 
 
-class Canvas:
-    """A colour buffer and a depth buffer at ``scale`` times the camera's resolution."""
+class _Painter:
+    """Meshes, shadows and lines as pixel triangles handed to ``fill``."""
 
-    def __init__(self, camera: Camera, scale: int, background: tuple[int, int, int]) -> None:
-        self.camera = camera
-        self.scale = scale
-        h, w = camera.height * scale, camera.width * scale
-        self.color = np.empty((h, w, 3), np.uint8)
-        self.color[:] = background
-        self.depth = np.full((h, w), np.inf, dtype=np.float32)
-
-    def copy(self) -> Canvas:
-        out = object.__new__(Canvas)
-        out.camera, out.scale = self.camera, self.scale
-        out.color, out.depth = self.color.copy(), self.depth.copy()
-        return out
+    camera: Camera
+    scale: int
 
     def fill(self, xy: NDArray[np.float64], depth: NDArray[np.float64],
-             colors: ArrayLike, bias: float = 0.0) -> None:
-        """Rasterize pixel triangles ``xy`` (n, 3, 2) with vertex depths (n, 3) in flat
-        ``colors`` (n, 3) or one colour (3,); ``bias`` (m) pulls them towards the camera
-        (lines drawn on a surface)."""
-        if len(xy) == 0:
-            return
-        col = np.broadcast_to(np.asarray(colors, dtype=np.uint8), (len(xy), 3))
-        _raster(np.ascontiguousarray(xy, dtype=np.float64),
-                np.ascontiguousarray(1.0 / (depth - bias), dtype=np.float64),
-                np.ascontiguousarray(col), self.color, self.depth)
+             colors: ArrayLike, bias: float = 0.0) -> None:  # pragma: no cover - abstract
+        raise NotImplementedError
 
     def mesh(self, triangles: NDArray[np.float64], colors: NDArray[np.uint8]) -> None:
         """Cull, light and rasterize world triangles."""
         tri, lit = shade(triangles, colors, self.camera)
-        xy, z = project_triangles(tri, self.camera, self.scale)
-        keep = np.all(self.camera.view(tri)[..., 2] > NEAR, axis=1)
+        xy, z, keep = project_triangles(tri, self.camera, self.scale)
         self.fill(xy, z, lit[keep])
 
     def shadow(self, triangles: NDArray[np.float64], bias: float = 0.004) -> None:
@@ -224,7 +204,7 @@ class Canvas:
         tri = tri[n @ SHADOW_LIGHT > 0]
         flat = tri - (tri[..., 2:3] / SHADOW_LIGHT[2]) * SHADOW_LIGHT
         flat[..., 2] = 0.0
-        xy, z = project_triangles(flat, self.camera, self.scale)
+        xy, z, _ = project_triangles(flat, self.camera, self.scale)
         self.fill(xy, z, SHADOW_RGB, bias)
 
     def line(self, points: ArrayLike, color: tuple[int, int, int], width_px: float,
@@ -232,14 +212,88 @@ class Canvas:
         xy, z = line_triangles(points, width_px, self.camera, self.scale)
         self.fill(xy, z, color, bias)
 
+
+def _prepared(xy: NDArray[np.float64], depth: NDArray[np.float64], colors: ArrayLike,
+              bias: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.uint8]]:
+    col = np.broadcast_to(np.asarray(colors, dtype=np.uint8), (len(xy), 3))
+    return (np.ascontiguousarray(xy, dtype=np.float64),
+            np.ascontiguousarray(1.0 / (depth - bias), dtype=np.float64),
+            np.ascontiguousarray(col))
+
+
+class Canvas(_Painter):
+    """A colour buffer and a depth buffer at ``scale`` times the camera's resolution."""
+
+    def __init__(self, camera: Camera, scale: int, background: tuple[int, int, int]) -> None:
+        self.camera = camera
+        self.scale = scale
+        h, w = camera.height * scale, camera.width * scale
+        self.color = np.empty((h, w, 3), np.uint8)
+        self.color[:] = background
+        self.depth = np.full((h, w), np.inf, dtype=np.float32)
+
+    def fill(self, xy: NDArray[np.float64], depth: NDArray[np.float64],
+             colors: ArrayLike, bias: float = 0.0) -> None:
+        """Rasterize pixel triangles ``xy`` (n, 3, 2) with vertex depths (n, 3) in flat
+        ``colors`` (n, 3) or one colour (3,); ``bias`` (m) pulls them towards the camera
+        (lines drawn on a surface)."""
+        if len(xy):
+            _raster(*_prepared(xy, depth, colors, bias), self.color, self.depth)
+
     def image(self) -> NDArray[np.uint8]:
         """The colour buffer averaged down to the camera's resolution (H, W, 3)."""
         return _downsample(self.color, self.scale)
 
 
+class Overdraw(_Painter):
+    """What one frame adds to a static :class:`Canvas`, left untouched.
+
+    The primitives are collected, then rasterized over a copy of the static buffers in
+    their bounding box only, and that box, averaged down, replaces its part of the
+    static image: the moving parts of a frame (plate, vehicle, shadows, trail) cover a
+    fraction of it, so most of the copying and filtering is saved.
+    """
+
+    def __init__(self, base: Canvas, base_image: NDArray[np.uint8]) -> None:
+        self.base, self.base_image = base, base_image
+        self.camera, self.scale = base.camera, base.scale
+        self._prims: list[tuple[NDArray, NDArray, NDArray]] = []
+
+    def fill(self, xy: NDArray[np.float64], depth: NDArray[np.float64],
+             colors: ArrayLike, bias: float = 0.0) -> None:
+        if len(xy):
+            self._prims.append(_prepared(xy, depth, colors, bias))
+
+    def image(self) -> NDArray[np.uint8]:
+        out = self.base_image.copy()
+        if not self._prims:
+            return out
+        s = self.scale
+        h, w = self.base.depth.shape
+        lo = np.min([p[0].reshape(-1, 2).min(axis=0) for p in self._prims], axis=0)
+        hi = np.max([p[0].reshape(-1, 2).max(axis=0) for p in self._prims], axis=0)
+        # whole output pixels: the box on the supersampled grid, in steps of s
+        x0 = int(np.clip(np.floor(lo[0] / s) - 1, 0, w // s)) * s
+        y0 = int(np.clip(np.floor(lo[1] / s) - 1, 0, h // s)) * s
+        x1 = int(np.clip(np.ceil(hi[0] / s) + 1, 0, w // s)) * s
+        y1 = int(np.clip(np.ceil(hi[1] / s) + 1, 0, h // s)) * s
+        if x1 <= x0 or y1 <= y0:
+            return out
+        color = self.base.color[y0:y1, x0:x1].copy()
+        depth = self.base.depth[y0:y1, x0:x1].copy()
+        shift = np.array([x0, y0], dtype=np.float64)
+        for xy, inv_z, col in self._prims:
+            _raster(xy - shift, inv_z, col, color, depth)
+        out[y0 // s:y1 // s, x0 // s:x1 // s] = _downsample(color, s)
+        return out
+
+
 @numba.njit(cache=True, nogil=True)
 def _raster(xy, inv_z, colors, image, zbuf):  # pragma: no cover - compiled
-    # zbuf holds depth; 1/z is affine in screen space, so it is interpolated and compared
+    # Barycentric weights are affine in the pixel centre sx on a row: w_i = a_i sx + c_i.
+    # Each w_i >= 0 bounds sx on one side, so a row's covered span is found in closed
+    # form and only its pixels are visited (thin diagonal lines have large, empty boxes).
+    # 1/z is affine in screen space, so it is interpolated and compared as the depth.
     h, w = zbuf.shape
     for k in range(xy.shape[0]):
         x0, y0 = xy[k, 0, 0], xy[k, 0, 1]
@@ -255,18 +309,34 @@ def _raster(xy, inv_z, colors, image, zbuf):  # pragma: no cover - compiled
         if lo_x > hi_x or lo_y > hi_y:
             continue
         inv = 1.0 / area
+        a0 = (y1 - y2) * inv
+        a1 = (y2 - y0) * inv
+        a2 = -(a0 + a1)
         r, g, b = colors[k, 0], colors[k, 1], colors[k, 2]
         q0, q1, q2 = inv_z[k, 0], inv_z[k, 1], inv_z[k, 2]
         for py in range(lo_y, hi_y + 1):
             sy = py + 0.5
-            for px in range(lo_x, hi_x + 1):
+            c0 = (x1 * y2 - x2 * y1 + sy * (x2 - x1)) * inv
+            c1 = (x2 * y0 - x0 * y2 + sy * (x0 - x2)) * inv
+            c2 = 1.0 - c0 - c1
+            left, right = -1e30, 1e30
+            empty = False
+            for a, c in ((a0, c0), (a1, c1), (a2, c2)):
+                if a > 0.0:
+                    left = max(left, -c / a)
+                elif a < 0.0:
+                    right = min(right, -c / a)
+                elif c < 0.0:
+                    empty = True
+            if empty or left > right:
+                continue
+            start = max(lo_x, math.ceil(left - 0.5))
+            stop = min(hi_x, math.floor(right - 0.5))
+            for px in range(start, stop + 1):
                 sx = px + 0.5
-                w0 = ((x1 - sx) * (y2 - sy) - (x2 - sx) * (y1 - sy)) * inv
-                w1 = ((x2 - sx) * (y0 - sy) - (x0 - sx) * (y2 - sy)) * inv
-                w2 = 1.0 - w0 - w1
-                if w0 < 0.0 or w1 < 0.0 or w2 < 0.0:
-                    continue
-                q = w0 * q0 + w1 * q1 + w2 * q2
+                w0 = a0 * sx + c0
+                w1 = a1 * sx + c1
+                q = w0 * q0 + w1 * q1 + (1.0 - w0 - w1) * q2
                 if q <= 0.0:
                     continue
                 z = 1.0 / q

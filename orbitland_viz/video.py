@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import charts, meshes, scene_model
-from .raster import Camera, Canvas, Mesh, mesh_of_scene
+from .raster import Camera, Canvas, Mesh, Overdraw, mesh_of_scene
 from .scenario import ScenarioError
 from .scene_model import LINE_STYLES
 
@@ -167,6 +167,7 @@ class SceneRenderer:
         self._t = np.asarray(run.t, dtype=float)
         self._static = Canvas(self.camera, supersample, BACKGROUND)
         self._draw_static(nodes)
+        self._static_image = self._static.image()
 
     @staticmethod
     def _camera(outline: scene_model.SceneFrames, width: int, height: int) -> Camera:
@@ -217,7 +218,7 @@ class SceneRenderer:
         """The scene at ``time`` as an (H, W, 3) RGB image (``vehicle=False`` leaves the
         quadrotor's mesh out, its shadow stays: the tests find the mesh as the
         difference)."""
-        c = self._static.copy()
+        c = Overdraw(self._static, self._static_image)
         q_pos, q_rot, p_pos = self.pose(time)
         platform = self._platform.triangles(None, p_pos)
         quad = self._quad.triangles(q_rot, q_pos)
