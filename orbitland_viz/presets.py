@@ -114,9 +114,9 @@ PRESETS: dict[str, Preset] = {
     "paper-case1": Preset(
         "Paper case 1: ideal measurements (Figs. 2-3)",
         "The paper's first case: ideal measurements, start at x(0) = 0.46 m, "
-        "ẋ(0) = 0.31 m/s. In Plots, I and y2 settle in under 2 s and y1 holds about 5 mm "
-        "during the ramp (ERRATA 8); the Phase tab shows the blue trajectory joining the "
-        "red orbit, as Fig. 3. Touchdown: landed at t = 44.85 s, 2.1 cm from the plate's "
+        "ẋ(0) = 0.31 m/s. In Plots, I and y2 settle in under 2 s and y1 = z − z* holds "
+        "at about -5 mm during the ramp, the vehicle 5 mm above its plan (ERRATA 8); the "
+        "Phase tab shows the blue trajectory joining the red orbit, as Fig. 3. Touchdown: landed at t = 44.85 s, 2.1 cm from the plate's "
         "centre with a phase error of -2.8°: orbital stabilization locks onto the orbit, "
         "not onto the plate's phase (ERRATA 12).",
         paper_case1),
@@ -185,8 +185,8 @@ PRESETS: dict[str, Preset] = {
         "The plate moves as 0.5 sin(ωt + π/4) + 0.075 sin(2ωt + 0.3) m (Platform → "
         "Harmonics), not symmetric in time, and the constraint is derived from that motion "
         "(the inverse constraint, docs/harmonics.md). The Design tab reports the "
-        "least-squares fit: the realized orbit is at most 0.128 m from λ*, and the Phase "
-        "tab draws the plate's own curve next to it. Phase-locked, it lands at "
+        "least-squares fit, |λ_orbit − λ*| max = 0.128 m, and the Phase tab draws the "
+        "plate's own curve next to the realized orbit. Phase-locked, it lands at "
         "t = 48.12 s, 0.1 cm from the centre, at the orbit's minimum where orbit and plate "
         "agree.",
         wave_shaped_plate),

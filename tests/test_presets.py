@@ -87,7 +87,11 @@ def test_paper_case1(runs):
     r = landed(runs("paper-case1"))
     m, td = r.metrics, r.metrics.touchdown
     assert m.convergence_time < 2.0                       # "settle in under 2 s"
-    assert round(1000 * m.ramp_altitude_error) == 5      # "about 5 mm"
+    assert round(1000 * m.ramp_altitude_error) == 5      # "5 mm above its plan"
+    task = r.scenario.task
+    ramp = (r.t > task.ramp_start + 5) & (r.t < task.ramp_end)
+    assert round(1000 * float(np.mean(r.zeta[ramp, 1]))) == -5   # "y1 ... about -5 mm"
+    quotes("paper-case1", "about -5 mm", "5 mm above")
     quotes("paper-case1", f"t = {td.time:.2f} s", cm(offset(r)), f"{td.phase_error_deg:.1f}°")
 
 
@@ -180,7 +184,10 @@ def test_wave_shaped_plate(runs):
     d = r.design.diagnostics
     assert not d["symmetric"]                              # "not symmetric in time"
     (k, a, ph), = r.scenario.platform.harmonics
-    quotes("wave-shaped-plate", f"{a:g} sin({k}ωt + {ph:g})", f"{d['residual_x']:.3f} m",
+    p = r.scenario.platform
+    assert p.phase == pytest.approx(np.pi / 4)
+    quotes("wave-shaped-plate", f"{p.amplitude:g} sin(ωt + π/4) + {a:g} sin({k}ωt + {ph:g})",
+           f"|λ_orbit − λ*| max = {d['residual_x']:.3f} m",
            f"t = {r.metrics.touchdown.time:.2f} s", cm(offset(r)))
 
 
