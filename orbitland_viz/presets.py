@@ -117,8 +117,9 @@ PRESETS: dict[str, Preset] = {
         "ẋ(0) = 0.31 m/s. In Plots, I and y2 settle in under 2 s and y1 = z − z* holds "
         "at about -5 mm during the ramp, the vehicle 5 mm above its plan (ERRATA 8); the "
         "Phase tab shows the blue trajectory joining the red orbit, as Fig. 3. Touchdown: "
-        "landed at t = 44.85 s, 2.1 cm from the plate's centre with a phase error of -2.8°: orbital stabilization locks onto the orbit, "
-        "not onto the plate's phase (ERRATA 12).",
+        "landed at t = 44.85 s, 2.1 cm from the plate's centre with a phase error of "
+        "-2.8°: orbital stabilization locks onto the orbit, not onto the plate's phase "
+        "(ERRATA 12).",
         paper_case1),
     "paper-case2": Preset(
         "Paper case 2: Gaussian measurement noise (Figs. 4-5)",
