@@ -316,7 +316,8 @@ def _video(args: argparse.Namespace) -> int:
                               f"{duration:g} s")
     import importlib
 
-    for module in ("imageio_ffmpeg", "PIL", "trimesh"):   # before the minutes of work
+    needed = ("imageio_ffmpeg", "PIL", "trimesh", *(("matplotlib",) if args.chart else ()))
+    for module in needed:   # before the minutes of work
         importlib.import_module(module)
     result = _run_or_report(scenario)
     if result is None:
