@@ -376,17 +376,20 @@ def render(run: Any, out: str | Path, settings: VideoSettings = VideoSettings(),
     """Write the video of ``run`` to ``out`` (.mp4, .webm or .gif, by extension).
 
     ``progress(done, total)`` is called after every frame; setting ``cancel`` stops the
-    render, removes the partial file and raises :class:`Cancelled`.
+    render, removes the partial file and raises :class:`Cancelled`. The frames go to a
+    hidden file beside ``out`` that replaces it only once complete, so a failed or
+    cancelled render leaves an existing ``out`` as it was.
     """
     import imageio_ffmpeg
 
     path = Path(out)
     codec, pix_fmt, params = FORMATS[video_format(path)]
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
     t0 = time.perf_counter()
     comp = Composer(run, settings)
     n = len(comp.times)
     writer = imageio_ffmpeg.write_frames(
-        str(path), (settings.width, settings.height), fps=settings.fps, codec=codec,
+        str(partial), (settings.width, settings.height), fps=settings.fps, codec=codec,
         pix_fmt_out=pix_fmt, quality=None, macro_block_size=2, output_params=list(params),
         ffmpeg_log_level="error")
     writer.send(None)
@@ -399,7 +402,8 @@ def render(run: Any, out: str | Path, settings: VideoSettings = VideoSettings(),
                 progress(k + 1, n)
     except BaseException:
         writer.close()
-        path.unlink(missing_ok=True)
+        partial.unlink(missing_ok=True)
         raise
     writer.close()
+    partial.replace(path)
     return VideoResult(path, n, time.perf_counter() - t0, comp.span)

@@ -169,8 +169,9 @@ def test_a_failed_run_ends_its_video_at_the_failure_with_the_verdict(tmp_path):
     assert np.linalg.norm(comp.scene.camera.position) < 30
 
 
-def test_cancel_stops_the_render_and_removes_the_file(tmp_path, run1_short):
+def test_cancel_stops_the_render_and_keeps_what_was_there(tmp_path, run1_short):
     out = tmp_path / "c.mp4"
+    out.write_bytes(b"an earlier video")
     cancel = threading.Event()
     seen = []
 
@@ -182,7 +183,10 @@ def test_cancel_stops_the_render_and_removes_the_file(tmp_path, run1_short):
         video.render(run1_short, out, video.VideoSettings(width=160, height=90, fps=10,
                                                           end=20.0),
                      progress=progress, cancel=cancel)
-    assert not out.exists() and seen[-1] == (5, 50)
+    assert seen[-1] == (5, 50)
+    # the file already there is left as it was, and nothing else is
+    assert out.read_bytes() == b"an earlier video"
+    assert [p.name for p in tmp_path.iterdir()] == ["c.mp4"]
 
 
 @pytest.mark.parametrize(("args", "message"), [
