@@ -133,9 +133,11 @@ PRESETS: dict[str, Preset] = {
         "Case 1 started far outside the orbit, at x(0) = 1 m, ẋ(0) = -1 m/s. The "
         "paper's gain comes from the linearization about the orbit (17), so it is only "
         "local: the status line and the Touchdown tab say the vehicle rolled past 80° at "
-        "t = 2.31 s. In Plots, the tilt error y2 reaches 0.25 rad by t = 0.4 s and then "
-        "grows without bound; in the Phase tab the blue trajectory never joins the red "
-        "orbit.",
+        "t = 2.31 s. In the 3D view the vehicle drops past the plate to 0.17 m, climbs to "
+        "5.9 m and tumbles away; in Plots, y1 and y2 jump past 10⁶ in the last "
+        "milliseconds as the state diverges (hover the Roll error y2 chart near t = 0.4 s "
+        "to read its first peak, 0.25 rad), and in the Phase tab the blue trajectory never "
+        "joins the red orbit.",
         paper_far_start),
     "phase-locked-far-start": Preset(
         "The same far start, phase-locked: it lands",

@@ -109,8 +109,14 @@ def test_paper_far_start_flips(runs):
     y2 = r.zeta[:, 2]
     early = r.t <= 0.5
     k = int(np.argmax(y2[early]))
-    quotes("paper-far-start", f"y2 reaches {y2[k]:.2f} rad by t = {r.t[k]:.1f} s")
-    assert np.abs(y2[-1]) > 1e3 * abs(y2[k])             # "grows without bound"
+    quotes("paper-far-start", f"near t = {r.t[k]:.1f} s to read its first peak, "
+           f"{y2[k]:.2f} rad")
+    assert np.abs(r.zeta[-1, 1:3]).min() > 1e6            # "y1 and y2 jump past 10⁶"
+    assert np.all(np.abs(r.zeta[r.t < r.t[-1] - 0.01, 1:3]) < 1e6)   # "in the last ms"
+    alt = -r.state[r.t < r.t[-1] - 0.01, 2]               # before the last samples
+    low = int(np.argmin(alt))
+    quotes("paper-far-start", f"to {alt[low]:.2f} m, climbs to {alt[low:].max():.1f} m")
+    assert alt[low] < r.scenario.task.landing_altitude   # "past the plate"
     s = r.scenario.initial_state
     quotes("paper-far-start", f"x(0) = {s.x:g} m", f"ẋ(0) = {s.xdot:g} m/s")
 
