@@ -223,3 +223,23 @@ def test_without_the_video_extra_the_command_names_it(tmp_path, monkeypatch, cap
     assert main(["video", "--preset", "paper-case1", "--out", str(tmp_path / "v.mp4")]) == 2
     err = capsys.readouterr().err
     assert "video needs the 'video' extra" in err and "orbitland_viz[video]" in err
+
+
+def test_redrawing_only_the_moving_box_gives_the_whole_frame(run1_short, monkeypatch):
+    """raster.Overdraw rasterizes and filters only the box the moving parts cover: the
+    frames are pixel for pixel those of drawing over a copy of the whole static canvas."""
+    from orbitland_viz import raster
+
+    class Whole(raster.Canvas):
+        def __init__(self, base, base_image):
+            self.camera, self.scale = base.camera, base.scale
+            self.color, self.depth = base.color.copy(), base.depth.copy()
+
+    renderer = video.SceneRenderer(run1_short, 320, 180)
+    times = (0.0, 7.3, 44.9, 59.0)
+    boxed = [renderer.frame(t) for t in times]
+    monkeypatch.setattr(video, "Overdraw", Whole)
+    for t, frame in zip(times, boxed, strict=True):
+        whole = renderer.frame(t)
+        assert not np.array_equal(whole, renderer._static_image)
+        np.testing.assert_array_equal(frame, whole)
