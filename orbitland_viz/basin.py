@@ -459,12 +459,16 @@ def _prepare(scenario: Scenario, strategy: str | None, duration: float | None,
 def _execute(spec: _Spec, starts: list[tuple[tuple, tuple]], take: Callable[[list], None],
              *, executor: cf.Executor | None, workers: int | None, chunk_size: int | None,
              progress: Progress | None, cancel: Any,
-             run_chunk: Callable[[Any, list], list] | None = None) -> bool:
+             run_chunk: Callable[[Any, list], list] | None = None,
+             warm: Callable[[Any], None] | None = None) -> bool:
     """Run the starts in chunks on the executor; ``take`` each chunk's rows. Returns
     whether every chunk ran (False: cancelled). ``run_chunk(spec, chunk)`` (a module-level
     function, so that it pickles; default :func:`_run_chunk`) runs one chunk: the
-    Monte-Carlo sweeps of :mod:`orbitland_viz.montecarlo` bring their own."""
+    Monte-Carlo sweeps of :mod:`orbitland_viz.montecarlo` bring their own, as do the
+    design maps of :mod:`orbitland_viz.maps` and their ``warm(spec)``, which loads what the
+    local pool's forked workers should inherit (default :func:`_warm`)."""
     run_chunk = _run_chunk if run_chunk is None else run_chunk
+    warm = _warm if warm is None else warm
     total = len(starts)
     n_par = workers or getattr(executor, "_max_workers", None) or default_workers()
     if chunk_size is None:
@@ -493,7 +497,7 @@ def _execute(spec: _Spec, starts: list[tuple[tuple, tuple]], take: Callable[[lis
     else:
         own = executor is None
         if own:
-            _warm(spec)             # forked workers inherit the compiled loop
+            warm(spec)              # forked workers inherit the compiled loop
         pool = executor if not own else cf.ProcessPoolExecutor(
             max_workers=min(n_par, len(chunks)), mp_context=_mp_context())
         pending: set = set()
@@ -713,16 +717,28 @@ def _cell_colours(res: BasinResult) -> np.ndarray:
 
 
 def _render(res: BasinResult, cell: int) -> np.ndarray:
+    # the marker: the base scenario's (x0, ẋ0), at its place on the continuous axes
+    mark = tuple(getattr(res.scenario.initial_state, a) for a in res.axes)
+    return picture(_cell_colours(res), res.x0, res.xdot0, mark, cell)
+
+
+def picture(rgb: np.ndarray, xs: np.ndarray, ys: np.ndarray, mark: tuple[float, float],
+            cell: int) -> np.ndarray:
+    """A map's image: the (ny, nx, 3) cell colours (row 0 = largest y) as ``cell``-pixel
+    squares, with :func:`draw_ring` at ``mark`` = (x, y) on the continuous axes."""
     if isinstance(cell, bool) or not isinstance(cell, int) or not 1 <= cell <= 64:
         raise ValueError(f"cell must be a whole number of pixels in [1, 64], got {cell!r}")
-    rgb = _cell_colours(res)
     img = np.repeat(np.repeat(rgb, cell, axis=0), cell, axis=1)
+    px = (mark[0] - xs[0]) / (xs[-1] - xs[0]) * (xs.size - 1) * cell + cell / 2
+    py = (ys[-1] - mark[1]) / (ys[-1] - ys[0]) * (ys.size - 1) * cell + cell / 2
+    draw_ring(img, px, py, cell)
+    return img
+
+
+def draw_ring(img: np.ndarray, px: float, py: float, cell: int) -> None:
+    """Mark the pixel position (px, py) of ``img`` with a white ring edged in black and a
+    black dot (nothing when it lies more than a cell outside the picture)."""
     h, w = img.shape[:2]
-    # the marker: the base scenario's (x0, ẋ0), at its place on the continuous axes
-    x0, v0 = (getattr(res.scenario.initial_state, a) for a in res.axes)
-    xs, vs = res.x0, res.xdot0
-    px = (x0 - xs[0]) / (xs[-1] - xs[0]) * (xs.size - 1) * cell + cell / 2
-    py = (vs[-1] - v0) / (vs[-1] - vs[0]) * (vs.size - 1) * cell + cell / 2
     if -cell <= px <= w + cell and -cell <= py <= h + cell:
         yy, xx = np.mgrid[0:h, 0:w]
         r = np.hypot(xx + 0.5 - px, yy + 0.5 - py)
@@ -730,7 +746,6 @@ def _render(res: BasinResult, cell: int) -> np.ndarray:
         img[np.abs(r - radius) < max(1.0, cell / 10)] = (255, 255, 255)
         img[np.abs(r - radius - max(1.0, cell / 10)) < max(0.6, cell / 16)] = (0, 0, 0)
         img[r < max(1.0, cell / 10)] = (0, 0, 0)
-    return img
 
 
 def write_png(path: str | Path, rgb: np.ndarray) -> None:

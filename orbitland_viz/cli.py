@@ -12,6 +12,9 @@
         --out basin.npz [--png basin.png] [--duration 90]
     orbitland montecarlo --preset paper-case1 --strategy phase-locked --n 1000 \
         --spread mass_error=0.1,inertia_error=0.2 --out mc.npz [--png mc.png]
+    orbitland map --preset paper-case1 --strategy phase-locked \
+        --x platform.period=2:10:21 --y platform.amplitude=0.1:1.0:21 \
+        --out map.npz [--png map.png] [--metric landed]
     orbitland dashboard [--host 127.0.0.1] [--port 8080] [--preset paper-case1]
     orbitland precompile
 
@@ -130,6 +133,7 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--out", required=True, help="MC.npz")
     mc.add_argument("--png", help="write the histograms and the sensitivity here (MC.png)")
     mc.add_argument("--worst", help="write the worst runs (with their scenarios) as JSON")
+    _add_map_parser(sub)
     sub.add_parser("precompile", help="compile the closed loop into numba's cache now "
                                       "(install time), so the first run loads it")
     # Listed for --help; main() hands everything after "dashboard" to the dashboard's own
@@ -138,6 +142,73 @@ def _parser() -> argparse.ArgumentParser:
                    help="start the live dashboard (as python app.py; "
                         "orbitland dashboard --help for its flags)")
     return p
+
+
+def _add_map_parser(sub: argparse._SubParsersAction) -> None:
+    from .maps import COLOUR_BY
+
+    p = sub.add_parser("map", help="design and run a grid over any two numeric fields "
+                                   "(e.g. platform.period and platform.amplitude)")
+    _add_source(p)
+    p.add_argument("--x", required=True, metavar="FIELD=LO:HI:N",
+                   help="the first field and its grid, e.g. platform.period=2:10:21; a "
+                        "vector entry is written with its index from 0: gains.theta[2]")
+    p.add_argument("--y", required=True, metavar="FIELD=LO:HI:N",
+                   help="the second field, e.g. platform.amplitude=0.1:1.0:21")
+    p.add_argument("--strategy", choices=LANDINGS,
+                   help="the landing strategy (default: the scenario's control.landing)")
+    p.add_argument("--duration", type=float, help="task.duration override, s")
+    p.add_argument("--metric", choices=COLOUR_BY, default="status",
+                   help="what the PNG is coloured by (default: status, the outcome)")
+    p.add_argument("--workers", type=int, help="local processes (default: the cores)")
+    p.add_argument("--scheduler", help="a Dask scheduler address (tcp://host:8786): run "
+                                       "there instead of on local processes")
+    p.add_argument("--out", required=True, help="MAP.npz")
+    p.add_argument("--png", help="write the map here (MAP.png)")
+
+
+def _map(args: argparse.Namespace) -> int:
+    from . import maps
+
+    out = _output_path("--out", args.out)
+    if out.suffix.lower() != ".npz":
+        raise _UsageError(f"--out {args.out}: the file must end in .npz")
+    png = _output_path("--png", args.png) if args.png else None
+    if png is not None and png.suffix.lower() != ".png":
+        raise _UsageError(f"--png {args.png}: the file must end in .png")
+    scenario = load_scenario(args.preset, args.config)
+    x, y = maps.Axis.parse(args.x), maps.Axis.parse(args.y)
+    show = sys.stderr.isatty()
+
+    def progress(done: int, total: int) -> None:
+        if show:
+            print(f"\r  {done}/{total} cells", end="" if done < total else "\n",
+                  file=sys.stderr, flush=True)
+
+    client = None
+    try:
+        executor = None
+        if args.scheduler:
+            from distributed import Client
+
+            client = Client(args.scheduler)
+            executor = client.get_executor()
+        result = maps.sweep(scenario, x=x, y=y, strategy=args.strategy,
+                            duration=args.duration, executor=executor,
+                            workers=args.workers, progress=progress)
+    finally:
+        if client is not None:
+            client.close()
+    result.save_npz(out)
+    print(f"{result.summary_line()} -> {out}")
+    refused = result.message[result.status < 0]
+    if refused.size:
+        print(f"e.g. refused: {_one_line(refused.flat[0])}")
+    if png is not None:
+        backend = result.save_png(png, args.metric)
+        how = "matplotlib" if backend == "matplotlib" else "numpy PNG writer"
+        print(f"map by {args.metric} ({how}) -> {png}")
+    return 0
 
 
 def _dashboard(argv: list[str]) -> int:
@@ -531,6 +602,8 @@ def main(argv: list[str] | None = None) -> int:
             return _basin(args)
         if args.command == "montecarlo":
             return _montecarlo(args)
+        if args.command == "map":
+            return _map(args)
         if args.command == "precompile":
             import os
 
