@@ -146,25 +146,44 @@ def _single_thread_blas() -> Any:
 
 def _star_np(F1: Matrices, G1: Matrices, H1: Matrices, F2: Matrices, G2: Matrices,
              H2: Matrices) -> tuple[Matrices, Matrices, Matrices]:
-    """Redheffer star product: map 1 (a -> b) followed by map 2 (b -> c).
+    """Redheffer star product: map 1 (a -> b) followed by map 2 (b -> c), of two maps or of
+    two stacks of maps (leading axes broadcast).
 
     x_b = F1 x_a - G1 p_b, p_a = H1 x_a + F1^T p_b and likewise for map 2 give
     F = F2 W F1, G = G2 + F2 W G1 F2^T, H = H1 + F1^T H2 W F1 with W = (I + G1 H2)^-1.
     """
-    n = F1.shape[0]
-    W = np.linalg.solve(np.eye(n) + G1 @ H2, np.hstack([F1, G1]))
-    WF, WG = W[:, :n], W[:, n:]
-    G = G2 + F2 @ WG @ F2.T
-    H = H1 + F1.T @ H2 @ WF
-    return F2 @ WF, 0.5 * (G + G.T), 0.5 * (H + H.T)
+    n = F1.shape[-1]
+    W = np.linalg.solve(np.eye(n) + G1 @ H2, np.concatenate([F1, G1], axis=-1))
+    WF, WG = W[..., :n], W[..., n:]
+    G = G2 + F2 @ WG @ F2.swapaxes(-1, -2)
+    H = H1 + F1.swapaxes(-1, -2) @ (H2 @ WF)
+    return F2 @ WF, 0.5 * (G + G.swapaxes(-1, -2)), 0.5 * (H + H.swapaxes(-1, -2))
+
+
+def _suffix_maps_np(F: Matrices, G: Matrices, H: Matrices
+                    ) -> tuple[Matrices, Matrices, Matrices]:
+    """The maps t_j -> period for every j: S_j = M_j * M_j+1 * ... * M_K-1 (star products).
+
+    A parallel (Hillis-Steele) scan: log2(K) batched star products over the whole stack
+    instead of K sequential 9x9 ones, whose Python and LAPACK call overhead dominated
+    the solve (the star product is associative, and every quantity stays bounded in any
+    grouping, so the order changes only the round-off: ~1e-15 relative here).
+    """
+    SF, SG, SH = F.copy(), G.copy(), H.copy()
+    K = F.shape[0]
+    d = 1
+    while d < K:
+        a, b = slice(0, K - d), slice(d, K)
+        SF[a], SG[a], SH[a] = _star_np(SF[a], SG[a], SH[a], SF[b], SG[b], SH[b])
+        d *= 2
+    return SF, SG, SH
 
 
 def _compose_period_np(F: Matrices, G: Matrices, H: Matrices
                        ) -> tuple[Matrices, Matrices, Matrices, bool]:
-    n = F.shape[1]
-    Fp, Gp, Hp = np.eye(n), np.zeros((n, n)), np.zeros((n, n))
-    for j in range(F.shape[0] - 1, -1, -1):       # (Fp, Gp, Hp) maps t_{j+1} -> period
-        Fp, Gp, Hp = _star_np(F[j], G[j], H[j], Fp, Gp, Hp)
+    """The one-period map M_0 * ... * M_K-1 (see :func:`_suffix_maps_np`)."""
+    SF, SG, SH = _suffix_maps_np(F, G, H)
+    Fp, Gp, Hp = SF[0], SG[0], SH[0]
     ok = bool(np.isfinite(Fp).all() and np.isfinite(Gp).all() and np.isfinite(Hp).all())
     return Fp, Gp, Hp, ok
 
@@ -183,14 +202,21 @@ def _doubling_np(F: Matrices, G: Matrices, H: Matrices, tol: float,
     return Hk, maxit, False
 
 
-def _sweep_backward_np(F: Matrices, G: Matrices, H: Matrices, X_end: Matrices) -> Matrices:
+def _sweep_backward_np(F: Matrices, G: Matrices, H: Matrices, X_end: Matrices,
+                       suffix: tuple[Matrices, Matrices, Matrices] | None = None) -> Matrices:
+    """X at the nodes from X(period) = X_end: X_j = H_S + F_S^T X_end (I + G_S X_end)^-1 F_S
+    with S = S_j the map t_j -> period of :func:`_suffix_maps_np` (given, or computed).
+
+    The same recursion as the backward sweep X_j = H_j + F_j^T X_j+1 (I + G_j X_j+1)^-1 F_j,
+    collapsed by the associativity of the star product: one batched solve for all nodes.
+    """
+    SF, SG, SH = _suffix_maps_np(F, G, H) if suffix is None else suffix
     K, n, _ = F.shape
     X = np.empty((K + 1, n, n))
     X[K] = X_end
-    for j in range(K - 1, -1, -1):
-        WF = np.linalg.solve(np.eye(n) + G[j] @ X[j + 1], F[j])
-        Xj = H[j] + F[j].T @ X[j + 1] @ WF
-        X[j] = 0.5 * (Xj + Xj.T)
+    WF = np.linalg.solve(np.eye(n) + SG @ X_end, SF)
+    Xj = SH + SF.swapaxes(1, 2) @ (X_end @ WF)
+    X[:K] = 0.5 * (Xj + Xj.swapaxes(1, 2))
     return X
 
 
@@ -469,7 +495,10 @@ def _periodic_pass(F: Matrices, G: Matrices, H: Matrices, mode: int,
     # As in the compiled kernels (error_model="numpy"): an overflow on a problem without a
     # stabilizing solution gives inf/nan, which the finiteness checks turn into the error.
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        Fp, Gp, Hp, finite = _compose_period_np(F, G, H)
+        suffix = _suffix_maps_np(F, G, H)
+        Fp, Gp, Hp = (m[0] for m in suffix)
+        finite = bool(np.isfinite(Fp).all() and np.isfinite(Gp).all()
+                      and np.isfinite(Hp).all())
         X0, X, converged = np.zeros((n, n)), np.empty((0, n, n)), False
         if finite and mode != 1:
             if mode == 0:
@@ -477,7 +506,7 @@ def _periodic_pass(F: Matrices, G: Matrices, H: Matrices, mode: int,
             else:
                 X0, converged = X_given, True
             if converged:
-                X = _sweep_backward_np(F, G, H, X0)
+                X = _sweep_backward_np(F, G, H, X0, suffix)
     return (Fp, Gp, Hp), finite, X0, converged, X
 
 
