@@ -160,30 +160,63 @@ def _star_np(F1: Matrices, G1: Matrices, H1: Matrices, F2: Matrices, G2: Matrice
     return F2 @ WF, 0.5 * (G + G.swapaxes(-1, -2)), 0.5 * (H + H.swapaxes(-1, -2))
 
 
-def _suffix_maps_np(F: Matrices, G: Matrices, H: Matrices
-                    ) -> tuple[Matrices, Matrices, Matrices]:
-    """The maps t_j -> period for every j: S_j = M_j * M_j+1 * ... * M_K-1 (star products).
+class _BlockMaps:
+    """The step maps M_0 .. M_K-1 grouped in B blocks of L (the last padded with identity
+    maps, F = I, G = H = 0, which leave any star product unchanged): for every step its
+    map to the end of its block, and for every block its map to the end of the period.
 
-    A parallel (Hillis-Steele) scan: log2(K) batched star products over the whole stack
-    instead of K sequential 9x9 ones, whose Python and LAPACK call overhead dominated
-    the solve (the star product is associative, and every quantity stays bounded in any
-    grouping, so the order changes only the round-off: ~1e-15 relative here).
+    With L ~ sqrt(K) that takes L + B sequential star products, each batched over the
+    blocks (~2K matrix products and solves in all) instead of K single ones, whose Python
+    and LAPACK call overhead dominated the solve. The star product is associative and
+    every quantity stays bounded in any grouping, so only the round-off changes (~1e-15
+    relative on the paper's problem).
     """
-    SF, SG, SH = F.copy(), G.copy(), H.copy()
-    K = F.shape[0]
-    d = 1
-    while d < K:
-        a, b = slice(0, K - d), slice(d, K)
-        SF[a], SG[a], SH[a] = _star_np(SF[a], SG[a], SH[a], SF[b], SG[b], SH[b])
-        d *= 2
-    return SF, SG, SH
+
+    def __init__(self, F: Matrices, G: Matrices, H: Matrices) -> None:
+        K, n, _ = F.shape
+        L = max(1, math.isqrt(K - 1) + 1)
+        B = -(-K // L)
+        self.K, self.L, self.B, self.n = K, L, B, n
+        pad = B * L - K
+        eye, zero = np.broadcast_to(np.eye(n), (pad, n, n)), np.zeros((pad, n, n))
+        Fb = np.concatenate([F, eye]).reshape(B, L, n, n)
+        Gb = np.concatenate([G, zero]).reshape(B, L, n, n)
+        Hb = np.concatenate([H, zero]).reshape(B, L, n, n)
+        # in-block suffixes: step (b, i) -> end of block b
+        self.SF, self.SG, self.SH = Fb.copy(), Gb.copy(), Hb.copy()
+        for i in range(L - 2, -1, -1):
+            self.SF[:, i], self.SG[:, i], self.SH[:, i] = _star_np(
+                Fb[:, i], Gb[:, i], Hb[:, i], self.SF[:, i + 1], self.SG[:, i + 1],
+                self.SH[:, i + 1])
+        # block suffixes: start of block b -> period (b = B: the identity)
+        self.UF = np.empty((B + 1, n, n))
+        self.UG, self.UH = np.zeros((B + 1, n, n)), np.zeros((B + 1, n, n))
+        self.UF[B] = np.eye(n)
+        self.UF[B - 1], self.UG[B - 1], self.UH[B - 1] = (m[B - 1, 0] for m in (
+            self.SF, self.SG, self.SH))
+        for b in range(B - 2, -1, -1):
+            self.UF[b], self.UG[b], self.UH[b] = _star_np(
+                self.SF[b, 0], self.SG[b, 0], self.SH[b, 0], self.UF[b + 1],
+                self.UG[b + 1], self.UH[b + 1])
+
+    @property
+    def period(self) -> tuple[Matrices, Matrices, Matrices]:
+        return self.UF[0], self.UG[0], self.UH[0]
+
+
+def _end_value(F: Matrices, G: Matrices, H: Matrices, X: Matrices) -> Matrices:
+    """X at the start of maps (F, G, H) given X at their end (stacks broadcast):
+    H + F^T X (I + G X)^-1 F, the backward Riccati step in scattering form."""
+    n = F.shape[-1]
+    WF = np.linalg.solve(np.eye(n) + G @ X, F)
+    Xj = H + F.swapaxes(-1, -2) @ (X @ WF)
+    return 0.5 * (Xj + Xj.swapaxes(-1, -2))
 
 
 def _compose_period_np(F: Matrices, G: Matrices, H: Matrices
                        ) -> tuple[Matrices, Matrices, Matrices, bool]:
-    """The one-period map M_0 * ... * M_K-1 (see :func:`_suffix_maps_np`)."""
-    SF, SG, SH = _suffix_maps_np(F, G, H)
-    Fp, Gp, Hp = SF[0], SG[0], SH[0]
+    """The one-period map M_0 * ... * M_K-1 (see :class:`_BlockMaps`)."""
+    Fp, Gp, Hp = _BlockMaps(F, G, H).period
     ok = bool(np.isfinite(Fp).all() and np.isfinite(Gp).all() and np.isfinite(Hp).all())
     return Fp, Gp, Hp, ok
 
@@ -203,20 +236,18 @@ def _doubling_np(F: Matrices, G: Matrices, H: Matrices, tol: float,
 
 
 def _sweep_backward_np(F: Matrices, G: Matrices, H: Matrices, X_end: Matrices,
-                       suffix: tuple[Matrices, Matrices, Matrices] | None = None) -> Matrices:
-    """X at the nodes from X(period) = X_end: X_j = H_S + F_S^T X_end (I + G_S X_end)^-1 F_S
-    with S = S_j the map t_j -> period of :func:`_suffix_maps_np` (given, or computed).
-
-    The same recursion as the backward sweep X_j = H_j + F_j^T X_j+1 (I + G_j X_j+1)^-1 F_j,
-    collapsed by the associativity of the star product: one batched solve for all nodes.
-    """
-    SF, SG, SH = _suffix_maps_np(F, G, H) if suffix is None else suffix
-    K, n, _ = F.shape
+                       blocks: _BlockMaps | None = None) -> Matrices:
+    """X at the nodes from X(period) = X_end, as the backward sweep
+    X_j = H_j + F_j^T X_j+1 (I + G_j X_j+1)^-1 F_j would give, in two batched steps
+    (:class:`_BlockMaps`, given or computed): X at the end of every block from the block
+    suffixes, then X at every node from its in-block suffix."""
+    bm = _BlockMaps(F, G, H) if blocks is None else blocks
+    K, n = F.shape[0], F.shape[1]
+    X_ends = _end_value(bm.UF[1:], bm.UG[1:], bm.UH[1:], X_end[None])       # (B, n, n)
+    Xj = _end_value(bm.SF, bm.SG, bm.SH, X_ends[:, None])                    # (B, L, n, n)
     X = np.empty((K + 1, n, n))
+    X[:K] = Xj.reshape(-1, n, n)[:K]
     X[K] = X_end
-    WF = np.linalg.solve(np.eye(n) + SG @ X_end, SF)
-    Xj = SH + SF.swapaxes(1, 2) @ (X_end @ WF)
-    X[:K] = 0.5 * (Xj + Xj.swapaxes(1, 2))
     return X
 
 
@@ -495,8 +526,8 @@ def _periodic_pass(F: Matrices, G: Matrices, H: Matrices, mode: int,
     # As in the compiled kernels (error_model="numpy"): an overflow on a problem without a
     # stabilizing solution gives inf/nan, which the finiteness checks turn into the error.
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        suffix = _suffix_maps_np(F, G, H)
-        Fp, Gp, Hp = (m[0] for m in suffix)
+        blocks = _BlockMaps(F, G, H)
+        Fp, Gp, Hp = blocks.period
         finite = bool(np.isfinite(Fp).all() and np.isfinite(Gp).all()
                       and np.isfinite(Hp).all())
         X0, X, converged = np.zeros((n, n)), np.empty((0, n, n)), False
@@ -506,7 +537,7 @@ def _periodic_pass(F: Matrices, G: Matrices, H: Matrices, mode: int,
             else:
                 X0, converged = X_given, True
             if converged:
-                X = _sweep_backward_np(F, G, H, X0, suffix)
+                X = _sweep_backward_np(F, G, H, X0, blocks)
     return (Fp, Gp, Hp), finite, X0, converged, X
 
 
