@@ -45,6 +45,7 @@ from .basin_panel import BasinPanel
 from .controls import PRESET_LABELS, Controls
 from .deferred import Deferred
 from .diagnostics import DesignPanel
+from .map_panel import MapPanel
 from .playback import Playback
 from .plots import PhasePortrait, TimeSeries
 from .robustness_panel import RobustnessPanel
@@ -111,8 +112,8 @@ class DashboardApp:
 
     Attributes: ``server`` (viser.ViserServer), ``url``, ``host``, ``port``,
     ``requested_port``, ``controls``, ``playback``, ``scene``, ``plots``, ``phase``,
-    ``design_panel``, ``touchdown``, ``basin``, ``robustness``, ``status``, ``share``,
-    ``worker``.
+    ``design_panel``, ``touchdown``, ``basin``, ``map_panel``, ``robustness``, ``status``,
+    ``share``, ``worker``.
     """
 
     def __init__(self, server: viser.ViserServer, scenario: Scenario, first: Run | None,
@@ -172,6 +173,8 @@ class DashboardApp:
             self.touchdown = TouchdownPanel(gui, None)
         with panel.add_tab("Basin", viser.Icon.GRID_DOTS):
             self.basin = BasinPanel(gui, lambda: self.scenario, defer=self.deferred.submit)
+        with panel.add_tab("Map", viser.Icon.MAP):
+            self.map_panel = MapPanel(gui, lambda: self.scenario, self._load_scenario)
         with panel.add_tab("Robustness", viser.Icon.SHIELD_CHECK):
             self.robustness = RobustnessPanel(gui, lambda: self.scenario,
                                               self._load_scenario)
@@ -304,6 +307,7 @@ class DashboardApp:
         self.deferred.stop()
         self.playback.stop()
         self.basin.stop()
+        self.map_panel.stop()
         self.robustness.stop()
         self.worker.stop()
         self.share.stop()
@@ -315,6 +319,7 @@ class DashboardApp:
         self.worker.submit(scenario)
         self.deferred.submit("share", self.share.show_code(scenario))
         self.basin.scenario_changed(scenario)
+        self.deferred.submit("map", lambda: self.map_panel.scenario_changed(scenario))
 
     def _load_scenario(self, scenario: Scenario, reason: str) -> None:
         self.controls.apply_scenario(scenario, reason)
