@@ -1,0 +1,105 @@
+"""Issue 30 in a real page: the Map tab computed from the browser over (T, A_λ), its
+Plotly heat map checked against :func:`orbitland_viz.maps.sweep` of the same setting in
+this process (outcomes, a refused cell's message in its hover text, the cross at the
+current setting), and a cell picked and loaded into the Setup's fields."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from test_robustness_tab import _choose
+
+import orbitland_viz as ov
+from orbitland_viz import maps
+from orbitland_viz.dashboard.map_panel import _ORDER
+
+pytestmark = pytest.mark.browser
+
+#: The heat maps of the Map tab's figure in the page (``_fullData``: decoded numbers).
+JS_MAP = """() => {
+  for (const div of document.querySelectorAll('.js-plotly-plot')) {
+    const data = div._fullData || [];
+    const heat = data.find((t) => t.type === 'heatmap' && t.name === 'outcome');
+    if (!heat) continue;
+    const cross = data.find((t) => t.name === 'current setting');
+    const ring = data.find((t) => t.name === 'picked cell');
+    return {z: heat.z.map((r) => Array.from(r)), text: heat.text,
+            cross: [cross.x[0], cross.y[0]], ring: ring ? [ring.x[0], ring.y[0]] : null};
+  }
+  return null;
+}"""
+#: On the Setup sliders' steps (0.01 m), so that a loaded cell shows exactly.
+X_AXIS, Y_AXIS = "platform.period=2:10:5", "platform.amplitude=0.1:0.9:5"
+
+
+def _read_map(dash, cells: int, timeout_s: float = 60.0) -> dict:
+    for _ in range(int(10 * timeout_s)):
+        got = dash.page.evaluate(JS_MAP)
+        if got is not None and sum(len(r) for r in got["z"]) == cells:
+            return got
+        dash.page.wait_for_timeout(100)
+    raise AssertionError("the map never reached the page")
+
+
+def test_map_computed_in_the_page_and_a_cell_loaded_into_the_setup(dash):
+    page = dash.page
+    _choose(dash, "Preset", "paper case 1")
+    dash.reset_to_defaults()
+    page.get_by_role("tab", name=re.compile(r"^\s*Map\s*$")).click()
+    try:
+        for name in ("x points", "y points"):
+            _choose(dash, name, "5")
+        dash.type_into(r"^\s*y to\s*$", "0.9")
+        page.get_by_role("button", name=re.compile("Compute map")).click()
+        dash.wait_text(re.escape("5 × 5 cells over (platform.period, platform.amplitude)"),
+                       timeout=180)
+        ref = maps.sweep(ov.presets.get("paper-case1"), x=X_AXIS, y=Y_AXIS, workers=1)
+        shown = _read_map(dash, 25)
+        # rows of the page's z are the y values; each band is one outcome
+        want = np.vectorize(lambda c: _ORDER.index(int(c)) + 0.5)(ref.status).T
+        np.testing.assert_array_equal(np.array(shown["z"], dtype=float), want)
+        c = ref.counts()
+        assert c["refused"] > 0 and c["landed"] > 0
+        i, j = map(int, np.argwhere(ref.status == maps.REFUSED)[0])
+        hover = shown["text"][j][i]
+        assert "refused" in hover and ref.message[i, j].split(":")[0] in hover
+        assert shown["cross"] == [5.0, 0.5]
+        page.locator(".js-plotly-plot").last.scroll_into_view_if_needed()
+        page.screenshot(path=str(dash_artifact("map_tab.png")), full_page=False)
+
+        # pick a landed cell other than the current setting and load it
+        k = next((a, b) for a, b in np.argwhere(ref.status == 0)
+                 if (ref.x.values[a], ref.y.values[b]) != (6.0, 0.5))
+        a, b = int(k[0]), int(k[1])
+        x_label = f"platform.period = {ref.x.values[a]:.4g}"
+        y_label = f"platform.amplitude = {ref.y.values[b]:.4g}"
+        _choose(dash, "cell x", x_label)
+        _choose(dash, "cell y", y_label)
+        for _ in range(100):
+            shown = page.evaluate(JS_MAP)
+            if shown["ring"] == [ref.x.values[a], ref.y.values[b]]:
+                break
+            page.wait_for_timeout(100)
+        assert shown["ring"] == [ref.x.values[a], ref.y.values[b]]
+        before = dash.box("period").input_value()
+        page.get_by_role("button", name=re.compile("Load cell into Setup")).click()
+        dash.wait_change(lambda: dash.box("period").input_value(), before)
+        dash.wait_idle()
+        assert float(dash.box("period").input_value()) == pytest.approx(ref.x.values[a])
+        assert float(dash.box("amplitude").input_value()) == pytest.approx(ref.y.values[b])
+        # the run on screen is that cell's: its touchdown time in the status line
+        td_time = ref.time_to_land[a, b]
+        dash.wait_text(re.escape(f"t = {td_time:.2f} s"), where="status")
+        assert dash.page_errors == []
+    finally:
+        page.get_by_role("tab", name=re.compile("Plots")).click()
+        dash.reset_to_defaults()
+
+
+def dash_artifact(name: str):
+    from browser_helpers import ARTIFACTS
+
+    ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    return ARTIFACTS / name
