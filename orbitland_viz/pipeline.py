@@ -10,6 +10,7 @@ plate size or the plate's lateral motion re-uses it.
 
 from __future__ import annotations
 
+import copy
 import csv
 import dataclasses
 import io
@@ -106,12 +107,27 @@ def design_key(scenario: Scenario) -> tuple:
     """
     lateral = scenario.control.lateral == "stabilized"
     # the drift rates are the plate's truth, not the design's (it is for the start values)
-    platform = dataclasses.replace(scenario.platform, amplitude_y=0.0, phase_y=0.0,
-                                   period_rate=0.0, amplitude_rate=0.0)
-    gains = scenario.gains if lateral else dataclasses.replace(
-        scenario.gains, theta_lateral=Gains().theta_lateral)
+    platform = _with_fields(scenario.platform, amplitude_y=0.0, phase_y=0.0,
+                            period_rate=0.0, amplitude_rate=0.0)
+    gains = scenario.gains if lateral else _with_fields(
+        scenario.gains, theta_lateral=_DEFAULT_THETA_LATERAL)
     return (platform, gains, scenario.vehicle, scenario.control.family,
             scenario.control.lateral, scenario.control.kappa2)
+
+
+_DEFAULT_THETA_LATERAL = Gains().theta_lateral
+
+
+def _with_fields(group: Any, **values: Any) -> Any:
+    """A copy of a (valid, frozen) group with fields set to values that are valid for it:
+    without re-running its validation, which took most of :func:`design_key`'s time
+    (0.4 ms, once per design and per run)."""
+    if all(getattr(group, k) == v for k, v in values.items()):
+        return group
+    out = copy.copy(group)
+    for k, v in values.items():
+        object.__setattr__(out, k, v)
+    return out
 
 
 _cache: OrderedDict[tuple, Design] = OrderedDict()

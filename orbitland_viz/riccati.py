@@ -612,12 +612,12 @@ def _step_maps_numpy(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h:
     w = _magnus_weights(h)
     dd = d[:, None] * d[None, :]
     al = np.empty((3, K, 2 * n, 2 * n))
-    for i in range(3):
-        ab = np.tensordot(w[i], a3, axes=1) * (d[None, :] / d[:, None])
-        al[i, :, :n, :n] = ab
-        al[i, :, :n, n:] = np.tensordot(w[i], s3, axes=1) / (-dd)
-        al[i, :, n:, :n] = np.tensordot(w[i], q3, axes=1) * (-dd)
-        al[i, :, n:, n:] = -ab.swapaxes(1, 2)
+    # the three weighted sums over the Gauss nodes, each block in one product
+    ab = (w @ a3.reshape(3, -1)).reshape(3, K, n, n) * (d[None, :] / d[:, None])
+    al[:, :, :n, :n] = ab
+    al[:, :, :n, n:] = (w @ s3.reshape(3, -1)).reshape(3, K, n, n) / (-dd)
+    al[:, :, n:, :n] = (w @ q3.reshape(3, -1)).reshape(3, K, n, n) * (-dd)
+    al[:, :, n:, n:] = -ab.swapaxes(-1, -2)
     a1, a2, a3m = al
     # 6th-order Magnus exponent (Blanes, Casas, Oteo & Ros 2009).
     c1 = _ham_commutator(a1, a2)
@@ -982,6 +982,7 @@ class _PeriodicHermite:
         self.data = np.concatenate([Xn.reshape(self.K, nn)[idx],
                                     (self.h * Xdn).reshape(self.K, nn)[idx]])
         self._p = np.arange(self.data.shape[0])
+        self._rows = np.arange(self.K)[:, None]
         self._coef: np.ndarray | None = None
 
     @property
@@ -1002,12 +1003,25 @@ class _PeriodicHermite:
         j = np.minimum(np.floor(s).astype(np.intp), self.K - 1)
         tau = s - j
         p = self._p
+        k = t.shape[0]
+        pw = tau[:, None] ** p[None, :]
+        dpow = p[None, 1:] * tau[:, None] ** p[None, :-1] if derivative else None
+        if k % self.K == 0 and np.array_equal(j.reshape(self.K, -1),
+                                              np.broadcast_to(self._rows, (self.K, k // self.K))):
+            # The same number of points in every interval, in order (e.g. the gain table's
+            # uniform grid): one batched product per interval, no (12, k, n*n) gather.
+            m = k // self.K
+            by_interval = self.coef.swapaxes(0, 1)                        # (K, 12, n*n)
+            X = self._finish(pw.reshape(self.K, m, -1) @ by_interval, (k,))
+            if not derivative:
+                return X
+            Xd = dpow.reshape(self.K, m, -1) @ by_interval[:, 1:]
+            return X, self._finish(Xd / self.h, (k,))
         c = self.coef[:, j]                                               # (12, k, n*n)
-        X = self._finish(np.einsum("kc,ckm->km", tau[:, None] ** p[None, :], c), (t.shape[0],))
+        X = self._finish(np.einsum("kc,ckm->km", pw, c), (k,))
         if not derivative:
             return X
-        dpow = p[None, 1:] * tau[:, None] ** p[None, :-1]
-        Xd = self._finish(np.einsum("kc,ckm->km", dpow, c[1:]) / self.h, (t.shape[0],))
+        Xd = self._finish(np.einsum("kc,ckm->km", dpow, c[1:]) / self.h, (k,))
         return X, Xd
 
     def at_fractions(self, tau: np.ndarray, derivative: bool = False
