@@ -21,6 +21,7 @@ the I-row does not see e_y: the extension is a cascade y → e_y.
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -157,14 +158,51 @@ def _expm_small(M: np.ndarray, order: int = 12) -> np.ndarray:
     norm = float(np.max(np.abs(M).sum(axis=-1)))
     squarings = max(0, int(np.ceil(np.log2(max(norm, 1e-300) / 0.5))))
     X = M / 2.0**squarings
-    E = np.broadcast_to(np.eye(M.shape[-1]), M.shape).copy()
-    term = E.copy()
-    for k in range(1, order + 1):
-        term = term @ X / k
-        E += term
+    # Σ X^k / k! by Paterson-Stockmeyer in powers of X^4: 5 products instead of 12
+    c = [1.0 / math.factorial(k) for k in range(order + 1)] + [0.0] * 3
+    powers = [None, X, X @ X]
+    powers.append(powers[2] @ X)
+    X4 = powers[2] @ powers[2]
+    diag = np.arange(M.shape[-1])
+
+    def cubic(i: int) -> np.ndarray:
+        P = c[i + 1] * X + c[i + 2] * powers[2] + c[i + 3] * powers[3]
+        P[..., diag, diag] += c[i]
+        return P
+
+    top = 4 * (order // 4)
+    E = cubic(top)
+    for i in range(top - 4, -1, -4):
+        E = cubic(i) + X4 @ E
     for _ in range(squarings):
         E = E @ E
     return E
+
+
+def _prefix_products(steps: np.ndarray) -> np.ndarray:
+    """Y_0 = I, Y_k+1 = Y_k S_k for a stack S of K matrices: (K + 1, n, n).
+
+    In blocks of L ~ sqrt(K): the products within each block, all blocks at once (L
+    batched products), then each block's start (B sequential ones) applied to its block
+    (one batched product), instead of K single products.
+    """
+    K, n, _ = steps.shape
+    L = max(1, math.isqrt(K - 1) + 1)
+    B = -(-K // L)
+    pad = np.broadcast_to(np.eye(n), (B * L - K, n, n))
+    S = np.concatenate([steps, pad]).reshape(B, L, n, n)
+    within = np.empty_like(S)                  # within[b, i] = S[b, 0] … S[b, i]
+    within[:, 0] = S[:, 0]
+    for i in range(1, L):
+        within[:, i] = within[:, i - 1] @ S[:, i]
+    starts = np.empty((B, n, n))               # Y at the start of each block
+    starts[0] = np.eye(n)
+    for b in range(1, B):
+        starts[b] = starts[b - 1] @ within[b - 1, L - 1]
+    Y = np.empty((K + 1, n, n))
+    Y[0] = np.eye(n)
+    Y[1:] = (starts[:, None] @ within).reshape(-1, n, n)[:K]
+    return Y
 
 
 def controllability_gramian(system: TransverseSystem, n_steps: int = 128
@@ -186,11 +224,7 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 128
     A2 = system.A(t[:-1] + (0.5 + c) * h)
     omega = 0.5 * h * (A1 + A2) + (np.sqrt(3) / 12) * h**2 * (A2 @ A1 - A1 @ A2)
     steps = _expm_small(-omega)                    # Y_{k+1} = Y_k expm(−Ω_k)
-    n = system.n_states
-    Y = np.empty((n_steps + 1, n, n))
-    Y[0] = np.eye(n)
-    for k in range(n_steps):
-        Y[k + 1] = Y[k] @ steps[k]
+    Y = _prefix_products(steps)
     V = system.V(t)
     YVt = Y @ np.transpose(V, (0, 2, 1))
     integrand = YVt @ np.transpose(YVt, (0, 2, 1))
