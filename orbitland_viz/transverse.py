@@ -220,12 +220,16 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 128
     h = T / n_steps
     t = np.linspace(0.0, T, n_steps + 1)
     c = np.sqrt(3) / 6
-    A1 = system.A(t[:-1] + (0.5 - c) * h)
-    A2 = system.A(t[:-1] + (0.5 + c) * h)
+    # A at both Gauss points and V at the nodes from one evaluation of the coefficients
+    # (the system keeps the last few, so V below finds them): it costs as much for 385
+    # times as for 128
+    times = np.concatenate([t[:-1] + (0.5 - c) * h, t[:-1] + (0.5 + c) * h, t])
+    A_all = system.A(times)
+    A1, A2 = A_all[:n_steps], A_all[n_steps:2 * n_steps]
     omega = 0.5 * h * (A1 + A2) + (np.sqrt(3) / 12) * h**2 * (A2 @ A1 - A1 @ A2)
     steps = _expm_small(-omega)                    # Y_{k+1} = Y_k expm(−Ω_k)
     Y = _prefix_products(steps)
-    V = system.V(t)
+    V = system.V(times)[2 * n_steps:]
     YVt = Y @ np.transpose(V, (0, 2, 1))
     integrand = YVt @ np.transpose(YVt, (0, 2, 1))
     wts = np.ones(n_steps + 1)
