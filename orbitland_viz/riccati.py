@@ -899,6 +899,8 @@ class _Problem:
         # Whether Q >= 0 (then the stabilizing X must be >= 0 too); for a callable Q it is
         # decided at the first evaluation.
         self.q_psd: bool | None = None if callable(Q) else _is_psd(self.Q_const[None])
+        #: the coefficients on the next refinement's grid, evaluated ahead (see on_grid)
+        self._ahead: dict[int, tuple] = {}
 
     @staticmethod
     def _call(fun: TimeFunction, name: str, t: np.ndarray) -> np.ndarray:
@@ -916,6 +918,28 @@ class _Problem:
         scale = max(np.abs(Qs).max(), 1e-300)
         if np.abs(Qs - Qs.swapaxes(-1, -2)).max() > 1e-10 * scale:
             raise RiccatiError(f"{name} must be symmetric")
+
+    def on_grid(self, K: int, ahead: bool = False
+                ) -> tuple[np.ndarray, np.ndarray, tuple[Matrices, ...]]:
+        """The nodes and Gauss points (node major) of K equal steps, and A, S, Q at the
+        Gauss points then the nodes. With ``ahead``, evaluated together with the grid of
+        2K steps, which the refinement asks for next: one call of A and B instead of two
+        (on the paper's problem every call replays the casadi expressions, ~0.3 ms
+        whatever its length)."""
+        got = self._ahead.pop(K, None)
+        if got is not None:
+            return got
+        grids = []
+        for k in (K, 2 * K) if ahead else (K,):
+            h = self.period / k
+            t_nodes = np.arange(k + 1) * h
+            grids.append((t_nodes, (t_nodes[None, :-1] + h * _GAUSS3[:, None]).ravel()))
+        times = [np.concatenate([tg, tn[:-1]]) for tn, tg in grids]
+        a, _, s, q = self.evaluate(np.concatenate(times))
+        m = times[0].size
+        if ahead:
+            self._ahead = {2 * K: (*grids[1], (a[m:], s[m:], q[m:]))}
+        return (*grids[0], (a[:m], s[:m], q[:m]))
 
     def evaluate(self, t: np.ndarray) -> tuple[Matrices, Matrices, Matrices, Matrices]:
         """(A, B, S, Q) at the times t, each of shape (k, ., .)."""
@@ -1256,17 +1280,17 @@ def _balancing(a: Matrices, s: Matrices, q: Matrices) -> np.ndarray:
 
 
 def _solve_level(prob: _Problem, K: int, d: np.ndarray | None, opts: _Options,
-                 max_alpha: float = math.inf) -> tuple[_Level | None, np.ndarray, float]:
-    """Solve on K equal steps. Returns the level, the balancing vector and the step bound.
+                 max_alpha: float = math.inf, ahead: bool = False
+                 ) -> tuple[_Level | None, np.ndarray, float]:
+    """Solve on K equal steps. Returns the level, the balancing vector and the step bound;
+    ``ahead``: evaluate the coefficients of the next refinement (2K steps) as well.
 
     The level is None when the bound alpha on the steps' spectral radius exceeds max_alpha
     (the steps are too long for an accurate scattering form).
     """
     n, T = prob.n, prob.period
     h = T / K
-    t_nodes = np.arange(K + 1) * h
-    t_gauss = (t_nodes[None, :-1] + h * _GAUSS3[:, None]).ravel()      # Gauss node major
-    a, _, s, q = prob.evaluate(np.concatenate([t_gauss, t_nodes[:-1]]))
+    t_nodes, t_gauss, (a, s, q) = prob.on_grid(K, ahead)
     ng = 3 * K
     ag, sg, qg = a[:ng], s[:ng], q[:ng]
     if d is None:            # from the middle Gauss node of each step: enough for a scaling
@@ -1428,7 +1452,8 @@ def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeF
             coarse = None
             while coarse is None:
                 limit = 6.0 if K < _MAX_STEPS else math.inf
-                coarse, d, alpha = _solve_level(prob, K, d, opts, max_alpha=limit)
+                coarse, d, alpha = _solve_level(prob, K, d, opts, max_alpha=limit,
+                                                ahead=True)
                 if coarse is None:
                     grow = math.ceil(math.log2(alpha / 6.0)) if math.isfinite(alpha) else 4
                     K = min(_MAX_STEPS, K * 2 ** max(1, grow))
