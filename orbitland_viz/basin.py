@@ -421,6 +421,13 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+def default_chunk(total: int, executor: cf.Executor | None, workers: int | None) -> int:
+    """Starts per task: about 8 tasks per worker (so that they finish together), 32 at
+    most (so that progress and cancel stay responsive)."""
+    n_par = workers or getattr(executor, "_max_workers", None) or default_workers()
+    return max(1, min(32, math.ceil(total / (8 * n_par))))
+
+
 def _axes(axes: Any, name: str = "axes", n: int | None = 2) -> tuple[str, ...]:
     """Validated initial-state fields: distinct names from :data:`AXES`."""
     if isinstance(axes, str):
@@ -470,9 +477,8 @@ def _execute(spec: _Spec, starts: list[tuple[tuple, tuple]], take: Callable[[lis
     run_chunk = _run_chunk if run_chunk is None else run_chunk
     warm = _warm if warm is None else warm
     total = len(starts)
-    n_par = workers or getattr(executor, "_max_workers", None) or default_workers()
     if chunk_size is None:
-        chunk_size = max(1, min(32, math.ceil(total / (8 * n_par))))
+        chunk_size = default_chunk(total, executor, workers)
     elif isinstance(chunk_size, bool) or not isinstance(chunk_size, int) or chunk_size < 1:
         raise ScenarioError("chunk_size", chunk_size, "must be a whole number ≥ 1")
     chunks = [starts[a:a + chunk_size] for a in range(0, total, chunk_size)]
@@ -499,7 +505,8 @@ def _execute(spec: _Spec, starts: list[tuple[tuple, tuple]], take: Callable[[lis
         if own:
             warm(spec)              # forked workers inherit the compiled loop
         pool = executor if not own else cf.ProcessPoolExecutor(
-            max_workers=min(n_par, len(chunks)), mp_context=_mp_context())
+            max_workers=min(workers or default_workers(), len(chunks)),
+            mp_context=_mp_context())
         pending: set = set()
         finished_ok = False
         try:

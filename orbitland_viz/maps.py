@@ -436,7 +436,9 @@ def sweep(scenario: Scenario, *, x: Axis | str, y: Axis | str, strategy: str | N
     if chunk_size is None and len(groups) > 1:
         size = max(len(c) for c in groups.values())
         if all(len(c) == size for c in groups.values()) and size <= 64:
-            chunk_size = size           # one design per chunk
+            # whole designs per chunk, about as many cells as basin would give one
+            default = basin.default_chunk(len(jobs), executor, workers)
+            chunk_size = size * max(1, default // size)
     complete = True
     if jobs:
         def take(rows: list[tuple]) -> None:
