@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
+import functools
 import math
 import re
 import time
@@ -95,15 +96,21 @@ _ENTRY = re.compile(r"^([a-z_]+)\.([a-z_0-9]+)(?:\[(\d+)\])?$")
 
 def numeric_fields(scenario: Scenario | None = None) -> list[str]:
     """Every field path a map may sweep: numbers as ``group.key``, vector entries as
-    ``group.key[i]`` (booleans, choices and the harmonics list are not numbers)."""
+    ``group.key[i]`` (booleans, choices and the harmonics list are not numbers). The same
+    for every scenario: validation fixes each vector's length."""
+    return list(_numeric_fields())
+
+
+@functools.cache
+def _numeric_fields() -> tuple[str, ...]:
     out = []
-    for group, values in (scenario or Scenario()).to_dict().items():
+    for group, values in Scenario().to_dict().items():
         for key, v in values.items():
             if _is_number(v):
                 out.append(f"{group}.{key}")
             elif isinstance(v, list | tuple) and v and all(_is_number(e) for e in v):
                 out.extend(f"{group}.{key}[{i}]" for i in range(len(v)))
-    return out
+    return tuple(out)
 
 
 def _is_number(v: Any) -> bool:
@@ -117,7 +124,7 @@ def check_field(path: Any, scenario: Scenario | None = None) -> str:
                             "'platform.period' or a vector entry such as 'gains.theta[2]' "
                             "(index from 0)")
     path = path.strip()
-    allowed = numeric_fields(scenario)
+    allowed = _numeric_fields()
     if path not in allowed:
         group, key, index = _ENTRY.match(path).groups()
         vec = [p for p in allowed if p.startswith(f"{group}.{key}[")]

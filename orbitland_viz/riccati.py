@@ -1024,17 +1024,19 @@ class _PeriodicHermite:
     def __call__(self, t: np.ndarray, derivative: bool = False
                  ) -> Matrices | tuple[Matrices, Matrices]:
         s = np.mod(t, self.period) / self.h
-        j = np.minimum(np.floor(s).astype(np.intp), self.K - 1)
-        tau = s - j
         p = self._p
         k = t.shape[0]
+        m = k // self.K
+        rows = np.repeat(self._rows[:, 0], m) if k and k % self.K == 0 else None
+        # The same number of points in every interval, in order (e.g. the gain table's
+        # uniform grid, whose points may round onto the next interval's left end): one
+        # batched product per interval, no (12, k, n*n) gather.
+        by_rows = rows is not None and bool(np.all(np.abs(s - rows - 0.5) <= 0.5 + 1e-9))
+        j = rows if by_rows else np.minimum(np.floor(s).astype(np.intp), self.K - 1)
+        tau = s - j
         pw = tau[:, None] ** p[None, :]
         dpow = p[None, 1:] * tau[:, None] ** p[None, :-1] if derivative else None
-        if k % self.K == 0 and np.array_equal(j.reshape(self.K, -1),
-                                              np.broadcast_to(self._rows, (self.K, k // self.K))):
-            # The same number of points in every interval, in order (e.g. the gain table's
-            # uniform grid): one batched product per interval, no (12, k, n*n) gather.
-            m = k // self.K
+        if by_rows:
             by_interval = self.coef.swapaxes(0, 1)                        # (K, 12, n*n)
             X = self._finish(pw.reshape(self.K, m, -1) @ by_interval, (k,))
             if not derivative:
