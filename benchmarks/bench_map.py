@@ -113,13 +113,16 @@ def main(argv: list[str] | None = None) -> int:
           f"{'  MISSED' if wall > goal else ''}")
     print(f"  per cell                 {1e3 * wall / cells:8.1f} ms wall, "
           f"{1e3 * cpu / cells:.1f} ms CPU; {res.designs} designs")
+    print(f"  CPU / workers            {cpu / workers:8.1f} s   (the wall time on "
+          f"{workers} idle cores)")
     print(f"  baseline (one by one)    {1e3 * base:8.1f} ms per cell: design(use_cache=False) "
           f"+ run() in this process, {args.baseline_cells} cells")
     print(f"  speed-up map/baseline    {base * cells / wall:8.1f} x")
     print(f"  {res.summary_line()}")
     out["map"] = {"grid": n, "workers": workers, "wall_s": wall, "cpu_s": cpu,
                   "cells": cells, "designs": res.designs, "counts": res.counts(),
-                  "baseline_ms_per_cell": 1e3 * base, "goal_s": goal}
+                  "baseline_ms_per_cell": 1e3 * base, "goal_s": goal,
+                  "cpu_per_worker_s": cpu / workers}
     if wall > goal:
         missed.append("map_time")
 
