@@ -59,14 +59,17 @@ Algorithm
    checked: a problem that is not stabilizable can otherwise look solvable on a coarse grid.
 
 Small linear algebra (18x18) runs with single-threaded BLAS, ~4x faster here than the
-threaded default. The per-step work and the sequential star products exist twice: batched
-numpy (the default) and numba loops (``ORBITLAND_RICCATI_JIT=1`` in the environment before
-the import). Measured on the paper's problem (benchmarks/bench_first_start.py and
-bench_riccati.py): a solve at rtol 1e-8 takes ~17 ms with numpy and ~5 ms compiled, but
-compiling the kernels takes 8-35 s on a fresh install and loading them from numba's cache
-still ~0.35 s per process, so compiling pays only after hundreds of re-solves in one
-process. The dashboard re-solves once per change of the orbit or the gains; the sweeps
-re-use one design.
+threaded default. The per-step work and the star products exist twice: batched numpy (the
+default) and numba loops (``ORBITLAND_RICCATI_JIT=1`` in the environment before the
+import). In numpy the sequential star products of steps 2 and 4 run in blocks of
+L ~ sqrt(K) steps (:class:`_BlockMaps`): L + B sequential products, each batched over the
+blocks, then the nodes from two batched steps, instead of K single 9x9 products whose call
+overhead dominated; the order of the products changes the round-off only. Compiling the
+numba kernels takes 8-35 s on a fresh install and loading them from numba's cache ~0.35 s
+per process, so the default path compiles nothing. Measured on the paper's problem in one
+process, the two versions alternated (issue 30, docs/maps.md; 2 cores under a load average
+of ~7, so the absolute figures are high): a solve at rtol 1e-6 took 12.3 ms of CPU before
+the blocks and 7.6 ms with them, at rtol 1e-8 31 ms and 21 ms.
 """
 
 from __future__ import annotations
