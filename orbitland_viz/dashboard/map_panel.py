@@ -186,6 +186,8 @@ class MapPanel(BackgroundSweep):
         self._apply = apply
         self.result: MapResult | None = None
         self._fields = maps.numeric_fields(get_scenario())
+        # (map, colour, cross, picked cell) of the figure on screen
+        self._drawn: tuple = (None, "status", None, None)
         gui.add_markdown(INTRO)
         self.inputs: dict[str, tuple[Any, Any, Any, Any]] = {}
         for name, (field, lo, hi) in (("x", DEFAULT_X), ("y", DEFAULT_Y)):
@@ -296,7 +298,11 @@ class MapPanel(BackgroundSweep):
         metric = self.metric.value if self.metric.value in COLOUR_BY else "status"
         picked = self.picked()
         marker = None if res is None else self._marker(res, scenario or self._get_scenario())
-        self.plot.figure = map_figure(res, metric, marker, picked)
+        drawn = (res, metric, marker, picked)
+        # a change elsewhere leaves the figure as it is (the map compared by identity)
+        if res is not self._drawn[0] or drawn[1:] != self._drawn[1:]:
+            self.plot.figure = map_figure(res, metric, marker, picked)
+            self._drawn = drawn
         if res is not None and picked is not None:
             cell = res.cell(*picked)
             if cell["message"]:
