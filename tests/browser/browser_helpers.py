@@ -441,6 +441,20 @@ JS_UPLOT = """(pattern) => {
 #: Tags the number box that sits next to the label matching ``pattern`` with
 #: ``data-e2e-box=<tag>`` (viser renders ``<label for=uuid>`` in a row whose input is a
 #: Mantine NumberInput, for sliders and number fields alike). Returns its value.
+#: Tag the one input in the row of the label whose text is ``name`` (viser's labels are
+#: not <label for>, so Playwright's get_by_label does not find these).
+JS_TAG_INPUT = """([name, tag]) => {
+  for (const label of document.querySelectorAll('label')) {
+    if (label.textContent.trim() !== name) continue;
+    let row = label.parentElement;
+    for (let depth = 0; depth < 8 && row; depth++, row = row.parentElement) {
+      const inputs = row.querySelectorAll('input:not([type="hidden"])');
+      if (inputs.length === 1) { inputs[0].setAttribute('data-e2e-input', tag); return true; }
+      if (inputs.length > 1) break;
+    }
+  }
+  return false;
+}"""
 JS_TAG_BOX = """([pattern, tag]) => {
   const rx = new RegExp(pattern, 'i');
   const labels = Array.from(document.querySelectorAll('label'))
@@ -598,6 +612,17 @@ class DashPage:
             self.page.keyboard.press("Escape")
         raise AssertionError(f"the dropdown did not take {option!r}: it shows "
                              f"{box.input_value()!r}")
+
+    def input_next_to(self, name: str) -> Any:
+        """The one input (text box, dropdown) in the row of the label whose text is
+        exactly ``name`` (a locator)."""
+        tag = name.replace(" ", "_")
+        assert self.page.evaluate(JS_TAG_INPUT, [name, tag]), f"no input next to {name!r}"
+        return self.page.locator(f'input[data-e2e-input="{tag}"]')
+
+    def choose_labelled(self, name: str, option: str) -> None:
+        """Pick ``option`` in the dropdown labelled exactly ``name``, as :meth:`choose`."""
+        self.choose(self.input_next_to(name), option)
 
     def expand_folder(self, name: str) -> None:
         """Open a collapsed GUI folder by clicking its title (a no-op when open)."""

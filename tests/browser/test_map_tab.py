@@ -9,7 +9,6 @@ import re
 
 import numpy as np
 import pytest
-from test_robustness_tab import _choose
 
 import orbitland_viz as ov
 from orbitland_viz import maps
@@ -45,12 +44,12 @@ def _read_map(dash, cells: int, timeout_s: float = 60.0) -> dict:
 
 def test_map_computed_in_the_page_and_a_cell_loaded_into_the_setup(dash):
     page = dash.page
-    _choose(dash, "Preset", "paper case 1")
+    dash.choose_labelled("Preset", "paper case 1")
     dash.reset_to_defaults()
     page.get_by_role("tab", name=re.compile(r"^\s*Map\s*$")).click()
     try:
         for name in ("x points", "y points"):
-            _choose(dash, name, "5")
+            dash.choose_labelled(name, "5")
         dash.type_into(r"^\s*y to\s*$", "0.9")
         page.get_by_role("button", name=re.compile("Compute map")).click()
         dash.wait_text(re.escape("5 × 5 cells over (platform.period, platform.amplitude)"),
@@ -75,8 +74,8 @@ def test_map_computed_in_the_page_and_a_cell_loaded_into_the_setup(dash):
         a, b = int(k[0]), int(k[1])
         x_label = f"platform.period = {ref.x.values[a]:.4g}"
         y_label = f"platform.amplitude = {ref.y.values[b]:.4g}"
-        _choose(dash, "cell x", x_label)
-        _choose(dash, "cell y", y_label)
+        dash.choose_labelled("cell x", x_label)
+        dash.choose_labelled("cell y", y_label)
         for _ in range(100):
             shown = page.evaluate(JS_MAP)
             if shown["ring"] == [ref.x.values[a], ref.y.values[b]]:

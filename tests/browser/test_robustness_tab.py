@@ -29,31 +29,13 @@ SUMMARY_RE = re.compile(r"(\d+) runs: landing probability (?:(\d+\.\d) % \(95 % 
                         r"(\d+), missed (\d+), no touchdown (\d+), diverged (\d+)")
 
 
-#: Tag the one input in the row of the label whose text is ``name`` (viser's labels are
-#: not <label for>, so Playwright's get_by_label does not find these).
-JS_TAG_INPUT = """([name, tag]) => {
-  for (const label of document.querySelectorAll('label')) {
-    if (label.textContent.trim() !== name) continue;
-    let row = label.parentElement;
-    for (let depth = 0; depth < 8 && row; depth++, row = row.parentElement) {
-      const inputs = row.querySelectorAll('input:not([type="hidden"])');
-      if (inputs.length === 1) { inputs[0].setAttribute('data-e2e-input', tag); return true; }
-      if (inputs.length > 1) break;
-    }
-  }
-  return false;
-}"""
-
-
 def _input(dash, name: str):
-    tag = name.replace(" ", "_")
-    assert dash.page.evaluate(JS_TAG_INPUT, [name, tag]), f"no input next to {name!r}"
-    return dash.page.locator(f'input[data-e2e-input="{tag}"]')
+    return dash.input_next_to(name)
 
 
 def _choose(dash, name: str, option: str) -> None:
     """Pick ``option`` in the dropdown labelled ``name`` as a user would: open, click."""
-    dash.choose(_input(dash, name), option)
+    dash.choose_labelled(name, option)
 
 
 def _set_spread(dash, text: str) -> None:
