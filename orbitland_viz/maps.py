@@ -49,7 +49,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from . import basin, npz
+from . import basin, npz, pipeline
 from .basin import DIVERGED, LANDED, MISSED, NO_TOUCHDOWN, NOT_RUN, Progress
 from .scenario import Scenario, ScenarioError
 
@@ -311,14 +311,15 @@ class MapResult:
                        elapsed=float(z["elapsed"]), complete=bool(z["complete"]), **cells)
 
     def image(self, metric: str = "status", cell: int = 16) -> np.ndarray:
-        from .map_picture import render
+        """The map as an RGB image (:func:`orbitland_viz.map_picture.render`)."""
+        from .map_picture import render  # map_picture imports this module: call back up
         return render(self, metric, cell)
 
     def save_png(self, path: str | Path, metric: str = "status", *, backend: str = "auto",
                  cell: int = 16) -> str:
         """The map coloured by ``metric``; returns the backend used, as
         :meth:`orbitland_viz.basin.BasinResult.save_png`."""
-        from .map_picture import save_png
+        from .map_picture import save_png  # map_picture imports this module: call back up
         return save_png(self, path, metric, backend=backend, cell=cell)
 
 
@@ -352,8 +353,6 @@ class _Spec:
 
 def cell_row(scenario: Scenario) -> tuple:
     """Design and run one valid cell: its :data:`_CELL_FIELDS` and its message."""
-    from . import pipeline
-
     before = pipeline.solve_count
     try:
         dsg = pipeline.design(scenario)
@@ -390,8 +389,6 @@ def _run_chunk(spec: _Spec, cells: list[tuple[tuple, tuple]]) -> list[tuple]:
 
 def _warm(spec: _Spec) -> None:
     """Load the compiled loop here (one step of the first cell) before the pool forks."""
-    from . import pipeline
-
     s = with_fields(Scenario.from_dict(spec.scenario), dict(zip(spec.fields, spec.first,
                                                                 strict=True)))
     with contextlib.suppress(pipeline.DesignError):
@@ -407,8 +404,6 @@ def sweep(scenario: Scenario, *, x: Axis | str, y: Axis | str, strategy: str | N
     ``control.landing`` and ``task.duration`` as in :func:`orbitland_viz.basin.sweep`.
     Raises ScenarioError for bad arguments (fields, ranges, the two fields being one);
     a cell's own refusal is kept in the map, never raised."""
-    from . import pipeline
-
     t0 = time.perf_counter()
     scenario = basin._prepare(scenario, strategy, duration, workers)
     x, y = Axis.parse(x), Axis.parse(y)
