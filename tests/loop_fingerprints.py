@@ -3,9 +3,11 @@ returns: the safety net of the loop's redesign into stages (docs/architecture.md
 
 The expected digests in ``loop_fingerprints.json`` were written by the loop *before* the
 redesign (the commit named in the file), not by the code under test: a stage that changes
-the order of one floating-point operation changes a digest. Regenerate them only from that
-baseline (``python tests/loop_fingerprints.py --write`` in a checkout of it, with this file
-copied in) or after a change meant to alter the numbers, and say so in the commit.
+the order of one floating-point operation changes a digest. A change of the design's
+round-off changes them too, although the loop computes the same: then
+``benchmarks/loop_equivalence.py`` runs the old loop and this one on the very same
+designs, and only if every array agrees are the digests regenerated
+(``python tests/loop_fingerprints.py --write``), with a note in the file and the commit.
 """
 
 from __future__ import annotations
