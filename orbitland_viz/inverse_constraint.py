@@ -56,6 +56,27 @@ N_NODES = 256
 #: edge is negative (a plate that dwells at its turning points); a vehicle that starts off
 #: the orbit sees a confining constraint.
 CONTINUATION_WIDTH = 0.1
+#: At most this fraction of |s_e| may the bend take back past an edge (sign_keeping_width).
+SIGN_MARGIN = 0.5
+
+
+def sign_keeping_width(s_edge: float, ds_edge: float, nu: float) -> float:
+    """The largest ε of the continuation for which s keeps the sign it has at the edge.
+
+    Outward from an edge (a = |dl|) the continuation is
+    |s| = |s_e| + ν·a − D·ε·(1 − e^(−a/ε)) with D = ν − s′_e (s′_e taken along λ). Where
+    the plate dwells at a turning point, s′_e < 0 (D > ν) and the bend first takes |s|
+    down: by D − ν − ν·ln(D/ν) times ε at a = ε·ln(D/ν), its minimum. A fixed ε = 0.1·r
+    let it cross zero a few mm past the edge: an unstable equilibrium of the limit system
+    (3) next to the orbit's turning point and, beyond it, a second well whose I = 0 level
+    set is a second, larger orbit (docs/harmonics.md §6, measured). The width returned
+    keeps the dip below :data:`SIGN_MARGIN`·|s_e|; inf when the bend never dips (D ≤ ν).
+    """
+    d = nu - ds_edge
+    if d <= nu:
+        return math.inf
+    dip = d - nu - nu * math.log(d / nu)
+    return SIGN_MARGIN * s_edge / dip if dip > 0.0 else math.inf
 #: θ samples for the period integral and the time parametrization (spectral accuracy).
 N_THETA = 512
 
@@ -82,10 +103,18 @@ class TiltSeries:
     def radius(self) -> float:
         return 0.5 * (self.hi - self.lo)
 
-    @property
+    @functools.cached_property
     def blend(self) -> float:
-        """ε of the continuation past the turning points, m (module docstring)."""
-        return CONTINUATION_WIDTH * self.radius
+        """ε of the continuation past the turning points, m (module docstring): the
+        :data:`CONTINUATION_WIDTH` of the half range, or less where that would make s
+        change sign past an edge (:func:`sign_keeping_width`)."""
+        c0 = np.array(self.s_coeffs)
+        c1 = C.chebder(c0) / self.radius
+        width = CONTINUATION_WIDTH * self.radius
+        for edge in (-1.0, 1.0):
+            width = min(width, sign_keeping_width(abs(float(C.chebval(edge, c0))),
+                                                  float(C.chebval(edge, c1)), self.nu0))
+        return width
 
     def slope(self, lam) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """s(λ), s′(λ), s″(λ) in numpy (restoring continuation outside [lo, hi])."""

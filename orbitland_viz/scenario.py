@@ -32,7 +32,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from . import plate_motion
+from . import plate_motion, turning_points
 from .physics import G
 
 #: The constraint tilt atan(ν A_λ) must stay below this. The transverse linearization
@@ -244,6 +244,7 @@ class Platform:
         _set(self, "harmonics", _harmonics("platform.harmonics", self.harmonics))
         if self.harmonics:
             _check_motion(self)
+            _check_turning_points(self)
         tilt = combined_tilt_deg(nu, self.amplitude, self.phase, self.amplitude_y,
                                  self.phase_y, harmonics=self.harmonics, period=self.period)
         if tilt > MAX_TILT_DEG and self.harmonics:
@@ -321,6 +322,38 @@ def _check_motion(p: Platform) -> None:
             f"conservative, so λ̇² is a function of λ alone and the vehicle can only sweep "
             f"once back and forth per period: exactly one maximum and one minimum are "
             f"allowed (lower the amplitude of the higher harmonics)")
+
+
+#: The smallest sharpness κ of the plate's turning points (turning_points.sharpness: the
+#: acceleration there over a sine's ω²·r) that the phase lock lands from: measured with
+#: benchmarks/bench_harmonics.py --sweep (docs/harmonics.md §6). Flatter turning points make
+#: the orbit's timing depend on its energy, so the descent's energy error unlocks the phase
+#: just before the timed touchdown; at κ = 0 the turning point is an equilibrium and the
+#: transverse linearization (17) loses controllability.
+MIN_SHARPNESS = 0.6
+
+
+def _check_turning_points(p: Platform) -> None:
+    """Refuse a motion whose turning points are too flat to land on (MIN_SHARPNESS), naming
+    the harmonic to lower and by how much (its phase kept)."""
+    kappa = turning_points.sharpness(p.amplitude, p.period, p.phase, p.harmonics)
+    if kappa >= MIN_SHARPNESS:
+        return
+    i = max(range(len(p.harmonics)), key=lambda j: p.harmonics[j][0] ** 2 * p.harmonics[j][1])
+    k, a_k, _ = p.harmonics[i]
+    keep = turning_points.largest_amplitude(
+        p.amplitude, p.period, p.phase, p.harmonics, i, MIN_SHARPNESS,
+        lambda rows: plate_motion.velocity_sign_changes(p.amplitude, p.period, p.phase,
+                                                        rows) == 2)
+    fix = (f"keep A_{k} below {keep:.3g} m at this phase ϑ_{k}, or shift ϑ_{k} by π so that "
+           f"it sharpens them" if keep > 0.0 else
+           "lower the other harmonics' amplitudes first: even without this one the turning "
+           "points stay too flat")
+    raise ScenarioError(
+        f"platform.harmonics[{i}].amplitude", a_k,
+        f"the plate's turning points are too flat: its acceleration there is {kappa:.0%} of "
+        f"a sine's (|λ̈*| at the flatter extreme over ω²·half stroke); the phase lock "
+        f"lands only from {MIN_SHARPNESS:.0%} up (docs/harmonics.md): {fix}")
 
 
 def combined_tilt_deg(nu: float, amplitude: float, phase: float, amplitude_y: float,
