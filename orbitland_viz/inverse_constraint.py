@@ -38,13 +38,16 @@ import functools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
 from . import plate_motion
-from .constraints import ConstraintFamily
-from .scenario import G
+from .physics import G
+
+if TYPE_CHECKING:       # the scenario's validation imports this module (turning_points)
+    from .constraints import ConstraintFamily
 
 #: Chebyshev-Lobatto nodes for h(λ): h is analytic on [λ_min, λ_max] (the odd powers of
 #: √(λ_max − λ) of the two branches cancel in their mean), so 256 nodes reach round-off for
@@ -380,6 +383,39 @@ def realize(amplitude: float, period: float, phase: float,
                        tuple(map(float, tau_c)))
 
 
+def period_at_energy(tilt: TiltSeries, energy: float, n: int = 512) -> float:
+    """∮dλ/√(h(λ) + E): the period of the limit system's orbit whose integral I = λ̇² − h
+    is ``energy`` (E = 0: the realized orbit), s. Its turning points solve h = −E (by
+    bisection, on the continued h past the edges for E > 0); λ = c − r cos θ between them
+    makes the integrand smooth, so the midpoint rule converges fast."""
+    def root(a: float, b: float) -> float:      # h + E changes sign on [a, b]
+        fa = float(tilt.energy(a)) + energy
+        for _ in range(52):
+            m = 0.5 * (a + b)
+            fm = float(tilt.energy(m)) + energy
+            a, b, fa = (m, b, fm) if (fm > 0.0) == (fa > 0.0) else (a, m, fa)
+        return 0.5 * (a + b)
+
+    reach = 2.0 * tilt.radius
+    lo, hi = root(tilt.lo - reach, tilt.centre), root(tilt.centre, tilt.hi + reach)
+    c, r = 0.5 * (lo + hi), 0.5 * (hi - lo)
+    th = (np.arange(n) + 0.5) * (math.pi / n)
+    lam = c - r * np.cos(th)
+    v = np.sqrt(np.maximum(tilt.energy(lam) + energy, 1e-300))
+    return float(2.0 * np.sum(r * np.sin(th) / v) * (math.pi / n))
+
+
+def isochrony(tilt: TiltSeries, energy_scale: float, step: float = 0.02) -> float:
+    """S = (E/T)·dT/dE: how many % the orbit's period changes per % of the energy scale E
+    (``energy_scale``, the lock's gνA²) added to I, by a central difference of ``step``·E.
+    0 for a sine (every orbit of λ̈ = −gνλ has the period T); large where the turning points
+    are flat (docs/harmonics.md §6)."""
+    d = step * energy_scale
+    p0 = period_at_energy(tilt, 0.0)
+    return (period_at_energy(tilt, d) - period_at_energy(tilt, -d)) / (2.0 * d) \
+        * energy_scale / p0
+
+
 @functools.lru_cache(maxsize=16)
 def realize_cached(amplitude: float, period: float, phase: float,
                    harmonics: tuple[tuple[int, float, float], ...]) -> Realization:
@@ -419,6 +455,7 @@ class SeriesShape:
 def constraint_family(base: ConstraintFamily, tilt: TiltSeries) -> ConstraintFamily:
     """The family ``base`` with its tilt atan(νλ) replaced by f(λ) = atan(s(λ)): the AD terms
     (5)-(12), (15a), (19), (23) of :mod:`orbitland_viz.constraints` then follow from it."""
+    from .constraints import ConstraintFamily  # casadi's module: only for the design
     return ConstraintFamily(base.name, base.description + "; f from the plate's harmonics",
                             SeriesShape(base, tilt), base.tilt_index, base.rest_angles,
                             base.lateral_index, base.lateral_sign)

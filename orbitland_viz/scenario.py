@@ -324,36 +324,47 @@ def _check_motion(p: Platform) -> None:
             f"allowed (lower the amplitude of the higher harmonics)")
 
 
-#: The smallest sharpness κ of the plate's turning points (turning_points.sharpness: the
-#: acceleration there over a sine's ω²·r) that the phase lock lands from: measured with
-#: benchmarks/bench_harmonics.py --sweep (docs/harmonics.md §6). Flatter turning points make
-#: the orbit's timing depend on its energy, so the descent's energy error unlocks the phase
-#: just before the timed touchdown; at κ = 0 the turning point is an equilibrium and the
-#: transverse linearization (17) loses controllability.
-MIN_SHARPNESS = 0.6
+#: The largest isochrony defect S of the realized orbit (turning_points: the % change of its
+#: period per % of the energy gνA² in I) that the phase lock lands from: landed for
+#: S ≤ 4.2, not for S ≥ 5.8 (benchmarks/bench_harmonics.py, docs/harmonics.md §6). Flat
+#: turning points make S large: the descent's energy error then drifts the phase out of
+#: the lock just before the timed touchdown; at κ = 0 the turning point is an equilibrium
+#: and the transverse linearization (17) loses controllability.
+MAX_ISOCHRONY_DEFECT = 4.5
 
 
 def _check_turning_points(p: Platform) -> None:
-    """Refuse a motion whose turning points are too flat to land on (MIN_SHARPNESS), naming
-    the harmonic to lower and by how much (its phase kept)."""
-    kappa = turning_points.sharpness(p.amplitude, p.period, p.phase, p.harmonics)
-    if kappa >= MIN_SHARPNESS:
+    """Refuse a motion whose turning points are too flat to land on (MAX_ISOCHRONY_DEFECT),
+    naming the harmonic to lower and the amplitude to keep (its phase kept)."""
+    defect = turning_points.isochrony_defect(p.amplitude, p.period, p.phase, p.harmonics)
+    if defect <= MAX_ISOCHRONY_DEFECT:
         return
+    kappa = turning_points.sharpness(p.amplitude, p.period, p.phase, p.harmonics)
     i = max(range(len(p.harmonics)), key=lambda j: p.harmonics[j][0] ** 2 * p.harmonics[j][1])
     k, a_k, _ = p.harmonics[i]
-    keep = turning_points.largest_amplitude(
-        p.amplitude, p.period, p.phase, p.harmonics, i, MIN_SHARPNESS,
-        lambda rows: plate_motion.velocity_sign_changes(p.amplitude, p.period, p.phase,
-                                                        rows) == 2)
-    fix = (f"keep A_{k} below {keep:.3g} m at this phase ϑ_{k}, or shift ϑ_{k} by π so that "
-           f"it sharpens them" if keep > 0.0 else
-           "lower the other harmonics' amplitudes first: even without this one the turning "
-           "points stay too flat")
+
+    def flyable(rows) -> bool:
+        return (plate_motion.velocity_sign_changes(p.amplitude, p.period, p.phase, rows) == 2
+                and turning_points.isochrony_defect(p.amplitude, p.period, p.phase, rows)
+                <= MAX_ISOCHRONY_DEFECT)
+
+    keep = turning_points.largest_amplitude(p.amplitude, p.period, p.phase, p.harmonics, i,
+                                            flyable)
+    if keep > 0.0:
+        fix = f"keep A_{k} below {keep:.3g} m at this phase"
+        if k % 2:
+            fix += f", or shift ϑ_{k} by π so that it sharpens them"
+    else:
+        fix = ("lower the other harmonics' amplitudes: even without this one the turning "
+               "points stay too flat")
+    period_change = ("is not defined (the turning point is an equilibrium)" if math.isinf(defect)
+                     else f"changes by {defect:.1f} %")
     raise ScenarioError(
         f"platform.harmonics[{i}].amplitude", a_k,
         f"the plate's turning points are too flat: its acceleration there is {kappa:.0%} of "
-        f"a sine's (|λ̈*| at the flatter extreme over ω²·half stroke); the phase lock "
-        f"lands only from {MIN_SHARPNESS:.0%} up (docs/harmonics.md): {fix}")
+        f"a sine's, so the orbit's period {period_change} per 1 % of its energy (a sine's: "
+        f"0 %; the phase lock lands up to {MAX_ISOCHRONY_DEFECT:g} %, docs/harmonics.md): "
+        f"{fix}")
 
 
 def combined_tilt_deg(nu: float, amplitude: float, phase: float, amplitude_y: float,

@@ -13,6 +13,13 @@ then vanishes). The measure used is the **sharpness**
 r the half stroke (λ_max − λ_min)/2: κ = 1 for a sine, κ < 1 where a harmonic flattens
 the turning points, κ > 1 where it sharpens them.
 
+What bounds the landing set is not κ alone but what it does to the orbit: its
+**isochrony defect** S = (E/T)·dT/dE (:func:`orbitland_viz.inverse_constraint.isochrony`),
+the % change of the realized orbit's period per % of the energy gνA² added to I. A sine's
+orbits all have the period T (S = 0); flat turning points make S large, and the energy
+error of the descent (ERRATA 8) then drifts the phase faster than the lock holds it
+(measured in docs/harmonics.md §6: landed for S ≤ 4.2, not for S ≥ 5.8, over k = 2..7).
+
 Plain numpy on plain numbers (no scenario import): the scenario's validation uses it.
 """
 
@@ -23,7 +30,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from . import plate_motion
+from . import inverse_constraint, plate_motion
+from .physics import G
 
 Harmonic = plate_motion.Harmonic
 
@@ -66,33 +74,49 @@ def sharpness(amplitude: float, period: float, phase: float,
     return min(acc) / (w2 * r)
 
 
-def largest_amplitude(amplitude: float, period: float, phase: float,
-                      harmonics: Sequence[Harmonic], row: int, minimum: float,
-                      one_extremum_each) -> float:
-    """The largest A of row ``row`` (its k and phase kept, the other rows as they are) up
-    to its current value for which the motion keeps one maximum and one minimum
-    (``one_extremum_each(harmonics)``) and κ ≥ ``minimum``; 0 when even A = 0 fails.
+#: Below this sharpness a turning point is (nearly) an equilibrium: the orbit's period and
+#: S are not computed (they diverge at κ = 0), S is taken as infinite.
+KAPPA_FLOOR = 0.05
 
-    κ need not be monotone in A, so the first failing A on a grid of 64 steps from 0 is
-    bracketed and then bisected."""
+
+def isochrony_defect(amplitude: float, period: float, phase: float,
+                     harmonics: Sequence[Harmonic]) -> float:
+    """S of the realized orbit of this motion (module doc), on a coarse realization (64
+    nodes: S to ~1e-9 of the full one); inf for κ < :data:`KAPPA_FLOOR`."""
+    if sharpness(amplitude, period, phase, harmonics) < KAPPA_FLOOR:
+        return math.inf
+    try:
+        real = inverse_constraint.realize(amplitude, period, phase, tuple(harmonics),
+                                          n_nodes=64, n_fourier=16)
+    except ValueError:          # the period correction failed: a degenerate orbit
+        return math.inf
+    nu = (2 * math.pi / period) ** 2 / G
+    return inverse_constraint.isochrony(real.tilt, G * nu * amplitude**2)
+
+
+def largest_amplitude(amplitude: float, period: float, phase: float,
+                      harmonics: Sequence[Harmonic], row: int, ok_motion) -> float:
+    """The largest A of row ``row`` (its k and phase kept, the other rows as they are) up
+    to its current value for which ``ok_motion(rows)`` holds; 0 when even A = 0 fails.
+
+    The predicate need not be monotone in A, so the first failing A on a grid of 8 steps
+    from 0 is bracketed, then bisected 6 times (A to 1/512 of its value)."""
     k, a_now, ph = harmonics[row]
 
     def ok(a: float) -> bool:
-        rows = (*harmonics[:row], (k, a, ph), *harmonics[row + 1:])
-        return one_extremum_each(rows) and sharpness(amplitude, period, phase, rows) >= minimum
+        return ok_motion((*harmonics[:row], (k, a, ph), *harmonics[row + 1:]))
 
     if not ok(0.0):
         return 0.0
-    grid = np.linspace(0.0, a_now, 65)
-    good = 0.0
-    for a in grid[1:]:
+    good, bad = 0.0, a_now
+    for a in np.linspace(0.0, a_now, 9)[1:]:
         if not ok(float(a)):
             bad = float(a)
             break
         good = float(a)
     else:
         return a_now
-    for _ in range(40):
+    for _ in range(6):
         mid = 0.5 * (good + bad)
         good, bad = (mid, bad) if ok(mid) else (good, mid)
     return good

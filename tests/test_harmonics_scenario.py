@@ -34,10 +34,12 @@ def test_motion_derivatives_match_finite_differences():
 
 
 def test_json_round_trip():
-    s = Scenario(platform=Platform(harmonics=((3, 0.05, 3 * PH), (2, 0.02, 0.3))))
+    # (3, 0.05, 3ϑ_λ) flattens the turning points past what lands (issue 29): its peaked twin
+    peaked = 3 * PH + math.pi
+    s = Scenario(platform=Platform(harmonics=((3, 0.05, peaked), (2, 0.02, 0.3))))
     back = Scenario.from_json(s.to_json())
     assert back == s
-    assert s.to_dict()["platform"]["harmonics"] == [[3, 0.05, 3 * PH], [2, 0.02, 0.3]]
+    assert s.to_dict()["platform"]["harmonics"] == [[3, 0.05, peaked], [2, 0.02, 0.3]]
     assert Scenario().with_values("platform.harmonics", [[3, 0.05, 0.0]]).platform.harmonics \
         == ((3, 0.05, 0.0),)
 
