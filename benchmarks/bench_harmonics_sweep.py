@@ -1,0 +1,157 @@
+"""The sweep of the accepted set of harmonic plate motions (issue 29, docs/harmonics.md §6):
+every motion the Scenario accepts must land with ``phase-locked``.
+
+    .venv/bin/python benchmarks/bench_harmonics_sweep.py [--periods 5 3 8] [--ks 2 3 4 5 6 7 8]
+        [--amplitudes 8] [--phases 8] [--random 50] [--grid 7] [--workers 1] [--png DIR]
+
+Motions: single harmonics k over ``--amplitudes`` amplitudes from 1 % of A_λ to the tilt
+cap (geometric steps) and ``--phases`` phases over [0, 2π); ``--random`` seeded random
+two-harmonic motions; all on each period. Each motion is validated by the Scenario
+(refused: counted with its reason), and each accepted one swept over the grid×grid map of
+(x0, ẋ0) ∈ [−1, 1]² for 90 s (stopped at touchdown). "Accepted means it lands": landed
+≥ 95 % and median offset ≤ 1 cm. Printed per k: accepted / landed / refused, and every
+accepted motion that did not land. ``--png DIR`` writes one map per k (A_k against ϑ_k,
+coloured by outcome, the paper's plate). Exit code 1 when an accepted motion did not land.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from orbitland_viz import basin
+from orbitland_viz.scenario import (MAX_TILT_DEG, Control, Platform, Scenario, ScenarioError,
+                                    Task)
+
+A = 0.5
+PH = math.pi / 4
+LANDED_GOAL = 0.95
+OFFSET_GOAL = 0.01
+REFUSED, LANDS, FAILS = "refused", "lands", "fails"
+
+
+@dataclass(frozen=True)
+class Outcome:
+    period: float
+    harmonics: tuple
+    verdict: str
+    landed: float = math.nan
+    median_offset: float = math.nan
+    reason: str = ""
+
+
+def amplitude_cap(k: int, period: float) -> float:
+    """A_k at which the k-th harmonic alone in phase with the fundamental's acceleration
+    reaches the tilt cap: (1 + k²A_k/A_λ)·ν·A_λ = tan 30°."""
+    nu = (2 * math.pi / period) ** 2 / 9.80665
+    return (math.tan(math.radians(MAX_TILT_DEG)) / nu - A) / k**2
+
+
+def single_motions(ks, n_amp: int, n_phase: int, period: float) -> list[tuple]:
+    out = []
+    for k in ks:
+        cap = amplitude_cap(k, period)
+        for a in np.geomspace(0.01 * A, cap, n_amp):
+            for ph in np.arange(n_phase) * (2 * math.pi / n_phase):
+                out.append(((k, float(a), float(ph)),))
+    return out
+
+
+def random_motions(n: int, period: float, seed: int = 29) -> list[tuple]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        k1, k2 = sorted(rng.choice(np.arange(2, 9), 2, replace=False))
+        out.append(tuple((int(k), float(rng.uniform(0.01 * A, 0.6 * amplitude_cap(k, period))),
+                          float(rng.uniform(0, 2 * math.pi))) for k in (k1, k2)))
+    return out
+
+
+def judge(harmonics: tuple, period: float, grid: int = 7, workers: int = 1,
+          duration: float = 90.0) -> Outcome:
+    """Validate the motion; sweep it if accepted; the verdict."""
+    try:
+        s = Scenario(platform=Platform(period=period, harmonics=harmonics),
+                     control=Control(landing="phase-locked"), task=Task(duration=duration))
+    except ScenarioError as exc:
+        return Outcome(period, harmonics, REFUSED, reason=str(exc))
+    res = basin.sweep(s, grid=grid, duration=duration, workers=workers,
+                      stop_at_touchdown=True)
+    ok = res.landed_fraction >= LANDED_GOAL and res.median_offset <= OFFSET_GOAL
+    return Outcome(period, harmonics, LANDS if ok else FAILS, res.landed_fraction,
+                   res.median_offset)
+
+
+def save_maps(outcomes: list[Outcome], folder: str, period: float) -> None:
+    """One PNG per k: A_k (log) against ϑ_k, coloured by outcome."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from pathlib import Path
+    colours = {LANDS: "tab:green", FAILS: "tab:red", REFUSED: "0.7"}
+    by_k: dict[int, list[Outcome]] = {}
+    for o in outcomes:
+        if o.period == period and len(o.harmonics) == 1:
+            by_k.setdefault(o.harmonics[0][0], []).append(o)
+    for k, rows in by_k.items():
+        fig, ax = plt.subplots(figsize=(5, 3.6))
+        for verdict, c in colours.items():
+            sel = [o for o in rows if o.verdict == verdict]
+            ax.scatter([math.degrees(o.harmonics[0][2]) for o in sel],
+                       [o.harmonics[0][1] / A for o in sel], c=c, s=60, marker="s",
+                       label=f"{verdict} ({len(sel)})")
+        ax.axvline(math.degrees((k * PH) % (2 * math.pi)), c="k", lw=0.6, ls=":")
+        ax.axvline(math.degrees((k * PH + math.pi) % (2 * math.pi)), c="k", lw=0.6, ls="--")
+        ax.set_yscale("log")
+        ax.set_xlabel(f"ϑ_{k} (deg); dotted k·ϑ_λ, dashed k·ϑ_λ + π")
+        ax.set_ylabel(f"A_{k} / A_λ")
+        ax.set_title(f"k = {k}, T = {period:g} s, phase-locked, 7×7 starts")
+        ax.legend(fontsize=7, loc="lower right")
+        fig.tight_layout()
+        fig.savefig(Path(folder) / f"harmonics_map_k{k}.png", dpi=90)
+        plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--periods", type=float, nargs="+", default=[5.0, 3.0, 8.0])
+    ap.add_argument("--ks", type=int, nargs="+", default=list(range(2, 9)))
+    ap.add_argument("--amplitudes", type=int, default=8)
+    ap.add_argument("--phases", type=int, default=8)
+    ap.add_argument("--random", type=int, default=50)
+    ap.add_argument("--grid", type=int, default=7)
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--png", default="")
+    a = ap.parse_args(argv)
+    bad = 0
+    for period in a.periods:
+        t0 = time.perf_counter()
+        motions = (single_motions(a.ks, a.amplitudes, a.phases, period)
+                   + random_motions(a.random, period))
+        outcomes = [judge(h, period, a.grid, a.workers) for h in motions]
+        counts: dict[str, Counter] = {}
+        for o in outcomes:
+            key = f"k={o.harmonics[0][0]}" if len(o.harmonics) == 1 else "two"
+            counts.setdefault(key, Counter())[o.verdict] += 1
+        print(f"T = {period:g} s ({time.perf_counter() - t0:.0f} s)")
+        for key, c in counts.items():
+            acc = c[LANDS] + c[FAILS]
+            print(f"  {key:5s} accepted {acc:3d}  landed {c[LANDS]:3d}  refused {c[REFUSED]:3d}")
+        for o in outcomes:
+            if o.verdict == FAILS:
+                bad += 1
+                print(f"  ACCEPTED BUT DID NOT LAND: {o.harmonics} landed {o.landed:.0%} "
+                      f"median {100 * o.median_offset:.2f} cm", flush=True)
+        if a.png and period == 5.0:
+            save_maps(outcomes, a.png, period)
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
