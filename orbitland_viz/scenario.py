@@ -336,7 +336,8 @@ MAX_ISOCHRONY_DEFECT = 4.5
 def _check_turning_points(p: Platform) -> None:
     """Refuse a motion whose turning points are too flat to land on (MAX_ISOCHRONY_DEFECT),
     naming the harmonic to lower and the amplitude to keep (its phase kept)."""
-    defect = turning_points.isochrony_defect(p.amplitude, p.period, p.phase, p.harmonics)
+    defect = turning_points.isochrony_defect(p.amplitude, p.period, p.phase,
+                                             tuple(p.harmonics))
     if defect <= MAX_ISOCHRONY_DEFECT:
         return
     kappa = turning_points.sharpness(p.amplitude, p.period, p.phase, p.harmonics)
@@ -345,7 +346,8 @@ def _check_turning_points(p: Platform) -> None:
 
     def flyable(rows) -> bool:
         return (plate_motion.velocity_sign_changes(p.amplitude, p.period, p.phase, rows) == 2
-                and turning_points.isochrony_defect(p.amplitude, p.period, p.phase, rows)
+                and turning_points.isochrony_defect(p.amplitude, p.period, p.phase,
+                                                    tuple(rows))
                 <= MAX_ISOCHRONY_DEFECT)
 
     keep = turning_points.largest_amplitude(p.amplitude, p.period, p.phase, p.harmonics, i,

@@ -25,6 +25,7 @@ Plain numpy on plain numbers (no scenario import): the scenario's validation use
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -79,10 +80,12 @@ def sharpness(amplitude: float, period: float, phase: float,
 KAPPA_FLOOR = 0.05
 
 
+@functools.lru_cache(maxsize=256)
 def isochrony_defect(amplitude: float, period: float, phase: float,
-                     harmonics: Sequence[Harmonic]) -> float:
+                     harmonics: tuple[Harmonic, ...]) -> float:
     """S of the realized orbit of this motion (module doc), on a coarse realization (64
-    nodes: S to ~1e-9 of the full one); inf for κ < :data:`KAPPA_FLOOR`."""
+    nodes: S to ~1e-9 of the full one); inf for κ < :data:`KAPPA_FLOOR`. Cached: every
+    Scenario.replace validates its Platform again."""
     if sharpness(amplitude, period, phase, harmonics) < KAPPA_FLOOR:
         return math.inf
     try:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .jit import helper
+from .jit import helper, stage
 
 #: The rows of the series array that travels beside a :class:`ConstraintShape`: Chebyshev
 #: coefficients (in u = (λ − centre)/radius) of s = tan f, ds/dλ, d²s/dλ², h = λ̇² on the
@@ -65,19 +65,36 @@ def sines(shape, series, row, x):
     return acc
 
 
+@stage
+def cheb_tilt(shape, series, u):
+    """The rows S, DS, DDS and H at u in one pass: four independent Clenshaw recurrences
+    interleaved, so the processor runs them side by side (one recurrence's latency instead
+    of four). Bit for bit :func:`cheb` of each row: past a row's length its coefficients
+    are the zeros the series array is padded with, which leave b1 = b2 = 0."""
+    n = max(max(shape.lengths[S], shape.lengths[DS]), max(shape.lengths[DDS], shape.lengths[H]))
+    s1 = s2 = d1 = d2 = e1 = e2 = h1 = h2 = 0.0
+    u2 = 2.0 * u
+    for k in range(n - 1, 0, -1):
+        s1, s2 = u2 * s1 - s2 + series[S, k], s1
+        d1, d2 = u2 * d1 - d2 + series[DS, k], d1
+        e1, e2 = u2 * e1 - e2 + series[DDS, k], e1
+        h1, h2 = u2 * h1 - h2 + series[H, k], h1
+    return (u * s1 - s2 + series[S, 0], u * d1 - d2 + series[DS, 0],
+            u * e1 - e2 + series[DDS, 0], u * h1 - h2 + series[H, 0])
+
+
 @helper
 def tilt_terms(shape, series, x, scale, g):
     """f(λ), f′(λ), f″(λ) of f = atan(scale·s(λ)) and h(λ)·scale, at λ = x."""
     u = (x - shape.centre) / shape.radius
     uc = min(max(u, -1.0), 1.0)
     dl = (u - uc) * shape.radius
-    s_e = cheb(shape, series, S, uc)
-    d_e = cheb(shape, series, DS, uc)
+    s_e, d_e, dd_e, h_e = cheb_tilt(shape, series, uc)
     if dl == 0.0:
         sv = scale * s_e
         dv = scale * d_e
-        ddv = scale * cheb(shape, series, DDS, uc)
-        h = scale * cheb(shape, series, H, uc)
+        ddv = scale * dd_e
+        h = scale * h_e
     else:       # the restoring continuation of inverse_constraint.TiltSeries.slope
         eps, nu0 = shape.blend, shape.nu0
         a = abs(dl)
@@ -86,10 +103,32 @@ def tilt_terms(shape, series, x, scale, g):
         sv = scale * (s_e + nu0 * dl + (d_e - nu0) * eps * (1.0 - ex) * sg)
         dv = scale * (nu0 + (d_e - nu0) * ex)
         ddv = -scale * (d_e - nu0) / eps * ex * sg
-        h = scale * (cheb(shape, series, H, uc) - 2.0 * g * (s_e * dl + 0.5 * nu0 * dl * dl + (
-            d_e - nu0) * eps * (a - eps * (1.0 - ex))))
+        h = scale * continued_energy(shape, h_e, s_e, d_e, dl, g)
     q1 = 1.0 + sv * sv
     return math.atan(sv), dv / q1, ddv / q1 - 2.0 * sv * dv * dv / (q1 * q1), h
+
+
+@stage
+def continued_energy(shape, h_e, s_e, d_e, dl, g):
+    """h at dl past an edge (before the scale): h_e − 2g∫ of the continued s."""
+    eps, nu0 = shape.blend, shape.nu0
+    a = abs(dl)
+    ex = math.exp(-a / eps)
+    return h_e - 2.0 * g * (s_e * dl + 0.5 * nu0 * dl * dl + (
+        d_e - nu0) * eps * (a - eps * (1.0 - ex)))
+
+
+@helper
+def energy(shape, series, x, scale, g):
+    """h(λ)·scale at λ = x alone (the lock's I'): :func:`tilt_terms`' h, bit for bit,
+    without the slope's rows inside the orbit."""
+    u = (x - shape.centre) / shape.radius
+    uc = min(max(u, -1.0), 1.0)
+    dl = (u - uc) * shape.radius
+    if dl == 0.0:
+        return scale * cheb(shape, series, H, uc)
+    s_e, d_e, _, h_e = cheb_tilt(shape, series, uc)
+    return scale * continued_energy(shape, h_e, s_e, d_e, dl, g)
 
 
 @helper

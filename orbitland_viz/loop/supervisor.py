@@ -134,7 +134,7 @@ def lock_step(lock, plan, shape, series, st, seg, belief, delta, x, xd, t, k, g)
     nu_p = belief.nu * (1.0 + eps)
     # I for the orbit of λ̈ + gν'λ = 0 through the plate's amplitude
     if shape.general:
-        i_raw = xd * xd - cs.tilt_terms(shape, series, x, 1.0 + eps, g)[3]
+        i_raw = xd * xd - cs.energy(shape, series, x, 1.0 + eps, g)
     else:
         amp = belief.amplitude
         i_raw = xd * xd + g * nu_p * (x * x - amp * amp)
