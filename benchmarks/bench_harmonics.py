@@ -13,8 +13,9 @@ Printed per motion: the realization's residuals (max ½|λ̇_up² − λ̇_down�
 max |λ_orbit(t) − λ*(t)|, the period correction), the landed fraction, the median
 touchdown offset against the true plate, the median horizontal velocity mismatch
 |ẋ − λ̇*| at touchdown (5 landed starts re-run in full),
-and the sweep's wall time next to the paper's pure sine swept in the same run (the
-baseline).
+the sweep's wall time next to the paper's pure sine swept in the same run (the
+baseline), and the loop's own time for one 60 s run (median of 5, interleaved with the
+sine's; issue 29's goal: within 1.5× of the sine's).
 
 Goals (issue 14): landed ≥ 90 %, median offset ≤ 1 cm (symmetric) and ≤ 2 cm (asymmetric).
 Exit code 1 when a goal is missed.
@@ -67,6 +68,19 @@ def touchdown_speeds(s: Scenario, res: basin.BasinResult, n: int = 5) -> float:
     return float(np.median(out)) if out else math.nan
 
 
+def loop_seconds(s: Scenario, sine: Scenario, rounds: int = 5) -> tuple[float, float]:
+    """Median simulate time (the compiled loop and its hand-off, no design, no metrics) of a
+    60 s run of ``s`` and of ``sine``, interleaved round by round, s."""
+    runs = [s.replace(task=Task(duration=60.0)), sine.replace(task=Task(duration=60.0))]
+    for r in runs:
+        pipeline.run(r)
+    t = [[], []]
+    for _ in range(rounds):
+        for i, r in enumerate(runs):
+            t[i].append(pipeline.run(r).timings["simulate_s"])
+    return float(np.median(t[0])), float(np.median(t[1]))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", type=int, default=7)
@@ -95,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
                           stop_at_touchdown=True)
         wall = time.perf_counter() - t0
         speed = touchdown_speeds(s, res)
+        t_run, t_sine = loop_seconds(s, base)
         goal = 0.01 if sym else 0.02
         met = res.landed_fraction >= LANDED_GOAL and res.median_offset <= goal
         ok &= met
@@ -102,13 +117,15 @@ def main(argv: list[str] | None = None) -> int:
                    residual_v=d["residual_v"], residual_x=d["residual_x"],
                    period_scale=d["period_scale"], landed=res.landed_fraction,
                    median_offset=res.median_offset, touchdown_speed=speed, wall=wall,
-                   ratio=wall / t_ref, goal_met=met)
+                   ratio=wall / t_ref, run_s=t_run, sine_run_s=t_sine,
+                   run_ratio=t_run / t_sine, goal_met=met)
         rows.append(row)
         print(f"{name:16s} {'sym ' if sym else 'asym'} resid λ̇² {d['residual_v2']:.2e} "
               f"λ̇ {d['residual_v']:.2e} x {d['residual_x']:.2e} scale "
               f"{d['period_scale']:.6f} | landed {res.landed_fraction:.0%} median "
               f"{100 * res.median_offset:.2f} cm (goal {100 * goal:.0f}) |ẋ−λ̇*| "
-              f"{speed:.3f} m/s | {wall:.1f} s ({wall / t_ref:.2f}× sine) "
+              f"{speed:.3f} m/s | {wall:.1f} s ({wall / t_ref:.2f}× sine) | 60 s run "
+              f"{1000 * t_run:.0f} ms vs sine {1000 * t_sine:.0f} ms ({t_run / t_sine:.2f}×) "
               f"{'ok' if met else 'MISSED'}", flush=True)
     if a.json:
         print(json.dumps(rows, default=str))
