@@ -88,7 +88,7 @@ def judge(harmonics: tuple, period: float, grid: int = 7, workers: int = 1,
                    res.median_offset)
 
 
-def save_maps(outcomes: list[Outcome], folder: str, period: float) -> None:
+def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) -> None:
     """One PNG per k: A_k (log) against ϑ_k, coloured by outcome."""
     import matplotlib
     matplotlib.use("Agg")
@@ -111,7 +111,7 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float) -> None:
         ax.set_yscale("log")
         ax.set_xlabel(f"ϑ_{k} (deg); dotted k·ϑ_λ, dashed k·ϑ_λ + π")
         ax.set_ylabel(f"A_{k} / A_λ")
-        ax.set_title(f"k = {k}, T = {period:g} s, phase-locked, 7×7 starts")
+        ax.set_title(f"k = {k}, T = {period:g} s, phase-locked, {grid}×{grid} starts")
         ax.legend(fontsize=7, loc="lower right")
         fig.tight_layout()
         fig.savefig(Path(folder) / f"harmonics_map_k{k}.png", dpi=90)
@@ -149,7 +149,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  ACCEPTED BUT DID NOT LAND: {o.harmonics} landed {o.landed:.0%} "
                       f"median {100 * o.median_offset:.2f} cm", flush=True)
         if a.png and period == 5.0:
-            save_maps(outcomes, a.png, period)
+            save_maps(outcomes, a.png, period, a.grid)
     return 1 if bad else 0
 
 
