@@ -26,8 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from orbitland_viz import basin
-from orbitland_viz.scenario import (MAX_TILT_DEG, Control, Platform, Scenario, ScenarioError,
-                                    Task)
+from orbitland_viz.scenario import MAX_TILT_DEG, Control, Platform, Scenario, ScenarioError, Task
 
 A = 0.5
 PH = math.pi / 4
@@ -92,8 +91,9 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) ->
     """One PNG per k: A_k (log) against ϑ_k, coloured by outcome."""
     import matplotlib
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from pathlib import Path
+
+    import matplotlib.pyplot as plt
     colours = {LANDS: "tab:green", FAILS: "tab:red", REFUSED: "0.7"}
     by_k: dict[int, list[Outcome]] = {}
     for o in outcomes:
