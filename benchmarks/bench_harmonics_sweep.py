@@ -95,6 +95,7 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) ->
 
     import matplotlib.pyplot as plt
     colours = {LANDS: "tab:green", FAILS: "tab:red", REFUSED: "0.7"}
+    Path(folder).mkdir(parents=True, exist_ok=True)
     by_k: dict[int, list[Outcome]] = {}
     for o in outcomes:
         if o.period == period and len(o.harmonics) == 1:
