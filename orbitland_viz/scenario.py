@@ -359,7 +359,8 @@ def _check_turning_points(p: Platform) -> None:
     else:
         fix = ("lower the other harmonics' amplitudes: even without this one the turning "
                "points stay too flat")
-    period_change = ("is not defined (the turning point is an equilibrium)" if math.isinf(defect)
+    period_change = ("is not defined (a turning point is an equilibrium of the limit system, or "
+                     "no orbit of it joins the turning points)" if math.isinf(defect)
                      else f"changes by {defect:.1f} %")
     raise ScenarioError(
         f"platform.harmonics[{i}].amplitude", a_k,

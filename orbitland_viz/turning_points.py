@@ -83,15 +83,16 @@ KAPPA_FLOOR = 0.05
 @functools.lru_cache(maxsize=256)
 def isochrony_defect(amplitude: float, period: float, phase: float,
                      harmonics: tuple[Harmonic, ...]) -> float:
-    """S of the realized orbit of this motion (module doc), on a coarse realization (64
-    nodes: S to ~1e-9 of the full one); inf for κ < :data:`KAPPA_FLOOR`. Cached: every
-    Scenario.replace validates its Platform again."""
+    """S of the realized orbit of this motion (module doc), on the realization the design
+    uses (cached, so the design re-uses it); inf for κ < :data:`KAPPA_FLOOR` and where no
+    orbit can be realized (h ≤ 0 between the turning points, or the period correction
+    fails: a coarser realization missed some of these, which then failed in the design).
+    Cached: every Scenario.replace validates its Platform again."""
     if sharpness(amplitude, period, phase, harmonics) < KAPPA_FLOOR:
         return math.inf
     try:
-        real = inverse_constraint.realize(amplitude, period, phase, tuple(harmonics),
-                                          n_nodes=64, n_fourier=16)
-    except ValueError:          # the period correction failed: a degenerate orbit
+        real = inverse_constraint.realize_cached(amplitude, period, phase, tuple(harmonics))
+    except ValueError:
         return math.inf
     nu = (2 * math.pi / period) ** 2 / G
     return inverse_constraint.isochrony(real.tilt, G * nu * amplitude**2)

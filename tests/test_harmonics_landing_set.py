@@ -75,7 +75,7 @@ def test_the_uncontrollable_case_is_refused_at_validation_not_by_17():
     msg = _refusal(_flat(5, 0.04))
     assert "(17)" not in msg and "Gramian" not in msg
     assert "too flat: its acceleration there is 0% of a sine's" in msg
-    assert "is not defined (the turning point is an equilibrium)" in msg
+    assert "is not defined (a turning point is an equilibrium of the limit system" in msg
     assert re.search(r"keep A_5 below 0\.00[0-9]+ m at this phase", msg)
 
 
