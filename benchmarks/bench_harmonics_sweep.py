@@ -101,7 +101,7 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) ->
         if o.period == period and len(o.harmonics) == 1:
             by_k.setdefault(o.harmonics[0][0], []).append(o)
     for k, rows in by_k.items():
-        fig, ax = plt.subplots(figsize=(5, 3.6))
+        fig, ax = plt.subplots(figsize=(6.2, 3.6))
         for verdict, c in colours.items():
             sel = [o for o in rows if o.verdict == verdict]
             ax.scatter([math.degrees(o.harmonics[0][2]) for o in sel],
@@ -113,7 +113,7 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) ->
         ax.set_xlabel(f"ϑ_{k} (deg); dotted k·ϑ_λ, dashed k·ϑ_λ + π")
         ax.set_ylabel(f"A_{k} / A_λ")
         ax.set_title(f"k = {k}, T = {period:g} s, phase-locked, {grid}×{grid} starts")
-        ax.legend(fontsize=7, loc="lower right")
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         fig.tight_layout()
         fig.savefig(Path(folder) / f"harmonics_map_k{k}.png", dpi=90)
         plt.close(fig)
