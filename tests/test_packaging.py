@@ -125,7 +125,7 @@ def test_simulate_with_summary_outside_the_checkout(venv, outside):
     presets = subprocess.run([str(venv / "bin" / "python"), "-m", "orbitland_viz", "presets"],
                              cwd=outside, env=_env(outside), capture_output=True, text=True,
                              check=True, timeout=TIMEOUT_S)
-    assert presets.stdout.startswith("paper-case1\t")
+    assert presets.stdout.startswith("paper-case1: ")
 
 
 def test_dashboard_serves_its_page_outside_the_checkout(venv, outside):
