@@ -16,6 +16,7 @@
         --x platform.period=2:10:21 --y platform.amplitude=0.1:1.0:21 \
         --out map.npz [--png map.png] [--metric landed]
     orbitland dashboard [--host 127.0.0.1] [--port 8080] [--preset paper-case1]
+    orbitland snapshot --preset paper-case1 --t 10 --out frame.png [--page] [--tab Phase]
     orbitland precompile
 
 ``python -m orbitland_viz ...`` is the same command. The dashboard, the HTML replay and
@@ -41,7 +42,8 @@ EXIT_USAGE = 2
 #: The extra that brings each optional module the commands import.
 EXTRA_OF = {"viser": "dashboard", "trimesh": "dashboard", "plotly": "dashboard",
             "msgspec": "dashboard", "zstandard": "dashboard", "matplotlib": "figures",
-            "dask": "dask", "distributed": "dask", "imageio_ffmpeg": "video", "PIL": "video"}
+            "dask": "dask", "distributed": "dask", "imageio_ffmpeg": "video", "PIL": "video",
+            "playwright": "testing"}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -134,6 +136,7 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--png", help="write the histograms and the sensitivity here (MC.png)")
     mc.add_argument("--worst", help="write the worst runs (with their scenarios) as JSON")
     _add_map_parser(sub)
+    _add_snapshot(sub)
     sub.add_parser("precompile", help="compile the closed loop into numba's cache now "
                                       "(install time), so the first run loads it")
     # Listed for --help; main() hands everything after "dashboard" to the dashboard's own
@@ -208,6 +211,49 @@ def _map(args: argparse.Namespace) -> int:
         backend = result.save_png(png, args.metric)
         how = "matplotlib" if backend == "matplotlib" else "numpy PNG writer"
         print(f"map by {args.metric} ({how}) -> {png}")
+
+
+def _add_snapshot(sub: argparse._SubParsersAction) -> None:
+    from .testing.snapshot import TABS
+
+    sn = sub.add_parser("snapshot", help="one frame of the dashboard in headless Chromium, "
+                                         "as a PNG (golden images, docs)")
+    _add_source(sn)
+    sn.add_argument("--t", type=float, default=0.0, metavar="SECONDS",
+                    help="timeline time of the frame (default 0)")
+    sn.add_argument("--out", required=True, help="FRAME.png")
+    sn.add_argument("--page", action="store_true",
+                    help="the whole window (default: the 3D view alone)")
+    sn.add_argument("--tab", choices=TABS, help="with --page: the results tab to show")
+    sn.add_argument("--width", type=int, default=1280, help="window width (default 1280)")
+    sn.add_argument("--height", type=int, default=800, help="window height (default 800)")
+
+
+def _snapshot(args: argparse.Namespace) -> int:
+    import math
+
+    out = _output_path("--out", args.out)
+    if out.suffix.lower() != ".png":
+        raise _UsageError(f"--out {args.out}: the file must end in .png")
+    if args.tab and not args.page:
+        raise _UsageError(f"--tab {args.tab}: only with --page (the 3D view has no tabs)")
+    for flag, value in (("--width", args.width), ("--height", args.height)):
+        if not 200 <= value <= 4096:
+            raise _UsageError(f"{flag} {value}: must be in [200, 4096] px")
+    scenario = load_scenario(args.preset, args.config)
+    end = scenario.task.duration
+    if not (math.isfinite(args.t) and 0.0 <= args.t <= end):
+        raise _UsageError(f"--t {args.t:g}: must be in [0, {end:g}] s (the task's duration)")
+    from .testing.browser import browser_unavailable
+    from .testing.snapshot import take_snapshot
+
+    reason = browser_unavailable()
+    if reason:
+        raise _UsageError(f"snapshot needs headless Chromium: {reason}")
+    png = take_snapshot(scenario, args.t, page=args.page, tab=args.tab,
+                        viewport={"width": args.width, "height": args.height})
+    out.write_bytes(png)
+    print(f"frame at t = {args.t:g} s -> {out}")
     return 0
 
 
@@ -604,6 +650,8 @@ def main(argv: list[str] | None = None) -> int:
             return _montecarlo(args)
         if args.command == "map":
             return _map(args)
+        if args.command == "snapshot":
+            return _snapshot(args)
         if args.command == "precompile":
             import os
 

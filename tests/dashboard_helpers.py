@@ -1,11 +1,10 @@
-"""The one place where tests read viser 1.1.1 internals.
+"""The tests' reading of viser 1.1.1 internals, beyond the public testing API.
 
-What a browser would receive is the server's persistent broadcast buffer
-(``server._websock_server._broadcast_buffer``): the newest message for every scene node
-and GUI property, replayed to each client that connects. These helpers rebuild the
-server-side state from it — scene node names, poses, GUI property values — so the tests
-assert on what is actually sent, not on our own bookkeeping. If viser changes its
-internals, only this file has to follow.
+What a browser would receive is the server's persistent broadcast buffer: the package's
+:mod:`orbitland_viz.testing.viser_state` rebuilds the scene and GUI state from it (the
+readers below come from there, the same code the ``orbitland_app`` fixture uses). What
+only this suite needs is added here: chart data, markdown, Plotly JSON, file uploads and
+the protocol-level clients.
 
 :class:`ByteCounter` measures the traffic to one client with a real websocket client
 speaking viser's protocol (subprotocol ``viser-v<version>``), with no browser.
@@ -27,84 +26,14 @@ import viser
 import websockets.sync.client
 from viser import _messages
 
-
-def broadcast_messages(server: viser.ViserServer) -> list[Any]:
-    """The buffered messages, oldest first (a snapshot taken under the buffer's lock)."""
-    buffer = server._websock_server._broadcast_buffer
-    with buffer.buffer_lock:
-        return [buffer.message_from_id[k] for k in sorted(buffer.message_from_id)]
-
-
-def scene_node_names(server: viser.ViserServer) -> set[str]:
-    """Names of the scene nodes that a connecting client would create."""
-    names = set()
-    for m in broadcast_messages(server):
-        if getattr(m, "entity_type", None) == "scene" and m.lifecycle_phase == "create":
-            names.add(m.name)
-    return names
-
-
-def scene_node_message(server: viser.ViserServer, name: str) -> Any:
-    """The creation message of the scene node ``name``, its props as a connecting browser
-    ends up with them: the creation's, with every later ``SceneNodeUpdateMessage`` of the
-    node applied in order (the dashboard replaces a trail's points that way)."""
-    import copy
-
-    found = None
-    updates: list[dict[str, Any]] = []
-    for m in broadcast_messages(server):
-        if (getattr(m, "entity_type", None) == "scene" and m.lifecycle_phase == "create"
-                and m.name == name):
-            found, updates = m, []
-        elif (found is not None and isinstance(m, _messages.SceneNodeUpdateMessage)
-              and m.name == name):
-            updates.append(m.updates)
-    if found is None:
-        raise KeyError(f"no scene node {name!r} in the broadcast buffer")
-    if not updates:
-        return found
-    out = copy.copy(found)
-    out.props = copy.copy(found.props)
-    for u in updates:
-        for key, value in u.items():
-            setattr(out.props, key, value)
-    return out
-
-
-def scene_pose(server: viser.ViserServer, name: str) -> tuple[np.ndarray, np.ndarray]:
-    """The newest (position (3,), wxyz (4,)) sent for scene node ``name``.
-
-    viser skips a pose equal to a fresh node's default, so "never sent" means the
-    default: the origin, or the identity rotation.
-    """
-    scene_node_message(server, name)  # raises if the node does not exist
-    position = np.zeros(3)
-    wxyz = np.array([1.0, 0.0, 0.0, 0.0])
-    for m in broadcast_messages(server):
-        if isinstance(m, _messages.SetPositionMessage) and m.name == name:
-            position = np.asarray(m.position, dtype=float)
-        elif isinstance(m, _messages.SetOrientationMessage) and m.name == name:
-            wxyz = np.asarray(m.wxyz, dtype=float)
-    return position, wxyz
-
-
-def gui_prop(server: viser.ViserServer, handle: Any, prop: str) -> Any:
-    """The newest value of GUI property ``prop`` of ``handle`` as sent to clients."""
-    uuid = handle._impl.uuid
-    value: Any = None
-    found = False
-    for m in broadcast_messages(server):
-        if isinstance(m, _messages.GuiUpdateMessage) and m.uuid == uuid and prop in m.updates:
-            value, found = m.updates[prop], True
-        elif (getattr(m, "entity_type", None) == "gui" and m.lifecycle_phase == "create"
-              and getattr(m, "uuid", None) == uuid):
-            if prop == "value" and hasattr(m, "value"):
-                value, found = m.value, True
-            elif hasattr(m.props, prop):
-                value, found = getattr(m.props, prop), True
-    if not found:
-        raise KeyError(f"property {prop!r} of GUI element {uuid} was never sent")
-    return value
+from orbitland_viz.testing.viser_state import (  # noqa: F401 - the tests read them from here
+    broadcast_messages,
+    gui_prop,
+    scene_node_message,
+    scene_node_names,
+    scene_pose,
+    scene_state,
+)
 
 
 def uplot_data(server: viser.ViserServer, handle: Any) -> tuple[np.ndarray, ...]:

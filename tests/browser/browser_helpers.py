@@ -1,5 +1,10 @@
 """Shared machinery of the real-browser tests and of ``benchmarks/bench_browser_latency.py``.
 
+The parts a project building on orbitland_viz needs too (launching Chromium, one tab that
+loads the dashboard and takes screenshots, PNG decoding) are in the package,
+:mod:`orbitland_viz.testing.browser` and :mod:`orbitland_viz.testing.images`, and are
+imported here from there; this module adds what only this suite uses.
+
 - :class:`DashboardServer` runs ``python app.py --host 127.0.0.1 --port N`` as a subprocess
   (the real server, as a user starts it) and knows its URL, pid, RSS and stderr.
 - :func:`launch_chromium` starts Debian's headless Chromium through Playwright with a
@@ -7,7 +12,7 @@
 - :class:`DashPage` drives one tab: it finds inputs by their visible label, reads the scene
   through ``window.__viserMutable.nodeRefFromName`` and the uPlot charts through
   ``window.__viserTestpoints.uplots`` (viser 1.1.1's own end-to-end hooks).
-- :func:`png_pixels` decodes a PNG with zlib and numpy only (Pillow is not required).
+- :func:`png_pixels` (the package's) decodes a PNG with zlib and numpy only.
 
 Nothing here imports Playwright at module level, so collecting the tests works on a
 machine without it; the fixtures in ``conftest.py`` decide whether to skip or fail.
@@ -17,7 +22,6 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import signal
 import socket
 import struct
@@ -30,9 +34,28 @@ import urllib.request
 import zlib
 from pathlib import Path
 from typing import Any
-from urllib.parse import urlparse
 
 import numpy as np
+
+from orbitland_viz.testing.browser import (  # noqa: F401 - the tests read them from here
+    CHROMIUM_ARGS,
+    FAILURE_RE,
+    GPU_ARGS,
+    JS_NODE,
+    JS_VIEW,
+    PAGE_TIMEOUT,
+    RESULT_RE,
+    SOFTWARE_2D_ARGS,
+    VIEWPORT,
+    DashboardTab,
+    browser_unavailable,
+    chromium_args,
+    chromium_path,
+    is_local_url,
+    launch_chromium,
+    new_tab,
+)
+from orbitland_viz.testing.images import decode_png, png_pixels  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[2]
 ARTIFACTS = ROOT / "artifacts" / "browser"
@@ -40,86 +63,6 @@ ARTIFACTS = ROOT / "artifacts" / "browser"
 #: Every wait in the browser tests is bounded by one of these (seconds).
 START_TIMEOUT = float(os.environ.get("ORBITLAND_BROWSER_START_TIMEOUT", "300"))
 RESULT_TIMEOUT = 60.0
-VIEWPORT = {"width": 1280, "height": 800}
-#: The 3D view's canvas size in CSS px, as [[width, height], ...] (uPlot's canvases left out).
-JS_VIEW = """() => [...document.querySelectorAll('canvas')].filter((c) => !c.closest('.uplot'))
-  .map((c) => [c.clientWidth, c.clientHeight]).filter(([w, h]) => w > 0 && h > 0)"""
-PAGE_TIMEOUT = 60.0
-
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--use-angle=swiftshader",
-    "--enable-unsafe-swiftshader",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-    "--no-first-run",
-    "--disable-default-apps",
-]
-
-#: The timing line of the status panel ("design … · simulate 51.2 ms · …"): shown for every
-#: result, ok or flagged, so it marks "a result is on screen".
-RESULT_RE = re.compile(r"simulate\s+[\d.]+\s*ms")
-#: What the status panel says when there is no result at all.
-FAILURE_RE = re.compile(r"No controller for this setting|the computation failed with")
-
-
-# --- environment ------------------------------------------------------------------------
-
-def chromium_path() -> str | None:
-    """Debian's chromium (or ``$ORBITLAND_CHROMIUM``), or None when there is none."""
-    explicit = os.environ.get("ORBITLAND_CHROMIUM")
-    if explicit:
-        return explicit if os.access(explicit, os.X_OK) else None
-    for candidate in ("/usr/bin/chromium", "/usr/bin/chromium-browser"):
-        if os.access(candidate, os.X_OK):
-            return candidate
-    return shutil.which("chromium") or shutil.which("chromium-browser")
-
-
-def browser_unavailable() -> str | None:
-    """Why the browser tests cannot run here, or None when they can."""
-    try:
-        import playwright.sync_api  # noqa: F401
-    except ImportError as exc:
-        return (f"the Python package 'playwright' is missing ({exc}); "
-                "install the test extra: pip install -e '.[test]'")
-    if chromium_path() is None:
-        return ("no Chromium found (looked for $ORBITLAND_CHROMIUM, /usr/bin/chromium, "
-                "chromium on PATH); install it with: apt-get install chromium "
-                "(never 'playwright install')")
-    return None
-
-
-#: With ``gpu=True`` (a machine with a GPU): hardware GL instead of SwiftShader.
-GPU_ARGS = [a for a in CHROMIUM_ARGS if "swiftshader" not in a] + [
-    "--ignore-gpu-blocklist", "--enable-gpu-rasterization", "--use-gl=angle"]
-
-
-#: With ``software_2d=True``: SwiftShader draws WebGL only; the page is composited and its
-#: 2D canvases rasterized by Skia on the CPU, which is what Chromium does for everything but
-#: WebGL on a machine without a usable GPU. With SwiftShader doing it all (the default
-#: here) its GPU process is the bottleneck of a busy page (docs/browser_tests.md).
-SOFTWARE_2D_ARGS = ["--disable-gpu-compositing", "--disable-accelerated-2d-canvas",
-                    "--disable-gpu-rasterization"]
-
-
-def chromium_args(*, gpu: bool = False, software_2d: bool = False) -> list[str]:
-    """Chromium's flags: SwiftShader for everything (default), hardware GL (``gpu``), or
-    SwiftShader for WebGL only (``software_2d``)."""
-    if gpu and software_2d:
-        raise ValueError("gpu and software_2d exclude each other")
-    if gpu:
-        return list(GPU_ARGS)
-    return CHROMIUM_ARGS + SOFTWARE_2D_ARGS if software_2d else list(CHROMIUM_ARGS)
-
-
-def launch_chromium(playwright: Any, *, gpu: bool = False, software_2d: bool = False) -> Any:
-    path = chromium_path()
-    assert path is not None, browser_unavailable()
-    return playwright.chromium.launch(executable_path=path, headless=True,
-                                      args=chromium_args(gpu=gpu, software_2d=software_2d),
-                                      timeout=PAGE_TIMEOUT * 1e3)
 
 
 #: The "Graphics Feature Status" lines of chrome://gpu, as {feature: status}.
@@ -150,14 +93,6 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def is_local_url(url: str) -> bool:
-    """True for loopback http(s)/ws(s) URLs and for data:/blob: URLs."""
-    if url.startswith(("data:", "blob:")):
-        return True
-    host = urlparse(url).hostname or ""
-    return host in ("127.0.0.1", "localhost", "::1")
 
 
 def rss_kb(pid: int) -> int:
@@ -369,21 +304,6 @@ class WsClient:
 
 # --- one tab ----------------------------------------------------------------------------
 
-#: Looks a scene node up in nodeRefFromName, whatever its shape (plain object keyed by
-#: name in viser 1.1.1; also accepts a Map, a React ref or a function).
-JS_NODE = """
-window.__e2eNode = (name) => {
-  const m = window.__viserMutable;
-  if (!m) return null;
-  let r = m.nodeRefFromName;
-  if (r && r.current !== undefined && !(r instanceof Map)) r = r.current;
-  if (!r) return null;
-  if (r instanceof Map) return r.get(name) || null;
-  if (typeof r === 'function') return r(name) || null;
-  return r[name] || null;
-};
-"""
-
 JS_NODE_INFO = """(name) => {
   const o = window.__e2eNode(name);
   if (!o) return null;
@@ -495,66 +415,11 @@ JS_FPS = """(ms) => new Promise((resolve) => {
 })"""
 
 
-class DashPage:
-    """One browser tab on the dashboard, with recorders for requests and page errors."""
-
-    def __init__(self, page: Any, url: str) -> None:
-        self.page = page
-        self.url = url
-        self.requests: list[str] = []
-        self.websockets: list[str] = []
-        self.page_errors: list[str] = []
-        self.console_errors: list[str] = []
-        self.blocked: list[str] = []
-        page.on("request", lambda r: self.requests.append(r.url))
-        page.on("websocket", lambda ws: self.websockets.append(ws.url))
-        page.on("pageerror", lambda e: self.page_errors.append(str(e)))
-        page.on("console", lambda m: self.console_errors.append(m.text)
-                if m.type == "error" else None)
-        page.add_init_script(JS_NODE)
-        page.set_default_timeout(PAGE_TIMEOUT * 1e3)
-
-    # -- loading --
-
-    def open(self, timeout: float = PAGE_TIMEOUT) -> DashPage:
-        self.page.goto(self.url, wait_until="load", timeout=timeout * 1e3)
-        self.wait_ready(timeout)
-        return self
-
-    def wait_ready(self, timeout: float = PAGE_TIMEOUT) -> None:
-        """Scene nodes in place and a result (its timing line) on screen."""
-        deadline = time.monotonic() + timeout
-        text = ""
-        while time.monotonic() < deadline:
-            ok = self.page.evaluate(
-                "() => !!(window.__e2eNode && window.__e2eNode('/quadrotor') && "
-                "window.__e2eNode('/platform'))")
-            text = self.text()
-            if ok and RESULT_RE.search(text):
-                return
-            if FAILURE_RE.search(text):
-                raise AssertionError("the dashboard shows no result: "
-                                     + self._status_excerpt(text))
-            time.sleep(0.25)
-        raise TimeoutError(f"the page showed no scene/result within {timeout:.0f} s; "
-                           f"page text: {self._status_excerpt(text)!r}")
-
-    @staticmethod
-    def _status_excerpt(text: str) -> str:
-        i = text.find("orbitland —")
-        return text[max(i, 0):max(i, 0) + 600]
+class DashPage(DashboardTab):
+    """One browser tab on the dashboard (the package's :class:`DashboardTab`: recorders,
+    loading, text and screenshots) with the readers and actions of this suite."""
 
     # -- reading --
-
-    def text(self) -> str:
-        return self.page.evaluate("() => document.body ? document.body.innerText : ''")
-
-    def status_text(self) -> str:
-        """The top of the main panel: title, result line, timings and messages."""
-        text = self.text()
-        i = text.find("orbitland —")
-        j = text.find("Timeline", i)
-        return text[i:j] if i >= 0 and j > i else self._status_excerpt(text)
 
     def node_info(self, name: str) -> dict[str, Any] | None:
         return self.page.evaluate(JS_NODE_INFO, name)
@@ -700,97 +565,12 @@ class DashPage:
 
 def new_dash(browser: Any, url: str, *, viewport: dict[str, int] | None = None,
              block_external: bool = True) -> tuple[Any, DashPage]:
-    """A new context and tab on ``url`` (not yet loaded). External requests are aborted
-    and recorded in ``DashPage.blocked``, so loopback is the only network the page has."""
-    context = browser.new_context(viewport=viewport or VIEWPORT)
-    page = context.new_page()
-    dash = DashPage(page, url)
-    if block_external:
-        def route(r: Any) -> None:
-            if is_local_url(r.request.url):
-                r.continue_()
-            else:
-                dash.blocked.append(r.request.url)
-                r.abort()
-
-        context.route("**/*", route)
-    return context, dash
+    """A new context and tab on ``url`` (not yet loaded); see the package's new_tab."""
+    return new_tab(browser, url, viewport=viewport, block_external=block_external,
+                   make=lambda page: DashPage(page, url))
 
 
 # --- PNG --------------------------------------------------------------------------------
-
-def decode_png(data: bytes) -> np.ndarray:
-    """Pixels of a PNG as (h, w, c) uint8: Pillow when installed, else :func:`png_pixels`."""
-    try:
-        from PIL import Image
-    except ImportError:
-        return png_pixels(data)
-    import io
-
-    with Image.open(io.BytesIO(data)) as img:
-        return np.asarray(img.convert("RGB"))
-
-
-def png_pixels(data: bytes) -> np.ndarray:
-    """Decode an 8-bit RGB/RGBA/grey PNG (non-interlaced) into an (h, w, c) uint8 array.
-
-    A tiny decoder: zlib for the data, numpy for the Up filter, plain loops for the rest.
-    """
-    if data[:8] != b"\x89PNG\r\n\x1a\n":
-        raise ValueError("not a PNG")
-    pos, idat, header = 8, [], None
-    while pos < len(data):
-        (length,) = struct.unpack(">I", data[pos:pos + 4])
-        kind = data[pos + 4:pos + 8]
-        body = data[pos + 8:pos + 8 + length]
-        pos += 12 + length
-        if kind == b"IHDR":
-            header = struct.unpack(">IIBBBBB", body)
-        elif kind == b"IDAT":
-            idat.append(body)
-        elif kind == b"IEND":
-            break
-    if header is None:
-        raise ValueError("PNG without IHDR")
-    width, height, depth, color, _, _, interlace = header
-    channels = {0: 1, 2: 3, 4: 2, 6: 4}.get(color)
-    if depth != 8 or channels is None or interlace:
-        raise ValueError(f"unsupported PNG: depth {depth}, colour type {color}, "
-                         f"interlace {interlace}")
-    raw = zlib.decompress(b"".join(idat))
-    stride = width * channels
-    out = np.zeros((height, stride), dtype=np.uint8)
-    prev = bytearray(stride)
-    bpp = channels
-    for y in range(height):
-        start = y * (stride + 1)
-        ftype = raw[start]
-        line = bytearray(raw[start + 1:start + 1 + stride])
-        if ftype == 1:    # Sub
-            for i in range(bpp, stride):
-                line[i] = (line[i] + line[i - bpp]) & 0xFF
-        elif ftype == 2:  # Up
-            line = bytearray(((np.frombuffer(line, np.uint8).astype(np.uint16)
-                               + np.frombuffer(prev, np.uint8)) & 0xFF).astype(np.uint8))
-        elif ftype == 3:  # Average
-            for i in range(stride):
-                left = line[i - bpp] if i >= bpp else 0
-                line[i] = (line[i] + ((left + prev[i]) >> 1)) & 0xFF
-        elif ftype == 4:  # Paeth
-            for i in range(stride):
-                a = line[i - bpp] if i >= bpp else 0
-                b = prev[i]
-                c = prev[i - bpp] if i >= bpp else 0
-                p = a + b - c
-                pa, pb, pc = abs(p - a), abs(p - b), abs(p - c)
-                pred = a if pa <= pb and pa <= pc else (b if pb <= pc else c)
-                line[i] = (line[i] + pred) & 0xFF
-        elif ftype != 0:
-            raise ValueError(f"bad PNG filter type {ftype} in row {y}")
-        out[y] = np.frombuffer(bytes(line), np.uint8)
-        prev = line
-    return out.reshape(height, width, channels)
-
 
 def encode_png(pixels: np.ndarray, filters: tuple[int, ...] = (0, 1, 2, 3, 4)) -> bytes:
     """A PNG of (h, w, 3|4) uint8 ``pixels``, cycling through ``filters`` row by row.

@@ -1,6 +1,7 @@
 """Fixtures of the real-browser tests: headless Chromium against ``python app.py``.
 
-- ``browser`` (session): Debian's Chromium driven by Playwright. Without Chromium or the
+- ``browser`` (session): Debian's Chromium driven by Playwright, the pytest plugin's
+  ``orbitland_browser`` (:mod:`orbitland_viz.testing.plugin`). Without Chromium or the
   ``playwright`` package the browser tests are skipped with the reason; with
   ``ORBITLAND_REQUIRE_BROWSER=1`` (set by ``.ci/run``) they fail instead.
 - ``server`` (session): ``python app.py --host 127.0.0.1 --port <free port>`` as a
@@ -17,54 +18,38 @@ Every wait is bounded (see the constants in :mod:`browser_helpers`).
 
 from __future__ import annotations
 
-import os
 from collections.abc import Iterator
 from typing import Any
 
 import browser_helpers as bh
 import pytest
 
-REQUIRE = os.environ.get("ORBITLAND_REQUIRE_BROWSER", "") not in ("", "0")
+from orbitland_viz.testing.plugin import browser_required, no_browser
+
+#: ORBITLAND_REQUIRE_BROWSER=1 (set by .ci/run): no browser fails instead of skipping.
+REQUIRE = browser_required()
 
 #: Servers started by this session, newest last: the report hook shows their logs.
 _SERVERS: list[bh.DashboardServer] = []
-
-
-def _unavailable(reason: str) -> None:
-    if REQUIRE:
-        pytest.fail(f"ORBITLAND_REQUIRE_BROWSER=1 but the browser tests cannot run: {reason}",
-                    pytrace=False)
-    pytest.skip(reason)
 
 
 @pytest.fixture(scope="session")
 def browser_ready() -> None:
     reason = bh.browser_unavailable()
     if reason:
-        _unavailable(reason)
+        no_browser(reason)
 
 
 @pytest.fixture(scope="session")
-def playwright_driver(browser_ready) -> Iterator[Any]:
-    from playwright.sync_api import sync_playwright
-
-    driver = sync_playwright().start()
-    try:
-        yield driver
-    finally:
-        driver.stop()
+def playwright_driver(browser_ready, orbitland_playwright) -> Any:
+    """Playwright, started once: the plugin's (orbitland_viz.testing.plugin)."""
+    return orbitland_playwright
 
 
 @pytest.fixture(scope="session")
-def browser(playwright_driver) -> Iterator[Any]:
-    try:
-        b = bh.launch_chromium(playwright_driver)
-    except Exception as exc:  # a broken install counts as "no browser"
-        _unavailable(f"Chromium at {bh.chromium_path()} did not start: {exc}")
-    try:
-        yield b
-    finally:
-        b.close()
+def browser(orbitland_browser) -> Any:
+    """The session's Chromium: the plugin's, shared with ``orbitland_page``."""
+    return orbitland_browser
 
 
 def start_server(*extra_args: str) -> bh.DashboardServer:

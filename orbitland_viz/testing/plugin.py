@@ -1,0 +1,97 @@
+"""The pytest plugin (entry point ``pytest11``: ``orbitland``): fixtures for your tests.
+
+- ``orbitland_app`` (function scope): an :class:`~orbitland_viz.testing.OrbitlandApp` on
+  paper case 1, stopped after the test. A test module or a conftest can choose another
+  start by overriding the ``orbitland_preset`` fixture (a preset name).
+- ``orbitland_page`` (function scope): an :class:`~orbitland_viz.testing.OrbitlandPage`,
+  ``orbitland_app`` opened in a fresh context of headless Chromium and ready (scene and
+  result on screen).
+- ``orbitland_browser`` (session scope): the Chromium that the pages share.
+
+No browser (no Playwright, no Chromium, or one that does not start) skips a test that
+asks for ``orbitland_page`` with the reason; ``ORBITLAND_REQUIRE_BROWSER=1`` makes it a
+failure instead (set it in CI, where a skip would hide a broken setup).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+REQUIRE_BROWSER_ENV = "ORBITLAND_REQUIRE_BROWSER"
+
+
+def browser_required() -> bool:
+    """``ORBITLAND_REQUIRE_BROWSER`` is set to anything but "" or "0"."""
+    return os.environ.get(REQUIRE_BROWSER_ENV, "") not in ("", "0")
+
+
+def no_browser(reason: str) -> None:
+    """Skip the test with ``reason``, or fail it when a browser is required."""
+    if browser_required():
+        pytest.fail(f"{REQUIRE_BROWSER_ENV}=1 but no browser can run: {reason}",
+                    pytrace=False)
+    pytest.skip(reason)
+
+
+@pytest.fixture
+def orbitland_preset() -> str:
+    """The preset ``orbitland_app`` opens with; override it to start elsewhere."""
+    return "paper-case1"
+
+
+@pytest.fixture
+def orbitland_app(orbitland_preset: str) -> Iterator[Any]:
+    from .app import OrbitlandApp
+
+    app = OrbitlandApp(preset=orbitland_preset)
+    try:
+        yield app
+    finally:
+        app.close()
+
+
+@pytest.fixture(scope="session")
+def orbitland_playwright() -> Iterator[Any]:
+    from .browser import browser_unavailable
+
+    reason = browser_unavailable()
+    if reason:
+        no_browser(reason)
+    from playwright.sync_api import sync_playwright
+
+    driver = sync_playwright().start()
+    try:
+        yield driver
+    finally:
+        driver.stop()
+
+
+@pytest.fixture(scope="session")
+def orbitland_browser(orbitland_playwright: Any) -> Iterator[Any]:
+    from .browser import chromium_path, launch_chromium
+
+    try:
+        browser = launch_chromium(orbitland_playwright)
+    except Exception as exc:  # a broken install counts as "no browser"
+        no_browser(f"Chromium at {chromium_path()} did not start: {exc}")
+    try:
+        yield browser
+    finally:
+        browser.close()
+
+
+@pytest.fixture
+def orbitland_page(orbitland_browser: Any, orbitland_app: Any) -> Iterator[Any]:
+    from .browser import OrbitlandPage, new_tab
+
+    context, page = new_tab(orbitland_browser, orbitland_app.url,
+                            make=lambda p: OrbitlandPage(p, orbitland_app))
+    try:
+        page.open()
+        yield page
+    finally:
+        context.close()
