@@ -86,8 +86,7 @@ INTERNALS: tuple[Internal, ...] = (
     *(Internal("module", f"viser._messages.{name}", "testing.viser_state",
                "a message of the buffer that changes a node's pose, props or existence")
       for name in ("SceneNodeUpdateMessage", "SetPositionMessage", "SetOrientationMessage",
-                   "SetSceneNodeVisibilityMessage", "RemoveSceneNodeMessage",
-                   "GuiUpdateMessage")),
+                   "SetSceneNodeVisibilityMessage", "GuiUpdateMessage")),
     Internal("server", "_websock_server._live_connections", "tests (dashboard_helpers)",
              "the per-client write backlog"),
     Internal("server", "_websock_server._incoming_handlers", "tests (dashboard_helpers)",

@@ -28,7 +28,9 @@ NODE_NAMES: dict[str, str] = {
     "/ground": "the ground grid under the landing",
     "/trail": "the vehicle's path over the whole run (line segments)",
     "/orbit": "the designed orbit (λ*, λ̇*) drawn at the start altitude (line segments)",
+    "/lights": "the lights' parent frame (viser's)",
     "/lights/sky": "the hemisphere light",
+    "/WorldAxes": "viser's world axes, hidden",
     "/ghost/quadrotor": "the pinned run's vehicle, translucent, at the same time",
     "/ghost/trail": "the pinned run's path",
 }

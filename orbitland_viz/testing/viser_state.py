@@ -122,7 +122,8 @@ def _uniform_color(props: Any) -> tuple[int, int, int] | None:
 
 def scene_state(server: Any) -> dict[str, SceneNode]:
     """Every scene node a connecting browser would create, by name, with its pose,
-    visibility and colour (one pass over the buffer, so one consistent snapshot)."""
+    visibility and colour (one pass over the buffer, so one consistent snapshot). A removed
+    node is not there: viser drops a node's messages from the buffer when it is removed."""
     created: dict[str, Any] = {}
     updates: dict[str, list[dict[str, Any]]] = {}
     position: dict[str, np.ndarray] = {}
@@ -145,8 +146,6 @@ def scene_state(server: Any) -> dict[str, SceneNode]:
             wxyz[name] = np.asarray(m.wxyz, dtype=float)
         elif isinstance(m, _messages.SetSceneNodeVisibilityMessage):
             visible[name] = bool(m.visible)
-        elif isinstance(m, _messages.RemoveSceneNodeMessage):
-            created.pop(name, None)
     out = {}
     for name, m in created.items():
         msg = _with_updates(m, updates.get(name, []))
