@@ -288,8 +288,9 @@ class OrbitlandPage(DashboardTab):
     (:meth:`wait_painted`). ``page`` is the Playwright Page for anything else.
     """
 
-    def __init__(self, page: Any, app: Any) -> None:
-        super().__init__(page, app.url)
+    def __init__(self, page: Any, app: Any, url: str | None = None) -> None:
+        """``url``: where the page loads the app from, if not ``app.url`` (a proxy)."""
+        super().__init__(page, url or app.url)
         self.app = app
 
     def wait_painted(self, timeout: float = PAGE_TIMEOUT) -> None:
