@@ -14,6 +14,7 @@ import ast
 import json
 import os
 import re
+import shlex
 import signal
 import socket
 import subprocess
@@ -30,6 +31,7 @@ import pytest
 
 import orbitland_viz
 from orbitland_viz import cli
+from orbitland_viz.testing.browser import browser_unavailable
 
 REPO = Path(__file__).resolve().parents[1]
 PYPROJECT = tomllib.loads((REPO / "pyproject.toml").read_text())
@@ -69,10 +71,18 @@ def venv(wheel, tmp_path_factory) -> Path:
     return env_dir
 
 
+@pytest.fixture(scope="module")
+def wheel_numba_cache(tmp_path_factory) -> Path:
+    """One numba cache for the module's runs of the installed wheel: it compiles the
+    closed loop once (the first test that runs it), not once per test (10-70 s each)."""
+    return tmp_path_factory.mktemp("numba-cache")
+
+
 @pytest.fixture
-def outside(tmp_path) -> Path:
-    """A working folder outside the checkout, with its own numba cache."""
+def outside(tmp_path, wheel_numba_cache) -> Path:
+    """A working folder outside the checkout; its numba-cache is the module's."""
     assert REPO not in tmp_path.parents
+    (tmp_path / "numba-cache").symlink_to(wheel_numba_cache, target_is_directory=True)
     return tmp_path
 
 
@@ -206,3 +216,50 @@ def test_build_floor_matches_the_license_metadata():
     floor = next(r for r in PYPROJECT["build-system"]["requires"] if r.startswith("setuptools"))
     assert tuple(int(x) for x in floor.split(">=")[1].split(".")) >= (77,)
     assert (REPO / "LICENSE").read_text().startswith("MIT License")
+
+
+def docs_examples(page: Path) -> tuple[dict[str, str], list[list[str]]]:
+    """The files (``# file: <path>`` on their first line) and the ``orbitland snapshot``
+    commands of a docs page's code blocks."""
+    text = page.read_text(encoding="utf-8")
+    files = {m.group(1): m.group(2) for m in re.finditer(
+        r"```python\n# file: (\S+)\n(.*?)```", text, flags=re.S)}
+    commands = [shlex.split(line) for block in re.findall(r"```sh\n(.*?)```", text, flags=re.S)
+                for line in block.splitlines() if line.startswith("orbitland snapshot ")]
+    return files, commands
+
+
+def test_the_testing_examples_pass_from_the_wheel(venv, outside):
+    """docs/testing.md's examples as a user's project: the wheel in a fresh venv, the
+    plugin found through its entry point, the golden image made with the docs' own
+    ``orbitland snapshot`` command, pytest run in a folder outside the checkout."""
+    files, commands = docs_examples(REPO / "docs" / "testing.md")
+    assert len(files) >= 3 and len(commands) == 1, (files.keys(), commands)
+    project = outside / "my_project"
+    for rel, code in files.items():
+        (project / rel).parent.mkdir(parents=True, exist_ok=True)
+        (project / rel).write_text(code, encoding="utf-8")
+    n_tests = sum(len(re.findall(r"^def test_", code, flags=re.M)) for code in files.values())
+    env = _env(outside)
+    (project / "tests" / "golden").mkdir(exist_ok=True)
+    (cmd,) = commands
+    snap = subprocess.run([str(venv / "bin" / cmd[0]), *cmd[1:]], cwd=project, env=env,
+                          capture_output=True, text=True, timeout=TIMEOUT_S)
+    browser = browser_unavailable() is None
+    if browser:
+        assert snap.returncode == 0, snap.stdout + snap.stderr
+        assert (project / cmd[cmd.index("--out") + 1]).read_bytes()[:4] == b"\x89PNG"
+    else:  # says why, exit 2
+        assert snap.returncode == 2 and "needs headless Chromium" in snap.stderr, snap.stderr
+    out = subprocess.run([str(venv / "bin" / "python"), "-m", "pytest", "-q", "-rs",
+                          "-p", "no:cacheprovider", "--trace-config"], cwd=project, env=env,
+                         capture_output=True, text=True, timeout=TIMEOUT_S)
+    log = out.stdout + out.stderr
+    assert out.returncode == 0, log
+    plugin = re.search(r"PLUGIN registered: <module 'orbitland_viz\.testing\.plugin' "
+                       r"from '([^']+)'>", log)
+    assert plugin and Path(plugin.group(1)).is_relative_to(venv), log[-3000:]
+    passed = int(re.search(r"(\d+) passed", log).group(1))
+    skipped = int(m.group(1)) if (m := re.search(r"(\d+) skipped", log)) else 0
+    assert passed + skipped == n_tests, log[-3000:]
+    assert skipped == (0 if browser else 1), log[-3000:]

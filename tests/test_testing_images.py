@@ -123,7 +123,7 @@ def test_the_diff_is_written_beside_the_calling_test_by_default(golden, monkeypa
 
 
 def test_missing_golden_and_size_mismatch_say_so(tmp_path):
-    with pytest.raises(AssertionError, match="no golden image at .*actual image is"):
+    with pytest.raises(AssertionError, match=r"no golden image at .*actual image is"):
         assert_image_close(png(render()), tmp_path / "none.png", out_dir=tmp_path)
     assert (tmp_path / "none.actual.png").is_file()
     small = tmp_path / "small.png"

@@ -181,6 +181,8 @@ class DashboardApp:
         dock_panels(gui, panel)
 
         server.on_client_connect(self._client_connected)
+        server.on_client_disconnect(
+            lambda client: self.scene.client_framings.pop(client.client_id, None))
         self.worker = Worker(self._push, self._fail, self.status.busy, deadline_s=deadline_s,
                              preview=self._preview)
         self._opening_scenario = scenario
@@ -464,8 +466,10 @@ def frame_on_connect(scene: SceneView, client: Any) -> None:
             return
         framed.set()
         try:
-            scene.frame_camera(client, visible_aspect(camera.image_width,
-                                                      camera.image_height))
+            framing = scene.frame_camera(client, visible_aspect(camera.image_width,
+                                                                camera.image_height))
+            if framing is not None:  # what the client keeps (orbitland_viz.testing waits)
+                scene.client_framings[client.client_id] = framing
         except Exception:
             log.exception("dashboard: framing the camera failed")
 

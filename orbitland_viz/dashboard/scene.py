@@ -163,6 +163,9 @@ class SceneView:
         self.framing: CameraFraming | None = None
         self._outline: SceneFrames | None = None
         self._ghost_track: PoseTrack | None = None
+        #: By client id, the framing each connected client got on its first camera report,
+        #: which it keeps until its user moves the camera.
+        self.client_framings: dict[int, CameraFraming] = {}
         # Serializes node (re)creation against the playback thread's pose updates.
         self.lock = threading.RLock()
         configure_lighting(server.scene)
@@ -287,12 +290,13 @@ class SceneView:
         return fit_camera(extent_points(frames), aspect=aspect, offset=offset, fov=fov)
 
     def frame_camera(self, client: Any, aspect: float | None = None,
-                     offset: float = 0.0) -> None:
-        """Point a client's camera at the whole landing."""
+                     offset: float = 0.0) -> CameraFraming | None:
+        """Point a client's camera at the whole landing; the framing sent (None: no run)."""
         framing = self.framing_for(aspect or DEFAULT_ASPECT, offset=offset)
         if framing is None:
-            return
+            return None
         with client.atomic():
             client.camera.up_direction = framing.up
             client.camera.position = framing.position
             client.camera.look_at = framing.look_at
+        return framing

@@ -118,6 +118,17 @@ JS_LINE_SUM = """(name) => {
 #: viser's toasts cover the 3D view; pictures leave them out.
 HIDE_NOTIFICATIONS_CSS = '[class*="mantine-Notification"] { display: none !important; }'
 
+#: The camera's position in viser's world frame (the scene root's transform undone).
+JS_CAMERA = """() => {
+  const m = window.__viserMutable;
+  const c = m && m.camera;
+  if (!c) return null;
+  const p = c.position.clone();
+  const root = window.__e2eNode && window.__e2eNode('');
+  if (root) { root.updateMatrixWorld(); p.applyMatrix4(root.matrixWorld.clone().invert()); }
+  return [p.x, p.y, p.z];
+}"""
+
 #: Two animation frames: what the page has applied is then on the canvas.
 JS_TWO_FRAMES = """() => new Promise((resolve) =>
   requestAnimationFrame(() => requestAnimationFrame(() => resolve(true))))"""
@@ -292,6 +303,29 @@ class OrbitlandPage(DashboardTab):
         """``url``: where the page loads the app from, if not ``app.url`` (a proxy)."""
         super().__init__(page, url or app.url)
         self.app = app
+
+    def open(self, timeout: float = PAGE_TIMEOUT) -> OrbitlandPage:
+        """Load the page; return once the scene, a result and the camera's framing (the
+        one the server sends on the page's first camera report) are on screen."""
+        super().open(timeout)
+        self.wait_framed(timeout)
+        return self
+
+    def wait_framed(self, timeout: float = PAGE_TIMEOUT) -> None:
+        """Until the page's camera sits where the server framed it for this page's size
+        (a page shot before that shows the landing from viser's default camera)."""
+        deadline = time.monotonic() + timeout
+        camera = None
+        while time.monotonic() < deadline:
+            camera = self.page.evaluate(JS_CAMERA)
+            framings = list(self.app.dashboard.scene.client_framings.values())
+            if camera is not None and any(
+                    np.allclose(camera, f.position, atol=1e-6) for f in framings):
+                self.page.evaluate(JS_TWO_FRAMES)
+                return
+            time.sleep(0.1)
+        raise TimeoutError(f"the page's camera did not reach the server's framing within "
+                           f"{timeout:.0f} s: it is at {camera}")
 
     def wait_painted(self, timeout: float = PAGE_TIMEOUT) -> None:
         """Return once the page draws what the server holds now.
