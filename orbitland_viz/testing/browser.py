@@ -305,26 +305,43 @@ class OrbitlandPage(DashboardTab):
         self.app = app
 
     def open(self, timeout: float = PAGE_TIMEOUT) -> OrbitlandPage:
-        """Load the page; return once the scene, a result and the camera's framing (the
-        one the server sends on the page's first camera report) are on screen."""
+        """Load the page; return once the scene and a result are on screen and the camera
+        frames the landing for this page's 3D view (:meth:`frame`)."""
+        server = self.app.dashboard.server
+        before = set(server.get_clients())
         super().open(timeout)
-        self.wait_framed(timeout)
+        deadline = time.monotonic() + timeout
+        while True:
+            # the dashboard frames a client once more on its first camera report
+            framed = set(self.app.dashboard.scene.client_framings) - before
+            if framed:
+                break
+            if time.monotonic() > deadline:
+                raise TimeoutError("the server never framed this page's camera")
+            time.sleep(0.05)
+        self.client = server.get_clients()[max(framed)]
+        self.frame(timeout)
         return self
 
-    def wait_framed(self, timeout: float = PAGE_TIMEOUT) -> None:
-        """Until the page's camera sits where the server framed it for this page's size
-        (a page shot before that shows the landing from viser's default camera)."""
+    def frame(self, timeout: float = PAGE_TIMEOUT) -> None:
+        """Frame the landing for the 3D view's own width/height and wait until the page's
+        camera is there. The dashboard frames a page on its first camera report, which
+        carries either the window's size or the 3D view's, whichever the browser sends
+        first; a picture needs one camera, so the page is framed again here."""
+        sizes = self.page.evaluate(JS_VIEW)
+        if not sizes:
+            raise AssertionError("the page has no 3D canvas")
+        w, h = max(sizes, key=lambda s: s[0] * s[1])
+        framing = self.app.dashboard.scene.frame_camera(self.client, w / h)
         deadline = time.monotonic() + timeout
         camera = None
         while time.monotonic() < deadline:
             camera = self.page.evaluate(JS_CAMERA)
-            framings = list(self.app.dashboard.scene.client_framings.values())
-            if camera is not None and any(
-                    np.allclose(camera, f.position, atol=1e-6) for f in framings):
+            if camera is not None and np.allclose(camera, framing.position, atol=1e-6):
                 self.page.evaluate(JS_TWO_FRAMES)
                 return
-            time.sleep(0.1)
-        raise TimeoutError(f"the page's camera did not reach the server's framing within "
+            time.sleep(0.05)
+        raise TimeoutError(f"the page's camera did not reach {framing.position} within "
                            f"{timeout:.0f} s: it is at {camera}")
 
     def wait_painted(self, timeout: float = PAGE_TIMEOUT) -> None:
