@@ -10,7 +10,7 @@ LOCK := requirements.lock
 UV_VERSION := 0.13.15
 TOOLS := $(VENV)/tools
 
-.PHONY: run test lint bench mutate mutate-scenario lock clean
+.PHONY: run test lint bench mutate mutate-scenario lock clean docs docs-serve docs-screenshots
 
 $(STAMP): pyproject.toml $(LOCK)
 	$(PY) -m venv $(VENV)
@@ -69,3 +69,24 @@ lock:
 
 clean:
 	rm -rf $(VENV)
+
+# The documentation site (mkdocs.yml): `make docs` builds it into site/ and fails on any
+# warning (a broken link, a page left out of the nav, an unresolved API reference);
+# `make docs-serve` serves it on loopback while you edit; `make docs-screenshots` makes the
+# dashboard page's pictures with `orbitland snapshot` (headless Chromium).
+DOCS_PORT ?= 8000
+DOCS_TABS := Plots Phase Design Touchdown Basin Robustness
+
+docs: $(STAMP)
+	$(BIN)/mkdocs build --strict --site-dir site
+
+docs-serve: $(STAMP)
+	$(BIN)/mkdocs serve --strict --dev-addr 127.0.0.1:$(DOCS_PORT)
+
+docs-screenshots: $(STAMP)
+	$(BIN)/orbitland snapshot --preset paper-case1 --t 10 --out docs/img/scene.png
+	$(BIN)/orbitland snapshot --preset paper-case1 --t 10 --page --out docs/img/dashboard.png
+	for tab in $(DOCS_TABS); do \
+	  $(BIN)/orbitland snapshot --preset paper-case1 --t 10 --page --tab $$tab \
+	    --out docs/img/tab_$$(echo $$tab | tr A-Z a-z).png || exit 1; \
+	done
