@@ -64,6 +64,9 @@ class OrbitlandApp:
     ``OrbitlandApp(preset="paper-case2")`` starts it and returns once the first result is
     on screen; :meth:`close` (or leaving a ``with`` block) stops it. ``dashboard`` is the
     underlying :class:`~orbitland_viz.dashboard.DashboardApp` for anything not covered here.
+    ``deadline_s`` is how long the dashboard gives one computation before it abandons it
+    (None, the default here: no limit, a test's own ``wait_result(timeout=...)`` bounds
+    the wait; the interactive dashboard uses 5 s).
     """
 
     def __init__(self, preset: str = "paper-case1", scenario: Scenario | None = None, *,

@@ -47,7 +47,11 @@ def orbitland_preset() -> str:
 def orbitland_app(orbitland_preset: str) -> Iterator[Any]:
     from .app import OrbitlandApp
 
-    app = OrbitlandApp(preset=orbitland_preset)
+    try:
+        app = OrbitlandApp(preset=orbitland_preset)
+    except ModuleNotFoundError as exc:  # the plugin is registered even without the extra
+        pytest.fail(f"orbitland_app needs the dashboard ({exc.name} is not installed): "
+                    "pip install 'orbitland_viz[testing]'", pytrace=False)
     try:
         yield app
     finally:
