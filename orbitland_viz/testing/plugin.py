@@ -45,6 +45,9 @@ def orbitland_preset() -> str:
 
 @pytest.fixture
 def orbitland_app(orbitland_preset: str) -> Iterator[Any]:
+    """An :class:`~orbitland_viz.testing.app.OrbitlandApp` on ``orbitland_preset``, in this
+    process on a free loopback port, with its first result on screen; stopped after the
+    test."""
     from .app import OrbitlandApp
 
     try:
@@ -60,6 +63,8 @@ def orbitland_app(orbitland_preset: str) -> Iterator[Any]:
 
 @pytest.fixture(scope="session")
 def orbitland_playwright() -> Iterator[Any]:
+    """Playwright's driver for the session (skips, or fails when a browser is required,
+    where Playwright or Chromium is missing)."""
     from .browser import browser_unavailable
 
     reason = browser_unavailable()
@@ -76,6 +81,7 @@ def orbitland_playwright() -> Iterator[Any]:
 
 @pytest.fixture(scope="session")
 def orbitland_browser(orbitland_playwright: Any) -> Iterator[Any]:
+    """Debian's headless Chromium for the session, shared by every ``orbitland_page``."""
     from .browser import chromium_path, launch_chromium
 
     try:
@@ -90,6 +96,9 @@ def orbitland_browser(orbitland_playwright: Any) -> Iterator[Any]:
 
 @pytest.fixture
 def orbitland_page(orbitland_browser: Any, orbitland_app: Any) -> Iterator[Any]:
+    """An :class:`~orbitland_viz.testing.browser.OrbitlandPage`: ``orbitland_app`` in a
+    fresh browser context (1280 x 800, loopback only), with the scene, a result and the
+    camera's framing on screen; closed after the test."""
     from .browser import OrbitlandPage, new_tab
 
     context, page = new_tab(orbitland_browser, orbitland_app.url,
