@@ -75,7 +75,7 @@ clean:
 # `make docs-serve` serves it on loopback while you edit; `make docs-screenshots` makes the
 # dashboard page's pictures with `orbitland snapshot` (headless Chromium).
 DOCS_PORT ?= 8000
-DOCS_TABS := Plots Phase Design Touchdown Basin Robustness
+DOCS_TABS := Plots Phase Design Touchdown Basin Map Robustness
 
 docs: $(STAMP)
 	$(BIN)/mkdocs build --strict --site-dir site

@@ -53,7 +53,7 @@ def test_the_api_reference_comes_from_the_docstrings(site):
 
 def test_the_dashboard_page_shows_every_tab(site):
     html = (site / "dashboard.html").read_text(encoding="utf-8")
-    for tab in ("plots", "phase", "design", "touchdown", "basin", "robustness"):
+    for tab in ("plots", "phase", "design", "touchdown", "basin", "map", "robustness"):
         image = REPO / "docs" / "img" / f"tab_{tab}.png"
         assert image.read_bytes()[:4] == b"\x89PNG" and f"img/tab_{tab}.png" in html
 

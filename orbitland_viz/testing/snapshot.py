@@ -17,7 +17,7 @@ import time
 from ..scenario import Scenario
 
 #: The results panel's tabs, as ``--tab`` takes them.
-TABS = ("Plots", "Phase", "Design", "Touchdown", "Basin", "Robustness")
+TABS = ("Plots", "Phase", "Design", "Touchdown", "Basin", "Map", "Robustness")
 #: How long a tab's charts get to draw after it is shown (Plotly lays out asynchronously).
 TAB_SETTLE_S = 1.5
 
