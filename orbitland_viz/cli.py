@@ -211,6 +211,7 @@ def _map(args: argparse.Namespace) -> int:
         backend = result.save_png(png, args.metric)
         how = "matplotlib" if backend == "matplotlib" else "numpy PNG writer"
         print(f"map by {args.metric} ({how}) -> {png}")
+    return 0
 
 
 def _add_snapshot(sub: argparse._SubParsersAction) -> None:

@@ -91,7 +91,7 @@ def test_hidden_views_wait_while_changes_come_and_then_show_the_newest_run(dash,
     assert counted["charts"] == 5
     for view in ("phase", "phase_y", "design", "touchdown", "basin"):
         assert counted[view] == 0, (view, counted)
-    assert dash.deferred.pending() == {"phase", "design", "touchdown", "basin", "share"}
+    assert dash.deferred.pending() == {"phase", "design", "touchdown", "basin", "share", "map"}
     run = dash.current_run
     # What opening the tabs shows: brought up to date once, with the newest run.
     assert dash.wait_idle(WAIT)
