@@ -45,6 +45,11 @@ def test_the_baseline_loop_stays_reachable(tmp_path):
     bench = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(bench)
     assert bench.baseline_commit() == lf.load()["baseline_commit"]
+    import subprocess
+    known = subprocess.run(["git", "-C", str(path.parents[1]), "cat-file", "-e",
+                            f"{bench.baseline_commit()}^{{commit}}"], capture_output=True)
+    if known.returncode:
+        pytest.skip("a shallow clone: the baseline commit is not in this checkout's history")
     root = bench.extract(bench.baseline_commit(), tmp_path / "base")
     old = (root / "orbitland_viz" / "kernel.py").read_text()
     assert "def closed_loop(" in old and not (root / "orbitland_viz" / "loop").exists()
