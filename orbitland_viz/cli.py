@@ -30,6 +30,7 @@ one line naming the problem; no traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 from pathlib import Path
@@ -147,6 +148,34 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _terminal_progress(unit: str):
+    """A sweep's progress callback: "k/n <unit>" on stderr, when it is a terminal."""
+    show = sys.stderr.isatty()
+
+    def progress(done: int, total: int) -> None:
+        if show:
+            print(f"\r  {done}/{total} {unit}", end="" if done < total else "\n",
+                  file=sys.stderr, flush=True)
+
+    return progress
+
+
+@contextlib.contextmanager
+def _scheduler_executor(address: str | None):
+    """The executor of the Dask scheduler at ``address`` (closed after), or None: the
+    sweep's local pool."""
+    if not address:
+        yield None
+        return
+    from distributed import Client
+
+    client = Client(address)
+    try:
+        yield client.get_executor()
+    finally:
+        client.close()
+
+
 def _add_map_parser(sub: argparse._SubParsersAction) -> None:
     from .maps import COLOUR_BY
 
@@ -181,27 +210,10 @@ def _map(args: argparse.Namespace) -> int:
         raise _UsageError(f"--png {args.png}: the file must end in .png")
     scenario = load_scenario(args.preset, args.config)
     x, y = maps.Axis.parse(args.x), maps.Axis.parse(args.y)
-    show = sys.stderr.isatty()
-
-    def progress(done: int, total: int) -> None:
-        if show:
-            print(f"\r  {done}/{total} cells", end="" if done < total else "\n",
-                  file=sys.stderr, flush=True)
-
-    client = None
-    try:
-        executor = None
-        if args.scheduler:
-            from distributed import Client
-
-            client = Client(args.scheduler)
-            executor = client.get_executor()
+    with _scheduler_executor(args.scheduler) as executor:
         result = maps.sweep(scenario, x=x, y=y, strategy=args.strategy,
                             duration=args.duration, executor=executor,
-                            workers=args.workers, progress=progress)
-    finally:
-        if client is not None:
-            client.close()
+                            workers=args.workers, progress=_terminal_progress("cells"))
     result.save_npz(out)
     print(f"{result.summary_line()} -> {out}")
     refused = result.message[result.status < 0]
@@ -529,13 +541,7 @@ def _basin(args: argparse.Namespace) -> int:
     if args.lateral:
         scenario = scenario.with_values("control.lateral", args.lateral)
     strategy = args.strategy or scenario.control.landing
-    show = sys.stderr.isatty()
-
-    def progress(done: int, total: int) -> None:
-        if show:
-            print(f"\r  {done}/{total} starts", end="" if done < total else "\n",
-                  file=sys.stderr, flush=True)
-
+    progress = _terminal_progress("starts")
     try:
         result = basin.sweep(scenario, strategy=strategy, grid=args.grid,
                              x_range=tuple(args.x_range), xdot_range=tuple(args.xdot_range),
@@ -578,29 +584,14 @@ def _montecarlo(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.preset, args.config)
     base = montecarlo.validate(scenario, spread, args.n, args.seed, strategy=args.strategy,
                                duration=args.duration, workers=args.workers)
-    show = sys.stderr.isatty()
-
-    def progress(done: int, total: int) -> None:
-        if show:
-            print(f"\r  {done}/{total} runs", end="" if done < total else "\n",
-                  file=sys.stderr, flush=True)
-
-    client = None
     try:
-        executor = None
-        if args.scheduler:
-            from distributed import Client
-
-            client = Client(args.scheduler)
-            executor = client.get_executor()
-        result = montecarlo.run(base, spread, args.n, seed=args.seed, executor=executor,
-                                workers=args.workers, progress=progress)
+        with _scheduler_executor(args.scheduler) as executor:
+            result = montecarlo.run(base, spread, args.n, seed=args.seed, executor=executor,
+                                    workers=args.workers,
+                                    progress=_terminal_progress("runs"))
     except DesignError as exc:
         print(f"orbitland: design failed: {_one_line(exc)}", file=sys.stderr)
         return 1
-    finally:
-        if client is not None:
-            client.close()
     result.save_npz(out)
     print(f"{result.summary_line()} -> {out}")
     if worst is not None:
