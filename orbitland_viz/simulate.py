@@ -188,7 +188,7 @@ class KernelRunner:
         rec = build.records(scenario, design, plate, stop_at_touchdown=stop_at_touchdown)
         self.plate = build.PAPER_PLATE if plate is None else plate
         code, last = closed_loop(np.array(scenario.initial_state.as_tuple()), rec,
-                                 build.workspace(scenario, nz), self.out)
+                                 build.workspace(rec, nz), self.out)
         return STATUS_NAMES[code], last + 1
 
 

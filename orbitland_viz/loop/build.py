@@ -52,11 +52,11 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
                        plate.amplitudes, plate.tables, plate.estimate_out, wind)
 
 
-def workspace(scenario: Scenario, n_zeta: int) -> Workspace:
-    """The loop's working arrays for one run of ``scenario`` with ``n_zeta`` transverse
-    states (R's rows: 5 of them, 6 with the lateral axis)."""
-    n_ring = delay_steps(scenario.uncertainty.measurement_delay, scenario.sim.control_rate) + 1
-    n_rows = n_zeta * (6 if scenario.control.lateral == "stabilized" else 5)
+def workspace(rec: LoopRecords, n_zeta: int) -> Workspace:
+    """The loop's working arrays for the run of ``rec`` with ``n_zeta`` transverse states:
+    sized from the records (the delay ring, the gain table's rows)."""
+    n_ring = rec.sensor.delay_steps + 1
+    n_rows = rec.table.shape[1] // 2
     return Workspace(np.empty(12), np.empty(12), np.empty(n_zeta), np.empty(4),
                      np.empty(n_rows), np.empty(n_rows), np.empty((n_ring, 12)), np.empty(3),
                      np.empty(3), np.empty((n_ring, 2)), np.empty((4, 12)), np.empty(12),
