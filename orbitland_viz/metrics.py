@@ -12,7 +12,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from . import plate_motion
+from . import deck_motion, plate_motion
 from .scenario import Scenario
 
 TOUCHDOWN_TOLERANCE = 0.01   # m: "reaches the landing altitude within 1 cm"
@@ -32,6 +32,20 @@ class Touchdown:
     landed: bool
     missed_by: float         # m outside the plate's edge; 0 when landed
     verdict: str
+    #: the touchdown point in the deck's own axes (x, y along the deck, 0 across), m
+    deck_position: tuple[float, float] = (0.0, 0.0)
+    #: the vehicle's speed relative to the deck's point under it: down (positive when
+    #: closing), and along the horizontal, m/s
+    rel_vertical_speed: float = 0.0
+    rel_horizontal_speed: float = 0.0
+    #: the deck's tilt from the horizontal at touchdown, deg
+    deck_tilt_deg: float = 0.0
+    #: from first reaching the hold height above the deck (control.lock_hold_height) to
+    #: the touchdown, s (None if the vehicle never held above it first)
+    wait_time: float | None = None
+    #: faster than task.touchdown_speed_limit or on a deck tilted past
+    #: task.deck_tilt_limit: a hard landing, not a landing
+    hard: bool = False
 
 
 @dataclass(frozen=True)
@@ -146,44 +160,99 @@ def compute(scenario: Scenario, t: np.ndarray, state: np.ndarray, zeta: np.ndarr
 
 
 def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown | None:
-    """The first time the altitude reaches the landing altitude within 1 cm; the offsets
-    are against the true plate in both axes, (λ*(t), λ_y*(t))."""
+    """The first time the vehicle comes within 1 cm of the deck's surface straight below it,
+    judged against the deck where it is at that moment (docs/deck.md): the offsets against
+    the true plate in both axes, (λ*(t), λ_y*(t)), the speeds relative to the deck's point
+    under the vehicle, the deck's tilt, the wait above the deck and the hard-landing limits
+    of the task."""
     p = scenario.platform
     task = scenario.task
     altitude = -state[:, 2]
-    hit = np.flatnonzero(np.abs(altitude - task.landing_altitude) <= TOUCHDOWN_TOLERANCE)
+    floor = _deck_surface(scenario, t, state)
+    hit = np.flatnonzero(np.abs(altitude - floor) <= TOUCHDOWN_TOLERANCE)
     if hit.size == 0:
         return None
     k = int(hit[0])
     tk = float(t[k])
     if plate_motion.drifts(p):      # the true, drifting plate (issue 13)
-        lam, lamd, lam_y, lamd_y, w = plate_motion.at(p, tk)
         plate_phase = float(plate_motion.phase_at(p, tk))
+        w = 2 * math.pi / float(plate_motion.period_at(p, tk))
     else:
         w = p.omega
         plate_phase = w * tk + p.phase
-        if p.harmonics:     # the true plate, the sum of harmonics (docs/harmonics.md)
-            lam, lamd, _ = (float(v) for v in plate_motion.motion(
-                tk, p.amplitude, p.period, p.phase, p.harmonics))
-        else:
-            lam = p.amplitude * math.sin(w * tk + p.phase)
-            lamd = p.amplitude * w * math.cos(w * tk + p.phase)
-        lam_y = p.amplitude_y * math.sin(w * tk + p.phase_y)
-        lamd_y = p.amplitude_y * w * math.cos(w * tk + p.phase_y)
+    (lam, lam_y, _), = deck_motion.centre(p, task.landing_altitude, tk)[0]
     x, y = state[k, 0], state[k, 1]
     dx, dy = float(x - lam), float(y - lam_y)
-    rel = (float(state[k, 6] - lamd), float(state[k, 7] - lamd_y), float(-state[k, 8]))
+    point_vel = _deck_point_velocity(scenario, tk, (dx, dy, float(altitude[k] - floor[k])))
+    rel = (float(state[k, 6] - point_vel[0]), float(state[k, 7] - point_vel[1]),
+           float(-state[k, 8] - point_vel[2]))
     vehicle_phase = math.atan2(x, state[k, 6] / w)
     err = math.degrees((vehicle_phase - plate_phase + math.pi) % (2 * math.pi) - math.pi)
+    roll, pitch = (float(a) for a in deck_motion.attitude(p, tk)[0])
+    on_deck = deck_motion.deck_frame((dx, dy, 0.0), roll, pitch)
+    ex, ey = float(on_deck[0]), float(on_deck[1])
     half = task.plate_size / 2
-    out_x = max(abs(dx) - half, 0.0)
-    out_y = max(abs(dy) - half, 0.0)
+    out_x = max(abs(ex) - half, 0.0)
+    out_y = max(abs(ey) - half, 0.0)
     missed = math.hypot(out_x, out_y)
-    landed = missed == 0.0
-    offset = math.hypot(dx, dy)
-    if landed:
+    tilt = math.degrees(float(deck_motion.tilt_angle(roll, pitch)))
+    sink = -rel[2]
+    hard = sink > task.touchdown_speed_limit or tilt > task.deck_tilt_limit
+    landed = missed == 0.0 and not hard
+    offset = math.hypot(ex, ey)
+    if missed > 0.0:
+        verdict = f"missed the plate by {100 * missed:.1f} cm at t = {tk:.2f} s"
+    elif hard:
+        why = (f"{sink:.2f} m/s down onto the deck, past task.touchdown_speed_limit = "
+               f"{task.touchdown_speed_limit:g} m/s" if sink > task.touchdown_speed_limit
+               else f"the deck tilted {tilt:.1f}°, past task.deck_tilt_limit = "
+                    f"{task.deck_tilt_limit:g}°")
+        verdict = f"hard landing at t = {tk:.2f} s: {why}"
+    else:
         verdict = (f"landed on the plate at t = {tk:.2f} s, {100 * offset:.1f} cm from its "
                    f"centre")
-    else:
-        verdict = f"missed the plate by {100 * missed:.1f} cm at t = {tk:.2f} s"
-    return Touchdown(tk, dx, dy, rel, float(np.linalg.norm(rel)), err, landed, missed, verdict)
+    return Touchdown(tk, dx, dy, rel, float(np.linalg.norm(rel)), err, landed, missed, verdict,
+                     (ex, ey), sink, math.hypot(rel[0], rel[1]), tilt,
+                     _wait_time(scenario, t, altitude - floor, k), hard)
+
+
+def _deck_surface(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> np.ndarray:
+    """(N,) the altitude of the deck's surface straight below the vehicle, m: the landing
+    altitude for the paper's plate."""
+    p, task = scenario.platform, scenario.task
+    if not (deck_motion.heaves(p) or deck_motion.tilts(p)):
+        return np.full(t.shape, task.landing_altitude)
+    pos, _ = deck_motion.centre(p, task.landing_altitude, t)
+    att = deck_motion.attitude(p, t)
+    n = deck_motion.normal(att[:, 0], att[:, 1])
+    dx, dy = state[:, 0] - pos[:, 0], state[:, 1] - pos[:, 1]
+    return pos[:, 2] - (n[:, 0] * dx + n[:, 1] * dy) / n[:, 2]
+
+
+def _deck_point_velocity(scenario: Scenario, tk: float, offset: tuple[float, float, float],
+                         h: float = 1e-4) -> np.ndarray:
+    """The velocity (x, y, up) of the deck's material point at ``offset`` (x, y, up) from
+    the pad's centre at tk: the centre's velocity plus the turn of the deck, by a central
+    difference of c(t) + R(t) R(tk)ᵀ r."""
+    p, task = scenario.platform, scenario.task
+    _, vel = deck_motion.centre(p, task.landing_altitude, tk)
+    if not deck_motion.tilts(p):
+        return vel[0]
+    flip = np.diag([1.0, 1.0, -1.0])        # (x, y, up) ↔ the rotation's (x, y, z down)
+    roll, pitch = deck_motion.attitude(p, tk)[0]
+    body = deck_motion.rotation(roll, pitch).T @ (flip @ np.asarray(offset))
+
+    def point(ti: float) -> np.ndarray:
+        r, q = deck_motion.attitude(p, ti)[0]
+        return flip @ (deck_motion.rotation(r, q) @ body)
+
+    return vel[0] + (point(tk + h) - point(tk - h)) / (2 * h)
+
+
+def _wait_time(scenario: Scenario, t: np.ndarray, clearance: np.ndarray, k: int
+               ) -> float | None:
+    """From the first time the vehicle is within control.lock_hold_height (+1 cm) above the
+    deck to the touchdown at index k, s."""
+    near = np.flatnonzero(clearance[:k + 1] <= scenario.control.lock_hold_height
+                          + TOUCHDOWN_TOLERANCE)
+    return float(t[k] - t[near[0]]) if near.size else None

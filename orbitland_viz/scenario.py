@@ -32,7 +32,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from . import plate_motion, turning_points
+from . import deck_motion, plate_motion, turning_points
 from .physics import G
 
 #: The constraint tilt atan(ν A_λ) must stay below this. The transverse linearization
@@ -57,6 +57,12 @@ MAX_HARMONICS = 7
 HARMONIC_ORDERS = (2, 8)
 #: Row fields of ``platform.harmonics``, for field paths such as platform.harmonics[1].amplitude.
 HARMONIC_FIELDS = ("k", "amplitude", "phase")
+#: The deck (docs/deck.md): its heave amplitude, the largest vertical acceleration the
+#: vehicle is asked to follow (the thrust's margin: u = m(g + λ̈_z)/cos, so half of g up or
+#: down), and its largest roll or pitch amplitude.
+MAX_HEAVE = 5.0
+MAX_HEAVE_ACCELERATION = 0.5 * G
+MAX_DECK_TILT_DEG = 20.0
 #: Grid points per axis of a basin-of-attraction sweep (101 × 101 ≈ 10k runs at most).
 MAX_BASIN_GRID = 101
 
@@ -208,6 +214,13 @@ class Platform:
     ``harmonics``: rows (k, A_k, ϑ_k) added along x, λ*(t) = A_λ sin(ωt + ϑ_λ) +
     Σ A_k sin(kωt + ϑ_k), k a whole number in 2..8, each at most once (docs/harmonics.md).
     The empty default is the paper's sine; then nothing downstream changes.
+
+    The deck (docs/deck.md, :mod:`orbitland_viz.deck_motion`): ``amplitude_z``/``phase_z``
+    heave it (its altitude is ``task.landing_altitude`` + λ_z*(t), same period),
+    ``harmonics_y`` and ``harmonics_z`` add harmonics sideways and in heave (rows as in
+    ``harmonics``), and ``roll_amplitude``/``roll_phase``, ``pitch_amplitude``/
+    ``pitch_phase`` (rad) turn it about its centre. The drift scales every amplitude by
+    A(t)/A_λ. All zero: the paper's plate, bit for bit.
     """
 
     amplitude: float = 0.5
@@ -220,6 +233,14 @@ class Platform:
     #: A(t) = A_λ + Ȧ t (orbitland_viz.plate_motion); 0 is the paper's plate.
     period_rate: float = 0.0
     amplitude_rate: float = 0.0
+    amplitude_z: float = 0.0
+    phase_z: float = 0.0
+    harmonics_y: tuple[tuple[int, float, float], ...] = ()
+    harmonics_z: tuple[tuple[int, float, float], ...] = ()
+    roll_amplitude: float = 0.0
+    roll_phase: float = 0.0
+    pitch_amplitude: float = 0.0
+    pitch_phase: float = 0.0
 
     def __post_init__(self) -> None:
         _set(self, "period", _number("platform.period", self.period, MIN_PERIOD, MAX_PERIOD))
@@ -242,11 +263,13 @@ class Platform:
         _set(self, "amplitude_y", _number("platform.amplitude_y", self.amplitude_y, 0.0,
                                           min(a_max, 50.0)))
         _set(self, "harmonics", _harmonics("platform.harmonics", self.harmonics))
+        _check_deck_fields(self)
         if self.harmonics:
             _check_motion(self)
             _check_turning_points(self)
         tilt = combined_tilt_deg(nu, self.amplitude, self.phase, self.amplitude_y,
-                                 self.phase_y, harmonics=self.harmonics, period=self.period)
+                                 self.phase_y, harmonics=self.harmonics, period=self.period,
+                                 lateral_slope=self._lateral_slope())
         if tilt > MAX_TILT_DEG and self.harmonics:
             i = max(range(len(self.harmonics)),
                     key=lambda j: self.harmonics[j][0] ** 2 * self.harmonics[j][1])
@@ -263,6 +286,10 @@ class Platform:
                 f"thrust, atan(ν·λ*) along x with the lateral feed-forward atan(ν·λ_y*), "
                 f"reaches {tilt:.1f}°; it must stay below {MAX_TILT_DEG:g}° (lower "
                 f"platform.amplitude_y or platform.amplitude)")
+
+    def _lateral_slope(self) -> float | None:
+        """max |λ̈_y*|/g with ``harmonics_y`` (None: the sine's ν·A_y)."""
+        return deck_motion.max_lateral_slope(self) if self.harmonics_y else None
 
     @property
     def nu(self) -> float:
@@ -307,6 +334,34 @@ def _harmonics(path: str, value: Any) -> tuple[tuple[int, float, float], ...]:
         ph = _number(f"{rp}.phase", items[2], -2 * math.pi, 2 * math.pi, why=" rad")
         out.append((k, amp, ph))
     return tuple(out)
+
+
+def _check_deck_fields(p: Platform) -> None:
+    """The deck's own fields (docs/deck.md): heave, its harmonics, roll and pitch."""
+    _set(p, "amplitude_z", _number("platform.amplitude_z", p.amplitude_z, 0.0, MAX_HEAVE,
+                                   why=" m"))
+    _set(p, "phase_z", _number("platform.phase_z", p.phase_z, -2 * math.pi, 2 * math.pi))
+    _set(p, "harmonics_y", _harmonics("platform.harmonics_y", p.harmonics_y))
+    _set(p, "harmonics_z", _harmonics("platform.harmonics_z", p.harmonics_z))
+    tilt_max = math.radians(MAX_DECK_TILT_DEG)
+    for name in ("roll", "pitch"):
+        _set(p, f"{name}_amplitude", _number(
+            f"platform.{name}_amplitude", getattr(p, f"{name}_amplitude"), 0.0, tilt_max,
+            why=f" rad ({MAX_DECK_TILT_DEG:g}°: a deck that tilts further is not landed on)"))
+        _set(p, f"{name}_phase", _number(f"platform.{name}_phase",
+                                         getattr(p, f"{name}_phase"), -2 * math.pi,
+                                         2 * math.pi))
+    if deck_motion.heaves(p):
+        acc = deck_motion.max_heave_acceleration(p)
+        if acc > MAX_HEAVE_ACCELERATION:
+            field_, value = (("platform.amplitude_z", p.amplitude_z) if not p.harmonics_z
+                             else ("platform.harmonics_z", p.harmonics_z))
+            raise ScenarioError(
+                field_, value,
+                f"the deck's heave accelerates by up to {acc:.3g} m/s² (A_z·ω² for a sine, "
+                f"ω = 2π/T = {p.omega:.3g} rad/s); the vehicle follows it with its thrust, "
+                f"which keeps a margin only up to {MAX_HEAVE_ACCELERATION:.3g} m/s² (g/2): "
+                f"lower the heave or lengthen platform.period")
 
 
 def _check_motion(p: Platform) -> None:
@@ -372,7 +427,8 @@ def _check_turning_points(p: Platform) -> None:
 
 def combined_tilt_deg(nu: float, amplitude: float, phase: float, amplitude_y: float,
                       phase_y: float, *, nu_x: float | None = None,
-                      harmonics: tuple = (), period: float | None = None) -> float:
+                      harmonics: tuple = (), period: float | None = None,
+                      lateral_slope: float | None = None) -> float:
     """The largest angle of the thrust from the vertical over one period, deg.
 
     Along x the constraint tilts by atan(ν'·λ*) (ν' = ``nu_x``, ν by default); sideways
@@ -382,12 +438,14 @@ def combined_tilt_deg(nu: float, amplitude: float, phase: float, amplitude_y: fl
 
     With ``harmonics`` (and the ``period``) the tilt along x is bounded by
     atan((ν'/ν)·max|λ̈*|/g) over the motion (plate_motion.max_tilt_slope), combined with the
-    largest lateral tilt.
+    largest lateral tilt. ``lateral_slope`` (``platform.harmonics_y``) is max|λ̈_y*|/g, which
+    bounds the lateral feed-forward's tilt the same way.
     """
     nu_x = nu if nu_x is None else nu_x
-    if harmonics:
-        tx = nu_x / nu * plate_motion.max_tilt_slope(amplitude, period, phase, harmonics)
-        ty = nu * amplitude_y
+    if harmonics or lateral_slope is not None:
+        tx = (nu_x / nu * plate_motion.max_tilt_slope(amplitude, period, phase, harmonics)
+              if harmonics else nu_x * amplitude)
+        ty = nu * amplitude_y if lateral_slope is None else lateral_slope
         return math.degrees(math.atan(math.sqrt(tx * tx + ty * ty + tx * tx * ty * ty)))
     s = [2 * math.pi * k / 720 for k in range(720)]
     worst = 0.0
@@ -490,6 +548,10 @@ class Task:
     z*(t): hold ``start_altitude`` until ``ramp_start``, ramp linearly to
     ``landing_altitude`` at ``ramp_end``, then hold. The plate's top is at the landing
     altitude; ``plate_size`` is the side of the square plate.
+
+    A touchdown faster than ``touchdown_speed_limit`` (the relative vertical speed, m/s) or
+    on a deck tilted past ``deck_tilt_limit`` (deg) is a hard landing, not a landing
+    (docs/deck.md).
     """
 
     duration: float = 60.0
@@ -498,6 +560,8 @@ class Task:
     ramp_start: float = 5.0
     ramp_end: float = 45.0
     plate_size: float = 0.5
+    touchdown_speed_limit: float = 0.5
+    deck_tilt_limit: float = 5.0
 
     def __post_init__(self) -> None:
         _set(self, "duration", _number("task.duration", self.duration, 0.0, 600.0,
@@ -516,6 +580,11 @@ class Task:
                                 f"(a ramp cannot end before it starts)")
         _set(self, "plate_size", _number("task.plate_size", self.plate_size, 0.0, 10.0,
                                          lo_open=True))
+        _set(self, "touchdown_speed_limit", _number(
+            "task.touchdown_speed_limit", self.touchdown_speed_limit, 0.0, 10.0,
+            lo_open=True, why=" m/s"))
+        _set(self, "deck_tilt_limit", _number("task.deck_tilt_limit", self.deck_tilt_limit,
+                                              0.0, 45.0, lo_open=True, why=" deg"))
 
 
 @dataclass(frozen=True)
@@ -805,10 +874,11 @@ class Scenario:
             nu, amp = plat.nu, plat.amplitude
             eps = self.control.lock_max_modulation
             tilt = math.degrees(math.atan(nu * (1.0 + eps) * amp))
-            if plat.amplitude_y > 0.0 or plat.harmonics:
+            if plat.amplitude_y > 0.0 or plat.harmonics or plat.harmonics_y:
                 tilt = combined_tilt_deg(nu, amp, plat.phase, plat.amplitude_y,
                                          plat.phase_y, nu_x=nu * (1.0 + eps),
-                                         harmonics=plat.harmonics, period=plat.period)
+                                         harmonics=plat.harmonics, period=plat.period,
+                                         lateral_slope=plat._lateral_slope())
             if tilt > MAX_TILT_DEG:
                 raise ScenarioError(
                     "control.lock_max_modulation", eps,
@@ -820,13 +890,17 @@ class Scenario:
                     f"lower it or platform.amplitude")
         delay_steps(self.uncertainty.measurement_delay, self.sim.control_rate)
         est = self.estimation
-        drifting = self.platform.period_rate != 0.0 or self.platform.amplitude_rate != 0.0
-        if self.platform.harmonics and (drifting or est.enabled):
-            raise ScenarioError(
-                "platform.harmonics", self.platform.harmonics,
-                "cannot be combined with a drifting plate (platform.period_rate, "
-                "platform.amplitude_rate) or with estimation.enabled: the estimator and the "
-                "design family model the plate as one drifting sine (docs/estimation.md)")
+        if est.enabled:
+            for name in ("harmonics", "harmonics_y", "harmonics_z"):
+                rows = getattr(self.platform, name)
+                if rows:
+                    raise ScenarioError(
+                        f"platform.{name}", rows,
+                        "cannot be combined with estimation.enabled: the estimator models "
+                        "each axis of the plate as one drifting sine (docs/estimation.md); "
+                        "drop the harmonics or turn estimation off (the controller then "
+                        "flies the exact harmonics, drifting or not)")
+        _check_deck_clearance(self)
         if est.enabled and est.measurement_rate > self.sim.control_rate:
             raise ScenarioError(
                 "estimation.measurement_rate", est.measurement_rate,
@@ -912,6 +986,50 @@ class Scenario:
         return cls.from_dict(data)
 
 
+def _check_deck_clearance(s: Scenario) -> None:
+    """The heaving, tilting deck (docs/deck.md) stays above the ground over the whole task
+    (its lowest point, the pad's edge included), and the vehicle starts above its highest
+    point. The drift's envelope e(t) = A(t)/A_λ scales the heave and the tilt."""
+    p, task = s.platform, s.task
+    if not (deck_motion.heaves(p) or deck_motion.tilts(p)):
+        return
+    a_end = p.amplitude + p.amplitude_rate * task.duration
+    env = max(1.0, a_end / p.amplitude)
+    up, down = deck_motion.max_heave(p) if deck_motion.heaves(p) else (0.0, 0.0)
+    tilt = env * max(p.roll_amplitude, p.pitch_amplitude)
+    if env > 1.0:
+        if math.degrees(tilt) > MAX_DECK_TILT_DEG:
+            raise ScenarioError(
+                "platform.amplitude_rate", p.amplitude_rate,
+                f"the drift scales the deck's roll and pitch by A(t)/A_λ = {env:.3g} by the "
+                f"end of the task: they reach {math.degrees(tilt):.1f}°, past "
+                f"{MAX_DECK_TILT_DEG:g}°")
+        t_end = p.period + min(p.period_rate * task.duration, 0.0)
+        acc = deck_motion.max_heave_acceleration(p) * env * (p.period / t_end) ** 2
+        if acc > MAX_HEAVE_ACCELERATION:
+            raise ScenarioError(
+                "platform.amplitude_rate", p.amplitude_rate,
+                f"the drift makes the deck's heave accelerate by up to {acc:.3g} m/s² by the "
+                f"end of the task, past {MAX_HEAVE_ACCELERATION:.3g} m/s² (g/2)")
+    edge = 0.5 * task.plate_size * math.sqrt(2.0) * math.sin(tilt)
+    lowest = task.landing_altitude - env * down - edge
+    if lowest <= 0.0:
+        raise ScenarioError(
+            "task.landing_altitude", task.landing_altitude,
+            f"the deck's lowest point, its heave ({env * down:.3g} m down) and its tilted "
+            f"pad's corner ({edge:.3g} m) below the landing altitude, would reach "
+            f"{lowest:.3g} m, at or below the ground: raise task.landing_altitude above "
+            f"{env * down + edge:.3g} m or lower the heave and tilt")
+    highest = task.landing_altitude + env * up + edge
+    start = -s.initial_state.z
+    if start <= highest:
+        raise ScenarioError(
+            "initial_state.z", s.initial_state.z,
+            f"the vehicle starts at altitude {start:.3g} m (−z), at or below the deck's "
+            f"highest point, {highest:.3g} m (task.landing_altitude + the heave up + the "
+            f"tilted pad's corner): start higher (z below {-highest:.3g} m)")
+
+
 def _check_drift(plat: Platform, duration: float, slope_factor: float) -> None:
     """The drifting plate must stay valid over the whole task, 0 ≤ t ≤ ``duration``: T(t) in
     [MIN_PERIOD, MAX_PERIOD], A(t) in (0, MAX_AMPLITUDE] and the constraint tilt
@@ -943,15 +1061,25 @@ def _check_drift(plat: Platform, duration: float, slope_factor: float) -> None:
             f"at t = {t_out:.4g} s; it must be in that range over the whole task")
     # ν(t)A(t) = c·A(t)/T(t)²: its derivative has a linear numerator, so the maximum is at
     # an end or at one interior point; a fine grid plus both ends finds it.
-    n = 32 if plat.amplitude_y > 0.0 else 256     # the combined tilt costs 720 points
+    # the combined tilt costs 720 points, the harmonics' 4096
+    n = 16 if plat.harmonics else 32 if plat.amplitude_y > 0.0 else 256
     ts = [t_end * k / n for k in range(n + 1)]
     worst_t, worst = 0.0, -1.0
     for t in ts:
         nu_t = nu_from_period(plat.period + plat.period_rate * t) * slope_factor
         a_t = plat.amplitude + plat.amplitude_rate * t
-        tilt = (combined_tilt_deg(nu_t / slope_factor, a_t, plat.phase, plat.amplitude_y,
-                                  plat.phase_y, nu_x=nu_t)
-                if plat.amplitude_y > 0.0 else math.degrees(math.atan(nu_t * a_t)))
+        if plat.harmonics:      # every amplitude scales with A(t)/A_λ
+            scale = a_t / plat.amplitude
+            p_t = plat.period + plat.period_rate * t
+            rows = tuple((k, scale * a, ph) for k, a, ph in plat.harmonics)
+            tilt = combined_tilt_deg(nu_t / slope_factor, a_t, plat.phase,
+                                     scale * plat.amplitude_y, plat.phase_y, nu_x=nu_t,
+                                     harmonics=rows, period=p_t)
+        elif plat.amplitude_y > 0.0:
+            tilt = combined_tilt_deg(nu_t / slope_factor, a_t, plat.phase, plat.amplitude_y,
+                                     plat.phase_y, nu_x=nu_t)
+        else:
+            tilt = math.degrees(math.atan(nu_t * a_t))
         if tilt > worst:
             worst_t, worst = t, tilt
     # At t = 0 the start values are to blame, not a rate: Platform (without ε) and the

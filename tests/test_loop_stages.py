@@ -23,6 +23,9 @@ from orbitland_viz.loop.attitude import trig
 from orbitland_viz.loop.transverse_state import transverse_state
 from orbitland_viz.scenario import G, Uncertainty
 
+#: a still deck: its record and its empty belief table (deck_heave)
+STILL = build.deck_heave(ov.Scenario())
+
 PACKAGE = Path(ov.__file__).resolve().parent
 
 
@@ -194,7 +197,7 @@ def test_the_lock_needs_the_dwell_and_lets_go_only_past_the_unlock_factor(case1)
     locked = []
     for k, delta in enumerate(script):
         # x = A, ẋ = 0: I' = gν'(x² − A²) = 0, inside its tolerance
-        st, _, _ = supervisor.lock_step(lock, plan, shape, series, st, seg, belief, delta,
+        st, _, _ = supervisor.lock_step(lock, plan, shape, series, *STILL, st, seg, belief, delta,
                                         0.5, 0.0, 0.01 * k, k, G)
         locked.append(st.locked)
     assert locked[:4] == [False] * 4 and locked[4] is True           # the 5th step inside
@@ -211,17 +214,18 @@ def test_the_plan_holds_until_locked_then_descends_at_the_ramps_rate(case1):
     shape, _ = build.shape(None)
     st, seg = supervisor.start(plan)
     # called every step, as the loop does: the segment toward the hold starts at ramp_start
-    seg, alt, _ = supervisor.plan_step(lock, plan, shape, st, seg, plan.ramp_start)
+    seg, alt, _ = supervisor.plan_step(lock, plan, shape, STILL[0], st, seg, plan.ramp_start)
     assert alt == plan.start
     t_hold = plan.ramp_start + (plan.start - 1.5) / plan.rate
-    seg, alt, rate = supervisor.plan_step(lock, plan, shape, st, seg, plan.ramp_start + 1.0)
+    seg, alt, rate = supervisor.plan_step(lock, plan, shape, STILL[0], st, seg,
+                                          plan.ramp_start + 1.0)
     assert alt == pytest.approx(plan.start - plan.rate) and rate == -plan.rate
-    seg, alt, rate = supervisor.plan_step(lock, plan, shape, st, seg, t_hold + 5.0)
+    seg, alt, rate = supervisor.plan_step(lock, plan, shape, STILL[0], st, seg, t_hold + 5.0)
     assert alt == 1.5 and rate == 0.0
     st = st._replace(locked=True)
-    seg, alt, _ = supervisor.plan_step(lock, plan, shape, st, seg, t_hold + 5.0)
+    seg, alt, _ = supervisor.plan_step(lock, plan, shape, STILL[0], st, seg, t_hold + 5.0)
     assert alt == 1.5
-    seg, alt, rate = supervisor.plan_step(lock, plan, shape, st, seg, t_hold + 6.0)
+    seg, alt, rate = supervisor.plan_step(lock, plan, shape, STILL[0], st, seg, t_hold + 6.0)
     assert alt == pytest.approx(1.5 - plan.rate * 1.0) and rate == -plan.rate
 
 
@@ -244,7 +248,8 @@ def test_the_transverse_state_is_the_reference_controllers(case1, design1):
                                          plate_belief.Sampling(0, 0.0), rec.samples,
                                          rec.estimate_out, w, t, 0.001, 0, G)
         st, seg = supervisor.start(rec.plan)
-        _, _, guide = supervisor.supervise(rec.lock, rec.plan, rec.shape, rec.series, st, seg,
+        _, _, guide = supervisor.supervise(rec.lock, rec.plan, rec.shape, rec.series, rec.deck,
+                                           rec.deck_table, st, seg,
                                            belief, meas[0], meas[6], t, 0, G)
         transverse_state(rec.controller, rec.design, rec.lock, rec.shape, rec.series, False,
                          belief, guide, meas, np.zeros(3), G, zeta)

@@ -16,12 +16,13 @@ from typing import NamedTuple
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from .. import dryden, inverse_constraint, landing, plate_estimator
+from .. import deck_belief, dryden, inverse_constraint, landing, plate_estimator
 from ..constraints import family
 from ..estimation import DesignFamily, first_guess, measurements
 from ..plate_estimator import EstimatorParams
 from ..scenario import FLIP_LIMIT_DEG, G, Scenario, Task, delay_steps
 from .constraint_shape import ConstraintShape
+from .deck_heave import DeckHeave
 from .exits import LoopTask
 from .lateral_axis import LateralAxis
 from .measurement import Measurement
@@ -45,11 +46,13 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
     noise = noise_samples(scenario, scenario.n_steps + 1)
     form, series = shape(inverse_constraint.for_platform(scenario.platform))
     body, wind = plant(scenario)
+    deck, deck_table = deck_heave(scenario)
     return LoopRecords(task(scenario, stop_at_touchdown), measurement(scenario, noise),
                        design_plate(scenario, design), estimator(plate), form,
                        phase_lock(scenario), plan(scenario.task), controller(scenario),
-                       body, noise, design.gain_table, series, plate.samples, plate.periods,
-                       plate.amplitudes, plate.tables, plate.estimate_out, wind)
+                       body, deck, noise, design.gain_table, series, plate.samples,
+                       plate.periods, plate.amplitudes, plate.tables, plate.estimate_out,
+                       wind, deck_table)
 
 
 def workspace(rec: LoopRecords, n_zeta: int) -> Workspace:
@@ -159,6 +162,15 @@ def phase_lock(scenario: Scenario) -> PhaseLock:
                      float(p.energy_bound), p.lock_keep(dt), float(p.ki_dt(dt)),
                      math.radians(landing.INTEGRAL_BAND_DEG), float(landing.INTEGRAL_LIMIT),
                      float(p.hold_altitude), float(landing.UNLOCK_FACTOR))
+
+
+def deck_heave(scenario: Scenario) -> tuple[DeckHeave, np.ndarray]:
+    """The heaving deck's record and its belief table (:mod:`orbitland_viz.deck_belief`),
+    or a still deck and an empty table."""
+    table = deck_belief.table(scenario)
+    heaving = table.shape[0] > 0
+    return (DeckHeave(heaving, heaving and scenario.control.landing == "phase-locked"),
+            table)
 
 
 def plan(t: Task) -> Plan:

@@ -5,8 +5,9 @@ Per step: measure (:mod:`.measurement`), correct the disturbance observer
 (:mod:`.observer`), believe the plate (:mod:`.plate_belief`), supervise the phase and the
 plan (:mod:`.supervisor`), form ζ (9)-(11a) with (38) (:mod:`.transverse_state`) and the
 lateral axis (:mod:`.lateral_axis`), read R at the schedule time and apply the modified
-LQR (22)-(23) (:mod:`.modified_lqr`), the feedback transformation (14) (:mod:`.feedback`),
-record and judge the step (:mod:`.exits`), and advance the plant (:mod:`.plant`).
+LQR (22)-(23) (:mod:`.modified_lqr`), add the deck's heave (:mod:`.deck_heave`), the
+feedback transformation (14) (:mod:`.feedback`), record and judge the step against the
+deck (:mod:`.exits`), and advance the plant (:mod:`.plant`).
 
 It computes exactly what :class:`orbitland_viz.control.ReferenceController` and the casadi
 plant compute (tests hold them together), and every capability left off computes bit for
@@ -22,6 +23,7 @@ import math
 import numba as nb
 
 from . import (
+    deck_heave,
     exits,
     feedback,
     lateral_axis,
@@ -54,11 +56,11 @@ def closed_loop(x0, rec, work, out):
     """
     task, sensor, design, shape = rec.task, rec.sensor, rec.design, rec.shape
     plate = rec.estimator
-    lock, plan, ctrl, body = rec.lock, rec.plan, rec.controller, rec.plant
+    lock, plan, ctrl, body, deck = rec.lock, rec.plan, rec.controller, rec.plant, rec.deck
     # the arrays, out of their records once (see LoopRecords)
     noise, table, series, wind = rec.noise, rec.table, rec.series, rec.wind
     samples, periods, amplitudes = rec.samples, rec.periods, rec.amplitudes
-    tables, estimate_out = rec.tables, rec.estimate_out
+    tables, estimate_out, deck_table = rec.tables, rec.estimate_out, rec.deck_table
     t_out, state_out, zeta_out, input_out, zref_out, landing_out = out
     dt, g, estimated = task.dt, task.g, plate.enabled
     observed = ctrl.observer.l2 > 0.0
@@ -86,8 +88,8 @@ def closed_loop(x0, rec, work, out):
         x, xd = meas[0], meas[6]
         belief, sampling = plate_belief.believe(design, plate, est, sampling, samples,
                                                 estimate_out, omega0, t, dt, k, g)
-        st, seg, guide = supervisor.supervise(lock, plan, shape, series, st, seg, belief, x,
-                                              xd, t, k, g)
+        st, seg, guide = supervisor.supervise(lock, plan, shape, series, deck, deck_table, st,
+                                              seg, belief, x, xd, t, k, g)
         c, f2 = transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide,
                                  meas, d_hat, g, zeta)
         ts, frac = modified_lqr.schedule_time(design, lock, shape, estimated,
@@ -103,13 +105,15 @@ def closed_loop(x0, rec, work, out):
         modified_lqr.lqr_input(ctrl, rows, zeta, trg, xd, v)
         if ctrl.lateral.enabled:
             v[ctrl.lateral.index] += ff
+        deck_heave.feed_forward(guide, v)
         u, t1, t2, t3 = feedback.thrust_and_torques(ctrl, shape, guide.nu_p, c, f2, x, xd, v,
                                                     d_hat[2], trg, g)
         observer.predict(ctrl.observer, v_hat, d_hat, u_ring, u, v[0], ctrl.mass, trg, k, dt,
                          g)
         exits.record(t_out, state_out, zeta_out, input_out, zref_out, landing_out, k, t, s,
                      zeta, (u, t1, t2, t3), guide, st)
-        code, stop, touched = exits.check(task, s, u, touched, guide.altitude)
+        floor = deck_heave.floor(deck, deck_table, k, task.landing_altitude)
+        code, stop, touched = exits.check(task, s, u, touched, guide.altitude, floor)
         if stop:
             status, k_last = code, k
             break

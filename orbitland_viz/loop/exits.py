@@ -51,7 +51,7 @@ def record(t_out, state_out, zeta_out, input_out, zref_out, landing_out, k, t, s
            inputs, guide, lock_state):
     """Row k of every output (the arrays of :class:`Outputs`); ``inputs`` = (u, τ̄)."""
     t_out[k] = t
-    zref_out[k] = -guide.altitude
+    zref_out[k] = -(guide.altitude + guide.heave) if guide.heaving else -guide.altitude
     for j in range(12):
         state_out[k, j] = s[j]
     for j in range(zeta.shape[0]):
@@ -65,9 +65,10 @@ def record(t_out, state_out, zeta_out, input_out, zref_out, landing_out, k, t, s
 
 
 @stage
-def check(task, s, u, touched, altitude_ref):
+def check(task, s, u, touched, altitude_ref, deck_altitude):
     """(status, stop, touched) after a step's record: stop with a failure's status, or (ok)
-    at touchdown when ``task.stop_at_touchdown``."""
+    at touchdown when ``task.stop_at_touchdown``. ``altitude_ref`` is the plan's altitude
+    above the deck's mean, ``deck_altitude`` where the deck truly is."""
     finite = math.isfinite(u)
     runaway = False
     for j in range(12):
@@ -82,7 +83,7 @@ def check(task, s, u, touched, altitude_ref):
     if runaway:
         return DIVERGED, True, touched
     altitude = -s[2]
-    if abs(altitude - task.landing_altitude) <= 0.01:
+    if abs(altitude - deck_altitude) <= 0.01:
         touched = True
     if task.stop_at_touchdown and touched and altitude_ref == task.landing_altitude:
         return OK, True, touched

@@ -8,6 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .constraint_shape import ConstraintShape
+from .deck_heave import DeckHeave
 from .exits import LoopTask
 from .lateral_axis import LateralAxis
 from .measurement import Measurement
@@ -78,6 +79,7 @@ class LoopRecords(NamedTuple):
     plan: Plan
     controller: Controller
     plant: Plant
+    deck: DeckHeave
     #: (n_steps + 1, 12) the measurement noise, or (0, 12)
     noise: np.ndarray
     #: the design's gain table (simulate.gain_table): R's rows and their derivatives
@@ -92,3 +94,5 @@ class LoopRecords(NamedTuple):
     estimate_out: np.ndarray
     #: (n_steps + 1, 3) the air's velocity, or (0, 3) without wind
     wind: np.ndarray
+    #: (n_steps + 1, 5) the deck's believed heave and the truth (deck_belief), or (0, 5)
+    deck_table: np.ndarray

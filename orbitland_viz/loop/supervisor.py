@@ -14,6 +14,7 @@ import math
 from typing import NamedTuple
 
 from . import constraint_shape as cs
+from . import deck_heave
 from .jit import stage
 
 
@@ -125,7 +126,8 @@ def orbital_phases(lock, shape, series, belief, eps, x, xd, t):
 
 
 @stage
-def lock_step(lock, plan, shape, series, st, seg, belief, delta, x, xd, t, k, g):
+def lock_step(lock, plan, shape, series, deck, deck_table, st, seg, belief, delta, x, xd, t,
+              k, g):
     """(b)-(c) of one step: (LockState, ν', I'). Only for ``lock.enabled``."""
     two_pi = 2.0 * math.pi
     # (b) pull the phase in: ε = sat(−kδ) (smooth), low-pass filtered, ν' = ν(1+ε)
@@ -153,15 +155,20 @@ def lock_step(lock, plan, shape, series, st, seg, belief, delta, x, xd, t, k, g)
     locked, t_go, alt_freeze = st.locked, st.t_go, st.alt_freeze
     if not locked and dwell > 0 and dwell >= lock.dwell_steps:
         locked = True
-        if shape.general:
-            # time the touchdown at the orbit's minimum, where the realized orbit and the
-            # plate agree in position, velocity (both zero) and acceleration
-            # (docs/harmonics.md): the plan pauses (less than a period) at its current
-            # altitude, then goes down at its rate
+        if shape.general or deck.timed:
+            # time the touchdown: the plan pauses (less than a period) at its current
+            # altitude, then goes down at its rate, to arrive at the heaving deck's crest
+            # (deck_heave), or else at the orbit's minimum, where the realized orbit and
+            # the plate agree in position, velocity (both zero) and acceleration
+            # (docs/harmonics.md)
             alt_freeze = toward(seg, plan.rate, t)[0]
             t_start = max(t, plan.ramp_start)
             t_arrive = t_start + (alt_freeze - plan.landing) / plan.rate
-            t_go = t_start + (shape.t_min - t_arrive) % belief.period
+            if deck.timed:
+                t_go = t_start + deck_heave.wait_for_crest(deck_table, k, t, t_arrive,
+                                                           belief.period)
+            else:
+                t_go = t_start + (shape.t_min - t_arrive) % belief.period
     elif locked and (abs(d_f) > lock.unlock_factor * lock.tolerance
                      or abs(i_f) > lock.unlock_factor * lock.energy_tolerance):
         locked = False
@@ -169,13 +176,13 @@ def lock_step(lock, plan, shape, series, st, seg, belief, delta, x, xd, t, k, g)
 
 
 @stage
-def plan_step(lock, plan, shape, st, seg, t):
+def plan_step(lock, plan, shape, deck, st, seg, t):
     """(PlanState, altitude*, its rate) at t: the paper's ramp, or (phase-locked) the ramp's
     rate toward the hold altitude, or toward the plate once locked."""
     if lock.enabled:
         target = plan.start if t < plan.ramp_start else (
             plan.landing if st.locked else lock.hold_altitude)
-        if shape.general and st.locked and plan.ramp_start <= t < st.t_go:
+        if (shape.general or deck.timed) and st.locked and plan.ramp_start <= t < st.t_go:
             target = st.alt_freeze
         if target != seg.target:
             seg = PlanState(toward(seg, plan.rate, t)[0], t, target)
@@ -199,18 +206,26 @@ class Guidance(NamedTuple):
     nu_p: float
     #: I' before the bound (d) (phase-locked only, else 0)
     i_raw: float
-    #: the plan: altitude* = −z* (m) and its rate (m/s)
+    #: the plan: altitude* above the deck's mean, m, and its rate, m/s
     altitude: float
     altitude_rate: float
+    #: the heaving deck (deck_heave): z* = −(altitude + heave), and its believed rate and
+    #: acceleration; all 0 and ``heaving`` false for a still deck
+    heaving: bool
+    heave: float
+    heave_rate: float
+    heave_acc: float
 
 
 @stage
-def supervise(lock, plan, shape, series, st, seg, belief, x, xd, t, k, g):
+def supervise(lock, plan, shape, series, deck, deck_table, st, seg, belief, x, xd, t, k, g):
     """One step of the supervisor: (LockState, PlanState, Guidance)."""
     ang_v, tau_v, delta = orbital_phases(lock, shape, series, belief, st.eps, x, xd, t)
     nu_p, i_raw = belief.nu, 0.0
     if lock.enabled:
-        st, nu_p, i_raw = lock_step(lock, plan, shape, series, st, seg, belief, delta, x, xd,
-                                     t, k, g)
-    seg, alt, rate = plan_step(lock, plan, shape, st, seg, t)
-    return st, seg, Guidance(delta, ang_v, tau_v, nu_p, i_raw, alt, rate)
+        st, nu_p, i_raw = lock_step(lock, plan, shape, series, deck, deck_table, st, seg,
+                                     belief, delta, x, xd, t, k, g)
+    seg, alt, rate = plan_step(lock, plan, shape, deck, st, seg, t)
+    heave, heave_rate, heave_acc = deck_heave.belief(deck, deck_table, k)
+    return st, seg, Guidance(delta, ang_v, tau_v, nu_p, i_raw, alt, rate, deck.enabled,
+                             heave, heave_rate, heave_acc)

@@ -1,0 +1,62 @@
+"""The heaving deck in the loop (docs/deck.md): the plan flies a clearance above the deck
+the controller believes in, the altitude loop (14) gets the deck's motion as feed-forward,
+and ``phase-locked`` times its touchdown at a crest of the heave.
+
+The deck's belief is a table made before the loop (:mod:`orbitland_viz.deck_belief`:
+the deck's motion never depends on the vehicle), read at row k. With the deck still
+(``DeckHeave.enabled`` false) none of this runs and the plan's altitude is the altitude.
+
+- z* = −(altitude* + λ̂_z), ż* adds −λ̂̇_z (always, whatever ``control.altitude_feedforward``
+  says of the plan's own rate) and v1 adds z̈* = −λ̂̈_z: under (14) z̈ = v1, so the
+  vehicle follows the deck with ζ = 0.
+- The touchdown rule of ``phase-locked``: the final descent closes the clearance at the
+  plan's rate and arrives at the next predicted crest after it could arrive. There the
+  deck's vertical speed is zero and it is about to sink away: a tracking error in speed
+  meets a deck that does not rise into the vehicle.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from .jit import stage
+
+#: the columns of the belief table (orbitland_viz.deck_belief)
+HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH = range(5)
+
+
+class DeckHeave(NamedTuple):
+    """Built by :func:`orbitland_viz.loop.build.deck_heave`."""
+
+    #: the deck heaves: the table has a row per step
+    enabled: bool
+    #: ``phase-locked``: the touchdown is timed at a crest
+    timed: bool
+
+
+@stage
+def belief(deck, table, k):
+    """(λ̂_z, λ̂̇_z, λ̂̈_z) the controller believes at step k (zeros for a still deck)."""
+    if not deck.enabled:
+        return 0.0, 0.0, 0.0
+    return table[k, HEAVE], table[k, RATE], table[k, ACCELERATION]
+
+
+@stage
+def wait_for_crest(table, k, t, t_arrive, period):
+    """How long to pause so that a descent that would arrive at ``t_arrive`` arrives at the
+    next believed crest at or after it (the crests come every ``period``)."""
+    return (table[k, TO_CREST] - (t_arrive - t)) % period
+
+
+@stage
+def feed_forward(guide, v):
+    """v1 += z̈* = −λ̂̈_z (the deck's believed acceleration, z down)."""
+    if guide.heaving:
+        v[0] -= guide.heave_acc
+
+
+@stage
+def floor(deck, table, k, landing_altitude):
+    """The true altitude of the deck at step k, m: the touchdown is judged against it."""
+    return landing_altitude + table[k, TRUTH] if deck.enabled else landing_altitude
