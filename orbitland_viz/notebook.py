@@ -98,8 +98,7 @@ def pose_matrix(position: Any, wxyz: Any) -> np.ndarray:
 
 
 def _frames_at(run: Run, idx: np.ndarray) -> SceneFrames:
-    return scene_model.scene_frames(run.t[idx], run.state[idx], run.platform_x[idx],
-                                    run.scenario.task.landing_altitude, run.platform_y[idx])
+    return scene_model.run_frames(run, idx)
 
 
 def node_specs(run: Run) -> tuple[NodeSpec, ...]:

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from . import estimation, inverse_constraint, npz
+from . import deck_motion, estimation, inverse_constraint, npz
 from .constraints import ConstraintFunctions, family, functions, params
 from .loop import build
 from .metrics import Metrics, compute, estimation_errors
@@ -42,6 +42,8 @@ from .transverse import (
 DESIGN_CACHE_SIZE = 64   # the estimation's design family takes ~20 entries
 #: The CSV columns of Run.platform_estimate.
 ESTIMATE_NAMES = ("amplitude_est", "period_est", "phase_est")
+#: The CSV columns of a deck that heaves or tilts (docs/deck.md), m and rad
+DECK_NAMES = ("platform_z", "deck_roll", "deck_pitch")
 #: κ2 in A(t) with ``control.kappa2 = "printed"``: the stray 1/2 of (36a)/(37b), ERRATA 6.
 PRINTED_KAPPA2_SCALE = 0.5
 RICCATI_RTOL = 1e-6   # the solver's estimate is ~5x cautious: the true error is ~6e-8
@@ -385,10 +387,24 @@ class Run:
     platform_estimate: np.ndarray | None = None
     #: the design family the loop read its gains from, with ``estimation.enabled``
     family: Any = None
+    #: (N,) λ_z*(t), the deck's true heave above task.landing_altitude, m, and (N, 2) its
+    #: roll and pitch, rad (docs/deck.md); zeros for the paper's plate
+    platform_z: np.ndarray | None = None
+    deck_attitude: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.platform_y is None:     # a Run built by hand, the paper's plate
             object.__setattr__(self, "platform_y", np.zeros_like(self.platform_x))
+        if self.platform_z is None:
+            object.__setattr__(self, "platform_z", np.zeros_like(self.platform_x))
+        if self.deck_attitude is None:
+            object.__setattr__(self, "deck_attitude", np.zeros((self.platform_x.size, 2)))
+
+    @property
+    def deck_moves(self) -> bool:
+        """The deck heaves or tilts: its arrays are in the NPZ and the CSV."""
+        p = self.scenario.platform
+        return deck_motion.heaves(p) or deck_motion.tilts(p)
 
     @property
     def ok(self) -> bool:
@@ -439,6 +455,8 @@ class Run:
             "prde_t": np.asarray(sol.t_grid), "prde_R": np.asarray(sol.X_grid),
             **({"platform_estimate": self.platform_estimate}
                if self.platform_estimate is not None else {}),
+            **({"platform_z": self.platform_z, "deck_attitude": self.deck_attitude}
+               if self.deck_moves else {}),
         }
 
     def save_npz(self, path: str | Path) -> None:
@@ -470,13 +488,15 @@ class Run:
             file.write(f"# status: {self.status} ({self.reason})\n")
         lateral = LATERAL_NAMES if self.zeta.shape[1] > len(THETA_NAMES) else ()
         est = self.platform_estimate is not None
+        deck = self.deck_moves
         cols = ["t", *STATE_NAMES, "I", *THETA_NAMES[1:], *lateral, "u", "tau_phi",
                 "tau_theta", "tau_psi", "platform_x", "platform_y", "z_ref",
-                *(ESTIMATE_NAMES if est else ())]
+                *(ESTIMATE_NAMES if est else ()), *(DECK_NAMES if deck else ())]
         csv.writer(file, lineterminator="\n").writerow(cols)
         parts = [self.t[:, None], self.state, self.zeta, self.inputs, self.platform_x[:, None],
                  self.platform_y[:, None], self.z_ref[:, None],
-                 *([self.platform_estimate] if est else [])]
+                 *([self.platform_estimate] if est else []),
+                 *([self.platform_z[:, None], self.deck_attitude] if deck else [])]
         fmt = ",".join(["%.9g"] * len(cols))     # the same text as f"{v:.9g}" per value
         for i in range(0, self.t.size, CSV_CHUNK_ROWS):
             block = np.column_stack([a[i:i + CSV_CHUNK_ROWS] for a in parts]).tolist()
@@ -537,13 +557,15 @@ def run(scenario: Scenario, *, design_result: Design | None = None,
     traj: Trajectory = simulate(scenario, dsg, plate)
     t2 = time.perf_counter()
     lateral = platform_y(scenario, traj.t)
+    heave = deck_motion.heave(scenario.platform, traj.t).position
+    attitude = deck_motion.attitude(scenario.platform, traj.t)
 
     def made(met: Metrics | None, timings: dict) -> Run:
         return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs,
                    traj.platform_x, traj.z_ref, traj.status, traj.reason,
                    met, timings, traj.phase_error,  # type: ignore[arg-type]
                    traj.slope_modulation, traj.locked, traj.lock_time, lateral,
-                   traj.platform_estimate, family)
+                   traj.platform_estimate, family, heave, attitude)
 
     timings = {"design_s": t1 - t0, "design_cached": solve_count == before,
                "simulate_s": t2 - t1}

@@ -279,6 +279,13 @@ class Platform:
                 f"feed-forward for platform.amplitude_y) reaches {tilt:.1f}°; it must stay "
                 f"below {MAX_TILT_DEG:g}° (the k-th harmonic adds k²·A_k·ω²/g to the slope: "
                 f"lower the harmonics' amplitudes or platform.amplitude)")
+        if tilt > MAX_TILT_DEG and self.harmonics_y:
+            raise ScenarioError(
+                "platform.harmonics_y", self.harmonics_y,
+                f"the lateral feed-forward's tilt atan(|λ̈_y*|/g) with these harmonics, "
+                f"combined with the tilt along x, reaches {tilt:.1f}°; it must stay below "
+                f"{MAX_TILT_DEG:g}° (the k-th harmonic adds k²·A_k·ω²/g to the slope: lower "
+                f"the harmonics' amplitudes or platform.amplitude_y)")
         if tilt > MAX_TILT_DEG:
             raise ScenarioError(
                 "platform.amplitude_y", self.amplitude_y,

@@ -212,8 +212,9 @@ class SceneFrames:
     ``time`` (N,) non-decreasing; ``quadrotor_positions`` (N, 3); ``quadrotor_wxyz``
     (N, 4), made sign-continuous in time so interpolating neighbours never takes the long
     way round; ``platform_positions`` (N, 3), the centre of the plate's top surface;
-    ``plate_altitude`` its height above the ground. The platform never rotates.
-    Build it with :func:`scene_frames`. The arrays are read-only.
+    ``plate_altitude`` its mean height above the ground; ``platform_wxyz`` (N, 4) the deck's
+    roll and pitch (None: level, the paper's plate). Build it with :func:`scene_frames`.
+    The arrays are read-only.
     """
 
     time: FloatArray
@@ -221,6 +222,7 @@ class SceneFrames:
     quadrotor_wxyz: FloatArray
     platform_positions: FloatArray
     plate_altitude: float
+    platform_wxyz: FloatArray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.time)
@@ -230,6 +232,9 @@ class SceneFrames:
         object.__setattr__(self, "quadrotor_positions", _readonly(self.quadrotor_positions, (n, 3)))
         object.__setattr__(self, "quadrotor_wxyz", _readonly(self.quadrotor_wxyz, (n, 4)))
         object.__setattr__(self, "platform_positions", _readonly(self.platform_positions, (n, 3)))
+        wxyz = (np.tile(_IDENTITY_WXYZ, (n, 1)) if self.platform_wxyz is None
+                else self.platform_wxyz)
+        object.__setattr__(self, "platform_wxyz", _readonly(wxyz, (n, 4)))
         if np.any(np.diff(self.time) < 0):
             raise ValueError("time must be non-decreasing (index_at bisects it)")
 
@@ -245,12 +250,13 @@ class SceneFrames:
         return Pose(self.quadrotor_positions[i], self.quadrotor_wxyz[i])
 
     def platform_pose(self, i: int) -> Pose:
-        return Pose(self.platform_positions[i], _IDENTITY_WXYZ)
+        return Pose(self.platform_positions[i], self.platform_wxyz[i])
 
 
 def scene_frames(
     t: ArrayLike, state: ArrayLike, platform_x: ArrayLike, plate_altitude: float,
-    platform_y: ArrayLike | None = None,
+    platform_y: ArrayLike | None = None, platform_z: ArrayLike | None = None,
+    deck_attitude: ArrayLike | None = None,
 ) -> SceneFrames:
     """Z-up poses of the quadrotor and the platform from a simulated run.
 
@@ -262,6 +268,8 @@ def scene_frames(
     plate's top is placed exactly at that altitude, which is
     where the paper lands the vehicle's centre of mass; the skids reach
     ``meshes.SKID_DEPTH`` below it, so they dip that far into the plate at touchdown.
+    ``platform_z`` (N,) heaves the deck above that altitude and ``deck_attitude`` (N, 2)
+    rolls and pitches it, rad, in the paper's frame (docs/deck.md).
     """
     t = np.asarray(t, dtype=float)
     state = np.asarray(state, dtype=float)
@@ -292,8 +300,22 @@ def scene_frames(
         lateral = -np.asarray(platform_y, dtype=float)   # NED y ↦ z-up −y (ERRATA 10)
         if lateral.shape != (n,):
             raise ValueError(f"expected platform_y (N,) = ({n},); got {lateral.shape}")
-    platform = np.column_stack([platform_x, lateral, np.full(n, plate_altitude)])
-    return SceneFrames(t, positions, q, platform, plate_altitude)
+    heave = np.zeros(n) if platform_z is None else np.asarray(platform_z, dtype=float)
+    platform = np.column_stack([platform_x, lateral, plate_altitude + heave])
+    deck_q = None
+    if deck_attitude is not None:
+        att = np.asarray(deck_attitude, dtype=float).reshape(n, 2)
+        deck_q = matrix_to_quat_wxyz(ned_to_zup_rotation(
+            euler_to_matrix(att[:, 0], att[:, 1], np.zeros(n))))
+    return SceneFrames(t, positions, q, platform, plate_altitude, deck_q)
+
+
+def run_frames(run: Any, idx: Any = slice(None)) -> SceneFrames:
+    """:func:`scene_frames` of the samples ``idx`` of ``run`` (a :class:`pipeline.Run`),
+    with the plate's every axis: x, y, heave, roll and pitch."""
+    return scene_frames(run.t[idx], run.state[idx], run.platform_x[idx],
+                        run.scenario.task.landing_altitude, run.platform_y[idx],
+                        run.platform_z[idx], run.deck_attitude[idx])
 
 
 @dataclass(frozen=True, eq=False)
@@ -481,9 +503,7 @@ def camera_framing(
 def outline_frames(run: Any, points: int = OUTLINE_POINTS) -> SceneFrames:
     """Z-up poses of evenly spaced samples of ``run`` (a :class:`pipeline.Run`): enough for
     the trail, the extents and the camera."""
-    idx = even_indices(len(run.t), points)
-    return scene_frames(run.t[idx], run.state[idx], run.platform_x[idx],
-                                    run.scenario.task.landing_altitude, run.platform_y[idx])
+    return run_frames(run, even_indices(len(run.t), points))
 
 
 

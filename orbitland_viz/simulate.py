@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import inverse_constraint, landing, plate_motion
+from . import deck_motion, inverse_constraint, landing, plate_motion
 from .constraints import functions
 from .control import AltitudePlan, ReferenceController
 from .lateral import LateralReference
@@ -128,18 +128,17 @@ def platform_x(scenario: Scenario, design, t: np.ndarray) -> np.ndarray:
     """λ*(t), the plate's true position: the orbit (34) for the paper's sine, the sum of
     harmonics otherwise (the realized orbit may differ from it, docs/harmonics.md)."""
     p = scenario.platform
-    if plate_motion.drifts(p):      # the drifting plate (docs/estimation.md)
-        return plate_motion.position(p, t)[0]
-    if not p.harmonics:
+    if not p.harmonics and not plate_motion.drifts(p):
         return design.orbit(t)[0]
-    return plate_motion.motion(t, p.amplitude, p.period, p.phase, p.harmonics)[0]
+    return deck_motion.x_axis(p, t).position     # drifting, harmonics, or both
 
 
 def platform_y(scenario: Scenario, t: np.ndarray) -> np.ndarray:
-    """λ_y*(t) = A_y sin(2πt/T + ϑ_y), the plate's true lateral position (zeros for A_y = 0)."""
+    """λ_y*(t) = A_y sin(2πt/T + ϑ_y) (+ ``harmonics_y``), the plate's true lateral
+    position (zeros for A_y = 0)."""
     p = scenario.platform
-    if plate_motion.drifts(p):
-        return plate_motion.lateral_position(p, t)[0]
+    if plate_motion.drifts(p) or p.harmonics_y:
+        return deck_motion.y_axis(p, t).position
     return p.amplitude_y * np.sin(p.omega * np.asarray(t, dtype=float) + p.phase_y)
 
 

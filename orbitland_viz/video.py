@@ -200,15 +200,13 @@ class SceneRenderer:
         return min(max(i, 0), len(self._t) - 1)
 
     def pose(self, time: float) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                         NDArray[np.float64]]:
-        """The z-up quadrotor position and rotation, and the plate's position, at ``time``."""
+                                         NDArray[np.float64], NDArray[np.float64]]:
+        """The z-up quadrotor position and rotation, and the plate's position and rotation,
+        at ``time``."""
         i = self.index_at(time)
-        f = scene_model.scene_frames(self._t[i:i + 1], self.run.state[i:i + 1],
-                                     self.run.platform_x[i:i + 1],
-                                     self.run.scenario.task.landing_altitude,
-                                     self.run.platform_y[i:i + 1])
+        f = scene_model.run_frames(self.run, slice(i, i + 1))
         return (f.quadrotor_positions[0], _quat_matrix(f.quadrotor_wxyz[0]),
-                f.platform_positions[0])
+                f.platform_positions[0], _quat_matrix(f.platform_wxyz[0]))
 
     def vehicle_pixel(self, time: float) -> NDArray[np.float64]:
         """Pixel (x right, y down) of the vehicle's centre of mass at ``time``."""
@@ -219,8 +217,8 @@ class SceneRenderer:
         quadrotor's mesh out, its shadow stays: the tests find the mesh as the
         difference)."""
         c = Overdraw(self._static, self._static_image)
-        q_pos, q_rot, p_pos = self.pose(time)
-        platform = self._platform.triangles(None, p_pos)
+        q_pos, q_rot, p_pos, p_rot = self.pose(time)
+        platform = self._platform.triangles(p_rot, p_pos)
         quad = self._quad.triangles(q_rot, q_pos)
         c.shadow(platform)
         c.shadow(quad)

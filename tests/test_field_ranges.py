@@ -56,6 +56,16 @@ NUMERIC: dict[str, list[Range]] = {
     # (the whole-task check has its own tests in tests/test_plate_motion.py).
     "platform.period_rate": [Range(-1.0, 1.0, context={"task.duration": 0.1})],
     "platform.amplitude_rate": [Range(-1.0, 1.0, context={"task.duration": 0.1})],
+    # the deck (docs/deck.md): 5 m of heave at T = 60 s (its acceleration cap g/2 is far),
+    # with a landing altitude and a start that clear it
+    "platform.amplitude_z": [Range(0.0, 5.0, context={
+        "platform.period": 60.0, "task.landing_altitude": 6.0, "task.start_altitude": 20.0,
+        "initial_state.z": -20.0})],
+    "platform.phase_z": [Range(-TWO_PI, TWO_PI)],
+    "platform.roll_amplitude": [Range(0.0, math.radians(20.0))],
+    "platform.roll_phase": [Range(-TWO_PI, TWO_PI)],
+    "platform.pitch_amplitude": [Range(0.0, math.radians(20.0))],
+    "platform.pitch_phase": [Range(-TWO_PI, TWO_PI)],
     **{f"gains.gamma[{i}]": [Range(0.0, 1e6, lo_open=True)] for i in range(4)},
     **{f"gains.theta[{i}]": [Range(0.0, 1e6, lo_open=True)] for i in range(9)},
     **{f"gains.theta_lateral[{i}]": [Range(0.0, 1e6, lo_open=True)] for i in range(2)},
@@ -78,6 +88,8 @@ NUMERIC: dict[str, list[Range]] = {
                               open_edge_path="task.ramp_end")],
     "task.ramp_end": [Range(0.0, 600.0, lo_open=True, context={"task.ramp_start": 0.0})],
     "task.plate_size": [Range(0.0, 10.0, lo_open=True)],
+    "task.touchdown_speed_limit": [Range(0.0, 10.0, lo_open=True)],
+    "task.deck_tilt_limit": [Range(0.0, 45.0, lo_open=True)],
     "noise.sigma_translational": [Range(0.0, 1.0)],
     "noise.sigma_rotational": [Range(0.0, 1.0)],
     "noise.seed": [Range(0, 2**32 - 1, integer=True)],

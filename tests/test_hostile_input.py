@@ -66,7 +66,7 @@ def _hostile_for(default):
                 [[True, 0.01, 0.0]], [[2, math.nan, 0.0]], [[2, math.inf, 0.0]],
                 [[2, -0.01, 0.0]], [[2, 0.01, 1e300]], [[2, "0.01", 0.0]], [[10**400, 0.01, 0]],
                 [[2, 0.01, 0.0]] * 2, [[2, 0.01, 0.0]] * 100_000, [None], np.array(0.1),
-                {"0": [2, 0.01, 0.0]}, [{"k": 2}], [[2, 0.3, 0.0]]]
+                {"0": [2, 0.01, 0.0]}, [{"k": 2}], [[2, 3.0, 0.0]]]
     if isinstance(default, list):
         n = len(default)
         return [*common[:4], 0.1, True, "0.1" * n, [], [0.1] * (n - 1), [0.1] * (n + 1),
@@ -602,8 +602,8 @@ def test_constructor_signature_errors_are_scenario_errors():
     cases = [
         (lambda: ov.Platform(wobble=1), "platform.wobble", "unknown key"),
         (lambda: ov.Gains(gama=(0.1,) * 4), "gains.gama", "unknown key"),
-        (lambda: ov.Platform(0.5, 5.0, 0.1, 0.0, 0.0, (), 0.0, 0.0, 7), "platform",
-         "at most 8"),
+        (lambda: ov.Platform(0.5, 5.0, 0.1, 0.0, 0.0, (), 0.0, 0.0, 0.0, 0.0, (), (), 0.0,
+                             0.0, 0.0, 0.0, 7), "platform", "at most 16"),
         (lambda: ov.Task(60.0, duration=60.0), "task.duration", "twice"),
         (lambda: ov.Scenario(weather={}), "weather", "unknown group"),
         (lambda: ov.Scenario(*[None] * (N_GROUPS + 1)), "scenario", f"at most {N_GROUPS}"),

@@ -338,19 +338,21 @@ def test_phase_locked_start_cap_with_harmonics_uses_the_largest_acceleration(mar
     _locked_past_the_cap(plat, margin)
 
 
-@pytest.mark.parametrize("other", [dict(platform_kw=dict(period_rate=0.01)),
-                                   dict(platform_kw=dict(amplitude_rate=0.001)),
-                                   dict(estimation=True)])
-def test_harmonics_refuse_each_of_drift_and_estimation(other):
+@pytest.mark.parametrize("name", ["harmonics", "harmonics_y", "harmonics_z"])
+def test_harmonics_on_any_axis_refuse_estimation_naming_the_field(name):
     from orbitland_viz.scenario import Estimation
     rows = ((2, 0.01, 0.0),)
-    kw = dict(platform=Platform(harmonics=rows, **other.get("platform_kw", {})))
-    if other.get("estimation"):
-        kw["estimation"] = Estimation(enabled=True)
+    plat = Platform(amplitude_y=0.1 if name == "harmonics_y" else 0.0,
+                    amplitude_z=0.1 if name == "harmonics_z" else 0.0, **{name: rows})
     with pytest.raises(ScenarioError) as err:
-        Scenario(**kw)
-    assert (err.value.path, err.value.value) == ("platform.harmonics", rows)
-    assert "drifting plate" in str(err.value) and "estimation.enabled" in str(err.value)
+        Scenario(platform=plat, estimation=Estimation(enabled=True))
+    assert (err.value.path, err.value.value) == (f"platform.{name}", rows)
+    assert "estimation.enabled" in str(err.value) and "one drifting sine" in str(err.value)
+
+
+@pytest.mark.parametrize("drift", [dict(period_rate=0.01), dict(amplitude_rate=0.001)])
+def test_harmonics_compose_with_drift(drift):
+    Scenario(platform=Platform(harmonics=((2, 0.01, 0.0),), **drift))
 
 
 def test_the_estimator_may_sample_once_per_control_step_and_not_faster():

@@ -96,9 +96,7 @@ class PoseTrack:
 
     def __init__(self, run: Run) -> None:
         self.t = np.asarray(run.t, dtype=float)
-        self._state = run.state
-        self._platform_x = run.platform_x
-        self._platform_y = run.platform_y
+        self._run = run
         self.plate_altitude = float(run.scenario.task.landing_altitude)
 
     def __len__(self) -> int:
@@ -115,9 +113,7 @@ class PoseTrack:
 
     def frame(self, i: int) -> SceneFrames:
         """Sample ``i`` alone, mapped NED → z-up by scene_model (ERRATA 10)."""
-        sl = slice(i, i + 1)
-        return scene_model.scene_frames(self.t[sl], self._state[sl], self._platform_x[sl],
-                                        self.plate_altitude, self._platform_y[sl])
+        return scene_model.run_frames(self._run, slice(i, i + 1))
 
 
 def _segments(points: np.ndarray) -> np.ndarray:
@@ -278,6 +274,7 @@ class SceneView:
                 quad.position = f.quadrotor_positions[0]
                 quad.wxyz = f.quadrotor_wxyz[0]
                 plat.position = f.platform_positions[0]
+                plat.wxyz = f.platform_wxyz[0]
                 self._set_ghost_pose(float(track.t[i]))
 
     def framing_for(self, aspect: float, fov: float = VIEWER_FOV,

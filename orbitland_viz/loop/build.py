@@ -52,7 +52,7 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
                        phase_lock(scenario), plan(scenario.task), controller(scenario),
                        body, deck, noise, design.gain_table, series, plate.samples,
                        plate.periods, plate.amplitudes, plate.tables, plate.estimate_out,
-                       wind, deck_table)
+                       wind, deck_table, lateral_rows(scenario))
 
 
 def workspace(rec: LoopRecords, n_zeta: int) -> Workspace:
@@ -183,7 +183,13 @@ def lateral_axis(scenario: Scenario) -> LateralAxis:
     fam = family(scenario.control.family)
     p = scenario.platform
     return LateralAxis(scenario.control.lateral == "stabilized", int(fam.lateral_index),
-                       float(fam.lateral_sign * G), float(p.amplitude_y), float(p.phase_y))
+                       float(fam.lateral_sign * G), float(p.amplitude_y), float(p.phase_y),
+                       bool(p.harmonics_y))
+
+
+def lateral_rows(scenario: Scenario) -> np.ndarray:
+    """(n, 3) float rows (k, A_k, ϑ_k) of ``platform.harmonics_y``."""
+    return np.array(scenario.platform.harmonics_y, dtype=float).reshape(-1, 3)
 
 
 def disturbance_observer(scenario: Scenario) -> DisturbanceObserver:

@@ -38,11 +38,9 @@ from .attitude import trig
 from .transverse_state import transverse_state
 
 
-# Without numba's reference counting (``_nrt=False``): every array comes in from Python
-# (LoopRecords, Workspace, Outputs), so the step increments and decrements no count. With
-# it, the arrays handed to the inlined stages cost an atomic increment and decrement each,
-# which made the loop 2x slower than the single function it replaced
-# (benchmarks/bench_loop_stages.py, docs/architecture.md).
+# Without numba's reference counting (``_nrt=False``): every array comes in from Python,
+# so the step counts no reference. With it, the arrays handed to the inlined stages cost an
+# atomic increment and decrement each: 2x slower (docs/architecture.md).
 @nb.njit(cache=True, nogil=True, _nrt=False)
 def closed_loop(x0, rec, work, out):
     """Simulate ``rec.task.n_steps`` control periods from the true state x0, filling the
@@ -54,11 +52,11 @@ def closed_loop(x0, rec, work, out):
     the lateral axis. With ``rec.task.stop_at_touchdown`` the run ends (ok) once it has
     touched down and the plan has reached the plate.
     """
-    task, sensor, design, shape = rec.task, rec.sensor, rec.design, rec.shape
-    plate = rec.estimator
+    task, sensor, design, shape, plate = rec.task, rec.sensor, rec.design, rec.shape, rec.estimator
     lock, plan, ctrl, body, deck = rec.lock, rec.plan, rec.controller, rec.plant, rec.deck
     # the arrays, out of their records once (see LoopRecords)
-    noise, table, series, wind = rec.noise, rec.table, rec.series, rec.wind
+    noise, table, series, wind, y_rows = (rec.noise, rec.table, rec.series, rec.wind,
+                                          rec.lateral_rows)
     samples, periods, amplitudes = rec.samples, rec.periods, rec.amplitudes
     tables, estimate_out, deck_table = rec.tables, rec.estimate_out, rec.deck_table
     t_out, state_out, zeta_out, input_out, zref_out, landing_out = out
@@ -94,8 +92,8 @@ def closed_loop(x0, rec, work, out):
                                  meas, d_hat, g, zeta)
         ts, frac = modified_lqr.schedule_time(design, lock, shape, estimated,
                                               ctrl.phase_schedule, belief, guide, x, xd, t)
-        ff = lateral_axis.feed_forward(ctrl.lateral, belief.omega, ts, meas, observed,
-                                       d_hat[1], zeta)
+        ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, belief.omega, ts, meas,
+                                       observed, d_hat[1], zeta)
         if estimated:
             modified_lqr.family_rows(periods, amplitudes, tables, frac, belief.period,
                                      belief.amplitude, rows, tmp_rows)

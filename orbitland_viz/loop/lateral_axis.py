@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .jit import stage
+from .jit import helper, stage
 
 
 class LateralAxis(NamedTuple):
@@ -27,23 +27,48 @@ class LateralAxis(NamedTuple):
     #: λ_y*(t) = amplitude sin(2πt/T + phase), m and rad
     amplitude: float
     phase: float
+    #: ``platform.harmonics_y``: the rows (k, A_k, ϑ_k) beside the record (LoopRecords)
+    harmonic: bool
+
+
+@helper
+def harmonic_motion(lat, rows, omega, ts):
+    """(λ_y, λ̇_y, r, ṙ, r̈) with ``harmonics_y``: r = λ̈_y*/a, each term
+    A sin(kωt + ϑ) differentiated n times as A (kω)ⁿ sin(kωt + ϑ + nπ/2)."""
+    arg = omega * ts + lat.phase
+    s, c = lat.amplitude * math.sin(arg), lat.amplitude * math.cos(arg)
+    ly, lyd, lydd, l3, l4 = s, omega * c, -omega * omega * s, -omega**3 * c, omega**4 * s
+    for i in range(rows.shape[0]):
+        kw = rows[i, 0] * omega
+        arg = kw * ts + rows[i, 2]
+        s, c = rows[i, 1] * math.sin(arg), rows[i, 1] * math.cos(arg)
+        ly += s
+        lyd += kw * c
+        lydd -= kw * kw * s
+        l3 -= kw**3 * c
+        l4 += kw**4 * s
+    return ly, lyd, lydd / lat.lever, l3 / lat.lever, l4 / lat.lever
 
 
 @stage
-def feed_forward(lat, omega, ts, meas, observed, d_y, zeta):
+def feed_forward(lat, rows, omega, ts, meas, observed, d_y, zeta):
     """ζ's lateral entries at schedule time ts; the steering row's feed-forward
-    acceleration (0 when off). ``d_y`` is the observer's d̂_y, used when ``observed``."""
+    acceleration (0 when off). ``d_y`` is the observer's d̂_y, used when ``observed``;
+    ``rows`` the harmonics of ``platform.harmonics_y`` (read when ``lat.harmonic``)."""
     if not lat.enabled:
         return 0.0
     j = lat.index
     # the planar orbit: λ_y*(t_s) and the tilt that makes ÿ = λ̈_y* (a feed-forward on
     # the schedule, not a constraint), r = λ̈_y*/a, angle atan(r)
-    arg = omega * ts + lat.phase
-    ly = lat.amplitude * math.sin(arg)
-    lyd = lat.amplitude * omega * math.cos(arg)
-    r = -omega * omega * ly / lat.lever
-    rd = -omega * omega * lyd / lat.lever
-    rdd = -omega * omega * r
+    if lat.harmonic:
+        ly, lyd, r, rd, rdd = harmonic_motion(lat, rows, omega, ts)
+    else:
+        arg = omega * ts + lat.phase
+        ly = lat.amplitude * math.sin(arg)
+        lyd = lat.amplitude * omega * math.cos(arg)
+        r = -omega * omega * ly / lat.lever
+        rd = -omega * omega * lyd / lat.lever
+        rdd = -omega * omega * r
     q1 = 1.0 + r * r
     zeta[j + 1] -= math.atan(r)
     zeta[j + 5] -= rd / q1

@@ -96,3 +96,5 @@ class LoopRecords(NamedTuple):
     wind: np.ndarray
     #: (n_steps + 1, 5) the deck's believed heave and the truth (deck_belief), or (0, 5)
     deck_table: np.ndarray
+    #: (n, 3) the rows (k, A_k, ϑ_k) of platform.harmonics_y, or (0, 3)
+    lateral_rows: np.ndarray
