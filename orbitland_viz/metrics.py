@@ -180,7 +180,7 @@ def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown
     else:
         w = p.omega
         plate_phase = w * tk + p.phase
-    (lam, lam_y, _), = deck_motion.centre(p, task.landing_altitude, tk)[0]
+    lam, lam_y, centre_alt = deck_motion.centre(p, task.landing_altitude, tk)[0][0]
     x, y = state[k, 0], state[k, 1]
     dx, dy = float(x - lam), float(y - lam_y)
     point_vel = _deck_point_velocity(scenario, tk, (dx, dy, float(altitude[k] - floor[k])))
@@ -189,7 +189,7 @@ def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown
     vehicle_phase = math.atan2(x, state[k, 6] / w)
     err = math.degrees((vehicle_phase - plate_phase + math.pi) % (2 * math.pi) - math.pi)
     roll, pitch = (float(a) for a in deck_motion.attitude(p, tk)[0])
-    on_deck = deck_motion.deck_frame((dx, dy, 0.0), roll, pitch)
+    on_deck = deck_motion.deck_frame((dx, dy, centre_alt - altitude[k]), roll, pitch)
     ex, ey = float(on_deck[0]), float(on_deck[1])
     half = task.plate_size / 2
     out_x = max(abs(ex) - half, 0.0)

@@ -6,8 +6,9 @@ The deck's belief is a table made before the loop (:mod:`orbitland_viz.deck_beli
 the deck's motion never depends on the vehicle), read at row k. With the deck still
 (``DeckHeave.enabled`` false) none of this runs and the plan's altitude is the altitude.
 
-- z* = −(altitude* + λ̂_z), ż* adds −λ̂̇_z (always, whatever ``control.altitude_feedforward``
-  says of the plan's own rate) and v1 adds z̈* = −λ̂̈_z: under (14) z̈ = v1, so the
+- z* = −(altitude* + λ̂_z); ẏ1 = ż − ż* with the whole ż* = −(the plan's rate + λ̂̇_z),
+  whatever ``control.altitude_feedforward`` says (a ramp's lag behind the plan would put
+  the touchdown late by lag/rate); v1 adds z̈* = −λ̂̈_z: under (14) z̈ = v1, so the
   vehicle follows the deck with ζ = 0.
 - The touchdown rule of ``phase-locked``: the final descent closes the clearance at the
   plan's rate and arrives at the next predicted crest after it could arrive. There the

@@ -18,6 +18,8 @@ from .jit import stage
 OK, DIVERGED, FLIPPED, GROUND = 0, 1, 2, 3
 STATUS_NAMES = {OK: "ok", DIVERGED: "diverged", FLIPPED: "flipped", GROUND: "ground"}
 RUNAWAY = 1e4  # m, m/s or rad: far outside anything the controller can bring back
+#: touched down within this of the deck, m (metrics.TOUCHDOWN_TOLERANCE)
+TOUCHDOWN_BAND = 0.01
 
 
 class LoopTask(NamedTuple):
@@ -83,7 +85,7 @@ def check(task, s, u, touched, altitude_ref, deck_altitude):
     if runaway:
         return DIVERGED, True, touched
     altitude = -s[2]
-    if abs(altitude - deck_altitude) <= 0.01:
+    if abs(altitude - deck_altitude) <= TOUCHDOWN_BAND:
         touched = True
     if task.stop_at_touchdown and touched and altitude_ref == task.landing_altitude:
         return OK, True, touched

@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 from . import constraint_shape as cs
 from . import deck_heave
+from .exits import TOUCHDOWN_BAND
 from .jit import stage
 
 
@@ -164,9 +165,9 @@ def lock_step(lock, plan, shape, series, deck, deck_table, st, seg, belief, delt
             alt_freeze = toward(seg, plan.rate, t)[0]
             t_start = max(t, plan.ramp_start)
             t_arrive = t_start + (alt_freeze - plan.landing) / plan.rate
-            if deck.timed:
-                t_go = t_start + deck_heave.wait_for_crest(deck_table, k, t, t_arrive,
-                                                           belief.period)
+            if deck.timed:      # the touchdown is the plan's entry into the band
+                t_go = t_start + deck_heave.wait_for_crest(
+                    deck_table, k, t, t_arrive - TOUCHDOWN_BAND / plan.rate, belief.period)
             else:
                 t_go = t_start + (shape.t_min - t_arrive) % belief.period
     elif locked and (abs(d_f) > lock.unlock_factor * lock.tolerance

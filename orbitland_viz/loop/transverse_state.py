@@ -57,9 +57,12 @@ def transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide
     z_star = -guide.altitude
     zeta[1] = z - z_star
     zeta[5] = zd + (guide.altitude_rate if ctrl.feedforward else 0.0)   # ż* = −(its rate)
-    if guide.heaving:       # the deck's believed heave and its rate (deck_heave)
+    if guide.heaving:
+        # the deck's believed heave and the whole ż* (ERRATA 8's ẏ1 = ż − ż*, whatever
+        # control.altitude_feedforward says): the timed touchdown needs the vehicle where
+        # the plan is, not a ramp's lag behind it (deck_heave)
         zeta[1] += guide.heave
-        zeta[5] += guide.heave_rate
+        zeta[5] = zd + guide.altitude_rate + guide.heave_rate
     zeta[2] = phi - ref[0] - (tilt_ref if tilt == 1 else 0.0)
     zeta[3] = theta - ref[1] - (tilt_ref if tilt == 2 else 0.0)
     zeta[4] = psi - ref[2] - (tilt_ref if tilt == 3 else 0.0)
