@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import estimation
+from . import deck_belief, estimation
 from .pipeline import Run
 
 BLUE, RED, GREEN, ORANGE, PURPLE, GREY = (
@@ -62,6 +62,13 @@ def _phase_error(r: Run, i: np.ndarray) -> np.ndarray:
     return estimation.errors(r.scenario, t, estimation.belief(r.scenario, t, est))[:, 2]
 
 
+def _heave_belief(r: Run, i: np.ndarray) -> np.ndarray:
+    """λ̂_z at the indices ``i``: what the controller believed of the deck's heave (the
+    table the loop read, :mod:`orbitland_viz.deck_belief`); zeros for a still deck."""
+    tab = deck_belief.table(r.scenario)
+    return tab[i, deck_belief.HEAVE] if tab.shape[0] else np.zeros(np.size(i))
+
+
 CHARTS: tuple[Chart, ...] = (
     Chart("y1", "Altitude error y1", "m", (Trace("y1 = z − z*", _col("zeta", 1), BLUE),)),
     Chart("y2", "Tilt error y2", "rad", (Trace("y2", _col("zeta", 2), BLUE),)),
@@ -80,6 +87,15 @@ CHARTS: tuple[Chart, ...] = (
           (Trace("A(t)", _truth(0), RED), Trace("Â", _belief(0), BLUE))),
     Chart("plate_phase", "Phase error of the controller's plate (φ̂ − φ)", "rad",
           (Trace("φ̂ − φ", _phase_error, PURPLE),)),
+    Chart("deck_z", "Deck heave: true λ_z*(t), as the controller believed it, and the "
+          "vehicle's altitude above the landing altitude", "m",
+          (Trace("λ_z*(t)", lambda r, i: r.platform_z[i], RED),
+           Trace("λ̂_z", _heave_belief, BLUE),
+           Trace("altitude − landing altitude",
+                 lambda r, i: -r.state[i, 2] - r.scenario.task.landing_altitude, GREY))),
+    Chart("deck_tilt", "Deck roll and pitch", "°",
+          (Trace("roll", lambda r, i: np.degrees(r.deck_attitude[i, 0]), BLUE),
+           Trace("pitch", lambda r, i: np.degrees(r.deck_attitude[i, 1]), ORANGE))),
     Chart("u", "Thrust u", "N", (Trace("u", _col("inputs", 0), BLUE),)),
     Chart("tau", "Torques τ̄", "N·m", (Trace("τ̄φ", _col("inputs", 1), BLUE),
                                        Trace("τ̄θ", _col("inputs", 2), ORANGE),

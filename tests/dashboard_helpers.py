@@ -322,6 +322,13 @@ RUN_SERIES: dict[str, Any] = {
     "plate_T": lambda r: [_truth(r)[:, 1], _belief(r)[:, 1]],
     "plate_A": lambda r: [_truth(r)[:, 0], _belief(r)[:, 0]],
     "plate_phase": lambda r: [_wrap(_belief(r)[:, 2] - _truth(r)[:, 2])],
+    # the deck's heave: the truth, the design's sine the controller flew (no estimation
+    # in these tests), the vehicle's altitude above the landing altitude; its roll, pitch
+    "deck_z": lambda r: [r.platform_z, r.scenario.platform.amplitude_z * np.sin(
+        r.scenario.platform.omega * r.t + r.scenario.platform.phase_z),
+        -r.state[:, 2] - r.scenario.task.landing_altitude],
+    "deck_tilt": lambda r: [np.degrees(r.deck_attitude[:, 0]),
+                            np.degrees(r.deck_attitude[:, 1])],
     "u": lambda r: [r.inputs[:, 0]],                         # thrust
     "tau": lambda r: [r.inputs[:, 1], r.inputs[:, 2], r.inputs[:, 3]],
 }

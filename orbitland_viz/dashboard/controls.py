@@ -179,6 +179,27 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                       "slider", to_gui=_deg, from_gui=_rad, lo=-180.0, hi=180.0, step=1.0,
                       hint="ϑ_y of λ_y*(t)."),
         ),
+        "Deck": (
+            _number("platform.amplitude_z", "A_z heave (m)", 0.01,
+                    "The deck's altitude is the landing altitude + A_z sin(2πt/T + ϑ_z): "
+                    "the plan flies a clearance above it and phase-locked times the "
+                    "touchdown at a crest (docs/deck.md)."),
+            _number("platform.phase_z", "ϑ_z heave phase (°)", 1.0, to_gui=_deg,
+                    from_gui=_rad),
+            _number("platform.roll_amplitude", "roll amplitude (°)", 0.1,
+                    "The deck rolls about x by this amplitude, same period.", to_gui=_deg,
+                    from_gui=_rad),
+            _number("platform.roll_phase", "roll phase (°)", 1.0, to_gui=_deg, from_gui=_rad),
+            _number("platform.pitch_amplitude", "pitch amplitude (°)", 0.1,
+                    "The deck pitches about y by this amplitude, same period.",
+                    to_gui=_deg, from_gui=_rad),
+            _number("platform.pitch_phase", "pitch phase (°)", 1.0, to_gui=_deg,
+                    from_gui=_rad),
+            _number("task.touchdown_speed_limit", "hard landing above (m/s)", 0.01,
+                    "A touchdown sinking faster than this onto the deck is a hard landing."),
+            _number("task.deck_tilt_limit", "hard landing on a tilt above (°)", 0.1,
+                    "A touchdown on a deck tilted past this is a hard landing."),
+        ),
         "Drift & estimation": (
             _number("platform.period_rate", "Ṫ period drift (s/s)", 0.001,
                     "T(t) = T + Ṫ·t, with a continuous phase (docs/estimation.md). The paper's "

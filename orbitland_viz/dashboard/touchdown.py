@@ -98,7 +98,11 @@ def touchdown_text(run: Run, other: Run | None = None) -> str:
         body += "altitude."
     else:
         vx, vy, vz = td.rel_velocity
-        on_plate = "yes" if td.landed else f"no, missed by {100 * td.missed_by:.1f} cm"
+        on_plate = ("yes" if td.landed else "no, a hard landing" if td.hard
+                    else f"no, missed by {100 * td.missed_by:.1f} cm")
+        ex, ey = td.deck_position
+        wait = "—" if td.wait_time is None else f"{td.wait_time:.2f} s"
+        task = run.scenario.task
         body = (
             f"| | |\n|---|---|\n"
             f"| time | {td.time:.2f} s |\n"
@@ -106,6 +110,12 @@ def touchdown_text(run: Run, other: Run | None = None) -> str:
             f"| offset y | {100 * td.offset_y:+.1f} cm |\n"
             f"| relative velocity (ẋ − λ̇*, ẏ, climb) | ({vx:+.3f}, {vy:+.3f}, {vz:+.3f}) m/s |\n"
             f"| relative speed | {td.rel_speed:.3f} m/s |\n"
+            f"| on the deck (its own axes) | ({100 * ex:+.1f}, {100 * ey:+.1f}) cm |\n"
+            f"| sink rate onto the deck | {td.rel_vertical_speed:.3f} m/s (limit "
+            f"{task.touchdown_speed_limit:g}) |\n"
+            f"| horizontal speed over the deck | {td.rel_horizontal_speed:.3f} m/s |\n"
+            f"| deck tilt | {td.deck_tilt_deg:.1f}° (limit {task.deck_tilt_limit:g}°) |\n"
+            f"| wait above the deck | {wait} |\n"
             f"| phase error (vehicle − plate) | {td.phase_error_deg:+.1f}° |\n"
             f"| on the plate | {on_plate} |"
         )
