@@ -82,7 +82,7 @@ STATUS_NAMES = {LANDED: "landed", MISSED: "missed", DIVERGED: "diverged",
 #: What each outcome means, for the legends of the PNG and of the dashboard's map.
 LEGEND = {
     LANDED: "landed on the plate",
-    MISSED: "touched down off the plate",
+    MISSED: "touched down off the plate, or hard (docs/deck.md)",
     NO_TOUCHDOWN: "never descended within the task",
     DIVERGED: "diverged, flipped or hit the ground",
     NOT_RUN: "not run (cancelled)",
@@ -151,6 +151,8 @@ class BasinResult(_Outcomes):
     axes: tuple[str, str] = ("x", "xdot")
     #: (nx, nv) vehicle y − plate y at touchdown, m (NaN: none)
     offset_y: np.ndarray | None = None
+    #: (nx, nv) the sink rate onto the deck at touchdown, m/s (NaN: none; docs/deck.md)
+    touchdown_sink_rate: np.ndarray | None = None
 
     @property
     def strategy(self) -> str:
@@ -274,7 +276,7 @@ class BasinResult(_Outcomes):
 #: The per-start arrays of a map, in the order :func:`_run_chunk` returns them.
 _CELL_FIELDS = ("status", "offset", "offset_x", "offset_y", "touchdown_time", "lock_time",
                 "sim_status", "nonfinite", "touchdown_phase_error", "touchdown_rel_speed",
-                "touchdown_locked", "max_tilt", "max_modulation")
+                "touchdown_locked", "max_tilt", "max_modulation", "touchdown_sink_rate")
 
 
 # --- the sweep -----------------------------------------------------------------------------
@@ -353,8 +355,9 @@ def _run_chunk(spec: _Spec, starts: list[tuple[tuple, tuple]]) -> list[tuple]:
             runner.inputs[:k]).all() and np.isfinite(runner.zeta[:k]).all())
         locked = runner.landing[:k, 2] > 0.5
         t_lock = first_lock(runner.t[:k], locked)
-        code, off, off_x, off_y, t_td, err, speed, td_locked = (
-            DIVERGED, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, False)
+        code, off, off_x, off_y, t_td, err, speed, td_locked, sink = (
+            DIVERGED, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan, False,
+            math.nan)
         if status == "ok":
             td = touchdown(s, runner.t[:k], runner.state[:k])
             if td is None:
@@ -364,13 +367,13 @@ def _run_chunk(spec: _Spec, starts: list[tuple[tuple, tuple]]) -> list[tuple]:
                 off, off_x, off_y = math.hypot(td.offset_x, td.offset_y), td.offset_x, \
                     td.offset_y
                 t_td = td.time
-                err, speed = td.phase_error_deg, td.rel_speed
+                err, speed, sink = td.phase_error_deg, td.rel_speed, td.rel_vertical_speed
                 td_locked = bool(locked[int(np.searchsorted(runner.t[:k], td.time))])
         tilt = math.degrees(float(np.max(np.abs(runner.state[:k, 3:5]))))   # NaN if non-finite
         out.append((index, code, off, off_x, off_y, t_td,
                     math.nan if t_lock is None else t_lock, SIM_STATUS.index(status),
                     nonfinite, err, speed, td_locked, tilt,
-                    float(np.max(np.abs(runner.landing[:k, 1])))))
+                    float(np.max(np.abs(runner.landing[:k, 1]))), sink))
     return out
 
 
@@ -620,6 +623,7 @@ class SampleResult(_Outcomes):
     touchdown_locked: np.ndarray
     max_tilt: np.ndarray
     max_modulation: np.ndarray
+    touchdown_sink_rate: np.ndarray
     elapsed: float
     complete: bool
 

@@ -277,3 +277,15 @@ def test_heave_estimation_the_lateral_axis_and_drift_compose_and_land():
     assert td.rel_vertical_speed < 0.25
     assert run.arrays()["platform_z"].shape == run.t.shape
     assert run.arrays()["deck_attitude"].shape == (run.t.size, 2)
+
+
+def test_a_fast_subset_of_the_deck_benchmark_lands_softly_at_the_crests():
+    """benchmarks/bench_deck.py's targets on a 3×3 grid (the 7×7 is the benchmark)."""
+    from orbitland_viz import basin
+    s = _heave(task={"duration": 90.0})
+    res = basin.sweep(s, strategy="phase-locked", grid=3, workers=1, stop_at_touchdown=True)
+    assert res.landed_fraction == 1.0, res.ascii()
+    assert np.max(res.touchdown_sink_rate) <= 0.25
+    assert np.median(res.touchdown_sink_rate) <= 0.1
+    deck_rate = 0.3 * W5 * np.abs(np.cos(W5 * res.touchdown_time))
+    assert np.max(deck_rate) < 0.1 * 0.3 * W5
