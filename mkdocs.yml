@@ -80,6 +80,7 @@ nav:
       - Robustness: robustness.md
       - A drifting plate (estimation): estimation.md
       - Any periodic plate motion (harmonics): harmonics.md
+      - A heaving, rolling, pitching deck: deck.md
       - Design maps: maps.md
   - Reference:
       - Benchmarks: benchmarks.md
