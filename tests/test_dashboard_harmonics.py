@@ -185,3 +185,31 @@ def test_a_whole_scenario_with_harmonics_fills_the_rows(dash):
     assert dash.wait_idle(WAIT)
     assert dash.scenario.platform.harmonics == ()
     assert _visible_rows(dash) == [False] * MAX_HARMONICS
+
+
+def test_the_heave_harmonics_editor_edits_the_deck_and_its_chart(dash):
+    """The Deck folder's editor writes platform.harmonics_z; the run's heave and the deck
+    chart show it (against the closed form of the rows); a refusal names the row."""
+    c = dash.controls
+    assert dash.set_value("platform.amplitude_z", 0.2)
+    assert c.add_harmonic("platform.harmonics_z")
+    assert dash.set_value("platform.harmonics_z[0].amplitude", 0.03)
+    assert dash.wait_idle(WAIT)
+    s = dash.scenario
+    assert s.platform.harmonics_z == ((2, 0.03, 0.0),)
+    rows, _, _ = c.row_editors["platform.harmonics_z"]
+    assert [bool(h.gui_prop(dash.server, r, "visible")) for r in rows] == \
+        [True] + [False] * (MAX_HARMONICS - 1)
+    run = dash.current_run
+    w = s.platform.omega
+    np.testing.assert_allclose(run.platform_z, 0.2 * np.sin(w * run.t)
+                               + 0.03 * np.sin(2 * w * run.t), atol=1e-12)
+    t, truth, *_ = h.uplot_data(dash.server, dash.plots.handles["deck_z"])
+    np.testing.assert_allclose(truth, 0.2 * np.sin(w * t) + 0.03 * np.sin(2 * w * t),
+                               atol=1e-9)
+    # a heave past g/2 of acceleration (and below the ground) is refused, the rows kept
+    assert not dash.set_value("platform.harmonics_z[0].amplitude", 1.0)
+    assert dash.scenario.platform.harmonics_z == ((2, 0.03, 0.0),)
+    assert c.remove_harmonic(0, "platform.harmonics_z")
+    assert dash.wait_idle(WAIT)
+    assert dash.scenario.platform.harmonics_z == ()

@@ -117,13 +117,27 @@ HARMONICS_HINT = (
     "residual is shown in the Design tab, docs/harmonics.md).")
 
 
-def harmonic_specs() -> tuple[FieldSpec, ...]:
-    """The inputs of the harmonics editor: k, A_k, ϑ_k of every possible row."""
+#: The lists of rows (k, A_k, ϑ_k) the dashboard edits, and the folder of each.
+HARMONIC_LISTS = {"platform.harmonics": "Harmonics",
+                  "platform.harmonics_y": "Harmonics sideways (y)",
+                  "platform.harmonics_z": "Harmonics in heave (z)"}
+HARMONICS_HINTS = {
+    "platform.harmonics": HARMONICS_HINT,
+    "platform.harmonics_y": "λ_y*(t) = A_y sin(ωt + ϑ_y) + Σ A_k sin(kωt + ϑ_k): the lateral "
+                            "feed-forward follows them (docs/deck.md).",
+    "platform.harmonics_z": "λ_z*(t) = A_z sin(ωt + ϑ_z) + Σ A_k sin(kωt + ϑ_k): the deck's "
+                            "heave, followed with its feed-forward (docs/deck.md).",
+}
+
+
+def harmonic_specs(path: str = "platform.harmonics") -> tuple[FieldSpec, ...]:
+    """The inputs of the harmonics editor of ``path``: k, A_k, ϑ_k of every possible row."""
     labels = (("k order", 1.0, _ident, _ident, True), ("A_k amplitude (m)", 0.001, _ident,
               _ident, False), ("ϑ_k phase (°)", 1.0, _deg, _rad, False))
     return tuple(
-        FieldSpec(f"platform.harmonics[{i}].{name}", "platform.harmonics", label, "number",
-                  i, tg, fg, step=step, hint=HARMONICS_HINT, integer=integer, column=j)
+        FieldSpec(f"{path}[{i}].{name}", path, label, "number",
+                  i, tg, fg, step=step, hint=HARMONICS_HINTS[path], integer=integer,
+                  column=j)
         for i in range(MAX_HARMONICS)
         for j, (name, (label, step, tg, fg, integer)) in enumerate(
             zip(HARMONIC_FIELDS, labels, strict=True)))
@@ -329,6 +343,12 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
     }
 
 
+def _rows(scenario: Scenario, path: str) -> tuple:
+    """The rows of a list-of-rows field such as ``platform.harmonics_z``."""
+    group, _, name = path.partition(".")
+    return getattr(getattr(scenario, group), name)
+
+
 def scenario_value(scenario: Scenario, spec: FieldSpec) -> Any:
     """The Scenario's value for ``spec``, converted to what the GUI shows."""
     group, _, name = spec.path.partition(".")
@@ -375,6 +395,8 @@ class Controls:
         self._local = threading.local()
         self._scenario = scenario
         self.specs: dict[str, FieldSpec] = {}
+        #: the harmonics editors by list path: (row folders, remove buttons, add button)
+        self.row_editors: dict[str, tuple[list[Any], list[Any], Any]] = {}
         self.handles: dict[str, Any] = {}
 
         self.preset = gui.add_dropdown("Preset", tuple(PRESET_LABELS), initial_value=preset,
@@ -395,7 +417,10 @@ class Controls:
                 for spec in specs:
                     self._add(gui, spec, scenario)
                 if folder == "Platform":
-                    self._add_harmonics_editor(gui, scenario)
+                    self._add_harmonics_editor(gui, scenario, "platform.harmonics")
+                    self._add_harmonics_editor(gui, scenario, "platform.harmonics_y")
+                if folder == "Deck":
+                    self._add_harmonics_editor(gui, scenario, "platform.harmonics_z")
 
     # --- building -----------------------------------------------------------------------
 
@@ -420,39 +445,45 @@ class Controls:
         key = spec.key
         handle.on_update(lambda event, key=key: self._gui_changed(key, event.target.value))
 
-    def _add_harmonics_editor(self, gui: Any, scenario: Scenario) -> None:
-        """One folder per possible row (viser has no table): shown while the row is in
-        use, with k, A_k, ϑ_k and a remove button; an add button appends a row."""
-        self.harmonic_rows: list[Any] = []
-        self.harmonic_remove: list[Any] = []
-        specs = harmonic_specs()
-        with gui.add_folder("Harmonics", expand_by_default=False):
+    def _add_harmonics_editor(self, gui: Any, scenario: Scenario, path: str) -> None:
+        """One folder per possible row of ``path`` (viser has no table): shown while the
+        row is in use, with k, A_k, ϑ_k and a remove button; an add button appends a row."""
+        rows_ui: list[Any] = []
+        removes: list[Any] = []
+        specs = harmonic_specs(path)
+        with gui.add_folder(HARMONIC_LISTS[path], expand_by_default=False):
             for i in range(MAX_HARMONICS):
                 with gui.add_folder(f"harmonic {i + 1}") as row:
                     for spec in specs[3 * i:3 * i + 3]:
                         self._add(gui, spec, scenario)
                     remove = gui.add_button("remove", icon=viser.Icon.TRASH,
-                                            hint="Remove this row from platform.harmonics.")
-                remove.on_click(lambda _e, i=i: self.remove_harmonic(i))
-                self.harmonic_rows.append(row)
-                self.harmonic_remove.append(remove)
-            self.add_harmonic_button = gui.add_button(
-                "add harmonic", icon=viser.Icon.PLUS, hint=HARMONICS_HINT)
-            self.add_harmonic_button.on_click(lambda _e: self.add_harmonic())
+                                            hint=f"Remove this row from {path}.")
+                remove.on_click(lambda _e, i=i: self.remove_harmonic(i, path))
+                rows_ui.append(row)
+                removes.append(remove)
+            add = gui.add_button("add harmonic", icon=viser.Icon.PLUS,
+                                 hint=HARMONICS_HINTS[path])
+            add.on_click(lambda _e: self.add_harmonic(path))
+        self.row_editors[path] = (rows_ui, removes, add)
+        if path == "platform.harmonics":     # the names the tests and the app know
+            self.harmonic_rows, self.harmonic_remove = rows_ui, removes
+            self.add_harmonic_button = add
         self._show_rows(scenario)
 
     def _show_rows(self, scenario: Scenario) -> None:
-        n = len(scenario.platform.harmonics)
-        for i, row in enumerate(self.harmonic_rows):
-            if row.visible != (i < n):
-                row.visible = i < n
-        self.add_harmonic_button.disabled = n >= MAX_HARMONICS
+        for path, (rows_ui, _removes, add) in self.row_editors.items():
+            n = len(_rows(scenario, path))
+            for i, row in enumerate(rows_ui):
+                if row.visible != (i < n):
+                    row.visible = i < n
+            add.disabled = n >= MAX_HARMONICS
 
-    def set_harmonics(self, rows: Sequence[Sequence[Any]], reason: str) -> bool:
-        """Replace platform.harmonics (rows in Scenario units); False if refused."""
+    def set_harmonics(self, rows: Sequence[Sequence[Any]], reason: str,
+                      path: str = "platform.harmonics") -> bool:
+        """Replace the rows of ``path`` (in Scenario units); False if refused."""
         with self._lock:
             try:
-                new = self._scenario.with_values("platform.harmonics", [list(r) for r in rows])
+                new = self._scenario.with_values(path, [list(r) for r in rows])
             except ScenarioError as exc:
                 self._on_refuse(f"{reason}: {exc}. The harmonics were left as they were.")
                 return False
@@ -465,26 +496,27 @@ class Controls:
             self._on_change(new, reason)
             return True
 
-    def add_harmonic(self) -> bool:
-        """Append a row: the lowest unused k, A_k = 0 (the motion is unchanged)."""
-        rows = self.scenario.platform.harmonics
+    def add_harmonic(self, path: str = "platform.harmonics") -> bool:
+        """Append a row to ``path``: the lowest unused k, A_k = 0 (the motion is
+        unchanged)."""
+        rows = _rows(self.scenario, path)
         used = {r[0] for r in rows}
         free = [k for k in range(HARMONIC_ORDERS[0], HARMONIC_ORDERS[1] + 1) if k not in used]
         if not free:
-            self._on_refuse(f"add harmonic: platform.harmonics has {len(rows)} rows; at most "
+            self._on_refuse(f"add harmonic: {path} has {len(rows)} rows; at most "
                             f"{MAX_HARMONICS} are allowed")
             return False
-        return self.set_harmonics([*rows, (free[0], 0.0, 0.0)], "add harmonic")
+        return self.set_harmonics([*rows, (free[0], 0.0, 0.0)], "add harmonic", path)
 
-    def remove_harmonic(self, index: int) -> bool:
-        """Remove row ``index`` (the rows after it move up)."""
-        rows = list(self.scenario.platform.harmonics)
+    def remove_harmonic(self, index: int, path: str = "platform.harmonics") -> bool:
+        """Remove row ``index`` of ``path`` (the rows after it move up)."""
+        rows = list(_rows(self.scenario, path))
         if not 0 <= index < len(rows):
             self._on_refuse(f"remove harmonic: row {index} is not in use "
-                            f"(platform.harmonics has {len(rows)} rows)")
+                            f"({path} has {len(rows)} rows)")
             return False
         del rows[index]
-        return self.set_harmonics(rows, f"remove platform.harmonics[{index}]")
+        return self.set_harmonics(rows, f"remove {path}[{index}]", path)
 
     @staticmethod
     def _nu_text(scenario: Scenario) -> str:
