@@ -10,6 +10,7 @@ text is corrected with it.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -104,6 +105,14 @@ def gusty_wind_observer() -> Scenario:
     return _with(paper_case1(), {**GUSTY, "control.landing": "phase-locked",
                                  "control.lateral": "stabilized",
                                  "control.disturbance_observer": 30.0})
+
+
+def heaving_deck() -> Scenario:
+    return _with(paper_case1(), {"platform.amplitude_z": 0.3,
+                                 "platform.roll_amplitude": math.radians(3.0),
+                                 "platform.roll_phase": math.pi / 2,
+                                 "platform.pitch_amplitude": math.radians(2.0),
+                                 "control.landing": "phase-locked", "task.duration": 90.0})
 
 
 def rigid_body() -> Scenario:
@@ -202,6 +211,15 @@ PRESETS: dict[str, Preset] = {
         "never reaches the landing altitude; the Robustness tab samples the spread "
         "around this setting.",
         gusty_wind_observer),
+    "heaving-deck": Preset(
+        "A deck that heaves, rolls and pitches",
+        "The plate heaves 0.3 m, rolls 3° and pitches 2° with its period (Deck folder, "
+        "docs/deck.md). Phase-locked flies a clearance above the deck with its motion fed "
+        "forward and times the touchdown at a crest: it lands at t = 46.24 s, 0.5 cm from "
+        "the centre, sinking 0.031 m/s onto the deck, which is still (Plots → deck heave). "
+        "Set Options → landing strategy to paper: it touches down as it arrives, at "
+        "t = 44.68 s, while the deck rises at 0.35 m/s.",
+        heaving_deck),
     "rigid-body": Preset(
         "The rigid-body attitude dynamics (26c) in the loop",
         "The plant integrates (26c) with the inertia J_b (Options → plant = rigid_body), "

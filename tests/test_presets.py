@@ -20,7 +20,7 @@ from orbitland_viz.scenario import Scenario
 
 TEACHING = ("paper-far-start", "phase-locked-far-start", "printed-kappa2", "lateral-noise",
             "sideways-plate", "drifting-plate-estimated", "wave-shaped-plate",
-            "gusty-wind-observer", "rigid-body")
+            "gusty-wind-observer", "rigid-body", "heaving-deck")
 TABS = ("Plots", "Phase", "Design", "Touchdown", "Basin", "Robustness", "Share")
 
 
@@ -231,3 +231,19 @@ def test_orbitland_presets_prints_every_name_title_and_lesson(capsys):
     for name in presets.names():
         assert f"{name}: {presets.title(name)}" in out
         assert " ".join(presets.describe(name).split()) in flat, name
+
+
+def test_heaving_deck(runs):
+    r = landed(runs("heaving-deck"))
+    td = r.metrics.touchdown
+    p = r.scenario.platform
+    assert (p.amplitude_z, round(np.degrees(p.roll_amplitude), 9),
+            round(np.degrees(p.pitch_amplitude), 9)) == (0.3, 3.0, 2.0)
+    deck_rate = p.amplitude_z * p.omega * np.cos(p.omega * td.time + p.phase_z)
+    assert abs(deck_rate) < 0.01                              # "which is still"
+    quotes("heaving-deck", "heaves 0.3 m, rolls 3° and pitches 2°",
+           f"t = {td.time:.2f} s", cm(offset(r)), f"sinking {td.rel_vertical_speed:.3f} m/s")
+    paper = landed(runs("heaving-deck", control__landing="paper"))
+    tp = paper.metrics.touchdown
+    rise = p.amplitude_z * p.omega * np.cos(p.omega * tp.time + p.phase_z)
+    quotes("heaving-deck", f"t = {tp.time:.2f} s", f"rises at {rise:.2f} m/s")
