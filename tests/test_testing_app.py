@@ -131,3 +131,37 @@ def test_the_app_is_closed_after_use():
 
     with socket.socket() as s:  # the port is free again
         s.bind(("127.0.0.1", port))
+
+
+def test_the_session_browser_relaunches_a_chromium_that_died():
+    """orbitland_browser's RelaunchingBrowser, on a stand-in for Playwright's Browser: a
+    dead browser is replaced at the next use, with a warning; a live one is kept."""
+    from orbitland_viz.testing.plugin import RelaunchingBrowser
+
+    class Fake:
+        def __init__(self, n):
+            self.n, self.alive = n, True
+
+        def is_connected(self):
+            return self.alive
+
+        def new_context(self):
+            return f"context of browser {self.n}"
+
+        def close(self):
+            self.alive = False
+
+    made = []
+
+    def launch():
+        made.append(Fake(len(made)))
+        return made[-1]
+
+    b = RelaunchingBrowser(launch)
+    assert b.new_context() == "context of browser 0" and len(made) == 1
+    made[0].alive = False                         # Chromium crashed
+    with pytest.warns(RuntimeWarning, match="relaunched it \\(1 so far"):
+        assert b.new_context() == "context of browser 1"
+    assert b.new_context() == "context of browser 1" and len(made) == 2
+    b.close()
+    assert not made[1].alive

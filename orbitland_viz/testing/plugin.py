@@ -85,13 +85,45 @@ def orbitland_browser(orbitland_playwright: Any) -> Iterator[Any]:
     from .browser import chromium_path, launch_chromium
 
     try:
-        browser = launch_chromium(orbitland_playwright)
+        browser = RelaunchingBrowser(lambda: launch_chromium(orbitland_playwright))
     except Exception as exc:  # a broken install counts as "no browser"
         no_browser(f"Chromium at {chromium_path()} did not start: {exc}")
     try:
         yield browser
     finally:
         browser.close()
+
+
+class RelaunchingBrowser:
+    """A Playwright Browser that starts a new Chromium when the last one has died.
+
+    A session shares one Chromium. Under load a renderer or the browser itself can crash
+    (seen once in CI, mid-module): without this every later test of the session failed
+    on the dead browser. The tests that held a context of the dead one still fail, and
+    say so; the next ``new_context`` gets a live browser, and the relaunch is reported as
+    a warning with the count."""
+
+    def __init__(self, launch: Any) -> None:
+        self._launch = launch
+        self._browser = launch()
+        self.relaunches = 0
+
+    def _live(self) -> Any:
+        if not self._browser.is_connected():
+            import warnings
+
+            self.relaunches += 1
+            warnings.warn(f"Chromium had died; relaunched it ({self.relaunches} so far "
+                          f"this session)", RuntimeWarning, stacklevel=3)
+            self._browser = self._launch()
+        return self._browser
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._live(), name)
+
+    def close(self) -> None:
+        if self._browser.is_connected():
+            self._browser.close()
 
 
 @pytest.fixture
