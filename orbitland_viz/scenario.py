@@ -13,6 +13,8 @@ A :class:`Scenario` groups everything the pipeline needs, in the order data flow
 - ``control``: options beyond the paper (constraint family, gain schedule, feed-forward);
 - ``uncertainty``: what the plant does that the controller does not know (none: the paper).
 - ``estimation``: what the vehicle knows of the plate (off: the exact start values).
+- ``sea``: a sea state and the vessel carrying the pad (off: no sea), in
+  :mod:`orbitland_viz.sea_state`.
 
 Altitudes are positive up. The paper's frame is NED-like (ERRATA 10): z = −altitude.
 
@@ -34,6 +36,7 @@ from typing import Any
 
 from . import deck_motion, plate_motion, turning_points
 from .physics import G
+from .sea_state import Sea
 
 #: The constraint tilt atan(ν A_λ) must stay below this. The transverse linearization
 #: is taken about the orbit, and thrust tilts past ~30° leave little margin to the
@@ -851,6 +854,7 @@ _GROUPS: dict[str, type] = {
     "control": Control,
     "uncertainty": Uncertainty,
     "estimation": Estimation,
+    "sea": Sea,
 }
 
 
@@ -868,6 +872,7 @@ class Scenario:
     control: Control = field(default_factory=Control)
     uncertainty: Uncertainty = field(default_factory=Uncertainty)
     estimation: Estimation = field(default_factory=Estimation)
+    sea: Sea = field(default_factory=Sea)
 
     def __post_init__(self) -> None:
         for name, cls in _GROUPS.items():

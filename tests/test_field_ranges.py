@@ -120,6 +120,14 @@ NUMERIC: dict[str, list[Range]] = {
     "estimation.initial_period_error": [Range(-0.5, 0.5)],
     "estimation.initial_amplitude_error": [Range(-0.5, 0.5)],
     "estimation.initial_phase_error": [Range(-math.pi, math.pi)],
+    # The sea (docs/deck.md): the steepness 2π·Hs/(g·Tp²) ≤ 1/15 caps Hs at short Tp, so
+    # each edge is taken where the other field leaves it reachable (the cap: test_sea_state).
+    "sea.significant_height": [Range(0.0, 8.0, lo_open=True, context={"sea.peak_period": 10.0})],
+    "sea.peak_period": [Range(2.0, 25.0, context={"sea.significant_height": 0.1})],
+    "sea.gamma": [Range(1.0, 7.0)],
+    "sea.heading": [Range(-360.0, 360.0)],
+    "sea.seed": [Range(0, 2**32 - 1, integer=True)],
+    "sea.n_components": [Range(16, 1024, integer=True)],
 }
 CHOICES: dict[str, tuple[str, ...]] = {
     "control.family": ("roll", "pitch"),
@@ -128,8 +136,11 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "control.lateral": ("ignored", "stabilized"),
     "control.kappa2": ("corrected", "printed"),
     "sim.plant": ("model28", "rigid_body"),
+    "sea.spectrum": ("jonswap", "pierson-moskowitz"),
+    "sea.vessel": ("patrol-30", "osv-60"),
 }
-BOOLEANS = ("noise.enabled", "control.altitude_feedforward", "estimation.enabled")
+BOOLEANS = ("noise.enabled", "control.altitude_feedforward", "estimation.enabled",
+            "sea.enabled")
 
 
 def _leaf_paths() -> set[str]:
