@@ -101,7 +101,7 @@ class Sea:
                                       why=" deg (180 = head seas)"))
         _set(self, "vessel", _choice("sea.vessel", self.vessel, vessels.names()))
         _set(self, "seed", _integer("sea.seed", self.seed, 0, 2**32 - 1))
-        _set(self, "n_components", _integer("sea.n_components", self.n_components, 16, 1024))
+        _set(self, "n_components", _integer("sea.n_components", self.n_components, 1, 1024))
 
     @property
     def peak_frequency(self) -> float:

@@ -127,7 +127,7 @@ NUMERIC: dict[str, list[Range]] = {
     "sea.gamma": [Range(1.0, 7.0)],
     "sea.heading": [Range(-360.0, 360.0)],
     "sea.seed": [Range(0, 2**32 - 1, integer=True)],
-    "sea.n_components": [Range(16, 1024, integer=True)],
+    "sea.n_components": [Range(1, 1024, integer=True)],
 }
 CHOICES: dict[str, tuple[str, ...]] = {
     "control.family": ("roll", "pitch"),
