@@ -156,6 +156,36 @@ def test_beam_seas_roll_and_head_seas_pitch(vessel):
     np.testing.assert_allclose(np.abs(follow.pitch), np.abs(head.pitch), rtol=1e-12)
 
 
+@pytest.mark.parametrize("heading", [150.0, 120.0])
+def test_the_excitation_is_the_pressure_on_the_box_bottom(heading):
+    """Heave, roll and pitch at the centre of gravity against the Froude-Krylov force and
+    moments of the incident pressure ρ g a e^{−kT} e^{−ik(x cos μ + y sin μ)} on the bottom,
+    integrated numerically and divided by the hydrostatic stiffness (ρ g L B, ρ g ∇ GM_T
+    taken as ρ g L B³/12 for the effective slope, ρ g B L³/12), times each oscillator."""
+    v = dataclasses.replace(vessels.get("patrol-30"), pad_x=0.0, pad_y=0.0, depth=2.7)
+    w = np.array([0.8, 1.4, 2.2])
+    k = w**2 / G
+    mu = math.radians(heading)
+    x = np.linspace(-v.length / 2, v.length / 2, 4001)
+    y = np.linspace(-v.beam / 2, v.beam / 2, 801)
+    r = vessels.rao(v, w, heading)
+    for i, (wi, ki) in enumerate(zip(w, k, strict=True)):
+        ex = np.exp(-1j * ki * x * math.cos(mu))
+        ey = np.exp(-1j * ki * y * math.sin(mu))
+        depth = math.exp(-ki * v.draft)
+        f3 = depth * np.trapezoid(ex, x) * np.trapezoid(ey, y) / (v.length * v.beam)
+        m4 = depth * np.trapezoid(ex, x) * np.trapezoid(y * ey, y) / (
+            v.length * v.beam**3 / 12)
+        m5 = -depth * np.trapezoid(x * ex, x) * np.trapezoid(ey, y) / (
+            v.beam * v.length**3 / 12)
+        osc = [1 / (1 - (wi / wn) ** 2 + 2j * z * wi / wn) for wn, z in zip(
+            v.natural_frequencies, (v.damping_heave, v.damping_roll, v.damping_pitch),
+            strict=True)]
+        assert abs(r.heave[i] - f3 * osc[0]) < 1e-5 * abs(r.heave[i])
+        assert abs(r.roll[i] - m4 * osc[1]) < 1e-5 * abs(r.roll[i])
+        assert abs(r.pitch[i] - m5 * osc[2]) < 1e-5 * abs(r.pitch[i])
+
+
 def test_the_pad_moves_with_the_rigid_hull():
     """Deck point = centre of gravity + (φ, θ, 0) × (x_d, y_d, z_d): moving the pad changes
     heave by y_d φ − x_d θ, surge by z_d θ and sway by −z_d φ, nothing else."""
