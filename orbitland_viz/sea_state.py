@@ -212,14 +212,15 @@ def _synthesize(t: NDArray[np.float64], omega: NDArray[np.float64],
 
 def _times(t: ArrayLike) -> NDArray[np.float64]:
     arr = np.asarray(t, dtype=float)
-    if arr.ndim > 1 or not np.all(np.isfinite(arr)):
-        raise ValueError("t must be a finite number or a 1-D array of finite times (s)")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("t must be finite times (s)")
     return arr.reshape(-1)
 
 
 def deck_motion(sea: Sea, t: ArrayLike) -> SeaMotion:
     """The pad's surge, sway, heave and the hull's roll, pitch at times ``t`` (s), with their
     first and second derivatives: 15 arrays shaped like ``t`` (a number gives 0-d arrays).
+    A uniform 1-D grid is evaluated by a block factorization: 60 s at 1 kHz in tens of ms.
 
     Exact derivatives of the superposition (iω and −ω² on each component), not finite
     differences. The motion does not depend on ``sea.enabled``: the caller decides."""
