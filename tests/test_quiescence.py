@@ -87,6 +87,22 @@ def test_the_predictor_is_causal():
             assert not np.array_equal(getattr(a, name)[~early], getattr(b, name)[~early]), name
 
 
+def test_the_fit_forgets_what_is_older_than_its_window():
+    """With window W and p lags at step Δ the fit's oldest sample is W + p·Δ − Δ before
+    the anchor: changing that one changes the forecast, the one before it does not (on
+    noisy samples, where every row of the fit counts)."""
+    _, x = _harmonic_samples()
+    x = x + 1e-3 * np.random.default_rng(2).standard_normal(x.shape)
+    t_q, window, order, step = 150.0, 60.0, 40, 0.25
+    oldest = t_q - window - (order - 1) * step
+    base = predict_quiet(x, 0.01, [t_q], 4.0, window=window, order=order)
+    for when, changes in ((oldest, True), (oldest - step, False)):
+        y = x.copy()
+        y[round(when / 0.01)] += 0.05
+        p = predict_quiet(y, 0.01, [t_q], 4.0, window=window, order=order)
+        assert (np.abs(p.heave - base.heave).max() > 1e-9) == changes, when
+
+
 def test_too_few_samples_are_not_available():
     _, x = _harmonic_samples(duration=60.0)
     times = np.array([-1.0, 5.0, 29.0, 30.0, 59.0])   # 3·40 samples at 4 Hz: 30 s
