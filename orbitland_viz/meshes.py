@@ -32,6 +32,7 @@ __all__ = [
     "RAIL_HEIGHT",
     "SKID_DEPTH",
     "glb_bytes",
+    "landing_pad",
     "load_asset",
     "platform",
     "quadrotor",
@@ -167,6 +168,34 @@ def quadrotor(arm_length: float = 0.25) -> trimesh.Scene:
     return _scene(parts)
 
 
+def landing_pad(size: float, thickness: float = 0.02,
+                paint: float = 0.0015) -> dict[str, trimesh.Trimesh]:
+    """A square pad of side ``size``: a plate with a yellow border and a white "H", the
+    paint's top at z = 0 and the plate's bottom at −(``paint`` + ``thickness``), centred
+    on the origin. The parts by name, for :func:`platform` and the ship deck's pad."""
+    s = size
+    border = 0.06 * s
+    plate_bottom = -paint - thickness
+    parts: dict[str, trimesh.Trimesh] = {
+        "plate": _box((s, s, thickness), (0, 0, plate_bottom + thickness / 2), _PLATE),
+    }
+    # A contrasting border so the pad reads as a pad from far away.
+    z_paint = -paint / 2
+    for name, ext, ctr in (
+        ("border_px", (border, s, paint), (s / 2 - border / 2, 0, z_paint)),
+        ("border_nx", (border, s, paint), (-s / 2 + border / 2, 0, z_paint)),
+        ("border_py", (s - 2 * border, border, paint), (0, s / 2 - border / 2, z_paint)),
+        ("border_ny", (s - 2 * border, border, paint), (0, -s / 2 + border / 2, z_paint)),
+    ):
+        parts[name] = _box(ext, ctr, _BORDER)
+    # The "H": two bars along y and a crossbar, not overlapping (no coplanar overlap).
+    bar_w, bar_l, bar_x = 0.09 * s, 0.52 * s, 0.18 * s
+    parts["h_left"] = _box((bar_w, bar_l, paint), (-bar_x, 0, z_paint), _MARKING)
+    parts["h_right"] = _box((bar_w, bar_l, paint), (bar_x, 0, z_paint), _MARKING)
+    parts["h_cross"] = _box((2 * bar_x - bar_w, bar_w, paint), (0, 0, z_paint), _MARKING)
+    return parts
+
+
 def platform(plate_size: float = 0.5, height: float = 0.75) -> trimesh.Scene:
     """A square landing pad on a mast on top of a four-wheeled rover.
 
@@ -189,25 +218,7 @@ def platform(plate_size: float = 0.5, height: float = 0.75) -> trimesh.Scene:
         raise ValueError(f"height {height} m is too low to fit the rover under the plate")
 
     s = plate_size
-    border = 0.06 * s
-    parts: dict[str, trimesh.Trimesh] = {
-        "plate": _box((s, s, plate_thick), (0, 0, plate_bottom + plate_thick / 2), _PLATE),
-    }
-    # A contrasting border so the pad reads as a pad from far away.
-    z_paint = -paint / 2
-    for name, ext, ctr in (
-        ("border_px", (border, s, paint), (s / 2 - border / 2, 0, z_paint)),
-        ("border_nx", (border, s, paint), (-s / 2 + border / 2, 0, z_paint)),
-        ("border_py", (s - 2 * border, border, paint), (0, s / 2 - border / 2, z_paint)),
-        ("border_ny", (s - 2 * border, border, paint), (0, -s / 2 + border / 2, z_paint)),
-    ):
-        parts[name] = _box(ext, ctr, _BORDER)
-    # The "H": two bars along y and a crossbar, not overlapping (no coplanar overlap).
-    bar_w, bar_l, bar_x = 0.09 * s, 0.52 * s, 0.18 * s
-    parts["h_left"] = _box((bar_w, bar_l, paint), (-bar_x, 0, z_paint), _MARKING)
-    parts["h_right"] = _box((bar_w, bar_l, paint), (bar_x, 0, z_paint), _MARKING)
-    parts["h_cross"] = _box((2 * bar_x - bar_w, bar_w, paint), (0, 0, z_paint), _MARKING)
-
+    parts = landing_pad(s, plate_thick, paint)
     mast_len = plate_bottom - chassis_top
     parts["mast"] = _cylinder(0.035, mast_len, (0, 0, chassis_top + mast_len / 2), _MAST)
     parts["mount"] = _box((0.4 * s, 0.4 * s, 0.015), (0, 0, plate_bottom - 0.0075), _MAST)

@@ -79,6 +79,11 @@ class Vessel:
         return self.block_coefficient * self.length * self.beam * self.draft
 
     @property
+    def freeboard(self) -> float:
+        """Height of the main deck above the waterline (m): depth − draft."""
+        return self.depth - self.draft
+
+    @property
     def deck_point(self) -> tuple[float, float, float]:
         """The pad centre (x_d, y_d, z_d) from the centre of gravity, m (z_d: deck above G)."""
         return (self.pad_x, self.pad_y, self.depth - self.kg)
