@@ -336,3 +336,17 @@ def test_sixty_seconds_at_one_kilohertz_is_fast():
         sea_state.deck_motion(sea, t)
         best = min(best, time.perf_counter() - t0)
     assert best < 0.5, best
+
+
+def test_the_docs_catalogue_is_the_code():
+    """docs/deck.md's table of the vessels gives their natural periods and displacement
+    as the code computes them (to the digits shown)."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "deck.md").read_text("utf-8")
+    for name in vessels.names():
+        v = vessels.get(name)
+        row = next(line for line in text.splitlines() if line.startswith(f"| `{name}`:"))
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert cells[4] == f"{v.displacement:.0f}", row
+        assert cells[5] == ", ".join(f"{p:.2f}" for p in v.natural_periods), row
