@@ -33,6 +33,7 @@ __all__ = [
     "BAND",
     "MAX_STEEPNESS",
     "MOTION_NAMES",
+    "TO_DECK_FRAME",
     "Sea",
     "SeaMotion",
     "WaveComponents",
@@ -124,10 +125,12 @@ class WaveComponents(NamedTuple):
 
 
 class SeaMotion(NamedTuple):
-    """The deck's motion at each time: the pad's surge, sway, heave (m; ship frame x forward,
-    y to port, z up, about its mean place) and the hull's roll, pitch (rad; roll positive
-    port side up, pitch positive bow down), with their rates (per s) and accelerations
-    (per s²)."""
+    """The deck's motion at each time, in the deck's frame of ``platform`` (docs/deck.md §1)
+    with the bow along +x: the pad's surge along x, sway along the paper's y (to
+    starboard) and heave up (m, about its mean place); the hull's roll, positive raising
+    the port side (−y), and pitch, positive raising the bow (+x) (rad, the signs of
+    ``platform.roll_amplitude`` and ``platform.pitch_amplitude``); with their rates
+    (per s) and accelerations (per s²)."""
 
     surge: NDArray[np.float64]
     sway: NDArray[np.float64]
@@ -160,12 +163,20 @@ def wave_components(sea: Sea) -> WaveComponents:
     return WaveComponents(omega, amplitude, phase, width)
 
 
+#: From the seakeeping frame of :mod:`~orbitland_viz.vessels` (y to port, pitch bow down)
+#: to the deck's frame of :class:`SeaMotion` (y to starboard, pitch bow up): surge,
+#: heave and roll keep their signs.
+TO_DECK_FRAME = (1.0, -1.0, 1.0, 1.0, -1.0)
+
+
 def response_coefficients(sea: Sea) -> tuple[NDArray[np.float64], NDArray[np.complex128]]:
-    """(ω (K,), c (5, K)): motion j is Re Σ_i c[j, i] e^{iω_i t} (order of MOTION_NAMES)."""
+    """(ω (K,), c (5, K)): motion j of :class:`SeaMotion` is Re Σ_i c[j, i] e^{iω_i t}
+    (in the order of MOTION_NAMES, in the deck's frame)."""
     comp = wave_components(sea)
     h = vessels.rao(vessels.get(sea.vessel), comp.omega, sea.heading)
     wave = comp.amplitude * np.exp(1j * comp.phase)
-    return comp.omega, np.stack([wave * r for r in h])
+    return comp.omega, np.stack([sign * wave * r for sign, r in zip(TO_DECK_FRAME, h,
+                                                                    strict=True)])
 
 
 #: Samples per block of the uniform-grid evaluation, and the bytes one pass may hold.

@@ -6,7 +6,8 @@ vessel's main dimensions (:mod:`orbitland_viz.vessels`): length L, beam B, mould
 D (keel to deck), draft T.
 
 Frame: the origin is the pad's centre on its painted top surface (like
-:func:`meshes.platform`), x forward, y to port, z up. A scene that puts this origin at the
+:func:`meshes.platform`), x forward, y to port, z up: the display's z-up frame, the
+paper's (x, −y, −z). A scene that puts this origin at the
 deck point's pose (position and roll, pitch) therefore draws the whole rigid hull in its
 right place; the waterline is at z = −(D − T) − the pad's thickness, :func:`waterline`.
 

@@ -238,7 +238,8 @@ def test_one_component_is_the_closed_form_sine():
     t = np.linspace(0.0, 30.0, 3001)
     m = sea_state.deck_motion(sea, t)
     for j, name in enumerate(sea_state.MOTION_NAMES):
-        amp, arg = a * abs(h[j][0]), eps + np.angle(h[j][0])
+        hj = sea_state.TO_DECK_FRAME[j] * h[j][0]
+        amp, arg = a * abs(hj), eps + np.angle(hj)
         np.testing.assert_allclose(getattr(m, name), amp * np.cos(w * t + arg),
                                    atol=1e-12 * max(amp, 1e-3))
         np.testing.assert_allclose(getattr(m, f"{name}_rate"), -amp * w * np.sin(w * t + arg),
@@ -248,6 +249,29 @@ def test_one_component_is_the_closed_form_sine():
                                    atol=1e-12 * max(amp, 1e-3))
     np.testing.assert_allclose(sea_state.wave_elevation(sea, t), a * np.cos(w * t + eps),
                                atol=1e-12)
+
+
+def test_the_deck_motion_is_in_the_decks_frame():
+    """SeaMotion's signs are the periodic deck's (docs/deck.md §1; bow along +x, y to
+    starboard): in long waves pitch (bow up) is the surface's slope ∂η/∂x, roll (port
+    side, −y, up) is −∂η/∂y, sway is the particle motion to starboard, surge forward."""
+    sea = Sea(enabled=True, significant_height=0.5, peak_period=25.0, heading=135.0)
+    comp = sea_state.wave_components(sea)
+    omega, c = sea_state.response_coefficients(sea)
+    long = omega < 0.2                      # ω/ω_j < 0.2 for every mode of the patrol boat
+    assert long.sum() >= 3
+    wave = (comp.amplitude * np.exp(1j * comp.phase))[long]
+    k = omega[long] ** 2 / G
+    mu = math.radians(135.0)
+    # η = Re a e^{i(ωt + ε − k(x cos μ + y_s sin μ))} with y_s the seakeeping (port) axis;
+    # the deck's y is starboard, y = −y_s
+    slope_x = -1j * k * math.cos(mu) * wave
+    slope_y = 1j * k * math.sin(mu) * wave
+    surge, sway, _, roll, pitch = (c[j][long] for j in range(5))
+    np.testing.assert_allclose(pitch, slope_x, rtol=0.05)
+    np.testing.assert_allclose(roll, -slope_y, rtol=0.05)
+    np.testing.assert_allclose(surge, -1j * math.cos(mu) * wave, rtol=0.05)
+    np.testing.assert_allclose(sway, 1j * math.sin(mu) * wave, rtol=0.05)
 
 
 def test_the_fast_grid_evaluation_is_the_plain_sum():
