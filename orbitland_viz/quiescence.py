@@ -123,9 +123,13 @@ def predict_quiet(samples: ArrayLike, sample_period: float, times: ArrayLike,
     ``start_time`` + i·``sample_period`` (s). ``times`` (N,): the query times (s). The model
     runs at ``model_rate`` (Hz, rounded to a whole decimation of the samples) with
     ``order`` lags, fitted over the last ``window`` seconds (fewer while fewer are there,
-    but at least 3·``order`` model samples, else that query is not available). Defaults:
-    4 Hz, 40 lags (10 s of memory) and 240 s, the best of a sweep on the catalogue's
-    vessels in sea states 3 and 4 (docs/deck.md).
+    but at least 3·``order`` model samples). Defaults: 4 Hz, 40 lags (10 s of memory)
+    and 240 s, from a sweep of the heave forecast's error on the patrol boat in sea state
+    4 (``benchmarks/bench_quiescence.py``; docs/deck.md, "Quiet windows").
+
+    Returns a :class:`QuietPrediction`. Queries with fewer than 3·``order`` model
+    samples behind them, or a model step or more after the last one, are not
+    ``available``: NaN forecasts, never quiet.
     """
     limits = limits if limits is not None else QuietLimits()
     x = np.asarray(samples, dtype=float)
@@ -146,10 +150,12 @@ def predict_quiet(samples: ArrayLike, sample_period: float, times: ArrayLike,
     k = y.shape[0]
     # the last model sample at or before each query (a part in 10⁹ of slack for rounding)
     ends = np.floor((t - start_time) / step + 1e-9).astype(np.int64)
+    past_the_samples = ends > k - 1     # the measurements stop before t: nothing to say
     ends = np.minimum(ends, k - 1)
     rows = max(3 * order, round(window / step))
     starts = np.maximum(order, ends - rows + 1)
-    available = ends - starts + 1 >= 2 * order      # i.e. at least 3·order model samples
+    # at least 3·order model samples, and one within a model step of t
+    available = (ends - starts + 1 >= 2 * order) & ~past_the_samples
     n_steps = math.ceil(horizon / step) + 1
     offsets = step * np.arange(n_steps + 1)
     anchor = start_time + step * ends.astype(float)

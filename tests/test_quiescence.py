@@ -105,10 +105,13 @@ def test_the_fit_forgets_what_is_older_than_its_window():
 
 def test_too_few_samples_are_not_available():
     _, x = _harmonic_samples(duration=60.0)
-    times = np.array([-1.0, 5.0, 29.0, 30.0, 59.0])   # 3·40 samples at 4 Hz: 30 s
-    p = predict_quiet(x, 0.01, times, 4.0)
-    np.testing.assert_array_equal(p.available, [False, False, False, True, True])
-    assert not p.quiet[:3].any() and np.isnan(p.heave[:3]).all()
+    # 3·40 samples at 4 Hz: 30 s; the last model sample is at 59.75 s
+    times = np.array([-1.0, 5.0, 29.0, 30.0, 59.0, 59.99, 60.0, 75.0])
+    p = predict_quiet(x, 0.01, times, 4.0, QuietLimits(heave_rate=100.0, tilt=3.0))
+    np.testing.assert_array_equal(p.available, [False, False, False, True, True, True,
+                                                False, False])
+    assert not p.quiet[~p.available].any() and np.isnan(p.heave[~p.available]).all()
+    assert p.quiet[p.available].all()   # (the limits let every available window pass)
 
 
 def test_bad_input_is_refused_by_name():
