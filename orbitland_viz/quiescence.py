@@ -39,6 +39,7 @@ __all__ = ["QuietLimits", "QuietPrediction", "predict_quiet"]
 #: Five-point central-difference weights of the first derivative, × 1/(12Δ).
 _STENCIL = np.array([1.0, -8.0, 0.0, 8.0, -1.0]) / 12.0
 _RIDGE = 1e-10
+_PASS_BYTES = 32 * 2**20
 
 
 @dataclass(frozen=True)
@@ -162,17 +163,25 @@ def predict_quiet(samples: ArrayLike, sample_period: float, times: ArrayLike,
     shape = (t.size, offsets.size)
     channels = {name: np.full(shape, np.nan) for name in ("heave", "heave_rate", "roll",
                                                           "pitch")}
-    idx = np.flatnonzero(available)
-    if idx.size:
-        e, s = ends[idx], starts[idx]
-        for j, name in enumerate(("heave", "roll", "pitch")):
-            yj = y[:, j]
-            coef = _fit(_lagged_sums(yj, order), e, s, order)
+    # Queries between two model samples share their anchor, so its fit and forecast:
+    # each anchor is computed once (a table at 1 kHz costs what one at 4 Hz does).
+    anchors, back = np.unique(ends[available], return_inverse=True)
+    todo = np.flatnonzero(available)
+    # the normal equations take (p+1)² doubles per anchor: a few thousand of them a pass
+    per_pass = max(1, _PASS_BYTES // (8 * (order + 1) ** 2))
+    for j, name in enumerate(("heave", "roll", "pitch")):
+        yj = y[:, j]
+        q = _lagged_sums(yj, order)
+        for a in range(0, anchors.size, per_pass):
+            e = anchors[a:a + per_pass]
+            coef = _fit(q, e, np.maximum(order, e - rows + 1), order)
             seq = _forecast(yj, e, coef, n_steps + 2)              # points −2 .. S+1
-            channels[name][idx] = seq[:, 2:2 + offsets.size]
+            mine = (back >= a) & (back < a + e.size)
+            rows_of = back[mine] - a
+            channels[name][todo[mine]] = seq[rows_of, 2:2 + offsets.size]
             if name == "heave":
                 rate = sum(w * seq[:, i:i + offsets.size] for i, w in enumerate(_STENCIL))
-                channels["heave_rate"][idx] = rate / step
+                channels["heave_rate"][todo[mine]] = rate[rows_of] / step
     tilt = np.arccos(np.clip(np.cos(channels["roll"]) * np.cos(channels["pitch"]), -1.0, 1.0))
     when = anchor[:, None] + offsets[None, :]
     slack = 1e-9 * max(1.0, float(np.max(np.abs(t)))) if t.size else 0.0

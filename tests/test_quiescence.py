@@ -176,3 +176,19 @@ def test_the_forecast_error_grows_with_the_lead_time_on_a_sea():
     one, four = round(1.0 / 0.25), round(4.0 / 0.25)
     assert err[0] < 1e-9 and err[one] < 0.2 and err[four] < 0.75 and err[four] > err[one]
     assert quiescence.QuietPrediction._fields[0] == "anchor"
+
+
+def test_a_table_at_the_control_rate_is_the_model_rate_table():
+    """Queries between two model samples share the anchor's forecast (only their windows
+    differ), so a 1 kHz table over 60 s is the 4 Hz one, repeated, and as cheap."""
+    _, x = _harmonic_samples(dt=0.001, duration=120.0)
+    x = x + 1e-3 * np.random.default_rng(4).standard_normal(x.shape)
+    dense_t = 60.0 + 0.001 * np.arange(60_000)
+    dense = predict_quiet(x, 0.001, dense_t, 4.0)
+    sparse = predict_quiet(x, 0.001, dense_t[::250], 4.0)
+    np.testing.assert_array_equal(dense.heave[::250], sparse.heave)
+    np.testing.assert_array_equal(dense.heave_rate[::250], sparse.heave_rate)
+    np.testing.assert_array_equal(dense.anchor[:250], np.full(250, 60.0))
+    # within a model step the forecast is the same, the window slides
+    np.testing.assert_array_equal(dense.heave[1], dense.heave[0])
+    assert dense.in_window[0, 0] and not dense.in_window[1, 0]   # t = 60 s, then 60.001 s
