@@ -28,10 +28,10 @@ import trimesh
 from numpy.typing import NDArray
 
 from . import vessels
-from .meshes import _box, _cylinder, _painted, _scene, landing_pad
+from .meshes import _box, _cylinder, _painted, _scene, glb_bytes, landing_pad
 
-__all__ = ["DECK_THICKNESS", "PAD_THICKNESS", "deck_outline", "keel_beam_fraction", "ship",
-           "waterline"]
+__all__ = ["DECK_THICKNESS", "PAD_THICKNESS", "deck_outline", "glb", "keel_beam_fraction",
+           "ship", "waterline"]
 
 #: The pad plate on the deck and the deck plating on the topsides (m).
 PAD_THICKNESS = 0.05
@@ -172,3 +172,10 @@ def _inside(polygon: NDArray, points: NDArray) -> bool:
     rel = points[:, None, :] - polygon[None, :, :]
     cross = edges[None, :, 0] * rel[:, :, 1] - edges[None, :, 1] * rel[:, :, 0]
     return bool(np.all(cross >= 0.0))
+
+
+@functools.lru_cache(maxsize=8)
+def glb(name: str, pad_size: float | None = None) -> bytes:
+    """GLB bytes of :func:`ship` for catalogue vessel ``name`` (cached: a viewer sends the
+    mesh once; building it takes tens of ms)."""
+    return glb_bytes(ship(name, pad_size))

@@ -95,6 +95,6 @@ def test_a_pad_that_does_not_fit_is_refused():
 
 def test_the_glb_round_trip_keeps_every_part():
     s = ship_mesh.ship("osv-60")
-    back = meshes.load_scene(meshes.glb_bytes(s))
+    back = meshes.load_scene(ship_mesh.glb("osv-60"))
     assert set(back.geometry) == set(s.geometry)
     np.testing.assert_allclose(back.bounds, s.bounds, atol=1e-5)
