@@ -259,10 +259,35 @@ def track(length: float = 3.0) -> trimesh.Scene:
 
 
 #: Asset name -> builder; load_asset() falls back on these when no file is there.
+def deck_pad(plate_size: float = 0.5) -> trimesh.Scene:
+    """The landing pad alone, its painted top at z = 0: the deck of a plate that heaves or
+    tilts (docs/deck.md), drawn as the moving top of a motion platform rather than a
+    rover lifted off its rails."""
+    if plate_size <= 0:
+        raise ValueError(f"plate_size must be positive, got {plate_size}")
+    return _scene(landing_pad(plate_size))
+
+
+#: The vessels of orbitland_viz.vessels' catalogue (named here, not imported: the asset
+#: script loads this module alone; tests/test_deck.py holds the two lists together).
+SHIP_NAMES = ("patrol-30", "osv-60")
+
+
+def _ship(name: str) -> Callable[..., trimesh.Scene]:
+    def build(plate_size: float | None = None) -> trimesh.Scene:
+        from .ship_mesh import ship  # it builds on this module's parts
+
+        return ship(name, plate_size)
+    return build
+
+
 BUILDERS: dict[str, Callable[..., trimesh.Scene]] = {
     "quadrotor": quadrotor,
     "platform": platform,
     "track": track,
+    "deck_pad": deck_pad,
+    #: a catalogue vessel's hull with its pad at the origin (orbitland_viz.ship_mesh)
+    **{f"ship_{name}": _ship(name) for name in SHIP_NAMES},
 }
 
 # glTF's default material is fully metallic, which three.js (viser) renders nearly black

@@ -380,6 +380,7 @@ def scene_nodes(
     plate_size: float = _ASSET_PLATE_SIZE,
     trail_max_points: int = 2000,
     orbit_range: tuple[float, float] | None = None,
+    platform_asset: str = "platform",
 ) -> tuple[NodeSpec, ...]:
     """The scene's nodes: /ground, /track, /platform, /orbit, /trail, /quadrotor.
 
@@ -390,7 +391,8 @@ def scene_nodes(
     [-A, A] for a plate with harmonics, whose motion is not symmetric about 0. /trail is
     the vehicle's whole path, thinned evenly to at most ``trail_max_points`` (first and
     last kept); a backend that draws the trail up to the playback time can slice
-    ``frames.quadrotor_positions`` instead.
+    ``frames.quadrotor_positions`` instead. ``platform_asset`` is the rover's "platform",
+    or for a moving deck (:func:`deck_asset`) "deck_pad" or a ship's hull.
     """
     if trail_max_points < 2:
         raise ValueError("trail_max_points must be at least 2")
@@ -410,7 +412,9 @@ def scene_nodes(
     width, height = (float(2 * np.ceil(v)) for v in half[:2])
 
     platform_params: dict[str, float] = {}
-    if plate_size != _ASSET_PLATE_SIZE or frames.plate_altitude != _ASSET_PLATE_HEIGHT:
+    if platform_asset != "platform":
+        platform_params = {"plate_size": plate_size}
+    elif plate_size != _ASSET_PLATE_SIZE or frames.plate_altitude != _ASSET_PLATE_HEIGHT:
         platform_params = {"plate_size": plate_size, "height": frames.plate_altitude}
 
     keep = even_indices(n, trail_max_points)
@@ -433,7 +437,7 @@ def scene_nodes(
         NodeSpec(
             "/platform",
             "mesh",
-            asset="platform",
+            asset=platform_asset,
             params=platform_params,
             position=_tuple3(first_platform.position),
             wxyz=_tuple4(first_platform.wxyz),
@@ -560,4 +564,18 @@ def run_nodes(run: Any, frames: SceneFrames, trail_max_points: int) -> tuple[Nod
         orbit_altitude=run.scenario.task.start_altitude,
         plate_size=run.scenario.task.plate_size,
         trail_max_points=trail_max_points,
+        platform_asset=deck_asset(run.scenario),
     )
+
+
+def deck_asset(scenario: Any) -> str:
+    """The mesh of the plate: the rover's "platform" for the paper's plate, the hull of
+    ``sea.vessel`` at sea, the pad alone ("deck_pad") for a deck that heaves or tilts
+    (a rover lifted off its rails would mislead; docs/deck.md)."""
+    from . import deck_motion
+
+    sea = getattr(scenario, "sea", None)
+    if sea is not None and sea.enabled:
+        return f"ship_{sea.vessel}"
+    p = scenario.platform
+    return "deck_pad" if deck_motion.heaves(p) or deck_motion.tilts(p) else "platform"

@@ -163,7 +163,7 @@ class SceneRenderer:
         nodes = {n.name: n for n in scene_model.run_nodes(run, outline, TRAIL_POINTS)}
         self._quad = _mesh("quadrotor", ())
         plat = nodes["/platform"]
-        self._platform = _mesh("platform", tuple(sorted(plat.params.items())))
+        self._platform = _mesh(plat.asset or "platform", tuple(sorted(plat.params.items())))
         self._t = np.asarray(run.t, dtype=float)
         self._static = Canvas(self.camera, supersample, BACKGROUND)
         self._draw_static(nodes)

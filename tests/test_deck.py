@@ -289,3 +289,55 @@ def test_a_fast_subset_of_the_deck_benchmark_lands_softly_at_the_crests():
     assert np.median(res.touchdown_sink_rate) <= 0.1
     deck_rate = 0.3 * W5 * np.abs(np.cos(W5 * res.touchdown_time))
     assert np.max(deck_rate) < 0.1 * 0.3 * W5
+
+
+# --- the views ------------------------------------------------------------------------
+
+def test_the_scene_heaves_and_tilts_the_deck_and_draws_it_as_a_pad():
+    import viser.transforms as vtf
+
+    from orbitland_viz import scene_model
+    q = math.radians(6.0)
+    s = _heave(platform={"pitch_amplitude": q, "pitch_phase": math.pi / 2},
+               task={"duration": 6.0})
+    run = ov.run(s)
+    idx = np.array([0, 1000, 2500, 6000])
+    f = scene_model.run_frames(run, idx)
+    t = run.t[idx]
+    # the pad's centre: x = λ*, altitude = landing altitude + the heave
+    np.testing.assert_allclose(f.platform_positions[:, 2], 0.75 + 0.3 * np.sin(W5 * t),
+                               atol=1e-12)
+    for k in range(idx.size):
+        pitch = q * math.cos(W5 * t[k])         # sin(ψ + π/2)
+        nose = vtf.SO3(np.asarray(f.platform_wxyz[k])).apply(np.array([1.0, 0.0, 0.0]))
+        # nose up in the z-up view: the deck's x axis rises by the pitch
+        np.testing.assert_allclose(nose, [math.cos(pitch), 0.0, math.sin(pitch)], atol=1e-12)
+    nodes = {n.name: n for n in scene_model.run_nodes(run, f, 10)}
+    assert nodes["/platform"].asset == "deck_pad"
+    assert nodes["/platform"].params == {"plate_size": s.task.plate_size}
+    still = ov.run(Scenario(task=Task(duration=1.0)))
+    assert {n.name: n for n in scene_model.run_nodes(
+        still, scene_model.outline_frames(still), 10)}["/platform"].asset == "platform"
+
+
+def test_a_moving_deck_writes_its_arrays_to_the_npz_and_the_csv(tmp_path):
+    s = _heave(platform={"roll_amplitude": 0.05}, task={"duration": 2.0})
+    run = ov.run(s)
+    run.save_npz(tmp_path / "r.npz")
+    with np.load(tmp_path / "r.npz") as z:
+        np.testing.assert_array_equal(z["platform_z"], 0.3 * np.sin(W5 * run.t))
+        np.testing.assert_allclose(z["deck_attitude"][:, 0], 0.05 * np.sin(W5 * run.t),
+                                   atol=1e-15)
+    head = run.csv_text(comments=False).splitlines()[0].split(",")
+    assert head[-3:] == ["platform_z", "deck_roll", "deck_pitch"]
+    assert "platform_z" not in ov.run(Scenario(task=Task(duration=1.0))).arrays()
+
+
+def test_every_vessel_of_the_catalogue_is_a_scene_asset():
+    from orbitland_viz import meshes, scene_model, vessels
+    assert set(meshes.SHIP_NAMES) == set(vessels.names())
+    s = Scenario.from_dict({"sea": {"enabled": True, "vessel": "osv-60"}})
+    assert scene_model.deck_asset(s) == "ship_osv-60"
+    glb = meshes.load_asset("ship_osv-60", plate_size=8.0)
+    lo, hi = meshes.load_scene(glb).bounds
+    assert hi[0] - lo[0] == pytest.approx(vessels.get("osv-60").length, rel=0.05)
