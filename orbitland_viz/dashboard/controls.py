@@ -27,7 +27,8 @@ from typing import Any
 
 import viser
 
-from .. import plate_motion, presets
+from .. import plate_motion, presets, vessels
+from ..wave_spectra import SPECTRA
 from ..scenario import (
     CONSTRAINT_FAMILIES,
     HARMONIC_FIELDS,
@@ -213,6 +214,28 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                     "A touchdown sinking faster than this onto the deck is a hard landing."),
             _number("task.deck_tilt_limit", "hard landing on a tilt above (°)", 0.1,
                     "A touchdown on a deck tilted past this is a hard landing."),
+        ),
+        "Sea state": (
+            FieldSpec("sea.enabled", "sea.enabled", "a ship in a sea state", "checkbox",
+                      hint="The deck is a ship's pad moving with the waves: a seeded "
+                           "random-phase sea over the spectrum through the vessel's RAOs, "
+                           "added to the plate's motion on every axis (docs/deck.md)."),
+            _number("sea.significant_height", "Hs significant height (m)", 0.01,
+                    "Bales' North Atlantic sea state 3: 0.88 m; 4: 1.88 m."),
+            _number("sea.peak_period", "Tp peak period (s)", 0.1,
+                    "Sea state 3: 7.5 s; 4: 8.8 s."),
+            FieldSpec("sea.spectrum", "sea.spectrum", "spectrum", "dropdown", options=SPECTRA,
+                      hint="JONSWAP (with its peak enhancement γ) or Pierson-Moskowitz."),
+            _number("sea.gamma", "γ JONSWAP peak enhancement", 0.1),
+            _number("sea.heading", "heading (°, 180 = head seas)", 1.0,
+                    "Where the waves come from, relative to the bow: 180° head seas "
+                    "(pitch and heave), 90° beam seas (roll)."),
+            FieldSpec("sea.vessel", "sea.vessel", "vessel", "dropdown",
+                      options=tuple(vessels.names()),
+                      hint="The hull whose response amplitude operators map the waves to "
+                           "the pad's heave, roll, pitch, surge and sway."),
+            _number("sea.seed", "seed", 1, "The sea's random phases.", integer=True),
+            _number("sea.n_components", "wave components", 1, integer=True),
         ),
         "Drift & estimation": (
             _number("platform.period_rate", "Ṫ period drift (s/s)", 0.001,
