@@ -341,3 +341,46 @@ def test_every_vessel_of_the_catalogue_is_a_scene_asset():
     glb = meshes.load_asset("ship_osv-60", plate_size=8.0)
     lo, hi = meshes.load_scene(glb).bounds
     assert hi[0] - lo[0] == pytest.approx(vessels.get("osv-60").length, rel=0.05)
+
+
+def test_the_camera_follows_the_deck_keeping_its_offset(monkeypatch):
+    """SceneView.follow_deck with a stand-in client on a real viser server: each client's
+    camera moves by the deck's displacement between two drawn samples, not once off."""
+    import contextlib
+
+    import viser
+
+    from orbitland_viz.dashboard.scene import PoseTrack, SceneView
+
+    class Camera:
+        position = np.array([5.0, -3.0, 4.0])
+        look_at = np.array([0.0, 0.0, 1.0])
+
+    class Client:
+        camera = Camera()
+
+        def atomic(self):
+            return contextlib.nullcontext()
+
+    class Handle:
+        position = wxyz = None
+
+    client = Client()
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    monkeypatch.setattr(server, "get_clients", lambda: {1: client})
+    run = ov.run(_heave(task={"duration": 3.0}))
+    view = SceneView(server)
+    view.handles = {"/quadrotor": Handle(), "/platform": Handle()}
+    track = PoseTrack(run)
+    cam = client.camera
+    view.follow_deck(True)
+    view.set_pose(track, 0)
+    view.set_pose(track, 1250)          # a quarter period: the deck has risen by A_z
+    rise = 0.3 * math.sin(W5 * 1.25)
+    dx = run.platform_x[1250] - run.platform_x[0]
+    np.testing.assert_allclose(cam.look_at, [dx, 0.0, 1.0 + rise], atol=1e-12)
+    np.testing.assert_allclose(cam.position - cam.look_at, [5.0, -3.0, 3.0], atol=1e-12)
+    view.follow_deck(False)
+    view.set_pose(track, 2500)
+    np.testing.assert_allclose(cam.look_at, [dx, 0.0, 1.0 + rise], atol=1e-12)
+    server.stop()

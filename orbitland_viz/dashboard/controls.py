@@ -28,7 +28,6 @@ from typing import Any
 import viser
 
 from .. import plate_motion, presets, vessels
-from ..wave_spectra import SPECTRA
 from ..scenario import (
     CONSTRAINT_FAMILIES,
     HARMONIC_FIELDS,
@@ -43,6 +42,7 @@ from ..scenario import (
     Scenario,
     ScenarioError,
 )
+from ..wave_spectra import SPECTRA
 
 #: Shown next to Θ; the paper prints 8 weights for 9 entries (ERRATA 1).
 THETA_HINT = (

@@ -100,11 +100,16 @@ class Playback:
             "speed (×)", min=SPEED_MIN, max=SPEED_MAX, step=0.25, initial_value=1.0,
             marks=((0.25, "¼"), (1.0, "1"), (2.0, "2"), (3.0, "3"), (4.0, "4")))
         self.loop_box = gui.add_checkbox("loop", True, hint="Start again at the end.")
+        self.follow_box = gui.add_checkbox(
+            "camera follows the deck", False,
+            hint="Move every viewer's camera with the plate (a ship's deck moves metres): "
+                 "the view keeps its angle and distance to the deck.")
         self.readout = gui.add_markdown(in_readout_box("`t = —`"))
         self.play_button.on_click(lambda _e: self.toggle())
         self.scrub.on_update(self._scrubbed)
         self.speed_slider.on_update(lambda e: self.set_speed(e.target.value))
         self.loop_box.on_update(lambda e: self.set_loop(e.target.value))
+        self.follow_box.on_update(lambda e: scene.follow_deck(bool(e.target.value)))
         self._thread = threading.Thread(target=self._tick_loop, name="dashboard-playback",
                                         daemon=True)
         self._thread.start()

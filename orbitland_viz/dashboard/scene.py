@@ -155,6 +155,9 @@ class SceneView:
     def __init__(self, server: Any) -> None:
         self.server = server
         self.handles: dict[str, Any] = {}
+        #: the cameras follow the deck (the Timeline's checkbox); where it was last drawn
+        self._following = False
+        self._deck_seen: np.ndarray | None = None
         self._signatures: dict[str, tuple] = {}
         self.framing: CameraFraming | None = None
         self._outline: SceneFrames | None = None
@@ -263,7 +266,8 @@ class SceneView:
 
     def set_pose(self, track: PoseTrack, i: int) -> None:
         """Move the quadrotor and the platform to sample ``i`` (z-up), and the ghost to
-        the same time, in one atomic batch."""
+        the same time, in one atomic batch; with :meth:`follow_deck` on, every client's
+        camera moves by the deck's displacement too."""
         with self.lock:
             quad = self.handles.get("/quadrotor")
             plat = self.handles.get("/platform")
@@ -276,6 +280,28 @@ class SceneView:
                 plat.position = f.platform_positions[0]
                 plat.wxyz = f.platform_wxyz[0]
                 self._set_ghost_pose(float(track.t[i]))
+            self._follow(np.asarray(f.platform_positions[0], dtype=float))
+
+    def follow_deck(self, on: bool) -> None:
+        """Let every client's camera follow the deck (keeping its offset to it), or not."""
+        with self.lock:
+            self._following = bool(on)
+            self._deck_seen = None
+
+    def _follow(self, deck: np.ndarray) -> None:
+        if not self._following:
+            return
+        last = self._deck_seen
+        self._deck_seen = deck
+        if last is None:
+            return
+        shift = deck - last
+        if not np.any(shift):
+            return
+        for client in self.server.get_clients().values():
+            with client.atomic():
+                client.camera.look_at = np.asarray(client.camera.look_at) + shift
+                client.camera.position = np.asarray(client.camera.position) + shift
 
     def framing_for(self, aspect: float, fov: float = VIEWER_FOV,
                     offset: float = 0.0) -> CameraFraming | None:
