@@ -264,7 +264,8 @@ def _snapshot(args: argparse.Namespace) -> int:
     if reason:
         raise _UsageError(f"snapshot needs headless Chromium: {reason}")
     png = take_snapshot(scenario, args.t, page=args.page, tab=args.tab,
-                        viewport={"width": args.width, "height": args.height})
+                        viewport={"width": args.width, "height": args.height},
+                        preset=args.preset)
     out.write_bytes(png)
     print(f"frame at t = {args.t:g} s -> {out}")
     return 0

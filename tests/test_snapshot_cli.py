@@ -47,3 +47,23 @@ def test_no_browser_is_a_clear_refusal(tmp_path, capsys, monkeypatch):
     err = capsys.readouterr().err
     assert "snapshot needs headless Chromium: no Chromium found" in err
     assert "apt-get install chromium" in err
+
+
+def test_a_presets_snapshot_opens_the_dashboard_on_that_preset(tmp_path, monkeypatch):
+    """The Setup of a ``--preset`` snapshot shows that preset and its lesson, not the
+    default's: the CLI hands the name on, with the preset's scenario."""
+    from orbitland_viz import presets
+    from orbitland_viz.testing import browser, snapshot
+
+    seen = {}
+
+    def fake(scenario, t, **kw):
+        seen.update(kw, scenario=scenario)
+        return b"\\x89PNG"
+
+    monkeypatch.setattr(browser, "browser_unavailable", lambda: None)
+    monkeypatch.setattr(snapshot, "take_snapshot", fake)
+    out = tmp_path / "f.png"
+    assert cli.main(["snapshot", "--preset", "heaving-deck", "--out", str(out)]) == 0
+    assert seen["preset"] == "heaving-deck"
+    assert seen["scenario"] == presets.get("heaving-deck")

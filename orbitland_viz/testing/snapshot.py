@@ -23,9 +23,11 @@ TAB_SETTLE_S = 1.5
 
 
 def take_snapshot(scenario: Scenario, t: float, *, page: bool = False,
-                  tab: str | None = None, viewport: dict[str, int] | None = None) -> bytes:
+                  tab: str | None = None, viewport: dict[str, int] | None = None,
+                  preset: str | None = None) -> bytes:
     """PNG bytes of the dashboard on ``scenario`` paused at timeline time ``t``: the 3D
-    view alone, or with ``page`` the whole window showing results tab ``tab``."""
+    view alone, or with ``page`` the whole window showing results tab ``tab``. ``preset``
+    names the preset the scenario comes from, so that the Setup shows it and its lesson."""
     from playwright.sync_api import sync_playwright
 
     from .app import OrbitlandApp
@@ -34,7 +36,8 @@ def take_snapshot(scenario: Scenario, t: float, *, page: bool = False,
     reason = browser_unavailable()
     if reason:
         raise RuntimeError(reason)
-    with OrbitlandApp(scenario=scenario) as app, sync_playwright() as driver:
+    with OrbitlandApp(preset=preset or "paper-case1", scenario=scenario) as app, \
+            sync_playwright() as driver:
         browser = launch_chromium(driver)
         try:
             context, tab_page = new_tab(browser, app.url, viewport=viewport,
