@@ -82,7 +82,7 @@ STATUS_NAMES = {LANDED: "landed", MISSED: "missed", DIVERGED: "diverged",
 #: What each outcome means, for the legends of the PNG and of the dashboard's map.
 LEGEND = {
     LANDED: "landed on the plate",
-    MISSED: "touched down off the plate, or hard (docs/deck.md)",
+    MISSED: "touched down off the plate, or hard",
     NO_TOUCHDOWN: "never descended within the task",
     DIVERGED: "diverged, flipped or hit the ground",
     NOT_RUN: "not run (cancelled)",

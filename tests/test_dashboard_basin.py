@@ -185,7 +185,7 @@ def test_legend_tells_off_the_plate_from_never_descended():
               if t["type"] == "scatter" and t.get("showlegend", True)}
     assert legend[basin.LEGEND[basin.MISSED]] == "rgb(230,140,30)"
     assert legend[basin.LEGEND[basin.NO_TOUCHDOWN]] == "rgb(90,150,220)"
-    assert basin.LEGEND[basin.MISSED] == "touched down off the plate"
+    assert basin.LEGEND[basin.MISSED] == "touched down off the plate, or hard"
     assert basin.LEGEND[basin.NO_TOUCHDOWN] == "never descended within the task"
     assert basin.LEGEND[basin.NOT_RUN] not in legend           # complete map
     assert fig["layout"]["showlegend"] is True
