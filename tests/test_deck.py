@@ -338,8 +338,7 @@ def test_every_vessel_of_the_catalogue_is_a_scene_asset():
     assert set(meshes.SHIP_NAMES) == set(vessels.names())
     s = Scenario.from_dict({"sea": {"enabled": True, "vessel": "osv-60"}})
     assert scene_model.deck_asset(s) == "ship_osv-60"
-    glb = meshes.load_asset("ship_osv-60", plate_size=8.0)
-    lo, hi = meshes.load_scene(glb).bounds
+    lo, hi = meshes.BUILDERS["ship_osv-60"](plate_size=8.0).bounds
     assert hi[0] - lo[0] == pytest.approx(vessels.get("osv-60").length, rel=0.05)
 
 
