@@ -63,8 +63,8 @@ class StatusPanel:
         """The page is up but has no result yet: say why, with the progress bar."""
         with self._lock:
             self._busy_shown = True
-            self.progress.visible = True
             self.result.content = f"{BUSY_ICON} {text}"
+            self.progress.visible = True
 
     def busy(self, flag: bool) -> None:
         """The worker started (True) or finished (False): the busy state shows once a
@@ -94,9 +94,10 @@ class StatusPanel:
                 self._show_busy()
 
     def _show_busy(self) -> None:
+        # the text before the bar: a client (or a test) that sees the bar sees why
         self._busy_shown = True
-        self.progress.visible = True
         self.result.content = f"{BUSY_ICON} computing…  \n" + self._result_text
+        self.progress.visible = True
 
     def show_result(self, run: Run, timings: dict[str, Any]) -> None:
         with self._lock:
