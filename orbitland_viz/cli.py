@@ -24,7 +24,9 @@ the figures need the extras of the same names (``pip install 'orbitland_viz[dash
 without them the command says which one to install.
 
 Bad input (an invalid configuration, a bad flag, a missing file) exits with code 2 and
-one line naming the problem; no traceback.
+one line naming the problem; no traceback. Ctrl-C exits with code 130 and one line (the
+dashboard, once it serves, with 0 within 2 s: :mod:`.dashboard.shutdown`); a reader that
+closes stdout's pipe early (``orbitland presets | head``) ends the command quietly.
 """
 
 from __future__ import annotations
@@ -40,6 +42,8 @@ from . import presets
 from .scenario import LANDINGS, LATERALS, MAX_JSON_BYTES, Scenario, ScenarioError
 
 EXIT_USAGE = 2
+#: Ctrl-C before a command finished (128 + SIGINT, as a shell reports it).
+EXIT_INTERRUPTED = 130
 #: The extra that brings each optional module the commands import.
 EXTRA_OF = {"viser": "dashboard", "trimesh": "dashboard", "plotly": "dashboard",
             "msgspec": "dashboard", "zstandard": "dashboard", "matplotlib": "figures",
@@ -669,9 +673,26 @@ def main(argv: list[str] | None = None) -> int:
             raise
         print(f"orbitland: {argv[0]} needs the '{extra}' extra ({exc.name} is not "
               f"installed): pip install 'orbitland_viz[{extra}]'", file=sys.stderr)
+    except BrokenPipeError:
+        return _reader_gone()
+    except KeyboardInterrupt:
+        print("orbitland: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     except (OSError, UnicodeDecodeError) as exc:
         print(f"orbitland: {_one_line(exc)}", file=sys.stderr)
     return EXIT_USAGE
+
+
+def _reader_gone() -> int:
+    """stdout's reader has closed the pipe (``orbitland presets | head``): end quietly, as
+    the command the reader stopped. The rest of the output is pointed at /dev/null so that
+    the interpreter's final flush of stdout does not complain about the pipe again."""
+    import os
+
+    with contextlib.suppress(OSError, ValueError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    return 0
 
 
 if __name__ == "__main__":

@@ -41,6 +41,7 @@ import viser
 from .. import pipeline, presets
 from ..pipeline import DesignError, Run
 from ..scenario import Scenario, ScenarioError
+from . import shutdown
 from .basin_panel import BasinPanel
 from .controls import PRESET_LABELS, Controls
 from .deferred import Deferred
@@ -555,8 +556,12 @@ def create_app(host: str = DEFAULT_HOST, port: int = DEFAULT_PORT,
     threading.Thread(target=opening, name="dashboard-opening", daemon=True).start()
     try:
         server = viser.ViserServer(host=host, port=port, label="orbitland", verbose=False)
-        app = DashboardApp(server, scenario, None, None, requested_port=port,
-                           preset_label=label, deadline_s=deadline_s)
+        try:
+            app = DashboardApp(server, scenario, None, None, requested_port=port,
+                               preset_label=label, deadline_s=deadline_s)
+        except BaseException:  # Ctrl-C or a failure while building: leave no server
+            server.stop()
+            raise
         built.append(app)
     finally:
         ready.set()
@@ -582,7 +587,12 @@ def _parser(prog: str = "python app.py") -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None, prog: str = "python app.py") -> int:
-    """``python app.py``, ``orbitland dashboard`` (``prog``): serve until Ctrl-C."""
+    """``python app.py``, ``orbitland dashboard`` (``prog``): serve until Ctrl-C.
+
+    Returns 2 for a refused flag. Once serving, Ctrl-C (at any moment, the start
+    included) ends the process itself with status 0 within :data:`.shutdown.STOP_BOUND_S`
+    (see :mod:`.shutdown`): this function does not return then.
+    """
     args = _parser(prog).parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     if not 0 <= args.port <= 65535:
@@ -592,18 +602,24 @@ def main(argv: Sequence[str] | None = None, prog: str = "python app.py") -> int:
         print(f"--deadline {args.deadline:g}: {DEADLINE_ALLOWED}", file=sys.stderr)
         return 2
     t0 = time.perf_counter()
-    # create_app logs (to stderr) a busy port and a host that is not loopback.
-    app = create_app(args.host, args.port, preset=args.preset, deadline_s=args.deadline,
-                     wait=False)
-    print(f"orbitland dashboard: {app.url}  (Ctrl-C to stop)", flush=True)
+    app: DashboardApp | None = None
     try:
+        # create_app logs (to stderr) a busy port and a host that is not loopback.
+        app = create_app(args.host, args.port, preset=args.preset,
+                         deadline_s=args.deadline, wait=False)
+        print(f"orbitland dashboard: {app.url}  (Ctrl-C to stop)", flush=True)
         app.wait_opened()
         print(f"orbitland dashboard: {FIRST_RESULT_MARK} "
               f"({time.perf_counter() - t0:.1f} s after the start of main)", flush=True)
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
+        shutdown.arm_backstop()
         print("stopping", flush=True)
-    finally:
-        app.stop()
+        if app is not None:
+            shutdown.stop_within(app.stop)
+        shutdown.end_process(0)
+    finally:  # an exception other than Ctrl-C: stop, then let it propagate
+        if app is not None:
+            shutdown.stop_within(app.stop)
     return 0
