@@ -19,6 +19,7 @@ def _arrays() -> dict[str, np.ndarray]:
         "c_order": m,
         "fortran": np.asfortranarray(m),                 # copied slab by slab to C order
         "strided": m[::3, ::2],
+        "one_row": m[:1],                                # a leading axis of length 1
         "cube": rng.normal(size=(7, 3, 4)).astype(np.float32),
         "ints": np.arange(-5, 23, dtype=np.int16),
         "flags": rng.random(11) > 0.5,
@@ -66,3 +67,22 @@ def test_entries_are_deflated_like_savez_compressed(tmp_path):
 def test_object_arrays_are_refused_by_name(tmp_path):
     with pytest.raises(TypeError, match=r"^bad: object arrays need pickle"):
         npz.save(tmp_path / "o.npz", {"bad": np.array([{"a": 1}], dtype=object)})
+
+
+def test_a_slab_holds_about_chunk_bytes_at_a_time(tmp_path):
+    """The point of the slabs: a 4 MiB Fortran-order array (copied to C order slab by slab)
+    written in 64 KiB slabs allocates a few slabs' worth, not the default 1 MiB ones nor
+    the whole array (tracemalloc sees numpy's buffers)."""
+    import tracemalloc
+
+    a = np.asfortranarray(np.random.default_rng(1).normal(size=(4096, 128)))
+    chunk = 64 << 10
+    tracemalloc.start()
+    try:
+        npz.save(tmp_path / "f.npz", {"f": a}, chunk_bytes=chunk)
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    assert peak < 12 * chunk, peak    # ~0.5 MB: a slab, its compressed bytes, zlib's state
+    with np.load(tmp_path / "f.npz", allow_pickle=False) as z:
+        np.testing.assert_array_equal(z["f"], a)
