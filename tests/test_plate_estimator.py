@@ -112,3 +112,70 @@ def test_the_python_wrapper_runs_the_same_steps():
     assert (a, period) == (series[-1, 0], series[-1, 1])
     assert math.isclose(ph, (series[-1, 2] + math.pi) % (2 * math.pi) - math.pi,
                         abs_tol=1e-12)
+
+
+# --- the filter's step against an independent EKF (issue 33) ------------------------------
+
+def _transition(x: np.ndarray, h: float) -> np.ndarray:
+    """The oscillator's exact map over h: (a, b) turned by ωh, ω kept."""
+    a, b, w = x
+    c, s = math.cos(w * h), math.sin(w * h)
+    return np.array([a * c + b * s, -a * s + b * c, w])
+
+
+def _numerical_jacobian(x: np.ndarray, h: float, d: float = 1e-6) -> np.ndarray:
+    cols = [(_transition(x + d * e, h) - _transition(x - d * e, h)) / (2 * d)
+            for e in np.eye(3)]
+    return np.array(cols).T
+
+
+_X = np.array([0.31, -0.42, 1.7])
+_P = np.array([[0.04, 0.01, -0.003], [0.01, 0.05, 0.002], [-0.003, 0.002, 0.09]])
+
+
+def _one_step(y: float, h: float, r: float, q_ab: float, q_w: float):
+    est = PlateEstimator(1.0, 5.0, 0.0, EstimatorParams(r, q_ab, q_w))
+    est.state[:3] = _X
+    est.state[3:] = _P.ravel()
+    est.update(y, h)
+    return est.state[:3].copy(), est.state[3:].reshape(3, 3).copy()
+
+
+@pytest.mark.parametrize("h", [0.02, 0.3])
+def test_the_covariance_is_predicted_with_the_linearization_of_finite_differences(h):
+    """With a sample of no weight (r huge) the step is the prediction alone: x⁻ = f(x),
+    P⁻ = F P Fᵀ + Q h with F from central differences of f (not from the code's F)."""
+    q_ab, q_w = 2e-3, 5e-4
+    x, p = _one_step(0.0, h, 1e30, q_ab, q_w)
+    f = _numerical_jacobian(_X, h)
+    np.testing.assert_allclose(x, _transition(_X, h), rtol=0, atol=1e-12)
+    expected = f @ _P @ f.T + np.diag([q_ab, q_ab, q_w]) * h
+    np.testing.assert_allclose(p, expected, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(p, p.T, rtol=0, atol=1e-15)
+
+
+def test_a_sample_updates_as_the_textbook_kalman_filter():
+    """x⁺ = x⁻ + K (y − H x⁻), P⁺ = (I − K H) P⁻ with H = [1, 0, 0], K = P⁻Hᵀ/(H P⁻ Hᵀ + r),
+    computed with numpy from the predicted x⁻, P⁻ (finite-difference F)."""
+    h, r, q_ab, q_w, y = 0.1, 0.01**2, 1e-3, 2e-4, 0.37
+    x, p = _one_step(y, h, r, q_ab, q_w)
+    f = _numerical_jacobian(_X, h)
+    x_pred = _transition(_X, h)
+    p_pred = f @ _P @ f.T + np.diag([q_ab, q_ab, q_w]) * h
+    hm = np.array([[1.0, 0.0, 0.0]])
+    k = p_pred @ hm.T / (hm @ p_pred @ hm.T + r)
+    np.testing.assert_allclose(x, x_pred + (k * (y - x_pred[0])).ravel(), rtol=0, atol=1e-9)
+    np.testing.assert_allclose(p, (np.eye(3) - k @ hm) @ p_pred, rtol=0, atol=1e-9)
+
+
+def test_the_tuning_is_rate_squared_times_the_horizon():
+    """q = rate²·τ (EstimatorParams.from_noise): q_ab = Ȧ²τ, q_ω = (2π Ṫ/T²)² τ, with τ one
+    period by default or the given time constant; σ² floored at 1e-10."""
+    sigma, period, t_rate, a_rate = 0.02, 4.0, 0.01, 0.004
+    for tau, kwargs in ((period, {}), (1.5, {"time_constant": 1.5})):
+        p = EstimatorParams.from_noise(sigma, period, period_rate=t_rate,
+                                       amplitude_rate=a_rate, **kwargs)
+        assert p.r == pytest.approx(sigma**2, rel=1e-15)
+        assert p.q_ab == pytest.approx(a_rate**2 * tau, rel=1e-15)
+        assert p.q_w == pytest.approx((2 * math.pi * t_rate / period**2) ** 2 * tau, rel=1e-15)
+    assert EstimatorParams.from_noise(0.0, period).r == 1e-10
