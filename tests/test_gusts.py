@@ -75,3 +75,39 @@ def test_u_lies_along_the_mean_wind_and_v_across_it():
     np.testing.assert_allclose(along_y[:, 0], -along_x[:, 1], rtol=0, atol=1e-12)
     np.testing.assert_allclose(along_y[:, 1], along_x[:, 0], rtol=0, atol=1e-12)
     np.testing.assert_allclose(along_y[:, 2], along_x[:, 2], rtol=0, atol=1e-12)
+
+
+def test_the_heading_follows_the_wind_backwards_slow_and_still():
+    """A wind along −x turns the gusts by 180°; one along y slower than V_MIN still turns
+    them by 90°; no horizontal wind (or a vertical one) keeps u along x, as a wind along
+    x at V_MIN does (the same airspeed, V_MIN)."""
+    def g(wind):
+        return dryden.gusts(40, DT, SIGMA, wind, ALTITUDE, seed=3)
+
+    ref = g((dryden.V_MIN, 0.0, 0.0))
+    np.testing.assert_allclose(g((-dryden.V_MIN, 0.0, 0.0))[:, :2], -ref[:, :2], atol=1e-12)
+    slow_y = g((0.0, 0.5 * dryden.V_MIN, 0.0))
+    np.testing.assert_allclose(slow_y[:, 0], -ref[:, 1], atol=1e-12)
+    np.testing.assert_allclose(slow_y[:, 1], ref[:, 0], atol=1e-12)
+    for still in ((0.0, 0.0, 0.0), (0.0, 0.0, 0.5)):
+        np.testing.assert_allclose(g(still), ref, rtol=0, atol=0)
+
+
+def test_a_single_sample_is_the_first_sample_of_a_longer_series():
+    """One sample is a sample, not zero: u's first sample depends on its stationary start
+    alone, which the generator draws first (v's and w's come after u's white noise)."""
+    one = dryden.gusts(1, DT, SIGMA, (AIRSPEED, 0.0, 0.0), ALTITUDE, seed=11)
+    five = dryden.gusts(5, DT, SIGMA, (AIRSPEED, 0.0, 0.0), ALTITUDE, seed=11)
+    assert one.shape == (1, 3) and np.all(one != 0)
+    assert one[0, 0] == five[0, 0]
+
+
+def test_the_scales_above_the_low_altitude_clamp():
+    """At h = 100 m (328 ft, inside 10-1000 ft): L_w = h, L_u = L_v = h/(0.177 + 0.000823 h)^1.2
+    and σ_w = σ (0.177 + 0.000823 h)^0.4 with h in ft."""
+    h_ft = 100.0 / 0.3048
+    q = 0.177 + 0.000823 * h_ft
+    (lu, lv, lw), (su, sv, sw) = dryden.scales(100.0, 0.6)
+    assert lw == pytest.approx(100.0, rel=1e-12)
+    assert lu == lv == pytest.approx(h_ft / q**1.2 * 0.3048, rel=1e-12)
+    assert (su, sv) == (0.6, 0.6) and sw == pytest.approx(0.6 * q**0.4, rel=1e-12)
