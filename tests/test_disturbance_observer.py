@@ -63,6 +63,31 @@ def test_steady_wind_centres_the_orbit_only_with_the_observer(case1, design1):
             assert roll == pytest.approx(math.atan(k * w / G), rel=0.03)
 
 
+def test_steady_crosswind_is_cancelled_in_y_with_the_lateral_axis(case1):
+    """The same in y (issue 33): a steady wind across the plate's motion, with
+    ``control.lateral = "stabilized"``, pushes the held y = 0 off by the drag's mean k·w
+    over the lateral loop's stiffness (measured 16 cm for 1 m/s) without the observer; with
+    it d̂_y cancels the drag through the pitch, y stays on the plate's centre line and the
+    mean pitch is the force balance atan(k·w/g). The x motion is not disturbed."""
+    w = 1.0
+    base = case1.with_values("control.landing", "phase-locked").with_values(
+        "control.lateral", "stabilized")
+    dsg = ov.design(base)
+    k = base.uncertainty.drag_coefficient / base.vehicle.mass
+    offsets = {}
+    for obs in (0.0, OMEGA_O):
+        s = _with(base, obs, duration=40.0, wind_mean=(0.0, w, 0.0))
+        tr = simulate(s, dsg)
+        assert tr.status == "ok"
+        tail = tr.t >= tr.t[-1] - 4 * base.platform.period
+        offsets[obs] = tr.state[tail, 1].mean()
+        if obs:
+            assert tr.state[tail, 4].mean() == pytest.approx(math.atan(k * w / G), rel=0.01)
+            assert abs(tr.state[tail, 0].mean()) < 1e-3      # x: the orbit still centred
+    assert offsets[0.0] > 0.05
+    assert abs(offsets[OMEGA_O]) < 0.01 * offsets[0.0], offsets
+
+
 def test_mass_error_altitude_offset_goes_to_zero(case1, design1):
     """Before the ramp (z* held), the LQR's altitude loop ÿ1 = −k_p y1 − k_d ẏ1 with the
     plant's thrust-to-mass ratio r = (1 + e_u)/(1 + e_m) settles at

@@ -148,3 +148,32 @@ def test_the_readable_reference_refuses_estimation(est_scenario):
         simulate_reference(est_scenario, ov.design(est_scenario))
     with pytest.raises(ValueError, match="plate model"):
         simulate(est_scenario, ov.design(est_scenario))
+
+
+def test_between_samples_the_plate_is_the_last_estimate_turned_at_its_rate(est_scenario,
+                                                                           family):
+    """What the loop believes at each control step (issue 33), computed independently: the
+    plain-Python filter over the samples gives (Â, T̂, φ̂) after sample j (taken at
+    j·h, used from that step on); clamped to the design family's range, the belief at t in
+    [t_j, t_j + h) is (Â_j, T̂_j, φ̂_j + ω̂_j (t − t_j)) with ω̂ = 2π/T̂ the clamped rate."""
+    import math
+
+    from orbitland_viz.plate_estimator import EstimatorParams, filter_series
+
+    dsg = ov.design(est_scenario)
+    plate = build.plate_model(est_scenario, family, est_scenario.n_steps)
+    tr = simulate(est_scenario, dsg, plate)
+    h = plate.sample_period
+    est = filter_series(plate.samples, h, plate.amplitude0, 2 * math.pi / plate.omega0,
+                        plate.phase0, EstimatorParams(plate.r, plate.q_ab, plate.q_w))
+    j = np.minimum(np.floor(tr.t / h + 1e-9).astype(int), est.shape[0] - 1)
+    period = np.clip(est[j, 1], family.periods.min(), family.periods.max())
+    amplitude = np.clip(est[j, 0], family.amplitudes.min(), family.amplitudes.max())
+    phase = est[j, 2] + 2 * math.pi / period * (tr.t - j * h)
+    # the clamp is reached early on (T̂ up to 6.7 s against the family's 6.04 s)
+    assert np.any(est[j, 1] > family.periods.max())
+    got = tr.platform_estimate
+    np.testing.assert_allclose(got[:, 0], amplitude, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got[:, 1], period, rtol=0, atol=1e-12)
+    wrapped = (got[:, 2] - phase + math.pi) % (2 * math.pi) - math.pi
+    np.testing.assert_allclose(wrapped, 0.0, rtol=0, atol=1e-10)
