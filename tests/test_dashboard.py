@@ -1220,3 +1220,72 @@ def test_reset_view_follows_a_new_framing_and_is_not_resent_unchanged(dash, monk
     assert sent.count("SetCameraLookAtMessage") == 1, sent
     np.testing.assert_allclose(initial.position, fr.position)
     np.testing.assert_allclose(initial.look_at, fr.look_at)
+
+
+# --- what the user reads: units, the lateral portrait, the ghost's attitude (issue 33) ------
+
+#: The physical unit of every chart's y axis, written from the quantities (m, rad, N, ...).
+CHART_UNITS = {"y1": "m", "y2": "rad", "y34": "rad", "I": "m²/s²", "x": "m", "y": "m",
+               "plate_T": "s", "plate_A": "m", "plate_phase": "rad", "u": "N",
+               "tau": "N·m"}
+
+
+def _expected_wxyz(phi, theta, psi):
+    """R_b = Rz(ψ) Ry(θ) Rx(φ) of (24), shown z-up as F R F (ERRATA 10)."""
+    R = (vtf.SO3.from_z_radians(psi) @ vtf.SO3.from_y_radians(theta)
+         @ vtf.SO3.from_x_radians(phi)).as_matrix()
+    return vtf.SO3.from_matrix(F @ R @ F).wxyz
+
+
+def _same_rotation(wxyz, expected) -> bool:
+    return min(np.abs(wxyz - expected).max(), np.abs(wxyz + expected).max()) < 1e-9
+
+
+def test_every_chart_and_portrait_names_its_quantity_with_its_unit(dash):
+    for key, unit in CHART_UNITS.items():
+        handle = dash.plots.handles[key]
+        axes = h.gui_prop(dash.server, handle, "axes")
+        assert [a["label"] for a in axes] == ["t (s)", unit], key
+        assert h.gui_prop(dash.server, handle, "series")[0]["label"] == "t (s)"
+    for portrait, (xl, yl) in ((dash.phase, ("x (m)", "ẋ (m/s)")),
+                               (dash.phase_y, ("y (m)", "ẏ (m/s)"))):
+        layout = json.loads(h.plotly_json(dash.server, portrait.handle))["layout"]
+        assert (layout["xaxis"]["title"]["text"], layout["yaxis"]["title"]["text"]) == (xl, yl)
+
+
+def test_the_lateral_portrait_is_the_runs_y_and_ydot_and_the_plates_lateral_orbit(dash):
+    dash.set_scenario(dash.scenario.with_values("platform.amplitude_y", 0.2)
+                      .with_values("initial_state.y", 0.1))
+    assert dash.wait_idle(WAIT)
+    run = dash.current_run
+    fig = json.loads(h.plotly_json(dash.server, dash.phase_y.handle))
+    traj, orbit, start = fig["data"][:3]
+    idx = decimation_indices(len(run.t), 1500)
+    np.testing.assert_allclose(h.plotly_array(traj["x"]), run.state[idx, 1], atol=6e-6)
+    np.testing.assert_allclose(h.plotly_array(traj["y"]), run.state[idx, 7], atol=6e-6)
+    assert h.plotly_array(start["x"])[0] == pytest.approx(0.1)
+    p = run.scenario.platform
+    # λ_y* = A_y sin(ωt + ϑ_y) over one period: an ellipse of half-axes A_y and A_y ω
+    lam, lamd = h.plotly_array(orbit["x"]), h.plotly_array(orbit["y"])
+    np.testing.assert_allclose((lam / 0.2) ** 2 + (lamd / (0.2 * p.omega)) ** 2, 1.0,
+                               atol=1e-3)
+
+
+def test_the_ghost_shows_the_pinned_runs_attitude_as_well_as_its_position(dash):
+    pinned = dash.pin()
+    dash.set_value("initial_state.x", -0.3)
+    assert dash.wait_idle(WAIT)
+    run = dash.current_run
+    dash.playback.pause()
+    differs = 0
+    for t in (0.5, 3.3, 17.25):
+        dash.playback.seek(t)
+        i = int(np.searchsorted(pinned.t, t, side="right")) - 1
+        gpos, gwxyz = h.scene_pose(dash.server, "/ghost/quadrotor")
+        x, y, z, phi, theta, psi = pinned.state[i, :6]
+        np.testing.assert_allclose(gpos, [x, -y, -z], atol=1e-12)
+        assert _same_rotation(gwxyz, _expected_wxyz(phi, theta, psi)), t
+        _, wxyz = h.scene_pose(dash.server, "/quadrotor")
+        assert _same_rotation(wxyz, _expected_wxyz(*run.state[i, 3:6])), t
+        differs += not _same_rotation(gwxyz, wxyz)
+    assert differs == 3          # the two flights are tilted differently at those times
