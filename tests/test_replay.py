@@ -168,3 +168,25 @@ def test_cli_export_html_bad_input_exits_2(args, needle, capsys, tmp_path, monke
     err = capsys.readouterr().err
     assert needle in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x.html").exists()
+
+
+@pytest.mark.parametrize("speed", [0.25, 3.0])
+def test_the_recording_plays_the_run_at_the_speed_asked(short_run, speed):
+    """At ``speed`` the recording's clock runs 1/speed s per simulated second (issue 33):
+    the pose recorded at replay time τ is the run's last sample at or before τ·speed, the
+    whole recording lasts duration/speed, and the last frame, off the fps grid here
+    (0.7 fps over 8 s: frames every 1/0.7 s, then the run's end), is the run's end."""
+    fps = 0.7
+    payload = replay.recorded_messages(replay.export_html(short_run, fps=fps, speed=speed))
+    t = short_run.t
+    duration = float(t[-1] - t[0])
+    assert payload["durationSeconds"] == pytest.approx(duration / speed, rel=1e-9)
+    quad = [(tau, m["position"]) for tau, m in payload["messages"]
+            if m["type"] == "SetPositionMessage" and m["name"] == "/quadrotor"]
+    taus = np.array([tau for tau, _ in quad])
+    sim = np.append(np.arange(int(duration * fps) + 1) / fps, duration)   # 0 … 7.14, 8
+    np.testing.assert_allclose(taus, sim / speed, atol=1e-9)
+    i = np.searchsorted(t, t[0] + taus * speed + 1e-9, side="right") - 1
+    x, y, z = short_run.state[i, :3].T
+    np.testing.assert_allclose([p for _, p in quad], np.column_stack([x, -y, -z]),
+                               atol=1e-6)
