@@ -371,3 +371,19 @@ def test_platform_y_in_the_npz_the_csv_and_the_html_replay(case1, tmp_path):
     assert plat.shape == (len(idx), 3)
     np.testing.assert_allclose(plat[:, 1], -expect[idx], atol=1e-6)
     np.testing.assert_allclose(plat[:, 0], r.platform_x[idx], atol=1e-6)
+
+
+def test_the_compiled_feed_forward_tracks_the_lateral_plate_to_microns(case1):
+    """The lateral feed-forward in the compiled loop (issue 33): once the start has died
+    out, y follows λ_y*(t) = A_y sin(ωt + ϑ_y) to microns (measured 4 µm; the loose
+    5 mm of the test above would hide a missing feed-forward term), and the tilt is the
+    force balance of (28b), ÿ = −g tan θ = λ̈_y* = −ω² λ_y*, so θ = −atan(λ̈_y*/g)."""
+    s = _stabilized(case1.with_values("platform.amplitude_y", 0.3)
+                    .with_values("platform.phase_y", 0.5).with_values("task.duration", 40.0))
+    r = ov.run(s)
+    p = s.platform
+    tail = r.t > 20.0
+    ly = p.amplitude_y * np.sin(p.omega * r.t[tail] + p.phase_y)
+    assert np.abs(r.state[tail, 1] - ly).max() < 2e-5
+    np.testing.assert_allclose(r.state[tail, 4], -np.arctan(-p.omega**2 * ly / G), rtol=0,
+                               atol=1e-5)
