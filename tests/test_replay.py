@@ -190,3 +190,49 @@ def test_the_recording_plays_the_run_at_the_speed_asked(short_run, speed):
     x, y, z = short_run.state[i, :3].T
     np.testing.assert_allclose([p for _, p in quad], np.column_stack([x, -y, -z]),
                                atol=1e-6)
+
+
+def test_playback_indices_of_a_run_not_starting_at_zero_and_at_the_frame_cap():
+    t = 5.0 + np.linspace(0.0, 2.0, 201)
+    times, idx = replay.playback_indices(t, 10.0)
+    np.testing.assert_allclose(times, 5.0 + np.arange(21) / 10.0, atol=1e-12)
+    np.testing.assert_array_equal(idx, np.arange(0, 201, 10))
+    fps = 10.0
+    cap = np.arange(replay.MAX_FRAMES) / fps            # exactly MAX_FRAMES frames: allowed
+    assert len(replay.playback_indices(cap, fps)[0]) == replay.MAX_FRAMES
+    with pytest.raises(ValueError, match="exceed MAX_FRAMES"):
+        replay.playback_indices(np.append(cap, cap[-1] + 1 / fps), fps)
+    for bad in (np.zeros((3, 2)), np.array([])):
+        with pytest.raises(ValueError, match="non-empty 1-D"):
+            replay.playback_indices(bad, fps)
+    with pytest.raises(ValueError, match="fps must be positive, got 0"):
+        replay.playback_indices(t, 0.0)
+
+
+def test_export_prints_nothing_binds_loopback_and_names_what_it_refuses(short_run, tmp_path,
+                                                                       capsys, monkeypatch):
+    """The private server of an export: on 127.0.0.1, a port of the OS's choosing, its
+    banner and stop message kept off the user's terminal; the refusals say what is wrong."""
+    import viser
+
+    seen: list[dict] = []
+    real = viser.ViserServer
+
+    def recording(*args, **kwargs):
+        seen.append(kwargs)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(viser, "ViserServer", recording)
+    payload = replay.recorded_messages(replay.export_html(short_run, fps=2.0))
+    assert [(k["host"], k["port"]) for k in seen] == [("127.0.0.1", 0)]
+    out = capsys.readouterr()
+    assert out.out == "" and out.err == ""
+    assert any(m["type"] == "SetCameraLookAtMessage" for _, m in payload["messages"])
+    with pytest.raises(TypeError, match="must be an orbitland_viz Run, got str"):
+        replay.export_html("not a run")
+    with pytest.raises(ValueError, match="speed must be positive, got 0"):
+        replay.export_html(short_run, speed=0.0)
+    with pytest.raises(FileNotFoundError, match=r"output folder not found: .*no"):
+        replay.export_html(short_run, tmp_path / "no" / "x.html")
+    with pytest.raises(ValueError, match="no viser recording"):
+        replay.recorded_messages("<html></html>")
