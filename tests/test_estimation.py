@@ -177,3 +177,35 @@ def test_between_samples_the_plate_is_the_last_estimate_turned_at_its_rate(est_s
     np.testing.assert_allclose(got[:, 1], period, rtol=0, atol=1e-12)
     wrapped = (got[:, 2] - phase + math.pi) % (2 * math.pi) - math.pi
     np.testing.assert_allclose(wrapped, 0.0, rtol=0, atol=1e-10)
+
+
+# --- the helpers the charts and the loop read, by hand (issue 33: mutmut's survivors) -----
+
+def test_the_first_guess_the_samples_and_the_design_plate_by_hand():
+    import math
+
+    e = Estimation(enabled=True, initial_period_error=0.1, initial_amplitude_error=-0.2,
+                   initial_phase_error=0.3, measurement_rate=20.0)
+    s = Scenario(platform=Platform(amplitude=0.4, period=6.0, phase=0.5), estimation=e,
+                 task=Task(duration=3.0))
+    a, t, ph = estimation.first_guess(s)
+    assert (a, t, ph) == pytest.approx((0.4 * 0.8, 6.0 * 1.1, 0.8), rel=1e-15)
+    samples, h = estimation.measurements(s)
+    assert h == 1 / 20.0 and samples.shape == (61,)          # t = 0, 0.05, …, 3 s
+    truth_at = plate_motion.position(s.platform, np.arange(61) * h)[0]
+    sigma = e.measurement_noise
+    assert 0.3 * sigma < np.std(samples - truth_at) < 3 * sigma
+    again, _ = estimation.measurements(s)
+    np.testing.assert_array_equal(samples, again)              # seeded by noise.seed
+    other = s.replace(noise=dataclasses.replace(s.noise, seed=s.noise.seed + 1))
+    assert not np.array_equal(samples, estimation.measurements(other)[0])
+    tt = np.array([0.0, 1.7, 4.2, 11.9])
+    p = s.platform
+    want = (p.omega * tt + p.phase + math.pi) % (2 * math.pi) - math.pi
+    np.testing.assert_allclose(estimation.belief(s, tt, None),
+                               np.column_stack([np.full(4, 0.4), np.full(4, 6.0), want]),
+                               rtol=0, atol=1e-12)
+    tr = estimation.truth(s, np.linspace(0.0, 30.0, 301))
+    assert tr[:, 2].min() >= -math.pi and tr[:, 2].max() < math.pi
+    np.testing.assert_allclose(np.cos(tr[:, 2]), np.cos(p.omega * np.linspace(0, 30, 301)
+                                                        + p.phase), atol=1e-9)
