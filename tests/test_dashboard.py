@@ -1226,8 +1226,8 @@ def test_reset_view_follows_a_new_framing_and_is_not_resent_unchanged(dash, monk
 
 #: The physical unit of every chart's y axis, written from the quantities (m, rad, N, ...).
 CHART_UNITS = {"y1": "m", "y2": "rad", "y34": "rad", "I": "m²/s²", "x": "m", "y": "m",
-               "plate_T": "s", "plate_A": "m", "plate_phase": "rad", "u": "N",
-               "tau": "N·m"}
+               "plate_T": "s", "plate_A": "m", "plate_phase": "rad", "deck_z": "m",
+               "deck_tilt": "°", "u": "N", "tau": "N·m"}
 
 
 def _expected_wxyz(phi, theta, psi):
@@ -1242,6 +1242,7 @@ def _same_rotation(wxyz, expected) -> bool:
 
 
 def test_every_chart_and_portrait_names_its_quantity_with_its_unit(dash):
+    assert set(dash.plots.handles) == set(CHART_UNITS)    # a new chart needs its unit here
     for key, unit in CHART_UNITS.items():
         handle = dash.plots.handles[key]
         axes = h.gui_prop(dash.server, handle, "axes")
