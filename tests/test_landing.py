@@ -410,3 +410,17 @@ def test_reference_and_compiled_paths_agree_for_phase_locked(case1, case):
         held = (fast.t > 0.27) & (fast.t < 0.498)
         np.testing.assert_allclose(alt[held], 1.95, atol=1e-12)
         assert alt[-1] == pytest.approx(1.95 - 0.3125 * (1.5 - 0.499), abs=1e-9)
+
+
+def test_wrap_gives_the_angle_in_minus_pi_to_pi():
+    """landing.wrap (issue 33: mutmut's wrap 3 survived): the same angle, in [−π, π)."""
+    import math
+
+    from orbitland_viz.landing import wrap
+
+    a = np.array([0.0, 0.5, math.pi / 2 + 2 * math.pi, -3.5, 7.0, -math.pi])
+    w = wrap(a)
+    assert np.all((w >= -math.pi) & (w < math.pi))
+    np.testing.assert_allclose(np.cos(w), np.cos(a), atol=1e-12)
+    np.testing.assert_allclose(np.sin(w), np.sin(a), atol=1e-12)
+    np.testing.assert_allclose(w[:4], [0.0, 0.5, math.pi / 2, 2 * math.pi - 3.5], atol=1e-12)
