@@ -105,13 +105,13 @@ def test_ad_terms_and_the_compiled_series_agree():
         sigd = np.r_[0.0, 0.0, 0.0, 0.0, lamd]
         q, qd = (np.asarray(o).ravel() for o in fns.coords(sig, sigd, p))
         _, _, _K, w = (np.asarray(o) for o in fns.feedback(sig, sigd, p))
-        f, f1, f2, h = cs.tilt_terms(shape, series, lam, 1.0, G)
+        f, f1, f2, h = cs.tilt_terms(shape, cs.at(shape, series, lam), 1.0, G)
         assert abs(q[2] - f) < 1e-12 and abs(math.tan(f) - s) < 1e-12
         assert abs(qd[2] - f1 * lamd) < 1e-10                 # c(λ) = f′
         assert abs(w.ravel()[1] - (-f2 * lamd**2)) < 1e-8      # w's tilt row = −f″λ̇²
         assert abs(h - float(r.tilt.energy(lam))) < 1e-12
         # the same with the phase lock's ν' = 1.1ν
-        f_b, _, _, h_b = cs.tilt_terms(shape, series, lam, 1.1, G)
+        f_b, _, _, h_b = cs.tilt_terms(shape, cs.at(shape, series, lam), 1.1, G)
         qb, _ = (np.asarray(o).ravel() for o in fns.coords(sig, sigd, params(1.25, 1.1 * NU,
                                                                               -2.0)))
         assert abs(qb[2] - f_b) < 1e-12 and abs(h_b - 1.1 * h) < 1e-12
@@ -131,7 +131,8 @@ def test_compiled_phase_follows_the_orbit_time():
     w = 2 * math.pi / T
     for t in np.linspace(0, 2 * T, 23):
         lam, lamd, _ = r.orbit(t)
-        ang, tau = cs.vehicle_phase(shape, series, float(lam), float(lamd), 1.0)
+        ang, tau = cs.vehicle_phase(shape, series, cs.at(shape, series, float(lam)),
+                                      float(lam), float(lamd), 1.0)
         assert abs((r.t_min + tau - t + T / 2) % T - T / 2) < 1e-9
         d = (ang - cs.plate_phase(shape, series, t, w) + math.pi) % (2 * math.pi) - math.pi
         assert abs(d) < 1e-9

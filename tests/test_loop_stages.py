@@ -19,6 +19,7 @@ from orbitland_viz import plate_estimator
 from orbitland_viz.constraints import functions
 from orbitland_viz.control import AltitudePlan, ReferenceController
 from orbitland_viz.loop import build, plant, plate_belief, supervisor
+from orbitland_viz.loop import constraint_shape as cs
 from orbitland_viz.loop.attitude import trig
 from orbitland_viz.loop.transverse_state import transverse_state
 from orbitland_viz.scenario import G, Uncertainty
@@ -190,15 +191,15 @@ def test_the_lock_needs_the_dwell_and_lets_go_only_past_the_unlock_factor(case1)
     comes back only after a whole dwell inside the tolerance again."""
     lock = _lock()
     plan = build.plan(case1.task)
-    shape, series = build.shape(None)
+    shape, _ = build.shape(None)
     belief = plate_belief.Belief(1.0, 2 * math.pi, 0.1, 0.5, 0.0)
     st, seg = supervisor.start(plan)
     script = [0.05] * 7 + [0.15] * 3 + [0.25] * 2 + [0.05] * 6
     locked = []
     for k, delta in enumerate(script):
         # x = A, ẋ = 0: I' = gν'(x² − A²) = 0, inside its tolerance
-        st, _, _ = supervisor.lock_step(lock, plan, shape, series, *STILL, st, seg, belief, delta,
-                                        0.5, 0.0, 0.01 * k, k, G)
+        st, _, _ = supervisor.lock_step(lock, plan, shape, cs.NO_SHAPE_AT, *STILL, st, seg,
+                                        belief, delta, 0.5, 0.0, 0.01 * k, k, G)
         locked.append(st.locked)
     assert locked[:4] == [False] * 4 and locked[4] is True           # the 5th step inside
     assert all(locked[4:10])                                         # 1.5 tol: held

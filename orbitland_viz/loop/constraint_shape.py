@@ -65,36 +65,57 @@ def sines(shape, series, row, x):
     return acc
 
 
-@stage
-def cheb_tilt(shape, series, u):
-    """The rows S, DS, DDS and H at u in one pass: four independent Clenshaw recurrences
-    interleaved, so the processor runs them side by side (one recurrence's latency instead
-    of four). Bit for bit :func:`cheb` of each row: past a row's length its coefficients
-    are the zeros the series array is padded with, which leave b1 = b2 = 0."""
-    n = max(max(shape.lengths[S], shape.lengths[DS]), max(shape.lengths[DDS], shape.lengths[H]))
-    s1 = s2 = d1 = d2 = e1 = e2 = h1 = h2 = 0.0
-    u2 = 2.0 * u
+class ShapeAt(NamedTuple):
+    """The series at the vehicle's λ = x, evaluated once per step (:func:`at`) and read by
+    the lock (I', θ_v) and by the transverse state (f, f′, f″, h): the rows S, DS, DDS, H
+    and Q at u clamped to the orbit [−1, 1], and dl, how far x lies past the nearer edge
+    (m, 0 inside)."""
+
+    dl: float
+    s: float
+    ds: float
+    dds: float
+    h: float
+    q: float
+
+
+#: What a paper's (sine) run carries in place of a :class:`ShapeAt`: nothing reads it.
+NO_SHAPE_AT = ShapeAt(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@helper
+def at(shape, series, x):
+    """The :class:`ShapeAt` of λ = x: the five Clenshaw recurrences interleaved in one
+    pass, so the processor runs them side by side (one recurrence's latency instead of
+    five). Bit for bit :func:`cheb` of each row: past a row's length its coefficients are
+    the zeros the series array is padded with, which leave b1 = b2 = 0."""
+    u = (x - shape.centre) / shape.radius
+    uc = min(max(u, -1.0), 1.0)
+    n = max(max(max(shape.lengths[S], shape.lengths[DS]),
+                max(shape.lengths[DDS], shape.lengths[H])), shape.lengths[Q])
+    s1 = s2 = d1 = d2 = e1 = e2 = h1 = h2 = q1 = q2 = 0.0
+    u2 = 2.0 * uc
     for k in range(n - 1, 0, -1):
         s1, s2 = u2 * s1 - s2 + series[S, k], s1
         d1, d2 = u2 * d1 - d2 + series[DS, k], d1
         e1, e2 = u2 * e1 - e2 + series[DDS, k], e1
         h1, h2 = u2 * h1 - h2 + series[H, k], h1
-    return (u * s1 - s2 + series[S, 0], u * d1 - d2 + series[DS, 0],
-            u * e1 - e2 + series[DDS, 0], u * h1 - h2 + series[H, 0])
+        q1, q2 = u2 * q1 - q2 + series[Q, k], q1
+    return ShapeAt((u - uc) * shape.radius, uc * s1 - s2 + series[S, 0],
+                   uc * d1 - d2 + series[DS, 0], uc * e1 - e2 + series[DDS, 0],
+                   uc * h1 - h2 + series[H, 0], uc * q1 - q2 + series[Q, 0])
 
 
-@helper
-def tilt_terms(shape, series, x, scale, g):
-    """f(λ), f′(λ), f″(λ) of f = atan(scale·s(λ)) and h(λ)·scale, at λ = x."""
-    u = (x - shape.centre) / shape.radius
-    uc = min(max(u, -1.0), 1.0)
-    dl = (u - uc) * shape.radius
-    s_e, d_e, dd_e, h_e = cheb_tilt(shape, series, uc)
+@stage
+def tilt_terms(shape, here, scale, g):
+    """f(λ), f′(λ), f″(λ) of f = atan(scale·s(λ)) and h(λ)·scale, at the λ of ``here``
+    (a :class:`ShapeAt`)."""
+    dl, s_e, d_e, dd_e = here.dl, here.s, here.ds, here.dds
     if dl == 0.0:
         sv = scale * s_e
         dv = scale * d_e
         ddv = scale * dd_e
-        h = scale * h_e
+        h = scale * here.h
     else:       # the restoring continuation of inverse_constraint.TiltSeries.slope
         eps, nu0 = shape.blend, shape.nu0
         a = abs(dl)
@@ -103,7 +124,7 @@ def tilt_terms(shape, series, x, scale, g):
         sv = scale * (s_e + nu0 * dl + (d_e - nu0) * eps * (1.0 - ex) * sg)
         dv = scale * (nu0 + (d_e - nu0) * ex)
         ddv = -scale * (d_e - nu0) / eps * ex * sg
-        h = scale * continued_energy(shape, h_e, s_e, d_e, dl, g)
+        h = scale * continued_energy(shape, here.h, s_e, d_e, dl, g)
     q1 = 1.0 + sv * sv
     return math.atan(sv), dv / q1, ddv / q1 - 2.0 * sv * dv * dv / (q1 * q1), h
 
@@ -118,25 +139,21 @@ def continued_energy(shape, h_e, s_e, d_e, dl, g):
         d_e - nu0) * eps * (a - eps * (1.0 - ex)))
 
 
-@helper
-def energy(shape, series, x, scale, g):
-    """h(λ)·scale at λ = x alone (the lock's I'): :func:`tilt_terms`' h, bit for bit,
-    without the slope's rows inside the orbit."""
-    u = (x - shape.centre) / shape.radius
-    uc = min(max(u, -1.0), 1.0)
-    dl = (u - uc) * shape.radius
-    if dl == 0.0:
-        return scale * cheb(shape, series, H, uc)
-    s_e, d_e, _, h_e = cheb_tilt(shape, series, uc)
-    return scale * continued_energy(shape, h_e, s_e, d_e, dl, g)
+@stage
+def energy(shape, here, scale, g):
+    """h(λ)·scale at the λ of ``here`` alone (the lock's I'): :func:`tilt_terms`' h, bit
+    for bit."""
+    if here.dl == 0.0:
+        return scale * here.h
+    return scale * continued_energy(shape, here.h, here.s, here.ds, here.dl, g)
 
 
 @helper
-def vehicle_phase(shape, series, x, xd, scale):
+def vehicle_phase(shape, series, here, x, xd, scale):
     """The vehicle's orbital phase θ_v (λ = centre − radius·cos θ, λ̇ = radius·sin θ·θ̇)
-    and the time τ(θ_v) along the orbit from its minimum."""
-    u = min(max((x - shape.centre) / shape.radius, -1.0), 1.0)
-    rate = math.sqrt(max(scale * cheb(shape, series, Q, u), 1e-300))
+    and the time τ(θ_v) along the orbit from its minimum; ``here`` is the
+    :class:`ShapeAt` of x (its q: the orbit's θ̇² at x clamped to the orbit)."""
+    rate = math.sqrt(max(scale * here.q, 1e-300))
     ang = math.atan2(xd / (shape.radius * rate), (shape.centre - x) / shape.radius)
     return ang, shape.tau_rate * ang + sines(shape, series, TAU, ang)
 

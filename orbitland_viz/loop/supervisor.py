@@ -109,15 +109,17 @@ def toward(seg: PlanState, rate: float, t: float):
 
 
 @stage
-def orbital_phases(lock, shape, series, belief, eps, x, xd, t):
+def orbital_phases(lock, shape, series, here, belief, eps, x, xd, t):
     """(θ_v, τ(θ_v), δ): the vehicle's orbital phase, the time along the realized orbit
     (harmonics only, else 0), and δ = θ_v − θ_plate wrapped to [−π, π) (ERRATA 12). The
-    phase-locked vehicle's phase is measured on its ν' orbit, ω' = ω√(1 + ε)."""
+    phase-locked vehicle's phase is measured on its ν' orbit, ω' = ω√(1 + ε). ``here``:
+    the series at x (harmonics only, :func:`~orbitland_viz.loop.constraint_shape.at`)."""
     omega = belief.omega
     om_v = omega * math.sqrt(1.0 + eps) if lock.enabled else omega
     tau_v = 0.0
     if shape.general:     # the phase on the realized orbit (its time parametrization)
-        ang_v, tau_v = cs.vehicle_phase(shape, series, x, xd, 1.0 + eps if lock.enabled else 1.0)
+        ang_v, tau_v = cs.vehicle_phase(shape, series, here, x, xd,
+                                           1.0 + eps if lock.enabled else 1.0)
         ang_p = cs.plate_phase(shape, series, t, omega)
     else:                 # the plate's phase: ωt + ϑ, or the estimate φ̂(t)
         ang_v = math.atan2(x, xd / om_v)
@@ -127,7 +129,7 @@ def orbital_phases(lock, shape, series, belief, eps, x, xd, t):
 
 
 @stage
-def lock_step(lock, plan, shape, series, deck, deck_table, st, seg, belief, delta, x, xd, t,
+def lock_step(lock, plan, shape, here, deck, deck_table, st, seg, belief, delta, x, xd, t,
               k, g):
     """(b)-(c) of one step: (LockState, ν', I'). Only for ``lock.enabled``."""
     two_pi = 2.0 * math.pi
@@ -137,7 +139,7 @@ def lock_step(lock, plan, shape, series, deck, deck_table, st, seg, belief, delt
     nu_p = belief.nu * (1.0 + eps)
     # I for the orbit of λ̈ + gν'λ = 0 through the plate's amplitude
     if shape.general:
-        i_raw = xd * xd - cs.energy(shape, series, x, 1.0 + eps, g)
+        i_raw = xd * xd - cs.energy(shape, here, 1.0 + eps, g)
     else:
         amp = belief.amplitude
         i_raw = xd * xd + g * nu_p * (x * x - amp * amp)
@@ -216,17 +218,21 @@ class Guidance(NamedTuple):
     heave: float
     heave_rate: float
     heave_acc: float
+    #: harmonics: the series at the vehicle's x, evaluated once for the step
+    #: (:class:`~orbitland_viz.loop.constraint_shape.ShapeAt`; unread for the sine)
+    here: cs.ShapeAt
 
 
 @stage
 def supervise(lock, plan, shape, series, deck, deck_table, st, seg, belief, x, xd, t, k, g):
     """One step of the supervisor: (LockState, PlanState, Guidance)."""
-    ang_v, tau_v, delta = orbital_phases(lock, shape, series, belief, st.eps, x, xd, t)
+    here = cs.at(shape, series, x) if shape.general else cs.NO_SHAPE_AT
+    ang_v, tau_v, delta = orbital_phases(lock, shape, series, here, belief, st.eps, x, xd, t)
     nu_p, i_raw = belief.nu, 0.0
     if lock.enabled:
-        st, nu_p, i_raw = lock_step(lock, plan, shape, series, deck, deck_table, st, seg,
+        st, nu_p, i_raw = lock_step(lock, plan, shape, here, deck, deck_table, st, seg,
                                      belief, delta, x, xd, t, k, g)
     seg, alt, rate = plan_step(lock, plan, shape, deck, st, seg, t)
     heave, heave_rate, heave_acc = deck_heave.belief(deck, deck_table, k)
     return st, seg, Guidance(delta, ang_v, tau_v, nu_p, i_raw, alt, rate, deck.enabled,
-                             heave, heave_rate, heave_acc)
+                             heave, heave_rate, heave_acc, here)

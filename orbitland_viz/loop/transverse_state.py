@@ -46,7 +46,7 @@ def transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide
     nu_p = guide.nu_p
     f2 = h_x = 0.0
     if shape.general:
-        tilt_ref, c, f2, h_x = cs.tilt_terms(shape, series, x, nu_p / belief.nu, g)
+        tilt_ref, c, f2, h_x = cs.tilt_terms(shape, guide.here, nu_p / belief.nu, g)
     else:
         c = nu_p / (1.0 + nu_p * nu_p * x * x)
         tilt_ref = math.atan(nu_p * x)
