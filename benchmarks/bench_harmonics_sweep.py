@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from orbitland_viz import basin
+from orbitland_viz.pipeline import DesignError
 from orbitland_viz.scenario import MAX_TILT_DEG, Control, Platform, Scenario, ScenarioError, Task
 
 A = 0.5
@@ -80,8 +81,11 @@ def judge(harmonics: tuple, period: float, grid: int = 7, workers: int = 1,
                      control=Control(landing="phase-locked"), task=Task(duration=duration))
     except ScenarioError as exc:
         return Outcome(period, harmonics, REFUSED, reason=str(exc))
-    res = basin.sweep(s, grid=grid, duration=duration, workers=workers,
-                      stop_at_touchdown=True)
+    try:
+        res = basin.sweep(s, grid=grid, duration=duration, workers=workers,
+                          stop_at_touchdown=True)
+    except DesignError as exc:      # accepted, then the design failed: the worst outcome
+        return Outcome(period, harmonics, FAILS, 0.0, math.nan, reason=str(exc))
     ok = res.landed_fraction >= LANDED_GOAL and res.median_offset <= OFFSET_GOAL
     return Outcome(period, harmonics, LANDS if ok else FAILS, res.landed_fraction,
                    res.median_offset)
@@ -148,7 +152,7 @@ def main(argv: list[str] | None = None) -> int:
             if o.verdict == FAILS:
                 bad += 1
                 print(f"  ACCEPTED BUT DID NOT LAND: {o.harmonics} landed {o.landed:.0%} "
-                      f"median {100 * o.median_offset:.2f} cm", flush=True)
+                      f"median {100 * o.median_offset:.2f} cm {o.reason}", flush=True)
         if a.png and period == 5.0:
             save_maps(outcomes, a.png, period, a.grid)
     return 1 if bad else 0

@@ -389,50 +389,58 @@ def _check_motion(p: Platform) -> None:
             f"allowed (lower the amplitude of the higher harmonics)")
 
 
-#: The largest isochrony defect S of the realized orbit (turning_points: the % change of its
-#: period per % of the energy gνA² in I) that the phase lock lands from: landed for
-#: S ≤ 4.2, not for S ≥ 5.8 (benchmarks/bench_harmonics.py, docs/harmonics.md §6). Flat
-#: turning points make S large: the descent's energy error then drifts the phase out of
-#: the lock just before the timed touchdown; at κ = 0 the turning point is an equilibrium
-#: and the transverse linearization (17) loses controllability.
-MAX_ISOCHRONY_DEFECT = 4.5
-
-
 def _check_turning_points(p: Platform) -> None:
-    """Refuse a motion whose turning points are too flat to land on (MAX_ISOCHRONY_DEFECT),
+    """Refuse a motion the phase lock cannot land on (turning_points.unflyable: flat turning
+    points, a plate that dawdles mid-stroke, a constraint that bends the tilt too fast),
     naming the harmonic to lower and the amplitude to keep (its phase kept)."""
-    defect = turning_points.isochrony_defect(p.amplitude, p.period, p.phase,
-                                             tuple(p.harmonics))
-    if defect <= MAX_ISOCHRONY_DEFECT:
+    tp = turning_points
+    why = tp.unflyable(p.amplitude, p.period, p.phase, tuple(p.harmonics))
+    if not why:
         return
-    kappa = turning_points.sharpness(p.amplitude, p.period, p.phase, p.harmonics)
     i = max(range(len(p.harmonics)), key=lambda j: p.harmonics[j][0] ** 2 * p.harmonics[j][1])
     k, a_k, _ = p.harmonics[i]
 
     def flyable(rows) -> bool:
         return (plate_motion.velocity_sign_changes(p.amplitude, p.period, p.phase, rows) == 2
-                and turning_points.isochrony_defect(p.amplitude, p.period, p.phase,
-                                                    tuple(rows))
-                <= MAX_ISOCHRONY_DEFECT)
+                and not tp.unflyable(p.amplitude, p.period, p.phase, tuple(rows)))
 
-    keep = turning_points.largest_amplitude(p.amplitude, p.period, p.phase, p.harmonics, i,
-                                            flyable)
+    keep = tp.largest_amplitude(p.amplitude, p.period, p.phase, p.harmonics, i, flyable)
     if keep > 0.0:
         fix = f"keep A_{k} below {keep:.3g} m at this phase"
-        if k % 2:
+        if k % 2 and why == "flat":
             fix += f", or shift ϑ_{k} by π so that it sharpens them"
     else:
-        fix = ("lower the other harmonics' amplitudes: even without this one the turning "
-               "points stay too flat")
-    period_change = ("is not defined (a turning point is an equilibrium of the limit system, or "
-                     "no orbit of it joins the turning points)" if math.isinf(defect)
-                     else f"changes by {defect:.1f} %")
-    raise ScenarioError(
-        f"platform.harmonics[{i}].amplitude", a_k,
-        f"the plate's turning points are too flat: its acceleration there is {kappa:.0%} of "
-        f"a sine's, so the orbit's period {period_change} per 1 % of its energy (a sine's: "
-        f"0 %; the phase lock lands up to {MAX_ISOCHRONY_DEFECT:g} %, docs/harmonics.md): "
-        f"{fix}")
+        fix = ("lower the other harmonics' amplitudes: even without this one the phase lock "
+               "cannot land on it")
+    defect = tp.isochrony_defect(p.amplitude, p.period, p.phase, tuple(p.harmonics))
+    bound = (f"the phase lock lands where the period changes by at most "
+             f"±{tp.MAX_ISOCHRONY_DEFECT:g} % and the acceleration there is at least "
+             f"{tp.MIN_SHARPNESS:.0%} of a sine's, docs/harmonics.md")
+    if why == "flat":
+        kappa = tp.sharpness(p.amplitude, p.period, p.phase, p.harmonics)
+        change = ("is not defined (a turning point is an equilibrium of the limit system, or "
+                  "no orbit of it joins the turning points)" if math.isinf(defect)
+                  else f"changes by {defect:.1f} %")
+        text = (f"the plate's turning points are too flat: its acceleration there is "
+                f"{kappa:.0%} of a sine's, so the orbit's period {change} per 1 % of its "
+                f"energy (a sine's: 0 %; {bound})")
+    elif why == "uneven":
+        rho, lam = tp.stroke_speed(p.amplitude, p.period, p.phase, tuple(p.harmonics))
+        consequence = (f"a vehicle with slightly less energy than the plate's orbit could not "
+                       f"pass λ = {lam:.3f} m at all (the orbit splits)" if math.isinf(defect)
+                       else f"the orbit's period changes by {defect:.1f} % per 1 % of its "
+                       f"energy (a sine's: 0 %)")
+        text = (f"the plate's speed along its stroke is too uneven: it slows to {rho:.0%} "
+                f"of a sine's at λ = {lam:.3f} m, so {consequence}; {bound}")
+    else:
+        acc = tp.tilt_acceleration(p.amplitude, p.period, p.phase, p.harmonics)
+        text = (f"the constraint bends the tilt too fast: following the plate, the tilt "
+                f"accelerates by up to {acc:.1f} rad/s² (a sine's: "
+                f"{tp.tilt_acceleration(p.amplitude, p.period, p.phase, ()):.2f}), and from "
+                f"a start 1 m and 1 m/s off the orbit the vehicle crosses these bends faster "
+                f"still; the phase lock lands up to {tp.MAX_TILT_ACCELERATION:g} rad/s² "
+                f"(docs/harmonics.md)")
+    raise ScenarioError(f"platform.harmonics[{i}].amplitude", a_k, f"{text}: {fix}")
 
 
 def combined_tilt_deg(nu: float, amplitude: float, phase: float, amplitude_y: float,

@@ -95,7 +95,29 @@ def isochrony_defect(amplitude: float, period: float, phase: float,
     except ValueError:
         return math.inf
     nu = (2 * math.pi / period) ** 2 / G
-    return inverse_constraint.isochrony(real.tilt, G * nu * amplitude**2)
+    s = inverse_constraint.isochrony(real.tilt, G * nu * amplitude**2)
+    # a huge |S| is an orbit that splits (h + I < 0 between the turning points at I < 0):
+    # the period of the lower energy is not finite
+    return s if math.isfinite(s) and abs(s) < SPLIT_DEFECT else math.copysign(math.inf, s)
+
+
+#: Beyond this |S| the orbit of a slightly different energy does not join the turning
+#: points (the period integral meets h + I ≤ 0 between them): S is taken as infinite.
+SPLIT_DEFECT = 1e3
+
+
+def stroke_speed(amplitude: float, period: float, phase: float,
+                 harmonics: tuple[Harmonic, ...]) -> tuple[float, float]:
+    """(ρ, λ): the realized orbit's slowest speed along its stroke as a fraction of a
+    sine's over the same stroke, ρ = min √q(λ)/ω (q = h/((λ − λ_min)(λ_max − λ)) is ω² for
+    a sine), and the λ where it is slowest. At a turning point q = |λ̈*|/r, so √q/ω = √κ
+    there (κ the sharpness); a minimum in between is where the plate dawdles mid-stroke."""
+    real = inverse_constraint.realize_cached(amplitude, period, phase, tuple(harmonics))
+    u = np.cos(np.pi * (np.arange(1024) + 0.5) / 1024)
+    q = np.polynomial.chebyshev.chebval(u, np.array(real.q_coeffs))
+    j = int(np.argmin(q))
+    rho = math.sqrt(max(float(q[j]), 0.0)) / (2 * math.pi / period)
+    return rho, float(real.tilt.centre + real.tilt.radius * u[j])
 
 
 def largest_amplitude(amplitude: float, period: float, phase: float,
@@ -124,3 +146,51 @@ def largest_amplitude(amplitude: float, period: float, phase: float,
         mid = 0.5 * (good + bad)
         good, bad = (mid, bad) if ok(mid) else (good, mid)
     return good
+
+
+def tilt_acceleration(amplitude: float, period: float, phase: float,
+                      harmonics: Sequence[Harmonic]) -> float:
+    """max_t |d²f/dt²| along the plate's motion, rad/s², f = atan(−λ̈*/g) the tilt that
+    makes the vehicle follow it (the constraint's tilt on a time-symmetric orbit, where
+    −g·s(λ*) = λ̈*). The k-th harmonic adds about k⁴A_kω⁴/g: the attitude must follow the
+    constraint's bends, and from a start off the orbit it crosses them faster still."""
+    w = 2 * math.pi / period
+    t = np.arange(plate_motion.CHECK_SAMPLES) * (period / plate_motion.CHECK_SAMPLES)
+    a0 = a1 = a2 = 0.0
+    for k, amp, ph in ((1, amplitude, phase), *harmonics):
+        arg = k * w * t + ph
+        a0 = a0 - amp * (k * w) ** 2 * np.sin(arg) / G        # λ̈*/g and its derivatives
+        a1 = a1 - amp * (k * w) ** 3 * np.cos(arg) / G
+        a2 = a2 + amp * (k * w) ** 4 * np.sin(arg) / G
+    q = 1.0 + a0 * a0
+    return float(np.max(np.abs(a2 / q - 2.0 * a0 * a1 * a1 / (q * q))))
+
+
+#: What the phase lock lands on, measured over k = 2..8 on the paper's plate from the 7×7
+#: starts (x0, ẋ0) ∈ [−1, 1]² (docs/harmonics.md §6):
+#: |S| up to 8 (landed from every start for k = 2, 3, 5, 7; A_5 = 3 % of A_λ at S = 12.7:
+#: 22 %), the sharpness κ from 0.4 (k = 8 at κ = 0.30: 53 %; k = 6 at κ = 0.25: 31 %)
+#: and the tilt acceleration up to 6 rad/s² (sharp high harmonics beyond 8 rad/s²
+#: diverged from the far starts, A_7 = 0.018 m: a third of them).
+MAX_ISOCHRONY_DEFECT = 8.0
+MIN_SHARPNESS = 0.4
+MAX_TILT_ACCELERATION = 6.0
+
+
+def unflyable(amplitude: float, period: float, phase: float,
+              harmonics: tuple[Harmonic, ...]) -> str:
+    """Why the phase lock cannot land on this motion: ``"flat"`` (κ below
+    :data:`MIN_SHARPNESS`, or S above :data:`MAX_ISOCHRONY_DEFECT`), ``"uneven"`` (S below
+    −MAX_ISOCHRONY_DEFECT: the plate dawdles mid-stroke), ``"bends"`` (tilt acceleration
+    above :data:`MAX_TILT_ACCELERATION`); ``""`` when it can. Assumes one maximum and one
+    minimum per period (plate_motion.velocity_sign_changes == 2)."""
+    if sharpness(amplitude, period, phase, harmonics) < MIN_SHARPNESS:
+        return "flat"
+    s = isochrony_defect(amplitude, period, phase, tuple(harmonics))
+    if s > MAX_ISOCHRONY_DEFECT:
+        return "flat"
+    if s < -MAX_ISOCHRONY_DEFECT:
+        return "uneven"
+    if tilt_acceleration(amplitude, period, phase, harmonics) > MAX_TILT_ACCELERATION:
+        return "bends"
+    return ""

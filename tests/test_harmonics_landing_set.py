@@ -13,8 +13,10 @@ import re
 import numpy as np
 import pytest
 
-from orbitland_viz import basin, inverse_constraint, turning_points
-from orbitland_viz.scenario import Control, Platform, Scenario, ScenarioError, Task
+from orbitland_viz import basin, inverse_constraint, pipeline, plate_motion, turning_points
+from orbitland_viz.loop import build, plate_belief, supervisor
+from orbitland_viz.loop import constraint_shape as cs
+from orbitland_viz.scenario import Control, G, Platform, Scenario, ScenarioError, Task
 
 A, T, PH = 0.5, 5.0, math.pi / 4
 
@@ -76,7 +78,7 @@ def test_the_uncontrollable_case_is_refused_at_validation_not_by_17():
     assert "(17)" not in msg and "Gramian" not in msg
     assert "too flat: its acceleration there is 0% of a sine's" in msg
     assert "is not defined (a turning point is an equilibrium of the limit system" in msg
-    assert re.search(r"keep A_5 below 0\.00[0-9]+ m at this phase", msg)
+    assert re.search(r"keep A_5 below 0\.01[0-9]+ m at this phase", msg)
 
 
 def test_an_even_harmonic_gets_no_phase_advice():
@@ -103,3 +105,124 @@ def test_accepted_flat_motions_land(harmonics):
     res = basin.sweep(s, grid=3, duration=90.0, workers=1, stop_at_touchdown=True)
     assert res.landed_fraction == 1.0, res.counts()
     assert res.median_offset < 0.01
+
+
+def _locked(harmonics, **task) -> Scenario:
+    return Scenario(platform=Platform(harmonics=harmonics), control=Control(landing="phase-locked"),
+                    task=Task(duration=90.0, **task))
+
+
+#: A_8 = 0.8 % of A_λ at 8ϑ_λ + π/2 (flat at both turning points, κ = 0.49, S = 3.1):
+#: accepted, and before issue 29's loop changes it landed from none of the 3×3 starts
+FLAT_K8 = ((8, 0.004, math.pi / 2),)
+#: A_4 = 0.077 m at π (sharp turning points, κ = 2.9): landed, but 1.5 cm off centre
+SHARP_K4 = ((4, 0.077, math.pi),)
+
+
+def test_the_timed_touchdown_is_at_the_plates_minimum():
+    """The lock times the touchdown at the realized orbit's minimum, where orbit and plate
+    agree. Touchdown is the moment the vehicle is 1 cm above the plate: that moment is now
+    timed (before, the plan's arrival was, and the vehicle touched down 0.15 s early, where
+    a sharp plate has already moved: 1.5 cm off centre for A_4 = 0.077 m)."""
+    s = _locked(SHARP_K4)
+    r = pipeline.run(s)
+    td = r.metrics.touchdown
+    assert td is not None and td.landed, r.reason
+    (_, _), (t_min, _) = turning_points.extremes(A, T, PH, SHARP_K4)
+    early = (t_min - td.time + T / 2) % T - T / 2
+    assert abs(early) < 0.02, early
+    assert abs(td.offset_x) < 0.002
+
+
+def test_the_shaped_lock_feeds_the_descent_forward():
+    """ERRATA 8's ramp error (ẏ1 = ż: the altitude lags z* by ~(k2/k1)·ż*, 4-5 mm) is gone
+    for the phase-locked harmonic run: ż* is fed forward, as control.altitude_feedforward
+    does. A zero-amplitude row (the paper's sine) keeps the paper's ẏ1 and its 0.5 s ε
+    filter."""
+    def ramp_error(s):
+        r = pipeline.run(s.replace(task=Task(duration=30.0)))
+        m = (r.t > 10.0) & (r.t < 20.0)
+        return float(np.mean(r.zeta[m, 1]))
+    sine = _locked(((3, 0.0, 0.0),))
+    assert abs(ramp_error(sine)) > 4e-3
+    assert abs(ramp_error(_locked(FLAT_K8))) < 0.05e-3
+    assert not build.controller(sine).feedforward and build.controller(_locked(FLAT_K8)).feedforward
+    dt = 1.0 / sine.sim.control_rate
+    assert build.phase_lock(sine).eps_keep == pytest.approx(math.exp(-dt / 0.5), abs=1e-15)
+
+
+def _eps_step_response(s: Scenario, seconds: float) -> float:
+    """ε/ε_cmd after ``seconds`` of a constant phase error (no integral: T_i = 0)."""
+    lock = build.phase_lock(s)._replace(ki_dt=0.0)
+    plan = build.plan(s.task)
+    shape, series = build.shape(inverse_constraint.realize_cached(A, T, PH, s.platform.harmonics))
+    belief = plate_belief.Belief(2 * math.pi / T, T, (2 * math.pi / T) ** 2 / G, A, 0.0)
+    st, seg = supervisor.start(plan)
+    here = cs.at(shape, series, A)
+    delta = 0.01
+    n = round(seconds * s.sim.control_rate)
+    for k in range(n):
+        st, _, _ = supervisor.lock_step(lock, plan, shape, here, st, seg, belief, delta, A, 0.0,
+                                        k / s.sim.control_rate, k, G)
+    cmd = lock.eps_max * math.tanh(-lock.gain * delta / lock.eps_max)
+    return st.eps / cmd
+
+
+def test_flat_turning_points_low_pass_eps_over_half_a_period():
+    """ε follows its command through a first-order low-pass: time constant T/2 on flat
+    turning points (κ < 1), 0.5 s on sharp ones (the sine's): after one time constant
+    1 − 1/e of the step."""
+    assert turning_points.sharpness(A, T, PH, FLAT_K8) < 1.0 < turning_points.sharpness(
+        A, T, PH, SHARP_K4)
+    assert abs(_eps_step_response(_locked(FLAT_K8), T / 2) - (1 - math.exp(-1))) < 2e-3
+    assert abs(_eps_step_response(_locked(SHARP_K4), 0.5) - (1 - math.exp(-1))) < 2e-3
+
+
+@pytest.mark.parametrize("harmonics", [FLAT_K8, SHARP_K4], ids=["k8-flat", "k4-sharp"])
+def test_accepted_motions_that_did_not_land_now_land(harmonics):
+    """3×3 starts over [−1, 1]², 90 s: landed and ≤ 1 cm off centre (median). Before:
+    k8-flat 0 % (the lock never held during the descent), k4-sharp 1.5 cm."""
+    res = basin.sweep(_locked(harmonics), grid=3, duration=90.0, workers=1,
+                      stop_at_touchdown=True)
+    assert res.landed_fraction >= 8 / 9, res.counts()
+    assert res.median_offset < 0.005
+
+
+def test_flat_motions_that_were_refused_now_land():
+    """A_3 = 6.8 % of A_λ at 3ϑ_λ (S = 7.3, κ = 0.41): refused before (S > 4.5, where the
+    old loop lost the lock in the descent), accepted now and landing."""
+    h = ((3, 0.034, 3 * PH),)
+    assert 7.0 < turning_points.isochrony_defect(A, T, PH, h) <= turning_points.MAX_ISOCHRONY_DEFECT
+    res = basin.sweep(_locked(h), grid=3, duration=90.0, workers=1, stop_at_touchdown=True)
+    assert res.landed_fraction == 1.0, res.counts()
+    assert res.median_offset < 0.005
+
+
+def test_a_plate_that_dawdles_mid_stroke_is_refused_in_its_terms():
+    """A_3 = 0.15 m sharpening the turning points: the plate nearly stops at the centre, the
+    orbit of a slightly lower energy splits there (S was computed as −1e151 and passed the
+    old one-sided bound; the motion then never landed)."""
+    msg = _refusal(((3, 0.15275, -PH),))
+    assert msg.startswith("platform.harmonics[0].amplitude = 0.15275: the plate's speed along "
+                          "its stroke is too uneven: it slows to ")
+    assert "of a sine's at λ = 0.00" in msg and "(the orbit splits)" in msg
+    keep = float(re.search(r"keep A_3 below ([0-9.]+) m at this phase", msg).group(1))
+    Platform(harmonics=((3, 0.98 * keep, -PH),))
+    assert "shift" not in msg
+
+
+def test_a_constraint_that_bends_too_fast_is_refused_in_its_terms():
+    """A_7 = 0.018 m at 0 (sharp, κ = 2): a third of the far starts diverged. The tilt
+    acceleration along the motion is checked against an independent finite difference."""
+    h = ((7, 0.018, 0.0),)
+    msg = _refusal(h)
+    acc = float(re.search(r"the tilt accelerates by up to ([0-9.]+) rad/s²", msg).group(1))
+    t = np.linspace(0.0, T, 200001)
+    f = np.arctan(-plate_motion.motion(t, A, T, PH, h)[2] / G)
+    fdd = np.diff(f, 2) / (t[1] - t[0]) ** 2
+    assert abs(acc - np.max(np.abs(fdd))) < 0.05
+    assert msg.startswith("platform.harmonics[0].amplitude = 0.018: the constraint bends the "
+                          "tilt too fast")
+    assert "the phase lock lands up to 6 rad/s²" in msg
+    keep = float(re.search(r"keep A_7 below ([0-9.]+) m at this phase", msg).group(1))
+    Platform(harmonics=((7, 0.98 * keep, 0.0),))

@@ -16,14 +16,14 @@ from typing import NamedTuple
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from .. import deck_belief, dryden, inverse_constraint, landing, plate_estimator
+from .. import deck_belief, dryden, inverse_constraint, landing, plate_estimator, turning_points
 from ..constraints import family
 from ..estimation import DesignFamily, first_guess, measurements
 from ..plate_estimator import EstimatorParams
 from ..scenario import FLIP_LIMIT_DEG, G, Scenario, Task, delay_steps
 from .constraint_shape import ConstraintShape
 from .deck_heave import DeckHeave
-from .exits import LoopTask
+from .exits import TOUCHDOWN_BAND, LoopTask
 from .lateral_axis import LateralAxis
 from .measurement import Measurement
 from .observer import NO_OBSERVER, DisturbanceObserver
@@ -150,6 +150,25 @@ def shape(real: inverse_constraint.Realization | None
 _PAPER_SHAPE = ConstraintShape(False, 0.0, 1.0, (1, 1, 1, 1, 1, 1, 1), 0.0, 0.0, 0.0, 1.0)
 
 
+#: With flattened turning points (sharpness κ < 1, :func:`turning_points.sharpness`) the
+#: phase lock's ε is low-passed over this fraction of the plate's period instead of
+#: ``landing.EPS_FILTER_TIME`` (docs/harmonics.md §6).
+ORBIT_EPS_FILTER = 0.5
+
+
+def shaped_orbit_lock(scenario: Scenario) -> bool:
+    """``phase-locked`` on a plate that is not a pure sine (some A_k > 0). Its realized
+    orbit is not isochronous, so what a sine's lock shrugs off moves the phase
+    (docs/harmonics.md §6). The loop then feeds ż* forward (ẏ1 = ż − ż*, as
+    ``control.altitude_feedforward``): ERRATA 8's ẏ1 = ż during the descent, through the
+    periodic gain, slowed the vehicle by 5 % of the period on A_8 = 1 % of A_λ, and the
+    lock never held while it descended. Following the plan without lag, the touchdown (the
+    vehicle TOUCHDOWN_BAND above the plate) is then timed at the plate's minimum. A
+    zero-amplitude row keeps the sine's loop."""
+    return scenario.control.landing == "phase-locked" and any(
+        a > 0.0 for _, a, _ in scenario.platform.harmonics)
+
+
 def phase_lock(scenario: Scenario) -> PhaseLock:
     """The phase lock of ``control.landing = "phase-locked"`` (docs/phase_locked.md);
     disabled for the paper's strategy."""
@@ -157,11 +176,20 @@ def phase_lock(scenario: Scenario) -> PhaseLock:
         return PhaseLock(False, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     dt = 1.0 / scenario.sim.control_rate
     p = landing.PhaseLockParams.from_scenario(scenario)
-    return PhaseLock(True, float(p.gain), float(p.eps_max), p.eps_keep(dt),
+    eps_keep = p.eps_keep(dt)
+    pl = scenario.platform
+    if shaped_orbit_lock(scenario) and turning_points.sharpness(
+            pl.amplitude, pl.period, pl.phase, pl.harmonics) < 1.0:
+        # flat turning points: the measured phase swings within the period with the energy
+        # error there (∝ 1/|λ̈*|); passed on to ε at 0.5 s it fed energy errors back
+        # into the phase (A_8 = 1 % of A_λ: ε stuck near 0.1 and the lock never held)
+        eps_keep = math.exp(-dt / (ORBIT_EPS_FILTER * pl.period))
+    return PhaseLock(True, float(p.gain), float(p.eps_max), eps_keep,
                      float(p.tolerance), int(p.dwell_steps(dt)), float(p.energy_tolerance),
                      float(p.energy_bound), p.lock_keep(dt), float(p.ki_dt(dt)),
                      math.radians(landing.INTEGRAL_BAND_DEG), float(landing.INTEGRAL_LIMIT),
-                     float(p.hold_altitude), float(landing.UNLOCK_FACTOR))
+                     float(p.hold_altitude), float(landing.UNLOCK_FACTOR),
+                     TOUCHDOWN_BAND if shaped_orbit_lock(scenario) else 0.0)
 
 
 def deck_heave(scenario: Scenario) -> tuple[DeckHeave, np.ndarray]:
@@ -206,7 +234,8 @@ def controller(scenario: Scenario) -> Controller:
     gamma_inv = 1.0 / np.array(scenario.gains.gamma)
     return Controller(float(scenario.vehicle.mass), tuple(float(g) for g in gamma_inv),
                       int(fam.tilt_index), tuple(float(a) for a in fam.rest_angles),
-                      bool(scenario.control.altitude_feedforward),
+                      bool(scenario.control.altitude_feedforward)
+                      or shaped_orbit_lock(scenario),
                       scenario.control.schedule == "phase", lateral_axis(scenario),
                       disturbance_observer(scenario))
 

@@ -47,6 +47,9 @@ class PhaseLock(NamedTuple):
     hold_altitude: float
     #: the lock is lost past this many times a tolerance
     unlock_factor: float
+    #: harmonics: the height above the plate whose arrival the touchdown is timed for, m
+    #: (the touchdown band where ż* is fed forward, loop.build.shaped_orbit_lock)
+    touchdown_height: float = 0.0
 
 
 class Plan(NamedTuple):
@@ -171,6 +174,11 @@ def lock_step(lock, plan, shape, here, deck, deck_table, st, seg, belief, delta,
                 t_go = t_start + deck_heave.wait_for_crest(
                     deck_table, k, t, t_arrive - TOUCHDOWN_BAND / plan.rate, belief.period)
             else:
+                # touchdown is the moment the vehicle is within the band of the plate: with
+                # ż* fed forward (it follows the plan without lag) that moment is timed,
+                # lock.touchdown_height above the plate (loop.build.shaped_orbit_lock)
+                t_arrive = t_start + (alt_freeze - plan.landing
+                                      - lock.touchdown_height) / plan.rate
                 t_go = t_start + (shape.t_min - t_arrive) % belief.period
     elif locked and (abs(d_f) > lock.unlock_factor * lock.tolerance
                      or abs(i_f) > lock.unlock_factor * lock.energy_tolerance):
