@@ -269,7 +269,6 @@ class Platform:
         _check_deck_fields(self)
         if self.harmonics:
             _check_motion(self)
-            _check_turning_points(self)
         tilt = combined_tilt_deg(nu, self.amplitude, self.phase, self.amplitude_y,
                                  self.phase_y, harmonics=self.harmonics, period=self.period,
                                  lateral_slope=self._lateral_slope())
@@ -296,6 +295,8 @@ class Platform:
                 f"thrust, atan(ν·λ*) along x with the lateral feed-forward atan(ν·λ_y*), "
                 f"reaches {tilt:.1f}°; it must stay below {MAX_TILT_DEG:g}° (lower "
                 f"platform.amplitude_y or platform.amplitude)")
+        if self.harmonics:
+            _check_turning_points(self)
 
     def _lateral_slope(self) -> float | None:
         """max |λ̈_y*|/g with ``harmonics_y`` (None: the sine's ν·A_y)."""
@@ -389,12 +390,13 @@ def _check_motion(p: Platform) -> None:
             f"allowed (lower the amplitude of the higher harmonics)")
 
 
-def _check_turning_points(p: Platform) -> None:
+def _check_turning_points(p: Platform, phase_locked: bool = False) -> None:
     """Refuse a motion the phase lock cannot land on (turning_points.unflyable: flat turning
-    points, a plate that dawdles mid-stroke, a constraint that bends the tilt too fast),
-    naming the harmonic to lower and the amplitude to keep (its phase kept)."""
+    points, a plate that dawdles mid-stroke and, for ``phase_locked``, a constraint that
+    bends the tilt too fast), naming the harmonic to lower and the amplitude to keep (its
+    phase kept)."""
     tp = turning_points
-    why = tp.unflyable(p.amplitude, p.period, p.phase, tuple(p.harmonics))
+    why = tp.unflyable(p.amplitude, p.period, p.phase, tuple(p.harmonics), phase_locked)
     if not why:
         return
     i = max(range(len(p.harmonics)), key=lambda j: p.harmonics[j][0] ** 2 * p.harmonics[j][1])
@@ -402,7 +404,8 @@ def _check_turning_points(p: Platform) -> None:
 
     def flyable(rows) -> bool:
         return (plate_motion.velocity_sign_changes(p.amplitude, p.period, p.phase, rows) == 2
-                and not tp.unflyable(p.amplitude, p.period, p.phase, tuple(rows)))
+                and not tp.unflyable(p.amplitude, p.period, p.phase, tuple(rows),
+                                     phase_locked))
 
     keep = tp.largest_amplitude(p.amplitude, p.period, p.phase, p.harmonics, i, flyable)
     if keep > 0.0:
@@ -908,6 +911,8 @@ class Scenario:
                        if plat.amplitude_y > 0.0 else "")
                     + f" = {tilt:.1f}° must stay below {MAX_TILT_DEG:g}°; "
                     f"lower it or platform.amplitude")
+            if plat.harmonics:
+                _check_turning_points(plat, phase_locked=True)
         delay_steps(self.uncertainty.measurement_delay, self.sim.control_rate)
         est = self.estimation
         if est.enabled:

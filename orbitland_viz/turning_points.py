@@ -178,10 +178,11 @@ MAX_TILT_ACCELERATION = 6.0
 
 
 def unflyable(amplitude: float, period: float, phase: float,
-              harmonics: tuple[Harmonic, ...]) -> str:
+              harmonics: tuple[Harmonic, ...], phase_locked: bool = False) -> str:
     """Why the phase lock cannot land on this motion: ``"flat"`` (κ below
     :data:`MIN_SHARPNESS`, or S above :data:`MAX_ISOCHRONY_DEFECT`), ``"uneven"`` (S below
-    −MAX_ISOCHRONY_DEFECT: the plate dawdles mid-stroke), ``"bends"`` (tilt acceleration
+    −MAX_ISOCHRONY_DEFECT: the plate dawdles mid-stroke) and, when ``phase_locked`` (the
+    bound was measured from the phase lock's start box), ``"bends"`` (tilt acceleration
     above :data:`MAX_TILT_ACCELERATION`); ``""`` when it can. Assumes one maximum and one
     minimum per period (plate_motion.velocity_sign_changes == 2)."""
     if sharpness(amplitude, period, phase, harmonics) < MIN_SHARPNESS:
@@ -191,6 +192,7 @@ def unflyable(amplitude: float, period: float, phase: float,
         return "flat"
     if s < -MAX_ISOCHRONY_DEFECT:
         return "uneven"
-    if tilt_acceleration(amplitude, period, phase, harmonics) > MAX_TILT_ACCELERATION:
+    if phase_locked and tilt_acceleration(amplitude, period, phase,
+                                          harmonics) > MAX_TILT_ACCELERATION:
         return "bends"
     return ""

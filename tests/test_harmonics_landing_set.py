@@ -212,10 +212,13 @@ def test_a_plate_that_dawdles_mid_stroke_is_refused_in_its_terms():
 
 
 def test_a_constraint_that_bends_too_fast_is_refused_in_its_terms():
-    """A_7 = 0.018 m at 0 (sharp, κ = 2): a third of the far starts diverged. The tilt
-    acceleration along the motion is checked against an independent finite difference."""
+    """Phase-locked, A_7 = 0.018 m at 0 (sharp, κ = 2): a third of the far starts diverged.
+    The tilt acceleration along the motion is checked against a finite difference."""
     h = ((7, 0.018, 0.0),)
-    msg = _refusal(h)
+    Platform(harmonics=h)       # the bound is the phase lock's: the paper's landing accepts it
+    with pytest.raises(ScenarioError) as exc:
+        _locked(h)
+    msg = str(exc.value)
     acc = float(re.search(r"the tilt accelerates by up to ([0-9.]+) rad/s²", msg).group(1))
     t = np.linspace(0.0, T, 200001)
     f = np.arctan(-plate_motion.motion(t, A, T, PH, h)[2] / G)
@@ -225,4 +228,4 @@ def test_a_constraint_that_bends_too_fast_is_refused_in_its_terms():
                           "tilt too fast")
     assert "the phase lock lands up to 6 rad/s²" in msg
     keep = float(re.search(r"keep A_7 below ([0-9.]+) m at this phase", msg).group(1))
-    Platform(harmonics=((7, 0.98 * keep, 0.0),))
+    _locked(((7, 0.98 * keep, 0.0),))
