@@ -159,11 +159,12 @@ def _eps_step_response(s: Scenario, seconds: float) -> float:
     belief = plate_belief.Belief(2 * math.pi / T, T, (2 * math.pi / T) ** 2 / G, A, 0.0)
     st, seg = supervisor.start(plan)
     here = cs.at(shape, series, A)
+    still = build.deck_heave(s)
     delta = 0.01
     n = round(seconds * s.sim.control_rate)
     for k in range(n):
-        st, _, _ = supervisor.lock_step(lock, plan, shape, here, st, seg, belief, delta, A, 0.0,
-                                        k / s.sim.control_rate, k, G)
+        st, _, _ = supervisor.lock_step(lock, plan, shape, here, *still, st, seg, belief, delta,
+                                        A, 0.0, k / s.sim.control_rate, k, G)
     cmd = lock.eps_max * math.tanh(-lock.gain * delta / lock.eps_max)
     return st.eps / cmd
 
