@@ -68,8 +68,11 @@ def random_motions(n: int, period: float, seed: int = 29) -> list[tuple]:
     out = []
     for _ in range(n):
         k1, k2 = sorted(rng.choice(np.arange(2, 9), 2, replace=False))
-        out.append(tuple((int(k), float(rng.uniform(0.01 * A, 0.6 * amplitude_cap(k, period))),
-                          float(rng.uniform(0, 2 * math.pi))) for k in (k1, k2)))
+        # log-uniform from 1 % of A_λ to half the tilt cap: two rows at 0.6 of the cap
+        # (uniform) were all refused, the sum flattening or bending too much
+        out.append(tuple((int(k), float(math.exp(rng.uniform(
+            math.log(0.01 * A), math.log(0.5 * amplitude_cap(k, period))))),
+            float(rng.uniform(0, 2 * math.pi))) for k in (k1, k2)))
     return out
 
 
@@ -91,6 +94,20 @@ def judge(harmonics: tuple, period: float, grid: int = 7, workers: int = 1,
                    res.median_offset)
 
 
+#: The Scenario's refusals by what they say (scenario.py, turning_points.unflyable), and
+#: how the maps draw them.
+REFUSAL_KINDS = (("maxima and", "more than one max"), ("too flat", "flat turning points"),
+                 ("too uneven", "dawdles mid-stroke"), ("bends the tilt", "bends too fast"),
+                 ("°", "tilt cap"))
+REFUSAL_STYLES = {"more than one max": ("0.35", "x"), "flat turning points": ("tab:blue", "v"),
+                  "dawdles mid-stroke": ("tab:purple", "D"), "bends too fast": ("tab:orange", "^"),
+                  "tilt cap": ("0.7", "s"), "other": ("k", "+")}
+
+
+def refusal_kind(o: Outcome) -> str:
+    return next((kind for words, kind in REFUSAL_KINDS if words in o.reason), "other")
+
+
 def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) -> None:
     """One PNG per k: A_k (log) against ϑ_k, coloured by outcome."""
     import matplotlib
@@ -98,7 +115,7 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) ->
     from pathlib import Path
 
     import matplotlib.pyplot as plt
-    colours = {LANDS: "tab:green", FAILS: "tab:red", REFUSED: "0.7"}
+    colours = {LANDS: "tab:green", FAILS: "tab:red"}
     Path(folder).mkdir(parents=True, exist_ok=True)
     by_k: dict[int, list[Outcome]] = {}
     for o in outcomes:
@@ -106,11 +123,15 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) ->
             by_k.setdefault(o.harmonics[0][0], []).append(o)
     for k, rows in by_k.items():
         fig, ax = plt.subplots(figsize=(6.2, 3.6))
-        for verdict, c in colours.items():
-            sel = [o for o in rows if o.verdict == verdict]
+        groups = [(verdict, c, "s", [o for o in rows if o.verdict == verdict])
+                  for verdict, c in colours.items()]
+        for why, (c, m) in REFUSAL_STYLES.items():
+            groups.append((f"refused: {why}", c, m,
+                           [o for o in rows if o.verdict == REFUSED and refusal_kind(o) == why]))
+        for label, c, m, sel in groups:
             ax.scatter([math.degrees(o.harmonics[0][2]) for o in sel],
-                       [o.harmonics[0][1] / A for o in sel], c=c, s=60, marker="s",
-                       label=f"{verdict} ({len(sel)})")
+                       [o.harmonics[0][1] / A for o in sel], c=c, s=60, marker=m,
+                       label=f"{label} ({len(sel)})")
         ax.axvline(math.degrees((k * PH) % (2 * math.pi)), c="k", lw=0.6, ls=":")
         ax.axvline(math.degrees((k * PH + math.pi) % (2 * math.pi)), c="k", lw=0.6, ls="--")
         ax.set_yscale("log")
@@ -141,13 +162,17 @@ def main(argv: list[str] | None = None) -> int:
                    + random_motions(a.random, period))
         outcomes = [judge(h, period, a.grid, a.workers) for h in motions]
         counts: dict[str, Counter] = {}
+        kinds: Counter = Counter()
         for o in outcomes:
             key = f"k={o.harmonics[0][0]}" if len(o.harmonics) == 1 else "two"
             counts.setdefault(key, Counter())[o.verdict] += 1
+            if o.verdict == REFUSED:
+                kinds[refusal_kind(o)] += 1
         print(f"T = {period:g} s ({time.perf_counter() - t0:.0f} s)")
         for key, c in counts.items():
             acc = c[LANDS] + c[FAILS]
             print(f"  {key:5s} accepted {acc:3d}  landed {c[LANDS]:3d}  refused {c[REFUSED]:3d}")
+        print("  refused: " + ", ".join(f"{n} {kind}" for kind, n in kinds.most_common()))
         for o in outcomes:
             if o.verdict == FAILS:
                 bad += 1

@@ -122,7 +122,7 @@ def orbital_phases(lock, shape, series, here, belief, eps, x, xd, t):
     tau_v = 0.0
     if shape.general:     # the phase on the realized orbit (its time parametrization)
         ang_v, tau_v = cs.vehicle_phase(shape, series, here, x, xd,
-                                           1.0 + eps if lock.enabled else 1.0)
+                                        1.0 + eps if lock.enabled else 1.0)
         ang_p = cs.plate_phase(shape, series, t, omega)
     else:                 # the plate's phase: ωt + ϑ, or the estimate φ̂(t)
         ang_v = math.atan2(x, xd / om_v)
