@@ -199,7 +199,7 @@ PRESETS: dict[str, Preset] = {
         "(the inverse constraint, docs/harmonics.md). The Design tab reports the "
         "least-squares fit, |λ_orbit − λ*| max = 0.128 m, and the Phase tab draws the "
         "plate's own curve next to the realized orbit. Phase-locked, it lands at "
-        "t = 48.12 s, 0.1 cm from the centre, at the orbit's minimum where orbit and plate "
+        "t = 48.28 s, 0.0 cm from the centre, at the orbit's minimum where orbit and plate "
         "agree.",
         wave_shaped_plate),
     "gusty-wind-observer": Preset(
