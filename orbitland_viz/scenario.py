@@ -437,12 +437,14 @@ def _check_turning_points(p: Platform, phase_locked: bool = False) -> None:
                 f"of a sine's at λ = {lam:.3f} m, so {consequence}; {bound}")
     else:
         acc = tp.tilt_acceleration(p.amplitude, p.period, p.phase, p.harmonics)
+        sine = tp.tilt_acceleration(p.amplitude, p.period, p.phase, ())
+        w2 = p.omega ** 2
         text = (f"the constraint bends the tilt too fast: following the plate, the tilt "
-                f"accelerates by up to {acc:.1f} rad/s² (a sine's: "
-                f"{tp.tilt_acceleration(p.amplitude, p.period, p.phase, ()):.2f}), and from "
-                f"a start 1 m and 1 m/s off the orbit the vehicle crosses these bends faster "
-                f"still; the phase lock lands up to {tp.MAX_TILT_ACCELERATION:g} rad/s² "
-                f"(docs/harmonics.md)")
+                f"accelerates by up to {acc:.1f} rad/s² = {acc / w2:.1f}·ω² (a sine's: "
+                f"{sine / w2:.2f}·ω²), and from a start 1 m and 1 m/s off the orbit the "
+                f"vehicle crosses these bends faster still; the phase lock lands up to "
+                f"{tp.MAX_TILT_ACCELERATION:g}·ω² ({tp.MAX_TILT_ACCELERATION * w2:.1f} rad/s² "
+                f"at T = {p.period:g} s, docs/harmonics.md)")
     raise ScenarioError(f"platform.harmonics[{i}].amplitude", a_k, f"{text}: {fix}")
 
 

@@ -170,11 +170,14 @@ def tilt_acceleration(amplitude: float, period: float, phase: float,
 #: starts (x0, ẋ0) ∈ [−1, 1]² (docs/harmonics.md §6):
 #: |S| up to 8 (landed from every start for k = 2, 3, 5, 7; A_5 = 3 % of A_λ at S = 12.7:
 #: 22 %), the sharpness κ from 0.4 (k = 8 at κ = 0.30: 53 %; k = 6 at κ = 0.25: 31 %)
-#: and the tilt acceleration up to 6 rad/s² (sharp high harmonics beyond 8 rad/s²
-#: diverged from the far starts, A_7 = 0.018 m: a third of them).
+#: and the tilt acceleration up to 3.8·ω² (6 rad/s² at T = 5 s; sharp high harmonics
+#: beyond 5·ω² diverged from the far starts, A_7 = 0.018 m at T = 5 s: a third of them; at
+#: T = 3 s 4.6·ω² landed). From a start off the orbit at speed V the tilt must follow the
+#: constraint's bends (V/(ω·r))² times faster than on the orbit: for the fixed start box
+#: and stroke the bound scales with ω².
 MAX_ISOCHRONY_DEFECT = 8.0
 MIN_SHARPNESS = 0.4
-MAX_TILT_ACCELERATION = 6.0
+MAX_TILT_ACCELERATION = 3.8
 
 
 def unflyable(amplitude: float, period: float, phase: float,
@@ -183,7 +186,7 @@ def unflyable(amplitude: float, period: float, phase: float,
     :data:`MIN_SHARPNESS`, or S above :data:`MAX_ISOCHRONY_DEFECT`), ``"uneven"`` (S below
     −MAX_ISOCHRONY_DEFECT: the plate dawdles mid-stroke) and, when ``phase_locked`` (the
     bound was measured from the phase lock's start box), ``"bends"`` (tilt acceleration
-    above :data:`MAX_TILT_ACCELERATION`); ``""`` when it can. Assumes one maximum and one
+    above :data:`MAX_TILT_ACCELERATION`·ω²); ``""`` when it can. Assumes one maximum and one
     minimum per period (plate_motion.velocity_sign_changes == 2)."""
     if sharpness(amplitude, period, phase, harmonics) < MIN_SHARPNESS:
         return "flat"
@@ -192,7 +195,7 @@ def unflyable(amplitude: float, period: float, phase: float,
         return "flat"
     if s < -MAX_ISOCHRONY_DEFECT:
         return "uneven"
-    if phase_locked and tilt_acceleration(amplitude, period, phase,
-                                          harmonics) > MAX_TILT_ACCELERATION:
+    if phase_locked and tilt_acceleration(amplitude, period, phase, harmonics) > (
+            MAX_TILT_ACCELERATION * (2 * math.pi / period) ** 2):
         return "bends"
     return ""

@@ -227,6 +227,7 @@ def test_a_constraint_that_bends_too_fast_is_refused_in_its_terms():
     assert abs(acc - np.max(np.abs(fdd))) < 0.05
     assert msg.startswith("platform.harmonics[0].amplitude = 0.018: the constraint bends the "
                           "tilt too fast")
-    assert "the phase lock lands up to 6 rad/s²" in msg
+    assert "= 6.9·ω² (a sine's: 0.08·ω²)" in msg
+    assert "the phase lock lands up to 3.8·ω² (6.0 rad/s² at T = 5 s" in msg
     keep = float(re.search(r"keep A_7 below ([0-9.]+) m at this phase", msg).group(1))
     _locked(((7, 0.98 * keep, 0.0),))
