@@ -178,12 +178,19 @@ def phase_lock(scenario: Scenario) -> PhaseLock:
     p = landing.PhaseLockParams.from_scenario(scenario)
     eps_keep = p.eps_keep(dt)
     pl = scenario.platform
-    if shaped_orbit_lock(scenario) and turning_points.sharpness(
-            pl.amplitude, pl.period, pl.phase, pl.harmonics) < 1.0:
+    if shaped_orbit_lock(scenario):
         # flat turning points: the measured phase swings within the period with the energy
         # error there (∝ 1/|λ̈*|); passed on to ε at 0.5 s it fed energy errors back
-        # into the phase (A_8 = 1 % of A_λ: ε stuck near 0.1 and the lock never held)
-        eps_keep = math.exp(-dt / (ORBIT_EPS_FILTER * pl.period))
+        # into the phase (A_8 = 1 % of A_λ: ε stuck near 0.1 and the lock never held).
+        # The filter goes from the sine's at κ = 1 to ORBIT_EPS_FILTER·T at the flattest
+        # accepted κ; slower than needed, it damps the phase loop less (a nearly sinusoidal
+        # A_2 = 1 % of A_λ at T = 8 s, κ = 0.96, at T/2: the lock overshot, one start of 9
+        # did not land in 90 s)
+        kappa = turning_points.sharpness(pl.amplitude, pl.period, pl.phase, pl.harmonics)
+        flat = min(max((1.0 - kappa) / (1.0 - turning_points.MIN_SHARPNESS), 0.0), 1.0)
+        tau = landing.EPS_FILTER_TIME + flat * max(
+            ORBIT_EPS_FILTER * pl.period - landing.EPS_FILTER_TIME, 0.0)
+        eps_keep = math.exp(-dt / tau)
     return PhaseLock(True, float(p.gain), float(p.eps_max), eps_keep,
                      float(p.tolerance), int(p.dwell_steps(dt)), float(p.energy_tolerance),
                      float(p.energy_bound), p.lock_keep(dt), float(p.ki_dt(dt)),
