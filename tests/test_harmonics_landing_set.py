@@ -169,14 +169,18 @@ def _eps_step_response(s: Scenario, seconds: float) -> float:
     return st.eps / cmd
 
 
-def test_flat_turning_points_low_pass_eps_over_half_a_period():
-    """ε follows its command through a first-order low-pass: time constant T/2 on flat
-    turning points (κ < 1), 0.5 s on sharp ones (the sine's): after one time constant
-    1 − 1/e of the step."""
-    assert turning_points.sharpness(A, T, PH, FLAT_K8) < 1.0 < turning_points.sharpness(
-        A, T, PH, SHARP_K4)
-    assert abs(_eps_step_response(_locked(FLAT_K8), T / 2) - (1 - math.exp(-1))) < 2e-3
-    assert abs(_eps_step_response(_locked(SHARP_K4), 0.5) - (1 - math.exp(-1))) < 2e-3
+def test_flat_turning_points_low_pass_eps_over_up_to_half_a_period():
+    """ε follows its command through a first-order low-pass: its time constant goes from the
+    sine's 0.5 s at κ = 1 (and above) to T/2 at the flattest accepted κ = 0.4, linearly in
+    κ: after one time constant 1 − 1/e of the step."""
+    flattest = ((3, 0.0346, 3 * PH),)                     # κ = 0.40: T/2
+    kappa = turning_points.sharpness(A, T, PH, FLAT_K8)
+    assert abs(turning_points.sharpness(A, T, PH, flattest) - 0.4) < 0.01
+    assert 0.4 < kappa < 1.0 < turning_points.sharpness(A, T, PH, SHARP_K4)
+    tau = 0.5 + (1 - kappa) / 0.6 * (T / 2 - 0.5)
+    for h, seconds in ((FLAT_K8, tau), (SHARP_K4, 0.5)):
+        assert abs(_eps_step_response(_locked(h), seconds) - (1 - math.exp(-1))) < 2e-3
+    assert abs(_eps_step_response(_locked(flattest), T / 2) - (1 - math.exp(-1))) < 0.01
 
 
 @pytest.mark.parametrize("harmonics", [FLAT_K8, SHARP_K4], ids=["k8-flat", "k4-sharp"])
