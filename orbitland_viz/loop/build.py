@@ -151,8 +151,8 @@ _PAPER_SHAPE = ConstraintShape(False, 0.0, 1.0, (1, 1, 1, 1, 1, 1, 1), 0.0, 0.0,
 
 
 #: With flattened turning points (sharpness κ < 1, :func:`turning_points.sharpness`) the
-#: phase lock's ε is low-passed over this fraction of the plate's period instead of
-#: ``landing.EPS_FILTER_TIME`` (docs/harmonics.md §6).
+#: phase lock's ε is low-passed over up to this fraction of the plate's period (at the
+#: flattest accepted κ) instead of ``landing.EPS_FILTER_TIME`` (docs/harmonics.md §6).
 ORBIT_EPS_FILTER = 0.5
 
 
