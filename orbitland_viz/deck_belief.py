@@ -9,7 +9,10 @@ the loop reads row by row (:mod:`orbitland_viz.loop.deck_heave`). Each row k hol
   touchdown moment of ``phase-locked``: the top of the heave, where the deck's vertical
   speed is zero);
 - :data:`TRUTH`: the deck's true heave, which judges the touchdown (never read by the
-  controller).
+  controller);
+- :data:`GO`: 1 when a final descent started at t_k is predicted to touch down inside a
+  quiet window of the sea deck (:func:`go_horizon`; always 1 for a periodic heave, whose
+  touchdown is timed at a crest instead).
 
 Without ``estimation`` the controller flies the deck it was designed for: the start
 values, no drift (as along x). With ``estimation.enabled`` it sees only noisy heave
@@ -17,6 +20,15 @@ samples (σ = ``estimation.measurement_noise`` at ``estimation.measurement_rate`
 stream of its own) and believes the estimate of the filter of
 :mod:`orbitland_viz.plate_estimator`, propagated between samples: φ̂_z(t) = φ̂_j + ω̂_j(t − t_j).
 Row k uses only samples taken at or before t_k (tested).
+
+On a sea deck (``sea.enabled``) nothing is periodic: the controller sees noisy samples of
+the deck's heave (σ = ``estimation.measurement_noise``), roll and pitch (σ =
+``sea.attitude_noise``) at ``estimation.measurement_rate``, measured since
+:data:`PRE_ROLL` s before the task (the ship's motion sensor runs before the vehicle
+comes), and believes the nowcast of :func:`orbitland_viz.quiescence.predict_quiet`: its
+autoregressive forecast from the last model sample at or before t_k, read at t_k by the
+cubic Hermite interpolant of the forecast's heave and heave rate; λ̂̇_z is the forecast's
+rate interpolated linearly and λ̂̈_z that line's slope. TO_CREST is NaN there: a sea has no next crest to wait for.
 """
 
 from __future__ import annotations
@@ -29,10 +41,16 @@ from . import deck_motion
 from .plate_estimator import EstimatorParams, filter_series
 from .scenario import Scenario
 
-HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH = range(5)
-COLUMNS = 5
+HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH, GO = range(6)
+COLUMNS = 6
 #: seeds the heave sensor's noise next to noise.seed (the x sensor uses 13)
 HEAVE_STREAM = 17
+#: seeds the sea deck's motion sensor (heave, roll, pitch) next to noise.seed
+SEA_STREAM = 19
+#: s of the sea deck's measurements before t = 0: the predictor's full 240 s window
+PRE_ROLL = 240.0
+#: s after the touchdown that the quiet window covers too (the vehicle settles on the deck)
+SETTLE = 1.0
 #: grid of one period on which the nominal heave's crest is found, then refined
 CREST_SAMPLES = 4096
 
@@ -41,12 +59,15 @@ def table(scenario: Scenario) -> np.ndarray:
     """(n_steps + 1, COLUMNS): the believed heave and the truth at every control step;
     (0, COLUMNS) when the deck does not heave."""
     p = scenario.platform
-    if not deck_motion.heaves(p):
+    if not deck_motion.heaving(scenario):
         return np.zeros((0, COLUMNS))
     t = np.arange(scenario.n_steps + 1) / scenario.sim.control_rate
     out = np.empty((t.size, COLUMNS))
-    out[:, TRUTH] = deck_motion.heave(p, t).position
-    if scenario.estimation.enabled:
+    out[:, TRUTH] = deck_motion.true_heave(scenario, t).position
+    out[:, GO] = 1.0
+    if deck_motion.sea_on(scenario):
+        _sea(scenario, t, out)
+    elif scenario.estimation.enabled:
         _estimated(scenario, t, out)
     else:
         _nominal(p, t, out)
@@ -79,7 +100,7 @@ def samples(scenario: Scenario) -> tuple[np.ndarray, float]:
     e = scenario.estimation
     h = 1.0 / e.measurement_rate
     n = math.floor(scenario.task.duration / h + 1e-9) + 1
-    z = deck_motion.heave(scenario.platform, np.arange(n) * h).position
+    z = deck_motion.true_heave(scenario, np.arange(n) * h).position
     rng = np.random.default_rng([scenario.noise.seed, HEAVE_STREAM])
     return z + e.measurement_noise * rng.standard_normal(n), h
 
@@ -99,3 +120,58 @@ def _estimated(scenario: Scenario, t: np.ndarray, out: np.ndarray) -> None:
     out[:, RATE] = amp * omega * np.cos(phase)
     out[:, ACCELERATION] = -omega * omega * out[:, HEAVE]
     out[:, TO_CREST] = ((0.5 * np.pi - phase) % (2 * np.pi)) / omega
+
+
+def go_horizon(scenario: Scenario) -> float:
+    """The quiet window's horizon, s: the final descent from the hold clearance
+    (``control.lock_hold_height`` at the plan's rate) and :data:`SETTLE` after it."""
+    task = scenario.task
+    rate = abs(task.landing_altitude - task.start_altitude) / (task.ramp_end - task.ramp_start)
+    return scenario.control.lock_hold_height / rate + SETTLE
+
+
+def sea_samples(scenario: Scenario) -> tuple[np.ndarray, float, float]:
+    """(samples (n, 3), h, t0): the sea deck's measured heave (m), roll and pitch (rad),
+    the true deck plus Gaussian noise, sample i at t0 + i·h from t0 = −PRE_ROLL to the end of
+    the task."""
+    e = scenario.estimation
+    h = 1.0 / e.measurement_rate
+    first = -math.floor(PRE_ROLL / h + 1e-9)
+    n = math.floor(scenario.task.duration / h + 1e-9) + 1 - first
+    t = (first + np.arange(n)) * h
+    att = deck_motion.true_attitude(scenario, t)
+    truth = np.column_stack([deck_motion.true_heave(scenario, t).position, att])
+    rng = np.random.default_rng([scenario.noise.seed, SEA_STREAM])
+    sigma = np.array([e.measurement_noise, *[math.radians(scenario.sea.attitude_noise)] * 2])
+    return truth + sigma * rng.standard_normal((n, 3)), h, first * h
+
+
+def sea_prediction(scenario: Scenario, t: np.ndarray):
+    """The quiet-window prediction (:func:`orbitland_viz.quiescence.predict_quiet`) at the
+    times ``t`` from :func:`sea_samples`, over :func:`go_horizon` with the limits
+    ``control.deck_quiet_rate`` and ``control.deck_quiet_tilt``."""
+    from .quiescence import QuietLimits, predict_quiet
+
+    ys, h, t0 = sea_samples(scenario)
+    c = scenario.control
+    limits = QuietLimits(c.deck_quiet_rate, math.radians(c.deck_quiet_tilt))
+    return predict_quiet(ys, h, t, go_horizon(scenario), limits, start_time=t0)
+
+
+def _sea(scenario: Scenario, t: np.ndarray, out: np.ndarray) -> None:
+    pred = sea_prediction(scenario, t)
+    step = float(pred.offsets[1] - pred.offsets[0])
+    # the cubic Hermite interpolant between the anchor's point and the next, at t_k
+    s = (t - pred.anchor) / step
+    h0, h1 = pred.heave[:, 0], pred.heave[:, 1]
+    m0, m1 = step * pred.heave_rate[:, 0], step * pred.heave_rate[:, 1]
+    s2, s3 = s * s, s * s * s
+    out[:, HEAVE] = ((2 * s3 - 3 * s2 + 1) * h0 + (s3 - 2 * s2 + s) * m0
+                     + (-2 * s3 + 3 * s2) * h1 + (s3 - s2) * m1)
+    # the rate and the acceleration from the forecast's five-point rates, linear between
+    # them: the Hermite's own curvature would weigh the noisy anchor sample 6/Δ² times
+    r0, r1 = pred.heave_rate[:, 0], pred.heave_rate[:, 1]
+    out[:, RATE] = r0 + s * (r1 - r0)
+    out[:, ACCELERATION] = (r1 - r0) / step
+    out[:, TO_CREST] = np.nan
+    out[:, GO] = pred.quiet.astype(float)

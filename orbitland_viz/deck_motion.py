@@ -196,3 +196,99 @@ class _Still(NamedTuple):
 def _still(p) -> _Still:
     """The platform at its start values, without drift (duck-typed for :func:`axis`)."""
     return _Still(p.period, p.phase, p.amplitude, 2 * math.pi / p.period)
+
+
+# --- The scenario's truth: the periodic platform plus the sea (docs/deck.md §4) -------------
+#
+# Every reader of the deck's true motion (the run's platform columns, the sensors, the
+# belief table's truth, the touchdown) goes through these functions, so the sea's surge,
+# sway, heave, roll and pitch add to the platform's in one place. With ``sea.enabled``
+# false they return what the platform functions above return, bit for bit.
+
+def sea_on(scenario) -> bool:
+    """True when the scenario's deck carries a sea state (``sea.enabled``)."""
+    return bool(scenario.sea.enabled)
+
+
+def moves(scenario) -> bool:
+    """True when the deck does more than slide along x and y: it heaves, tilts or sits on
+    a ship in a sea."""
+    p = scenario.platform
+    return heaves(p) or tilts(p) or sea_on(scenario)
+
+
+def heaving(scenario) -> bool:
+    """True when the true deck moves vertically (the platform's heave or a sea)."""
+    return heaves(scenario.platform) or sea_on(scenario)
+
+
+def tilting(scenario) -> bool:
+    """True when the true deck rolls or pitches (the platform's or a sea's)."""
+    return tilts(scenario.platform) or sea_on(scenario)
+
+
+_SEA_CACHE: dict = {}
+_SEA_CACHE_SIZE = 8
+
+
+def sea_motion(scenario, t: ArrayLike):
+    """The sea's :class:`~orbitland_viz.sea_state.SeaMotion` at ``t`` (s), or None without a
+    sea. Cached on the sea and the times: a run reads it for x, y, heave and attitude."""
+    if not sea_on(scenario):
+        return None
+    from . import sea_state    # scenario imports this module; sea_state imports scenario
+
+    arr = np.asarray(t, dtype=float)
+    key = (scenario.sea, arr.shape, hash(arr.tobytes()))
+    hit = _SEA_CACHE.get(key)
+    if hit is None:
+        hit = sea_state.deck_motion(scenario.sea, arr)
+        if len(_SEA_CACHE) >= _SEA_CACHE_SIZE:
+            _SEA_CACHE.pop(next(iter(_SEA_CACHE)))
+        _SEA_CACHE[key] = hit
+    return hit
+
+
+def _plus(a: Axis, sea, name: str) -> Axis:
+    if sea is None:
+        return a
+    return Axis(a.position + getattr(sea, name), a.velocity + getattr(sea, name + "_rate"),
+                a.acceleration + getattr(sea, name + "_acceleration"))
+
+
+def true_x(scenario, t: ArrayLike) -> Axis:
+    """The deck's true x: λ*(t) (:func:`x_axis`) plus the sea's surge."""
+    return _plus(x_axis(scenario.platform, t), sea_motion(scenario, t), "surge")
+
+
+def true_y(scenario, t: ArrayLike) -> Axis:
+    """The deck's true y: λ_y*(t) (:func:`y_axis`) plus the sea's sway."""
+    return _plus(y_axis(scenario.platform, t), sea_motion(scenario, t), "sway")
+
+
+def true_heave(scenario, t: ArrayLike) -> Axis:
+    """The deck's true altitude above ``task.landing_altitude``: λ_z*(t) plus the sea's
+    heave, m."""
+    return _plus(heave(scenario.platform, t), sea_motion(scenario, t), "heave")
+
+
+def true_attitude(scenario, t: ArrayLike) -> np.ndarray:
+    """(N, 2) the deck's true roll and pitch, rad: the platform's plus the sea's."""
+    out = attitude(scenario.platform, t)
+    sea = sea_motion(scenario, t)
+    if sea is not None:
+        out = out + np.column_stack([np.atleast_1d(sea.roll), np.atleast_1d(sea.pitch)])
+    return out
+
+
+def true_centre(scenario, t: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """((N, 3), (N, 3)): the pad centre's true position (x, y, altitude up) and velocity,
+    :func:`centre` plus the sea's surge, sway and heave."""
+    if not sea_on(scenario):
+        return centre(scenario.platform, scenario.task.landing_altitude, t)
+    ax, ay, az = true_x(scenario, t), true_y(scenario, t), true_heave(scenario, t)
+    pos = np.column_stack([np.atleast_1d(ax.position), np.atleast_1d(ay.position),
+                           scenario.task.landing_altitude + np.atleast_1d(az.position)])
+    vel = np.column_stack([np.atleast_1d(ax.velocity), np.atleast_1d(ay.velocity),
+                           np.atleast_1d(az.velocity)])
+    return pos, vel

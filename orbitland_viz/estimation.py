@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import plate_motion
+from . import deck_motion, plate_motion
 from .scenario import MAX_TILT_DEG, Scenario, nu_from_period
 
 #: The family's grid: geometric nodes in T and in A, neighbours at most this far apart
@@ -51,12 +51,15 @@ def first_guess(scenario: Scenario) -> tuple[float, float, float]:
 
 
 def measurements(scenario: Scenario) -> tuple[np.ndarray, float]:
-    """(samples, h): the sensor's λ*(t_j) + n_j, t_j = j·h, h = 1/f_m, over the task."""
+    """(samples, h): the sensor's λ*(t_j) (+ the sea's surge) + n_j, t_j = j·h, h = 1/f_m, over the task."""
     e = scenario.estimation
     h = 1.0 / e.measurement_rate
     n = math.floor(scenario.task.duration / h + 1e-9) + 1
     t = np.arange(n) * h
     lam, _ = plate_motion.position(scenario.platform, t)
+    sea = deck_motion.sea_motion(scenario, t)
+    if sea is not None:         # the sensor sees the deck: the sea's surge too
+        lam = lam + sea.surge
     rng = np.random.default_rng([scenario.noise.seed, SENSOR_STREAM])
     return lam + e.measurement_noise * rng.standard_normal(n), h
 

@@ -180,7 +180,7 @@ def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown
     else:
         w = p.omega
         plate_phase = w * tk + p.phase
-    lam, lam_y, centre_alt = deck_motion.centre(p, task.landing_altitude, tk)[0][0]
+    lam, lam_y, centre_alt = deck_motion.true_centre(scenario, tk)[0][0]
     x, y = state[k, 0], state[k, 1]
     dx, dy = float(x - lam), float(y - lam_y)
     point_vel = _deck_point_velocity(scenario, tk, (dx, dy, float(altitude[k] - floor[k])))
@@ -188,7 +188,7 @@ def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown
            float(-state[k, 8] - point_vel[2]))
     vehicle_phase = math.atan2(x, state[k, 6] / w)
     err = math.degrees((vehicle_phase - plate_phase + math.pi) % (2 * math.pi) - math.pi)
-    roll, pitch = (float(a) for a in deck_motion.attitude(p, tk)[0])
+    roll, pitch = (float(a) for a in deck_motion.true_attitude(scenario, tk)[0])
     on_deck = deck_motion.deck_frame((dx, dy, centre_alt - altitude[k]), roll, pitch)
     ex, ey = float(on_deck[0]), float(on_deck[1])
     half = task.plate_size / 2
@@ -219,11 +219,10 @@ def touchdown(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> Touchdown
 def _deck_surface(scenario: Scenario, t: np.ndarray, state: np.ndarray) -> np.ndarray:
     """(N,) the altitude of the deck's surface straight below the vehicle, m: the landing
     altitude for the paper's plate."""
-    p, task = scenario.platform, scenario.task
-    if not (deck_motion.heaves(p) or deck_motion.tilts(p)):
-        return np.full(t.shape, task.landing_altitude)
-    pos, _ = deck_motion.centre(p, task.landing_altitude, t)
-    att = deck_motion.attitude(p, t)
+    if not deck_motion.moves(scenario):
+        return np.full(t.shape, scenario.task.landing_altitude)
+    pos, _ = deck_motion.true_centre(scenario, t)
+    att = deck_motion.true_attitude(scenario, t)
     n = deck_motion.normal(att[:, 0], att[:, 1])
     dx, dy = state[:, 0] - pos[:, 0], state[:, 1] - pos[:, 1]
     return pos[:, 2] - (n[:, 0] * dx + n[:, 1] * dy) / n[:, 2]
@@ -234,16 +233,15 @@ def _deck_point_velocity(scenario: Scenario, tk: float, offset: tuple[float, flo
     """The velocity (x, y, up) of the deck's material point at ``offset`` (x, y, up) from
     the pad's centre at tk: the centre's velocity plus the turn of the deck, by a central
     difference of c(t) + R(t) R(tk)ᵀ r."""
-    p, task = scenario.platform, scenario.task
-    _, vel = deck_motion.centre(p, task.landing_altitude, tk)
-    if not deck_motion.tilts(p):
+    _, vel = deck_motion.true_centre(scenario, tk)
+    if not deck_motion.tilting(scenario):
         return vel[0]
     flip = np.diag([1.0, 1.0, -1.0])        # (x, y, up) ↔ the rotation's (x, y, z down)
-    roll, pitch = deck_motion.attitude(p, tk)[0]
+    roll, pitch = deck_motion.true_attitude(scenario, tk)[0]
     body = deck_motion.rotation(roll, pitch).T @ (flip @ np.asarray(offset))
 
     def point(ti: float) -> np.ndarray:
-        r, q = deck_motion.attitude(p, ti)[0]
+        r, q = deck_motion.true_attitude(scenario, ti)[0]
         return flip @ (deck_motion.rotation(r, q) @ body)
 
     return vel[0] + (point(tk + h) - point(tk - h)) / (2 * h)

@@ -402,9 +402,9 @@ class Run:
 
     @property
     def deck_moves(self) -> bool:
-        """The deck heaves or tilts: its arrays are in the NPZ and the CSV."""
-        p = self.scenario.platform
-        return deck_motion.heaves(p) or deck_motion.tilts(p)
+        """The deck heaves or tilts (or rides a sea): its arrays are in the NPZ and the
+        CSV."""
+        return deck_motion.moves(self.scenario)
 
     @property
     def ok(self) -> bool:
@@ -557,8 +557,8 @@ def run(scenario: Scenario, *, design_result: Design | None = None,
     traj: Trajectory = simulate(scenario, dsg, plate)
     t2 = time.perf_counter()
     lateral = platform_y(scenario, traj.t)
-    heave = deck_motion.heave(scenario.platform, traj.t).position
-    attitude = deck_motion.attitude(scenario.platform, traj.t)
+    heave = deck_motion.true_heave(scenario, traj.t).position
+    attitude = deck_motion.true_attitude(scenario, traj.t)
 
     def made(met: Metrics | None, timings: dict) -> Run:
         return Run(scenario, dsg, traj.t, traj.state, traj.zeta, traj.inputs,

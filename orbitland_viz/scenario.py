@@ -34,6 +34,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+import numpy as np
+
 from . import deck_motion, plate_motion, turning_points
 from .physics import G
 from .sea_state import Sea
@@ -764,6 +766,8 @@ DISTURBANCE_OBSERVER_RANGE = (0.5, 50.0)
 CONSTRAINT_FAMILIES = ("roll", "pitch")
 SCHEDULES = ("time", "phase")
 LANDINGS = ("paper", "phase-locked")
+#: when ``phase-locked`` closes the last clearance over a sea deck (docs/deck.md)
+DECK_TIMINGS = ("predicted", "on-arrival")
 LATERALS = ("ignored", "stabilized")
 #: κ2 of (36a)/(37b): as derived (ERRATA 6), or as printed, half of it (teaching only).
 KAPPA2_FORMS = ("corrected", "printed")
@@ -800,6 +804,11 @@ class Control:
       drag of the wind, a wrong mass or thrust gain) and the law cancels it, through the
       thrust (z), the constraint's tilt (x) and, with ``lateral = "stabilized"``, the
       steering angle (y).
+    - ``deck_timing`` (a heaving deck, ``phase-locked`` only): ``predicted`` (the default)
+      times the last descent, at a crest of a periodic heave or, over a sea, when it is
+      predicted to touch down in a quiet window (small heave rate below
+      ``deck_quiet_rate`` m/s, tilt below ``deck_quiet_tilt`` degrees; docs/deck.md);
+      ``on-arrival`` is the baseline that closes the clearance as soon as it is locked.
     - ``kappa2``: ``corrected`` (the default) designs with κ2 of (19b) as Section II
       derives it, [0, −2gλ̇*(1 + ν²λ*²), 0, 0] for the paper's constraint (ERRATA 6);
       ``printed`` designs with the value printed in (36a)/(37b), half of that: the
@@ -822,9 +831,20 @@ class Control:
     lateral: str = "ignored"
     disturbance_observer: float = 0.0
     kappa2: str = "corrected"
+    deck_timing: str = "predicted"
+    deck_quiet_rate: float = 0.3
+    deck_quiet_tilt: float = 2.0
 
     def __post_init__(self) -> None:
         _set(self, "family", _choice("control.family", self.family, CONSTRAINT_FAMILIES))
+        _set(self, "deck_timing", _choice("control.deck_timing", self.deck_timing,
+                                          DECK_TIMINGS))
+        _set(self, "deck_quiet_rate", _number(
+            "control.deck_quiet_rate", self.deck_quiet_rate, 0.0, 5.0, lo_open=True,
+            why=" m/s, the largest |heave rate| of a quiet window"))
+        _set(self, "deck_quiet_tilt", _number(
+            "control.deck_quiet_tilt", self.deck_quiet_tilt, 0.0, 20.0, lo_open=True,
+            why=" deg, the largest deck tilt of a quiet window"))
         _set(self, "kappa2", _choice("control.kappa2", self.kappa2, KAPPA2_FORMS))
         _set(self, "lateral", _choice("control.lateral", self.lateral, LATERALS))
         _set(self, "schedule", _choice("control.schedule", self.schedule, SCHEDULES))
@@ -1018,13 +1038,17 @@ def _check_deck_clearance(s: Scenario) -> None:
     (its lowest point, the pad's edge included), and the vehicle starts above its highest
     point. The drift's envelope e(t) = A(t)/A_λ scales the heave and the tilt."""
     p, task = s.platform, s.task
-    if not (deck_motion.heaves(p) or deck_motion.tilts(p)):
+    if not deck_motion.moves(s):
         return
     a_end = p.amplitude + p.amplitude_rate * task.duration
     env = max(1.0, a_end / p.amplitude)
     up, down = deck_motion.max_heave(p) if deck_motion.heaves(p) else (0.0, 0.0)
     tilt = env * max(p.roll_amplitude, p.pitch_amplitude)
-    if env > 1.0:
+    what = "its heave"
+    if s.sea.enabled:       # deterministic per seed: the extremes over the task
+        env, what = 1.0, f"its heave over the task in this sea (sea.seed = {s.sea.seed})"
+        up, down, tilt = _sea_deck_extremes(s)
+    elif env > 1.0:
         if math.degrees(tilt) > MAX_DECK_TILT_DEG:
             raise ScenarioError(
                 "platform.amplitude_rate", p.amplitude_rate,
@@ -1043,7 +1067,7 @@ def _check_deck_clearance(s: Scenario) -> None:
     if lowest <= 0.0:
         raise ScenarioError(
             "task.landing_altitude", task.landing_altitude,
-            f"the deck's lowest point, its heave ({env * down:.3g} m down) and its tilted "
+            f"the deck's lowest point, {what} ({env * down:.3g} m down) and its tilted "
             f"pad's corner ({edge:.3g} m) below the landing altitude, would reach "
             f"{lowest:.3g} m, at or below the ground: raise task.landing_altitude above "
             f"{env * down + edge:.3g} m or lower the heave and tilt")
@@ -1055,6 +1079,21 @@ def _check_deck_clearance(s: Scenario) -> None:
             f"the vehicle starts at altitude {start:.3g} m (−z), at or below the deck's "
             f"highest point, {highest:.3g} m (task.landing_altitude + the heave up + the "
             f"tilted pad's corner): start higher (z below {-highest:.3g} m)")
+
+
+#: Hz of the grid on which a sea deck's extremes over the task are found (its fastest
+#: components, 6 ωp, are sampled 8 times a period or more for Tp ≥ 2 s)
+SEA_CHECK_RATE = 25.0
+
+
+def _sea_deck_extremes(s: Scenario) -> tuple[float, float, float]:
+    """(highest heave, deepest heave, largest tilt) of the true deck (the platform plus the
+    sea) over [0, task.duration], m, m, rad."""
+    t = np.linspace(0.0, s.task.duration, max(2, math.ceil(s.task.duration * SEA_CHECK_RATE)))
+    z = deck_motion.true_heave(s, t).position
+    att = deck_motion.true_attitude(s, t)
+    tilt = deck_motion.tilt_angle(att[:, 0], att[:, 1])
+    return float(max(np.max(z), 0.0)), float(max(-np.min(z), 0.0)), float(np.max(tilt))
 
 
 def _check_drift(plat: Platform, duration: float, slope_factor: float) -> None:

@@ -62,6 +62,8 @@ class Sea:
     travel towards, from the bow: 180 = head seas, 90 = beam seas from starboard.
     ``vessel`` names a hull of :data:`orbitland_viz.vessels.VESSELS`. ``seed`` draws the
     components' frequencies and phases; ``n_components`` is their number.
+    ``attitude_noise`` (deg) is σ of the deck's measured roll and pitch (a motion reference
+    unit's; the heave's σ is ``estimation.measurement_noise``, docs/deck.md).
 
     The defaults are Bales' North Atlantic sea state 3 (Hs 0.88 m, modal period 7.5 s).
     """
@@ -75,6 +77,7 @@ class Sea:
     vessel: str = "patrol-30"
     seed: int = 0
     n_components: int = 256
+    attitude_noise: float = 0.06
 
     def __post_init__(self) -> None:
         # scenario imports this module for its group table; its checks are imported here,
@@ -103,6 +106,9 @@ class Sea:
         _set(self, "vessel", _choice("sea.vessel", self.vessel, vessels.names()))
         _set(self, "seed", _integer("sea.seed", self.seed, 0, 2**32 - 1))
         _set(self, "n_components", _integer("sea.n_components", self.n_components, 1, 1024))
+        _set(self, "attitude_noise", _number(
+            "sea.attitude_noise", self.attitude_noise, 0.0, 5.0,
+            why=" deg, σ of the deck's measured roll and pitch"))
 
     @property
     def peak_frequency(self) -> float:

@@ -128,6 +128,8 @@ def platform_x(scenario: Scenario, design, t: np.ndarray) -> np.ndarray:
     """λ*(t), the plate's true position: the orbit (34) for the paper's sine, the sum of
     harmonics otherwise (the realized orbit may differ from it, docs/harmonics.md)."""
     p = scenario.platform
+    if deck_motion.sea_on(scenario):             # the periodic deck plus the sea's surge
+        return deck_motion.true_x(scenario, t).position
     if not p.harmonics and not plate_motion.drifts(p):
         return design.orbit(t)[0]
     return deck_motion.x_axis(p, t).position     # drifting, harmonics, or both
@@ -137,6 +139,8 @@ def platform_y(scenario: Scenario, t: np.ndarray) -> np.ndarray:
     """λ_y*(t) = A_y sin(2πt/T + ϑ_y) (+ ``harmonics_y``), the plate's true lateral
     position (zeros for A_y = 0)."""
     p = scenario.platform
+    if deck_motion.sea_on(scenario):             # the periodic deck plus the sea's sway
+        return deck_motion.true_y(scenario, t).position
     if plate_motion.drifts(p) or p.harmonics_y:
         return deck_motion.y_axis(p, t).position
     return p.amplitude_y * np.sin(p.omega * np.asarray(t, dtype=float) + p.phase_y)

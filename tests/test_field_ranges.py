@@ -128,6 +128,9 @@ NUMERIC: dict[str, list[Range]] = {
     "sea.heading": [Range(-360.0, 360.0)],
     "sea.seed": [Range(0, 2**32 - 1, integer=True)],
     "sea.n_components": [Range(1, 1024, integer=True)],
+    "sea.attitude_noise": [Range(0.0, 5.0)],
+    "control.deck_quiet_rate": [Range(0.0, 5.0, lo_open=True)],
+    "control.deck_quiet_tilt": [Range(0.0, 20.0, lo_open=True)],
 }
 CHOICES: dict[str, tuple[str, ...]] = {
     "control.family": ("roll", "pitch"),
@@ -135,6 +138,7 @@ CHOICES: dict[str, tuple[str, ...]] = {
     "control.landing": ("paper", "phase-locked"),
     "control.lateral": ("ignored", "stabilized"),
     "control.kappa2": ("corrected", "printed"),
+    "control.deck_timing": ("predicted", "on-arrival"),
     "sim.plant": ("model28", "rigid_body"),
     "sea.spectrum": ("jonswap", "pierson-moskowitz"),
     "sea.vessel": ("patrol-30", "osv-60"),

@@ -204,8 +204,9 @@ def deck_heave(scenario: Scenario) -> tuple[DeckHeave, np.ndarray]:
     or a still deck and an empty table."""
     table = deck_belief.table(scenario)
     heaving = table.shape[0] > 0
-    return (DeckHeave(heaving, heaving and scenario.control.landing == "phase-locked"),
-            table)
+    c = scenario.control
+    timed = heaving and c.landing == "phase-locked" and c.deck_timing == "predicted"
+    return DeckHeave(heaving, timed, timed and bool(scenario.sea.enabled)), table
 
 
 def plan(t: Task) -> Plan:

@@ -14,16 +14,21 @@ the deck's motion never depends on the vehicle), read at row k. With the deck st
   plan's rate and arrives at the next predicted crest after it could arrive. There the
   deck's vertical speed is zero and it is about to sink away: a tracking error in speed
   meets a deck that does not rise into the vehicle.
+- Over a sea deck (``DeckHeave.predicted``) nothing is periodic: once locked, the plan
+  pauses at the hold clearance until the table's GO says that a final descent started
+  now is predicted to touch down inside a quiet window (small heave rate, small tilt),
+  then closes the clearance (:func:`go_time`).
 """
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 from .jit import stage
 
 #: the columns of the belief table (orbitland_viz.deck_belief)
-HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH = range(5)
+HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH, GO = range(6)
 
 
 class DeckHeave(NamedTuple):
@@ -31,8 +36,10 @@ class DeckHeave(NamedTuple):
 
     #: the deck heaves: the table has a row per step
     enabled: bool
-    #: ``phase-locked``: the touchdown is timed at a crest
+    #: ``phase-locked`` with ``control.deck_timing = "predicted"``: the touchdown is timed
     timed: bool
+    #: a sea deck, timed: the plan holds its clearance until the table's GO (else at a crest)
+    predicted: bool
 
 
 @stage
@@ -61,3 +68,13 @@ def feed_forward(guide, v):
 def floor(deck, table, k, landing_altitude):
     """The true altitude of the deck at step k, m: the touchdown is judged against it."""
     return landing_altitude + table[k, TRUTH] if deck.enabled else landing_altitude
+
+
+@stage
+def go_time(table, k, t, altitude, hold):
+    """t once the plan holds at the clearance ``hold`` and GO is set at step k (a final
+    descent started now touches down in a predicted quiet window), else +inf: keep
+    holding."""
+    if altitude == hold and table[k, GO] > 0.5:
+        return t
+    return math.inf

@@ -170,7 +170,9 @@ def lock_step(lock, plan, shape, here, deck, deck_table, st, seg, belief, delta,
             alt_freeze = toward(seg, plan.rate, t)[0]
             t_start = max(t, plan.ramp_start)
             t_arrive = t_start + (alt_freeze - plan.landing) / plan.rate
-            if deck.timed:      # the touchdown is the plan's entry into the band
+            if deck.predicted:  # a sea: hold the clearance until a quiet window comes
+                alt_freeze, t_go = lock.hold_altitude, math.inf
+            elif deck.timed:    # the touchdown is the plan's entry into the band
                 t_go = t_start + deck_heave.wait_for_crest(
                     deck_table, k, t, t_arrive - TOUCHDOWN_BAND / plan.rate, belief.period)
             else:
@@ -183,6 +185,8 @@ def lock_step(lock, plan, shape, here, deck, deck_table, st, seg, belief, delta,
     elif locked and (abs(d_f) > lock.unlock_factor * lock.tolerance
                      or abs(i_f) > lock.unlock_factor * lock.energy_tolerance):
         locked = False
+    elif locked and deck.predicted and t_go == math.inf:
+        t_go = deck_heave.go_time(deck_table, k, t, toward(seg, plan.rate, t)[0], alt_freeze)
     return LockState(eps, sig, d_f, i_f, dwell, locked, t_go, alt_freeze), nu_p, i_raw
 
 
