@@ -28,7 +28,8 @@ the deck's heave (σ = ``estimation.measurement_noise``), roll and pitch (σ =
 comes), and believes the nowcast of :func:`orbitland_viz.quiescence.predict_quiet`: its
 autoregressive forecast from the last model sample at or before t_k, read at t_k by the
 cubic Hermite interpolant of the forecast's heave and heave rate; λ̂̇_z is the forecast's
-rate interpolated linearly and λ̂̈_z that line's slope. TO_CREST is NaN there: a sea has no next crest to wait for.
+rate interpolated linearly and λ̂̈_z that line's slope. TO_CREST is NaN there: a sea has
+no next crest to wait for.
 """
 
 from __future__ import annotations

@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from . import plate_motion
+from . import plate_motion, sea_state
 from .physics import G
 
 Harmonic = plate_motion.Harmonic
@@ -236,8 +236,6 @@ def sea_motion(scenario, t: ArrayLike):
     sea. Cached on the sea and the times: a run reads it for x, y, heave and attitude."""
     if not sea_on(scenario):
         return None
-    from . import sea_state    # scenario imports this module; sea_state imports scenario
-
     arr = np.asarray(t, dtype=float)
     key = (scenario.sea, arr.shape, hash(arr.tobytes()))
     hit = _SEA_CACHE.get(key)

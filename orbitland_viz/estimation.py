@@ -51,7 +51,8 @@ def first_guess(scenario: Scenario) -> tuple[float, float, float]:
 
 
 def measurements(scenario: Scenario) -> tuple[np.ndarray, float]:
-    """(samples, h): the sensor's λ*(t_j) (+ the sea's surge) + n_j, t_j = j·h, h = 1/f_m, over the task."""
+    """(samples, h): the sensor's λ*(t_j) + n_j, t_j = j·h, h = 1/f_m, over the task; on a
+    sea deck λ* includes the sea's surge (the deck the sensor sees)."""
     e = scenario.estimation
     h = 1.0 / e.measurement_rate
     n = math.floor(scenario.task.duration / h + 1e-9) + 1
