@@ -115,6 +115,45 @@ def heaving_deck() -> Scenario:
                                  "control.landing": "phase-locked", "task.duration": 90.0})
 
 
+#: A ship deck in a sea the controller knows only through its measurements (docs/deck.md,
+#: "Ship-deck presets"): the x-orbit of the paper at the sea's peak period, the descent
+#: from 5 m at about 0.25 m/s, held 0.6 m above the deck until a quiet window comes.
+SHIP_DECK = {"sea.enabled": True, "sea.spectrum": "jonswap", "sea.seed": 0,
+             "platform.amplitude": 1.0, "platform.phase": 0.0,
+             "task.start_altitude": 5.0, "initial_state.z": -5.0, "task.ramp_start": 5.0,
+             "task.ramp_end": 17.0, "task.duration": 120.0, "task.deck_tilt_limit": 3.0,
+             "control.landing": "phase-locked", "control.lock_hold_height": 0.6,
+             "control.lock_tolerance_deg": 10.0, "control.deck_timing": "predicted",
+             "estimation.enabled": True}
+
+
+def _all_at_once(base: Scenario, values: dict) -> Scenario:
+    """``base`` with ``values`` set together: the deck's clearance is checked on the whole
+    (one field at a time would pass through decks that the start altitude does not clear)."""
+    d = base.to_dict()
+    for path, value in values.items():
+        group, name = path.split(".")
+        d[group][name] = value
+    return Scenario.from_dict(d)
+
+
+def ship_deck_ss3() -> Scenario:
+    """Bales' North Atlantic sea state 3 on the offshore supply vessel's 8 m pad."""
+    return _all_at_once(paper_case1(), {
+        **SHIP_DECK, "sea.significant_height": 0.88, "sea.peak_period": 7.5,
+        "sea.heading": 150.0, "sea.vessel": "osv-60", "platform.period": 7.5,
+        "task.plate_size": 8.0, "task.landing_altitude": 1.5})
+
+
+def ship_deck_ss4() -> Scenario:
+    """Bales' North Atlantic sea state 4 on the patrol boat's 4 m pad."""
+    return _all_at_once(paper_case1(), {
+        **SHIP_DECK, "sea.significant_height": 1.88, "sea.peak_period": 8.8,
+        "sea.heading": 165.0, "sea.vessel": "patrol-30", "platform.period": 8.8,
+        "task.plate_size": 4.0, "task.landing_altitude": 2.0,
+        "control.deck_quiet_rate": 0.5})
+
+
 def rigid_body() -> Scenario:
     return _with(paper_case1(), {**ROLL_AND_PITCH, "sim.plant": "rigid_body"})
 
@@ -220,6 +259,26 @@ PRESETS: dict[str, Preset] = {
         "Set Options → landing strategy to paper: it touches down as it arrives, at "
         "t = 44.68 s, while the deck rises at 0.35 m/s.",
         heaving_deck),
+    "ship-deck-ss3": Preset(
+        "A ship deck in sea state 3, known through its measurements",
+        "Bales' North Atlantic sea state 3 (Hs 0.88 m, modal period 7.5 s) in bow-quartering "
+        "seas moves the 60 m supply vessel's 8 m pad, and the controller knows the deck "
+        "only through its measurements (docs/deck.md). Phase-locked holds 0.6 m above the "
+        "deck until its forecast predicts a quiet window: Touchdown shows it landed at "
+        "t = 18.61 s after a wait of 3.8 s, sinking 0.362 m/s onto a deck tilted 1.1°. In "
+        "this sea the baseline does as well: with Options → deck timing = on-arrival it "
+        "lands at t = 16.93 s, on a deck tilted 0.3°.",
+        ship_deck_ss3),
+    "ship-deck-ss4": Preset(
+        "A ship deck in sea state 4: wait for a quiet window",
+        "Bales' sea state 4 (Hs 1.88 m, modal period 8.8 s) heaves the 30 m patrol boat's "
+        "4 m pad by metres and pitches it by degrees, and the controller knows the deck "
+        "only through its measurements (docs/deck.md). Phase-locked holds 0.6 m above the "
+        "deck until a quiet window is predicted: Touchdown shows it landed at t = 43.70 s "
+        "after a wait of 29.2 s, sinking 0.268 m/s onto a deck tilted 0.7°. With Options → "
+        "deck timing = on-arrival it goes down as it arrives, a hard landing at "
+        "t = 16.90 s on a deck tilted 3.1°.",
+        ship_deck_ss4),
     "rigid-body": Preset(
         "The rigid-body attitude dynamics (26c) in the loop",
         "The plant integrates (26c) with the inertia J_b (Options → plant = rigid_body), "

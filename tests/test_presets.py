@@ -20,7 +20,8 @@ from orbitland_viz.scenario import Scenario
 
 TEACHING = ("paper-far-start", "phase-locked-far-start", "printed-kappa2", "lateral-noise",
             "sideways-plate", "drifting-plate-estimated", "wave-shaped-plate",
-            "gusty-wind-observer", "rigid-body", "heaving-deck")
+            "gusty-wind-observer", "rigid-body", "heaving-deck", "ship-deck-ss3",
+            "ship-deck-ss4")
 TABS = ("Plots", "Phase", "Design", "Touchdown", "Basin", "Robustness", "Share")
 
 
@@ -247,3 +248,35 @@ def test_heaving_deck(runs):
     tp = paper.metrics.touchdown
     rise = p.amplitude_z * p.omega * np.cos(p.omega * tp.time + p.phase_z)
     quotes("heaving-deck", f"t = {tp.time:.2f} s", f"rises at {rise:.2f} m/s")
+
+
+def _ship_deck_lesson(runs, name: str):
+    """The on-arrival baseline's touchdown of a ship-deck preset, the lesson's figures of it
+    and of the predicted run checked against them."""
+    r = landed(runs(name))
+    td = r.metrics.touchdown
+    s = r.scenario
+    assert s.sea.enabled and s.estimation.enabled and s.control.deck_timing == "predicted"
+    assert s.task.plate_size == {"patrol-30": 4.0, "osv-60": 8.0}[s.sea.vessel]
+    quotes(name, f"Hs {s.sea.significant_height:g} m", f"{s.sea.peak_period:g} s",
+           f"t = {td.time:.2f} s", f"a wait of {td.wait_time:.1f} s",
+           f"sinking {td.rel_vertical_speed:.3f} m/s", f"tilted {td.deck_tilt_deg:.1f}°",
+           f"{s.control.lock_hold_height:g} m above")
+    base = runs(name, control__deck_timing="on-arrival")
+    tb = base.metrics.touchdown
+    assert tb is not None
+    quotes(name, f"t = {tb.time:.2f} s", f"tilted {tb.deck_tilt_deg:.1f}°")
+    return tb
+
+
+def test_ship_deck_ss3(runs):
+    tb = _ship_deck_lesson(runs, "ship-deck-ss3")
+    assert tb.landed                                  # "the baseline does as well"
+    assert runs("ship-deck-ss3").scenario.sea.vessel == "osv-60"
+
+
+def test_ship_deck_ss4(runs):
+    tb = _ship_deck_lesson(runs, "ship-deck-ss4")
+    assert tb.hard and not tb.landed                  # "a hard landing"
+    assert tb.deck_tilt_deg > runs("ship-deck-ss4").scenario.task.deck_tilt_limit
+    assert runs("ship-deck-ss4").scenario.sea.vessel == "patrol-30"

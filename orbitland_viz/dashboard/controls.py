@@ -30,6 +30,7 @@ import viser
 from .. import plate_motion, presets, vessels
 from ..scenario import (
     CONSTRAINT_FAMILIES,
+    DECK_TIMINGS,
     HARMONIC_FIELDS,
     HARMONIC_ORDERS,
     KAPPA2_FORMS,
@@ -309,6 +310,12 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                            "the plate's during the descent, the last part only once locked "
                            "(docs/phase_locked.md). The "
                            "Touchdown tab compares the two, the Basin tab maps them."),
+            FieldSpec("control.deck_timing", "control.deck_timing", "deck timing", "dropdown",
+                      options=DECK_TIMINGS,
+                      hint="A heaving deck, phase-locked only. predicted: touch down at a "
+                           "crest of a periodic heave, or over a sea when a quiet window is "
+                           "predicted (docs/deck.md). on-arrival: the baseline, down as soon "
+                           "as it is locked."),
             FieldSpec("control.lateral", "control.lateral", "lateral", "dropdown",
                       options=LATERALS,
                       hint="ignored: the paper drops (28b) for control, y drifts (ERRATA 11). "
