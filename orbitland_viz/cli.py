@@ -131,7 +131,8 @@ def _parser() -> argparse.ArgumentParser:
     mc.add_argument("--spread", required=True,
                     help="factor=half-width pairs, e.g. mass_error=0.1,inertia_error=0.2,"
                          "wind_gust_intensity=1,measurement_delay=0.02 (see "
-                         "orbitland_viz.montecarlo)")
+                         "orbitland_viz.montecarlo); with sea.enabled every run draws its "
+                         "own sea.seed, and 'none' samples the sea seeds alone")
     mc.add_argument("--seed", type=int, default=0, help="sampling seed (default 0)")
     mc.add_argument("--duration", type=float, help="task.duration override, s")
     mc.add_argument("--workers", type=int, help="local processes (default: the cores)")

@@ -18,8 +18,13 @@ signed errors (``mass_error``, ``inertia_error``, ``thrust_gain_error``, ``wind_
 ``wind_y``, ``wind_z``: the components of ``wind_mean``), ``[base, base + s]`` for the
 magnitudes (``wind_gust_intensity``, ``drag_coefficient``, ``measurement_delay``; the
 delay in whole control steps, every step count in the range equally likely). Each run has
-its own gust seed (and noise seed, with noise on) from the same generator. A spread whose
-range leaves a field's allowed range is refused, before any computation, naming it.
+its own gust seed (and noise seed, with noise on) from the same generator. On a sea deck
+(``sea.enabled``) each run also draws its own ``sea.seed``, from a stream of its own
+(``[seed, SEA_STREAM]``, so the other draws stay those of the same sweep without a sea):
+the sweep then samples sea states as well, and the spread may be empty (``"none"``) to
+sample only them. A spread whose range leaves a field's allowed range is refused, before
+any computation, naming it. With ``estimation.enabled`` every run estimates the plate
+from its own measurements, on the design family made once.
 
 **Execution**: the design is made once (the controller does not know the errors, so every
 run shares it) and the runs go to the executors of :mod:`orbitland_viz.basin`: a local
@@ -67,6 +72,8 @@ FACTORS: dict[str, tuple[str, int | None, bool]] = {
     "measurement_delay": ("measurement_delay", None, False),
 }
 MAX_RUNS = 100_000
+#: the stream of the sea seeds next to the sweep's seed (the other draws keep theirs)
+SEA_STREAM = 29
 #: How a run failed, worst first, for :meth:`MonteCarloResult.worst`.
 _SEVERITY = {basin.DIVERGED: 0, basin.NO_TOUCHDOWN: 1, basin.MISSED: 2, basin.LANDED: 3,
              basin.NOT_RUN: 4}
@@ -77,6 +84,8 @@ _OUTCOMES = (basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED, bas
 def parse_spread(text: str) -> dict[str, float]:
     """``"mass_error=0.1,inertia_error=0.2"`` → {name: half-width or width}; ScenarioError
     naming the item for anything else (unknown name, not a number, negative, repeated)."""
+    if isinstance(text, str) and text.strip().lower() == "none":
+        return {}       # no factor: a sea scenario's sweep over sea seeds alone
     if not isinstance(text, str) or not text.strip():
         raise ScenarioError("spread", text, "must be name=value pairs separated by commas, "
                             "e.g. mass_error=0.1; names: " + ", ".join(FACTORS))
@@ -110,8 +119,9 @@ def _base_value(un: Uncertainty, name: str) -> float:
 def _ranges(scenario: Scenario, spread: Mapping[str, float]) -> dict[str, tuple[float, float]]:
     """Each factor's sampling range, checked against the field's allowed range: both ends
     must make a valid scenario (ScenarioError names the spread and the field)."""
-    if not isinstance(spread, Mapping) or not spread:
-        raise ScenarioError("spread", spread, "must name at least one factor: "
+    if not isinstance(spread, Mapping) or not (spread or scenario.sea.enabled):
+        raise ScenarioError("spread", spread, "must name at least one factor (or be empty "
+                            "for a sea scenario, whose runs draw their own sea.seed): "
                             + ", ".join(FACTORS))
     out = {}
     for name, s in spread.items():
@@ -134,8 +144,10 @@ def _ranges(scenario: Scenario, spread: Mapping[str, float]) -> dict[str, tuple[
 
 
 def _with_factors(scenario: Scenario, values: Mapping[str, float], *, snap: bool = False,
-                  gust_seed: int | None = None, noise_seed: int | None = None) -> Scenario:
-    """The scenario with the factors set (``snap``: a delay onto the nearest whole step)."""
+                  gust_seed: int | None = None, noise_seed: int | None = None,
+                  sea_seed: int | None = None) -> Scenario:
+    """The scenario with the factors set (``snap``: a delay onto the nearest whole step)
+    and the seeds given (the noise's with noise on, the sea's with a sea)."""
     un = scenario.uncertainty
     changes: dict[str, Any] = {}
     wind = list(un.wind_mean)
@@ -154,6 +166,8 @@ def _with_factors(scenario: Scenario, values: Mapping[str, float], *, snap: bool
     out = scenario.replace(uncertainty=Uncertainty(**{**dataclasses.asdict(un), **changes}))
     if noise_seed is not None and out.noise.enabled:
         out = out.replace(noise=dataclasses.replace(out.noise, seed=int(noise_seed)))
+    if sea_seed is not None and sea_seed >= 0 and out.sea.enabled:
+        out = out.replace(sea=dataclasses.replace(out.sea, seed=int(sea_seed)))
     return out
 
 
@@ -182,6 +196,15 @@ def draw(scenario: Scenario, spread: Mapping[str, float], n: int, seed: int = 0
     return names, values, seeds
 
 
+def sea_seeds(scenario: Scenario, n: int, seed: int = 0) -> np.ndarray | None:
+    """(n,) each run's ``sea.seed`` from the stream ``[seed, SEA_STREAM]``, or None without a
+    sea."""
+    if not scenario.sea.enabled:
+        return None
+    rng = np.random.default_rng([seed, SEA_STREAM])
+    return rng.integers(0, 2**32, size=n, dtype=np.uint64).astype(np.int64)
+
+
 @dataclass(frozen=True)
 class _Spec:
     """One chunk's job (see basin._Spec): the base scenario, the shared gain table, and
@@ -192,11 +215,14 @@ class _Spec:
     gain_table: np.ndarray
     stop_at_touchdown: bool
     factors: tuple[str, ...]
+    #: with ``estimation.enabled``: the design family, as basin ships it
+    family: tuple | None = None
 
 
 def _run_chunk(spec: _Spec, runs: list[tuple[tuple, tuple]]) -> list[tuple]:
-    """Run [(index, (values..., gust seed, noise seed)), ...]; one row per run: (index,
-    outcome, offset, relative speed, touchdown time, sim status, nonfinite)."""
+    """Run [(index, (values..., gust seed, noise seed, sea seed)), ...] (a sea seed < 0:
+    none); one row per run: (index, outcome, offset, relative speed, touchdown time, sim
+    status, nonfinite)."""
     base = Scenario.from_dict(spec.scenario)
     dsg = basin._KernelDesign(Orbit(*spec.orbit), spec.gain_table)
     runner = basin._runner(base.n_steps, zeta_size(base))
@@ -204,8 +230,9 @@ def _run_chunk(spec: _Spec, runs: list[tuple[tuple, tuple]]) -> list[tuple]:
     k_f = len(spec.factors)
     for index, row in runs:
         s = _with_factors(base, dict(zip(spec.factors, row[:k_f], strict=True)),
-                          gust_seed=row[k_f], noise_seed=row[k_f + 1])
-        status, k = runner.run(s, dsg, stop_at_touchdown=spec.stop_at_touchdown)
+                          gust_seed=row[k_f], noise_seed=row[k_f + 1], sea_seed=row[k_f + 2])
+        status, k = runner.run(s, dsg, stop_at_touchdown=spec.stop_at_touchdown,
+                               plate=basin._plate(spec, s))
         nonfinite = not (np.isfinite(runner.state[:k]).all()
                          and np.isfinite(runner.inputs[:k]).all())
         code, off, speed, t_td = basin.DIVERGED, math.nan, math.nan, math.nan
@@ -237,6 +264,8 @@ class MonteCarloResult:
     elapsed: float
     complete: bool
     seed: int = 0
+    #: (n,) each run's sea.seed (None without a sea)
+    sea_seeds: np.ndarray | None = None
 
     @property
     def n(self) -> int:
@@ -286,7 +315,9 @@ class MonteCarloResult:
         """Run i's scenario, to replay it (``orbitland simulate --config``)."""
         return _with_factors(self.scenario, dict(zip(self.factors, self.values[i],
                                                      strict=True)),
-                             gust_seed=int(self.seeds[i, 0]), noise_seed=int(self.seeds[i, 1]))
+                             gust_seed=int(self.seeds[i, 0]), noise_seed=int(self.seeds[i, 1]),
+                             sea_seed=None if self.sea_seeds is None
+                             else int(self.sea_seeds[i]))
 
     def sensitivity(self) -> dict[str, dict[str, float]]:
         """Spearman's rank correlation of each factor with the failure indicator (1: did
@@ -346,6 +377,8 @@ class MonteCarloResult:
                   "seed": np.array(self.seed),
                   "scenario_json": np.array(self.scenario.to_json(indent=None)),
                   "worst_json": np.array(json.dumps(self.worst(5)))}
+        if self.sea_seeds is not None:
+            arrays["sea_seeds"] = self.sea_seeds
         npz.save(path, arrays)
 
     @classmethod
@@ -355,7 +388,8 @@ class MonteCarloResult:
                        tuple(str(f) for f in z["factors"]), z["values"], z["seeds"],
                        z["status"], z["offset"], z["rel_speed"], z["touchdown_time"],
                        z["sim_status"], z["nonfinite"], float(z["elapsed"]),
-                       bool(z["complete"]), int(z["seed"]))
+                       bool(z["complete"]), int(z["seed"]),
+                       z["sea_seeds"] if "sea_seeds" in z.files else None)
 
     def save_png(self, path: str | Path) -> None:
         """Histograms of the offset and the relative speed, the outcome counts and the
@@ -454,11 +488,14 @@ def run(scenario: Scenario, spread: Mapping[str, float] | str, n: int = 1000, *,
     scenario = validate(scenario, spread, n, seed, strategy=strategy, duration=duration,
                         workers=workers)
     names, values, seeds = draw(scenario, spread, int(n), int(seed))
+    seas = sea_seeds(scenario, int(n), int(seed))
     dsg = design_for(scenario, design_result)
     orb = dsg.orbit
     spec = _Spec(scenario.to_dict(), (orb.amplitude, orb.period, orb.phase),
-                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown), names)
-    jobs = [(k, (*map(float, values[k]), int(seeds[k, 0]), int(seeds[k, 1])))
+                 np.ascontiguousarray(dsg.gain_table), bool(stop_at_touchdown), names,
+                 basin._family(scenario))
+    jobs = [(k, (*map(float, values[k]), int(seeds[k, 0]), int(seeds[k, 1]),
+                 -1 if seas is None else int(seas[k])))
             for k in range(int(n))]
     res = {"status": np.full(n, basin.NOT_RUN, dtype=np.int8),
            "offset": np.full(n, np.nan), "rel_speed": np.full(n, np.nan),
@@ -475,4 +512,4 @@ def run(scenario: Scenario, spread: Mapping[str, float] | str, n: int = 1000, *,
                               chunk_size=chunk_size, progress=progress, cancel=cancel,
                               run_chunk=_run_chunk)
     return MonteCarloResult(scenario, names, values, seeds, elapsed=time.perf_counter() - t0,
-                            complete=complete, seed=int(seed), **res)
+                            complete=complete, seed=int(seed), sea_seeds=seas, **res)
