@@ -120,17 +120,24 @@ def test_the_sea_belief_is_the_nowcast_and_follows_the_deck(ss3_table):
 
 
 def test_the_go_column_and_the_nowcast_are_causal(ss3_table, monkeypatch):
-    """Replace every measurement after t_c by noise: no row at or before t_c changes."""
+    """Replace every measurement after t_c by noise: no row at or before t_c changes. t_c
+    sits 0.1 s after a model sample (4 Hz) inside a predicted quiet window, so that a row
+    that looked even 0.2 s ahead would see the noise."""
     s, tab = ss3_table
+    rate = s.sim.control_rate
+    go = tab[:, deck_belief.GO]
+    ones = np.convolve(go, np.ones(500), mode="valid") == 500      # 0.5 s of quiet ahead
+    k_q = int(np.flatnonzero(ones[round(5 * rate):])[0]) + round(5 * rate)
+    t_c = math.floor(k_q / rate * 4) / 4 + 0.1
     ys, h, t0 = deck_belief.sea_samples(s)
-    t_c = 12.0
     later = t0 + np.arange(ys.shape[0]) * h > t_c + 1e-9
     rng = np.random.default_rng(1)
     forged = ys.copy()
     forged[later] = rng.standard_normal((int(later.sum()), 3))
     monkeypatch.setattr(deck_belief, "sea_samples", lambda _s: (forged, h, t0))
     changed = deck_belief.table(s)
-    k_c = round(t_c * s.sim.control_rate)
+    k_c = round(t_c * rate)
+    assert tab[k_c, deck_belief.GO] == 1.0
     cols = [deck_belief.HEAVE, deck_belief.RATE, deck_belief.ACCELERATION, deck_belief.GO]
     np.testing.assert_array_equal(changed[:k_c + 1, cols], tab[:k_c + 1, cols])
     assert not np.array_equal(changed[k_c + 300:, cols], tab[k_c + 300:, cols])
