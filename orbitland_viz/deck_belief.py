@@ -40,6 +40,7 @@ import numpy as np
 
 from . import deck_motion
 from .plate_estimator import EstimatorParams, filter_series
+from .quiescence import QuietLimits, decimation, predict_quiet
 from .scenario import Scenario
 
 HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH, GO = range(6)
@@ -147,32 +148,39 @@ def sea_samples(scenario: Scenario) -> tuple[np.ndarray, float, float]:
     return truth + sigma * rng.standard_normal((n, 3)), h, first * h
 
 
-def sea_prediction(scenario: Scenario, t: np.ndarray):
+def sea_prediction(scenario: Scenario, t: np.ndarray, extra: float = 0.0):
     """The quiet-window prediction (:func:`orbitland_viz.quiescence.predict_quiet`) at the
-    times ``t`` from :func:`sea_samples`, over :func:`go_horizon` with the limits
-    ``control.deck_quiet_rate`` and ``control.deck_quiet_tilt``."""
-    from .quiescence import QuietLimits, predict_quiet
-
+    times ``t`` from :func:`sea_samples`, over :func:`go_horizon` + ``extra`` s with the
+    limits ``control.deck_quiet_rate`` and ``control.deck_quiet_tilt``."""
     ys, h, t0 = sea_samples(scenario)
     c = scenario.control
     limits = QuietLimits(c.deck_quiet_rate, math.radians(c.deck_quiet_tilt))
-    return predict_quiet(ys, h, t, go_horizon(scenario), limits, start_time=t0)
+    return predict_quiet(ys, h, t, go_horizon(scenario) + extra, limits, start_time=t0)
 
 
 def _sea(scenario: Scenario, t: np.ndarray, out: np.ndarray) -> None:
-    pred = sea_prediction(scenario, t)
-    step = float(pred.offsets[1] - pred.offsets[0])
+    # Every step between two model samples shares its anchor's forecast, so the predictor
+    # runs at the anchors only (4 Hz instead of the control rate). Its window starts at the
+    # anchor and reaches a model step further: it covers [t_k, t_k + horizon] of every
+    # step k it serves.
+    h = 1.0 / scenario.estimation.measurement_rate
+    step = decimation(h) * h
+    t0 = -math.floor(PRE_ROLL / h + 1e-9) * h
+    ends = np.floor((t - t0) / step + 1e-9).astype(np.int64)
+    anchors, back = np.unique(ends, return_inverse=True)
+    pred = sea_prediction(scenario, t0 + step * anchors.astype(float), extra=step)
+    anchor = pred.anchor[back]
     # the cubic Hermite interpolant between the anchor's point and the next, at t_k
-    s = (t - pred.anchor) / step
-    h0, h1 = pred.heave[:, 0], pred.heave[:, 1]
-    m0, m1 = step * pred.heave_rate[:, 0], step * pred.heave_rate[:, 1]
+    s = (t - anchor) / step
+    h0, h1 = pred.heave[back, 0], pred.heave[back, 1]
+    r0, r1 = pred.heave_rate[back, 0], pred.heave_rate[back, 1]
+    m0, m1 = step * r0, step * r1
     s2, s3 = s * s, s * s * s
     out[:, HEAVE] = ((2 * s3 - 3 * s2 + 1) * h0 + (s3 - 2 * s2 + s) * m0
                      + (-2 * s3 + 3 * s2) * h1 + (s3 - s2) * m1)
     # the rate and the acceleration from the forecast's five-point rates, linear between
     # them: the Hermite's own curvature would weigh the noisy anchor sample 6/Δ² times
-    r0, r1 = pred.heave_rate[:, 0], pred.heave_rate[:, 1]
     out[:, RATE] = r0 + s * (r1 - r0)
     out[:, ACCELERATION] = (r1 - r0) / step
     out[:, TO_CREST] = np.nan
-    out[:, GO] = pred.quiet.astype(float)
+    out[:, GO] = pred.quiet[back].astype(float)

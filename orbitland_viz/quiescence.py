@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["QuietLimits", "QuietPrediction", "predict_quiet"]
+__all__ = ["QuietLimits", "QuietPrediction", "decimation", "predict_quiet"]
 
 #: Five-point central-difference weights of the first derivative, × 1/(12Δ).
 _STENCIL = np.array([1.0, -8.0, 0.0, 8.0, -1.0]) / 12.0
@@ -114,6 +114,12 @@ def _forecast(y: NDArray[np.float64], ends: NDArray[np.int64], coef: NDArray[np.
     return out
 
 
+def decimation(sample_period: float, model_rate: float = 4.0) -> int:
+    """D: the model takes every D-th measured sample, D·``sample_period`` the nearest whole
+    multiple to 1/``model_rate`` (at least 1)."""
+    return max(1, round(1.0 / (model_rate * sample_period)))
+
+
 def predict_quiet(samples: ArrayLike, sample_period: float, times: ArrayLike,
                   horizon: float = 4.0, limits: QuietLimits | None = None, *,
                   start_time: float = 0.0, model_rate: float = 4.0, order: int = 40,
@@ -145,7 +151,7 @@ def predict_quiet(samples: ArrayLike, sample_period: float, times: ArrayLike,
         raise ValueError(f"order = {order!r}: must be a whole number ≥ 2")
     if not np.all(np.isfinite(x)) or not np.all(np.isfinite(t)):
         raise ValueError("samples and times must be finite")
-    dec = max(1, round(1.0 / (model_rate * sample_period)))
+    dec = decimation(sample_period, model_rate)
     step = dec * sample_period
     y = x[::dec]
     k = y.shape[0]

@@ -13,7 +13,7 @@ touchdown against the deck (issue 28 §5; docs/deck.md, "Targets: ship decks";
 The design (and, with ``estimation.enabled``, its design family) is made once: the
 controller does not know the sea, so every run shares them; each run estimates the deck
 from its own measurements. The runs go to the executors of :mod:`orbitland_viz.basin`
-(a local process pool by default) and run to the task's end (see :func:`_run_chunk`).
+(a local process pool by default) and stop at their touchdown (see :func:`_run_chunk`).
 """
 
 from __future__ import annotations
@@ -54,11 +54,15 @@ def _run_chunk(spec: _Spec, runs: list[tuple[int, tuple[int]]]) -> list[tuple]:
     out = []
     for index, (sea_seed,) in runs:
         s = base.replace(sea=dataclasses.replace(base.sea, seed=int(sea_seed)))
-        # not stopped at the loop's touchdown: the loop judges it against the deck's centre
-        # height, metrics.touchdown against the tilted surface under the vehicle, which
-        # the vehicle may enter a few steps later
-        status, k = runner.run(s, dsg, plate=basin._plate(spec, s))
+        plate = basin._plate(spec, s)
+        status, k = runner.run(s, dsg, stop_at_touchdown=True, plate=plate)
         td = touchdown(s, runner.t[:k], runner.state[:k]) if status == "ok" else None
+        if td is None and status == "ok" and k <= s.n_steps:
+            # The loop judges its touchdown at the deck centre's height, metrics.touchdown
+            # on the tilted surface under the vehicle, which it may enter a few steps
+            # later: run this one to the end.
+            status, k = runner.run(s, dsg, plate=plate)
+            td = touchdown(s, runner.t[:k], runner.state[:k]) if status == "ok" else None
         if td is None:
             out.append((index, False, False, False, math.nan, math.nan, math.nan, math.nan))
             continue
