@@ -9,7 +9,9 @@ strategy (``control.deck_timing = "predicted"``: hold the clearance until a quie
 is predicted) and, in the same run on the same seeds, the baseline ``"on-arrival"``,
 which goes down as soon as it is locked, with no prediction. Every touchdown is judged
 against the deck where it is; a hard landing (faster than ``task.touchdown_speed_limit``
-or on a deck tilted past ``task.deck_tilt_limit``) is not a landing.
+or on a deck tilted past ``task.deck_tilt_limit``) is not a landing, nor is a sea seed
+whose deck the scenario refuses (it would dip to the ground, the sea surface at rest,
+during the task).
 
 Printed per preset and strategy: landed / hard / no touchdown, the landing probability
 with its two-sided 95 % Wilson interval, the sink rate's p95 and max, the deck's tilt at
@@ -57,7 +59,8 @@ def misses(s: dict[str, float]) -> list[str]:
 def line(timing: str, s: dict[str, float]) -> str:
     return (f"  {timing:>10}: landed {s['landed']}/{s['runs']} (p = {100 * s['p']:.1f} %, "
             f"95 % Wilson [{100 * s['wilson_lower']:.1f} %, {100 * s['wilson_upper']:.1f} %]),"
-            f" hard {s['hard']}, no touchdown {s['no_touchdown']}; sink p95 "
+            f" hard {s['hard']}, no touchdown {s['no_touchdown']}, refused (the deck dips to "
+            f"the sea) {s['refused']}; sink p95 "
             f"{s['sink_p95']:.3f} m/s (max {s['sink_max']:.3f}); tilt p95 "
             f"{s['tilt_p95']:.2f}° (max {s['tilt_max']:.2f}°); wait median "
             f"{s['wait_median']:.1f} s (p95 {s['wait_p95']:.1f}); {s['elapsed']:.0f} s")

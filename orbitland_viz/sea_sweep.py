@@ -46,14 +46,20 @@ class _Spec:
 
 
 def _run_chunk(spec: _Spec, runs: list[tuple[int, tuple[int]]]) -> list[tuple]:
-    """Run [(index, (sea seed,)), ...]; one row per run: (index, touched down, landed,
-    hard, sink rate, tilt, wait, touchdown time)."""
+    """Run [(index, (sea seed,)), ...]; one row per run: (index, refused, touched down,
+    landed, hard, sink rate, tilt, wait, touchdown time). A sea seed whose deck the
+    scenario refuses (it dips to the ground, or rises to the vehicle's start) is refused,
+    not run: no landing."""
     base = Scenario.from_dict(spec.scenario)
     dsg = basin._KernelDesign(Orbit(*spec.orbit), spec.gain_table)
     runner = basin._runner(base.n_steps, zeta_size(base))
     out = []
     for index, (sea_seed,) in runs:
-        s = base.replace(sea=dataclasses.replace(base.sea, seed=int(sea_seed)))
+        try:
+            s = base.replace(sea=dataclasses.replace(base.sea, seed=int(sea_seed)))
+        except ScenarioError:
+            out.append((index, True, False, False, False, *[math.nan] * 4))
+            continue
         plate = basin._plate(spec, s)
         status, k = runner.run(s, dsg, stop_at_touchdown=True, plate=plate)
         td = touchdown(s, runner.t[:k], runner.state[:k]) if status == "ok" else None
@@ -64,21 +70,24 @@ def _run_chunk(spec: _Spec, runs: list[tuple[int, tuple[int]]]) -> list[tuple]:
             status, k = runner.run(s, dsg, plate=plate)
             td = touchdown(s, runner.t[:k], runner.state[:k]) if status == "ok" else None
         if td is None:
-            out.append((index, False, False, False, math.nan, math.nan, math.nan, math.nan))
+            out.append((index, False, False, False, False, *[math.nan] * 4))
             continue
         wait = math.nan if td.wait_time is None else td.wait_time
-        out.append((index, True, td.landed, td.hard, td.rel_vertical_speed, td.deck_tilt_deg,
+        out.append((index, False, True, td.landed, td.hard, td.rel_vertical_speed, td.deck_tilt_deg,
                     wait, td.time))
     return out
 
 
 @dataclass(frozen=True)
 class SeaSweep:
-    """Per sea seed: whether it touched down, landed or landed hard, and the touchdown's
-    sink rate (m/s), deck tilt (deg), wait (s) and time (s); NaN without a touchdown."""
+    """Per sea seed: whether the scenario refused its sea (the deck would dip to the
+    ground, or rise to the start: counted as no landing), touched down, landed or landed
+    hard, and the touchdown's sink rate (m/s), deck tilt (deg), wait (s) and time (s); NaN
+    without a touchdown."""
 
     scenario: Scenario
     seeds: np.ndarray
+    refused: np.ndarray
     touched: np.ndarray
     landed: np.ndarray
     hard: np.ndarray
@@ -103,9 +112,9 @@ class SeaSweep:
             return float(np.percentile(x, pct)) if x.size else math.nan
 
         return {"runs": int(self.seeds.size), "landed": int(np.sum(self.landed)),
-                "hard": int(np.sum(self.hard)),
-                "no_touchdown": int(np.sum(~self.touched)), "p": p, "wilson_lower": lo,
-                "wilson_upper": hi, "sink_p95": q(self.sink_rate, 95),
+                "hard": int(np.sum(self.hard)), "refused": int(np.sum(self.refused)),
+                "no_touchdown": int(np.sum(~self.touched & ~self.refused)), "p": p,
+                "wilson_lower": lo, "wilson_upper": hi, "sink_p95": q(self.sink_rate, 95),
                 "sink_max": q(self.sink_rate, 100), "tilt_p95": q(self.tilt_deg, 95),
                 "tilt_max": q(self.tilt_deg, 100), "wait_median": q(self.wait, 50),
                 "wait_p95": q(self.wait, 95), "elapsed": self.elapsed}
@@ -139,11 +148,12 @@ def sweep(scenario: Scenario, seeds: Iterable[int], *, deck_timing: str | None =
                  np.ascontiguousarray(dsg.gain_table), basin._family(scenario))
     n = seeds.size
     cols = {name: np.full(n, np.nan) for name in ("sink_rate", "tilt_deg", "wait", "time")}
-    flags = {name: np.zeros(n, bool) for name in ("touched", "landed", "hard")}
+    flags = {name: np.zeros(n, bool) for name in ("refused", "touched", "landed", "hard")}
 
     def take(rows: list[tuple]) -> None:
-        for i, touched, landed, hard, sink, tilt, wait, t_td in rows:
-            flags["touched"][i], flags["landed"][i], flags["hard"][i] = touched, landed, hard
+        for i, refused, touched, landed, hard, sink, tilt, wait, t_td in rows:
+            flags["refused"][i], flags["touched"][i] = refused, touched
+            flags["landed"][i], flags["hard"][i] = landed, hard
             cols["sink_rate"][i], cols["tilt_deg"][i] = sink, tilt
             cols["wait"][i], cols["time"][i] = wait, t_td
 
