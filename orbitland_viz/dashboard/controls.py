@@ -237,6 +237,9 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                            "the pad's heave, roll, pitch, surge and sway."),
             _number("sea.seed", "seed", 1, "The sea's random phases.", integer=True),
             _number("sea.n_components", "wave components", 1, integer=True),
+            _number("sea.attitude_noise", "σ measured roll, pitch (°)", 0.01,
+                    "The deck's motion sensor; its heave's σ is the estimation's "
+                    "measurement noise."),
         ),
         "Drift & estimation": (
             _number("platform.period_rate", "Ṫ period drift (s/s)", 0.001,
@@ -316,6 +319,10 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
                            "crest of a periodic heave, or over a sea when a quiet window is "
                            "predicted (docs/deck.md). on-arrival: the baseline, down as soon "
                            "as it is locked."),
+            _number("control.deck_quiet_rate", "quiet window: |heave rate| ≤ (m/s)", 0.01,
+                    "Over a sea, a window is quiet when the forecast heave rate stays "
+                    "below this and the tilt below the next limit (docs/deck.md)."),
+            _number("control.deck_quiet_tilt", "quiet window: tilt ≤ (°)", 0.1),
             FieldSpec("control.lateral", "control.lateral", "lateral", "dropdown",
                       options=LATERALS,
                       hint="ignored: the paper drops (28b) for control, y drifts (ERRATA 11). "
