@@ -209,9 +209,12 @@ def test_a_fast_subset_of_the_ship_deck_benchmark():
     assert arr.summary()["wait_median"] < pred["wait_median"]
 
 
-def test_montecarlo_draws_a_sea_seed_per_run_and_replays_it():
+def test_montecarlo_draws_a_sea_seed_per_run_and_replays_it(tmp_path):
     s = _sea(**{"task.duration": 30.0})
     res = montecarlo.run(s, "none", n=2, seed=3, workers=1)
+    res.save_npz(tmp_path / "mc.npz")
+    back = montecarlo.MonteCarloResult.load_npz(tmp_path / "mc.npz")
+    assert np.array_equal(back.sea_seeds, res.sea_seeds)
     assert res.sea_seeds is not None and res.sea_seeds[0] != res.sea_seeds[1]
     assert res.factors == () and res.counts()["not run"] == 0
     replay = res.scenario_of(1)
