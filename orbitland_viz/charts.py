@@ -7,12 +7,13 @@ numbers through the same getters, so they show the same thing.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from . import deck_belief, estimation
+from . import deck_belief, deck_motion, estimation
 from .pipeline import Run
 
 BLUE, RED, GREEN, ORANGE, PURPLE, GREY = (
@@ -62,11 +63,25 @@ def _phase_error(r: Run, i: np.ndarray) -> np.ndarray:
     return estimation.errors(r.scenario, t, estimation.belief(r.scenario, t, est))[:, 2]
 
 
-def _heave_belief(r: Run, i: np.ndarray) -> np.ndarray:
-    """λ̂_z at the indices ``i``: what the controller believed of the deck's heave (the
-    table the loop read, :mod:`orbitland_viz.deck_belief`); zeros for a still deck."""
-    tab = deck_belief.table(r.scenario)
-    return tab[i, deck_belief.HEAVE] if tab.shape[0] else np.zeros(np.size(i))
+@functools.lru_cache(maxsize=4)
+def _belief_table(scenario) -> np.ndarray:
+    """The deck's belief table of ``scenario`` (a sea's costs a forecast per model step):
+    one computation serves every chart that reads it."""
+    tab = deck_belief.table(scenario)
+    tab.flags.writeable = False
+    return tab
+
+
+def _belief_column(column: int) -> Getter:
+    """A column of the table the loop read (:mod:`orbitland_viz.deck_belief`) at the
+    indices ``i``; zeros for a still deck (it has no table)."""
+    def get(r: Run, i: np.ndarray) -> np.ndarray:
+        tab = _belief_table(r.scenario)
+        return tab[i, column] if tab.shape[0] else np.zeros(np.size(i))
+    return get
+
+
+_heave_belief = _belief_column(deck_belief.HEAVE)
 
 
 CHARTS: tuple[Chart, ...] = (
@@ -93,6 +108,12 @@ CHARTS: tuple[Chart, ...] = (
            Trace("λ̂_z", _heave_belief, BLUE),
            Trace("altitude − landing altitude",
                  lambda r, i: -r.state[i, 2] - r.scenario.task.landing_altitude, GREY))),
+    Chart("deck_go", "Predicted quiet windows (1: a descent started now lands in one) and "
+          "the deck's true |heave rate|", "m/s",
+          (Trace("go (predicted quiet)", _belief_column(deck_belief.GO), GREEN),
+           Trace("|λ̇_z*| true",
+                 lambda r, i: np.abs(deck_motion.true_heave(r.scenario, r.t[i]).velocity),
+                 RED))),
     Chart("deck_tilt", "Deck roll and pitch", "°",
           (Trace("roll", lambda r, i: np.degrees(r.deck_attitude[i, 0]), BLUE),
            Trace("pitch", lambda r, i: np.degrees(r.deck_attitude[i, 1]), ORANGE))),

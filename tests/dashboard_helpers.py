@@ -327,6 +327,11 @@ RUN_SERIES: dict[str, Any] = {
     "deck_z": lambda r: [r.platform_z, r.scenario.platform.amplitude_z * np.sin(
         r.scenario.platform.omega * r.t + r.scenario.platform.phase_z),
         -r.state[:, 2] - r.scenario.task.landing_altitude],
+    # a still deck has no table (go 0) and no heave rate; a periodic deck is always quiet
+    "deck_go": lambda r: [np.full(r.t.size, 1.0 if r.scenario.platform.amplitude_z else 0.0),
+                          np.abs(r.scenario.platform.amplitude_z * r.scenario.platform.omega
+                                 * np.cos(r.scenario.platform.omega * r.t
+                                          + r.scenario.platform.phase_z))],
     "deck_tilt": lambda r: [np.degrees(r.deck_attitude[:, 0]),
                             np.degrees(r.deck_attitude[:, 1])],
     "u": lambda r: [r.inputs[:, 0]],                         # thrust

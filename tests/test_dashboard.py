@@ -1227,7 +1227,7 @@ def test_reset_view_follows_a_new_framing_and_is_not_resent_unchanged(dash, monk
 #: The physical unit of every chart's y axis, written from the quantities (m, rad, N, ...).
 CHART_UNITS = {"y1": "m", "y2": "rad", "y34": "rad", "I": "m²/s²", "x": "m", "y": "m",
                "plate_T": "s", "plate_A": "m", "plate_phase": "rad", "deck_z": "m",
-               "deck_tilt": "°", "u": "N", "tau": "N·m"}
+               "deck_go": "m/s", "deck_tilt": "°", "u": "N", "tau": "N·m"}
 
 
 def _expected_wxyz(phi, theta, psi):

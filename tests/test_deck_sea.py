@@ -253,3 +253,20 @@ def test_the_deck_timing_field_is_in_the_options_folder():
     from orbitland_viz.dashboard.controls import field_specs
     specs = {f.path: f for f in field_specs()["Options"]}
     assert specs["control.deck_timing"].options == ("predicted", "on-arrival")
+
+
+def test_the_quiet_window_chart_shows_the_go_column_the_loop_read():
+    """charts' deck_go: the table's GO at the shown indices (not recomputed differently)
+    and the true heave rate against the sea's own closed form."""
+    from orbitland_viz import charts, deck_belief, sea_state
+
+    s = ov.presets.get("ship-deck-ss3").with_values("task.duration", 20.0)
+    run = ov.run(s)
+    idx = np.arange(0, run.t.size, 997)
+    go, rate = (tr.get(run, idx) for tr in charts.chart("deck_go").traces)
+    np.testing.assert_array_equal(go, deck_belief.table(s)[idx, deck_belief.GO])
+    assert set(np.unique(go)) <= {0.0, 1.0}
+    sea = sea_state.deck_motion(s.sea, run.t[idx])
+    p = s.platform
+    periodic = p.amplitude_z * p.omega * np.cos(p.omega * run.t[idx] + p.phase_z)
+    np.testing.assert_allclose(rate, np.abs(sea.heave_rate + periodic), atol=1e-12)
