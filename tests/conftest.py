@@ -74,3 +74,23 @@ def app():
         yield a
     finally:
         a.stop()
+
+
+# The CLI's tests (test_cli, test_cli_exits): bad flags are refused before any computation.
+@pytest.fixture
+def no_computation(monkeypatch):
+    """Counts every entry into the computing stages; each raises if it is reached."""
+    from orbitland_viz import basin, pipeline
+
+    calls: list[str] = []
+
+    def stage(name):
+        def fn(*args, **kwargs):
+            calls.append(name)
+            raise AssertionError(f"{name} ran before the flags were checked")
+        return fn
+
+    for module, name in ((pipeline, "run"), (pipeline, "design"), (pipeline, "simulate"),
+                         (basin, "sweep")):
+        monkeypatch.setattr(module, name, stage(f"{module.__name__}.{name}"))
+    return calls

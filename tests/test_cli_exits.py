@@ -3,7 +3,7 @@ subcommand and every refusal path, before any computation and writing nothing; a
 design exits 1; Ctrl-C exits 130; a reader that closes the pipe ends the command quietly.
 
 In-process (``cli.main``) with the computing stages replaced by ones that fail the test
-if they are reached (test_cli's ``no_computation``), so each case takes milliseconds.
+if they are reached (conftest's ``no_computation``), so each case takes milliseconds.
 """
 
 from __future__ import annotations
@@ -13,7 +13,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from test_cli import no_computation  # noqa: F401  (the fixture)
 
 from orbitland_viz import cli
 
@@ -54,7 +53,7 @@ def _one_line_refusal(capsys, needle: str) -> str:
 
 @pytest.mark.parametrize("command", sorted(GOOD_REST))
 @pytest.mark.parametrize("kind", sorted(BAD_CONFIGS))
-def test_a_refused_config_exits_2_on_every_subcommand(tmp_path, capsys, no_computation,  # noqa: F811
+def test_a_refused_config_exits_2_on_every_subcommand(tmp_path, capsys, no_computation,
                                                       command, kind):
     work = tmp_path / "work"
     work.mkdir()
@@ -74,7 +73,7 @@ def test_a_refused_config_exits_2_on_every_subcommand(tmp_path, capsys, no_compu
 
 
 def test_a_preset_that_does_not_exist_exits_2_on_every_subcommand(tmp_path, capsys,
-                                                                  no_computation):  # noqa: F811
+                                                                  no_computation):
     for command, rest in GOOD_REST.items():
         assert cli.main([command, "--preset", "nope", *_argv(rest, tmp_path)]) == 2, command
         _one_line_refusal(capsys, "preset")
@@ -142,7 +141,7 @@ def test_a_preset_that_does_not_exist_exits_2_on_every_subcommand(tmp_path, caps
     ],
 )
 def test_each_refusal_exits_2_with_one_line_before_any_computation(
-        tmp_path, capsys, no_computation, args, needle):  # noqa: F811
+        tmp_path, capsys, no_computation, args, needle):
     argv = [args[0], "--preset", "paper-case1", *_argv(args[1:], tmp_path)]
     assert cli.main(argv) == cli.EXIT_USAGE
     _one_line_refusal(capsys, needle)
@@ -178,7 +177,7 @@ def test_the_basin_sweeps_own_checks_exit_2_before_any_run(tmp_path, capsys, mon
 
 
 def test_figures_into_a_file_and_a_missing_source_and_two_sources_exit_2(tmp_path, capsys,
-                                                                         no_computation):  # noqa: F811
+                                                                         no_computation):
     (tmp_path / "file.txt").write_text("keep")
     assert cli.main(["figures", "--preset", "paper-case1", "--out",
                      str(tmp_path / "file.txt")]) == 2
@@ -194,7 +193,7 @@ def test_figures_into_a_file_and_a_missing_source_and_two_sources_exit_2(tmp_pat
     assert no_computation == []
 
 
-def test_bench_and_dashboard_refuse_their_flags(capsys, no_computation):  # noqa: F811
+def test_bench_and_dashboard_refuse_their_flags(capsys, no_computation):
     assert cli.main(["bench", "--repeats", "0"]) == 2
     _one_line_refusal(capsys, "--repeats")
     assert cli.main(["dashboard", "--port", "70000"]) == 2

@@ -54,7 +54,7 @@ def test_parse_spread_gives_floats_and_accepts_zero():
 
 
 @pytest.mark.parametrize(("spread", "path", "value", "needle"), [
-    ({}, "spread", {}, "at least one factor: mass_error"),
+    ({}, "spread", {}, "at least one factor (or be empty for a sea scenario"),
     ("mass_error=0.1", "spread", "mass_error=0.1", "at least one factor"),
     ({"mass": 0.1}, "spread.mass", 0.1, "unknown factor; allowed: mass_error"),
     ({"mass_error": True}, "spread.mass_error", True, "finite number ≥ 0"),

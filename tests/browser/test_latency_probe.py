@@ -18,6 +18,8 @@ import browser_helpers as bh
 import numpy as np
 import pytest
 
+from orbitland_viz.charts import CHARTS
+
 sys.path.insert(0, str(bh.ROOT / "benchmarks"))
 import bench_browser_latency as bench
 
@@ -102,7 +104,7 @@ def test_the_floor_shows_the_dashboards_content(browser, server):
             pages.append((context, dash))
         try:
             charts = [sorted(map(tuple, d.page.evaluate(JS_CHARTS))) for _, d in pages]
-            assert len(charts[0]) == 11 and charts[1] == charts[0], charts
+            assert len(charts[0]) == len(CHARTS) and charts[1] == charts[0], charts
             assert all(w > 100 and h > 50 for *_, w, h in charts[0]), charts
             views = [d.page.evaluate(bh.JS_VIEW) for _, d in pages]
             assert views[0] and views[1] == views[0], views
