@@ -224,6 +224,16 @@ class BackgroundSweep:
 
     NOUN = "map"
 
+    def map_npz(self) -> bytes | None:
+        """The result on screen as NPZ bytes (its ``save_npz``), or None."""
+        with self._lock:
+            res = self.result
+        if res is None:
+            return None
+        buf = io.BytesIO()
+        res.save_npz(buf)
+        return buf.getvalue()
+
     def _init_sweep(self, get_scenario: Callable[[], Scenario], workers: int,
                     thread_name: str) -> None:
         self._get_scenario = get_scenario
@@ -480,16 +490,6 @@ class BasinPanel(BackgroundSweep):
         if res is None or res.axes != self._axes or map_key(res.scenario, self._axes) != \
                 map_key(self._get_scenario(), self._axes):
             self.compute()
-
-    def map_npz(self) -> bytes | None:
-        """The map on screen as NPZ bytes (:meth:`BasinResult.save_npz`), or None."""
-        with self._lock:
-            res = self.result
-        if res is None:
-            return None
-        buf = io.BytesIO()
-        res.save_npz(buf)
-        return buf.getvalue()
 
     def map_png(self) -> bytes | None:
         """The map on screen as a PNG, the current start ringed, or None."""

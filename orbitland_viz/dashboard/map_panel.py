@@ -18,7 +18,6 @@ map) and *Load cell into Setup* makes it the dashboard's setting.
 from __future__ import annotations
 
 import dataclasses
-import io
 import math
 import threading
 from collections.abc import Callable
@@ -333,15 +332,6 @@ class MapPanel(BackgroundSweep):
         return scenario
 
     # --- files --------------------------------------------------------------------------
-
-    def map_npz(self) -> bytes | None:
-        with self._lock:
-            res = self.result
-        if res is None:
-            return None
-        buf = io.BytesIO()
-        res.save_npz(buf)
-        return buf.getvalue()
 
     def map_png(self) -> bytes | None:
         """The map as shown (its colouring), the current setting ringed, or None."""
