@@ -207,12 +207,8 @@ def _add_map_parser(sub: argparse._SubParsersAction) -> None:
 def _map(args: argparse.Namespace) -> int:
     from . import maps
 
-    out = _output_path("--out", args.out)
-    if out.suffix.lower() != ".npz":
-        raise _UsageError(f"--out {args.out}: the file must end in .npz")
-    png = _output_path("--png", args.png) if args.png else None
-    if png is not None and png.suffix.lower() != ".png":
-        raise _UsageError(f"--png {args.png}: the file must end in .png")
+    out = _output_path("--out", args.out, (".npz",))
+    png = _output_path("--png", args.png, (".png",)) if args.png else None
     scenario = load_scenario(args.preset, args.config)
     x, y = maps.Axis.parse(args.x), maps.Axis.parse(args.y)
     with _scheduler_executor(args.scheduler) as executor:
@@ -250,9 +246,7 @@ def _add_snapshot(sub: argparse._SubParsersAction) -> None:
 def _snapshot(args: argparse.Namespace) -> int:
     import math
 
-    out = _output_path("--out", args.out)
-    if out.suffix.lower() != ".png":
-        raise _UsageError(f"--out {args.out}: the file must end in .png")
+    out = _output_path("--out", args.out, (".png",))
     if args.tab and not args.page:
         raise _UsageError(f"--tab {args.tab}: only with --page (the 3D view has no tabs)")
     for flag, value in (("--width", args.width), ("--height", args.height)):
@@ -297,14 +291,17 @@ def load_scenario(preset: str | None, config: str | None) -> Scenario:
         return Scenario.from_json(f.read(MAX_JSON_BYTES + 1))
 
 
-def _output_path(flag: str, given: str) -> Path:
-    """Check, before any work, that the file the user named can be written where named."""
+def _output_path(flag: str, given: str, suffixes: tuple[str, ...] = ()) -> Path:
+    """Check, before any work, that the file the user named can be written where named
+    and, given ``suffixes``, that its name ends in one of them."""
     path = Path(given)
     if not path.parent.is_dir():
         raise _UsageError(f"{flag} {given}: the folder {path.parent} does not exist")
     if path.is_dir():
         raise _UsageError(f"{flag} {given}: is a folder, not a file")
     _check_writable(flag, given, path)
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise _UsageError(f"{flag} {given}: the file must end in {' or '.join(suffixes)}")
     return path
 
 
@@ -328,9 +325,7 @@ def _check_writable(flag: str, given: str, path: Path) -> None:
 def _simulate(args: argparse.Namespace) -> int:
     from .pipeline import DesignError, run
 
-    out = _output_path("--out", args.out)
-    if out.suffix.lower() not in (".npz", ".csv"):
-        raise _UsageError(f"--out {args.out}: the file must end in .npz or .csv")
+    out = _output_path("--out", args.out, (".npz", ".csv"))
     summary = _output_path("--summary", args.summary) if args.summary else None
     if summary is not None and summary.resolve() == out.resolve():
         raise _UsageError(f"--summary {args.summary}: must not be the same file as --out")
@@ -536,13 +531,9 @@ def _basin(args: argparse.Namespace) -> int:
     from .landing import recommended_duration
     from .pipeline import DesignError
 
-    out = _output_path("--out", args.out)
-    if out.suffix.lower() != ".npz":
-        raise _UsageError(f"--out {args.out}: the file must end in .npz")
+    out = _output_path("--out", args.out, (".npz",))
     # Each output has its own suffix, so the two can never be the same file.
-    png = _output_path("--png", args.png) if args.png else None
-    if png is not None and png.suffix.lower() != ".png":
-        raise _UsageError(f"--png {args.png}: the file must end in .png")
+    png = _output_path("--png", args.png, (".png",)) if args.png else None
     scenario = load_scenario(args.preset, args.config)
     if args.lateral:
         scenario = scenario.with_values("control.lateral", args.lateral)
@@ -573,19 +564,11 @@ def _montecarlo(args: argparse.Namespace) -> int:
     from . import montecarlo
     from .pipeline import DesignError
 
-    out = _output_path("--out", args.out)
-    if out.suffix.lower() != ".npz":
-        raise _UsageError(f"--out {args.out}: the file must end in .npz")
-    others = []   # each output has its own suffix, so no two can be the same file
-    for flag, given, suffix in (("--png", args.png, ".png"), ("--worst", args.worst, ".json")):
-        if given is None:
-            others.append(None)
-            continue
-        path = _output_path(flag, given)
-        if path.suffix.lower() != suffix:
-            raise _UsageError(f"{flag} {given}: the file must end in {suffix}")
-        others.append(path)
-    png, worst = others
+    out = _output_path("--out", args.out, (".npz",))
+    # each output has its own suffix, so no two can be the same file
+    png = _output_path("--png", args.png, (".png",)) if args.png is not None else None
+    worst = (_output_path("--worst", args.worst, (".json",)) if args.worst is not None
+             else None)
     spread = montecarlo.parse_spread(args.spread)
     scenario = load_scenario(args.preset, args.config)
     base = montecarlo.validate(scenario, spread, args.n, args.seed, strategy=args.strategy,
