@@ -574,8 +574,6 @@ def deck_asset(scenario: Any) -> str:
     (a rover lifted off its rails would mislead; docs/deck.md)."""
     from . import deck_motion
 
-    sea = getattr(scenario, "sea", None)
-    if sea is not None and sea.enabled:
-        return f"ship_{sea.vessel}"
-    p = scenario.platform
-    return "deck_pad" if deck_motion.heaves(p) or deck_motion.tilts(p) else "platform"
+    if deck_motion.sea_on(scenario):
+        return f"ship_{scenario.sea.vessel}"
+    return "deck_pad" if deck_motion.moves(scenario) else "platform"
