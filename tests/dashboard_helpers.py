@@ -101,6 +101,16 @@ class ByteCounter:
         ``server.get_clients()`` (and runs on_client_connect) only after it."""
         self._ws.send(camera_message(width, height))
 
+    def click_node(self, name: str, owner: str, ray_origin: tuple[float, float, float],
+                   ray_direction: tuple[float, float, float]) -> None:
+        """Send a click on scene node ``name`` (``owner``: "" for the server's scene, the
+        client id for a client's own), as the browser sends it after its ray cast."""
+        msg = _messages.SceneNodeClickMessage(
+            name=name, instance_index=None, ray_origin=tuple(map(float, ray_origin)),
+            ray_direction=tuple(map(float, ray_direction)), screen_pos=(0.5, 0.5),
+            modifier=None, owner=owner)
+        self._ws.send(msgspec.msgpack.encode(msg.as_serializable_dict()))
+
     def snapshot(self) -> tuple[int, int]:
         with self._lock:
             return self.bytes, self.frames

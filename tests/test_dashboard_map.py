@@ -10,6 +10,7 @@ import json
 import dashboard_helpers as h
 import numpy as np
 import pytest
+from viser.transforms import SO3
 
 from orbitland_viz import basin, maps
 
@@ -150,3 +151,80 @@ def test_downloads(dash, tmp_path):
     img = basin.read_png(tmp_path / "map.png")
     assert img.shape == (5 * 16, 5 * 16, 3)
     np.testing.assert_array_equal(img, res.image("status"))     # ringed at (5, 0.5)
+
+
+def _wait(cond, timeout: float = 30.0) -> bool:
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def test_a_click_on_the_board_in_the_3d_view_loads_that_cell(dash):
+    """The board: the map's cells as an image square to this client's camera; a click
+    (a real SceneNodeClickMessage on the websocket) on cell (i, j) loads it."""
+    from orbitland_viz.dashboard.map_board import BOARD_NODE, MARGIN_PX, cell_px
+    from orbitland_viz.map_picture import COLOURS
+
+    panel = dash.map_panel
+    panel.compute()
+    assert panel.wait(WAIT)
+    res = panel.result
+    before = set(dash.server.get_clients())
+    counter = h.ByteCounter(dash.port)
+    try:
+        counter.announce_camera()
+        assert _wait(lambda: len(set(dash.server.get_clients()) - before) == 1)
+        (cid,) = set(dash.server.get_clients()) - before
+        client = dash.server.get_clients()[cid]
+        assert _wait(lambda: client.camera.image_height > 0)
+        panel.toggle_board(client, True)
+        pose = panel.boards.pose(cid)
+        # square to the camera (OpenCV convention: +z forward) and centred on its axis
+        R = SO3(np.asarray(client.camera.wxyz)).as_matrix()
+        np.testing.assert_allclose(pose.normal, -R[:, 2], atol=1e-12)
+        np.testing.assert_allclose(pose.centre - client.camera.position, 2.0 * R[:, 2],
+                                   atol=1e-12)
+        # drawn as viser draws images (OpenCV: row 0 at local -y): the camera's orientation
+        node = panel.boards._shown[cid][2]
+        np.testing.assert_allclose(SO3(np.asarray(node.wxyz)).as_matrix(), R, atol=1e-9)
+        # the image: cell (i, j)'s block has its outcome's colour (row 0 = the largest y)
+        img = node.image
+        nx, ny = res.shape
+        px = cell_px(res.shape)
+        assert img.shape == (ny * px + 2 * MARGIN_PX, nx * px, 3)
+        marker = (int(np.argmin(np.abs(res.x.values - 5.0))),
+                  int(np.argmin(np.abs(res.y.values - 0.5))))
+        for i, j in ((0, 0), (nx - 1, 0), (2, ny - 1), (nx - 1, ny - 1)):
+            r, c = MARGIN_PX + (ny - 1 - j) * px + px // 2, i * px + px // 2
+            if (i, j) not in (panel.picked(), marker):
+                assert tuple(img[r, c]) == COLOURS[int(res.status[i, j])], (i, j)
+        # the strips name the fields: dark text on white, above and below the cells
+        for strip in (img[:MARGIN_PX], img[-MARGIN_PX:]):
+            dark = (strip.max(axis=2) < 100).mean()
+            assert 0.01 < dark < 0.5 and (strip == 255).all(axis=2).mean() > 0.5
+        # a click through the centre of a landed cell other than the current setting
+        a, b = next((int(p), int(q)) for p, q in np.argwhere(res.status == 0)
+                    if (res.x.values[p], res.y.values[q]) != (5.0, 0.5))
+        target = pose.point((a + 0.5) / nx, (b + 0.5) / ny)
+        origin = np.asarray(client.camera.position)
+        counter.click_node(BOARD_NODE, str(cid), origin, target - origin)
+        assert _wait(lambda: dash.scenario == res.cell_scenario(a, b), WAIT)
+        assert dash.wait_idle(WAIT)
+        assert panel.picked() == (a, b)
+        assert h.gui_prop(dash.server, dash.controls.handles["platform.period"],
+                          "value") == res.x.values[a]
+        # a click beside the board, or from behind it, loads nothing
+        loaded = dash.scenario
+        counter.click_node(BOARD_NODE, str(cid), origin, pose.point(1.2, 0.5) - origin)
+        behind = pose.centre - 4.0 * pose.normal
+        counter.click_node(BOARD_NODE, str(cid), behind, behind - pose.point(0.1, 0.1))
+        assert not _wait(lambda: dash.scenario != loaded, 1.0)
+        panel.toggle_board(client, False)
+        assert not panel.boards.shown(cid)
+    finally:
+        counter.close()

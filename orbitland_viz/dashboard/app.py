@@ -182,8 +182,7 @@ class DashboardApp:
         dock_panels(gui, panel)
 
         server.on_client_connect(self._client_connected)
-        server.on_client_disconnect(
-            lambda client: self.scene.client_framings.pop(client.client_id, None))
+        server.on_client_disconnect(self._client_left)
         self.worker = Worker(self._push, self._fail, self.status.busy, deadline_s=deadline_s,
                              preview=self._preview)
         self._opening_scenario = scenario
@@ -334,6 +333,10 @@ class DashboardApp:
 
     def _client_connected(self, client: Any) -> None:
         frame_on_connect(self.scene, client)
+
+    def _client_left(self, client: Any) -> None:
+        self.scene.client_framings.pop(client.client_id, None)
+        self.map_panel.boards.forget(client.client_id)
 
     def _push(self, outcome: Outcome) -> None:
         """Hand a new run to every view (runs on the worker thread).

@@ -10,9 +10,11 @@ newest request wins, a failure keeps the last map). The cross marks the current 
 values of the two fields and follows the controls; a change of anything else marks the
 map out of date. Hovering a cell shows its numbers, or why the Scenario refused it.
 
-Loading a cell: viser's Plotly element sends no click events to Python (viser 1.1), so a
-cell is picked with the two *cell* dropdowns (the grid's values; the pick is ringed on the
-map) and *Load cell into Setup* makes it the dashboard's setting.
+Loading a cell: viser's Plotly element sends no click events to Python (viser 1.1), but
+its 3D scene does (:mod:`.map_board`): *Map in the 3D view* puts the map in front of the
+viewer's camera, and a click on a cell there loads it. In the tab itself a cell is picked
+with the two *cell* dropdowns (the grid's values; the pick is ringed on the map) and
+*Load cell into Setup* makes it the dashboard's setting.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from ..map_picture import COLOURS, RAMP
 from ..maps import COLOUR_BY, METRICS, STATUS_NAMES, Axis, MapResult
 from ..scenario import Scenario, ScenarioError
 from .basin_panel import BackgroundSweep, _Job, changed_fields
+from .map_board import MapBoards
 from .share_panel import send_download
 
 NPZ_NAME = "orbitland_map.npz"
@@ -48,7 +51,8 @@ INTRO = (
     "fields change the design, and run. **Colour by** the outcome (green landed, orange "
     "off the plate, blue never descended, dark red diverged, violet no design, light grey "
     "refused: hover for why) or one metric (dark: the good end). The cross is the current "
-    "setting; pick a cell below the map to load it."
+    "setting; pick a cell below the map, or tick *Map in the 3D view* and click one "
+    "there, to load it."
 )
 #: The outcomes in the order of the status heat map's colour bands.
 _ORDER = tuple(COLOURS)
@@ -206,6 +210,11 @@ class MapPanel(BackgroundSweep):
         self.plot = gui.add_plotly(map_figure(None, "status", None), aspect=1.0,
                                    config={"displayModeBar": False})
         self.summary = gui.add_markdown("")
+        self.board_box = gui.add_checkbox(
+            "Map in the 3D view", False, disabled=True,
+            hint="Show the map in front of your camera in the 3D view: a click on a cell "
+                 "there loads it into the Setup.")
+        self.boards = MapBoards(self._board_clicked)
         self.cell_x = gui.add_dropdown("cell x", (NO_CELL,), initial_value=NO_CELL)
         self.cell_y = gui.add_dropdown("cell y", (NO_CELL,), initial_value=NO_CELL)
         self.cell_info = gui.add_markdown("")
@@ -225,6 +234,7 @@ class MapPanel(BackgroundSweep):
         self.cell_x.on_update(lambda _e: self.redraw())
         self.cell_y.on_update(lambda _e: self.redraw())
         self.load_button.on_click(lambda _e: self.load_cell())
+        self.board_box.on_update(lambda e: self.toggle_board(e.client, e.target.value))
         self.npz_button.on_click(lambda e: self._send(e.client, NPZ_NAME, self.map_npz()))
         self.png_button.on_click(lambda e: self._send(e.client, PNG_NAME, self.map_png()))
 
@@ -302,6 +312,7 @@ class MapPanel(BackgroundSweep):
         if res is not self._drawn[0] or drawn[1:] != self._drawn[1:]:
             self.plot.figure = map_figure(res, metric, marker, picked)
             self._drawn = drawn
+            self.boards.update(res, metric, picked, marker)
         if res is not None and picked is not None:
             cell = res.cell(*picked)
             if cell["message"]:
@@ -312,6 +323,30 @@ class MapPanel(BackgroundSweep):
                     f"{_fmt(cell['time_to_land'])} s, offset {_fmt(cell['offset'])} m, peak "
                     f"tilt {_fmt(cell['max_tilt'])}°, max |μ| {_fmt(cell['max_multiplier'])}")
             self.load_button.disabled = int(res.status[picked]) == maps.REFUSED
+
+    def toggle_board(self, client: Any, on: bool) -> None:
+        """Show the map in ``client``'s 3D view, in front of its camera, or take it away."""
+        with self._lock:
+            res = self.result
+        if client is None:
+            return
+        if on and res is not None:
+            metric = self.metric.value if self.metric.value in COLOUR_BY else "status"
+            self.boards.show(client, res, metric, self.picked(),
+                             self._marker(res, self._get_scenario()))
+        else:
+            self.boards.hide(client)
+
+    def _board_clicked(self, cell: tuple[int, int]) -> None:
+        """A click on the board's cell (i, j): pick it below the map and load it."""
+        with self._lock:
+            res = self.result
+        if res is None or not (0 <= cell[0] < res.shape[0] and 0 <= cell[1] < res.shape[1]):
+            return
+        self.cell_x.value = _cell_label(res.x.field, res.x.values[cell[0]])
+        self.cell_y.value = _cell_label(res.y.field, res.y.values[cell[1]])
+        self.redraw()
+        self.load_cell(cell)
 
     def load_cell(self, cell: tuple[int, int] | None = None) -> Scenario | None:
         """Make the cell (default: the picked one) the dashboard's setting; None (and
@@ -374,6 +409,7 @@ class MapPanel(BackgroundSweep):
         self.cell_x.options, self.cell_y.options = xs, ys
         self.cell_x.value, self.cell_y.value = xs[i], ys[j]
         self.npz_button.disabled = self.png_button.disabled = False
+        self.board_box.disabled = False
         self.summary.content = summary_text(res)
         self.redraw()
         self.state.content = self._state_text(res, self._get_scenario())

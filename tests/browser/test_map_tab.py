@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 
+import browser_helpers as bh
 import numpy as np
 import pytest
 
@@ -91,6 +92,7 @@ def test_map_computed_in_the_page_and_a_cell_loaded_into_the_setup(dash):
         # the run on screen is that cell's: its touchdown time in the status line
         td_time = ref.time_to_land[a, b]
         dash.wait_text(re.escape(f"t = {td_time:.2f} s"), where="status")
+        _click_a_cell_on_the_board(dash, ref, (a, b))
         assert dash.page_errors == []
     finally:
         page.get_by_role("tab", name=re.compile("Plots")).click()
@@ -102,3 +104,64 @@ def dash_artifact(name: str):
 
     ARTIFACTS.mkdir(parents=True, exist_ok=True)
     return ARTIFACTS / name
+
+
+def _board_pixel(rect: dict, cells: tuple[int, int], cell: tuple[int, int]) -> tuple[float, float]:
+    """Where cell (i, j)'s centre is in the page: the board is centred in the 3D view,
+    FILL of its height (map_board.board_pose; a plane square to the camera projects to
+    an exact rectangle), row 0 the largest y."""
+    from orbitland_viz.dashboard.map_board import FILL
+
+    (nx, ny), (i, j) = cells, cell
+    h = FILL * rect["height"]
+    w = min(h * nx / ny, FILL * rect["width"])
+    h = w * ny / nx
+    return (rect["x"] + rect["width"] / 2 + ((i + 0.5) / nx - 0.5) * w,
+            rect["y"] + rect["height"] / 2 - ((j + 0.5) / ny - 0.5) * h)
+
+
+def _click_a_cell_on_the_board(dash, ref, skip: tuple[int, int]) -> None:
+    """Tick *Map in the 3D view*: the map appears in front of the camera, its cells where
+    the server says and in their colours; a mouse click on one loads it into the Setup."""
+    from orbitland_viz.map_picture import COLOURS
+
+    page = dash.page
+    assert page.evaluate(bh.JS_TAG_INPUT, ["Map in the 3D view", "board"])
+    page.locator('[data-e2e-input="board"]').check()
+    for _ in range(100):
+        if dash.node_info("/map_board") is not None:
+            break
+        page.wait_for_timeout(100)
+    assert dash.node_info("/map_board") is not None, "the board never reached the page"
+    page.wait_for_timeout(500)
+    canvas = page.locator("canvas:not(.uplot canvas)").first
+    rect = canvas.bounding_box()
+    shot = dash_artifact("map_board.png")
+    page.screenshot(path=str(shot), full_page=False)
+    from PIL import Image
+
+    img = np.asarray(Image.open(shot).convert("RGB"), dtype=float)
+    scale = img.shape[1] / page.viewport_size["width"]
+    # each cell shows its outcome's colour where the geometry puts it (the texture the
+    # right way up and round); the picked cell is ringed, its centre still its colour
+    for i, j in ((0, 0), (ref.shape[0] - 1, 0), (0, ref.shape[1] - 1), (2, 3)):
+        if (i, j) == skip:          # the current setting: ringed, a dot at its centre
+            continue
+        px, py = _board_pixel(rect, ref.shape, (i, j))
+        seen = img[int(py * scale), int(px * scale)]
+        want = np.array(COLOURS[int(ref.status[i, j])], dtype=float)
+        assert np.abs(seen - want).max() < 40, ((i, j), seen, want)
+    # a click on another landed cell loads it
+    a, b = next((int(p), int(q)) for p, q in np.argwhere(ref.status == 0)
+                if (int(p), int(q)) != skip)
+    page.mouse.click(*_board_pixel(rect, ref.shape, (a, b)))
+    want = (ref.x.values[a], ref.y.values[b])
+    for _ in range(300):
+        shown = (float(dash.box("period").input_value()),
+                 float(dash.box("amplitude").input_value()))
+        if shown == pytest.approx(want):
+            break
+        page.wait_for_timeout(100)
+    assert shown == pytest.approx(want)
+    dash.wait_idle()
+    page.locator('[data-e2e-input="board"]').uncheck()
