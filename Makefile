@@ -22,9 +22,16 @@ $(STAMP): pyproject.toml $(LOCK)
 run: $(STAMP)
 	$(BIN)/python app.py
 
+# The headless tests on up to TEST_WORKERS cores (pytest-xdist; a test file stays on one
+# worker, so its module fixtures are made once), then the browser tests alone: their
+# latency and frame-rate checks want the machine to themselves.
+TEST_WORKERS ?= auto
+
 test: $(STAMP)
 	$(BIN)/ruff check .
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --maxprocesses 4 --dist loadfile \
+	  --ignore=tests/browser
+	$(BIN)/python -m pytest -q tests/browser
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
