@@ -88,7 +88,8 @@ def parse_spread(text: str) -> dict[str, float]:
         return {}       # no factor: a sea scenario's sweep over sea seeds alone
     if not isinstance(text, str) or not text.strip():
         raise ScenarioError("spread", text, "must be name=value pairs separated by commas, "
-                            "e.g. mass_error=0.1; names: " + ", ".join(FACTORS))
+                            "e.g. mass_error=0.1 (or none, on a sea deck, for its sea "
+                            "states alone); names: " + ", ".join(FACTORS))
     out: dict[str, float] = {}
     for item in text.split(","):
         name, eq, value = (part.strip() for part in item.partition("="))

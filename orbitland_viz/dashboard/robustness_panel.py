@@ -97,7 +97,9 @@ class RobustnessPanel(BackgroundSweep):
         self._worst: dict[str, Scenario] = {}
         gui.add_markdown(INTRO)
         self.spread = gui.add_text("spread", DEFAULT_SPREAD,
-                                   hint="factor=value pairs: " + ", ".join(montecarlo.FACTORS))
+                                   hint="factor=value pairs: " + ", ".join(montecarlo.FACTORS)
+                                   + ". On a sea deck each run also draws its own sea state "
+                                   "(sea.seed); 'none' sweeps the sea states alone.")
         self.runs = gui.add_dropdown("runs", tuple(RUN_CHOICES), initial_value=DEFAULT_RUNS)
         self.compute_button = gui.add_button("Run sweep", icon=viser.Icon.DICE)
         self.cancel_button = gui.add_button("Cancel", color="gray", disabled=True)
