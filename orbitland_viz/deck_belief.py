@@ -38,8 +38,8 @@ import math
 
 import numpy as np
 
-from . import deck_motion
-from .plate_estimator import EstimatorParams, filter_series
+from . import deck_motion, estimation
+from .plate_estimator import EstimatorParams, filter_harmonic_series, filter_series
 from .quiescence import QuietLimits, decimation, predict_quiet
 from .scenario import Scenario
 
@@ -111,17 +111,58 @@ def _estimated(scenario: Scenario, t: np.ndarray, out: np.ndarray) -> None:
     p, e = scenario.platform, scenario.estimation
     ys, h = samples(scenario)
     period0 = p.period * (1.0 + e.initial_period_error)
-    est = filter_series(ys, h, p.amplitude_z * (1.0 + e.initial_amplitude_error), period0,
-                        p.phase_z + e.initial_phase_error,
-                        EstimatorParams.from_noise(e.measurement_noise, period0))
+    amp0, ph0 = p.amplitude_z * (1.0 + e.initial_amplitude_error), p.phase_z + e.initial_phase_error
+    prm = EstimatorParams.from_noise(e.measurement_noise, period0)
     # the last sample taken at or before each step (causal), as plate_belief does
     j = np.minimum(np.floor(t / h + 1e-9).astype(int), ys.size - 1)
+    if p.harmonics_z:
+        rows = estimation.first_guess_rows(p.harmonics_z, p.amplitude_z, p.phase_z, scenario)
+        est = filter_harmonic_series(ys, h, amp0, period0, ph0, rows, prm)
+        _estimated_harmonics(est, rows[:, 0], j, t - j * h, out)
+        return
+    est = filter_series(ys, h, amp0, period0, ph0, prm)
     amp, omega = est[j, 0], 2 * np.pi / est[j, 1]
     phase = est[j, 2] + omega * (t - j * h)
     out[:, HEAVE] = amp * np.sin(phase)
     out[:, RATE] = amp * omega * np.cos(phase)
     out[:, ACCELERATION] = -omega * omega * out[:, HEAVE]
     out[:, TO_CREST] = ((0.5 * np.pi - phase) % (2 * np.pi)) / omega
+
+
+def _estimated_harmonics(est: np.ndarray, ks: np.ndarray, j: np.ndarray, dt: np.ndarray,
+                         out: np.ndarray) -> None:
+    """The believed heave of the fundamental and its harmonics (the filter's outputs
+    ``est`` of :func:`~orbitland_viz.plate_estimator.filter_harmonic_series`), each term
+    propagated from sample j by its own rate kω̂ over ``dt``, and the time to its next crest:
+    the maximum over one period of the believed shape, found on the sample's own estimate."""
+    omega = 2 * np.pi / est[j, 1]
+    orders = np.concatenate([[1.0], ks])
+    amps = est[j][:, [0, *range(3, est.shape[1], 2)]]
+    phases = est[j][:, [2, *range(4, est.shape[1], 2)]] + np.outer(omega * dt, orders)
+    kw = np.outer(omega, orders)
+    out[:, HEAVE] = np.sum(amps * np.sin(phases), axis=1)
+    out[:, RATE] = np.sum(amps * kw * np.cos(phases), axis=1)
+    out[:, ACCELERATION] = -np.sum(amps * kw * kw * np.sin(phases), axis=1)
+    # the crest's fundamental phase ψ_c of each sample's estimate (one per sample, shared by
+    # the steps that use it): the shape is H(ψ) = Σ A_k sin(kψ + φ_k − kφ_1)
+    uniq, back = np.unique(j, return_inverse=True)
+    e = est[uniq]
+    a_u = e[:, [0, *range(3, e.shape[1], 2)]]
+    off = e[:, [2, *range(4, e.shape[1], 2)]] - np.outer(e[:, 2], orders)
+    crest = np.empty(uniq.size)
+    n = CREST_SAMPLES // 4
+    psi = np.arange(n) * (2 * np.pi / n)
+    for lo in range(0, uniq.size, 256):
+        sl = slice(lo, lo + 256)
+        arg = psi[None, :, None] * orders[None, None, :] + off[sl, None, :]
+        z = np.sum(a_u[sl, None, :] * np.sin(arg), axis=2)
+        i = np.argmax(z, axis=1)
+        rows = np.arange(z.shape[0])
+        zm, z0, zp = z[rows, i - 1], z[rows, i], z[rows, (i + 1) % n]
+        den = zm - 2 * z0 + zp
+        shift = np.where(den != 0.0, 0.5 * (zm - zp) / np.where(den != 0.0, den, 1.0), 0.0)
+        crest[sl] = (i + shift) * (2 * np.pi / n)
+    out[:, TO_CREST] = ((crest[back] - phases[:, 0]) % (2 * np.pi)) / omega
 
 
 def go_horizon(scenario: Scenario) -> float:

@@ -50,6 +50,28 @@ def first_guess(scenario: Scenario) -> tuple[float, float, float]:
             p.period * (1.0 + e.initial_period_error), p.phase + e.initial_phase_error)
 
 
+def first_guess_rows(rows, amplitude: float, phase: float, scenario: Scenario) -> np.ndarray:
+    """(m, 3) the estimator's first guess (k, A_k, ϑ_k) of the harmonic ``rows`` of an axis
+    whose fundamental is A_λ = ``amplitude`` at ϑ_λ = ``phase``: the scenario's harmonics
+    with the first guess's errors, A_k(1 + e_A) and ϑ_k + k·e_ϑ (the guess of the whole
+    plate shifted in time by e_ϑ/ω, so that its shape stays the plate's); (0, 3) without."""
+    e = scenario.estimation
+    out = np.array(rows, dtype=float).reshape(-1, 3)
+    out[:, 1] *= 1.0 + e.initial_amplitude_error
+    out[:, 2] += out[:, 0] * e.initial_phase_error
+    return out
+
+
+def shape_rows(rows, amplitude: float, phase: float, scenario: Scenario) -> np.ndarray:
+    """(m, 5) what the loop's estimator reads of the harmonics of x: its first guess
+    (:func:`first_guess_rows`) and the design's shape ρ_k cos χ_k, ρ_k sin χ_k with
+    ρ_k = A_k/A_λ and χ_k = ϑ_k − kϑ_λ (:func:`orbitland_viz.plate_estimator.shape_amplitude`)."""
+    r = np.array(rows, dtype=float).reshape(-1, 3)
+    rho, chi = r[:, 1] / amplitude, r[:, 2] - r[:, 0] * phase
+    return np.column_stack([first_guess_rows(rows, amplitude, phase, scenario),
+                            rho * np.cos(chi), rho * np.sin(chi)])
+
+
 def measurements(scenario: Scenario) -> tuple[np.ndarray, float]:
     """(samples, h): the sensor's λ*(t_j) + n_j, t_j = j·h, h = 1/f_m, over the task; on a
     sea deck λ* includes the sea's surge (the deck the sensor sees)."""
@@ -95,7 +117,12 @@ def family_grid(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     periods = _geometric(t_lo, t_hi, FAMILY_PERIOD_STEP)
     eps = (scenario.control.lock_max_modulation
            if scenario.control.landing == "phase-locked" else 0.0)
-    cap = 0.999 * math.tan(math.radians(MAX_TILT_DEG)) / (nu_from_period(t_lo) * (1 + eps))
+    p = scenario.platform
+    # the tilt's slope per metre of A_λ at the shortest period: ν for a sine, max|λ̈*|/(g A_λ)
+    # with harmonics (all scaled with A_λ)
+    per_metre = (nu_from_period(t_lo) if not p.harmonics else plate_motion.max_tilt_slope(
+        p.amplitude, t_lo, p.phase, p.harmonics) / p.amplitude)
+    cap = 0.999 * math.tan(math.radians(MAX_TILT_DEG)) / (per_metre * (1 + eps))
     a_hi = min(a_hi, cap)
     a_lo = min(a_lo, 0.5 * a_hi)
     return periods, _geometric(a_lo, a_hi, FAMILY_AMPLITUDE_STEP)
@@ -105,6 +132,13 @@ def _geometric(lo: float, hi: float, step: float) -> np.ndarray:
     """Nodes from lo to hi, neighbours at most a factor 1 + step apart (at least 2)."""
     n = max(2, math.ceil(math.log(hi / lo) / math.log1p(step) - 1e-9) + 1)
     return np.geomspace(lo, hi, n)
+
+
+def scaled_harmonics(p, amplitude: float) -> tuple[tuple[int, float, float], ...]:
+    """``platform.harmonics`` of a plate whose fundamental is ``amplitude``: every A_k
+    scaled with it, the phases kept (the drift's family of motions: docs/deck.md)."""
+    s = amplitude / p.amplitude
+    return tuple((k, a * s, ph) for k, a, ph in p.harmonics)
 
 
 def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> DesignFamily:
@@ -118,7 +152,8 @@ def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> D
         row = []
         for A in amps:
             plat = dataclasses.replace(scenario.platform, period=float(T), amplitude=float(A),
-                                       period_rate=0.0, amplitude_rate=0.0)
+                                       period_rate=0.0, amplitude_rate=0.0,
+                                       harmonics=scaled_harmonics(scenario.platform, A))
             row.append(design(scenario.replace(platform=plat)).gain_table)
         tables.append(row)
     return DesignFamily(periods, amps, np.array(tables), scenario.platform.phase,

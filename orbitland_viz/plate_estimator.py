@@ -37,6 +37,8 @@ STATE_SIZE = 12
 #: issue 13 is ±15 % of T (20 % must converge within 3 periods), and 50 % of A.
 PRIOR_OMEGA_REL = 0.25
 PRIOR_AMPLITUDE_REL = 0.5
+#: A harmonic's prior amplitude is at least this fraction of the fundamental's
+HARMONIC_PRIOR_FLOOR = 0.1
 #: Process noise: the drift rates the filter is tuned for (issue 13: |Ṫ| ≤ 0.01 s/s,
 #: |Ȧ| ≤ 0.004 m/s), as random-walk intensities, see EstimatorParams.from_rates.
 DESIGN_PERIOD_RATE = 0.01
@@ -161,6 +163,183 @@ def run(samples, h, amplitude, omega, phase, r, q_ab, q_w, out):
         out[k, 0] = a_hat
         out[k, 1] = 2.0 * math.pi / w_hat
         out[k, 2] = ph + turns
+
+
+# --- the fundamental and its harmonics (issue 28) ------------------------------------------
+#
+# With harmonics the plate is λ* = A sin φ + Σ_k A_k sin(kφ + ϑ_k'), k known whole numbers,
+# ω = φ̇ shared. Each harmonic is one more oscillator (a_k, b_k) = A_k (sin, cos) of its
+# own phase, turned by kωh between samples:
+#
+#     a_k⁺ = a_k cos kωh + b_k sin kωh,   b_k⁺ = −a_k sin kωh + b_k cos kωh,
+#
+# so the Jacobian gains the ω column ∂(a_k⁺, b_k⁺)/∂ω = kh (b_k⁺, −a_k⁺). The sample is
+# y = a + Σ a_k + n. The state is x = [a, b, ω, a_2, b_2, …] (the fundamental's three
+# first, so :func:`outputs` reads it as it reads the sine's), of size n = 3 + 2m; the
+# filter's array holds x, P (n × n) and two n × n scratch matrices (the compiled loop
+# allocates nothing).
+
+
+def harmonic_size(n_harmonics: int) -> int:
+    """The length of the filter's array with ``n_harmonics`` harmonics: x, P, F, FP."""
+    n = 3 + 2 * n_harmonics
+    return n + 3 * n * n
+
+
+@nb.njit(cache=True, nogil=True)
+def init_harmonic(est, amplitude, omega, phase, rows):
+    """The first guess with the harmonics ``rows`` (m, 3) = (k, A_k, ϑ_k): each harmonic
+    starts at A_k (sin ϑ_k, cos ϑ_k) with the prior σ = PRIOR_AMPLITUDE_REL·A_k, floored at
+    PRIOR_AMPLITUDE_REL·HARMONIC_PRIOR_FLOOR·``amplitude`` (a harmonic guessed at zero can
+    still grow). A prior as wide as the fundamental's let the k = 2 oscillator take the
+    fundamental over, the filter then running at ω/2 (measured: 1 seed of 6 from a 15 %
+    period error)."""
+    m = rows.shape[0]
+    n = 3 + 2 * m
+    for j in range(n + n * n):
+        est[j] = 0.0
+    est[0] = amplitude * math.sin(phase)
+    est[1] = amplitude * math.cos(phase)
+    est[2] = omega
+    var_ab = (PRIOR_AMPLITUDE_REL * amplitude) ** 2
+    est[n] = var_ab
+    est[n + n + 1] = var_ab
+    for i in range(m):
+        est[3 + 2 * i] = rows[i, 1] * math.sin(rows[i, 2])
+        est[4 + 2 * i] = rows[i, 1] * math.cos(rows[i, 2])
+        var_k = (PRIOR_AMPLITUDE_REL * max(abs(rows[i, 1]),
+                                           HARMONIC_PRIOR_FLOOR * amplitude)) ** 2
+        for j in (3 + 2 * i, 4 + 2 * i):
+            est[n + j * n + j] = var_k
+    est[n + 2 * n + 2] = (PRIOR_OMEGA_REL * omega) ** 2
+
+
+@nb.njit(cache=True, nogil=True)
+def step_harmonic(est, rows, y, h, r, q_ab, q_w):
+    """Predict over h seconds, then take the sample y (m), with the harmonics of orders
+    ``rows[:, 0]`` (the rows' other columns are not read). Updates ``est`` (of
+    :func:`harmonic_size`) in place."""
+    m = rows.shape[0]
+    n = 3 + 2 * m
+    po, fo, mo = n, n + n * n, n + 2 * n * n
+    w = est[2]
+    for j in range(n * n):
+        est[fo + j] = 0.0
+    est[fo + 2 * n + 2] = 1.0
+    # x⁻ = f(x) and F = ∂f/∂x, pair by pair (the fundamental is the pair of order 1)
+    for i in range(m + 1):
+        ia = 0 if i == 0 else 1 + 2 * i
+        kk = 1.0 if i == 0 else rows[i - 1, 0]
+        c, s = math.cos(kk * w * h), math.sin(kk * w * h)
+        a, b = est[ia], est[ia + 1]
+        a1 = a * c + b * s
+        b1 = -a * s + b * c
+        est[ia], est[ia + 1] = a1, b1
+        est[fo + ia * n + ia], est[fo + ia * n + ia + 1] = c, s
+        est[fo + (ia + 1) * n + ia], est[fo + (ia + 1) * n + ia + 1] = -s, c
+        est[fo + ia * n + 2] = kk * h * b1
+        est[fo + (ia + 1) * n + 2] = -kk * h * a1
+    # FP, then P⁻ = (FP)Fᵀ + Q h, symmetrized
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for q in range(n):
+                acc += est[fo + i * n + q] * est[po + q * n + j]
+            est[mo + i * n + j] = acc
+    for i in range(n):
+        for j in range(i, n):
+            acc = 0.0
+            for q in range(n):
+                acc += est[mo + i * n + q] * est[fo + j * n + q]
+            est[po + i * n + j] = acc
+            est[po + j * n + i] = acc
+    for j in range(n):
+        est[po + j * n + j] += (q_w if j == 2 else q_ab) * h
+    # update with H = [1, 0, 0, 1, 0, 1, 0, …]: PHᵀ into the scratch row, then K
+    e = y - est[0]
+    for i in range(m):
+        e -= est[3 + 2 * i]
+    for i in range(n):
+        acc = est[po + i * n]
+        for q in range(m):
+            acc += est[po + i * n + 3 + 2 * q]
+        est[mo + i] = acc
+    sv = est[mo] + r
+    for q in range(m):
+        sv += est[mo + 3 + 2 * q]
+    for i in range(n):
+        est[i] += est[mo + i] / sv * e
+    for i in range(n):
+        for j in range(n):
+            est[po + i * n + j] -= est[mo + i] * est[mo + j] / sv
+
+
+@nb.njit(cache=True, nogil=True)
+def harmonic_outputs(est, i):
+    """(Â_k, its phase now) of the harmonic in pair i (0-based, after the fundamental)."""
+    a, b = est[3 + 2 * i], est[4 + 2 * i]
+    return math.hypot(a, b), math.atan2(a, b)
+
+
+@nb.njit(cache=True, nogil=True)
+def shape_amplitude(est, shape):
+    """The fundamental's amplitude that the whole estimate stands for: the least-squares
+    scale Â of a plate whose harmonics keep the design's shape, the columns 0, 3, 4 of
+    ``shape`` (m, 5): k, ρ_k cos χ_k, ρ_k sin χ_k with ρ_k = A_k/A_λ, χ_k = ϑ_k − kϑ_λ, at
+    the estimated phase φ̂.
+
+    With z_k = b_k + i a_k = A_k e^{i(kφ + χ_k)} (z_1 = b + i a) the plate of scale Â has
+    z_k = Â ρ_k e^{i(kφ̂ + χ_k)}, and Σ|z_k − Â ρ_k e^{i(kφ̂ + χ_k)}|² is least at
+    Â = Re Σ conj(ρ_k e^{i(kφ̂ + χ_k)}) z_k / Σ ρ_k² (ρ_1 = 1, χ_1 = 0)."""
+    ph = math.atan2(est[0], est[1])
+    num = math.hypot(est[0], est[1])
+    den = 1.0
+    for i in range(shape.shape[0]):
+        arg = shape[i, 0] * ph
+        rc, rs = shape[i, 3], shape[i, 4]
+        re = rc * math.cos(arg) - rs * math.sin(arg)
+        im = rc * math.sin(arg) + rs * math.cos(arg)
+        num += re * est[4 + 2 * i] + im * est[3 + 2 * i]
+        den += rc * rc + rs * rs
+    return num / den
+
+
+@nb.njit(cache=True, nogil=True)
+def run_harmonic(samples, h, amplitude, omega, phase, rows, r, q_ab, q_w, out):
+    """:func:`run` with harmonics: out[k] = (Â, T̂, φ̂ unwrapped, then Â_j, φ̂_j wrapped for
+    each row j) after sample k."""
+    m = rows.shape[0]
+    n = 3 + 2 * m
+    est = np.empty(n + 3 * n * n)       # harmonic_size(m)
+    init_harmonic(est, amplitude, omega, phase, rows)
+    prev = phase
+    turns = 0.0
+    for k in range(samples.shape[0]):
+        step_harmonic(est, rows, samples[k], h if k > 0 else 0.0, r, q_ab, q_w)
+        a_hat, w_hat, ph = outputs(est)
+        if ph - prev > math.pi:
+            turns -= 2.0 * math.pi
+        elif ph - prev < -math.pi:
+            turns += 2.0 * math.pi
+        prev = ph
+        out[k, 0] = a_hat
+        out[k, 1] = 2.0 * math.pi / w_hat
+        out[k, 2] = ph + turns
+        for i in range(m):
+            out[k, 3 + 2 * i], out[k, 4 + 2 * i] = harmonic_outputs(est, i)
+
+
+def filter_harmonic_series(samples: np.ndarray, h: float, amplitude: float, period: float,
+                           phase: float, rows, params: EstimatorParams) -> np.ndarray:
+    """(N, 3 + 2m) estimates after each sample of a series h apart: (Â, T̂, φ̂ unwrapped),
+    then (Â_k, φ̂_k wrapped) for each harmonic row (k, A_k, ϑ_k) of the first guess ``rows``;
+    φ̂_k is the harmonic's own phase now, kφ + ϑ_k' for λ* = … + A_k sin(kφ + ϑ_k')."""
+    samples = np.ascontiguousarray(samples, dtype=float)
+    rows = np.array(rows, dtype=float).reshape(-1, 3)
+    out = np.empty((samples.shape[0], 3 + 2 * rows.shape[0]))
+    run_harmonic(samples, h, amplitude, 2 * math.pi / period, phase, rows, params.r,
+                 params.q_ab, params.q_w, out)
+    return out
 
 
 class PlateEstimator:

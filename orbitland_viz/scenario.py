@@ -937,16 +937,6 @@ class Scenario:
                 _check_turning_points(plat, phase_locked=True)
         delay_steps(self.uncertainty.measurement_delay, self.sim.control_rate)
         est = self.estimation
-        if est.enabled:
-            for name in ("harmonics", "harmonics_y", "harmonics_z"):
-                rows = getattr(self.platform, name)
-                if rows:
-                    raise ScenarioError(
-                        f"platform.{name}", rows,
-                        "cannot be combined with estimation.enabled: the estimator models "
-                        "each axis of the plate as one drifting sine (docs/estimation.md); "
-                        "drop the harmonics or turn estimation off (the controller then "
-                        "flies the exact harmonics, drifting or not)")
         _check_deck_clearance(self)
         if est.enabled and est.measurement_rate > self.sim.control_rate:
             raise ScenarioError(

@@ -154,11 +154,12 @@ def test_the_belief_converges_to_a_known_sine_and_never_reads_ahead():
     est_rec = build.estimator(model)
     design = plate_belief.DesignPlate(T, ph, w * w / G, A, 0.0, 0.0)
     est = np.empty(plate_estimator.STATE_SIZE)
-    sampling = plate_belief.start(est_rec, est)
+    sampling = plate_belief.start(est_rec, est, model.rows)
     for k in range(n):
         t = k * dt
         belief, sampling = plate_belief.believe(design, est_rec, est, sampling, samples,
-                                                model.estimate_out, w, t, dt, k, G)
+                                                model.rows, model.estimate_out, w, t, dt, k,
+                                                G)
         assert sampling.last_time <= t + 1e-12          # causal
     assert belief.amplitude == pytest.approx(A, rel=2e-3)
     assert belief.period == pytest.approx(T, rel=2e-3)
@@ -172,7 +173,8 @@ def test_without_estimation_the_belief_is_the_designed_plate():
     plate = build.estimator(build.PAPER_PLATE)
     w = 2 * math.pi / 5.0
     b, _ = plate_belief.believe(design, plate, np.empty(12), plate_belief.Sampling(0, 0.0),
-                                np.zeros(0), np.zeros((0, 3)), w, 2.5, 0.001, 2500, G)
+                                np.zeros(0), np.zeros((0, 5)), np.zeros((0, 3)), w, 2.5,
+                                0.001, 2500, G)
     assert (b.omega, b.period, b.nu, b.amplitude) == (w, 5.0, 0.16, 0.5)
     assert b.phase == w * 2.5 + 0.3
 
@@ -247,7 +249,7 @@ def test_the_transverse_state_is_the_reference_controllers(case1, design1):
         meas = np.array(case1.initial_state.as_tuple()) + rng.normal(0, 0.05, 12)
         belief, _ = plate_belief.believe(rec.design, rec.estimator, np.empty(12),
                                          plate_belief.Sampling(0, 0.0), rec.samples,
-                                         rec.estimate_out, w, t, 0.001, 0, G)
+                                         rec.plate_rows, rec.estimate_out, w, t, 0.001, 0, G)
         st, seg = supervisor.start(rec.plan)
         _, _, guide = supervisor.supervise(rec.lock, rec.plan, rec.shape, rec.series, rec.deck,
                                            rec.deck_table, st, seg,

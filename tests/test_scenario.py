@@ -339,15 +339,15 @@ def test_phase_locked_start_cap_with_harmonics_uses_the_largest_acceleration(mar
 
 
 @pytest.mark.parametrize("name", ["harmonics", "harmonics_y", "harmonics_z"])
-def test_harmonics_on_any_axis_refuse_estimation_naming_the_field(name):
+def test_harmonics_on_any_axis_compose_with_estimation(name):
+    """Issue 28: the estimator estimates the harmonics on every axis (docs/deck.md), so
+    harmonics with estimation.enabled are no longer refused."""
     from orbitland_viz.scenario import Estimation
     rows = ((2, 0.01, 0.0),)
     plat = Platform(amplitude_y=0.1 if name == "harmonics_y" else 0.0,
                     amplitude_z=0.1 if name == "harmonics_z" else 0.0, **{name: rows})
-    with pytest.raises(ScenarioError) as err:
-        Scenario(platform=plat, estimation=Estimation(enabled=True))
-    assert (err.value.path, err.value.value) == (f"platform.{name}", rows)
-    assert "estimation.enabled" in str(err.value) and "one drifting sine" in str(err.value)
+    s = Scenario(platform=plat, estimation=Estimation(enabled=True))
+    assert getattr(s.platform, name) == rows and s.estimation.enabled
 
 
 @pytest.mark.parametrize("drift", [dict(period_rate=0.01), dict(amplitude_rate=0.001)])
@@ -639,12 +639,13 @@ def test_replace_swaps_the_groups_given_and_keeps_the_others():
 
 
 def test_replace_checks_the_new_groups_together():
-    from orbitland_viz.scenario import Estimation
-    rows = ((2, 0.01, 0.0),)
-    harmonic = Scenario(platform=Platform(harmonics=rows))      # valid alone
+    from orbitland_viz.scenario import Estimation, Sim
+    slow = Scenario(sim=Sim(control_rate=100.0))                    # valid alone
+    fast = Estimation(enabled=True, measurement_rate=500.0)
+    Scenario(estimation=fast)                                       # valid alone
     with pytest.raises(ScenarioError) as err:
-        harmonic.replace(estimation=Estimation(enabled=True))   # valid alone, not together
-    assert (err.value.path, err.value.value) == ("platform.harmonics", rows)
+        slow.replace(estimation=fast)                               # not together
+    assert (err.value.path, err.value.value) == ("estimation.measurement_rate", 500.0)
 
 
 def test_initial_state_as_tuple_is_the_state_of_28_in_order():

@@ -18,7 +18,7 @@ from numpy.polynomial import chebyshev as C
 
 from .. import deck_belief, dryden, inverse_constraint, landing, plate_estimator, turning_points
 from ..constraints import family
-from ..estimation import DesignFamily, first_guess, measurements
+from ..estimation import DesignFamily, first_guess, measurements, shape_rows
 from ..plate_estimator import EstimatorParams
 from ..scenario import FLIP_LIMIT_DEG, G, Scenario, Task, delay_steps
 from .constraint_shape import ConstraintShape
@@ -48,11 +48,11 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
     body, wind = plant(scenario)
     deck, deck_table = deck_heave(scenario)
     return LoopRecords(task(scenario, stop_at_touchdown), measurement(scenario, noise),
-                       design_plate(scenario, design), estimator(plate), form,
-                       phase_lock(scenario), plan(scenario.task), controller(scenario),
+                       design_plate(scenario, design), estimator(plate, form, scenario),
+                       form, phase_lock(scenario), plan(scenario.task), controller(scenario),
                        body, deck, noise, design.gain_table, series, plate.samples,
-                       plate.periods, plate.amplitudes, plate.tables, plate.estimate_out,
-                       wind, deck_table, lateral_rows(scenario))
+                       plate.rows, plate.periods, plate.amplitudes, plate.tables,
+                       plate.estimate_out, wind, deck_table, lateral_rows(scenario))
 
 
 def workspace(rec: LoopRecords, n_zeta: int) -> Workspace:
@@ -63,7 +63,13 @@ def workspace(rec: LoopRecords, n_zeta: int) -> Workspace:
     return Workspace(np.empty(12), np.empty(12), np.empty(n_zeta), np.empty(4),
                      np.empty(n_rows), np.empty(n_rows), np.empty((n_ring, 12)), np.empty(3),
                      np.empty(3), np.empty((n_ring, 2)), np.empty((4, 12)), np.empty(12),
-                     np.empty(plate_estimator.STATE_SIZE))
+                     np.empty(filter_size(rec.plate_rows.shape[0])))
+
+
+def filter_size(n_harmonics: int) -> int:
+    """The plate filter's array: the sine's, or with harmonics along x the larger one."""
+    return (plate_estimator.harmonic_size(n_harmonics) if n_harmonics
+            else plate_estimator.STATE_SIZE)
 
 
 def task(scenario: Scenario, stop_at_touchdown: bool = False) -> LoopTask:
@@ -102,9 +108,11 @@ def plate_model(scenario: Scenario, fam: DesignFamily, n_steps: int) -> PlateMod
     samples, h = measurements(scenario)
     a0, t0, ph0 = first_guess(scenario)
     prm = EstimatorParams.from_noise(scenario.estimation.measurement_noise, t0)
+    p = scenario.platform
+    rows = shape_rows(p.harmonics, p.amplitude, p.phase, scenario)
     return PlateModel(True, samples, h, prm.r, prm.q_ab, prm.q_w, a0, 2 * math.pi / t0, ph0,
                       fam.periods, fam.amplitudes, fam.tables,
-                      np.full((n_steps + 1, 3), np.nan))
+                      np.full((n_steps + 1, 3), np.nan), rows)
 
 
 def disabled_plate_model() -> PlateModel:
@@ -116,11 +124,18 @@ def disabled_plate_model() -> PlateModel:
 PAPER_PLATE = disabled_plate_model()   # read-only, shared
 
 
-def estimator(plate: PlateModel) -> PlateEstimator:
-    """The numbers of ``plate`` as the loop reads them."""
+def estimator(plate: PlateModel, form: ConstraintShape | None = None,
+              scenario: Scenario | None = None) -> PlateEstimator:
+    """The numbers of ``plate`` as the loop reads them; with harmonics along x, the
+    fundamental's phase at the minimum of ``form`` (the constraint of ``scenario``)."""
+    m = int(plate.rows.shape[0]) if plate.enabled else 0
+    phase_min = 0.0
+    if m and form is not None and form.general:
+        phase_min = float(scenario.platform.phase + scenario.platform.omega * form.t_min)
     return PlateEstimator(bool(plate.enabled), float(plate.sample_period), float(plate.r),
                           float(plate.q_ab), float(plate.q_w), float(plate.amplitude0),
-                          float(plate.omega0), float(plate.phase0), float(plate.periods[0]),
+                          float(plate.omega0), float(plate.phase0), m, phase_min,
+                          float(plate.periods[0]),
                           float(plate.periods[-1]), float(plate.amplitudes[0]),
                           float(plate.amplitudes[-1]))
 

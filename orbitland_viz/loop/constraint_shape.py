@@ -28,6 +28,12 @@ class ConstraintShape(NamedTuple):
 
     s and h are continued linearly (s) and consistently (h) past the turning points; ν'/ν
     scales s and h (the phase lock's modulation).
+
+    ``alpha`` and ``beta`` fly the same motion scaled by α in amplitude and sped up by √β
+    in time, the estimate of a plate whose drift scales all its amplitudes together
+    (:func:`scaled`): h_αβ(λ) = βα² h(λ/α), so s_αβ(λ) = βα s(λ/α), s′ = β s′(λ/α),
+    s″ = (β/α) s″(λ/α), q = β q(λ/α), the orbit's centre and radius (and the continuation's
+    width) times α and its edge slope ν0 times β. 1, 1: the design's own (bit for bit).
     """
 
     general: bool
@@ -40,6 +46,16 @@ class ConstraintShape(NamedTuple):
     #: past the turning points s bends to the slope nu0 over the width blend (m)
     nu0: float
     blend: float
+    alpha: float = 1.0
+    beta: float = 1.0
+
+
+@stage
+def scaled(shape, alpha, beta):
+    """The shape of the design's motion scaled by α in amplitude and β in rate (see
+    :class:`ConstraintShape`); the series and the orbit's time τ stay the design's."""
+    return ConstraintShape(shape.general, shape.centre, shape.radius, shape.lengths,
+                           shape.tau_rate, shape.t_min, shape.nu0, shape.blend, alpha, beta)
 
 
 @helper
@@ -89,7 +105,8 @@ def at(shape, series, x):
     pass, so the processor runs them side by side (one recurrence's latency instead of
     five). Bit for bit :func:`cheb` of each row: past a row's length its coefficients are
     the zeros the series array is padded with, which leave b1 = b2 = 0."""
-    u = (x - shape.centre) / shape.radius
+    a, b = shape.alpha, shape.beta
+    u = (x - a * shape.centre) / (a * shape.radius)
     uc = min(max(u, -1.0), 1.0)
     n = max(max(max(shape.lengths[S], shape.lengths[DS]),
                 max(shape.lengths[DDS], shape.lengths[H])), shape.lengths[Q])
@@ -101,9 +118,9 @@ def at(shape, series, x):
         e1, e2 = u2 * e1 - e2 + series[DDS, k], e1
         h1, h2 = u2 * h1 - h2 + series[H, k], h1
         q1, q2 = u2 * q1 - q2 + series[Q, k], q1
-    return ShapeAt((u - uc) * shape.radius, uc * s1 - s2 + series[S, 0],
-                   uc * d1 - d2 + series[DS, 0], uc * e1 - e2 + series[DDS, 0],
-                   uc * h1 - h2 + series[H, 0], uc * q1 - q2 + series[Q, 0])
+    return ShapeAt((u - uc) * shape.radius * a, (uc * s1 - s2 + series[S, 0]) * (a * b),
+                   (uc * d1 - d2 + series[DS, 0]) * b, (uc * e1 - e2 + series[DDS, 0]) * (b / a),
+                   (uc * h1 - h2 + series[H, 0]) * (a * a * b), (uc * q1 - q2 + series[Q, 0]) * b)
 
 
 @stage
@@ -117,7 +134,7 @@ def tilt_terms(shape, here, scale, g):
         ddv = scale * dd_e
         h = scale * here.h
     else:       # the restoring continuation of inverse_constraint.TiltSeries.slope
-        eps, nu0 = shape.blend, shape.nu0
+        eps, nu0 = shape.blend * shape.alpha, shape.nu0 * shape.beta
         a = abs(dl)
         sg = 1.0 if dl > 0.0 else -1.0
         ex = math.exp(-a / eps)
@@ -132,7 +149,7 @@ def tilt_terms(shape, here, scale, g):
 @stage
 def continued_energy(shape, h_e, s_e, d_e, dl, g):
     """h at dl past an edge (before the scale): h_e − 2g∫ of the continued s."""
-    eps, nu0 = shape.blend, shape.nu0
+    eps, nu0 = shape.blend * shape.alpha, shape.nu0 * shape.beta
     a = abs(dl)
     ex = math.exp(-a / eps)
     return h_e - 2.0 * g * (s_e * dl + 0.5 * nu0 * dl * dl + (
@@ -154,12 +171,19 @@ def vehicle_phase(shape, series, here, x, xd, scale):
     and the time τ(θ_v) along the orbit from its minimum; ``here`` is the
     :class:`ShapeAt` of x (its q: the orbit's θ̇² at x clamped to the orbit)."""
     rate = math.sqrt(max(scale * here.q, 1e-300))
-    ang = math.atan2(xd / (shape.radius * rate), (shape.centre - x) / shape.radius)
+    radius = shape.radius * shape.alpha
+    ang = math.atan2(xd / (radius * rate), (shape.centre * shape.alpha - x) / radius)
     return ang, shape.tau_rate * ang + sines(shape, series, TAU, ang)
 
 
 @helper
 def plate_phase(shape, series, t, omega):
     """θ(t) of the plate's realized orbit."""
-    arg = omega * (t - shape.t_min)
+    return orbit_angle(shape, series, omega * (t - shape.t_min))
+
+
+@helper
+def orbit_angle(shape, series, arg):
+    """θ of the realized orbit when the plate's fundamental is ``arg`` past its phase at
+    the minimum (θ = 0 there)."""
     return arg + sines(shape, series, THETA, arg)

@@ -57,7 +57,8 @@ def closed_loop(x0, rec, work, out):
     # the arrays, out of their records once (see LoopRecords)
     noise, table, series, wind, y_rows = (rec.noise, rec.table, rec.series, rec.wind,
                                           rec.lateral_rows)
-    samples, periods, amplitudes = rec.samples, rec.periods, rec.amplitudes
+    samples, periods, amplitudes, plate_rows = (rec.samples, rec.periods, rec.amplitudes,
+                                                rec.plate_rows)
     tables, estimate_out, deck_table = rec.tables, rec.estimate_out, rec.deck_table
     t_out, state_out, zeta_out, input_out, zref_out, landing_out = out
     dt, g, estimated = task.dt, task.g, plate.enabled
@@ -71,7 +72,7 @@ def closed_loop(x0, rec, work, out):
         s[j] = x0[j]
     measurement.start(ring, x0)
     observer.start(x0, v_hat, d_hat, u_ring)
-    sampling = plate_belief.start(plate, est)
+    sampling = plate_belief.start(plate, est, plate_rows)
     st, seg = supervisor.start(plan)
     omega0 = 2.0 * math.pi / design.period
     # The true attitude's trigonometry at the start of the step; a controller that
@@ -85,12 +86,13 @@ def closed_loop(x0, rec, work, out):
         observer.correct(ctrl.observer, v_hat, d_hat, meas, dt)
         x, xd = meas[0], meas[6]
         belief, sampling = plate_belief.believe(design, plate, est, sampling, samples,
-                                                estimate_out, omega0, t, dt, k, g)
-        st, seg, guide = supervisor.supervise(lock, plan, shape, series, deck, deck_table, st,
+                                                plate_rows, estimate_out, omega0, t, dt, k, g)
+        flown = plate_belief.flown_shape(shape, belief)
+        st, seg, guide = supervisor.supervise(lock, plan, flown, series, deck, deck_table, st,
                                               seg, belief, x, xd, t, k, g)
-        c, f2 = transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide,
+        c, f2 = transverse_state(ctrl, design, lock, flown, series, estimated, belief, guide,
                                  meas, d_hat, g, zeta)
-        ts, frac = modified_lqr.schedule_time(design, lock, shape, estimated,
+        ts, frac = modified_lqr.schedule_time(design, lock, flown, estimated,
                                               ctrl.phase_schedule, belief, guide, x, xd, t)
         ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, belief.omega, ts, meas,
                                        observed, d_hat[1], zeta)
@@ -104,7 +106,7 @@ def closed_loop(x0, rec, work, out):
         if ctrl.lateral.enabled:
             v[ctrl.lateral.index] += ff
         deck_heave.feed_forward(guide, v)
-        u, t1, t2, t3 = feedback.thrust_and_torques(ctrl, shape, guide.nu_p, c, f2, x, xd, v,
+        u, t1, t2, t3 = feedback.thrust_and_torques(ctrl, flown, guide.nu_p, c, f2, x, xd, v,
                                                     d_hat[2], trg, g)
         observer.predict(ctrl.observer, v_hat, d_hat, u_ring, u, v[0], ctrl.mass, trg, k, dt,
                          g)

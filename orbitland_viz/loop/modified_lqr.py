@@ -26,7 +26,11 @@ def schedule_time(design, lock, shape, estimated, phase_schedule, belief, guide,
     two_pi = 2.0 * math.pi
     omega, period, phase = belief.omega, belief.period, design.phase
     if estimated:        # the same three schedules, on the estimated plate
-        if lock.enabled:
+        if shape.general and (lock.enabled or phase_schedule):
+            # the realized orbit's time as a fraction of its period (the design's: the
+            # scaled orbit runs through the same fractions, docs/deck.md)
+            frac = ((shape.t_min + guide.orbit_time) / design.period) % 1.0
+        elif lock.enabled:
             frac = ((guide.phase - phase) / two_pi) % 1.0
         elif phase_schedule:
             frac = ((math.atan2(x, xd / omega) - phase) / two_pi) % 1.0

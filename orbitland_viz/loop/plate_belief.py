@@ -8,6 +8,12 @@ With estimation the loop never reads the true λ*(t): it takes the noisy samples
 :mod:`orbitland_viz.plate_estimator` on them, and believes its estimates, each clamped to
 the design family's range: ω̂ (so T̂ and ν = ω̂²/g), Â, and the phase
 φ̂(t) = φ̂_k + ω̂(t − t_k). It writes (Â, T̂, φ̂ wrapped) into ``estimate_out`` at each step.
+
+With harmonics along x (``PlateEstimator.harmonics`` > 0) the filter estimates the
+fundamental and every harmonic (:func:`orbitland_viz.plate_estimator.step_harmonic`); Â
+is then the least-squares scale of the design's shape that the whole estimate stands for
+(:func:`~orbitland_viz.plate_estimator.shape_amplitude`), and the constraint the vehicle
+flies is the design's, scaled exactly to (Â, T̂) (:func:`flown_shape`, docs/deck.md).
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import plate_estimator
+from . import constraint_shape as cs
 from .jit import stage
 
 
@@ -32,6 +39,11 @@ class DesignPlate(NamedTuple):
     amplitude: float
     lam0: float
     lamd0: float
+
+
+#: the rows of a sine: no harmonics (shared; writable, as every array the loop is
+#: specialized for)
+NO_ROWS = np.zeros((0, 5))
 
 
 class PlateModel(NamedTuple):
@@ -61,6 +73,9 @@ class PlateModel(NamedTuple):
     tables: np.ndarray
     #: (N, 3) output: Â, T̂, φ̂(t) wrapped, at each control step
     estimate_out: np.ndarray
+    #: harmonics along x, (m, 5): the first guess (k, A_k, ϑ_k) and the design's shape
+    #: (ρ_k cos χ_k, ρ_k sin χ_k) (estimation.shape_rows); (0, 5) for a sine
+    rows: np.ndarray = NO_ROWS
 
 
 class PlateEstimator(NamedTuple):
@@ -76,6 +91,10 @@ class PlateEstimator(NamedTuple):
     amplitude0: float
     omega0: float
     phase0: float
+    #: the number of harmonics along x the filter estimates (0: the sine's filter)
+    harmonics: int
+    #: ϑ_λ + ω t_min: the fundamental's phase at the design plate's minimum (harmonics)
+    phase_min: float
     #: the design family's range: the estimates are clamped to it
     period_min: float
     period_max: float
@@ -92,6 +111,13 @@ class Belief(NamedTuple):
     amplitude: float
     #: the plate's phase now: ωt + ϑ_λ, or φ̂(t)
     phase: float
+    #: flown on the estimate; then, with harmonics, the constraint's scales in amplitude
+    #: α = Â/A_λ and in rate β = (T/T̂)², and the plate's angle from its minimum φ̂ − (ϑ_λ +
+    #: ω t_min) (1, 1, 0 otherwise: nothing reads them)
+    estimated: bool = False
+    alpha: float = 1.0
+    beta: float = 1.0
+    orbit_arg: float = 0.0
 
 
 class Sampling(NamedTuple):
@@ -104,31 +130,38 @@ class Sampling(NamedTuple):
 
 
 @stage
-def start(plate, est):
+def start(plate, est, rows):
     """The filter's first guess in ``est``; the sampling before the first sample."""
-    if plate.enabled:
+    if plate.enabled and plate.harmonics > 0:
+        plate_estimator.init_harmonic(est, plate.amplitude0, plate.omega0, plate.phase0, rows)
+    elif plate.enabled:
         plate_estimator.init(est, plate.amplitude0, plate.omega0, plate.phase0)
     return Sampling(0, 0.0)
 
 
 @stage
-def believe(design, plate, est, sampling, samples, estimate_out, omega0, t, dt, k, g):
+def believe(design, plate, est, sampling, samples, rows, estimate_out, omega0, t, dt, k, g):
     """(Belief, Sampling) at step k (t = k·dt); ``omega0`` = 2π/``design.period``.
-    ``plate`` is a :class:`PlateEstimator`, ``samples`` and ``estimate_out`` its
+    ``plate`` is a :class:`PlateEstimator`, ``samples``, ``rows`` and ``estimate_out`` its
     :class:`PlateModel`'s."""
     if not plate.enabled:
         return Belief(omega0, design.period, design.nu, design.amplitude,
-                      omega0 * t + design.phase), sampling
+                      omega0 * t + design.phase, False, 1.0, 1.0, 0.0), sampling
     two_pi = 2.0 * math.pi
     j_next, t_sample = sampling.next, sampling.last_time
     # every sample whose time has come (causal: none from the future)
     while j_next < samples.shape[0] and j_next * plate.sample_period <= t + 1e-9 * dt:
-        plate_estimator.step(est, samples[j_next],
-                             plate.sample_period if j_next > 0 else 0.0, plate.r,
-                             plate.q_ab, plate.q_w)
+        h = plate.sample_period if j_next > 0 else 0.0
+        if plate.harmonics > 0:
+            plate_estimator.step_harmonic(est, rows, samples[j_next], h, plate.r, plate.q_ab,
+                                          plate.q_w)
+        else:
+            plate_estimator.step(est, samples[j_next], h, plate.r, plate.q_ab, plate.q_w)
         t_sample = j_next * plate.sample_period
         j_next += 1
     a_hat, w_hat, ph_hat = plate_estimator.outputs(est)
+    if plate.harmonics > 0:
+        a_hat = plate_estimator.shape_amplitude(est, rows)
     # the family covers the range the estimate may take; outside it, its edge
     w_lo = two_pi / plate.period_max
     w_hi = two_pi / plate.period_min
@@ -139,4 +172,15 @@ def believe(design, plate, est, sampling, samples, estimate_out, omega0, t, dt, 
     estimate_out[k, 0] = amp
     estimate_out[k, 1] = period
     estimate_out[k, 2] = (phase + math.pi) % two_pi - math.pi
-    return Belief(omega, period, omega * omega / g, amp, phase), Sampling(j_next, t_sample)
+    ratio = design.period / period
+    return (Belief(omega, period, omega * omega / g, amp, phase, True, amp / design.amplitude,
+                   ratio * ratio, phase - plate.phase_min), Sampling(j_next, t_sample))
+
+
+@stage
+def flown_shape(shape, belief):
+    """The constraint the vehicle flies at this step: with harmonics on the estimated
+    plate the design's, scaled to the estimate (α, β of :class:`Belief`), else ``shape``."""
+    if belief.estimated and shape.general:
+        return cs.scaled(shape, belief.alpha, belief.beta)
+    return shape

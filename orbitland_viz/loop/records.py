@@ -58,7 +58,7 @@ class Workspace(NamedTuple):
     #: the rigid body's RK4 stages (4, 12) and intermediate state
     rk: np.ndarray
     rk_state: np.ndarray
-    #: the plate estimator's filter (plate_estimator.STATE_SIZE)
+    #: the plate estimator's filter (plate_estimator.STATE_SIZE, or harmonic_size)
     filter: np.ndarray
 
 
@@ -88,6 +88,8 @@ class LoopRecords(NamedTuple):
     series: np.ndarray
     #: the estimated plate's samples, its design family's grid and tables, its output
     samples: np.ndarray
+    #: the harmonics along x the estimator reads (PlateModel.rows), or (0, 5)
+    plate_rows: np.ndarray
     periods: np.ndarray
     amplitudes: np.ndarray
     tables: np.ndarray

@@ -123,7 +123,8 @@ def orbital_phases(lock, shape, series, here, belief, eps, x, xd, t):
     if shape.general:     # the phase on the realized orbit (its time parametrization)
         ang_v, tau_v = cs.vehicle_phase(shape, series, here, x, xd,
                                         1.0 + eps if lock.enabled else 1.0)
-        ang_p = cs.plate_phase(shape, series, t, omega)
+        ang_p = (cs.orbit_angle(shape, series, belief.orbit_arg) if belief.estimated
+                 else cs.plate_phase(shape, series, t, omega))
     else:                 # the plate's phase: ωt + ϑ, or the estimate φ̂(t)
         ang_v = math.atan2(x, xd / om_v)
         ang_p = belief.phase
@@ -181,7 +182,10 @@ def lock_step(lock, plan, shape, here, deck, deck_table, st, seg, belief, delta,
                 # lock.touchdown_height above the plate (loop.build.shaped_orbit_lock)
                 t_arrive = t_start + (alt_freeze - plan.landing
                                       - lock.touchdown_height) / plan.rate
-                t_go = t_start + (shape.t_min - t_arrive) % belief.period
+                # the plate's minimum: the design's t_min, or the estimated plate's next
+                t_min = (t + ((-belief.orbit_arg) % two_pi) / belief.omega if belief.estimated
+                         else shape.t_min)
+                t_go = t_start + (t_min - t_arrive) % belief.period
     elif locked and (abs(d_f) > lock.unlock_factor * lock.tolerance
                      or abs(i_f) > lock.unlock_factor * lock.energy_tolerance):
         locked = False
