@@ -76,6 +76,26 @@ def table(scenario: Scenario) -> np.ndarray:
     return out
 
 
+#: the columns of :func:`surface`: the deck centre's true x, y and altitude, and the
+#: surface's slopes ∂altitude/∂x, ∂altitude/∂y at that step
+CENTRE_X, CENTRE_Y, CENTRE_ALTITUDE, SLOPE_X, SLOPE_Y = range(5)
+SURFACE_COLUMNS = 5
+
+
+def surface(scenario: Scenario) -> np.ndarray:
+    """(n_steps + 1, SURFACE_COLUMNS): the true tilted deck's plane at every control step,
+    whose altitude at (x, y) is c_alt + s_x (x − c_x) + s_y (y − c_y) with s = −(n_x, n_y)/n_z
+    for the upward normal n (the surface ``metrics.touchdown`` judges on); (0, 5) when the
+    deck does not tilt. Only the touchdown reads it, never the controller."""
+    if not deck_motion.tilting(scenario):
+        return np.zeros((0, SURFACE_COLUMNS))
+    t = np.arange(scenario.n_steps + 1) / scenario.sim.control_rate
+    pos, _ = deck_motion.true_centre(scenario, t)
+    att = deck_motion.true_attitude(scenario, t)
+    n = deck_motion.normal(att[:, 0], att[:, 1])
+    return np.column_stack([pos, -n[:, 0] / n[:, 2], -n[:, 1] / n[:, 2]])
+
+
 def crest_time(p) -> float:
     """The first crest of the nominal heave in [0, T), s: the grid's maximum refined by a
     parabola through its neighbours."""

@@ -383,3 +383,27 @@ def test_the_camera_follows_the_deck_keeping_its_offset(monkeypatch):
     view.set_pose(track, 2500)
     np.testing.assert_allclose(cam.look_at, [dx, 0.0, 1.0 + rise], atol=1e-12)
     server.stop()
+
+
+@pytest.mark.parametrize("roll_phase", [0.0, 1.5])
+def test_the_loop_stops_at_the_touchdown_on_the_tilted_surface_under_the_vehicle(roll_phase):
+    """A rolling, heaving deck with the vehicle 1 m to the side of its centre: the loop's
+    own touchdown (stop_at_touchdown, which the basin counts) is judged on the tilted
+    surface there, as metrics.touchdown judges it, so the stopped run holds the full run's
+    touchdown. Judged at the centre's height (before), the loop stopped when the vehicle
+    was level with the centre, up to 5 cm above the rolled-down surface under it, and the
+    stopped run had no touchdown at all (roll phase 0; at 1.5 the surface rises to the
+    vehicle before it is level with the centre, and both rules agree)."""
+    from orbitland_viz import pipeline, simulate
+    s = Scenario(platform=Platform(roll_amplitude=0.05, roll_phase=roll_phase, amplitude_z=0.3),
+                 task=Task(duration=60.0, plate_size=3.0, landing_altitude=1.0),
+                 initial_state=ov.InitialState(y=1.0, z=-2.5),
+                 control=ov.Control(landing="phase-locked"))
+    design = pipeline.design(s)
+    runner = simulate.KernelRunner(s.n_steps, simulate.zeta_size(s))
+    _, k = runner.run(s, design, stop_at_touchdown=True)
+    stopped = metrics.touchdown(s, runner.t[:k], runner.state[:k])
+    full = ov.run(s).metrics.touchdown
+    assert full.landed and abs(full.offset_y) > 0.99
+    assert stopped is not None and stopped.time == full.time
+    assert k < s.n_steps + 1                      # it did stop

@@ -242,8 +242,9 @@ def test_a_sea_deck_below_the_ground_or_above_the_start_is_refused_in_words():
     with pytest.raises(ScenarioError) as timing:
         _sea(**{"control.deck_timing": "soon"})
     assert timing.value.path == "control.deck_timing" and "on-arrival" in str(timing.value)
-    with pytest.raises(ScenarioError, match="estimation"):
-        _sea(**{"platform.harmonics": [[2, 0.1, 0.0]]})
+    # harmonics compose with the sea's estimation (issue 28: the estimator estimates them)
+    assert _sea(**{"platform.harmonics": [[2, 0.1, 0.0]]}).platform.harmonics == (
+        (2, 0.1, 0.0),)
     # a sweep counts a sea whose pad dips to the sea as refused, not as run
     swept = sea_sweep.sweep(presets.get("ship-deck-ss4"), [57], workers=1)
     assert swept.refused[0] and not swept.landed[0] and swept.summary()["no_touchdown"] == 0

@@ -16,7 +16,15 @@ from typing import NamedTuple
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
-from .. import deck_belief, dryden, inverse_constraint, landing, plate_estimator, turning_points
+from .. import (
+    deck_belief,
+    deck_motion,
+    dryden,
+    inverse_constraint,
+    landing,
+    plate_estimator,
+    turning_points,
+)
 from ..constraints import family
 from ..estimation import DesignFamily, first_guess, measurements, shape_rows
 from ..plate_estimator import EstimatorParams
@@ -47,12 +55,14 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
     form, series = shape(inverse_constraint.for_platform(scenario.platform))
     body, wind = plant(scenario)
     deck, deck_table = deck_heave(scenario)
+    deck_surface_table = deck_surface(scenario)
     return LoopRecords(task(scenario, stop_at_touchdown), measurement(scenario, noise),
                        design_plate(scenario, design), estimator(plate, form, scenario),
                        form, phase_lock(scenario), plan(scenario.task), controller(scenario),
                        body, deck, noise, design.gain_table, series, plate.samples,
                        plate.rows, plate.periods, plate.amplitudes, plate.tables,
-                       plate.estimate_out, wind, deck_table, lateral_rows(scenario))
+                       plate.estimate_out, wind, deck_table, deck_surface_table,
+                       lateral_rows(scenario))
 
 
 def workspace(rec: LoopRecords, n_zeta: int) -> Workspace:
@@ -216,12 +226,20 @@ def phase_lock(scenario: Scenario) -> PhaseLock:
 
 def deck_heave(scenario: Scenario) -> tuple[DeckHeave, np.ndarray]:
     """The heaving deck's record and its belief table (:mod:`orbitland_viz.deck_belief`),
-    or a still deck and an empty table."""
+    or a still deck and an empty table. A deck that rolls or pitches is ``tilted``: its
+    touchdown is judged on the surface table of :func:`deck_surface`."""
     table = deck_belief.table(scenario)
     heaving = table.shape[0] > 0
     c = scenario.control
     timed = heaving and c.landing == "phase-locked" and c.deck_timing == "predicted"
-    return DeckHeave(heaving, timed, timed and bool(scenario.sea.enabled)), table
+    return (DeckHeave(heaving, timed, timed and bool(scenario.sea.enabled),
+                      bool(deck_motion.tilting(scenario))), table)
+
+
+def deck_surface(scenario: Scenario) -> np.ndarray:
+    """The tilted deck's plane at every step (:func:`orbitland_viz.deck_belief.surface`),
+    or (0, 5)."""
+    return deck_belief.surface(scenario)
 
 
 def plan(t: Task) -> Plan:

@@ -40,6 +40,9 @@ class DeckHeave(NamedTuple):
     timed: bool
     #: a sea deck, timed: the plan holds its clearance until the table's GO (else at a crest)
     predicted: bool
+    #: the deck rolls or pitches: the touchdown is judged on its tilted surface under the
+    #: vehicle (the surface table of deck_belief.surface)
+    tilted: bool = False
 
 
 @stage
@@ -64,9 +67,18 @@ def feed_forward(guide, v):
         v[0] -= guide.heave_acc
 
 
+#: the columns of the surface table (orbitland_viz.deck_belief.surface)
+CENTRE_X, CENTRE_Y, CENTRE_ALTITUDE, SLOPE_X, SLOPE_Y = range(5)
+
+
 @stage
-def floor(deck, table, k, landing_altitude):
-    """The true altitude of the deck at step k, m: the touchdown is judged against it."""
+def floor(deck, table, surface, k, landing_altitude, x, y):
+    """The true altitude of the deck at step k straight below the vehicle at (x, y), m:
+    the touchdown is judged against it. On a tilted deck it is the plane of its surface
+    there, as :func:`orbitland_viz.metrics.touchdown` judges it."""
+    if deck.tilted:
+        return (surface[k, CENTRE_ALTITUDE] + surface[k, SLOPE_X] * (x - surface[k, CENTRE_X])
+                + surface[k, SLOPE_Y] * (y - surface[k, CENTRE_Y]))
     return landing_altitude + table[k, TRUTH] if deck.enabled else landing_altitude
 
 

@@ -60,6 +60,7 @@ def closed_loop(x0, rec, work, out):
     samples, periods, amplitudes, plate_rows = (rec.samples, rec.periods, rec.amplitudes,
                                                 rec.plate_rows)
     tables, estimate_out, deck_table = rec.tables, rec.estimate_out, rec.deck_table
+    deck_surface = rec.deck_surface
     t_out, state_out, zeta_out, input_out, zref_out, landing_out = out
     dt, g, estimated = task.dt, task.g, plate.enabled
     observed = ctrl.observer.l2 > 0.0
@@ -112,7 +113,8 @@ def closed_loop(x0, rec, work, out):
                          g)
         exits.record(t_out, state_out, zeta_out, input_out, zref_out, landing_out, k, t, s,
                      zeta, (u, t1, t2, t3), guide, st)
-        floor = deck_heave.floor(deck, deck_table, k, task.landing_altitude)
+        floor = deck_heave.floor(deck, deck_table, deck_surface, k, task.landing_altitude,
+                                 s[0], s[1])
         code, stop, touched = exits.check(task, s, u, touched, guide.altitude, floor)
         if stop:
             status, k_last = code, k

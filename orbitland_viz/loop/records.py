@@ -98,5 +98,7 @@ class LoopRecords(NamedTuple):
     wind: np.ndarray
     #: (n_steps + 1, 5) the deck's believed heave and the truth (deck_belief), or (0, 5)
     deck_table: np.ndarray
+    #: (n_steps + 1, 5) the tilted deck's plane (deck_belief.surface), or (0, 5)
+    deck_surface: np.ndarray
     #: (n, 3) the rows (k, A_k, ϑ_k) of platform.harmonics_y, or (0, 3)
     lateral_rows: np.ndarray
