@@ -13,6 +13,9 @@ the loop reads row by row (:mod:`orbitland_viz.loop.deck_heave`). Each row k hol
 - :data:`GO`: 1 when a final descent started at t_k is predicted to touch down inside a
   quiet window of the sea deck (:func:`go_horizon`; always 1 for a periodic heave, whose
   touchdown is timed at a crest instead).
+- :data:`JERK`, :data:`SNAP`: the believed heave's third and fourth derivatives (a periodic
+  heave; 0 on a sea deck), for the tilt that keeps the horizontal force level while the
+  vehicle follows the heave (:func:`orbitland_viz.loop.deck_heave.tilt_factor`).
 
 Without ``estimation`` the controller flies the deck it was designed for: the start
 values, no drift (as along x). With ``estimation.enabled`` it sees only noisy heave
@@ -43,8 +46,8 @@ from .plate_estimator import EstimatorParams, filter_harmonic_series, filter_ser
 from .quiescence import QuietLimits, decimation, predict_quiet
 from .scenario import Scenario
 
-HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH, GO = range(6)
-COLUMNS = 6
+HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH, GO, JERK, SNAP = range(8)
+COLUMNS = 8
 #: seeds the heave sensor's noise next to noise.seed (the x sensor uses 13)
 HEAVE_STREAM = 17
 #: seeds the sea deck's motion sensor (heave, roll, pitch) next to noise.seed
@@ -67,6 +70,7 @@ def table(scenario: Scenario) -> np.ndarray:
     out = np.empty((t.size, COLUMNS))
     out[:, TRUTH] = deck_motion.true_heave(scenario, t).position
     out[:, GO] = 1.0
+    out[:, JERK] = out[:, SNAP] = 0.0
     if deck_motion.sea_on(scenario):
         _sea(scenario, t, out)
     elif scenario.estimation.enabled:
@@ -115,6 +119,12 @@ def _nominal(p, t: np.ndarray, out: np.ndarray) -> None:
     ax = deck_motion.axis(deck_motion._still(p), t, p.amplitude_z, p.phase_z, p.harmonics_z)
     out[:, HEAVE], out[:, RATE], out[:, ACCELERATION] = ax
     out[:, TO_CREST] = (crest_time(p) - t) % p.period
+    # the still deck's sum of sines, differentiated twice more in closed form
+    for k, a_k, ph_k in ((1, p.amplitude_z, p.phase_z), *p.harmonics_z):
+        kw = k * p.omega
+        arg = kw * t + ph_k
+        out[:, JERK] -= a_k * kw**3 * np.cos(arg)
+        out[:, SNAP] += a_k * kw**4 * np.sin(arg)
 
 
 def samples(scenario: Scenario) -> tuple[np.ndarray, float]:
@@ -147,6 +157,8 @@ def _estimated(scenario: Scenario, t: np.ndarray, out: np.ndarray) -> None:
     out[:, RATE] = amp * omega * np.cos(phase)
     out[:, ACCELERATION] = -omega * omega * out[:, HEAVE]
     out[:, TO_CREST] = ((0.5 * np.pi - phase) % (2 * np.pi)) / omega
+    out[:, JERK] = -omega * omega * out[:, RATE]
+    out[:, SNAP] = -omega * omega * out[:, ACCELERATION]
 
 
 def _estimated_harmonics(est: np.ndarray, ks: np.ndarray, j: np.ndarray, dt: np.ndarray,
@@ -163,6 +175,8 @@ def _estimated_harmonics(est: np.ndarray, ks: np.ndarray, j: np.ndarray, dt: np.
     out[:, HEAVE] = np.sum(amps * np.sin(phases), axis=1)
     out[:, RATE] = np.sum(amps * kw * np.cos(phases), axis=1)
     out[:, ACCELERATION] = -np.sum(amps * kw * kw * np.sin(phases), axis=1)
+    out[:, JERK] = -np.sum(amps * kw**3 * np.cos(phases), axis=1)
+    out[:, SNAP] = np.sum(amps * kw**4 * np.sin(phases), axis=1)
     # the crest's fundamental phase ψ_c of each sample's estimate (one per sample, shared by
     # the steps that use it): the shape is H(ψ) = Σ A_k sin(kψ + φ_k − kφ_1)
     uniq, back = np.unique(j, return_inverse=True)

@@ -407,3 +407,31 @@ def test_the_loop_stops_at_the_touchdown_on_the_tilted_surface_under_the_vehicle
     assert full.landed and abs(full.offset_y) > 0.99
     assert stopped is not None and stopped.time == full.time
     assert k < s.n_steps + 1                      # it did stop
+
+
+def test_levelling_the_horizontal_force_removes_the_heaves_coupling_into_x(monkeypatch):
+    """Paper case 1, phase-locked, on 0.3 m of heave. Under (14) the horizontal force is
+    (g − v1) tan φ, and following the heave (v1 = −λ̂̈_z) scaled it by 1 + λ̈_z/g. With the
+    tilt reference tan φ* = g·νλ/(g + λ̂̈_z) (deck_heave.tilt_factor) the orbit is the still
+    deck's again: from 20 s to the touchdown max|I| and max|y2| shrink more than
+    a hundredfold against the same run with the plain atan(νλ) (the figures of
+    docs/deck.md: 0.014 m²/s² and 2.2 mrad), and both land."""
+    from orbitland_viz import presets
+    from orbitland_viz.loop import build
+    s = (presets.get("paper-case1").with_values("platform.amplitude_z", 0.3)
+         .with_values("control.landing", "phase-locked"))
+
+    def worst(run):
+        td = run.metrics.touchdown
+        assert td.landed
+        m = (run.t >= 20.0) & (run.t < td.time)
+        return np.max(np.abs(run.zeta[m, 0])), np.max(np.abs(run.zeta[m, 2]))
+
+    levelled = worst(ov.run(s))
+    plain_heave = build.deck_heave
+    monkeypatch.setattr(build, "deck_heave",
+                        lambda scn: (lambda d, t: (d._replace(level_force=False), t))(
+                            *plain_heave(scn)))
+    plain = worst(ov.run(s))
+    assert plain[0] > 0.01 and plain[1] > 2e-3
+    assert levelled[0] < plain[0] / 100 and levelled[1] < plain[1] / 100

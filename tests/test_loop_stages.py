@@ -255,7 +255,8 @@ def test_the_transverse_state_is_the_reference_controllers(case1, design1):
                                            rec.deck_table, st, seg,
                                            belief, meas[0], meas[6], t, 0, G)
         transverse_state(rec.controller, rec.design, rec.lock, rec.shape, rec.series, False,
-                         belief, guide, meas, np.zeros(3), G, zeta)
+                         belief, guide, meas, np.zeros(3), G, zeta, rec.deck,
+                         (1.0, 0.0, 0.0))
         np.testing.assert_allclose(zeta, ref.zeta(t, meas)[0], rtol=1e-9, atol=1e-12)
 
 

@@ -232,8 +232,9 @@ def deck_heave(scenario: Scenario) -> tuple[DeckHeave, np.ndarray]:
     heaving = table.shape[0] > 0
     c = scenario.control
     timed = heaving and c.landing == "phase-locked" and c.deck_timing == "predicted"
-    return (DeckHeave(heaving, timed, timed and bool(scenario.sea.enabled),
-                      bool(deck_motion.tilting(scenario))), table)
+    sea = bool(scenario.sea.enabled)
+    return (DeckHeave(heaving, timed, timed and sea, bool(deck_motion.tilting(scenario)),
+                      heaving and not sea), table)
 
 
 def deck_surface(scenario: Scenario) -> np.ndarray:

@@ -28,7 +28,7 @@ from typing import NamedTuple
 from .jit import stage
 
 #: the columns of the belief table (orbitland_viz.deck_belief)
-HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH, GO = range(6)
+HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH, GO, JERK, SNAP = range(8)
 
 
 class DeckHeave(NamedTuple):
@@ -43,6 +43,10 @@ class DeckHeave(NamedTuple):
     #: the deck rolls or pitches: the touchdown is judged on its tilted surface under the
     #: vehicle (the surface table of deck_belief.surface)
     tilted: bool = False
+    #: a periodic heave: the tilt reference keeps the horizontal force level while the
+    #: vehicle follows the heave (:func:`tilt_factor`); off on a sea deck, whose nowcast
+    #: has a piecewise-constant acceleration and no jerk
+    level_force: bool = False
 
 
 @stage
@@ -90,3 +94,17 @@ def go_time(table, k, t, altitude, hold):
     if altitude == hold and table[k, GO] > 0.5:
         return t
     return math.inf
+
+
+@stage
+def tilt_factor(deck, table, k, g):
+    """(r, ṙ, r̈) with r = g/(g + λ̂̈_z) at step k: under (14) the horizontal force is
+    (g − v1) tan φ, and following the heave v1 = −λ̂̈_z makes it (g + λ̂̈_z) tan φ; the tilt
+    reference tan φ* = r·s(λ) keeps it g·s(λ), the still deck's (docs/deck.md). (1, 0, 0)
+    when off. ṙ = −g·j/(g + a)², r̈ = −g·ȷ̇/(g + a)² + 2g·j²/(g + a)³ with the believed jerk
+    j and snap ȷ̇."""
+    if not deck.level_force:
+        return 1.0, 0.0, 0.0
+    a, j, sn = table[k, ACCELERATION], table[k, JERK], table[k, SNAP]
+    ga = g + a
+    return g / ga, -g * j / (ga * ga), -g * sn / (ga * ga) + 2.0 * g * j * j / (ga * ga * ga)

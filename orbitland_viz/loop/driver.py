@@ -91,8 +91,9 @@ def closed_loop(x0, rec, work, out):
         flown = plate_belief.flown_shape(shape, belief)
         st, seg, guide = supervisor.supervise(lock, plan, flown, series, deck, deck_table, st,
                                               seg, belief, x, xd, t, k, g)
-        c, f2 = transverse_state(ctrl, design, lock, flown, series, estimated, belief, guide,
-                                 meas, d_hat, g, zeta)
+        factor = deck_heave.tilt_factor(deck, deck_table, k, g)
+        c, f2, w_time = transverse_state(ctrl, design, lock, flown, series, estimated, belief,
+                                         guide, meas, d_hat, g, zeta, deck, factor)
         ts, frac = modified_lqr.schedule_time(design, lock, flown, estimated,
                                               ctrl.phase_schedule, belief, guide, x, xd, t)
         ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, belief.omega, ts, meas,
@@ -107,8 +108,8 @@ def closed_loop(x0, rec, work, out):
         if ctrl.lateral.enabled:
             v[ctrl.lateral.index] += ff
         deck_heave.feed_forward(guide, v)
-        u, t1, t2, t3 = feedback.thrust_and_torques(ctrl, flown, guide.nu_p, c, f2, x, xd, v,
-                                                    d_hat[2], trg, g)
+        u, t1, t2, t3 = feedback.thrust_and_torques(ctrl, flown, deck, guide.nu_p, c, f2,
+                                                    w_time, x, xd, v, d_hat[2], trg, g)
         observer.predict(ctrl.observer, v_hat, d_hat, u_ring, u, v[0], ctrl.mass, trg, k, dt,
                          g)
         exits.record(t_out, state_out, zeta_out, input_out, zref_out, landing_out, k, t, s,

@@ -12,15 +12,19 @@ from .jit import stage
 
 
 @stage
-def thrust_and_torques(ctrl, shape, nu_p, c, f2, x, xd, v, d_z, trig, g):
-    """(u, τ̄φ, τ̄θ, τ̄ψ) of (14) on the measured attitude ``trig``."""
+def thrust_and_torques(ctrl, shape, deck, nu_p, c, f2, w_time, x, xd, v, d_z, trig, g):
+    """(u, τ̄φ, τ̄θ, τ̄ψ) of (14) on the measured attitude ``trig``. With the heave's level
+    force (``deck.level_force``, transverse_state.level_force) the tilt row's w is
+    −f″λ̇² − ``w_time`` of the time-varying φ*(λ, t)."""
     cf, sf, ct, st, cp, sp = trig
     mass = ctrl.mass
     if ctrl.observer.l2 > 0.0:
         u = mass * (g - v[0] + d_z) / (cf * ct)
     else:
         u = mass * (g - v[0]) / (cf * ct)
-    if shape.general:         # w = −f″(λ)λ̇² on the tilt row
+    if deck.level_force:      # φ*(λ, t): w = −(∂²φ*/∂λ² λ̇² + its time terms)
+        w_t = -f2 * xd * xd - w_time
+    elif shape.general:       # w = −f″(λ)λ̇² on the tilt row
         w_t = -f2 * xd * xd
     else:
         w_t = 2.0 * nu_p**3 * x * xd * xd / (1.0 + nu_p * nu_p * x * x) ** 2

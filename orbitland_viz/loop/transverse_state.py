@@ -37,10 +37,40 @@ def energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g):
 
 
 @stage
+def level_force(shape, tilt_ref, c, f2, nu_p, x, xd, factor):
+    """The tilt reference φ* = atan(r·s(λ)) of a vehicle that follows a heaving deck
+    (:func:`~orbitland_viz.loop.deck_heave.tilt_factor`, r(t) = g/(g + λ̂̈_z)), from the
+    still deck's f = atan(s), f′ and f″ (the sine's s = ν'λ in closed form): (φ*, ∂φ*/∂λ,
+    ∂²φ*/∂λ², ∂φ*/∂t, the feedback's time terms 2∂²φ*/∂λ∂t·λ̇ + ∂²φ*/∂t²). With S = r s,
+    q = 1 + S²: ∂φ*/∂λ = r s′/q, ∂²φ*/∂λ² = r s″/q − 2S(r s′)²/q², ∂φ*/∂t = ṙ s/q,
+    ∂²φ*/∂λ∂t = ṙ s′/q − 2S(r s′)(ṙ s)/q², ∂²φ*/∂t² = r̈ s/q − 2S(ṙ s)²/q²."""
+    r, rd, rdd = factor
+    if shape.general:
+        s = math.tan(tilt_ref)
+        q0 = 1.0 + s * s
+        s1 = c * q0
+        s2 = q0 * f2 + 2.0 * s * s1 * s1 / q0
+    else:
+        s, s1, s2 = nu_p * x, nu_p, 0.0
+    big = r * s
+    q = 1.0 + big * big
+    lam = r * s1
+    tim = rd * s
+    f_l = lam / q
+    f_ll = r * s2 / q - 2.0 * big * lam * lam / (q * q)
+    f_t = tim / q
+    f_lt = rd * s1 / q - 2.0 * big * lam * tim / (q * q)
+    f_tt = rdd * s / q - 2.0 * big * tim * tim / (q * q)
+    return math.atan(big), f_l, f_ll, f_t, 2.0 * f_lt * xd + f_tt
+
+
+@stage
 def transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide, meas,
-                     d_hat, g, zeta):
-    """Fill ζ[0:9] (9)-(11a); return (c(λ), f″(λ)) for the feedback (14) (f″ = 0 for the
-    paper's sine). ``d_hat`` is the disturbance observer's d̂ (used when it is on)."""
+                     d_hat, g, zeta, deck, factor):
+    """Fill ζ[0:9] (9)-(11a); return (c(λ), f″(λ), the feedback's time terms) for the
+    feedback (14) (f″ = 0 for the paper's sine, unless the deck's heave levels the force:
+    :func:`level_force`). ``d_hat`` is the disturbance observer's d̂ (used when it is on);
+    ``factor`` the heave's (r, ṙ, r̈), read when ``deck.level_force``."""
     x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
     xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
     nu_p = guide.nu_p
@@ -50,6 +80,10 @@ def transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide
     else:
         c = nu_p / (1.0 + nu_p * nu_p * x * x)
         tilt_ref = math.atan(nu_p * x)
+    f_t = w_time = 0.0
+    if deck.level_force:
+        tilt_ref, c, f2, f_t, w_time = level_force(shape, tilt_ref, c, f2, nu_p, x, xd,
+                                                   factor)
     if ctrl.observer.l2 > 0.0:      # ẍ ≈ −g tan(tilt): the tilt that cancels d̂_x
         tilt_ref += d_hat[0] / g
     zeta[0] = energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g)
@@ -69,4 +103,6 @@ def transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide
     zeta[6] = phid - (c * xd if tilt == 1 else 0.0)
     zeta[7] = thetad - (c * xd if tilt == 2 else 0.0)
     zeta[8] = psid - (c * xd if tilt == 3 else 0.0)
-    return c, f2
+    if deck.level_force:
+        zeta[5 + tilt] -= f_t
+    return c, f2, w_time
