@@ -22,7 +22,10 @@ values, no drift (as along x). With ``estimation.enabled`` it sees only noisy he
 samples (σ = ``estimation.measurement_noise`` at ``estimation.measurement_rate``, a noise
 stream of its own) and believes the estimate of the filter of
 :mod:`orbitland_viz.plate_estimator`, propagated between samples: φ̂_z(t) = φ̂_j + ω̂_j(t − t_j).
-Row k uses only samples taken at or before t_k (tested).
+With ``platform.harmonics_z`` the filter estimates the harmonics too
+(:func:`~orbitland_viz.plate_estimator.filter_harmonic_series`): the belief is their sum,
+each term propagated by its own kω̂, and the next crest the maximum of the sample's
+believed shape over one period. Row k uses only samples taken at or before t_k (tested).
 
 On a sea deck (``sea.enabled``) nothing is periodic: the controller sees noisy samples of
 the deck's heave (σ = ``estimation.measurement_noise``), roll and pitch (σ =
