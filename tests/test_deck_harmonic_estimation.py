@@ -114,3 +114,56 @@ def test_phase_locked_lands_on_a_drifting_harmonic_plate_it_knows_only_by_its_sa
     # T̂ lags the drifting period by about 4 s of drift (docs/estimation.md: 36 ms)
     assert -0.06 < t_hat - truth[1] < 0.0
     assert a_hat == pytest.approx(truth[0], abs=0.01)
+
+
+def _sideways(**est) -> ov.Scenario:
+    return ov.Scenario(
+        platform=Platform(amplitude_y=0.2, phase_y=0.7, harmonics_y=((3, 0.03, 0.5),),
+                          harmonics_z=((2, 0.03, 0.2),), amplitude_z=0.2,
+                          harmonics=ROWS, amplitude_rate=0.004),
+        control=ov.Control(lateral="stabilized", landing="phase-locked"),
+        task=ov.Task(duration=60.0, landing_altitude=1.0), initial_state=ov.InitialState(z=-2.5),
+        estimation=ov.Estimation(enabled=True, **est))
+
+
+def test_the_sideways_belief_estimates_the_lateral_harmonics_relative_to_x():
+    """With the lateral axis, y is known only by its own samples (lateral_belief): from a
+    guess 20 % off in amplitude and 0.3 rad in phase, under the drift that scales every
+    amplitude (Ȧ = 0.004 m/s), the λ_y* the feed-forward reads at x's phase (A_y, ϑ_y and
+    the third harmonic, each relative to x's fundamental) is within 2.5 cm of the truth
+    after 30 s; the scenario's fixed A_y and rows (what the lateral axis flew before) are
+    off by more than 5 cm."""
+    from orbitland_viz import lateral_belief
+    s = _sideways(initial_amplitude_error=0.2, initial_phase_error=0.3)
+    tab = lateral_belief.table(s)
+    t = np.arange(tab.shape[0]) / s.sim.control_rate
+    w = s.platform.omega
+    believed = (tab[:, 0] * np.sin(w * t + tab[:, 1])
+                + tab[:, 2] * np.sin(3 * w * t + tab[:, 3]))
+    truth = deck_motion.true_y(s, t).position
+    fixed = 0.2 * np.sin(w * t + 0.7) + 0.03 * np.sin(3 * w * t + 0.5)
+    late = t >= 30.0
+    assert np.max(np.abs(believed - truth)[late]) < 0.025
+    assert np.max(np.abs(fixed - truth)[late]) > 0.05
+    # causal: later samples change no earlier row
+    ys, h = lateral_belief.samples(s)
+    orig = lateral_belief.samples
+    try:
+        lateral_belief.samples = lambda scn: (np.where(np.arange(ys.size) * h > 20.0, 0.0, ys),
+                                              h)
+        cut = lateral_belief.table(s)
+    finally:
+        lateral_belief.samples = orig
+    early = t <= 20.0
+    np.testing.assert_array_equal(cut[early], tab[early])
+    assert not np.array_equal(cut[~early], tab[~early])
+
+
+def test_harmonics_on_every_axis_with_drift_and_estimation_land(monkeypatch):
+    """Harmonics along x, sideways and in heave, every amplitude drifting, the plate known
+    only by its samples: phase-locked lands within 2 cm of the centre on both axes (the
+    family coarsened to 2 × 2 as above)."""
+    monkeypatch.setattr(estimation, "FAMILY_PERIOD_STEP", 0.25)
+    monkeypatch.setattr(estimation, "FAMILY_AMPLITUDE_STEP", 1.0)
+    td = ov.run(_sideways()).metrics.touchdown
+    assert td.landed and abs(td.offset_x) < 0.02 and abs(td.offset_y) < 0.02

@@ -22,6 +22,7 @@ from .. import (
     dryden,
     inverse_constraint,
     landing,
+    lateral_belief,
     plate_estimator,
     turning_points,
 )
@@ -62,7 +63,7 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
                        body, deck, noise, design.gain_table, series, plate.samples,
                        plate.rows, plate.periods, plate.amplitudes, plate.tables,
                        plate.estimate_out, wind, deck_table, deck_surface_table,
-                       lateral_rows(scenario))
+                       lateral_rows(scenario), lateral_belief.table(scenario))
 
 
 def workspace(rec: LoopRecords, n_zeta: int) -> Workspace:
@@ -254,7 +255,7 @@ def lateral_axis(scenario: Scenario) -> LateralAxis:
     p = scenario.platform
     return LateralAxis(scenario.control.lateral == "stabilized", int(fam.lateral_index),
                        float(fam.lateral_sign * G), float(p.amplitude_y), float(p.phase_y),
-                       bool(p.harmonics_y))
+                       bool(p.harmonics_y), lateral_belief.estimated(scenario))
 
 
 def lateral_rows(scenario: Scenario) -> np.ndarray:

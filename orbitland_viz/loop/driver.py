@@ -60,7 +60,7 @@ def closed_loop(x0, rec, work, out):
     samples, periods, amplitudes, plate_rows = (rec.samples, rec.periods, rec.amplitudes,
                                                 rec.plate_rows)
     tables, estimate_out, deck_table = rec.tables, rec.estimate_out, rec.deck_table
-    deck_surface = rec.deck_surface
+    deck_surface, y_belief = rec.deck_surface, rec.lateral_belief
     t_out, state_out, zeta_out, input_out, zref_out, landing_out = out
     dt, g, estimated = task.dt, task.g, plate.enabled
     observed = ctrl.observer.l2 > 0.0
@@ -96,8 +96,8 @@ def closed_loop(x0, rec, work, out):
                                          guide, meas, d_hat, g, zeta, deck, factor)
         ts, frac = modified_lqr.schedule_time(design, lock, flown, estimated,
                                               ctrl.phase_schedule, belief, guide, x, xd, t)
-        ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, belief.omega, ts, meas,
-                                       observed, d_hat[1], zeta)
+        ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, y_belief, k, belief.omega, ts,
+                                       meas, observed, d_hat[1], zeta)
         if estimated:
             modified_lqr.family_rows(periods, amplitudes, tables, frac, belief.period,
                                      belief.amplitude, rows, tmp_rows)

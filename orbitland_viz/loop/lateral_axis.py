@@ -29,19 +29,26 @@ class LateralAxis(NamedTuple):
     phase: float
     #: ``platform.harmonics_y``: the rows (k, A_k, ϑ_k) beside the record (LoopRecords)
     harmonic: bool
+    #: with estimation: the amplitudes and phases are read per step from the lateral
+    #: belief's table (orbitland_viz.lateral_belief) instead of the fields above
+    estimated: bool = False
 
 
 @helper
-def harmonic_motion(lat, rows, omega, ts):
+def harmonic_motion(lat, rows, omega, ts, belief, k):
     """(λ_y, λ̇_y, r, ṙ, r̈) with ``harmonics_y``: r = λ̈_y*/a, each term
-    A sin(kωt + ϑ) differentiated n times as A (kω)ⁿ sin(kωt + ϑ + nπ/2)."""
-    arg = omega * ts + lat.phase
-    s, c = lat.amplitude * math.sin(arg), lat.amplitude * math.cos(arg)
+    A sin(kωt + ϑ) differentiated n times as A (kω)ⁿ sin(kωt + ϑ + nπ/2). The amplitudes
+    and phases are the rows' or, ``lat.estimated``, row k of ``belief``."""
+    amp, ph = (belief[k, 0], belief[k, 1]) if lat.estimated else (lat.amplitude, lat.phase)
+    arg = omega * ts + ph
+    s, c = amp * math.sin(arg), amp * math.cos(arg)
     ly, lyd, lydd, l3, l4 = s, omega * c, -omega * omega * s, -omega**3 * c, omega**4 * s
     for i in range(rows.shape[0]):
         kw = rows[i, 0] * omega
-        arg = kw * ts + rows[i, 2]
-        s, c = rows[i, 1] * math.sin(arg), rows[i, 1] * math.cos(arg)
+        a_i, ph_i = ((belief[k, 2 + 2 * i], belief[k, 3 + 2 * i]) if lat.estimated
+                     else (rows[i, 1], rows[i, 2]))
+        arg = kw * ts + ph_i
+        s, c = a_i * math.sin(arg), a_i * math.cos(arg)
         ly += s
         lyd += kw * c
         lydd -= kw * kw * s
@@ -51,21 +58,25 @@ def harmonic_motion(lat, rows, omega, ts):
 
 
 @stage
-def feed_forward(lat, rows, omega, ts, meas, observed, d_y, zeta):
+def feed_forward(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta):
     """ζ's lateral entries at schedule time ts; the steering row's feed-forward
     acceleration (0 when off). ``d_y`` is the observer's d̂_y, used when ``observed``;
-    ``rows`` the harmonics of ``platform.harmonics_y`` (read when ``lat.harmonic``)."""
+    ``rows`` the harmonics of ``platform.harmonics_y`` (read when ``lat.harmonic``);
+    ``belief`` the lateral belief's table, whose row k holds the estimated amplitudes and
+    phases (read when ``lat.estimated``)."""
     if not lat.enabled:
         return 0.0
     j = lat.index
     # the planar orbit: λ_y*(t_s) and the tilt that makes ÿ = λ̈_y* (a feed-forward on
     # the schedule, not a constraint), r = λ̈_y*/a, angle atan(r)
     if lat.harmonic:
-        ly, lyd, r, rd, rdd = harmonic_motion(lat, rows, omega, ts)
+        ly, lyd, r, rd, rdd = harmonic_motion(lat, rows, omega, ts, belief, k)
     else:
-        arg = omega * ts + lat.phase
-        ly = lat.amplitude * math.sin(arg)
-        lyd = lat.amplitude * omega * math.cos(arg)
+        amp, ph = (belief[k, 0], belief[k, 1]) if lat.estimated else (lat.amplitude,
+                                                                       lat.phase)
+        arg = omega * ts + ph
+        ly = amp * math.sin(arg)
+        lyd = amp * omega * math.cos(arg)
         r = -omega * omega * ly / lat.lever
         rd = -omega * omega * lyd / lat.lever
         rdd = -omega * omega * r

@@ -102,3 +102,5 @@ class LoopRecords(NamedTuple):
     deck_surface: np.ndarray
     #: (n, 3) the rows (k, A_k, ϑ_k) of platform.harmonics_y, or (0, 3)
     lateral_rows: np.ndarray
+    #: (n_steps + 1, 2 + 2n) the estimated sideways motion (lateral_belief), or (0, 2)
+    lateral_belief: np.ndarray
