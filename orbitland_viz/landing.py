@@ -216,13 +216,43 @@ class DescentPlan:
         return ((self.seg_alt + travel, self.rate) if d > 0.0
                 else (self.seg_alt - travel, -self.rate))
 
-    def step(self, t: float, locked: bool) -> tuple[float, float]:
-        """(altitude*, its rate) at t; call in time order."""
+    def step(self, t: float, locked: bool, freeze: float | None = None
+             ) -> tuple[float, float]:
+        """(altitude*, its rate) at t; call in time order. ``freeze``: a timed touchdown's
+        pause, locked, holds the plan at that altitude (:class:`DeckTiming`)."""
         target = self.a0 if t < self.r0 else (self.a1 if locked else self.hold)
+        if freeze is not None and locked and t >= self.r0:
+            target = freeze
         if target != self.seg_target:
             self.seg_alt = self._at(t)[0]
             self.seg_t, self.seg_target = t, target
         return self._at(t)
+
+
+@dataclass(frozen=True)
+class DeckTiming:
+    """The touchdown timing of ``phase-locked`` on a heaving deck (docs/deck.md §2 and §7),
+    the readable twin of :func:`orbitland_viz.loop.supervisor.lock_step`'s: ``table`` is
+    :func:`orbitland_viz.deck_belief.table` (row k per control step). On a periodic heave
+    (``predicted`` false) the plan pauses, once locked, at its altitude and then goes down
+    to enter the touchdown band at the next believed crest; over a sea (``predicted``) it
+    goes to the hold clearance and holds it until the table's GO."""
+
+    table: np.ndarray
+    predicted: bool
+
+    def wait_for_crest(self, k: int, t: float, t_arrive: float, period: float) -> float:
+        """The pause that puts an arrival at ``t_arrive`` on the next believed crest."""
+        from .deck_belief import TO_CREST
+        return (self.table[k, TO_CREST] - (t_arrive - t)) % period
+
+    def go(self, k: int) -> bool:
+        from .deck_belief import GO
+        return bool(self.table[k, GO] > 0.5)
+
+
+#: the band above the deck whose entry is the touchdown, m (exits.TOUCHDOWN_BAND)
+TOUCHDOWN_BAND = 0.01
 
 
 @dataclass
@@ -247,8 +277,12 @@ class PhaseLock:
     """
 
     def __init__(self, params: PhaseLockParams, dt: float,
-                 plan: tuple[float, float, float, float], period: float) -> None:
+                 plan: tuple[float, float, float, float], period: float,
+                 deck: DeckTiming | None = None) -> None:
         self.p = params
+        self.deck = deck
+        self.t_go = -math.inf
+        self.freeze = 0.0
         self.dt = dt
         self.period = period
         self.plan = DescentPlan(*plan, params.hold_altitude)
@@ -291,12 +325,31 @@ class PhaseLock:
             self.dwell = 0
         if not self.locked and self.dwell > 0 and self.dwell >= self.n_dwell:
             self.locked = True
+            if self.deck is not None:
+                self._time_the_touchdown(t)
         elif self.locked and (abs(self.d_f) > UNLOCK_FACTOR * p.tolerance
                               or abs(self.i_f) > UNLOCK_FACTOR * p.energy_tolerance):
             self.locked = False
-        altitude, rate = self.plan.step(t, self.locked)
+        elif (self.locked and self.deck is not None and self.deck.predicted
+              and self.t_go == math.inf and self.plan._at(t)[0] == self.freeze
+              and self.deck.go(self.k)):
+            self.t_go = t                # held at the clearance, GO: go down now
+        pause = (self.deck is not None and self.plan.r0 <= t < self.t_go)
+        altitude, rate = self.plan.step(t, self.locked, self.freeze if pause else None)
         self.k += 1
         zeta0 = (p.energy_bound * math.tanh(i_raw / p.energy_bound)              # (d)
                  if p.energy_bound > 0.0 else i_raw)
         ts = ((ang_v - p.phase) / p.omega) % self.period
         return LockStep(ts, nu_p, zeta0, altitude, rate, delta, self.eps, self.locked)
+
+    def _time_the_touchdown(self, t: float) -> None:
+        """On locking over a heaving deck: the pause's altitude and its end t_go."""
+        plan = self.plan
+        self.freeze = plan._at(t)[0]
+        t_start = max(t, plan.r0)
+        t_arrive = t_start + (self.freeze - plan.a1) / plan.rate
+        if self.deck.predicted:          # a sea: hold the clearance until GO
+            self.freeze, self.t_go = plan.hold, math.inf
+        else:                            # a periodic heave: arrive at the next crest
+            self.t_go = t_start + self.deck.wait_for_crest(
+                self.k, t, t_arrive - TOUCHDOWN_BAND / plan.rate, self.period)
