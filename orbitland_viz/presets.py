@@ -254,10 +254,10 @@ PRESETS: dict[str, Preset] = {
         "A deck that heaves, rolls and pitches",
         "The plate heaves 0.3 m, rolls 3° and pitches 2° with its period (Deck folder, "
         "docs/deck.md). Phase-locked flies a clearance above the deck with its motion fed "
-        "forward and times the touchdown at a crest: it lands at t = 46.24 s, 0.5 cm from "
+        "forward and times the touchdown at a crest: it lands at t = 46.25 s, 0.0 cm from "
         "the centre, sinking 0.031 m/s onto the deck, which is still (Plots → deck heave). "
         "Set Options → landing strategy to paper: it touches down as it arrives, at "
-        "t = 44.68 s, while the deck rises at 0.35 m/s.",
+        "t = 44.69 s, while the deck rises at 0.35 m/s.",
         heaving_deck),
     "ship-deck-ss3": Preset(
         "A ship deck in sea state 3, known through its measurements",
