@@ -13,13 +13,19 @@ the loop reads row by row (:mod:`orbitland_viz.loop.deck_heave`). Each row k hol
 - :data:`GO`: 1 when a final descent started at t_k is predicted to touch down inside a
   quiet window of the sea deck (:func:`go_horizon`; always 1 for a periodic heave, whose
   touchdown is timed at a crest instead).
+- :data:`JERK`, :data:`SNAP`: the believed heave's third and fourth derivatives (a periodic
+  heave; 0 on a sea deck), for the tilt that keeps the horizontal force level while the
+  vehicle follows the heave (:func:`orbitland_viz.loop.deck_heave.tilt_factor`).
 
 Without ``estimation`` the controller flies the deck it was designed for: the start
 values, no drift (as along x). With ``estimation.enabled`` it sees only noisy heave
 samples (σ = ``estimation.measurement_noise`` at ``estimation.measurement_rate``, a noise
 stream of its own) and believes the estimate of the filter of
 :mod:`orbitland_viz.plate_estimator`, propagated between samples: φ̂_z(t) = φ̂_j + ω̂_j(t − t_j).
-Row k uses only samples taken at or before t_k (tested).
+With ``platform.harmonics_z`` the filter estimates the harmonics too
+(:func:`~orbitland_viz.plate_estimator.filter_harmonic_series`): the belief is their sum,
+each term propagated by its own kω̂, and the next crest the maximum of the sample's
+believed shape over one period. Row k uses only samples taken at or before t_k (tested).
 
 On a sea deck (``sea.enabled``) nothing is periodic: the controller sees noisy samples of
 the deck's heave (σ = ``estimation.measurement_noise``), roll and pitch (σ =
@@ -38,13 +44,13 @@ import math
 
 import numpy as np
 
-from . import deck_motion
-from .plate_estimator import EstimatorParams, filter_series
+from . import deck_motion, estimation
+from .plate_estimator import EstimatorParams, filter_harmonic_series, filter_series
 from .quiescence import QuietLimits, decimation, predict_quiet
 from .scenario import Scenario
 
-HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH, GO = range(6)
-COLUMNS = 6
+HEAVE, RATE, ACCELERATION, TO_CREST, TRUTH, GO, JERK, SNAP = range(8)
+COLUMNS = 8
 #: seeds the heave sensor's noise next to noise.seed (the x sensor uses 13)
 HEAVE_STREAM = 17
 #: seeds the sea deck's motion sensor (heave, roll, pitch) next to noise.seed
@@ -67,6 +73,7 @@ def table(scenario: Scenario) -> np.ndarray:
     out = np.empty((t.size, COLUMNS))
     out[:, TRUTH] = deck_motion.true_heave(scenario, t).position
     out[:, GO] = 1.0
+    out[:, JERK] = out[:, SNAP] = 0.0
     if deck_motion.sea_on(scenario):
         _sea(scenario, t, out)
     elif scenario.estimation.enabled:
@@ -74,6 +81,26 @@ def table(scenario: Scenario) -> np.ndarray:
     else:
         _nominal(p, t, out)
     return out
+
+
+#: the columns of :func:`surface`: the deck centre's true x, y and altitude, and the
+#: surface's slopes ∂altitude/∂x, ∂altitude/∂y at that step
+CENTRE_X, CENTRE_Y, CENTRE_ALTITUDE, SLOPE_X, SLOPE_Y = range(5)
+SURFACE_COLUMNS = 5
+
+
+def surface(scenario: Scenario) -> np.ndarray:
+    """(n_steps + 1, SURFACE_COLUMNS): the true tilted deck's plane at every control step,
+    whose altitude at (x, y) is c_alt + s_x (x − c_x) + s_y (y − c_y) with s = −(n_x, n_y)/n_z
+    for the upward normal n (the surface ``metrics.touchdown`` judges on); (0, 5) when the
+    deck does not tilt. Only the touchdown reads it, never the controller."""
+    if not deck_motion.tilting(scenario):
+        return np.zeros((0, SURFACE_COLUMNS))
+    t = np.arange(scenario.n_steps + 1) / scenario.sim.control_rate
+    pos, _ = deck_motion.true_centre(scenario, t)
+    att = deck_motion.true_attitude(scenario, t)
+    n = deck_motion.normal(att[:, 0], att[:, 1])
+    return np.column_stack([pos, -n[:, 0] / n[:, 2], -n[:, 1] / n[:, 2]])
 
 
 def crest_time(p) -> float:
@@ -95,6 +122,12 @@ def _nominal(p, t: np.ndarray, out: np.ndarray) -> None:
     ax = deck_motion.axis(deck_motion._still(p), t, p.amplitude_z, p.phase_z, p.harmonics_z)
     out[:, HEAVE], out[:, RATE], out[:, ACCELERATION] = ax
     out[:, TO_CREST] = (crest_time(p) - t) % p.period
+    # the still deck's sum of sines, differentiated twice more in closed form
+    for k, a_k, ph_k in ((1, p.amplitude_z, p.phase_z), *p.harmonics_z):
+        kw = k * p.omega
+        arg = kw * t + ph_k
+        out[:, JERK] -= a_k * kw**3 * np.cos(arg)
+        out[:, SNAP] += a_k * kw**4 * np.sin(arg)
 
 
 def samples(scenario: Scenario) -> tuple[np.ndarray, float]:
@@ -111,17 +144,62 @@ def _estimated(scenario: Scenario, t: np.ndarray, out: np.ndarray) -> None:
     p, e = scenario.platform, scenario.estimation
     ys, h = samples(scenario)
     period0 = p.period * (1.0 + e.initial_period_error)
-    est = filter_series(ys, h, p.amplitude_z * (1.0 + e.initial_amplitude_error), period0,
-                        p.phase_z + e.initial_phase_error,
-                        EstimatorParams.from_noise(e.measurement_noise, period0))
+    amp0, ph0 = p.amplitude_z * (1.0 + e.initial_amplitude_error), p.phase_z + e.initial_phase_error
+    prm = EstimatorParams.from_noise(e.measurement_noise, period0)
     # the last sample taken at or before each step (causal), as plate_belief does
     j = np.minimum(np.floor(t / h + 1e-9).astype(int), ys.size - 1)
+    if p.harmonics_z:
+        rows = estimation.first_guess_rows(p.harmonics_z, p.amplitude_z, p.phase_z, scenario)
+        est = filter_harmonic_series(ys, h, amp0, period0, ph0, rows, prm)
+        _estimated_harmonics(est, rows[:, 0], j, t - j * h, out)
+        return
+    est = filter_series(ys, h, amp0, period0, ph0, prm)
     amp, omega = est[j, 0], 2 * np.pi / est[j, 1]
     phase = est[j, 2] + omega * (t - j * h)
     out[:, HEAVE] = amp * np.sin(phase)
     out[:, RATE] = amp * omega * np.cos(phase)
     out[:, ACCELERATION] = -omega * omega * out[:, HEAVE]
     out[:, TO_CREST] = ((0.5 * np.pi - phase) % (2 * np.pi)) / omega
+    out[:, JERK] = -omega * omega * out[:, RATE]
+    out[:, SNAP] = -omega * omega * out[:, ACCELERATION]
+
+
+def _estimated_harmonics(est: np.ndarray, ks: np.ndarray, j: np.ndarray, dt: np.ndarray,
+                         out: np.ndarray) -> None:
+    """The believed heave of the fundamental and its harmonics (the filter's outputs
+    ``est`` of :func:`~orbitland_viz.plate_estimator.filter_harmonic_series`), each term
+    propagated from sample j by its own rate kω̂ over ``dt``, and the time to its next crest:
+    the maximum over one period of the believed shape, found on the sample's own estimate."""
+    omega = 2 * np.pi / est[j, 1]
+    orders = np.concatenate([[1.0], ks])
+    amps = est[j][:, [0, *range(3, est.shape[1], 2)]]
+    phases = est[j][:, [2, *range(4, est.shape[1], 2)]] + np.outer(omega * dt, orders)
+    kw = np.outer(omega, orders)
+    out[:, HEAVE] = np.sum(amps * np.sin(phases), axis=1)
+    out[:, RATE] = np.sum(amps * kw * np.cos(phases), axis=1)
+    out[:, ACCELERATION] = -np.sum(amps * kw * kw * np.sin(phases), axis=1)
+    out[:, JERK] = -np.sum(amps * kw**3 * np.cos(phases), axis=1)
+    out[:, SNAP] = np.sum(amps * kw**4 * np.sin(phases), axis=1)
+    # the crest's fundamental phase ψ_c of each sample's estimate (one per sample, shared by
+    # the steps that use it): the shape is H(ψ) = Σ A_k sin(kψ + φ_k − kφ_1)
+    uniq, back = np.unique(j, return_inverse=True)
+    e = est[uniq]
+    a_u = e[:, [0, *range(3, e.shape[1], 2)]]
+    off = e[:, [2, *range(4, e.shape[1], 2)]] - np.outer(e[:, 2], orders)
+    crest = np.empty(uniq.size)
+    n = CREST_SAMPLES // 4
+    psi = np.arange(n) * (2 * np.pi / n)
+    for lo in range(0, uniq.size, 256):
+        sl = slice(lo, lo + 256)
+        arg = psi[None, :, None] * orders[None, None, :] + off[sl, None, :]
+        z = np.sum(a_u[sl, None, :] * np.sin(arg), axis=2)
+        i = np.argmax(z, axis=1)
+        rows = np.arange(z.shape[0])
+        zm, z0, zp = z[rows, i - 1], z[rows, i], z[rows, (i + 1) % n]
+        den = zm - 2 * z0 + zp
+        shift = np.where(den != 0.0, 0.5 * (zm - zp) / np.where(den != 0.0, den, 1.0), 0.0)
+        crest[sl] = (i + shift) * (2 * np.pi / n)
+    out[:, TO_CREST] = ((crest[back] - phases[:, 0]) % (2 * np.pi)) / omega
 
 
 def go_horizon(scenario: Scenario) -> float:

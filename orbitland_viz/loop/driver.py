@@ -57,8 +57,10 @@ def closed_loop(x0, rec, work, out):
     # the arrays, out of their records once (see LoopRecords)
     noise, table, series, wind, y_rows = (rec.noise, rec.table, rec.series, rec.wind,
                                           rec.lateral_rows)
-    samples, periods, amplitudes = rec.samples, rec.periods, rec.amplitudes
+    samples, periods, amplitudes, plate_rows = (rec.samples, rec.periods, rec.amplitudes,
+                                                rec.plate_rows)
     tables, estimate_out, deck_table = rec.tables, rec.estimate_out, rec.deck_table
+    deck_surface, y_belief = rec.deck_surface, rec.lateral_belief
     t_out, state_out, zeta_out, input_out, zref_out, landing_out = out
     dt, g, estimated = task.dt, task.g, plate.enabled
     observed = ctrl.observer.l2 > 0.0
@@ -71,7 +73,7 @@ def closed_loop(x0, rec, work, out):
         s[j] = x0[j]
     measurement.start(ring, x0)
     observer.start(x0, v_hat, d_hat, u_ring)
-    sampling = plate_belief.start(plate, est)
+    sampling = plate_belief.start(plate, est, plate_rows)
     st, seg = supervisor.start(plan)
     omega0 = 2.0 * math.pi / design.period
     # The true attitude's trigonometry at the start of the step; a controller that
@@ -85,15 +87,17 @@ def closed_loop(x0, rec, work, out):
         observer.correct(ctrl.observer, v_hat, d_hat, meas, dt)
         x, xd = meas[0], meas[6]
         belief, sampling = plate_belief.believe(design, plate, est, sampling, samples,
-                                                estimate_out, omega0, t, dt, k, g)
-        st, seg, guide = supervisor.supervise(lock, plan, shape, series, deck, deck_table, st,
+                                                plate_rows, estimate_out, omega0, t, dt, k, g)
+        flown = plate_belief.flown_shape(shape, belief)
+        st, seg, guide = supervisor.supervise(lock, plan, flown, series, deck, deck_table, st,
                                               seg, belief, x, xd, t, k, g)
-        c, f2 = transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide,
-                                 meas, d_hat, g, zeta)
-        ts, frac = modified_lqr.schedule_time(design, lock, shape, estimated,
+        factor = deck_heave.tilt_factor(deck, deck_table, k, g)
+        c, f2, w_time = transverse_state(ctrl, design, lock, flown, series, estimated, belief,
+                                         guide, meas, d_hat, g, zeta, deck, factor)
+        ts, frac = modified_lqr.schedule_time(design, lock, flown, estimated,
                                               ctrl.phase_schedule, belief, guide, x, xd, t)
-        ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, belief.omega, ts, meas,
-                                       observed, d_hat[1], zeta)
+        ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, y_belief, k, belief.omega, ts,
+                                       meas, observed, d_hat[1], zeta)
         if estimated:
             modified_lqr.family_rows(periods, amplitudes, tables, frac, belief.period,
                                      belief.amplitude, rows, tmp_rows)
@@ -104,13 +108,14 @@ def closed_loop(x0, rec, work, out):
         if ctrl.lateral.enabled:
             v[ctrl.lateral.index] += ff
         deck_heave.feed_forward(guide, v)
-        u, t1, t2, t3 = feedback.thrust_and_torques(ctrl, shape, guide.nu_p, c, f2, x, xd, v,
-                                                    d_hat[2], trg, g)
+        u, t1, t2, t3 = feedback.thrust_and_torques(ctrl, flown, deck, guide.nu_p, c, f2,
+                                                    w_time, x, xd, v, d_hat[2], trg, g)
         observer.predict(ctrl.observer, v_hat, d_hat, u_ring, u, v[0], ctrl.mass, trg, k, dt,
                          g)
         exits.record(t_out, state_out, zeta_out, input_out, zref_out, landing_out, k, t, s,
                      zeta, (u, t1, t2, t3), guide, st)
-        floor = deck_heave.floor(deck, deck_table, k, task.landing_altitude)
+        floor = deck_heave.floor(deck, deck_table, deck_surface, k, task.landing_altitude,
+                                 s[0], s[1])
         code, stop, touched = exits.check(task, s, u, touched, guide.altitude, floor)
         if stop:
             status, k_last = code, k

@@ -58,7 +58,7 @@ class Workspace(NamedTuple):
     #: the rigid body's RK4 stages (4, 12) and intermediate state
     rk: np.ndarray
     rk_state: np.ndarray
-    #: the plate estimator's filter (plate_estimator.STATE_SIZE)
+    #: the plate estimator's filter (plate_estimator.STATE_SIZE, or harmonic_size)
     filter: np.ndarray
 
 
@@ -88,6 +88,8 @@ class LoopRecords(NamedTuple):
     series: np.ndarray
     #: the estimated plate's samples, its design family's grid and tables, its output
     samples: np.ndarray
+    #: the harmonics along x the estimator reads (PlateModel.rows), or (0, 5)
+    plate_rows: np.ndarray
     periods: np.ndarray
     amplitudes: np.ndarray
     tables: np.ndarray
@@ -96,5 +98,9 @@ class LoopRecords(NamedTuple):
     wind: np.ndarray
     #: (n_steps + 1, 5) the deck's believed heave and the truth (deck_belief), or (0, 5)
     deck_table: np.ndarray
+    #: (n_steps + 1, 5) the tilted deck's plane (deck_belief.surface), or (0, 5)
+    deck_surface: np.ndarray
     #: (n, 3) the rows (k, A_k, ϑ_k) of platform.harmonics_y, or (0, 3)
     lateral_rows: np.ndarray
+    #: (n_steps + 1, 2 + 2n) the estimated sideways motion (lateral_belief), or (0, 2)
+    lateral_belief: np.ndarray
