@@ -3,6 +3,7 @@ every motion the Scenario accepts must land with ``phase-locked``.
 
     .venv/bin/python benchmarks/bench_harmonics_sweep.py [--periods 5 3 8] [--ks 2 3 4 5 6 7 8]
         [--amplitudes 8] [--phases 8] [--random 50] [--grid 7] [--workers 1] [--png DIR]
+        [--jsonl FILE] [--report FILE]
 
 Motions: single harmonics k over ``--amplitudes`` amplitudes from 1 % of A_λ to the tilt
 cap (geometric steps) and ``--phases`` phases over [0, 2π); ``--random`` seeded random
@@ -11,12 +12,16 @@ two-harmonic motions; all on each period. Each motion is validated by the Scenar
 (x0, ẋ0) ∈ [−1, 1]² for 90 s (stopped at touchdown). "Accepted means it lands": landed
 ≥ 95 % and median offset ≤ 1 cm. Printed per k: accepted / landed / refused, and every
 accepted motion that did not land. ``--png DIR`` writes one map per k (A_k against ϑ_k,
-coloured by outcome, the paper's plate). Exit code 1 when an accepted motion did not land.
+coloured by outcome, the paper's plate). ``--jsonl FILE`` appends each motion's outcome as
+it is judged (a long sweep keeps what it has done; a motion already in FILE is not run
+again), ``--report FILE`` prints the table and draws the maps from such a file alone.
+Exit code 1 when an accepted motion did not land.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 import time
@@ -144,6 +149,47 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) ->
         plt.close(fig)
 
 
+def _key(period: float, harmonics: tuple) -> str:
+    return json.dumps([period, [list(h) for h in harmonics]])
+
+
+def load(path: str) -> dict[str, Outcome]:
+    """The outcomes already in a --jsonl file, by motion."""
+    from pathlib import Path
+    out = {}
+    if Path(path).exists():
+        for line in Path(path).read_text().splitlines():
+            if line.strip():
+                d = json.loads(line)
+                o = Outcome(d["period"], tuple(tuple(h) for h in d["harmonics"]), d["verdict"],
+                            d["landed"], d["median_offset"], d["reason"])
+                out[_key(o.period, o.harmonics)] = o
+    return out
+
+
+def report(period: float, outcomes: list[Outcome], seconds: float) -> int:
+    """Print the counts per k and every accepted motion that did not land; their number."""
+    counts: dict[str, Counter] = {}
+    kinds: Counter = Counter()
+    for o in outcomes:
+        key = f"k={o.harmonics[0][0]}" if len(o.harmonics) == 1 else "two"
+        counts.setdefault(key, Counter())[o.verdict] += 1
+        if o.verdict == REFUSED:
+            kinds[refusal_kind(o)] += 1
+    print(f"T = {period:g} s ({seconds:.0f} s)")
+    for key, c in counts.items():
+        acc = c[LANDS] + c[FAILS]
+        print(f"  {key:5s} accepted {acc:3d}  landed {c[LANDS]:3d}  refused {c[REFUSED]:3d}")
+    print("  refused: " + ", ".join(f"{n} {kind}" for kind, n in kinds.most_common()))
+    bad = 0
+    for o in outcomes:
+        if o.verdict == FAILS:
+            bad += 1
+            print(f"  ACCEPTED BUT DID NOT LAND: {o.harmonics} landed {o.landed:.0%} "
+                  f"median {100 * o.median_offset:.2f} cm {o.reason}", flush=True)
+    return bad
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--periods", type=float, nargs="+", default=[5.0, 3.0, 8.0])
@@ -154,30 +200,29 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--grid", type=int, default=7)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--png", default="")
+    ap.add_argument("--jsonl", default="")
+    ap.add_argument("--report", default="")
     a = ap.parse_args(argv)
+    done = load(a.report or a.jsonl) if (a.report or a.jsonl) else {}
     bad = 0
     for period in a.periods:
         t0 = time.perf_counter()
         motions = (single_motions(a.ks, a.amplitudes, a.phases, period)
                    + random_motions(a.random, period))
-        outcomes = [judge(h, period, a.grid, a.workers) for h in motions]
-        counts: dict[str, Counter] = {}
-        kinds: Counter = Counter()
-        for o in outcomes:
-            key = f"k={o.harmonics[0][0]}" if len(o.harmonics) == 1 else "two"
-            counts.setdefault(key, Counter())[o.verdict] += 1
-            if o.verdict == REFUSED:
-                kinds[refusal_kind(o)] += 1
-        print(f"T = {period:g} s ({time.perf_counter() - t0:.0f} s)")
-        for key, c in counts.items():
-            acc = c[LANDS] + c[FAILS]
-            print(f"  {key:5s} accepted {acc:3d}  landed {c[LANDS]:3d}  refused {c[REFUSED]:3d}")
-        print("  refused: " + ", ".join(f"{n} {kind}" for kind, n in kinds.most_common()))
-        for o in outcomes:
-            if o.verdict == FAILS:
-                bad += 1
-                print(f"  ACCEPTED BUT DID NOT LAND: {o.harmonics} landed {o.landed:.0%} "
-                      f"median {100 * o.median_offset:.2f} cm {o.reason}", flush=True)
+        outcomes = []
+        for h in motions:
+            o = done.get(_key(period, h))
+            if o is None and a.report:
+                continue
+            if o is None:
+                o = judge(h, period, a.grid, a.workers)
+                if a.jsonl:
+                    with open(a.jsonl, "a") as f:
+                        f.write(json.dumps(dict(period=period, harmonics=h, verdict=o.verdict,
+                                                landed=o.landed, median_offset=o.median_offset,
+                                                reason=o.reason)) + "\n")
+            outcomes.append(o)
+        bad += report(period, outcomes, time.perf_counter() - t0)
         if a.png and period == 5.0:
             save_maps(outcomes, a.png, period, a.grid)
     return 1 if bad else 0
