@@ -2,7 +2,7 @@
 as a sum of harmonics (docs/harmonics.md).
 
     .venv/bin/python benchmarks/bench_harmonics.py [--grid 7] [--duration 90] [--workers N]
-                                                   [--only NAME] [--json]
+                                                   [--only NAME] [--json] [--speed]
 
 Paper case 1 with ``platform.harmonics`` set, ``control.landing = "phase-locked"``, and
 x(0), ẋ(0) varied over [−1, 1] m × [−1, 1] m/s on a grid×grid map (the basin executors of
@@ -16,6 +16,9 @@ touchdown offset against the true plate, the median horizontal velocity mismatch
 the sweep's wall time next to the paper's pure sine swept in the same run (the
 baseline), and the loop's own time for one 60 s run (median of 5, interleaved with the
 sine's; issue 29's goal: within 1.5× of the sine's).
+
+``--speed`` prints only the loop's times (no sweeps): per motion the harmonic run's median,
+the sine's median and their ratio, measured in the same run.
 
 Goals (issue 14): landed ≥ 90 %, median offset ≤ 1 cm (symmetric) and ≤ 2 cm (asymmetric).
 Exit code 1 when a goal is missed.
@@ -81,6 +84,26 @@ def loop_seconds(s: Scenario, sine: Scenario, rounds: int = 5) -> tuple[float, f
     return float(np.median(t[0])), float(np.median(t[1]))
 
 
+#: issue 29: a harmonic run within this factor of the sine's
+SPEED_GOAL = 1.5
+
+
+def loop_speed(only: str = "", rounds: int = 7) -> int:
+    """Print the loop's median time of a 60 s phase-locked run per motion, the sine's
+    (interleaved with it) and their ratio; exit code 1 above :data:`SPEED_GOAL`."""
+    base = scenario_for((), 60.0)
+    worst = 0.0
+    for name, (harm, _) in MOTIONS.items():
+        if only and only != name:
+            continue
+        t_run, t_sine = loop_seconds(scenario_for(harm, 60.0), base, rounds)
+        worst = max(worst, t_run / t_sine)
+        print(f"{name:16s} 60 s run {1000 * t_run:.0f} ms  sine {1000 * t_sine:.0f} ms  "
+              f"ratio {t_run / t_sine:.2f}", flush=True)
+    print(f"worst ratio {worst:.2f} (goal ≤ {SPEED_GOAL})")
+    return 0 if worst <= SPEED_GOAL else 1
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--grid", type=int, default=7)
@@ -88,7 +111,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--only", default="")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--speed", action="store_true")
     a = ap.parse_args(argv)
+    if a.speed:
+        return loop_speed(a.only)
     rows = []
     ok = True
     base = scenario_for((), a.duration)

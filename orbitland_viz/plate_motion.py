@@ -43,15 +43,25 @@ def motion(t, amplitude: float, period: float, phase: float,
     w = 2 * math.pi / period
     t = np.asarray(t, dtype=float)
     arg = w * t + phase
-    lam = amplitude * np.sin(arg)
     lamd = amplitude * w * np.cos(arg)
     lamdd = -amplitude * w**2 * np.sin(arg)
     for k, a, ph in harmonics:
         arg = k * w * t + ph
-        lam = lam + a * np.sin(arg)
         lamd = lamd + a * k * w * np.cos(arg)
         lamdd = lamdd - a * (k * w) ** 2 * np.sin(arg)
-    return lam, lamd, lamdd
+    return displacement(t, amplitude, period, phase, harmonics), lamd, lamdd
+
+
+def displacement(t, amplitude: float, period: float, phase: float,
+                 harmonics: Sequence[Harmonic] = ()) -> np.ndarray:
+    """λ*(t) alone (a run's plate track: a third of :func:`motion`'s sines), bit for bit
+    :func:`motion`'s."""
+    w = 2 * math.pi / period
+    t = np.asarray(t, dtype=float)
+    lam = amplitude * np.sin(w * t + phase)
+    for k, a, ph in harmonics:
+        lam = lam + a * np.sin(k * w * t + ph)
+    return lam
 
 
 def velocity_sign_changes(amplitude: float, period: float, phase: float,

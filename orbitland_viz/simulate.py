@@ -130,9 +130,11 @@ def platform_x(scenario: Scenario, design, t: np.ndarray) -> np.ndarray:
     p = scenario.platform
     if deck_motion.sea_on(scenario):             # the periodic deck plus the sea's surge
         return deck_motion.true_x(scenario, t).position
-    if not p.harmonics and not plate_motion.drifts(p):
-        return design.orbit(t)[0]
-    return deck_motion.x_axis(p, t).position     # drifting, harmonics, or both
+    if not plate_motion.drifts(p):
+        if not p.harmonics:
+            return design.orbit(t)[0]
+        return plate_motion.displacement(t, p.amplitude, p.period, p.phase, p.harmonics)
+    return deck_motion.x_axis(p, t).position     # drifting, with or without harmonics
 
 
 def platform_y(scenario: Scenario, t: np.ndarray) -> np.ndarray:

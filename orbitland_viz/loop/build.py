@@ -10,6 +10,7 @@ compiled specialization serves every strategy, schedule, plant and noise setting
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import NamedTuple
 
@@ -30,6 +31,8 @@ from ..constraints import family
 from ..estimation import DesignFamily, first_guess, measurements, shape_rows
 from ..plate_estimator import EstimatorParams
 from ..scenario import FLIP_LIMIT_DEG, G, Scenario, Task, delay_steps
+from . import constraint_shape as cs
+from . import series_tables
 from .constraint_shape import ConstraintShape
 from .deck_heave import DeckHeave
 from .exits import TOUCHDOWN_BAND, LoopTask
@@ -154,10 +157,17 @@ def estimator(plate: PlateModel, form: ConstraintShape | None = None,
 def shape(real: inverse_constraint.Realization | None
           ) -> tuple[ConstraintShape, np.ndarray]:
     """The constraint of a general plate motion and its series (rows
-    :data:`~orbitland_viz.loop.constraint_shape.S` …); ``general = False`` for None: the
-    paper's closed forms."""
+    :data:`~orbitland_viz.loop.constraint_shape.S` …, then their tables); ``general =
+    False`` for None: the paper's closed forms. Cached per realization (the tables take
+    0.1-0.2 s): the loop only reads the array."""
     if real is None:
         return _PAPER_SHAPE, np.zeros((7, 1))
+    return _general_shape(real)
+
+
+@functools.lru_cache(maxsize=32)
+def _general_shape(real: inverse_constraint.Realization
+                   ) -> tuple[ConstraintShape, np.ndarray]:
     t = real.tilt
     s_c = np.array(t.s_coeffs)
     ds = C.chebder(s_c) / t.radius
@@ -165,12 +175,29 @@ def shape(real: inverse_constraint.Realization | None
     theta_b = inverse_constraint.trim_coefficients(np.array(real.theta_coeffs[1]))
     rows = (s_c, ds, dds, np.array(t.h_coeffs), np.array(real.q_coeffs),
             np.array(real.tau_coeffs), theta_b)
-    series = np.zeros((7, max(r.size for r in rows)))
+    # the loop reads the rows through piecewise tables (series_tables), O(1) per step
+    xt, edges, _ = series_tables.tabulate(series_tables.chebyshev_rows(rows[:cs.X_ROWS]),
+                                          series_tables.chebyshev_edges,
+                                          series_tables.chebyshev_floors(rows[:cs.X_ROWS]))
+    at_, _, _ = series_tables.tabulate(series_tables.sine_rows(rows[cs.TAU:]),
+                                       series_tables.uniform_edges(-math.pi, math.pi))
+    nx, na, width = xt.shape[1], at_.shape[1], series_tables.DEGREE + 1
+    series = np.zeros((7 + nx + na, max(max(r.size for r in rows), cs.X_ROWS * width + 2)))
     for i, r in enumerate(rows):
         series[i, :r.size] = r
+    # x table: column X_ROWS·m + row, then the panel's centre and 2/width (panel j of the
+    # table is the j-th from u = 1 down: at() finds it from arccos u); angle table: TAU's
+    # m-th coefficient, then THETA's
+    xrows = series[7:7 + nx]
+    xrows[:, :cs.X_ROWS * width] = xt.transpose(1, 2, 0).reshape(nx, -1)[::-1]
+    xrows[:, cs.X_ROWS * width] = (0.5 * (edges[:-1] + edges[1:]))[::-1]
+    xrows[:, cs.X_ROWS * width + 1] = (2.0 / np.diff(edges))[::-1]
+    series[7 + nx:, :2 * width] = at_.transpose(1, 0, 2).reshape(na, -1)
     return (ConstraintShape(True, float(t.centre), float(t.radius),
                             tuple(int(r.size) for r in rows), float(real.tau_rate),
-                            float(real.t_min), float(t.nu0), float(t.blend)), series)
+                            float(real.t_min), float(t.nu0), float(t.blend),
+                            x_row0=7, x_panels=int(nx), angle_row0=7 + int(nx),
+                            angle_panels=int(na)), series)
 
 
 _PAPER_SHAPE = ConstraintShape(False, 0.0, 1.0, (1, 1, 1, 1, 1, 1, 1), 0.0, 0.0, 0.0, 1.0)

@@ -10,15 +10,23 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .jit import helper, stage
+from .jit import stage
+from .series_tables import DEGREE
 
 #: The rows of the series array that travels beside a :class:`ConstraintShape`: Chebyshev
 #: coefficients (in u = (λ − centre)/radius) of s = tan f, ds/dλ, d²s/dλ², h = λ̇² on the
 #: orbit and q = h/((λ − λ_min)(λ_max − λ)) (the orbit's phase rate squared, θ̇² = q); the
 #: sine coefficients of τ(θ) = tau_rate·θ + Σ τ_k sin kθ (the time along the orbit from its
 #: minimum) and of θ(t) = ω(t − t_min) + Σ θ_k sin(kω(t − t_min)) (the plate's orbital
-#: phase). Row r holds ``lengths[r]`` coefficients, zeros after them.
+#: phase). Row r holds ``lengths[r]`` coefficients, zeros after them. The loop reads them
+#: through piecewise tables (:mod:`~orbitland_viz.loop.series_tables`) in the rows after
+#: these: ``x_panels`` rows from ``x_row0``, one per panel of u (equal in arccos u), the
+#: local coefficients of S … Q interleaved (column 5m + row) and the panel's centre and
+#: 2/width after them, then ``angle_panels`` rows, one per panel of the angle on [−π, π),
+#: TAU's local coefficients in columns 0…DEGREE and THETA's after them.
 S, DS, DDS, H, Q, TAU, THETA = range(7)
+#: the rows S … Q that :func:`at` evaluates from the first table
+X_ROWS = 5
 
 
 class ConstraintShape(NamedTuple):
@@ -48,6 +56,11 @@ class ConstraintShape(NamedTuple):
     blend: float
     alpha: float = 1.0
     beta: float = 1.0
+    #: the tables' first rows in the series array and their numbers of panels
+    x_row0: int = 7
+    x_panels: int = 1
+    angle_row0: int = 8
+    angle_panels: int = 1
 
 
 @stage
@@ -55,30 +68,23 @@ def scaled(shape, alpha, beta):
     """The shape of the design's motion scaled by α in amplitude and β in rate (see
     :class:`ConstraintShape`); the series and the orbit's time τ stay the design's."""
     return ConstraintShape(shape.general, shape.centre, shape.radius, shape.lengths,
-                           shape.tau_rate, shape.t_min, shape.nu0, shape.blend, alpha, beta)
+                           shape.tau_rate, shape.t_min, shape.nu0, shape.blend, alpha, beta,
+                           shape.x_row0, shape.x_panels, shape.angle_row0, shape.angle_panels)
 
 
-@helper
-def cheb(shape, series, row, u):
-    """Σ c_k T_k(u) of the series in ``row``, by Clenshaw's recurrence."""
-    b1 = 0.0
-    b2 = 0.0
-    for k in range(shape.lengths[row] - 1, 0, -1):
-        b1, b2 = 2.0 * u * b1 - b2 + series[row, k], b1
-    return u * b1 - b2 + series[row, 0]
-
-
-@helper
-def sines(shape, series, row, x):
-    """Σ b[k−1] sin(kx), k = 1.., of the row's b, by the recurrence
-    sin((k+1)x) = 2cos x sin kx − sin((k−1)x)."""
-    c2 = 2.0 * math.cos(x)
-    s_prev, s_cur = 0.0, math.sin(x)
-    acc = 0.0
-    for k in range(shape.lengths[row]):
-        acc += series[row, k] * s_cur
-        s_prev, s_cur = s_cur, c2 * s_cur - s_prev
-    return acc
+@stage
+def angle_sum(shape, series, col, ang):
+    """Σ b[k−1] sin(k·ang) of the sine row whose table starts at column ``col`` (0: TAU,
+    DEGREE + 1: THETA), ang in [−π, π]: the panel's local Chebyshev series by Clenshaw."""
+    pos = (ang + math.pi) * (shape.angle_panels / (2.0 * math.pi))
+    j = min(max(int(pos), 0), shape.angle_panels - 1)
+    v = 2.0 * (pos - j) - 1.0
+    row = shape.angle_row0 + j
+    v2 = 2.0 * v
+    b1 = b2 = 0.0
+    for m in range(DEGREE, 0, -1):
+        b1, b2 = v2 * b1 - b2 + series[row, col + m], b1
+    return v * b1 - b2 + series[row, col]
 
 
 class ShapeAt(NamedTuple):
@@ -99,28 +105,36 @@ class ShapeAt(NamedTuple):
 NO_SHAPE_AT = ShapeAt(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@helper
+@stage
 def at(shape, series, x):
-    """The :class:`ShapeAt` of λ = x: the five Clenshaw recurrences interleaved in one
-    pass, so the processor runs them side by side (one recurrence's latency instead of
-    five). Bit for bit :func:`cheb` of each row: past a row's length its coefficients are
-    the zeros the series array is padded with, which leave b1 = b2 = 0."""
+    """The :class:`ShapeAt` of λ = x, from the table of u's panel (series_tables: within
+    1e-13 of each global series' largest value): the five rows' short Clenshaw
+    recurrences interleaved in one pass, so the processor runs them side by side; scaled
+    by α, β (:class:`ConstraintShape`; 1, 1: the design's own, bit for bit)."""
     a, b = shape.alpha, shape.beta
     u = (x - a * shape.centre) / (a * shape.radius)
     uc = min(max(u, -1.0), 1.0)
-    n = max(max(max(shape.lengths[S], shape.lengths[DS]),
-                max(shape.lengths[DDS], shape.lengths[H])), shape.lengths[Q])
+    # the panels are equal in arccos u (narrow near the turning points, where a series
+    # of high degree varies fastest), counted from u = 1
+    # (max: a diverged run's NaN must read a panel, not memory before the table)
+    j = min(max(int(math.acos(uc) * (shape.x_panels / math.pi)), 0), shape.x_panels - 1)
+    row = shape.x_row0 + j
+    end = X_ROWS * (DEGREE + 1)
+    v = (uc - series[row, end]) * series[row, end + 1]
     s1 = s2 = d1 = d2 = e1 = e2 = h1 = h2 = q1 = q2 = 0.0
-    u2 = 2.0 * uc
-    for k in range(n - 1, 0, -1):
-        s1, s2 = u2 * s1 - s2 + series[S, k], s1
-        d1, d2 = u2 * d1 - d2 + series[DS, k], d1
-        e1, e2 = u2 * e1 - e2 + series[DDS, k], e1
-        h1, h2 = u2 * h1 - h2 + series[H, k], h1
-        q1, q2 = u2 * q1 - q2 + series[Q, k], q1
-    return ShapeAt((u - uc) * shape.radius * a, (uc * s1 - s2 + series[S, 0]) * (a * b),
-                   (uc * d1 - d2 + series[DS, 0]) * b, (uc * e1 - e2 + series[DDS, 0]) * (b / a),
-                   (uc * h1 - h2 + series[H, 0]) * (a * a * b), (uc * q1 - q2 + series[Q, 0]) * b)
+    v2 = 2.0 * v
+    for m in range(DEGREE, 0, -1):
+        c = X_ROWS * m
+        s1, s2 = v2 * s1 - s2 + series[row, c + S], s1
+        d1, d2 = v2 * d1 - d2 + series[row, c + DS], d1
+        e1, e2 = v2 * e1 - e2 + series[row, c + DDS], e1
+        h1, h2 = v2 * h1 - h2 + series[row, c + H], h1
+        q1, q2 = v2 * q1 - q2 + series[row, c + Q], q1
+    return ShapeAt((u - uc) * shape.radius * a, (v * s1 - s2 + series[row, S]) * (a * b),
+                   (v * d1 - d2 + series[row, DS]) * b,
+                   (v * e1 - e2 + series[row, DDS]) * (b / a),
+                   (v * h1 - h2 + series[row, H]) * (a * a * b),
+                   (v * q1 - q2 + series[row, Q]) * b)
 
 
 @stage
@@ -165,7 +179,7 @@ def energy(shape, here, scale, g):
     return scale * continued_energy(shape, here.h, here.s, here.ds, here.dl, g)
 
 
-@helper
+@stage
 def vehicle_phase(shape, series, here, x, xd, scale):
     """The vehicle's orbital phase θ_v (λ = centre − radius·cos θ, λ̇ = radius·sin θ·θ̇)
     and the time τ(θ_v) along the orbit from its minimum; ``here`` is the
@@ -173,17 +187,19 @@ def vehicle_phase(shape, series, here, x, xd, scale):
     rate = math.sqrt(max(scale * here.q, 1e-300))
     radius = shape.radius * shape.alpha
     ang = math.atan2(xd / (radius * rate), (shape.centre * shape.alpha - x) / radius)
-    return ang, shape.tau_rate * ang + sines(shape, series, TAU, ang)
+    return ang, shape.tau_rate * ang + angle_sum(shape, series, 0, ang)
 
 
-@helper
+@stage
 def plate_phase(shape, series, t, omega):
     """θ(t) of the plate's realized orbit."""
     return orbit_angle(shape, series, omega * (t - shape.t_min))
 
 
-@helper
+@stage
 def orbit_angle(shape, series, arg):
     """θ of the realized orbit when the plate's fundamental is ``arg`` past its phase at
-    the minimum (θ = 0 there)."""
-    return arg + sines(shape, series, THETA, arg)
+    the minimum (θ = 0 there): its periodic part from the angle table at ``arg`` reduced
+    to [−π, π)."""
+    red = arg - 2.0 * math.pi * math.floor((arg + math.pi) / (2.0 * math.pi))
+    return arg + angle_sum(shape, series, DEGREE + 1, red)
