@@ -3,7 +3,7 @@ every motion the Scenario accepts must land with ``phase-locked``.
 
     .venv/bin/python benchmarks/bench_harmonics_sweep.py [--periods 5 3 8] [--ks 2 3 4 5 6 7 8]
         [--amplitudes 8] [--phases 8] [--random 50] [--grid 7] [--workers 1] [--png DIR]
-        [--jsonl FILE] [--report FILE]
+        [--jsonl FILE] [--report FILE [--markdown]]
 
 Motions: single harmonics k over ``--amplitudes`` amplitudes from 1 % of A_λ to the tilt
 cap (geometric steps) and ``--phases`` phases over [0, 2π); ``--random`` seeded random
@@ -14,7 +14,8 @@ two-harmonic motions; all on each period. Each motion is validated by the Scenar
 accepted motion that did not land. ``--png DIR`` writes one map per k (A_k against ϑ_k,
 coloured by outcome, the paper's plate). ``--jsonl FILE`` appends each motion's outcome as
 it is judged (a long sweep keeps what it has done; a motion already in FILE is not run
-again), ``--report FILE`` prints the table and draws the maps from such a file alone.
+again), ``--report FILE`` prints the table and draws the maps from such a file alone
+(``--markdown``: the counts as one markdown table, a column per period).
 Exit code 1 when an accepted motion did not land.
 """
 
@@ -190,6 +191,32 @@ def report(period: float, outcomes: list[Outcome], seconds: float) -> int:
     return bad
 
 
+def _row(harmonics: tuple) -> str:
+    return f"k = {harmonics[0][0]}" if len(harmonics) == 1 else "two harmonics"
+
+
+def markdown(by_period: dict[float, list[Outcome]], planned: Counter) -> str:
+    """The accepted / landed / refused counts per k (rows) and period (columns); a cell
+    of which only part was run says how many of its ``planned`` motions were."""
+    keys = [f"k = {k}" for k in range(2, 9)] + ["two harmonics"]
+    cells: dict[tuple[str, float], Counter] = {}
+    for period, outcomes in by_period.items():
+        for o in outcomes:
+            cells.setdefault((_row(o.harmonics), period), Counter())[o.verdict] += 1
+    head = " | ".join(f"T = {p:g} s" for p in by_period)
+    lines = [f"| motions | {head} |", "|---|" + "---|" * len(by_period)]
+    for key in keys:
+        row = []
+        for p in by_period:
+            c = cells.get((key, p), Counter())
+            done = sum(c.values())
+            part = f" ({done} of {planned[(key, p)]} run)" if done < planned[(key, p)] else ""
+            row.append(f"{c[LANDS] + c[FAILS]} / {c[LANDS]} / {c[REFUSED]}{part}" if c
+                       else "not run")
+        lines.append(f"| {key} | " + " | ".join(row) + " |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--periods", type=float, nargs="+", default=[5.0, 3.0, 8.0])
@@ -202,13 +229,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--png", default="")
     ap.add_argument("--jsonl", default="")
     ap.add_argument("--report", default="")
+    ap.add_argument("--markdown", action="store_true")
     a = ap.parse_args(argv)
     done = load(a.report or a.jsonl) if (a.report or a.jsonl) else {}
     bad = 0
+    by_period: dict[float, list[Outcome]] = {}
+    planned: Counter = Counter()
     for period in a.periods:
         t0 = time.perf_counter()
         motions = (single_motions(a.ks, a.amplitudes, a.phases, period)
                    + random_motions(a.random, period))
+        planned.update((_row(h), period) for h in motions)
         outcomes = []
         for h in motions:
             o = done.get(_key(period, h))
@@ -222,9 +253,12 @@ def main(argv: list[str] | None = None) -> int:
                                                 landed=o.landed, median_offset=o.median_offset,
                                                 reason=o.reason)) + "\n")
             outcomes.append(o)
+        by_period[period] = outcomes
         bad += report(period, outcomes, time.perf_counter() - t0)
         if a.png and period == 5.0:
             save_maps(outcomes, a.png, period, a.grid)
+    if a.markdown:
+        print(markdown(by_period, planned))
     return 1 if bad else 0
 
 
