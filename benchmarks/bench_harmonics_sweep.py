@@ -114,14 +114,17 @@ def refusal_kind(o: Outcome) -> str:
     return next((kind for words, kind in REFUSAL_KINDS if words in o.reason), "other")
 
 
-def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) -> None:
-    """One PNG per k: A_k (log) against ϑ_k, coloured by outcome."""
+def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int,
+              planned: Counter | None = None) -> None:
+    """One PNG per k: A_k (log) against ϑ_k, coloured by outcome; the title says how many
+    of the ``planned`` motions were run where not all were."""
     import matplotlib
     matplotlib.use("Agg")
     from pathlib import Path
 
     import matplotlib.pyplot as plt
-    colours = {LANDS: "tab:green", FAILS: "tab:red"}
+    colours = {LANDS: ("accepted, landed", "tab:green"),
+               FAILS: ("accepted, did not land", "tab:red")}
     Path(folder).mkdir(parents=True, exist_ok=True)
     by_k: dict[int, list[Outcome]] = {}
     for o in outcomes:
@@ -129,8 +132,8 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) ->
             by_k.setdefault(o.harmonics[0][0], []).append(o)
     for k, rows in by_k.items():
         fig, ax = plt.subplots(figsize=(6.2, 3.6))
-        groups = [(verdict, c, "s", [o for o in rows if o.verdict == verdict])
-                  for verdict, c in colours.items()]
+        groups = [(label, c, "s", [o for o in rows if o.verdict == verdict])
+                  for verdict, (label, c) in colours.items()]
         for why, (c, m) in REFUSAL_STYLES.items():
             groups.append((f"refused: {why}", c, m,
                            [o for o in rows if o.verdict == REFUSED and refusal_kind(o) == why]))
@@ -143,7 +146,9 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int) ->
         ax.set_yscale("log")
         ax.set_xlabel(f"ϑ_{k} (deg); dotted k·ϑ_λ, dashed k·ϑ_λ + π")
         ax.set_ylabel(f"A_{k} / A_λ")
-        ax.set_title(f"k = {k}, T = {period:g} s, phase-locked, {grid}×{grid} starts")
+        want = planned[(f"k = {k}", period)] if planned else len(rows)
+        part = f" ({len(rows)} of {want} run)" if len(rows) < want else ""
+        ax.set_title(f"k = {k}, T = {period:g} s, phase-locked, {grid}×{grid} starts{part}")
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         fig.tight_layout()
         fig.savefig(Path(folder) / f"harmonics_map_k{k}.png", dpi=90)
@@ -256,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
         by_period[period] = outcomes
         bad += report(period, outcomes, time.perf_counter() - t0)
         if a.png and period == 5.0:
-            save_maps(outcomes, a.png, period, a.grid)
+            save_maps(outcomes, a.png, period, a.grid, planned)
     if a.markdown:
         print(markdown(by_period, planned))
     return 1 if bad else 0
