@@ -64,6 +64,14 @@ def test_the_loops_tables_agree_with_the_global_series(name):
         assert abs(cs.plate_phase(shape, series, float(t), omega) - want) <= 1e-12 * abs(want)
 
 
+def test_a_diverged_state_reads_a_panel_not_memory_outside_the_table():
+    """A NaN x (a run that diverged) gives NaN rows, and a NaN angle a NaN sum."""
+    period, harmonics = MOTIONS["odd3-peaked"]
+    shape, series = build.shape(inverse_constraint.realize_cached(A, period, PH, harmonics))
+    assert all(math.isnan(v) for v in tuple(cs.at(shape, series, math.nan))[1:])
+    assert math.isnan(cs.angle_sum(shape, series, 0, math.nan))
+
+
 def test_the_panels_double_until_the_tolerance_holds():
     """A smooth row needs the fewest panels; a row of high degree more; a row that cannot
     be tabulated is refused, not tabulated badly."""
