@@ -1,0 +1,408 @@
+"""The dashboard's views without the dashboard (issue 33: mutation testing of
+``dashboard/plots.py``, ``dashboard/scene.py`` and ``dashboard/share_panel.py``,
+docs/mutation_testing.md): each view on a bare viser server (port 0, loopback, no browser,
+no worker), read back from the server's broadcast state as a browser would receive it,
+against the run's own arrays. Fast enough for mutmut, which the live-app tests of
+``test_dashboard`` are not.
+"""
+
+from __future__ import annotations
+
+import json
+from types import SimpleNamespace
+
+import dashboard_helpers as h
+import numpy as np
+import pytest
+import viser
+
+import orbitland_viz as ov
+from orbitland_viz import scene_model, share
+from orbitland_viz.charts import CHARTS, tilt_name
+from orbitland_viz.dashboard import plots, scene, share_panel
+
+F = np.array([1.0, -1.0, -1.0])          # NED → z-up on positions (ERRATA 10)
+
+
+@pytest.fixture(scope="module")
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture(scope="module")
+def pinned(case1, design1):
+    """Case 1 with another start: the same time base as run1, other numbers."""
+    return ov.run(case1.with_values("initial_state.x", -0.2), design_result=design1)
+
+
+@pytest.fixture(scope="module")
+def short(case1, design1):
+    """The first 10 s of case 1: the ghost then covers only the start of run1's times."""
+    return ov.run(case1.with_values("task.duration", 10.0), design_result=design1)
+
+
+# --- plots ---------------------------------------------------------------------------------
+
+def _series(server, handle):
+    return h.gui_prop(server, handle, "series")
+
+
+def test_the_charts_are_the_runs_arrays_then_the_ghosts_then_the_run_alone(server, run1,
+                                                                         pinned):
+    ts = plots.TimeSeries(server.gui, run1, server)
+    h.assert_charts_show(server, ts.handles, run1)
+    for chart in CHARTS:
+        handle = ts.handles[chart.key]
+        assert h.gui_prop(server, handle, "title") == f"{chart.title} ({chart.y_label})"
+        assert len(_series(server, handle)) == 1 + len(chart.traces)
+    ts.set_ghost(pinned)
+    assert ts.ghost is pinned
+    h.assert_charts_show(server, ts.handles, run1, pinned=pinned)
+    for chart in CHARTS:
+        series = _series(server, ts.handles[chart.key])
+        n = len(chart.traces)
+        assert len(series) == 1 + 2 * n
+        for tr, s in zip(chart.traces, series[1 + n:], strict=True):
+            r, g, b = (int(tr.color[i:i + 2], 16) for i in (1, 3, 5))
+            assert s["label"] == tr.label + " (pinned)"
+            assert s["stroke"] == f"rgba({r}, {g}, {b}, 0.5)"
+            assert tuple(s["dash"]) == (6.0, 4.0) and s["width"] == 1.5
+    y2 = next(c for c in CHARTS if c.key == "y2")
+    assert h.gui_prop(server, ts.handles["y2"], "title") == \
+        f"{tilt_name(run1)} error y2 ({y2.y_label})"
+    ts.set_ghost(None)
+    assert ts.ghost is None
+    h.assert_charts_show(server, ts.handles, run1)
+    for chart in CHARTS:
+        assert len(_series(server, ts.handles[chart.key])) == 1 + len(chart.traces)
+
+
+def test_a_new_run_replaces_the_charts_and_an_unchanged_one_is_not_resent(server, run1,
+                                                                         pinned):
+    ts = plots.TimeSeries(server.gui, None)
+    for chart in CHARTS:                       # before any run: two zeros per series
+        data = h.uplot_data(server, ts.handles[chart.key])
+        assert len(data) == 1 + len(chart.traces)
+        assert all(np.array_equal(a, np.zeros(2)) for a in data)
+    assert not ts.shows(run1)
+    ts.show(run1)
+    assert ts.shows(run1) and not ts.shows(pinned)
+    h.assert_charts_show(server, ts.handles, run1)
+    np.testing.assert_array_equal(ts.indices, plots.decimation_indices(len(run1.t)))
+    ts.show(pinned)
+    h.assert_charts_show(server, ts.handles, pinned)
+    sent = {k: id(v) for k, v in ts._sent.items()}
+    same_times = type(pinned)(**{**pinned.__dict__})     # equal arrays, another object
+    ts.show(same_times)
+    assert {k: id(v) for k, v in ts._sent.items()} == sent
+
+
+def test_a_ghost_on_another_time_base_is_interpolated_and_a_gap_after_its_end(run1, short):
+    idx = plots.decimation_indices(len(run1.t))
+    t = run1.t[idx]
+    x_chart = next(c for c in CHARTS if c.key == "x")
+    vx, lam = plots.ghost_data(short, x_chart, t, idx)
+    inside = t <= short.t[-1]
+    assert inside.sum() > 10 and (~inside).sum() > 10
+    # every decimated time of run1 up to 10 s is one of short's samples (both at 1 kHz)
+    k = np.rint(t[inside] * 1000).astype(int)
+    np.testing.assert_allclose(vx[inside], short.state[k, 0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(lam[inside], short.platform_x[k], rtol=0, atol=1e-12)
+    assert np.isnan(vx[~inside]).all() and np.isnan(lam[~inside]).all()
+    # halfway between two samples: the mean of the two
+    mid = np.array([0.0005, 5.0005])
+    got = plots.ghost_data(short, x_chart, mid)[0]
+    np.testing.assert_allclose(got, [(short.state[0, 0] + short.state[1, 0]) / 2,
+                                     (short.state[5000, 0] + short.state[5001, 0]) / 2],
+                               atol=1e-12)
+    # before the ghost's start: a gap too
+    assert np.isnan(plots.ghost_data(short, x_chart, np.array([-0.1]))[0][0])
+
+
+def test_same_data_compares_array_by_array_with_nan_equal():
+    a = (np.array([0.0, 1.0]), np.array([np.nan, 2.0]))
+    assert plots.same_data(a, (np.array([0.0, 1.0]), np.array([np.nan, 2.0])))
+    assert not plots.same_data(None, a)
+    assert not plots.same_data(a, a[:1])
+    assert not plots.same_data(a, (np.array([0.0, 1.0]), np.array([np.nan, 2.5])))
+    assert not plots.same_data((np.zeros(2),), (np.zeros((1, 2)),))
+
+
+def test_the_uplot_options_put_time_on_x_and_sync_the_cursor():
+    chart = CHARTS[0]
+    opt = plots.uplot_options(chart)
+    assert opt["scales"] == {"x": {"time": False}}
+    assert opt["axes"] == ({"label": "t (s)"}, {"label": chart.y_label})
+    assert opt["cursor"] == {"sync": {"key": "orbitland-t"}}
+    assert opt["series"][0] == {"label": "t (s)"}
+    assert [s["label"] for s in opt["series"][1:]] == [tr.label for tr in chart.traces]
+    assert all(s["width"] == 1.5 and "dash" not in s for s in opt["series"][1:])
+
+
+def test_the_phase_portrait_is_the_trajectory_the_orbit_34_and_the_start(server, run1):
+    p = run1.scenario.platform
+    d = plots.phase_data(run1)
+    idx = plots.decimation_indices(len(run1.t), plots.PHASE_POINTS)
+    np.testing.assert_allclose(d["x"], run1.state[idx, 0], atol=5e-6)
+    np.testing.assert_allclose(d["xdot"], run1.state[idx, 6], atol=5e-6)
+    tt = np.linspace(0.0, p.period, 241)
+    np.testing.assert_allclose(d["lam"], p.amplitude * np.sin(p.omega * tt + p.phase),
+                               atol=1e-4)
+    np.testing.assert_allclose(d["lamdot"], p.amplitude * p.omega
+                               * np.cos(p.omega * tt + p.phase), atol=1e-4)
+    np.testing.assert_array_equal(d["start"], run1.state[0, [0, 6]])
+    assert d["plate"].shape == (2, 0)
+    assert plots.still_note(d, "x") is None
+    portrait = plots.PhasePortrait(server.gui, run1)
+    fig = json.loads(h.plotly_json(server, portrait.handle))
+    names = [tr["name"] for tr in fig["data"]]
+    assert names == ["trajectory (x, ẋ)", "orbit (λ*, λ̇*)", "start"]
+    np.testing.assert_allclose(h.plotly_array(fig["data"][0]["x"]), d["x"])
+    np.testing.assert_allclose(h.plotly_array(fig["data"][1]["y"]), d["lamdot"])
+    assert h.plotly_array(fig["data"][2]["x"]).tolist() == [d["start"][0]]
+    assert fig["layout"]["xaxis"]["title"]["text"] == "x (m)"
+    assert fig["layout"]["yaxis"]["title"]["text"] == "ẋ (m/s)"
+    assert not fig["layout"].get("annotations")
+
+
+def test_a_still_lateral_portrait_says_where_it_stays(server, run1):
+    d = plots.phase_data(run1, axis="y")
+    assert np.ptp(d["x"]) == 0.0 and np.ptp(d["lam"]) == 0.0
+    note = plots.still_note(d, "y")
+    assert note == ("(y, ẏ) stays at its start (0, 0): nothing moves on this axis in "
+                    "this setting")
+    portrait = plots.PhasePortrait(server.gui, run1, axis="y")
+    fig = json.loads(h.plotly_json(server, portrait.handle))
+    assert [a["text"] for a in fig["layout"]["annotations"]] == [note]
+    assert fig["data"][1]["name"] == "orbit (λ_y*, λ̇_y*)"
+    # a span just over STILL_SPAN in one direction is not still
+    moved = {**d, "xdot": d["xdot"] + np.linspace(0, 2e-9, d["xdot"].size)}
+    assert plots.still_note(moved, "y") is None
+    moved = {**d, "x": d["x"] + np.linspace(0, 2e-9, d["x"].size)}
+    assert plots.still_note(moved, "y") is None
+
+
+# --- scene ---------------------------------------------------------------------------------
+
+def _pose(server, name):
+    return h.scene_pose(server, name)
+
+
+def test_the_scene_shows_the_run_and_playback_moves_the_vehicle_and_the_plate(server, run1,
+                                                                            pinned):
+    view = scene.SceneView(server)
+    assert view.framing_for(1.0) is None
+    track = view.show(run1)
+    assert {"/quadrotor", "/platform", "/track", "/ground", "/trail", "/orbit"} <= \
+        set(view.handles)
+    assert len(track) == len(run1.t) and track.end == run1.t[-1]
+    for i in (0, 12345, len(run1.t) - 1):
+        view.set_pose(track, i)
+        pos = np.asarray(view.handles["/quadrotor"].position, dtype=float)
+        np.testing.assert_allclose(pos, F * run1.state[i, :3], atol=1e-6)
+        plate = np.asarray(view.handles["/platform"].position, dtype=float)
+        assert plate[0] == pytest.approx(run1.platform_x[i], abs=1e-6)
+        f = scene_model.run_frames(run1, slice(i, i + 1))
+        np.testing.assert_allclose(view.handles["/quadrotor"].wxyz, f.quadrotor_wxyz[0],
+                                   atol=1e-6)
+        np.testing.assert_allclose(view.handles["/platform"].wxyz, f.platform_wxyz[0],
+                                   atol=1e-6)
+    fr = view.framing
+    assert fr == scene_model.fit_camera(scene_model.extent_points(
+        scene_model.outline_frames(run1)), aspect=scene.DEFAULT_ASPECT, fov=scene.VIEWER_FOV)
+    # a second run: the meshes stay (moved, not re-sent), the trail's points are replaced
+    quad, trail = view.handles["/quadrotor"], view.handles["/trail"]
+    view.show(pinned)
+    assert view.handles["/quadrotor"] is quad and view.handles["/trail"] is trail
+    pts = np.asarray(trail.points, dtype=float)
+    want = scene_model.outline_frames(pinned, scene.TRAIL_MAX_POINTS).quadrotor_positions
+    np.testing.assert_allclose(pts[0, 0], want[0], atol=1e-6)
+    np.testing.assert_allclose(pts[-1, 1], want[-1], atol=1e-6)
+    assert pts.shape == (len(want) - 1, 2, 3)
+
+
+def test_the_ghost_follows_the_pinned_runs_pose_at_the_shared_time(server, run1, short):
+    view = scene.SceneView(server)
+    track = view.show(run1)
+    assert view.ghost_track is None
+    gtrack = view.show_ghost(short)
+    assert view.ghost_track is gtrack
+    for i in (2500, 8000, 30000):        # the last after the ghost's end: its last pose
+        view.set_pose(track, i)
+        j = min(i, len(short.t) - 1)
+        ghost = view.handles["/ghost/quadrotor"]
+        np.testing.assert_allclose(np.asarray(ghost.position, dtype=float),
+                                   F * short.state[j, :3], atol=1e-6)
+        f = scene_model.run_frames(short, slice(j, j + 1))
+        np.testing.assert_allclose(ghost.wxyz, f.quadrotor_wxyz[0], atol=1e-6)
+    trail = np.asarray(view.handles["/ghost/trail"].points, dtype=float)
+    np.testing.assert_allclose(trail[0, 0], F * short.state[0, :3], atol=1e-5)
+    view.clear_ghost()
+    assert view.ghost_track is None
+    assert not set(scene.GHOST_NODES) & set(view.handles)
+    view.set_pose(track, 10)             # no ghost: nothing to move, no error
+    np.testing.assert_allclose(np.asarray(view.handles["/quadrotor"].position, dtype=float),
+                               F * run1.state[10, :3], atol=1e-6)
+
+
+def test_pose_track_clamps_and_takes_the_sample_at_or_before():
+    t = np.array([0.0, 0.5, 1.0, 1.5])
+    track = scene.PoseTrack(SimpleNamespace(t=t, scenario=SimpleNamespace(
+        task=SimpleNamespace(landing_altitude=0.75))))
+    assert [track.index_at(x) for x in (-1.0, 0.0, 0.49, 0.5, 1.2, 1.5, 9.0)] == \
+        [0, 0, 0, 1, 2, 3, 3]
+    assert track.plate_altitude == 0.75 and len(track) == 4 and track.end == 1.5
+
+
+def test_the_track_is_drawn_in_whole_five_centimetre_steps():
+    spec = scene_model.NodeSpec("/track", "mesh", asset="track", params={"length": 1.2301})
+    assert scene._as_drawn(spec).params["length"] == pytest.approx(1.25)
+    spec = scene_model.NodeSpec("/track", "mesh", asset="track", params={"length": 1.25})
+    assert scene._as_drawn(spec).params["length"] == pytest.approx(1.25)
+    other = scene_model.NodeSpec("/quadrotor", "mesh", asset="quadrotor")
+    assert scene._as_drawn(other) is other
+    seg = scene._segments(np.array([[0, 0, 0], [1, 0, 0], [1, 2, 0]]))
+    assert seg.shape == (2, 2, 3) and seg.dtype == np.float32
+    np.testing.assert_array_equal(seg[1], [[1, 0, 0], [1, 2, 0]])
+
+
+# --- share panel ---------------------------------------------------------------------------
+
+def test_upload_names_are_plain_file_names_and_are_shown_markdown_safe():
+    assert share_panel.check_upload_name("case (2).json") == "case (2).json"
+    for bad in ("a/b.json", "a\\b.json", "..json", "a\x00.json", "a\x7f", 3,
+                "x" * (share_panel.MAX_NAME_CHARS + 1)):
+        with pytest.raises(ov.ScenarioError, match="file name"):
+            share_panel.check_upload_name(bad)
+    assert share_panel.check_upload_name("x" * share_panel.MAX_NAME_CHARS)
+    assert share_panel.shown_name("my *case*.json") == "my _case_.json"
+    assert share_panel.shown_name("") == "file"
+    assert share_panel.shown_name("a" * 90) == "a" * 80
+
+
+def test_sizes_are_in_bytes_kilobytes_and_megabytes():
+    assert [share_panel._size(n) for n in (0, 1023, 1024, 1024 * 1024 - 1, 1024 * 1024,
+                                           int(2.5 * 1024 * 1024))] == \
+        ["0 B", "1023 B", "1 kB", "1024 kB", "1.0 MB", "2.5 MB"]
+
+
+def test_the_compare_text_is_the_pinned_verdict_its_code_and_the_diff(run1, pinned):
+    from orbitland_viz.compare import markdown_table, metric_diff
+
+    assert share_panel.compare_text(None, run1) == share_panel.NO_PIN
+    head = (f"**A (pinned):** {pinned.metrics.verdict}  \n"
+            f"<small>code `{share.encode(pinned.scenario)}`</small>\n\n")
+    assert share_panel.compare_text(pinned, None) == head + "*No current run yet.*"
+    assert share_panel.compare_text(pinned, run1) == head + markdown_table(
+        metric_diff(pinned, run1), labels=("A (pinned)", "B (current)"))
+
+
+class _Client:
+    def __init__(self):
+        self.sent, self.notes = [], []
+
+    def send_file_download(self, name, content, **_kw):
+        self.sent.append((name, bytes(content)))
+
+    def add_notification(self, title, body, **_kw):
+        self.notes.append((title, body))
+
+
+def _panel(server, run):
+    calls = SimpleNamespace(applied=[], refused=[], pins=[])
+    panel = share_panel.SharePanel(
+        server.gui, server, get_run=lambda: run, get_scenario=lambda: run.scenario,
+        apply=lambda s, why: calls.applied.append((s, why)),
+        refuse=calls.refused.append, pin=lambda: calls.pins.append("pin"),
+        unpin=lambda: calls.pins.append("unpin"))
+    return panel, calls
+
+
+def test_the_share_panel_sends_loads_and_refuses(server, run1, pinned):
+    panel, calls = _panel(server, run1)
+    try:
+        assert panel.code == share.encode(run1.scenario)
+        client = _Client()
+        data = panel.download_config(client)
+        assert ov.Scenario.from_json(data.decode()) == run1.scenario
+        assert client.sent == [(share_panel.CONFIG_NAME, data)]
+        assert 1024 <= len(data) < 1024 * 1024     # every field: a few kB
+        assert panel.note.content == \
+            f"Sent `{share_panel.CONFIG_NAME}` ({len(data) / 1024:.0f} kB)."
+        assert panel.note.visible
+        summary = json.loads(panel.download_summary(client))
+        assert summary == json.loads(json.dumps(run1.summary(), default=str))
+        assert panel.download_config(None) == data
+        assert panel.note.content == f"No browser to send `{share_panel.CONFIG_NAME}` to."
+        # an upload: applied with its reason; a refused one names the file and keeps nothing
+        up = SimpleNamespace(name="p.json", content=share_panel.config_json_bytes(
+            pinned.scenario))
+        assert panel.load_upload(up)
+        assert calls.applied == [(pinned.scenario, "upload")]
+        assert panel.note.content == "Loaded `p.json`."
+        bad = SimpleNamespace(name="b*d.json", content=b'{"task": {"duration": -1}}')
+        assert not panel.load_upload(bad, client)
+        assert len(calls.applied) == 1 and len(calls.refused) == 1
+        assert calls.refused[0].startswith("configuration file `b_d.json`: ")
+        assert "task.duration" in calls.refused[0]
+        assert calls.refused[0].endswith("Nothing was loaded; the last good result stays "
+                                         "on screen.")
+        assert panel.note.content == f"**Not loaded:** {calls.refused[0]}"
+        assert client.notes and client.notes[0][0] == "Not loaded"
+        big = SimpleNamespace(name="big.json", content=b" " * (share_panel.MAX_UPLOAD_BYTES
+                                                              + 1))
+        assert not panel.load_upload(big)
+        assert f"at most {share_panel.MAX_UPLOAD_BYTES} bytes" in calls.refused[-1]
+        assert not panel.load_upload(SimpleNamespace(name="s.json", content="text"))
+        assert "must be a file" in calls.refused[-1]
+        # a code: applied; a bad one refused
+        assert panel.apply_code(share.encode(pinned.scenario))
+        assert calls.applied[-1] == (pinned.scenario, "code")
+        assert panel.note.content == "Applied the configuration code."
+        assert not panel.apply_code("ol1.nonsense")
+        assert calls.refused[-1].startswith("configuration code: ")
+        # the code field follows accepted changes and puts an edit back
+        update = panel.show_code(pinned.scenario)
+        assert panel.code == share.encode(pinned.scenario)
+        update()
+        assert panel.code_text.value == panel.code
+        panel._code_edited(SimpleNamespace(target=SimpleNamespace(value="edited")))
+        assert panel.code_text.value == panel.code
+        # compare: the unpin button only with a pinned run
+        panel.show_compare(pinned, run1)
+        assert panel.compare.content == share_panel.compare_text(pinned, run1)
+        assert not panel.unpin_button.disabled
+        panel.show_compare(None, run1)
+        assert panel.unpin_button.disabled and panel.compare.content == share_panel.NO_PIN
+    finally:
+        panel.stop()
+
+
+def test_without_a_run_the_downloads_say_so(server, run1):
+    panel, _ = _panel(server, run1)
+    panel._get_run = lambda: None
+    try:
+        assert panel.download_summary(_Client()) is None
+        assert panel.download_csv(_Client()) is None
+        assert panel.download_replay(_Client()) is None
+        assert panel.note.content == "There is no result to download yet."
+    finally:
+        panel.stop()
+
+
+def test_the_csv_is_built_off_the_callback_and_sent(server, short):
+    panel, _ = _panel(server, short)
+    try:
+        client = _Client()
+        fut = panel.download_csv(client)
+        data = fut.result(timeout=30)
+        assert data == short.csv_text().encode("utf-8")
+        assert client.sent == [(share_panel.CSV_NAME, data)]
+        assert not panel.progress.visible
+        assert len(data) >= 1024 * 1024     # 10 001 rows: over a MB, shown in MB
+        assert panel.note.content == (f"Sent `{share_panel.CSV_NAME}` "
+                                      f"({len(data) / (1024 * 1024):.1f} MB).")
+    finally:
+        panel.stop()
