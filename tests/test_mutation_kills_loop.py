@@ -1,0 +1,44 @@
+"""The compiled plant's rigid-body step with wind against the exact solution of the drag
+ODE (issue 33: the sample of the compiled loop run through tests/loop_mutants.py,
+docs/mutation_testing.md; ``plant._add_drag`` had no test of its own, only the
+reference-vs-compiled simulations)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from orbitland_viz.loop import build, plant
+from orbitland_viz.loop.attitude import trig
+from orbitland_viz.scenario import G, Uncertainty
+
+
+@pytest.mark.parametrize("wind", [(2.0, -1.0, 0.5), (-0.7, 1.3, -0.4)])
+def test_the_rigid_body_step_with_wind_is_the_exact_drag_solution(case1, wind):
+    """(26c) at rest (η̇ = 0, τ̄ = 0: the attitude stays), so v̇ = a − k(v − w) with a held
+    a = g e_z − u e3/m: v(h) = c + (v0 − c)e^{−kh}, p(h) = p0 + ch + (v0 − c)(1 − e^{−kh})/k
+    with c = w + a/k; classic RK4 over h = 10 ms is exact to ~1e-13 here."""
+    s_w = case1.replace(uncertainty=Uncertainty(wind_mean=wind)).with_values(
+        "sim.plant", "rigid_body")
+    body, _ = build.plant(s_w)
+    assert body.rigid_body and body.windy and body.drag_rate > 0
+    k = body.drag_rate
+    w = np.array(wind)
+    s0 = np.zeros(12)
+    s0[3], s0[4], s0[5] = 0.1, -0.05, 0.3
+    s0[6:9] = (0.4, 0.2, -0.3)
+    u, h = 12.0, 0.01
+    cf, sf, ct, st, cp, sp = trig(s0[3], s0[4], s0[5])
+    e3 = np.array([cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct])
+    a = np.array([0.0, 0.0, G]) - u * e3 / body.mass
+    c = w + a / k
+    s = s0.copy()
+    rk = (np.empty((4, 12)), np.empty(12))
+    plant.step(body, np.tile(w, (3, 1)), s, u, 0.0, 0.0, 0.0, s0.copy(),
+               trig(s0[3], s0[4], s0[5]), 0, h, G, rk)
+    np.testing.assert_allclose(s[3:6], s0[3:6], atol=1e-15)        # the attitude stays
+    np.testing.assert_allclose(s[6:9], c + (s0[6:9] - c) * math.exp(-k * h), atol=1e-11)
+    np.testing.assert_allclose(s[0:3], c * h + (s0[6:9] - c) * (1 - math.exp(-k * h)) / k,
+                               atol=1e-11)
