@@ -81,6 +81,8 @@ def main() -> int:
     ap.add_argument("module", type=Path, help="e.g. orbitland_viz/loop/supervisor.py")
     ap.add_argument("tests", nargs="+", help="pytest node ids")
     ap.add_argument("--timeout", type=float, default=60.0)
+    ap.add_argument("--only", type=int, nargs="*", default=None,
+                    help="re-run these mutants only (their numbers as printed)")
     args = ap.parse_args()
     sys.path.insert(0, str(Path("tests").resolve()))
     module_name = ".".join(args.module.with_suffix("").parts)
@@ -94,12 +96,13 @@ def main() -> int:
     found = mutants(args.module)
     t0 = time.monotonic()
     counts = {"killed": 0, "timeout": 0, "survived": 0}
-    for k, (line, old, new, src) in enumerate(found, 1):
+    chosen = [(k, m) for k, m in enumerate(found, 1) if args.only is None or k in args.only]
+    for k, (line, old, new, src) in chosen:
         result = run_one(module_name, args.module, src, args.tests, args.timeout)
         counts[result] += 1
         if result == "survived":
             print(f"survived {k}: line {line}: {old!r} -> {new!r}", flush=True)
-    n = len(found)
+    n = len(chosen)
     killed = counts["killed"] + counts["timeout"]
     print(f"{args.module}: {n} mutants, {killed} killed ({counts['timeout']} by timeout), "
           f"{counts['survived']} survived: {100 * killed / max(n, 1):.1f} % "

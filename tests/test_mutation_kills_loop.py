@@ -42,3 +42,26 @@ def test_the_rigid_body_step_with_wind_is_the_exact_drag_solution(case1, wind):
     np.testing.assert_allclose(s[6:9], c + (s0[6:9] - c) * math.exp(-k * h), atol=1e-11)
     np.testing.assert_allclose(s[0:3], c * h + (s0[6:9] - c) * (1 - math.exp(-k * h)) / k,
                                atol=1e-11)
+
+
+@pytest.mark.parametrize("rigid", [False, True])
+def test_a_step_with_wind_moves_the_position_from_where_it_was(case1, rigid):
+    """The drag steps away from the origin: p(h) = p0 + ch + (v0 − c)(1 − e^{−kh})/k (the
+    tests above start at p0 = 0, where a step that forgets p0 looks right)."""
+    s_w = case1.replace(uncertainty=Uncertainty(wind_mean=(1.0, 0.5, -0.2)))
+    if rigid:
+        s_w = s_w.with_values("sim.plant", "rigid_body")
+    body, _ = build.plant(s_w)
+    k, w = body.drag_rate, np.array([1.0, 0.5, -0.2])
+    s0 = np.zeros(12)
+    s0[0:3] = (0.3, -0.6, -1.8)
+    s0[6:9] = (0.1, -0.2, 0.05)
+    u, h = 11.0, 0.01
+    a = np.array([0.0, 0.0, G]) - u * np.array([0.0, 0.0, 1.0]) / body.mass
+    c = w + a / k
+    s = s0.copy()
+    plant.step(body, np.tile(w, (3, 1)), s, u, 0.0, 0.0, 0.0, s0.copy(), trig(0.0, 0.0, 0.0),
+               0, h, G, (np.empty((4, 12)), np.empty(12)))
+    np.testing.assert_allclose(s[0:3], s0[0:3] + c * h + (s0[6:9] - c)
+                               * (1 - math.exp(-k * h)) / k, atol=1e-11)
+    np.testing.assert_allclose(s[6:9], c + (s0[6:9] - c) * math.exp(-k * h), atol=1e-11)
