@@ -65,3 +65,39 @@ def test_a_step_with_wind_moves_the_position_from_where_it_was(case1, rigid):
     np.testing.assert_allclose(s[0:3], s0[0:3] + c * h + (s0[6:9] - c)
                                * (1 - math.exp(-k * h)) / k, atol=1e-11)
     np.testing.assert_allclose(s[6:9], c + (s0[6:9] - c) * math.exp(-k * h), atol=1e-11)
+
+
+def test_the_rigid_body_step_is_classic_rk4_of_the_models_26c_with_drag(case1):
+    """A tumbling start with torques, wind and a 20 % inertia error: the compiled step
+    against classic RK4 written here on :func:`orbitland_viz.model.rigid_body_rhs` (the
+    plant's J) plus the drag, with τ_b from :func:`orbitland_viz.model.body_torque` on the
+    measured state (the controller's J)."""
+    from orbitland_viz.model import body_torque, rigid_body_rhs
+
+    w = np.array([1.5, -0.8, 0.3])
+    s_w = case1.replace(uncertainty=Uncertainty(wind_mean=tuple(w), inertia_error=0.2,
+                                                mass_error=0.1)).with_values(
+        "sim.plant", "rigid_body")
+    body, _ = build.plant(s_w)
+    j_ctrl = np.array([body.jx, body.jy, body.jz])
+    j_plant = np.array([body.jx_plant, body.jy_plant, body.jz_plant])
+    assert np.allclose(j_plant, 1.2 * j_ctrl)
+    s0 = np.array([0.2, -0.1, -1.5, 0.15, -0.1, 0.6, 0.4, -0.3, 0.2, 0.9, -0.7, 0.5])
+    meas = s0 + 0.01 * np.arange(12)               # τ_b comes from the measured state
+    tau, u, h = np.array([1.2, -0.8, 0.4]), 11.5, 0.01
+    tb = body_torque(meas[3:6], meas[9:12], tau, j_ctrl)
+
+    def f(x):
+        out = rigid_body_rhs(x, u * body.thrust_scale, tb, body.mass, j_plant)
+        out[6:9] -= body.drag_rate * (x[6:9] - w)
+        return out
+
+    k1 = f(s0)
+    k2 = f(s0 + 0.5 * h * k1)
+    k3 = f(s0 + 0.5 * h * k2)
+    k4 = f(s0 + h * k3)
+    want = s0 + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    s = s0.copy()
+    plant.step(body, np.tile(w, (3, 1)), s, u, *tau, meas, trig(*s0[3:6]), 0, h, G,
+               (np.empty((4, 12)), np.empty(12)))
+    np.testing.assert_allclose(s, want, rtol=0, atol=1e-12)
