@@ -49,7 +49,12 @@ def _offset(t: float) -> tuple[float, float]:
     return d, (2.5 if 30.0 <= t < 32.0 else 1.0)
 
 
-def _both(s: ov.Scenario, steps: int):
+def _in_phase(t: float) -> tuple[float, float]:
+    """A start on the plate's orbit in phase: the lock comes after exactly the dwell."""
+    return 0.0, 1.0
+
+
+def _both(s: ov.Scenario, steps: int, offset=_offset):
     """Run the readable and the compiled lock side by side: their outputs per step."""
     p = s.platform
     params = landing.PhaseLockParams.from_scenario(s)
@@ -63,7 +68,7 @@ def _both(s: ov.Scenario, steps: int):
     rows = []
     for k in range(steps):
         t = k * DT
-        d, scale = _offset(t)
+        d, scale = offset(t)
         theta = p.omega * t + p.phase + d
         amp = scale * p.amplitude
         x, xd = amp * math.sin(theta), amp * p.omega * math.cos(theta)
@@ -96,6 +101,20 @@ def test_the_readable_lock_is_the_compiled_one_step_by_step(side_by_side):
         assert got.altitude == pytest.approx(guide.altitude, abs=1e-12), k
         assert got.altitude_rate == pytest.approx(guide.altitude_rate, abs=1e-12), k
         assert got.schedule_time == pytest.approx(want_ts, abs=1e-9), k
+
+
+def test_in_phase_from_the_start_both_lock_after_the_dwell(case1):
+    """Inside the tolerances from the first step: locked at the step that completes the
+    dwell (2 s = 200 steps), the same step in both, and never before."""
+    s = _scenario(case1)
+    params, rows = _both(s, 400, _in_phase)
+    locked = [st.locked for _, st, _, _ in rows]
+    assert locked == [got.locked for got, _, _, _ in rows]
+    n = params.dwell_steps(DT)
+    assert n == 200 and locked.index(True) == n - 1 and all(locked[n - 1:])
+    for got, st, guide, _ in rows:
+        assert got.eps == pytest.approx(st.eps, abs=1e-12)
+        assert got.delta == pytest.approx(guide.delta, abs=1e-12)
 
 
 def test_the_script_goes_through_every_branch_of_the_lock(side_by_side):
