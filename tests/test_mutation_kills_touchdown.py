@@ -110,16 +110,16 @@ def test_a_failed_run_that_crossed_the_landing_altitude_says_it_is_not_a_landing
 
 
 def test_offsets_and_errors_over_five_centimetres_are_shown_in_centimetres(run1):
-    """Offsets of 12.34 and −7.86 cm, a ramp altitude error of 5.678 cm, on the deck at
+    """Offsets of 12.34 and −24.68 cm, a ramp altitude error of 5.678 cm, on the deck at
     (23.4, −56.7) cm: at 1 % more each would print differently."""
     m = run1.metrics
-    td = dataclasses.replace(m.touchdown, offset_x=0.1234, offset_y=-0.0786,
+    td = dataclasses.replace(m.touchdown, offset_x=0.1234, offset_y=-0.2468,
                              deck_position=(0.234, -0.567))
     run = dataclasses.replace(run1, metrics=dataclasses.replace(
         m, touchdown=td, ramp_altitude_error=0.05678))
     text = touchdown_text(run)
     assert "| offset x (vehicle − plate) | +12.3 cm |" in text
-    assert "| offset y | -7.9 cm |" in text
+    assert "| offset y | -24.7 cm |" in text
     assert "| on the deck (its own axes) | (+23.4, -56.7) cm |" in text
     assert "mean altitude error on the ramp: +5.68 cm" in text
 
@@ -170,3 +170,17 @@ def test_the_losses_are_counted_from_the_lock_flags(run1, lost):
     run = _locked_run(run1, hold_height=1.0, z_alt=np.full(n, 1.9), locked=locked,
                       lock_time=1.0, td_time=None)
     assert f"the lock was lost {lost}×" in strategy_text(run)
+
+
+def test_a_hard_landing_and_the_wait_above_the_deck_are_shown(run1):
+    m = run1.metrics
+    hard = dataclasses.replace(m.touchdown, landed=False, hard=True, wait_time=1.234)
+    text = touchdown_text(dataclasses.replace(run1, metrics=dataclasses.replace(
+        m, touchdown=hard)))
+    assert "| on the plate | no, a hard landing |" in text
+    assert "| wait above the deck | 1.23 s |" in text
+    none = dataclasses.replace(m.touchdown, wait_time=None)
+    text = touchdown_text(dataclasses.replace(run1, metrics=dataclasses.replace(
+        m, touchdown=none)))
+    assert "| wait above the deck | — |" in text
+    assert "| on the plate | yes |" in text
