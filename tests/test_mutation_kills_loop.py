@@ -101,3 +101,20 @@ def test_the_rigid_body_step_is_classic_rk4_of_the_models_26c_with_drag(case1):
     plant.step(body, np.tile(w, (3, 1)), s, u, *tau, meas, trig(*s0[3:6]), 0, h, G,
                (np.empty((4, 12)), np.empty(12)))
     np.testing.assert_allclose(s, want, rtol=0, atol=1e-12)
+
+
+def test_a_calm_step_moves_the_position_from_where_it_was(case1):
+    """(28) without wind, level and without torques: p(h) = p0 + v0 h + a h²/2 exactly,
+    from a position away from the origin."""
+    body, _ = build.plant(case1)
+    assert not body.windy and not body.rigid_body
+    s0 = np.zeros(12)
+    s0[0:3] = (0.3, -0.6, -1.8)
+    s0[6:9] = (0.1, -0.2, 0.05)
+    u, h = 11.0, 0.01
+    a = np.array([0.0, 0.0, G - u / body.mass])
+    s = s0.copy()
+    plant.step(body, np.zeros((3, 3)), s, u, 0.0, 0.0, 0.0, s0.copy(), trig(0.0, 0.0, 0.0),
+               0, h, G, (np.empty((4, 12)), np.empty(12)))
+    np.testing.assert_allclose(s[0:3], s0[0:3] + s0[6:9] * h + a * h * h / 2, atol=1e-14)
+    np.testing.assert_allclose(s[6:9], s0[6:9] + a * h, atol=1e-14)
