@@ -68,20 +68,21 @@ def test_a_step_with_wind_moves_the_position_from_where_it_was(case1, rigid):
 
 
 def test_the_rigid_body_step_is_classic_rk4_of_the_models_26c_with_drag(case1):
-    """A tumbling start with torques, wind and a 20 % inertia error: the compiled step
-    against classic RK4 written here on :func:`orbitland_viz.model.rigid_body_rhs` (the
-    plant's J) plus the drag, with τ_b from :func:`orbitland_viz.model.body_torque` on the
-    measured state (the controller's J)."""
+    """A tumbling start with torques, wind, a 20 % inertia and a 15 % thrust gain error:
+    the compiled step against classic RK4 written here on
+    :func:`orbitland_viz.model.rigid_body_rhs` (the plant's J) plus the drag, with τ_b from
+    :func:`orbitland_viz.model.body_torque` on the measured state (the controller's J)."""
     from orbitland_viz.model import body_torque, rigid_body_rhs
 
     w = np.array([1.5, -0.8, 0.3])
     s_w = case1.replace(uncertainty=Uncertainty(wind_mean=tuple(w), inertia_error=0.2,
-                                                mass_error=0.1)).with_values(
+                                                mass_error=0.1, thrust_gain_error=0.15)
+                       ).with_values(
         "sim.plant", "rigid_body")
     body, _ = build.plant(s_w)
     j_ctrl = np.array([body.jx, body.jy, body.jz])
     j_plant = np.array([body.jx_plant, body.jy_plant, body.jz_plant])
-    assert np.allclose(j_plant, 1.2 * j_ctrl)
+    assert np.allclose(j_plant, 1.2 * j_ctrl) and body.thrust_scale == pytest.approx(1.15)
     s0 = np.array([0.2, -0.1, -1.5, 0.15, -0.1, 0.6, 0.4, -0.3, 0.2, 0.9, -0.7, 0.5])
     meas = s0 + 0.01 * np.arange(12)               # τ_b comes from the measured state
     tau, u, h = np.array([1.2, -0.8, 0.4]), 11.5, 0.01
