@@ -99,9 +99,11 @@ def test_the_rigid_body_step_is_classic_rk4_of_the_models_26c_with_drag(case1):
     k4 = f(s0 + h * k3)
     want = s0 + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     s = s0.copy()
-    plant.step(body, np.tile(w, (3, 1)), s, u, *tau, meas, trig(*s0[3:6]), 0, h, G,
-               (np.empty((4, 12)), np.empty(12)))
+    tr = plant.step(body, np.tile(w, (3, 1)), s, u, *tau, meas, trig(*s0[3:6]), 0, h, G,
+                    (np.empty((4, 12)), np.empty(12)))
     np.testing.assert_allclose(s, want, rtol=0, atol=1e-12)
+    # it returns the new attitude's trigonometry, which the next step reads
+    np.testing.assert_allclose(tr, trig(*s[3:6]), rtol=0, atol=1e-15)
 
 
 def test_a_calm_step_moves_the_position_from_where_it_was(case1):
