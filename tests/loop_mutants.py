@@ -102,6 +102,9 @@ def main() -> int:
         counts[result] += 1
         if result == "survived":
             print(f"survived {k}: line {line}: {old!r} -> {new!r}", flush=True)
+        done = sum(counts.values())
+        if done % 25 == 0:
+            print(f"progress: {done} of {len(chosen)} checked, {counts}", flush=True)
     n = len(chosen)
     killed = counts["killed"] + counts["timeout"]
     print(f"{args.module}: {n} mutants, {killed} killed ({counts['timeout']} by timeout), "
