@@ -76,7 +76,7 @@ def _both(s: ov.Scenario, steps: int, offset=_offset):
         belief = plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, p.omega * t + p.phase)
         st, seg, guide = supervisor.supervise(lock, plan, shape, series, deck, table, st, seg,
                                               belief, x, xd, t, k, G)
-        rows.append((got, st, guide, readable.sigma))
+        rows.append((got, st, guide, readable.sigma, readable.d_f))
     return params, rows
 
 
@@ -89,7 +89,7 @@ def side_by_side(case1):
 def test_the_readable_lock_is_the_compiled_one_step_by_step(side_by_side):
     s, params, rows = side_by_side
     p = s.platform
-    for k, (got, st, guide, _) in enumerate(rows):
+    for k, (got, st, guide, *_) in enumerate(rows):
         want_ts = ((guide.phase - p.phase) / p.omega) % p.period
         eb = params.energy_bound
         assert got.delta == pytest.approx(guide.delta, abs=1e-12), k
@@ -103,16 +103,33 @@ def test_the_readable_lock_is_the_compiled_one_step_by_step(side_by_side):
         assert got.schedule_time == pytest.approx(want_ts, abs=1e-9), k
 
 
+def _drifting(t: float) -> tuple[float, float]:
+    """A vehicle 0.5 rad/s ahead of the plate: δ passes +π and comes back at −π twice in
+    15 s, so the wrapped differences of the δ filter matter."""
+    return 2.5 + 0.5 * t, 1.0
+
+
+def test_a_phase_error_across_the_wrap_is_filtered_alike(case1):
+    _, rows = _both(_scenario(case1), 1500, _drifting)
+    deltas = np.array([guide.delta for _, _, guide, *_ in rows])
+    assert (np.abs(np.diff(deltas)) > math.pi).sum() >= 2          # it wraps
+    for k, (got, st, guide, *_) in enumerate(rows):
+        assert got.delta == pytest.approx(guide.delta, abs=1e-12), k
+        assert got.eps == pytest.approx(st.eps, abs=1e-12), k
+        assert rows[k][4] == pytest.approx(st.d_f, abs=1e-12), k     # the filtered δ
+        assert abs(st.d_f) <= math.pi
+
+
 def test_in_phase_from_the_start_both_lock_after_the_dwell(case1):
     """Inside the tolerances from the first step: locked at the step that completes the
     dwell (2 s = 200 steps), the same step in both, and never before."""
     s = _scenario(case1)
     params, rows = _both(s, 400, _in_phase)
-    locked = [st.locked for _, st, _, _ in rows]
-    assert locked == [got.locked for got, _, _, _ in rows]
+    locked = [st.locked for _, st, *_ in rows]
+    assert locked == [got.locked for got, *_ in rows]
     n = params.dwell_steps(DT)
     assert n == 200 and locked.index(True) == n - 1 and all(locked[n - 1:])
-    for got, st, guide, _ in rows:
+    for got, st, guide, *_ in rows:
         assert got.eps == pytest.approx(st.eps, abs=1e-12)
         assert got.delta == pytest.approx(guide.delta, abs=1e-12)
 
@@ -120,7 +137,7 @@ def test_in_phase_from_the_start_both_lock_after_the_dwell(case1):
 def test_the_script_goes_through_every_branch_of_the_lock(side_by_side):
     """Not a tautology of the comparison above: it would pass for two locks that never lock."""
     s, params, rows = side_by_side
-    locked = np.array([st.locked for _, st, _, _ in rows])
+    locked = np.array([st.locked for _, st, *_ in rows])
     t = np.arange(len(rows)) * DT
     gains = np.flatnonzero(np.diff(locked.astype(int)) > 0) + 1
     losses = np.flatnonzero(np.diff(locked.astype(int)) < 0) + 1
@@ -130,17 +147,17 @@ def test_the_script_goes_through_every_branch_of_the_lock(side_by_side):
     # each lock needs a whole dwell of 2 s inside the tolerance after the filters settle
     assert t[gains[0]] > 8.0 + params.dwell and t[gains[1]] > 24.0 + params.dwell
     # lost below the hold altitude, the plan climbs back at the ramp's rate
-    alt = np.array([g.altitude for _, _, g, _ in rows])
-    rate = np.array([g.altitude_rate for _, _, g, _ in rows])
+    alt = np.array([g.altitude for _, _, g, *_ in rows])
+    rate = np.array([g.altitude_rate for _, _, g, *_ in rows])
     hold = params.hold_altitude
     after = losses[0] + 1
     assert alt[losses[0]] < hold and rate[after] == pytest.approx(
         landing.descent_rate(s.task))
     # the energy error of a 2.5× amplitude is far past the bound (d), which then saturates
-    i_raw = np.array([g.i_raw for _, _, g, _ in rows])
+    i_raw = np.array([g.i_raw for _, _, g, *_ in rows])
     assert np.max(np.abs(i_raw)) > 3 * params.energy_bound
     # σ saturates at the integral limit while δ = 0.05 rad sits inside the band
-    sig = np.array([s_ for _, _, _, s_ in rows])
+    sig = np.array([s_ for _, _, _, s_, _ in rows])
     assert np.max(sig) == pytest.approx(landing.INTEGRAL_LIMIT, abs=1e-15)
     assert np.min(sig) > -landing.INTEGRAL_LIMIT
     # locked again, the plan goes on down toward the plate at the ramp's rate
