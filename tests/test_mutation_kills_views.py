@@ -406,3 +406,33 @@ def test_the_csv_is_built_off_the_callback_and_sent(server, short):
                                       f"({len(data) / (1024 * 1024):.1f} MB).")
     finally:
         panel.stop()
+
+
+def test_a_refused_file_name_or_upload_names_its_field_its_value_and_why(server, run1):
+    long = "x" * (share_panel.MAX_NAME_CHARS + 1)
+    for bad, why in ((long, f"must be text of at most {share_panel.MAX_NAME_CHARS} "
+                            "characters"),
+                     ("a/b.json", "must be a plain file name, without path separators, '..' "
+                                  "or control characters")):
+        with pytest.raises(ov.ScenarioError) as err:
+            share_panel.check_upload_name(bad)
+        assert (err.value.path, err.value.value, err.value.allowed) == ("file name", bad, why)
+    panel, calls = _panel(server, run1)
+    try:
+        # an upload without a name or content: the empty name passes, the empty file is
+        # refused as JSON (not as a missing name or a non-file)
+        assert not panel.load_upload(SimpleNamespace())
+        assert calls.refused[-1].startswith("configuration file `file`: scenario")
+        assert "file name" not in calls.refused[-1] and "must be a file" not in \
+            calls.refused[-1]
+        assert not panel.load_upload(SimpleNamespace(name="s.json", content="text"))
+        assert "scenario = 'str': must be a file" in calls.refused[-1]
+        big = b" " * (share_panel.MAX_UPLOAD_BYTES + 1)
+        assert not panel.load_upload(SimpleNamespace(name="b.json", content=big))
+        assert (f"scenario = '<{len(big)} bytes>': JSON must be at most "
+                f"{share_panel.MAX_UPLOAD_BYTES} bytes") in calls.refused[-1]
+        edge = b" " * share_panel.MAX_UPLOAD_BYTES          # at the cap: read, then refused
+        assert not panel.load_upload(SimpleNamespace(name="e.json", content=edge))
+        assert "bytes>" not in calls.refused[-1]
+    finally:
+        panel.stop()
