@@ -8,6 +8,7 @@ against the run's own arrays. Fast enough for mutmut, which the live-app tests o
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from types import SimpleNamespace
 
@@ -97,6 +98,16 @@ def test_a_new_run_replaces_the_charts_and_an_unchanged_one_is_not_resent(server
     same_times = type(pinned)(**{**pinned.__dict__})     # equal arrays, another object
     ts.show(same_times)
     assert {k: id(v) for k, v in ts._sent.items()} == sent
+    # the same numbers in new arrays: rendered, but no chart re-sent
+    copied = dataclasses.replace(pinned, t=pinned.t.copy())
+    assert not ts.shows(copied)
+    ts.show(copied)
+    assert ts.shows(copied)
+    assert {k: id(v) for k, v in ts._sent.items()} == sent
+    # a ghost pinned after a run shown again still joins the charts
+    ts.show(copied)
+    ts.set_ghost(run1)
+    h.assert_charts_show(server, ts.handles, copied, pinned=run1)
 
 
 def test_a_ghost_on_another_time_base_is_interpolated_and_a_gap_after_its_end(run1, short):
