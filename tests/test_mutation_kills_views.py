@@ -130,6 +130,10 @@ def test_a_ghost_on_another_time_base_is_interpolated_and_a_gap_after_its_end(ru
                                atol=1e-12)
     # before the ghost's start: a gap too
     assert np.isnan(plots.ghost_data(short, x_chart, np.array([-0.1]))[0][0])
+    # its last sample and the half step before it are values, not a gap
+    end = plots.ghost_data(short, x_chart, np.array([short.t[-1], short.t[-1] - 0.0005]))[0]
+    np.testing.assert_allclose(end, [short.state[-1, 0],
+                                     (short.state[-1, 0] + short.state[-2, 0]) / 2], atol=1e-12)
 
 
 def test_same_data_compares_array_by_array_with_nan_equal():
