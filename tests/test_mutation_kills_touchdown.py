@@ -93,7 +93,9 @@ def test_a_lock_before_the_hold_is_the_papers_plan_and_one_sample_is_no_wait(run
     run = _locked_run(run1, hold_height=1.0, z_alt=z, locked=None, lock_time=7.5,
                       td_time=29.0)
     text = strategy_text(run)
-    assert "(before the ramp reached the hold altitude: the paper's plan)" in text
+    assert text.startswith("**Strategy: phase-locked**: the descent started on the plan's "
+                           "ramp at t = 5 s while the phase locked; **locked at t = 7.50 s** "
+                           "(before the ramp reached the hold altitude: the paper's plan). ")
     assert "waited" not in text and "lost" not in text
     z[1501] = 1.75                              # two samples: a wait from 15 s to 15.01 s
     run = dataclasses.replace(run, z_ref=-z)
