@@ -23,15 +23,17 @@ run: $(STAMP)
 	$(BIN)/python app.py
 
 # The headless tests on up to TEST_WORKERS cores (pytest-xdist; a test file stays on one
-# worker, so its module fixtures are made once), then the browser tests alone: their
-# latency and frame-rate checks want the machine to themselves.
+# worker, so its module fixtures are made once), then the tests that time themselves
+# against the wall clock alone: the browser tests (latency, frame rate), the dashboard's
+# traffic and pose-only updates at 30 Hz, and the hostile-input runs' time bounds.
 TEST_WORKERS ?= auto
+ALONE_TESTS := tests/browser tests/test_dashboard.py tests/test_hostile_input.py
 
 test: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -n $(TEST_WORKERS) --maxprocesses 4 --dist loadfile \
-	  --ignore=tests/browser
-	$(BIN)/python -m pytest -q tests/browser
+	  $(addprefix --ignore=,$(ALONE_TESTS))
+	$(BIN)/python -m pytest -q $(ALONE_TESTS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
