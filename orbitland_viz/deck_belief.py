@@ -131,13 +131,10 @@ def _nominal(p, t: np.ndarray, out: np.ndarray) -> None:
 
 
 def samples(scenario: Scenario) -> tuple[np.ndarray, float]:
-    """(samples, h): the heave sensor's λ_z*(t_j) + n_j, t_j = j·h, over the task."""
-    e = scenario.estimation
-    h = 1.0 / e.measurement_rate
-    n = math.floor(scenario.task.duration / h + 1e-9) + 1
-    z = deck_motion.true_heave(scenario, np.arange(n) * h).position
-    rng = np.random.default_rng([scenario.noise.seed, HEAVE_STREAM])
-    return z + e.measurement_noise * rng.standard_normal(n), h
+    """(samples, h): the heave sensor's λ_z*(t_j) + n_j
+    (:func:`orbitland_viz.estimation.sensor_samples`)."""
+    return estimation.sensor_samples(
+        scenario, lambda t: deck_motion.true_heave(scenario, t).position, HEAVE_STREAM)
 
 
 def _estimated(scenario: Scenario, t: np.ndarray, out: np.ndarray) -> None:

@@ -72,19 +72,28 @@ def shape_rows(rows, amplitude: float, phase: float, scenario: Scenario) -> np.n
                             rho * np.cos(chi), rho * np.sin(chi)])
 
 
-def measurements(scenario: Scenario) -> tuple[np.ndarray, float]:
-    """(samples, h): the sensor's λ*(t_j) + n_j, t_j = j·h, h = 1/f_m, over the task; on a
-    sea deck λ* includes the sea's surge (the deck the sensor sees)."""
+def sensor_samples(scenario: Scenario, truth: Callable[[np.ndarray], np.ndarray],
+                   stream: int) -> tuple[np.ndarray, float]:
+    """(samples, h): a sensor's ``truth(t_j)`` + n_j, t_j = j·h, h = 1/f_m, over the task,
+    σ = ``estimation.measurement_noise``, the noise drawn from ``[noise.seed, stream]``
+    (each axis its own stream, so that adding one leaves the others' draws alone)."""
     e = scenario.estimation
     h = 1.0 / e.measurement_rate
     n = math.floor(scenario.task.duration / h + 1e-9) + 1
-    t = np.arange(n) * h
-    lam, _ = plate_motion.position(scenario.platform, t)
-    sea = deck_motion.sea_motion(scenario, t)
-    if sea is not None:         # the sensor sees the deck: the sea's surge too
-        lam = lam + sea.surge
-    rng = np.random.default_rng([scenario.noise.seed, SENSOR_STREAM])
-    return lam + e.measurement_noise * rng.standard_normal(n), h
+    clean = truth(np.arange(n) * h)
+    rng = np.random.default_rng([scenario.noise.seed, stream])
+    return clean + e.measurement_noise * rng.standard_normal(n), h
+
+
+def measurements(scenario: Scenario) -> tuple[np.ndarray, float]:
+    """(samples, h): the sensor's λ*(t_j) + n_j (:func:`sensor_samples`); on a sea deck λ*
+    includes the sea's surge (the deck the sensor sees)."""
+    def truth(t: np.ndarray) -> np.ndarray:
+        lam, _ = plate_motion.position(scenario.platform, t)
+        sea = deck_motion.sea_motion(scenario, t)
+        return lam if sea is None else lam + sea.surge   # the sensor sees the deck
+
+    return sensor_samples(scenario, truth, SENSOR_STREAM)
 
 
 @dataclass(frozen=True)

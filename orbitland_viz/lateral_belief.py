@@ -19,8 +19,6 @@ reads the scenario's A_y, ϑ_y and rows.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from . import deck_motion, estimation
@@ -41,14 +39,10 @@ def estimated(scenario: Scenario) -> bool:
 
 
 def samples(scenario: Scenario) -> tuple[np.ndarray, float]:
-    """(samples, h): the lateral sensor's λ_y*(t_j) + n_j, t_j = j·h, over the task (the
-    deck's y, with a sea's sway), σ = ``estimation.measurement_noise``."""
-    e = scenario.estimation
-    h = 1.0 / e.measurement_rate
-    n = math.floor(scenario.task.duration / h + 1e-9) + 1
-    y = deck_motion.true_y(scenario, np.arange(n) * h).position
-    rng = np.random.default_rng([scenario.noise.seed, LATERAL_STREAM])
-    return y + e.measurement_noise * rng.standard_normal(n), h
+    """(samples, h): the lateral sensor's λ_y*(t_j) + n_j (the deck's y, with a sea's
+    sway; :func:`orbitland_viz.estimation.sensor_samples`)."""
+    return estimation.sensor_samples(
+        scenario, lambda t: deck_motion.true_y(scenario, t).position, LATERAL_STREAM)
 
 
 def table(scenario: Scenario) -> np.ndarray:
