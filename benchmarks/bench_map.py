@@ -85,14 +85,17 @@ def main(argv: list[str] | None = None) -> int:
         out["design"] = {k: v for k, v in d.items() if k != "baseline"}
         b = d["baseline"]
         print("design(), paper case 1 (cache bypassed)")
+        print(f"  (wall and thread CPU, medians of {d['repeats']} rounds of the three in turn)")
         print(f"  design() median          {d['design_ms']:8.2f} ms  (target <= 10 ms)"
-              f"{'  MISSED' if d['design_ms'] > 10 else ''}")
+              f"{'  MISSED' if d['design_ms'] > 10 else ''}; CPU {d['design_cpu_ms']:.2f} ms")
         print(f"  Riccati solve median     {d['riccati_ms']:8.2f} ms  (R(t) accuracy "
-              f"{d['riccati_rel_accuracy']:.1e})")
+              f"{d['riccati_rel_accuracy']:.1e}); CPU {d['riccati_cpu_ms']:.2f} ms")
         print(f"  solve_ivp baseline       {d['baseline_ms']:8.1f} ms  ({b['method']}, rtol "
-              f"{b['rtol']:g}, error {b['error']:.1e}, matched)")
+              f"{b['rtol']:g}, error {b['error']:.1e}, matched); CPU "
+              f"{d['baseline_cpu_ms']:.1f} ms")
         print(f"  ratio baseline/solve     {d['baseline_ratio']:8.1f} x   (target >= 5x)"
-              f"{'  MISSED' if d['baseline_ratio'] < 5 else ''}")
+              f"{'  MISSED' if d['baseline_ratio'] < 5 else ''}; CPU "
+              f"{d['baseline_cpu_ratio']:.1f}x")
         missed += ["design_ms"] * (d["design_ms"] > 10) + ["baseline_ratio"] * (
             d["baseline_ratio"] < 5)
 

@@ -168,7 +168,7 @@ def matched_baseline(rhs: RHS, period: float, n: int, target: float,
                                 repeats)
                 if best is None or ms < best["ms"]:
                     best = {"method": method, "rtol": rtol, "ms": ms, "error": err,
-                            "periods": periods}
+                            "periods": periods, "kw": kw}
                 break
     if best is None:
         raise RuntimeError(f"no baseline reached the accuracy {target:.1e}")
@@ -187,26 +187,52 @@ def _with_reference(design, ref) -> tuple[np.ndarray, np.ndarray]:
     return design.riccati(t), ref(t)
 
 
+def _timed(fn: Callable[[], object]) -> tuple[float, float]:
+    """(wall, CPU of this thread) of one call, ms."""
+    w, c = time.perf_counter(), time.thread_time()
+    fn()
+    return 1e3 * (time.perf_counter() - w), 1e3 * (time.thread_time() - c)
+
+
 def bench_design(repeats: int = 20, quick: bool = False) -> dict:
+    """``design()`` (cache bypassed), its Riccati solve and the matched baseline, timed in
+    turn within each of ``repeats`` rounds, so that a burst of load on this shared machine
+    slows all three alike: the medians of wall and thread CPU time, and the ratios of
+    both."""
     s = presets.get("paper-case1")
     d = pipeline.design(s)
-    med = _median_ms(lambda: pipeline.design(s, use_cache=False), repeats)
     sysm = d.system
     gamma = np.diag(1 / d.gamma_inv)
-    solve = _median_ms(lambda: solve_periodic_riccati(
-        sysm.A, sysm.B, d.theta, gamma, sysm.period, rtol=pipeline.RICCATI_RTOL), repeats)
     ref = _reference_solution(d)
     acc = relative_error(*_with_reference(d, ref))
     rhs = design_rhs(d)
     rhs_err = library_rhs_error(d, rhs)
     if rhs_err > 1e-12:
         raise RuntimeError(f"the lean baseline right-hand side differs from (21) by {rhs_err}")
-    base = matched_baseline(rhs, sysm.period, d.theta.shape[0], acc, ref,
-                            repeats=1 if quick else 3,
+    n = d.theta.shape[0]
+    base = matched_baseline(rhs, sysm.period, n, acc, ref, repeats=1,
                             methods=("DOP853",) if quick else BASELINE_METHODS)
-    return {"design_ms": med, "riccati_ms": solve, "riccati_rel_accuracy": acc,
-            "baseline": base, "baseline_ms": base["ms"], "baseline_ratio": base["ms"] / solve,
-            "design_ratio": base["ms"] / med}
+    kw = base.pop("kw")
+    calls = {
+        "design": lambda: pipeline.design(s, use_cache=False),
+        "riccati": lambda: solve_periodic_riccati(sysm.A, sysm.B, d.theta, gamma,
+                                                  sysm.period, rtol=pipeline.RICCATI_RTOL),
+        "baseline": lambda: backward_integration(rhs, sysm.period, n, **kw),
+    }
+    times: dict[str, list[tuple[float, float]]] = {k: [] for k in calls}
+    for _ in range(repeats):
+        for name, fn in calls.items():
+            times[name].append(_timed(fn))
+    wall = {k: statistics.median(t[0] for t in v) for k, v in times.items()}
+    cpu = {k: statistics.median(t[1] for t in v) for k, v in times.items()}
+    base["ms"], base["cpu_ms"] = wall["baseline"], cpu["baseline"]
+    return {"design_ms": wall["design"], "riccati_ms": wall["riccati"],
+            "design_cpu_ms": cpu["design"], "riccati_cpu_ms": cpu["riccati"],
+            "riccati_rel_accuracy": acc, "baseline": base, "baseline_ms": wall["baseline"],
+            "baseline_cpu_ms": cpu["baseline"],
+            "baseline_ratio": wall["baseline"] / wall["riccati"],
+            "baseline_cpu_ratio": cpu["baseline"] / cpu["riccati"],
+            "design_ratio": wall["baseline"] / wall["design"], "repeats": repeats}
 
 
 def fresh_process_run(empty_numba_cache: bool = False, preset: str = "paper-case1") -> dict:
@@ -276,17 +302,21 @@ def main(repeats: int = 20, check: bool = False, quick: bool = False) -> int:
     missed = missed_targets(d, r)
     b = d["baseline"]
     print("design stage, paper case 1 (cache bypassed)")
+    print(f"  (wall and this thread's CPU time, medians of {d['repeats']} rounds of the three "
+          f"in turn)")
     print(f"  design() median          {d['design_ms']:8.2f} ms   (target <= "
-          f"{TARGETS['design_ms']:g} ms){_mark('design_ms', missed)}")
+          f"{TARGETS['design_ms']:g} ms){_mark('design_ms', missed)}; CPU "
+          f"{d['design_cpu_ms']:.2f} ms")
     print(f"  Riccati solve alone      {d['riccati_ms']:8.2f} ms   "
-          f"(rtol {pipeline.RICCATI_RTOL:g})")
+          f"(rtol {pipeline.RICCATI_RTOL:g}); CPU {d['riccati_cpu_ms']:.2f} ms")
     print(f"  R(t) rel. accuracy       {d['riccati_rel_accuracy']:8.1e}      (target <= "
           f"{TARGETS['riccati_rel_accuracy']:g}){_mark('riccati_rel_accuracy', missed)}")
     print(f"  solve_ivp baseline       {d['baseline_ms']:8.1f} ms   ({b['method']}, rtol "
           f"{b['rtol']:g}, {b['periods']} periods; error {b['error']:.1e}, matched to the "
-          f"solver's)")
+          f"solver's); CPU {d['baseline_cpu_ms']:.1f} ms")
     print(f"  ratio baseline/solve     {d['baseline_ratio']:8.1f} x    (target >= "
-          f"{TARGETS['baseline_ratio']:g}x){_mark('baseline_ratio', missed)}")
+          f"{TARGETS['baseline_ratio']:g}x){_mark('baseline_ratio', missed)}; CPU "
+          f"{d['baseline_cpu_ratio']:.1f}x")
     print(f"  ratio baseline/design()  {d['design_ratio']:8.1f} x")
     print(f"run stage, paper case 1 ({r['steps']} control steps at 1 kHz)")
     print(f"  simulate median          {r['simulate_ms']:8.2f} ms   (target <= "

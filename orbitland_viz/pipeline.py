@@ -47,6 +47,10 @@ DECK_NAMES = ("platform_z", "deck_roll", "deck_pitch")
 #: κ2 in A(t) with ``control.kappa2 = "printed"``: the stray 1/2 of (36a)/(37b), ERRATA 6.
 PRINTED_KAPPA2_SCALE = 0.5
 RICCATI_RTOL = 1e-6   # the solver's estimate is ~5x cautious: the true error is ~6e-8
+#: Magnus steps of the Gramian (42): it decides controllability and is shown to 4 digits,
+#: and 64 steps give it to ~5e-8 relative on the paper's case (its smallest eigenvalue to
+#: ~6e-7) in half the time of transverse's default 128 (tests/test_design_stage.py).
+GRAMIAN_STEPS = 64
 #: Rows formatted at a time by Run.write_csv: the export of MAX_STEPS samples never holds
 #: the whole text (≈ 200 MB) in memory.
 CSV_CHUNK_ROWS = 20_000
@@ -195,7 +199,7 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     system = TransverseSystem(fns, p, orb, lateral=lateral,
                               kappa2_scale=PRINTED_KAPPA2_SCALE if printed else 1.0)
     try:
-        Z, zmin = controllability_gramian(system)
+        Z, zmin = controllability_gramian(system, n_steps=GRAMIAN_STEPS)
     except (ValueError, ArithmeticError) as exc:  # incl. LinAlgError, non-finite matrices
         raise DesignError(f"the controllability Gramian (42) of (17) could not be computed "
                           f"for this orbit ({type(exc).__name__}: {exc})", "platform",

@@ -147,6 +147,23 @@ def _single_thread_blas() -> Any:
 # compile time, and for 9x9 blocks loops are as fast as BLAS (call overhead dominates).
 
 
+try:
+    # numpy's own LAPACK gufuncs without np.linalg's Python wrappers: the same routines, so
+    # the same bits, but ~11 us less a call, which on 9x9 blocks is a fifth of a star
+    # product. A singular matrix gives nan (as the compiled kernels' LU does) instead of
+    # raising; the callers check finiteness.
+    from numpy.linalg import _umath_linalg
+
+    def _lapack_solve(a: Matrices, b: Matrices) -> Matrices:
+        return _umath_linalg.solve(a, b, signature="dd->d")
+
+    def _lapack_inv(a: Matrices) -> Matrices:
+        return _umath_linalg.inv(a, signature="d->d")
+
+except (ImportError, AttributeError):  # pragma: no cover - numpy without the private module
+    _lapack_solve, _lapack_inv = np.linalg.solve, np.linalg.inv
+
+
 def _star_np(F1: Matrices, G1: Matrices, H1: Matrices, F2: Matrices, G2: Matrices,
              H2: Matrices) -> tuple[Matrices, Matrices, Matrices]:
     """Redheffer star product: map 1 (a -> b) followed by map 2 (b -> c), of two maps or of
@@ -156,7 +173,7 @@ def _star_np(F1: Matrices, G1: Matrices, H1: Matrices, F2: Matrices, G2: Matrice
     F = F2 W F1, G = G2 + F2 W G1 F2^T, H = H1 + F1^T H2 W F1 with W = (I + G1 H2)^-1.
     """
     n = F1.shape[-1]
-    W = np.linalg.solve(np.eye(n) + G1 @ H2, np.concatenate([F1, G1], axis=-1))
+    W = _lapack_solve(np.eye(n) + G1 @ H2, np.concatenate([F1, G1], axis=-1))
     WF, WG = W[..., :n], W[..., n:]
     G = G2 + F2 @ WG @ F2.swapaxes(-1, -2)
     H = H1 + F1.swapaxes(-1, -2) @ (H2 @ WF)
@@ -211,7 +228,7 @@ def _end_value(F: Matrices, G: Matrices, H: Matrices, X: Matrices) -> Matrices:
     """X at the start of maps (F, G, H) given X at their end (stacks broadcast):
     H + F^T X (I + G X)^-1 F, the backward Riccati step in scattering form."""
     n = F.shape[-1]
-    WF = np.linalg.solve(np.eye(n) + G @ X, F)
+    WF = _lapack_solve(np.eye(n) + G @ X, F)
     Xj = H + F.swapaxes(-1, -2) @ (X @ WF)
     return 0.5 * (Xj + Xj.swapaxes(-1, -2))
 
@@ -595,8 +612,9 @@ def _inv_or_nan(M: Matrices) -> Matrices:
     out = np.full_like(M, np.nan)
     ok = np.flatnonzero(np.isfinite(M).all(axis=(1, 2)))
     try:
-        out[ok] = np.linalg.inv(M[ok])
-    except np.linalg.LinAlgError:
+        with np.errstate(invalid="ignore"):        # a singular one: nan from the gufunc
+            out[ok] = _lapack_inv(M[ok])
+    except np.linalg.LinAlgError:                  # np.linalg.inv raises instead
         for j in ok:
             with contextlib.suppress(np.linalg.LinAlgError):
                 out[j] = np.linalg.inv(M[j])

@@ -94,18 +94,13 @@ def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
     R = design.riccati(t)
     A = design.system.A(t)
     V = design.system.V(t)
-    Vt = np.transpose(V, (0, 2, 1))
-    RVt = R @ Vt
-    At = np.transpose(A, (0, 2, 1))
-    Rdot = -(At @ R + R @ A + design.theta - RVt @ (design.gamma_inv[:, None] * np.transpose(
-        RVt, (0, 2, 1))))
-
     used = [0, 5, 6, 7, 8] + ([10] if R.shape[1] == N_STATES_LATERAL else [])
-
-    def rows(X: np.ndarray) -> np.ndarray:
-        return X[:, used, :].reshape(n, -1)
-
-    return np.concatenate([rows(R), rows(Rdot)], axis=1)
+    # Only the rows the loop reads: (AᵀR)[used] = A[:, used]ᵀ R, (RA)[used] = R[used] A.
+    R_used = R[:, used, :]
+    RVt = R @ np.transpose(V, (0, 2, 1))
+    Rdot = -(np.transpose(A[:, :, used], (0, 2, 1)) @ R + R_used @ A + design.theta[used]
+             - RVt[:, used, :] @ (design.gamma_inv[:, None] * np.transpose(RVt, (0, 2, 1))))
+    return np.concatenate([R_used.reshape(n, -1), Rdot.reshape(n, -1)], axis=1)
 
 
 def _reason(status: str, t: float, state: np.ndarray) -> str:

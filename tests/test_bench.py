@@ -26,6 +26,12 @@ def test_orbitland_bench_smoke(capsys):
         assert label in out, label
     ratio = float(re.search(r"ratio baseline/solve\s+([\d.]+) x", out).group(1))
     assert ratio > 0
+    # the CPU figures beside the wall ones: the ratio is the two medians' quotient
+    cpu = {k: float(re.search(pat, out).group(1)) for k, pat in (
+        ("solve", r"Riccati solve alone .*CPU ([\d.]+) ms"),
+        ("baseline", r"solve_ivp baseline .*CPU ([\d.]+) ms"),
+        ("ratio", r"ratio baseline/solve .*CPU ([\d.]+)x"))}
+    assert cpu["ratio"] == pytest.approx(cpu["baseline"] / cpu["solve"], rel=0.06)
     acc = float(re.search(r"R\(t\) rel\. accuracy\s+([\d.e+-]+)", out).group(1))
     base_err = float(re.search(r"solve_ivp baseline .*error ([\d.e+-]+), matched", out)
                      .group(1))

@@ -256,7 +256,7 @@ def test_each_failure_of_the_design_is_a_design_error_of_its_group(monkeypatch, 
 
 def test_a_singular_gramian_is_refused_relative_to_its_size(monkeypatch):
     monkeypatch.setattr(pipeline, "controllability_gramian",
-                        lambda _s: (np.diag([1e6, 1.0]), 1e-7))
+                        lambda _s, **_: (np.diag([1e6, 1.0]), 1e-7))
     with pytest.raises(pipeline.DesignError, match="not controllable") as err:
         pipeline.design(SHORT, use_cache=False)
     assert err.value.path == "platform" and "1e-07" in err.value.reason
@@ -264,14 +264,14 @@ def test_a_singular_gramian_is_refused_relative_to_its_size(monkeypatch):
     # the bound is 1e-12 times the Gramian's size, at least 1e-12: just above it passes,
     # exactly on it is refused
     monkeypatch.setattr(pipeline, "controllability_gramian",
-                        lambda _s: (np.diag([1.0, 1.0]), 1.5e-12))
+                        lambda _s, **_: (np.diag([1.0, 1.0]), 1.5e-12))
     assert pipeline.design(SHORT, use_cache=False).gramian_min_eig == 1.5e-12
     monkeypatch.setattr(pipeline, "controllability_gramian",
-                        lambda _s: (np.diag([1.0, 1.0]), 1e-12))
+                        lambda _s, **_: (np.diag([1.0, 1.0]), 1e-12))
     with pytest.raises(pipeline.DesignError, match="not controllable"):
         pipeline.design(SHORT, use_cache=False)
     monkeypatch.setattr(pipeline, "controllability_gramian",
-                        lambda _s: (np.diag([1e-3, 1e-3]), 0.9e-12))
+                        lambda _s, **_: (np.diag([1e-3, 1e-3]), 0.9e-12))
     with pytest.raises(pipeline.DesignError, match="not controllable"):
         pipeline.design(SHORT, use_cache=False)
 

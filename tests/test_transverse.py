@@ -73,6 +73,19 @@ def test_gramian_matches_ode_and_is_positive_definite():
     assert zmin == pytest.approx(np.linalg.eigvalsh(Z_ref)[0], rel=1e-6)
 
 
+def test_the_designs_gramian_is_the_odes_to_the_digits_it_is_used_for():
+    """design() takes the Gramian on pipeline.GRAMIAN_STEPS steps, fewer than the default:
+    it decides controllability and is shown to 4 digits, so 1e-6 relative is plenty."""
+    import orbitland_viz as ov
+    from orbitland_viz import pipeline
+
+    d = pipeline.design(ov.presets.get("paper-case1"), use_cache=False)
+    Z_ref = _gramian_by_ode(d.system)
+    np.testing.assert_allclose(d.gramian, Z_ref, rtol=1e-6, atol=1e-8 * np.abs(Z_ref).max())
+    assert d.gramian_min_eig == pytest.approx(np.linalg.eigvalsh(Z_ref)[0], rel=1e-5)
+    assert f"{d.gramian_min_eig:.4g}" == f"{np.linalg.eigvalsh(Z_ref)[0]:.4g}"
+
+
 def test_gramian_detects_loss_of_controllability():
     """With A_λ → 0 the I-row of (17) loses its input: ρ and κ2 vanish, Z becomes singular."""
     sysm, _ = _system(amplitude=1e-9)
