@@ -39,6 +39,12 @@ class Chart:
     title: str
     y_label: str
     traces: tuple[Trace, ...]
+    #: Whether the chart says anything about a run of this scenario (None: always). The
+    #: deck's charts of a deck that neither heaves nor tilts would be flat zeros.
+    applies: Callable[[object], bool] | None = None
+
+    def applies_to(self, scenario) -> bool:
+        return self.applies is None or bool(self.applies(scenario))
 
 
 def _col(name: str, j: int) -> Getter:
@@ -107,16 +113,19 @@ CHARTS: tuple[Chart, ...] = (
           (Trace("λ_z*(t)", lambda r, i: r.platform_z[i], RED),
            Trace("λ̂_z", _heave_belief, BLUE),
            Trace("altitude − landing altitude",
-                 lambda r, i: -r.state[i, 2] - r.scenario.task.landing_altitude, GREY))),
+                 lambda r, i: -r.state[i, 2] - r.scenario.task.landing_altitude, GREY)),
+          deck_motion.heaving),
     Chart("deck_go", "Predicted quiet windows (1: a descent started now lands in one) and "
           "the deck's true |heave rate|", "m/s",
           (Trace("go (predicted quiet)", _belief_column(deck_belief.GO), GREEN),
            Trace("|λ̇_z*| true",
                  lambda r, i: np.abs(deck_motion.true_heave(r.scenario, r.t[i]).velocity),
-                 RED))),
+                 RED)),
+          deck_motion.heaving),
     Chart("deck_tilt", "Deck roll and pitch", "°",
           (Trace("roll", lambda r, i: np.degrees(r.deck_attitude[i, 0]), BLUE),
-           Trace("pitch", lambda r, i: np.degrees(r.deck_attitude[i, 1]), ORANGE))),
+           Trace("pitch", lambda r, i: np.degrees(r.deck_attitude[i, 1]), ORANGE)),
+          deck_motion.tilting),
     Chart("u", "Thrust u", "N", (Trace("u", _col("inputs", 0), BLUE),)),
     Chart("tau", "Torques τ̄", "N·m", (Trace("τ̄φ", _col("inputs", 1), BLUE),
                                        Trace("τ̄θ", _col("inputs", 2), ORANGE),

@@ -125,13 +125,17 @@ class TimeSeries:
         self._run: Run | None = run
         self._ghost: Run | None = None
         self._sent: dict[str, tuple[np.ndarray, ...]] = {}
+        self._shown: dict[str, bool] = {}
         self._lock = threading.RLock()
         for chart in CHARTS:
             data = (self._data(run, chart) if run is not None
                     else tuple(np.zeros(2) for _ in range(len(chart.traces) + 1)))
+            # before the first run: the charts of any run (the default deck is still)
+            shown = chart.applies is None if run is None else chart.applies_to(run.scenario)
+            self._shown[chart.key] = shown
             self.handles[chart.key] = gui.add_uplot(
                 data=data, title=f"{chart.title} ({chart.y_label})", aspect=2.0,
-                **uplot_options(chart))
+                visible=shown, **uplot_options(chart))
 
     def _data(self, run: Run, chart: Chart) -> tuple[np.ndarray, ...]:
         self.indices = decimation_indices(len(run.t))
@@ -182,6 +186,10 @@ class TimeSeries:
                 if series_changed or not same_data(self._sent.get(chart.key), data):
                     handle.data = data
                     self._sent[chart.key] = data
+                shown = chart.applies_to(run.scenario)
+                if self._shown.get(chart.key) != shown:
+                    handle.visible = shown
+                    self._shown[chart.key] = shown
                 if chart.key == "y2":
                     handle.title = f"{tilt} error y2 ({chart.y_label})"
                 elif chart.key == "y":

@@ -18,6 +18,7 @@ import browser_helpers as bh
 import numpy as np
 import pytest
 
+from orbitland_viz import presets
 from orbitland_viz.charts import CHARTS
 
 sys.path.insert(0, str(bh.ROOT / "benchmarks"))
@@ -104,7 +105,9 @@ def test_the_floor_shows_the_dashboards_content(browser, server):
             pages.append((context, dash))
         try:
             charts = [sorted(map(tuple, d.page.evaluate(JS_CHARTS))) for _, d in pages]
-            assert len(charts[0]) == len(CHARTS) and charts[1] == charts[0], charts
+            # both show the paper's still plate: the deck's charts are hidden
+            shown = [c for c in CHARTS if c.applies_to(presets.paper_case1())]
+            assert len(charts[0]) == len(shown) < len(CHARTS) and charts[1] == charts[0], charts
             assert all(w > 100 and h > 50 for *_, w, h in charts[0]), charts
             views = [d.page.evaluate(bh.JS_VIEW) for _, d in pages]
             assert views[0] and views[1] == views[0], views

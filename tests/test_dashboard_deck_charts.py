@@ -1,0 +1,62 @@
+"""The deck's charts appear only for a deck that moves that way: on the paper's still plate
+they would be flat zeros (read back from viser's broadcast state, as a browser gets it)."""
+
+from __future__ import annotations
+
+import math
+
+import dashboard_helpers as h
+import numpy as np
+import pytest
+import viser
+
+import orbitland_viz as ov
+from orbitland_viz.charts import CHARTS
+from orbitland_viz.dashboard import plots
+
+DECK = {"deck_z", "deck_go"}          # heave
+TILT = {"deck_tilt"}
+
+
+@pytest.fixture(scope="module")
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+def _shown(server, ts) -> set[str]:
+    return {k for k, handle in ts.handles.items() if h.gui_prop(server, handle, "visible")}
+
+
+def _run(case1, **values):
+    s = case1.with_values("task.duration", 8.0)
+    for path, v in values.items():
+        s = s.with_values(path.replace("__", "."), v)
+    return ov.run(s)
+
+
+def test_deck_charts_follow_what_the_deck_does(server, case1):
+    every = {c.key for c in CHARTS}
+    ts = plots.TimeSeries(server.gui, None, server)
+    assert _shown(server, ts) == every - DECK - TILT          # before a run: the still plate
+    still = _run(case1)
+    ts.show(still)
+    assert _shown(server, ts) == every - DECK - TILT
+    heave = _run(case1, platform__amplitude_z=0.2)
+    ts.show(heave)
+    assert _shown(server, ts) == every - TILT
+    # the heave chart shows the deck's own heave, not zeros
+    data = h.uplot_data(server, ts.handles["deck_z"])
+    assert np.ptp(data[1]) == pytest.approx(0.4, rel=0.02)
+    tilt = _run(case1, platform__roll_amplitude=math.radians(2.0))
+    ts.show(tilt)
+    assert _shown(server, ts) == every - DECK
+    ts.show(still)
+    assert _shown(server, ts) == every - DECK - TILT
+
+
+def test_a_run_on_a_moving_deck_shows_its_charts_from_the_start(server, case1):
+    both = _run(case1, platform__amplitude_z=0.2, platform__pitch_amplitude=0.03)
+    ts = plots.TimeSeries(server.gui, both, server)
+    assert _shown(server, ts) == {c.key for c in CHARTS}
