@@ -69,7 +69,11 @@ numba kernels takes 8-35 s on a fresh install and loading them from numba's cach
 per process, so the default path compiles nothing. Measured on the paper's problem in one
 process, the two versions alternated (issue 30, docs/maps.md; 2 cores under a load average
 of ~7, so the absolute figures are high): a solve at rtol 1e-6 took 12.3 ms of CPU before
-the blocks and 7.6 ms with them, at rtol 1e-8 31 ms and 21 ms.
+the blocks and 7.6 ms with them, at rtol 1e-8 31 ms and 21 ms. The first grid and its first
+refinement (32 and 64 steps on the paper's problem, which is all it needs) are solved in
+one batch (:func:`_solve_levels`): the step maps of both grids in the same array
+operations, the block maps of both in the same star products, each grid's numbers exactly
+as alone; and the LAPACK solves go to numpy's gufuncs directly (:func:`_lapack_solve`).
 """
 
 from __future__ import annotations
@@ -181,47 +185,89 @@ def _star_np(F1: Matrices, G1: Matrices, H1: Matrices, F2: Matrices, G2: Matrice
 
 
 class _BlockMaps:
-    """The step maps M_0 .. M_K-1 grouped in B blocks of L (the last padded with identity
-    maps, F = I, G = H = 0, which leave any star product unchanged): for every step its
-    map to the end of its block, and for every block its map to the end of the period.
+    """The step maps M_0 .. M_K-1 of one or more grids, grouped in blocks of L (padded with
+    identity maps, F = I, G = H = 0, which leave any star product unchanged): for every
+    step its map to the end of its block, and for every block its map to the end of the
+    period.
 
     With L ~ sqrt(K) that takes L + B sequential star products, each batched over the
     blocks (~2K matrix products and solves in all) instead of K single ones, whose Python
     and LAPACK call overhead dominated the solve. The star product is associative and
     every quantity stays bounded in any grouping, so only the round-off changes (~1e-15
-    relative on the paper's problem).
+    relative on the paper's problem). Several grids (a solve's two refinement levels) share
+    every star product: each keeps its own L and B, its blocks and its list of blocks
+    padded with identity maps to the longest, which gives each grid's maps bit for bit.
     """
 
-    def __init__(self, F: Matrices, G: Matrices, H: Matrices) -> None:
-        K, n, _ = F.shape
-        L = max(1, math.isqrt(K - 1) + 1)
-        B = -(-K // L)
-        self.K, self.L, self.B, self.n = K, L, B, n
-        pad = B * L - K
-        eye, zero = np.broadcast_to(np.eye(n), (pad, n, n)), np.zeros((pad, n, n))
-        Fb = np.concatenate([F, eye]).reshape(B, L, n, n)
-        Gb = np.concatenate([G, zero]).reshape(B, L, n, n)
-        Hb = np.concatenate([H, zero]).reshape(B, L, n, n)
+    def __init__(self, *grids: tuple[Matrices, Matrices, Matrices]) -> None:
+        n = grids[0][0].shape[1]
+        self.n = n
+        self.shapes = []
+        for F, _, _ in grids:
+            K = F.shape[0]
+            L = max(1, math.isqrt(K - 1) + 1)
+            self.shapes.append((K, L, -(-K // L)))
+        Lm = max(L for _, L, _ in self.shapes)
+        Bm = max(B for _, _, B in self.shapes)
+        eye = np.eye(n)
+        blocks = []                                        # (F, G, H) of (B, Lm, n, n)
+        for (F, G, H), (K, L, B) in zip(grids, self.shapes, strict=True):
+            padded = []
+            for M, fill in ((F, eye), (G, 0.0), (H, 0.0)):
+                Mb = np.empty((B, Lm, n, n))
+                Mb[:] = fill
+                Mb.reshape(B * Lm, n, n)[_block_slots(K, L, Lm)] = M
+                padded.append(Mb)
+            blocks.append(padded)
+        Fb, Gb, Hb = (np.concatenate([b[k] for b in blocks]) for k in range(3))
         # in-block suffixes: step (b, i) -> end of block b
-        self.SF, self.SG, self.SH = Fb.copy(), Gb.copy(), Hb.copy()
-        for i in range(L - 2, -1, -1):
-            self.SF[:, i], self.SG[:, i], self.SH[:, i] = _star_np(
-                Fb[:, i], Gb[:, i], Hb[:, i], self.SF[:, i + 1], self.SG[:, i + 1],
-                self.SH[:, i + 1])
-        # block suffixes: start of block b -> period (b = B: the identity)
-        self.UF = np.empty((B + 1, n, n))
-        self.UG, self.UH = np.zeros((B + 1, n, n)), np.zeros((B + 1, n, n))
-        self.UF[B] = np.eye(n)
-        self.UF[B - 1], self.UG[B - 1], self.UH[B - 1] = (m[B - 1, 0] for m in (
-            self.SF, self.SG, self.SH))
-        for b in range(B - 2, -1, -1):
-            self.UF[b], self.UG[b], self.UH[b] = _star_np(
-                self.SF[b, 0], self.SG[b, 0], self.SH[b, 0], self.UF[b + 1],
-                self.UG[b + 1], self.UH[b + 1])
+        SF, SG, SH = Fb.copy(), Gb.copy(), Hb.copy()
+        for i in range(Lm - 2, -1, -1):
+            SF[:, i], SG[:, i], SH[:, i] = _star_np(Fb[:, i], Gb[:, i], Hb[:, i],
+                                                   SF[:, i + 1], SG[:, i + 1], SH[:, i + 1])
+        self.first = np.cumsum([0] + [B for *_, B in self.shapes])
+        self.SF, self.SG, self.SH = SF, SG, SH
+        # block suffixes: start of block b of grid j -> period (b >= B_j: the identity)
+        nj = len(grids)
+        UF = np.empty((nj, Bm + 1, n, n))
+        UF[:] = eye
+        UG, UH = np.zeros((nj, Bm + 1, n, n)), np.zeros((nj, Bm + 1, n, n))
+        for j, (*_, B) in enumerate(self.shapes):
+            rows = slice(self.first[j], self.first[j] + B)
+            UF[j, :B], UG[j, :B], UH[j, :B] = SF[rows, 0], SG[rows, 0], SH[rows, 0]
+        for b in range(Bm - 2, -1, -1):
+            UF[:, b], UG[:, b], UH[:, b] = _star_np(UF[:, b], UG[:, b], UH[:, b],
+                                                   UF[:, b + 1], UG[:, b + 1], UH[:, b + 1])
+        self.UF, self.UG, self.UH = UF, UG, UH
 
-    @property
-    def period(self) -> tuple[Matrices, Matrices, Matrices]:
-        return self.UF[0], self.UG[0], self.UH[0]
+    def period(self, j: int = 0) -> tuple[Matrices, Matrices, Matrices]:
+        """The one-period map of grid j."""
+        return self.UF[j, 0], self.UG[j, 0], self.UH[j, 0]
+
+    def sweep(self, X_ends: list[Matrices]) -> list[Matrices]:
+        """X at the nodes of every grid from its X(period), as the backward sweep
+        X_j = H_j + F_j^T X_j+1 (I + G_j X_j+1)^-1 F_j would give, in two batched steps: X
+        at the end of every block from the block suffixes, then X at every node from its
+        in-block suffix."""
+        n = self.n
+        Xe = np.stack(X_ends)[:, None]                                       # (grids, 1, n, n)
+        X_blocks = _end_value(self.UF[:, 1:], self.UG[:, 1:], self.UH[:, 1:], Xe)
+        at_end = np.concatenate([X_blocks[j, :B] for j, (*_, B) in enumerate(self.shapes)])
+        Xj = _end_value(self.SF, self.SG, self.SH, at_end[:, None])        # (ΣB, Lm, n, n)
+        out = []
+        for j, (K, L, B) in enumerate(self.shapes):
+            X = np.empty((K + 1, n, n))
+            rows = Xj[self.first[j]:self.first[j] + B].reshape(-1, n, n)
+            X[:K] = rows[_block_slots(K, L, Xj.shape[1])]
+            X[K] = X_ends[j]
+            out.append(X)
+        return out
+
+
+def _block_slots(K: int, L: int, Lm: int) -> np.ndarray:
+    """Where steps 0 .. K-1 sit among B blocks of Lm slots, L of them used per block."""
+    k = np.arange(K)
+    return (k // L) * Lm + k % L
 
 
 def _end_value(F: Matrices, G: Matrices, H: Matrices, X: Matrices) -> Matrices:
@@ -236,7 +282,7 @@ def _end_value(F: Matrices, G: Matrices, H: Matrices, X: Matrices) -> Matrices:
 def _compose_period_np(F: Matrices, G: Matrices, H: Matrices
                        ) -> tuple[Matrices, Matrices, Matrices, bool]:
     """The one-period map M_0 * ... * M_K-1 (see :class:`_BlockMaps`)."""
-    Fp, Gp, Hp = _BlockMaps(F, G, H).period
+    Fp, Gp, Hp = _BlockMaps((F, G, H)).period()
     ok = bool(np.isfinite(Fp).all() and np.isfinite(Gp).all() and np.isfinite(Hp).all())
     return Fp, Gp, Hp, ok
 
@@ -257,18 +303,10 @@ def _doubling_np(F: Matrices, G: Matrices, H: Matrices, tol: float,
 
 def _sweep_backward_np(F: Matrices, G: Matrices, H: Matrices, X_end: Matrices,
                        blocks: _BlockMaps | None = None) -> Matrices:
-    """X at the nodes from X(period) = X_end, as the backward sweep
-    X_j = H_j + F_j^T X_j+1 (I + G_j X_j+1)^-1 F_j would give, in two batched steps
-    (:class:`_BlockMaps`, given or computed): X at the end of every block from the block
-    suffixes, then X at every node from its in-block suffix."""
-    bm = _BlockMaps(F, G, H) if blocks is None else blocks
-    K, n = F.shape[0], F.shape[1]
-    X_ends = _end_value(bm.UF[1:], bm.UG[1:], bm.UH[1:], X_end[None])       # (B, n, n)
-    Xj = _end_value(bm.SF, bm.SG, bm.SH, X_ends[:, None])                    # (B, L, n, n)
-    X = np.empty((K + 1, n, n))
-    X[:K] = Xj.reshape(-1, n, n)[:K]
-    X[K] = X_end
-    return X
+    """X at the nodes from X(period) = X_end (:meth:`_BlockMaps.sweep`; the blocks given or
+    computed)."""
+    bm = _BlockMaps((F, G, H)) if blocks is None else blocks
+    return bm.sweep([X_end])[0]
 
 
 def _riccati_terms_np(a: Matrices, s: Matrices, q: Matrices, X: Matrices
@@ -534,31 +572,15 @@ _riccati_terms = _riccati_terms_jit if _USE_JIT else _riccati_terms_np
 _bsbt = _bsbt_jit if _USE_JIT else _bsbt_np
 
 
-def _periodic_pass(F: Matrices, G: Matrices, H: Matrices, mode: int,
-                   X_given: Matrices | None = None
-                   ) -> tuple[tuple[Matrices, Matrices, Matrices], bool, Matrices, bool, Matrices]:
+def _periodic_pass_jit(F: Matrices, G: Matrices, H: Matrices, mode: int,
+                       X_given: Matrices | None = None
+                       ) -> tuple[tuple[Matrices, Matrices, Matrices], bool, Matrices, bool,
+                                  Matrices]:
     """Period map, X(0) by doubling and the nodes, see :func:`_periodic_kernel` for mode."""
     n = F.shape[1]
-    if _USE_JIT:
-        Xg = np.zeros((n, n)) if X_given is None else np.ascontiguousarray(X_given)
-        per, finite, X0, converged, X = _periodic_kernel(F, G, H, Xg, mode, 1e-13, 64)
-        return (per[0], per[1], per[2]), finite, X0, converged, X
-    # As in the compiled kernels (error_model="numpy"): an overflow on a problem without a
-    # stabilizing solution gives inf/nan, which the finiteness checks turn into the error.
-    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
-        blocks = _BlockMaps(F, G, H)
-        Fp, Gp, Hp = blocks.period
-        finite = bool(np.isfinite(Fp).all() and np.isfinite(Gp).all()
-                      and np.isfinite(Hp).all())
-        X0, X, converged = np.zeros((n, n)), np.empty((0, n, n)), False
-        if finite and mode != 1:
-            if mode == 0:
-                X0, _, converged = _doubling_np(Fp, Gp, Hp, 1e-13, 64)
-            else:
-                X0, converged = X_given, True
-            if converged:
-                X = _sweep_backward_np(F, G, H, X0, blocks)
-    return (Fp, Gp, Hp), finite, X0, converged, X
+    Xg = np.zeros((n, n)) if X_given is None else np.ascontiguousarray(X_given)
+    per, finite, X0, converged, X = _periodic_kernel(F, G, H, Xg, mode, 1e-13, 64)
+    return (per[0], per[1], per[2]), finite, X0, converged, X
 
 
 # --------------------------------------------------------------------------------------------
@@ -624,12 +646,13 @@ def _inv_or_nan(M: Matrices) -> Matrices:
 def _step_maps_numpy(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h: float,
                      theta: float) -> tuple[Matrices, Matrices, Matrices, float]:
     """Batched-numpy twin of :func:`_step_maps_jit` (the default; see the module doc)."""
+    return _step_maps_levels([(a3, s3, q3, h)], d, theta)[0]
+
+
+def _exponents(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h: float
+               ) -> Matrices:
+    """a1, a2, a3 of the Magnus expansion of one grid's steps, (3, K, 2n, 2n), balanced."""
     _, K, n, _ = a3.shape
-    if not (np.isfinite(a3).all() and np.isfinite(s3).all() and np.isfinite(q3).all()):
-        # e.g. Γ⁻¹ overflowed. Not finite maps at once: BLAS on inf/nan is very slow, and
-        # the caller would refine the grid up to its cap, computing them at each level.
-        bad = np.full((K, n, n), np.nan)
-        return bad, bad.copy(), bad.copy(), math.inf
     w = _magnus_weights(h)
     dd = d[:, None] * d[None, :]
     al = np.empty((3, K, 2 * n, 2 * n))
@@ -639,48 +662,88 @@ def _step_maps_numpy(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h:
     al[:, :, :n, n:] = (w @ s3.reshape(3, -1)).reshape(3, K, n, n) / (-dd)
     al[:, :, n:, :n] = (w @ q3.reshape(3, -1)).reshape(3, K, n, n) * (-dd)
     al[:, :, n:, n:] = -ab.swapaxes(-1, -2)
-    a1, a2, a3m = al
+    return al
+
+
+def _step_maps_levels(levels: list[tuple[Matrices, Matrices, Matrices, float]],
+                      d: np.ndarray, theta: float
+                      ) -> list[tuple[Matrices, Matrices, Matrices, float]]:
+    """:func:`_step_maps_numpy` of several grids (a3, s3, q3, h) in one batch: each grid's
+    steps get its own scaling, exactly as alone, but every array operation serves all the
+    grids, which halves the call overhead of a solve's two refinement levels."""
+    n = levels[0][0].shape[2]
+    out: list = [None] * len(levels)
+    live = []
+    for j, (a3, s3, q3, _) in enumerate(levels):
+        if np.isfinite(a3).all() and np.isfinite(s3).all() and np.isfinite(q3).all():
+            live.append(j)
+        else:
+            # e.g. Γ⁻¹ overflowed. Not finite maps at once: BLAS on inf/nan is very slow,
+            # and the caller would refine the grid up to its cap, computing them at each
+            # level.
+            bad = np.full((a3.shape[1], n, n), np.nan)
+            out[j] = (bad, bad.copy(), bad.copy(), math.inf)
+    if not live:
+        return out
+    a1, a2, a3m = np.concatenate([_exponents(*levels[j][:3], d, levels[j][3]) for j in live],
+                                 axis=1)
+    ends = np.cumsum([0] + [levels[j][0].shape[1] for j in live])
     # 6th-order Magnus exponent (Blanes, Casas, Oteo & Ros 2009).
     c1 = _ham_commutator(a1, a2)
     c2 = (-1.0 / 60.0) * _ham_commutator(a1, 2.0 * a3m + c1)
     Om = a1 + a3m / 12.0 + _ham_commutator(-20.0 * a1 - a3m + c1, a2 + c2) / 240.0
-    # exp by degree-12 Taylor (Paterson-Stockmeyer) with one common scaling.
+    # exp by degree-12 Taylor (Paterson-Stockmeyer) with one scaling per grid.
     X2 = Om @ Om
     X3 = X2 @ Om
     X4 = X2 @ X2
     n1 = np.abs(Om).sum(axis=-2).max(axis=-1)
     n4 = np.abs(X4).sum(axis=-2).max(axis=-1)
-    alpha = float(np.max(np.maximum(n4 ** 0.25, (n4 * n1) ** 0.2)))
-    if not alpha <= theta * 2.0 ** _MAX_SQUARINGS:
-        # Steps this long overflow the scattering form anyway (e.g. Γ⁻¹ overflowed):
-        # give up before hundreds of squarings of every step; the caller refines the
-        # grid on alpha or reports the non-finite maps.
-        bad = np.full((K, n, n), np.nan)
-        return bad, bad.copy(), bad.copy(), alpha
-    s = max(0, math.ceil(math.log2(alpha / theta))) if alpha > 0 else 0
-    t = _TAYLOR * 2.0 ** (-s * np.arange(13))
+    bound = np.maximum(n4 ** 0.25, (n4 * n1) ** 0.2)
+    squarings = np.zeros(len(live), dtype=int)
+    t = np.empty((ends[-1], 13))
+    alphas = []
+    for g, j in enumerate(live):
+        alpha = float(np.max(bound[ends[g]:ends[g + 1]]))
+        alphas.append(alpha)
+        if not alpha <= theta * 2.0 ** _MAX_SQUARINGS:
+            # Steps this long overflow the scattering form anyway (e.g. Γ⁻¹ overflowed):
+            # give up before hundreds of squarings of every step; the caller refines the
+            # grid on alpha or reports the non-finite maps.
+            bad = np.full((ends[g + 1] - ends[g], n, n), np.nan)
+            out[j] = (bad, bad.copy(), bad.copy(), alpha)
+        elif alpha > 0:
+            squarings[g] = max(0, math.ceil(math.log2(alpha / theta)))
+        t[ends[g]:ends[g + 1]] = _TAYLOR * 2.0 ** (-squarings[g] * np.arange(13))
+    t = t[:, :, None, None]
     diag = np.arange(2 * n)
 
     def cubic(i: int) -> Matrices:
-        P = t[i + 1] * Om + t[i + 2] * X2 + t[i + 3] * X3
-        P[..., diag, diag] += t[i]
+        P = t[:, i + 1] * Om + t[:, i + 2] * X2 + t[:, i + 3] * X3
+        P[..., diag, diag] += t[:, i, :, 0]
         return P
 
     # Steps too long for the scattering form overflow here; like the compiled kernel
     # (error_model="numpy") they give inf/nan, and the caller refines the grid on alpha.
     with np.errstate(over="ignore", invalid="ignore"):
-        P = cubic(8) + t[12] * X4
+        P = cubic(8) + t[:, 12] * X4
         P = cubic(4) + X4 @ P
         Phi = cubic(0) + X4 @ P
-        for _ in range(s):
-            Phi = Phi @ Phi
+        for k in range(int(squarings.max())):
+            for g in np.flatnonzero(squarings > k):
+                part = Phi[ends[g]:ends[g + 1]]
+                Phi[ends[g]:ends[g + 1]] = part @ part
     inv22 = _inv_or_nan(Phi[:, n:, n:])
     G = -Phi[:, :n, n:] @ inv22
     H = -inv22 @ Phi[:, n:, :n]
-    F = np.ascontiguousarray(inv22.swapaxes(1, 2))
-    G = np.ascontiguousarray(0.5 * (G + G.swapaxes(1, 2)))
-    H = np.ascontiguousarray(0.5 * (H + H.swapaxes(1, 2)))
-    return F, G, H, alpha
+    F = inv22.swapaxes(1, 2)
+    G = 0.5 * (G + G.swapaxes(1, 2))
+    H = 0.5 * (H + H.swapaxes(1, 2))
+    for g, j in enumerate(live):
+        if out[j] is None:
+            part = slice(ends[g], ends[g + 1])
+            out[j] = (np.ascontiguousarray(F[part]), np.ascontiguousarray(G[part]),
+                      np.ascontiguousarray(H[part]), alphas[g])
+    return out
 
 
 @_jit
@@ -835,9 +898,16 @@ def _step_maps(a3: Matrices, s3: Matrices, q3: Matrices, d: np.ndarray, h: float
     a3, s3, q3 have shape (3, K, n, n): A, S and Q at the 3 Gauss nodes of each step; theta
     is the scaling threshold of the exponential (see :func:`_taylor_theta`).
     """
+    return _step_maps_all([(a3, s3, q3, h)], d, theta)[0]
+
+
+def _step_maps_all(grids: list[tuple[Matrices, Matrices, Matrices, float]], d: np.ndarray,
+                   theta: float) -> list[tuple[Matrices, Matrices, Matrices, float]]:
+    """:func:`_step_maps` of several grids (a3, s3, q3, h)."""
     if _USE_JIT:
-        return _step_maps_jit(a3, s3, q3, d, _magnus_weights(h), _TAYLOR, theta)
-    return _step_maps_numpy(a3, s3, q3, d, h, theta)
+        return [_step_maps_jit(a3, s3, q3, d, _magnus_weights(h), _TAYLOR, theta)
+                for a3, s3, q3, h in grids]
+    return _step_maps_levels(grids, d, theta)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1252,9 +1322,10 @@ def _closed_loop_multipliers(Fp: Matrices, Gp: Matrices, X0: Matrices) -> np.nda
     return mu[np.argsort(-np.abs(mu), kind="stable")]
 
 
-def _periodic_solution(Fs: Matrices, Gs: Matrices, Hs: Matrices, opts: _Options
-                       ) -> tuple[Matrices, Matrices, np.ndarray, str]:
-    """X(period) = X(0) of the stabilizing solution, X at the nodes, multipliers, route.
+def _stabilizing_start(per: tuple[Matrices, Matrices, Matrices], X0: Matrices,
+                       converged: bool, opts: _Options) -> tuple[Matrices, np.ndarray, str]:
+    """X(period) = X(0) of the stabilizing solution from the period map, its multipliers
+    and the route.
 
     Doubling converges to the stabilizing solution whenever the problem is stabilizable and
     detectable. If it fails (no convergence) or returns a non-stabilizing solution (an
@@ -1262,16 +1333,11 @@ def _periodic_solution(Fs: Matrices, Gs: Matrices, Hs: Matrices, opts: _Options
     route decides and either returns the stabilizing solution or explains why there is none.
     """
     bound = 1.0 - opts.circle_tol
-    per, finite, X0, converged, X = _periodic_pass(Fs, Gs, Hs, 0 if opts.method == "sda" else 1)
-    if not finite:
-        raise RiccatiError("the transition maps of the Hamiltonian system are not finite: the "
-                           "star product broke down (is Q positive semi-definite?) or the "
-                           "coefficients are too large for the step size")
     Fp, Gp, Hp = per
     if opts.method == "sda" and converged:
         mu = _closed_loop_multipliers(Fp, Gp, X0)
         if np.isfinite(mu).all() and np.abs(mu).max() < bound:
-            return X0, X, mu, "sda"
+            return X0, mu, "sda"
     X0 = _stable_start_qz(Fp, Gp, Hp, opts.circle_tol)
     mu = _closed_loop_multipliers(Fp, Gp, X0)
     if not (np.isfinite(mu).all() and np.abs(mu).max() < bound):
@@ -1279,8 +1345,52 @@ def _periodic_solution(Fs: Matrices, Gs: Matrices, Hs: Matrices, opts: _Options
             f"no stabilizing periodic solution: the closed-loop Floquet multipliers are not "
             f"strictly inside the unit circle (max |mu| = {np.abs(mu).max():.6g}); the problem "
             f"is not stabilizable, or has a mode on the stability boundary that Q does not see")
-    _, _, _, _, X = _periodic_pass(Fs, Gs, Hs, 2, X0)
-    return X0, X, mu, "qz"
+    return X0, mu, "qz"
+
+
+_MAPS_NOT_FINITE = ("the transition maps of the Hamiltonian system are not finite: the star "
+                    "product broke down (is Q positive semi-definite?) or the coefficients are "
+                    "too large for the step size")
+
+
+def _periodic_solutions(grids: list[tuple[Matrices, Matrices, Matrices]], opts: _Options
+                        ) -> list[tuple[Matrices, Matrices, np.ndarray, str]]:
+    """For each grid's step maps (F, G, H): X(0) of the stabilizing solution, X at the
+    nodes, the multipliers and the route (:func:`_stabilizing_start`). In numpy the grids
+    share the star products of :class:`_BlockMaps` and the sweep."""
+    if _USE_JIT:
+        out = []
+        for F, G, H in grids:
+            per, finite, X0, converged, X = _periodic_pass_jit(
+                F, G, H, 0 if opts.method == "sda" else 1)
+            if not finite:
+                raise RiccatiError(_MAPS_NOT_FINITE)
+            X0, mu, used = _stabilizing_start(per, X0, converged, opts)
+            if used == "qz":
+                X = _periodic_pass_jit(F, G, H, 2, X0)[4]
+            out.append((X0, X, mu, used))
+        return out
+    n = grids[0][0].shape[1]
+    # As in the compiled kernels (error_model="numpy"): an overflow on a problem without a
+    # stabilizing solution gives inf/nan, which the finiteness checks turn into the error.
+    def quiet() -> Any:
+        return np.errstate(over="ignore", invalid="ignore", divide="ignore")
+
+    with quiet():
+        blocks = _BlockMaps(*grids)
+    starts = []
+    for j in range(len(grids)):
+        per = blocks.period(j)
+        if not all(np.isfinite(m).all() for m in per):
+            raise RiccatiError(_MAPS_NOT_FINITE)
+        X0, converged = np.zeros((n, n)), False
+        if opts.method == "sda":
+            with quiet():
+                X0, _, converged = _doubling_np(*per, 1e-13, 64)
+        starts.append(_stabilizing_start(per, X0, converged, opts))
+    with quiet():
+        nodes = blocks.sweep([X0 for X0, _, _ in starts])
+    return [(X0, X, mu, used) for (X0, mu, used), X in zip(starts, nodes, strict=True)]
 
 
 def _balancing(a: Matrices, s: Matrices, q: Matrices) -> np.ndarray:
@@ -1311,31 +1421,50 @@ def _solve_level(prob: _Problem, K: int, d: np.ndarray | None, opts: _Options,
     The level is None when the bound alpha on the steps' spectral radius exceeds max_alpha
     (the steps are too long for an accurate scattering form).
     """
+    levels, d, alpha = _solve_levels(prob, (K,), d, opts, max_alpha, ahead)
+    return levels[0], d, alpha
+
+
+def _solve_levels(prob: _Problem, Ks: tuple[int, ...], d: np.ndarray | None, opts: _Options,
+                  max_alpha: float = math.inf, ahead: bool = False
+                  ) -> tuple[list[_Level | None], np.ndarray, float]:
+    """:func:`_solve_level` on several grids at once (a refinement's next grid solved before
+    it is asked for): each level is what it would be alone, bit for bit, and the grids
+    share the batched operations. ``max_alpha`` applies to the first grid: past it every
+    level is None; alpha is the first grid's."""
     n, T = prob.n, prob.period
-    h = T / K
-    t_nodes, t_gauss, (a, s, q) = prob.on_grid(K, ahead)
-    ng = 3 * K
-    ag, sg, qg = a[:ng], s[:ng], q[:ng]
-    if d is None:            # from the middle Gauss node of each step: enough for a scaling
-        d = _balancing(ag[K:2 * K], sg[K:2 * K], qg[K:2 * K])
+    data = []
+    for i, K in enumerate(Ks):
+        t_nodes, t_gauss, (a, s, q) = prob.on_grid(K, ahead and i == 0)
+        ng = 3 * K
+        ag, sg, qg = a[:ng], s[:ng], q[:ng]
+        if d is None:        # from the middle Gauss node of each step: enough for a scaling
+            d = _balancing(ag[K:2 * K], sg[K:2 * K], qg[K:2 * K])
+        data.append((K, t_nodes, t_gauss, a, s, q, ng))
     dd = d[:, None] * d[None, :]
-    a3, s3, q3 = (np.ascontiguousarray(x).reshape(3, K, n, n) for x in (ag, sg, qg))
-    Fs, Gs, Hs, alpha = _step_maps(a3, s3, q3, d, h, opts.theta)
+    grids = [(*(np.ascontiguousarray(x[:ng]).reshape(3, K, n, n) for x in (a, s, q)), T / K)
+             for K, _, _, a, s, q, ng in data]
+    maps = _step_maps_all(grids, d, opts.theta)
+    alpha = maps[0][3]
     if not alpha <= max_alpha:
-        return None, d, alpha
-    if not (np.isfinite(Fs).all() and np.isfinite(Gs).all() and np.isfinite(Hs).all()):
-        raise RiccatiError("the step transition matrices are not finite: the coefficients are "
-                           "too large for the step size")
-    X0, Xb, mu, used = _periodic_solution(Fs, Gs, Hs, opts)
-    periodicity = float(np.linalg.norm(Xb[0] - X0) / max(np.linalg.norm(X0), 1e-300))
-    Xb[K] = Xb[0]                                          # enforce periodicity
-    X = Xb / dd                                            # X = D^-1 X_b D^-1
-    rhs, _, _ = _riccati_terms(a[ng:], s[ng:], q[ng:], np.ascontiguousarray(X[:-1]))
-    Xdot = np.empty_like(X)
-    Xdot[:-1] = -rhs
-    Xdot[-1] = Xdot[0]
-    level = _Level(K, t_nodes, X, Xdot, periodicity, mu, used, (t_gauss, ag, sg, qg))
-    return level, d, alpha
+        return [None] * len(Ks), d, alpha
+    for Fs, Gs, Hs, _ in maps:
+        if not (np.isfinite(Fs).all() and np.isfinite(Gs).all() and np.isfinite(Hs).all()):
+            raise RiccatiError("the step transition matrices are not finite: the coefficients "
+                               "are too large for the step size")
+    levels = []
+    for (K, t_nodes, t_gauss, a, s, q, ng), (X0, Xb, mu, used) in zip(
+            data, _periodic_solutions([m[:3] for m in maps], opts), strict=True):
+        periodicity = float(np.linalg.norm(Xb[0] - X0) / max(np.linalg.norm(X0), 1e-300))
+        Xb[K] = Xb[0]                                      # enforce periodicity
+        X = Xb / dd                                        # X = D^-1 X_b D^-1
+        rhs, _, _ = _riccati_terms(a[ng:], s[ng:], q[ng:], np.ascontiguousarray(X[:-1]))
+        Xdot = np.empty_like(X)
+        Xdot[:-1] = -rhs
+        Xdot[-1] = Xdot[0]
+        levels.append(_Level(K, t_nodes, X, Xdot, periodicity, mu, used,
+                             (t_gauss, a[:ng], s[:ng], q[:ng])))
+    return levels, d, alpha
 
 
 def _check_semidefinite(prob: _Problem, level: _Level, all_nodes: bool) -> None:
@@ -1475,8 +1604,9 @@ def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeF
             coarse = None
             while coarse is None:
                 limit = 6.0 if K < _MAX_STEPS else math.inf
-                coarse, d, alpha = _solve_level(prob, K, d, opts, max_alpha=limit,
-                                                ahead=True)
+                # the first refinement's grid with it: one batch for both (_solve_levels)
+                (coarse, ahead), d, alpha = _solve_levels(prob, (K, 2 * K), d, opts,
+                                                          max_alpha=limit, ahead=True)
                 if coarse is None:
                     grow = math.ceil(math.log2(alpha / 6.0)) if math.isfinite(alpha) else 4
                     K = min(_MAX_STEPS, K * 2 ** max(1, grow))
@@ -1487,7 +1617,8 @@ def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeF
             fine = coarse
             for _ in range(int(max_refinements)):
                 K *= 2
-                fine, _, _ = _solve_level(prob, K, d, opts)
+                fine, ahead = (ahead, None) if ahead is not None else (
+                    _solve_level(prob, K, d, opts)[0], None)
                 _check_semidefinite(prob, fine, all_nodes=False)
                 diff = _level_difference(coarse, fine)
                 # Conservative: the scheme is 6th order (interpolation 12th), assume 4th.
