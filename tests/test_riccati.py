@@ -454,3 +454,20 @@ def test_numpy_step_maps_give_up_on_steps_that_cannot_be_finite():
     assert np.isfinite(alpha) and alpha > 0.4 * 2.0**64 and all(np.isnan(m).all() for m in maps)
     with pytest.raises(RiccatiError, match="not finite"), np.errstate(over="ignore"):
         solve_periodic_riccati(paper_A, paper_B, Q_PAPER, 5e-324 * np.eye(4), PERIOD)
+
+
+@pytest.mark.parametrize("Ks", [(32, 64), (16, 32, 64), (20, 40)])
+def test_grids_solved_in_one_batch_are_each_what_they_are_alone(Ks):
+    # _solve_levels shares the array operations and the star products between grids of
+    # other sizes (other block lengths L, other block counts B, other scalings): each
+    # grid's solution must be bit for bit its own.
+    prob = rc._Problem(paper_A, paper_B, Q_PAPER, R_PAPER, PERIOD)
+    opts = rc._Options("sda", 1e-6, 1e-6)
+    together, d, alpha = rc._solve_levels(prob, Ks, None, opts)
+    for K, lv in zip(Ks, together, strict=True):
+        alone, _, _ = rc._solve_level(prob, K, d, opts)
+        assert lv.K == alone.K == K
+        for name in ("X", "Xdot", "multipliers", "t"):
+            np.testing.assert_array_equal(getattr(lv, name), getattr(alone, name))
+        assert lv.periodicity == alone.periodicity and lv.method == alone.method
+    assert alpha == rc._solve_level(prob, Ks[0], d, opts)[2]
