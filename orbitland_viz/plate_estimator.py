@@ -145,6 +145,21 @@ def outputs(est):
 
 
 @nb.njit(cache=True, nogil=True)
+def _write_fundamental(est, prev, turns, row):
+    """row[:3] = (Â, T̂, φ̂ unwrapped) of ``est``; φ̂ is unwrapped against the previous
+    sample's wrapped phase ``prev`` with ``turns`` whole turns so far: the new (prev, turns)."""
+    a_hat, w_hat, ph = outputs(est)
+    if ph - prev > math.pi:
+        turns -= 2.0 * math.pi
+    elif ph - prev < -math.pi:
+        turns += 2.0 * math.pi
+    row[0] = a_hat
+    row[1] = 2.0 * math.pi / w_hat
+    row[2] = ph + turns
+    return ph, turns
+
+
+@nb.njit(cache=True, nogil=True)
 def run(samples, h, amplitude, omega, phase, r, q_ab, q_w, out):
     """Filter a whole series of samples h apart (the first at t = 0): out[k] = (Â, T̂, φ̂)
     after sample k, φ̂ unwrapped."""
@@ -154,15 +169,7 @@ def run(samples, h, amplitude, omega, phase, r, q_ab, q_w, out):
     turns = 0.0
     for k in range(samples.shape[0]):
         step(est, samples[k], h if k > 0 else 0.0, r, q_ab, q_w)
-        a_hat, w_hat, ph = outputs(est)
-        if ph - prev > math.pi:
-            turns -= 2.0 * math.pi
-        elif ph - prev < -math.pi:
-            turns += 2.0 * math.pi
-        prev = ph
-        out[k, 0] = a_hat
-        out[k, 1] = 2.0 * math.pi / w_hat
-        out[k, 2] = ph + turns
+        prev, turns = _write_fundamental(est, prev, turns, out[k])
 
 
 # --- the fundamental and its harmonics (issue 28) ------------------------------------------
@@ -316,15 +323,7 @@ def run_harmonic(samples, h, amplitude, omega, phase, rows, r, q_ab, q_w, out):
     turns = 0.0
     for k in range(samples.shape[0]):
         step_harmonic(est, rows, samples[k], h if k > 0 else 0.0, r, q_ab, q_w)
-        a_hat, w_hat, ph = outputs(est)
-        if ph - prev > math.pi:
-            turns -= 2.0 * math.pi
-        elif ph - prev < -math.pi:
-            turns += 2.0 * math.pi
-        prev = ph
-        out[k, 0] = a_hat
-        out[k, 1] = 2.0 * math.pi / w_hat
-        out[k, 2] = ph + turns
+        prev, turns = _write_fundamental(est, prev, turns, out[k])
         for i in range(m):
             out[k, 3 + 2 * i], out[k, 4 + 2 * i] = harmonic_outputs(est, i)
 

@@ -36,7 +36,7 @@ from .. import basin
 from ..basin import BasinResult
 from ..scenario import Scenario, ScenarioError
 from ..share import differences
-from .share_panel import send_download
+from .share_panel import offer_download
 
 log = logging.getLogger(__name__)
 
@@ -504,16 +504,10 @@ class BasinPanel(BackgroundSweep):
         return basin.png_bytes(shown.image())
 
     def download_npz(self, client: Any) -> bytes | None:
-        return self._send(client, NPZ_NAME, self.map_npz())
+        return offer_download(client, NPZ_NAME, self.map_npz())
 
     def download_png(self, client: Any) -> bytes | None:
-        return self._send(client, PNG_NAME, self.map_png())
-
-    @staticmethod
-    def _send(client: Any, name: str, data: bytes | None) -> bytes | None:
-        if data is None or client is None or not send_download(client, name, data):
-            return None
-        return data
+        return offer_download(client, PNG_NAME, self.map_png())
 
     # --- the job ------------------------------------------------------------------------
 

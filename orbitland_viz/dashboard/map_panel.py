@@ -35,7 +35,7 @@ from ..maps import COLOUR_BY, METRICS, STATUS_NAMES, Axis, MapResult
 from ..scenario import Scenario, ScenarioError
 from .basin_panel import BackgroundSweep, _Job, changed_fields
 from .map_board import MapBoards
-from .share_panel import send_download
+from .share_panel import offer_download
 
 NPZ_NAME = "orbitland_map.npz"
 PNG_NAME = "orbitland_map.png"
@@ -235,8 +235,8 @@ class MapPanel(BackgroundSweep):
         self.cell_y.on_update(lambda _e: self.redraw())
         self.load_button.on_click(lambda _e: self.load_cell())
         self.board_box.on_update(lambda e: self.toggle_board(e.client, e.target.value))
-        self.npz_button.on_click(lambda e: self._send(e.client, NPZ_NAME, self.map_npz()))
-        self.png_button.on_click(lambda e: self._send(e.client, PNG_NAME, self.map_png()))
+        self.npz_button.on_click(lambda e: offer_download(e.client, NPZ_NAME, self.map_npz()))
+        self.png_button.on_click(lambda e: offer_download(e.client, PNG_NAME, self.map_png()))
 
     # --- the axes -----------------------------------------------------------------------
 
@@ -382,12 +382,6 @@ class MapPanel(BackgroundSweep):
             current = res.scenario
         metric = self.metric.value if self.metric.value in COLOUR_BY else "status"
         return basin.png_bytes(dataclasses.replace(res, scenario=current).image(metric))
-
-    @staticmethod
-    def _send(client: Any, name: str, data: bytes | None) -> bytes | None:
-        if data is None or client is None or not send_download(client, name, data):
-            return None
-        return data
 
     # --- the job ------------------------------------------------------------------------
 

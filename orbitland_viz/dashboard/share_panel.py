@@ -184,6 +184,14 @@ def send_download(client: Any, name: str, content: bytes) -> bool:
     return True
 
 
+def offer_download(client: Any, name: str, data: bytes | None) -> bytes | None:
+    """:func:`send_download` of a map's ``data`` (None: no map yet): the bytes sent, or
+    None when there was nothing to send, no client or the sending failed."""
+    if data is None or client is None or not send_download(client, name, data):
+        return None
+    return data
+
+
 class SharePanel:
     """The Share folder's widgets and handlers.
 
