@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import deck_belief, deck_motion, estimation
+from . import deck_belief, deck_motion, estimation, plate_motion
 from .pipeline import Run
 
 BLUE, RED, GREEN, ORANGE, PURPLE, GREY = (
@@ -90,6 +90,12 @@ def _belief_column(column: int) -> Getter:
 _heave_belief = _belief_column(deck_belief.HEAVE)
 
 
+def _plate_changes_or_is_estimated(scenario) -> bool:
+    """The plate charts' condition: a plate of fixed A, T and phase that the controller is
+    told exactly draws flat lines on top of each other."""
+    return plate_motion.drifts(scenario.platform) or bool(scenario.estimation.enabled)
+
+
 CHARTS: tuple[Chart, ...] = (
     Chart("y1", "Altitude error y1", "m", (Trace("y1 = z − z*", _col("zeta", 1), BLUE),)),
     Chart("y2", "Tilt error y2", "rad", (Trace("y2", _col("zeta", 2), BLUE),)),
@@ -103,11 +109,14 @@ CHARTS: tuple[Chart, ...] = (
           (Trace("y", _col("state", 1), BLUE),
            Trace("λ_y*(t)", lambda r, i: r.platform_y[i], RED))),
     Chart("plate_T", "Plate period: true T(t) and as the controller flew it", "s",
-          (Trace("T(t)", _truth(1), RED), Trace("T̂", _belief(1), BLUE))),
+          (Trace("T(t)", _truth(1), RED), Trace("T̂", _belief(1), BLUE)),
+          _plate_changes_or_is_estimated),
     Chart("plate_A", "Plate amplitude: true A(t) and as the controller flew it", "m",
-          (Trace("A(t)", _truth(0), RED), Trace("Â", _belief(0), BLUE))),
+          (Trace("A(t)", _truth(0), RED), Trace("Â", _belief(0), BLUE)),
+          _plate_changes_or_is_estimated),
     Chart("plate_phase", "Phase error of the controller's plate (φ̂ − φ)", "rad",
-          (Trace("φ̂ − φ", _phase_error, PURPLE),)),
+          (Trace("φ̂ − φ", _phase_error, PURPLE),),
+          _plate_changes_or_is_estimated),
     Chart("deck_z", "Deck heave: true λ_z*(t), as the controller believed it, and the "
           "vehicle's altitude above the landing altitude", "m",
           (Trace("λ_z*(t)", lambda r, i: r.platform_z[i], RED),

@@ -35,8 +35,9 @@ def _series(dash, pattern: str) -> list[np.ndarray]:
     return [np.asarray(s, dtype=float) for s in data]
 
 
-def _period_chart(dash) -> tuple[float, ...]:
-    return tuple(float(s.sum()) for s in _series(dash, PERIOD_CHART))
+def _period_chart(dash) -> tuple[float, ...] | None:
+    data = dash.page.evaluate(JS_UPLOT_SERIES, PERIOD_CHART)
+    return None if data is None else tuple(float(np.sum(s)) for s in data)
 
 
 def _tab(dash, name: str) -> None:
@@ -46,9 +47,9 @@ def _tab(dash, name: str) -> None:
 def test_drift_and_estimation_from_the_page(dash):
     try:
         _tab(dash, "Plots")
-        t, true_T, flown_T = _series(dash, PERIOD_CHART)
-        # the paper's still plate: both series are T = 5 s
-        assert np.all(true_T == 5.0) and np.all(flown_T == 5.0)
+        # the paper's still plate, told exactly: its period chart would be two flat lines
+        # at T = 5 s, so it is not shown
+        assert _period_chart(dash) is None
         before = _period_chart(dash)
 
         dash.expand_folder("Drift & estimation")
