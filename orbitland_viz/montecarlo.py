@@ -53,7 +53,7 @@ from typing import Any
 
 import numpy as np
 
-from . import basin, deck_motion, npz
+from . import basin, npz
 from .metrics import touchdown
 from .scenario import Scenario, ScenarioError, Uncertainty, delay_steps
 from .simulate import zeta_size
@@ -479,8 +479,9 @@ def run(scenario: Scenario, spread: Mapping[str, float] | str, n: int = 1000, *,
     """``n`` runs of ``scenario`` with the factors of ``spread`` sampled (module docstring).
 
     ``stop_at_touchdown`` (default on, as a sweep has its answer at touchdown) ends each
-    run there, except on a tilting deck (see :func:`orbitland_viz.basin.sweep`). Every
-    argument is validated before any computation (ScenarioError)."""
+    run there: the loop judges the touchdown where :mod:`orbitland_viz.metrics` does, on
+    the deck's surface under the vehicle, tilted or not. Every argument is validated before
+    any computation (ScenarioError)."""
     from .pipeline import design_for
 
     t0 = time.perf_counter()
@@ -492,9 +493,7 @@ def run(scenario: Scenario, spread: Mapping[str, float] | str, n: int = 1000, *,
     seas = sea_seeds(scenario, int(n), int(seed))
     dsg = design_for(scenario, design_result)
     orb = dsg.orbit
-    # A tilting deck runs to the end: the loop's touchdown is judged at the deck's centre
-    # height, metrics.touchdown's on the tilted surface under the vehicle, a few steps on.
-    stop = bool(stop_at_touchdown) and not deck_motion.tilting(scenario)
+    stop = bool(stop_at_touchdown)
     spec = _Spec(scenario.to_dict(), (orb.amplitude, orb.period, orb.phase),
                  np.ascontiguousarray(dsg.gain_table), stop, names, basin._family(scenario))
     jobs = [(k, (*map(float, values[k]), int(seeds[k, 0]), int(seeds[k, 1]),

@@ -64,9 +64,9 @@ def _run_chunk(spec: _Spec, runs: list[tuple[int, tuple[int]]]) -> list[tuple]:
         status, k = runner.run(s, dsg, stop_at_touchdown=True, plate=plate)
         td = touchdown(s, runner.t[:k], runner.state[:k]) if status == "ok" else None
         if td is None and status == "ok" and k <= s.n_steps:
-            # The loop judges its touchdown at the deck centre's height, metrics.touchdown
-            # on the tilted surface under the vehicle, which it may enter a few steps
-            # later: run this one to the end.
+            # The loop stopped at a touchdown that metrics.touchdown does not find in the
+            # samples it kept (both judge the tilted surface under the vehicle, so this is
+            # a safety net, not a path a run is known to take): run this one to the end.
             status, k = runner.run(s, dsg, plate=plate)
             td = touchdown(s, runner.t[:k], runner.state[:k]) if status == "ok" else None
         if td is None:
