@@ -177,3 +177,21 @@ def test_off_and_the_range_are_accepted(value):
 def test_reference_loop_refuses_it(case1, design1):
     with pytest.raises(ValueError, match="disturbance_observer"):
         simulate_reference(_with(case1, OMEGA_O, duration=0.01), design1)
+
+
+def test_on_a_heaving_deck_the_observer_cancels_the_wind_as_on_a_still_one(case1):
+    """A vehicle that follows the deck's heave flies with v1 = −λ̂̈_z, so its horizontal
+    force is (g + λ̂̈_z) tan φ: the tilt that cancels d̂_x is d̂_x/(g + λ̂̈_z). With d̂_x/g,
+    0.3 m of heave at the plate's period (λ̈_z up to 4.8 % of g) left a residual force at
+    the orbit's own frequency, and |I| (38) grew by ~40 % over the still deck's under the
+    same wind; with it the two agree."""
+    base = case1.with_values("control.landing", "phase-locked")
+    peak = {}
+    for heave in (0.0, 0.3):
+        s = _with(base.with_values("platform.amplitude_z", heave), OMEGA_O, duration=40.0,
+                  wind_mean=(1.0, 0.0, 0.0))
+        tr = simulate(s, ov.design(s))
+        assert tr.status == "ok"
+        tail = tr.t > 15.0
+        peak[heave] = np.abs(tr.zeta[tail, 0]).max()
+    assert peak[0.3] < 1.15 * peak[0.0], peak

@@ -84,8 +84,10 @@ def transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide
     if deck.level_force:
         tilt_ref, c, f2, f_t, w_time = level_force(shape, tilt_ref, c, f2, nu_p, x, xd,
                                                    factor)
-    if ctrl.observer.l2 > 0.0:      # ẍ ≈ −g tan(tilt): the tilt that cancels d̂_x
-        tilt_ref += d_hat[0] / g
+    if ctrl.observer.l2 > 0.0:
+        # ẍ ≈ −(g − v1) tan(tilt) and a vehicle that follows the deck's heave has
+        # v1 = −λ̂̈_z (guide.heave_acc, 0 on a still deck): the tilt that cancels d̂_x
+        tilt_ref += d_hat[0] / (g + guide.heave_acc)
     zeta[0] = energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g)
     tilt, ref = ctrl.tilt, ctrl.ref_angles
     z_star = -guide.altitude
