@@ -45,6 +45,10 @@ def axis(p, t: ArrayLike, amplitude: float, phase: float,
          harmonics: Sequence[Harmonic] = ()) -> Axis:
     """q_a(t), q̇_a(t), q̈_a(t) of one axis (formulas above) of the platform ``p``."""
     t = np.asarray(t, dtype=float)
+    if amplitude == 0.0 and not harmonics:
+        # an axis that does not move (the paper's deck in heave, roll and pitch): zeros,
+        # without the ~2 ms of sines per axis over a run's 60 001 samples
+        return Axis(*(np.zeros(np.shape(t)) for _ in range(3)))
     if plate_motion.drifts(p):
         psi = plate_motion.phase_at(p, t) - p.phase
         psid = 2 * np.pi / plate_motion.period_at(p, t)
