@@ -235,3 +235,66 @@ def test_a_constraint_that_bends_too_fast_is_refused_in_its_terms():
     assert "the phase lock lands up to 3.8·ω² (6.0 rad/s² at T = 5 s" in msg
     keep = float(re.search(r"keep A_7 below ([0-9.]+) m at this phase", msg).group(1))
     _locked(((7, 0.98 * keep, 0.0),))
+
+
+#: T = 8 s, A_2 = 0.0675 m at π (the sweep's 4th amplitude of k = 2, κ = 0.46): half a
+#: period out of phase, δ swings by about ±20° within the period
+STALL_T = 8.0
+STALL_K2 = ((2, 0.06749855320075421, math.pi),)
+
+
+def _pull_in_eps(lock, s: Scenario, periods: float) -> np.ndarray:
+    """ε over ``periods`` of a scripted phase error π + 0.35 sin(ωt) (wrapped), the swing
+    measured half a period out of phase on STALL_K2; the vehicle held at λ = A, ẋ = 0."""
+    p = s.platform
+    plan = build.plan(s.task)
+    shape, series = build.shape(inverse_constraint.realize_cached(
+        p.amplitude, p.period, p.phase, p.harmonics))
+    w = 2 * math.pi / p.period
+    belief = plate_belief.Belief(w, p.period, w * w / G, A, 0.0)
+    st, seg = supervisor.start(plan)
+    here = cs.at(shape, series, A)
+    still = build.deck_heave(s)
+    rate = s.sim.control_rate // 10            # 100 Hz is enough for a 0.5-4 s filter
+    lock = lock._replace(eps_keep=lock.eps_keep ** 10)
+    out = []
+    for k in range(int(periods * p.period * rate)):
+        t = k / rate
+        delta = (math.pi + 0.35 * math.sin(w * t) + math.pi) % (2 * math.pi) - math.pi
+        st, _, _ = supervisor.lock_step(lock, plan, shape, here, *still, st, seg, belief,
+                                        delta, A, 0.0, t, k, G)
+        out.append(st.eps)
+    return np.array(out)
+
+
+def test_the_pull_in_keeps_its_direction_through_the_swing_of_delta():
+    """Half a period out of phase, δ on a shaped orbit swings across the wrap at ±π. Wrapped
+    to [−π, π) its sign flipped twice a period and ε averaged zero: the pull-in stalled
+    (STALL_K2 at T = 8 s: ~40 s near δ = π, 3 of 49 starts then locked too late to land in
+    90 s). Followed continuously, with a wrap hysteresis of π/4, the pull-in holds ε at its
+    bound. The sine's lock keeps the plain wrap (wrap_band 0, bit for bit)."""
+    s = Scenario(platform=Platform(period=STALL_T, harmonics=STALL_K2),
+                 control=Control(landing="phase-locked"), task=Task(duration=90.0))
+    lock = build.phase_lock(s)
+    assert lock.wrap_band == pytest.approx(math.pi / 4)
+    assert build.phase_lock(_locked(((2, 0.0, 0.0),))).wrap_band == 0.0
+    last_period = slice(-int(STALL_T * s.sim.control_rate // 10), None)
+    held = _pull_in_eps(lock, s, 3.0)[last_period]
+    assert held.min() > 0.95 * lock.eps_max           # catching up, saturated, all along
+    stalled = _pull_in_eps(lock._replace(wrap_band=0.0), s, 3.0)[last_period]
+    assert abs(stalled.mean()) < 0.3 * lock.eps_max < stalled.max() - stalled.min()
+
+
+def test_the_pull_error_follows_delta_and_wraps_past_the_band():
+    band = math.pi / 4
+    # across the wrap by 0.2 rad: followed, not wrapped
+    assert supervisor.pull_error(band, math.pi - 0.1, -math.pi + 0.1, 5) == pytest.approx(
+        math.pi + 0.1, abs=1e-12)
+    # past π + band: wrapped back by 2π
+    assert supervisor.pull_error(band, math.pi + 0.7, -math.pi + 0.9, 5) == pytest.approx(
+        -math.pi + 0.9, abs=1e-12)
+    assert supervisor.pull_error(band, -math.pi - 0.7, math.pi - 0.9, 5) == pytest.approx(
+        math.pi - 0.9, abs=1e-12)
+    # the first step, and without a band: δ itself
+    assert supervisor.pull_error(band, 3.0, -3.0, 0) == -3.0
+    assert supervisor.pull_error(0.0, math.pi - 0.1, -math.pi + 0.1, 5) == -math.pi + 0.1

@@ -14,6 +14,8 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
+
 _PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_harmonics_sweep.py"
 _SPEC = importlib.util.spec_from_file_location("bench_harmonics_sweep", _PATH)
 sweep = importlib.util.module_from_spec(_SPEC)
@@ -39,3 +41,27 @@ def test_every_flattening_motion_of_the_sweep_lands_or_is_refused_in_words():
     # the small ones land (A_3 = 6 % of A_λ among them), the large ones are refused
     assert verdicts[:4] == [sweep.LANDS] * 4 and verdicts[-1] == sweep.REFUSED, verdicts
     assert math.isclose(motions[3][0][1], 0.031, abs_tol=5e-4)
+
+
+def test_the_long_period_motion_that_locked_too_late_lands_within_the_locks_bound():
+    """T = 8 s, A_2 = 0.0675 m at π (the sweep's 4th amplitude of k = 2, on its phase grid),
+    the issue's 7×7 map for 90 s. Before the pull-in's wrap hysteresis
+    (loop.supervisor.pull_error) it landed from 46 of 49 starts (94 %): three starts half a
+    period out of phase stalled near δ = π, locked at 72-87 s, after the lock's own bound
+    (landing.lock_time_bound, 59 s at T = 8 s), and did not touch down in time. Now every
+    start locks within that bound."""
+    from orbitland_viz import basin, landing
+    from orbitland_viz.scenario import Control, Platform, Scenario, Task
+
+    period = 8.0
+    (h,) = [h for h in sweep.single_motions([2], 8, 8, period)
+            if math.isclose(h[0][2], math.pi, abs_tol=1e-12)][3:4]
+    assert math.isclose(h[0][1], 0.0675, abs_tol=1e-4)
+    s = Scenario(platform=Platform(period=period, harmonics=h),
+                 control=Control(landing="phase-locked"), task=Task(duration=90.0))
+    res = basin.sweep(s, grid=7, duration=90.0, workers=1, stop_at_touchdown=True)
+    assert res.landed_fraction >= sweep.LANDED_GOAL, res.counts()
+    assert res.median_offset <= sweep.OFFSET_GOAL
+    bound = landing.lock_time_bound(landing.PhaseLockParams.from_scenario(s))
+    assert 55.0 < bound < 60.0
+    assert np.nanmax(res.lock_time) <= bound, np.nanmax(res.lock_time)

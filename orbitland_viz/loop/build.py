@@ -207,6 +207,10 @@ _PAPER_SHAPE = ConstraintShape(False, 0.0, 1.0, (1, 1, 1, 1, 1, 1, 1), 0.0, 0.0,
 #: phase lock's ε is low-passed over up to this fraction of the plate's period (at the
 #: flattest accepted κ) instead of ``landing.EPS_FILTER_TIME`` (docs/harmonics.md §6).
 ORBIT_EPS_FILTER = 0.5
+#: On such a plate the pull-in follows δ continuously and wraps it only past ±(π + this),
+#: rad (:func:`~orbitland_viz.loop.supervisor.pull_error`): twice the ±20° swing of δ
+#: within the period half a period out of phase, where the wrap stalled the pull-in.
+ORBIT_WRAP_BAND = math.pi / 4
 
 
 def shaped_orbit_lock(scenario: Scenario) -> bool:
@@ -249,7 +253,8 @@ def phase_lock(scenario: Scenario) -> PhaseLock:
                      float(p.energy_bound), p.lock_keep(dt), float(p.ki_dt(dt)),
                      math.radians(landing.INTEGRAL_BAND_DEG), float(landing.INTEGRAL_LIMIT),
                      float(p.hold_altitude), float(landing.UNLOCK_FACTOR),
-                     TOUCHDOWN_BAND if shaped_orbit_lock(scenario) else 0.0)
+                     TOUCHDOWN_BAND if shaped_orbit_lock(scenario) else 0.0,
+                     ORBIT_WRAP_BAND if shaped_orbit_lock(scenario) else 0.0)
 
 
 def deck_heave(scenario: Scenario) -> tuple[DeckHeave, np.ndarray]:

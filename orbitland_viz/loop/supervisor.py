@@ -50,6 +50,9 @@ class PhaseLock(NamedTuple):
     #: harmonics: the height above the plate whose arrival the touchdown is timed for, m
     #: (the touchdown band where ż* is fed forward, loop.build.shaped_orbit_lock)
     touchdown_height: float = 0.0
+    #: harmonics: the pull-in's wrap hysteresis, rad: ε is commanded from δ followed
+    #: continuously and wrapped only past ±(π + wrap_band) (0: from δ wrapped to [−π, π))
+    wrap_band: float = 0.0
 
 
 class Plan(NamedTuple):
@@ -81,6 +84,8 @@ class LockState(NamedTuple):
     #: harmonics: the timed touchdown's pause ends at t_go, held at alt_freeze
     t_go: float
     alt_freeze: float
+    #: δ with the wrap hysteresis (``wrap_band``), which ε is commanded from, rad
+    d_pull: float
 
 
 class PlanState(NamedTuple):
@@ -94,7 +99,7 @@ class PlanState(NamedTuple):
 @stage
 def start(plan):
     """The lock's and the plan's states at t = 0."""
-    return (LockState(0.0, 0.0, 0.0, 0.0, 0, False, -math.inf, 0.0),
+    return (LockState(0.0, 0.0, 0.0, 0.0, 0, False, -math.inf, 0.0, 0.0),
             PlanState(plan.start, 0.0, plan.start))
 
 
@@ -133,12 +138,35 @@ def orbital_phases(lock, shape, series, here, belief, eps, x, xd, t):
 
 
 @stage
+def pull_error(band: float, last: float, delta: float, k: int) -> float:
+    """The phase error the pull-in commands ε from: δ itself (``band`` = 0, the sine's), or
+    δ followed continuously from ``last`` and wrapped only past ±(π + ``band``).
+
+    Half a period out of phase, δ on a shaped orbit swings by ±20° within the period
+    (A_2 = 0.0675 m at π, T = 8 s: the swing of ε itself moves I' and the tilt), so δ
+    wrapped to [−π, π) flipped sign twice a period, ε swung between ±0.07 and averaged
+    zero: the pull-in stalled near δ = π for 5 periods before it started
+    (docs/harmonics.md §6). Followed continuously, the direction chosen at the start is
+    kept through the swing; the lock test still reads δ wrapped."""
+    if band <= 0.0 or k == 0:
+        return delta
+    two_pi = 2.0 * math.pi
+    d = last + ((delta - last + math.pi) % two_pi - math.pi)
+    if d > math.pi + band:
+        d -= two_pi
+    elif d < -math.pi - band:
+        d += two_pi
+    return d
+
+
+@stage
 def lock_step(lock, plan, shape, here, deck, deck_table, st, seg, belief, delta, x, xd, t,
               k, g):
     """(b)-(c) of one step: (LockState, ν', I'). Only for ``lock.enabled``."""
     two_pi = 2.0 * math.pi
+    d_pull = pull_error(lock.wrap_band, st.d_pull, delta, k)
     # (b) pull the phase in: ε = sat(−kδ) (smooth), low-pass filtered, ν' = ν(1+ε)
-    eps_cmd = lock.eps_max * math.tanh(-lock.gain * (delta + st.sig) / lock.eps_max)
+    eps_cmd = lock.eps_max * math.tanh(-lock.gain * (d_pull + st.sig) / lock.eps_max)
     eps = eps_cmd + (st.eps - eps_cmd) * lock.eps_keep
     nu_p = belief.nu * (1.0 + eps)
     # I for the orbit of λ̈ + gν'λ = 0 through the plate's amplitude
@@ -191,7 +219,8 @@ def lock_step(lock, plan, shape, here, deck, deck_table, st, seg, belief, delta,
         locked = False
     elif locked and deck.predicted and t_go == math.inf:
         t_go = deck_heave.go_time(deck_table, k, t, toward(seg, plan.rate, t)[0], alt_freeze)
-    return LockState(eps, sig, d_f, i_f, dwell, locked, t_go, alt_freeze), nu_p, i_raw
+    return (LockState(eps, sig, d_f, i_f, dwell, locked, t_go, alt_freeze, d_pull),
+            nu_p, i_raw)
 
 
 @stage
