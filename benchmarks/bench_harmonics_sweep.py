@@ -11,8 +11,9 @@ two-harmonic motions; all on each period. Each motion is validated by the Scenar
 (refused: counted with its reason), and each accepted one swept over the grid×grid map of
 (x0, ẋ0) ∈ [−1, 1]² for 90 s (stopped at touchdown). "Accepted means it lands": landed
 ≥ 95 % and median offset ≤ 1 cm. Printed per k: accepted / landed / refused, and every
-accepted motion that did not land. ``--png DIR`` writes one map per k (A_k against ϑ_k,
-coloured by outcome, the paper's plate). ``--jsonl FILE`` appends each motion's outcome as
+accepted motion that did not land, and the latest first lock against the lock's own bound.
+``--png DIR`` writes one map per k and period (A_k against ϑ_k, coloured by outcome;
+:func:`map_name`). ``--jsonl FILE`` appends each motion's outcome as
 it is judged (a long sweep keeps what it has done; a motion already in FILE is not run
 again), ``--report FILE`` prints the table and draws the maps from such a file alone
 (``--markdown``: the counts as one markdown table, a column per period).
@@ -50,6 +51,9 @@ class Outcome:
     landed: float = math.nan
     median_offset: float = math.nan
     reason: str = ""
+    #: the latest first lock over the starts that locked, s (NaN: refused, none locked, or
+    #: a file written before it was kept)
+    latest_lock: float = math.nan
 
 
 def amplitude_cap(k: int, period: float) -> float:
@@ -96,8 +100,9 @@ def judge(harmonics: tuple, period: float, grid: int = 7, workers: int = 1,
     except DesignError as exc:      # accepted, then the design failed: the worst outcome
         return Outcome(period, harmonics, FAILS, 0.0, math.nan, reason=str(exc))
     ok = res.landed_fraction >= LANDED_GOAL and res.median_offset <= OFFSET_GOAL
+    locks = res.lock_time[np.isfinite(res.lock_time)]
     return Outcome(period, harmonics, LANDS if ok else FAILS, res.landed_fraction,
-                   res.median_offset)
+                   res.median_offset, latest_lock=float(locks.max()) if locks.size else math.nan)
 
 
 #: The Scenario's refusals by what they say (scenario.py, turning_points.unflyable), and
@@ -151,8 +156,22 @@ def save_maps(outcomes: list[Outcome], folder: str, period: float, grid: int,
         ax.set_title(f"k = {k}, T = {period:g} s, phase-locked, {grid}×{grid} starts{part}")
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
         fig.tight_layout()
-        fig.savefig(Path(folder) / f"harmonics_map_k{k}.png", dpi=90)
+        fig.savefig(Path(folder) / map_name(k, period), dpi=90)
         plt.close(fig)
+
+
+def map_name(k: int, period: float) -> str:
+    """The map's file: harmonics_map_k{k}.png on the paper's plate, else …_T{period}.png."""
+    return f"harmonics_map_k{k}.png" if period == 5.0 else f"harmonics_map_k{k}_T{period:g}.png"
+
+
+def lock_bound(period: float) -> float:
+    """The phase lock's own bound on when the slowest start has locked, s
+    (landing.lock_time_bound: the saturated pull-in from half a period out of phase, three
+    time constants of the phase loop, the dwell), on the paper's plate with this period."""
+    from orbitland_viz import landing
+    s = Scenario(platform=Platform(period=period), control=Control(landing="phase-locked"))
+    return landing.lock_time_bound(landing.PhaseLockParams.from_scenario(s))
 
 
 def _key(period: float, harmonics: tuple) -> str:
@@ -168,7 +187,8 @@ def load(path: str) -> dict[str, Outcome]:
             if line.strip():
                 d = json.loads(line)
                 o = Outcome(d["period"], tuple(tuple(h) for h in d["harmonics"]), d["verdict"],
-                            d["landed"], d["median_offset"], d["reason"])
+                            d["landed"], d["median_offset"], d["reason"],
+                            d.get("latest_lock", math.nan))
                 out[_key(o.period, o.harmonics)] = o
     return out
 
@@ -187,12 +207,19 @@ def report(period: float, outcomes: list[Outcome], seconds: float) -> int:
         acc = c[LANDS] + c[FAILS]
         print(f"  {key:5s} accepted {acc:3d}  landed {c[LANDS]:3d}  refused {c[REFUSED]:3d}")
     print("  refused: " + ", ".join(f"{n} {kind}" for kind, n in kinds.most_common()))
+    timed = [o for o in outcomes if math.isfinite(o.latest_lock)]
+    if timed:
+        last = max(timed, key=lambda o: o.latest_lock)
+        late = sum(o.latest_lock > lock_bound(period) for o in timed)
+        print(f"  latest first lock {last.latest_lock:.1f} s ({last.harmonics}); the lock's "
+              f"bound {lock_bound(period):.1f} s, passed by {late} of {len(timed)} motions")
     bad = 0
     for o in outcomes:
         if o.verdict == FAILS:
             bad += 1
             print(f"  ACCEPTED BUT DID NOT LAND: {o.harmonics} landed {o.landed:.0%} "
-                  f"median {100 * o.median_offset:.2f} cm {o.reason}", flush=True)
+                  f"median {100 * o.median_offset:.2f} cm, latest lock {o.latest_lock:.1f} s "
+                  f"{o.reason}", flush=True)
     return bad
 
 
@@ -256,11 +283,12 @@ def main(argv: list[str] | None = None) -> int:
                     with open(a.jsonl, "a") as f:
                         f.write(json.dumps(dict(period=period, harmonics=h, verdict=o.verdict,
                                                 landed=o.landed, median_offset=o.median_offset,
-                                                reason=o.reason)) + "\n")
+                                                reason=o.reason, latest_lock=o.latest_lock))
+                            + "\n")
             outcomes.append(o)
         by_period[period] = outcomes
         bad += report(period, outcomes, time.perf_counter() - t0)
-        if a.png and period == 5.0:
+        if a.png:
             save_maps(outcomes, a.png, period, a.grid, planned)
     if a.markdown:
         print(markdown(by_period, planned))
