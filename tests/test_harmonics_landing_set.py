@@ -16,7 +16,15 @@ import pytest
 from orbitland_viz import basin, inverse_constraint, pipeline, plate_motion, turning_points
 from orbitland_viz.loop import build, plate_belief, supervisor
 from orbitland_viz.loop import constraint_shape as cs
-from orbitland_viz.scenario import Control, G, Platform, Scenario, ScenarioError, Task
+from orbitland_viz.scenario import (
+    Control,
+    G,
+    InitialState,
+    Platform,
+    Scenario,
+    ScenarioError,
+    Task,
+)
 
 A, T, PH = 0.5, 5.0, math.pi / 4
 
@@ -245,7 +253,8 @@ STALL_K2 = ((2, 0.06749855320075421, math.pi),)
 
 def _pull_in_eps(lock, s: Scenario, periods: float) -> np.ndarray:
     """ε over ``periods`` of a scripted phase error π + 0.35 sin(ωt) (wrapped), the swing
-    measured half a period out of phase on STALL_K2; the vehicle held at λ = A, ẋ = 0."""
+    measured half a period out of phase on STALL_K2; the vehicle held at the orbit's
+    maximum, ẋ = 0 (on the orbit: I' = 0)."""
     p = s.platform
     plan = build.plan(s.task)
     shape, series = build.shape(inverse_constraint.realize_cached(
@@ -253,7 +262,8 @@ def _pull_in_eps(lock, s: Scenario, periods: float) -> np.ndarray:
     w = 2 * math.pi / p.period
     belief = plate_belief.Belief(w, p.period, w * w / G, A, 0.0)
     st, seg = supervisor.start(plan)
-    here = cs.at(shape, series, A)
+    (_, top), _ = turning_points.extremes(p.amplitude, p.period, p.phase, p.harmonics)
+    here = cs.at(shape, series, top)
     still = build.deck_heave(s)
     rate = s.sim.control_rate // 10            # 100 Hz is enough for a 0.5-4 s filter
     lock = lock._replace(eps_keep=lock.eps_keep ** 10)
@@ -261,8 +271,9 @@ def _pull_in_eps(lock, s: Scenario, periods: float) -> np.ndarray:
     for k in range(int(periods * p.period * rate)):
         t = k / rate
         delta = (math.pi + 0.35 * math.sin(w * t) + math.pi) % (2 * math.pi) - math.pi
-        st, _, _ = supervisor.lock_step(lock, plan, shape, here, *still, st, seg, belief,
-                                        delta, A, 0.0, t, k, G)
+        st, _, i_raw = supervisor.lock_step(lock, plan, shape, here, *still, st, seg, belief,
+                                            delta, top, 0.0, t, k, G)
+        assert abs(i_raw) < 1e-9
         out.append(st.eps)
     return np.array(out)
 
@@ -280,7 +291,8 @@ def test_the_pull_in_keeps_its_direction_through_the_swing_of_delta():
     assert build.phase_lock(_locked(((2, 0.0, 0.0),))).wrap_band == 0.0
     last_period = slice(-int(STALL_T * s.sim.control_rate // 10), None)
     held = _pull_in_eps(lock, s, 3.0)[last_period]
-    assert held.min() > 0.95 * lock.eps_max           # catching up, saturated, all along
+    assert held.max() * held.min() > 0                   # one direction all along
+    assert np.abs(held).min() > 0.9 * lock.eps_max       # and saturated
     stalled = _pull_in_eps(lock._replace(wrap_band=0.0), s, 3.0)[last_period]
     assert abs(stalled.mean()) < 0.3 * lock.eps_max < stalled.max() - stalled.min()
 
@@ -288,13 +300,32 @@ def test_the_pull_in_keeps_its_direction_through_the_swing_of_delta():
 def test_the_pull_error_follows_delta_and_wraps_past_the_band():
     band = math.pi / 4
     # across the wrap by 0.2 rad: followed, not wrapped
-    assert supervisor.pull_error(band, math.pi - 0.1, -math.pi + 0.1, 5) == pytest.approx(
+    assert supervisor.pull_error(band, math.pi - 0.1, -math.pi + 0.1, 5, True) == pytest.approx(
         math.pi + 0.1, abs=1e-12)
     # past π + band: wrapped back by 2π
-    assert supervisor.pull_error(band, math.pi + 0.7, -math.pi + 0.9, 5) == pytest.approx(
+    assert supervisor.pull_error(band, math.pi + 0.7, -math.pi + 0.9, 5, True) == pytest.approx(
         -math.pi + 0.9, abs=1e-12)
-    assert supervisor.pull_error(band, -math.pi - 0.7, math.pi - 0.9, 5) == pytest.approx(
+    assert supervisor.pull_error(band, -math.pi - 0.7, math.pi - 0.9, 5, True) == pytest.approx(
         math.pi - 0.9, abs=1e-12)
-    # the first step, and without a band: δ itself
-    assert supervisor.pull_error(band, 3.0, -3.0, 0) == -3.0
-    assert supervisor.pull_error(0.0, math.pi - 0.1, -math.pi + 0.1, 5) == -math.pi + 0.1
+    # the first step, without a band, and off the orbit: δ itself
+    assert supervisor.pull_error(band, 3.0, -3.0, 0, True) == -3.0
+    assert supervisor.pull_error(0.0, math.pi - 0.1, -math.pi + 0.1, 5, True) == -math.pi + 0.1
+    assert supervisor.pull_error(band, math.pi - 0.1, -math.pi + 0.1, 5, False) == -math.pi + 0.1
+
+
+def test_far_off_the_orbit_the_pull_in_follows_delta_as_measured():
+    """From (x0, ẋ0) = (−1 m, −1 m/s), its energy error at the bound I_max, δ crosses ±π
+    with the vehicle's first swing. Kept through that transient (the wrap hysteresis on
+    and off the orbit alike), ε held −ε_max until δ passed π + π/4 and then reversed, with
+    the vehicle 1.35 m out: it rolled past 80° at 5.4 s (A_6 = 0.026 m at 3π/4, T = 8 s,
+    which lands from every start of the 7×7 map). Off the orbit the pull-in follows δ as
+    measured, and this start lands."""
+    h = ((6, 0.026322879068731268, 3 * math.pi / 4),)
+    s = Scenario(platform=Platform(period=STALL_T, harmonics=h),
+                 control=Control(landing="phase-locked"), task=Task(duration=90.0),
+                 initial_state=InitialState(x=-1.0, xdot=-1.0))
+    r = pipeline.run(s)
+    td = r.metrics.touchdown
+    assert r.status == "ok" and td is not None and td.landed, r.reason
+    assert r.lock_time < build.landing.lock_time_bound(
+        build.landing.PhaseLockParams.from_scenario(s))

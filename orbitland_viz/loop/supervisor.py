@@ -138,17 +138,21 @@ def orbital_phases(lock, shape, series, here, belief, eps, x, xd, t):
 
 
 @stage
-def pull_error(band: float, last: float, delta: float, k: int) -> float:
-    """The phase error the pull-in commands ε from: δ itself (``band`` = 0, the sine's), or
-    δ followed continuously from ``last`` and wrapped only past ±(π + ``band``).
+def pull_error(band: float, last: float, delta: float, k: int, on_orbit: bool) -> float:
+    """The phase error the pull-in commands ε from: δ itself (``band`` = 0, the sine's; the
+    first step; and while the vehicle is off the orbit), or, ``on_orbit``, δ followed
+    continuously from ``last`` and wrapped only past ±(π + ``band``).
 
-    Half a period out of phase, δ on a shaped orbit swings by ±20° within the period
+    Half a period out of phase, δ on a shaped orbit swings by ±20-25° within the period
     (A_2 = 0.0675 m at π, T = 8 s: the swing of ε itself moves I' and the tilt), so δ
     wrapped to [−π, π) flipped sign twice a period, ε swung between ±0.07 and averaged
     zero: the pull-in stalled near δ = π for 5 periods before it started
-    (docs/harmonics.md §6). Followed continuously, the direction chosen at the start is
-    kept through the swing; the lock test still reads δ wrapped."""
-    if band <= 0.0 or k == 0:
+    (docs/harmonics.md §6). Followed continuously, the direction is kept through the swing.
+    Off the orbit (its energy error past the lock's hysteresis) δ moves with the vehicle's
+    transient, not with the pull-in: there the direction follows δ as measured (kept
+    through a transient, the late reversal of a full ε flipped a start 1 m and 1 m/s off,
+    A_6 = 0.026 m at 3π/4, T = 8 s). The lock test still reads δ wrapped."""
+    if band <= 0.0 or k == 0 or not on_orbit:
         return delta
     two_pi = 2.0 * math.pi
     d = last + ((delta - last + math.pi) % two_pi - math.pi)
@@ -164,7 +168,9 @@ def lock_step(lock, plan, shape, here, deck, deck_table, st, seg, belief, delta,
               k, g):
     """(b)-(c) of one step: (LockState, ν', I'). Only for ``lock.enabled``."""
     two_pi = 2.0 * math.pi
-    d_pull = pull_error(lock.wrap_band, st.d_pull, delta, k)
+    # on the orbit: the energy error inside the lock's hysteresis (last step's filtered I')
+    on_orbit = abs(st.i_f) < lock.unlock_factor * lock.energy_tolerance
+    d_pull = pull_error(lock.wrap_band, st.d_pull, delta, k, on_orbit)
     # (b) pull the phase in: ε = sat(−kδ) (smooth), low-pass filtered, ν' = ν(1+ε)
     eps_cmd = lock.eps_max * math.tanh(-lock.gain * (d_pull + st.sig) / lock.eps_max)
     eps = eps_cmd + (st.eps - eps_cmd) * lock.eps_keep
