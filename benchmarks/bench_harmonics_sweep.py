@@ -3,6 +3,7 @@ every motion the Scenario accepts must land with ``phase-locked``.
 
     .venv/bin/python benchmarks/bench_harmonics_sweep.py [--periods 5 3 8] [--ks 2 3 4 5 6 7 8]
         [--amplitudes 8] [--phases 8] [--random 50] [--grid 7] [--workers 1] [--png DIR]
+        [--maps 5 8]
         [--jsonl FILE] [--report FILE [--markdown]]
 
 Motions: single harmonics k over ``--amplitudes`` amplitudes from 1 % of A_λ to the tilt
@@ -12,10 +13,10 @@ two-harmonic motions; all on each period. Each motion is validated by the Scenar
 (x0, ẋ0) ∈ [−1, 1]² for 90 s (stopped at touchdown). "Accepted means it lands": landed
 ≥ 95 % and median offset ≤ 1 cm. Printed per k: accepted / landed / refused, and every
 accepted motion that did not land, and the latest first lock against the lock's own bound.
-``--png DIR`` writes one map per k and period (A_k against ϑ_k, coloured by outcome;
-:func:`map_name`). ``--jsonl FILE`` appends each motion's outcome as
-it is judged (a long sweep keeps what it has done; a motion already in FILE is not run
-again), ``--report FILE`` prints the table and draws the maps from such a file alone
+``--png DIR`` writes one map per k for each period of ``--maps`` (default 5 and 8 s; A_k
+against ϑ_k, coloured by outcome; :func:`map_name`). ``--jsonl FILE`` appends each
+motion's outcome as it is judged (a long sweep keeps what it has done; a motion already in
+FILE is not run again), ``--report FILE`` prints the table and draws the maps from such a file alone
 (``--markdown``: the counts as one markdown table, a column per period).
 Exit code 1 when an accepted motion did not land.
 """
@@ -259,6 +260,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--grid", type=int, default=7)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--png", default="")
+    ap.add_argument("--maps", type=float, nargs="+", default=[5.0, 8.0],
+                    help="the periods whose maps --png draws (docs/img holds T = 5 and 8 s)")
     ap.add_argument("--jsonl", default="")
     ap.add_argument("--report", default="")
     ap.add_argument("--markdown", action="store_true")
@@ -288,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
             outcomes.append(o)
         by_period[period] = outcomes
         bad += report(period, outcomes, time.perf_counter() - t0)
-        if a.png:
+        if a.png and period in a.maps:
             save_maps(outcomes, a.png, period, a.grid, planned)
     if a.markdown:
         print(markdown(by_period, planned))
