@@ -26,7 +26,7 @@ def e3(tr) -> tuple[float, float, float]:
     return cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct
 
 
-@helper
+@stage
 def euler_rates(phi, theta, dphi, dtheta, dpsi):
     """ω = Q η̇ (25) and Q̇ η̇, for roll-pitch-yaw angles (model.euler_rate_matrix[_dot])."""
     cf, sf, ct, st = math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta)

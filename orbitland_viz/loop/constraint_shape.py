@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .jit import stage
+from .jit import helper, stage
 from .series_tables import DEGREE
 
 #: The rows of the series array that travels beside a :class:`ConstraintShape`: Chebyshev
@@ -105,7 +105,7 @@ class ShapeAt(NamedTuple):
 NO_SHAPE_AT = ShapeAt(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@stage
+@helper
 def at(shape, series, x):
     """The :class:`ShapeAt` of λ = x, from the table of u's panel (series_tables: within
     1e-13 of each global series' largest value): the five rows' short Clenshaw
@@ -137,7 +137,7 @@ def at(shape, series, x):
                    (v * q1 - q2 + series[row, Q]) * b)
 
 
-@stage
+@helper
 def tilt_terms(shape, here, scale, g):
     """f(λ), f′(λ), f″(λ) of f = atan(scale·s(λ)) and h(λ)·scale, at the λ of ``here``
     (a :class:`ShapeAt`)."""
@@ -170,7 +170,7 @@ def continued_energy(shape, h_e, s_e, d_e, dl, g):
         d_e - nu0) * eps * (a - eps * (1.0 - ex)))
 
 
-@stage
+@helper
 def energy(shape, here, scale, g):
     """h(λ)·scale at the λ of ``here`` alone (the lock's I'): :func:`tilt_terms`' h, bit
     for bit."""

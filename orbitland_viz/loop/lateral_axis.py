@@ -34,7 +34,7 @@ class LateralAxis(NamedTuple):
     estimated: bool = False
 
 
-@helper
+@stage
 def harmonic_motion(lat, rows, omega, ts, belief, k):
     """(λ_y, λ̇_y, r, ṙ, r̈) with ``harmonics_y``: r = λ̈_y*/a, each term
     A sin(kωt + ϑ) differentiated n times as A (kω)ⁿ sin(kωt + ϑ + nπ/2). The amplitudes
@@ -66,6 +66,12 @@ def feed_forward(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta):
     phases (read when ``lat.estimated``)."""
     if not lat.enabled:
         return 0.0
+    return lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta)
+
+
+@helper
+def lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta):
+    """:func:`feed_forward` with the lateral axis on."""
     j = lat.index
     # the planar orbit: λ_y*(t_s) and the tilt that makes ÿ = λ̈_y* (a feed-forward on
     # the schedule, not a constraint), r = λ̈_y*/a, angle atan(r)

@@ -73,7 +73,7 @@ def gain_rows(tab: np.ndarray, ts: float, period: float, out: np.ndarray) -> Non
                   + h11 * tab[i1, ncol + j])
 
 
-@helper
+@stage
 def grid_weight(grid: np.ndarray, x: float) -> tuple[int, float]:
     """(i, f): x between grid[i] and grid[i+1] at fraction f, clamped to the grid's ends."""
     n = grid.shape[0]

@@ -15,7 +15,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from .attitude import e3
-from .jit import stage
+from .jit import helper, stage
 
 
 class DisturbanceObserver(NamedTuple):
@@ -65,14 +65,20 @@ def predict(dob, v_hat, d_hat, ring, u, v0, mass, trig, k, dt, g):
     by ~10 %).
     """
     if dob.l2 > 0.0:
-        cf, ct = trig[0], trig[2]
-        n = ring.shape[0]
-        slot = k % n
-        ring[slot, 0] = u
-        ring[slot, 1] = mass * (g - v0) / (cf * ct)
-        old = (k + 1) % n
-        u_z, u_h = ring[old, 0] / mass, ring[old, 1] / mass
-        m_x, m_y, m_z = e3(trig)
-        v_hat[0] += dt * (d_hat[0] - u_h * m_x)
-        v_hat[1] += dt * (d_hat[1] - u_h * m_y)
-        v_hat[2] += dt * (d_hat[2] + g - u_z * m_z)
+        predicted(v_hat, d_hat, ring, u, v0, mass, trig, k, dt, g)
+
+
+@helper
+def predicted(v_hat, d_hat, ring, u, v0, mass, trig, k, dt, g):
+    """:func:`predict` with the observer on."""
+    cf, ct = trig[0], trig[2]
+    n = ring.shape[0]
+    slot = k % n
+    ring[slot, 0] = u
+    ring[slot, 1] = mass * (g - v0) / (cf * ct)
+    old = (k + 1) % n
+    u_z, u_h = ring[old, 0] / mass, ring[old, 1] / mass
+    m_x, m_y, m_z = e3(trig)
+    v_hat[0] += dt * (d_hat[0] - u_h * m_x)
+    v_hat[1] += dt * (d_hat[1] - u_h * m_y)
+    v_hat[2] += dt * (d_hat[2] + g - u_z * m_z)

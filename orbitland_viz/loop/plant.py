@@ -39,7 +39,7 @@ class Plant(NamedTuple):
     windy: bool
 
 
-@helper
+@stage
 def _add_drag(s, kd, wx, wy, wz, out):
     """The drag acceleration −(c_d/m)(v − w) added to the velocity rows of ``out``."""
     out[6] -= kd * (s[6] - wx)

@@ -147,6 +147,13 @@ def believe(design, plate, est, sampling, samples, rows, estimate_out, omega0, t
     if not plate.enabled:
         return Belief(omega0, design.period, design.nu, design.amplitude,
                       omega0 * t + design.phase, False, 1.0, 1.0, 0.0), sampling
+    return estimate(design, plate, est, sampling, samples, rows, estimate_out, t, dt, k, g)
+
+
+@stage
+def estimate(design, plate, est, sampling, samples, rows, estimate_out, t, dt, k, g):
+    """:func:`believe` on the estimated plate: take the samples due by t into the filter
+    and believe its estimates, clamped to the design family's range."""
     two_pi = 2.0 * math.pi
     j_next, t_sample = sampling.next, sampling.last_time
     # every sample whose time has come (causal: none from the future)

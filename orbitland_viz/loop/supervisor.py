@@ -16,7 +16,7 @@ from typing import NamedTuple
 from . import constraint_shape as cs
 from . import deck_heave
 from .exits import TOUCHDOWN_BAND
-from .jit import stage
+from .jit import helper, stage
 
 
 class PhaseLock(NamedTuple):
@@ -111,6 +111,17 @@ def toward(seg: PlanState, rate: float, t: float):
     return seg.altitude - travel, -rate
 
 
+@helper
+def realized_phases(shape, series, here, belief, scale, x, xd, t):
+    """(θ_v, τ(θ_v), θ_plate) on the realized orbit of a general motion (harmonics only):
+    the vehicle's phase on its orbit scaled by ``scale`` = ν'/ν, and the plate's, from its
+    estimated angle or from t."""
+    ang_v, tau_v = cs.vehicle_phase(shape, series, here, x, xd, scale)
+    ang_p = (cs.orbit_angle(shape, series, belief.orbit_arg) if belief.estimated
+             else cs.plate_phase(shape, series, t, belief.omega))
+    return ang_v, tau_v, ang_p
+
+
 @stage
 def orbital_phases(lock, shape, series, here, belief, eps, x, xd, t):
     """(θ_v, τ(θ_v), δ): the vehicle's orbital phase, the time along the realized orbit
@@ -121,15 +132,39 @@ def orbital_phases(lock, shape, series, here, belief, eps, x, xd, t):
     om_v = omega * math.sqrt(1.0 + eps) if lock.enabled else omega
     tau_v = 0.0
     if shape.general:     # the phase on the realized orbit (its time parametrization)
-        ang_v, tau_v = cs.vehicle_phase(shape, series, here, x, xd,
-                                        1.0 + eps if lock.enabled else 1.0)
-        ang_p = (cs.orbit_angle(shape, series, belief.orbit_arg) if belief.estimated
-                 else cs.plate_phase(shape, series, t, omega))
+        ang_v, tau_v, ang_p = realized_phases(shape, series, here, belief,
+                                              1.0 + eps if lock.enabled else 1.0, x, xd, t)
     else:                 # the plate's phase: ωt + ϑ, or the estimate φ̂(t)
         ang_v = math.atan2(x, xd / om_v)
         ang_p = belief.phase
     two_pi = 2.0 * math.pi
     return ang_v, tau_v, (ang_v - ang_p + math.pi) % two_pi - math.pi
+
+
+@helper
+def timed_touchdown(lock, plan, shape, deck, deck_table, seg, belief, t, k):
+    """(altitude held, t_go) when the lock is made with harmonics or a timed deck: the plan
+    pauses (less than a period) at its current altitude, then goes down at its rate, to
+    arrive at the heaving deck's crest (deck_heave), or else at the orbit's minimum, where
+    the realized orbit and the plate agree in position, velocity (both zero) and
+    acceleration (docs/harmonics.md). Over a sea it holds the clearance until GO."""
+    two_pi = 2.0 * math.pi
+    alt_freeze = toward(seg, plan.rate, t)[0]
+    t_start = max(t, plan.ramp_start)
+    t_arrive = t_start + (alt_freeze - plan.landing) / plan.rate
+    if deck.predicted:  # a sea: hold the clearance until a quiet window comes
+        return lock.hold_altitude, math.inf
+    if deck.timed:      # the touchdown is the plan's entry into the band
+        return alt_freeze, t_start + deck_heave.wait_for_crest(
+            deck_table, k, t, t_arrive - TOUCHDOWN_BAND / plan.rate, belief.period)
+    # touchdown is the moment the vehicle is within the band of the plate: with ż* fed
+    # forward (it follows the plan without lag) that moment is timed, lock.touchdown_height
+    # above the plate (loop.build.shaped_orbit_lock)
+    t_arrive = t_start + (alt_freeze - plan.landing - lock.touchdown_height) / plan.rate
+    # the plate's minimum: the design's t_min, or the estimated plate's next
+    t_min = (t + ((-belief.orbit_arg) % two_pi) / belief.omega if belief.estimated
+             else shape.t_min)
+    return alt_freeze, t_start + (t_min - t_arrive) % belief.period
 
 
 @stage
@@ -163,29 +198,8 @@ def lock_step(lock, plan, shape, here, deck, deck_table, st, seg, belief, delta,
     if not locked and dwell > 0 and dwell >= lock.dwell_steps:
         locked = True
         if shape.general or deck.timed:
-            # time the touchdown: the plan pauses (less than a period) at its current
-            # altitude, then goes down at its rate, to arrive at the heaving deck's crest
-            # (deck_heave), or else at the orbit's minimum, where the realized orbit and
-            # the plate agree in position, velocity (both zero) and acceleration
-            # (docs/harmonics.md)
-            alt_freeze = toward(seg, plan.rate, t)[0]
-            t_start = max(t, plan.ramp_start)
-            t_arrive = t_start + (alt_freeze - plan.landing) / plan.rate
-            if deck.predicted:  # a sea: hold the clearance until a quiet window comes
-                alt_freeze, t_go = lock.hold_altitude, math.inf
-            elif deck.timed:    # the touchdown is the plan's entry into the band
-                t_go = t_start + deck_heave.wait_for_crest(
-                    deck_table, k, t, t_arrive - TOUCHDOWN_BAND / plan.rate, belief.period)
-            else:
-                # touchdown is the moment the vehicle is within the band of the plate: with
-                # ż* fed forward (it follows the plan without lag) that moment is timed,
-                # lock.touchdown_height above the plate (loop.build.shaped_orbit_lock)
-                t_arrive = t_start + (alt_freeze - plan.landing
-                                      - lock.touchdown_height) / plan.rate
-                # the plate's minimum: the design's t_min, or the estimated plate's next
-                t_min = (t + ((-belief.orbit_arg) % two_pi) / belief.omega if belief.estimated
-                         else shape.t_min)
-                t_go = t_start + (t_min - t_arrive) % belief.period
+            alt_freeze, t_go = timed_touchdown(lock, plan, shape, deck, deck_table, seg,
+                                               belief, t, k)
     elif locked and (abs(d_f) > lock.unlock_factor * lock.tolerance
                      or abs(i_f) > lock.unlock_factor * lock.energy_tolerance):
         locked = False

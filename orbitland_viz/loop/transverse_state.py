@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 
 from . import constraint_shape as cs
-from .jit import stage
+from .jit import helper, stage
 
 
 @stage
@@ -36,7 +36,7 @@ def energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g):
     return xd * xd - lamd0 * lamd0 + g * belief.nu * (x * x - lam0 * lam0)
 
 
-@stage
+@helper
 def level_force(shape, tilt_ref, c, f2, nu_p, x, xd, factor):
     """The tilt reference φ* = atan(r·s(λ)) of a vehicle that follows a heaving deck
     (:func:`~orbitland_viz.loop.deck_heave.tilt_factor`, r(t) = g/(g + λ̂̈_z)), from the
