@@ -17,7 +17,8 @@ rounds, because this machine is noisy:
   dashboard's re-simulation), median, ms;
 - ``basin``: the ``--grid``² basin of paper case 1, phase-locked, on the default pool, s;
 - ``precompile``: ``orbitland precompile`` (its code path, ``numba_cache.warm``) on an
-  empty numba cache, a whole process, s.
+  empty numba cache, a whole process, s; its CPU seconds (``process_time``) are printed
+  below it, since on a loaded machine the wall time also measures the neighbours.
 
 Printed: each figure's median over the rounds for both variants and the ratio
 candidate/baseline; the target is a ratio ≤ 1.05.
@@ -48,7 +49,9 @@ assert ov.__file__.startswith(sys.argv[4]), ov.__file__
 s = ov.presets.get("paper-case1")
 if what == "precompile":
     from orbitland_viz.numba_cache import warm
-    t0 = time.perf_counter(); warm(); elapsed = time.perf_counter() - t0
+    c0 = time.process_time(); t0 = time.perf_counter(); warm()
+    elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
+    print("cpu:", json.dumps(cpu))
     if len(sys.argv) > 5:   # the stages' calls left in the driver's code (inlined: none)
         import re
         from orbitland_viz.loop.driver import closed_loop
@@ -93,7 +96,7 @@ def extract(commit: str, into: Path) -> Path:
 
 
 def measure(pkg_root: Path, cache: Path, what: str, repeats: int, grid: int,
-            calls: list | None = None) -> float:
+            calls: list | None = None, cpu: list | None = None) -> float:
     env = dict(os.environ, PYTHONPATH=str(pkg_root), NUMBA_CACHE_DIR=str(cache))
     if what == "precompile":
         cache = Path(tempfile.mkdtemp(prefix="nbcold-", dir=cache.parent))
@@ -106,6 +109,8 @@ def measure(pkg_root: Path, cache: Path, what: str, repeats: int, grid: int,
     for line in out.stdout.splitlines():
         if calls is not None and line.startswith("calls: "):
             calls.extend(json.loads(line[len("calls: "):]))
+        if cpu is not None and line.startswith("cpu: "):
+            cpu.append(json.loads(line[len("cpu: "):]))
     return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -127,6 +132,7 @@ def main(argv: list[str] | None = None) -> int:
         caches[name] = tmp / f"nb-{name}"
         caches[name].mkdir()
     got: dict[str, dict[str, list[float]]] = {f: {v: [] for v in variants} for f in args.only}
+    cpu: dict[str, list[float]] = {v: [] for v in variants}   # precompile's CPU seconds
     print(f"baseline {commit[:10]} ({variants['baseline']}) against this checkout; "
           f"load {os.getloadavg()[0]:.2f}", flush=True)
     t_start = time.perf_counter()
@@ -135,7 +141,7 @@ def main(argv: list[str] | None = None) -> int:
         for what in args.only:
             for name in order + order[::-1]:             # ABBA within the round
                 got[what][name].append(measure(variants[name], caches[name], what,
-                                               args.repeats, args.grid))
+                                               args.repeats, args.grid, cpu=cpu[name]))
     print(f"{'figure':<12} {'baseline':>12} {'stages':>12} {'ratio':>7}  target ≤ {TARGET}")
     summary = {}
     worst = 0.0
@@ -151,6 +157,12 @@ def main(argv: list[str] | None = None) -> int:
               f"{', '.join(f'{x:.3g}' for x in got[what]['stages'])})")
         summary[what] = {"baseline": b, "stages": c, "ratio": ratio,
                          "samples": got[what]}
+    if "precompile" in args.only:
+        b, c = statistics.median(cpu["baseline"]), statistics.median(cpu["stages"])
+        print(f"{'(its CPU)':<12} {b:>9.3f} s  {c:>9.3f} s  {c / b:>7.3f}  (process_time of "
+              f"the compiling process)")
+        summary["precompile_cpu"] = {"baseline": b, "stages": c, "ratio": c / b,
+                                     "samples": cpu}
     print(f"({time.perf_counter() - t_start:.0f} s, load {os.getloadavg()[0]:.2f})")
     if "precompile" in args.only:
         # numba inlines the stages: check it, on the code of a fresh compile
