@@ -17,8 +17,11 @@
   and the harmonics' code inlined, took 1305 statements and most of the inlining pass).
   A helper has its own cost too (~0.1 s of CPU for the smallest, and its code is
   generated again where it is linked in), so code of a few lines stays inlined, and a
-  helper does not call helpers of its own when a stage would do (the estimator's step was
-  1.2 s as a helper that called the filter's helpers, 0.1 s inlined).
+  helper does not call helpers of its own when a stage would do (``plate_belief.estimate``
+  cost 1.16 s of CPU as a helper calling the filter's helpers; copying it inline, 0.11 s).
+  Measured on the deck's code: the inlining pass fell by ~2 s of CPU and the new helpers
+  took about as much, so the cold compile stayed where it was (0.98 of main's); the rule
+  keeps the driver from growing as blocks times variables with each capability.
 
 docs/architecture.md ("Rules that keep it fast") lists every helper and gives the
 measurements.
