@@ -97,7 +97,9 @@ def closed_loop(x0, rec, work, out):
         ts, frac = modified_lqr.schedule_time(design, lock, flown, estimated,
                                               ctrl.phase_schedule, belief, guide, x, xd, t)
         ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, y_belief, k, belief.omega, ts,
-                                       meas, observed, d_hat[1], zeta)
+                                       meas, observed, d_hat[1], zeta,
+                                       (deck.level_force, factor[0], factor[1], factor[2],
+                                        g / (g + guide.heave_acc)))
         if estimated:
             modified_lqr.family_rows(periods, amplitudes, tables, frac, belief.period,
                                      belief.amplitude, rows, tmp_rows)

@@ -58,20 +58,27 @@ def harmonic_motion(lat, rows, omega, ts, belief, k):
 
 
 @stage
-def feed_forward(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta):
+def feed_forward(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta, heave):
     """ζ's lateral entries at schedule time ts; the steering row's feed-forward
     acceleration (0 when off). ``d_y`` is the observer's d̂_y, used when ``observed``;
     ``rows`` the harmonics of ``platform.harmonics_y`` (read when ``lat.harmonic``);
     ``belief`` the lateral belief's table, whose row k holds the estimated amplitudes and
-    phases (read when ``lat.estimated``)."""
+    phases (read when ``lat.estimated``); ``heave`` the deck's (levelled, r, ṙ, r̈, g/(g +
+    λ̂̈_z)), see :func:`lateral_entries`."""
     if not lat.enabled:
         return 0.0
-    return lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta)
+    return lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta,
+                           heave)
 
 
 @helper
-def lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta):
-    """:func:`feed_forward` with the lateral axis on."""
+def lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta, heave):
+    """:func:`feed_forward` with the lateral axis on.
+
+    A vehicle that follows the deck's heave (v1 = −λ̂̈_z) steers y with the lever
+    a·(g + λ̂̈_z)/g, as it tilts x (docs/deck.md): on a levelled periodic heave the angle's
+    tan is r_h·λ̈_y*/a with r_h = g/(g + λ̂̈_z) and its derivatives by the product rule;
+    the observer's angle is d̂_y·g/((g + λ̂̈_z)·a) on any heave."""
     j = lat.index
     # the planar orbit: λ_y*(t_s) and the tilt that makes ÿ = λ̈_y* (a feed-forward on
     # the schedule, not a constraint), r = λ̈_y*/a, angle atan(r)
@@ -86,11 +93,14 @@ def lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta):
         r = -omega * omega * ly / lat.lever
         rd = -omega * omega * lyd / lat.lever
         rdd = -omega * omega * r
+    levelled, rh, rhd, rhdd, ratio = heave
+    if levelled:
+        r, rd, rdd = r * rh, rd * rh + r * rhd, rdd * rh + 2.0 * rd * rhd + r * rhdd
     q1 = 1.0 + r * r
     zeta[j + 1] -= math.atan(r)
     zeta[j + 5] -= rd / q1
     zeta[9] = meas[1] - ly
     if observed:        # ÿ ≈ a·y_j: the steering angle that cancels d̂_y
-        zeta[j + 1] += d_y / lat.lever
+        zeta[j + 1] += d_y / lat.lever * ratio
     zeta[10] = meas[7] - lyd
     return rdd / q1 - 2.0 * r * rd * rd / (q1 * q1)
