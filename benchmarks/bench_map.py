@@ -85,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
         out["design"] = {k: v for k, v in d.items() if k != "baseline"}
         b = d["baseline"]
         print("design(), paper case 1 (cache bypassed)")
-        print(f"  (wall and thread CPU, medians of {d['repeats']} rounds of the three in turn)")
+        print(f"  (wall and thread CPU, medians of {d['repeats']}: design() in a row, then the "
+              f"solve and the baseline in turn)")
         print(f"  design() median          {d['design_ms']:8.2f} ms  (target <= 10 ms)"
               f"{'  MISSED' if d['design_ms'] > 10 else ''}; CPU {d['design_cpu_ms']:.2f} ms")
         print(f"  Riccati solve median     {d['riccati_ms']:8.2f} ms  (R(t) accuracy "

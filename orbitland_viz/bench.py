@@ -195,10 +195,10 @@ def _timed(fn: Callable[[], object]) -> tuple[float, float]:
 
 
 def bench_design(repeats: int = 20, quick: bool = False) -> dict:
-    """``design()`` (cache bypassed), its Riccati solve and the matched baseline, timed in
-    turn within each of ``repeats`` rounds, so that a burst of load on this shared machine
-    slows all three alike: the medians of wall and thread CPU time, and the ratios of
-    both."""
+    """``design()`` (cache bypassed) ``repeats`` times in a row, as a slider drag asks for
+    it; then its Riccati solve and the matched baseline timed in turn within each of
+    ``repeats`` rounds, so that a burst of load on this shared machine slows both alike:
+    the medians of wall and thread CPU time, and the ratios of both."""
     s = presets.get("paper-case1")
     d = pipeline.design(s)
     sysm = d.system
@@ -214,12 +214,13 @@ def bench_design(repeats: int = 20, quick: bool = False) -> dict:
                             methods=("DOP853",) if quick else BASELINE_METHODS)
     kw = base.pop("kw")
     calls = {
-        "design": lambda: pipeline.design(s, use_cache=False),
         "riccati": lambda: solve_periodic_riccati(sysm.A, sysm.B, d.theta, gamma,
                                                   sysm.period, rtol=pipeline.RICCATI_RTOL),
         "baseline": lambda: backward_integration(rhs, sysm.period, n, **kw),
     }
     times: dict[str, list[tuple[float, float]]] = {k: [] for k in calls}
+    times["design"] = [_timed(lambda: pipeline.design(s, use_cache=False))
+                       for _ in range(repeats)]
     for _ in range(repeats):
         for name, fn in calls.items():
             times[name].append(_timed(fn))
@@ -302,8 +303,8 @@ def main(repeats: int = 20, check: bool = False, quick: bool = False) -> int:
     missed = missed_targets(d, r)
     b = d["baseline"]
     print("design stage, paper case 1 (cache bypassed)")
-    print(f"  (wall and this thread's CPU time, medians of {d['repeats']} rounds of the three "
-          f"in turn)")
+    print(f"  (wall and this thread's CPU time, medians of {d['repeats']}: design() in a row, "
+          f"then the solve and the baseline in turn)")
     print(f"  design() median          {d['design_ms']:8.2f} ms   (target <= "
           f"{TARGETS['design_ms']:g} ms){_mark('design_ms', missed)}; CPU "
           f"{d['design_cpu_ms']:.2f} ms")

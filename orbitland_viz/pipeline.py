@@ -47,10 +47,11 @@ DECK_NAMES = ("platform_z", "deck_roll", "deck_pitch")
 #: κ2 in A(t) with ``control.kappa2 = "printed"``: the stray 1/2 of (36a)/(37b), ERRATA 6.
 PRINTED_KAPPA2_SCALE = 0.5
 RICCATI_RTOL = 1e-6   # the solver's estimate is ~5x cautious: the true error is ~6e-8
-#: Magnus steps of the Gramian (42): it decides controllability and is shown to 4 digits,
-#: and 64 steps give it to ~5e-8 relative on the paper's case (its smallest eigenvalue to
-#: ~6e-7) in half the time of transverse's default 128 (tests/test_design_stage.py).
-GRAMIAN_STEPS = 64
+#: Magnus steps of the Gramian (42): it decides controllability (against 1e-12 of its
+#: size) and is shown to 4 digits, and 32 steps give it to ~8e-7 relative on the paper's
+#: case (its smallest eigenvalue to ~1e-5) in a third of the time of transverse's default
+#: 128 (tests/test_transverse.py checks it against the ODE).
+GRAMIAN_STEPS = 32
 #: Rows formatted at a time by Run.write_csv: the export of MAX_STEPS samples never holds
 #: the whole text (≈ 200 MB) in memory.
 CSV_CHUNK_ROWS = 20_000
