@@ -219,6 +219,8 @@ def bench_design(repeats: int = 20, quick: bool = False) -> dict:
         "baseline": lambda: backward_integration(rhs, sysm.period, n, **kw),
     }
     times: dict[str, list[tuple[float, float]]] = {k: [] for k in calls}
+    for _ in range(3):      # warm: the first designs of a process build caches
+        pipeline.design(s, use_cache=False)
     times["design"] = [_timed(lambda: pipeline.design(s, use_cache=False))
                        for _ in range(repeats)]
     for _ in range(repeats):
