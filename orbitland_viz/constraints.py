@@ -246,7 +246,8 @@ def orbit(t: np.ndarray, amplitude: float, period: float, phase: float
     """λ*(t), λ̇*(t), λ̈*(t) of (34), the periodic solution of (33) with ν from T."""
     w = 2 * np.pi / period
     arg = w * np.asarray(t, dtype=float) + phase
-    return amplitude * np.sin(arg), amplitude * w * np.cos(arg), -amplitude * w**2 * np.sin(arg)
+    sin = np.sin(arg)              # once: a run's orbit is 60 001 samples
+    return amplitude * sin, amplitude * w * np.cos(arg), -amplitude * w**2 * sin
 
 
 def integral_of_motion_harmonic(lam, lamd, lam0: float, lamd0: float, nu: float):
