@@ -54,16 +54,19 @@ def _in_phase(t: float) -> tuple[float, float]:
     return 0.0, 1.0
 
 
-def _both(s: ov.Scenario, steps: int, offset=_offset):
-    """Run the readable and the compiled lock side by side: their outputs per step."""
+def _both(s: ov.Scenario, steps: int, offset=_offset, deck=None):
+    """Run the readable and the compiled lock side by side: their outputs per step.
+    ``deck``: (DeckHeave, its belief table) for a heaving deck (else the scenario's)."""
     p = s.platform
     params = landing.PhaseLockParams.from_scenario(s)
     task = s.task
+    deck, table = deck or build.deck_heave(s)
+    timing = landing.DeckTiming(table, deck.predicted) if deck.timed else None
     readable = landing.PhaseLock(params, DT, (task.start_altitude, task.landing_altitude,
-                                              task.ramp_start, task.ramp_end), p.period)
+                                              task.ramp_start, task.ramp_end), p.period,
+                                 timing)
     lock, plan = build.phase_lock(s), build.plan(task)
     shape, series = build.shape(None)
-    deck, table = build.deck_heave(s)
     st, seg = supervisor.start(plan)
     rows = []
     for k in range(steps):
@@ -262,3 +265,252 @@ def test_the_landing_bound_waits_for_the_later_of_the_hold_and_the_lock(case1):
         assert landing.landing_time_bound(s) == pytest.approx(want, rel=1e-12)
     # h = 0.1: the hold is reached at 41.8 s, after the lock's ~37.7 s; h = 1.2 before it
     assert task.ramp_start + (1.25 - 0.1) / rate > landing.lock_time_bound(p)
+
+
+# --- the heaving deck's timed touchdown, and the paper's ramp ------------------------------
+
+CREST = 1.3          # s: the believed heave's crests are at 1.3 s + k·T
+
+
+def _deck_table(s: ov.Scenario, steps: int, go=None) -> np.ndarray:
+    """A belief table (deck_belief's columns, row k at t = k·DT): a heave of 5 cm at the
+    plate's period with its crests at CREST + kT, or over a sea (``go``: the GO flag as a
+    function of t) no crest at all."""
+    from orbitland_viz import deck_belief as db
+
+    t = np.arange(steps) * DT
+    w = s.platform.omega
+    table = np.zeros((steps, 8))
+    table[:, db.HEAVE] = table[:, db.TRUTH] = 0.05 * np.cos(w * (t - CREST))
+    table[:, db.RATE] = -0.05 * w * np.sin(w * (t - CREST))
+    table[:, db.ACCELERATION] = -0.05 * w * w * np.cos(w * (t - CREST))
+    table[:, db.TO_CREST] = (CREST - t) % s.platform.period if go is None else np.nan
+    table[:, db.GO] = 1.0 if go is None else [1.0 if go(tk) else 0.0 for tk in t]
+    return table
+
+
+def _late(t: float) -> tuple[float, float]:
+    """Far out of phase until 6 s, in phase after: locked on the way to the hold altitude."""
+    return (2.5 if t < 6.0 else 0.0), 1.0
+
+
+def _wrapped(x: float, period: float) -> float:
+    return (x + 0.5 * period) % period - 0.5 * period
+
+
+@pytest.mark.parametrize("offset", [_in_phase, _late], ids=["before-the-ramp", "on-the-ramp"])
+def test_on_a_heaving_deck_the_descent_enters_the_band_at_a_crest(case1, offset):
+    """docs/deck.md §2: locked, the plan pauses at its altitude, then goes down at the
+    ramp's rate so that it enters the touchdown band (1 cm) at a crest of the heave; the
+    pause is shorter than a period. The readable lock with its DeckTiming and the compiled
+    supervisor agree step by step, and the controller is told the table's heave."""
+    from orbitland_viz import deck_belief as db
+    from orbitland_viz.loop import deck_heave
+
+    s = _scenario(case1)
+    steps = 1600
+    table = _deck_table(s, steps)
+    _, rows = _both(s, steps, offset, (deck_heave.DeckHeave(True, True, False), table))
+    task, period = s.task, s.platform.period
+    rate = landing.descent_rate(task)
+    for k, (got, st, guide, *_) in enumerate(rows):
+        assert got.locked == st.locked, k
+        assert got.altitude == pytest.approx(guide.altitude, abs=1e-12), k
+        assert got.altitude_rate == pytest.approx(guide.altitude_rate, abs=1e-12), k
+        assert guide.heaving
+        assert (guide.heave, guide.heave_rate, guide.heave_acc) == tuple(
+            table[k, [db.HEAVE, db.RATE, db.ACCELERATION]]), k
+    locked = [st.locked for _, st, *_ in rows]
+    t_lock = locked.index(True) * DT
+    assert all(locked[locked.index(True):])
+    # where the plan was when it locked: the start altitude before the ramp, else on the
+    # way down to the hold altitude
+    at_lock = (task.start_altitude if t_lock < task.ramp_start else
+               task.start_altitude - rate * (t_lock - task.ramp_start))
+    t_start = max(t_lock, task.ramp_start)
+    assert (t_lock < task.ramp_start) == (offset is _in_phase)
+    st = rows[-1][1]
+    assert st.alt_freeze == pytest.approx(at_lock, abs=1e-12)
+    assert 0.0 <= st.t_go - t_start < period
+    entry = st.t_go + (at_lock - task.landing_altitude - landing.TOUCHDOWN_BAND) / rate
+    assert _wrapped(entry - CREST, period) == pytest.approx(0.0, abs=1e-9)
+    # the plan: held at that altitude from the lock (or the ramp's start) until t_go,
+    # then down at the ramp's rate from the first control step at or after t_go
+    alt = np.array([g.altitude for _, _, g, *_ in rows])
+    t = np.arange(steps) * DT
+    pause = (t >= t_start) & (t < st.t_go)
+    assert pause.sum() >= 5 and np.all(alt[pause] == pytest.approx(at_lock, abs=1e-12))
+    after = t >= st.t_go
+    t_down = t[after][0]
+    assert t_down - st.t_go < DT
+    np.testing.assert_allclose(alt[after], at_lock - rate * (t[after] - t_down), atol=1e-9)
+
+
+def test_over_a_sea_the_plan_holds_the_clearance_until_go(case1):
+    """docs/deck.md §7: over a sea deck the lock sends the plan to the hold clearance and
+    holds it there until the table's GO; a GO before the clearance is reached is ignored."""
+    from orbitland_viz.loop import deck_heave
+
+    s = _scenario(case1)
+    steps = 1800
+    table = _deck_table(s, steps, go=lambda t: 10.0 <= t < 11.0 or t >= 16.0)
+    _, rows = _both(s, steps, _in_phase, (deck_heave.DeckHeave(True, True, True), table))
+    for k, (got, st, guide, *_) in enumerate(rows):
+        assert got.locked == st.locked, k
+        assert got.altitude == pytest.approx(guide.altitude, abs=1e-12), k
+        assert got.altitude_rate == pytest.approx(guide.altitude_rate, abs=1e-12), k
+    task = s.task
+    rate, hold = landing.descent_rate(task), task.landing_altitude + 1.0
+    st = rows[-1][1]
+    assert st.alt_freeze == hold and st.t_go == pytest.approx(16.0, abs=1e-12)
+    t_hold = task.ramp_start + (task.start_altitude - hold) / rate       # 13 s
+    alt = {round(k * DT, 2): g.altitude for k, (_, _, g, *_) in enumerate(rows)}
+    assert alt[10.5] == pytest.approx(task.start_altitude - rate * 5.5, abs=1e-12)
+    assert alt[t_hold] == alt[15.99] == hold
+    assert alt[17.0] == pytest.approx(hold - rate, abs=1e-12)
+    locked_at = [st.t_go for _, st, *_ in rows]
+    assert locked_at[1599] == math.inf and locked_at[1600] == pytest.approx(16.0)
+
+
+def test_the_paper_strategy_follows_the_ramp_and_measures_the_phase_on_the_plates_orbit(
+        case1):
+    """Without the lock: altitude* and its rate are AltitudePlan's (the ramp over
+    [ramp_start, ramp_end)), δ is measured with ω whatever ε the state holds, ν' = ν and
+    I' = 0; a still deck tells the controller no heave."""
+    from orbitland_viz.control import AltitudePlan
+
+    lock, plan = build.phase_lock(case1), build.plan(case1.task)
+    assert not lock.enabled
+    shape, series = build.shape(None)
+    deck, table = build.deck_heave(case1)
+    ref = AltitudePlan.from_task(case1.task)
+    p = case1.platform
+    st, seg = supervisor.start(plan)
+    st = st._replace(eps=0.5)
+    belief = plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, 0.4)
+    r0, r1 = case1.task.ramp_start, case1.task.ramp_end
+    for k, t in enumerate((0.0, r0 - 1e-9, r0, r0 + 1e-3, 0.5 * (r0 + r1), r1 - 1e-9, r1,
+                           r1 + 1.0)):
+        x, xd = 0.3, -0.2
+        st2, seg2, g = supervisor.supervise(lock, plan, shape, series, deck, table, st, seg,
+                                            belief, x, xd, t, k, G)
+        assert g.altitude == pytest.approx(-float(ref.z_ref(t)), abs=1e-12), t
+        assert g.altitude_rate == pytest.approx(-float(ref.z_ref_dot(t)), abs=1e-15), t
+        want = landing.wrap(math.atan2(x, xd / p.omega) - 0.4)
+        assert g.delta == pytest.approx(want, abs=1e-12)
+        assert g.phase == pytest.approx(math.atan2(x, xd / p.omega), abs=1e-12)
+        assert (g.nu_p, g.i_raw, g.orbit_time) == (p.nu, 0.0, 0.0)
+        assert (g.heaving, g.heave, g.heave_rate, g.heave_acc) == (False, 0.0, 0.0, 0.0)
+        assert st2 == st and seg2 == seg
+
+
+# --- the lock on a plate with harmonics (the realized orbit, loop.constraint_shape) --------
+
+def _harmonic():
+    """A plate with a second harmonic (not time-symmetric), phase-locked, and its realized
+    orbit (docs/harmonics.md)."""
+    from orbitland_viz import inverse_constraint
+
+    s = ov.Scenario(platform=ov.Platform(harmonics=((2, 0.075, 0.3),)),
+                    control=ov.Control(landing="phase-locked"))
+    p = s.platform
+    real = inverse_constraint.realize_cached(p.amplitude, p.period, p.phase, p.harmonics)
+    return s, real, *build.shape(real)
+
+
+def test_on_the_realized_orbit_the_phase_error_and_the_energy_error_vanish():
+    """A vehicle on the realized orbit at the plate's time: δ = 0 and τ(θ_v) is the time
+    since the orbit's minimum, measured on the ν' = ν(1 + ε) orbit when locking (there the
+    orbit's speed is √(1 + ε) times the design's at the same λ) and on the design's orbit
+    when not, against the plate's phase from its time or (estimated) from its angle; I' =
+    ẋ² − h'(x) = 0."""
+    s, real, shape, series = _harmonic()
+    p = s.platform
+    lock, plan = build.phase_lock(s), build.plan(s.task)
+    off = build.phase_lock(ov.Scenario())
+    deck, table = build.deck_heave(s)
+    st, seg = supervisor.start(plan)
+    eps = 0.15
+    st = st._replace(eps=eps)
+    for k, t in enumerate((0.4, 1.7, 3.1, 4.6)):
+        lam, lamd, _ = (float(v) for v in real.orbit(t))
+        since_min = (t - real.t_min) % p.period
+        arg = p.omega * (t - real.t_min)
+        for belief in (plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, 9.0),
+                       plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, 9.0, True,
+                                           orbit_arg=arg)):
+            for lk, scale in ((lock, 1.0 + eps), (off, 1.0)):
+                _, _, g = supervisor.supervise(lk, plan, shape, series, deck, table, st, seg,
+                                               belief, lam, lamd * math.sqrt(scale), t, k, G)
+                assert g.delta == pytest.approx(0.0, abs=1e-8), (t, lk.enabled)
+                assert _wrapped(g.orbit_time - since_min, p.period) == pytest.approx(
+                    0.0, abs=1e-8)
+                if lk.enabled:
+                    # the series' h against the orbit's λ̇²: 1e-4 of the orbit's gνA²
+                    assert g.i_raw == pytest.approx(0.0, abs=4e-5)
+                    assert g.nu_p == pytest.approx(p.nu * (1.0 + g_eps(lk, st, g)), rel=1e-12)
+                else:
+                    assert (g.nu_p, g.i_raw) == (p.nu, 0.0)
+        # off the orbit by 0.1 rad of plate phase later: δ is no longer 0
+        lam2, lamd2, _ = (float(v) for v in real.orbit(t + 0.1 / p.omega))
+        _, _, g = supervisor.supervise(off, plan, shape, series, deck, table, st, seg,
+                                       belief, lam2, lamd2, t, k, G)
+        assert abs(g.delta) > 0.05
+
+
+def g_eps(lock, st, g) -> float:
+    """ε after one step of the lock from ``st`` with δ = g.delta (b): the filter's output."""
+    cmd = lock.eps_max * math.tanh(-lock.gain * (g.delta + st.sig) / lock.eps_max)
+    return cmd + (st.eps - cmd) * lock.eps_keep
+
+
+@pytest.mark.parametrize("estimated", [False, True])
+def test_with_harmonics_the_lock_times_the_band_entry_at_the_orbits_minimum(estimated):
+    """docs/harmonics.md §6: locking, the plan pauses at its altitude and goes down so that
+    the vehicle enters the touchdown band (lock.touchdown_height = 1 cm above the plate,
+    with ż* fed forward) at the plate's minimum: the design's t_min + kT, or (estimated)
+    when the plate's angle from its minimum next comes round to 0. The pause is shorter than
+    a period and the plan then holds the frozen altitude until t_go."""
+    s, real, shape, series = _harmonic()
+    p = s.platform
+    lock, plan = build.phase_lock(s), build.plan(s.task)
+    assert lock.touchdown_height == landing.TOUCHDOWN_BAND
+    deck, table = build.deck_heave(s)
+    st, seg = supervisor.start(plan)
+    t = 7.3                                          # on the ramp toward the hold altitude
+    lam, lamd, _ = (float(v) for v in real.orbit(t))
+    arg = 2.2                                        # the estimated angle from the minimum
+    belief = plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, 0.0, estimated,
+                                 orbit_arg=arg if estimated else 0.0)
+    here = cs_at(shape, series, lam)
+    st = st._replace(dwell=lock.dwell_steps - 1)    # the last step of the dwell
+    k = 7300
+    for tk in (s.task.ramp_start, t):             # the segment toward the hold starts at r0
+        seg, _, _ = supervisor.plan_step(lock, plan, shape, deck, st, seg, tk)
+    st2, _, _ = supervisor.lock_step(lock, plan, shape, here, deck, table, st, seg, belief,
+                                     0.0, lam, lamd, t, k, G)
+    assert st2.locked and st2.dwell == lock.dwell_steps
+    rate = landing.descent_rate(s.task)
+    at = s.task.start_altitude - rate * (t - s.task.ramp_start)
+    assert st2.alt_freeze == pytest.approx(at, abs=1e-12)
+    assert 0.0 <= st2.t_go - t < p.period
+    entry = st2.t_go + (at - s.task.landing_altitude - landing.TOUCHDOWN_BAND) / rate
+    t_min = t + (-arg % (2 * math.pi)) / p.omega if estimated else real.t_min
+    assert _wrapped(entry - t_min, p.period) == pytest.approx(0.0, abs=1e-9)
+    # the plan (called at the same step, as the loop does) holds the frozen altitude
+    # until t_go, then goes down at the ramp's rate
+    seg, alt, r = supervisor.plan_step(lock, plan, shape, deck, st2, seg, t)
+    assert (seg.target, alt, r) == (at, pytest.approx(at, abs=1e-12), 0.0)
+    for tk in (t + 0.5 * (st2.t_go - t), st2.t_go - 1e-6):
+        _, alt, r = supervisor.plan_step(lock, plan, shape, deck, st2, seg, tk)
+        assert (alt, r) == (pytest.approx(at, abs=1e-5), 0.0)
+    seg2, alt, r = supervisor.plan_step(lock, plan, shape, deck, st2, seg, st2.t_go)
+    assert (seg2.target, seg2.time, r) == (s.task.landing_altitude, st2.t_go, -rate)
+    _, alt, r = supervisor.plan_step(lock, plan, shape, deck, st2, seg2, st2.t_go + 1.0)
+    assert r == -rate and alt == pytest.approx(at - rate, abs=1e-12)
+
+
+def cs_at(shape, series, x):
+    from orbitland_viz.loop import constraint_shape as cs
+
+    return cs.at(shape, series, x)
