@@ -102,15 +102,11 @@ def _frames_at(run: Run, idx: np.ndarray) -> SceneFrames:
 
 
 def node_specs(run: Run) -> tuple[NodeSpec, ...]:
-    """The run's scene nodes, with the same arguments as the dashboard's SceneView."""
+    """The run's scene nodes, as the dashboard's SceneView builds them
+    (:func:`scene_model.run_nodes`: with harmonics the realized orbit's range, on a moving
+    deck its pad or hull)."""
     outline = _frames_at(run, scene_model.even_indices(len(run.t), OUTLINE_POINTS))
-    return scene_model.scene_nodes(
-        outline,
-        amplitude=run.scenario.platform.amplitude,
-        orbit_altitude=run.scenario.task.start_altitude,
-        plate_size=run.scenario.task.plate_size,
-        trail_max_points=TRAIL_MAX_POINTS,
-    )
+    return scene_model.run_nodes(run, outline, TRAIL_MAX_POINTS)
 
 
 def replay_frames(run: Run, fps: float = DEFAULT_FPS) -> tuple[np.ndarray, SceneFrames]:
