@@ -433,12 +433,14 @@ def test_on_the_realized_orbit_the_phase_error_and_the_energy_error_vanish():
     eps = 0.15
     st = st._replace(eps=eps)
     for k, t in enumerate((0.4, 1.7, 3.1, 4.6)):
-        lam, lamd, _ = (float(v) for v in real.orbit(t))
-        since_min = (t - real.t_min) % p.period
-        arg = p.omega * (t - real.t_min)
-        for belief in (plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, 9.0),
-                       plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, 9.0, True,
-                                           orbit_arg=arg)):
+        # the design's plate at t, or an estimated one 0.7 s further on its orbit
+        ahead = t + 0.7
+        for belief, tv in ((plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, 9.0), t),
+                           (plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, 9.0,
+                                                True, orbit_arg=p.omega * (ahead - real.t_min)),
+                            ahead)):
+            lam, lamd, _ = (float(v) for v in real.orbit(tv))
+            since_min = (tv - real.t_min) % p.period
             for lk, scale in ((lock, 1.0 + eps), (off, 1.0)):
                 _, _, g = supervisor.supervise(lk, plan, shape, series, deck, table, st, seg,
                                                belief, lam, lamd * math.sqrt(scale), t, k, G)
@@ -451,8 +453,8 @@ def test_on_the_realized_orbit_the_phase_error_and_the_energy_error_vanish():
                     assert g.nu_p == pytest.approx(p.nu * (1.0 + g_eps(lk, st, g)), rel=1e-12)
                 else:
                     assert (g.nu_p, g.i_raw) == (p.nu, 0.0)
-        # off the orbit by 0.1 rad of plate phase later: δ is no longer 0
-        lam2, lamd2, _ = (float(v) for v in real.orbit(t + 0.1 / p.omega))
+        # 0.1 rad of plate phase later on the orbit: δ is no longer 0
+        lam2, lamd2, _ = (float(v) for v in real.orbit(tv + 0.1 / p.omega))
         _, _, g = supervisor.supervise(off, plan, shape, series, deck, table, st, seg,
                                        belief, lam2, lamd2, t, k, G)
         assert abs(g.delta) > 0.05

@@ -262,6 +262,56 @@ def test_the_ghost_follows_the_pinned_runs_pose_at_the_shared_time(server, run1,
                                F * run1.state[10, :3], atol=1e-6)
 
 
+def test_the_scene_is_lit_without_an_environment_map(server):
+    """scene.py's Look: no HDR environment map (the canvas is opaque at once in software
+    WebGL), viser's directional lights with shadows, and a hemisphere light, sky white and
+    ground grey, somewhat brighter than the default 1."""
+    scene.SceneView(server)
+    env = h.messages_named(server, "EnvironmentMapMessage")[-1]
+    assert env.hdri_data is None
+    lights = h.messages_named(server, "EnableLightsMessage")[-1]
+    assert lights.enabled is True and lights.cast_shadow is True
+    sky = h.scene_node_message(server, "/lights/sky")
+    assert type(sky).__name__ == "HemisphereLightMessage"
+    assert tuple(sky.props.sky_color) == (255, 255, 255)
+    ground = np.asarray(sky.props.ground_color)
+    assert np.ptp(ground) <= 16 and ground.min() >= 64 and ground.max() <= 192     # grey
+    assert 1.0 < sky.props.intensity < 2.0
+
+
+def test_the_ghost_is_see_through_casts_no_shadow_and_its_trail_is_drawn_in_pixels(
+        server, run1, short):
+    """The ghost's quadrotor is the tinted, translucent GLB and neither casts nor receives
+    a shadow (a see-through vehicle with a solid shadow reads as a second vehicle); its
+    trail is the ghost's colour, in screen pixels like the run's own (LINE_STYLES), through
+    the pinned run's outline positions. Pinning again replaces the trail, not the mesh."""
+    view = scene.SceneView(server)
+    view.show(run1)
+    view.show_ghost(short)
+    quad = h.scene_node_message(server, "/ghost/quadrotor")
+    assert bytes(quad.props.glb_data) == scene.ghost_glb()
+    assert quad.props.cast_shadow is False and quad.props.receive_shadow is False
+    own = h.scene_node_message(server, "/quadrotor")
+    assert own.props.cast_shadow is True and bytes(own.props.glb_data) != scene.ghost_glb()
+    trail = h.scene_node_message(server, "/ghost/trail")
+    np.testing.assert_array_equal(np.asarray(trail.props.colors).reshape(-1, 3)[0],
+                                  scene.GHOST_TRAIL_RGB)
+    assert trail.props.thickness == scene.GHOST_TRAIL_PX
+    assert trail.props.thickness_units == "screen"
+    want = scene_model.outline_frames(short, scene.TRAIL_MAX_POINTS).quadrotor_positions
+    pts = np.asarray(trail.props.points, dtype=float)
+    assert pts.shape == (len(want) - 1, 2, 3)
+    np.testing.assert_allclose(pts[-1, 1], want[-1], atol=1e-6)
+    ghost = view.handles["/ghost/quadrotor"]
+    view.show_ghost(run1)
+    assert view.handles["/ghost/quadrotor"] is ghost
+    assert view.ghost_track is not None and view.ghost_track.end == run1.t[-1]
+    view.clear_ghost()
+    assert not set(scene.GHOST_NODES) & h.scene_node_names(server)
+    view.clear_ghost()                   # nothing pinned: nothing to remove, no error
+    assert view.ghost_track is None
+
+
 def test_pose_track_clamps_and_takes_the_sample_at_or_before():
     t = np.array([0.0, 0.5, 1.0, 1.5])
     track = scene.PoseTrack(SimpleNamespace(t=t, scenario=SimpleNamespace(
