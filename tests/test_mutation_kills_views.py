@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 from types import SimpleNamespace
 
 import dashboard_helpers as h
@@ -24,6 +25,28 @@ from orbitland_viz.dashboard import plots, scene, share_panel
 
 F = np.array([1.0, -1.0, -1.0])          # NED → z-up on positions (ERRATA 10)
 
+#: The modules these tests hold; the runs they are fed come from code outside them.
+VIEW_MODULES = tuple(f"orbitland_viz.dashboard.{m}." for m in ("plots", "scene",
+                                                                 "share_panel"))
+
+
+def _runs() -> dict[str, ov.Run]:
+    """run1 (case 1), pinned (another start, the same time base) and short (its first
+    10 s: a ghost that covers only the start of run1's times)."""
+    case1 = ov.presets.get("paper-case1")
+    design = ov.design(case1)
+    return {"run1": ov.run(case1),
+            "pinned": ov.run(case1.with_values("initial_state.x", -0.2), design_result=design),
+            "short": ov.run(case1.with_values("task.duration", 10.0), design_result=design)}
+
+
+# Under `make mutate` with these tests (docs/mutation_testing.md) the runs are made once,
+# when mutmut's fork server collects the tests, and every mutant's process inherits them:
+# made per mutant they cost about a second each. Only a mutant of a view module uses them (see
+# runs); one of the code that makes the runs gets fresh ones.
+_WARM = (_runs() if "test_mutation_kills_views" in os.environ.get("ORBITLAND_MUTATE_TESTS", "")
+         else None)
+
 
 @pytest.fixture(scope="module")
 def server():
@@ -33,15 +56,25 @@ def server():
 
 
 @pytest.fixture(scope="module")
-def pinned(case1, design1):
-    """Case 1 with another start: the same time base as run1, other numbers."""
-    return ov.run(case1.with_values("initial_state.x", -0.2), design_result=design1)
+def runs() -> dict[str, ov.Run]:
+    if _WARM is not None and os.environ.get("MUTANT_UNDER_TEST", "").startswith(VIEW_MODULES):
+        return _WARM
+    return _runs()
 
 
 @pytest.fixture(scope="module")
-def short(case1, design1):
-    """The first 10 s of case 1: the ghost then covers only the start of run1's times."""
-    return ov.run(case1.with_values("task.duration", 10.0), design_result=design1)
+def run1(runs):
+    return runs["run1"]
+
+
+@pytest.fixture(scope="module")
+def pinned(runs):
+    return runs["pinned"]
+
+
+@pytest.fixture(scope="module")
+def short(runs):
+    return runs["short"]
 
 
 # --- plots ---------------------------------------------------------------------------------
