@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
+import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -67,3 +70,56 @@ def test_the_sweep_is_its_strategy_its_duration_and_distinct_seeds(sweep):
     # every outcome is there, and no two runs alike (identical rows would hide a mixed-up row)
     assert set(res.status) == {basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN}
     assert len(set(np.round(res.offset[np.isfinite(res.offset)], 9))) == 3
+
+
+def test_a_cancelled_sweep_keeps_what_ran_and_leaves_the_rest_not_run(case1):
+    """Cancelled after its first chunk of two: those two runs are there (a code, a
+    simulation status), the other two are NOT_RUN with NaN figures, simulation status −1
+    and not non-finite; progress was told 0 and 2 of 4; the sweep says it is incomplete,
+    and its elapsed time is the call's."""
+    stop = threading.Event()
+    told = []
+
+    def progress(done, total):
+        told.append((done, total))
+        if done >= 2:
+            stop.set()
+
+    t0 = time.perf_counter()
+    res = montecarlo.run(case1, {"thrust_gain_error": 0.2}, 4, duration=10.0, seed=3,
+                         workers=1, chunk_size=2, progress=progress, cancel=stop)
+    wall = time.perf_counter() - t0
+    assert not res.complete and told == [(0, 4), (2, 4)]
+    assert 0.0 < res.elapsed <= wall
+    ran, rest = slice(0, 2), slice(2, 4)
+    assert set(res.status[ran]) <= {basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN}
+    assert np.all(res.sim_status[ran] == basin.SIM_STATUS.index("ok"))
+    assert np.all(res.status[rest] == basin.NOT_RUN)
+    for name in ("offset", "rel_speed", "touchdown_time"):
+        assert np.isnan(getattr(res, name)[rest]).all(), name
+    assert np.all(res.sim_status[rest] == -1) and not res.nonfinite.any()
+
+
+class _Recording(ThreadPoolExecutor):
+    """An executor that counts the chunks handed to it."""
+
+    def __init__(self):
+        super().__init__(max_workers=1)
+        self.chunks = 0
+
+    def submit(self, fn, *args, **kwargs):
+        self.chunks += 1
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_a_sweep_given_an_executor_runs_on_it_with_the_same_outcomes(case1):
+    """The runs go to the executor given (a Dask client's, say), one task per chunk, and
+    come back as the serial sweep's."""
+    spread = {"thrust_gain_error": 0.2}
+    serial = montecarlo.run(case1, spread, 2, duration=10.0, seed=4, workers=1)
+    with _Recording() as pool:
+        res = montecarlo.run(case1, spread, 2, duration=10.0, seed=4, executor=pool,
+                             chunk_size=1)
+    assert pool.chunks == 2 and res.complete
+    for name in ("status", "sim_status", "offset", "rel_speed", "touchdown_time"):
+        np.testing.assert_array_equal(getattr(res, name), getattr(serial, name), name)
