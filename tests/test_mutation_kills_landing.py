@@ -516,3 +516,39 @@ def cs_at(shape, series, x):
     from orbitland_viz.loop import constraint_shape as cs
 
     return cs.at(shape, series, x)
+
+
+def test_past_the_turning_point_the_energy_error_uses_the_continued_orbit():
+    """x past the realized orbit's λ_max: I' = ẋ² − (1 + ε)·h(x) with h the restoring
+    continuation of the realization (TiltSeries.energy), not the edge's value."""
+    s, real, shape, series = _harmonic()
+    p = s.platform
+    lock, plan = build.phase_lock(s), build.plan(s.task)
+    deck, table = build.deck_heave(s)
+    st, seg = supervisor.start(plan)
+    st = st._replace(eps=0.1)
+    belief = plate_belief.Belief(p.omega, p.period, p.nu, p.amplitude, 0.0)
+    for x in (real.tilt.hi + 0.05, real.tilt.lo - 0.07):
+        xd = 0.1
+        _, _, g = supervisor.supervise(lock, plan, shape, series, deck, table, st, seg,
+                                       belief, x, xd, 1.0, 100, G)
+        eps = g_eps(lock, st, g)
+        assert g.i_raw == pytest.approx(xd * xd - (1.0 + eps) * float(real.tilt.energy(x)),
+                                        abs=1e-9)
+        assert abs(float(real.tilt.energy(x)) - float(real.tilt.energy(
+            min(max(x, real.tilt.lo), real.tilt.hi)))) > 1e-3
+
+
+@pytest.mark.parametrize("dwell", [0.0, DT], ids=["no-dwell", "one-step"])
+def test_a_dwell_of_none_or_one_step_locks_at_the_first_step_inside(case1, dwell):
+    """control.lock_dwell may be 0 (or one step): then the lock comes at the first step
+    whose filtered δ and I' are inside their tolerances, never while they are outside."""
+    s = _scenario(case1).with_values("control.lock_dwell", dwell)
+    params, rows = _both(s, 1500, _late)
+    assert params.dwell_steps(DT) == round(dwell / DT)
+    locked = [st.locked for _, st, *_ in rows]
+    assert locked == [got.locked for got, *_ in rows]
+    dwell_count = [st.dwell for _, st, *_ in rows]
+    first = locked.index(True)
+    assert dwell_count[first] == 1 and all(d == 0 for d in dwell_count[:first])
+    assert first * DT > 6.0                       # after the script comes into phase

@@ -90,6 +90,12 @@ def test_nodes_follow_the_scene_model(recorded, short_run):
         (mat,) = obj["object"]["materials"]
         assert mat["color"] == notebook._hex(specs[name].color)
         assert obj["object"]["object"]["type"] == "Line"
+        # three.js (WebGL) takes float32 vertex positions, not float64
+        (geom,) = obj["object"]["geometries"]
+        pos = geom["data"]["attributes"]["position"]
+        assert pos["type"] == "Float32Array"
+        np.testing.assert_allclose(np.frombuffer(pos["array"].data, dtype=np.float32)
+                                   .reshape(-1, 3), specs[name].points, atol=1e-6)
 
 
 def test_meshes_are_the_trimesh_parts_with_their_colours(recorded):
