@@ -445,6 +445,8 @@ def test_on_the_realized_orbit_the_phase_error_and_the_energy_error_vanish():
                 _, _, g = supervisor.supervise(lk, plan, shape, series, deck, table, st, seg,
                                                belief, lam, lamd * math.sqrt(scale), t, k, G)
                 assert g.delta == pytest.approx(0.0, abs=1e-8), (t, lk.enabled)
+                # the series at x, for the transverse state of the same step
+                assert g.here == cs_at(shape, series, lam)
                 assert _wrapped(g.orbit_time - since_min, p.period) == pytest.approx(
                     0.0, abs=1e-8)
                 if lk.enabled:
