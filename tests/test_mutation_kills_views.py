@@ -345,6 +345,65 @@ def test_the_ghost_is_see_through_casts_no_shadow_and_its_trail_is_drawn_in_pixe
     assert view.ghost_track is None
 
 
+def test_a_new_result_redraws_only_the_nodes_whose_drawing_changed(server, run1, monkeypatch):
+    """scene.py: a node is sent again only when what it draws changed (its signature); a
+    static mesh that only moved is moved in place, a polyline whose points alone changed
+    gets them replaced, a grid that moved is drawn again where it now is. After a new
+    result the vehicle and the plate stand at the run's first sample."""
+    real = scene_model.run_nodes
+    specs: dict[str, scene_model.NodeSpec] = {}
+
+    def nodes(run, frames, n):
+        made = {sp.name: sp for sp in real(run, frames, n)}
+        return tuple(specs.get(name, sp) for name, sp in made.items())
+
+    monkeypatch.setattr(scene.scene_model, "run_nodes", nodes)
+    view = scene.SceneView(server)
+    view.show(run1)
+    first = dict(view.handles)
+    base = {sp.name: sp for sp in real(run1, scene_model.outline_frames(run1),
+                                       scene.TRAIL_MAX_POINTS)}
+    f0 = scene_model.run_frames(run1, slice(0, 1))
+    view.set_pose(scene.PoseTrack(run1), 500)
+    view.show(run1)                                    # the same run: nothing sent again
+    assert all(view.handles[k] is first[k] for k in first)
+    np.testing.assert_allclose(view.handles["/quadrotor"].position,
+                               f0.quadrotor_positions[0], atol=1e-6)
+    np.testing.assert_allclose(view.handles["/quadrotor"].wxyz, f0.quadrotor_wxyz[0],
+                               atol=1e-9)
+    np.testing.assert_allclose(view.handles["/platform"].position,
+                               f0.platform_positions[0], atol=1e-6)
+    # the track moved and turned, the orbit line got new points of the same shape, the
+    # ground moved by a cell
+    track, orbit, ground = base["/track"], base["/orbit"], base["/ground"]
+    specs["/track"] = dataclasses.replace(track, position=(0.3, 0.0, 0.0),
+                                          wxyz=(0.0, 0.0, 0.0, 1.0))
+    lift = np.array([0.0, 0.0, 0.1])
+    specs["/orbit"] = dataclasses.replace(orbit, points=orbit.points + lift)
+    specs["/ground"] = dataclasses.replace(ground, position=(
+        ground.position[0] + 0.25, ground.position[1], 0.0))
+    view.show(run1)
+    assert view.handles["/track"] is first["/track"]
+    np.testing.assert_allclose(view.handles["/track"].position, (0.3, 0.0, 0.0))
+    np.testing.assert_allclose(view.handles["/track"].wxyz, (0.0, 0.0, 0.0, 1.0))
+    assert view.handles["/orbit"] is first["/orbit"]
+    np.testing.assert_allclose(np.asarray(view.handles["/orbit"].points)[0, 0],
+                               orbit.points[0] + lift, atol=1e-6)
+    assert view.handles["/ground"] is not first["/ground"]
+    np.testing.assert_allclose(view.handles["/ground"].position, specs["/ground"].position)
+    assert h.scene_pose(server, "/ground")[0][0] == pytest.approx(
+        ground.position[0] + 0.25)
+    # another colour or another mesh: sent again; the vehicle, unchanged, is not
+    moved = dict(view.handles)
+    specs["/orbit"] = dataclasses.replace(specs["/orbit"], color=(1, 2, 3))
+    specs["/track"] = dataclasses.replace(specs["/track"], params={"length": 3.0})
+    view.show(run1)
+    assert view.handles["/orbit"] is not moved["/orbit"]
+    assert view.handles["/track"] is not moved["/track"]
+    assert view.handles["/quadrotor"] is first["/quadrotor"]
+    assert view.handles["/platform"] is first["/platform"]
+
+
 def test_pose_track_clamps_and_takes_the_sample_at_or_before():
     t = np.array([0.0, 0.5, 1.0, 1.5])
     track = scene.PoseTrack(SimpleNamespace(t=t, scenario=SimpleNamespace(
