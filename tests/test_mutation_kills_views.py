@@ -593,3 +593,78 @@ def test_a_refused_file_name_or_upload_names_its_field_its_value_and_why(server,
         assert "bytes>" not in calls.refused[-1]
     finally:
         panel.stop()
+
+
+def _refusals(calls, n: int) -> list[str]:
+    """The panel's refusals once there are ``n`` of them (they come from a thread)."""
+    import time
+
+    deadline = time.monotonic() + 10.0
+    while len(calls.refused) < n and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return calls.refused
+
+
+def test_an_upload_over_the_cap_is_dropped_when_it_announces_or_outgrows_it(server, run1):
+    """share_panel.cap_uploads: a transfer announcing more than MAX_UPLOAD_BYTES, or more
+    parts than that size needs, is forgotten at once; one whose parts outgrow the cap is
+    forgotten then; each is refused with its announced size, the last good result kept.
+    At the cap, within it, and another button's upload are left to viser."""
+    panel, calls = _panel(server, run1)
+    button, cap = panel.upload_button, share_panel.MAX_UPLOAD_BYTES
+    names = []
+    try:
+        def start(name, size, parts=1):
+            names.append(name)
+            return h.simulate_upload_start(server, button, transfer=name, size=size,
+                                           parts=parts)
+
+        assert not start("over", cap + 1)
+        assert f"'<{cap + 1} bytes>': JSON must be at most {cap} bytes" in \
+            _refusals(calls, 1)[0]
+        assert _refusals(calls, 1)[0].startswith("configuration file: scenario")
+        assert start("edge", cap, parts=cap // 1024 + 2)
+        assert not start("parts", 100, parts=cap // 1024 + 3)
+        assert "'<100 bytes>'" in _refusals(calls, 2)[1]
+        # announced small, sent large (viser itself checks only once every part is in)
+        assert start("liar", 100, parts=3)
+        assert h.simulate_upload_part(server, button, transfer="liar", index=0,
+                                      content=b" " * cap)        # at the cap: kept
+        assert not h.simulate_upload_part(server, button, transfer="liar", index=1,
+                                          content=b" ")            # past it: dropped
+        assert "'<100 bytes>'" in _refusals(calls, 3)[2]
+        assert start("fine", 1000, parts=2)
+        assert h.simulate_upload_part(server, button, transfer="fine", index=0,
+                                      content=b" " * 500)
+        other = server.gui.add_upload_button("another")
+        names.append("elsewhere")
+        assert h.simulate_upload_start(server, other, transfer="elsewhere", size=cap + 2,
+                                       parts=2)
+        assert h.simulate_upload_part(server, other, transfer="elsewhere", index=0,
+                                      content=b" " * (cap + 1))
+        assert len(_refusals(calls, 3)) == 3 and calls.applied == []
+        other.remove()
+    finally:
+        for name in names:
+            h.drop_upload(server, name)
+        panel.stop()
+
+
+def test_a_refused_upload_is_told_to_its_browser_in_red_for_a_while(server, run1):
+    panel, calls = _panel(server, run1)
+    seen = []
+
+    class Client:
+        def add_notification(self, title, body, **kw):
+            seen.append((title, body, kw))
+
+    try:
+        assert not panel.load_upload(SimpleNamespace(name="x.json", content=b"{"), Client())
+        ((title, body, kw),) = seen
+        assert title == "Not loaded" and body.startswith("configuration file `x.json`: ")
+        assert kw["color"] == "red"
+        assert 5.0 <= kw["auto_close_seconds"] <= 30.0     # read, then out of the way
+        assert calls.refused[-1] == f"{body}. Nothing was loaded; the last good result " \
+                                    "stays on screen."
+    finally:
+        panel.stop()
