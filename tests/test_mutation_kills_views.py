@@ -31,13 +31,16 @@ VIEW_MODULES = tuple(f"orbitland_viz.dashboard.{m}." for m in ("plots", "scene",
 
 
 def _runs() -> dict[str, ov.Run]:
-    """run1 (case 1), pinned (another start, the same time base) and short (its first
-    10 s: a ghost that covers only the start of run1's times)."""
+    """run1 (case 1), pinned (another start, the same time base), short (its first 10 s: a
+    ghost that covers only the start of run1's times) and harmonic (2 s of a plate with a
+    second harmonic)."""
     case1 = ov.presets.get("paper-case1")
     design = ov.design(case1)
     return {"run1": ov.run(case1),
             "pinned": ov.run(case1.with_values("initial_state.x", -0.2), design_result=design),
-            "short": ov.run(case1.with_values("task.duration", 10.0), design_result=design)}
+            "short": ov.run(case1.with_values("task.duration", 10.0), design_result=design),
+            "harmonic": ov.run(case1.with_values("task.duration", 2.0).replace(
+                platform=ov.Platform(harmonics=((2, 0.075, 0.3),))))}
 
 
 # Under `make mutate` with these tests (docs/mutation_testing.md) the runs are made once,
@@ -213,6 +216,40 @@ def test_the_phase_portrait_is_the_trajectory_the_orbit_34_and_the_start(server,
     assert fig["layout"]["xaxis"]["title"]["text"] == "x (m)"
     assert fig["layout"]["yaxis"]["title"]["text"] == "ẋ (m/s)"
     assert not fig["layout"].get("annotations")
+
+
+def test_with_harmonics_the_portrait_adds_the_plates_own_curve_and_drops_it_after(
+        server, runs):
+    """A plate with harmonics: the orbit trace is the realized orbit (the design's), and a
+    fourth, dashed trace is the plate's own (λ*, λ̇*) over a period, written here from its
+    Fourier rows; a sine run shown next has the paper's three traces again."""
+    run = runs["harmonic"]
+    p = run.scenario.platform
+    portrait = plots.PhasePortrait(server.gui, run)
+    fig = json.loads(h.plotly_json(server, portrait.handle))
+    assert [tr["name"] for tr in fig["data"]] == [
+        "trajectory (x, ẋ)", plots.REALIZED_TRACE, "start", plots.PLATE_TRACE]
+    tt = np.linspace(0.0, p.period, 241)
+    w = p.omega
+    lam = p.amplitude * np.sin(w * tt + p.phase)
+    lamd = p.amplitude * w * np.cos(w * tt + p.phase)
+    for k, a, ph in p.harmonics:
+        lam = lam + a * np.sin(k * w * tt + ph)
+        lamd = lamd + a * k * w * np.cos(k * w * tt + ph)
+    plate = fig["data"][3]
+    np.testing.assert_allclose(h.plotly_array(plate["x"]), lam, atol=1e-5)
+    np.testing.assert_allclose(h.plotly_array(plate["y"]), lamd, atol=1e-5)
+    assert plate["line"]["dash"] == "dash" and plate["mode"] == "lines"
+    orbit = run.design.orbit(tt)
+    np.testing.assert_allclose(h.plotly_array(fig["data"][1]["x"]), orbit[0], atol=1e-5)
+    assert np.abs(h.plotly_array(fig["data"][1]["x"]) - lam).max() > 1e-3   # not the plate
+    portrait.show(runs["run1"])
+    fig = json.loads(h.plotly_json(server, portrait.handle))
+    assert [tr["name"] for tr in fig["data"]] == [
+        "trajectory (x, ẋ)", "orbit (λ*, λ̇*)", "start"]
+    portrait.show(run)                    # and back: the plate's trace once, not twice
+    fig = json.loads(h.plotly_json(server, portrait.handle))
+    assert [tr["name"] for tr in fig["data"]][3:] == [plots.PLATE_TRACE]
 
 
 def test_a_still_lateral_portrait_says_where_it_stays(server, run1):
