@@ -241,7 +241,7 @@ class RecordingWindow:
 
     def send(self, command: Any) -> None:
         import umsgpack
-        from meshcat.servers.tree import find_node
+        from meshcat.servers.tree import SceneTree, find_node
 
         data = command.lower()
         self.commands.append(data)
@@ -262,8 +262,8 @@ class RecordingWindow:
             if path:
                 parent = find_node(self.tree, path[:-1])
                 parent.pop(path[-1], None)
-            else:
-                self.tree = type(self.tree)()
+            else:       # a fresh tree, whose nodes make their children on demand
+                self.tree = SceneTree()
         else:
             raise ValueError(f"RecordingWindow cannot replay meshcat command {kind!r}")
 

@@ -279,6 +279,12 @@ def test_the_recording_window_forgets_a_deleted_node_and_refuses_the_unknown():
     assert {c["path"] for c in _embedded_commands(vis.window.get_scene())} == {"/meshcat/d"}
     vis.delete()
     assert _embedded_commands(vis.window.get_scene()) == []
+    vis["d"].set_object(box)
+    # a raw delete of the root (no Visualizer path is empty) empties the whole tree
+    vis.window.send(SimpleNamespace(lower=lambda: {"type": "delete", "path": ""}))
+    assert _embedded_commands(vis.window.get_scene()) == []
+    vis["e"].set_object(box)                      # an emptied scene takes new nodes
+    assert {c["path"] for c in _embedded_commands(vis.window.get_scene())} == {"/meshcat/e"}
     with pytest.raises(ValueError, match="cannot replay meshcat command 'capture_image'"):
         vis.window.send(SimpleNamespace(lower=lambda: {"type": "capture_image", "path": ""}))
     assert vis.window.web_url is None
