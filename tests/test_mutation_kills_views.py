@@ -8,6 +8,7 @@ against the run's own arrays. Fast enough for mutmut, which the live-app tests o
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import os
@@ -439,6 +440,78 @@ def test_a_new_result_redraws_only_the_nodes_whose_drawing_changed(server, run1,
     assert view.handles["/track"] is not moved["/track"]
     assert view.handles["/quadrotor"] is first["/quadrotor"]
     assert view.handles["/platform"] is first["/platform"]
+
+
+def test_each_node_is_drawn_as_its_spec_says(server, run1):
+    """The ground grid's size, cells and 1 m sections in the xy plane where the spec puts
+    it; the track where it is; the trail and the orbit in LINE_STYLES' colour and pixel
+    width, in screen units (visible at any zoom)."""
+    view = scene.SceneView(server)
+    assert view.framing is None and view.client_framings == {}
+    view.show(run1)
+    specs = {sp.name: sp for sp in map(scene._as_drawn, scene_model.run_nodes(
+        run1, scene_model.outline_frames(run1), scene.TRAIL_MAX_POINTS))}
+    grid, ground = h.scene_node_message(server, "/ground").props, specs["/ground"]
+    assert (grid.width, grid.height, grid.cell_size) == tuple(
+        ground.params[k] for k in ("width", "height", "cell_size"))
+    assert grid.section_size == 1.0 and grid.plane == "xy"
+    np.testing.assert_allclose(h.scene_pose(server, "/ground")[0], ground.position)
+    np.testing.assert_allclose(h.scene_pose(server, "/track")[0], specs["/track"].position)
+    for name, (rgb, px) in scene_model.LINE_STYLES.items():
+        line = h.scene_node_message(server, name).props
+        np.testing.assert_array_equal(np.asarray(line.colors).reshape(-1, 3)[0], rgb)
+        assert line.thickness == px and line.thickness_units == "screen", name
+        pts = np.asarray(line.points, dtype=float)
+        np.testing.assert_allclose(pts[0, 0], specs[name].points[0], atol=1e-6)
+
+
+class _Clients:
+    """A viser server as SceneView sees it, with browsers whose cameras the test reads."""
+
+    def __init__(self, srv, n: int):
+        self.scene, self.atomic = srv.scene, srv.atomic
+        self.clients = {i: SimpleNamespace(atomic=contextlib.nullcontext, camera=SimpleNamespace(
+            look_at=np.array([0.0, 0.0, 1.0]), position=np.array([1.0, -3.0, 2.0]),
+            up_direction=(0.0, 1.0, 0.0))) for i in range(n)}
+
+    def get_clients(self):
+        return self.clients
+
+
+def test_with_follow_on_every_camera_moves_with_the_deck_and_framing_points_them(server,
+                                                                                 run1):
+    """follow_deck: each client's camera (look-at and position) moves by the deck's
+    displacement between two poses shown, from the first pose after it is turned on; off,
+    nothing moves. frame_camera points a camera at the whole landing (the framing for
+    its aspect, or DEFAULT_ASPECT) and says which; before a run there is none."""
+    srv = _Clients(server, 2)
+    view = scene.SceneView(srv)
+    cam = srv.clients[1].camera
+    assert view.frame_camera(srv.clients[1]) is None and cam.up_direction == (0.0, 1.0, 0.0)
+    track = view.show(run1)
+    look0, pos0 = cam.look_at.copy(), cam.position.copy()
+    view.set_pose(track, 1000)                 # follow off: the cameras stay
+    np.testing.assert_array_equal(cam.look_at, look0)
+    view.follow_deck(True)
+    view.set_pose(track, 1000)                 # the first pose seen: nothing to follow yet
+    np.testing.assert_array_equal(cam.look_at, look0)
+    view.set_pose(track, 3000)
+    shift = F * np.array([run1.platform_x[3000] - run1.platform_x[1000], 0.0, 0.0])
+    for client in srv.clients.values():
+        np.testing.assert_allclose(client.camera.look_at, look0 + shift, atol=1e-6)
+        np.testing.assert_allclose(client.camera.position, pos0 + shift, atol=1e-6)
+    assert abs(shift[0]) > 0.1
+    view.set_pose(track, 3000)                 # the deck did not move: neither do they
+    np.testing.assert_allclose(cam.look_at, look0 + shift, atol=1e-6)
+    view.follow_deck(False)
+    view.set_pose(track, 1000)
+    np.testing.assert_allclose(cam.look_at, look0 + shift, atol=1e-6)
+    for aspect, want in ((None, scene.DEFAULT_ASPECT), (1.6, 1.6)):
+        got = view.frame_camera(cam_client := srv.clients[0], aspect, offset=0.3)
+        assert got == view.framing_for(want, offset=0.3) != view.framing_for(1.0)
+        c = cam_client.camera
+        assert (tuple(c.position), tuple(c.look_at), tuple(c.up_direction)) == (
+            tuple(got.position), tuple(got.look_at), tuple(got.up))
 
 
 def test_pose_track_clamps_and_takes_the_sample_at_or_before():
