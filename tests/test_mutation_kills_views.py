@@ -12,6 +12,7 @@ import contextlib
 import dataclasses
 import json
 import os
+import threading
 from types import SimpleNamespace
 
 import dashboard_helpers as h
@@ -777,4 +778,78 @@ def test_a_refused_upload_is_told_to_its_browser_in_red_for_a_while(server, run1
         assert calls.refused[-1] == f"{body}. Nothing was loaded; the last good result " \
                                     "stays on screen."
     finally:
+        panel.stop()
+
+
+def test_the_share_folder_shows_each_control_with_its_label_icon_and_hint(server, run1):
+    """What a user sees of the Share folder before doing anything: every button with its
+    label, an icon and a hint; the upload takes JSON only and says its cap in KiB; the
+    progress bar and the note hidden, the code folder closed and the compare one open; the
+    code field holds the scenario's code with its hint, the paste field is empty; Unpin is
+    disabled until something is pinned."""
+    panel, _ = _panel(server, run1)
+    try:
+        buttons = ((panel.replay_button, "Download HTML replay"),
+                   (panel.csv_button, "Download trajectories (CSV)"),
+                   (panel.summary_button, "Download run summary (JSON)"),
+                   (panel.config_button, "Download configuration (JSON)"),
+                   (panel.upload_button, "Load configuration (JSON)"),
+                   (panel.apply_button, "Apply code"), (panel.pin_button, "Pin current run"),
+                   (panel.unpin_button, "Unpin"))
+        for handle, label in buttons:
+            assert h.gui_prop(server, handle, "label") == label
+            assert h.gui_prop(server, handle, "_icon_html"), label
+            assert len(h.gui_prop(server, handle, "hint") or "") > 10, label
+        assert h.gui_prop(server, panel.upload_button, "mime_type") == "application/json,.json"
+        assert f"at most {share_panel.MAX_UPLOAD_BYTES // 1024} KiB." in h.gui_prop(
+            server, panel.upload_button, "hint")
+        assert h.gui_prop(server, panel.unpin_button, "disabled") is True
+        assert h.gui_prop(server, panel.pin_button, "disabled") is False
+        assert h.gui_prop(server, panel.progress, "visible") is False
+        assert h.gui_prop(server, panel.progress, "animated") is True
+        assert h.gui_prop(server, panel.note, "visible") is False
+        assert h.gui_prop(server, panel.code_text, "value") == share.encode(run1.scenario)
+        assert h.gui_prop(server, panel.code_text, "label") == "Code (copy)"
+        assert h.gui_prop(server, panel.code_text, "hint") == share_panel.CODE_HINT
+        assert h.gui_prop(server, panel.paste_text, "value") == ""
+        assert h.gui_prop(server, panel.paste_text, "label") == "Paste a code"
+        assert "?config=" in h.gui_prop(server, panel.paste_text, "hint")
+        folders = {m.props.label: m.props.expand_by_default
+                   for m in h.messages_named(server, "GuiFolderMessage")}
+        assert folders["Configuration code"] is False
+        assert folders["Compare with a pinned run"] is True
+        assert panel.replay_fps == ov.replay.DEFAULT_FPS
+    finally:
+        panel.stop()
+
+
+def test_exports_run_one_at_a_time_on_a_named_thread(server, run1):
+    """Building a download runs off the callback thread, on one "dashboard-export" thread:
+    a second export waits for the first (two HTML replays at once would need twice the
+    memory); the progress bar shows while either is pending."""
+    panel, _ = _panel(server, run1)
+    gate, seen = threading.Event(), []
+
+    def slow():
+        seen.append(("slow", threading.current_thread().name))
+        assert gate.wait(10.0)
+        return b"x"
+
+    def quick():
+        seen.append(("quick", threading.current_thread().name))
+        return b"y"
+
+    try:
+        first = panel._export(None, share_panel.CSV_NAME, slow, "busy 1")
+        second = panel._export(None, share_panel.SUMMARY_NAME, quick, "busy 2")
+        assert not second.done() and panel.progress.visible
+        assert [w for w, _ in seen] == ["slow"]
+        gate.set()
+        assert first.result(10.0) == b"x" and second.result(10.0) == b"y"
+        assert [w for w, _ in seen] == ["slow", "quick"]
+        assert all(name.startswith("dashboard-export") for _, name in seen)
+        assert not panel.progress.visible
+        assert not panel._replay_pending
+    finally:
+        gate.set()
         panel.stop()
