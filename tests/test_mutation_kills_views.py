@@ -554,6 +554,8 @@ def test_sizes_are_in_bytes_kilobytes_and_megabytes():
     assert [share_panel._size(n) for n in (0, 1023, 1024, 1024 * 1024 - 1, 1024 * 1024,
                                            int(2.5 * 1024 * 1024))] == \
         ["0 B", "1023 B", "1 kB", "1024 kB", "1.0 MB", "2.5 MB"]
+    # megabytes of 1024 × 1024 bytes: 1.1501 MiB shows as 1.2 MB
+    assert share_panel._size(int(1.1501 * 1024 * 1024)) == "1.2 MB"
 
 
 def test_the_compare_text_is_the_pinned_verdict_its_code_and_the_diff(run1, pinned):
@@ -852,4 +854,51 @@ def test_exports_run_one_at_a_time_on_a_named_thread(server, run1):
         assert not panel._replay_pending
     finally:
         gate.set()
+        panel.stop()
+
+
+def test_downloads_are_saved_at_once_and_a_failed_send_says_so(server, run1, short):
+    """Each download is sent for the browser to save at once, under its fixed name, and
+    the note says what was sent; a browser that has gone away is a note, not an error;
+    the HTML replay is built once at a time; an oversized upload's browser is told."""
+    panel, calls = _panel(server, short)
+    sent = []
+
+    class Client:
+        def send_file_download(self, name, content, **kw):
+            sent.append((name, bytes(content), kw))
+
+        def add_notification(self, title, body, **kw):
+            sent.append((title, body, kw))
+
+    class Gone:
+        def send_file_download(self, *a, **k):
+            raise ConnectionError("the page went away")
+
+    try:
+        data = panel.download_summary(Client())
+        assert sent[-1] == (share_panel.SUMMARY_NAME, data, {"save_immediately": True})
+        assert panel.note.content.startswith(f"Sent `{share_panel.SUMMARY_NAME}` (")
+        assert panel.download_summary(Gone()) == data
+        assert panel.note.content == (f"Sending `{share_panel.SUMMARY_NAME}` failed; is the "
+                                      "page still open?")
+        assert share_panel.send_download(Gone(), share_panel.CSV_NAME, b"x") is False
+        panel.replay_fps = 2.0
+        first = panel.download_replay(Client())
+        assert panel.download_replay(Client()) is None      # one at a time
+        assert panel.note.content == "The HTML replay is already being prepared…"
+        html = first.result(timeout=60)
+        assert sent[-1][0] == share_panel.REPLAY_NAME and sent[-1][1] == html
+        assert html.startswith(b"<!DOCTYPE html>") or b"<html" in html[:2000]
+        assert not panel._replay_pending and not panel.progress.visible
+        assert panel.download_replay(Client()).result(timeout=60) is not None   # again
+        panel._upload_too_large(70000, Client())
+        assert sent[-1][0] == "Not loaded" and "'<70000 bytes>'" in sent[-1][1]
+        assert "'<70000 bytes>'" in calls.refused[-1]
+        # a bad code's refusal carries share.decode's own reason
+        with pytest.raises(ov.ScenarioError) as why:
+            share.decode("ol1.nonsense")
+        assert not panel.apply_code("ol1.nonsense")
+        assert calls.refused[-1].startswith(f"configuration code: {why.value}. Nothing")
+    finally:
         panel.stop()
