@@ -13,6 +13,7 @@ import dataclasses
 import json
 import os
 import threading
+import time
 from types import SimpleNamespace
 
 import dashboard_helpers as h
@@ -902,3 +903,50 @@ def test_downloads_are_saved_at_once_and_a_failed_send_says_so(server, run1, sho
         assert calls.refused[-1].startswith(f"configuration code: {why.value}. Nothing")
     finally:
         panel.stop()
+
+
+def test_each_control_calls_its_action_for_the_browser_that_clicked(server, run1):
+    """The buttons' wiring: each download for the clicking browser, the upload with its
+    file and browser, Apply with the pasted text, Pin and Unpin; the code field puts an
+    edit back. Called as viser calls them, with an event naming the client."""
+    panel, calls = _panel(server, run1)
+    got = []
+    for name in ("download_replay", "download_csv", "download_summary", "download_config"):
+        setattr(panel, name, lambda client, name=name: got.append((name, client)))
+    panel.load_upload = lambda up, client: got.append(("load_upload", up, client))
+    panel.apply_code = lambda text: got.append(("apply_code", text))
+    client, upload = object(), SimpleNamespace(name="u.json", content=b"{}")
+
+    def click(handle, value=None):
+        (cb,) = handle._impl.update_cb
+        cb(SimpleNamespace(client=client, target=SimpleNamespace(value=value)))
+
+    try:
+        for handle in (panel.replay_button, panel.csv_button, panel.summary_button,
+                       panel.config_button):
+            click(handle)
+        click(panel.upload_button, upload)
+        panel.paste_text.value = "ol1.abc"
+        click(panel.apply_button)
+        click(panel.pin_button)
+        click(panel.unpin_button)
+        assert got == [("download_replay", client), ("download_csv", client),
+                       ("download_summary", client), ("download_config", client),
+                       ("load_upload", upload, client), ("apply_code", "ol1.abc")]
+        assert calls.pins == ["pin", "unpin"]
+    finally:
+        panel.stop()
+
+
+def test_stop_returns_at_once_and_drops_the_exports_not_started(server, run1):
+    panel, _ = _panel(server, run1)
+    gate = threading.Event()
+    running = panel._export(None, share_panel.CSV_NAME, lambda: gate.wait(10.0) and b"x",
+                            "busy")
+    queued = panel._export(None, share_panel.SUMMARY_NAME, lambda: b"y", "busy")
+    t0 = time.monotonic()
+    panel.stop()
+    assert time.monotonic() - t0 < 1.0          # not waiting for the running one
+    assert queued.cancelled() and not running.cancelled()
+    gate.set()
+    assert running.result(10.0) == b"x"
