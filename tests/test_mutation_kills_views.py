@@ -35,13 +35,14 @@ VIEW_MODULES = tuple(f"orbitland_viz.dashboard.{m}." for m in ("plots", "scene",
 
 def _runs() -> dict[str, ov.Run]:
     """run1 (case 1), pinned (another start, the same time base), short (its first 10 s: a
-    ghost that covers only the start of run1's times) and harmonic (2 s of a plate with a
-    second harmonic)."""
+    ghost that covers only the start of run1's times), longer (one sample more than short)
+    and harmonic (2 s of a plate with a second harmonic)."""
     case1 = ov.presets.get("paper-case1")
     design = ov.design(case1)
     return {"run1": ov.run(case1),
             "pinned": ov.run(case1.with_values("initial_state.x", -0.2), design_result=design),
             "short": ov.run(case1.with_values("task.duration", 10.0), design_result=design),
+            "longer": ov.run(case1.with_values("task.duration", 10.001), design_result=design),
             "harmonic": ov.run(case1.with_values("task.duration", 2.0).replace(
                 platform=ov.Platform(harmonics=((2, 0.075, 0.3),))))}
 
@@ -950,3 +951,85 @@ def test_stop_returns_at_once_and_drops_the_exports_not_started(server, run1):
     assert queued.cancelled() and not running.cancelled()
     gate.set()
     assert running.result(10.0) == b"x"
+
+
+def test_a_ghost_one_sample_shorter_than_the_run_is_interpolated_not_indexed(runs):
+    """The same-time-base shortcut needs the ghost to hold the run's last index: one sample
+    shorter, it is interpolated (and a gap after its end)."""
+    run, ghost = runs["longer"], runs["short"]
+    assert len(run.t) == len(ghost.t) + 1
+    idx = plots.decimation_indices(len(run.t))
+    x_chart = next(c for c in CHARTS if c.key == "x")
+    vx = plots.ghost_data(ghost, x_chart, run.t[idx], idx)[0]
+    assert np.isnan(vx[-1])
+    np.testing.assert_allclose(vx[:-1], ghost.state[idx[:-1], 0], atol=1e-12)
+
+
+def test_the_lateral_portrait_is_the_plates_lateral_orbit():
+    """axis "y": (y, ẏ) and λ_y*(t) = A_y sin(ωt + ϑ_y), λ̇_y* = A_y ω cos(ωt + ϑ_y) over a
+    period; every number to 5 decimals (10 µm), as sent."""
+    p = ov.Platform(amplitude_y=0.2, phase_y=0.4)
+    t = np.linspace(0.0, 3.0, 3001)
+    state = np.zeros((t.size, 12))
+    state[:, 1], state[:, 7] = 0.123456789 * np.sin(t), 0.987654321 * np.cos(t)
+    run = SimpleNamespace(scenario=ov.Scenario(platform=p), t=t, state=state)
+    d = plots.phase_data(run, axis="y")
+    tt = np.linspace(0.0, p.period, 241)
+    np.testing.assert_allclose(d["lam"], 0.2 * np.sin(p.omega * tt + 0.4), atol=5e-6)
+    np.testing.assert_allclose(d["lamdot"], 0.2 * p.omega * np.cos(p.omega * tt + 0.4),
+                               atol=5e-6)
+    idx = plots.decimation_indices(t.size, plots.PHASE_POINTS)
+    np.testing.assert_allclose(d["x"], state[idx, 1], atol=5e-6)
+    for key in ("x", "xdot", "lam", "lamdot"):
+        np.testing.assert_array_equal(d[key], np.round(d[key], 5))
+        assert not np.array_equal(d[key], np.round(d[key], 4)), key
+    np.testing.assert_array_equal(d["start"], state[0, [1, 7]])
+
+
+def test_still_means_every_trace_and_the_start_within_a_nanometre():
+    """still_note: the x-like values (trajectory, orbit, plate, start's x) and the ẋ-like
+    ones each span at most STILL_SPAN; the note names the start."""
+    z, half = np.zeros(4), np.full(4, 0.5)
+    d = {"x": z, "xdot": half, "lam": z, "lamdot": half, "plate": np.zeros((2, 0)),
+         "start": np.array([0.0, 0.5])}
+    assert plots.still_note(d, "y") == ("(y, ẏ) stays at its start (0, 0.5): nothing moves "
+                                        "on this axis in this setting")
+    assert plots.still_note({**d, "start": np.array([0.25, 0.5]), "x": z + 0.25,
+                             "lam": z + 0.25}, "x").startswith("(x, ẋ) stays at its start "
+                                                               "(0.25, 0.5)")
+    assert plots.still_note({**d, "plate": np.array([[0.0], [0.5]])}, "x") is not None
+    assert plots.still_note({**d, "plate": np.array([[0.1], [0.5]])}, "x") is None
+    assert plots.still_note({**d, "plate": np.array([[0.0], [0.6]])}, "x") is None
+    assert plots.still_note({**d, "start": np.array([0.0, 0.7])}, "x") is None
+    assert plots.still_note({**d, "start": np.array([0.3, 0.5])}, "x") is None
+
+
+def test_the_portrait_sends_every_trace_whole_and_keeps_one_plate_trace(server, runs):
+    run1, harmonic = runs["run1"], runs["harmonic"]
+    portrait = plots.PhasePortrait(server.gui, run1)
+    d = plots.phase_data(run1)
+    fig = json.loads(h.plotly_json(server, portrait.handle))
+    traj, orbit, start = fig["data"][:3]
+    np.testing.assert_allclose(h.plotly_array(traj["y"]), d["xdot"])
+    np.testing.assert_allclose(h.plotly_array(orbit["x"]), d["lam"])
+    assert h.plotly_array(start["y"]).tolist() == [d["start"][1]]
+    portrait.show(harmonic)
+    portrait.show(harmonic)
+    fig = json.loads(h.plotly_json(server, portrait.handle))
+    assert [tr["name"] for tr in fig["data"]].count(plots.PLATE_TRACE) == 1
+
+
+def test_every_chart_keeps_its_title_and_the_lateral_one_names_the_plate(server, run1,
+                                                                        pinned):
+    from orbitland_viz.charts import lateral_title
+
+    ts = plots.TimeSeries(server.gui, run1, server)
+    ts.set_ghost(pinned)
+    for chart in CHARTS:
+        title = h.gui_prop(server, ts.handles[chart.key], "title")
+        if chart.key == "y2":
+            assert title == f"{tilt_name(run1)} error y2 ({chart.y_label})"
+        elif chart.key == "y":
+            assert title == f"{lateral_title(run1)} ({chart.y_label})"
+        else:
+            assert title == f"{chart.title} ({chart.y_label})", chart.key
