@@ -509,6 +509,9 @@ def test_with_follow_on_every_camera_moves_with_the_deck_and_framing_points_them
     view.follow_deck(False)
     view.set_pose(track, 1000)
     np.testing.assert_allclose(cam.look_at, look0 + shift, atol=1e-6)
+    # by default centred on the canvas, at the assumed aspect until a client reports its own
+    assert view.frame_camera(srv.clients[0]) == view.framing_for(scene.DEFAULT_ASPECT) != \
+        view.framing_for(scene.DEFAULT_ASPECT, offset=0.3)
     for aspect, want in ((None, scene.DEFAULT_ASPECT), (1.6, 1.6)):
         got = view.frame_camera(cam_client := srv.clients[0], aspect, offset=0.3)
         assert got == view.framing_for(want, offset=0.3) != view.framing_for(1.0)
