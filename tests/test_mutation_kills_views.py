@@ -1036,3 +1036,48 @@ def test_every_chart_keeps_its_title_and_the_lateral_one_names_the_plate(server,
             assert title == f"{lateral_title(run1)} ({chart.y_label})"
         else:
             assert title == f"{chart.title} ({chart.y_label})", chart.key
+
+
+def test_a_dropped_upload_is_released_in_the_browser_that_sent_it(server, run1, monkeypatch):
+    """cap_uploads tells the uploading browser that the transfer is over (an acknowledgement
+    of every byte, else its upload button stays disabled) and that it was refused; a failed
+    acknowledgement still refuses the upload. It says whether it could hook viser."""
+    from viser import _messages
+
+    acks, notes = [], []
+    browser = SimpleNamespace(add_notification=lambda t, b, **kw: notes.append((t, b)))
+    monkeypatch.setattr(server, "get_clients", lambda: {0: browser})
+    monkeypatch.setattr(share_panel.viser_internals, "queue_to_client",
+                        lambda client, msg: acks.append((client, msg)))
+    panel, calls = _panel(server, run1)
+    cap = share_panel.MAX_UPLOAD_BYTES
+    try:
+        assert not h.simulate_upload_start(server, panel.upload_button, transfer="big",
+                                           size=cap + 5)
+        _refusals(calls, 1)
+        ((client, ack),) = acks
+        assert client is browser and isinstance(ack, _messages.FileTransferPartAck)
+        assert (ack.source_component_uuid, ack.transfer_uuid, ack.transferred_bytes,
+                ack.total_bytes) == (panel.upload_button._impl.uuid, "big", cap + 5, cap + 5)
+        assert notes and notes[-1][0] == "Not loaded" and f"'<{cap + 5} bytes>'" in notes[-1][1]
+        assert h.simulate_upload_start(server, panel.upload_button, transfer="liar", size=10,
+                                       parts=3)
+        h.simulate_upload_part(server, panel.upload_button, transfer="liar", index=0,
+                               content=b" " * (cap + 1))
+        _refusals(calls, 2)
+        assert acks[-1][1].transfer_uuid == "liar" and acks[-1][1].total_bytes == 10
+
+        def broken(client, msg):
+            raise ConnectionError("gone")
+
+        monkeypatch.setattr(share_panel.viser_internals, "queue_to_client", broken)
+        assert not h.simulate_upload_start(server, panel.upload_button, transfer="big2",
+                                           size=cap + 7)
+        assert f"'<{cap + 7} bytes>'" in _refusals(calls, 3)[2]
+        other = server.gui.add_upload_button("other")
+        assert share_panel.cap_uploads(server, other, 10, lambda *_: None) is True
+        other.remove()
+    finally:
+        for name in ("big", "liar", "big2"):
+            h.drop_upload(server, name)
+        panel.stop()
