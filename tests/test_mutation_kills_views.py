@@ -1081,3 +1081,67 @@ def test_a_dropped_upload_is_released_in_the_browser_that_sent_it(server, run1, 
         for name in ("big", "liar", "big2"):
             h.drop_upload(server, name)
         panel.stop()
+
+
+def test_the_progress_bar_shows_while_any_export_is_pending_and_a_failure_is_said(
+        server, run1, monkeypatch):
+    panel, _ = _panel(server, run1)
+    gates = [threading.Event(), threading.Event()]
+    try:
+        first = panel._export(None, share_panel.CSV_NAME,
+                              lambda: gates[0].wait(10.0) and b"1", "busy")
+        second = panel._export(None, share_panel.SUMMARY_NAME,
+                               lambda: gates[1].wait(10.0) and b"2", "busy")
+        gates[0].set()
+        assert first.result(10.0) == b"1"
+        assert panel.progress.visible                  # the second is still pending
+        gates[1].set()
+        assert second.result(10.0) == b"2" and not panel.progress.visible
+
+        def boom():
+            raise ValueError("no disk")
+
+        assert panel._export(None, share_panel.CSV_NAME, boom, "busy").result(10.0) is None
+        assert panel.note.content == f"Building `{share_panel.CSV_NAME}` failed: ValueError: " \
+                                     "no disk"
+        assert not panel.progress.visible
+        # the replay is built at the panel's frame rate
+        asked = []
+        monkeypatch.setattr(share_panel.replay, "export_html",
+                            lambda run, fps: asked.append((run, fps)) or "<html></html>")
+        panel.replay_fps = 3.5
+        assert panel.download_replay(None).result(10.0) == b"<html></html>"
+        assert asked == [(run1, 3.5)]
+        assert panel.video._get_run() is run1 and panel.video._send is share_panel.send_download
+    finally:
+        for g in gates:
+            g.set()
+        panel.stop()
+
+
+def test_an_edit_of_the_code_field_is_put_back_from_any_thread(server, run1):
+    """The code field is read-only: what a browser types into it is replaced by the code,
+    whichever thread viser calls the handler on; the field's own update is not an edit."""
+    panel, _ = _panel(server, run1)
+    try:
+        code = panel.code
+        panel.code_text.value = "edited"               # as a browser's edit arrives
+        panel._code_edited(SimpleNamespace(target=SimpleNamespace(value="edited")))
+        assert panel.code_text.value == code
+        errors = []
+
+        def from_another_thread():
+            try:
+                panel.code_text.value = "typed"
+                panel._code_edited(SimpleNamespace(target=SimpleNamespace(value="typed")))
+            except Exception as exc:            # the assertion below reports it
+                errors.append(exc)
+
+        worker = threading.Thread(target=from_another_thread)
+        worker.start()
+        worker.join(10.0)
+        assert errors == [] and panel.code_text.value == code
+        panel._code_edited(SimpleNamespace(target=SimpleNamespace(value=code)))
+        assert panel.code_text.value == code
+    finally:
+        panel.stop()
