@@ -123,3 +123,10 @@ def test_a_sweep_given_an_executor_runs_on_it_with_the_same_outcomes(case1):
     assert pool.chunks == 2 and res.complete
     for name in ("status", "sim_status", "offset", "rel_speed", "touchdown_time"):
         np.testing.assert_array_equal(getattr(res, name), getattr(serial, name), name)
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True])
+def test_a_bad_worker_count_is_refused_before_any_run(case1, workers):
+    with pytest.raises(ov.ScenarioError) as err:
+        montecarlo.run(case1, {"thrust_gain_error": 0.2}, 2, duration=10.0, workers=workers)
+    assert err.value.path == "workers"
