@@ -1128,6 +1128,9 @@ def test_an_edit_of_the_code_field_is_put_back_from_any_thread(server, run1):
         panel.code_text.value = "edited"               # as a browser's edit arrives
         panel._code_edited(SimpleNamespace(target=SimpleNamespace(value="edited")))
         assert panel.code_text.value == code
+        panel.code_text.value = "again"                # a second edit, the same thread
+        panel._code_edited(SimpleNamespace(target=SimpleNamespace(value="again")))
+        assert panel.code_text.value == code
         errors = []
 
         def from_another_thread():
