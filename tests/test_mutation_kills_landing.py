@@ -554,3 +554,39 @@ def test_a_dwell_of_none_or_one_step_locks_at_the_first_step_inside(case1, dwell
     first = locked.index(True)
     assert dwell_count[first] == 1 and all(d == 0 for d in dwell_count[:first])
     assert first * DT > 6.0                       # after the script comes into phase
+
+
+def test_the_pull_in_follows_delta_through_the_wrap_within_its_band():
+    """pull_error (harmonics, docs/harmonics.md §6): on the orbit and after the first step,
+    δ is followed continuously from the last value and wrapped only once it is more than
+    the band past ±π; with no band, at the first step or off the orbit it is δ itself."""
+    band, pi = 0.5, math.pi
+    follow = supervisor.pull_error
+    assert follow(band, 3.0, -3.0, 5, True) == pytest.approx(2 * pi - 3.0, abs=1e-12)
+    assert follow(band, 3.5, -2.5, 5, True) == pytest.approx(-2.5, abs=1e-12)
+    assert follow(band, -3.0, 3.0, 5, True) == pytest.approx(3.0 - 2 * pi, abs=1e-12)
+    assert follow(band, -3.5, 2.5, 5, True) == pytest.approx(2.5, abs=1e-12)
+    assert follow(band, 0.2, 0.3, 5, True) == pytest.approx(0.3, abs=1e-12)
+    for args in ((0.0, 3.0, -3.0, 5, True), (band, 3.0, -3.0, 0, True),
+                 (band, 3.0, -3.0, 5, False)):
+        assert follow(*args) == -3.0
+    # in lock_step: on the orbit while the last filtered I' is inside the lock's hysteresis
+    lock = build.phase_lock(ov.Scenario(control=ov.Control(landing="phase-locked")))
+    lock = lock._replace(wrap_band=band)
+    plan = build.plan(ov.Scenario().task)
+    shape, _ = build.shape(None)
+    deck, table = build.deck_heave(ov.Scenario())
+    st, seg = supervisor.start(plan)
+    belief = plate_belief.Belief(1.0, 2 * pi, 0.1, 0.5, 0.0)
+    limit = lock.unlock_factor * lock.energy_tolerance
+    for i_f, want in ((0.9 * limit, 2 * pi - 3.0), (1.1 * limit, -3.0)):
+        st1 = st._replace(d_pull=3.0, i_f=i_f)
+        st2, _, _ = supervisor.lock_step(lock, plan, shape, cs_at_none(), deck, table, st1,
+                                         seg, belief, -3.0, 0.5, 0.0, 1.0, 7, G)
+        assert st2.d_pull == pytest.approx(want, abs=1e-12), i_f
+
+
+def cs_at_none():
+    from orbitland_viz.loop import constraint_shape as cs
+
+    return cs.NO_SHAPE_AT
