@@ -1617,8 +1617,10 @@ def solve_periodic_riccati(A: TimeFunction, B: TimeFunction, Q: Matrices | TimeF
             fine = coarse
             for _ in range(int(max_refinements)):
                 K *= 2
-                fine, ahead = (ahead, None) if ahead is not None else (
-                    _solve_level(prob, K, d, opts)[0], None)
+                if ahead is not None:        # solved with the first grid
+                    fine, ahead = ahead, None
+                else:
+                    fine, _, _ = _solve_level(prob, K, d, opts)
                 _check_semidefinite(prob, fine, all_nodes=False)
                 diff = _level_difference(coarse, fine)
                 # Conservative: the scheme is 6th order (interpolation 12th), assume 4th.
