@@ -13,12 +13,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from drag_solution import exact_drag_step
 
 import orbitland_viz as ov
 from orbitland_viz import plate_estimator
 from orbitland_viz.constraints import functions
 from orbitland_viz.control import AltitudePlan, ReferenceController
-from orbitland_viz.loop import build, plant, plate_belief, supervisor
+from orbitland_viz.loop import build, deck_heave, plant, plate_belief, supervisor
 from orbitland_viz.loop import constraint_shape as cs
 from orbitland_viz.loop.attitude import trig
 from orbitland_viz.loop.transverse_state import transverse_state
@@ -118,19 +119,14 @@ def test_the_drag_step_follows_the_exact_solution_of_the_drag_ode(case1):
     s0[3] = 0.1
     s0[6:9] = (0.4, 0.2, -0.3)
     u, h = 12.0, 0.01
-    cf, sf, ct, st, cp, sp = trig(s0[3], s0[4], s0[5])
-    e3 = np.array([cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct])
-    a = np.array([0.0, 0.0, G]) - u * e3 / body.mass
-    c = w + a / k
-    v_exact = c + (s0[6:9] - c) * math.exp(-k * h)
-    p_exact = c * h + (s0[6:9] - c) * (1 - math.exp(-k * h)) / k
+    p_exact, v_exact = exact_drag_step(s0, u, body.mass, k, w, h)
     s = _step(body, s0, u, (0.0, 0.0, 0.0), h, wind)
     np.testing.assert_allclose(s[6:9], v_exact, atol=1e-12)
     np.testing.assert_allclose(s[0:3], p_exact, atol=1e-12)
     # RK4's local error falls like h⁵ (k h up to 1: the order shows above the rounding)
     errs = []
     for h in (1.0 / k, 0.5 / k):
-        c_v = c + (s0[6:9] - c) * math.exp(-k * h)
+        _, c_v = exact_drag_step(s0, u, body.mass, k, w, h)
         s = _step(body, s0, u, (0.0, 0.0, 0.0), h, wind)
         errs.append(np.max(np.abs(s[6:9] - c_v)))
     assert errs[0] / errs[1] > 24, errs
@@ -256,7 +252,7 @@ def test_the_transverse_state_is_the_reference_controllers(case1, design1):
                                            belief, meas[0], meas[6], t, 0, G)
         transverse_state(rec.controller, rec.design, rec.lock, rec.shape, rec.series, False,
                          belief, guide, meas, np.zeros(3), G, zeta, rec.deck,
-                         (1.0, 0.0, 0.0))
+                         deck_heave.HeaveForce(False, 1.0, 0.0, 0.0, 1.0))
         np.testing.assert_allclose(zeta, ref.zeta(t, meas)[0], rtol=1e-9, atol=1e-12)
 
 

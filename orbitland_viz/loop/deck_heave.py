@@ -96,6 +96,29 @@ def go_time(table, k, t, altitude, hold):
     return math.inf
 
 
+class HeaveForce(NamedTuple):
+    """What following the deck's heave (v1 = −λ̂̈_z) does to the horizontal force, which
+    becomes (g + λ̂̈_z) tan φ, at one step (:func:`heave_force`)."""
+
+    #: ``deck.level_force``: the tilt references are levelled with r, ṙ, r̈
+    levelled: bool
+    #: r = g/(g + λ̂̈_z), its rate and acceleration (:func:`tilt_factor`; 1, 0, 0 when not
+    #: levelled)
+    r: float
+    r_dot: float
+    r_ddot: float
+    #: g/(g + λ̂̈_z) on any heave (1 on a still deck): the tilt that cancels a disturbance
+    #: d̂ is d̂·ratio/g, and it needs no derivative, so a sea deck has it too
+    ratio: float
+
+
+@stage
+def heave_force(deck, table, k, g, heave_acc):
+    """The :class:`HeaveForce` at step k, ``heave_acc`` the believed λ̂̈_z."""
+    r, rd, rdd = tilt_factor(deck, table, k, g)
+    return HeaveForce(deck.level_force, r, rd, rdd, g / (g + heave_acc))
+
+
 @stage
 def tilt_factor(deck, table, k, g):
     """(r, ṙ, r̈) with r = g/(g + λ̂̈_z) at step k: under (14) the horizontal force is

@@ -91,15 +91,13 @@ def closed_loop(x0, rec, work, out):
         flown = plate_belief.flown_shape(shape, belief)
         st, seg, guide = supervisor.supervise(lock, plan, flown, series, deck, deck_table, st,
                                               seg, belief, x, xd, t, k, g)
-        factor = deck_heave.tilt_factor(deck, deck_table, k, g)
+        force = deck_heave.heave_force(deck, deck_table, k, g, guide.heave_acc)
         c, f2, w_time = transverse_state(ctrl, design, lock, flown, series, estimated, belief,
-                                         guide, meas, d_hat, g, zeta, deck, factor)
+                                         guide, meas, d_hat, g, zeta, deck, force)
         ts, frac = modified_lqr.schedule_time(design, lock, flown, estimated,
                                               ctrl.phase_schedule, belief, guide, x, xd, t)
         ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, y_belief, k, belief.omega, ts,
-                                       meas, observed, d_hat[1], zeta,
-                                       (deck.level_force, factor[0], factor[1], factor[2],
-                                        g / (g + guide.heave_acc)))
+                                       meas, observed, d_hat[1], zeta, force)
         if estimated:
             modified_lqr.family_rows(periods, amplitudes, tables, frac, belief.period,
                                      belief.amplitude, rows, tmp_rows)

@@ -58,21 +58,21 @@ def harmonic_motion(lat, rows, omega, ts, belief, k):
 
 
 @stage
-def feed_forward(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta, heave):
+def feed_forward(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta, force):
     """ζ's lateral entries at schedule time ts; the steering row's feed-forward
     acceleration (0 when off). ``d_y`` is the observer's d̂_y, used when ``observed``;
     ``rows`` the harmonics of ``platform.harmonics_y`` (read when ``lat.harmonic``);
     ``belief`` the lateral belief's table, whose row k holds the estimated amplitudes and
-    phases (read when ``lat.estimated``); ``heave`` the deck's (levelled, r, ṙ, r̈, g/(g +
-    λ̂̈_z)), see :func:`lateral_entries`."""
+    phases (read when ``lat.estimated``); ``force`` the heave's
+    :class:`~orbitland_viz.loop.deck_heave.HeaveForce`, see :func:`lateral_entries`."""
     if not lat.enabled:
         return 0.0
     return lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta,
-                           heave)
+                           force)
 
 
 @helper
-def lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta, heave):
+def lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta, force):
     """:func:`feed_forward` with the lateral axis on.
 
     A vehicle that follows the deck's heave (v1 = −λ̂̈_z) steers y with the lever
@@ -93,14 +93,14 @@ def lateral_entries(lat, rows, belief, k, omega, ts, meas, observed, d_y, zeta, 
         r = -omega * omega * ly / lat.lever
         rd = -omega * omega * lyd / lat.lever
         rdd = -omega * omega * r
-    levelled, rh, rhd, rhdd, ratio = heave
-    if levelled:
+    if force.levelled:
+        rh, rhd, rhdd = force.r, force.r_dot, force.r_ddot
         r, rd, rdd = r * rh, rd * rh + r * rhd, rdd * rh + 2.0 * rd * rhd + r * rhdd
     q1 = 1.0 + r * r
     zeta[j + 1] -= math.atan(r)
     zeta[j + 5] -= rd / q1
     zeta[9] = meas[1] - ly
     if observed:        # ÿ ≈ a·y_j: the steering angle that cancels d̂_y
-        zeta[j + 1] += d_y / lat.lever * ratio
+        zeta[j + 1] += d_y / lat.lever * force.ratio
     zeta[10] = meas[7] - lyd
     return rdd / q1 - 2.0 * r * rd * rd / (q1 * q1)

@@ -37,14 +37,14 @@ def energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g):
 
 
 @helper
-def level_force(shape, tilt_ref, c, f2, nu_p, x, xd, factor):
+def level_force(shape, tilt_ref, c, f2, nu_p, x, xd, force):
     """The tilt reference φ* = atan(r·s(λ)) of a vehicle that follows a heaving deck
     (:func:`~orbitland_viz.loop.deck_heave.tilt_factor`, r(t) = g/(g + λ̂̈_z)), from the
     still deck's f = atan(s), f′ and f″ (the sine's s = ν'λ in closed form): (φ*, ∂φ*/∂λ,
     ∂²φ*/∂λ², ∂φ*/∂t, the feedback's time terms 2∂²φ*/∂λ∂t·λ̇ + ∂²φ*/∂t²). With S = r s,
     q = 1 + S²: ∂φ*/∂λ = r s′/q, ∂²φ*/∂λ² = r s″/q − 2S(r s′)²/q², ∂φ*/∂t = ṙ s/q,
     ∂²φ*/∂λ∂t = ṙ s′/q − 2S(r s′)(ṙ s)/q², ∂²φ*/∂t² = r̈ s/q − 2S(ṙ s)²/q²."""
-    r, rd, rdd = factor
+    r, rd, rdd = force.r, force.r_dot, force.r_ddot
     if shape.general:
         s = math.tan(tilt_ref)
         q0 = 1.0 + s * s
@@ -66,11 +66,11 @@ def level_force(shape, tilt_ref, c, f2, nu_p, x, xd, factor):
 
 @stage
 def transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide, meas,
-                     d_hat, g, zeta, deck, factor):
+                     d_hat, g, zeta, deck, force):
     """Fill ζ[0:9] (9)-(11a); return (c(λ), f″(λ), the feedback's time terms) for the
     feedback (14) (f″ = 0 for the paper's sine, unless the deck's heave levels the force:
     :func:`level_force`). ``d_hat`` is the disturbance observer's d̂ (used when it is on);
-    ``factor`` the heave's (r, ṙ, r̈), read when ``deck.level_force``."""
+    ``force`` the heave's :class:`~orbitland_viz.loop.deck_heave.HeaveForce`."""
     x, z, phi, theta, psi = meas[0], meas[2], meas[3], meas[4], meas[5]
     xd, zd, phid, thetad, psid = meas[6], meas[8], meas[9], meas[10], meas[11]
     nu_p = guide.nu_p
@@ -83,11 +83,9 @@ def transverse_state(ctrl, design, lock, shape, series, estimated, belief, guide
     f_t = w_time = 0.0
     if deck.level_force:
         tilt_ref, c, f2, f_t, w_time = level_force(shape, tilt_ref, c, f2, nu_p, x, xd,
-                                                   factor)
-    if ctrl.observer.l2 > 0.0:
-        # ẍ ≈ −(g − v1) tan(tilt) and a vehicle that follows the deck's heave has
-        # v1 = −λ̂̈_z (guide.heave_acc, 0 on a still deck): the tilt that cancels d̂_x
-        tilt_ref += d_hat[0] / (g + guide.heave_acc)
+                                                   force)
+    if ctrl.observer.l2 > 0.0:      # ẍ ≈ −(g + λ̂̈_z) tan(tilt): the tilt that cancels d̂_x
+        tilt_ref += d_hat[0] / g * force.ratio
     zeta[0] = energy_error(design, lock, shape, estimated, belief, guide, x, xd, h_x, g)
     tilt, ref = ctrl.tilt, ctrl.ref_angles
     z_star = -guide.altitude
