@@ -5,10 +5,9 @@ reference-vs-compiled simulations)."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
+from drag_solution import exact_drag_step
 
 from orbitland_viz.loop import build, plant
 from orbitland_viz.loop.attitude import trig
@@ -30,18 +29,14 @@ def test_the_rigid_body_step_with_wind_is_the_exact_drag_solution(case1, wind):
     s0[3], s0[4], s0[5] = 0.1, -0.05, 0.3
     s0[6:9] = (0.4, 0.2, -0.3)
     u, h = 12.0, 0.01
-    cf, sf, ct, st, cp, sp = trig(s0[3], s0[4], s0[5])
-    e3 = np.array([cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct])
-    a = np.array([0.0, 0.0, G]) - u * e3 / body.mass
-    c = w + a / k
     s = s0.copy()
     rk = (np.empty((4, 12)), np.empty(12))
     plant.step(body, np.tile(w, (3, 1)), s, u, 0.0, 0.0, 0.0, s0.copy(),
                trig(s0[3], s0[4], s0[5]), 0, h, G, rk)
+    p_exact, v_exact = exact_drag_step(s0, u, body.mass, k, w, h)
     np.testing.assert_allclose(s[3:6], s0[3:6], atol=1e-15)        # the attitude stays
-    np.testing.assert_allclose(s[6:9], c + (s0[6:9] - c) * math.exp(-k * h), atol=1e-11)
-    np.testing.assert_allclose(s[0:3], c * h + (s0[6:9] - c) * (1 - math.exp(-k * h)) / k,
-                               atol=1e-11)
+    np.testing.assert_allclose(s[6:9], v_exact, atol=1e-11)
+    np.testing.assert_allclose(s[0:3], p_exact, atol=1e-11)
 
 
 @pytest.mark.parametrize("rigid", [False, True])
@@ -57,14 +52,12 @@ def test_a_step_with_wind_moves_the_position_from_where_it_was(case1, rigid):
     s0[0:3] = (0.3, -0.6, -1.8)
     s0[6:9] = (0.1, -0.2, 0.05)
     u, h = 11.0, 0.01
-    a = np.array([0.0, 0.0, G]) - u * np.array([0.0, 0.0, 1.0]) / body.mass
-    c = w + a / k
     s = s0.copy()
     plant.step(body, np.tile(w, (3, 1)), s, u, 0.0, 0.0, 0.0, s0.copy(), trig(0.0, 0.0, 0.0),
                0, h, G, (np.empty((4, 12)), np.empty(12)))
-    np.testing.assert_allclose(s[0:3], s0[0:3] + c * h + (s0[6:9] - c)
-                               * (1 - math.exp(-k * h)) / k, atol=1e-11)
-    np.testing.assert_allclose(s[6:9], c + (s0[6:9] - c) * math.exp(-k * h), atol=1e-11)
+    p_exact, v_exact = exact_drag_step(s0, u, body.mass, k, w, h)
+    np.testing.assert_allclose(s[0:3], p_exact, atol=1e-11)
+    np.testing.assert_allclose(s[6:9], v_exact, atol=1e-11)
 
 
 def test_the_rigid_body_step_is_classic_rk4_of_the_models_26c_with_drag(case1):
