@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from drag_solution import exact_drag_step
+from closed_forms import exact_drag_step
 
 import orbitland_viz as ov
 from orbitland_viz import plate_estimator

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from drag_solution import exact_drag_step
+from closed_forms import exact_drag_step
 
 from orbitland_viz.loop import build, plant
 from orbitland_viz.loop.attitude import trig
