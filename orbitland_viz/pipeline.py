@@ -30,13 +30,17 @@ from .constraints import ConstraintFunctions, family, functions, params
 from .loop import build
 from .metrics import Metrics, compute, estimation_errors
 from .riccati import RiccatiError, solve_periodic_riccati
+from .riccati import evaluation_times as riccati_evaluation_times
 from .scenario import G, Gains, Scenario, ScenarioError
-from .simulate import Trajectory, gain_table, platform_y, simulate
+from .simulate import Trajectory, gain_table, gain_table_times, platform_y, simulate
 from .transverse import (
     Orbit,
     TransverseSystem,
     closed_loop_multipliers,
     controllability_gramian,
+    gramian_times,
+    vectorized_lateral,
+    vectorized_limit,
 )
 
 DESIGN_CACHE_SIZE = 64   # the estimation's design family takes ~20 entries
@@ -199,6 +203,10 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     printed = scenario.control.kappa2 == "printed"       # ERRATA 6, for teaching only
     system = TransverseSystem(fns, p, orb, lateral=lateral,
                               kappa2_scale=PRINTED_KAPPA2_SCALE if printed else 1.0)
+    # Every stage below evaluates (17) at times known now: one replay for all of them.
+    T = system.period
+    system.prefetch(gramian_times(T, GRAMIAN_STEPS), pole_nodes(plat.period),
+                    *riccati_evaluation_times(plat.period), gain_table_times(T))
     try:
         Z, zmin = controllability_gramian(system, n_steps=GRAMIAN_STEPS)
     except (ValueError, ArithmeticError) as exc:  # incl. LinAlgError, non-finite matrices
@@ -271,10 +279,17 @@ def _design(scenario: Scenario, key: tuple) -> Design:
 #: exceeds 2/dt: for a single integrator x_{k+1} = (1 − λ dt) x_k. The chains of integrators
 #: of (20) become unstable earlier, so this refuses only designs that cannot run.
 ZOH_LIMIT = 2.0
+#: nodes of the period average in :func:`fastest_pole_estimate`
+POLE_NODES = 64
+
+
+def pole_nodes(period: float, nodes: int = POLE_NODES) -> np.ndarray:
+    """Where :func:`fastest_pole_estimate` averages A(t) and B(t): uniform over a period."""
+    return np.linspace(0.0, period, nodes, endpoint=False)
 
 
 def fastest_pole_estimate(system: TransverseSystem, theta: np.ndarray, gamma: np.ndarray,
-                          period: float, nodes: int = 64) -> float:
+                          period: float, nodes: int = POLE_NODES) -> float:
     """|λ|max of A − B K for the LQR of the period-averaged transverse system (17), rad/s.
 
     A(t) and B(t) of (17) vary little along the orbit, so the constant-coefficient LQR at
@@ -284,7 +299,7 @@ def fastest_pole_estimate(system: TransverseSystem, theta: np.ndarray, gamma: np
     imaginary axis, so the largest |eigenvalue| is the answer: ~0.1 ms, no CARE to solve.
     NaN when the eigenvalues are not finite (the periodic solver then says why).
     """
-    ts = np.linspace(0.0, period, nodes, endpoint=False)
+    ts = pole_nodes(period, nodes)
     A, B = np.mean(system.A(ts), axis=0), np.mean(system.B(ts), axis=0)
     try:
         with np.errstate(all="ignore"):
@@ -319,8 +334,8 @@ def _check_limit_system(fns: ConstraintFunctions, p: np.ndarray, amplitude: floa
         lam = np.linspace(real.tilt.lo, real.tilt.hi, 9)
     else:
         lam = np.linspace(-amplitude, amplitude, 9)
-    out = fns.limit.map(lam.size)(lam.reshape(1, -1), np.tile(p.reshape(-1, 1), lam.size))
-    alpha, beta, gamma = (np.asarray(o).ravel() for o in out)
+    out = vectorized_limit(fns)(lam.reshape(1, -1), p.reshape(-1, 1))
+    alpha, beta, gamma = (o.ravel() for o in out)
     if np.any(np.abs(alpha) < 1e-9):
         raise DesignError("the constraints are not regular: α(λ) of (5a) vanishes on the "
                           "orbit", "vehicle.mass", scenario.vehicle.mass)
@@ -339,9 +354,8 @@ def _check_lateral_terms(fns: ConstraintFunctions, p: np.ndarray, amplitude: flo
     the constraint manifold (so ë_y does not depend on I); check it along the orbit."""
     lam = np.linspace(-amplitude, amplitude, 9)
     lamd = np.sqrt(np.maximum(G * nu * (amplitude**2 - lam**2), 0.0))
-    out = fns.lateral.map(lam.size)(lam.reshape(1, -1), lamd.reshape(1, -1),
-                                    np.tile(p.reshape(-1, 1), lam.size))
-    f, df_dlam, df_dlamd = (np.asarray(o).ravel() for o in out[3:])
+    out = vectorized_lateral(fns)(lam.reshape(1, -1), lamd.reshape(1, -1), p.reshape(-1, 1))
+    f, df_dlam, df_dlamd = (o.ravel() for o in out[3:])
     if max(np.abs(f).max(), np.abs(df_dlam).max(), np.abs(df_dlamd).max()) > 1e-9:
         raise DesignError(f"the constraint family {fns.family.name!r} accelerates the vehicle "
                           f"sideways on its constraint manifold, so the lateral extension of "

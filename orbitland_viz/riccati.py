@@ -936,6 +936,27 @@ def _is_psd(M: Matrices) -> bool:
     return bool(np.linalg.eigvalsh(M).min() >= -1e-10 * scale)
 
 
+def _grid_times(period: float, K: int, ahead: bool
+                ) -> tuple[list[tuple[np.ndarray, np.ndarray]], np.ndarray]:
+    """The nodes and Gauss points (node major) of K equal steps (and of 2K with
+    ``ahead``), and the times the coefficients are evaluated at: each grid's Gauss points
+    then its nodes but the last."""
+    grids = []
+    for k in (K, 2 * K) if ahead else (K,):
+        h = period / k
+        t_nodes = np.arange(k + 1) * h
+        grids.append((t_nodes, (t_nodes[None, :-1] + h * _GAUSS3[:, None]).ravel()))
+    return grids, np.concatenate([np.concatenate([tg, tn[:-1]]) for tn, tg in grids])
+
+
+def evaluation_times(period: float, n_start: int = 32) -> tuple[np.ndarray, np.ndarray]:
+    """The times at which :func:`solve_periodic_riccati` (refining from ``n_start``) first
+    calls A and B: its probe of n, and its first grid with the first refinement's. A caller
+    whose A and B cost per call, not per time, can evaluate these ahead in one batch
+    (``TransverseSystem.prefetch``)."""
+    return np.zeros(1), _grid_times(float(period), int(n_start), True)[1]
+
+
 class _Problem:
     """Validated problem data; evaluates A, B, S = B R^-1 B^T and Q on time arrays."""
 
@@ -1020,14 +1041,9 @@ class _Problem:
         got = self._ahead.pop(K, None)
         if got is not None:
             return got
-        grids = []
-        for k in (K, 2 * K) if ahead else (K,):
-            h = self.period / k
-            t_nodes = np.arange(k + 1) * h
-            grids.append((t_nodes, (t_nodes[None, :-1] + h * _GAUSS3[:, None]).ravel()))
-        times = [np.concatenate([tg, tn[:-1]]) for tn, tg in grids]
-        a, _, s, q = self.evaluate(np.concatenate(times))
-        m = times[0].size
+        grids, times = _grid_times(self.period, K, ahead)
+        a, _, s, q = self.evaluate(times)
+        m = 4 * K
         if ahead:
             self._ahead = {2 * K: (*grids[1], (a[m:], s[m:], q[m:]))}
         return (*grids[0], (a[:m], s[:m], q[:m]))

@@ -80,6 +80,11 @@ def first_lock(t: np.ndarray, locked: np.ndarray | None) -> float | None:
     return float(t[int(np.argmax(locked))])
 
 
+def gain_table_times(period: float, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
+    """The gain table's n uniform nodes over one period, s."""
+    return np.arange(n) * (period / n)
+
+
 def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
     """Rows R[0,:] and R[m+1:2m+1, :] used by (22), and their time derivatives, at n
     uniform nodes over one period: the compiled loop interpolates them as cubic Hermite.
@@ -89,8 +94,7 @@ def gain_table(design, n: int = GAIN_TABLE_SIZE) -> np.ndarray:
     The derivatives come from the periodic Riccati equation (21) itself,
     Ṙ = −(AᵀR + RA + Θ − R Vᵀ Γ⁻¹ V R).
     """
-    T = design.orbit.period
-    t = np.arange(n) * (T / n)
+    t = gain_table_times(design.orbit.period, n)
     R = design.riccati(t)
     A = design.system.A(t)
     V = design.system.V(t)

@@ -57,6 +57,13 @@ def vectorized_transverse(fns: ConstraintFunctions) -> VectorizedFunction:
 
 
 @cache
+def vectorized_limit(fns: ConstraintFunctions) -> VectorizedFunction:
+    """α, β, γ of the limit system (3) as a numpy-vectorised replay: the design checks
+    them on every call, where building a casadi ``map`` would cost ~0.3 ms."""
+    return vectorize(fns.limit)
+
+
+@cache
 def vectorized_lateral(fns: ConstraintFunctions) -> VectorizedFunction:
     """a_y, b_y, c_y and the on-manifold lateral acceleration of ConstraintFunctions.lateral."""
     return vectorize(fns.lateral)
@@ -69,6 +76,10 @@ class TransverseSystem:
     multiplies κ2 in A(t): 1 is (19b); 0.5 is the typo printed in (36a)/(37b), ERRATA 6.
     """
 
+    #: time arrays whose coefficients are kept: a design's five (see :meth:`prefetch`) and
+    #: the Riccati solver's further refinements
+    MEMO_SIZE = 8
+
     def __init__(self, fns: ConstraintFunctions, p: np.ndarray, orb: Orbit, *,
                  lateral: bool = False, kappa2_scale: float = 1.0) -> None:
         self.fns = fns
@@ -80,23 +91,46 @@ class TransverseSystem:
         self.n_states = N_STATES_LATERAL if self.lateral else N_STATES
         self._fn = vectorized_transverse(fns)
         self._lat = vectorized_lateral(fns) if self.lateral else None
-        # The Riccati solver asks for A(t) and B(t) on the same times: keep the last few.
+        # A(t) and B(t) are asked for on the same times: keep the last few, by their bytes.
         self._memo: OrderedDict[bytes, tuple] = OrderedDict()
 
     def coefficients(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """κ1 (k,), κ2 (k,m), κ3 (k,m), ρ (k,m) of (19) at the times t."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        key = t.tobytes()
-        hit = self._memo.get(key)
+        hit = self._memo.get(t.tobytes())
         if hit is not None:
-            return hit
-        lam, lamd, _ = self.orbit(t)
-        k1, k2, k3, rho = self._fn(lam[None, :], lamd[None, :], self.p[:, None])
-        out = (k1[0, 0], k2[:, 0].T, k3[:, 0].T, rho[:, 0].T)
-        self._memo[key] = out
-        if len(self._memo) > 4:
+            return hit[0]
+        self.prefetch(t)
+        return self._memo[t.tobytes()][0]
+
+    def prefetch(self, *times: np.ndarray) -> None:
+        """Evaluate the coefficients (and the lateral ones) at several time arrays in one
+        replay of the AD functions; later calls at exactly these times find them.
+
+        A replay costs per instruction, nearly whatever the batch (~0.15 ms on the paper's
+        family), and a design asks at five sets of times (the Gramian's, the pole
+        estimate's, the Riccati solver's probe and first grids, the gain table's). The
+        orbit is evaluated per array, as alone: a realized orbit (docs/harmonics.md) is
+        not batch-invariant to the bit, while the replay is elementwise.
+        """
+        ts = [np.atleast_1d(np.asarray(t, dtype=float)) for t in times]
+        orbs = [self.orbit(t) for t in ts]
+        lam = np.concatenate([o[0] for o in orbs])[None, :]
+        lamd = np.concatenate([o[1] for o in orbs])[None, :]
+        k1, k2, k3, rho = self._fn(lam, lamd, self.p[:, None])
+        lat = self._lat(lam, lamd, self.p[:, None])[:4] if self._lat is not None else None
+        start = 0
+        for t in ts:
+            sl = slice(start, start + t.size)
+            start += t.size
+            coef = (k1[0, 0, sl], k2[:, 0, sl].T, k3[:, 0, sl].T, rho[:, 0, sl].T)
+            lateral = (None if lat is None else
+                       (lat[0][:, 0, sl].T, lat[1][:, 0, sl].T, lat[2][:, 0, sl].T,
+                        lat[3][0, 0, sl]))
+            self._memo[t.tobytes()] = (coef, lateral)
+            self._memo.move_to_end(t.tobytes())
+        while len(self._memo) > self.MEMO_SIZE:
             self._memo.popitem(last=False)
-        return out
 
     def lateral_coefficients(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                 np.ndarray]:
@@ -104,9 +138,9 @@ class TransverseSystem:
         if self._lat is None:
             raise ValueError("this transverse system has no lateral states (lateral=False)")
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        lam, lamd, _ = self.orbit(t)
-        a, b, c, f, _, _ = self._lat(lam[None, :], lamd[None, :], self.p[:, None])
-        return a[:, 0].T, b[:, 0].T, c[:, 0].T, f[0, 0]
+        if t.tobytes() not in self._memo:
+            self.prefetch(t)
+        return self._memo[t.tobytes()][1]
 
     def A(self, t) -> np.ndarray:
         """(18a): [[κ1, κ2ᵀ, κ3ᵀ], [0, O, I], [0, O, O]], shape (k, n, n).
@@ -205,6 +239,15 @@ def _prefix_products(steps: np.ndarray) -> np.ndarray:
     return Y
 
 
+def gramian_times(period: float, n_steps: int) -> np.ndarray:
+    """Where :func:`controllability_gramian` evaluates (17): both Gauss points of each of
+    the ``n_steps`` Magnus steps, then the ``n_steps + 1`` nodes of Simpson's rule."""
+    h = period / n_steps
+    t = np.linspace(0.0, period, n_steps + 1)
+    c = np.sqrt(3) / 6
+    return np.concatenate([t[:-1] + (0.5 - c) * h, t[:-1] + (0.5 + c) * h, t])
+
+
 def controllability_gramian(system: TransverseSystem, n_steps: int = 128
                             ) -> tuple[np.ndarray, float]:
     """Z of (42) with X of (43), and its smallest eigenvalue.
@@ -218,12 +261,10 @@ def controllability_gramian(system: TransverseSystem, n_steps: int = 128
         raise ValueError("n_steps must be even for Simpson's rule")
     T = system.period
     h = T / n_steps
-    t = np.linspace(0.0, T, n_steps + 1)
-    c = np.sqrt(3) / 6
     # A at both Gauss points and V at the nodes from one evaluation of the coefficients
     # (the system keeps the last few, so V below finds them): it costs as much for 385
     # times as for 128
-    times = np.concatenate([t[:-1] + (0.5 - c) * h, t[:-1] + (0.5 + c) * h, t])
+    times = gramian_times(T, n_steps)
     A_all = system.A(times)
     A1, A2 = A_all[:n_steps], A_all[n_steps:2 * n_steps]
     omega = 0.5 * h * (A1 + A2) + (np.sqrt(3) / 12) * h**2 * (A2 @ A1 - A1 @ A2)

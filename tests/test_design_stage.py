@@ -39,6 +39,27 @@ def _with(s: ov.Scenario, *pairs) -> ov.Scenario:
     return s
 
 
+@pytest.mark.parametrize("preset", ["paper-case1", "lateral-noise", "wave-shaped-plate"])
+def test_a_design_replays_the_ad_terms_of_17_once(preset, monkeypatch):
+    """The Gramian, the pole estimate, the Riccati solve and the gain table each read A(t)
+    and B(t) at times known before the first of them: one replay of the AD terms serves
+    all (TransverseSystem.prefetch), since a replay costs per call, not per time."""
+    from orbitland_viz import vectorize
+    calls = []
+    replay = vectorize.VectorizedFunction.__call__
+
+    def counted(self, *args):
+        calls.append(self.name)
+        return replay(self, *args)
+
+    monkeypatch.setattr(vectorize.VectorizedFunction, "__call__", counted)
+    d = pipeline.design(ov.presets.get(preset), use_cache=False)
+    assert d.riccati.history[-1][0] == 64       # the solve stopped at the prefetched grid
+    assert calls.count("transverse") == 1
+    # with the lateral axis, one more: the check that (28b) vanishes on the manifold
+    assert calls.count("lateral") == (2 if preset == "lateral-noise" else 0)
+
+
 def _riccati_residual(d, theta, gamma, t, h=1e-4):
     """max over t of ‖Ẋ + AᵀX + XA + Θ − X B Γ⁻¹ Bᵀ X‖ / ‖X‖ (21), Ẋ by central differences."""
     X = d.riccati(t)

@@ -171,9 +171,9 @@ def test_a_paper_system_has_no_lateral_coefficients():
         sysm.lateral_coefficients(np.array([0.0]))
 
 
-def test_the_coefficients_are_computed_once_per_time_grid_and_four_grids_are_kept():
+def test_the_coefficients_are_computed_once_per_time_grid_and_the_newest_grids_are_kept():
     """The Riccati solver asks for A(t) and B(t) on the same times: one evaluation of the
-    AD terms serves both, and the memo keeps the four newest grids."""
+    AD terms serves both, and the memo keeps the MEMO_SIZE newest grids."""
     sysm, _ = _system()
     calls = []
     fn = sysm._fn
@@ -181,11 +181,34 @@ def test_the_coefficients_are_computed_once_per_time_grid_and_four_grids_are_kep
     t = np.linspace(0.0, 5.0, 11)
     sysm.A(t), sysm.V(t), sysm.B(t)
     assert len(calls) == 1
-    grids = [np.linspace(0.0, 5.0, 11 + k) for k in range(1, 7)]
+    size = TransverseSystem.MEMO_SIZE
+    grids = [np.linspace(0.0, 5.0, 11 + k) for k in range(1, size + 3)]
     for g in grids:
         sysm.A(g)
-    assert len(sysm._memo) == 4
-    assert list(sysm._memo) == [g.tobytes() for g in grids[-4:]]
+    assert len(sysm._memo) == size
+    assert list(sysm._memo) == [g.tobytes() for g in grids[-size:]]
     calls.clear()
     sysm.V(grids[-1])
     assert calls == []
+
+
+@pytest.mark.parametrize("lateral", [False, True])
+def test_prefetched_grids_cost_one_replay_and_are_what_each_grid_is_alone(lateral):
+    """prefetch evaluates several time arrays in one replay; A and V at each of them are
+    then, bit for bit, what a system that never prefetched computes for that array."""
+    def make():
+        nu = (2 * np.pi / 5.0) ** 2 / G
+        return TransverseSystem(functions("roll"), params(1.25, nu),
+                                Orbit(0.5, 5.0, np.pi / 4), lateral=lateral)
+    grids = [np.linspace(0.0, 5.0, 17), np.zeros(1), np.arange(64) * (5.0 / 64),
+             np.random.default_rng(3).uniform(0.0, 5.0, 97)]
+    pre, alone = make(), make()
+    calls = []
+    fn = pre._fn
+    pre._fn = lambda *a: calls.append(1) or fn(*a)
+    pre.prefetch(*grids)
+    assert len(calls) == 1
+    for g in grids:
+        assert np.array_equal(pre.A(g), alone.A(g))
+        assert np.array_equal(pre.V(g), alone.V(g))
+    assert len(calls) == 1
