@@ -250,6 +250,14 @@ def orbit(t: np.ndarray, amplitude: float, period: float, phase: float
     return amplitude * sin, amplitude * w * np.cos(arg), -amplitude * w**2 * sin
 
 
+def orbit_position(t: np.ndarray, amplitude: float, period: float, phase: float
+                   ) -> np.ndarray:
+    """λ*(t) of (34) alone, as :func:`orbit` computes it (a run's plate column needs no
+    rates: the cosine of 60 001 samples saved)."""
+    arg = 2 * np.pi / period * np.asarray(t, dtype=float) + phase
+    return amplitude * np.sin(arg)
+
+
 def integral_of_motion_harmonic(lam, lamd, lam0: float, lamd0: float, nu: float):
     """The closed form (38): I = λ̇² − λ̇0² + gν(λ² − λ0²), for the limit system (33)."""
     lam = np.asarray(lam, dtype=float)

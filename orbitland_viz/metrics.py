@@ -102,10 +102,19 @@ def _smooth(x: np.ndarray, n: int) -> np.ndarray:
     a = np.abs(x)
     if n <= 1 or a.size < n:
         return a
-    c = np.concatenate([[0.0], np.cumsum(a)])
-    lo = np.clip(np.arange(a.size) - n // 2, 0, a.size)
-    hi = np.clip(lo + n, 0, a.size)
-    return (c[hi] - c[lo]) / n
+    c = np.empty(a.size + 1)
+    c[0] = 0.0
+    np.cumsum(a, out=c[1:])
+    # the window [lo, hi) of sample i is [i − n//2, i − n//2 + n) clipped to [0, N]: the
+    # same differences c[hi] − c[lo] by slices, not by two index arrays (a run's 60 001
+    # samples, twice per run)
+    N, head = a.size, n // 2
+    out = np.empty(N)
+    out[:head] = c[n] - c[0]                       # lo = 0, hi = n
+    mid = N - n + head + 1                         # samples whose hi = lo + n ≤ N
+    out[head:mid] = c[n:N + 1] - c[:N + 1 - n]
+    out[mid:] = c[N] - c[mid - head:N - head]      # hi = N
+    return out / n
 
 
 def _settle_time(t: np.ndarray, ok: np.ndarray) -> float | None:

@@ -131,7 +131,7 @@ def platform_x(scenario: Scenario, design, t: np.ndarray) -> np.ndarray:
         return deck_motion.true_x(scenario, t).position
     if not plate_motion.drifts(p):
         if not p.harmonics:
-            return design.orbit(t)[0]
+            return design.orbit.position(t)
         return plate_motion.displacement(t, p.amplitude, p.period, p.phase, p.harmonics)
     return deck_motion.x_axis(p, t).position     # drifting, with or without harmonics
 

@@ -29,7 +29,7 @@ from functools import cache
 
 import numpy as np
 
-from .constraints import ConstraintFunctions, orbit
+from .constraints import ConstraintFunctions, orbit, orbit_position
 from .vectorize import VectorizedFunction, vectorize
 
 M_INPUTS = 4
@@ -48,6 +48,10 @@ class Orbit:
 
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return orbit(t, self.amplitude, self.period, self.phase)
+
+    def position(self, t) -> np.ndarray:
+        """λ*(t) alone, bit for bit ``self(t)[0]``."""
+        return orbit_position(t, self.amplitude, self.period, self.phase)
 
 
 @cache

@@ -353,6 +353,16 @@ def test_a_ramp_that_pauses_is_measured_on_its_last_segment():
     assert m.final_altitude_error == pytest.approx(0.002, abs=1e-12)
 
 
+@pytest.mark.parametrize("n", [2, 3, 4, 7, 10, 11, 64, 65])
+def test_smooth_at_every_sample_is_the_sum_over_its_clipped_window_over_n(n):
+    """Sample i averages |x| over [i − n//2, i − n//2 + n), clipped to the run, divided by
+    n: summed here window by window, at the edges and in the middle."""
+    x = np.random.default_rng(n).normal(size=150)
+    want = [np.abs(x[max(i - n // 2, 0):min(max(i - n // 2, 0) + n, x.size)]).sum() / n
+            for i in range(x.size)]
+    np.testing.assert_allclose(metrics._smooth(x, n), want, rtol=1e-12, atol=1e-15)
+
+
 def test_smooth_is_a_centred_box_filter_of_the_magnitude():
     x = np.array([0.0, 0.0, 0.0, -3.0, 0.0, 0.0, 0.0, 0.0])
     np.testing.assert_allclose(metrics._smooth(x, 3), [0, 0, 1, 1, 1, 0, 0, 0])

@@ -212,3 +212,16 @@ def test_prefetched_grids_cost_one_replay_and_are_what_each_grid_is_alone(latera
         assert np.array_equal(pre.A(g), alone.A(g))
         assert np.array_equal(pre.V(g), alone.V(g))
     assert len(calls) == 1
+
+
+def test_the_orbits_position_alone_is_bit_for_bit_its_first_output():
+    """Orbit.position serves the run's plate column without the rates; the fingerprints of
+    every run hold that column's bytes, so it must be (34)'s λ* exactly."""
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        orb = Orbit(rng.uniform(0.05, 2.0), rng.uniform(1.0, 12.0), rng.uniform(-7.0, 7.0))
+        t = np.arange(5001) * rng.uniform(1e-3, 2e-2)
+        assert orb.position(t).tobytes() == orb(t)[0].tobytes()
+    lam = Orbit(0.5, 4.0, 0.3).position(np.array([0.0, 1.0, 2.5]))
+    np.testing.assert_allclose(lam, 0.5 * np.sin(np.pi / 2 * np.array([0.0, 1.0, 2.5]) + 0.3),
+                               rtol=0, atol=1e-15)
