@@ -183,8 +183,10 @@ def test_a_click_on_the_board_in_the_3d_view_loads_that_cell(dash):
         client = dash.server.get_clients()[cid]
         assert _wait(lambda: client.camera.image_height > 0)
         # the dashboard frames a new client's camera (frame_on_connect) on a thread of its
-        # own: the board must be placed after that, where the camera then is
-        assert _wait(lambda: not np.allclose(client.camera.wxyz, (1.0, 0.0, 0.0, 0.0)))
+        # own, at the connection and again on its first camera report: the board must be
+        # placed after the second, which records the framing, where the camera then is
+        assert _wait(lambda: cid in dash.scene.client_framings)
+        assert not np.allclose(client.camera.wxyz, (1.0, 0.0, 0.0, 0.0))
         panel.toggle_board(client, True)
         pose = panel.boards.pose(cid)
         # square to the camera (OpenCV convention: +z forward) and centred on its axis

@@ -463,12 +463,11 @@ def frame_on_connect(scene: SceneView, client: Any) -> None:
     """Frame a new client's camera on the scene, and once more on its first camera report,
     which carries the viewport's real aspect ratio; then leave the camera to the user."""
     scene.frame_camera(client)
-    framed = threading.Event()
+    once = threading.Lock()        # taken by the first of viser's thread and this one
 
     def reframe(camera: Any) -> None:
-        if framed.is_set():
+        if not once.acquire(blocking=False):
             return
-        framed.set()
         try:
             framing = scene.frame_camera(client, visible_aspect(camera.image_width,
                                                                 camera.image_height))
@@ -478,6 +477,12 @@ def frame_on_connect(scene: SceneView, client: Any) -> None:
             log.exception("dashboard: framing the camera failed")
 
     client.camera.on_update(reframe)
+    try:
+        reported = client.camera.image_height > 0
+    except Exception:          # viser raises until the first report; none came yet
+        reported = False
+    if reported:               # the first report came before the handler: frame on it now
+        reframe(client.camera)
 
 
 def visible_aspect(width: int, height: int) -> float:
