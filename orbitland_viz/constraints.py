@@ -130,11 +130,38 @@ def functions(which: str | ConstraintFamily = "roll") -> ConstraintFunctions:
     return _functions(FAMILIES[which] if isinstance(which, str) else which)
 
 
-def _build_functions(fam: ConstraintFamily) -> ConstraintFunctions:
+def heave_functions(which: str | ConstraintFamily = "roll") -> ConstraintFunctions:
+    """The family's Functions in the frame of a heaving deck that the vehicle follows
+    (docs/deck.md): every Function takes p = [m, ν, z*, a], a = λ̈_z the deck's upward
+    acceleration. Gravity becomes g + a (:func:`~orbitland_viz.model.lagrangian_terms`) and
+    the tilt entry is levelled as the compiled loop flies it, tan φ* = r tan f(λ) with
+    r = g/(g + a), so that (g + a) tan φ* is the still deck's force. At a = 0 they are
+    :func:`functions`' (tests)."""
+    return _functions(FAMILIES[which] if isinstance(which, str) else which, True)
+
+
+def _levelled(shape: Shape, tilt_index: int, r: ca.SX) -> Shape:
+    """``shape`` with its tilt entry (1: φ, 2: θ, 3: ψ) f replaced by atan(r tan f)."""
+    def levelled(lam, nu, z_star):
+        out = list(shape(lam, nu, z_star))
+        out[tilt_index] = ca.atan(r * ca.tan(out[tilt_index]))
+        return tuple(out)
+    return levelled
+
+
+def _build_functions(fam: ConstraintFamily, heave: bool = False) -> ConstraintFunctions:
     """Build the casadi Functions of the general construction (:func:`_functions` caches
-    them per family; undecorated so that mutation testing can reach it)."""
+    them per family; undecorated so that mutation testing can reach it); with ``heave``,
+    in the heaving deck's frame (:func:`heave_functions`)."""
     m, nu, z_star = ca.SX.sym("m"), ca.SX.sym("nu"), ca.SX.sym("z_star")
-    p = ca.vertcat(m, nu, z_star)
+    shape, gravity = fam.shape, G
+    if heave:
+        a = ca.SX.sym("a")
+        p = ca.vertcat(m, nu, z_star, a)
+        gravity = G + a
+        shape = _levelled(fam.shape, fam.tilt_index, G / gravity)
+    else:
+        p = ca.vertcat(m, nu, z_star)
     y, yd, v = ca.SX.sym("y", 4), ca.SX.sym("yd", 4), ca.SX.sym("v", 4)
     lam, lamd, lamdd = ca.SX.sym("lam"), ca.SX.sym("lamd"), ca.SX.sym("lamdd")
     sig = ca.vertcat(y, lam)
@@ -142,14 +169,14 @@ def _build_functions(fam: ConstraintFamily) -> ConstraintFunctions:
 
     # (9): q as a function of ς; the inverse is explicit because x = λ.
     def q_of(y_, lam_):
-        fz, fphi, ftheta, fpsi = fam.shape(lam_, nu, z_star)
+        fz, fphi, ftheta, fpsi = shape(lam_, nu, z_star)
         return ca.vertcat(lam_, fz + y_[0], fphi + y_[1], ftheta + y_[2], fpsi + y_[3])
 
     q = q_of(y, lam)
     L = ca.jacobian(q, sig)                      # (12a)
     qd = L @ sigd                                 # (11a)
     n_vec = ca.jacobian(qd, sig) @ sigd           # (12b): L̇ ς̇
-    B, Cm, gvec, Gm = lagrangian_terms(q, m)
+    B, Cm, gvec, Gm = lagrangian_terms(q, m, gravity)
     E = ca.horzcat(ca.SX.eye(4), ca.SX.zeros(4, 1))
     Linv = ca.inv(L)
     Binv = ca.inv(B)
@@ -164,7 +191,7 @@ def _build_functions(fam: ConstraintFamily) -> ConstraintFunctions:
     phi_l = q_of(zero4, lam)
     dphi = ca.jacobian(phi_l, lam)
     ddphi = ca.jacobian(dphi, lam)
-    B0, C0, g0, _G0 = lagrangian_terms(phi_l, m)
+    B0, C0, g0, _G0 = lagrangian_terms(phi_l, m, gravity)
     iota0 = ca.substitute(iota, y, zero4)
     alpha = iota0.T @ B0 @ dphi                                  # (5a)
     beta = iota0.T @ (C0 @ dphi + B0 @ ddphi)                    # (5b)

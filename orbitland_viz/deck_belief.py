@@ -119,7 +119,7 @@ def crest_time(p) -> float:
 
 
 def _nominal(p, t: np.ndarray, out: np.ndarray) -> None:
-    ax = deck_motion.axis(deck_motion._still(p), t, p.amplitude_z, p.phase_z, p.harmonics_z)
+    ax = deck_motion.nominal_heave(p, t)
     out[:, HEAVE], out[:, RATE], out[:, ACCELERATION] = ax
     out[:, TO_CREST] = (crest_time(p) - t) % p.period
     # the still deck's sum of sines, differentiated twice more in closed form

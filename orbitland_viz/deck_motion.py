@@ -124,6 +124,12 @@ def centre(p, landing_altitude: float, t: ArrayLike) -> tuple[np.ndarray, np.nda
     return pos, vel
 
 
+def nominal_heave(p, t: ArrayLike) -> Axis:
+    """The periodic heave of the platform's start values, without its drift: the heave
+    the design (docs/deck.md) and the nominal belief fly."""
+    return axis(_still(p), t, p.amplitude_z, p.phase_z, p.harmonics_z)
+
+
 def heaves(p) -> bool:
     """True when the deck moves vertically."""
     return p.amplitude_z > 0.0 or bool(p.harmonics_z)

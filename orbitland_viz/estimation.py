@@ -143,11 +143,25 @@ def _geometric(lo: float, hi: float, step: float) -> np.ndarray:
     return np.geomspace(lo, hi, n)
 
 
-def scaled_harmonics(p, amplitude: float) -> tuple[tuple[int, float, float], ...]:
-    """``platform.harmonics`` of a plate whose fundamental is ``amplitude``: every A_k
-    scaled with it, the phases kept (the drift's family of motions: docs/deck.md)."""
+def scaled_harmonics(p, amplitude: float, rows: str = "harmonics"
+                     ) -> tuple[tuple[int, float, float], ...]:
+    """``platform.<rows>`` (``harmonics`` or ``harmonics_z``) of a plate whose fundamental
+    is ``amplitude``: every A_k scaled with it, the phases kept (the drift's family of
+    motions: docs/deck.md)."""
     s = amplitude / p.amplitude
-    return tuple((k, a * s, ph) for k, a, ph in p.harmonics)
+    return tuple((k, a * s, ph) for k, a, ph in getattr(p, rows))
+
+
+def scaled_platform(p, period: float, amplitude: float):
+    """The family node's plate (T, A): the start plate with every amplitude scaled by
+    A/A_λ, as the drift scales them (x, its harmonics and the heave, which enters the
+    design on a heaving deck), without drift."""
+    s = amplitude / p.amplitude
+    return dataclasses.replace(p, period=float(period), amplitude=float(amplitude),
+                               period_rate=0.0, amplitude_rate=0.0,
+                               harmonics=scaled_harmonics(p, amplitude),
+                               amplitude_z=p.amplitude_z * s,
+                               harmonics_z=scaled_harmonics(p, amplitude, "harmonics_z"))
 
 
 def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> DesignFamily:
@@ -160,9 +174,7 @@ def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> D
     for T in periods:
         row = []
         for A in amps:
-            plat = dataclasses.replace(scenario.platform, period=float(T), amplitude=float(A),
-                                       period_rate=0.0, amplitude_rate=0.0,
-                                       harmonics=scaled_harmonics(scenario.platform, A))
+            plat = scaled_platform(scenario.platform, T, A)
             row.append(design(scenario.replace(platform=plat)).gain_table)
         tables.append(row)
     return DesignFamily(periods, amps, np.array(tables), scenario.platform.phase,

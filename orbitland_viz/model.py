@@ -33,12 +33,17 @@ def euler_rotation(phi, theta, psi):
     )
 
 
-def lagrangian_terms(q, m):
-    """B(q), C(q, q̇) (zero), g(q) and G(q) of (29) for the reduced q = [x z φ θ ψ]."""
+def lagrangian_terms(q, m, gravity=G):
+    """B(q), C(q, q̇) (zero), g(q) and G(q) of (29) for the reduced q = [x z φ θ ψ].
+
+    ``gravity``: g, or g + a for a vehicle whose altitude constraint accelerates upwards by
+    a (the heaving deck's frame, docs/deck.md): its z row m z̈ − m g with z̈ = −a is
+    m·0 − m(g + a), so the frame's acceleration adds to gravity.
+    """
     _, _, phi, theta, psi = (q[i] for i in range(5))
     B = ca.diag(ca.vertcat(m, m, 1, 1, 1))
     C = ca.SX.zeros(5, 5)
-    g = ca.vertcat(0, -m * G, 0, 0, 0)
+    g = ca.vertcat(0, -m * gravity, 0, 0, 0)
     rot = euler_rotation(phi, theta, psi)
     Gm = ca.SX.zeros(5, 4)
     Gm[0, 0] = -rot[0, 2]

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from . import deck_motion, estimation, inverse_constraint, npz
-from .constraints import ConstraintFunctions, family, functions, params
+from .constraints import ConstraintFunctions, family, functions, heave_functions, params
 from .loop import build
 from .metrics import Metrics, compute, estimation_errors
 from .riccati import RiccatiError, solve_periodic_riccati
@@ -114,7 +114,8 @@ def design_key(scenario: Scenario) -> tuple:
 
     ``control.lateral`` selects the 9- or 11-state problem; ``gains.theta_lateral`` counts
     only with "stabilized". The plate's lateral motion does not enter the design (it is a
-    feed-forward on the schedule, docs/lateral.md), so it is left out of the key.
+    feed-forward on the schedule, docs/lateral.md), so it is left out of the key. A
+    platform's heave enters the design unless the deck sits in a sea (:func:`design_heave`).
     """
     lateral = scenario.control.lateral == "stabilized"
     # the drift rates are the plate's truth, not the design's (it is for the start values)
@@ -122,8 +123,10 @@ def design_key(scenario: Scenario) -> tuple:
                             period_rate=0.0, amplitude_rate=0.0)
     gains = scenario.gains if lateral else _with_fields(
         scenario.gains, theta_lateral=_DEFAULT_THETA_LATERAL)
+    # a periodic heave enters the design (design_heave), a sea's never does
+    heave = design_heave(scenario) is not None
     return (platform, gains, scenario.vehicle, scenario.control.family,
-            scenario.control.lateral, scenario.control.kappa2)
+            scenario.control.lateral, scenario.control.kappa2, heave)
 
 
 _DEFAULT_THETA_LATERAL = Gains().theta_lateral
@@ -201,7 +204,9 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     if lateral:
         _check_lateral_terms(fns, p, plat.amplitude, plat.nu, scenario)
     printed = scenario.control.kappa2 == "printed"       # ERRATA 6, for teaching only
-    system = TransverseSystem(fns, p, orb, lateral=lateral,
+    heave = design_heave(scenario)
+    system = TransverseSystem(fns if heave is None else heave_functions(fam), p, orb,
+                              lateral=lateral, heave=heave,
                               kappa2_scale=PRINTED_KAPPA2_SCALE if printed else 1.0)
     # Every stage below evaluates (17) at times known now: one replay for all of them.
     T = system.period
@@ -248,7 +253,7 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     if printed:
         # The design solved (21) for a wrong A(t); the plant's linearization is the
         # derived one. Its loop under these gains is what the vehicle flies.
-        plant = TransverseSystem(fns, p, orb, lateral=lateral)
+        plant = TransverseSystem(system.fns, p, orb, lateral=lateral, heave=heave)
         try:
             mu = closed_loop_multipliers(plant, sol.gain)
         except (ValueError, ArithmeticError) as exc:
@@ -273,6 +278,17 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     elapsed = time.perf_counter() - t0
     diag["elapsed"] = elapsed
     return dataclasses.replace(proto, gain_table=table, elapsed=elapsed)
+
+
+def design_heave(scenario: Scenario) -> Callable[[np.ndarray], np.ndarray] | None:
+    """a(t) = λ̈_z*(t) of a deck that heaves periodically, or None: the design then solves
+    (21) in the heaving deck's frame, where the vehicle that follows the heave flies the
+    levelled tilt (docs/deck.md). A sea deck's heave is not periodic, so its design is the
+    still deck's."""
+    plat = scenario.platform
+    if not deck_motion.heaves(plat) or deck_motion.sea_on(scenario):
+        return None
+    return lambda t: deck_motion.nominal_heave(plat, t).acceleration
 
 
 #: A loop closed through a zero-order hold every dt is unstable once its fastest pole |λ|

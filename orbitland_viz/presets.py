@@ -257,7 +257,7 @@ PRESETS: dict[str, Preset] = {
         "forward and times the touchdown at a crest: it lands at t = 46.25 s, 0.0 cm from "
         "the centre, sinking 0.031 m/s onto the deck, which is still (Plots → deck heave). "
         "Set Options → landing strategy to paper: it touches down as it arrives, at "
-        "t = 44.69 s, while the deck rises at 0.35 m/s.",
+        "t = 44.68 s, while the deck rises at 0.35 m/s.",
         heaving_deck),
     "ship-deck-ss3": Preset(
         "A ship deck in sea state 3, known through its measurements",

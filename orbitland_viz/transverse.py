@@ -78,6 +78,9 @@ class TransverseSystem:
 
     ``lateral``: the 11-state extension by e_y, ė_y (module docstring). ``kappa2_scale``
     multiplies κ2 in A(t): 1 is (19b); 0.5 is the typo printed in (36a)/(37b), ERRATA 6.
+    ``heave``: on a deck that heaves periodically, the coefficients in its frame
+    (docs/deck.md): κ2's tilt entry times (g + a)/g·(1 + r²s²)/(1 + s²) and ρ times r, with
+    r = g/(g + a) and s the tilt's tangent, from the AD terms of the levelled constraint.
     """
 
     #: time arrays whose coefficients are kept: a design's five (see :meth:`prefetch`) and
@@ -85,10 +88,19 @@ class TransverseSystem:
     MEMO_SIZE = 8
 
     def __init__(self, fns: ConstraintFunctions, p: np.ndarray, orb: Orbit, *,
-                 lateral: bool = False, kappa2_scale: float = 1.0) -> None:
+                 lateral: bool = False, kappa2_scale: float = 1.0,
+                 heave: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
         self.fns = fns
+        #: a(t) = λ̈_z*(t), the heaving deck's upward acceleration, with ``fns`` from
+        #: :func:`~orbitland_viz.constraints.heave_functions` (p's fourth entry per time)
+        self.heave = heave
         self.kappa2_scale = float(kappa2_scale)
         self.p = np.asarray(p, dtype=float)
+        n_p = self.p.size + (heave is not None)
+        if fns.transverse.size1_in(2) != n_p:
+            raise ValueError(f"these constraint Functions take {fns.transverse.size1_in(2)} "
+                             f"parameters, the system hands {n_p}: a heaving deck needs "
+                             f"constraints.heave_functions, a still one constraints.functions")
         self.orbit = orb
         self.period = orb.period
         self.lateral = bool(lateral)
@@ -121,8 +133,12 @@ class TransverseSystem:
         orbs = [self.orbit(t) for t in ts]
         lam = np.concatenate([o[0] for o in orbs])[None, :]
         lamd = np.concatenate([o[1] for o in orbs])[None, :]
-        k1, k2, k3, rho = self._fn(lam, lamd, self.p[:, None])
-        lat = self._lat(lam, lamd, self.p[:, None])[:4] if self._lat is not None else None
+        p = self.p[:, None]
+        if self.heave is not None:
+            acc = np.concatenate([np.broadcast_to(self.heave(t), t.shape) for t in ts])
+            p = np.vstack([np.repeat(p, acc.size, axis=1), acc[None, :]])
+        k1, k2, k3, rho = self._fn(lam, lamd, p)
+        lat = self._lat(lam, lamd, p)[:4] if self._lat is not None else None
         start = 0
         for t in ts:
             sl = slice(start, start + t.size)
