@@ -154,5 +154,5 @@ def test_a_heaving_system_without_the_heave_functions_is_refused():
     fam = s.control.family
     with pytest.raises(ValueError, match="heave_functions"):
         TransverseSystem(functions(fam), d.system.p, d.orbit, heave=d.system.heave)
-    with pytest.raises(ValueError, match="constraints.functions"):
+    with pytest.raises(ValueError, match=r"a still one constraints\.functions"):
         TransverseSystem(heave_functions(fam), d.system.p, d.orbit)
