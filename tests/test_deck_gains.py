@@ -156,3 +156,23 @@ def test_a_heaving_system_without_the_heave_functions_is_refused():
         TransverseSystem(functions(fam), d.system.p, d.orbit, heave=d.system.heave)
     with pytest.raises(ValueError, match=r"a still one constraints\.functions"):
         TransverseSystem(heave_functions(fam), d.system.p, d.orbit)
+
+
+def test_a_family_node_is_a_design_not_a_run_so_its_scaled_heave_is_not_refused():
+    """0.7 m of heave over a 0.75 m landing altitude is a valid deck; the design family's
+    largest node scales that heave by ~1.2, which the task's clearance would refuse in a
+    scenario. The node is only designed, so the estimated run goes on, and its gains are
+    those of the scaled heave."""
+    s = (ov.presets.get("heaving-deck").with_values("estimation.enabled", True)
+         .with_values("platform.amplitude_z", 0.7).with_values("task.duration", 10.0))
+    assert ov.run(s).status == "ok"
+    _, amps = estimation.family_grid(s)
+    top = estimation._node(s, estimation.scaled_platform(s.platform, s.platform.period,
+                                                          float(amps[-1])))
+    assert top.platform.amplitude_z == pytest.approx(0.7 * amps[-1] / 0.5)
+    with pytest.raises(ov.ScenarioError, match="landing_altitude"):
+        s.replace(platform=top.platform)
+    d = pipeline.design(top)
+    t = np.linspace(0.0, 5.0, 7)
+    np.testing.assert_allclose(d.system.heave(t), -top.platform.amplitude_z * (
+        2 * np.pi / 5) ** 2 * np.sin(2 * np.pi * t / 5), atol=1e-12)
