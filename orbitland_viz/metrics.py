@@ -125,9 +125,19 @@ def _settle_time(t: np.ndarray, ok: np.ndarray) -> float | None:
     return float(t[0] if bad.size == 0 else t[min(bad[-1] + 1, t.size - 1)])
 
 
-def _mean_in(t: np.ndarray, x: np.ndarray, lo: float, hi: float) -> float | None:
-    sel = (t >= lo) & (t <= hi)
-    return float(np.mean(x[sel])) if np.any(sel) else None
+def _window(t: np.ndarray, lo: float, hi: float) -> slice:
+    """The samples with lo ≤ t ≤ hi, as a slice: the run's times are sorted, so this is the
+    boolean mask's selection without three passes over its 60 001 samples."""
+    return slice(int(np.searchsorted(t, lo, "left")), int(np.searchsorted(t, hi, "right")))
+
+
+def _mean_in(t: np.ndarray, x: np.ndarray, lo: float, hi: float,
+             magnitude: bool = False) -> float | None:
+    """The mean of x (of |x| with ``magnitude``) over lo ≤ t ≤ hi; None if no sample is."""
+    part = x[_window(t, lo, hi)]
+    if part.size == 0:
+        return None
+    return float(np.mean(np.abs(part) if magnitude else part))
 
 
 def compute(scenario: Scenario, t: np.ndarray, state: np.ndarray, zeta: np.ndarray,
@@ -153,10 +163,11 @@ def compute(scenario: Scenario, t: np.ndarray, state: np.ndarray, zeta: np.ndarr
     else:
         r0, r1 = task.ramp_start, task.ramp_end
     ramp = _mean_in(t, alt_err, r0 + 0.25 * (r1 - r0), r1) if moving.size else None
-    hold = _mean_in(t, np.abs(alt_err), r0 - 1.0, r0)
-    final = _mean_in(t, np.abs(alt_err), t[-1] - 1.0, t[-1]) if t[-1] > r1 else None
-    after = t >= (t_conv if t_conv is not None else t[-1] / 2)
-    rms = float(np.sqrt(np.mean(y_tilt[after] ** 2))) if np.any(after) else float("nan")
+    hold = _mean_in(t, alt_err, r0 - 1.0, r0, magnitude=True)
+    final = (_mean_in(t, alt_err, t[-1] - 1.0, t[-1], magnitude=True) if t[-1] > r1
+             else None)
+    after = y_tilt[_window(t, t_conv if t_conv is not None else t[-1] / 2, np.inf)]
+    rms = float(np.sqrt(np.mean(after ** 2))) if after.size else float("nan")
     td = touchdown(scenario, t, state)
     if status != "ok":
         verdict = f"no landing: {reason}"
