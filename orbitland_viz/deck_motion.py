@@ -102,6 +102,8 @@ def heave(p, t: ArrayLike) -> Axis:
 
 def attitude(p, t: ArrayLike) -> np.ndarray:
     """(N, 2) the deck's roll and pitch, rad."""
+    if not tilts(p):              # the paper's deck: zeros, without six arrays of them
+        return np.zeros((np.atleast_1d(np.asarray(t)).size, 2))
     roll = axis(p, t, p.roll_amplitude, p.roll_phase).position
     pitch = axis(p, t, p.pitch_amplitude, p.pitch_phase).position
     return np.column_stack([np.atleast_1d(roll), np.atleast_1d(pitch)])
