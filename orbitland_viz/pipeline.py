@@ -51,6 +51,8 @@ DECK_NAMES = ("platform_z", "deck_roll", "deck_pitch")
 #: κ2 in A(t) with ``control.kappa2 = "printed"``: the stray 1/2 of (36a)/(37b), ERRATA 6.
 PRINTED_KAPPA2_SCALE = 0.5
 RICCATI_RTOL = 1e-6   # the solver's estimate is ~5x cautious: the true error is ~6e-8
+#: the Riccati solver's first grid; its times and its refinement's are evaluated ahead
+RICCATI_N_START = 32
 #: Magnus steps of the Gramian (42): it decides controllability (against 1e-12 of its
 #: size) and is shown to 4 digits, and 32 steps give it to ~8e-7 relative on the paper's
 #: case (its smallest eigenvalue to ~1e-5) in a third of the time of transverse's default
@@ -211,7 +213,8 @@ def _design(scenario: Scenario, key: tuple) -> Design:
     # Every stage below evaluates (17) at times known now: one replay for all of them.
     T = system.period
     system.prefetch(gramian_times(T, GRAMIAN_STEPS), pole_nodes(plat.period),
-                    *riccati_evaluation_times(plat.period), gain_table_times(T))
+                    *riccati_evaluation_times(plat.period, RICCATI_N_START),
+                    gain_table_times(T))
     try:
         Z, zmin = controllability_gramian(system, n_steps=GRAMIAN_STEPS)
     except (ValueError, ArithmeticError) as exc:  # incl. LinAlgError, non-finite matrices
@@ -230,7 +233,7 @@ def _design(scenario: Scenario, key: tuple) -> Design:
         solve_count += 1
         with np.errstate(all="ignore"):
             sol = solve_periodic_riccati(system.A, system.B, Theta, Gamma, plat.period,
-                                         rtol=RICCATI_RTOL)
+                                         rtol=RICCATI_RTOL, n_start=RICCATI_N_START)
     except RiccatiError as exc:
         raise DesignError(f"the periodic Riccati equation (21) has no stabilizing periodic "
                           f"solution for these gains and this orbit: {exc}", "gains",
