@@ -10,6 +10,19 @@ computations (issue 33: the fourth pass of tests/loop_mutants.py, docs/mutation_
   rows, (22), (14)) against the casadi :class:`~orbitland_viz.control.ReferenceController`.
 - ``feedback``: (14) makes the plant (28) follow ÿ = v: the second derivative of each
   output along (28), the tilt reference's derivatives by finite differences, is v.
+- ``transverse_state``: ζ (9)-(11a) with ż* fed forward against the casadi controller for
+  both families; by hand: I of (38) on the design's orbit, on the estimated plate's and
+  bounded when phase locking, a general motion's f = atan(κ s) and I = ẋ² − κh, the
+  observer's tilt, the heaving deck, and the levelled reference atan(r(t) s(λ)) by finite
+  differences.
+- ``measurement``: the state d steps ago plus this step's noise; ``observer``: the
+  discrete error dynamics e_{k+1} = M e_k to a constant disturbance, the bound, the
+  delayed thrust.
+- ``deck_heave``, ``lateral_axis``, ``plate_belief``: the deck's rows, the crest timing,
+  the floor, GO and r = g/(g + a(t)) by finite differences; e_y, ė_y and the steering
+  angle against :class:`orbitland_viz.lateral.LateralReference` and by finite differences
+  (harmonics, estimated rows, observer, levelled heave); the belief as plate_estimator's
+  filter run here on the samples due, clamped to the design family.
 """
 
 from __future__ import annotations
@@ -23,7 +36,9 @@ from orbitland_viz.constraints import functions
 from orbitland_viz.control import AltitudePlan, ReferenceController, orbital_phase_time
 from orbitland_viz.loop import (
     build,
+    deck_heave,
     feedback,
+    lateral_axis,
     measurement,
     modified_lqr,
     observer,
@@ -372,10 +387,10 @@ def test_the_feedback_makes_each_output_a_double_integrator(case1, tilt, kind):
         def f(x):
             return math.atan(0.18 * x + 0.05 * x**3) + 0.02 * x * x
     ctrl = build.controller(case1)._replace(tilt=tilt)
-    d_z = 0.0
+    d_z, d_true = 0.37, 0.0           # d̂_z is read only with the observer on
     if kind == "observer":
         ctrl = ctrl._replace(observer=DisturbanceObserver(2.0, 1.0, 5.0))
-        d_z = 0.37
+        d_true = d_z
     shape = SINE if kind == "sine" else GENERAL
     deck = STILL_DECK._replace(level_force=kind == "level")
     w_time = 0.43 if kind == "level" else 0.0
@@ -389,7 +404,7 @@ def test_the_feedback_makes_each_output_a_double_integrator(case1, tilt, kind):
                                                 v, d_z, tr, G)
     cf, sf, ct, st, cp, sp = tr
     e3 = np.array([cf * st * cp + sf * sp, cf * st * sp - sf * cp, cf * ct])
-    acc = np.array([0.0, 0.0, G]) - u * e3 / m + np.array([0.0, 0.0, d_z])
+    acc = np.array([0.0, 0.0, G]) - u * e3 / m + np.array([0.0, 0.0, d_true])
     tau = np.array([t1, t2, t3])
     assert acc[2] == pytest.approx(v[0], abs=1e-12)
     # d²f(x(t))/dt² = f′ẍ + f″ẋ², and the levelled force's time terms
@@ -773,3 +788,306 @@ def test_the_prediction_uses_the_thrust_of_the_delayed_measurement(delay):
             acc = np.array([0.0, 0.0, G])
         np.testing.assert_allclose(v_hat - before, dt * (d_hat + acc), rtol=1e-13,
                                    atol=1e-15, err_msg=f"step {k}")
+
+
+# --- deck_heave: the deck's belief, the crest timing, the floor, GO, the levelled force -------
+
+def _deck_table(n=6, seed=4):
+    return np.random.default_rng(seed).normal(size=(n, 8))
+
+
+def test_the_deck_belief_and_feed_forward_are_the_tables_row_and_nothing_when_still():
+    """A heaving deck's belief at step k is row k's (λ̂_z, λ̂̇_z, λ̂̈_z) and v1 gets z̈* =
+    −λ̂̈_z; a still deck believes zeros and leaves v alone."""
+    table = _deck_table()
+    heaving = DeckHeave(True, False, False)
+    for k in range(table.shape[0]):
+        assert deck_heave.belief(heaving, table, k) == tuple(table[k, :3])
+        assert deck_heave.belief(STILL_DECK, table, k) == (0.0, 0.0, 0.0)
+    v = np.array([0.5, 0.1, 0.2, 0.3])
+    deck_heave.feed_forward(_guide(heaving=True, heave_acc=0.8), v)
+    np.testing.assert_array_equal(v, [0.5 - 0.8, 0.1, 0.2, 0.3])
+    deck_heave.feed_forward(_guide(heaving=False, heave_acc=0.8), v)
+    np.testing.assert_array_equal(v, [0.5 - 0.8, 0.1, 0.2, 0.3])
+
+
+def test_the_pause_makes_the_descent_arrive_at_the_next_crest():
+    """Crests at t + to_crest + nT: a descent due at t_arrive, paused by the wait, arrives at
+    the first crest at or after t_arrive (0 ≤ wait < T)."""
+    table = np.zeros((3, 8))
+    table[2, deck_heave.TO_CREST] = 1.3
+    t, period = 10.0, 2.5
+    for t_arrive in (10.2, 11.3, 11.9, 14.0, 17.75, 23.0):
+        wait = deck_heave.wait_for_crest(table, 2, t, t_arrive, period)
+        assert 0.0 <= wait < period
+        n = (t_arrive + wait - t - 1.3) / period
+        assert n == pytest.approx(round(n), abs=1e-12) and round(n) >= 0
+
+
+def test_the_floor_is_the_decks_surface_under_the_vehicle():
+    """Tilted: the plane centre + slope·(x, y) offset at row k; heaving: the landing
+    altitude plus the true heave; still: the landing altitude."""
+    table = _deck_table()
+    surface = np.random.default_rng(5).normal(size=(6, 5))
+    k, x, y = 3, 0.7, -0.4
+    cx, cy, ca, sx, sy = surface[k]
+    tilted = DeckHeave(True, False, False, True)
+    assert deck_heave.floor(tilted, table, surface, k, 0.05, x, y) == pytest.approx(
+        ca + sx * (x - cx) + sy * (y - cy), abs=1e-15)
+    heaving = DeckHeave(True, False, False)
+    assert deck_heave.floor(heaving, table, surface, k, 0.05, x, y) == 0.05 + table[
+        k, deck_heave.TRUTH]
+    assert deck_heave.floor(STILL_DECK, table, surface, k, 0.05, x, y) == 0.05
+
+
+def test_go_is_taken_only_at_the_hold_clearance_with_the_flag_set():
+    table = np.zeros((4, 8))
+    table[1, deck_heave.GO] = 1.0
+    table[2, deck_heave.GO] = 0.5
+    assert deck_heave.go_time(table, 1, 7.5, 1.2, 1.2) == 7.5
+    assert deck_heave.go_time(table, 1, 7.5, 1.3, 1.2) == math.inf     # not yet holding
+    assert deck_heave.go_time(table, 2, 7.5, 1.2, 1.2) == math.inf     # 0.5 is not set
+    assert deck_heave.go_time(table, 0, 7.5, 1.2, 1.2) == math.inf
+
+
+def test_the_levelling_factor_is_g_over_g_plus_the_heaves_acceleration_and_its_rates():
+    """r(t) = g/(g + a(t)), a(t) = a + j t + ȷ̇ t²/2 from row k: r, ṙ, r̈ against finite
+    differences of r(t); ``ratio`` is g/(g + the believed acceleration handed in); off,
+    (1, 0, 0)."""
+    table = np.zeros((3, 8))
+    a, j, sn = 0.9, -1.7, 3.1
+    table[1, deck_heave.ACCELERATION], table[1, deck_heave.JERK] = a, j
+    table[1, deck_heave.SNAP] = sn
+
+    def r(t):
+        return G / (G + a + j * t + 0.5 * sn * t * t)
+    e = 1e-4
+    force = deck_heave.heave_force(DeckHeave(True, False, False, level_force=True), table, 1,
+                                   G, 0.6)
+    assert force.levelled
+    np.testing.assert_allclose((force.r, force.r_dot, force.r_ddot),
+                               (r(0), (r(e) - r(-e)) / (2 * e),
+                                (r(e) - 2 * r(0) + r(-e)) / e**2), rtol=1e-6)
+    assert force.ratio == pytest.approx(G / (G + 0.6), rel=1e-15)
+    off = deck_heave.heave_force(DeckHeave(True, False, False), table, 1, G, 0.6)
+    assert (off.levelled, off.r, off.r_dot, off.r_ddot) == (False, 1.0, 0.0, 0.0)
+    assert off.ratio == pytest.approx(G / (G + 0.6), rel=1e-15)
+
+
+# --- lateral_axis: e_y, ė_y and the steering angle's feed-forward -------------------------------
+
+def _lateral(case1, **kw):
+    lat = build.lateral_axis(case1)._replace(enabled=True, amplitude=0.3, phase=0.4)
+    return lat._replace(**kw)
+
+
+def _lateral_zeta(lat, rows, belief, k, omega, ts, observed=False, d_y=0.0, force=NO_FORCE):
+    zeta = np.arange(11, dtype=float) * 0.1 - 0.3
+    before = zeta.copy()
+    acc = lateral_axis.feed_forward(lat, rows, belief, k, omega, ts, MEAS, observed, d_y,
+                                    zeta, force)
+    return zeta, before, acc
+
+
+def _check_lateral(lat, zeta, before, acc, y, ydd, t0, observed_angle=0.0, e=1e-4):
+    """ζ's lateral entries and the acceleration against λ_y(t) and the angle
+    atan(λ̈_y(t)/a), the rates by finite differences at t0."""
+    def angle(t):
+        return math.atan(ydd(t) / lat.lever)
+    j = lat.index
+    want = before.copy()
+    want[j + 1] -= angle(t0) - observed_angle
+    want[j + 5] -= (angle(t0 + e) - angle(t0 - e)) / (2 * e)
+    want[9] = MEAS[1] - y(t0)
+    want[10] = MEAS[7] - (y(t0 + e) - y(t0 - e)) / (2 * e)
+    np.testing.assert_allclose(zeta, want, rtol=0, atol=2e-5)
+    assert acc == pytest.approx((angle(t0 + e) - 2 * angle(t0) + angle(t0 - e)) / e**2,
+                                rel=2e-3, abs=1e-5)
+
+
+def test_the_lateral_entries_are_the_readable_references(case1):
+    """The sine's entries against :class:`orbitland_viz.lateral.LateralReference.extend`
+    (ζ of 9 extended to 11, the acceleration to add to v_j), for both families' levers."""
+    from orbitland_viz.lateral import LateralReference
+
+    T, ts = 5.0, 1.7
+    for index, lever in ((2, -G), (1, G)):
+        lat = _lateral(case1, index=index, lever=lever)
+        ref = LateralReference(0.3, T, 0.4, index, lever)
+        zeta9 = np.arange(9, dtype=float) * 0.1 - 0.3
+        want, want_acc = ref.extend(ts, zeta9, MEAS[1], MEAS[7])
+        zeta = np.r_[zeta9, np.nan, np.nan]
+        acc = lateral_axis.feed_forward(lat, np.zeros((0, 3)), np.zeros((0, 2)), 0,
+                                        2 * math.pi / T, ts, MEAS, False, 0.0, zeta, NO_FORCE)
+        np.testing.assert_allclose(zeta, want, rtol=1e-14, atol=1e-15)
+        assert acc == pytest.approx(want_acc, rel=1e-13)
+
+
+def test_the_lateral_axis_off_touches_nothing(case1):
+    lat = _lateral(case1, enabled=False)
+    zeta, before, acc = _lateral_zeta(lat, np.zeros((0, 3)), np.zeros((0, 2)), 0, 1.2, 0.7,
+                                      True, 0.5)
+    assert acc == 0.0
+    np.testing.assert_array_equal(zeta, before)
+
+
+@pytest.mark.parametrize("estimated", [False, True])
+def test_the_lateral_harmonics_and_their_estimate_by_finite_differences(case1, estimated):
+    """λ_y = A sin(ωt + ϑ) + Σ A_k sin(kωt + ϑ_k), from the record's rows or, estimated,
+    from row k of the lateral belief's table (other numbers than the record's)."""
+    w, ts, k = 2 * math.pi / 4.0, 0.9, 2
+    rows = np.array([[2.0, 0.05, 0.3], [3.0, 0.02, -1.1]])
+    belief = np.zeros((4, 6))
+    belief[k] = (0.27, 0.5, 0.04, 0.2, 0.03, -0.9)
+    lat = _lateral(case1, harmonic=True, estimated=estimated)
+    amp, ph, terms = ((0.27, 0.5, [(2.0, 0.04, 0.2), (3.0, 0.03, -0.9)]) if estimated
+                      else (0.3, 0.4, [tuple(r) for r in rows]))
+
+    def y(t, m=0):      # the m-th derivative
+        return sum(a * (n * w) ** m * math.sin(n * w * t + p + m * math.pi / 2)
+                   for n, a, p in [(1.0, amp, ph), *terms])
+    zeta, before, acc = _lateral_zeta(lat, rows, belief, k, w, ts)
+    _check_lateral(lat, zeta, before, acc, y, lambda t: y(t, 2), ts)
+    # the derivatives the series hands on, to the fourth: against the closed form
+    got = lateral_axis.harmonic_motion(lat, rows, w, ts, belief, k)
+    d = [sum(a * (n * w) ** m * math.sin(n * w * ts + p + m * math.pi / 2)
+             for n, a, p in [(1.0, amp, ph), *terms]) for m in range(5)]
+    np.testing.assert_allclose(got, (d[0], d[1], d[2] / lat.lever, d[3] / lat.lever,
+                                     d[4] / lat.lever), rtol=1e-13, atol=1e-15)
+
+
+def test_the_estimated_lateral_sine_reads_the_belief_row(case1):
+    w, ts, k = 2 * math.pi / 4.0, 2.3, 1
+    belief = np.zeros((3, 2))
+    belief[k] = (0.21, -0.6)
+    lat = _lateral(case1, estimated=True)
+    zeta, before, acc = _lateral_zeta(lat, np.zeros((0, 3)), belief, k, w, ts)
+    _check_lateral(lat, zeta, before, acc, lambda t: 0.21 * math.sin(w * t - 0.6),
+                   lambda t: -w * w * 0.21 * math.sin(w * t - 0.6), ts)
+
+
+def test_the_lateral_angle_cancels_d_hat_y_and_follows_the_levelled_heave(case1):
+    """The observer's angle d̂_y·ratio/a on the steering entry; on a levelled heave the
+    angle's tan is r_h(t)·λ̈_y/a, its rate and acceleration by the product rule."""
+    w, ts = 2 * math.pi / 4.0, 1.1
+    lat = _lateral(case1)
+
+    def y(t):
+        return 0.3 * math.sin(w * t + 0.4)
+
+    def ydd(t):
+        return -w * w * y(t)
+    force = NO_FORCE._replace(ratio=0.9)
+    zeta, before, acc = _lateral_zeta(lat, np.zeros((0, 3)), np.zeros((0, 2)), 0, w, ts,
+                                      True, 0.45, force)
+    _check_lateral(lat, zeta, before, acc, y, ydd, ts, observed_angle=0.45 / lat.lever * 0.9)
+    zeta, before, acc = _lateral_zeta(lat, np.zeros((0, 3)), np.zeros((0, 2)), 0, w, ts,
+                                      False, 0.45, force)
+    _check_lateral(lat, zeta, before, acc, y, ydd, ts)
+    # levelled: tan(angle) = r_h(t) λ̈_y/a with r_h(t) = r + ṙ t + r̈ t²/2 around ts
+    lev = HeaveForce(True, *R_POLY, 1.0)
+    zeta, before, acc = _lateral_zeta(lat, np.zeros((0, 3)), np.zeros((0, 2)), 0, w, ts,
+                                      force=lev)
+    r, rd, rdd = R_POLY
+
+    def tan_angle(t):
+        d = t - ts
+        return (r + rd * d + 0.5 * rdd * d * d) * (-w * w * y(t)) / lat.lever
+    e = 1e-4
+    j = lat.index
+    want = before.copy()
+    want[j + 1] -= math.atan(tan_angle(ts))
+    want[j + 5] -= (math.atan(tan_angle(ts + e)) - math.atan(tan_angle(ts - e))) / (2 * e)
+    want[9], want[10] = MEAS[1] - y(ts), MEAS[7] - 0.3 * w * math.cos(w * ts + 0.4)
+    np.testing.assert_allclose(zeta, want, rtol=0, atol=1e-8)
+    assert acc == pytest.approx((math.atan(tan_angle(ts + e)) - 2 * math.atan(tan_angle(ts))
+                                 + math.atan(tan_angle(ts - e))) / e**2, rel=1e-5)
+
+
+# --- plate_belief: the estimated plate, step by step --------------------------------------------
+
+def _estimator(harmonic_rows=None, periods=(3.0, 3.8), amplitudes=(0.2, 0.35)):
+    """A PlateEstimator with a first guess 10 % off, the family's range given."""
+    from orbitland_viz import plate_estimator as pe
+
+    prm = pe.EstimatorParams.from_noise(0.001, 4.0)
+    m = 0 if harmonic_rows is None else harmonic_rows.shape[0]
+    return plate_belief.PlateEstimator(True, 0.25, prm.r, prm.q_ab, prm.q_w, 0.33,
+                                       2 * math.pi / 4.4, 0.5, m, 0.8, periods[0],
+                                       periods[-1], amplitudes[0], amplitudes[-1])
+
+
+@pytest.mark.parametrize("harmonic", [False, True])
+@pytest.mark.parametrize("clamped", ["inside", "above", "below"])
+def test_the_estimated_belief_is_the_filter_on_the_samples_due_clamped_to_the_family(
+        harmonic, clamped):
+    """Samples every 0.25 s, steps every 0.125 s (both exact in binary: a sample's time
+    equals a step's): at each step the filter of plate_estimator has taken exactly the
+    samples j·h ≤ t, the first with h = 0; the belief is its (Â, ω̂) clamped to the
+    family's range [T_min, T_max] × [A_min, A_max] (the true T = 4 s, A = 0.4 m lie inside
+    it, above or below it), ν = ω²/g, the phase φ̂ + ω(t − t_j) carried from the last sample,
+    α = Â/A_design, β = (T_design/T̂)², the orbit's angle φ − phase_min; estimate_out gets
+    (Â, T̂, φ wrapped to [−π, π))."""
+    from orbitland_viz import plate_estimator as pe
+
+    rows = np.array([[2.0, 0.03, 0.4, 0.08, 0.03]]) if harmonic else np.zeros((0, 5))
+    fam = {"inside": ((3.0, 4.5), (0.2, 0.6)), "above": ((3.0, 3.8), (0.2, 0.35)),
+           "below": ((4.3, 5.0), (0.5, 0.7))}[clamped]
+    plate = _estimator(rows if harmonic else None, *fam)
+    design = plate_belief.DesignPlate(4.2, 0.3, 0.2, 0.45, 0.0, 0.0)
+    A, T, ph, hs, dt = 0.4, 4.0, 0.7, 0.25, 0.125
+    tt = np.arange(41) * hs
+    samples = A * np.sin(2 * math.pi / T * tt + ph)
+    if harmonic:
+        samples += 0.03 * np.sin(4 * math.pi / T * tt + 0.4)
+    n_est = pe.harmonic_size(1) if harmonic else pe.STATE_SIZE
+    est, ref = np.zeros(n_est), np.zeros(n_est)     # (the scratch part is not set)
+    sampling = plate_belief.start(plate, est, rows)
+    if harmonic:
+        pe.init_harmonic(ref, 0.33, 2 * math.pi / 4.4, 0.5, rows)
+    else:
+        pe.init(ref, 0.33, 2 * math.pi / 4.4, 0.5)
+    np.testing.assert_array_equal(est, ref)
+    assert sampling == (0, 0.0)
+    out = np.full((81, 3), np.nan)
+    taken = 0
+    for k in range(81):
+        t = k * dt
+        belief, sampling = plate_belief.believe(design, plate, est, sampling, samples, rows,
+                                                out, 1.0, t, dt, k, G)
+        while taken < len(samples) and taken * hs <= t:
+            h = hs if taken else 0.0
+            if harmonic:
+                pe.step_harmonic(ref, rows, samples[taken], h, plate.r, plate.q_ab,
+                                 plate.q_w)
+            else:
+                pe.step(ref, samples[taken], h, plate.r, plate.q_ab, plate.q_w)
+            taken += 1
+        a, w, p = pe.outputs(ref)
+        if harmonic:
+            a = pe.shape_amplitude(ref, rows)
+        w = min(max(w, 2 * math.pi / fam[0][1]), 2 * math.pi / fam[0][0])
+        a = min(max(a, fam[1][0]), fam[1][1])
+        t_last = (taken - 1) * hs
+        phase = p + w * (t - t_last)
+        assert sampling == (taken, t_last)
+        assert belief == pytest.approx(
+            (w, 2 * math.pi / w, w * w / G, a, phase, True, a / 0.45,
+             (4.2 * w / (2 * math.pi)) ** 2, phase - 0.8), rel=1e-12, abs=1e-12)
+        wrapped = (phase + math.pi) % (2 * math.pi) - math.pi
+        np.testing.assert_allclose(out[k], (a, 2 * math.pi / w, wrapped), rtol=1e-12)
+        assert -math.pi <= out[k, 2] < math.pi
+    if clamped == "above":
+        assert (belief.period, belief.amplitude) == (pytest.approx(3.8), 0.35)
+    elif clamped == "below":
+        assert (belief.period, belief.amplitude) == (pytest.approx(4.3), 0.5)
+    else:
+        assert belief.period == pytest.approx(T, rel=0.02)
+
+
+def test_the_flown_shape_is_the_design_scaled_to_the_estimate_only_with_harmonics():
+    est = plate_belief.Belief(1.0, 6.0, 0.1, 0.4, 0.0, True, 0.8, 1.3, 0.0)
+    flown = plate_belief.flown_shape(GENERAL, est)
+    assert flown == GENERAL._replace(alpha=0.8, beta=1.3)
+    assert plate_belief.flown_shape(SINE, est) == SINE
+    assert plate_belief.flown_shape(GENERAL, est._replace(estimated=False)) == GENERAL
