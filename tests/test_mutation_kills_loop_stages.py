@@ -46,12 +46,12 @@ from orbitland_viz.loop import (
     supervisor,
 )
 from orbitland_viz.loop import constraint_shape as cs
+from orbitland_viz.loop import transverse_state as transverse
 from orbitland_viz.loop.attitude import trig
 from orbitland_viz.loop.deck_heave import DeckHeave, HeaveForce
 from orbitland_viz.loop.measurement import Measurement
 from orbitland_viz.loop.observer import DisturbanceObserver
 from orbitland_viz.loop.supervisor import Guidance
-from orbitland_viz.loop.transverse_state import level_force, transverse_state
 from orbitland_viz.scenario import G
 
 SINE, _ = build.shape(None)
@@ -345,9 +345,9 @@ def test_the_step_from_zeta_to_the_inputs_is_the_reference_controllers(case1, de
         _, _, guide = supervisor.supervise(rec.lock, rec.plan, rec.shape, rec.series,
                                            rec.deck, rec.deck_table, st, seg, belief,
                                            meas[0], meas[6], t, 0, G)
-        c, f2, w_time = transverse_state(rec.controller, rec.design, rec.lock, rec.shape,
-                                         rec.series, False, belief, guide, meas, np.zeros(3),
-                                         G, zeta, rec.deck, NO_FORCE)
+        c, f2, w_time = transverse.transverse_state(
+            rec.controller, rec.design, rec.lock, rec.shape, rec.series, False, belief, guide,
+            meas, np.zeros(3), G, zeta, rec.deck, NO_FORCE)
         ts, _ = modified_lqr.schedule_time(rec.design, rec.lock, rec.shape, False,
                                            rec.controller.phase_schedule, belief, guide,
                                            meas[0], meas[6], t)
@@ -447,8 +447,9 @@ def test_zeta_with_the_altitude_fed_forward_on_the_ramp_is_the_reference_control
             _, seg, guide = supervisor.supervise(rec.lock, rec.plan, rec.shape, rec.series,
                                                  rec.deck, rec.deck_table, st, seg, belief,
                                                  meas[0], meas[6], tt, 0, G)
-        transverse_state(rec.controller, rec.design, rec.lock, rec.shape, rec.series, False,
-                         belief, guide, meas, np.zeros(3), G, zeta, rec.deck, NO_FORCE)
+        transverse.transverse_state(rec.controller, rec.design, rec.lock, rec.shape,
+                                    rec.series, False, belief, guide, meas, np.zeros(3), G,
+                                    zeta, rec.deck, NO_FORCE)
         np.testing.assert_allclose(zeta, ref.zeta(t, meas)[0], rtol=1e-9, atol=1e-12)
 
 
@@ -477,8 +478,9 @@ def _zeta_by_hand(ctrl, f, c, energy, z_star, zd_star, meas=MEAS):
 def _fill(ctrl, design, lock, shape, estimated, belief, guide, d_hat=(0.0, 0.0, 0.0),
           deck=STILL_DECK, force=NO_FORCE, meas=MEAS):
     zeta = np.full(9, np.nan)
-    out = transverse_state(ctrl, design, lock, shape, np.zeros((7, 1)), estimated, belief,
-                           guide, meas, np.array(d_hat), G, zeta, deck, force)
+    out = transverse.transverse_state(ctrl, design, lock, shape, np.zeros((7, 1)), estimated,
+                                      belief, guide, meas, np.array(d_hat), G, zeta, deck,
+                                      force)
     return zeta, out
 
 
@@ -638,7 +640,7 @@ def test_the_levelled_tilt_reference_is_atan_of_r_times_s(general):
         def s(lam):
             return nu_p * lam
     force = HeaveForce(True, *R_POLY, 1.0)
-    got = level_force(GENERAL if general else SINE, f, c, f2, nu_p, x, xd, force)
+    got = transverse.level_force(GENERAL if general else SINE, f, c, f2, nu_p, x, xd, force)
     p, p_l, p_ll, p_t, p_lt, p_tt = _partials(_levelled(s, R_POLY, x), x)
     np.testing.assert_allclose(got, (p, p_l, p_ll, p_t, 2 * p_lt * xd + p_tt), rtol=2e-6,
                                atol=1e-7)
