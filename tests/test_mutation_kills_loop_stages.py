@@ -647,25 +647,54 @@ def test_the_levelled_tilt_reference_is_atan_of_r_times_s(general):
 
 
 @pytest.mark.parametrize("tilt", [1, 2])
-def test_zeta_with_the_levelled_force_refers_to_the_moving_reference(case1, tilt):
+@pytest.mark.parametrize("general", [False, True])
+def test_zeta_with_the_levelled_force_refers_to_the_moving_reference(case1, tilt, general):
     """deck.level_force: the tilt row's ζ is η − φ*(x, t) and its rate η̇ − ∂φ*/∂λ·ẋ −
     ∂φ*/∂t; the stage returns ∂φ*/∂λ, ∂²φ*/∂λ² and the feedback's time terms
-    2∂²φ*/∂λ∂t·ẋ + ∂²φ*/∂t², all by finite differences of atan(r(t)·ν'λ)."""
+    2∂²φ*/∂λ∂t·ẋ + ∂²φ*/∂t², all by finite differences of φ* = atan(r(t)·s(λ)): the
+    sine's s = ν'λ, or a general motion's κ·s(λ) from the series at x."""
     ctrl = _ctrl(case1, tilt)
-    nu_p = 0.19
-    guide = _guide(nu_p=nu_p, altitude=1.5)
+    x, xd = MEAS[0], MEAS[6]
+    here = cs.ShapeAt(0.0, 0.23, 0.41, -0.35, 0.52, 0.0)
+    nu_p = 0.19 if not general else 1.1 * BELIEF.nu
+    guide = _guide(nu_p=nu_p, altitude=1.5, here=here)
     deck = STILL_DECK._replace(level_force=True)
     force = HeaveForce(True, *R_POLY, 1.0)
-    zeta, (c, f2, w_time) = _fill(ctrl, DESIGN, OFF, SINE, False, BELIEF, guide, deck=deck,
-                                  force=force)
-    x, xd = MEAS[0], MEAS[6]
-    p, p_l, p_ll, p_t, p_lt, p_tt = _partials(_levelled(lambda lam: nu_p * lam, R_POLY, x), x)
+    zeta, (c, f2, w_time) = _fill(ctrl, DESIGN, OFF, GENERAL if general else SINE, False,
+                                  BELIEF, guide, deck=deck, force=force)
+    if general:
+        local = _local_s(here, x)
+
+        def s(lam):
+            return 1.1 * local(lam)
+        energy = xd * xd - 1.1 * 0.52
+    else:
+        def s(lam):
+            return nu_p * lam
+        energy = xd**2 - 0.31**2 + G * 0.16 * (x * x - 0.12**2)
+    p, p_l, p_ll, p_t, p_lt, p_tt = _partials(_levelled(s, R_POLY, x), x)
     assert (c, f2, w_time) == (pytest.approx(p_l, rel=1e-7), pytest.approx(p_ll, rel=1e-5),
                                pytest.approx(2 * p_lt * xd + p_tt, rel=1e-5))
-    want = _zeta_by_hand(ctrl, p, p_l, MEAS[6] ** 2 - 0.31**2 + G * 0.16 * (x * x - 0.12**2),
-                         -1.5, 0.0)
+    want = _zeta_by_hand(ctrl, p, p_l, energy, -1.5, 0.0)
     want[5 + tilt] -= p_t
     np.testing.assert_allclose(zeta, want, rtol=1e-7, atol=1e-9)
+
+
+def test_past_the_orbits_edge_zeta_takes_the_continued_series_of_the_flown_shape(case1):
+    """x past a turning point (dl ≠ 0): f, f′ and h are the continuation of the flown shape
+    (its blend width and edge slope, constraint_shape.tilt_terms, with g): the stage hands
+    the shape and g on, and I = ẋ² − h."""
+    here = cs.ShapeAt(0.04, 0.23, 0.41, -0.35, 0.52, 0.0)
+    shape = GENERAL._replace(blend=0.05, nu0=0.3, alpha=0.9, beta=1.2)
+    guide = _guide(nu_p=BELIEF.nu, here=here)
+    ctrl = _ctrl(case1)
+    zeta, (c, f2, _) = _fill(ctrl, DESIGN, OFF, shape, False, BELIEF, guide)
+    f, want_c, want_f2, h = cs.tilt_terms(shape, here, 1.0, G)
+    assert (c, f2) == (want_c, want_f2)
+    np.testing.assert_allclose(zeta, _zeta_by_hand(ctrl, f, want_c, MEAS[6] ** 2 - h, -2.0,
+                                                   0.0), rtol=1e-13, atol=1e-14)
+    # and the continuation differs from the series' own values there
+    assert abs(h - 0.52) > 1e-3 and abs(f - math.atan(0.23)) > 1e-3
 
 
 # --- measurement: the delay ring and the noise ------------------------------------------------
@@ -688,6 +717,18 @@ def test_the_measurement_is_the_state_delay_steps_ago_plus_this_steps_noise(dela
         measurement.measure(sensor, noise, ring, states[k], k, out)
         want = (states[k - delay] if k >= delay else x0) + (noise[k] if noisy else 0.0)
         np.testing.assert_array_equal(out, want, err_msg=f"step {k}")
+
+
+def test_a_noise_table_of_one_row_is_used_at_the_only_step():
+    """A run of one control step has a noise table of one row: it is added."""
+    noise = np.random.default_rng(8).normal(size=(1, 12))
+    for delay in (0, 2):
+        ring = np.empty((delay + 1, 12))
+        s = np.arange(12.0)
+        measurement.start(ring, s)
+        out = np.empty(12)
+        measurement.measure(Measurement(delay, False), noise, ring, s, 0, out)
+        np.testing.assert_array_equal(out, s + noise[0])
 
 
 # --- observer: the disturbance observer's discrete error dynamics ------------------------------
@@ -763,7 +804,7 @@ def test_the_observer_bounds_its_estimate_and_is_inert_when_off():
     np.testing.assert_array_equal(seen[-1], [2.0, -2.0, 2.0])
     v_hat[:], d_hat[:], ring[:] = (0.1, 0.2, 0.3), (0.4, 0.5, 0.6), 0.7
     meas[6:9] = (5.0, 5.0, 5.0)
-    off = DisturbanceObserver(0.0, 0.0, 0.0)
+    off = observer.NO_OBSERVER              # what build.disturbance_observer gives when off
     observer.correct(off, v_hat, d_hat, meas, dt)
     observer.predict(off, v_hat, d_hat, ring, 12.0, 0.3, mass, TRIG, 0, dt, G)
     np.testing.assert_array_equal(v_hat, (0.1, 0.2, 0.3))
