@@ -754,11 +754,13 @@ def _true_acc(u, v0, mass, tr):
     return np.array([-u_h * e[0] / mass, -u_h * e[1] / mass, G - u * e[2] / mass])
 
 
-def test_the_observers_error_follows_its_discrete_dynamics_to_the_disturbance():
+@pytest.mark.parametrize("omega_o", [0.5, 4.0])
+def test_the_observers_error_follows_its_discrete_dynamics_to_the_disturbance(omega_o):
     """A constant d on (28a)-(28c), exact velocities under zero-order hold,
     v_{k+1} = v_k + dt(a_k + d): per axis the error e = (v − v̂, d − d̂) after correct and
-    predict obeys e_{k+1} = M e_k, M = [[1 − dt l1 − dt² l2, dt], [−dt l2, 1]]; d̂ → d."""
-    mass, dt, l1, l2 = 1.3, 0.01, 8.0, 16.0
+    predict obeys e_{k+1} = M e_k, M = [[1 − dt l1 − dt² l2, dt], [−dt l2, 1]] with
+    l1 = 2ω_o, l2 = ω_o² (ω_o = 0.5 rad/s, the slowest allowed, has l2 < 1); d̂ → d."""
+    mass, dt, l1, l2 = 1.3, 0.01, 2 * omega_o, omega_o**2
     dob = DisturbanceObserver(l1, l2, 50.0)
     d = np.array([0.7, -0.4, 1.1])
     rng = np.random.default_rng(2)
@@ -779,7 +781,8 @@ def test_the_observers_error_follows_its_discrete_dynamics_to_the_disturbance():
         err = M @ err
         np.testing.assert_allclose(np.stack([v - v_hat, d - d_hat]), err, rtol=0,
                                    atol=1e-11, err_msg=f"step {k}")
-    np.testing.assert_allclose(d_hat, d, atol=1e-6)
+    if omega_o > 1.0:                  # 6 s: 24 time constants
+        np.testing.assert_allclose(d_hat, d, atol=1e-6)
 
 
 def test_the_observer_bounds_its_estimate_and_is_inert_when_off():
