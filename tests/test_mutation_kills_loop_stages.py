@@ -846,7 +846,7 @@ def test_the_deck_belief_and_feed_forward_are_the_tables_row_and_nothing_when_st
     """A heaving deck's belief at step k is row k's (λ̂_z, λ̂̇_z, λ̂̈_z) and v1 gets z̈* =
     −λ̂̈_z; a still deck believes zeros and leaves v alone."""
     table = _deck_table()
-    heaving = DeckHeave(True, False, False)
+    heaving = deck_heave.DeckHeave(True, False, False)
     for k in range(table.shape[0]):
         assert deck_heave.belief(heaving, table, k) == tuple(table[k, :3])
         assert deck_heave.belief(STILL_DECK, table, k) == (0.0, 0.0, 0.0)
@@ -877,13 +877,14 @@ def test_the_floor_is_the_decks_surface_under_the_vehicle():
     surface = np.random.default_rng(5).normal(size=(6, 5))
     k, x, y = 3, 0.7, -0.4
     cx, cy, ca, sx, sy = surface[k]
-    tilted = DeckHeave(True, False, False, True)
+    tilted = deck_heave.DeckHeave(True, False, False, True)
     assert deck_heave.floor(tilted, table, surface, k, 0.05, x, y) == pytest.approx(
         ca + sx * (x - cx) + sy * (y - cy), abs=1e-15)
-    heaving = DeckHeave(True, False, False)
+    heaving = deck_heave.DeckHeave(True, False, False)
     assert deck_heave.floor(heaving, table, surface, k, 0.05, x, y) == 0.05 + table[
         k, deck_heave.TRUTH]
-    assert deck_heave.floor(STILL_DECK, table, surface, k, 0.05, x, y) == 0.05
+    still = deck_heave.DeckHeave(False, False, False)      # (not tilted by default)
+    assert deck_heave.floor(still, table, surface, k, 0.05, x, y) == 0.05
 
 
 def test_go_is_taken_only_at_the_hold_clearance_with_the_flag_set():
@@ -908,14 +909,14 @@ def test_the_levelling_factor_is_g_over_g_plus_the_heaves_acceleration_and_its_r
     def r(t):
         return G / (G + a + j * t + 0.5 * sn * t * t)
     e = 1e-4
-    force = deck_heave.heave_force(DeckHeave(True, False, False, level_force=True), table, 1,
-                                   G, 0.6)
+    levelled = deck_heave.DeckHeave(True, False, False, level_force=True)
+    force = deck_heave.heave_force(levelled, table, 1, G, 0.6)
     assert force.levelled
     np.testing.assert_allclose((force.r, force.r_dot, force.r_ddot),
                                (r(0), (r(e) - r(-e)) / (2 * e),
                                 (r(e) - 2 * r(0) + r(-e)) / e**2), rtol=1e-6)
     assert force.ratio == pytest.approx(G / (G + 0.6), rel=1e-15)
-    off = deck_heave.heave_force(DeckHeave(True, False, False), table, 1, G, 0.6)
+    off = deck_heave.heave_force(deck_heave.DeckHeave(True, False, False), table, 1, G, 0.6)
     assert (off.levelled, off.r, off.r_dot, off.r_ddot) == (False, 1.0, 0.0, 0.0)
     assert off.ratio == pytest.approx(G / (G + 0.6), rel=1e-15)
 
