@@ -862,8 +862,8 @@ def test_the_pause_makes_the_descent_arrive_at_the_next_crest():
     the first crest at or after t_arrive (0 ≤ wait < T)."""
     table = np.zeros((3, 8))
     table[2, deck_heave.TO_CREST] = 1.3
-    t, period = 10.0, 2.5
-    for t_arrive in (10.2, 11.3, 11.9, 14.0, 17.75, 23.0):
+    t, period = 10.3, 2.5                 # (2t is no whole number of periods)
+    for t_arrive in (10.4, 11.3, 11.9, 14.0, 17.75, 23.0):
         wait = deck_heave.wait_for_crest(table, 2, t, t_arrive, period)
         assert 0.0 <= wait < period
         n = (t_arrive + wait - t - 1.3) / period
