@@ -319,6 +319,13 @@ def test_the_input_is_minus_gamma_inverse_v_bar_r_zeta(case1, lateral):
 
 # --- the whole step against the reference controller -----------------------------------------
 
+def _plan_guide(plan, t, belief):
+    """The guidance of the paper's strategy at t: ν' = ν, the altitude plan z*(t) of the
+    reference (control.AltitudePlan) and its rate."""
+    return _guide(nu_p=belief.nu, altitude=-float(plan.z_ref(t)),
+                  altitude_rate=-float(plan.z_ref_dot(t)))
+
+
 @pytest.mark.parametrize("schedule", ["time", "phase"])
 def test_the_step_from_zeta_to_the_inputs_is_the_reference_controllers(case1, design1,
                                                                        schedule):
@@ -341,10 +348,7 @@ def test_the_step_from_zeta_to_the_inputs_is_the_reference_controllers(case1, de
         belief, _ = plate_belief.believe(rec.design, rec.estimator, np.empty(12),
                                          plate_belief.Sampling(0, 0.0), rec.samples,
                                          rec.plate_rows, rec.estimate_out, w, t, 0.001, 0, G)
-        st, seg = supervisor.start(rec.plan)
-        _, _, guide = supervisor.supervise(rec.lock, rec.plan, rec.shape, rec.series,
-                                           rec.deck, rec.deck_table, st, seg, belief,
-                                           meas[0], meas[6], t, 0, G)
+        guide = _plan_guide(AltitudePlan.from_task(sc.task), t, belief)
         c, f2, w_time = transverse.transverse_state(
             rec.controller, rec.design, rec.lock, rec.shape, rec.series, False, belief, guide,
             meas, np.zeros(3), G, zeta, rec.deck, NO_FORCE)
@@ -442,11 +446,7 @@ def test_zeta_with_the_altitude_fed_forward_on_the_ramp_is_the_reference_control
         belief, _ = plate_belief.believe(rec.design, rec.estimator, np.empty(12),
                                          plate_belief.Sampling(0, 0.0), rec.samples,
                                          rec.plate_rows, rec.estimate_out, w, t, 0.001, 0, G)
-        st, seg = supervisor.start(rec.plan)
-        for tt in (sc.task.ramp_start, t):    # the plan's segment follows the time
-            _, seg, guide = supervisor.supervise(rec.lock, rec.plan, rec.shape, rec.series,
-                                                 rec.deck, rec.deck_table, st, seg, belief,
-                                                 meas[0], meas[6], tt, 0, G)
+        guide = _plan_guide(plan, t, belief)
         transverse.transverse_state(rec.controller, rec.design, rec.lock, rec.shape,
                                     rec.series, False, belief, guide, meas, np.zeros(3), G,
                                     zeta, rec.deck, NO_FORCE)
@@ -1083,7 +1083,7 @@ def test_the_estimated_belief_is_the_filter_on_the_samples_due_clamped_to_the_fa
     plate = _estimator(rows if harmonic else None, *fam)
     design = plate_belief.DesignPlate(4.2, 0.3, 0.2, 0.45, 0.0, 0.0)
     A, T, ph, hs, dt = 0.4, 4.0, 0.7, 0.25, 0.125
-    tt = np.arange(41) * hs
+    tt = np.arange(41) * hs              # the last at 10 s; the steps go on to 12 s
     samples = A * np.sin(2 * math.pi / T * tt + ph)
     if harmonic:
         samples += 0.03 * np.sin(4 * math.pi / T * tt + 0.4)
@@ -1096,9 +1096,9 @@ def test_the_estimated_belief_is_the_filter_on_the_samples_due_clamped_to_the_fa
         pe.init(ref, 0.33, 2 * math.pi / 4.4, 0.5)
     np.testing.assert_array_equal(est, ref)
     assert sampling == (0, 0.0)
-    out = np.full((81, 3), np.nan)
+    out = np.full((97, 3), np.nan)
     taken = 0
-    for k in range(81):
+    for k in range(97):
         t = k * dt
         belief, sampling = plate_belief.believe(design, plate, est, sampling, samples, rows,
                                                 out, 1.0, t, dt, k, G)
@@ -1138,3 +1138,24 @@ def test_the_flown_shape_is_the_design_scaled_to_the_estimate_only_with_harmonic
     assert flown == GENERAL._replace(alpha=0.8, beta=1.3)
     assert plate_belief.flown_shape(SINE, est) == SINE
     assert plate_belief.flown_shape(GENERAL, est._replace(estimated=False)) == GENERAL
+
+
+def test_without_estimation_the_belief_is_the_designs_and_start_touches_nothing():
+    """Estimation off: the design's ω0, T, ν, A and phase ω0 t + ϑ, flagged not estimated
+    (the supervisor then takes a general motion's plate phase from t), the sampling
+    handed back as it came; start() leaves the filter's array alone, whatever the
+    record's harmonic count."""
+    design = plate_belief.DesignPlate(5.0, 0.3, 0.16, 0.5, 0.1, 0.2)
+    off = build.estimator(build.PAPER_PLATE)
+    for harmonics in (0, 1):
+        plate = off._replace(harmonics=harmonics)
+        est = np.full(80, np.nan)
+        assert plate_belief.start(plate, est, np.ones((1, 5))) == (0, 0.0)
+        assert np.isnan(est).all()
+    w = 2 * math.pi / 5.0
+    sampling = plate_belief.Sampling(3, 1.25)
+    b, back = plate_belief.believe(design, off, np.empty(12), sampling, np.zeros(0),
+                                   np.zeros((0, 5)), np.zeros((0, 3)), w, 7.5, 0.001, 7500,
+                                   G)
+    assert back == sampling
+    assert b[:6] == (w, 5.0, 0.16, 0.5, pytest.approx(w * 7.5 + 0.3, rel=1e-15), False)
