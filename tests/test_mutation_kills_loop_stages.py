@@ -1159,3 +1159,20 @@ def test_without_estimation_the_belief_is_the_designs_and_start_touches_nothing(
                                    G)
     assert back == sampling
     assert b[:6] == (w, 5.0, 0.16, 0.5, pytest.approx(w * 7.5 + 0.3, rel=1e-15), False)
+
+
+def test_no_sample_is_taken_before_its_time_even_by_a_microsecond():
+    """Causal (docs/estimation.md): with samples every 1.0005 ms and steps every 1 ms, each
+    sample lies 0.5 µs, 1 µs, … after a step; none is taken at a step before its time."""
+    plate = _estimator()._replace(sample_period=1.0005e-3)
+    design = plate_belief.DesignPlate(4.2, 0.3, 0.2, 0.45, 0.0, 0.0)
+    samples = 0.4 * np.sin(np.arange(12) * 1.0005e-3)
+    est = np.empty(12)
+    sampling = plate_belief.start(plate, est, np.zeros((0, 5)))
+    out = np.empty((12, 3))
+    for k in range(12):
+        t = k * 1e-3
+        _, sampling = plate_belief.believe(design, plate, est, sampling, samples,
+                                           np.zeros((0, 5)), out, 1.0, t, 1e-3, k, G)
+        # samples 0 … k − 1 are due (k·1.0005 ms lies after t = k ms), sample 0 at t = 0
+        assert sampling.last_time <= t and sampling.next == max(k, 1)
