@@ -52,6 +52,19 @@ def mutants(path: Path) -> list[tuple[int, str, str, str]]:
     return out
 
 
+def forget_test_modules(tests: list[str]) -> None:
+    """Drop the test modules (and their helpers beside them) that the clean run imported,
+    so that the child imports them again after the mutant is in place: a test that binds a
+    stage by name (``from orbitland_viz.loop.transverse_state import transverse_state``)
+    would otherwise keep calling the unmutated function."""
+    dirs = {str(Path("tests").resolve())}
+    dirs |= {str(Path(t.split("::")[0]).resolve().parent) for t in tests}
+    for name, m in list(sys.modules.items()):
+        f = getattr(m, "__file__", None) or ""
+        if f and str(Path(f).resolve().parent) in dirs:
+            del sys.modules[name]
+
+
 def run_one(module_name: str, path: Path, src: str, tests: list[str], timeout: float) -> str:
     """"killed", "timeout" or "survived"."""
     pid = os.fork()
@@ -63,6 +76,7 @@ def run_one(module_name: str, path: Path, src: str, tests: list[str], timeout: f
         os.dup2(devnull, 2)
         mod = importlib.import_module(module_name)
         exec(compile(src, str(path), "exec"), mod.__dict__)
+        forget_test_modules(tests)
         rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider"])
         os._exit(int(rc))
     end = time.monotonic() + timeout
