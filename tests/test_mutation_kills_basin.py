@@ -355,17 +355,11 @@ def test_cancel_is_an_event_a_callable_or_nothing():
     assert basin._cancelled(lambda: 1) is True and basin._cancelled(lambda: 0) is False
 
 
-def test_the_local_pool_forks_only_a_process_without_other_threads():
-    assert threading.active_count() == 1
+def test_the_local_pool_forks_only_a_process_without_other_threads(monkeypatch):
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
     assert basin._mp_context().get_start_method() == "fork"
-    stop = threading.Event()
-    t = threading.Thread(target=stop.wait)
-    t.start()
-    try:
-        assert basin._mp_context().get_start_method() == "forkserver"
-    finally:
-        stop.set()
-        t.join()
+    monkeypatch.setattr(threading, "active_count", lambda: 2)
+    assert basin._mp_context().get_start_method() == "forkserver"
 
 
 def test_a_runner_is_kept_per_thread_and_run_length():

@@ -255,7 +255,7 @@ def test_export_html_takes_its_ranges_edges_and_hands_on_the_run(tmp_path, capsy
         assert cli.main(["export-html", *SRC, "--out", str(out), "--fps", str(fps),
                          "--speed", str(speed)]) == 0
         (run, path), kw = export.calls[-1]
-        assert run.scenario is fake_run[-1] and path == out
+        assert run.scenario is fake_run[-1] == ov.presets.get("paper-case1") and path == out
         assert kw == {"fps": float(fps), "speed": float(speed)}
     lines, _ = _lines(capsys)
     assert lines[-1] == f"ok: LANDED (by hand) -> {out} (1.1 MB)"    # 1.05e6 characters
@@ -349,7 +349,8 @@ def test_figures_say_which_extra_is_missing_and_write_into_an_existing_folder(
     monkeypatch.setattr(figures, "write_paper_figures", write)
     assert cli.main(["figures", *SRC, "--out", str(tmp_path), "--case", "1"]) == 0
     (run, folder), kw = write.calls[0]
-    assert run.scenario is fake_run[0] and folder == tmp_path and kw == {"case": 1}
+    assert run.scenario is fake_run[0] == ov.presets.get("paper-case1")
+    assert folder == tmp_path and kw == {"case": 1}
     assert _lines(capsys)[0] == [f"ok: LANDED (by hand) -> {tmp_path}/fig2.png, "
                                  f"{tmp_path}/fig2.svg"]
 
@@ -661,3 +662,219 @@ def _raises(exc):
 def test_a_flag_value_is_shown_as_typed():
     assert cli._shown(0.0) == "0" and cli._shown(2.50) == "2.5" and cli._shown(1280) == "1280"
     assert cli._shown("y9") == "y9"
+
+
+def test_every_subcommand_and_flag_explains_itself_in_help(capsys):
+    """`orbitland --help` names the program and its purpose (the module docstring's first
+    line) and lists each subcommand with its help; each subcommand's flags have a help."""
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--help"])
+    assert exc.value.code == 0
+    text = capsys.readouterr().out
+    assert text.startswith("usage: orbitland ")
+    assert cli.__doc__.splitlines()[0] in text
+    parser = cli._parser()
+    (sub,) = [a for a in parser._actions if a.dest == "command"]
+    listed = {a.dest: a.help for a in sub._choices_actions}
+    assert set(listed) == set(sub.choices) - {"dashboard"} | {"dashboard"}
+    for name, sp in sub.choices.items():
+        assert listed[name], name
+        if name == "dashboard":               # its own parser's flags (app.py)
+            continue
+        assert sp.prog == f"orbitland {name}"
+        for action in sp._actions:
+            if action.dest != "help":
+                assert action.help, (name, action.dest)
+
+
+def test_a_refused_repeats_count_and_main_without_arguments_reads_sys_argv(monkeypatch,
+                                                                          capsys):
+    from orbitland_viz import bench
+
+    monkeypatch.setattr(bench, "main", _Recorder(0))
+    assert cli.main(["bench", "--repeats", "1"]) == 0
+    monkeypatch.setattr(sys, "argv", ["orbitland", "bench", "--repeats", "3"])
+    assert cli.main() == 0
+    assert bench.main.calls[-1] == ((), {"repeats": 3, "check": False, "quick": False})
+
+
+class _FakeClient:
+    """distributed.Client: records its address and whether it was closed."""
+
+    made: list = []
+
+    def __init__(self, address):
+        self.address, self.closed, self.executor = address, False, object()
+        _FakeClient.made.append(self)
+
+    def get_executor(self):
+        return self.executor
+
+    def close(self):
+        self.closed = True
+
+
+def _tty_progress(kw, term) -> str:
+    """What the progress callback handed to a sweep draws on the terminal."""
+    term.text = ""
+    kw["progress"](1, 4)
+    return term.text
+
+
+def test_a_scheduler_address_runs_the_sweep_on_its_executor_and_closes_the_client(
+        tmp_path, monkeypatch, capsys):
+    from orbitland_viz import maps, montecarlo
+
+    monkeypatch.setitem(sys.modules, "distributed", types.SimpleNamespace(Client=_FakeClient))
+    _FakeClient.made = []
+    term = _TTY()
+    monkeypatch.setattr(sys, "stderr", term)
+    run = _Recorder(_FakeSweep())
+    monkeypatch.setattr(montecarlo, "run", run)
+    assert cli.main(["montecarlo", *SRC, "--out", str(tmp_path / "m.npz"), "--spread",
+                     "wind_x=1", "--scheduler", "tcp://127.0.0.1:8786"]) == 0
+    (client,) = _FakeClient.made
+    assert client.address == "tcp://127.0.0.1:8786" and client.closed
+    assert run.calls[0][1]["executor"] is client.executor
+    assert _tty_progress(run.calls[0][1], term) == "\r  1/4 runs"
+    sweep = _Recorder(_FakeSweep())
+    monkeypatch.setattr(maps, "sweep", sweep)
+    assert cli.main(["map", *SRC, "--x", "platform.period=2:4:3", "--y",
+                     "platform.amplitude=0.2:0.4:2", "--out", str(tmp_path / "p.npz"),
+                     "--scheduler", "tcp://127.0.0.1:8787"]) == 0
+    client = _FakeClient.made[-1]
+    assert client.address == "tcp://127.0.0.1:8787" and client.closed
+    assert sweep.calls[0][1]["executor"] is client.executor
+    assert _tty_progress(sweep.calls[0][1], term) == "\r  1/4 cells"
+    with cli._scheduler_executor(None) as ex:
+        assert ex is None
+    with cli._scheduler_executor("") as ex:
+        assert ex is None
+
+
+def test_the_basin_progress_counts_starts(tmp_path, monkeypatch, capsys):
+    from orbitland_viz import basin
+
+    sweep = _Recorder(_FakeSweep(ov.presets.get("paper-case1")))
+    monkeypatch.setattr(basin, "sweep", sweep)
+    term = _TTY()
+    monkeypatch.setattr(sys, "stderr", term)
+    assert cli.main(["basin", *SRC, "--out", str(tmp_path / "b.npz")]) == 0
+    assert _tty_progress(sweep.calls[0][1], term) == "\r  1/4 starts"
+
+
+def test_montecarlo_refuses_a_bad_worker_count_before_the_sweep(tmp_path, monkeypatch,
+                                                                capsys):
+    from orbitland_viz import montecarlo
+
+    run = _Recorder(_FakeSweep())
+    monkeypatch.setattr(montecarlo, "run", run)
+    assert cli.main(["montecarlo", *SRC, "--out", str(tmp_path / "m.npz"), "--spread",
+                     "wind_x=1", "--workers", "0"]) == 2
+    (line,) = _lines(capsys)[1]
+    assert line.startswith("orbitland: invalid configuration: workers = 0")
+    assert run.calls == []
+
+
+def test_an_output_that_cannot_be_written_names_its_flag_and_the_reason(tmp_path, capsys,
+                                                                        no_computation,
+                                                                        monkeypatch):
+    import pathlib
+
+    real = pathlib.Path.open
+
+    def refuse(self, mode="r", *args, **kwargs):     # a folder the user may not write in
+        if self.parent == tmp_path:
+            raise PermissionError(13, "Permission denied")
+        return real(self, mode, *args, **kwargs)
+
+    monkeypatch.setattr(pathlib.Path, "open", refuse)
+    given = str(tmp_path / "r.npz")
+    assert cli.main(["simulate", *SRC, "--out", given]) == 2
+    assert _lines(capsys)[1] == [f"orbitland: --out {given}: cannot be written (Permission "
+                                 f"denied)"]
+    # an error without a strerror is shown whole
+    monkeypatch.setattr(pathlib.Path, "open", _raises(OSError("quota exceeded")))
+    assert cli.main(["simulate", *SRC, "--out", given]) == 2
+    assert _lines(capsys)[1] == [f"orbitland: --out {given}: cannot be written (quota "
+                                 f"exceeded)"]
+
+
+def test_a_config_that_grows_after_its_size_check_is_read_to_the_cap_only(tmp_path,
+                                                                         monkeypatch):
+    import os
+    import pathlib
+
+    from orbitland_viz.scenario import MAX_JSON_BYTES
+
+    path = tmp_path / "big.json"
+    path.write_text("{" + " " * (3 * MAX_JSON_BYTES) + "}")
+    real = pathlib.Path.stat
+
+    def small(self, *args, **kwargs):             # the size when it was checked
+        st = list(real(self, *args, **kwargs))
+        st[6] = 10
+        return os.stat_result(st)
+
+    monkeypatch.setattr(pathlib.Path, "stat", small)
+    with pytest.raises(ov.ScenarioError) as exc:
+        cli.load_scenario(None, str(path))
+    assert exc.value.value == f"<{MAX_JSON_BYTES + 1} bytes>"
+
+
+def test_video_checks_for_matplotlib_only_with_a_chart(tmp_path, fake_run, monkeypatch,
+                                                       capsys):
+    import importlib
+
+    from orbitland_viz import video
+
+    real = importlib.import_module
+    asked = []
+
+    def without_matplotlib(name, *args):
+        asked.append(name)
+        if name == "matplotlib":
+            raise ModuleNotFoundError("No module named 'matplotlib'", name="matplotlib")
+        return real(name, *args)
+
+    monkeypatch.setattr(importlib, "import_module", without_matplotlib)
+    monkeypatch.setattr(video, "render", _Recorder(types.SimpleNamespace(frames=1,
+                                                                         seconds=0.0)))
+    out = str(tmp_path / "v.gif")
+    assert cli.main(["video", *SRC, "--out", out, "--chart", "y1"]) == 2
+    assert _lines(capsys)[1] == ["orbitland: video needs the 'figures' extra (matplotlib is "
+                                 "not installed): pip install 'orbitland_viz[figures]'"]
+    assert fake_run == []
+    assert cli.main(["video", *SRC, "--out", out]) == 0
+    assert "matplotlib" not in asked[asked.index("trimesh", asked.index("matplotlib")):]
+
+
+def test_the_progress_bar_starts_and_ends_where_it_is_first_called(monkeypatch):
+    log = _TTY(tty=False)
+    monkeypatch.setattr(sys, "stderr", log)
+    bar = cli._ProgressBar(450)
+    bar._time = lambda: bar.t0
+    bar(45, 450)                                  # first told at the first tenth
+    assert log.text == "[###" + "-" * 27 + "] 45/450 frames, 0.0 s\n"
+    one = cli._ProgressBar(1)
+    one._time = lambda: one.t0
+    log.text = ""
+    one(1, 1)
+    assert log.text == "[" + "#" * 30 + "] 1/1 frames, 0.0 s\n"
+
+
+def test_a_reader_gone_without_a_usable_stdout_still_ends_quietly(monkeypatch):
+    import io
+
+    def closed():
+        raise ValueError("I/O operation on closed file")
+
+    def unsupported():
+        raise io.UnsupportedOperation("fileno")
+
+    def bad_fd():
+        return 10_000                             # not open: dup2 raises OSError
+
+    for fileno in (closed, unsupported, bad_fd):
+        monkeypatch.setattr(sys, "stdout", types.SimpleNamespace(fileno=fileno))
+        assert cli._reader_gone() == 0
