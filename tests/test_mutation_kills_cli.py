@@ -10,6 +10,7 @@ import itertools
 import json
 import sys
 import types
+import typing
 
 import numpy as np
 import pytest
@@ -105,6 +106,14 @@ def test_each_flag_takes_the_type_its_help_states():
     (["map", *SRC, "--out", "m.npz", "--x", "b=1:2:3"],
      "the following arguments are required: --y"),
     (["snapshot", *SRC], "the following arguments are required: --out"),
+    (["montecarlo", *SRC, "--spread", "x=1"], "the following arguments are required: --out"),
+    (["map", *SRC, "--x", "a=1:2:2", "--y", "b=1:2:2"],
+     "the following arguments are required: --out"),
+    *[([cmd, *SRC, "--out", "o", "--strategy", "best"], "invalid choice: 'best'")
+      for cmd in ("simulate", "video", "basin", "montecarlo", "map")],
+    (["basin", *SRC, "--out", "o", "--lateral", "sideways"], "invalid choice: 'sideways'"),
+    (["map", *SRC, "--out", "o", "--metric", "colour"], "invalid choice: 'colour'"),
+    (["snapshot", *SRC, "--out", "o", "--tab", "Nope"], "invalid choice: 'Nope'"),
     (["figures", *SRC, "--out", "f", "--case", "3"], "invalid choice: 3"),
     (["basin", *SRC, "--out", "b.npz", "--grid", "2.5"], "invalid int value: '2.5'"),
     (["basin", *SRC, "--out", "b.npz", "--x-range", "1"], "expected 2 arguments"),
@@ -676,7 +685,10 @@ def test_every_subcommand_and_flag_explains_itself_in_help(capsys):
     parser = cli._parser()
     (sub,) = [a for a in parser._actions if a.dest == "command"]
     listed = {a.dest: a.help for a in sub._choices_actions}
-    assert set(listed) == set(sub.choices) - {"dashboard"} | {"dashboard"}
+    # the module docstring's list
+    assert set(listed) == set(sub.choices) == {
+        "presets", "simulate", "export-html", "figures", "video", "bench", "basin",
+        "montecarlo", "map", "dashboard", "snapshot", "precompile"}
     for name, sp in sub.choices.items():
         assert listed[name], name
         if name == "dashboard":               # its own parser's flags (app.py)
@@ -685,6 +697,10 @@ def test_every_subcommand_and_flag_explains_itself_in_help(capsys):
         for action in sp._actions:
             if action.dest != "help":
                 assert action.help, (name, action.dest)
+    helps = {name: " ".join(sp.format_help().split()) for name, sp in sub.choices.items()}
+    assert "--x-range LO HI" in helps["basin"] and "--xdot-range LO HI" in helps["basin"]
+    assert "--x FIELD=LO:HI:N" in helps["map"] and "--y FIELD=LO:HI:N" in helps["map"]
+    assert "--t SECONDS" in helps["snapshot"]
 
 
 def test_a_refused_repeats_count_and_main_without_arguments_reads_sys_argv(monkeypatch,
@@ -701,7 +717,7 @@ def test_a_refused_repeats_count_and_main_without_arguments_reads_sys_argv(monke
 class _FakeClient:
     """distributed.Client: records its address and whether it was closed."""
 
-    made: list = []
+    made: typing.ClassVar[list] = []
 
     def __init__(self, address):
         self.address, self.closed, self.executor = address, False, object()

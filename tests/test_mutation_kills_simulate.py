@@ -287,3 +287,66 @@ def test_the_kernel_runner_refuses_another_shape_and_stops_at_touchdown():
     status, k = runner.run(low, d, stop_at_touchdown=True)
     assert status == "ok" and k < 101
     assert runner.run(low, d) == ("ok", 101)
+
+
+def test_an_estimating_run_flies_the_plate_model_and_returns_its_estimate():
+    from orbitland_viz import estimation
+
+    s = _case(estimation=Estimation(enabled=True))
+    d = ov.design(s)
+    plate = build.plate_model(s, estimation.design_family(s, ov.design), s.n_steps)
+    tr = simulate(s, d, plate)
+    est = tr.platform_estimate
+    assert est.shape == (101, 3) and np.all(np.isfinite(est))
+    assert not np.shares_memory(est, plate.estimate_out)
+    np.testing.assert_array_equal(est, plate.estimate_out[:101])
+    # what it believes, from noisy samples, is near the plate it flies over: A = 0.5 m,
+    # T = 5 s (the first guess exact)
+    np.testing.assert_allclose(est[:, 0], 0.5, atol=0.2)
+    np.testing.assert_allclose(est[:, 1], 5.0, atol=1.0)
+    runner = KernelRunner(100)
+    assert runner.run(s, d, plate=plate) == ("ok", 101)
+    assert runner.plate is plate
+    # a disabled plate model is the paper's: nothing estimated
+    assert simulate(_case(), d).platform_estimate is None
+
+
+def test_a_lock_is_reported_from_the_loops_lock_flag():
+    """A dwell of 0 locks at the first step inside the band: from a start on the plate's
+    own orbit, x = A sin ϑ, ẋ = Aω cos ϑ, at once."""
+    w = 2 * math.pi / 5.0
+    s = _case(control=Control(landing="phase-locked", lock_dwell=0.0),
+              initial_state=InitialState(x=0.5 * math.sin(math.pi / 4),
+                                         xdot=0.5 * w * math.cos(math.pi / 4)))
+    d = ov.design(s)
+    fast, ref = simulate(s, d), simulate_reference(s, d)
+    assert fast.locked.dtype == bool and fast.locked.all()
+    np.testing.assert_array_equal(fast.locked, ref.locked)
+    assert fast.lock_time == ref.lock_time == 0.0
+
+
+def test_the_reason_names_the_axis_past_the_limit_at_the_last_sample():
+    """Rolled 79.5°, pitched 79° and pitching at 50 rad/s: at the last sample the pitch is
+    past 80° and larger than the roll (at the one before, the roll was the larger)."""
+    s = _case(initial_state=InitialState(phi=math.radians(79.5), theta=math.radians(79.0),
+                                         thetadot=50.0))
+    tr = simulate(s, ov.design(s))
+    assert tr.status == "flipped" and tr.t.shape == (2,)
+    assert abs(tr.state[0, 3]) > abs(tr.state[0, 4])
+    assert tr.reason == "the vehicle pitched past 80° at t = 0.00 s"
+
+
+def test_on_a_sea_the_plates_track_carries_the_ships_surge_and_sway():
+    from orbitland_viz import deck_motion
+    from orbitland_viz.sea_state import Sea
+
+    s = _case()
+    sea = s.replace(sea=Sea(enabled=True, seed=3, heading=150.0))      # bow-quartering
+    t = np.linspace(0.0, 4.0, 41)
+    d = ov.design(s)
+    ship = deck_motion.sea_motion(sea, t)
+    for got, calm, axis in ((platform_x(sea, d, t), platform_x(s, d, t), "surge"),
+                            (platform_y(sea, t), platform_y(s, t), "sway")):
+        moved = got - calm
+        assert np.abs(moved).max() > 1e-3
+        np.testing.assert_allclose(moved, getattr(ship, axis), rtol=0, atol=1e-12)
