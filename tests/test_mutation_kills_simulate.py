@@ -79,13 +79,21 @@ def _agree(fast: Trajectory, ref: Trajectory, atol: float = 2e-8) -> None:
     {"uncertainty": Uncertainty(wind_mean=(0.5, 0.0, 0.0), wind_gust_intensity=0.5,
                                 gust_seed=3)},
     {"sim": Sim(plant="rigid_body")},
+    {"sim": Sim(plant="rigid_body"),
+     "uncertainty": Uncertainty(mass_error=0.1, inertia_error=-0.1, wind_mean=(1.0, -0.5, 0.2))},
+    # z* reaching the plate within the run: phase-locked holds above it instead
+    {"control": Control(landing="phase-locked"),
+     "task": Task(duration=0.1, ramp_start=0.0, ramp_end=0.05)},
 ], ids=["paper", "pitch-phase", "feedforward", "phase-locked", "noise", "errors-wind-delay",
-        "gusts", "rigid-body"])
+        "gusts", "rigid-body", "rigid-body-errors-wind", "phase-locked-hold"])
 def test_the_reference_loop_follows_the_compiled_one_on_each_branch(groups):
     s = _case(**groups)
     d = ov.design(s)
     fast, ref = simulate(s, d), simulate_reference(s, d)
     assert ref.status == "ok" and ref.t.shape == (101,)
+    if "task" in groups:                          # held 25 cm above the plate, not on it
+        plan = ov.control.AltitudePlan.from_task(s.task)
+        assert np.abs(ref.z_ref - plan.z_ref(ref.t)).max() > 0.1
     np.testing.assert_allclose(ref.t, np.arange(101) * 1e-3, rtol=0, atol=1e-15)
     _agree(fast, ref)
     # δ of the paper's strategy: the phase on the design's orbit, wrapped (ERRATA 12)
@@ -158,6 +166,25 @@ def test_the_reference_loop_ends_with_the_compiled_ones_status_and_reason():
     fast, ref = _until(low, z=-0.055, zdot=10.0)
     assert ref.status == "ok" and ref.t.shape == (201,) and (-ref.state[:, 2]).min() < 0
     _agree(fast, ref, atol=1e-6)
+
+
+def test_the_reference_loops_reason_has_the_last_samples_time_and_axis():
+    # at 100 Hz the flip is at the second sample, t = 0.01 s
+    s = _case(sim=Sim(control_rate=100.0))
+    fast, ref = _until(s, phi=math.radians(70), phidot=30.0)
+    assert ref.t.shape == (2,) and ref.reason == "the vehicle rolled past 80° at t = 0.01 s"
+    assert fast.reason == ref.reason
+    # pitched more than rolled at the second sample, rolled past 80° at the last
+    fast, ref = _until(_case(), phi=math.radians(50), phidot=30.0, theta=math.radians(60),
+                       thetadot=-50.0)
+    assert abs(ref.state[1, 4]) > abs(ref.state[1, 3]) and ref.t.shape[0] > 2
+    assert ref.reason == f"the vehicle rolled past 80° at t = {ref.t[-1]:.2f} s"
+    # rolled more than pitched at the sample before the last, pitched past 80° at the last
+    fast, ref = _until(_case(), phi=math.radians(79.5), theta=math.radians(79.0),
+                       thetadot=50.0)
+    assert abs(ref.state[-2, 3]) > abs(ref.state[-2, 4])
+    assert ref.reason == f"the vehicle pitched past 80° at t = {ref.t[-1]:.2f} s"
+    assert fast.reason == ref.reason
 
 
 def test_a_non_finite_gain_is_a_divergence_of_the_reference_loop_at_the_first_step():
