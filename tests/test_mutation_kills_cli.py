@@ -894,3 +894,7 @@ def test_a_reader_gone_without_a_usable_stdout_still_ends_quietly(monkeypatch):
     for fileno in (closed, unsupported, bad_fd):
         monkeypatch.setattr(sys, "stdout", types.SimpleNamespace(fileno=fileno))
         assert cli._reader_gone() == 0
+    import os
+
+    monkeypatch.setattr(os, "open", _raises(OSError(24, "Too many open files")))
+    assert cli._reader_gone() == 0
