@@ -516,3 +516,121 @@ def test_plate_fraction_is_the_offset_over_half_the_plate_clipped():
     m = _map(STATUS, [[0.0, 0.3], [np.nan, 0.125], [np.nan, -0.1]])
     np.testing.assert_array_equal(basin.plate_fraction(m),
                                   [[0.0, 1.0], [0.0, 0.5], [0.0, 0.0]])
+
+
+def test_the_ring_and_the_default_cell_at_the_pictures_edges_and_a_large_cell():
+    m = _map(STATUS, OFFSET)
+    assert m.image().shape == (2 * 16, 3 * 16, 3)                 # 16-pixel cells by default
+    # a 40-pixel cell: radius 18, the white ring 4 px either side, the edge 2.5 px, the dot 4
+    rgb = np.zeros((3, 3, 3), np.uint8)
+    xs = np.array([0.0, 1.0, 2.0])
+    img = basin.picture(rgb, xs, xs, (1.0, 1.0), 40)
+    masks = _ring(img.shape[:2], 60.0, 60.0, 40)
+    for mask, colour in zip(masks, ((255,) * 3, (0,) * 3, (0,) * 3), strict=True):
+        assert mask.any() and np.all(img[mask] == colour)
+    np.testing.assert_array_equal(img[~np.any(masks, axis=0)], 0)
+    # the start in the first column, the last column and the bottom row: drawn there too
+    for mark, centre in (((0.0, 1.0), (20.0, 60.0)), ((2.0, 1.0), (100.0, 60.0)),
+                         ((1.0, 0.0), (60.0, 100.0))):
+        img = basin.picture(rgb, xs, xs, mark, 40)
+        assert np.all(img[_ring(img.shape[:2], *centre, 40)[0]] == 255), mark
+
+
+def test_default_workers_is_the_cores_and_at_least_one(monkeypatch):
+    import os
+
+    for cores, want in ((1, 1), (None, 1), (6, 6)):
+        monkeypatch.setattr(os, "cpu_count", lambda cores=cores: cores)
+        assert basin.default_workers() == want
+
+
+def _low(duration=0.6) -> ov.Scenario:
+    """Started 5 mm above the landing altitude, z* there from 0.5 s: runs that touch down
+    and go on."""
+    s = _short(duration)
+    s = s.replace(task=dataclasses.replace(s.task, start_altitude=0.755, ramp_start=0.0,
+                                           ramp_end=0.5))
+    return s.replace(initial_state=dataclasses.replace(s.initial_state, z=-0.755))
+
+
+def test_a_sample_hands_every_argument_on_and_keeps_its_starts():
+    s = _low()
+    starts = [[0, 0], [1, 0]]                          # whole numbers: stored as floats
+    seen = []
+    t0 = __import__("time").perf_counter()
+    smp = basin.sample(s, starts, "x,xdot", strategy="phase-locked", duration=0.4, workers=1,
+                       chunk_size=1, progress=lambda d, n: seen.append((d, n)))
+    wall = __import__("time").perf_counter() - t0
+    assert smp.scenario == s.with_values("control.landing", "phase-locked").with_values(
+        "task.duration", 0.4)
+    assert smp.starts.dtype == np.float64
+    np.testing.assert_array_equal(smp.starts, [[0.0, 0.0], [1.0, 0.0]])
+    assert seen == [(0, 2), (1, 2), (2, 2)] and smp.complete
+    assert 0 < smp.elapsed <= wall
+    # the default runs to the end of the task, as the sweep's does: the largest tilt is
+    # over the whole run, not up to the touchdown
+    a = basin.sample(s, [[0.46, 0.31]], ("x", "xdot"), workers=1)
+    b = basin.sweep(s, grid=2, x_range=(0.46, 1.0), xdot_range=(0.31, 1.0), workers=1)
+    stopped = basin.sample(s, [[0.46, 0.31]], ("x", "xdot"), workers=1,
+                           stop_at_touchdown=True)
+    assert a.max_tilt[0] == b.max_tilt[0, 0] != stopped.max_tilt[0]
+    assert stopped.touchdown_time[0] == a.touchdown_time[0]
+    # an executor given is used; a cancel is honoured
+    submitted = []
+
+    class Counting(cf.ThreadPoolExecutor):
+        def submit(self, *args, **kwargs):
+            submitted.append(1)
+            return super().submit(*args, **kwargs)
+
+    with Counting(max_workers=1) as ex:
+        on = basin.sample(s, starts, "x,xdot", executor=ex, chunk_size=1)
+    assert len(submitted) == 2
+    np.testing.assert_array_equal(on.status, basin.sample(s, starts, "x,xdot", workers=1).status)
+    cancelled = basin.sample(s, starts, "x,xdot", workers=1, cancel=lambda: True)
+    assert not cancelled.complete and np.all(cancelled.status == X)
+
+
+def test_a_sample_refuses_by_name_and_takes_one_to_max_grid_squared_starts(monkeypatch):
+    s = _short(0.1)
+    one = basin.sample(s, [[0.2]], "x", workers=1)
+    assert one.status.shape == (1,) and one.fields == ("x",)
+    for kwargs, path in (({"workers": 0}, "workers"), ({"strategy": "best"}, "strategy")):
+        with pytest.raises(ScenarioError) as err:
+            basin.sample(s, [[0.2]], "x", **kwargs)
+        assert err.value.path == path
+    with pytest.raises(ScenarioError) as err:
+        basin.sample(s, [[0.2, 0.1]], "x,x")
+    assert err.value.path == "fields"
+    n = basin.MAX_GRID * basin.MAX_GRID
+    full = basin.sample(s, np.zeros((n, 1)), "x", workers=1, cancel=lambda: True)
+    assert full.status.shape == (n,) and not full.complete
+    with pytest.raises(ScenarioError) as err:
+        basin.sample(s, np.zeros((n + 1, 1)), "x", workers=1)
+    assert err.value.value == f"<array ({n + 1}, 1)>"
+    # with workers=1 nothing starts a process pool
+    monkeypatch.setattr(basin, "_mp_context", _raises_pool)
+    assert basin.sample(s, [[0.2]], "x", workers=1).complete
+
+
+def _raises_pool():
+    raise AssertionError("a process pool was started")
+
+
+def test_an_estimating_sample_ships_the_design_family_to_its_runs():
+    s = _short(0.1).replace(estimation=ov.scenario.Estimation(enabled=True))
+    smp = basin.sample(s, [[0.46, 0.31]], "x,xdot", workers=1)
+    r = ov.run(s)
+    assert basin.SIM_STATUS[smp.sim_status[0]] == r.status
+    assert smp.max_tilt[0] == pytest.approx(np.degrees(np.abs(r.state[:, 3:5]).max()),
+                                            rel=1e-12)
+
+
+def test_a_samples_median_offset_is_in_millimetres_to_two_decimals():
+    s = ov.presets.get("paper-case1")
+    nan = np.full(2, np.nan)
+    smp = basin.SampleResult(
+        s, ("x",), np.zeros((2, 1)), np.array([L, L], np.int8), np.array([0.01, 0.015]),
+        nan, nan, nan, nan, np.zeros(2, np.int8), np.zeros(2, bool), nan, nan,
+        np.zeros(2, bool), nan, nan, nan, elapsed=0.0, complete=True)
+    assert "median 2-D offset 12.50 mm;" in smp.summary_line()
