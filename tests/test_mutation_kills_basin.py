@@ -522,13 +522,13 @@ def test_the_ring_and_the_default_cell_at_the_pictures_edges_and_a_large_cell():
     m = _map(STATUS, OFFSET)
     assert m.image().shape == (2 * 16, 3 * 16, 3)                 # 16-pixel cells by default
     # a 40-pixel cell: radius 18, the white ring 4 px either side, the edge 2.5 px, the dot 4
-    rgb = np.zeros((3, 3, 3), np.uint8)
+    rgb = np.full((3, 3, 3), 7, np.uint8)
     xs = np.array([0.0, 1.0, 2.0])
     img = basin.picture(rgb, xs, xs, (1.0, 1.0), 40)
     masks = _ring(img.shape[:2], 60.0, 60.0, 40)
     for mask, colour in zip(masks, ((255,) * 3, (0,) * 3, (0,) * 3), strict=True):
         assert mask.any() and np.all(img[mask] == colour)
-    np.testing.assert_array_equal(img[~np.any(masks, axis=0)], 0)
+    np.testing.assert_array_equal(img[~np.any(masks, axis=0)], 7)
     # the start in the first column, the last column and the bottom row: drawn there too
     for mark, centre in (((0.0, 1.0), (20.0, 60.0)), ((2.0, 1.0), (100.0, 60.0)),
                          ((1.0, 0.0), (60.0, 100.0))):
