@@ -634,3 +634,40 @@ def test_a_samples_median_offset_is_in_millimetres_to_two_decimals():
         nan, nan, nan, nan, np.zeros(2, np.int8), np.zeros(2, bool), nan, nan,
         np.zeros(2, bool), nan, nan, nan, elapsed=0.0, complete=True)
     assert "median 2-D offset 12.50 mm;" in smp.summary_line()
+
+
+def test_the_png_header_is_8_bit_truecolour_and_any_integer_image_is_written_as_bytes():
+    rgb = np.arange(4 * 5 * 3).reshape(4, 5, 3) % 256
+    data = basin.png_bytes(rgb)                              # int64 values in [0, 255]
+    assert data == basin.png_bytes(rgb.astype(np.uint8))
+    # the PNG specification's IHDR: length 13, width, height, bit depth 8, colour type 2
+    # (truecolour), compression 0, filter 0, interlace 0
+    assert data[8:16] == (13).to_bytes(4, "big") + b"IHDR"
+    assert data[16:29] == (5).to_bytes(4, "big") + (4).to_bytes(4, "big") + bytes(
+        [8, 2, 0, 0, 0])
+
+
+def test_a_map_file_never_unpickles_and_keeps_its_lock_time(tmp_path):
+    m = _map(STATUS, OFFSET, touchdown_time=TIMES,
+             lock_time=np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]))
+    a = {k: v for k, v in m.arrays().items()}
+    # a newer file that also carries the old name: its own lock time is read
+    np.savez(tmp_path / "both.npz", **a, descent_start=np.zeros((3, 2)))
+    back = basin.BasinResult.load_npz(tmp_path / "both.npz")
+    np.testing.assert_array_equal(back.lock_time, m.lock_time)
+    # an object array (a pickle inside the file) is refused, not run
+    np.savez(tmp_path / "pickled.npz", **{**a, "status": np.array([object()], dtype=object)})
+    with pytest.raises(ValueError, match="allow_pickle"):
+        basin.BasinResult.load_npz(tmp_path / "pickled.npz")
+
+
+def test_the_matplotlib_image_spans_half_a_cell_beyond_each_axis():
+    pytest.importorskip("matplotlib", reason="matplotlib is not installed (extra 'figures')")
+    nan = np.full((2, 3), np.nan)
+    m = basin.BasinResult(ov.presets.get("paper-case1"), np.array([0.0, 2.0]),
+                          np.array([-1.0, 0.0, 3.0]), np.full((2, 3), N, np.int8), nan, nan,
+                          nan, nan, np.zeros((2, 3), np.int8), np.zeros((2, 3), bool),
+                          elapsed=0.0, complete=True)
+    ax = basin.matplotlib_figure(m).axes[0]
+    # x0 cells 2 wide, ẋ0 cells (3 − (−1))/2 = 2 on average: one cell either way
+    assert ax.images[0].get_extent() == [-1.0, 3.0, -2.0, 4.0]
