@@ -292,10 +292,14 @@ def test_the_grid_and_the_ranges_are_checked_by_name_and_range():
         (3, (0, math.inf), (0, 1), "x_range", "must be finite with lo < hi"),
         (3, (0, 1), (-math.inf, 0), "xdot_range", "must be finite with lo < hi"),
     ]
+    cases += [(2.5, (0, 1), (0, 1), "grid", "[2, 101]"), (True, (0, 1), (0, 1), "grid",
+                                                         "[2, 101]")]
     for grid, xr, vr, path, allowed in cases:
         with pytest.raises(ScenarioError) as err:
             basin.grid_axes(grid, xr, vr)
         assert err.value.path == path and allowed in err.value.allowed, (grid, xr, vr)
+        value = grid if path == "grid" else xr if path == "x_range" else vr
+        assert err.value.value == value
     assert basin.grid_axes(np.int64(2), (0, 1), (0, 1))[0].size == 2
 
 
@@ -671,3 +675,71 @@ def test_the_matplotlib_image_spans_half_a_cell_beyond_each_axis():
     ax = basin.matplotlib_figure(m).axes[0]
     # x0 cells 2 wide, ẋ0 cells (3 − (−1))/2 = 2 on average: one cell either way
     assert ax.images[0].get_extent() == [-1.0, 3.0, -2.0, 4.0]
+
+
+def test_a_sweep_hands_its_arguments_on_and_checks_every_corner_before_any_run(monkeypatch):
+    s = _low()
+    t0 = __import__("time").perf_counter()
+    res = basin.sweep(s, grid=2, x_range=(0.46, 1.0), xdot_range=(0.31, 1.0), workers=1,
+                      strategy="phase-locked", duration=0.4)
+    wall = __import__("time").perf_counter() - t0
+    assert (res.scenario.control.landing, res.scenario.task.duration) == ("phase-locked", 0.4)
+    assert 0 < res.elapsed <= wall
+    # stop_at_touchdown reaches the runs: the largest tilt up to the touchdown only
+    full = basin.sweep(s, grid=2, x_range=(0.46, 1.0), xdot_range=(0.31, 1.0), workers=1)
+    stopped = basin.sweep(s, grid=2, x_range=(0.46, 1.0), xdot_range=(0.31, 1.0), workers=1,
+                          stop_at_touchdown=True)
+    one = basin.sample(s, [[0.46, 0.31]], "x,xdot", workers=1, stop_at_touchdown=True)
+    assert stopped.max_tilt[0, 0] == one.max_tilt[0] != full.max_tilt[0, 0]
+    # the default grid is 21 × 21 (cancelled before any run)
+    assert basin.sweep(s, workers=1, cancel=lambda: True).status.shape == (21, 21)
+    with pytest.raises(ScenarioError) as err:
+        basin.sweep(s, grid=2, workers=0)
+    assert err.value.path == "workers"
+    # each corner of the grid is a valid start, checked before the design and the runs
+    monkeypatch.setattr(basin, "_run_chunk", _raises_pool)
+    for kwargs, path in ((dict(x_range=(-200.0, 0.0)), "initial_state.x"),
+                         (dict(x_range=(0.0, 200.0)), "initial_state.x"),
+                         (dict(xdot_range=(-100.0, 0.0)), "initial_state.xdot"),
+                         (dict(xdot_range=(0.0, 100.0)), "initial_state.xdot")):
+        with pytest.raises(ScenarioError) as err:
+            basin.sweep(s, grid=3, workers=1, **kwargs)
+        assert err.value.path == path, kwargs
+
+
+def test_a_sweep_on_an_executor_submits_its_chunks_there_and_an_estimating_one_runs():
+    s = _short(0.1)
+    submitted = []
+
+    class Counting(cf.ThreadPoolExecutor):
+        def submit(self, *args, **kwargs):
+            submitted.append(1)
+            return super().submit(*args, **kwargs)
+
+    with Counting(max_workers=1) as ex:
+        basin.sweep(s, grid=2, executor=ex, chunk_size=1)
+    assert len(submitted) == 4
+    est = s.replace(estimation=ov.scenario.Estimation(enabled=True))
+    res = basin.sweep(est, grid=2, x_range=(0.46, 0.5), xdot_range=(0.31, 0.35), workers=1)
+    r = ov.run(est)
+    assert basin.SIM_STATUS[res.sim_status[0, 0]] == r.status
+    assert res.max_tilt[0, 0] == pytest.approx(np.degrees(np.abs(r.state[:, 3:5]).max()),
+                                               rel=1e-12)
+
+
+def test_the_matplotlib_legend_has_the_maps_colours_and_the_start_an_open_ring():
+    pytest.importorskip("matplotlib", reason="matplotlib is not installed (extra 'figures')")
+    from matplotlib.colors import to_rgb
+
+    ax = basin.matplotlib_figure(_map([[X, N], [N, N], [N, N]], complete=False)).axes[0]
+    patches = ax.get_legend().get_patches()
+    want = [basin.LANDED_NEAR, basin.LANDED_FAR, basin.COLOURS[M], basin.COLOURS[N],
+            basin.COLOURS[D], basin.COLOURS[X]]
+    assert len(patches) == 6
+    for patch, colour in zip(patches, want, strict=True):
+        np.testing.assert_allclose(patch.get_facecolor()[:3], np.array(colour) / 255,
+                                   rtol=0, atol=1e-12)
+    (line,) = ax.lines
+    assert line.get_marker() == "o" and line.get_linestyle() == "None"
+    assert line.get_markerfacecolor() == "none"
+    assert to_rgb(line.get_markeredgecolor()) == (0.0, 0.0, 0.0)
