@@ -315,6 +315,8 @@ def test_the_axes_the_workers_and_the_chunks_are_checked_by_name():
         with pytest.raises(ScenarioError) as err:
             basin._axes(axes, "fields", n)
         assert (err.value.path, err.value.allowed) == ("fields", allowed)
+        # the value as read: a text split at its commas
+        assert err.value.value == (tuple(axes.split(",")) if isinstance(axes, str) else axes)
     s = ov.presets.get("paper-case1")
     for bad, path, allowed in (("x", "scenario", "must be a Scenario"),):
         with pytest.raises(ScenarioError) as err:
@@ -322,12 +324,13 @@ def test_the_axes_the_workers_and_the_chunks_are_checked_by_name():
         assert (err.value.path, err.value.value, err.value.allowed) == (path, "str", allowed)
     with pytest.raises(ScenarioError) as err:
         basin._prepare(s, "best", None, None)
-    assert (err.value.path, err.value.allowed) == (
-        "strategy", "must be one of 'paper', 'phase-locked'")
+    assert (err.value.path, err.value.value, err.value.allowed) == (
+        "strategy", "best", "must be one of 'paper', 'phase-locked'")
     for workers in (0, True, 1.0):
         with pytest.raises(ScenarioError) as err:
             basin._prepare(s, None, None, workers)
         assert (err.value.path, err.value.allowed) == ("workers", "must be a whole number ≥ 1")
+        assert err.value.value is workers
     p = basin._prepare(s, "phase-locked", 7.0, 1)
     assert (p.control.landing, p.task.duration) == ("phase-locked", 7.0)
     assert basin._prepare(s, None, None, None) is s
@@ -402,6 +405,7 @@ def test_a_small_sweep_is_its_starts_runs_cell_by_cell():
     np.testing.assert_array_equal(res.x0, [0.25, 0.5])
     np.testing.assert_array_equal(res.xdot0, [-0.25, 0.0, 0.25])
     assert res.status.dtype == np.int8 and res.sim_status.dtype == np.int8
+    assert res.nonfinite.dtype == bool and res.touchdown_locked.dtype == bool
     for i, x0 in enumerate(res.x0):
         for j, v0 in enumerate(res.xdot0):
             start = dataclasses.replace(s.initial_state, x=float(x0), xdot=float(v0))
@@ -417,6 +421,7 @@ def test_a_small_sweep_is_its_starts_runs_cell_by_cell():
             assert math.isnan(res.lock_time[i, j])
             if td is None:
                 assert math.isnan(res.offset[i, j]) and math.isnan(res.touchdown_sink_rate[i, j])
+                assert not res.touchdown_locked[i, j]
                 continue
             assert res.offset[i, j] == math.hypot(td.offset_x, td.offset_y)
             assert (res.offset_x[i, j], res.offset_y[i, j]) == (td.offset_x, td.offset_y)
@@ -433,6 +438,8 @@ def test_a_sweep_of_other_axes_and_a_sample_give_the_same_cells():
     res = basin.sweep(s, grid=2, x_range=(-0.1, 0.1), xdot_range=(0.0, 0.2),
                       axes="y,ydot", workers=1, stop_at_touchdown=True)
     assert res.axes == ("y", "ydot")
+    # started at 2 m, 0.5 s: no touchdown anywhere, so nothing was locked at one
+    assert np.all(res.status == N) and not res.touchdown_locked.any()
     starts = np.array([[y, v] for y in res.x0 for v in res.xdot0])
     smp = basin.sample(s, starts, "y,ydot", workers=1, stop_at_touchdown=True)
     assert smp.fields == ("y", "ydot") and smp.complete and smp.status.shape == (4,)
@@ -493,6 +500,7 @@ def test_a_chunk_size_is_checked_and_a_cancelled_sweep_keeps_what_ran():
         with pytest.raises(ScenarioError) as err:
             basin.sweep(s, grid=2, workers=1, chunk_size=bad)
         assert (err.value.path, err.value.allowed) == ("chunk_size", "must be a whole number ≥ 1")
+        assert err.value.value is bad
     calls = []
 
     def progress(done, total):
@@ -500,7 +508,7 @@ def test_a_chunk_size_is_checked_and_a_cancelled_sweep_keeps_what_ran():
 
     res = basin.sweep(s, grid=(2, 3), workers=1, chunk_size=2, progress=progress,
                       cancel=lambda: len(calls) > 2)
-    assert calls == [0, 2, 4] and not res.complete
+    assert calls == [0, 2, 4] and res.complete is False
     assert res.counts()["not run"] == 2
     assert np.all(res.status.ravel()[4:] == X) and np.all(res.sim_status.ravel()[4:] == -1)
     assert np.all(res.status.ravel()[:4] != X) and np.all(res.sim_status.ravel()[:4] >= 0)
