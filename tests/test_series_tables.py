@@ -89,3 +89,20 @@ def test_the_panels_double_until_the_tolerance_holds():
     with pytest.raises(ValueError, match="cannot be tabulated"):
         series_tables.tabulate([lambda x: np.abs(x - 0.1234567)],
                                series_tables.uniform_edges(-1.0, 1.0))
+
+
+def test_the_sine_rows_are_their_sums_and_the_wrap_is_into_minus_pi_to_pi():
+    """sine_rows(b)(θ) = Σ b[k−1] sin(kθ), summed here term by term for scalar and array θ;
+    wrap_angle(a) is the representative of a mod 2π in [−π, π)."""
+    b = np.array([0.3, -0.2, 0.05, 0.01])
+    (row,) = series_tables.sine_rows([b])
+    th = np.array([-3.0, -0.4, 0.0, 1.1, 2.9])
+    want = sum(b[k - 1] * np.sin(k * th) for k in range(1, b.size + 1))
+    np.testing.assert_allclose(row(th), want, rtol=0, atol=1e-15)
+    assert row(1.1) == pytest.approx(want[3], abs=1e-15)
+    (ints,) = series_tables.sine_rows([[1, 2]])               # integer rows: as floats
+    assert ints(0.5) == pytest.approx(np.sin(0.5) + 2 * np.sin(1.0), abs=1e-15)
+    for a, w in ((math.pi, -math.pi), (-math.pi, -math.pi), (1.5 * math.pi, -0.5 * math.pi),
+                 (7.0, 7.0 - 2 * math.pi), (-7.0, -7.0 + 2 * math.pi), (0.25, 0.25),
+                 (20.0, 20.0 - 6 * math.pi)):
+        assert series_tables.wrap_angle(a) == pytest.approx(w, abs=1e-14)
