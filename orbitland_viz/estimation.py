@@ -22,7 +22,6 @@ controller exactly.
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 from collections.abc import Callable
@@ -31,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import deck_motion, plate_motion
-from .scenario import MAX_TILT_DEG, Scenario, nu_from_period
+from .scenario import MAX_TILT_DEG, Scenario, nu_from_period, replace_unvalidated
 
 #: The family's grid: geometric nodes in T and in A, neighbours at most this far apart
 #: (relative). The gains vary far less with T than with A: at these steps the bilinear
@@ -170,9 +169,7 @@ def _node(scenario: Scenario, platform) -> Scenario:
     whole. A node is a design, never a run: the task's clearance over a deck whose heave
     is scaled up to the family's largest A would refuse a node that no run flies. Each
     field of the plate is checked by its own group (``dataclasses.replace``)."""
-    node = copy.copy(scenario)
-    object.__setattr__(node, "platform", platform)
-    return node
+    return replace_unvalidated(scenario, platform=platform)
 
 
 def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> DesignFamily:

@@ -10,7 +10,6 @@ plate size or the plate's lateral motion re-uses it.
 
 from __future__ import annotations
 
-import copy
 import csv
 import dataclasses
 import io
@@ -31,7 +30,7 @@ from .loop import build
 from .metrics import Metrics, compute, estimation_errors
 from .riccati import RiccatiError, solve_periodic_riccati
 from .riccati import evaluation_times as riccati_evaluation_times
-from .scenario import G, Gains, Scenario, ScenarioError
+from .scenario import G, Gains, Scenario, ScenarioError, replace_unvalidated
 from .simulate import Trajectory, gain_table, gain_table_times, platform_y, simulate
 from .transverse import (
     Orbit,
@@ -121,29 +120,16 @@ def design_key(scenario: Scenario) -> tuple:
     """
     lateral = scenario.control.lateral == "stabilized"
     # the drift rates are the plate's truth, not the design's (it is for the start values)
-    platform = _with_fields(scenario.platform, amplitude_y=0.0, phase_y=0.0,
+    platform = replace_unvalidated(scenario.platform, amplitude_y=0.0, phase_y=0.0,
                             period_rate=0.0, amplitude_rate=0.0)
-    gains = scenario.gains if lateral else _with_fields(
+    gains = scenario.gains if lateral else replace_unvalidated(
         scenario.gains, theta_lateral=_DEFAULT_THETA_LATERAL)
-    # a periodic heave enters the design (design_heave), a sea's never does
-    heave = design_heave(scenario) is not None
+    heave = heave_enters_design(scenario)
     return (platform, gains, scenario.vehicle, scenario.control.family,
             scenario.control.lateral, scenario.control.kappa2, heave)
 
 
 _DEFAULT_THETA_LATERAL = Gains().theta_lateral
-
-
-def _with_fields(group: Any, **values: Any) -> Any:
-    """A copy of a (valid, frozen) group with fields set to values that are valid for it:
-    without re-running its validation, which took most of :func:`design_key`'s time
-    (0.4 ms, once per design and per run)."""
-    if all(getattr(group, k) == v for k, v in values.items()):
-        return group
-    out = copy.copy(group)
-    for k, v in values.items():
-        object.__setattr__(out, k, v)
-    return out
 
 
 _cache: OrderedDict[tuple, Design] = OrderedDict()
@@ -288,10 +274,15 @@ def design_heave(scenario: Scenario) -> Callable[[np.ndarray], np.ndarray] | Non
     (21) in the heaving deck's frame, where the vehicle that follows the heave flies the
     levelled tilt (docs/deck.md). A sea deck's heave is not periodic, so its design is the
     still deck's."""
-    plat = scenario.platform
-    if not deck_motion.heaves(plat) or deck_motion.sea_on(scenario):
+    if not heave_enters_design(scenario):
         return None
+    plat = scenario.platform
     return lambda t: deck_motion.nominal_heave(plat, t).acceleration
+
+
+def heave_enters_design(scenario: Scenario) -> bool:
+    """The platform heaves and the deck is not in a sea (:func:`design_heave`)."""
+    return deck_motion.heaves(scenario.platform) and not deck_motion.sea_on(scenario)
 
 
 #: A loop closed through a zero-order hold every dt is unstable once its fastest pole |λ|

@@ -25,6 +25,7 @@ given and what is allowed.
 
 from __future__ import annotations
 
+import copy
 import functools
 import json
 import math
@@ -206,6 +207,19 @@ def _vector(path: str, value: Any, n: int, lo: float, hi: float, *, lo_open: boo
 
 def _set(obj: Any, name: str, value: Any) -> None:
     object.__setattr__(obj, name, value)
+
+
+def replace_unvalidated(group: Any, **values: Any) -> Any:
+    """A copy of a (valid, frozen) group or Scenario with fields set to values that are
+    valid for it, without re-running its validation: for copies the program makes itself
+    (a design key, a design family's node), where validation cost most of the time or
+    would judge a copy that is never run. The group itself if nothing changes."""
+    if all(getattr(group, k) == v for k, v in values.items()):
+        return group
+    out = copy.copy(group)
+    for k, v in values.items():
+        _set(out, k, v)
+    return out
 
 
 # --- the groups -------------------------------------------------------------------------
