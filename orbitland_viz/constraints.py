@@ -271,8 +271,7 @@ def params(mass: float, nu: float, z_star: float = -2.0) -> np.ndarray:
 def orbit(t: np.ndarray, amplitude: float, period: float, phase: float
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """λ*(t), λ̇*(t), λ̈*(t) of (34), the periodic solution of (33) with ν from T."""
-    w = 2 * np.pi / period
-    arg = w * np.asarray(t, dtype=float) + phase
+    w, arg = _orbit_angle(t, period, phase)
     sin = np.sin(arg)              # once: a run's orbit is 60 001 samples
     return amplitude * sin, amplitude * w * np.cos(arg), -amplitude * w**2 * sin
 
@@ -281,8 +280,13 @@ def orbit_position(t: np.ndarray, amplitude: float, period: float, phase: float
                    ) -> np.ndarray:
     """λ*(t) of (34) alone, as :func:`orbit` computes it (a run's plate column needs no
     rates: the cosine of 60 001 samples saved)."""
-    arg = 2 * np.pi / period * np.asarray(t, dtype=float) + phase
-    return amplitude * np.sin(arg)
+    return amplitude * np.sin(_orbit_angle(t, period, phase)[1])
+
+
+def _orbit_angle(t: np.ndarray, period: float, phase: float) -> tuple[float, np.ndarray]:
+    """ω = 2π/T and the orbit's angle ωt + ϑ_λ of (34)."""
+    w = 2 * np.pi / period
+    return w, w * np.asarray(t, dtype=float) + phase
 
 
 def integral_of_motion_harmonic(lam, lamd, lam0: float, lamd0: float, nu: float):
