@@ -383,6 +383,18 @@ def test_a_runner_is_kept_per_thread_and_run_length():
     assert other[0] is not c
 
 
+class _Counting(cf.ThreadPoolExecutor):
+    """A thread pool that counts the chunks submitted to it."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.submitted = 0
+
+    def submit(self, *args, **kwargs):
+        self.submitted += 1
+        return super().submit(*args, **kwargs)
+
+
 def _short(duration=1.0, **control) -> ov.Scenario:
     s = ov.presets.get("paper-case1")
     return s.replace(task=dataclasses.replace(s.task, duration=duration),
@@ -588,16 +600,9 @@ def test_a_sample_hands_every_argument_on_and_keeps_its_starts():
     assert a.max_tilt[0] == b.max_tilt[0, 0] != stopped.max_tilt[0]
     assert stopped.touchdown_time[0] == a.touchdown_time[0]
     # an executor given is used; a cancel is honoured
-    submitted = []
-
-    class Counting(cf.ThreadPoolExecutor):
-        def submit(self, *args, **kwargs):
-            submitted.append(1)
-            return super().submit(*args, **kwargs)
-
-    with Counting(max_workers=1) as ex:
+    with _Counting(max_workers=1) as ex:
         on = basin.sample(s, starts, "x,xdot", executor=ex, chunk_size=1)
-    assert len(submitted) == 2
+    assert ex.submitted == 2
     np.testing.assert_array_equal(on.status, basin.sample(s, starts, "x,xdot", workers=1).status)
     cancelled = basin.sample(s, starts, "x,xdot", workers=1, cancel=lambda: True)
     assert not cancelled.complete and np.all(cancelled.status == X)
@@ -717,16 +722,9 @@ def test_a_sweep_hands_its_arguments_on_and_checks_every_corner_before_any_run(m
 
 def test_a_sweep_on_an_executor_submits_its_chunks_there_and_an_estimating_one_runs():
     s = _short(0.1)
-    submitted = []
-
-    class Counting(cf.ThreadPoolExecutor):
-        def submit(self, *args, **kwargs):
-            submitted.append(1)
-            return super().submit(*args, **kwargs)
-
-    with Counting(max_workers=1) as ex:
+    with _Counting(max_workers=1) as ex:
         basin.sweep(s, grid=2, executor=ex, chunk_size=1)
-    assert len(submitted) == 4
+    assert ex.submitted == 4
     est = s.replace(estimation=ov.scenario.Estimation(enabled=True))
     res = basin.sweep(est, grid=2, x_range=(0.46, 0.5), xdot_range=(0.31, 0.35), workers=1)
     r = ov.run(est)
