@@ -798,23 +798,18 @@ class _FakeScene:
         return None if aspect is None else ("framing", aspect)
 
 
-@pytest.mark.parametrize("reported_before", [False, True])
-def test_a_new_client_is_framed_again_once_on_its_first_camera_report(reported_before):
-    """frame_on_connect frames at once, then once more with the viewport's aspect: on the
-    first camera report, also when that report came before the handler was registered
-    (the race that left a test's client unframed), and never a third time."""
+def test_a_new_client_is_framed_again_once_on_its_first_camera_report():
+    """frame_on_connect frames at once, then once more with the viewport's aspect on the
+    first camera report after it registered, and never a third time."""
     class Client:
         client_id = 7
-        camera = _FakeCamera(900 if reported_before else None)
+        camera = _FakeCamera(None)
 
     scene = _FakeScene()
     aspect = app_module.visible_aspect(1600, 900)
     app_module.frame_on_connect(scene, Client)
-    if reported_before:                         # no report may come again
-        assert scene.framed == [None, aspect]
-    else:
-        assert scene.framed == [None]
-        Client.camera._height = 900
+    assert scene.framed == [None]
+    Client.camera._height = 900
     for cb in Client.camera.callbacks * 2:      # later reports, twice
         cb(Client.camera)
     assert scene.framed == [None, aspect]

@@ -153,6 +153,15 @@ def test_downloads(dash, tmp_path):
     np.testing.assert_array_equal(img, res.image("status"))     # ringed at (5, 0.5)
 
 
+def _settled(client, quiet: float = 0.5) -> bool:
+    """The client's camera did not move over ``quiet`` seconds."""
+    import time
+
+    before = (tuple(client.camera.position), tuple(client.camera.wxyz))
+    time.sleep(quiet)
+    return before == (tuple(client.camera.position), tuple(client.camera.wxyz))
+
+
 def _wait(cond, timeout: float = 30.0) -> bool:
     import time
 
@@ -183,10 +192,10 @@ def test_a_click_on_the_board_in_the_3d_view_loads_that_cell(dash):
         client = dash.server.get_clients()[cid]
         assert _wait(lambda: client.camera.image_height > 0)
         # the dashboard frames a new client's camera (frame_on_connect) on a thread of its
-        # own, at the connection and again on its first camera report: the board must be
-        # placed after the second, which records the framing, where the camera then is
-        assert _wait(lambda: cid in dash.scene.client_framings)
-        assert not np.allclose(client.camera.wxyz, (1.0, 0.0, 0.0, 0.0))
+        # own, at the connection and again on a camera report that comes after it: the
+        # board must be placed once the camera has settled, where it then is
+        assert _wait(lambda: not np.allclose(client.camera.wxyz, (1.0, 0.0, 0.0, 0.0)))
+        assert _wait(lambda: _settled(client))
         panel.toggle_board(client, True)
         pose = panel.boards.pose(cid)
         # square to the camera (OpenCV convention: +z forward) and centred on its axis

@@ -477,12 +477,6 @@ def frame_on_connect(scene: SceneView, client: Any) -> None:
             log.exception("dashboard: framing the camera failed")
 
     client.camera.on_update(reframe)
-    try:
-        reported = client.camera.image_height > 0
-    except Exception:          # viser raises until the first report; none came yet
-        reported = False
-    if reported:               # the first report came before the handler: frame on it now
-        reframe(client.camera)
 
 
 def visible_aspect(width: int, height: int) -> float:
