@@ -31,10 +31,10 @@ import viser
 from orbitland_viz import pipeline, presets
 from orbitland_viz.dashboard.app import (
     dock_panels,
-    frame_on_connect,
     reset_view_to,
     send_alone,
 )
+from orbitland_viz.dashboard.camera_framing import ClientFraming
 from orbitland_viz.dashboard.playback import RATE_HZ, Playback
 from orbitland_viz.dashboard.plots import MAX_POINTS, TimeSeries
 from orbitland_viz.dashboard.scene import SceneView, configure_lighting
@@ -86,7 +86,7 @@ def content_floor(server: viser.ViserServer) -> None:
 
     period.on_update(lambda e: show(float(e.target.value)))
     show(PERIODS[1])
-    server.on_client_connect(lambda client: frame_on_connect(scene, client))
+    server.on_client_connect(lambda client: ClientFraming(scene, client).start())
 
 
 def bare_chart_data(period: float, k: int) -> tuple[np.ndarray, ...]:

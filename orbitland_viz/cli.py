@@ -44,6 +44,8 @@ from .scenario import LANDINGS, LATERALS, MAX_JSON_BYTES, Scenario, ScenarioErro
 EXIT_USAGE = 2
 #: Ctrl-C before a command finished (128 + SIGINT, as a shell reports it).
 EXIT_INTERRUPTED = 130
+#: How many runs ``orbitland montecarlo --worst`` writes.
+WORST_RUNS = 10
 #: The extra that brings each optional module the commands import.
 EXTRA_OF = {"viser": "dashboard", "trimesh": "dashboard", "plotly": "dashboard",
             "msgspec": "dashboard", "zstandard": "dashboard", "matplotlib": "figures",
@@ -140,7 +142,8 @@ def _parser() -> argparse.ArgumentParser:
                                         "there instead of on local processes")
     mc.add_argument("--out", required=True, help="MC.npz")
     mc.add_argument("--png", help="write the histograms and the sensitivity here (MC.png)")
-    mc.add_argument("--worst", help="write the worst runs (with their scenarios) as JSON")
+    mc.add_argument("--worst", help=f"write the {WORST_RUNS} worst runs (failures first, then the "
+                    "largest offsets) with their scenarios as JSON")
     _add_map_parser(sub)
     _add_snapshot(sub)
     sub.add_parser("precompile", help="compile the closed loop into numba's cache now "
@@ -584,7 +587,7 @@ def _montecarlo(args: argparse.Namespace) -> int:
     result.save_npz(out)
     print(f"{result.summary_line()} -> {out}")
     if worst is not None:
-        worst.write_text(json.dumps(result.worst(10), indent=2))
+        worst.write_text(json.dumps(result.worst(WORST_RUNS), indent=2))
         print(f"worst runs (scenario JSON for --config replay) -> {worst}")
     if png is not None:
         result.save_png(png)

@@ -65,6 +65,17 @@ def run2(case2):
 
 
 @pytest.fixture(scope="module")
+def viser_server():
+    """A bare viser server in this process on a free loopback port, one per test module,
+    for the views and the scene without the dashboard around them."""
+    import viser
+
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture(scope="module")
 def app():
     """A dashboard server in this process on a free loopback port, one per test module."""
     from orbitland_viz.dashboard import create_app

@@ -773,55 +773,6 @@ def test_decimation_keeps_first_last_and_bounds_points():
         assert np.all(np.diff(idx) > 0)
 
 
-class _FakeCamera:
-    def __init__(self, height: int | None) -> None:
-        self._height = height
-        self.image_width = 1600
-        self.callbacks = []
-
-    @property
-    def image_height(self) -> int:
-        assert self._height is not None      # as viser: no report yet
-        return self._height
-
-    def on_update(self, cb) -> None:
-        self.callbacks.append(cb)
-
-
-class _FakeScene:
-    def __init__(self) -> None:
-        self.framed = []
-        self.client_framings = {}
-
-    def frame_camera(self, client, aspect=None):
-        self.framed.append(aspect)
-        return None if aspect is None else ("framing", aspect)
-
-
-def test_a_new_client_is_framed_again_once_on_its_first_camera_report():
-    """frame_on_connect frames at once, then once more with the viewport's aspect on the
-    first camera report after it registered, and never a third time."""
-    class Client:
-        client_id = 7
-        camera = _FakeCamera(None)
-
-    scene = _FakeScene()
-    aspect = app_module.visible_aspect(1600, 900)
-    app_module.frame_on_connect(scene, Client)
-    assert scene.framed == [None]
-    Client.camera._height = 900
-    for cb in Client.camera.callbacks * 2:      # later reports, twice
-        cb(Client.camera)
-    assert scene.framed == [None, aspect]
-    assert scene.client_framings == {7: ("framing", aspect)}
-
-
-def test_visible_aspect_accounts_for_docked_panels():
-    assert app_module.visible_aspect(1600, 1000) == pytest.approx(
-        (1600 - app_module.DOCKED_PANELS_PX) / 1000)
-    assert app_module.visible_aspect(800, 1000) == pytest.approx(0.8)
-
-
 # --- the look of the 3D scene -------------------------------------------------------------
 
 def test_scene_is_lit_without_the_fading_environment_map(dash):

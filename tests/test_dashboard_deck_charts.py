@@ -9,7 +9,6 @@ import math
 import dashboard_helpers as h
 import numpy as np
 import pytest
-import viser
 
 import orbitland_viz as ov
 from orbitland_viz.charts import CHARTS
@@ -21,10 +20,8 @@ PLATE = {"plate_T", "plate_A", "plate_phase"}
 
 
 @pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
+def server(viser_server):
+    return viser_server
 
 
 def _shown(server, ts) -> set[str]:

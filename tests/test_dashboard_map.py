@@ -191,8 +191,8 @@ def test_a_click_on_the_board_in_the_3d_view_loads_that_cell(dash):
         (cid,) = set(dash.server.get_clients()) - before
         client = dash.server.get_clients()[cid]
         assert _wait(lambda: client.camera.image_height > 0)
-        # the dashboard frames a new client's camera (frame_on_connect) on a thread of its
-        # own, at the connection and again on a camera report that comes after it: the
+        # the dashboard frames a new client's camera (camera_framing) on a thread of its
+        # own, at the connection and again on each report of a new view size: the
         # board must be placed once the camera has settled, where it then is
         assert _wait(lambda: not np.allclose(client.camera.wxyz, (1.0, 0.0, 0.0, 0.0)))
         assert _wait(lambda: _settled(client))

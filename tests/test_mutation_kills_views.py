@@ -19,7 +19,6 @@ from types import SimpleNamespace
 import dashboard_helpers as h
 import numpy as np
 import pytest
-import viser
 
 import orbitland_viz as ov
 from orbitland_viz import scene_model, share
@@ -56,10 +55,8 @@ _WARM = (_runs() if "test_mutation_kills_views" in os.environ.get("ORBITLAND_MUT
 
 
 @pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
+def server(viser_server):
+    return viser_server
 
 
 @pytest.fixture(scope="module")
@@ -473,9 +470,10 @@ class _Clients:
 
     def __init__(self, srv, n: int):
         self.scene, self.atomic = srv.scene, srv.atomic
-        self.clients = {i: SimpleNamespace(atomic=contextlib.nullcontext, camera=SimpleNamespace(
-            look_at=np.array([0.0, 0.0, 1.0]), position=np.array([1.0, -3.0, 2.0]),
-            up_direction=(0.0, 1.0, 0.0))) for i in range(n)}
+        self.clients = {i: SimpleNamespace(
+            client_id=i, atomic=contextlib.nullcontext, camera=SimpleNamespace(
+                look_at=np.array([0.0, 0.0, 1.0]), position=np.array([1.0, -3.0, 2.0]),
+                up_direction=(0.0, 1.0, 0.0))) for i in range(n)}
 
     def get_clients(self):
         return self.clients

@@ -43,6 +43,7 @@ from ..pipeline import DesignError, Run
 from ..scenario import Scenario, ScenarioError
 from . import shutdown
 from .basin_panel import BasinPanel
+from .camera_framing import ClientFraming
 from .controls import PRESET_LABELS, Controls
 from .deferred import Deferred
 from .diagnostics import DesignPanel
@@ -150,6 +151,8 @@ class DashboardApp:
         gui.add_markdown(f"**{TITLE}**")
         self.status = StatusPanel(gui)
         self.scene = SceneView(server)
+        #: by client id, the framing of each connected client's camera (.camera_framing)
+        self._framers: dict[int, ClientFraming] = {}
         with gui.add_folder("Timeline (shared by all viewers)"):
             self.playback = Playback(server, self.scene)
         with gui.add_folder("Setup"):
@@ -284,7 +287,7 @@ class DashboardApp:
                     self.worker.last_good = self.last_outcome  # put back after a failed push
                     # A page opened while preparing had nothing to frame its camera on.
                     for client in self.server.get_clients().values():
-                        self.scene.frame_camera(client)
+                        self._reframe(client)
                 else:
                     self._fail(Outcome(opening, error=error, error_kind=error_kind))
                 if self.worker.is_idle():  # the preparing bar; the worker owns it after
@@ -332,10 +335,21 @@ class DashboardApp:
         self.status.show_message(message, title="Refused:")
 
     def _client_connected(self, client: Any) -> None:
-        frame_on_connect(self.scene, client)
+        framer = ClientFraming(self.scene, client)
+        self._framers[client.client_id] = framer
+        framer.start()
+
+    def _reframe(self, client: Any) -> None:
+        framer = self._framers.get(client.client_id)
+        if framer is not None:
+            framer.refresh()
+        else:
+            self.scene.frame_camera(client)
 
     def _client_left(self, client: Any) -> None:
+        self._framers.pop(client.client_id, None)
         self.scene.client_framings.pop(client.client_id, None)
+        self.scene.sent_framings.pop(client.client_id, None)
         self.map_panel.boards.forget(client.client_id)
 
     def _push(self, outcome: Outcome) -> None:
@@ -457,37 +471,6 @@ def dock_panels(gui: Any, results: Any) -> None:
     gui.main_panel.set_width(MAIN_PANEL_PX)
     results.dock_right()
     results.set_width(RESULTS_PANEL_PX)
-
-
-def frame_on_connect(scene: SceneView, client: Any) -> None:
-    """Frame a new client's camera on the scene, and once more on its first camera report,
-    which carries the viewport's real aspect ratio; then leave the camera to the user."""
-    scene.frame_camera(client)
-    once = threading.Lock()        # taken by the first of viser's thread and this one
-
-    def reframe(camera: Any) -> None:
-        if not once.acquire(blocking=False):
-            return
-        try:
-            framing = scene.frame_camera(client, visible_aspect(camera.image_width,
-                                                                camera.image_height))
-            if framing is not None:  # what the client keeps (orbitland_viz.testing waits)
-                scene.client_framings[client.client_id] = framing
-        except Exception:
-            log.exception("dashboard: framing the camera failed")
-
-    client.camera.on_update(reframe)
-
-
-def visible_aspect(width: int, height: int) -> float:
-    """Width/height of the 3D view left between the two docked panels.
-
-    viser 1.1.1 lays the canvas out between the docked panels but reports the window's
-    size as the camera's image size, so on a wide window the 3D view is the window minus
-    both panels (~388 + 524 px).
-    """
-    visible = width - DOCKED_PANELS_PX if width >= DOCKED_PANELS_PX + 400 else width
-    return max(visible, 200) / max(height, 1)
 
 
 def send_alone(server: viser.ViserServer, send: Callable[[], object]) -> None:

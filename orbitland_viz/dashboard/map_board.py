@@ -26,6 +26,7 @@ from viser.transforms import SO3
 from .. import basin
 from ..map_picture import cell_colours, mark
 from ..maps import MapResult
+from .camera_framing import view_aspect
 
 #: The board's node, and its labels' prefix, in a client's scene.
 BOARD_NODE = "/map_board"
@@ -176,10 +177,8 @@ class MapBoards:
              picked: tuple[int, int] | None,
              marker: tuple[float, float] | None = None) -> BoardPose:
         """Put the board in front of ``client``'s camera (again, if it was shown)."""
-        from .app import visible_aspect  # the 3D view between the docked panels
-
         cam = client.camera
-        aspect = visible_aspect(cam.image_width, cam.image_height)
+        aspect = view_aspect(cam.image_width, cam.image_height)
         pose = board_pose(cam.position, cam.wxyz, cam.fov, aspect, res.shape)
         image = board_image(res, metric, picked, marker)
         # the image's strips lie beyond the cells' area, which is the pose's rectangle

@@ -162,9 +162,13 @@ class SceneView:
         self.framing: CameraFraming | None = None
         self._outline: SceneFrames | None = None
         self._ghost_track: PoseTrack | None = None
-        #: By client id, the framing each connected client got on its first camera report,
-        #: which it keeps until its user moves the camera.
+        #: By client id, the framing each connected client got for its reported view,
+        #: which it keeps until its user moves the camera (.camera_framing).
         self.client_framings: dict[int, CameraFraming] = {}
+        #: By client id, the last framing :meth:`frame_camera` sent it, whoever asked; the
+        #: lock makes "is it still mine? then frame" one step against other framers.
+        self.sent_framings: dict[int, CameraFraming] = {}
+        self.framing_lock = threading.RLock()
         # Serializes node (re)creation against the playback thread's pose updates.
         self.lock = threading.RLock()
         configure_lighting(server.scene)
@@ -318,8 +322,10 @@ class SceneView:
         framing = self.framing_for(aspect or DEFAULT_ASPECT, offset=offset)
         if framing is None:
             return None
-        with client.atomic():
-            client.camera.up_direction = framing.up
-            client.camera.position = framing.position
-            client.camera.look_at = framing.look_at
+        with self.framing_lock:
+            with client.atomic():
+                client.camera.up_direction = framing.up
+                client.camera.position = framing.position
+                client.camera.look_at = framing.look_at
+            self.sent_framings[client.client_id] = framing
         return framing

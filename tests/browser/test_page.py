@@ -256,7 +256,7 @@ def _between_panels() -> list[int]:
 
 def test_the_3d_view_is_the_window_between_the_docked_panels(dash):
     """The canvas is the window less both docked panels (``DOCKED_PANELS_PX``), the width
-    the camera is framed for (``visible_aspect``) and the latency floor copies."""
+    the camera is framed for (``camera_framing``) and the latency floor copies."""
     view = _settled_view(dash)
     assert view and all(v == _between_panels() for v in view), view
 
