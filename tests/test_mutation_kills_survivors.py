@@ -194,6 +194,69 @@ def test_a_spread_given_as_text_is_the_spread_it_names(case1):
     assert none.factors == () and none.values.shape == (1, 0)
 
 
+def test_a_sweep_runs_the_strategy_duration_and_seed_asked_and_seed_0_by_default(case1):
+    """``strategy`` and ``duration`` override the scenario's, ``seed`` draws the factors
+    (``draw``'s stream, recorded on the result), 0 when not given."""
+    locked = case1.with_values("control.landing", "phase-locked")
+    spread = {"thrust_gain_error": 0.2}
+    res = montecarlo.run(locked, spread, 2, strategy="paper", duration=0.05, seed=11,
+                         workers=1)
+    assert res.scenario.control.landing == "paper" and res.scenario.task.duration == 0.05
+    assert res.seed == 11
+    names, values, seeds = montecarlo.draw(res.scenario, spread, 2, 11)
+    assert res.factors == names
+    np.testing.assert_array_equal(res.values, values)
+    np.testing.assert_array_equal(res.seeds, seeds)
+    default = montecarlo.run(locked.with_values("task.duration", 0.05), spread, 2, workers=1)
+    assert default.seed == 0 and default.scenario.control.landing == "phase-locked"
+    np.testing.assert_array_equal(default.values,
+                                  montecarlo.draw(default.scenario, spread, 2, 0)[1])
+    assert not np.array_equal(default.values, res.values)
+
+
+def test_by_default_a_sweep_is_1000_runs_from_seed_0_each_judged_at_its_touchdown(case1):
+    """The defaults (``n = 1000``, ``seed = 0``, ``stop_at_touchdown = True``). Started
+    5 mm over the landing altitude, z* there after 1 ms, and rolling at 30 rad/s from 70°:
+    each run touches down at t = 0 and flips 80° a few steps later. Judged at its
+    touchdown (the default) it landed; run on (``stop_at_touchdown=False``) it is a
+    divergence with the flip ``ov.run`` reports."""
+    s = case1.replace(
+        task=dataclasses.replace(case1.task, duration=0.3, start_altitude=0.755,
+                                 ramp_start=0.0, ramp_end=0.001),
+        initial_state=dataclasses.replace(case1.initial_state, z=-0.755,
+                                          phi=math.radians(70.0), phidot=30.0))
+    spread = {"mass_error": 0.01}
+    judged = montecarlo.run(s, spread, 2, seed=1, workers=1)
+    assert np.all(judged.status == basin.LANDED) and np.all(judged.touchdown_time == 0.0)
+    assert np.all(judged.sim_status == basin.SIM_STATUS.index("ok"))
+    run_on = montecarlo.run(s, spread, 2, seed=1, workers=1, stop_at_touchdown=False)
+    flip = ov.run(run_on.scenario_of(0))
+    assert flip.status == "flipped" and flip.metrics.touchdown.time == 0.0
+    assert np.all(run_on.status == basin.DIVERGED)
+    assert np.all(run_on.sim_status == basin.SIM_STATUS.index("flipped"))
+    many = montecarlo.run(case1.with_values("task.duration", 0.002), spread, workers=1)
+    assert many.n == 1000 and many.complete and many.seed == 0
+    np.testing.assert_array_equal(many.values,
+                                  montecarlo.draw(many.scenario, spread, 1000, 0)[1])
+    # the codes as compact as basin's maps (int8, −1 for not run) and the flag a bool, as
+    # MonteCarloResult documents it and its npz files carry them
+    assert many.status.dtype == np.int8 and many.sim_status.dtype == np.int8
+    assert many.nonfinite.dtype == bool
+
+
+def test_a_design_given_is_flown_without_designing_again(case1):
+    """``design_result`` re-uses a design of this scenario: with the design cache cleared,
+    a sweep given the design solves no design (``pipeline.solve_count``)."""
+    from orbitland_viz import pipeline
+
+    s = case1.with_values("task.duration", 0.05)
+    d = ov.design(s)
+    pipeline.clear_cache()
+    before = pipeline.solve_count
+    res = montecarlo.run(s, {"mass_error": 0.1}, 2, workers=1, design_result=d)
+    assert res.complete and pipeline.solve_count == before
+
+
 @pytest.fixture
 def sea_sweep(case1):
     """A small sea (Hs 5 cm, 16 components) under case 1's plate, started 0.8 m up and
@@ -409,7 +472,7 @@ def test_design_family_designs_each_node_for_its_steady_plate_and_times_itself(m
         seen.append(p)
         return type("D", (), {"gain_table": np.full((3, 2), 10 * p.period + p.amplitude)})
 
-    clock = iter(range(100))
+    clock = iter(range(5, 100))            # t0 = 5 s: elapsed is t1 − t0, not t1 + t0
     monkeypatch.setattr(time, "perf_counter", lambda: float(next(clock)))
     fam = estimation.design_family(s, design)
     monkeypatch.undo()
@@ -449,12 +512,15 @@ def test_a_family_nodes_plate_scales_every_amplitude_and_keeps_the_phases():
 
 # -- replay.export_html: the default theme -----------------------------------------------
 
-def test_the_replay_is_in_the_dashboards_light_theme_unless_asked_dark(case1):
+def test_the_replay_is_in_the_dashboards_light_theme_at_real_time_unless_asked(case1):
     """The dashboard runs viser's light theme (``configure_theme(dark_mode=False)``), and
-    so does the replay by default (the CLI's and the share panel's, which pass no theme);
-    ``dark_mode=True`` asks for the dark one. viser writes the theme into the page's
-    embed config."""
+    so does the replay by default (the CLI's and the share panel's, which pass no theme),
+    at real time (speed 1: the recording lasts the run); ``dark_mode=True`` asks for the
+    dark one. viser writes the theme into the page's embed config."""
     run = ov.run(case1.with_values("task.duration", 0.2))
     theme = re.compile(r"window\.__VISER_EMBED_CONFIG__=\{darkMode:(true|false)\}")
-    assert theme.findall(replay.export_html(run, fps=10.0)) == ["false"]
+    default = replay.export_html(run, fps=10.0)
+    assert theme.findall(default) == ["false"]
+    assert replay.recorded_messages(default)["durationSeconds"] == pytest.approx(
+        float(run.t[-1] - run.t[0]), rel=1e-9)
     assert theme.findall(replay.export_html(run, fps=10.0, dark_mode=True)) == ["true"]
