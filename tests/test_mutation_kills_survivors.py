@@ -257,6 +257,39 @@ def test_a_design_given_is_flown_without_designing_again(case1):
     assert res.complete and pipeline.solve_count == before
 
 
+def test_a_run_whose_inputs_turn_non_finite_is_flagged_in_a_sweep_and_a_map(case1):
+    """A design whose gain table is NaN (the design's key and poles are the scenario's, so
+    it is accepted as its ``design_result``): every run's first input is NaN and the loop
+    stops it there, diverged. Monte-Carlo and the basin flag each such run ``nonfinite``
+    (its state is still finite: the flag must read the inputs too); a finite run is not."""
+    s = case1.with_values("task.duration", 0.05)
+    d = ov.design(s)
+    nan = dataclasses.replace(d, gain_table=np.full_like(d.gain_table, np.nan))
+    ref = ov.run(s, design_result=nan)
+    assert ref.status == "diverged" and np.isfinite(ref.state).all()
+    assert not np.isfinite(ref.inputs).all()
+    res = montecarlo.run(s, {"mass_error": 0.1}, 2, workers=1, design_result=nan)
+    assert np.all(res.status == basin.DIVERGED) and res.nonfinite.tolist() == [True, True]
+    ok = montecarlo.run(s, {"mass_error": 0.1}, 2, workers=1, design_result=d)
+    assert ok.nonfinite.tolist() == [False, False]
+    smp = basin.sample(s, [[0.3], [0.4]], "x", workers=1, design_result=nan)
+    assert np.all(smp.status == basin.DIVERGED) and smp.nonfinite.tolist() == [True, True]
+    assert not basin.sample(s, [[0.3]], "x", workers=1, design_result=d).nonfinite.any()
+
+
+def _no_pool():
+    raise AssertionError("a process pool was started")
+
+
+def test_a_sweep_with_one_worker_runs_in_this_process(case1, monkeypatch):
+    """``workers=1`` is the serial sweep, in the calling process: no process pool starts
+    (as ``basin.sample``'s own test holds for the maps)."""
+    monkeypatch.setattr(basin, "_mp_context", _no_pool)
+    res = montecarlo.run(case1.with_values("task.duration", 0.05), {"mass_error": 0.1}, 3,
+                         workers=1, chunk_size=1)
+    assert res.complete and np.all(res.status != basin.NOT_RUN)
+
+
 @pytest.fixture
 def sea_sweep(case1):
     """A small sea (Hs 5 cm, 16 components) under case 1's plate, started 0.8 m up and
