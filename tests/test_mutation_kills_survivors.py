@@ -246,15 +246,19 @@ def test_by_default_a_sweep_is_1000_runs_from_seed_0_each_judged_at_its_touchdow
 
 def test_a_design_given_is_flown_without_designing_again(case1):
     """``design_result`` re-uses a design of this scenario: with the design cache cleared,
-    a sweep given the design solves no design (``pipeline.solve_count``)."""
+    a Monte-Carlo sweep, a basin map and a sample given the design solve no design
+    (``pipeline.solve_count``)."""
     from orbitland_viz import pipeline
 
     s = case1.with_values("task.duration", 0.05)
     d = ov.design(s)
-    pipeline.clear_cache()
-    before = pipeline.solve_count
-    res = montecarlo.run(s, {"mass_error": 0.1}, 2, workers=1, design_result=d)
-    assert res.complete and pipeline.solve_count == before
+    for sweep in (lambda: montecarlo.run(s, {"mass_error": 0.1}, 2, workers=1,
+                                         design_result=d),
+                  lambda: basin.sweep(s, grid=2, workers=1, design_result=d),
+                  lambda: basin.sample(s, [[0.3]], "x", workers=1, design_result=d)):
+        pipeline.clear_cache()
+        before = pipeline.solve_count
+        assert sweep().complete and pipeline.solve_count == before
 
 
 def test_a_run_whose_inputs_turn_non_finite_is_flagged_in_a_sweep_and_a_map(case1):
