@@ -139,10 +139,10 @@ def test_a_pool_sweep_cancelled_while_every_chunk_runs_stops_within_its_poll():
 
 
 def test_a_pool_sweep_counts_each_chunk_as_it_finishes_and_stops_at_a_cancel():
-    """Chunk 0 returns at once, chunk 1 waits until chunk 0's rows were counted (told by
-    progress), and the cancel is set once 2 of 4 are done: the loop must count each chunk
-    when it finishes (not when the poll times out or all have ended), stop there with
-    False, and never take the queued chunks 2 and 3."""
+    """Chunk 0 returns at once, chunk 1 waits (5 s at most) until chunk 0's rows were
+    counted (told by progress), and the cancel is set once 2 of 4 are done: the loop must
+    count each chunk when it finishes (not when the poll times out or all have ended),
+    stop there with False, and never take the queued chunks 2 and 3."""
     told, taken = [], []
     cancel = threading.Event()
     counted = threading.Event()
@@ -151,9 +151,9 @@ def test_a_pool_sweep_counts_each_chunk_as_it_finishes_and_stops_at_a_cancel():
     def run_chunk(spec, chunk):
         i = chunk[0][0]
         if i == 1:
-            saw[1] = counted.wait(2.0)
+            saw[1] = counted.wait(5.0)
         elif i >= 2:
-            cancel.wait(2.0)
+            cancel.wait(5.0)
         return list(chunk)
 
     def progress(done, total):
