@@ -74,11 +74,19 @@ FACTORS: dict[str, tuple[str, int | None, bool]] = {
 MAX_RUNS = 100_000
 #: the stream of the sea seeds next to the sweep's seed (the other draws keep theirs)
 SEA_STREAM = 29
+#: A run whose sea state the Scenario refuses: that sea would take the deck to the ground
+#: or up to the vehicle's start during the task (the deck's clearance checks). It is not a
+#: landing (it counts in the landing probability, as in ``sea_sweep``), has nothing to
+#: replay and cannot be told apart by the factors (the sea seed alone decides). The maps'
+#: code for a refused cell.
+REFUSED = -2
+STATUS_NAMES = {**basin.STATUS_NAMES, REFUSED: "refused"}
 #: How a run failed, worst first, for :meth:`MonteCarloResult.worst`.
 _SEVERITY = {basin.DIVERGED: 0, basin.NO_TOUCHDOWN: 1, basin.MISSED: 2, basin.LANDED: 3,
-             basin.NOT_RUN: 4}
+             REFUSED: 4, basin.NOT_RUN: 5}
 #: The outcomes, in the order they are reported.
-_OUTCOMES = (basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED, basin.NOT_RUN)
+_OUTCOMES = (basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED, REFUSED,
+             basin.NOT_RUN)
 
 
 def parse_spread(text: str) -> dict[str, float]:
@@ -230,8 +238,15 @@ def _run_chunk(spec: _Spec, runs: list[tuple[tuple, tuple]]) -> list[tuple]:
     out = []
     k_f = len(spec.factors)
     for index, row in runs:
-        s = _with_factors(base, dict(zip(spec.factors, row[:k_f], strict=True)),
-                          gust_seed=row[k_f], noise_seed=row[k_f + 1], sea_seed=row[k_f + 2])
+        try:
+            s = _with_factors(base, dict(zip(spec.factors, row[:k_f], strict=True)),
+                              gust_seed=row[k_f], noise_seed=row[k_f + 1],
+                              sea_seed=row[k_f + 2])
+        except ScenarioError:
+            if row[k_f + 2] < 0:   # the factors' ranges were checked: only a sea refuses
+                raise
+            out.append((index, REFUSED, math.nan, math.nan, math.nan, 0, False))
+            continue
         status, k = runner.run(s, dsg, stop_at_touchdown=spec.stop_at_touchdown,
                                plate=basin._plate(spec, s))
         nonfinite = not (np.isfinite(runner.state[:k]).all()
@@ -256,7 +271,7 @@ class MonteCarloResult:
     factors: tuple[str, ...]
     values: np.ndarray           # (n, k)
     seeds: np.ndarray            # (n, 2) gust seed, noise seed
-    status: np.ndarray           # (n,) basin.LANDED, MISSED, NO_TOUCHDOWN, DIVERGED, NOT_RUN
+    status: np.ndarray           # (n,) basin.LANDED … NOT_RUN, or REFUSED (its sea)
     offset: np.ndarray           # (n,) |offset| from the plate's centre at touchdown, m
     rel_speed: np.ndarray        # (n,) |relative velocity| at touchdown, m/s
     touchdown_time: np.ndarray   # (n,) s
@@ -273,7 +288,7 @@ class MonteCarloResult:
         return int(self.status.size)
 
     def counts(self) -> dict[str, int]:
-        return {basin.STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in _OUTCOMES}
+        return {STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in _OUTCOMES}
 
     def landing_probability(self, confidence: float = 0.95) -> tuple[float, float, float]:
         """(p̂, lower, upper): the landed fraction of the runs that ran and its two-sided
@@ -295,15 +310,16 @@ class MonteCarloResult:
     def worst(self, k: int = 5) -> list[dict]:
         """The k worst runs: failures first (diverged, no touchdown, off the plate), then
         the landed ones by offset, largest first; each with its factors and its scenario
-        as JSON data."""
+        as JSON data. A run whose sea was refused has no scenario to replay: it is not
+        listed."""
         sev = np.array([_SEVERITY[int(c)] for c in self.status])
         off = np.nan_to_num(self.offset, nan=np.inf)
         order = np.lexsort((-off, sev))
         out = []
         for i in order[:k]:
-            if self.status[i] == basin.NOT_RUN:
+            if self.status[i] in (REFUSED, basin.NOT_RUN):
                 break
-            out.append({"run": int(i), "outcome": basin.STATUS_NAMES[int(self.status[i])],
+            out.append({"run": int(i), "outcome": STATUS_NAMES[int(self.status[i])],
                         "sim_status": basin.SIM_STATUS[int(self.sim_status[i])],
                         "offset_m": float(self.offset[i]),
                         "rel_speed_m_s": float(self.rel_speed[i]),
@@ -323,8 +339,9 @@ class MonteCarloResult:
     def sensitivity(self) -> dict[str, dict[str, float]]:
         """Spearman's rank correlation of each factor with the failure indicator (1: did
         not land) and with the offset of the runs that landed (NaN where undefined: a
-        constant factor or outcome)."""
-        ran = self.status != basin.NOT_RUN
+        constant factor or outcome). A refused sea is left out: the factors do not decide
+        it."""
+        ran = (self.status != basin.NOT_RUN) & (self.status != REFUSED)
         fail = (self.status[ran] != basin.LANDED).astype(float)
         landed = self.status == basin.LANDED
         return {f: {"failure": spearman(self.values[ran, j], fail),
@@ -360,6 +377,7 @@ class MonteCarloResult:
                 f"(p = {100 * p:.1f}%, 95% Wilson [{100 * lo:.1f}%, {100 * hi:.1f}%]), "
                 f"missed {c['missed']}, no touchdown {c['no touchdown']}, diverged "
                 f"{c['diverged']}"
+                + (f", refused {c['refused']} (their sea state)" if c["refused"] else "")
                 + ("" if self.complete else f", not run {c['not run']} (cancelled)")
                 + f"; median offset {med_s}; most sensitive: {self.most_sensitive()}; "
                 f"{self.elapsed:.1f} s")

@@ -20,6 +20,8 @@ from orbitland_viz.scenario import Scenario
 
 L, M, NT, D, NR = (basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED,
                    basin.NOT_RUN)
+#: a run whose sea state the Scenario refused: ran, not landed, nothing to replay
+REF = montecarlo.REFUSED
 
 
 def _result(status: list[int], complete: bool) -> montecarlo.MonteCarloResult:
@@ -50,7 +52,8 @@ PARTIAL = [L, NR, L, NR, M, L, NR, NR, D, L, NR, L, NR, NR, L, NR, NR, NR, NR, N
 
 @pytest.mark.parametrize(("status", "complete", "landed", "ran"),
                          [(FULL, True, 17, 21), (PARTIAL, False, 6, 8),
-                          ([L] * 5 + [NR] * 3, False, 5, 5), ([M, D, NT, M], True, 0, 4)])
+                          ([L] * 5 + [NR] * 3, False, 5, 5), ([M, D, NT, M], True, 0, 4),
+                          ([L, REF, L, L, REF, NR], False, 3, 5)])
 def test_the_landing_probability_and_its_interval_count_the_runs_that_ran(
         status, complete, landed, ran):
     res = _result(status, complete)
@@ -67,7 +70,7 @@ def test_the_landing_probability_and_its_interval_count_the_runs_that_ran(
     counts = res.counts()
     assert counts == {"landed": status.count(L), "missed": status.count(M),
                       "no touchdown": status.count(NT), "diverged": status.count(D),
-                      "not run": status.count(NR)}
+                      "refused": status.count(REF), "not run": status.count(NR)}
     s = res.summary()
     assert s["runs"] == len(status) and s["complete"] is complete
     assert s["landing_probability"] == p and s["ci95_wilson"] == [lo, hi]

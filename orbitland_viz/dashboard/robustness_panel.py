@@ -72,7 +72,10 @@ def summary_text(res: MonteCarloResult) -> str:
     return (f"**{res.scenario.control.landing}**, {res.n} runs: landing probability "
             f"{prob}, landed "
             f"{c['landed']}, missed {c['missed']}, no touchdown {c['no touchdown']}, diverged "
-            f"{c['diverged']} · median offset "
+            f"{c['diverged']}"
+            + (f", refused {c['refused']} (sea states the Scenario refuses)" if c["refused"]
+               else "")
+            + " · median offset "
             f"{med_s} · most sensitive: {res.most_sensitive() or '—'} · "
             f"{res.elapsed:.1f} s{done}")
 
