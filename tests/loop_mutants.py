@@ -33,7 +33,11 @@ from pathlib import Path
 import libcst as cst
 from mutmut.mutation.file_mutation import create_mutations, deep_replace
 
-DECORATOR = re.compile(r"^(\s*)@(stage|helper)\s*$", re.MULTILINE)
+#: the decorators read as comments while mutating (mutmut skips decorated functions): the
+#: stages', the driver's own ``nb.njit(...)`` and build's ``functools.lru_cache(...)``
+DECORATOR = re.compile(
+    r"^(\s*)@(stage|helper|nb\.njit\([^()]*\)|functools\.lru_cache\([^()]*\))\s*$",
+    re.MULTILINE)
 MARK = "# @@mutant-decorator "
 
 
@@ -46,7 +50,7 @@ def mutants(path: Path) -> list[tuple[int, str, str, str]]:
     for m in found:
         line = 0 if m.source_span is None else m.source_span.start_line
         src = deep_replace(module, m.original_node, m.mutated_node).code
-        src = re.sub(rf"^(\s*){re.escape(MARK)}(\w+)$", r"\1@\2", src, flags=re.MULTILINE)
+        src = re.sub(rf"^(\s*){re.escape(MARK)}(.+)$", r"\1@\2", src, flags=re.MULTILINE)
         out.append((line, empty.code_for_node(m.original_node).strip(),
                     empty.code_for_node(m.mutated_node).strip(), src))
     return out
@@ -97,7 +101,13 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--only", type=int, nargs="*", default=None,
                     help="re-run these mutants only (their numbers as printed)")
+    ap.add_argument("--list", action="store_true",
+                    help="print every mutant (number, line, change) and run nothing")
     args = ap.parse_args()
+    if args.list:
+        for k, (line, old, new, _) in enumerate(mutants(args.module), 1):
+            print(f"{k}: line {line}: {old!r} -> {new!r}")
+        return 0
     sys.path.insert(0, str(Path("tests").resolve()))
     module_name = ".".join(args.module.with_suffix("").parts)
     importlib.import_module(module_name)
