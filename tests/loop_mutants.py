@@ -28,6 +28,7 @@ import re
 import signal
 import sys
 import time
+import types
 from pathlib import Path
 
 import libcst as cst
@@ -69,6 +70,29 @@ def forget_test_modules(tests: list[str]) -> None:
             del sys.modules[name]
 
 
+def _bindable(obj) -> bool:
+    """A function, a class or a record (NamedTuple instance): objects that another module
+    may hold by name. Numbers are left alone (small ints are shared by every module)."""
+    return isinstance(obj, (types.FunctionType, type)) or (
+        isinstance(obj, tuple) and hasattr(obj, "_fields"))
+
+
+def rebind(before: dict, after: dict) -> None:
+    """Point every name that another module of the package bound at import
+    (``from .loop.driver import closed_loop``, ``from .observer import NO_OBSERVER``) at the
+    mutant's object, so that the tests reach the mutant through those modules too."""
+    swaps = {id(old): after[name] for name, old in before.items()
+             if _bindable(old) and name in after and after[name] is not old}
+    if not swaps:
+        return
+    for name, m in list(sys.modules.items()):
+        if not name.startswith("orbitland_viz") or m is None:
+            continue
+        for attr, val in list(vars(m).items()):
+            if id(val) in swaps and _bindable(val):
+                setattr(m, attr, swaps[id(val)])
+
+
 def run_one(module_name: str, path: Path, src: str, tests: list[str], timeout: float) -> str:
     """"killed", "timeout" or "survived"."""
     pid = os.fork()
@@ -79,7 +103,9 @@ def run_one(module_name: str, path: Path, src: str, tests: list[str], timeout: f
         os.dup2(devnull, 1)
         os.dup2(devnull, 2)
         mod = importlib.import_module(module_name)
+        before = dict(mod.__dict__)
         exec(compile(src, str(path), "exec"), mod.__dict__)
+        rebind(before, mod.__dict__)
         forget_test_modules(tests)
         rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider"])
         os._exit(int(rc))

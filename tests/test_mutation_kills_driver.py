@@ -1,0 +1,95 @@
+"""The loop's driver (orbitland_viz/loop/driver.py) on the capabilities the reference loop
+does not model (issue 33, the fifth pass of tests/loop_mutants.py,
+docs/mutation_testing.md): the disturbance observer, the estimated plate, the heaving and
+the tilted deck, the stop at touchdown. Each run is short (0.1 to 6 s, at most 1 200
+steps) so that it also runs with the JIT disabled, and is held to an independent
+computation or to the run the capability must reproduce. The capabilities the reference
+loop does model are held by ``test_mutation_kills_simulate`` (the compiled loop against
+``simulate_reference`` on every branch)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from test_mutation_kills_simulate import _case
+
+import orbitland_viz as ov
+from orbitland_viz.scenario import Control, Sim, Task, Uncertainty
+from orbitland_viz.simulate import simulate
+
+#: 0.5 s on the ramp, off the orbit in every coordinate (test_mutation_kills_simulate)
+HALF_SECOND = Task(duration=0.5, ramp_start=0.0, ramp_end=2.0)
+
+
+def test_without_a_disturbance_the_observer_changes_the_run_by_its_discretisation_only():
+    """On the model itself (no error, no wind, exact sensor) the observer's d̂ is only the
+    Euler prediction's error against the exact step: the run with ω_o = 4 rad/s stays
+    within 1e-4 of the run without it, and differs from it (the observer runs)."""
+    off = _case(task=HALF_SECOND)
+    on = _case(task=HALF_SECOND, control=Control(disturbance_observer=4.0))
+    d = ov.design(off)
+    a, b = simulate(off, d), simulate(on, d)
+    assert a.status == b.status == "ok" and a.t.shape == b.t.shape == (501,)
+    gap = np.abs(b.state - a.state).max()
+    assert 1e-9 < gap < 1e-4
+
+
+def _crosswind(omega_o: float) -> ov.Scenario:
+    """A 2 m/s steady crosswind on the lateral axis, a 10 % thrust shortfall, 6 s at 200 Hz
+    on a still plate in y."""
+    base = ov.presets.get("paper-case1")
+    return base.replace(
+        sim=Sim(control_rate=200.0), task=Task(duration=6.0, ramp_start=0.0, ramp_end=100.0),
+        platform=dataclasses.replace(base.platform, amplitude_y=0.0),
+        control=Control(lateral="stabilized", disturbance_observer=omega_o),
+        uncertainty=Uncertainty(wind_mean=(0.0, 2.0, 0.0), thrust_gain_error=-0.1))
+
+
+def test_a_slow_observer_cancels_a_steady_crosswind_through_the_steering_angle():
+    """ω_o = 0.8 rad/s (l2 = ω_o² < 1): d̂_y → d_y as 1 − (1 + ω_o t)e^{−ω_o t} (0.95 at
+    6 s), and the lateral axis steers it out: over the last second the vehicle sits within
+    a fifth of the drag's offset without the observer (drag balance against the lateral
+    LQR: 0.3 m)."""
+    without, with_ = _crosswind(0.0), _crosswind(0.8)
+    d = ov.design(without)
+    a, b = simulate(without, d), simulate(with_, d)
+    assert a.status == b.status == "ok"
+    last = a.t > 5.0
+    y_off, y_on = a.state[last, 1].mean(), b.state[last, 1].mean()
+    assert y_off > 0.2
+    assert abs(y_on) < 0.2 * y_off
+
+
+def test_the_estimated_plate_is_the_filter_of_the_samples_due_at_each_step():
+    """With ``estimation.enabled`` row k of the estimate is plate_estimator's filter over the
+    samples taken by t_k = k·dt (j·h ≤ t_k), run here on the same samples: Â and T̂
+    clamped to the design family's range, the phase carried from the last sample at the
+    clamped rate and wrapped to [−π, π)."""
+    from orbitland_viz import estimation, plate_estimator
+    from orbitland_viz.loop import build
+    from orbitland_viz.scenario import Estimation
+
+    s = _case(estimation=Estimation(enabled=True), task=HALF_SECOND)
+    d = ov.design(s)
+    plate = build.plate_model(s, estimation.design_family(s, ov.design), s.n_steps)
+    tr = simulate(s, d, plate)
+    assert tr.status == "ok" and tr.t.shape == (501,)
+    h = plate.sample_period
+    prm = plate_estimator.EstimatorParams(plate.r, plate.q_ab, plate.q_w)
+    period0 = 2 * math.pi / plate.omega0
+    filt = plate_estimator.filter_series(plate.samples, h, plate.amplitude0, period0,
+                                         plate.phase0, prm)
+    j = np.floor(tr.t / h + 1e-9).astype(int)
+    assert j[-1] > 10                                   # many samples taken
+    amp = np.clip(filt[j, 0], plate.amplitudes[0], plate.amplitudes[-1])
+    w = np.clip(2 * math.pi / filt[j, 1], 2 * math.pi / plate.periods[-1],
+                2 * math.pi / plate.periods[0])
+    phase = filt[j, 2] + w * (tr.t - j * h)
+    est = tr.platform_estimate
+    np.testing.assert_allclose(est[:, 0], amp, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(est[:, 1], 2 * math.pi / w, rtol=0, atol=1e-12)
+    wrapped = (est[:, 2] - phase + math.pi) % (2 * math.pi) - math.pi
+    np.testing.assert_allclose(wrapped, 0.0, atol=1e-9)
+    assert np.all((est[:, 2] >= -math.pi) & (est[:, 2] < math.pi))
