@@ -13,6 +13,7 @@ import dataclasses
 import math
 
 import numpy as np
+import pytest
 from test_mutation_kills_simulate import _case
 
 import orbitland_viz as ov
@@ -93,3 +94,53 @@ def test_the_estimated_plate_is_the_filter_of_the_samples_due_at_each_step():
     wrapped = (est[:, 2] - phase + math.pi) % (2 * math.pi) - math.pi
     np.testing.assert_allclose(wrapped, 0.0, atol=1e-9)
     assert np.all((est[:, 2] >= -math.pi) & (est[:, 2] < math.pi))
+
+
+@pytest.mark.parametrize("roll_phase", [0.0, 1.5])
+def test_the_stop_at_touchdown_is_judged_on_the_tilted_surface_under_the_vehicle(roll_phase):
+    """A rolling and pitching deck, the vehicle 1 m to the side of the plate's centre, 4 s
+    at 200 Hz: the loop's own touchdown (``stop_at_touchdown``) is judged on the tilted
+    plane under the vehicle's (x, y), as ``metrics.touchdown`` judges the full run from
+    its states and the deck's motion: the run stops at the first step that is both at or
+    after that touchdown and at or after the plan's arrival at the plate (ramp_end = 2 s;
+    roll phase 0 touches down after it, 1.5 before it)."""
+    from orbitland_viz import metrics
+    from orbitland_viz import simulate as sim_mod
+    from orbitland_viz.scenario import Platform, Scenario
+
+    s = Scenario(platform=Platform(roll_amplitude=0.05, roll_phase=roll_phase,
+                                   pitch_amplitude=0.04, pitch_phase=0.7),
+                 task=Task(duration=4.0, plate_size=3.0, landing_altitude=1.0,
+                           start_altitude=1.3, ramp_start=0.0, ramp_end=2.0),
+                 initial_state=ov.InitialState(y=1.0, z=-1.3), sim=Sim(control_rate=200.0))
+    d = ov.design(s)
+    full = simulate(s, d)
+    td = metrics.touchdown(s, full.t, full.state)
+    assert td is not None and td.landed and abs(td.offset_y) > 0.99
+    assert (td.time > 2.0) == (roll_phase == 0.0)
+    runner = sim_mod.KernelRunner(s.n_steps, sim_mod.zeta_size(s))
+    status, k = runner.run(s, d, stop_at_touchdown=True)
+    assert status == "ok" and k < s.n_steps + 1
+    np.testing.assert_array_equal(runner.state[:k], full.state[:k])
+    assert runner.t[k - 1] == pytest.approx(max(td.time, 2.0), abs=1e-12)
+
+
+def test_on_a_heaving_deck_z_star_carries_the_believed_heave():
+    """A 0.3 m heave at 5 s (the designed deck, believed exactly): the recorded z* is
+    −(the plan's altitude + 0.3 sin(ω_z t + ϑ_z)), and the vehicle started on it stays
+    within 1 cm of it over 1 s."""
+    from orbitland_viz.control import AltitudePlan
+    from orbitland_viz.scenario import InitialState, Platform, Scenario
+
+    w = 2 * math.pi / 5.0
+    task = Task(duration=1.0, ramp_start=0.0, ramp_end=40.0)
+    plan = AltitudePlan.from_task(task)
+    z0 = plan.z_ref(0.0) - 0.3 * math.sin(0.4)
+    zd0 = plan.z_ref_dot(0.0) - 0.3 * w * math.cos(0.4)
+    s = Scenario(platform=Platform(amplitude_z=0.3, phase_z=0.4), task=task,
+                 initial_state=InitialState(z=float(z0), zdot=float(zd0)))
+    tr = simulate(s, ov.design(s))
+    assert tr.status == "ok" and tr.t.shape == (1001,)
+    want = plan.z_ref(tr.t) - 0.3 * np.sin(w * tr.t + 0.4)
+    np.testing.assert_allclose(tr.z_ref, want, rtol=0, atol=1e-12)
+    assert np.max(np.abs(tr.state[:, 2] - want)) < 1e-2
