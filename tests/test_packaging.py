@@ -180,7 +180,7 @@ def test_every_import_is_declared():
                "yaml": "pyyaml"}
     local = {"orbitland_viz", "closed_forms", "dashboard_helpers", "browser_helpers",
              "bench_browser_latency", "latency_floor_app", "profile_change", "ab_variants",
-             "conftest", "loop_fingerprints", "bench_loop_stages"}
+             "conftest", "loop_fingerprints", "bench_loop_stages", "test_mutation_kills_simulate"}
     found: dict[str, str] = {}
     for folder in ("orbitland_viz", "tests", "benchmarks", "scripts", "assets"):
         for path in (REPO / folder).rglob("*.py"):
