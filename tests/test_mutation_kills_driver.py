@@ -63,30 +63,56 @@ def test_a_slow_observer_cancels_a_steady_crosswind_through_the_steering_angle()
     assert abs(y_on) < 0.2 * y_off
 
 
-def test_the_estimated_plate_is_the_filter_of_the_samples_due_at_each_step():
+def _filtered(plate) -> np.ndarray:
+    """(samples, 3): Â (the shape's least-squares scale with harmonics), ω̂ and φ̂ after each
+    sample, plate_estimator's filter run here sample by sample from the plate model's first
+    guess (h = 0 before the first)."""
+    from orbitland_viz import plate_estimator as pe
+
+    rows = plate.rows
+    m = rows.shape[0]
+    est = np.empty(pe.harmonic_size(m) if m else pe.STATE_SIZE)
+    if m:
+        pe.init_harmonic(est, plate.amplitude0, plate.omega0, plate.phase0, rows)
+    else:
+        pe.init(est, plate.amplitude0, plate.omega0, plate.phase0)
+    out = np.empty((plate.samples.shape[0], 3))
+    for j, y in enumerate(plate.samples):
+        h = plate.sample_period if j else 0.0
+        if m:
+            pe.step_harmonic(est, rows, y, h, plate.r, plate.q_ab, plate.q_w)
+        else:
+            pe.step(est, y, h, plate.r, plate.q_ab, plate.q_w)
+        a, w, ph = pe.outputs(est)
+        out[j] = (pe.shape_amplitude(est, rows) if m else a, w, ph)
+    return out
+
+
+@pytest.mark.parametrize("harmonics", [(), ((2, 0.05, 0.3),)], ids=["sine", "harmonic"])
+def test_the_estimated_plate_is_the_filter_of_the_samples_due_at_each_step(harmonics):
     """With ``estimation.enabled`` row k of the estimate is plate_estimator's filter over the
-    samples taken by t_k = k·dt (j·h ≤ t_k), run here on the same samples: Â and T̂
-    clamped to the design family's range, the phase carried from the last sample at the
-    clamped rate and wrapped to [−π, π)."""
-    from orbitland_viz import estimation, plate_estimator
+    samples taken by t_k = k·dt (j·h ≤ t_k), run here on the same samples: Â (with
+    harmonics along x the scale of the design's shape) and T̂ clamped to the design
+    family's range, the phase carried from the last sample at the clamped rate and wrapped
+    to [−π, π)."""
+    from orbitland_viz import estimation
     from orbitland_viz.loop import build
     from orbitland_viz.scenario import Estimation
 
-    s = _case(estimation=Estimation(enabled=True), task=HALF_SECOND)
+    base = ov.presets.get("paper-case1")
+    s = _case(estimation=Estimation(enabled=True), task=HALF_SECOND,
+              platform=dataclasses.replace(base.platform, harmonics=harmonics))
     d = ov.design(s)
     plate = build.plate_model(s, estimation.design_family(s, ov.design), s.n_steps)
+    assert plate.rows.shape == (len(harmonics), 5)
     tr = simulate(s, d, plate)
     assert tr.status == "ok" and tr.t.shape == (501,)
     h = plate.sample_period
-    prm = plate_estimator.EstimatorParams(plate.r, plate.q_ab, plate.q_w)
-    period0 = 2 * math.pi / plate.omega0
-    filt = plate_estimator.filter_series(plate.samples, h, plate.amplitude0, period0,
-                                         plate.phase0, prm)
+    filt = _filtered(plate)
     j = np.floor(tr.t / h + 1e-9).astype(int)
     assert j[-1] > 10                                   # many samples taken
     amp = np.clip(filt[j, 0], plate.amplitudes[0], plate.amplitudes[-1])
-    w = np.clip(2 * math.pi / filt[j, 1], 2 * math.pi / plate.periods[-1],
-                2 * math.pi / plate.periods[0])
+    w = np.clip(filt[j, 1], 2 * math.pi / plate.periods[-1], 2 * math.pi / plate.periods[0])
     phase = filt[j, 2] + w * (tr.t - j * h)
     est = tr.platform_estimate
     np.testing.assert_allclose(est[:, 0], amp, rtol=0, atol=1e-12)
