@@ -17,7 +17,7 @@ import pytest
 from test_mutation_kills_simulate import _case
 
 import orbitland_viz as ov
-from orbitland_viz.scenario import Control, Sim, Task, Uncertainty
+from orbitland_viz.scenario import Control, G, Sim, Task, Uncertainty
 from orbitland_viz.simulate import simulate
 
 #: 0.5 s on the ramp, off the orbit in every coordinate (test_mutation_kills_simulate)
@@ -120,6 +120,41 @@ def test_the_estimated_plate_is_the_filter_of_the_samples_due_at_each_step(harmo
     wrapped = (est[:, 2] - phase + math.pi) % (2 * math.pi) - math.pi
     np.testing.assert_allclose(wrapped, 0.0, atol=1e-9)
     assert np.all((est[:, 2] >= -math.pi) & (est[:, 2] < math.pi))
+    if not harmonics:
+        _flies_the_belief(s, d, plate, tr)
+
+
+def _flies_the_belief(s, d, plate, tr) -> None:
+    """The estimating run flew its belief: at each step I of (38) is ẋ² + ω̂²(x² − Â²)
+    on the recorded estimate, and the thrust is m(g − v1)/(cφcθ) with v1 of (22) from the
+    design family's gain rows at the estimate's phase fraction and (T̂, Â)
+    (modified_lqr's stages, called here on the recorded ζ, state and estimate)."""
+    from orbitland_viz.loop import build, modified_lqr
+    from orbitland_viz.loop.attitude import trig
+    from orbitland_viz.loop.constraint_shape import NO_SHAPE_AT
+    from orbitland_viz.loop.plate_belief import Belief
+    from orbitland_viz.loop.supervisor import Guidance
+
+    est, x, xd = tr.platform_estimate, tr.state[:, 0], tr.state[:, 6]
+    w = 2 * math.pi / est[:, 1]
+    np.testing.assert_allclose(tr.zeta[:, 0], xd**2 + w**2 * (x**2 - est[:, 0] ** 2),
+                               rtol=0, atol=1e-12)
+    rec = build.records(s, d, plate)
+    guide = Guidance(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, False, 0.0, 0.0, 0.0, NO_SHAPE_AT)
+    n_rows = d.gain_table.shape[1] // 2
+    rows, tmp, v = np.empty(n_rows), np.empty(n_rows), np.empty(4)
+    m = s.vehicle.mass
+    for k in range(0, tr.t.size, 7):
+        a_hat, t_hat, phase = est[k]
+        belief = Belief(w[k], t_hat, w[k] ** 2 / G, a_hat, phase, True, 1.0, 1.0, 0.0)
+        _, frac = modified_lqr.schedule_time(rec.design, rec.lock, rec.shape, True, False,
+                                             belief, guide, x[k], xd[k], tr.t[k])
+        modified_lqr.family_rows(plate.periods, plate.amplitudes, plate.tables, frac, t_hat,
+                                 a_hat, rows, tmp)
+        tg = trig(*tr.state[k, 3:6])
+        modified_lqr.lqr_input(rec.controller, rows, tr.zeta[k].copy(), tg, xd[k], v)
+        want = m * (G - v[0]) / (tg[0] * tg[2])
+        assert tr.inputs[k, 0] == pytest.approx(want, rel=1e-9), k
 
 
 @pytest.mark.parametrize("roll_phase", [0.0, 1.5])
@@ -170,3 +205,48 @@ def test_on_a_heaving_deck_z_star_carries_the_believed_heave():
     want = plan.z_ref(tr.t) - 0.3 * np.sin(w * tr.t + 0.4)
     np.testing.assert_allclose(tr.z_ref, want, rtol=0, atol=1e-12)
     assert np.max(np.abs(tr.state[:, 2] - want)) < 1e-2
+
+
+def test_the_lateral_axis_flies_the_sideways_harmonics():
+    """With a harmonic row (``harmonics_y``) e_y = y − λ_y*(t) and ė_y = ẏ − λ̇_y*(t) of
+    λ_y* = A_y sin(ωt + ϑ_y) + A_2 sin(2ωt + ϑ_2), written here. (simulate_reference's
+    lateral reference flies the sine A_y sin(ωt + ϑ_y) alone, so it cannot be the
+    comparison here.)"""
+    base = ov.presets.get("paper-case1")
+    s = _case(platform=dataclasses.replace(base.platform, amplitude_y=0.2, phase_y=0.3,
+                                           harmonics_y=((2, 0.03, 0.1),)),
+              control=Control(lateral="stabilized"))
+    tr = simulate(s, ov.design(s))
+    assert tr.status == "ok" and tr.zeta.shape == (101, 11)
+    w, t = 2 * math.pi / s.platform.period, tr.t
+    ly = 0.2 * np.sin(w * t + 0.3) + 0.03 * np.sin(2 * w * t + 0.1)
+    lyd = 0.2 * w * np.cos(w * t + 0.3) + 0.06 * w * np.cos(2 * w * t + 0.1)
+    np.testing.assert_allclose(tr.zeta[:, 9], tr.state[:, 1] - ly, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tr.zeta[:, 10], tr.state[:, 7] - lyd, rtol=0, atol=1e-9)
+
+
+def test_the_lateral_axis_flies_the_estimated_sideways_motion():
+    """With estimation, e_y = y − Â_y sin(ω̂ t_s + ϑ̂_y) and ė_y = ẏ − Â_y ω̂ cos(…) on the
+    lateral belief's row k (lateral_belief.table), where ω̂ t_s = φ̂ − ϑ_λ on the
+    estimated plate (the x estimate's phase against the design's)."""
+    from orbitland_viz import estimation, lateral_belief
+    from orbitland_viz.loop import build
+    from orbitland_viz.scenario import Estimation
+
+    base = ov.presets.get("paper-case1")
+    s = _case(platform=dataclasses.replace(base.platform, amplitude_y=0.2, phase_y=0.3),
+              control=Control(lateral="stabilized"), estimation=Estimation(enabled=True),
+              task=HALF_SECOND)
+    d = ov.design(s)
+    plate = build.plate_model(s, estimation.design_family(s, ov.design), s.n_steps)
+    tr = simulate(s, d, plate)
+    assert tr.status == "ok" and tr.zeta.shape == (501, 11)
+    yb = lateral_belief.table(s)
+    est = tr.platform_estimate
+    w = 2 * math.pi / est[:, 1]
+    arg = est[:, 2] - d.orbit.phase + yb[:, 1]
+    np.testing.assert_allclose(tr.zeta[:, 9], tr.state[:, 1] - yb[:, 0] * np.sin(arg),
+                               rtol=0, atol=1e-9)
+    np.testing.assert_allclose(tr.zeta[:, 10],
+                               tr.state[:, 7] - yb[:, 0] * w * np.cos(arg), rtol=0, atol=1e-9)
+    assert np.ptp(yb[:, 0]) > 0.0                  # the belief moves: it is read per step
