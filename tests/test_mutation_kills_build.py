@@ -264,3 +264,44 @@ def test_a_start_value_is_not_needed_by_the_records():
     a = build.records(CASE1, ov.design(CASE1))
     b = build.records(CASE1.replace(initial_state=InitialState(x=0.3)), ov.design(CASE1))
     assert a.task == b.task and a.design == b.design and a.controller == b.controller
+
+
+def test_the_records_carry_every_array_of_a_run_with_everything_on():
+    """A noisy, windy run over a heaving, rolling deck with the lateral axis and the
+    estimated plate: each array of the records is the one its maker gives for the
+    scenario (the noise of n_steps + 1 steps, the gusts, the deck's belief and surface
+    tables, the sideways rows and belief, the plate model's own arrays), and the flags
+    say so; by default a run does not stop at touchdown."""
+    from orbitland_viz import estimation, lateral_belief
+
+    p = dataclasses.replace(CASE1.platform, amplitude_z=0.1, roll_amplitude=0.03,
+                            amplitude_y=0.2, harmonics_y=((2, 0.03, 0.1),))
+    s = CASE1.replace(platform=p, task=Task(duration=0.05, plate_size=3.0),
+                      noise=Noise(enabled=True, seed=5), estimation=Estimation(enabled=True),
+                      control=Control(lateral="stabilized"),
+                      uncertainty=Uncertainty(wind_mean=(0.5, 0.0, 0.0),
+                                              wind_gust_intensity=0.3, gust_seed=2))
+    d = ov.design(s)
+    plate = build.plate_model(s, estimation.design_family(s, ov.design), s.n_steps)
+    rec = build.records(s, d, plate)
+    n = s.n_steps + 1
+    assert rec.task.stop_at_touchdown is False and rec.task.n_steps == 50
+    np.testing.assert_array_equal(rec.noise, build.noise_samples(s, n))
+    assert rec.noise.shape == (n, 12) and rec.sensor.exact is False
+    np.testing.assert_array_equal(rec.wind, build.plant_errors(s).wind)
+    assert rec.plant.windy is True
+    np.testing.assert_array_equal(rec.deck_table, deck_belief.table(s))
+    np.testing.assert_array_equal(rec.deck_surface, deck_belief.surface(s))
+    assert rec.deck_table.shape[0] == n and rec.deck_surface.shape[0] == n
+    assert rec.deck.enabled is True and rec.deck.tilted is True
+    np.testing.assert_array_equal(rec.lateral_rows, [[2, 0.03, 0.1]])
+    np.testing.assert_array_equal(rec.lateral_belief, lateral_belief.table(s))
+    assert rec.lateral_belief.shape[0] == n and rec.controller.lateral.estimated is True
+    for name in ("samples", "rows", "periods", "amplitudes", "tables", "estimate_out"):
+        want = getattr(plate, name)
+        got = getattr(rec, "plate_rows" if name == "rows" else name)
+        assert got is want, name
+    assert rec.estimator == build.estimator(plate, rec.shape, s)
+    assert rec.design == build.design_plate(s, d) and rec.table is d.gain_table
+    assert rec.lock == build.phase_lock(s) and rec.plan == build.plan(s.task)
+    np.testing.assert_array_equal(rec.series, build.shape(None)[1])
