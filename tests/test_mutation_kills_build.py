@@ -305,3 +305,22 @@ def test_the_records_carry_every_array_of_a_run_with_everything_on():
     assert rec.design == build.design_plate(s, d) and rec.table is d.gain_table
     assert rec.lock == build.phase_lock(s) and rec.plan == build.plan(s.task)
     np.testing.assert_array_equal(rec.series, build.shape(None)[1])
+
+
+def test_an_estimated_plate_with_harmonics_gets_its_phase_at_the_minimum_and_its_filter():
+    """records() hands the constraint and the scenario to the estimator (the fundamental's
+    phase at the realized orbit's minimum, ϑ_λ + ω t_min) and the workspace sizes the
+    filter for the harmonics (plate_estimator.harmonic_size)."""
+    p = dataclasses.replace(CASE1.platform, harmonics=((2, 0.05, 0.3),))
+    s = CASE1.replace(platform=p, task=Task(duration=0.01))
+    d = ov.design(s)
+    plate = build.PAPER_PLATE._replace(enabled=True, rows=np.zeros((1, 5)),
+                                       estimate_out=np.zeros((s.n_steps + 1, 3)))
+    rec = build.records(s, d, plate)
+    assert rec.shape.general is True
+    assert rec.estimator.harmonics == 1
+    assert rec.estimator.phase_min == pytest.approx(p.phase + p.omega * rec.shape.t_min,
+                                                    abs=1e-15)
+    assert rec.estimator.phase_min != 0.0
+    w = build.workspace(rec, 9)
+    assert w.filter.shape == (plate_estimator.harmonic_size(1),)
