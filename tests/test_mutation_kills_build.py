@@ -324,3 +324,18 @@ def test_an_estimated_plate_with_harmonics_gets_its_phase_at_the_minimum_and_its
     assert rec.estimator.phase_min != 0.0
     w = build.workspace(rec, 9)
     assert w.filter.shape == (plate_estimator.harmonic_size(1),)
+
+
+def test_the_plate_model_of_a_plate_with_harmonics_holds_the_design_shape_rows():
+    """Each harmonic row (k, A_k, ϑ_k) of ``platform.harmonics`` with its shape against the
+    fundamental, ρ_k (cos χ_k, sin χ_k), ρ_k = A_k/A_λ, χ_k = ϑ_k − kϑ_λ (what
+    plate_estimator.shape_amplitude reads)."""
+    from orbitland_viz import estimation
+
+    p = dataclasses.replace(CASE1.platform, harmonics=((2, 0.05, 0.3),))
+    s = CASE1.replace(platform=p, estimation=Estimation(enabled=True),
+                      task=Task(duration=0.01))
+    m = build.plate_model(s, estimation.design_family(s, ov.design), s.n_steps)
+    rho, chi = 0.05 / p.amplitude, 0.3 - 2 * p.phase
+    np.testing.assert_allclose(m.rows, [[2, 0.05, 0.3, rho * math.cos(chi),
+                                         rho * math.sin(chi)]], rtol=0, atol=1e-15)
