@@ -177,6 +177,18 @@ def test_a_shape_built_afresh_reads_its_series_from_its_tables():
     one): at(), angle_sum() and plate_phase() against the global series, summed here."""
     real = inverse_constraint.realize_cached(0.5, 5.0, math.pi / 4, ((2, 0.075, 0.3),))
     shape, series = build._general_shape.__wrapped__(real)
+    # the fewest panels the tolerance allows, each row held to its own round-off where
+    # that is larger (docs/harmonics.md): 32, where 1e-13 alone would need 64
+    x_rows = [series[r, :shape.lengths[r]] for r in range(cs.X_ROWS)]
+    want_x, _, _ = series_tables.tabulate(series_tables.chebyshev_rows(x_rows),
+                                          series_tables.chebyshev_edges,
+                                          series_tables.chebyshev_floors(x_rows))
+    want_a, _, _ = series_tables.tabulate(
+        series_tables.sine_rows([series[r, :shape.lengths[r]] for r in (cs.TAU, cs.THETA)]),
+        series_tables.uniform_edges(-math.pi, math.pi))
+    assert (shape.x_panels, shape.angle_panels) == (want_x.shape[1], want_a.shape[1])
+    assert shape.x_row0 == 7 and shape.angle_row0 == 7 + shape.x_panels
+    assert series.shape[0] == 7 + shape.x_panels + shape.angle_panels
     rng = np.random.default_rng(8)
     lam = np.r_[shape.centre + shape.radius * rng.uniform(-1.0, 1.0, 60),
                 shape.centre - shape.radius, shape.centre + shape.radius]
