@@ -188,6 +188,13 @@ def test_a_shape_built_afresh_reads_its_series_from_its_tables():
         series_tables.uniform_edges(-math.pi, math.pi))
     assert (shape.x_panels, shape.angle_panels) == (want_x.shape[1], want_a.shape[1])
     assert shape.x_row0 == 7 and shape.angle_row0 == 7 + shape.x_panels
+    t = real.tilt
+    assert shape[:3] == (True, t.centre, t.radius) and (shape.alpha, shape.beta) == (1, 1)
+    assert shape[4:8] == (real.tau_rate, real.t_min, t.nu0, t.blend)
+    assert shape.lengths == (len(t.s_coeffs), len(t.s_coeffs) - 1, len(t.s_coeffs) - 2,
+                             len(t.h_coeffs), len(real.q_coeffs), len(real.tau_coeffs),
+                             len(inverse_constraint.trim_coefficients(
+                                 np.array(real.theta_coeffs[1]))))
     assert series.shape[0] == 7 + shape.x_panels + shape.angle_panels
     rng = np.random.default_rng(8)
     lam = np.r_[shape.centre + shape.radius * rng.uniform(-1.0, 1.0, 60),
