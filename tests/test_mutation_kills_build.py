@@ -145,12 +145,17 @@ def test_the_phase_lock_is_the_scenarios_in_si_units_and_off_for_the_paper():
     _exact_types(lock, (bool,) + (float,) * 4 + (int,) + (float,) * 10)
 
 
-@pytest.mark.parametrize("harmonics", [((8, 0.0046, math.pi / 2),), ((2, 0.005, 0.3),)])
-def test_on_a_flattened_orbit_the_lock_filters_eps_slower_and_times_the_touchdown(harmonics):
+@pytest.mark.parametrize("harmonics,period,amplitude",
+                         [(((8, 0.0046, math.pi / 2),), 5.0, 0.5),
+                          (((2, 0.005, 0.3),), 5.0, 0.5),
+                          (((2, 0.004, 0.3),), 2.5, 0.2)])
+def test_on_a_flattened_orbit_the_lock_filters_eps_slower_and_times_the_touchdown(
+        harmonics, period, amplitude):
     """docs/harmonics.md §6: τ_ε = τ₀ + flat·max(0.5 T − τ₀, 0), flat = (1 − κ)/(1 −
     κ_min) clipped to [0, 1]; the touchdown band and the pull-in's wrap band on; the
     altitude feed-forward on. A zero-amplitude row keeps the sine's lock."""
-    p = dataclasses.replace(CASE1.platform, harmonics=harmonics)
+    p = dataclasses.replace(CASE1.platform, harmonics=harmonics, period=period,
+                            amplitude=amplitude)
     s = CASE1.replace(platform=p, control=Control(landing="phase-locked"))
     dt = 1.0 / s.sim.control_rate
     kappa = turning_points.sharpness(p.amplitude, p.period, p.phase, p.harmonics)
@@ -235,6 +240,12 @@ def test_the_deck_record_flags_what_the_deck_does():
     np.testing.assert_array_equal(table, deck_belief.table(heave))
     paper = heave.replace(control=Control())
     assert tuple(build.deck_heave(paper)[0]) == (True, False, False, False, True)
+    sea = CASE1.replace(sea=ov.scenario.Sea(enabled=True),
+                        control=Control(landing="phase-locked"))
+    assert tuple(build.deck_heave(sea)[0]) == (True, True, True, True, False)
+    # a run of one step: the heave's table has its one row
+    one = heave.replace(task=Task(duration=1e-4))
+    assert one.n_steps == 0 and build.deck_heave(one)[0].enabled is True
     rolling = CASE1.replace(platform=dataclasses.replace(CASE1.platform, roll_amplitude=0.05),
                             task=dataclasses.replace(CASE1.task, plate_size=3.0))
     assert build.deck_heave(rolling)[0].tilted is True
