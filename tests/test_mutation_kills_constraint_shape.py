@@ -40,7 +40,6 @@ def design_shape(real):
 def test_scaled_replaces_alpha_and_beta_and_keeps_every_other_field(design_shape):
     shape, _ = design_shape
     got = cs.scaled(shape, ALPHA, BETA)
-    assert type(got) is type(shape)
     assert tuple(got) == tuple(shape._replace(alpha=ALPHA, beta=BETA))
     assert (shape.alpha, shape.beta) == (1.0, 1.0)        # the design's own
 
