@@ -212,3 +212,21 @@ def test_a_shape_built_afresh_reads_its_series_from_its_tables():
         want = np.sin(np.multiply.outer(ang, np.arange(1, b.size + 1))) @ b
         got_a = np.array([cs.angle_sum(shape, series, col, float(a)) for a in ang])
         assert np.max(np.abs(got_a - want)) <= 1e-12 * max(np.max(np.abs(b)), 1e-300) * 10
+
+
+def test_the_reported_error_is_the_largest_at_the_seeded_check_points():
+    """The error tabulate reports is max |table − row| / allowed at its check points:
+    CHECKS = 24 per panel at uniform random places in each panel, drawn from
+    default_rng(seed) (29 unless asked), recomputed here for a row accepted at the first
+    count (16 panels) and for another seed."""
+    f = np.cos
+    for seed in (29, 4):
+        kw = {} if seed == 29 else {"seed": seed}
+        tab, edges, err = series_tables.tabulate([f], series_tables.chebyshev_edges, **kw)
+        assert tab.shape[1] == FIRST
+        rng = np.random.default_rng(seed)
+        x = (edges[:-1, None] + np.diff(edges)[:, None] * rng.uniform(0.0, 1.0, (FIRST, 24))
+             ).ravel()
+        want = np.max(np.abs(series_tables.evaluate(tab[0], edges, x) - f(x))) / (
+            TOL * np.max(np.abs(f(x))))
+        assert err == pytest.approx(want, rel=1e-12)
