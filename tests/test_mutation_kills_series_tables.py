@@ -167,7 +167,7 @@ def test_the_floors_are_clenshaws_round_off():
     rows = [np.array([1.0, -2.0, 3.0]), np.array([0.5] * 10)]
     eps = np.finfo(float).eps
     assert series_tables.chebyshev_floors(rows) == pytest.approx(
-        [eps * 9 * 6.0, eps * 100 * 5.0], rel=1e-15)
+        [eps * 9 * 6.0, eps * 100 * 5.0], rel=1e-15, abs=0.0)
     (row,) = series_tables.chebyshev_rows([[1, 2, 3]])          # integer rows: as floats
     assert row(0.5) == pytest.approx(1 + 2 * 0.5 + 3 * (2 * 0.25 - 1), abs=1e-15)
 
