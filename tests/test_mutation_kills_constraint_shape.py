@@ -118,13 +118,15 @@ def test_past_the_edge_the_continuation_is_c1_and_its_energy_is_minus_2g_times_i
                                                          rel=1e-6, abs=1e-8)
 
 
-def test_on_the_scaled_orbit_the_vehicles_phase_is_the_plates_at_root_beta_t(real,
-                                                                            design_shape):
+@pytest.mark.parametrize("harm", [HARM, ((2, 0.075, 0.3),)], ids=["odd3", "even2"])
+def test_on_the_scaled_orbit_the_vehicles_phase_is_the_plates_at_root_beta_t(harm):
     """λ(t) = α λ₀(√β t), λ̇ = α√β λ̇₀(√β t) flies the α, β shape's orbit: its phase θ_v is
     the realization's θ(√β t) and τ(θ_v) the design's time since its minimum, (√β t −
     t_min) mod T. On the ν' = κν orbit (h·κ) the rate is √κ times: the same phase.
-    plate_phase is θ at ω(t − t_min) of the plate's fundamental."""
-    shape, series = design_shape
+    plate_phase is θ at ω(t − t_min) of the plate's fundamental. (An even harmonic moves
+    the orbit's centre off 0, where α scales it.)"""
+    real = inverse_constraint.realize_cached(A, T, PH, harm)
+    shape, series = build.shape(real)
     w = 2 * math.pi / T
     for alpha, beta, kappa in ((1.0, 1.0, 1.0), (ALPHA, BETA, 1.0), (ALPHA, BETA, 1.2)):
         sh = cs.scaled(shape, alpha, beta)
