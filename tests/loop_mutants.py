@@ -13,7 +13,12 @@ package and the tests once. A mutant is killed when the tests fail or take longe
     nice -n 19 .venv/bin/python tests/loop_mutants.py orbitland_viz/loop/supervisor.py \\
         tests/test_loop_stages.py::test_the_lock_needs_the_dwell_and_lets_go_only_past_the_unlock_factor
 
-It prints one line per surviving mutant (the line and the change) and the counts.
+It prints one line per surviving mutant (the line and the change) and the counts;
+``--list`` prints every mutant without running it. The driver's ``@nb.njit(...)`` and
+build's ``@functools.lru_cache(...)`` are read as comments too (``build.py`` is plain
+Python: the same harness runs it). In the child, every name another module of the package
+bound at import to a function, class or record of the mutated module points at the
+mutant's (``rebind``): ``simulate``'s ``closed_loop`` is the mutated driver.
 """
 
 from __future__ import annotations
