@@ -13,7 +13,12 @@ package and the tests once. A mutant is killed when the tests fail or take longe
     nice -n 19 .venv/bin/python tests/loop_mutants.py orbitland_viz/loop/supervisor.py \\
         tests/test_loop_stages.py::test_the_lock_needs_the_dwell_and_lets_go_only_past_the_unlock_factor
 
-It prints one line per surviving mutant (the line and the change) and the counts.
+It prints one line per surviving mutant (the line and the change) and the counts;
+``--list`` prints every mutant without running it. The driver's ``@nb.njit(...)`` and
+build's ``@functools.lru_cache(...)`` are read as comments too (``build.py`` is plain
+Python: the same harness runs it). In the child, every name another module of the package
+bound at import to a function, class or record of the mutated module points at the
+mutant's (``rebind``): ``simulate``'s ``closed_loop`` is the mutated driver.
 """
 
 from __future__ import annotations
@@ -28,12 +33,17 @@ import re
 import signal
 import sys
 import time
+import types
 from pathlib import Path
 
 import libcst as cst
 from mutmut.mutation.file_mutation import create_mutations, deep_replace
 
-DECORATOR = re.compile(r"^(\s*)@(stage|helper)\s*$", re.MULTILINE)
+#: the decorators read as comments while mutating (mutmut skips decorated functions): the
+#: stages', the driver's own ``nb.njit(...)`` and build's ``functools.lru_cache(...)``
+DECORATOR = re.compile(
+    r"^(\s*)@(stage|helper|nb\.njit\([^()]*\)|functools\.lru_cache\([^()]*\))\s*$",
+    re.MULTILINE)
 MARK = "# @@mutant-decorator "
 
 
@@ -46,7 +56,7 @@ def mutants(path: Path) -> list[tuple[int, str, str, str]]:
     for m in found:
         line = 0 if m.source_span is None else m.source_span.start_line
         src = deep_replace(module, m.original_node, m.mutated_node).code
-        src = re.sub(rf"^(\s*){re.escape(MARK)}(\w+)$", r"\1@\2", src, flags=re.MULTILINE)
+        src = re.sub(rf"^(\s*){re.escape(MARK)}(.+)$", r"\1@\2", src, flags=re.MULTILINE)
         out.append((line, empty.code_for_node(m.original_node).strip(),
                     empty.code_for_node(m.mutated_node).strip(), src))
     return out
@@ -65,6 +75,29 @@ def forget_test_modules(tests: list[str]) -> None:
             del sys.modules[name]
 
 
+def _bindable(obj) -> bool:
+    """A function, a class or a record (NamedTuple instance): objects that another module
+    may hold by name. Numbers are left alone (small ints are shared by every module)."""
+    return isinstance(obj, (types.FunctionType, type)) or (
+        isinstance(obj, tuple) and hasattr(obj, "_fields"))
+
+
+def rebind(before: dict, after: dict) -> None:
+    """Point every name that another module of the package bound at import
+    (``from .loop.driver import closed_loop``, ``from .observer import NO_OBSERVER``) at the
+    mutant's object, so that the tests reach the mutant through those modules too."""
+    swaps = {id(old): after[name] for name, old in before.items()
+             if _bindable(old) and name in after and after[name] is not old}
+    if not swaps:
+        return
+    for name, m in list(sys.modules.items()):
+        if not name.startswith("orbitland_viz") or m is None:
+            continue
+        for attr, val in list(vars(m).items()):
+            if id(val) in swaps and _bindable(val):
+                setattr(m, attr, swaps[id(val)])
+
+
 def run_one(module_name: str, path: Path, src: str, tests: list[str], timeout: float) -> str:
     """"killed", "timeout" or "survived"."""
     pid = os.fork()
@@ -75,7 +108,9 @@ def run_one(module_name: str, path: Path, src: str, tests: list[str], timeout: f
         os.dup2(devnull, 1)
         os.dup2(devnull, 2)
         mod = importlib.import_module(module_name)
+        before = dict(mod.__dict__)
         exec(compile(src, str(path), "exec"), mod.__dict__)
+        rebind(before, mod.__dict__)
         forget_test_modules(tests)
         rc = pytest.main([*tests, "-x", "-q", "-p", "no:cacheprovider"])
         os._exit(int(rc))
@@ -97,7 +132,13 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=60.0)
     ap.add_argument("--only", type=int, nargs="*", default=None,
                     help="re-run these mutants only (their numbers as printed)")
+    ap.add_argument("--list", action="store_true",
+                    help="print every mutant (number, line, change) and run nothing")
     args = ap.parse_args()
+    if args.list:
+        for k, (line, old, new, _) in enumerate(mutants(args.module), 1):
+            print(f"{k}: line {line}: {old!r} -> {new!r}")
+        return 0
     sys.path.insert(0, str(Path("tests").resolve()))
     module_name = ".".join(args.module.with_suffix("").parts)
     importlib.import_module(module_name)
