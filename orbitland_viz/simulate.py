@@ -234,6 +234,10 @@ def simulate_reference(scenario: Scenario, design, *, plant: str | None = None,
     if scenario.control.disturbance_observer:
         raise ValueError("simulate_reference has no disturbance observer: "
                          "control.disturbance_observer runs in the compiled loop only")
+    if scenario.control.lateral == "stabilized" and scenario.platform.harmonics_y:
+        raise ValueError("simulate_reference's lateral feed-forward is the sine "
+                         "A_y sin(ωt + ϑ_y) (lateral.LateralReference): "
+                         "platform.harmonics_y runs in the compiled loop only")
     n = scenario.n_steps
     dt = 1.0 / scenario.sim.control_rate
     plant = scenario.sim.plant if plant is None else plant

@@ -20,6 +20,7 @@ from orbitland_viz.scenario import (
     Estimation,
     InitialState,
     Noise,
+    Platform,
     Sim,
     Task,
     Uncertainty,
@@ -206,6 +207,13 @@ def test_the_reference_loop_refuses_what_it_does_not_model():
         simulate_reference(s, None)
     with pytest.raises(ValueError, match=r"estimation\.enabled needs the plate model"):
         simulate(s, None)
+    # the lateral axis on a plate with sideways harmonics: its feed-forward is the sine's
+    sideways = _case(control=Control(lateral="stabilized"),
+                     platform=Platform(amplitude_y=0.2, harmonics_y=((2, 0.02, 0.0),)))
+    with pytest.raises(ValueError, match=r"platform\.harmonics_y runs in the compiled loop"):
+        simulate_reference(sideways, ov.design(sideways))
+    plain = _case(control=Control(lateral="stabilized"), platform=Platform(amplitude_y=0.2))
+    assert simulate_reference(plain, ov.design(plain)).status == "ok"
 
 
 def test_the_gain_table_is_r_and_its_derivative_from_21_at_uniform_nodes():
