@@ -77,8 +77,11 @@ from .transverse import Orbit
 
 LANDED, MISSED, DIVERGED, NO_TOUCHDOWN, NOT_RUN = 0, 1, 2, 3, -1
 OUTCOMES = (LANDED, MISSED, NO_TOUCHDOWN, DIVERGED)     # in the order they are reported
+#: A map cell or a Monte-Carlo run whose scenario the Scenario refuses (never a basin's:
+#: its starts are checked before the sweep).
+REFUSED = -2
 STATUS_NAMES = {LANDED: "landed", MISSED: "missed", DIVERGED: "diverged",
-                NO_TOUCHDOWN: "no touchdown", NOT_RUN: "not run"}
+                NO_TOUCHDOWN: "no touchdown", NOT_RUN: "not run", REFUSED: "refused"}
 #: What each outcome means, for the legends of the PNG and of the dashboard's map.
 LEGEND = {
     LANDED: "landed on the plate",

@@ -50,12 +50,12 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from . import basin, npz, pipeline
-from .basin import DIVERGED, LANDED, MISSED, NO_TOUCHDOWN, NOT_RUN, Progress
+from .basin import DIVERGED, LANDED, MISSED, NO_TOUCHDOWN, NOT_RUN, REFUSED, Progress
 from .scenario import Scenario, ScenarioError
 
-#: A cell the Scenario refuses (its message is kept), one whose design fails.
-REFUSED, NO_DESIGN = -2, -3
-STATUS_NAMES = {**basin.STATUS_NAMES, REFUSED: "refused", NO_DESIGN: "no design"}
+#: A cell whose design fails (one the Scenario refuses is basin.REFUSED, its message kept).
+NO_DESIGN = -3
+STATUS_NAMES = {**basin.STATUS_NAMES, NO_DESIGN: "no design"}
 #: Every outcome, in the order they are reported.
 OUTCOMES = (LANDED, MISSED, NO_TOUCHDOWN, DIVERGED, NO_DESIGN, REFUSED, NOT_RUN)
 LEGEND = {**basin.LEGEND, REFUSED: "refused by the Scenario",

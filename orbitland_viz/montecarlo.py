@@ -74,18 +74,15 @@ FACTORS: dict[str, tuple[str, int | None, bool]] = {
 MAX_RUNS = 100_000
 #: the stream of the sea seeds next to the sweep's seed (the other draws keep theirs)
 SEA_STREAM = 29
-#: A run whose sea state the Scenario refuses: that sea would take the deck to the ground
-#: or up to the vehicle's start during the task (the deck's clearance checks). It is not a
-#: landing (it counts in the landing probability, as in ``sea_sweep``), has nothing to
-#: replay and cannot be told apart by the factors (the sea seed alone decides). The maps'
-#: code for a refused cell.
-REFUSED = -2
-STATUS_NAMES = {**basin.STATUS_NAMES, REFUSED: "refused"}
-#: How a run failed, worst first, for :meth:`MonteCarloResult.worst`.
+#: How a run failed, worst first, for :meth:`MonteCarloResult.worst`. A run whose sea state
+#: the Scenario refuses (basin.REFUSED: that sea would take the deck to the ground or up to
+#: the vehicle's start during the task) is not a landing (it counts in the landing
+#: probability, as in ``sea_sweep``), has nothing to replay and cannot be told apart by
+#: the factors (the sea seed alone decides).
 _SEVERITY = {basin.DIVERGED: 0, basin.NO_TOUCHDOWN: 1, basin.MISSED: 2, basin.LANDED: 3,
-             REFUSED: 4, basin.NOT_RUN: 5}
+             basin.REFUSED: 4, basin.NOT_RUN: 5}
 #: The outcomes, in the order they are reported.
-_OUTCOMES = (basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED, REFUSED,
+_OUTCOMES = (basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED, basin.REFUSED,
              basin.NOT_RUN)
 
 
@@ -245,7 +242,7 @@ def _run_chunk(spec: _Spec, runs: list[tuple[tuple, tuple]]) -> list[tuple]:
         except ScenarioError:
             if row[k_f + 2] < 0:   # the factors' ranges were checked: only a sea refuses
                 raise
-            out.append((index, REFUSED, math.nan, math.nan, math.nan, 0, False))
+            out.append((index, basin.REFUSED, math.nan, math.nan, math.nan, 0, False))
             continue
         status, k = runner.run(s, dsg, stop_at_touchdown=spec.stop_at_touchdown,
                                plate=basin._plate(spec, s))
@@ -288,7 +285,7 @@ class MonteCarloResult:
         return int(self.status.size)
 
     def counts(self) -> dict[str, int]:
-        return {STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in _OUTCOMES}
+        return {basin.STATUS_NAMES[c]: int(np.sum(self.status == c)) for c in _OUTCOMES}
 
     def landing_probability(self, confidence: float = 0.95) -> tuple[float, float, float]:
         """(p̂, lower, upper): the landed fraction of the runs that ran and its two-sided
@@ -317,9 +314,9 @@ class MonteCarloResult:
         order = np.lexsort((-off, sev))
         out = []
         for i in order[:k]:
-            if self.status[i] in (REFUSED, basin.NOT_RUN):
+            if self.status[i] in (basin.REFUSED, basin.NOT_RUN):
                 break
-            out.append({"run": int(i), "outcome": STATUS_NAMES[int(self.status[i])],
+            out.append({"run": int(i), "outcome": basin.STATUS_NAMES[int(self.status[i])],
                         "sim_status": basin.SIM_STATUS[int(self.sim_status[i])],
                         "offset_m": float(self.offset[i]),
                         "rel_speed_m_s": float(self.rel_speed[i]),
@@ -341,7 +338,7 @@ class MonteCarloResult:
         not land) and with the offset of the runs that landed (NaN where undefined: a
         constant factor or outcome). A refused sea is left out: the factors do not decide
         it."""
-        ran = (self.status != basin.NOT_RUN) & (self.status != REFUSED)
+        ran = (self.status != basin.NOT_RUN) & (self.status != basin.REFUSED)
         fail = (self.status[ran] != basin.LANDED).astype(float)
         landed = self.status == basin.LANDED
         return {f: {"failure": spearman(self.values[ran, j], fail),

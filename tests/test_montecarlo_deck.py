@@ -60,7 +60,7 @@ def test_a_sea_state_the_scenario_refuses_is_a_refused_run_not_the_end_of_the_sw
 
     want = np.array([refused(int(k)) for k in res.sea_seeds])
     assert 0 < want.sum() < want.size             # the sweep has both kinds
-    np.testing.assert_array_equal(res.status == montecarlo.REFUSED, want)
+    np.testing.assert_array_equal(res.status == ov.basin.REFUSED, want)
     assert res.complete and not np.any(res.status == ov.basin.NOT_RUN)
     assert np.all(np.isnan(res.offset[want])) and np.all(np.isnan(res.touchdown_time[want]))
     assert res.counts()["refused"] == want.sum()

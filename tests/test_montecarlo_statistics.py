@@ -21,7 +21,7 @@ from orbitland_viz.scenario import Scenario
 L, M, NT, D, NR = (basin.LANDED, basin.MISSED, basin.NO_TOUCHDOWN, basin.DIVERGED,
                    basin.NOT_RUN)
 #: a run whose sea state the Scenario refused: ran, not landed, nothing to replay
-REF = montecarlo.REFUSED
+REF = basin.REFUSED
 
 
 def _result(status: list[int], complete: bool) -> montecarlo.MonteCarloResult:
