@@ -30,7 +30,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import deck_motion, plate_motion
-from .scenario import MAX_TILT_DEG, Scenario, nu_from_period, replace_unvalidated
+from .scenario import (
+    MAX_TILT_DEG,
+    Scenario,
+    guessed_platform,
+    nu_from_period,
+    replace_unvalidated,
+)
 
 #: The family's grid: geometric nodes in T and in A, neighbours at most this far apart
 #: (relative). The gains vary far less with T than with A: at these steps the bilinear
@@ -53,21 +59,25 @@ def first_guess(scenario: Scenario) -> tuple[float, float, float]:
 def first_guess_rows(rows, amplitude: float, phase: float, scenario: Scenario) -> np.ndarray:
     """(m, 3) the estimator's first guess (k, A_k, ϑ_k) of the harmonic ``rows`` of an axis
     whose fundamental is A_λ = ``amplitude`` at ϑ_λ = ``phase``: the scenario's harmonics
-    with the first guess's errors, A_k(1 + e_A) and ϑ_k + k·e_ϑ (the guess of the whole
-    plate shifted in time by e_ϑ/ω, so that its shape stays the plate's); (0, 3) without."""
+    with the first guess's errors, A_k(1 + e_A)(1 + e_H) and ϑ_k + k·e_ϑ (the guess of the
+    whole plate shifted in time by e_ϑ/ω, so that only e_H changes its shape); (0, 3)
+    without."""
     e = scenario.estimation
     out = np.array(rows, dtype=float).reshape(-1, 3)
-    out[:, 1] *= 1.0 + e.initial_amplitude_error
+    out[:, 1] *= (1.0 + e.initial_amplitude_error) * (1.0 + e.initial_harmonics_error)
     out[:, 2] += out[:, 0] * e.initial_phase_error
     return out
 
 
 def shape_rows(rows, amplitude: float, phase: float, scenario: Scenario) -> np.ndarray:
     """(m, 5) what the loop's estimator reads of the harmonics of x: its first guess
-    (:func:`first_guess_rows`) and the design's shape ρ_k cos χ_k, ρ_k sin χ_k with
-    ρ_k = A_k/A_λ and χ_k = ϑ_k − kϑ_λ (:func:`orbitland_viz.plate_estimator.shape_amplitude`)."""
+    (:func:`first_guess_rows`) and the shape the constraint is designed for,
+    c_k = (ρ_k cos χ_k, ρ_k sin χ_k) with ρ_k = A_k(1 + e_H)/A_λ (the guessed shape,
+    :func:`~orbitland_viz.scenario.guessed_platform`) and χ_k = ϑ_k − kϑ_λ. The loop flies
+    the estimated shape as offsets from c_k (docs/estimation.md)."""
     r = np.array(rows, dtype=float).reshape(-1, 3)
-    rho, chi = r[:, 1] / amplitude, r[:, 2] - r[:, 0] * phase
+    rho = r[:, 1] * (1.0 + scenario.estimation.initial_harmonics_error) / amplitude
+    chi = r[:, 2] - r[:, 0] * phase
     return np.column_stack([first_guess_rows(rows, amplitude, phase, scenario),
                             rho * np.cos(chi), rho * np.sin(chi)])
 
@@ -86,14 +96,11 @@ def sensor_samples(scenario: Scenario, truth: Callable[[np.ndarray], np.ndarray]
 
 
 def measurements(scenario: Scenario) -> tuple[np.ndarray, float]:
-    """(samples, h): the sensor's λ*(t_j) + n_j (:func:`sensor_samples`); on a sea deck λ*
-    includes the sea's surge (the deck the sensor sees)."""
-    def truth(t: np.ndarray) -> np.ndarray:
-        lam, _ = plate_motion.position(scenario.platform, t)
-        sea = deck_motion.sea_motion(scenario, t)
-        return lam if sea is None else lam + sea.surge   # the sensor sees the deck
-
-    return sensor_samples(scenario, truth, SENSOR_STREAM)
+    """(samples, h): the sensor's λ*(t_j) + n_j (:func:`sensor_samples`) of the deck's true
+    x (:func:`~orbitland_viz.deck_motion.true_x`: the harmonics, the drift and a sea's
+    surge; the sensor sees the deck as it moves)."""
+    return sensor_samples(scenario, lambda t: deck_motion.true_x(scenario, t).position,
+                          SENSOR_STREAM)
 
 
 @dataclass(frozen=True)
@@ -126,7 +133,7 @@ def family_grid(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     periods = _geometric(t_lo, t_hi, FAMILY_PERIOD_STEP)
     eps = (scenario.control.lock_max_modulation
            if scenario.control.landing == "phase-locked" else 0.0)
-    p = scenario.platform
+    p = guessed_platform(scenario)          # the nodes' shape
     # the tilt's slope per metre of A_λ at the shortest period: ν for a sine, max|λ̈*|/(g A_λ)
     # with harmonics (all scaled with A_λ)
     per_metre = (nu_from_period(t_lo) if not p.harmonics else plate_motion.max_tilt_slope(
@@ -173,17 +180,18 @@ def _node(scenario: Scenario, platform) -> Scenario:
 
 
 def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> DesignFamily:
-    """One design per (T, A) node, by ``design`` (pipeline.design, cached)."""
+    """One design per (T, A) node, by ``design`` (pipeline.design, cached), each of the
+    guessed shape (:func:`~orbitland_viz.scenario.guessed_platform`)."""
     import time
 
     periods, amps = family_grid(scenario)
+    plate = guessed_platform(scenario)      # the shape the controller designs for
     t0 = time.perf_counter()
     tables = []
     for T in periods:
         row = []
         for A in amps:
-            row.append(design(_node(scenario, scaled_platform(scenario.platform, T, A)))
-                       .gain_table)
+            row.append(design(_node(scenario, scaled_platform(plate, T, A))).gain_table)
         tables.append(row)
     return DesignFamily(periods, amps, np.array(tables), scenario.platform.phase,
                         time.perf_counter() - t0)

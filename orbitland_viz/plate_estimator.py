@@ -39,6 +39,16 @@ PRIOR_OMEGA_REL = 0.25
 PRIOR_AMPLITUDE_REL = 0.5
 #: A harmonic's prior amplitude is at least this fraction of the fundamental's
 HARMONIC_PRIOR_FLOOR = 0.1
+#: The flown shape's offset from the designed one stays within this many times the
+#: designed ratio |c_k| (floored at HARMONIC_PRIOR_FLOOR): initial_harmonics_error in
+#: [−0.5, 0.5] puts the true ratio within [2/3, 2] of the guessed, an offset of at most
+#: |c_k| (shape_offsets)
+SHAPE_TRUST = 1.0
+#: ... and follows the filter's through a low-pass of this many periods: the shape of a
+#: plate does not change (the drift scales it whole), while the filter's harmonics wander
+#: with its noise (σ ~5 % of ρ_k at σ = 1 cm); flown unsmoothed, each wobble of the shape
+#: moved the energy error I' and the lock dropped 1-4 times before touchdown
+SHAPE_SMOOTHING = 2.0
 #: Process noise: the drift rates the filter is tuned for (issue 13: |Ṫ| ≤ 0.01 s/s,
 #: |Ȧ| ≤ 0.004 m/s), as random-walk intensities, see EstimatorParams.from_rates.
 DESIGN_PERIOD_RATE = 0.01
@@ -289,26 +299,34 @@ def harmonic_outputs(est, i):
 
 
 @nb.njit(cache=True, nogil=True)
-def shape_amplitude(est, shape):
-    """The fundamental's amplitude that the whole estimate stands for: the least-squares
-    scale Â of a plate whose harmonics keep the design's shape, the columns 0, 3, 4 of
-    ``shape`` (m, 5): k, ρ_k cos χ_k, ρ_k sin χ_k with ρ_k = A_k/A_λ, χ_k = ϑ_k − kϑ_λ, at
-    the estimated phase φ̂.
+def shape_offsets(est, shape, gain, out):
+    """out[2i], out[2i + 1]: the estimated shape's offset δc from the designed one, for
+    each harmonic row i of ``shape`` (m, 5): k in column 0, the designed c_k = ρ_k cos χ_k,
+    ρ_k sin χ_k in columns 3, 4 (estimation.shape_rows), low-passed: out += gain·(δc −
+    out) at each call (once per control step, from out = 0, the guess).
 
-    With z_k = b_k + i a_k = A_k e^{i(kφ + χ_k)} (z_1 = b + i a) the plate of scale Â has
-    z_k = Â ρ_k e^{i(kφ̂ + χ_k)}, and Σ|z_k − Â ρ_k e^{i(kφ̂ + χ_k)}|² is least at
-    Â = Re Σ conj(ρ_k e^{i(kφ̂ + χ_k)}) z_k / Σ ρ_k² (ρ_1 = 1, χ_1 = 0)."""
+    With z_1 = b + i a = Â e^{iφ̂} and z_k = b_k + i a_k the estimate's ratio is
+    ĉ_k = z_k e^{−ikφ̂}/Â (ρ̂_k = Â_k/Â, χ̂_k = φ̂_k − kφ̂: a plate shifted in time keeps
+    it), and δc = ĉ_k − c_k, shortened to at most SHAPE_TRUST·max(|c_k|,
+    HARMONIC_PRIOR_FLOOR), the first order's trust region (a filter still settling can
+    swing its harmonics far)."""
+    a_hat = math.hypot(est[0], est[1])
     ph = math.atan2(est[0], est[1])
-    num = math.hypot(est[0], est[1])
-    den = 1.0
     for i in range(shape.shape[0]):
-        arg = shape[i, 0] * ph
-        rc, rs = shape[i, 3], shape[i, 4]
-        re = rc * math.cos(arg) - rs * math.sin(arg)
-        im = rc * math.sin(arg) + rs * math.cos(arg)
-        num += re * est[4 + 2 * i] + im * est[3 + 2 * i]
-        den += rc * rc + rs * rs
-    return num / den
+        dx = dy = 0.0
+        if a_hat > 0.0:
+            arg = shape[i, 0] * ph
+            ca, sa = math.cos(arg), math.sin(arg)
+            a_k, b_k = est[3 + 2 * i], est[4 + 2 * i]
+            dx = (b_k * ca + a_k * sa) / a_hat - shape[i, 3]
+            dy = (a_k * ca - b_k * sa) / a_hat - shape[i, 4]
+            lim = SHAPE_TRUST * max(math.hypot(shape[i, 3], shape[i, 4]), HARMONIC_PRIOR_FLOOR)
+            r = math.hypot(dx, dy)
+            if r > lim:
+                dx *= lim / r
+                dy *= lim / r
+        out[2 * i] += gain * (dx - out[2 * i])
+        out[2 * i + 1] += gain * (dy - out[2 * i + 1])
 
 
 @nb.njit(cache=True, nogil=True)

@@ -26,6 +26,7 @@ given and what is allowed.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import functools
 import json
 import math
@@ -747,6 +748,11 @@ class Estimation:
     (:mod:`orbitland_viz.plate_estimator`) and flies the design of its estimates. The
     estimator starts from T(1 + ``initial_period_error``), A(1 + ``initial_amplitude_error``)
     and ϑ + ``initial_phase_error``.
+
+    ``initial_harmonics_error`` is the first guess's error in the plate's *shape*: every
+    harmonic's amplitude relative to its fundamental is guessed ρ_k(1 + e_H) (on every
+    axis). Along x the controller's constraint is designed for that guessed shape and
+    flies the shape its filter estimates (docs/estimation.md, "Flying the estimated shape").
     """
 
     enabled: bool = False
@@ -755,6 +761,7 @@ class Estimation:
     initial_period_error: float = 0.0
     initial_amplitude_error: float = 0.0
     initial_phase_error: float = 0.0
+    initial_harmonics_error: float = 0.0
 
     def __post_init__(self) -> None:
         _set(self, "enabled", _boolean("estimation.enabled", self.enabled))
@@ -771,6 +778,9 @@ class Estimation:
         _set(self, "initial_phase_error", _number(
             "estimation.initial_phase_error", self.initial_phase_error, -math.pi, math.pi,
             why=" rad"))
+        _set(self, "initial_harmonics_error", _number(
+            "estimation.initial_harmonics_error", self.initial_harmonics_error, -0.5, 0.5,
+            why=" (relative error of the first guess of each harmonic's A_k/A_λ)"))
 
 
 #: Bandwidth range of ``control.disturbance_observer``, rad/s (0: off): slower than the
@@ -951,6 +961,8 @@ class Scenario:
                 _check_turning_points(plat, phase_locked=True)
         delay_steps(self.uncertainty.measurement_delay, self.sim.control_rate)
         est = self.estimation
+        if est.enabled and est.initial_harmonics_error != 0.0 and self.platform.harmonics:
+            _check_guessed_shape(self)
         _check_deck_clearance(self)
         if est.enabled and est.measurement_rate > self.sim.control_rate:
             raise ScenarioError(
@@ -1035,6 +1047,38 @@ class Scenario:
         except (ValueError, RecursionError) as exc:
             raise ScenarioError("scenario", "<document>", f"is not valid JSON ({exc})") from None
         return cls.from_dict(data)
+
+
+def guessed_harmonics(rows, error: float) -> tuple[tuple[int, float, float], ...]:
+    """``rows`` (k, A_k, ϑ_k) as the first guess of ``estimation.initial_harmonics_error`` =
+    ``error`` has them: every A_k times 1 + error (the fundamental and the phases kept)."""
+    return tuple((int(k), float(a) * (1.0 + error), float(ph)) for k, a, ph in rows)
+
+
+def guessed_platform(s: Scenario) -> Platform:
+    """The plate the controller designs its constraint for with ``estimation`` on: the
+    start plate with the guessed shape (:func:`guessed_harmonics` along x); the plate
+    itself without estimation or without a shape error."""
+    p, e = s.platform, s.estimation
+    if not e.enabled or e.initial_harmonics_error == 0.0 or not p.harmonics:
+        return p
+    return dataclasses.replace(p, harmonics=guessed_harmonics(p.harmonics,
+                                                              e.initial_harmonics_error))
+
+
+def _check_guessed_shape(s: Scenario) -> None:
+    """The guessed shape must be a plate the controller can design for (one maximum and
+    one minimum per period, the tilt cap, the phase lock's turning points)."""
+    e = s.estimation.initial_harmonics_error
+    try:
+        p = guessed_platform(s)
+        if s.control.landing == "phase-locked":
+            _check_turning_points(p, phase_locked=True)
+    except ScenarioError as exc:
+        raise ScenarioError(
+            "estimation.initial_harmonics_error", e,
+            f"the guessed shape (every platform.harmonics amplitude times {1.0 + e:g}) is "
+            f"a plate the controller cannot design for: {exc.path} {exc.allowed}") from None
 
 
 def _check_deck_clearance(s: Scenario) -> None:

@@ -30,6 +30,9 @@ STILL = build.deck_heave(ov.Scenario())
 
 PACKAGE = Path(ov.__file__).resolve().parent
 
+#: the shape offsets' buffer (Workspace.shape_offsets) where no shape is estimated
+NO_OFFSETS = np.zeros(cs.MAX_TERMS)
+
 
 @pytest.fixture(scope="module")
 def case1():
@@ -154,7 +157,7 @@ def test_the_belief_converges_to_a_known_sine_and_never_reads_ahead():
     for k in range(n):
         t = k * dt
         belief, sampling = plate_belief.believe(design, est_rec, est, sampling, samples,
-                                                model.rows, model.estimate_out, w, t, dt, k,
+                                                model.rows, model.estimate_out, NO_OFFSETS, w, t, dt, k,
                                                 G)
         assert sampling.last_time <= t + 1e-12          # causal
     assert belief.amplitude == pytest.approx(A, rel=2e-3)
@@ -169,7 +172,7 @@ def test_without_estimation_the_belief_is_the_designed_plate():
     plate = build.estimator(build.PAPER_PLATE)
     w = 2 * math.pi / 5.0
     b, _ = plate_belief.believe(design, plate, np.empty(12), plate_belief.Sampling(0, 0.0),
-                                np.zeros(0), np.zeros((0, 5)), np.zeros((0, 3)), w, 2.5,
+                                np.zeros(0), np.zeros((0, 5)), np.zeros((0, 3)), NO_OFFSETS, w, 2.5,
                                 0.001, 2500, G)
     assert (b.omega, b.period, b.nu, b.amplitude) == (w, 5.0, 0.16, 0.5)
     assert b.phase == w * 2.5 + 0.3
@@ -245,7 +248,7 @@ def test_the_transverse_state_is_the_reference_controllers(case1, design1):
         meas = np.array(case1.initial_state.as_tuple()) + rng.normal(0, 0.05, 12)
         belief, _ = plate_belief.believe(rec.design, rec.estimator, np.empty(12),
                                          plate_belief.Sampling(0, 0.0), rec.samples,
-                                         rec.plate_rows, rec.estimate_out, w, t, 0.001, 0, G)
+                                         rec.plate_rows, rec.estimate_out, NO_OFFSETS, w, t, 0.001, 0, G)
         st, seg = supervisor.start(rec.plan)
         _, _, guide = supervisor.supervise(rec.lock, rec.plan, rec.shape, rec.series, rec.deck,
                                            rec.deck_table, st, seg,

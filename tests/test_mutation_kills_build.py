@@ -17,6 +17,7 @@ import pytest
 import orbitland_viz as ov
 from orbitland_viz import deck_belief, landing, plate_estimator, turning_points
 from orbitland_viz.loop import build, exits
+from orbitland_viz.loop import constraint_shape as cs
 from orbitland_viz.scenario import (
     Control,
     Estimation,
@@ -89,12 +90,14 @@ def test_the_plate_estimator_record_and_its_harmonic_phase_at_the_minimum():
     e = build.estimator(plate, form, harm)
     p = harm.platform
     assert e == (True, 0.02, 1e-4, 2e-5, 3e-6, 0.45, 1.3, 0.2, 1,
-                 pytest.approx(p.phase + p.omega * form.t_min, abs=1e-15), 4.0, 6.0, 0.3, 0.7)
+                 pytest.approx(p.phase + p.omega * form.t_min, abs=1e-15), 4.0, 6.0, 0.3, 0.7,
+                 pytest.approx(1.0 / (harm.sim.control_rate * plate_estimator.SHAPE_SMOOTHING
+                                      * p.period), rel=1e-15))
     assert e.phase_min != 0.0
-    _exact_types(e, (bool,) + (float,) * 7 + (int,) + (float,) * 5)
+    _exact_types(e, (bool,) + (float,) * 7 + (int,) + (float,) * 6)
     sine = build.estimator(plate._replace(rows=np.zeros((0, 5))), *build.shape(None)[:1],
                            CASE1)
-    assert sine.harmonics == 0 and sine.phase_min == 0.0
+    assert sine.harmonics == 0 and sine.phase_min == 0.0 and sine.shape_gain == 0.0
     off = build.estimator(build.PAPER_PLATE)
     assert off.enabled is False and off.harmonics == 0
     assert build.filter_size(0) == plate_estimator.STATE_SIZE
@@ -259,8 +262,9 @@ def test_the_workspace_is_sized_from_the_records(design1):
     w = build.workspace(rec, 9)
     n_rows = design1.gain_table.shape[1] // 2
     shapes = ((12,), (12,), (9,), (4,), (n_rows,), (n_rows,), (4, 12), (3,), (3,), (4, 2),
-              (4, 12), (12,), (plate_estimator.STATE_SIZE,))
+              (4, 12), (12,), (plate_estimator.STATE_SIZE,), (cs.MAX_TERMS,))
     assert tuple(a.shape for a in w) == shapes
+    np.testing.assert_array_equal(w.shape_offsets, 0.0)     # the flown shape starts at the guess
     assert rec.task.n_steps == 10 and rec.sensor.delay_steps == 3
     assert rec.table is design1.gain_table and rec.noise.shape == (0, 12)
     assert rec.estimator.enabled is False and rec.shape.general is False
@@ -340,7 +344,7 @@ def test_an_estimated_plate_with_harmonics_gets_its_phase_at_the_minimum_and_its
 def test_the_plate_model_of_a_plate_with_harmonics_holds_the_design_shape_rows():
     """Each harmonic row (k, A_k, ϑ_k) of ``platform.harmonics`` with its shape against the
     fundamental, ρ_k (cos χ_k, sin χ_k), ρ_k = A_k/A_λ, χ_k = ϑ_k − kϑ_λ (what
-    plate_estimator.shape_amplitude reads)."""
+    plate_estimator.shape_offsets reads)."""
     from orbitland_viz import estimation
 
     p = dataclasses.replace(CASE1.platform, harmonics=((2, 0.05, 0.3),))

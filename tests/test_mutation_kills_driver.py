@@ -84,7 +84,7 @@ def _filtered(plate) -> np.ndarray:
         else:
             pe.step(est, y, h, plate.r, plate.q_ab, plate.q_w)
         a, w, ph = pe.outputs(est)
-        out[j] = (pe.shape_amplitude(est, rows) if m else a, w, ph)
+        out[j] = (a, w, ph)
     return out
 
 

@@ -62,6 +62,9 @@ OFF = supervisor.PhaseLock(False, 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0
                            0.0)
 ON = OFF._replace(enabled=True)
 
+#: the shape offsets' buffer (Workspace.shape_offsets) where no shape is estimated
+NO_OFFSETS = np.zeros(cs.MAX_TERMS)
+
 
 def _guide(**kw):
     g = Guidance(0.0, 0.0, 0.0, 0.16, 0.0, 2.0, 0.0, False, 0.0, 0.0, 0.0, cs.NO_SHAPE_AT)
@@ -347,7 +350,7 @@ def test_the_step_from_zeta_to_the_inputs_is_the_reference_controllers(case1, de
         meas = np.array(sc.initial_state.as_tuple()) + rng.normal(0, 0.05, 12)
         belief, _ = plate_belief.believe(rec.design, rec.estimator, np.empty(12),
                                          plate_belief.Sampling(0, 0.0), rec.samples,
-                                         rec.plate_rows, rec.estimate_out, w, t, 0.001, 0, G)
+                                         rec.plate_rows, rec.estimate_out, NO_OFFSETS, w, t, 0.001, 0, G)
         guide = _plan_guide(AltitudePlan.from_task(sc.task), t, belief)
         c, f2, w_time = transverse.transverse_state(
             rec.controller, rec.design, rec.lock, rec.shape, rec.series, False, belief, guide,
@@ -445,7 +448,7 @@ def test_zeta_with_the_altitude_fed_forward_on_the_ramp_is_the_reference_control
             meas[5] -= math.pi / 2           # near the pitch family's ψ = 0
         belief, _ = plate_belief.believe(rec.design, rec.estimator, np.empty(12),
                                          plate_belief.Sampling(0, 0.0), rec.samples,
-                                         rec.plate_rows, rec.estimate_out, w, t, 0.001, 0, G)
+                                         rec.plate_rows, rec.estimate_out, NO_OFFSETS, w, t, 0.001, 0, G)
         guide = _plan_guide(plan, t, belief)
         transverse.transverse_state(rec.controller, rec.design, rec.lock, rec.shape,
                                     rec.series, False, belief, guide, meas, np.zeros(3), G,
@@ -1061,7 +1064,8 @@ def _estimator(harmonic_rows=None, periods=(3.0, 3.8), amplitudes=(0.2, 0.35)):
     m = 0 if harmonic_rows is None else harmonic_rows.shape[0]
     return plate_belief.PlateEstimator(True, 0.25, prm.r, prm.q_ab, prm.q_w, 0.33,
                                        2 * math.pi / 4.4, 0.5, m, 0.8, periods[0],
-                                       periods[-1], amplitudes[0], amplitudes[-1])
+                                       periods[-1], amplitudes[0], amplitudes[-1],
+                                       0.05 if m else 0.0)
 
 
 @pytest.mark.parametrize("harmonic", [False, True])
@@ -1074,7 +1078,8 @@ def test_the_estimated_belief_is_the_filter_on_the_samples_due_clamped_to_the_fa
     family's range [T_min, T_max] × [A_min, A_max] (the true T = 4 s, A = 0.4 m lie inside
     it, above or below it), ν = ω²/g, the phase φ̂ + ω(t − t_j) carried from the last sample,
     α = Â/A_design, β = (T_design/T̂)², the orbit's angle φ − phase_min; estimate_out gets
-    (Â, T̂, φ wrapped to [−π, π))."""
+    (Â, T̂, φ wrapped to [−π, π)); with harmonics the offsets are the filter's shape
+    offsets, low-passed by the estimator's shape gain (plate_estimator.shape_offsets)."""
     from orbitland_viz import plate_estimator as pe
 
     rows = np.array([[2.0, 0.03, 0.4, 0.08, 0.03]]) if harmonic else np.zeros((0, 5))
@@ -1097,11 +1102,12 @@ def test_the_estimated_belief_is_the_filter_on_the_samples_due_clamped_to_the_fa
     np.testing.assert_array_equal(est, ref)
     assert sampling == (0, 0.0)
     out = np.full((97, 3), np.nan)
+    offsets, ref_offsets = np.zeros(cs.MAX_TERMS), np.zeros(2)
     taken = 0
     for k in range(97):
         t = k * dt
         belief, sampling = plate_belief.believe(design, plate, est, sampling, samples, rows,
-                                                out, 1.0, t, dt, k, G)
+                                                out, offsets, 1.0, t, dt, k, G)
         while taken < len(samples) and taken * hs <= t:
             h = hs if taken else 0.0
             if harmonic:
@@ -1112,7 +1118,9 @@ def test_the_estimated_belief_is_the_filter_on_the_samples_due_clamped_to_the_fa
             taken += 1
         a, w, p = pe.outputs(ref)
         if harmonic:
-            a = pe.shape_amplitude(ref, rows)
+            pe.shape_offsets(ref, rows, 0.05, ref_offsets)
+            np.testing.assert_array_equal(offsets[:2], ref_offsets)
+        np.testing.assert_array_equal(offsets[2 if harmonic else 0:], 0.0)
         w = min(max(w, 2 * math.pi / fam[0][1]), 2 * math.pi / fam[0][0])
         a = min(max(a, fam[1][0]), fam[1][1])
         t_last = (taken - 1) * hs
@@ -1124,6 +1132,8 @@ def test_the_estimated_belief_is_the_filter_on_the_samples_due_clamped_to_the_fa
         wrapped = (phase + math.pi) % (2 * math.pi) - math.pi
         np.testing.assert_allclose(out[k], (a, 2 * math.pi / w, wrapped), rtol=1e-12)
         assert -math.pi <= out[k, 2] < math.pi
+    if harmonic:    # the filter has moved the shape off its guess
+        assert np.all(np.abs(offsets[:2]) > 1e-4)
     if clamped == "above":
         assert (belief.period, belief.amplitude) == (pytest.approx(3.8), 0.35)
     elif clamped == "below":
@@ -1133,11 +1143,29 @@ def test_the_estimated_belief_is_the_filter_on_the_samples_due_clamped_to_the_fa
 
 
 def test_the_flown_shape_is_the_design_scaled_to_the_estimate_only_with_harmonics():
-    est = plate_belief.Belief(1.0, 6.0, 0.1, 0.4, 0.0, True, 0.8, 1.3, 0.0)
-    flown = plate_belief.flown_shape(GENERAL, est)
-    assert flown == GENERAL._replace(alpha=0.8, beta=1.3)
-    assert plate_belief.flown_shape(SINE, est) == SINE
-    assert plate_belief.flown_shape(GENERAL, est._replace(estimated=False)) == GENERAL
+    """Scaled to (α, β) on the estimated plate with harmonics; with the shape's
+    sensitivities (terms > 0) also offset by the estimated shape (constraint_shape.flown),
+    the plate's angle then counted from the flown minimum: arg − (t_min' − t_min)/tau_rate."""
+    est = plate_belief.Belief(1.0, 6.0, 0.1, 0.4, 0.0, True, 0.8, 1.3, 0.25)
+    no = np.zeros(cs.MAX_TERMS)
+    flown, b = plate_belief.flown_shape(GENERAL, np.zeros((7, 1)), est, no)
+    assert flown == GENERAL._replace(alpha=0.8, beta=1.3) and b == est
+    assert plate_belief.flown_shape(SINE, np.zeros((7, 1)), est, no) == (SINE, est)
+    off = est._replace(estimated=False)
+    assert plate_belief.flown_shape(GENERAL, np.zeros((7, 1)), off, no) == (GENERAL, off)
+    # one coordinate, one x panel and one angle panel: rows 7, 8 the tables, 9 … 11 its block
+    shaped = GENERAL._replace(terms=1, sens_row0=9, tau_rate=0.5, x_panels=1,
+                              angle_panels=1)
+    series = np.zeros((12, 4))
+    series[11] = [0.1, -0.2, 0.3, 0.05]         # ∂centre, ∂radius, ∂t_min, ∂blend
+    offsets = no.copy()
+    offsets[0] = 0.5
+    flown, b = plate_belief.flown_shape(shaped, series, est, offsets)
+    assert flown == shaped._replace(
+        alpha=0.8, beta=1.3, centre=shaped.centre + 0.05, radius=shaped.radius - 0.1,
+        t_min=shaped.t_min + 0.15, blend=shaped.blend + 0.025, offsets=tuple(offsets))
+    assert b._replace(orbit_arg=0.0) == est._replace(orbit_arg=0.0)
+    assert b.orbit_arg == pytest.approx(0.25 - 0.15 / 0.5, abs=1e-15)
 
 
 def test_without_estimation_the_belief_is_the_designs_and_start_touches_nothing():
@@ -1155,7 +1183,7 @@ def test_without_estimation_the_belief_is_the_designs_and_start_touches_nothing(
     w = 2 * math.pi / 5.0
     sampling = plate_belief.Sampling(3, 1.25)
     b, back = plate_belief.believe(design, off, np.empty(12), sampling, np.zeros(0),
-                                   np.zeros((0, 5)), np.zeros((0, 3)), w, 7.5, 0.001, 7500,
+                                   np.zeros((0, 5)), np.zeros((0, 3)), NO_OFFSETS, w, 7.5, 0.001, 7500,
                                    G)
     assert back == sampling
     assert b[:6] == (w, 5.0, 0.16, 0.5, pytest.approx(w * 7.5 + 0.3, rel=1e-15), False)
@@ -1173,6 +1201,6 @@ def test_no_sample_is_taken_before_its_time_even_by_a_microsecond():
     for k in range(12):
         t = k * 1e-3
         _, sampling = plate_belief.believe(design, plate, est, sampling, samples,
-                                           np.zeros((0, 5)), out, 1.0, t, 1e-3, k, G)
+                                           np.zeros((0, 5)), out, NO_OFFSETS, 1.0, t, 1e-3, k, G)
         # samples 0 … k − 1 are due (k·1.0005 ms lies after t = k ms), sample 0 at t = 0
         assert sampling.last_time <= t and sampling.next == max(k, 1)

@@ -1,7 +1,7 @@
 """The plate estimator with harmonics (issue 28, docs/deck.md): on known multi-harmonic
 signals it converges to the true amplitudes and phases of the closed form; its prediction
 is the linearization of the exact map (finite differences); its update is the textbook
-Kalman filter; the shape's amplitude is the least-squares scale."""
+Kalman filter; the shape's offsets are the estimated ratios less the designed ones."""
 
 from __future__ import annotations
 
@@ -181,27 +181,51 @@ def test_the_sine_filter_is_the_harmonic_one_without_harmonics():
     np.testing.assert_allclose(gen[:12], sine, rtol=0, atol=1e-13)
 
 
-def test_the_shape_amplitude_is_the_least_squares_scale():
-    """A state that is exactly the design's shape at scale s gives s·A_λ; a perturbed one
-    gives numpy's least-squares scale of the complex amplitudes."""
-    chi = [ph - k * PH for k, _, ph in ROWS]
-    rho = [a / A for _, a, _ in ROWS]
-    shape = np.array([[k, 0, 0, r * math.cos(c), r * math.sin(c)]
-                      for (k, _, _), r, c in zip(ROWS, rho, chi, strict=True)])
-    phi = 1.234
-    for s, noise in ((1.3, 0.0), (0.8, 0.02)):
-        z = [s * A * np.exp(1j * phi)] + [s * A * r * np.exp(1j * (k * phi + c))
-                                          for (k, _, _), r, c in zip(ROWS, rho, chi,
-                                                                     strict=True)]
-        z = np.array(z) + noise * np.array([0, 1 + 1j, -1 + 0.5j])
-        est = np.zeros(pe.harmonic_size(2))
-        est[[0, 3, 5]], est[[1, 4, 6]] = z.imag, z.real
-        ph_hat = math.atan2(est[0], est[1])
-        basis = np.array([1.0] + [r * np.exp(1j * (k * ph_hat + c))
-                                  for (k, _, _), r, c in zip(ROWS, rho, chi, strict=True)])
-        basis[0] = np.exp(1j * ph_hat)
-        expected = float(np.real(np.vdot(basis, z)) / np.real(np.vdot(basis, basis)))
-        got = pe.shape_amplitude(est, shape)
-        assert got == pytest.approx(expected, rel=1e-12)
-        if noise == 0.0:
-            assert got == pytest.approx(s * A, rel=1e-12)
+def _state(scale, phi, ratios):
+    """A filter state of the plate of fundamental scale·A at phase φ whose harmonic k has
+    the complex ratio ``ratios[i]`` = ρ_k e^{iχ_k}: z_k = scale·A·ratio·e^{ikφ}."""
+    z = [scale * A * np.exp(1j * phi)] + [scale * A * c * np.exp(1j * k * phi)
+                                          for (k, _, _), c in zip(ROWS, ratios, strict=True)]
+    est = np.zeros(pe.harmonic_size(len(ROWS)))
+    est[[0, 3, 5]], est[[1, 4, 6]] = np.imag(z), np.real(z)
+    return est
+
+
+def _designed():
+    return np.array([(a / A) * np.exp(1j * (ph - k * PH)) for k, a, ph in ROWS])
+
+
+def _shape_rows(c):
+    return np.array([[k, 0, 0, ci.real, ci.imag] for (k, _, _), ci in zip(ROWS, c,
+                                                                          strict=True)])
+
+
+def test_the_shape_offsets_are_the_estimated_ratios_less_the_designed():
+    """δc_k = z_k e^{−ikφ̂}/Â − c_k: zero for the designed shape at any scale and phase (a
+    plate scaled or shifted in time keeps its shape), the perturbation itself for a state
+    whose ratios differ by a known δ, cut to SHAPE_TRUST·max(|c_k|, floor) past it, and
+    followed through the low-pass out ← out + g(δc − out) from the guess (out = 0)."""
+    c = _designed()
+    rows = _shape_rows(c)
+    out = np.zeros(4)
+    for scale, phi in ((1.0, PH), (1.3, 1.234), (0.7, -2.9)):
+        pe.shape_offsets(_state(scale, phi, c), rows, 1.0, out)
+        np.testing.assert_allclose(out, 0.0, atol=1e-15)
+    delta = np.array([0.01 - 0.02j, -0.015 + 0.005j])
+    pe.shape_offsets(_state(1.3, 1.234, c + delta), rows, 1.0, out)
+    np.testing.assert_allclose(out, np.column_stack([delta.real, delta.imag]).ravel(),
+                               rtol=0, atol=1e-14)
+    # past the trust region: the direction kept, the length cut
+    far = np.array([3.0 * c[0], -0.5 * c[1]])
+    pe.shape_offsets(_state(1.0, 0.3, c + far), rows, 1.0, out)
+    lim = pe.SHAPE_TRUST * np.maximum(np.abs(c), pe.HARMONIC_PRIOR_FLOOR)
+    got = out[0::2] + 1j * out[1::2]
+    np.testing.assert_allclose(np.abs(got), np.minimum(np.abs(far), lim), rtol=1e-12)
+    np.testing.assert_allclose(np.angle(got), np.angle(far), atol=1e-12)
+    # the low-pass: n steps of gain g from zero reach δ(1 − (1 − g)ⁿ)
+    out[:] = 0.0
+    g, n = 0.01, 150
+    for _ in range(n):
+        pe.shape_offsets(_state(1.3, 1.234, c + delta), rows, g, out)
+    np.testing.assert_allclose(out, np.column_stack([delta.real, delta.imag]).ravel()
+                               * (1.0 - (1.0 - g) ** n), rtol=1e-12)

@@ -15,7 +15,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numpy.polynomial import chebyshev as C
 
 from .. import (
     deck_belief,
@@ -30,9 +29,9 @@ from .. import (
 from ..constraints import family
 from ..estimation import DesignFamily, first_guess, measurements, shape_rows
 from ..plate_estimator import EstimatorParams
-from ..scenario import FLIP_LIMIT_DEG, G, Scenario, Task, delay_steps
+from ..scenario import FLIP_LIMIT_DEG, G, Scenario, Task, delay_steps, guessed_platform
 from . import constraint_shape as cs
-from . import series_tables
+from . import series_tables, shape_sensitivity
 from .constraint_shape import ConstraintShape
 from .deck_heave import DeckHeave
 from .exits import TOUCHDOWN_BAND, LoopTask
@@ -56,7 +55,7 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
     None flies the design's."""
     plate = PAPER_PLATE if plate is None else plate
     noise = noise_samples(scenario, scenario.n_steps + 1)
-    form, series = shape(inverse_constraint.for_platform(scenario.platform))
+    form, series = flown_constraint(scenario, plate)
     body, wind = plant(scenario)
     deck, deck_table = deck_heave(scenario)
     deck_surface_table = deck_surface(scenario)
@@ -69,6 +68,16 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
                        lateral_rows(scenario), lateral_belief.table(scenario))
 
 
+def flown_constraint(scenario: Scenario, plate: PlateModel) -> tuple[ConstraintShape,
+                                                                   np.ndarray]:
+    """The constraint the loop flies and its series: on a plate it estimates with harmonics
+    along x, the guessed shape's with its sensitivities (:func:`estimated_shape`); else
+    the plate's own (:func:`shape`)."""
+    if plate.enabled and scenario.platform.harmonics:
+        return estimated_shape(guessed_platform(scenario))
+    return shape(inverse_constraint.for_platform(scenario.platform))
+
+
 def workspace(rec: LoopRecords, n_zeta: int) -> Workspace:
     """The loop's working arrays for the run of ``rec`` with ``n_zeta`` transverse states:
     sized from the records (the delay ring, the gain table's rows)."""
@@ -77,7 +86,7 @@ def workspace(rec: LoopRecords, n_zeta: int) -> Workspace:
     return Workspace(np.empty(12), np.empty(12), np.empty(n_zeta), np.empty(4),
                      np.empty(n_rows), np.empty(n_rows), np.empty((n_ring, 12)), np.empty(3),
                      np.empty(3), np.empty((n_ring, 2)), np.empty((4, 12)), np.empty(12),
-                     np.empty(filter_size(rec.plate_rows.shape[0])))
+                     np.empty(filter_size(rec.plate_rows.shape[0])), np.zeros(cs.MAX_TERMS))
 
 
 def filter_size(n_harmonics: int) -> int:
@@ -143,15 +152,17 @@ def estimator(plate: PlateModel, form: ConstraintShape | None = None,
     """The numbers of ``plate`` as the loop reads them; with harmonics along x, the
     fundamental's phase at the minimum of ``form`` (the constraint of ``scenario``)."""
     m = int(plate.rows.shape[0]) if plate.enabled else 0
-    phase_min = 0.0
+    phase_min = shape_gain = 0.0
     if m and form is not None and form.general:
         phase_min = float(scenario.platform.phase + scenario.platform.omega * form.t_min)
+        shape_gain = 1.0 / (scenario.sim.control_rate * plate_estimator.SHAPE_SMOOTHING
+                            * scenario.platform.period)
     return PlateEstimator(bool(plate.enabled), float(plate.sample_period), float(plate.r),
                           float(plate.q_ab), float(plate.q_w), float(plate.amplitude0),
                           float(plate.omega0), float(plate.phase0), m, phase_min,
                           float(plate.periods[0]),
                           float(plate.periods[-1]), float(plate.amplitudes[0]),
-                          float(plate.amplitudes[-1]))
+                          float(plate.amplitudes[-1]), min(shape_gain, 1.0))
 
 
 def shape(real: inverse_constraint.Realization | None
@@ -169,12 +180,7 @@ def shape(real: inverse_constraint.Realization | None
 def _general_shape(real: inverse_constraint.Realization
                    ) -> tuple[ConstraintShape, np.ndarray]:
     t = real.tilt
-    s_c = np.array(t.s_coeffs)
-    ds = C.chebder(s_c) / t.radius
-    dds = C.chebder(ds) / t.radius
-    theta_b = inverse_constraint.trim_coefficients(np.array(real.theta_coeffs[1]))
-    rows = (s_c, ds, dds, np.array(t.h_coeffs), np.array(real.q_coeffs),
-            np.array(real.tau_coeffs), theta_b)
+    rows = shape_sensitivity.constraint_rows(real)
     # the loop reads the rows through piecewise tables (series_tables), O(1) per step
     xt, edges, _ = series_tables.tabulate(series_tables.chebyshev_rows(rows[:cs.X_ROWS]),
                                           series_tables.chebyshev_edges,
@@ -185,19 +191,54 @@ def _general_shape(real: inverse_constraint.Realization
     series = np.zeros((7 + nx + na, max(max(r.size for r in rows), cs.X_ROWS * width + 2)))
     for i, r in enumerate(rows):
         series[i, :r.size] = r
-    # x table: column X_ROWS·m + row, then the panel's centre and 2/width (panel j of the
-    # table is the j-th from u = 1 down: at() finds it from arccos u); angle table: TAU's
-    # m-th coefficient, then THETA's
     xrows = series[7:7 + nx]
-    xrows[:, :cs.X_ROWS * width] = xt.transpose(1, 2, 0).reshape(nx, -1)[::-1]
+    _lay_out(xt, at_, xrows, series[7 + nx:])
     xrows[:, cs.X_ROWS * width] = (0.5 * (edges[:-1] + edges[1:]))[::-1]
     xrows[:, cs.X_ROWS * width + 1] = (2.0 / np.diff(edges))[::-1]
-    series[7 + nx:, :2 * width] = at_.transpose(1, 0, 2).reshape(na, -1)
     return (ConstraintShape(True, float(t.centre), float(t.radius),
                             tuple(int(r.size) for r in rows), float(real.tau_rate),
                             float(real.t_min), float(t.nu0), float(t.blend),
                             x_row0=7, x_panels=int(nx), angle_row0=7 + int(nx),
                             angle_panels=int(na)), series)
+
+
+def _lay_out(xt: np.ndarray, at_: np.ndarray, xrows: np.ndarray, arows: np.ndarray) -> None:
+    """The tables into the series array's rows: the x table (rows, panels, DEGREE + 1) at
+    column X_ROWS·m + row (panel j of the table is the j-th from u = 1 down: at() finds it
+    from arccos u; the panel's centre and 2/width follow, written by the caller), the angle
+    table with TAU's m-th coefficient, then THETA's."""
+    nx, width = xt.shape[1], series_tables.DEGREE + 1
+    xrows[:, :cs.X_ROWS * width] = xt.transpose(1, 2, 0).reshape(nx, -1)[::-1]
+    arows[:, :2 * width] = at_.transpose(1, 0, 2).reshape(at_.shape[1], -1)
+
+
+def estimated_shape(platform) -> tuple[ConstraintShape, np.ndarray]:
+    """The constraint of ``platform`` (the guessed plate, scenario.guessed_platform) with
+    the sensitivities to its shape after its tables, so that the loop flies the shape its
+    filter estimates (:mod:`~orbitland_viz.loop.shape_sensitivity`): block j of
+    ``x_panels + angle_panels + 1`` rows from ``sens_row0`` holds ∂/∂c_j of the x table (no
+    panel columns: the base's panels), of the angle table, and of the scalars."""
+    return _estimated_shape(float(platform.amplitude), float(platform.period),
+                            float(platform.phase), tuple(platform.harmonics))
+
+
+@functools.lru_cache(maxsize=8)
+def _estimated_shape(amplitude: float, period: float, phase: float, harmonics: tuple
+                     ) -> tuple[ConstraintShape, np.ndarray]:
+    form, base = _general_shape(inverse_constraint.realize_cached(amplitude, period, phase,
+                                                                  harmonics))
+    nx, na = form.x_panels, form.angle_panels
+    sens = shape_sensitivity.sensitivities(
+        amplitude, period, phase, harmonics, series_tables.chebyshev_edges(nx),
+        series_tables.uniform_edges(-math.pi, math.pi)(na))
+    block = nx + na + 1
+    series = np.zeros((base.shape[0] + block * len(sens), base.shape[1]))
+    series[:base.shape[0]] = base
+    for j, d in enumerate(sens):
+        r0 = base.shape[0] + j * block
+        _lay_out(d.x, d.angle, series[r0:r0 + nx], series[r0 + nx:r0 + nx + na])
+        series[r0 + nx + na, :shape_sensitivity.SCALARS] = d.scalars
+    return form._replace(terms=len(sens), sens_row0=int(base.shape[0])), series
 
 
 _PAPER_SHAPE = ConstraintShape(False, 0.0, 1.0, (1, 1, 1, 1, 1, 1, 1), 0.0, 0.0, 0.0, 1.0)

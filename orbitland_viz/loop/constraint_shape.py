@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
+from ..scenario import MAX_HARMONICS
 from .jit import helper, stage
 from .series_tables import DEGREE
 
@@ -27,6 +28,10 @@ from .series_tables import DEGREE
 S, DS, DDS, H, Q, TAU, THETA = range(7)
 #: the rows S … Q that :func:`at` evaluates from the first table
 X_ROWS = 5
+#: the shape coordinates the loop can fly (two per harmonic along x,
+#: :mod:`~orbitland_viz.loop.shape_sensitivity`), and their offsets when none are flown
+MAX_TERMS = 2 * MAX_HARMONICS
+NO_OFFSETS = (0.0,) * MAX_TERMS
 
 
 class ConstraintShape(NamedTuple):
@@ -42,6 +47,11 @@ class ConstraintShape(NamedTuple):
     (:func:`scaled`): h_αβ(λ) = βα² h(λ/α), so s_αβ(λ) = βα s(λ/α), s′ = β s′(λ/α),
     s″ = (β/α) s″(λ/α), q = β q(λ/α), the orbit's centre and radius (and the continuation's
     width) times α and its edge slope ν0 times β. 1, 1: the design's own (bit for bit).
+
+    ``terms`` > 0 (estimation with harmonics): the series carries, from row ``sens_row0``,
+    the sensitivities of every table and scalar to the shape's coordinates
+    (:func:`orbitland_viz.loop.build.estimated_shape`), and the record flies the shape
+    offset by ``offsets`` from the one designed (:func:`flown`).
     """
 
     general: bool
@@ -61,6 +71,9 @@ class ConstraintShape(NamedTuple):
     x_panels: int = 1
     angle_row0: int = 8
     angle_panels: int = 1
+    terms: int = 0
+    sens_row0: int = 0
+    offsets: tuple[float, ...] = NO_OFFSETS
 
 
 @stage
@@ -69,7 +82,30 @@ def scaled(shape, alpha, beta):
     :class:`ConstraintShape`); the series and the orbit's time τ stay the design's."""
     return ConstraintShape(shape.general, shape.centre, shape.radius, shape.lengths,
                            shape.tau_rate, shape.t_min, shape.nu0, shape.blend, alpha, beta,
-                           shape.x_row0, shape.x_panels, shape.angle_row0, shape.angle_panels)
+                           shape.x_row0, shape.x_panels, shape.angle_row0, shape.angle_panels,
+                           shape.terms, shape.sens_row0, shape.offsets)
+
+
+@helper
+def flown(shape, series, offsets, alpha, beta):
+    """The shape offset by δc = ``offsets[:terms]`` from the one designed, scaled by α, β:
+    the scalars to first order, centre + Σ δc_j ∂centre/∂c_j … (the last row of each
+    sensitivity block), and δc kept in the record for :func:`at` and :func:`angle_sum`."""
+    block = shape.x_panels + shape.angle_panels + 1
+    centre, radius, t_min, blend = shape.centre, shape.radius, shape.t_min, shape.blend
+    for j in range(shape.terms):
+        d = offsets[j]
+        row = shape.sens_row0 + j * block + block - 1
+        centre += d * series[row, 0]
+        radius += d * series[row, 1]
+        t_min += d * series[row, 2]
+        blend += d * series[row, 3]
+    o = offsets
+    return ConstraintShape(shape.general, centre, radius, shape.lengths, shape.tau_rate,
+                           t_min, shape.nu0, blend, alpha, beta, shape.x_row0,
+                           shape.x_panels, shape.angle_row0, shape.angle_panels, shape.terms,
+                           shape.sens_row0, (o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7],
+                                             o[8], o[9], o[10], o[11], o[12], o[13]))
 
 
 @stage
@@ -84,7 +120,24 @@ def angle_sum(shape, series, col, ang):
     b1 = b2 = 0.0
     for m in range(DEGREE, 0, -1):
         b1, b2 = v2 * b1 - b2 + series[row, col + m], b1
-    return v * b1 - b2 + series[row, col]
+    if shape.terms == 0:
+        return v * b1 - b2 + series[row, col]
+    return v * b1 - b2 + series[row, col] + angle_offsets(shape, series, col, j, v)
+
+
+@stage
+def angle_offsets(shape, series, col, j, v):
+    """Σ δc_i ∂/∂c_i of the angle row at panel j, local coordinate v (the flown shape)."""
+    block = shape.x_panels + shape.angle_panels + 1
+    v2 = 2.0 * v
+    total = 0.0
+    for i in range(shape.terms):
+        row = shape.sens_row0 + i * block + shape.x_panels + j
+        b1 = b2 = 0.0
+        for m in range(DEGREE, 0, -1):
+            b1, b2 = v2 * b1 - b2 + series[row, col + m], b1
+        total += shape.offsets[i] * (v * b1 - b2 + series[row, col])
+    return total
 
 
 class ShapeAt(NamedTuple):
@@ -130,11 +183,28 @@ def at(shape, series, x):
         e1, e2 = v2 * e1 - e2 + series[row, c + DDS], e1
         h1, h2 = v2 * h1 - h2 + series[row, c + H], h1
         q1, q2 = v2 * q1 - q2 + series[row, c + Q], q1
-    return ShapeAt((u - uc) * shape.radius * a, (v * s1 - s2 + series[row, S]) * (a * b),
-                   (v * d1 - d2 + series[row, DS]) * b,
-                   (v * e1 - e2 + series[row, DDS]) * (b / a),
-                   (v * h1 - h2 + series[row, H]) * (a * a * b),
-                   (v * q1 - q2 + series[row, Q]) * b)
+    sv, dv = v * s1 - s2 + series[row, S], v * d1 - d2 + series[row, DS]
+    ev, hv, qv = (v * e1 - e2 + series[row, DDS], v * h1 - h2 + series[row, H],
+                  v * q1 - q2 + series[row, Q])
+    if shape.terms > 0:
+        for i in range(shape.terms):
+            d = shape.offsets[i]
+            r = shape.sens_row0 + i * (shape.x_panels + shape.angle_panels + 1) + j
+            s1 = s2 = d1 = d2 = e1 = e2 = h1 = h2 = q1 = q2 = 0.0
+            for m in range(DEGREE, 0, -1):
+                c = X_ROWS * m
+                s1, s2 = v2 * s1 - s2 + series[r, c + S], s1
+                d1, d2 = v2 * d1 - d2 + series[r, c + DS], d1
+                e1, e2 = v2 * e1 - e2 + series[r, c + DDS], e1
+                h1, h2 = v2 * h1 - h2 + series[r, c + H], h1
+                q1, q2 = v2 * q1 - q2 + series[r, c + Q], q1
+            sv += d * (v * s1 - s2 + series[r, S])
+            dv += d * (v * d1 - d2 + series[r, DS])
+            ev += d * (v * e1 - e2 + series[r, DDS])
+            hv += d * (v * h1 - h2 + series[r, H])
+            qv += d * (v * q1 - q2 + series[r, Q])
+    return ShapeAt((u - uc) * shape.radius * a, sv * (a * b), dv * b, ev * (b / a),
+                   hv * (a * a * b), qv * b)
 
 
 @helper

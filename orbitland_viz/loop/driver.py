@@ -67,7 +67,7 @@ def closed_loop(x0, rec, work, out):
     s, meas, zeta, v, rows, tmp_rows = (work.state, work.meas, work.zeta, work.v, work.rows,
                                         work.tmp_rows)
     ring, v_hat, d_hat, u_ring = work.ring, work.v_hat, work.d_hat, work.thrusts
-    est = work.filter
+    est, offsets = work.filter, work.shape_offsets
     rk = (work.rk, work.rk_state)
     for j in range(12):
         s[j] = x0[j]
@@ -87,8 +87,9 @@ def closed_loop(x0, rec, work, out):
         observer.correct(ctrl.observer, v_hat, d_hat, meas, dt)
         x, xd = meas[0], meas[6]
         belief, sampling = plate_belief.believe(design, plate, est, sampling, samples,
-                                                plate_rows, estimate_out, omega0, t, dt, k, g)
-        flown = plate_belief.flown_shape(shape, belief)
+                                                plate_rows, estimate_out, offsets, omega0, t,
+                                                dt, k, g)
+        flown, belief = plate_belief.flown_shape(shape, series, belief, offsets)
         st, seg, guide = supervisor.supervise(lock, plan, flown, series, deck, deck_table, st,
                                               seg, belief, x, xd, t, k, g)
         force = deck_heave.heave_force(deck, deck_table, k, g, guide.heave_acc)

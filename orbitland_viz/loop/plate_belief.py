@@ -10,10 +10,10 @@ the design family's range: ω̂ (so T̂ and ν = ω̂²/g), Â, and the phase
 φ̂(t) = φ̂_k + ω̂(t − t_k). It writes (Â, T̂, φ̂ wrapped) into ``estimate_out`` at each step.
 
 With harmonics along x (``PlateEstimator.harmonics`` > 0) the filter estimates the
-fundamental and every harmonic (:func:`orbitland_viz.plate_estimator.step_harmonic`); Â
-is then the least-squares scale of the design's shape that the whole estimate stands for
-(:func:`~orbitland_viz.plate_estimator.shape_amplitude`), and the constraint the vehicle
-flies is the design's, scaled exactly to (Â, T̂) (:func:`flown_shape`, docs/deck.md).
+fundamental and every harmonic (:func:`orbitland_viz.plate_estimator.step_harmonic`), and
+the constraint the vehicle flies is the estimated plate's: the designed (guessed) shape
+offset by the estimated shape's difference to first order, then scaled exactly to the
+fundamental's (Â, T̂) (:func:`flown_shape`; docs/deck.md, docs/estimation.md).
 """
 
 from __future__ import annotations
@@ -100,6 +100,9 @@ class PlateEstimator(NamedTuple):
     period_max: float
     amplitude_min: float
     amplitude_max: float
+    #: the flown shape's low-pass, per control step: dt/(SHAPE_SMOOTHING·T)
+    #: (plate_estimator.shape_offsets; 0 without harmonics along x)
+    shape_gain: float = 0.0
 
 
 class Belief(NamedTuple):
@@ -140,20 +143,23 @@ def start(plate, est, rows):
 
 
 @stage
-def believe(design, plate, est, sampling, samples, rows, estimate_out, omega0, t, dt, k, g):
+def believe(design, plate, est, sampling, samples, rows, estimate_out, offsets, omega0, t, dt,
+            k, g):
     """(Belief, Sampling) at step k (t = k·dt); ``omega0`` = 2π/``design.period``.
     ``plate`` is a :class:`PlateEstimator`, ``samples``, ``rows`` and ``estimate_out`` its
-    :class:`PlateModel`'s."""
+    :class:`PlateModel`'s; ``offsets`` receives the estimated shape's offsets (harmonics)."""
     if not plate.enabled:
         return Belief(omega0, design.period, design.nu, design.amplitude,
                       omega0 * t + design.phase, False, 1.0, 1.0, 0.0), sampling
-    return estimate(design, plate, est, sampling, samples, rows, estimate_out, t, dt, k, g)
+    return estimate(design, plate, est, sampling, samples, rows, estimate_out, offsets, t, dt,
+                    k, g)
 
 
 @stage
-def estimate(design, plate, est, sampling, samples, rows, estimate_out, t, dt, k, g):
+def estimate(design, plate, est, sampling, samples, rows, estimate_out, offsets, t, dt, k, g):
     """:func:`believe` on the estimated plate: take the samples due by t into the filter
-    and believe its estimates, clamped to the design family's range."""
+    and believe its estimates, clamped to the design family's range; with harmonics, the
+    shape's offsets δc (:func:`~orbitland_viz.plate_estimator.shape_offsets`)."""
     two_pi = 2.0 * math.pi
     j_next, t_sample = sampling.next, sampling.last_time
     # every sample whose time has come (causal: none from the future)
@@ -168,7 +174,7 @@ def estimate(design, plate, est, sampling, samples, rows, estimate_out, t, dt, k
         j_next += 1
     a_hat, w_hat, ph_hat = plate_estimator.outputs(est)
     if plate.harmonics > 0:
-        a_hat = plate_estimator.shape_amplitude(est, rows)
+        plate_estimator.shape_offsets(est, rows, plate.shape_gain, offsets)
     # the family covers the range the estimate may take; outside it, its edge
     w_lo = two_pi / plate.period_max
     w_hi = two_pi / plate.period_min
@@ -185,9 +191,19 @@ def estimate(design, plate, est, sampling, samples, rows, estimate_out, t, dt, k
 
 
 @stage
-def flown_shape(shape, belief):
-    """The constraint the vehicle flies at this step: with harmonics on the estimated
-    plate the design's, scaled to the estimate (α, β of :class:`Belief`), else ``shape``."""
+def flown_shape(shape, series, belief, offsets):
+    """(the constraint the vehicle flies at this step, the belief it flies it on): with
+    harmonics on the estimated plate the designed shape offset by the estimated one's
+    ``offsets`` (:func:`~orbitland_viz.loop.constraint_shape.flown`, when the series
+    carries its sensitivities) and scaled to the estimate (α, β of :class:`Belief`); the
+    plate's angle from its minimum then counts from the flown shape's minimum. Else
+    ``shape`` and ``belief``."""
     if belief.estimated and shape.general:
-        return cs.scaled(shape, belief.alpha, belief.beta)
-    return shape
+        if shape.terms == 0:
+            return cs.scaled(shape, belief.alpha, belief.beta), belief
+        flown = cs.flown(shape, series, offsets, belief.alpha, belief.beta)
+        # φ̂ − (ϑ_λ + ω t_min): ω = 1/tau_rate, the design's (t_min is in its time)
+        arg = belief.orbit_arg - (flown.t_min - shape.t_min) / shape.tau_rate
+        return flown, Belief(belief.omega, belief.period, belief.nu, belief.amplitude,
+                             belief.phase, True, belief.alpha, belief.beta, arg)
+    return shape, belief

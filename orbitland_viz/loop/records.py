@@ -60,6 +60,9 @@ class Workspace(NamedTuple):
     rk_state: np.ndarray
     #: the plate estimator's filter (plate_estimator.STATE_SIZE, or harmonic_size)
     filter: np.ndarray
+    #: (constraint_shape.MAX_TERMS,) the estimated shape's offsets δc from the guessed one
+    #: (plate_estimator.shape_offsets), written at each step with harmonics estimated
+    shape_offsets: np.ndarray
 
 
 class LoopRecords(NamedTuple):

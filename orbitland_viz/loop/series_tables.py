@@ -62,6 +62,12 @@ def _local(func: Callable[[np.ndarray], np.ndarray], edges: np.ndarray) -> np.nd
     return coef
 
 
+def on_panels(func: Callable[[np.ndarray], np.ndarray], edges: np.ndarray) -> np.ndarray:
+    """(panels, DEGREE + 1): ``func``'s local Chebyshev coefficients on given panels (a row
+    that must share another table's panels, such as a shape sensitivity)."""
+    return _local(func, edges)
+
+
 def evaluate(coef: np.ndarray, edges: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The table ``coef`` (panels, DEGREE + 1) on the panels ``edges`` at x (numpy; the
     loop's own evaluation is :func:`orbitland_viz.loop.constraint_shape.at` and

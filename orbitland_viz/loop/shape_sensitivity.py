@@ -1,0 +1,133 @@
+"""How the constraint of a harmonic plate changes with the plate's shape, to first order: the
+tables the loop reads to fly the shape its filter estimates (docs/estimation.md, "Flying
+the estimated shape"). Plain numpy, run once per guessed shape.
+
+The shape of x's motion λ*(t) = A_λ sin(ωt + ϑ_λ) + Σ A_k sin(kωt + ϑ_k) is the vector of
+the harmonics' complex ratios c_k = ρ_k e^{iχ_k}, ρ_k = A_k/A_λ, χ_k = ϑ_k − kϑ_λ, taken as
+2m real coordinates (ρ_k cos χ_k, ρ_k sin χ_k), the estimator's own (plate_estimator). The
+inverse design (inverse_constraint.realize, docs/harmonics.md) maps a shape to the rows
+the loop reads: S, DS, DDS, H and Q in u = (λ − centre)/radius on the orbit's own [−1, 1],
+the sine sums TAU(θ) and THETA(arg), and the scalars centre, radius, t_min and the
+continuation's width. Each is a smooth function of c at a fixed u (or angle): the turning
+points always sit at u = ±1, so the derivative at fixed u has no edge that moves. The
+derivative ∂F/∂c_j is a central difference of two inverse designs, c ± h e_j, tabulated on
+the panels of the base design (the same u and angle panels, so the loop evaluates it with
+the base's panel and local coordinate). The flown shape is then
+
+    F(c + δc) ≈ F(c) + Σ_j δc_j ∂F/∂c_j,
+
+exact to O(|δc|²) (tests/test_shape_sensitivity.py: against inverse designs made afresh,
+the error falls 4x when δc halves).
+
+The scalars ν0 (ω²/g) and the orbit's time rate T/(2π) do not depend on the shape.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.polynomial import chebyshev as C
+
+from .. import inverse_constraint
+from . import series_tables
+
+#: Central-difference step, as a fraction of the harmonic's ratio ρ_k (at least of
+#: STEP_FLOOR): small enough that the O(h²) truncation is far below the first order's own
+#: O(δc²) error, large enough that the inverse design's round-off (its fit, ~1e-12 m²/s²)
+#: divided by h stays ~1e-9.
+STEP = 1e-3
+STEP_FLOOR = 0.01
+#: Per step: the scalars' order in the block's last row.
+CENTRE, RADIUS, T_MIN, BLEND = range(4)
+SCALARS = 4
+
+
+def coordinates(amplitude: float, phase: float,
+                harmonics: Sequence[tuple[int, float, float]]) -> np.ndarray:
+    """(2m,) the shape c of the harmonic rows (k, A_k, ϑ_k) of a fundamental A_λ at ϑ_λ:
+    ρ_k cos χ_k, ρ_k sin χ_k per row."""
+    out = []
+    for k, a_k, ph_k in harmonics:
+        rho, chi = a_k / amplitude, ph_k - k * phase
+        out += [rho * math.cos(chi), rho * math.sin(chi)]
+    return np.array(out, dtype=float)
+
+
+def harmonics_of(amplitude: float, phase: float, orders: Sequence[int],
+                 coords: np.ndarray) -> tuple[tuple[int, float, float], ...]:
+    """The rows (k, A_k, ϑ_k) whose shape is ``coords`` (the inverse of :func:`coordinates`)."""
+    rows = []
+    for i, k in enumerate(orders):
+        x, y = float(coords[2 * i]), float(coords[2 * i + 1])
+        rows.append((int(k), amplitude * math.hypot(x, y), k * phase + math.atan2(y, x)))
+    return tuple(rows)
+
+
+def constraint_rows(real: inverse_constraint.Realization) -> tuple[np.ndarray, ...]:
+    """The seven rows of :mod:`~orbitland_viz.loop.constraint_shape` (S … THETA) of a
+    realization: Chebyshev coefficients in u of s, s′, s″, h, q, then the sine coefficients
+    of τ(θ) and θ(t)."""
+    t = real.tilt
+    s_c = np.array(t.s_coeffs)
+    ds = C.chebder(s_c) / t.radius
+    dds = C.chebder(ds) / t.radius
+    theta_b = inverse_constraint.trim_coefficients(np.array(real.theta_coeffs[1]))
+    return (s_c, ds, dds, np.array(t.h_coeffs), np.array(real.q_coeffs),
+            np.array(real.tau_coeffs), theta_b)
+
+
+def scalars(real: inverse_constraint.Realization) -> np.ndarray:
+    """(SCALARS,) centre, radius, t_min and the continuation's width of a realization."""
+    t = real.tilt
+    return np.array([t.centre, t.radius, real.t_min, t.blend])
+
+
+def _difference(plus: Sequence[np.ndarray], minus: Sequence[np.ndarray], h: float
+                ) -> list[np.ndarray]:
+    """(plus − minus)/(2h) row by row, each padded to the longer one (the series' lengths
+    differ from one design to the next: their tails are trimmed below 1e-10)."""
+    out = []
+    for a, b in zip(plus, minus, strict=True):
+        n = max(a.size, b.size)
+        out.append((np.pad(a, (0, n - a.size)) - np.pad(b, (0, n - b.size))) / (2.0 * h))
+    return out
+
+
+class Sensitivity:
+    """∂/∂c_j of every row and scalar, for one coordinate j: ``x`` (5, panels, DEGREE + 1)
+    on the base's u panels, ``angle`` (2, panels, DEGREE + 1) on its angle panels,
+    ``scalars`` (SCALARS,), and the global rows themselves (``rows``, for checks)."""
+
+    def __init__(self, rows: list[np.ndarray], scal: np.ndarray, x_edges: np.ndarray,
+                 angle_edges: np.ndarray) -> None:
+        self.rows = rows
+        self.scalars = scal
+        self.x = np.array([series_tables.on_panels(f, x_edges)
+                           for f in series_tables.chebyshev_rows(rows[:5])])
+        self.angle = np.array([series_tables.on_panels(f, angle_edges)
+                               for f in series_tables.sine_rows(rows[5:])])
+
+
+def sensitivities(amplitude: float, period: float, phase: float,
+                  harmonics: Sequence[tuple[int, float, float]], x_edges: np.ndarray,
+                  angle_edges: np.ndarray) -> list[Sensitivity]:
+    """One :class:`Sensitivity` per coordinate of the shape of ``harmonics`` (2 per row),
+    by central differences of the inverse design (:data:`STEP`)."""
+    c0 = coordinates(amplitude, phase, harmonics)
+    orders = [int(k) for k, _, _ in harmonics]
+    out = []
+    for j in range(c0.size):
+        rho = math.hypot(c0[2 * (j // 2)], c0[2 * (j // 2) + 1])
+        h = STEP * max(rho, STEP_FLOOR)
+        reals = []
+        for sign in (1.0, -1.0):
+            c = c0.copy()
+            c[j] += sign * h
+            reals.append(inverse_constraint.realize(
+                amplitude, period, phase, harmonics_of(amplitude, phase, orders, c)))
+        rows = _difference(constraint_rows(reals[0]), constraint_rows(reals[1]), h)
+        scal = (scalars(reals[0]) - scalars(reals[1])) / (2.0 * h)
+        out.append(Sensitivity(rows, scal, x_edges, angle_edges))
+    return out
