@@ -302,8 +302,8 @@ class _Spec:
     gain_table: np.ndarray
     stop_at_touchdown: bool = False
     fields: tuple[str, ...] = ("x", "xdot")
-    #: with ``estimation.enabled``: the design family (periods, amplitudes, tables) of
-    #: orbitland_viz.estimation, shared by every start
+    #: with ``estimation.enabled``: the design family (periods, amplitudes, tables,
+    #: shape_tables) of orbitland_viz.estimation, shared by every start
     family: tuple | None = None
 
 
@@ -313,8 +313,9 @@ def _plate(spec: _Spec, base: Scenario):
         return None
     from . import estimation
 
-    periods, amps, tables = spec.family
-    fam = estimation.DesignFamily(periods, amps, tables, base.platform.phase, 0.0)
+    periods, amps, tables, shape_tables = spec.family
+    fam = estimation.DesignFamily(periods, amps, tables, base.platform.phase, 0.0,
+                                  shape_tables)
     return build.plate_model(base, fam, base.n_steps)
 
 
@@ -326,7 +327,8 @@ def _family(scenario: Scenario) -> tuple | None:
     from .pipeline import design
 
     fam = estimation.design_family(scenario, design)
-    return (fam.periods, fam.amplitudes, np.ascontiguousarray(fam.tables))
+    return (fam.periods, fam.amplitudes, np.ascontiguousarray(fam.tables),
+            np.ascontiguousarray(fam.shape_tables))
 
 
 _local = threading.local()

@@ -25,11 +25,11 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import deck_motion, plate_motion
+from . import deck_motion, plate_motion, plate_shape
 from .scenario import (
     MAX_TILT_DEG,
     Scenario,
@@ -103,15 +103,23 @@ def measurements(scenario: Scenario) -> tuple[np.ndarray, float]:
                           SENSOR_STREAM)
 
 
+#: No harmonics along x: no shape for the gains to follow.
+NO_SHAPE_TABLES = np.zeros((0, 1, 1))
+NO_SHAPE_TABLES.flags.writeable = False
+
+
 @dataclass(frozen=True)
 class DesignFamily:
-    """Gain tables over a (T, A) grid, all for the orbit phase ``phase``."""
+    """Gain tables over a (T, A) grid, all for the orbit phase ``phase``; with harmonics
+    along x, ``shape_tables`` (2m, n, cols): the start node's ∂R/∂c_j along each shape
+    coordinate (:func:`shape_gain_tables`), which the loop adds at the estimated shape."""
 
     periods: np.ndarray          # (nT,) increasing
     amplitudes: np.ndarray       # (nA,) increasing
     tables: np.ndarray           # (nT, nA, n, cols)
     phase: float
     elapsed: float               # s spent designing (cache hits count nothing)
+    shape_tables: np.ndarray = field(default_factory=lambda: NO_SHAPE_TABLES)
 
 
 def family_ranges(scenario: Scenario) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -193,8 +201,44 @@ def design_family(scenario: Scenario, design: Callable[[Scenario], object]) -> D
         for A in amps:
             row.append(design(_node(scenario, scaled_platform(plate, T, A))).gain_table)
         tables.append(row)
+    shape_tables = shape_gain_tables(scenario, design)
     return DesignFamily(periods, amps, np.array(tables), scenario.platform.phase,
-                        time.perf_counter() - t0)
+                        time.perf_counter() - t0, shape_tables)
+
+
+#: The gains' central differences along the shape step by this fraction of ρ_k (at least
+#: of plate_shape.STEP_FLOOR): the Riccati solution (21) is converged to ~6e-8 of R
+#: (pipeline.RICCATI_RTOL's note), so a step of 0.05ρ keeps its noise near 1e-5 of R, and
+#: the O(h²) truncation is below the first order's own O(δc²) error.
+GAIN_SHAPE_STEP = 0.05
+
+
+def shape_gain_tables(scenario: Scenario, design: Callable[[Scenario], object]
+                      ) -> np.ndarray:
+    """(2m, n, cols): ∂R/∂c_j of the gain table along each shape coordinate c_j of x's
+    harmonics (:mod:`~orbitland_viz.plate_shape`) at the start plate of the guessed shape,
+    a central difference of two designs (``design``: pipeline.design, cached);
+    :data:`NO_SHAPE_TABLES` without harmonics along x. The same derivative serves every
+    (T, A) of the family, to first order in both (docs/estimation.md)."""
+    p = guessed_platform(scenario)
+    if not p.harmonics:
+        return NO_SHAPE_TABLES
+    c0 = plate_shape.coordinates(p.amplitude, p.phase, p.harmonics)
+    orders = [int(k) for k, _, _ in p.harmonics]
+    still = dataclasses.replace(p, period_rate=0.0, amplitude_rate=0.0)
+    out = []
+    for j in range(c0.size):
+        rho = math.hypot(c0[2 * (j // 2)], c0[2 * (j // 2) + 1])
+        h = GAIN_SHAPE_STEP * max(rho, plate_shape.STEP_FLOOR)
+        pair = []
+        for sign in (1.0, -1.0):
+            c = c0.copy()
+            c[j] += sign * h
+            rows = plate_shape.harmonics_of(p.amplitude, p.phase, orders, c)
+            pair.append(design(_node(scenario, dataclasses.replace(still, harmonics=rows)))
+                        .gain_table)
+        out.append((pair[0] - pair[1]) / (2.0 * h))
+    return np.array(out)
 
 
 def truth(scenario: Scenario, t: np.ndarray) -> np.ndarray:

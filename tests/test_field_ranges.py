@@ -120,6 +120,7 @@ NUMERIC: dict[str, list[Range]] = {
     "estimation.initial_period_error": [Range(-0.5, 0.5)],
     "estimation.initial_amplitude_error": [Range(-0.5, 0.5)],
     "estimation.initial_phase_error": [Range(-math.pi, math.pi)],
+    "estimation.initial_harmonics_error": [Range(-0.5, 0.5)],
     # The sea (docs/deck.md): the steepness 2π·Hs/(g·Tp²) ≤ 1/15 caps Hs at short Tp, so
     # each edge is taken where the other field leaves it reachable (the cap: test_sea_state).
     "sea.significant_height": [Range(0.0, 8.0, lo_open=True, context={"sea.peak_period": 10.0})],

@@ -157,8 +157,8 @@ def test_the_belief_converges_to_a_known_sine_and_never_reads_ahead():
     for k in range(n):
         t = k * dt
         belief, sampling = plate_belief.believe(design, est_rec, est, sampling, samples,
-                                                model.rows, model.estimate_out, NO_OFFSETS, w, t, dt, k,
-                                                G)
+                                                model.rows, model.estimate_out, NO_OFFSETS, w, t,
+                                                dt, k, G)
         assert sampling.last_time <= t + 1e-12          # causal
     assert belief.amplitude == pytest.approx(A, rel=2e-3)
     assert belief.period == pytest.approx(T, rel=2e-3)
@@ -248,7 +248,8 @@ def test_the_transverse_state_is_the_reference_controllers(case1, design1):
         meas = np.array(case1.initial_state.as_tuple()) + rng.normal(0, 0.05, 12)
         belief, _ = plate_belief.believe(rec.design, rec.estimator, np.empty(12),
                                          plate_belief.Sampling(0, 0.0), rec.samples,
-                                         rec.plate_rows, rec.estimate_out, NO_OFFSETS, w, t, 0.001, 0, G)
+                                         rec.plate_rows, rec.estimate_out, NO_OFFSETS, w, t,
+                                         0.001, 0, G)
         st, seg = supervisor.start(rec.plan)
         _, _, guide = supervisor.supervise(rec.lock, rec.plan, rec.shape, rec.series, rec.deck,
                                            rec.deck_table, st, seg,

@@ -350,7 +350,8 @@ def test_the_step_from_zeta_to_the_inputs_is_the_reference_controllers(case1, de
         meas = np.array(sc.initial_state.as_tuple()) + rng.normal(0, 0.05, 12)
         belief, _ = plate_belief.believe(rec.design, rec.estimator, np.empty(12),
                                          plate_belief.Sampling(0, 0.0), rec.samples,
-                                         rec.plate_rows, rec.estimate_out, NO_OFFSETS, w, t, 0.001, 0, G)
+                                         rec.plate_rows, rec.estimate_out, NO_OFFSETS, w, t,
+                                         0.001, 0, G)
         guide = _plan_guide(AltitudePlan.from_task(sc.task), t, belief)
         c, f2, w_time = transverse.transverse_state(
             rec.controller, rec.design, rec.lock, rec.shape, rec.series, False, belief, guide,
@@ -448,7 +449,8 @@ def test_zeta_with_the_altitude_fed_forward_on_the_ramp_is_the_reference_control
             meas[5] -= math.pi / 2           # near the pitch family's ψ = 0
         belief, _ = plate_belief.believe(rec.design, rec.estimator, np.empty(12),
                                          plate_belief.Sampling(0, 0.0), rec.samples,
-                                         rec.plate_rows, rec.estimate_out, NO_OFFSETS, w, t, 0.001, 0, G)
+                                         rec.plate_rows, rec.estimate_out, NO_OFFSETS, w, t,
+                                         0.001, 0, G)
         guide = _plan_guide(plan, t, belief)
         transverse.transverse_state(rec.controller, rec.design, rec.lock, rec.shape,
                                     rec.series, False, belief, guide, meas, np.zeros(3), G,
@@ -1183,8 +1185,8 @@ def test_without_estimation_the_belief_is_the_designs_and_start_touches_nothing(
     w = 2 * math.pi / 5.0
     sampling = plate_belief.Sampling(3, 1.25)
     b, back = plate_belief.believe(design, off, np.empty(12), sampling, np.zeros(0),
-                                   np.zeros((0, 5)), np.zeros((0, 3)), NO_OFFSETS, w, 7.5, 0.001, 7500,
-                                   G)
+                                   np.zeros((0, 5)), np.zeros((0, 3)), NO_OFFSETS, w, 7.5,
+                                   0.001, 7500, G)
     assert back == sampling
     assert b[:6] == (w, 5.0, 0.16, 0.5, pytest.approx(w * 7.5 + 0.3, rel=1e-15), False)
 

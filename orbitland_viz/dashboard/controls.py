@@ -258,6 +258,10 @@ def field_specs() -> dict[str, tuple[FieldSpec, ...]]:
             _number("estimation.initial_amplitude_error", "first guess error of A (×)", 0.01),
             _number("estimation.initial_phase_error", "first guess error of ϑ (°)", 1.0,
                     to_gui=_deg, from_gui=_rad),
+            _number("estimation.initial_harmonics_error", "first guess error of A_k/A (×)",
+                    0.01, "The controller's guess of each harmonic's ratio to the "
+                    "fundamental is (1 + this)×; along x its constraint is designed for "
+                    "that shape and flies the shape it estimates."),
         ),
         "Gains": (
             *(_number(f"gains.gamma[{i}]", f"Γ v{i + 1}", 1e-4, "Diagonal of Γ in (20).",

@@ -39,7 +39,7 @@ from .lateral_axis import LateralAxis
 from .measurement import Measurement
 from .observer import NO_OBSERVER, DisturbanceObserver
 from .plant import Plant
-from .plate_belief import DesignPlate, PlateEstimator, PlateModel
+from .plate_belief import NO_SHAPE_GAINS, DesignPlate, PlateEstimator, PlateModel
 from .records import Controller, LoopRecords, Workspace
 from .supervisor import PhaseLock, Plan
 
@@ -64,7 +64,7 @@ def records(scenario: Scenario, design, plate: PlateModel | None = None, *,
                        form, phase_lock(scenario), plan(scenario.task), controller(scenario),
                        body, deck, noise, design.gain_table, series, plate.samples,
                        plate.rows, plate.periods, plate.amplitudes, plate.tables,
-                       plate.estimate_out, wind, deck_table, deck_surface_table,
+                       plate.shape_gains, plate.estimate_out, wind, deck_table, deck_surface_table,
                        lateral_rows(scenario), lateral_belief.table(scenario))
 
 
@@ -135,7 +135,9 @@ def plate_model(scenario: Scenario, fam: DesignFamily, n_steps: int) -> PlateMod
     rows = shape_rows(p.harmonics, p.amplitude, p.phase, scenario)
     return PlateModel(True, samples, h, prm.r, prm.q_ab, prm.q_w, a0, 2 * math.pi / t0, ph0,
                       fam.periods, fam.amplitudes, fam.tables,
-                      np.full((n_steps + 1, 3), np.nan), rows)
+                      np.full((n_steps + 1, 3), np.nan), rows,
+                      np.array(fam.shape_tables, dtype=float) if fam.shape_tables.shape[0]
+                      else NO_SHAPE_GAINS)
 
 
 def disabled_plate_model() -> PlateModel:

@@ -60,6 +60,7 @@ def closed_loop(x0, rec, work, out):
     samples, periods, amplitudes, plate_rows = (rec.samples, rec.periods, rec.amplitudes,
                                                 rec.plate_rows)
     tables, estimate_out, deck_table = rec.tables, rec.estimate_out, rec.deck_table
+    shape_gains = rec.shape_gains
     deck_surface, y_belief = rec.deck_surface, rec.lateral_belief
     t_out, state_out, zeta_out, input_out, zref_out, landing_out = out
     dt, g, estimated = task.dt, task.g, plate.enabled
@@ -100,8 +101,9 @@ def closed_loop(x0, rec, work, out):
         ff = lateral_axis.feed_forward(ctrl.lateral, y_rows, y_belief, k, belief.omega, ts,
                                        meas, observed, d_hat[1], zeta, force)
         if estimated:
-            modified_lqr.family_rows(periods, amplitudes, tables, frac, belief.period,
-                                     belief.amplitude, rows, tmp_rows)
+            modified_lqr.family_rows(periods, amplitudes, tables, shape_gains, offsets,
+                                     design.period, frac, belief.period, belief.amplitude,
+                                     rows, tmp_rows)
         else:
             modified_lqr.gain_rows(table, ts, belief.period, rows)
         trg = tr if sensor.exact else trig(meas[3], meas[4], meas[5])

@@ -89,10 +89,12 @@ def grid_weight(grid: np.ndarray, x: float) -> tuple[int, float]:
 
 @helper
 def family_rows(periods: np.ndarray, amplitudes: np.ndarray, tables: np.ndarray,
-                frac: float, period: float, amplitude: float, out: np.ndarray,
-                tmp: np.ndarray) -> None:
+                shape_gains: np.ndarray, offsets: np.ndarray, period0: float, frac: float,
+                period: float, amplitude: float, out: np.ndarray, tmp: np.ndarray) -> None:
     """The gain rows at orbit phase fraction ``frac`` ∈ [0, 1), bilinear over the design
-    family in (T, A) (docs/estimation.md measures the error of this interpolation)."""
+    family in (T, A) (docs/estimation.md measures the error of this interpolation); with
+    harmonics along x, plus Σ δc_j ∂R/∂c_j at the estimated shape's ``offsets``, the
+    derivatives ``shape_gains`` tabulated over the start period ``period0``."""
     i, fi = grid_weight(periods, period)
     j, fj = grid_weight(amplitudes, amplitude)
     nt = periods.shape[0]
@@ -113,6 +115,10 @@ def family_rows(periods: np.ndarray, amplitudes: np.ndarray, tables: np.ndarray,
             gain_rows(tables[ii, jj], frac * p_i, p_i, tmp)
             for c in range(out.shape[0]):
                 out[c] += wi * wj * tmp[c]
+    for k in range(shape_gains.shape[0]):
+        gain_rows(shape_gains[k], frac * period0, period0, tmp)
+        for c in range(out.shape[0]):
+            out[c] += offsets[k] * tmp[c]
 
 
 @stage

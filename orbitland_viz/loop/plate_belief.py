@@ -42,8 +42,9 @@ class DesignPlate(NamedTuple):
 
 
 #: the rows of a sine: no harmonics (shared; writable, as every array the loop is
-#: specialized for)
+#: specialized for), and no shape for the gains to follow
 NO_ROWS = np.zeros((0, 5))
+NO_SHAPE_GAINS = np.zeros((0, 1, 1))
 
 
 class PlateModel(NamedTuple):
@@ -76,6 +77,9 @@ class PlateModel(NamedTuple):
     #: harmonics along x, (m, 5): the first guess (k, A_k, ϑ_k) and the design's shape
     #: (ρ_k cos χ_k, ρ_k sin χ_k) (estimation.shape_rows); (0, 5) for a sine
     rows: np.ndarray = NO_ROWS
+    #: (2m, n, cols) the gain table's derivative along each shape coordinate
+    #: (estimation.shape_gain_tables); (0, 1, 1) for a sine
+    shape_gains: np.ndarray = NO_SHAPE_GAINS
 
 
 class PlateEstimator(NamedTuple):

@@ -96,6 +96,8 @@ class LoopRecords(NamedTuple):
     periods: np.ndarray
     amplitudes: np.ndarray
     tables: np.ndarray
+    #: (2m, n, cols) the gains' derivative along the shape (PlateModel.shape_gains)
+    shape_gains: np.ndarray
     estimate_out: np.ndarray
     #: (n_steps + 1, 3) the air's velocity, or (0, 3) without wind
     wind: np.ndarray

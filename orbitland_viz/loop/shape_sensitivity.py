@@ -2,17 +2,17 @@
 tables the loop reads to fly the shape its filter estimates (docs/estimation.md, "Flying
 the estimated shape"). Plain numpy, run once per guessed shape.
 
-The shape of x's motion λ*(t) = A_λ sin(ωt + ϑ_λ) + Σ A_k sin(kωt + ϑ_k) is the vector of
-the harmonics' complex ratios c_k = ρ_k e^{iχ_k}, ρ_k = A_k/A_λ, χ_k = ϑ_k − kϑ_λ, taken as
-2m real coordinates (ρ_k cos χ_k, ρ_k sin χ_k), the estimator's own (plate_estimator). The
-inverse design (inverse_constraint.realize, docs/harmonics.md) maps a shape to the rows
-the loop reads: S, DS, DDS, H and Q in u = (λ − centre)/radius on the orbit's own [−1, 1],
-the sine sums TAU(θ) and THETA(arg), and the scalars centre, radius, t_min and the
-continuation's width. Each is a smooth function of c at a fixed u (or angle): the turning
-points always sit at u = ±1, so the derivative at fixed u has no edge that moves. The
-derivative ∂F/∂c_j is a central difference of two inverse designs, c ± h e_j, tabulated on
-the panels of the base design (the same u and angle panels, so the loop evaluates it with
-the base's panel and local coordinate). The flown shape is then
+The shape c of x's motion is the harmonics' complex ratios to the fundamental
+(:mod:`orbitland_viz.plate_shape`), the estimator's own coordinates. The inverse design
+(inverse_constraint.realize, docs/harmonics.md) maps a shape to the rows the loop reads: S,
+DS, DDS, H and Q in u = (λ − centre)/radius on the orbit's own [−1, 1], the sine sums TAU(θ)
+and THETA(arg), and the scalars centre, radius, t_min and the continuation's width. Each is
+a smooth function of c at a fixed u (or angle): the turning points always sit at u = ±1, so
+the derivative at fixed u has no edge that moves. The derivative ∂F/∂c_j is a central
+difference of two inverse designs, c ± h e_j, tabulated on the panels of the base design
+(the same u and angle panels, so the loop evaluates it with the base's panel and local
+coordinate).
+The flown shape is then
 
     F(c + δc) ≈ F(c) + Σ_j δc_j ∂F/∂c_j,
 
@@ -31,38 +31,17 @@ import numpy as np
 from numpy.polynomial import chebyshev as C
 
 from .. import inverse_constraint
+from ..plate_shape import STEP_FLOOR, coordinates, harmonics_of
 from . import series_tables
 
 #: Central-difference step, as a fraction of the harmonic's ratio ρ_k (at least of
-#: STEP_FLOOR): small enough that the O(h²) truncation is far below the first order's own
-#: O(δc²) error, large enough that the inverse design's round-off (its fit, ~1e-12 m²/s²)
-#: divided by h stays ~1e-9.
+#: plate_shape.STEP_FLOOR): small enough that the O(h²) truncation is far below the first
+#: order's own O(δc²) error, large enough that the inverse design's round-off (its fit,
+#: ~1e-12 m²/s²) divided by h stays ~1e-9.
 STEP = 1e-3
-STEP_FLOOR = 0.01
-#: Per step: the scalars' order in the block's last row.
+#: The scalars' order in a block's last row.
 CENTRE, RADIUS, T_MIN, BLEND = range(4)
 SCALARS = 4
-
-
-def coordinates(amplitude: float, phase: float,
-                harmonics: Sequence[tuple[int, float, float]]) -> np.ndarray:
-    """(2m,) the shape c of the harmonic rows (k, A_k, ϑ_k) of a fundamental A_λ at ϑ_λ:
-    ρ_k cos χ_k, ρ_k sin χ_k per row."""
-    out = []
-    for k, a_k, ph_k in harmonics:
-        rho, chi = a_k / amplitude, ph_k - k * phase
-        out += [rho * math.cos(chi), rho * math.sin(chi)]
-    return np.array(out, dtype=float)
-
-
-def harmonics_of(amplitude: float, phase: float, orders: Sequence[int],
-                 coords: np.ndarray) -> tuple[tuple[int, float, float], ...]:
-    """The rows (k, A_k, ϑ_k) whose shape is ``coords`` (the inverse of :func:`coordinates`)."""
-    rows = []
-    for i, k in enumerate(orders):
-        x, y = float(coords[2 * i]), float(coords[2 * i + 1])
-        rows.append((int(k), amplitude * math.hypot(x, y), k * phase + math.atan2(y, x)))
-    return tuple(rows)
 
 
 def constraint_rows(real: inverse_constraint.Realization) -> tuple[np.ndarray, ...]:
