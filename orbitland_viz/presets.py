@@ -101,6 +101,11 @@ def wave_shaped_plate() -> Scenario:
     return _with(paper_case1(), {**WAVE, "control.landing": "phase-locked"})
 
 
+def wave_shaped_plate_estimated() -> Scenario:
+    return _with(wave_shaped_plate(), {"estimation.enabled": True,
+                                       "estimation.initial_harmonics_error": -0.5})
+
+
 def gusty_wind_observer() -> Scenario:
     return _with(paper_case1(), {**GUSTY, "control.landing": "phase-locked",
                                  "control.lateral": "stabilized",
@@ -241,6 +246,15 @@ PRESETS: dict[str, Preset] = {
         "t = 48.28 s, 0.0 cm from the centre, at the orbit's minimum where orbit and plate "
         "agree.",
         wave_shaped_plate),
+    "wave-shaped-plate-estimated": Preset(
+        "The wave-shaped plate, its shape guessed wrong",
+        "The wave-shaped plate known only through its samples, and the controller's first "
+        "guess of its second harmonic is half its size (Drift & estimation → first guess "
+        "error of A_k/A = -0.5). It designs its constraint and gains for the guessed shape, "
+        "estimates the true one online and flies it (docs/estimation.md, \"Flying the "
+        "estimated shape\"); in Touchdown: landed at t = 48.16 s, 0.1 cm from the centre. Flying the "
+        "guessed shape unchanged it would land 3.2 cm off.",
+        wave_shaped_plate_estimated),
     "gusty-wind-observer": Preset(
         "Wind, gusts and model errors, with the disturbance observer",
         "The plant differs from the model (Uncertainty: +10 % mass, +20 % inertia, +5 % "

@@ -20,7 +20,7 @@ from orbitland_viz.scenario import Scenario
 
 TEACHING = ("paper-far-start", "phase-locked-far-start", "printed-kappa2", "lateral-noise",
             "sideways-plate", "drifting-plate-estimated", "wave-shaped-plate",
-            "gusty-wind-observer", "rigid-body", "heaving-deck", "ship-deck-ss3",
+            "wave-shaped-plate-estimated", "gusty-wind-observer", "rigid-body", "heaving-deck", "ship-deck-ss3",
             "ship-deck-ss4")
 TABS = ("Plots", "Phase", "Design", "Touchdown", "Basin", "Robustness", "Share")
 
@@ -196,6 +196,29 @@ def test_wave_shaped_plate(runs):
     quotes("wave-shaped-plate", f"{p.amplitude:g} sin(ωt + π/4) + {a:g} sin({k}ωt + {ph:g})",
            f"|λ_orbit − λ*| max = {d['residual_x']:.3f} m",
            f"t = {r.metrics.touchdown.time:.2f} s", cm(offset(r)))
+
+
+def test_wave_shaped_plate_estimated(runs, monkeypatch):
+    """The guess of the shape is the lesson's, and flying the guessed shape unchanged (the
+    constraint's offsets dropped, loop.build.flown_constraint) lands where it says."""
+    from orbitland_viz.loop import build
+
+    r = landed(runs("wave-shaped-plate-estimated"))
+    e = r.scenario.estimation
+    assert e.enabled and r.scenario.platform.harmonics == presets.get(
+        "wave-shaped-plate").platform.harmonics
+    orig = build.flown_constraint
+
+    def guessed(scenario, plate):
+        form, series = orig(scenario, plate)
+        return form._replace(terms=0), series
+
+    monkeypatch.setattr(build, "flown_constraint", guessed)
+    fixed = ov.run(r.scenario)
+    assert offset(fixed) > 5 * offset(r)
+    quotes("wave-shaped-plate-estimated", f"A_k/A = {e.initial_harmonics_error:g}",
+           f"t = {r.metrics.touchdown.time:.2f} s", cm(offset(r)),
+           f"land {cm(offset(fixed))} off")
 
 
 def test_gusty_wind_observer(runs):
