@@ -252,8 +252,8 @@ PRESETS: dict[str, Preset] = {
         "guess of its second harmonic is half its size (Drift & estimation → first guess "
         "error of A_k/A = -0.5). It designs its constraint and gains for the guessed shape, "
         "estimates the true one online and flies it (docs/estimation.md, \"Flying the "
-        "estimated shape\"); in Touchdown: landed at t = 48.16 s, 0.1 cm from the centre. Flying the "
-        "guessed shape unchanged it would land 3.2 cm off.",
+        "estimated shape\"); in Touchdown: landed at t = 48.16 s, 0.1 cm from the "
+        "centre. Flying the guessed shape unchanged it would land 3.2 cm off.",
         wave_shaped_plate_estimated),
     "gusty-wind-observer": Preset(
         "Wind, gusts and model errors, with the disturbance observer",

@@ -158,12 +158,31 @@ class ShapeAt(NamedTuple):
 NO_SHAPE_AT = ShapeAt(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
+@stage
+def x_rows(series, row, v):
+    """The five rows S … Q of the x table's ``row`` at the panel's local coordinate v:
+    their short Clenshaw recurrences interleaved in one pass, so the processor runs them
+    side by side."""
+    s1 = s2 = d1 = d2 = e1 = e2 = h1 = h2 = q1 = q2 = 0.0
+    v2 = 2.0 * v
+    for m in range(DEGREE, 0, -1):
+        c = X_ROWS * m
+        s1, s2 = v2 * s1 - s2 + series[row, c + S], s1
+        d1, d2 = v2 * d1 - d2 + series[row, c + DS], d1
+        e1, e2 = v2 * e1 - e2 + series[row, c + DDS], e1
+        h1, h2 = v2 * h1 - h2 + series[row, c + H], h1
+        q1, q2 = v2 * q1 - q2 + series[row, c + Q], q1
+    return (v * s1 - s2 + series[row, S], v * d1 - d2 + series[row, DS],
+            v * e1 - e2 + series[row, DDS], v * h1 - h2 + series[row, H],
+            v * q1 - q2 + series[row, Q])
+
+
 @helper
 def at(shape, series, x):
     """The :class:`ShapeAt` of λ = x, from the table of u's panel (series_tables: within
-    1e-13 of each global series' largest value): the five rows' short Clenshaw
-    recurrences interleaved in one pass, so the processor runs them side by side; scaled
-    by α, β (:class:`ConstraintShape`; 1, 1: the design's own, bit for bit)."""
+    1e-13 of each global series' largest value, :func:`x_rows`), plus the flown shape's
+    offsets times their tables on the same panel (``terms`` > 0); scaled by α, β
+    (:class:`ConstraintShape`; 1, 1: the design's own, bit for bit)."""
     a, b = shape.alpha, shape.beta
     u = (x - a * shape.centre) / (a * shape.radius)
     uc = min(max(u, -1.0), 1.0)
@@ -174,35 +193,17 @@ def at(shape, series, x):
     row = shape.x_row0 + j
     end = X_ROWS * (DEGREE + 1)
     v = (uc - series[row, end]) * series[row, end + 1]
-    s1 = s2 = d1 = d2 = e1 = e2 = h1 = h2 = q1 = q2 = 0.0
-    v2 = 2.0 * v
-    for m in range(DEGREE, 0, -1):
-        c = X_ROWS * m
-        s1, s2 = v2 * s1 - s2 + series[row, c + S], s1
-        d1, d2 = v2 * d1 - d2 + series[row, c + DS], d1
-        e1, e2 = v2 * e1 - e2 + series[row, c + DDS], e1
-        h1, h2 = v2 * h1 - h2 + series[row, c + H], h1
-        q1, q2 = v2 * q1 - q2 + series[row, c + Q], q1
-    sv, dv = v * s1 - s2 + series[row, S], v * d1 - d2 + series[row, DS]
-    ev, hv, qv = (v * e1 - e2 + series[row, DDS], v * h1 - h2 + series[row, H],
-                  v * q1 - q2 + series[row, Q])
-    if shape.terms > 0:
+    sv, dv, ev, hv, qv = x_rows(series, row, v)
+    if shape.terms > 0:     # the flown shape's offsets (flown), on the same panel
         for i in range(shape.terms):
             d = shape.offsets[i]
             r = shape.sens_row0 + i * (shape.x_panels + shape.angle_panels + 1) + j
-            s1 = s2 = d1 = d2 = e1 = e2 = h1 = h2 = q1 = q2 = 0.0
-            for m in range(DEGREE, 0, -1):
-                c = X_ROWS * m
-                s1, s2 = v2 * s1 - s2 + series[r, c + S], s1
-                d1, d2 = v2 * d1 - d2 + series[r, c + DS], d1
-                e1, e2 = v2 * e1 - e2 + series[r, c + DDS], e1
-                h1, h2 = v2 * h1 - h2 + series[r, c + H], h1
-                q1, q2 = v2 * q1 - q2 + series[r, c + Q], q1
-            sv += d * (v * s1 - s2 + series[r, S])
-            dv += d * (v * d1 - d2 + series[r, DS])
-            ev += d * (v * e1 - e2 + series[r, DDS])
-            hv += d * (v * h1 - h2 + series[r, H])
-            qv += d * (v * q1 - q2 + series[r, Q])
+            ds_, dd_, de_, dh_, dq_ = x_rows(series, r, v)
+            sv += d * ds_
+            dv += d * dd_
+            ev += d * de_
+            hv += d * dh_
+            qv += d * dq_
     return ShapeAt((u - uc) * shape.radius * a, sv * (a * b), dv * b, ev * (b / a),
                    hv * (a * a * b), qv * b)
 
