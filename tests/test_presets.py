@@ -20,8 +20,8 @@ from orbitland_viz.scenario import Scenario
 
 TEACHING = ("paper-far-start", "phase-locked-far-start", "printed-kappa2", "lateral-noise",
             "sideways-plate", "drifting-plate-estimated", "wave-shaped-plate",
-            "wave-shaped-plate-estimated", "gusty-wind-observer", "rigid-body", "heaving-deck", "ship-deck-ss3",
-            "ship-deck-ss4")
+            "wave-shaped-plate-estimated", "gusty-wind-observer", "rigid-body", "heaving-deck",
+            "ship-deck-ss3", "ship-deck-ss4")
 TABS = ("Plots", "Phase", "Design", "Touchdown", "Basin", "Robustness", "Share")
 
 
