@@ -40,10 +40,14 @@ PRIOR_AMPLITUDE_REL = 0.5
 #: A harmonic's prior amplitude is at least this fraction of the fundamental's
 HARMONIC_PRIOR_FLOOR = 0.1
 #: The flown shape's offset from the designed one stays within this many times the
-#: designed ratio |c_k| (floored at HARMONIC_PRIOR_FLOOR): initial_harmonics_error in
-#: [−0.5, 0.5] puts the true ratio within [2/3, 2] of the guessed, an offset of at most
-#: |c_k| (shape_offsets)
-SHAPE_TRUST = 1.0
+#: designed ratio |c_k| (shape_offsets): initial_harmonics_error in [−0.5, 0.5] puts the
+#: true ratio within [2/3, 2] of the guessed, an offset of at most |c_k|, and the filter's
+#: noise needs a margin beyond it. The first order is taken about c_k, so it is not
+#: trusted much farther ...
+SHAPE_TRUST = 1.25
+#: ... except by this floor, for a small harmonic: the filter's noise on a ratio (σ ≈ 0.005
+#: at σ = 1 cm on A_λ = 0.5 m) stays well inside it
+SHAPE_TRUST_FLOOR = 0.02
 #: ... and follows the filter's through a low-pass of this many periods: the shape of a
 #: plate does not change (the drift scales it whole), while the filter's harmonics wander
 #: with its noise (σ ~5 % of ρ_k at σ = 1 cm); flown unsmoothed, each wobble of the shape
@@ -307,9 +311,9 @@ def shape_offsets(est, shape, gain, out):
 
     With z_1 = b + i a = Â e^{iφ̂} and z_k = b_k + i a_k the estimate's ratio is
     ĉ_k = z_k e^{−ikφ̂}/Â (ρ̂_k = Â_k/Â, χ̂_k = φ̂_k − kφ̂: a plate shifted in time keeps
-    it), and δc = ĉ_k − c_k, shortened to at most SHAPE_TRUST·max(|c_k|,
-    HARMONIC_PRIOR_FLOOR), the first order's trust region (a filter still settling can
-    swing its harmonics far)."""
+    it), and δc = ĉ_k − c_k, shortened to at most max(SHAPE_TRUST·|c_k|,
+    SHAPE_TRUST_FLOOR), the first order's trust region (a filter still settling can swing
+    its harmonics far)."""
     a_hat = math.hypot(est[0], est[1])
     ph = math.atan2(est[0], est[1])
     for i in range(shape.shape[0]):
@@ -320,7 +324,7 @@ def shape_offsets(est, shape, gain, out):
             a_k, b_k = est[3 + 2 * i], est[4 + 2 * i]
             dx = (b_k * ca + a_k * sa) / a_hat - shape[i, 3]
             dy = (a_k * ca - b_k * sa) / a_hat - shape[i, 4]
-            lim = SHAPE_TRUST * max(math.hypot(shape[i, 3], shape[i, 4]), HARMONIC_PRIOR_FLOOR)
+            lim = max(SHAPE_TRUST * math.hypot(shape[i, 3], shape[i, 4]), SHAPE_TRUST_FLOOR)
             r = math.hypot(dx, dy)
             if r > lim:
                 dx *= lim / r

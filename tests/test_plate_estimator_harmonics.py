@@ -203,7 +203,7 @@ def _shape_rows(c):
 def test_the_shape_offsets_are_the_estimated_ratios_less_the_designed():
     """δc_k = z_k e^{−ikφ̂}/Â − c_k: zero for the designed shape at any scale and phase (a
     plate scaled or shifted in time keeps its shape), the perturbation itself for a state
-    whose ratios differ by a known δ, cut to SHAPE_TRUST·max(|c_k|, floor) past it, and
+    whose ratios differ by a known δ, cut to max(SHAPE_TRUST·|c_k|, floor) past it, and
     followed through the low-pass out ← out + g(δc − out) from the guess (out = 0)."""
     c = _designed()
     rows = _shape_rows(c)
@@ -218,7 +218,7 @@ def test_the_shape_offsets_are_the_estimated_ratios_less_the_designed():
     # past the trust region: the direction kept, the length cut
     far = np.array([3.0 * c[0], -0.5 * c[1]])
     pe.shape_offsets(_state(1.0, 0.3, c + far), rows, 1.0, out)
-    lim = pe.SHAPE_TRUST * np.maximum(np.abs(c), pe.HARMONIC_PRIOR_FLOOR)
+    lim = np.maximum(pe.SHAPE_TRUST * np.abs(c), pe.SHAPE_TRUST_FLOOR)
     got = out[0::2] + 1j * out[1::2]
     np.testing.assert_allclose(np.abs(got), np.minimum(np.abs(far), lim), rtol=1e-12)
     np.testing.assert_allclose(np.angle(got), np.angle(far), atol=1e-12)
