@@ -1067,13 +1067,14 @@ def guessed_platform(s: Scenario) -> Platform:
 
 
 def _check_guessed_shape(s: Scenario) -> None:
-    """The guessed shape must be a plate the controller can design for (one maximum and
-    one minimum per period, the tilt cap, the phase lock's turning points)."""
+    """The guessed shape must be a plate the controller can design for: the scenario with
+    the guessed plate (and no shape error of its own) must pass every check, one maximum
+    and one minimum per period, the tilt caps (with the phase lock's ε_max), the phase
+    lock's turning points and the deck's clearance."""
     e = s.estimation.initial_harmonics_error
     try:
-        p = guessed_platform(s)
-        if s.control.landing == "phase-locked":
-            _check_turning_points(p, phase_locked=True)
+        dataclasses.replace(s, platform=guessed_platform(s), estimation=dataclasses.replace(
+            s.estimation, initial_harmonics_error=0.0))
     except ScenarioError as exc:
         raise ScenarioError(
             "estimation.initial_harmonics_error", e,

@@ -249,3 +249,18 @@ def test_the_family_read_adds_the_gains_shape_derivative_at_the_offsets():
         want = want + offsets[k] * tmp
     np.testing.assert_allclose(out, want, rtol=1e-14, atol=1e-15)
     assert not np.allclose(out, base)
+
+
+def test_the_guessed_shape_must_keep_the_phase_locks_tilt_margin():
+    """The guessed plate is checked as a whole scenario: a second harmonic the phase lock
+    can modulate (A_2 = 0.065 m, T = 2.5 s) but whose guess 1.5x as large would tilt past
+    30° at ε_max is refused by the shape error's field, naming the lock's limit."""
+    plate = Platform(period=2.5, amplitude=0.4, harmonics=((2, 0.065, 1.0),))
+    locked = ov.Control(landing="phase-locked")
+    ov.Scenario(platform=plate, control=locked,
+                estimation=ov.Estimation(enabled=True))
+    with pytest.raises(ScenarioError) as e:
+        ov.Scenario(platform=plate, control=locked,
+                    estimation=ov.Estimation(enabled=True, initial_harmonics_error=0.5))
+    assert e.value.path == "estimation.initial_harmonics_error"
+    assert "control.lock_max_modulation" in str(e.value) and "30°" in str(e.value)
