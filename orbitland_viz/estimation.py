@@ -33,6 +33,7 @@ from . import deck_motion, plate_motion, plate_shape
 from .scenario import (
     MAX_TILT_DEG,
     Scenario,
+    guessed_harmonics,
     guessed_platform,
     nu_from_period,
     replace_unvalidated,
@@ -75,11 +76,9 @@ def shape_rows(rows, amplitude: float, phase: float, scenario: Scenario) -> np.n
     c_k = (ρ_k cos χ_k, ρ_k sin χ_k) with ρ_k = A_k(1 + e_H)/A_λ (the guessed shape,
     :func:`~orbitland_viz.scenario.guessed_platform`) and χ_k = ϑ_k − kϑ_λ. The loop flies
     the estimated shape as offsets from c_k (docs/estimation.md)."""
-    r = np.array(rows, dtype=float).reshape(-1, 3)
-    rho = r[:, 1] * (1.0 + scenario.estimation.initial_harmonics_error) / amplitude
-    chi = r[:, 2] - r[:, 0] * phase
-    return np.column_stack([first_guess_rows(rows, amplitude, phase, scenario),
-                            rho * np.cos(chi), rho * np.sin(chi)])
+    c = plate_shape.coordinates(amplitude, phase, guessed_harmonics(
+        rows, scenario.estimation.initial_harmonics_error)).reshape(-1, 2)
+    return np.column_stack([first_guess_rows(rows, amplitude, phase, scenario), c])
 
 
 def sensor_samples(scenario: Scenario, truth: Callable[[np.ndarray], np.ndarray],
@@ -223,21 +222,13 @@ def shape_gain_tables(scenario: Scenario, design: Callable[[Scenario], object]
     p = guessed_platform(scenario)
     if not p.harmonics:
         return NO_SHAPE_TABLES
-    c0 = plate_shape.coordinates(p.amplitude, p.phase, p.harmonics)
-    orders = [int(k) for k, _, _ in p.harmonics]
     still = dataclasses.replace(p, period_rate=0.0, amplitude_rate=0.0)
     out = []
-    for j in range(c0.size):
-        rho = math.hypot(c0[2 * (j // 2)], c0[2 * (j // 2) + 1])
-        h = GAIN_SHAPE_STEP * max(rho, plate_shape.STEP_FLOOR)
-        pair = []
-        for sign in (1.0, -1.0):
-            c = c0.copy()
-            c[j] += sign * h
-            rows = plate_shape.harmonics_of(p.amplitude, p.phase, orders, c)
-            pair.append(design(_node(scenario, dataclasses.replace(still, harmonics=rows)))
-                        .gain_table)
-        out.append((pair[0] - pair[1]) / (2.0 * h))
+    for h, plus, minus in plate_shape.central_steps(p.amplitude, p.phase, p.harmonics,
+                                                    GAIN_SHAPE_STEP):
+        r_plus, r_minus = (design(_node(scenario, dataclasses.replace(still, harmonics=rows)))
+                           .gain_table for rows in (plus, minus))
+        out.append((r_plus - r_minus) / (2.0 * h))
     return np.array(out)
 
 

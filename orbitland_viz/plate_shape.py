@@ -11,7 +11,7 @@ sensitivities are taken along (loop.shape_sensitivity, estimation.shape_gain_tab
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 
@@ -39,3 +39,22 @@ def harmonics_of(amplitude: float, phase: float, orders: Sequence[int],
         x, y = float(coords[2 * i]), float(coords[2 * i + 1])
         rows.append((int(k), amplitude * math.hypot(x, y), k * phase + math.atan2(y, x)))
     return tuple(rows)
+
+
+def central_steps(amplitude: float, phase: float,
+                  harmonics: Sequence[tuple[int, float, float]], step: float
+                  ) -> Iterator[tuple[float, tuple, tuple]]:
+    """For each shape coordinate c_j of ``harmonics`` (2 per row, in :func:`coordinates`'
+    order): (h, the rows at c + h e_j, the rows at c − h e_j), h = ``step``·max(ρ_k,
+    STEP_FLOOR) with ρ_k the ratio of the coordinate's harmonic; a central difference
+    (f(plus) − f(minus))/(2h) is then ∂f/∂c_j."""
+    c0 = coordinates(amplitude, phase, harmonics)
+    orders = [int(k) for k, _, _ in harmonics]
+    for j in range(c0.size):
+        h = step * max(math.hypot(c0[2 * (j // 2)], c0[2 * (j // 2) + 1]), STEP_FLOOR)
+        sides = []
+        for sign in (1.0, -1.0):
+            c = c0.copy()
+            c[j] += sign * h
+            sides.append(harmonics_of(amplitude, phase, orders, c))
+        yield h, sides[0], sides[1]

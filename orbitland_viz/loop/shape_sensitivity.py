@@ -24,14 +24,13 @@ The scalars ν0 (ω²/g) and the orbit's time rate T/(2π) do not depend on the 
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.polynomial import chebyshev as C
 
 from .. import inverse_constraint
-from ..plate_shape import STEP_FLOOR, coordinates, harmonics_of
+from ..plate_shape import central_steps
 from . import series_tables
 
 #: Central-difference step, as a fraction of the harmonic's ratio ρ_k (at least of
@@ -94,18 +93,10 @@ def sensitivities(amplitude: float, period: float, phase: float,
                   angle_edges: np.ndarray) -> list[Sensitivity]:
     """One :class:`Sensitivity` per coordinate of the shape of ``harmonics`` (2 per row),
     by central differences of the inverse design (:data:`STEP`)."""
-    c0 = coordinates(amplitude, phase, harmonics)
-    orders = [int(k) for k, _, _ in harmonics]
     out = []
-    for j in range(c0.size):
-        rho = math.hypot(c0[2 * (j // 2)], c0[2 * (j // 2) + 1])
-        h = STEP * max(rho, STEP_FLOOR)
-        reals = []
-        for sign in (1.0, -1.0):
-            c = c0.copy()
-            c[j] += sign * h
-            reals.append(inverse_constraint.realize(
-                amplitude, period, phase, harmonics_of(amplitude, phase, orders, c)))
+    for h, plus, minus in central_steps(amplitude, phase, harmonics, STEP):
+        reals = [inverse_constraint.realize(amplitude, period, phase, rows)
+                 for rows in (plus, minus)]
         rows = _difference(constraint_rows(reals[0]), constraint_rows(reals[1]), h)
         scal = (scalars(reals[0]) - scalars(reals[1])) / (2.0 * h)
         out.append(Sensitivity(rows, scal, x_edges, angle_edges))
