@@ -16,7 +16,6 @@ import orbitland_viz as ov
 from orbitland_viz import deck_motion, estimation, inverse_constraint, plate_motion, plate_shape
 from orbitland_viz.loop import build
 from orbitland_viz.loop import constraint_shape as cs
-from orbitland_viz.loop import shape_sensitivity as ss
 from orbitland_viz.scenario import G, Platform, ScenarioError
 
 #: a harmonic in phase with the fundamental's turning points (a symmetric plate) and one
@@ -93,7 +92,7 @@ def test_a_time_reversed_offset_moves_the_symmetric_plate_at_second_order_only()
     x_sin = series[form.sens_row0 + block:form.sens_row0 + block + nx]
     assert np.max(np.abs(x_sin)) < 1e-6 * np.max(np.abs(x_cos))
     t_min_row = series[form.sens_row0 + 2 * block - 1]
-    assert abs(t_min_row[ss.T_MIN]) > 0.1
+    assert abs(t_min_row[cs.T_MIN]) > 0.1
     _, zero_big = _errors(p, np.array([0.0, 1.0]), 0.01)
     _, zero_small = _errors(p, np.array([0.0, 1.0]), 0.005)
     assert np.all(zero_small[:4] <= zero_big[:4] / 3.0)          # second order

@@ -239,7 +239,7 @@ def _estimated_shape(amplitude: float, period: float, phase: float, harmonics: t
     for j, d in enumerate(sens):
         r0 = base.shape[0] + j * block
         _lay_out(d.x, d.angle, series[r0:r0 + nx], series[r0 + nx:r0 + nx + na])
-        series[r0 + nx + na, :shape_sensitivity.SCALARS] = d.scalars
+        series[r0 + nx + na, :cs.SCALARS] = d.scalars
     return form._replace(terms=len(sens), sens_row0=int(base.shape[0])), series
 
 

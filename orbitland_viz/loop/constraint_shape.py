@@ -32,6 +32,9 @@ X_ROWS = 5
 #: :mod:`~orbitland_viz.loop.shape_sensitivity`), and their offsets when none are flown
 MAX_TERMS = 2 * MAX_HARMONICS
 NO_OFFSETS = (0.0,) * MAX_TERMS
+#: the columns of a sensitivity block's last row: ∂/∂c_j of the record's scalars
+CENTRE, RADIUS, T_MIN, BLEND = range(4)
+SCALARS = 4
 
 
 class ConstraintShape(NamedTuple):
@@ -96,10 +99,10 @@ def flown(shape, series, offsets, alpha, beta):
     for j in range(shape.terms):
         d = offsets[j]
         row = shape.sens_row0 + j * block + block - 1
-        centre += d * series[row, 0]
-        radius += d * series[row, 1]
-        t_min += d * series[row, 2]
-        blend += d * series[row, 3]
+        centre += d * series[row, CENTRE]
+        radius += d * series[row, RADIUS]
+        t_min += d * series[row, T_MIN]
+        blend += d * series[row, BLEND]
     o = offsets
     return ConstraintShape(shape.general, centre, radius, shape.lengths, shape.tau_rate,
                            t_min, shape.nu0, blend, alpha, beta, shape.x_row0,

@@ -31,6 +31,7 @@ from numpy.polynomial import chebyshev as C
 
 from .. import inverse_constraint
 from ..plate_shape import central_steps
+from . import constraint_shape as cs
 from . import series_tables
 
 #: Central-difference step, as a fraction of the harmonic's ratio ρ_k (at least of
@@ -38,9 +39,6 @@ from . import series_tables
 #: order's own O(δc²) error, large enough that the inverse design's round-off (its fit,
 #: ~1e-12 m²/s²) divided by h stays ~1e-9.
 STEP = 1e-3
-#: The scalars' order in a block's last row.
-CENTRE, RADIUS, T_MIN, BLEND = range(4)
-SCALARS = 4
 
 
 def constraint_rows(real: inverse_constraint.Realization) -> tuple[np.ndarray, ...]:
@@ -57,9 +55,13 @@ def constraint_rows(real: inverse_constraint.Realization) -> tuple[np.ndarray, .
 
 
 def scalars(real: inverse_constraint.Realization) -> np.ndarray:
-    """(SCALARS,) centre, radius, t_min and the continuation's width of a realization."""
+    """(constraint_shape.SCALARS,) centre, radius, t_min and the continuation's width of a
+    realization, in the columns that constraint_shape.flown reads."""
     t = real.tilt
-    return np.array([t.centre, t.radius, real.t_min, t.blend])
+    out = np.empty(cs.SCALARS)
+    out[cs.CENTRE], out[cs.RADIUS], out[cs.T_MIN], out[cs.BLEND] = (t.centre, t.radius,
+                                                                    real.t_min, t.blend)
+    return out
 
 
 def _difference(plus: Sequence[np.ndarray], minus: Sequence[np.ndarray], h: float
@@ -74,18 +76,17 @@ def _difference(plus: Sequence[np.ndarray], minus: Sequence[np.ndarray], h: floa
 
 
 class Sensitivity:
-    """∂/∂c_j of every row and scalar, for one coordinate j: ``x`` (5, panels, DEGREE + 1)
-    on the base's u panels, ``angle`` (2, panels, DEGREE + 1) on its angle panels,
-    ``scalars`` (SCALARS,), and the global rows themselves (``rows``, for checks)."""
+    """∂/∂c_j of every row and scalar, for one coordinate j, from the global rows' central
+    difference ``rows``: ``x`` (5, panels, DEGREE + 1) on the base's u panels, ``angle``
+    (2, panels, DEGREE + 1) on its angle panels, ``scalars`` (constraint_shape.SCALARS,)."""
 
     def __init__(self, rows: list[np.ndarray], scal: np.ndarray, x_edges: np.ndarray,
                  angle_edges: np.ndarray) -> None:
-        self.rows = rows
         self.scalars = scal
         self.x = np.array([series_tables.on_panels(f, x_edges)
-                           for f in series_tables.chebyshev_rows(rows[:5])])
+                           for f in series_tables.chebyshev_rows(rows[:cs.X_ROWS])])
         self.angle = np.array([series_tables.on_panels(f, angle_edges)
-                               for f in series_tables.sine_rows(rows[5:])])
+                               for f in series_tables.sine_rows(rows[cs.TAU:])])
 
 
 def sensitivities(amplitude: float, period: float, phase: float,
