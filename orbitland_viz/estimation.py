@@ -102,9 +102,9 @@ def measurements(scenario: Scenario) -> tuple[np.ndarray, float]:
                           SENSOR_STREAM)
 
 
-#: No harmonics along x: no shape for the gains to follow.
-NO_SHAPE_TABLES = np.zeros((0, 1, 1))
-NO_SHAPE_TABLES.flags.writeable = False
+def _no_shape_tables() -> np.ndarray:
+    """(0, 1, 1): no harmonics along x, no shape for the gains to follow."""
+    return np.zeros((0, 1, 1))
 
 
 @dataclass(frozen=True)
@@ -118,7 +118,7 @@ class DesignFamily:
     tables: np.ndarray           # (nT, nA, n, cols)
     phase: float
     elapsed: float               # s spent designing (cache hits count nothing)
-    shape_tables: np.ndarray = field(default_factory=lambda: NO_SHAPE_TABLES)
+    shape_tables: np.ndarray = field(default_factory=_no_shape_tables)
 
 
 def family_ranges(scenario: Scenario) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -217,11 +217,11 @@ def shape_gain_tables(scenario: Scenario, design: Callable[[Scenario], object]
     """(2m, n, cols): ∂R/∂c_j of the gain table along each shape coordinate c_j of x's
     harmonics (:mod:`~orbitland_viz.plate_shape`) at the start plate of the guessed shape,
     a central difference of two designs (``design``: pipeline.design, cached);
-    :data:`NO_SHAPE_TABLES` without harmonics along x. The same derivative serves every
+    (0, 1, 1) without harmonics along x. The same derivative serves every
     (T, A) of the family, to first order in both (docs/estimation.md)."""
     p = guessed_platform(scenario)
     if not p.harmonics:
-        return NO_SHAPE_TABLES
+        return _no_shape_tables()
     still = dataclasses.replace(p, period_rate=0.0, amplitude_rate=0.0)
     out = []
     for h, plus, minus in plate_shape.central_steps(p.amplitude, p.phase, p.harmonics,

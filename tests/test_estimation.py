@@ -13,14 +13,13 @@ import orbitland_viz as ov
 from orbitland_viz import estimation, plate_motion
 from orbitland_viz.loop import build, modified_lqr
 from orbitland_viz.loop.constraint_shape import MAX_TERMS
+from orbitland_viz.loop.plate_belief import NO_SHAPE_GAINS
 from orbitland_viz.scenario import Control, Estimation, Platform, Scenario, Task
 from orbitland_viz.simulate import simulate
 
 DRIFT = Platform(period_rate=0.01, amplitude_rate=0.004)
 EST = Estimation(enabled=True, initial_period_error=0.15)
 
-#: no harmonics along x: no gains' shape derivative to add (modified_lqr.family_rows)
-NO_SHAPE = np.zeros((0, 1, 1))
 NO_OFFSETS = np.zeros(MAX_TERMS)
 
 
@@ -85,7 +84,7 @@ def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_one_percent
     T, A = family.periods[i], family.amplitudes[j]
     for frac in (0.0, 0.3, 0.77):
         modified_lqr.family_rows(plate.periods, plate.amplitudes, plate.tables,
-                                 NO_SHAPE, NO_OFFSETS, 1.0, frac, T, A,
+                                 NO_SHAPE_GAINS, NO_OFFSETS, 1.0, frac, T, A,
                                  rows, tmp)
         modified_lqr.gain_rows(family.tables[i, j], frac * T, T, exact)
         assert np.array_equal(rows, exact)
@@ -97,7 +96,7 @@ def test_the_family_reads_its_nodes_exactly_and_its_midpoints_within_one_percent
                 period=float(T), amplitude=float(A)))).gain_table
             for frac in np.linspace(0.0, 1.0, 17, endpoint=False):
                 modified_lqr.family_rows(plate.periods, plate.amplitudes, plate.tables,
-                                 NO_SHAPE, NO_OFFSETS, 1.0, frac, T, A,
+                                 NO_SHAPE_GAINS, NO_OFFSETS, 1.0, frac, T, A,
                                  rows, tmp)
                 modified_lqr.gain_rows(tab, frac * T, T, exact)
                 worst = max(worst, np.max(np.abs(rows - exact)) / np.max(np.abs(exact)))

@@ -18,14 +18,13 @@ from test_mutation_kills_simulate import _case
 
 import orbitland_viz as ov
 from orbitland_viz.loop.constraint_shape import MAX_TERMS
+from orbitland_viz.loop.plate_belief import NO_SHAPE_GAINS
 from orbitland_viz.scenario import Control, G, Sim, Task, Uncertainty
 from orbitland_viz.simulate import simulate
 
 #: 0.5 s on the ramp, off the orbit in every coordinate (test_mutation_kills_simulate)
 HALF_SECOND = Task(duration=0.5, ramp_start=0.0, ramp_end=2.0)
 
-#: no harmonics along x: no gains' shape derivative to add (modified_lqr.family_rows)
-NO_SHAPE = np.zeros((0, 1, 1))
 NO_OFFSETS = np.zeros(MAX_TERMS)
 
 
@@ -155,7 +154,7 @@ def _flies_the_belief(s, d, plate, tr) -> None:
         _, frac = modified_lqr.schedule_time(rec.design, rec.lock, rec.shape, True, False,
                                              belief, guide, x[k], xd[k], tr.t[k])
         modified_lqr.family_rows(plate.periods, plate.amplitudes, plate.tables,
-                                 NO_SHAPE, NO_OFFSETS, 1.0, frac, t_hat,
+                                 NO_SHAPE_GAINS, NO_OFFSETS, 1.0, frac, t_hat,
                                  a_hat, rows, tmp)
         tg = trig(*tr.state[k, 3:6])
         modified_lqr.lqr_input(rec.controller, rows, tr.zeta[k].copy(), tg, xd[k], v)

@@ -51,6 +51,7 @@ from orbitland_viz.loop.attitude import trig
 from orbitland_viz.loop.deck_heave import DeckHeave, HeaveForce
 from orbitland_viz.loop.measurement import Measurement
 from orbitland_viz.loop.observer import DisturbanceObserver
+from orbitland_viz.loop.plate_belief import NO_SHAPE_GAINS
 from orbitland_viz.loop.supervisor import Guidance
 from orbitland_viz.scenario import G
 
@@ -65,8 +66,6 @@ ON = OFF._replace(enabled=True)
 #: the shape offsets' buffer (Workspace.shape_offsets) where no shape is estimated
 NO_OFFSETS = np.zeros(cs.MAX_TERMS)
 
-#: no harmonics along x: no gains' shape derivative to add (modified_lqr.family_rows)
-NO_SHAPE = np.zeros((0, 1, 1))
 
 
 def _guide(**kw):
@@ -277,8 +276,8 @@ def test_the_family_rows_are_bilinear_in_period_and_amplitude_at_the_phase_fract
     for T, A in [(2.6, 0.25), (4.1, 0.9), (3.0, 0.4), (2.0, 0.1), (5.0, 1.0), (1.2, 0.7),
                  (7.0, 0.05), (4.0, 3.0), (2.5, 0.1)]:
         Tc, Ac = min(max(T, 2.0), 5.0), min(max(A, 0.1), 1.0)
-        modified_lqr.family_rows(periods, amplitudes, tables, NO_SHAPE, NO_OFFSETS, 1.0, frac,
-                                 T, A, out, tmp)
+        modified_lqr.family_rows(periods, amplitudes, tables, NO_SHAPE_GAINS, NO_OFFSETS,
+                                 1.0, frac, T, A, out, tmp)
         want = c(Tc, Ac) * np.sin(2 * np.pi * frac + np.arange(3))
         np.testing.assert_allclose(out, want, rtol=0, atol=1e-12, err_msg=f"{T}, {A}")
 
@@ -286,9 +285,8 @@ def test_the_family_rows_are_bilinear_in_period_and_amplitude_at_the_phase_fract
 def test_the_family_rows_of_a_single_node_family_are_its_table():
     tables, c = _family(np.array([4.0]), np.array([0.5]))
     out, tmp = np.full(3, np.nan), np.empty(3)
-    modified_lqr.family_rows(np.array([4.0]), np.array([0.5]), tables, NO_SHAPE, NO_OFFSETS,
-                             1.0, 0.75, 6.0, 0.2,
-                             out, tmp)
+    modified_lqr.family_rows(np.array([4.0]), np.array([0.5]), tables, NO_SHAPE_GAINS,
+                             NO_OFFSETS, 1.0, 0.75, 6.0, 0.2, out, tmp)
     np.testing.assert_allclose(out, c(4.0, 0.5) * np.sin(1.5 * np.pi + np.arange(3)),
                                atol=1e-12)
 

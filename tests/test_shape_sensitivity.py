@@ -156,8 +156,11 @@ def test_phase_locked_flies_the_shape_it_estimates_not_the_one_it_guessed(monkey
     monkeypatch.setattr(estimation, "FAMILY_AMPLITUDE_STEP", 1.0)
     s = _scenario(error)
     flown = ov.run(s)
-    assert build.records(s, ov.design(s), build.plate_model(
-        s, estimation.design_family(s, ov.design), s.n_steps)).shape.terms == 2
+    family = estimation.design_family(s, ov.design)
+    rec = build.records(s, ov.design(s), build.plate_model(s, family, s.n_steps))
+    assert rec.shape.terms == 2                  # the constraint's and the gains' offsets
+    assert rec.shape_gains.shape[0] == 2
+    np.testing.assert_array_equal(rec.shape_gains, family.shape_tables)
     orig = build.flown_constraint
 
     def guessed(scenario, plate):

@@ -39,7 +39,7 @@ from .lateral_axis import LateralAxis
 from .measurement import Measurement
 from .observer import NO_OBSERVER, DisturbanceObserver
 from .plant import Plant
-from .plate_belief import NO_SHAPE_GAINS, DesignPlate, PlateEstimator, PlateModel
+from .plate_belief import DesignPlate, PlateEstimator, PlateModel
 from .records import Controller, LoopRecords, Workspace
 from .supervisor import PhaseLock, Plan
 
@@ -136,8 +136,7 @@ def plate_model(scenario: Scenario, fam: DesignFamily, n_steps: int) -> PlateMod
     return PlateModel(True, samples, h, prm.r, prm.q_ab, prm.q_w, a0, 2 * math.pi / t0, ph0,
                       fam.periods, fam.amplitudes, fam.tables,
                       np.full((n_steps + 1, 3), np.nan), rows,
-                      np.array(fam.shape_tables, dtype=float) if fam.shape_tables.shape[0]
-                      else NO_SHAPE_GAINS)
+                      np.ascontiguousarray(fam.shape_tables, dtype=float))
 
 
 def disabled_plate_model() -> PlateModel:
